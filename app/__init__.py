@@ -1,0 +1,1 @@
+"""massgame application layer: the command line (and, later, the designer and the REST API)."""

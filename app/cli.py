@@ -1,0 +1,139 @@
+"""The ``massgame`` command line.
+
+Exit codes: 0 success; 1 an assumption or condition is violated (``check``) or the scenario cannot
+be simulated from its initial state (``simulate``); 2 the input is invalid; 3 the run stopped at a
+barrier (its outputs up to the stop are written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from core import checks, export, scenario_file, stepper
+from core.errors import ScenarioError
+from core.model import Integration, Scenario
+from core.summary import format_summary
+
+EXIT_OK, EXIT_VIOLATION, EXIT_INVALID, EXIT_BARRIER = 0, 1, 2, 3
+
+
+def _load(path: str) -> Scenario:
+    """Load a scenario or exit 2 with the problems listed (no traceback)."""
+    try:
+        return scenario_file.load_scenario(path)
+    except ScenarioError as err:
+        print(f"error: {err}", file=sys.stderr)
+    except OSError as err:
+        print(f"error: cannot read {path}: {err.strerror or err}", file=sys.stderr)
+    raise SystemExit(EXIT_INVALID)
+
+
+def format_flags(flags: list[checks.Flag]) -> str:
+    lines = []
+    for f in flags:
+        robots = ", ".join(f.robots[:8]) + (f" and {len(f.robots) - 8} more" if len(f.robots) > 8 else "")
+        where = f" [{robots}]" if robots else ""
+        lines.append(f"  {f.severity.upper():<9} {f.check}: {f.detail}{where}")
+    return "\n".join(lines)
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    scenario = _load(args.scenario)
+    flags = checks.static_checks(scenario)
+    n = sum(g.size for g in scenario.groups)
+    print(f"{args.scenario}: {scenario.name!r}, {len(scenario.groups)} groups, {n} robots")
+    if not flags:
+        print("  static checks (A1, A2, A4, connectivity, radii): all clear")
+        return EXIT_OK
+    print(format_flags(flags))
+    return EXIT_VIOLATION if any(f.severity == "violation" for f in flags) else EXIT_OK
+
+
+def _progress(total: int):
+    """A progress callback for the terminal (tqdm on a TTY, silent otherwise)."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="step", disable=None, file=sys.stderr, dynamic_ncols=True)
+
+    def on_step(info: stepper.StepInfo) -> None:
+        if info.k > 0:
+            bar.update(1)
+            if info.k % 50 == 0:
+                bar.set_postfix_str(f"t={info.t:.1f}s mixup={info.measurement.mixup_per_group.max():.3g}")
+
+    return bar, on_step
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    scenario = _load(args.scenario)
+    integration = Integration(method="rk4", substeps=args.fine) if args.fine else None
+    if args.duration is not None and args.duration <= 0:
+        print(f"error: --duration must be positive, got {args.duration:g}", file=sys.stderr)
+        return EXIT_INVALID
+    if args.settle_time is not None:
+        if args.settle_time < 0:
+            print(f"error: --settle-time must be >= 0, got {args.settle_time:g}", file=sys.stderr)
+            return EXIT_INVALID
+        import dataclasses
+
+        scenario = dataclasses.replace(scenario, settle_time=args.settle_time)
+    duration = args.duration if args.duration is not None else scenario.duration
+    bar, on_step = _progress(int(round(duration / scenario.params.control_period)))
+    try:
+        run = stepper.simulate(scenario, duration=args.duration, integration=integration, on_step=on_step)
+    except stepper.SimulationRefused as err:
+        bar.close()
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_VIOLATION
+    finally:
+        bar.close()
+    summary = export.write_run(run, args.out)
+    print(format_summary(summary))
+    print(f"wrote {Path(args.out) / 'timeline.csv'}, summary.json, scenario.json")
+    if run.stop is not None and run.stop.reason == "barrier":
+        print(f"error: {run.stop.message}", file=sys.stderr)
+        return EXIT_BARRIER
+    return EXIT_OK
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    print(json.dumps(scenario_file.json_schema(), indent=2))
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="massgame", description="Choreography of robot swarms crossing in formation (Kobayashi et al. 2018)."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("check", help="static checks of a scenario (A1, A2, A4, connectivity)")
+    p.add_argument("scenario", help="scenario file (massgame.scenario/1 JSON)")
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("simulate", help="simulate a scenario and write timeline.csv, summary.json, scenario.json")
+    p.add_argument("scenario", help="scenario file (massgame.scenario/1 JSON)")
+    p.add_argument("--out", required=True, help="output folder (created if missing; its three files are replaced)")
+    p.add_argument("--duration", type=float, help="run length in s (default: the scenario's)")
+    p.add_argument("--fine", type=int, metavar="N", help="fine mode: RK4 with N sub-steps per control period")
+    p.add_argument("--settle-time", type=float, help="A6 window before the end, s (default: the scenario's)")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("schema", help="print the JSON Schema of the scenario file")
+    p.set_defaults(func=cmd_schema)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "fine", None) is not None and args.fine < 1:
+        parser.error(f"--fine needs at least 1 sub-step, got {args.fine}")
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

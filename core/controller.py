@@ -1,0 +1,139 @@
+"""The distributed crossing controller, eq. (57): the sum of the gradients of the cost terms.
+
+u = -dJ_z/dz - dJ_v/dv + u^d (eq. 13), with J_z = J_1z + J_2z + J_3z and J_v = J_1v + J_2v + J_3v.
+Each robot's input depends only on its graph neighbours and on robots within R_safe / R_sense, so
+the controller is distributed; it is evaluated here for all robots at once from one snapshot.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import numpy.typing as npt
+import scipy.spatial
+
+from core.errors import BarrierError
+from core.model import Swarm
+from core.neighbors import Pairs, pairs_within
+from core.params import Params
+from core.terms import collision_position, collision_velocity, formation, tracking
+
+Array = npt.NDArray[np.float64]
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlOutput:
+    """The controller's answer for one state.
+
+    Attributes:
+        u: (N, 2) acceleration input, m/s^2.
+        mixup: (N, 2) mix-up entries L'(z - sigma), m.
+        nz_pairs: (P1, 2) pairs in N^z (L < R_safe, any groups), i < j.
+        nv_active_pairs: (P2, 2) cross-group pairs with L < R_sense in the active velocity cone.
+        terms: (N, 2) contribution of each term to u, keyed ``formation``, ``collision_position``,
+            ``collision_velocity``, ``tracking`` (tracking includes u^d).
+        tree: the k-d tree built on z (for metrics on the same state).
+    """
+
+    u: Array
+    mixup: Array
+    nz_pairs: npt.NDArray[np.int64]
+    nv_active_pairs: npt.NDArray[np.int64]
+    terms: dict[str, Array]
+    tree: scipy.spatial.cKDTree
+
+
+class CrossingController:
+    """Eq. (57) for every robot of a swarm.
+
+    Args:
+        params: controller parameters.
+        swarm: the robots (groups, offsets, graphs).
+    """
+
+    def __init__(self, params: Params, swarm: Swarm) -> None:
+        self.params = params
+        self.swarm = swarm
+        self._query_radius = max(params.safe_radius, params.sense_radius, params.collision_distance)
+
+    def __call__(self, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array) -> ControlOutput:
+        """Input of every robot for the state (z, v) and desired values at the same time.
+
+        Args:
+            z, v: (N, 2) positions (m) and velocities (m/s).
+            z_d, v_d, u_d: (N, 2) desired positions, velocities, accelerations.
+
+        Returns:
+            The input and what it was computed from.
+
+        Raises:
+            BarrierError: the state is outside a barrier's domain (a pair at or below 2r, a mix-up
+                entry at or beyond eps) or not finite.
+        """
+        p, swarm = self.params, self.swarm
+        n = swarm.n_robots
+        assert z.shape == (n, 2) and v.shape == (n, 2), (z.shape, v.shape, n)
+        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(v))):
+            bad = np.flatnonzero(~(np.isfinite(z).all(axis=1) & np.isfinite(v).all(axis=1)))
+            raise BarrierError("non-finite", bad.tolist(), float("nan"), "the state holds NaN or infinite values")
+
+        mix = formation.mixup(swarm.laplacian, z, swarm.sigma)
+        over = np.abs(mix).max(axis=1) >= p.epsilon
+        if np.any(over):
+            worst = int(np.argmax(np.abs(mix).max(axis=1)))
+            value = float(np.abs(mix[worst]).max())
+            raise BarrierError(
+                "formation",
+                np.flatnonzero(over).tolist(),
+                value,
+                f"formation mix-up {value:.6g} m reached eps = {p.epsilon:g} m (condition (6))",
+            )
+
+        tree = scipy.spatial.cKDTree(z)
+        pairs = pairs_within(z, self._query_radius, tree)
+        _check_collisions(pairs, p.collision_distance)
+        same_group = swarm.group_of[pairs.i] == swarm.group_of[pairs.j]
+        near = pairs.select(collision_position.in_range(pairs, safe_radius=p.safe_radius))
+        sensed = pairs.select((pairs.dist < p.sense_radius) & ~same_group)
+        geometry = collision_velocity.cone(sensed.d, sensed.dist, v[sensed.i] - v[sensed.j], safe_radius=p.safe_radius)
+
+        terms = {
+            "formation": -formation.grad_z_from_mixup(swarm.laplacian, mix, epsilon=p.epsilon, c1z=p.c1z)
+            - formation.grad_v(swarm.laplacian, v, c1v=p.c1v),
+            "collision_position": collision_position.force(
+                n, near, safe_radius=p.safe_radius, robot_radius=p.robot_radius, c2z=p.c2z
+            ),
+            "collision_velocity": collision_velocity.force(
+                n, sensed, geometry, sense_radius=p.sense_radius, robot_radius=p.robot_radius, c2v=p.c2v
+            ),
+            "tracking": -tracking.grad_z(z, z_d, c3z=p.c3z) - tracking.grad_v(v, v_d, c3v=p.c3v) + u_d,
+        }
+        u = terms["formation"] + terms["collision_position"] + terms["collision_velocity"] + terms["tracking"]
+        if not np.all(np.isfinite(u)):
+            bad = np.flatnonzero(~np.isfinite(u).all(axis=1))
+            raise BarrierError("non-finite", bad.tolist(), float("nan"), "the input overflowed to a non-finite value")
+        return ControlOutput(
+            u=u,
+            mixup=mix,
+            nz_pairs=near.as_array(),
+            nv_active_pairs=sensed.select(geometry.active).as_array(),
+            terms=terms,
+            tree=tree,
+        )
+
+
+def _check_collisions(pairs: Pairs, collision_distance: float) -> None:
+    hit = pairs.dist <= collision_distance
+    if np.any(hit):
+        k = int(np.argmin(np.where(hit, pairs.dist, np.inf)))
+        value = float(pairs.dist[k])
+        # The closest pair first, then every other robot in an overlapping pair.
+        robots = [int(pairs.i[k]), int(pairs.j[k])]
+        robots += [r for r in np.unique(np.concatenate([pairs.i[hit], pairs.j[hit]])).tolist() if r not in robots]
+        raise BarrierError(
+            "collision",
+            robots,
+            value,
+            f"two robots are {value:.6g} m apart, at or below 2r = {collision_distance:g} m (condition (7))",
+        )

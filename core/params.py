@@ -1,0 +1,59 @@
+"""Controller parameters of Kobayashi, Endo and Matsuno (2018), Table 1."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class Params:
+    """Parameters of the crossing controller, eq. (57). Defaults are the paper's Table 1.
+
+    Attributes:
+        robot_radius: r, m. Each robot fits in a circle of this radius; pairs closer than 2r collide.
+        safe_radius: R_safe, m. Pairs closer than this repel each other (J_2z, eq. 23).
+        sense_radius: R_sense, m. Robots of other groups within this distance are avoided by
+            velocity (J_2v, eq. 24).
+        epsilon: eps, m. Bound on the formation mix-up index, condition (6).
+        c1z: formation position gain, eq. (14).
+        c1v: formation velocity gain, eq. (15).
+        c2z: collision position gain, eq. (23).
+        c2v: collision velocity gain, eq. (24).
+        c3z: tracking position gain, eq. (53).
+        c3v: tracking velocity gain, eq. (54).
+        control_period: Ts, s. The robots run the controller at this period.
+    """
+
+    robot_radius: float = 0.12
+    safe_radius: float = 0.36
+    sense_radius: float = 10.0
+    epsilon: float = 0.1
+    c1z: float = 0.010
+    c1v: float = 1.0
+    c2z: float = 0.002e-3
+    c2v: float = 0.002e-1
+    c3z: float = 0.005
+    c3v: float = 0.200
+    control_period: float = 0.1
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"params.{field.name}: must be a positive finite number, got {value!r}")
+
+    @property
+    def collision_distance(self) -> float:
+        """2r, m: the distance at or below which two robots overlap (condition (7))."""
+        return 2.0 * self.robot_radius
+
+    def radii_warning(self) -> str | None:
+        """The paper's guideline 2r < R_safe < R_sense, as a warning text when it does not hold."""
+        r2, safe, sense = self.collision_distance, self.safe_radius, self.sense_radius
+        if r2 < safe < sense:
+            return None
+        return (
+            f"the guideline 2r < R_safe < R_sense does not hold: 2r = {r2:g} m, "
+            f"R_safe = {safe:g} m, R_sense = {sense:g} m"
+        )

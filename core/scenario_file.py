@@ -1,0 +1,400 @@
+"""The scenario file format ``massgame.scenario/1``: its schema, loading with placed errors, saving.
+
+JSON is the canonical format. Loading validates everything and reports every problem with its
+place in the file (``groups[1].formation[3]: expected [x, y]``), unknown keys included. Saving
+writes the canonical form (every parameter spelled out), so load -> save -> load is the identity
+and saving a loaded canonical file reproduces it byte for byte.
+
+The pydantic models below are the file's edge; ``to_scenario`` / ``to_document`` convert
+explicitly to and from the core dataclasses.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import pydantic
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+
+from core import graphs
+from core.errors import Problem, ScenarioError
+from core.model import Group, Integration, Scenario
+from core.params import Params
+from core.paths import DesiredPath
+
+FORMAT = "massgame.scenario/1"
+MAX_FILE_BYTES = 20 * 1024 * 1024
+"""Scenario files larger than this are refused before parsing."""
+
+
+def _vec2(value: Any) -> tuple[float, float]:
+    if (
+        not isinstance(value, (list, tuple))
+        or len(value) != 2
+        or not all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in value)
+    ):
+        raise ValueError("expected [x, y], two numbers")
+    if not all(math.isfinite(c) for c in value):
+        raise ValueError("expected [x, y] of finite numbers (NaN and infinity are not allowed)")
+    return float(value[0]), float(value[1])
+
+
+def _graph(value: Any) -> str | list[tuple[int, int]]:
+    if isinstance(value, str):
+        if value not in graphs.GRAPH_KINDS:
+            raise ValueError(
+                f"unknown graph {value!r}; expected one of {', '.join(graphs.GRAPH_KINDS)} or an edge list"
+            )
+        return value
+    if isinstance(value, list):
+        edges = []
+        for k, edge in enumerate(value):
+            if (
+                not isinstance(edge, (list, tuple))
+                or len(edge) != 2
+                or not all(isinstance(c, int) and not isinstance(c, bool) for c in edge)
+            ):
+                raise ValueError(f"edge [{k}]: expected [a, b], two robot indices")
+            edges.append((int(edge[0]), int(edge[1])))
+        return edges
+    raise ValueError(f"expected one of {', '.join(graphs.GRAPH_KINDS)} or an edge list [[0, 1], ...]")
+
+
+Vec2 = Annotated[tuple[float, float], BeforeValidator(_vec2)]
+GraphSpec = Annotated[Literal["path", "ring", "complete", "delaunay"] | list[tuple[int, int]], BeforeValidator(_graph)]
+Positive = Annotated[float, Field(gt=0)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+
+
+class ParamsModel(_Strict):
+    """Controller parameters (Table 1 defaults). Lengths in m, the period in s."""
+
+    robot_radius: Positive = Field(0.12, description="r, m")
+    safe_radius: Positive = Field(0.36, description="R_safe, m")
+    sense_radius: Positive = Field(10.0, description="R_sense, m")
+    epsilon: Positive = Field(0.1, description="eps, m: bound on the formation mix-up (6)")
+    c1z: Positive = 0.010
+    c1v: Positive = 1.0
+    c2z: Positive = 0.002e-3
+    c2v: Positive = 0.002e-1
+    c3z: Positive = 0.005
+    c3v: Positive = 0.200
+    control_period: Positive = Field(0.1, description="Ts, s")
+
+
+class WaypointModel(_Strict):
+    t: float = Field(description="time, s")
+    at: Vec2 = Field(description="representative position [x, y], m")
+
+
+class PathModel(_Strict):
+    interpolation: Literal["step", "smooth"] = "step"
+    waypoints: list[WaypointModel] = Field(min_length=1)
+
+
+class GroupModel(_Strict):
+    name: str = Field(min_length=1, max_length=64)
+    color: Annotated[str, Field(pattern=r"^#[0-9a-fA-F]{6}$")] | None = None
+    formation: list[Vec2] = Field(min_length=1, description="offsets sigma_ij, m")
+    graph: GraphSpec = "delaunay"
+    start: Vec2 = Field(description="initial representative position, m")
+    path: PathModel
+    initial_positions: list[Vec2] | None = None
+    initial_velocities: list[Vec2] | None = None
+
+
+class IntegrationModel(_Strict):
+    method: Literal["zoh", "rk4"] = "zoh"
+    substeps: Annotated[int, Field(ge=1, le=1000)] = 10
+
+
+class ScenarioModel(_Strict):
+    """A massgame choreography (format ``massgame.scenario/1``)."""
+
+    format: Literal["massgame.scenario/1"]
+    name: str = Field(min_length=1, max_length=200)
+    description: str = ""
+    duration: Positive = Field(description="s")
+    settle_time: Annotated[float, Field(ge=0)] = Field(20.0, description="A6 window before the end, s")
+    integration: IntegrationModel = Field(default_factory=IntegrationModel)
+    params: ParamsModel = Field(default_factory=ParamsModel)
+    groups: list[GroupModel] = Field(min_length=1)
+
+
+def json_schema() -> dict[str, Any]:
+    """The JSON Schema of the scenario file."""
+    schema = ScenarioModel.model_json_schema()
+    schema["$id"] = FORMAT
+    return schema
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading
+
+
+def _place(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif part in ("function-before[_vec2(), tuple[float, float]]",) or str(part).startswith(
+            ("function-", "literal[", "list[")
+        ):
+            continue
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _message(error: dict[str, Any]) -> str:
+    kind = error["type"]
+    if kind == "missing":
+        return "missing required key"
+    if kind == "extra_forbidden":
+        return "unknown key"
+    if kind == "finite_number":
+        return "expected a finite number (NaN and infinity are not allowed)"
+    msg = str(error["msg"])
+    return msg.removeprefix("Value error, ")
+
+
+def _problems_from(err: pydantic.ValidationError) -> list[Problem]:
+    problems = []
+    for e in err.errors():
+        problems.append(Problem(_place(tuple(e["loc"])), _message(e)))
+    return problems
+
+
+def parse_scenario(text: str | bytes, source: str | None = None) -> Scenario:
+    """Parse and validate a scenario from JSON text.
+
+    Args:
+        text: the file's content.
+        source: a name for messages (a path or an upload name).
+
+    Raises:
+        ScenarioError: with every problem and its place.
+    """
+    if len(text) > MAX_FILE_BYTES:
+        raise ScenarioError(
+            [Problem("", f"file is {len(text)} bytes, over the limit of {MAX_FILE_BYTES} bytes")], source
+        )
+    if isinstance(text, bytes):
+        try:
+            text = text.decode("utf-8")
+        except UnicodeDecodeError as e:
+            raise ScenarioError([Problem("", f"not UTF-8 text (byte {e.start})")], source) from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ScenarioError(
+            [Problem(f"line {e.lineno}, column {e.colno}", f"malformed JSON: {e.msg}")], source
+        ) from None
+    except RecursionError:
+        raise ScenarioError([Problem("", "malformed JSON: nested too deeply")], source) from None
+    return scenario_from_data(data, source)
+
+
+def scenario_from_data(data: Any, source: str | None = None) -> Scenario:
+    """Validate a decoded JSON document and convert it to a Scenario."""
+    if not isinstance(data, dict):
+        raise ScenarioError([Problem("", "expected a JSON object at the top level")], source)
+    if data.get("format") not in (None, FORMAT):
+        raise ScenarioError(
+            [Problem("format", f"unsupported format {data.get('format')!r}; expected {FORMAT!r}")], source
+        )
+    try:
+        model = ScenarioModel.model_validate(data)
+    except pydantic.ValidationError as err:
+        raise ScenarioError(_problems_from(err), source) from None
+    problems = _semantic_problems(model)
+    if problems:
+        raise ScenarioError(problems, source)
+    return to_scenario(model)
+
+
+def load_scenario(path: str | os.PathLike[str]) -> Scenario:
+    """Load a scenario file. Raises ScenarioError (with places) or OSError."""
+    path = Path(path)
+    size = path.stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise ScenarioError([Problem("", f"file is {size} bytes, over the limit of {MAX_FILE_BYTES} bytes")], str(path))
+    return parse_scenario(path.read_bytes(), str(path))
+
+
+def _semantic_problems(model: ScenarioModel) -> list[Problem]:
+    problems: list[Problem] = []
+    seen: dict[str, int] = {}
+    for gi, g in enumerate(model.groups):
+        here = f"groups[{gi}]"
+        if g.name in seen:
+            problems.append(Problem(f"{here}.name", f"duplicate group name {g.name!r} (also groups[{seen[g.name]}])"))
+        seen.setdefault(g.name, gi)
+        m = len(g.formation)
+        if isinstance(g.graph, list):
+            for k, (a, b) in enumerate(g.graph):
+                if not (0 <= a < m and 0 <= b < m):
+                    problems.append(Problem(f"{here}.graph[{k}]", f"robot index out of range 0..{m - 1}: [{a}, {b}]"))
+                elif a == b:
+                    problems.append(
+                        Problem(f"{here}.graph[{k}]", f"an edge must join two different robots: [{a}, {b}]")
+                    )
+        if not any(p.place.startswith(f"{here}.graph") for p in problems):
+            edges = (
+                graphs.build_edges(g.graph, np.array(g.formation))
+                if isinstance(g.graph, str)
+                else graphs.normalize_edges(g.graph)
+            )
+            parts = graphs.component_count(m, edges)
+            if parts > 1:
+                problems.append(
+                    Problem(
+                        f"{here}.graph",
+                        f"the communication graph is disconnected ({parts} parts); it must be connected",
+                    )
+                )
+        for key in ("initial_positions", "initial_velocities"):
+            values = getattr(g, key)
+            if values is not None and len(values) != m:
+                problems.append(Problem(f"{here}.{key}", f"expected {m} entries (one per robot), got {len(values)}"))
+        times = [w.t for w in g.path.waypoints]
+        for k in range(1, len(times)):
+            if times[k] <= times[k - 1]:
+                problems.append(
+                    Problem(
+                        f"{here}.path.waypoints[{k}].t", f"times must increase: {times[k]:g} after {times[k - 1]:g}"
+                    )
+                )
+    return problems
+
+
+# ---------------------------------------------------------------------------------------------
+# Conversion
+
+
+def to_scenario(model: ScenarioModel) -> Scenario:
+    """Convert a validated file model to the core Scenario."""
+    groups = []
+    for g in model.groups:
+        offsets = np.array(g.formation, dtype=np.float64).reshape(-1, 2)
+        spec: str | list[list[int]] = g.graph if isinstance(g.graph, str) else [list(e) for e in g.graph]
+        edges = graphs.build_edges(spec, offsets) if isinstance(spec, str) else graphs.normalize_edges(spec)
+        groups.append(
+            Group(
+                name=g.name,
+                color=g.color,
+                formation=offsets,
+                graph=spec,
+                edges=edges,
+                start=np.array(g.start, dtype=np.float64),
+                path=DesiredPath(
+                    interpolation=g.path.interpolation,
+                    times=np.array([w.t for w in g.path.waypoints], dtype=np.float64),
+                    points=np.array([w.at for w in g.path.waypoints], dtype=np.float64).reshape(-1, 2),
+                ),
+                initial_positions=None
+                if g.initial_positions is None
+                else np.array(g.initial_positions, dtype=np.float64),
+                initial_velocities=None
+                if g.initial_velocities is None
+                else np.array(g.initial_velocities, dtype=np.float64),
+            )
+        )
+    return Scenario(
+        name=model.name,
+        description=model.description,
+        duration=model.duration,
+        params=Params(**model.params.model_dump()),
+        groups=tuple(groups),
+        settle_time=model.settle_time,
+        integration=Integration(method=model.integration.method, substeps=model.integration.substeps),
+    )
+
+
+def _points(array: np.ndarray) -> list[list[float]]:
+    return [[float(x), float(y)] for x, y in np.asarray(array).reshape(-1, 2)]
+
+
+def to_document(scenario: Scenario, *, resolve_graphs: bool = False) -> dict[str, Any]:
+    """The canonical JSON document of a scenario.
+
+    Args:
+        scenario: the scenario.
+        resolve_graphs: write every graph as its explicit edge list (the scenario as run).
+    """
+    groups = []
+    for g in scenario.groups:
+        doc: dict[str, Any] = {"name": g.name}
+        if g.color is not None:
+            doc["color"] = g.color
+        doc["formation"] = _points(g.formation)
+        doc["graph"] = (
+            [[int(a), int(b)] for a, b in g.edges] if resolve_graphs or not isinstance(g.graph, str) else g.graph
+        )
+        doc["start"] = [float(g.start[0]), float(g.start[1])]
+        doc["path"] = {
+            "interpolation": g.path.interpolation,
+            "waypoints": [
+                {"t": float(t), "at": [float(p[0]), float(p[1])]}
+                for t, p in zip(g.path.times, g.path.points, strict=True)
+            ],
+        }
+        if g.initial_positions is not None:
+            doc["initial_positions"] = _points(g.initial_positions)
+        if g.initial_velocities is not None:
+            doc["initial_velocities"] = _points(g.initial_velocities)
+        groups.append(doc)
+    return {
+        "format": FORMAT,
+        "name": scenario.name,
+        "description": scenario.description,
+        "duration": float(scenario.duration),
+        "settle_time": float(scenario.settle_time),
+        "integration": {"method": scenario.integration.method, "substeps": scenario.integration.substeps},
+        "params": {f.name: float(getattr(scenario.params, f.name)) for f in dataclasses.fields(scenario.params)},
+        "groups": groups,
+    }
+
+
+def dumps(scenario: Scenario, *, resolve_graphs: bool = False) -> str:
+    """The canonical JSON text of a scenario (two-space indent, newline at the end)."""
+    return _compact_pairs(json.dumps(to_document(scenario, resolve_graphs=resolve_graphs), indent=2)) + "\n"
+
+
+def _compact_pairs(text: str) -> str:
+    """Put short numeric arrays ([x, y] and [a, b]) on one line, for readable files."""
+    import re
+
+    number = r"-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?"
+    return re.sub(rf"\[\s*({number}),\s*({number})\s*\]", r"[\1, \2]", text)
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
+    """Write a file atomically: a temporary file in the same folder, flushed, then renamed over."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_scenario(scenario: Scenario, path: str | os.PathLike[str]) -> None:
+    """Save a scenario in the canonical format, atomically."""
+    atomic_write_text(path, dumps(scenario))

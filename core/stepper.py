@@ -1,0 +1,287 @@
+"""Stepping the closed loop: zero-order hold at Ts (default) or RK4 sub-steps (fine mode).
+
+Two-phase stepping: every robot's input is computed from one snapshot of the state, then all robots
+are integrated; no robot sees a half-updated neighbour. A state outside a barrier's domain stops
+the run at once with the time, the robots and the condition; nothing is clamped or carried on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+import numpy.typing as npt
+import scipy.spatial
+
+from core import checks, metrics, sweep
+from core.controller import ControlOutput, CrossingController
+from core.errors import BarrierError
+from core.model import DesiredTrajectory, Integration, Scenario, Swarm, initial_state
+from core.neighbors import nearest_pair
+from core.run import Run, Stop
+
+Array = npt.NDArray[np.float64]
+
+
+class SimulationRefused(ValueError):
+    """The scenario cannot be simulated as it stands (an A1/A2 violation at t = 0)."""
+
+    def __init__(self, flags: list[checks.Flag]) -> None:
+        self.flags = flags
+        super().__init__("cannot simulate: " + "; ".join(f"{f.check}: {f.detail}" for f in flags))
+
+
+@dataclasses.dataclass(frozen=True)
+class StepInfo:
+    """What a per-step callback sees after state k has been computed.
+
+    Attributes:
+        k: state index; t = k Ts.
+        n_steps: K, the number of control steps of the whole run.
+        t: time, s.
+        z, v: (N, 2) state.
+        z_d: (N, 2) desired positions.
+        output: the controller's output at this state (its input u drives the next period).
+        measurement: the measurements of this state.
+    """
+
+    k: int
+    n_steps: int
+    t: float
+    z: Array
+    v: Array
+    z_d: Array
+    output: ControlOutput
+    measurement: metrics.Measurement
+
+
+StepCallback = Callable[[StepInfo], "bool | None"]
+
+
+def zoh_step(z: Array, v: Array, u: Array, ts: float) -> tuple[Array, Array]:
+    """Exact integration of the double integrator with u held over one period.
+
+    z[k+1] = z[k] + Ts v[k] + Ts^2 / 2 u[k],  v[k+1] = v[k] + Ts u[k].
+    """
+    return z + ts * v + (0.5 * ts * ts) * u, v + ts * u
+
+
+def simulate(
+    scenario: Scenario,
+    *,
+    duration: float | None = None,
+    integration: Integration | None = None,
+    on_step: StepCallback | None = None,
+) -> Run:
+    """Run a scenario with the crossing controller.
+
+    Args:
+        scenario: the choreography.
+        duration: run length in s (default: the scenario's).
+        integration: how to integrate (default: the scenario's).
+        on_step: called after every state; returning False cancels the run.
+
+    Returns:
+        The run; ``run.stop`` says why it ended early, if it did.
+
+    Raises:
+        SimulationRefused: the initial state violates A1 or A2 (the costs are undefined there).
+    """
+    refused = [f for f in checks.static_checks(scenario) if f.check in ("A1", "A2") and f.severity == "violation"]
+    if refused:
+        raise SimulationRefused(refused)
+    if duration is not None:
+        scenario = dataclasses.replace(scenario, duration=duration)
+    if integration is not None:
+        scenario = dataclasses.replace(scenario, integration=integration)
+    return _Stepper(scenario).run(on_step)
+
+
+class _Stepper:
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.swarm = Swarm.from_scenario(scenario)
+        self.controller = CrossingController(scenario.params, self.swarm)
+        self.desired = DesiredTrajectory(scenario, self.swarm)
+        self.ts = scenario.params.control_period
+        self.rec = _Recorder(self.swarm)
+
+    def run(self, on_step: StepCallback | None) -> Run:
+        n_steps = self.scenario.n_steps
+        z, v = initial_state(self.scenario)
+        stop: Stop | None = None
+        try:
+            out = self._evaluate(0.0, z, v)
+        except BarrierError as err:  # A1 passed, so only an overflow lands here
+            return self.rec.finish(self.scenario, self._stop(0.0, err))
+        for k in range(n_steps + 1):
+            t = k * self.ts
+            z_d, v_d, u_d = self.desired(t)
+            measurement = self.rec.add_state(t, z, v, z_d, v_d, u_d, out)
+            if on_step is not None:
+                info = StepInfo(k, n_steps, t, z, v, z_d, out, measurement)
+                if on_step(info) is False:
+                    stop = Stop("cancelled", t, "", [], float("nan"), f"cancelled at t = {t:.6g} s")
+                    break
+            if k == n_steps:
+                break
+            try:
+                z_next, v_next, u_report = self._advance(t, z, v, out)
+                out = self._evaluate((k + 1) * self.ts, z_next, v_next)
+            except _StageBarrier as stage:
+                stop = self._stop(stage.t, stage.error)
+                break
+            except BarrierError as err:
+                stop = self._stop(t + err.tau if err.tau is not None else (k + 1) * self.ts, err)
+                break
+            self.rec.add_input(u_report)
+            z, v = z_next, v_next
+        return self.rec.finish(self.scenario, stop)
+
+    def _evaluate(self, t: float, z: Array, v: Array) -> ControlOutput:
+        z_d, v_d, u_d = self.desired(t)
+        return self.controller(z, v, z_d, v_d, u_d)
+
+    def _advance(self, t: float, z: Array, v: Array, out: ControlOutput) -> tuple[Array, Array, Array]:
+        integration = self.scenario.integration
+        p = self.scenario.params
+        if integration.method == "zoh":
+            sweep.check_period(
+                z, v, out.u, self.ts,
+                collision_distance=p.collision_distance, mix=out.mixup, laplacian=self.swarm.laplacian,
+                epsilon=p.epsilon, tree=out.tree,
+            )  # fmt: skip
+            z_next, v_next = zoh_step(z, v, out.u, self.ts)
+            u_report = out.u
+        else:
+            z_next, v_next = self._rk4(t, z, v, out.u, integration.substeps)
+            u_report = (v_next - v) / self.ts
+        if not (np.all(np.isfinite(z_next)) and np.all(np.isfinite(v_next))):
+            bad = np.flatnonzero(~(np.isfinite(z_next).all(axis=1) & np.isfinite(v_next).all(axis=1)))
+            raise BarrierError("non-finite", bad.tolist(), float("nan"), "the state overflowed to a non-finite value")
+        return z_next, v_next, u_report
+
+    def _rk4(self, t: float, z: Array, v: Array, u0: Array, substeps: int) -> tuple[Array, Array]:
+        h = self.ts / substeps
+
+        def accel(tau: float, zs: Array, vs: Array) -> Array:
+            try:
+                return self._evaluate(tau, zs, vs).u
+            except BarrierError as err:
+                raise _StageBarrier(tau, err) from err
+
+        for s in range(substeps):
+            t0 = t + s * h
+            a1 = u0 if s == 0 else accel(t0, z, v)
+            z2, v2 = z + 0.5 * h * v, v + 0.5 * h * a1
+            a2 = accel(t0 + 0.5 * h, z2, v2)
+            z3, v3 = z + 0.5 * h * v2, v + 0.5 * h * a2
+            a3 = accel(t0 + 0.5 * h, z3, v3)
+            z4, v4 = z + h * v3, v + h * a3
+            a4 = accel(t0 + h, z4, v4)
+            z_new = z + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
+            v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            try:  # the chord of each sub-step, for pairs that would pass through each other
+                sweep.check_period(
+                    z, (z_new - z) / h, np.zeros_like(z), h,
+                    collision_distance=self.scenario.params.collision_distance, mix=None, laplacian=None,
+                    epsilon=self.scenario.params.epsilon, tree=scipy.spatial.cKDTree(z),
+                )  # fmt: skip
+            except BarrierError as err:
+                raise _StageBarrier(t0 + (err.tau or 0.0), err) from err
+            z = z_new
+        return z, v
+
+    def _stop(self, t: float, err: BarrierError) -> Stop:
+        ids = [self.swarm.robot_id(i) for i in err.robots]
+        shown = ", ".join(ids[:8]) + (f" and {len(ids) - 8} more" if len(ids) > 8 else "")
+        method = self.scenario.integration
+        if err.condition not in ("collision", "formation"):
+            hint = ""
+        elif method.method == "zoh":
+            hint = " A shorter control period or the fine mode (RK4 sub-steps) may avoid it."
+        else:
+            hint = (
+                " More RK4 sub-steps or a shorter control period may avoid it,"
+                " unless the program drives robots into it."
+            )
+        mode = "ZOH" if method.method == "zoh" else f"RK4 x{method.substeps}"
+        message = (
+            f"stopped at t = {t:.6g} s ({mode}, Ts = {self.ts:g} s): {err.detail}; robots {shown}. "
+            f"The run up to the last valid state is kept.{hint}"
+        )
+        return Stop("barrier", float(t), err.condition, ids, err.value, message)
+
+
+class _StageBarrier(Exception):
+    """A barrier met at an RK4 stage inside a period, at stage time t."""
+
+    def __init__(self, t: float, error: BarrierError) -> None:
+        self.t = t
+        self.error = error
+
+
+class _Recorder:
+    """Collects states, inputs and measurements as the run goes."""
+
+    def __init__(self, swarm: Swarm) -> None:
+        self.swarm = swarm
+        self.states: dict[str, list] = {k: [] for k in ("t", "z", "v", "z_d", "v_d", "u_d", "u")}
+        self.meas: list[metrics.Measurement] = []
+        self.nz: list[npt.NDArray[np.int64]] = []
+        self.nv: list[npt.NDArray[np.int64]] = []
+
+    def add_state(
+        self, t: float, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array, out: ControlOutput
+    ) -> metrics.Measurement:
+        for key, value in (("t", t), ("z", z), ("v", v), ("z_d", z_d), ("v_d", v_d), ("u_d", u_d)):
+            self.states[key].append(value)
+        per_group, worst = metrics.mixup_per_group(self.swarm, out.mixup)
+        dist, i, j = nearest_pair(z, out.tree)
+        measurement = metrics.Measurement(per_group, worst, dist, (i, j), metrics.tracking_error(z, z_d))
+        self.meas.append(measurement)
+        self.nz.append(out.nz_pairs)
+        self.nv.append(out.nv_active_pairs)
+        return measurement
+
+    def add_input(self, u: Array) -> None:
+        self.states["u"].append(u)
+
+    def finish(self, scenario: Scenario, stop: Stop | None) -> Run:
+        n = self.swarm.n_robots
+        s = self.states
+
+        def stack(key: str) -> Array:
+            return np.array(s[key], dtype=np.float64).reshape(-1, n, 2)
+
+        def steps_and_pairs(per_step: list[npt.NDArray[np.int64]]) -> tuple[npt.NDArray[np.int64], ...]:
+            if not per_step:
+                return np.zeros(0, np.int64), np.zeros((0, 2), np.int64)
+            counts = [len(p) for p in per_step]
+            return np.repeat(np.arange(len(per_step)), counts), np.concatenate(per_step).reshape(-1, 2)
+
+        nz_step, nz_pairs = steps_and_pairs(self.nz)
+        nv_step, nv_pairs = steps_and_pairs(self.nv)
+        n_groups = len(self.swarm.group_names)
+        return Run(
+            scenario=scenario,
+            swarm=self.swarm,
+            t=np.array(s["t"], dtype=np.float64),
+            z=stack("z"),
+            v=stack("v"),
+            z_d=stack("z_d"),
+            v_d=stack("v_d"),
+            u_d=stack("u_d"),
+            u=stack("u"),
+            mixup_per_group=np.array([m.mixup_per_group for m in self.meas]).reshape(-1, n_groups),
+            mixup_robot=np.array([m.mixup_robot for m in self.meas], dtype=np.int64),
+            min_distance=np.array([m.min_distance for m in self.meas]),
+            min_pair=np.array([m.min_pair for m in self.meas], dtype=np.int64).reshape(-1, 2),
+            tracking_error=np.array([m.tracking_error for m in self.meas]),
+            nz_step=nz_step.astype(np.int64),
+            nz_pairs=nz_pairs.astype(np.int64),
+            nv_step=nv_step.astype(np.int64),
+            nv_pairs=nv_pairs.astype(np.int64),
+            stop=stop,
+        )

@@ -1,0 +1,162 @@
+"""The massgame command line, run as a user runs it (a real subprocess, real files)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from core.export import TIMELINE_HEADER
+from tests.helpers import TRIANGLE, document, group
+
+MASSGAME = shutil.which("massgame") or ""
+
+
+def massgame(*args: str) -> subprocess.CompletedProcess[str]:
+    cmd = [MASSGAME] if MASSGAME else [sys.executable, "-m", "app.cli"]
+    return subprocess.run([*cmd, *args], capture_output=True, text=True, timeout=300)
+
+
+def write(tmp_path: Path, doc, name="s.json") -> Path:
+    path = tmp_path / name
+    path.write_text(json.dumps(doc) if not isinstance(doc, str) else doc)
+    return path
+
+
+def crossing_doc(duration=40.0):
+    return document(
+        [group("red", TRIANGLE, [0, 0], [3, 3]), group("blue", TRIANGLE, [3, 0], [0, 3])], duration=duration
+    )
+
+
+def test_check_clean_scenario_exits_0(tmp_path):
+    result = massgame("check", str(write(tmp_path, crossing_doc())))
+    assert result.returncode == 0, result.stderr
+    assert "all clear" in result.stdout
+
+
+def test_check_reports_a4_and_exits_1(tmp_path):
+    doc = document([group("red", [[0, 0], [0.3, 0], [0, 1]], [0, 0])])
+    result = massgame("check", str(write(tmp_path, doc)))
+    assert result.returncode == 1
+    assert "A4" in result.stdout and "red/0" in result.stdout and "red/1" in result.stdout
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ('{"format": "massgame.scenario/1", "name": ', "malformed JSON"),
+        (json.dumps({**crossing_doc(), "extra": 1}), "extra: unknown key"),
+        (json.dumps({k: v for k, v in crossing_doc().items() if k != "duration"}), "duration: missing required key"),
+        (json.dumps(crossing_doc()).replace('"duration": 40.0', '"duration": Infinity'), "duration: expected a finite"),
+    ],
+)
+def test_bad_input_exits_2_with_a_placed_message_and_no_traceback(tmp_path, text, expected):
+    path = write(tmp_path, text)
+    for cmd in (["check", str(path)], ["simulate", str(path), "--out", str(tmp_path / "out")]):
+        result = massgame(*cmd)
+        assert result.returncode == 2, (cmd, result.stdout, result.stderr)
+        assert expected in result.stderr
+        assert "Traceback" not in result.stderr
+    assert not (tmp_path / "out").exists()  # nothing written for an invalid file
+
+
+def test_disconnected_graph_exits_2(tmp_path):
+    doc = document([group("red", [[0, 0], [1, 0], [2, 0], [3, 0]], [0, 0], graph=[[0, 1], [2, 3]])])
+    result = massgame("check", str(write(tmp_path, doc)))
+    assert result.returncode == 2 and "groups[0].graph: the communication graph is disconnected" in result.stderr
+
+
+def test_missing_file_exits_2(tmp_path):
+    result = massgame("check", str(tmp_path / "nope.json"))
+    assert result.returncode == 2 and "cannot read" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_overlapping_robots_check_exits_1_and_simulate_refuses_with_the_same_message(tmp_path):
+    doc = document([group("red", TRIANGLE, [0, 0]), group("blue", TRIANGLE, [0.1, 0.0])])
+    path = write(tmp_path, doc)
+    check = massgame("check", str(path))
+    sim = massgame("simulate", str(path), "--out", str(tmp_path / "out"))
+    assert check.returncode == 1 and sim.returncode == 1
+    message = "pair(s) of robots overlap at t = 0"
+    assert message in check.stdout and message in sim.stderr
+    assert "Traceback" not in sim.stderr and not (tmp_path / "out").exists()
+
+
+def read_timeline(path: Path):
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        rows = list(reader)
+    return header, rows
+
+
+def test_simulate_writes_the_three_outputs_and_the_timeline_recomputes(tmp_path):
+    out = tmp_path / "run"
+    result = massgame("simulate", str(write(tmp_path, crossing_doc(duration=20.0))), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    assert "(6) mix-up index" in result.stdout and "(7) min distance" in result.stdout
+    header, rows = read_timeline(out / "timeline.csv")
+    assert ",".join(header) == TIMELINE_HEADER
+    assert len(rows) == 200 * 6  # K = 200 steps, 6 robots
+    assert [r[1] for r in rows[:6]] == ["red"] * 3 + ["blue"] * 3 and [r[2] for r in rows[:6]] == ["0", "1", "2"] * 2
+    numbers = np.array([[float(x) for i, x in enumerate(r) if i not in (1, 2)] for r in rows]).reshape(200, 6, 15)
+    t, z, v, u, cmd = numbers[:, 0, 0], numbers[..., 1:3], numbers[..., 3:5], numbers[..., 5:7], numbers[..., 7:9]
+    np.testing.assert_allclose(t, np.arange(200) * 0.1, atol=1e-12)
+    # Full precision: the next state follows exactly from the written one under the zero-order hold.
+    np.testing.assert_allclose(z[1:], z[:-1] + 0.1 * v[:-1] + 0.005 * u[:-1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v[1:], v[:-1] + 0.1 * u[:-1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(cmd, v + 0.1 * u, rtol=0, atol=1e-15)
+
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["completed"] and summary["stop"] is None
+    assert set(summary["conditions"]) == {"mixup", "min_distance", "tracking"}
+    assert summary["conditions"]["mixup"]["holds"] is True
+    assert all(set(f) >= {"check", "t_start", "t_end", "robots", "detail"} for f in summary["flags"])
+    assert any(f["check"] == "A6" for f in summary["flags"])  # 20 s is too short to finish
+
+    ran = json.loads((out / "scenario.json").read_text())
+    assert ran["groups"][0]["graph"] == [[0, 1], [0, 2], [1, 2]]  # graphs resolved
+
+
+def test_simulate_duration_and_fine_options(tmp_path):
+    out = tmp_path / "run"
+    result = massgame(
+        "simulate", str(write(tmp_path, crossing_doc())), "--out", str(out), "--duration", "3", "--fine", "4"
+    )
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["integration"] == {"method": "rk4", "substeps": 4} and summary["n_steps"] == 30
+    assert massgame("simulate", str(write(tmp_path, crossing_doc())), "--out", str(out), "--fine", "0").returncode == 2
+
+
+def test_a_barrier_stop_exits_3_and_keeps_the_run_up_to_it(tmp_path):
+    doc = document(
+        [
+            group("a", [[0.0, 0.0]], [0.0, 0.0], initial_velocities=[[6.0, 0.0]]),
+            group("b", [[0.0, 0.0]], [1.0, 0.0], initial_velocities=[[-6.0, 0.0]]),
+        ],
+        duration=5.0,
+    )
+    out = tmp_path / "run"
+    result = massgame("simulate", str(write(tmp_path, doc)), "--out", str(out))
+    assert result.returncode == 3
+    assert "stopped at t = " in result.stderr and "a/0" in result.stderr and "b/0" in result.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stop"]["condition"] == "collision" and summary["stop"]["robots"] == ["a/0", "b/0"]
+    assert any(f["check"] == "barrier" for f in summary["flags"])
+    header, rows = read_timeline(out / "timeline.csv")
+    assert ",".join(header) == TIMELINE_HEADER  # written, without the command that crossed the barrier
+    assert len(rows) == summary["n_steps"] * 2
+
+
+def test_schema_command_prints_the_json_schema():
+    result = massgame("schema")
+    assert result.returncode == 0
+    assert json.loads(result.stdout)["$id"] == "massgame.scenario/1"
