@@ -12,10 +12,11 @@ The Python API, for notebooks and the designer::
     core.write_run(run, "runs/experiment")                                     # timeline.csv, ...
 """
 
-from core.checks import Flag, dynamic_checks, static_checks
+from core.checks import Flag, static_checks
 from core.export import write_run
 from core.model import Integration, Scenario
 from core.run import Run, Stop
+from core.run_checks import RunChecker, dynamic_checks
 from core.scenario_file import dumps, load_scenario, parse_scenario, save_scenario
 from core.stepper import SimulationRefused, StepInfo, simulate
 from core.summary import summarize
@@ -24,6 +25,7 @@ __all__ = [
     "Flag",
     "Integration",
     "Run",
+    "RunChecker",
     "Scenario",
     "SimulationRefused",
     "StepInfo",

@@ -42,6 +42,7 @@ class StepInfo:
         t: time, s.
         z, v: (N, 2) state.
         z_d: (N, 2) desired positions.
+        v_d: (N, 2) desired velocities.
         output: the controller's output at this state (its input u drives the next period).
         measurement: the measurements of this state.
     """
@@ -52,6 +53,7 @@ class StepInfo:
     z: Array
     v: Array
     z_d: Array
+    v_d: Array
     output: ControlOutput
     measurement: metrics.Measurement
 
@@ -120,7 +122,7 @@ class _Stepper:
             z_d, v_d, u_d = self.desired(t)
             measurement = self.rec.add_state(t, z, v, z_d, v_d, u_d, out)
             if on_step is not None:
-                info = StepInfo(k, n_steps, t, z, v, z_d, out, measurement)
+                info = StepInfo(k, n_steps, t, z, v, z_d, v_d, out, measurement)
                 if on_step(info) is False:
                     stop = Stop("cancelled", t, "", [], float("nan"), f"cancelled at t = {t:.6g} s")
                     break

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from core import checks
+from core import checks, run_checks
 from core.run import Run
 
 SUMMARY_FORMAT = "massgame.summary/1"
@@ -49,15 +49,15 @@ def conditions(run: Run) -> dict[str, dict[str, Any]]:
             "robots": [swarm.robot_id(int(i)) for i in pair7 if i >= 0],
             "holds": bool(run.min_distance[k7] >= p.collision_distance) and stop_condition != "collision",
         },
-        "tracking": {"condition": "(8)", **checks.tracking_summary(run)},
+        "tracking": {"condition": "(8)", **run_checks.tracking_summary(run)},
     }
 
 
 def summarize(run: Run) -> dict[str, Any]:
     """The JSON-ready summary of a run (``summary.json``)."""
-    flags = checks.static_checks(run.scenario) + checks.dynamic_checks(run)
+    flags = checks.static_checks(run.scenario) + run_checks.dynamic_checks(run)
     p = run.scenario.params
-    last = checks.last_interaction_time(run)
+    last = run_checks.last_interaction_time(run)
     return {
         "format": SUMMARY_FORMAT,
         "scenario": run.scenario.name,

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import scipy.spatial
 
-from core import checks, scenario_file, stepper, summary
+from core import checks, run_checks, scenario_file, stepper, summary
 from core.model import Integration
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
@@ -99,7 +99,7 @@ def test_paper_conditions_hold_at_10_hz(name):
     assert run.min_distance.min() > 2 * p.robot_radius, f"min distance {run.min_distance.min():.4g}"
     ratio = run.tracking_error[-1] / run.tracking_error[0]
     assert ratio < 0.01, f"tracking error ends at {100 * ratio:.3g} % of its initial value"
-    flags = checks.dynamic_checks(run)
+    flags = run_checks.dynamic_checks(run)
     assert not [f for f in flags if f.check in ("A3", "A6")], flags
 
 

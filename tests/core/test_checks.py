@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from core import checks, stepper
+from core import checks, run_checks, stepper
 from tests.helpers import TRIANGLE, group, scenario
 
 
@@ -66,7 +66,7 @@ def test_a3_moving_target_during_interaction_flags_only_the_moving_robots():
     )
     run = stepper.simulate(sc)
     assert run.completed
-    a3 = flags_of(checks.dynamic_checks(run), "A3")
+    a3 = flags_of(run_checks.dynamic_checks(run), "A3")
     assert a3, "an interaction while a's path moves must be flagged"
     robots = set().union(*(f.robots for f in a3))
     assert robots and all(r.startswith("a/") for r in robots)
@@ -76,7 +76,7 @@ def test_a3_moving_target_during_interaction_flags_only_the_moving_robots():
         # The flagged interval holds interactions, and a's desired velocity is non-zero there.
         steps = np.concatenate([run.nz_step, run.nv_step])
         assert np.any((steps >= k0) & (steps <= k1))
-        assert np.linalg.norm(run.v_d[k0 : k1 + 1, :3], axis=2).min() > checks.A3_SPEED_TOLERANCE
+        assert np.linalg.norm(run.v_d[k0 : k1 + 1, :3], axis=2).min() > run_checks.A3_SPEED_TOLERANCE
 
 
 def test_a5_same_group_robots_inside_safe_radius():
@@ -85,7 +85,7 @@ def test_a5_same_group_robots_inside_safe_radius():
     sc = scenario([group("a", formation, [0, 0], graph="path")], duration=3.0)
     assert not flags_of(checks.static_checks(sc), "A4")
     run = stepper.simulate(sc)
-    a5 = flags_of(checks.dynamic_checks(run), "A5")
+    a5 = flags_of(run_checks.dynamic_checks(run), "A5")
     assert len(a5) == 1
     assert set(a5[0].robots) == {"a/0", "a/2"}
     assert a5[0].t_start == 0.0 and a5[0].t_end == run.t[-1]
@@ -95,9 +95,9 @@ def test_a5_same_group_robots_inside_safe_radius():
 def test_a6_unfinished_crossing_is_flagged_and_reports_the_last_interaction():
     sc = scenario([group("a", TRIANGLE, [0, 0], [3, 3]), group("b", TRIANGLE, [3, 0], [0, 3])], duration=30.0)
     run = stepper.simulate(sc)
-    last = checks.last_interaction_time(run)
+    last = run_checks.last_interaction_time(run)
     assert last is not None and last > run.t[-1] - sc.settle_time
-    a6 = flags_of(checks.dynamic_checks(run), "A6")
+    a6 = flags_of(run_checks.dynamic_checks(run), "A6")
     assert len(a6) == 1
     assert a6[0].t_end == last and a6[0].t_start >= run.t[-1] - sc.settle_time
     assert {r.split("/")[0] for r in a6[0].robots} == {"a", "b"}
@@ -106,16 +106,14 @@ def test_a6_unfinished_crossing_is_flagged_and_reports_the_last_interaction():
 def test_finished_crossing_is_not_flagged_for_a3_or_a6():
     sc = scenario([group("a", TRIANGLE, [0, 0], [3, 3]), group("b", TRIANGLE, [3, 0], [0, 3])], duration=150.0)
     run = stepper.simulate(sc)
-    flags = checks.dynamic_checks(run)
-    assert checks.last_interaction_time(run) is not None  # they did interact
+    flags = run_checks.dynamic_checks(run)
+    assert run_checks.last_interaction_time(run) is not None  # they did interact
     assert not flags_of(flags, "A3") and not flags_of(flags, "A6")
 
 
-def test_merge_joins_consecutive_steps_only():
-    t = np.arange(10) * 0.1
-    robots = {k: np.array([k]) for k in (1, 2, 3, 6)}
-    merged = checks._merge(t, [1, 2, 3, 6], robots, {k: float(k) for k in robots})
-    assert [(round(a, 3), round(b, 3), list(r), v) for a, b, r, v in merged] == [
-        (0.1, 0.3, [1, 2, 3], 3.0),
-        (0.6, 0.6, [6], 6.0),
-    ]
+def test_intervals_join_consecutive_steps_only():
+    intervals = run_checks._Intervals()
+    for k in (1, 2, 3, 6):
+        intervals.add(k, k * 0.1, [k], float(k))
+    merged = [(it.t_start, it.t_end, sorted(it.robots), it.worst) for it in intervals.items]
+    assert merged == [(0.1, 0.30000000000000004, [1, 2, 3], 3.0), (0.6000000000000001, 0.6000000000000001, [6], 6.0)]

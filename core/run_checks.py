@@ -1,0 +1,300 @@
+"""Checks that need the simulation, fed one state at a time so a live view can show them as they appear.
+
+A3 (strict reading: a robot in an interacting pair, N^z or the active part of N^v, whose desired
+velocity is not zero), A5 (two robots of the same group inside R_safe), A6 (interactions within the
+last ``settle_time`` seconds of the run), conditions (6)-(8), and a barrier stop. Consecutive
+flagged control steps merge into one interval.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+
+import numpy as np
+import numpy.typing as npt
+
+from core.checks import Flag
+from core.model import Scenario, Swarm
+from core.run import Run, Stop
+from core.terms import formation
+
+Array = npt.NDArray[np.float64]
+IndexArray = npt.NDArray[np.int64]
+
+A3_SPEED_TOLERANCE = 1e-9
+"""m/s: a desired speed above this counts as moving for A3."""
+
+TRACKING_TOLERANCE = 0.01
+"""Condition (8) holds when the final tracking error is at most this fraction of its peak."""
+
+
+@dataclasses.dataclass
+class _Interval:
+    k_start: int
+    k_end: int
+    t_start: float
+    t_end: float
+    robots: set[int]
+    worst: float
+
+
+class _Intervals:
+    """Flagged states of one check, merged into intervals of consecutive control steps."""
+
+    def __init__(self, worst: str = "max") -> None:
+        self.items: list[_Interval] = []
+        self._better = max if worst == "max" else min
+
+    def add(self, k: int, t: float, robots: npt.ArrayLike, value: float) -> None:
+        last = self.items[-1] if self.items else None
+        members = {int(r) for r in np.asarray(robots).ravel()}
+        if last is not None and k == last.k_end + 1:
+            last.k_end, last.t_end = k, t
+            last.robots |= members
+            last.worst = self._better(last.worst, value)
+        else:
+            self.items.append(_Interval(k, k, t, t, members, value))
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackingSummary:
+    initial: float
+    peak: float
+    final: float
+    completed: bool
+
+    @property
+    def ratio_to_peak(self) -> float:
+        return self.final / self.peak if self.peak > 0 else 0.0
+
+    @property
+    def holds(self) -> bool:
+        return (self.ratio_to_peak <= TRACKING_TOLERANCE or self.peak < 1e-12) and self.completed
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "initial": self.initial,
+            "peak": self.peak,
+            "final": self.final,
+            "ratio_to_initial": self.final / self.initial if self.initial > 0 else 0.0,
+            "ratio_to_peak": self.ratio_to_peak,
+            "holds": self.holds,
+        }
+
+
+class RunChecker:
+    """Accumulates the dynamic checks state by state.
+
+    Args:
+        scenario: the scenario being run.
+        swarm: its robots.
+    """
+
+    def __init__(self, scenario: Scenario, swarm: Swarm) -> None:
+        self.scenario = scenario
+        self.swarm = swarm
+        self.a3 = _Intervals()
+        self.a5 = _Intervals(worst="min")
+        self.mixup = _Intervals()
+        self.collision = _Intervals(worst="min")
+        self.last_interaction: float | None = None
+        self._recent: collections.deque[tuple[float, IndexArray]] = collections.deque()
+        self.tracking_initial: float | None = None
+        self.tracking_peak = 0.0
+        self.tracking_final = 0.0
+        self.t = 0.0
+
+    def add_state(
+        self,
+        k: int,
+        t: float,
+        *,
+        z: Array,
+        v_d: Array,
+        mix: Array,
+        nz_pairs: IndexArray,
+        nv_pairs: IndexArray,
+        min_distance: float,
+        min_pair: tuple[int, int],
+        tracking_error: float,
+    ) -> None:
+        """Check state k (time t): positions z, desired velocities v_d, mix-up entries mix (all (N, 2)),
+        the interacting pairs, the closest pair and ||z - z^d||^2."""
+        p = self.scenario.params
+        self.t = t
+        if self.tracking_initial is None:
+            self.tracking_initial = tracking_error
+        self.tracking_peak = max(self.tracking_peak, tracking_error)
+        self.tracking_final = tracking_error
+
+        interacting = np.concatenate([nz_pairs.reshape(-1, 2), nv_pairs.reshape(-1, 2)])
+        if len(interacting):
+            members = np.unique(interacting)
+            self.last_interaction = t
+            self._recent.append((t, members))
+            speed = np.hypot(v_d[members, 0], v_d[members, 1])
+            moving = speed > A3_SPEED_TOLERANCE
+            if np.any(moving):
+                self.a3.add(k, t, members[moving], float(speed[moving].max()))
+        while self._recent and self._recent[0][0] < t - self.scenario.settle_time:
+            self._recent.popleft()
+
+        if len(nz_pairs):
+            group_of = self.swarm.group_of
+            same = nz_pairs[group_of[nz_pairs[:, 0]] == group_of[nz_pairs[:, 1]]]
+            if len(same):
+                gap = z[same[:, 1]] - z[same[:, 0]]
+                self.a5.add(k, t, same, float(np.hypot(gap[:, 0], gap[:, 1]).min()))
+
+        per_robot = np.abs(mix).max(axis=1) if mix.size else np.zeros(0)
+        over = np.flatnonzero(per_robot > p.epsilon)
+        if over.size:
+            self.mixup.add(k, t, over, float(per_robot.max()))
+        if min_distance < p.collision_distance:
+            self.collision.add(k, t, np.array(min_pair), min_distance)
+
+    def _ids(self, robots: set[int]) -> tuple[str, ...]:
+        return tuple(self.swarm.robot_ids(sorted(robots)))
+
+    def flags_so_far(self) -> list[Flag]:
+        """A3, A5, (6) and (7) up to the last state added (open intervals included)."""
+        p = self.scenario.params
+        flags = []
+        for it in self.a3.items:
+            flags.append(
+                Flag(
+                    "A3",
+                    it.t_start,
+                    it.t_end,
+                    self._ids(it.robots),
+                    f"robots interact (inside R_safe or the velocity cone) while their desired path moves, "
+                    f"at up to {it.worst:.4g} m/s: Theorem 1 no longer guarantees (6) and (7)",
+                    it.worst,
+                )
+            )
+        for it in self.a5.items:
+            flags.append(
+                Flag(
+                    "A5",
+                    it.t_start,
+                    it.t_end,
+                    self._ids(it.robots),
+                    f"robots of the same group come within {it.worst:.4g} m of each other, "
+                    f"inside R_safe = {p.safe_radius:g} m",
+                    it.worst,
+                )
+            )
+        for it in self.mixup.items:
+            flags.append(
+                Flag(
+                    "(6)",
+                    it.t_start,
+                    it.t_end,
+                    self._ids(it.robots),
+                    f"formation mix-up {it.worst:.4g} m exceeds eps = {p.epsilon:g} m",
+                    it.worst,
+                )
+            )
+        for it in self.collision.items:
+            flags.append(
+                Flag(
+                    "(7)",
+                    it.t_start,
+                    it.t_end,
+                    self._ids(it.robots),
+                    f"robots collide: {it.worst:.4g} m apart, below 2r = {p.collision_distance:g} m",
+                    it.worst,
+                )
+            )
+        return flags
+
+    def tracking(self, completed: bool) -> TrackingSummary:
+        initial = self.tracking_initial if self.tracking_initial is not None else 0.0
+        return TrackingSummary(initial, self.tracking_peak, self.tracking_final, completed)
+
+    def finish(self, stop: Stop | None, final_errors: Array | None = None) -> list[Flag]:
+        """Every flag of the run, once its last state has been added.
+
+        Args:
+            stop: why the run ended early, or None.
+            final_errors: (N,) per-robot ||z - z^d||^2 at the end, to name the worst robots for (8).
+        """
+        flags = self.flags_so_far()
+        settle = self.scenario.settle_time
+        if self.last_interaction is not None and self.last_interaction >= self.t - settle and self._recent:
+            robots = np.unique(np.concatenate([m for _, m in self._recent]))
+            flags.append(
+                Flag(
+                    "A6",
+                    self._recent[0][0],
+                    self.last_interaction,
+                    self._ids(set(robots.tolist())),
+                    f"robots still interact within the last {settle:g} s of the run "
+                    f"(last at t = {self.last_interaction:.6g} s of {self.t:.6g} s): the crossing is not finished, "
+                    f"so convergence (8) is not guaranteed",
+                    self.last_interaction,
+                )
+            )
+        tracking = self.tracking(completed=stop is None)
+        if not tracking.holds:
+            worst = np.argsort(-final_errors)[:3] if final_errors is not None else np.zeros(0, np.int64)
+            flags.append(
+                Flag(
+                    "(8)",
+                    self.t,
+                    self.t,
+                    self._ids(set(worst.tolist())),
+                    f"tracking has not converged: final ||z - z^d||^2 = {tracking.final:.4g} m^2 is "
+                    f"{tracking.ratio_to_peak:.3g} of its peak (needs <= {TRACKING_TOLERANCE:g})",
+                    tracking.final,
+                )
+            )
+        if stop is not None and stop.reason == "barrier":
+            value = stop.value if np.isfinite(stop.value) else float("nan")
+            flags.append(Flag("barrier", stop.t, stop.t, tuple(stop.robots), stop.message, value))
+        return flags
+
+
+def _steps_index(step: IndexArray, n_states: int) -> IndexArray:
+    """Offsets such that the entries of state k are [offsets[k], offsets[k + 1])."""
+    return np.searchsorted(step, np.arange(n_states + 1))
+
+
+def check_run(run: Run) -> RunChecker:
+    """Feed every recorded state of a run into a RunChecker."""
+    checker = RunChecker(run.scenario, run.swarm)
+    nz_at = _steps_index(run.nz_step, run.n_states)
+    nv_at = _steps_index(run.nv_step, run.n_states)
+    for k in range(run.n_states):
+        checker.add_state(
+            k,
+            float(run.t[k]),
+            z=run.z[k],
+            v_d=run.v_d[k],
+            mix=formation.mixup(run.swarm.laplacian, run.z[k], run.swarm.sigma),
+            nz_pairs=run.nz_pairs[nz_at[k] : nz_at[k + 1]],
+            nv_pairs=run.nv_pairs[nv_at[k] : nv_at[k + 1]],
+            min_distance=float(run.min_distance[k]),
+            min_pair=(int(run.min_pair[k, 0]), int(run.min_pair[k, 1])),
+            tracking_error=float(run.tracking_error[k]),
+        )
+    return checker
+
+
+def dynamic_checks(run: Run) -> list[Flag]:
+    """Every check that needs the simulation, for a finished (or stopped) run."""
+    final_errors = np.sum((run.z[-1] - run.z_d[-1]) ** 2, axis=1) if run.n_states else None
+    return check_run(run).finish(run.stop, final_errors)
+
+
+def last_interaction_time(run: Run) -> float | None:
+    """Time of the last state with a pair in N^z or in the active velocity cone, or None."""
+    steps = np.concatenate([run.nz_step, run.nv_step])
+    return float(run.t[steps.max()]) if steps.size else None
+
+
+def tracking_summary(run: Run) -> dict[str, object]:
+    """Initial, peak and final tracking error and whether (8) is taken to hold."""
+    err = run.tracking_error
+    return TrackingSummary(float(err[0]), float(err.max()), float(err[-1]), run.completed).as_dict()
