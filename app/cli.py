@@ -99,6 +99,23 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_serve(args: argparse.Namespace) -> int:
+    from app.server import ServeError, serve
+    from app.settings import Settings, default_data_dir
+
+    if args.scenario is not None:
+        _load(args.scenario)  # exit 2 with the problems before anything starts
+    settings = Settings(host=args.host, port=args.port, data_dir=Path(args.data) if args.data else default_data_dir())
+    try:
+        serve(args.scenario, settings)
+    except ServeError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    except KeyboardInterrupt:
+        pass
+    return EXIT_OK
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
     print(json.dumps(scenario_file.json_schema(), indent=2))
     return EXIT_OK
@@ -121,6 +138,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fine", type=int, metavar="N", help="fine mode: RK4 with N sub-steps per control period")
     p.add_argument("--settle-time", type=float, help="A6 window before the end, s (default: the scenario's)")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("serve", help="start the designer in the browser (and the REST API) on one URL")
+    p.add_argument("scenario", nargs="?", help="scenario to open (default: the unsaved work, else an empty stage)")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
+    p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)")
+    p.add_argument("--data", help="data folder for saved scenarios and autosave (default ~/.local/share/massgame)")
+    p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("schema", help="print the JSON Schema of the scenario file")
     p.set_defaults(func=cmd_schema)

@@ -29,19 +29,29 @@ def timeline_rows(run: Run) -> np.ndarray:
     return np.hstack([t] + [b.reshape(k * n, 2) for b in blocks])
 
 
-def write_timeline(run: Run, path: str | os.PathLike[str]) -> None:
-    """Write ``timeline.csv``: one row per robot per control step, floats at full precision (repr)."""
+def timeline_lines(run: Run):
+    """The lines of ``timeline.csv`` (header first), each ending in a newline; floats at full precision."""
     rows = timeline_rows(run)
     n = run.swarm.n_robots
     group = [run.swarm.group_names[g] for g in run.swarm.group_of]
     robot = [str(int(j)) for j in run.swarm.index_in_group]
+    yield TIMELINE_HEADER + "\n"
+    for r, row in enumerate(rows.tolist()):
+        i = r % n
+        values = [repr(x) for x in row]
+        yield ",".join([values[0], group[i], robot[i], *values[1:]]) + "\n"
+
+
+def timeline_csv(run: Run) -> str:
+    """``timeline.csv`` as text."""
+    return "".join(timeline_lines(run))
+
+
+def write_timeline(run: Run, path: str | os.PathLike[str]) -> None:
+    """Write ``timeline.csv`` (atomically): one row per robot per control step."""
     tmp = Path(str(path) + ".tmp")
     with open(tmp, "w", encoding="utf-8", newline="") as f:
-        f.write(TIMELINE_HEADER + "\n")
-        for r, row in enumerate(rows.tolist()):
-            i = r % n
-            values = [repr(x) for x in row]
-            f.write(",".join([values[0], group[i], robot[i], *values[1:]]) + "\n")
+        f.writelines(timeline_lines(run))
     os.replace(tmp, path)
 
 

@@ -128,7 +128,7 @@ class ScenarioModel(_Strict):
     settle_time: Annotated[float, Field(ge=0)] = Field(20.0, description="A6 window before the end, s")
     integration: IntegrationModel = Field(default_factory=IntegrationModel)
     params: ParamsModel = Field(default_factory=ParamsModel)
-    groups: list[GroupModel] = Field(min_length=1)
+    groups: list[GroupModel] = Field(description="the swarms; may be empty while a program is drawn")
 
 
 def json_schema() -> dict[str, Any]:

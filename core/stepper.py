@@ -91,6 +91,8 @@ def simulate(
         SimulationRefused: the initial state violates A1 or A2 (the costs are undefined there).
     """
     refused = [f for f in checks.static_checks(scenario) if f.check in ("A1", "A2") and f.severity == "violation"]
+    if not any(g.size for g in scenario.groups):
+        refused.append(checks.Flag("A2", 0.0, 0.0, (), "the scenario has no robots: add a group first"))
     if refused:
         raise SimulationRefused(refused)
     if duration is not None:

@@ -1,0 +1,50 @@
+"""What every panel shares: a guard so that values set from Python do not fire edits."""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+
+import viser
+
+from app.designer.scene import Stage, notify
+from app.designer.session import EditRefused, Session
+
+
+class Panel:
+    """A GUI panel wired to the session. Subclasses build handles in ``__init__`` and update them in
+    ``refresh(kind)``; their callbacks call ``self.edit(...)``."""
+
+    def __init__(self, server: viser.ViserServer, session: Session, stage: Stage) -> None:
+        self.server = server
+        self.session = session
+        self.stage = stage
+        self._quiet = threading.local()
+
+    @contextlib.contextmanager
+    def quiet(self):
+        """Set handle values without their callbacks editing anything (viser runs them inline)."""
+        self._quiet.on = True
+        try:
+            yield
+        finally:
+            self._quiet.on = False
+
+    @property
+    def is_quiet(self) -> bool:
+        return getattr(self._quiet, "on", False)
+
+    def edit(self, client: viser.ClientHandle | None, method: str, *args, **kwargs) -> bool:
+        """Apply a session edit; a refusal becomes a notification for the client who asked."""
+        if self.is_quiet:
+            return False
+        try:
+            self.session.edit(method, *args, **kwargs)
+        except EditRefused as err:
+            notify(client, "Edit refused", str(err), error=True)
+            self.refresh("scenario")  # put the refused value back
+            return False
+        return True
+
+    def refresh(self, kind: str) -> None:  # pragma: no cover - overridden
+        pass

@@ -1,0 +1,62 @@
+"""Play, pause, step, restart, speed, and the time slider over what has been computed."""
+
+from __future__ import annotations
+
+from app.designer.panels.base import Panel
+from app.designer.player import SPEEDS
+
+
+class PlaybackPanel(Panel):
+    def __init__(self, server, session, stage) -> None:
+        super().__init__(server, session, stage)
+        gui = server.gui
+        self.status = gui.add_markdown("**t = 0 s** · idle")
+        self.buttons = gui.add_button_group("Run", ("Play", "Pause", "Step", "Restart"))
+        self.speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value="x1")
+        self.time = gui.add_slider("Time (s)", 0.0, 1.0, 0.1, 0.0, hint="Scrub back through what has been computed")
+        player = session.player
+
+        @self.buttons.on_click
+        def _(ev) -> None:
+            self.press(self.buttons.value)
+
+        @self.speed.on_update
+        def _(ev) -> None:
+            player.set_speed(SPEEDS[self.speed.value])
+
+        @self.time.on_update
+        def _(ev) -> None:
+            if self.is_quiet:
+                return
+            frames = player.frames
+            if not frames:
+                return
+            player.pause()
+            ts = session.document.scenario.params.control_period
+            session.show_frame(int(round(float(self.time.value) / ts)))
+
+        self.refresh("scenario")
+
+    def press(self, button: str) -> None:
+        """Play, Pause, Step or Restart."""
+        player = self.session.player
+        if button != "Pause":
+            self.session.show_frame(None)  # follow the newest frame again
+        {"Play": player.play, "Pause": player.pause, "Step": player.step, "Restart": player.restart}[button]()
+
+    def refresh(self, kind: str) -> None:
+        s = self.session
+        player = s.player
+        scenario = s.document.scenario
+        ts = scenario.params.control_period
+        with self.quiet():
+            if kind == "scenario":
+                self.time.max = max(scenario.duration, ts)
+                self.time.step = ts
+            frame = player.frame(s.view_frame)
+            t = frame.t if frame is not None else 0.0
+            if abs(self.time.value - t) > 1e-9:
+                self.time.value = t
+        computed = player.frames[-1].t if player.frames else 0.0
+        status = player.status + (f": {player.message}" if player.message and player.status != "finished" else "")
+        self.status.content = f"**t = {t:.1f} s** of {scenario.duration:g} s · computed to {computed:.1f} s · {status}"

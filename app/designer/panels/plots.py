@@ -1,0 +1,76 @@
+"""Live plots like the paper's Figs. 7/11/13: mix-up index per group with the eps line, minimum
+distance with the 2r line, tracking error."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import viser.uplot as uplot
+
+from app.designer.panels.base import Panel
+
+MAX_POINTS = 1500
+REFRESH_S = 0.25
+
+
+def _thin(t: np.ndarray) -> np.ndarray:
+    return np.unique(np.linspace(0, len(t) - 1, MAX_POINTS).astype(int)) if len(t) > MAX_POINTS else np.arange(len(t))
+
+
+class PlotsPanel(Panel):
+    def __init__(self, server, session, stage) -> None:
+        super().__init__(server, session, stage)
+        self._plots: dict[str, object] = {}
+        self._last = 0.0
+        self._groups: tuple = ()
+        self.folder = server.gui.add_folder("Plots")
+        self.refresh("scenario")
+
+    def _build(self) -> None:
+        scenario = self.session.document.scenario
+        for handle in self._plots.values():
+            handle.remove()
+        x = {"x": uplot.Scale(time=False, auto=True)}
+        t0 = np.zeros(1)
+        names = [g.name for g in scenario.groups]
+        colors = [g.color or "#777777" for g in scenario.groups]
+        groups = [uplot.Series(label=n, stroke=c, width=2) for n, c in zip(names, colors, strict=True)]
+        with self.folder:
+            self._plots["mixup"] = self.server.gui.add_uplot(
+                (t0, *[t0 for _ in names], t0),
+                (uplot.Series(label="t (s)"), *groups, uplot.Series(label="eps", stroke="red", dash=(6, 4), width=1)),
+                title="mix-up index (m)", scales=x, aspect=1.6,
+            )  # fmt: skip
+            self._plots["distance"] = self.server.gui.add_uplot(
+                (t0, t0, t0),
+                (uplot.Series(label="t (s)"), uplot.Series(label="min distance", stroke="#1f77b4", width=2),
+                 uplot.Series(label="2r", stroke="red", dash=(6, 4), width=1)),
+                title="minimum distance (m)", scales=x, aspect=1.6,
+            )  # fmt: skip
+            self._plots["tracking"] = self.server.gui.add_uplot(
+                (t0, t0),
+                (uplot.Series(label="t (s)"), uplot.Series(label="||z - z^d||^2", stroke="#2ca02c", width=2)),
+                title="tracking error (m^2)", scales=x, aspect=1.6,
+            )  # fmt: skip
+        self._groups = tuple(names)
+
+    def refresh(self, kind: str) -> None:
+        scenario = self.session.document.scenario
+        if kind == "scenario" and tuple(g.name for g in scenario.groups) != self._groups or not self._plots:
+            self._build()
+        now = time.monotonic()
+        if kind == "frame" and now - self._last < REFRESH_S:
+            return
+        self._last = now
+        t, mix, dist, track = self.session.player.series()
+        if not len(t):
+            t, mix, dist, track = np.zeros(1), np.zeros((1, len(self._groups))), np.zeros(1), np.zeros(1)
+        keep = _thin(t)
+        t, mix, dist, track = t[keep], mix[keep], dist[keep], track[keep]
+        p = scenario.params
+        with self.server.atomic():
+            self._plots["mixup"].data = (t, *[mix[:, i] for i in range(mix.shape[1])], np.full_like(t, p.epsilon))
+            finite = np.where(np.isfinite(dist), dist, np.nan)
+            self._plots["distance"].data = (t, finite, np.full_like(t, p.collision_distance))
+            self._plots["tracking"].data = (t, track)

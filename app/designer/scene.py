@@ -1,0 +1,338 @@
+"""The stage: ground, robots, desired rings, velocities, graphs, paths, labels, all as viser nodes.
+
+Robots, rings and halos are batched meshes (one node each, however many robots), velocities and
+graph edges are line segments, so a thousand robots stay fluid. ``rebuild`` runs after an edit;
+``draw_frame`` after every new frame, and touches only the arrays that move.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+import trimesh
+import viser
+
+from app.designer.session import Session
+from core.model import Swarm, initial_state
+
+Array = npt.NDArray[np.float64]
+ALERT = (255, 0, 0)
+HIGHLIGHT = (255, 215, 0)
+VELOCITY_HORIZON = 1.0
+"""s: velocity segments show where a robot would be after this long."""
+
+
+def hex_rgb(color: str | None) -> tuple[int, int, int]:
+    if not color:
+        return (120, 120, 120)
+    return (int(color[1:3], 16), int(color[3:5], 16), int(color[5:7], 16))
+
+
+def ring_mesh(radius: float, width: float, segments: int = 32) -> tuple[Array, npt.NDArray[np.int32]]:
+    """A flat annulus in the xy plane: (vertices, faces)."""
+    angle = np.linspace(0, 2 * np.pi, segments, endpoint=False)
+    outer = np.stack([np.cos(angle), np.sin(angle), np.zeros(segments)], axis=1) * radius
+    inner = outer * max(radius - width, 1e-3) / radius
+    vertices = np.concatenate([outer, inner]).astype(np.float32)
+    k = np.arange(segments)
+    nxt = (k + 1) % segments
+    faces = np.concatenate([np.stack([k, nxt, k + segments], 1), np.stack([nxt, nxt + segments, k + segments], 1)])
+    return vertices, faces.astype(np.int32)
+
+
+def ground_point(client: viser.ClientHandle | None, point: npt.ArrayLike, height: float = 0.0) -> tuple[float, float]:
+    """Where the ray from the client's camera through ``point`` meets the plane z = height."""
+    p = np.asarray(point, dtype=np.float64)
+    if client is None:
+        return float(p[0]), float(p[1])
+    c = np.asarray(client.camera.position, dtype=np.float64)
+    d = p - c
+    if abs(d[2]) < 1e-9:
+        return float(p[0]), float(p[1])
+    s = (height - c[2]) / d[2]
+    hit = c + s * d
+    return float(hit[0]), float(hit[1])
+
+
+class Stage:
+    """Draws a Session's scenario and run on a viser server."""
+
+    def __init__(self, server: viser.ViserServer, session: Session) -> None:
+        self.server = server
+        self.session = session
+        self.scene = server.scene
+        self.show_trails = False
+        self.show_safe_circles = False
+        self._n = -1
+        self._robots: viser.BatchedMeshHandle | None = None
+        self._rings: viser.BatchedMeshHandle | None = None
+        self._safe: viser.BatchedMeshHandle | None = None
+        self._halo: viser.BatchedMeshHandle | None = None
+        self._gizmos: list[viser.TransformControlsHandle] = []
+        self._swarm: Swarm | None = None
+        self._trail: list[Array] = []
+        self._segments: dict[str, tuple[viser.LineSegmentsHandle, tuple[int, ...]]] = {}
+        self.scene.set_up_direction("+z")
+
+    def _lines(self, name: str, segs: Array, colors, thickness: float) -> None:
+        """Line segments under ``name``: updated in place while their count stays, re-added otherwise."""
+        colors = np.asarray(colors, dtype=np.uint8)
+        cached = self._segments.get(name)
+        if cached is not None and cached[1] == (segs.shape, colors.shape):
+            cached[0].points = segs.astype(np.float32)
+            cached[0].colors = colors
+            return
+        handle = self.scene.add_line_segments(name, segs, colors=colors, thickness=thickness, thickness_units="screen")
+        self._segments[name] = (handle, (segs.shape, colors.shape))
+
+    def _remove_lines(self, name: str) -> None:
+        if self._segments.pop(name, None) is not None:
+            self.scene.remove_by_name(name)
+
+    # -- after an edit -------------------------------------------------------------------------
+
+    def rebuild(self) -> None:
+        session = self.session
+        with session.lock:
+            scenario = session.document.scenario
+            selected, waypoint = session.selected_group, session.selected_waypoint
+        self._swarm = swarm = Swarm.from_scenario(scenario)
+        r = scenario.params.robot_radius
+        self._draw_ground(scenario)
+        self._draw_paths(scenario, selected, waypoint)
+        n = swarm.n_robots
+        sphere = trimesh.creation.icosphere(subdivisions=1, radius=r)
+        ring_v, ring_f = ring_mesh(r * 1.15, r * 0.35)
+        safe_v, safe_f = ring_mesh(scenario.params.safe_radius, 0.01, 48)
+        halo_v, halo_f = ring_mesh(r * 2.0, r * 0.5)
+        identity = np.tile([1.0, 0.0, 0.0, 0.0], (max(n, 1), 1))
+        zeros = np.zeros((max(n, 1), 3))
+        visible = n > 0
+        self._robots = self.scene.add_batched_meshes_simple(
+            "/robots", sphere.vertices, sphere.faces, batched_wxyzs=identity, batched_positions=zeros, visible=visible
+        )
+        self._rings = self.scene.add_batched_meshes_simple(
+            "/desired", ring_v, ring_f, batched_wxyzs=identity, batched_positions=zeros, visible=visible,
+            batched_colors=(90, 90, 90), cast_shadow=False, receive_shadow=False, side="double",
+        )  # fmt: skip
+        self._safe = self.scene.add_batched_meshes_simple(
+            "/safe_radius", safe_v, safe_f, batched_wxyzs=identity, batched_positions=zeros,
+            visible=visible and self.show_safe_circles, batched_colors=(150, 150, 150), side="double",
+        )  # fmt: skip
+        self._halo = self.scene.add_batched_meshes_simple(
+            "/alerts", halo_v, halo_f, batched_wxyzs=identity[:1], batched_positions=zeros[:1], visible=False,
+            batched_colors=ALERT, side="double", cast_shadow=False,
+        )  # fmt: skip
+        self._n = n
+        self._trail = []
+        for name in list(self._segments):
+            self._remove_lines(name)
+
+        @self._robots.on_drag("left")
+        def _(event: viser.SceneNodeDragEvent) -> None:
+            if event.phase != "end" or event.instance_index is None or self._swarm is None:
+                return
+            i = int(event.instance_index)
+            at = ground_point(event.client, event.end_position, r)
+            g, j = int(self._swarm.group_of[i]), int(self._swarm.index_in_group[i])
+            self._try(event.client, "move_robot", g, j, at)
+
+        @self._robots.on_click
+        def _(event: viser.SceneNodePointerEvent) -> None:
+            if event.instance_index is not None and self._swarm is not None:
+                self.session.select(group=int(self._swarm.group_of[int(event.instance_index)]))
+
+        self.draw_frame()
+
+    def rebuild_paths(self) -> None:
+        """Redraw paths and gizmos only (after a change of selection)."""
+        with self.session.lock:
+            scenario = self.session.document.scenario
+            selected, waypoint = self.session.selected_group, self.session.selected_waypoint
+        self._draw_paths(scenario, selected, waypoint)
+
+    def _try(self, client: viser.ClientHandle | None, method: str, *args) -> None:
+        from app.designer.session import EditRefused
+
+        try:
+            self.session.edit(method, *args)
+        except EditRefused as err:
+            notify(client, "Edit refused", str(err), error=True)
+
+    def _draw_ground(self, scenario) -> None:
+        points = [np.zeros((1, 2))]
+        for g in scenario.groups:
+            points += [g.start + g.formation, g.path.points + g.formation.mean(axis=0)]
+        allp = np.concatenate(points)
+        lo, hi = allp.min(axis=0) - 2.0, allp.max(axis=0) + 2.0
+        size = float(np.ceil(max(hi - lo) + 1))
+        self.extent = size
+        centre = np.round((lo + hi) / 2)
+        self.scene.add_grid(
+            "/ground", width=size, height=size, cell_size=1.0, section_size=5.0, position=(centre[0], centre[1], 0.0),
+            plane_color=(245, 245, 245), plane_opacity=1.0,
+        )  # fmt: skip
+        self.server.initial_camera.position = (centre[0], centre[1] - 0.55 * size, 0.65 * size)
+        self.server.initial_camera.look_at = (centre[0], centre[1], 0.0)
+
+    def _draw_paths(self, scenario, selected: int, waypoint: int) -> None:
+        for gizmo in self._gizmos:
+            gizmo.remove()
+        self._gizmos = []
+        self.scene.remove_by_name("/paths")
+        markers, owners = [], []
+        for gi, g in enumerate(scenario.groups):
+            color = hex_rgb(g.color)
+            pts = np.concatenate([g.start[None], g.path.points])
+            pts3 = np.concatenate([pts, np.full((len(pts), 1), 0.02)], axis=1)
+            if len(pts3) > 1:
+                segs = np.stack([pts3[:-1], pts3[1:]], axis=1)
+                self.scene.add_line_segments(
+                    f"/paths/{gi}/curve", segs, colors=color, thickness=4.0 if gi == selected else 2.0,
+                    thickness_units="screen",
+                )  # fmt: skip
+            for w, (t, p) in enumerate(zip(g.path.times, g.path.points, strict=True)):
+                markers.append([p[0], p[1], 0.05])
+                owners.append((gi, w))
+                self.scene.add_label(
+                    f"/paths/{gi}/t{w}", f"{g.name} t={t:g}s", position=(p[0], p[1], 0.3), font_screen_scale=0.7
+                )
+            self.scene.add_label(
+                f"/paths/{gi}/name", g.name, position=(g.start[0], g.start[1], 0.6), anchor="bottom-center"
+            )
+            self.scene.add_box(
+                f"/paths/{gi}/start",
+                color=color,
+                dimensions=(0.25, 0.25, 0.05),
+                position=(g.start[0], g.start[1], 0.025),
+            )
+        if markers:
+            sphere = trimesh.creation.icosphere(subdivisions=1, radius=0.12)
+            colors = np.array([hex_rgb(scenario.groups[gi].color) for gi, _ in owners], dtype=np.uint8)
+            handle = self.scene.add_batched_meshes_simple(
+                "/paths/waypoints", sphere.vertices, sphere.faces,
+                batched_wxyzs=np.tile([1.0, 0, 0, 0], (len(markers), 1)), batched_positions=np.array(markers),
+                batched_colors=colors,
+            )  # fmt: skip
+
+            @handle.on_click
+            def _(event: viser.SceneNodePointerEvent) -> None:
+                if event.instance_index is not None:
+                    gi, w = owners[int(event.instance_index)]
+                    self.session.select(group=gi)
+                    self.session.select(waypoint=w)
+
+        if 0 <= selected < len(scenario.groups):
+            g = scenario.groups[selected]
+            if 0 <= waypoint < len(g.path.points):
+                self._gizmo("/paths/gizmo_wp", g.path.points[waypoint], "move_waypoint", selected, waypoint)
+            self._gizmo("/paths/gizmo_start", g.start, "set_start", selected)
+
+    def _gizmo(self, name: str, at: Array, method: str, *args: int) -> None:
+        gizmo = self.scene.add_transform_controls(
+            name, scale=0.8, active_axes=(True, True, False), disable_rotations=True, position=(at[0], at[1], 0.05),
+            depth_test=False,
+        )  # fmt: skip
+        self._gizmos.append(gizmo)
+
+        @gizmo.on_update
+        def _(event: viser.TransformControlsEvent) -> None:
+            if event.phase == "end":
+                pos = event.target.position
+                self._try(event.client, method, *args, (float(pos[0]), float(pos[1])))
+
+    # -- after every frame ---------------------------------------------------------------------
+
+    def current_positions(self) -> tuple[Array, Array, Array, float]:
+        """(z, v, z_d, t) of the frame on view, or of the initial state when nothing is computed."""
+        session = self.session
+        with session.lock:
+            frame = session.player.frame(session.view_frame)
+            scenario = session.document.scenario
+        if frame is not None and frame.z.shape[0] == self._n:
+            return frame.z, frame.v, frame.z_d, frame.t
+        z0, v0 = initial_state(scenario)
+        from core.model import DesiredTrajectory
+
+        z_d = DesiredTrajectory(scenario, Swarm.from_scenario(scenario))(0.0)[0]
+        return z0, v0, z_d, 0.0
+
+    def alert_robots(self) -> set[str]:
+        """Robots to mark in red: the static offenders, and those of a live A3 or A6 flag."""
+        with self.session.lock:
+            flags = list(self.session.player.flags)
+        return {r for f in flags if f.check in ("A1", "A2", "A3", "A4", "A6", "barrier") for r in f.robots}
+
+    def draw_frame(self) -> None:
+        swarm, robots = self._swarm, self._robots
+        if swarm is None or robots is None or self._n <= 0:
+            return
+        z, v, z_d, _ = self.current_positions()
+        n = self._n
+        r = self.session.document.scenario.params.robot_radius
+        pos = np.concatenate([z, np.full((n, 1), r)], axis=1)
+        colors = np.array([hex_rgb(c) for c in self._group_colors()], dtype=np.uint8)[swarm.group_of]
+        with self.session.lock:
+            highlight = set(self.session.highlight)
+        alerts = self.alert_robots()
+        ids = [swarm.robot_id(i) for i in range(n)]
+        marked = np.array([i for i, rid in enumerate(ids) if rid in alerts or rid in highlight], dtype=np.int64)
+        if highlight:
+            colors[[i for i, rid in enumerate(ids) if rid in highlight]] = HIGHLIGHT
+        lines = [np.stack([pos, pos + np.concatenate([v * VELOCITY_HORIZON, np.zeros((n, 1))], axis=1)], axis=1)]
+        edges = swarm.edges
+        with self.server.atomic():
+            robots.batched_positions = pos
+            robots.batched_colors = colors
+            self._rings.batched_positions = np.concatenate([z_d, np.full((n, 1), 0.01)], axis=1)
+            self._rings.batched_colors = colors
+            if self.show_safe_circles:
+                self._safe.batched_positions = np.concatenate([z, np.full((n, 1), 0.015)], axis=1)
+            if marked.size:
+                self._halo.batched_wxyzs = np.tile([1.0, 0, 0, 0], (marked.size, 1))
+                self._halo.batched_positions = np.concatenate([z[marked], np.full((marked.size, 1), 0.02)], axis=1)
+                self._halo.visible = True
+            else:
+                self._halo.visible = False
+            self._lines("/velocity", lines[0], np.full((n, 2, 3), 20), 2.0)
+            if len(edges):
+                segs = np.stack([pos[edges[:, 0]], pos[edges[:, 1]]], axis=1)
+                edge_colors = np.tile(np.array([[150, 150, 150]], dtype=np.uint8), (len(edges), 2, 1))
+                short = self._short_edges()
+                if short.any():
+                    edge_colors[short] = ALERT
+                self._lines("/graph", segs, edge_colors, 1.5)
+            else:
+                self._remove_lines("/graph")
+            self._draw_trails(pos)
+
+    def _group_colors(self) -> list[str | None]:
+        return [g.color for g in self.session.document.scenario.groups]
+
+    def _short_edges(self) -> npt.NDArray[np.bool_]:
+        swarm = self._swarm
+        scenario = self.session.document.scenario
+        a, b = swarm.edges[:, 0], swarm.edges[:, 1]
+        return np.linalg.norm(swarm.sigma[a] - swarm.sigma[b], axis=1) <= scenario.params.safe_radius
+
+    def _draw_trails(self, pos: Array) -> None:
+        if not self.show_trails:
+            self._trail = []
+            self._remove_lines("/trails")
+            return
+        self._trail.append(pos.copy())
+        self._trail = self._trail[-30:]
+        if len(self._trail) < 2:
+            return
+        hist = np.stack(self._trail)  # (L, N, 3)
+        segs = np.stack([hist[:-1], hist[1:]], axis=2).reshape(-1, 2, 3)
+        fade = np.repeat(np.linspace(230, 80, len(self._trail) - 1)[::-1], self._n).astype(np.uint8)
+        colors = np.repeat(np.stack([fade, fade, fade], axis=1)[:, None, :], 2, axis=1)
+        self._lines("/trails", segs, colors, 1.0)
+
+
+def notify(client: viser.ClientHandle | None, title: str, body: str, *, error: bool = False) -> None:
+    """A notification in the browser of the client that acted (or in none, from Python)."""
+    if client is None:
+        return
+    client.add_notification(title, body, auto_close_seconds=6.0, color="red" if error else None)

@@ -1,0 +1,53 @@
+"""The FastAPI application: REST API, static pages, and (when serving) the designer proxy."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fastapi import FastAPI, HTTPException, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import FileResponse, JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from app import proxy
+from app.designer.session import Session
+from app.routers import designer, health, presets, scenarios, simulation
+from app.runs import RunStore
+from app.settings import Settings
+from app.storage import ScenarioStore
+
+STATIC = Path(__file__).resolve().parents[1] / "static"
+
+
+def build_app(settings: Settings, *, session: Session | None = None, viser_port: int | None = None) -> FastAPI:
+    """The FastAPI app. With a session and viser port, it also serves the designer at /designer/."""
+    app = FastAPI(
+        title="massgame",
+        version="0.1.0",
+        description="Choreography of robot swarms crossing in formation (Kobayashi, Endo and Matsuno 2018).",
+    )
+    app.state.settings = settings
+    app.state.store = ScenarioStore(settings.data_dir)
+    app.state.runs = RunStore(settings.runs_kept)
+    app.state.session = session
+    for router in (health.router, presets.router, scenarios.router, simulation.router, designer.router):
+        app.include_router(router)
+
+    @app.exception_handler(HTTPException)
+    async def http_error(request: Request, exc: HTTPException) -> JSONResponse:
+        detail = exc.detail if isinstance(exc.detail, dict) else {"error": str(exc.detail)}
+        return JSONResponse(detail, status_code=exc.status_code)
+
+    @app.exception_handler(RequestValidationError)
+    async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
+        problems = [{"place": ".".join(str(p) for p in e["loc"]), "message": e["msg"]} for e in exc.errors()]
+        return JSONResponse({"error": "invalid request", "problems": problems}, status_code=422)
+
+    @app.get("/", include_in_schema=False)
+    def landing() -> FileResponse:
+        return FileResponse(STATIC / "index.html")
+
+    app.mount("/static", StaticFiles(directory=STATIC), name="static")
+    if session is not None and viser_port is not None:
+        proxy.install(app, viser_port)
+    return app

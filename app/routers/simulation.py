@@ -1,0 +1,62 @@
+"""Static checks and headless runs of a scenario sent in the body; finished runs by id."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, HTTPException
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import PlainTextResponse
+
+from app.routers.deps import SCENARIO_BODY, RunsDep, ScenarioDep, SettingsDep
+from core import checks, stepper
+from core.summary import summarize
+
+router = APIRouter(prefix="/api", tags=["simulation"])
+
+
+@router.post("/check", openapi_extra=SCENARIO_BODY)
+def check(scenario: ScenarioDep) -> dict:
+    """The static checks (A1, A2, A4, connectivity, radii) of a scenario."""
+    flags = checks.static_checks(scenario)
+    return {"ok": not any(f.severity == "violation" for f in flags), "flags": [f.as_dict() for f in flags]}
+
+
+@router.post("/simulate", openapi_extra=SCENARIO_BODY)
+async def simulate(scenario: ScenarioDep, settings: SettingsDep, runs: RunsDep) -> dict:
+    """Run a scenario headless; returns a run id and its summary (bounded in robots and steps)."""
+    n = sum(g.size for g in scenario.groups)
+    k = scenario.n_steps
+    if n > settings.api_max_robots or k > settings.api_max_steps or n * k > settings.api_max_robot_steps:
+        raise HTTPException(
+            413,
+            detail={
+                "error": f"too large for one request: {n} robots x {k} steps; the limits are {settings.api_max_robots} "
+                f"robots, {settings.api_max_steps} steps and {settings.api_max_robot_steps} robot-steps "
+                "(use the command line for larger runs)"
+            },
+        )
+    try:
+        run = await run_in_threadpool(stepper.simulate, scenario)
+    except stepper.SimulationRefused as err:
+        raise HTTPException(422, detail={"error": str(err), "flags": [f.as_dict() for f in err.flags]}) from None
+    summary = summarize(run)
+    return {"run_id": runs.add(run, summary), "summary": summary}
+
+
+@router.get("/runs/{run_id}/summary")
+def run_summary(run_id: str, runs: RunsDep) -> dict:
+    """The summary of a finished run."""
+    summary = runs.summary(run_id)
+    if summary is None:
+        raise HTTPException(404, detail={"error": f"no run {run_id!r} (runs are kept in memory, newest first)"})
+    return summary
+
+
+@router.get("/runs/{run_id}/timeline.csv", response_class=PlainTextResponse)
+def run_timeline(run_id: str, runs: RunsDep) -> PlainTextResponse:
+    """The command timeline of a finished run, as CSV."""
+    text = runs.timeline(run_id)
+    if text is None:
+        raise HTTPException(404, detail={"error": f"no run {run_id!r}"})
+    return PlainTextResponse(
+        text, media_type="text/csv", headers={"Content-Disposition": 'attachment; filename="timeline.csv"'}
+    )
