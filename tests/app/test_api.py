@@ -1,0 +1,139 @@
+"""The REST API through FastAPI's test client: real routes, real files in a temporary data folder."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from app.main import build_app
+from app.settings import Settings
+from core.export import TIMELINE_HEADER
+from tests.helpers import TRIANGLE, document, group
+
+PRESETS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+@pytest.fixture
+def client(tmp_path):
+    settings = Settings(data_dir=tmp_path, max_body_bytes=200_000, api_max_robot_steps=100_000)
+    with TestClient(build_app(settings)) as c:
+        yield c
+
+
+def small_doc(duration=20.0):
+    return document(
+        [group("red", TRIANGLE, [0, 0], [3, 3]), group("blue", TRIANGLE, [3, 0], [0, 3])], duration=duration
+    )
+
+
+def test_health_and_schema(client):
+    assert client.get("/api/health").json() == {"status": "ok", "format": "massgame.scenario/1", "designer": False}
+    assert client.get("/api/schema").json()["$id"] == "massgame.scenario/1"
+    assert client.get("/docs").status_code == 200
+    assert "/api/simulate" in client.get("/openapi.json").json()["paths"]
+
+
+def test_landing_page_links_the_designer_and_docs(client):
+    page = client.get("/").text
+    assert 'href="/designer/"' in page and 'href="/docs"' in page
+
+
+def test_presets(client):
+    presets = client.get("/api/presets").json()
+    names = {p["name"] for p in presets}
+    assert {"experiment", "simulation1", "simulation2", "fig2-crossing"} <= names
+    sim1 = next(p for p in presets if p["name"] == "simulation1")
+    assert sim1["groups"] == 4 and sim1["robots"] == 48
+    assert client.get("/api/presets/experiment").json()["format"] == "massgame.scenario/1"
+    missing = client.get("/api/presets/nope")
+    assert missing.status_code == 404 and "no preset" in missing.json()["error"]
+
+
+def test_scenario_crud(client, tmp_path):
+    assert client.get("/api/scenarios").json() == {"scenarios": []}
+    put = client.put("/api/scenarios/crossing-1", json=small_doc())
+    assert put.status_code == 200, put.text
+    assert (tmp_path / "scenarios" / "crossing-1.json").exists()
+    assert client.get("/api/scenarios").json() == {"scenarios": ["crossing-1"]}
+    got = client.get("/api/scenarios/crossing-1").json()
+    assert got["groups"][0]["name"] == "red" and got["params"]["safe_radius"] == 0.36
+    assert client.delete("/api/scenarios/crossing-1").status_code == 204
+    assert client.get("/api/scenarios/crossing-1").status_code == 404
+    assert client.delete("/api/scenarios/crossing-1").status_code == 404
+
+
+@pytest.mark.parametrize("name", ["..", ".hidden", "a b", "x" * 65, "semi;colon", "%2e%2e"])
+def test_unsafe_names_are_refused(client, tmp_path, name):
+    response = client.put(f"/api/scenarios/{name}", json=small_doc())
+    assert response.status_code in (404, 422), response.text
+    if response.status_code == 422:
+        assert "invalid scenario name" in response.json()["error"]
+    assert not any(p.suffix == ".json" for p in tmp_path.rglob("*") if p.parent != tmp_path / "scenarios")
+
+
+def test_path_traversal_never_leaves_the_data_folder(client, tmp_path):
+    for name in ("../../etc/passwd", "..%2F..%2Fx", "a/../../b"):
+        response = client.get(f"/api/scenarios/{name}")
+        assert response.status_code in (404, 422)
+    assert [p.name for p in tmp_path.iterdir()] == ["scenarios"]
+
+
+def test_bad_bodies_get_clear_422s_and_change_nothing(client, tmp_path):
+    client.put("/api/scenarios/keep", json=small_doc())
+    saved = (tmp_path / "scenarios" / "keep.json").read_text()
+    bad = small_doc()
+    bad["groups"][1]["formation"][0] = [1.0]
+    bad["colour"] = 1
+    response = client.put("/api/scenarios/keep", json=bad)
+    assert response.status_code == 422
+    body = response.json()
+    assert body["error"] == "invalid scenario"
+    assert {"place": "groups[1].formation[0]", "message": "expected [x, y], two numbers"} in body["problems"]
+    assert {"place": "colour", "message": "unknown key"} in body["problems"]
+    malformed = client.put("/api/scenarios/keep", content=b'{"format": ', headers={"content-type": "application/json"})
+    assert malformed.status_code == 422 and "malformed JSON" in malformed.json()["problems"][0]["message"]
+    assert (tmp_path / "scenarios" / "keep.json").read_text() == saved  # unchanged
+
+
+def test_too_large_bodies_are_refused_before_parsing(client):
+    big = b'{"format": "massgame.scenario/1", "name": "' + b"x" * 300_000 + b'"}'
+    response = client.post("/api/check", content=big, headers={"content-type": "application/json"})
+    assert response.status_code == 413 and "over the limit" in response.json()["error"]
+
+
+def test_check_reports_static_flags(client):
+    assert client.post("/api/check", json=small_doc()).json() == {"ok": True, "flags": []}
+    overlap = document([group("red", TRIANGLE, [0, 0]), group("blue", TRIANGLE, [0.1, 0])])
+    body = client.post("/api/check", json=overlap).json()
+    assert body["ok"] is False and body["flags"][0]["check"] == "A1"
+
+
+def test_simulate_then_fetch_summary_and_timeline(client):
+    response = client.post("/api/simulate", json=small_doc(duration=10.0))
+    assert response.status_code == 200, response.text
+    run_id, summary = response.json()["run_id"], response.json()["summary"]
+    assert summary["n_steps"] == 100 and summary["conditions"]["mixup"]["holds"]
+    assert client.get(f"/api/runs/{run_id}/summary").json() == summary
+    timeline = client.get(f"/api/runs/{run_id}/timeline.csv")
+    assert timeline.headers["content-type"].startswith("text/csv")
+    rows = list(csv.reader(io.StringIO(timeline.text)))
+    assert ",".join(rows[0]) == TIMELINE_HEADER and len(rows) == 1 + 100 * 6
+    assert client.get("/api/runs/nope/summary").status_code == 404
+
+
+def test_simulate_is_bounded_and_refuses_overlaps(client):
+    too_long = client.post("/api/simulate", json=small_doc(duration=10_000.0))
+    assert too_long.status_code == 413 and "too large" in too_long.json()["error"]
+    overlap = document([group("red", TRIANGLE, [0, 0]), group("blue", TRIANGLE, [0.1, 0])])
+    refused = client.post("/api/simulate", json=overlap)
+    assert refused.status_code == 422 and "overlap" in refused.json()["error"]
+
+
+def test_designer_state_needs_a_designer(client):
+    response = client.get("/api/designer/state")
+    assert response.status_code == 404 and json.loads(response.text)["error"]

@@ -1,0 +1,186 @@
+"""The designer's handlers, called from Python on a real viser server (no browser).
+
+Setting a GUI value from Python runs its callbacks inline (viser 1.1.1), so these tests drive the
+same code a browser does, with ``client`` None.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import viser
+
+import core
+from app import storage
+from app.designer.app import Designer
+from app.designer.document import Document
+from app.designer.session import Session
+
+PRESETS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+@pytest.fixture
+def designer(tmp_path):
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    session = Session(
+        Document.from_scenario(core.load_scenario(PRESETS / "experiment.json")), tmp_path / "autosave.json"
+    )
+    app = Designer(server, session, storage.ScenarioStore(tmp_path))
+    app.render_now()
+    yield app
+    app.close()
+    with contextlib.redirect_stdout(io.StringIO()):
+        server.stop()
+
+
+def test_viser_binds_loopback_in_the_fixture(designer):
+    assert designer.server.get_host() == "127.0.0.1"
+
+
+def test_add_group_from_the_template_panel(designer):
+    panel = designer.groups
+    panel.template.value = "circle"
+    panel.count.value = 8
+    panel.spacing.value = 0.6
+    panel.add_button.value = True  # a click
+    scenario = designer.session.document.scenario
+    assert [g.name for g in scenario.groups] == ["red", "blue", "group1"]
+    circle = scenario.groups[2].formation
+    assert len(circle) == 8
+    np.testing.assert_allclose(
+        np.linalg.norm(circle - circle.mean(axis=0), axis=1), 0.6 / (2 * np.sin(np.pi / 8)), rtol=1e-5
+    )
+    assert designer.session.selected_group == 2
+    designer.render_now()
+    assert designer.groups.group.value == "group1"
+
+
+def test_ground_click_appends_a_waypoint_and_gizmo_edit_moves_it(designer):
+    session = designer.session
+    before = len(session.document.doc["groups"][0]["path"]["waypoints"])
+    # A ray from above hitting the ground at (1, 2).
+    designer.ground_click(None, np.array([1.0, -3.0, 5.0]), np.array([0.0, 5.0, -5.0]) / np.sqrt(50))
+    waypoints = session.document.doc["groups"][0]["path"]["waypoints"]
+    assert len(waypoints) == before + 1
+    assert waypoints[-1]["at"] == pytest.approx([1.0, 2.0])
+    assert session.selected_waypoint == len(waypoints) - 1
+    designer.render_now()  # the gizmo is drawn at the new waypoint
+    designer.stage._try(None, "move_waypoint", 0, len(waypoints) - 1, (1.5, 2.5))
+    assert session.document.doc["groups"][0]["path"]["waypoints"][-1]["at"] == [1.5, 2.5]
+    # The autosave holds the edit.
+    saved = json.loads(session.autosave_path.read_text())
+    assert saved["groups"][0]["path"]["waypoints"][-1]["at"] == [1.5, 2.5]
+
+
+def test_click_mode_add_robot(designer):
+    designer.groups.click_mode.value = "add robot"
+    designer.ground_click(None, np.array([3.0, 3.0, 5.0]), np.array([0.0, 0.0, -1.0]))
+    red = designer.session.document.scenario.groups[0]
+    assert red.size == 4
+    np.testing.assert_allclose(red.start + red.formation[-1], [3.0, 3.0])
+
+
+def test_an_edit_invalidates_the_run_and_the_next_play_starts_at_zero(designer):
+    player = designer.session.player
+    player.set_speed(50.0)
+    designer.playback.press("Play")
+    deadline = time.monotonic() + 20
+    while len(player.frames) < 20 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    designer.playback.press("Pause")
+    assert player.status == "paused" and len(player.frames) >= 20
+    designer.params.numbers["safe_radius"].value = 0.4  # an edit while paused
+    assert player.status == "idle" and player.frames == []
+    assert designer.session.document.scenario.params.safe_radius == 0.4
+    designer.playback.press("Step")
+    deadline = time.monotonic() + 10
+    while not player.frames and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert player.frames[0].t == 0.0
+
+
+def test_a_refused_edit_keeps_the_scenario(designer):
+    before = designer.session.document.doc
+    designer.groups.name.value = "blue"  # the other group's name: refused
+    assert designer.session.document.doc == before
+    designer.render_now()
+    assert designer.groups.name.value == "red"  # the field shows the kept value again
+
+
+def test_smooth_path_raises_a3_and_a_flag_button_jumps_there(designer):
+    session = designer.session
+    designer.path.interpolation.value = "smooth"
+    assert session.document.doc["groups"][0]["path"]["interpolation"] == "smooth"
+    player = session.player
+    player.set_speed(float("inf"))
+    designer.playback.press("Play")
+    assert player.wait(60)
+    a3 = [f for f in player.flags if f.check == "A3"]
+    assert a3, [f.check for f in player.flags]
+    designer.render_now()
+    assert designer.flags.banner.visible and "A3" in designer.flags.banner.content
+    labels = [b.label for b in designer.flags._buttons]
+    target = next(i for i, label in enumerate(labels) if label.startswith("A3"))
+    designer.flags._buttons[target].value = True  # click the flag
+    flag = a3[0]
+    assert session.view_frame == round(flag.t_start / session.document.scenario.params.control_period)
+    assert set(session.highlight) == set(flag.robots)
+    designer.render_now()
+    assert designer.playback.time.value == pytest.approx(flag.t_start)
+
+
+def test_time_slider_scrubs_computed_frames(designer):
+    player = designer.session.player
+    player.set_speed(float("inf"))
+    designer.playback.press("Play")
+    assert player.wait(60) and player.status == "finished"
+    designer.playback.time.value = 12.3
+    frame = player.frame(designer.session.view_frame)
+    assert frame.t == pytest.approx(12.3)
+    z, _, _, t = designer.stage.current_positions()
+    np.testing.assert_array_equal(z, frame.z)
+
+
+def test_upload_of_a_bad_file_changes_nothing(designer, tmp_path):
+    before = designer.session.document.doc
+    assert not designer.files.load_upload(None, "bad.json", b'{"format": "massgame.scenario/1", "name": 1}')
+    assert designer.session.document.doc == before
+    good = (PRESETS / "simulation2.json").read_bytes()
+    assert designer.files.load_upload(None, "simulation2.json", good)
+    assert designer.session.document.scenario.name.startswith("Simulation 2")
+
+
+def test_save_and_open_by_name(designer, tmp_path):
+    files = designer.files
+    files.save_name.value = "../escape"
+    files.save.value = True
+    assert not list(tmp_path.glob("**/escape*"))
+    files.save_name.value = "crossing-1"
+    files.save.value = True
+    assert (tmp_path / "scenarios" / "crossing-1.json").exists()
+    assert "crossing-1" in files.saved.options
+    files.preset.value = "simulation1"
+    files.load_preset.value = True
+    assert designer.session.document.scenario.name.startswith("Simulation 1")
+    files.saved.value = "crossing-1"
+    files.open_saved.value = True
+    assert designer.session.document.scenario.name.startswith("Experiment")
+
+
+def test_autosave_survives_a_restart(tmp_path):
+    path = tmp_path / "autosave.json"
+    session = Session(Document(), path)
+    session.edit("add_group", "line", count=3, spacing=1.0, start=(1.0, 1.0))
+    session.close()
+    restored = Session.restore(path)
+    assert restored is not None and restored.document.doc == session.document.doc
+    restored.close()
+    path.write_text("{ not json")
+    assert Session.restore(path) is None

@@ -1,0 +1,76 @@
+"""`massgame serve` as a user starts it: one URL, loopback only, a taken port is an error, Ctrl-C stops."""
+
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import urllib.request
+
+from tests.app.browser import get_json, massgame_command, serving
+
+
+def listening_ports(pid: int) -> list[tuple[str, int]]:
+    """(address, port) of the TCP sockets the process listens on, read from `ss`."""
+    out = subprocess.run(["ss", "-Hltnp"], capture_output=True, text=True).stdout
+    found = []
+    for line in out.splitlines():
+        if f"pid={pid}," in line:
+            local = line.split()[3]
+            host, port = local.rsplit(":", 1)
+            found.append((host.strip("[]"), int(port)))
+    return found
+
+
+def test_serve_prints_one_url_listens_on_loopback_and_stops_on_ctrl_c(tmp_path):
+    with serving("scenarios/experiment.json", data=tmp_path) as (proc, url):
+        assert url.startswith("http://127.0.0.1:")
+        api = url.replace("/designer/", "/api")
+        assert get_json(f"{api}/health")["designer"] is True
+        page = urllib.request.urlopen(url, timeout=10).read()
+        assert b"<html" in page.lower() and len(page) > 100_000  # the viser client
+        ports = listening_ports(proc.pid)
+        assert ports and all(host == "127.0.0.1" for host, _ in ports), ports
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(15) == 0
+        assert "stopped" in proc.stdout.read()
+
+
+def test_a_taken_port_is_an_error_that_names_it(tmp_path):
+    blocker = socket.socket()
+    blocker.bind(("127.0.0.1", 0))
+    blocker.listen(1)
+    port = blocker.getsockname()[1]
+    try:
+        result = subprocess.run(
+            [*massgame_command(), "serve", "--port", str(port), "--data", str(tmp_path)],
+            capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+    finally:
+        blocker.close()
+    assert result.returncode == 2
+    assert f"port {port} on 127.0.0.1 is already in use" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_an_invalid_scenario_is_refused_before_serving(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"format": "massgame.scenario/1"}')
+    result = subprocess.run(
+        [*massgame_command(), "serve", str(bad), "--port", "0", "--data", str(tmp_path)],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert result.returncode == 2 and "name: missing required key" in result.stderr
+
+
+def test_unsaved_work_is_restored_after_a_restart(tmp_path):
+    data = tmp_path / "data"
+    with serving("scenarios/experiment.json", data=data) as (proc, url):
+        pass  # the scenario is autosaved as the session starts
+    autosave = data / "autosave.json"
+    assert autosave.exists()
+    text = autosave.read_text().replace('"name": "red"', '"name": "edited"')
+    autosave.write_text(text)
+    with serving(data=data) as (proc, url):
+        state = get_json(url.replace("/designer/", "/api") + "/designer/state")
+        assert state["scenario"]["groups"][0]["name"] == "edited"
