@@ -258,10 +258,11 @@ class Stage:
         return z0, v0, z_d, 0.0
 
     def alert_robots(self) -> set[str]:
-        """Robots to mark in red: the static offenders, and those of a live A3 or A6 flag."""
+        """Robots to ring in red: the static offenders, those of a live A3 flag and of a barrier stop.
+        (A6 names every robot still interacting at the end; it is shown in the banner instead.)"""
         with self.session.lock:
             flags = list(self.session.player.flags)
-        return {r for f in flags if f.check in ("A1", "A2", "A3", "A4", "A6", "barrier") for r in f.robots}
+        return {r for f in flags if f.check in ("A1", "A2", "A3", "A4", "barrier") for r in f.robots}
 
     def draw_frame(self) -> None:
         swarm, robots = self._swarm, self._robots
@@ -274,9 +275,9 @@ class Stage:
         colors = np.array([hex_rgb(c) for c in self._group_colors()], dtype=np.uint8)[swarm.group_of]
         with self.session.lock:
             highlight = set(self.session.highlight)
-        alerts = self.alert_robots()
+        ringed = highlight or self.alert_robots()  # a clicked flag shows only its own robots
         ids = [swarm.robot_id(i) for i in range(n)]
-        marked = np.array([i for i, rid in enumerate(ids) if rid in alerts or rid in highlight], dtype=np.int64)
+        marked = np.array([i for i, rid in enumerate(ids) if rid in ringed], dtype=np.int64)
         if highlight:
             colors[[i for i, rid in enumerate(ids) if rid in highlight]] = HIGHLIGHT
         lines = [np.stack([pos, pos + np.concatenate([v * VELOCITY_HORIZON, np.zeros((n, 1))], axis=1)], axis=1)]

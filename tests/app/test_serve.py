@@ -74,3 +74,16 @@ def test_unsaved_work_is_restored_after_a_restart(tmp_path):
     with serving(data=data) as (proc, url):
         state = get_json(url.replace("/designer/", "/api") + "/designer/state")
         assert state["scenario"]["groups"][0]["name"] == "edited"
+
+
+def test_loopback_detection_and_share_url_disabled():
+    from app.server import is_loopback, start_viser
+
+    assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost") and is_loopback("127.0.0.2")
+    assert not is_loopback("0.0.0.0") and not is_loopback("192.0.2.1")
+    server = start_viser()
+    try:
+        assert server.get_host() == "127.0.0.1"
+        assert server.request_share_url() is None  # no tunnel through an outside service
+    finally:
+        server.stop()
