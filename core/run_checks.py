@@ -160,54 +160,20 @@ class RunChecker:
     def flags_so_far(self) -> list[Flag]:
         """A3, A5, (6) and (7) up to the last state added (open intervals included)."""
         p = self.scenario.params
-        flags = []
-        for it in self.a3.items:
-            flags.append(
-                Flag(
-                    "A3",
-                    it.t_start,
-                    it.t_end,
-                    self._ids(it.robots),
-                    f"robots interact (inside R_safe or the velocity cone) while their desired path moves, "
-                    f"at up to {it.worst:.4g} m/s: Theorem 1 no longer guarantees (6) and (7)",
-                    it.worst,
-                )
-            )
-        for it in self.a5.items:
-            flags.append(
-                Flag(
-                    "A5",
-                    it.t_start,
-                    it.t_end,
-                    self._ids(it.robots),
-                    f"robots of the same group come within {it.worst:.4g} m of each other, "
-                    f"inside R_safe = {p.safe_radius:g} m",
-                    it.worst,
-                )
-            )
-        for it in self.mixup.items:
-            flags.append(
-                Flag(
-                    "(6)",
-                    it.t_start,
-                    it.t_end,
-                    self._ids(it.robots),
-                    f"formation mix-up {it.worst:.4g} m exceeds eps = {p.epsilon:g} m",
-                    it.worst,
-                )
-            )
-        for it in self.collision.items:
-            flags.append(
-                Flag(
-                    "(7)",
-                    it.t_start,
-                    it.t_end,
-                    self._ids(it.robots),
-                    f"robots collide: {it.worst:.4g} m apart, below 2r = {p.collision_distance:g} m",
-                    it.worst,
-                )
-            )
-        return flags
+        explain = (
+            (self.a3, "A3", lambda w: f"robots interact (inside R_safe or the velocity cone) while their desired path "
+             f"moves, at up to {w:.4g} m/s: Theorem 1 no longer guarantees (6) and (7)"),
+            (self.a5, "A5", lambda w: f"robots of the same group come within {w:.4g} m of each other, "
+             f"inside R_safe = {p.safe_radius:g} m"),
+            (self.mixup, "(6)", lambda w: f"formation mix-up {w:.4g} m exceeds eps = {p.epsilon:g} m"),
+            (self.collision, "(7)", lambda w: f"robots collide: {w:.4g} m apart, "
+             f"below 2r = {p.collision_distance:g} m"),
+        )  # fmt: skip
+        return [
+            Flag(check, it.t_start, it.t_end, self._ids(it.robots), detail(it.worst), it.worst)
+            for intervals, check, detail in explain
+            for it in intervals.items
+        ]
 
     def tracking(self, completed: bool) -> TrackingSummary:
         initial = self.tracking_initial if self.tracking_initial is not None else 0.0
