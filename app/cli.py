@@ -80,6 +80,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         import dataclasses
 
         scenario = dataclasses.replace(scenario, settle_time=args.settle_time)
+    if args.controller is not None:
+        import dataclasses
+
+        scenario = dataclasses.replace(scenario, controller=args.controller)
     duration = args.duration if args.duration is not None else scenario.duration
     bar, on_step = _progress(int(round(duration / scenario.params.control_period)))
     try:
@@ -116,6 +120,28 @@ def cmd_serve(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from core import compare
+
+    scenario = _load(args.scenario)
+    if args.duration is not None and args.duration <= 0:
+        print(f"error: --duration must be positive, got {args.duration:g}", file=sys.stderr)
+        return EXIT_INVALID
+    try:
+        crossing, orca, table = compare.compare(scenario, duration=args.duration)
+    except stepper.SimulationRefused as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_VIOLATION
+    out = Path(args.out)
+    export.write_run(crossing, out / "crossing")
+    export.write_run(orca, out / "orca")
+    export.write_json(out / "comparison.json", {k: v for k, v in table.items() if k != "summaries"})
+    scenario_file.atomic_write_text(out / "comparison.csv", compare.comparison_csv(table))
+    print(compare.format_comparison(table))
+    print(f"wrote {out / 'crossing'}/, {out / 'orca'}/, comparison.json, comparison.csv")
+    return EXIT_OK
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
     print(json.dumps(scenario_file.json_schema(), indent=2))
     return EXIT_OK
@@ -137,7 +163,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="run length in s (default: the scenario's)")
     p.add_argument("--fine", type=int, metavar="N", help="fine mode: RK4 with N sub-steps per control period")
     p.add_argument("--settle-time", type=float, help="A6 window before the end, s (default: the scenario's)")
+    p.add_argument("--controller", choices=("crossing", "orca"), help="override the scenario's controller")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("compare", help="run the crossing controller and the ORCA baseline and compare them")
+    p.add_argument("scenario", help="scenario file (massgame.scenario/1 JSON)")
+    p.add_argument("--out", required=True, help="output folder: crossing/, orca/, comparison.json, comparison.csv")
+    p.add_argument("--duration", type=float, help="run length in s (default: the scenario's)")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("serve", help="start the designer in the browser (and the REST API) on one URL")
     p.add_argument("scenario", nargs="?", help="scenario to open (default: the unsaved work, else an empty stage)")

@@ -55,7 +55,6 @@ class CrossingController:
     def __init__(self, params: Params, swarm: Swarm) -> None:
         self.params = params
         self.swarm = swarm
-        self._query_radius = max(params.safe_radius, params.sense_radius, params.collision_distance)
 
     def __call__(self, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array) -> ControlOutput:
         """Input of every robot for the state (z, v) and desired values at the same time.
@@ -90,13 +89,9 @@ class CrossingController:
                 f"formation mix-up {value:.6g} m reached eps = {p.epsilon:g} m (condition (6))",
             )
 
-        tree = scipy.spatial.cKDTree(z)
-        pairs = pairs_within(z, self._query_radius, tree)
-        _check_collisions(pairs, p.collision_distance)
-        same_group = swarm.group_of[pairs.i] == swarm.group_of[pairs.j]
-        near = pairs.select(collision_position.in_range(pairs, safe_radius=p.safe_radius))
-        sensed = pairs.select((pairs.dist < p.sense_radius) & ~same_group)
-        geometry = collision_velocity.cone(sensed.d, sensed.dist, v[sensed.i] - v[sensed.j], safe_radius=p.safe_radius)
+        found = interactions(z, v, swarm, p)
+        _check_collisions(found.pairs, p.collision_distance)
+        near, sensed, geometry = found.near, found.sensed, found.cone
 
         terms = {
             "formation": -formation.grad_z_from_mixup(swarm.laplacian, mix, epsilon=p.epsilon, c1z=p.c1z)
@@ -119,8 +114,38 @@ class CrossingController:
             nz_pairs=near.as_array(),
             nv_active_pairs=sensed.select(geometry.active).as_array(),
             terms=terms,
-            tree=tree,
+            tree=found.tree,
         )
+
+
+@dataclasses.dataclass(frozen=True)
+class Interactions:
+    """The neighbour sets of one state.
+
+    Attributes:
+        tree: k-d tree on z.
+        pairs: every pair within max(R_safe, R_sense, 2r).
+        near: the pairs in N^z (L < R_safe, any groups).
+        sensed: the cross-group pairs with L < R_sense (N^v).
+        cone: the velocity-cone geometry of ``sensed`` (its ``active`` mask is the active part of N^v).
+    """
+
+    tree: scipy.spatial.cKDTree
+    pairs: Pairs
+    near: Pairs
+    sensed: Pairs
+    cone: collision_velocity.Cone
+
+
+def interactions(z: Array, v: Array, swarm: Swarm, params: Params) -> Interactions:
+    """N^z and N^v of every robot for the state (z, v), with no barrier check (baselines use it too)."""
+    tree = scipy.spatial.cKDTree(z)
+    pairs = pairs_within(z, max(params.safe_radius, params.sense_radius, params.collision_distance), tree)
+    same_group = swarm.group_of[pairs.i] == swarm.group_of[pairs.j]
+    near = pairs.select(collision_position.in_range(pairs, safe_radius=params.safe_radius))
+    sensed = pairs.select((pairs.dist < params.sense_radius) & ~same_group)
+    cone = collision_velocity.cone(sensed.d, sensed.dist, v[sensed.i] - v[sensed.j], safe_radius=params.safe_radius)
+    return Interactions(tree, pairs, near, sensed, cone)
 
 
 def _check_collisions(pairs: Pairs, collision_distance: float) -> None:

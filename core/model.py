@@ -15,10 +15,12 @@ import numpy.typing as npt
 import scipy.sparse
 
 from core import graphs
-from core.params import Params
+from core.params import OrcaParams, Params
 from core.paths import DesiredPath
 
 IntegrationMethod = Literal["zoh", "rk4"]
+ControllerName = Literal["crossing", "orca"]
+CONTROLLERS: tuple[str, ...] = ("crossing", "orca")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -92,6 +94,8 @@ class Scenario:
         groups: the swarms, in order.
         settle_time: A6 looks for interactions within this many seconds before the end, s.
         integration: how the closed loop is integrated.
+        controller: ``"crossing"`` (eq. 57, the default) or ``"orca"`` (the RVO2 baseline).
+        orca: settings of the ORCA baseline.
     """
 
     name: str
@@ -101,6 +105,8 @@ class Scenario:
     groups: tuple[Group, ...]
     settle_time: float = 20.0
     integration: Integration = dataclasses.field(default_factory=Integration)
+    controller: ControllerName = "crossing"
+    orca: OrcaParams = dataclasses.field(default_factory=OrcaParams)
 
     @property
     def n_steps(self) -> int:

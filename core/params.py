@@ -57,3 +57,32 @@ class Params:
             f"the guideline 2r < R_safe < R_sense does not hold: 2r = {r2:g} m, "
             f"R_safe = {safe:g} m, R_sense = {sense:g} m"
         )
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class OrcaParams:
+    """Settings of the ORCA baseline (RVO2 2.0.3), the paper's Experiment 2 comparison.
+
+    Attributes:
+        neighbor_dist: m. Other robots within this distance are taken into account. The larger, the
+            longer the run time; too small and the robot reacts late. Must be positive.
+        max_neighbors: how many of them at most. Must be at least 1.
+        time_horizon: s. ORCA's velocities are safe for this long against other robots; the larger,
+            the sooner a robot responds to others, and the less freely it moves. Must be positive.
+        max_speed: m/s. The preferred velocity is clipped to this, and so is ORCA's answer.
+        kp: 1/s. The preferred velocity is u^d = -kp (z - z^d) + v^d (the paper: K_p = I).
+    """
+
+    neighbor_dist: float = 1.5
+    max_neighbors: int = 10
+    time_horizon: float = 2.0
+    max_speed: float = 0.5
+    kp: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("neighbor_dist", "time_horizon", "max_speed", "kp"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"orca.{name}: must be a positive finite number, got {value!r}")
+        if not isinstance(self.max_neighbors, int) or self.max_neighbors < 1:
+            raise ValueError(f"orca.max_neighbors: must be an integer >= 1, got {self.max_neighbors!r}")

@@ -25,6 +25,14 @@ IndexArray = npt.NDArray[np.int64]
 A3_SPEED_TOLERANCE = 1e-9
 """m/s: a desired speed above this counts as moving for A3."""
 
+INTERACTION_SPEED_TOLERANCE = 1e-5
+"""m/s: a pair in the velocity cone whose relative speed is at most this is at rest, not interacting
+(the cone's direction is meaningless there and the term is negligible); counts for A3, A6 and the time
+the crossing finished. The controller itself uses the exact active set."""
+
+COLLISION_TOLERANCE = 1e-6
+"""m: a pair closer than 2r by less than this touches rather than overlaps (RVO2 computes in float32)."""
+
 TRACKING_TOLERANCE = 0.01
 """Condition (8) holds when the final tracking error is at most this fraction of its peak."""
 
@@ -111,6 +119,7 @@ class RunChecker:
         t: float,
         *,
         z: Array,
+        v: Array,
         v_d: Array,
         mix: Array,
         nz_pairs: IndexArray,
@@ -119,8 +128,8 @@ class RunChecker:
         min_pair: tuple[int, int],
         tracking_error: float,
     ) -> None:
-        """Check state k (time t): positions z, desired velocities v_d, mix-up entries mix (all (N, 2)),
-        the interacting pairs, the closest pair and ||z - z^d||^2."""
+        """Check state k (time t): positions z, velocities v, desired velocities v_d, mix-up entries mix
+        (all (N, 2)), the pairs in N^z and in the active cone, the closest pair and ||z - z^d||^2."""
         p = self.scenario.params
         self.t = t
         if self.tracking_initial is None:
@@ -128,7 +137,11 @@ class RunChecker:
         self.tracking_peak = max(self.tracking_peak, tracking_error)
         self.tracking_final = tracking_error
 
-        interacting = np.concatenate([nz_pairs.reshape(-1, 2), nv_pairs.reshape(-1, 2)])
+        nv_pairs = nv_pairs.reshape(-1, 2)
+        if len(nv_pairs):
+            rel = v[nv_pairs[:, 0]] - v[nv_pairs[:, 1]]
+            nv_pairs = nv_pairs[np.hypot(rel[:, 0], rel[:, 1]) > INTERACTION_SPEED_TOLERANCE]
+        interacting = np.concatenate([nz_pairs.reshape(-1, 2), nv_pairs])
         if len(interacting):
             members = np.unique(interacting)
             self.last_interaction = t
@@ -151,7 +164,7 @@ class RunChecker:
         over = np.flatnonzero(per_robot > p.epsilon)
         if over.size:
             self.mixup.add(k, t, over, float(per_robot.max()))
-        if min_distance < p.collision_distance:
+        if min_distance < p.collision_distance - COLLISION_TOLERANCE:
             self.collision.add(k, t, np.array(min_pair), min_distance)
 
     def _ids(self, robots: set[int]) -> tuple[str, ...]:
@@ -237,6 +250,7 @@ def check_run(run: Run) -> RunChecker:
             k,
             float(run.t[k]),
             z=run.z[k],
+            v=run.v[k],
             v_d=run.v_d[k],
             mix=formation.mixup(run.swarm.laplacian, run.z[k], run.swarm.sigma),
             nz_pairs=run.nz_pairs[nz_at[k] : nz_at[k + 1]],
@@ -248,16 +262,15 @@ def check_run(run: Run) -> RunChecker:
     return checker
 
 
-def dynamic_checks(run: Run) -> list[Flag]:
+def dynamic_checks(run: Run, checker: RunChecker | None = None) -> list[Flag]:
     """Every check that needs the simulation, for a finished (or stopped) run."""
     final_errors = np.sum((run.z[-1] - run.z_d[-1]) ** 2, axis=1) if run.n_states else None
-    return check_run(run).finish(run.stop, final_errors)
+    return (checker or check_run(run)).finish(run.stop, final_errors)
 
 
 def last_interaction_time(run: Run) -> float | None:
-    """Time of the last state with a pair in N^z or in the active velocity cone, or None."""
-    steps = np.concatenate([run.nz_step, run.nv_step])
-    return float(run.t[steps.max()]) if steps.size else None
+    """Time of the last state with a pair in N^z or moving in the active velocity cone, or None."""
+    return check_run(run).last_interaction
 
 
 def tracking_summary(run: Run) -> dict[str, object]:

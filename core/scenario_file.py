@@ -26,7 +26,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 from core import graphs
 from core.errors import Problem, ScenarioError
 from core.model import Group, Integration, Scenario
-from core.params import Params
+from core.params import OrcaParams, Params
 from core.paths import DesiredPath
 
 FORMAT = "massgame.scenario/1"
@@ -118,6 +118,16 @@ class IntegrationModel(_Strict):
     substeps: Annotated[int, Field(ge=1, le=1000)] = 10
 
 
+class OrcaModel(_Strict):
+    """Settings of the ORCA baseline (see core.params.OrcaParams)."""
+
+    neighbor_dist: Positive = Field(1.5, description="m: robots within this distance are considered")
+    max_neighbors: Annotated[int, Field(ge=1, le=1000)] = 10
+    time_horizon: Positive = Field(2.0, description="s: velocities are collision-free for this long")
+    max_speed: Positive = Field(0.5, description="m/s")
+    kp: Positive = Field(1.0, description="1/s: preferred velocity -kp (z - z^d) + v^d")
+
+
 class ScenarioModel(_Strict):
     """A massgame choreography (format ``massgame.scenario/1``)."""
 
@@ -128,6 +138,8 @@ class ScenarioModel(_Strict):
     settle_time: Annotated[float, Field(ge=0)] = Field(20.0, description="A6 window before the end, s")
     integration: IntegrationModel = Field(default_factory=IntegrationModel)
     params: ParamsModel = Field(default_factory=ParamsModel)
+    controller: Literal["crossing", "orca"] = Field("crossing", description="crossing: eq. (57); orca: RVO2 baseline")
+    orca: OrcaModel = Field(default_factory=OrcaModel)
     groups: list[GroupModel] = Field(description="the swarms; may be empty while a program is drawn")
 
 
@@ -318,6 +330,8 @@ def to_scenario(model: ScenarioModel) -> Scenario:
         groups=tuple(groups),
         settle_time=model.settle_time,
         integration=Integration(method=model.integration.method, substeps=model.integration.substeps),
+        controller=model.controller,
+        orca=OrcaParams(**model.orca.model_dump()),
     )
 
 
@@ -362,6 +376,13 @@ def to_document(scenario: Scenario, *, resolve_graphs: bool = False) -> dict[str
         "settle_time": float(scenario.settle_time),
         "integration": {"method": scenario.integration.method, "substeps": scenario.integration.substeps},
         "params": {f.name: float(getattr(scenario.params, f.name)) for f in dataclasses.fields(scenario.params)},
+        "controller": scenario.controller,
+        "orca": {
+            f.name: int(getattr(scenario.orca, f.name))
+            if f.name == "max_neighbors"
+            else float(getattr(scenario.orca, f.name))
+            for f in dataclasses.fields(scenario.orca)
+        },
         "groups": groups,
     }
 

@@ -76,7 +76,7 @@ def simulate(
     integration: Integration | None = None,
     on_step: StepCallback | None = None,
 ) -> Run:
-    """Run a scenario with the crossing controller.
+    """Run a scenario with its controller (the crossing controller, or the ORCA baseline).
 
     Args:
         scenario: the choreography.
@@ -99,6 +99,10 @@ def simulate(
         scenario = dataclasses.replace(scenario, duration=duration)
     if integration is not None:
         scenario = dataclasses.replace(scenario, integration=integration)
+    if scenario.controller == "orca":
+        from core.orca import simulate_orca
+
+        return simulate_orca(scenario, on_step=on_step)
     return _Stepper(scenario).run(on_step)
 
 

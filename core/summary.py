@@ -47,7 +47,8 @@ def conditions(run: Run) -> dict[str, dict[str, Any]]:
             "worst": _finite_or_none(run.min_distance[k7]),
             "t": float(run.t[k7]),
             "robots": [swarm.robot_id(int(i)) for i in pair7 if i >= 0],
-            "holds": bool(run.min_distance[k7] >= p.collision_distance) and stop_condition != "collision",
+            "holds": bool(run.min_distance[k7] >= p.collision_distance - run_checks.COLLISION_TOLERANCE)
+            and stop_condition != "collision",
         },
         "tracking": {"condition": "(8)", **run_checks.tracking_summary(run)},
     }
@@ -55,12 +56,14 @@ def conditions(run: Run) -> dict[str, dict[str, Any]]:
 
 def summarize(run: Run) -> dict[str, Any]:
     """The JSON-ready summary of a run (``summary.json``)."""
-    flags = checks.static_checks(run.scenario) + run_checks.dynamic_checks(run)
+    checker = run_checks.check_run(run)
+    flags = checks.static_checks(run.scenario) + run_checks.dynamic_checks(run, checker)
     p = run.scenario.params
-    last = run_checks.last_interaction_time(run)
+    last = checker.last_interaction
     return {
         "format": SUMMARY_FORMAT,
         "scenario": run.scenario.name,
+        "controller": run.scenario.controller,
         "params": {f.name: getattr(p, f.name) for f in dataclasses.fields(p)},
         "integration": {"method": run.scenario.integration.method, "substeps": run.scenario.integration.substeps},
         "duration": run.scenario.duration,
@@ -88,7 +91,7 @@ def format_summary(summary: dict[str, Any]) -> str:
 
     lines = [
         f"{summary['scenario']}: {summary['n_robots']} robots, t = 0..{summary['t_end']:g} s "
-        f"({summary['n_steps']} steps, {summary['integration']['method']})",
+        f"({summary['n_steps']} steps, {_mode(summary)})",
         f"  (6) mix-up index   max {mix['worst']:.4g} m at t = {mix['t']:g} s ({mix['robot']}), "
         f"eps = {mix['bound']:g}: {mark(mix['holds'])}",
         f"  (7) min distance   {dist['worst']:.4g} m at t = {dist['t']:g} s ({' - '.join(dist['robots'])}), "
@@ -111,6 +114,13 @@ def format_summary(summary: dict[str, Any]) -> str:
     else:
         lines.append("  no flags")
     return "\n".join(lines)
+
+
+def _mode(summary: dict[str, Any]) -> str:
+    if summary.get("controller") == "orca":
+        return "ORCA baseline"
+    method = summary["integration"]
+    return "ZOH" if method["method"] == "zoh" else f"RK4 x{method['substeps']}"
 
 
 def outcome(summary: dict[str, Any]) -> str:

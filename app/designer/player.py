@@ -239,6 +239,7 @@ class Player:
                     info.k,
                     info.t,
                     z=info.z,
+                    v=info.v,
                     v_d=info.v_d,
                     mix=info.output.mixup,
                     nz_pairs=info.output.nz_pairs,

@@ -68,9 +68,12 @@ class Stage:
         self._rings: viser.BatchedMeshHandle | None = None
         self._safe: viser.BatchedMeshHandle | None = None
         self._halo: viser.BatchedMeshHandle | None = None
+        self._ghosts: viser.BatchedMeshHandle | None = None
         self._gizmos: list[viser.TransformControlsHandle] = []
         self._swarm: Swarm | None = None
         self._trail: list[Array] = []
+        self._index: dict[str, int] = {}
+        self._labels: list[viser.LabelHandle] = []
         self._segments: dict[str, tuple[viser.LineSegmentsHandle, tuple[int, ...]]] = {}
         self.scene.set_up_direction("+z")
 
@@ -123,7 +126,17 @@ class Stage:
             "/alerts", halo_v, halo_f, batched_wxyzs=identity[:1], batched_positions=zeros[:1], visible=False,
             batched_colors=ALERT, side="double", cast_shadow=False,
         )  # fmt: skip
+        self._ghosts = self.scene.add_batched_meshes_simple(
+            "/orca_ghosts", sphere.vertices, sphere.faces, batched_wxyzs=identity, batched_positions=zeros,
+            visible=False, opacity=0.35, cast_shadow=False,
+        )  # fmt: skip
         self._n = n
+        self._index = {swarm.robot_id(i): i for i in range(n)}
+        self.scene.remove_by_name("/names")
+        self._labels = [
+            self.scene.add_label(f"/names/{gi}", g.name, position=(*g.start, 0.6), anchor="bottom-center")
+            for gi, g in enumerate(scenario.groups)
+        ]
         self._trail = []
         for name in list(self._segments):
             self._remove_lines(name)
@@ -197,9 +210,6 @@ class Stage:
                 self.scene.add_label(
                     f"/paths/{gi}/t{w}", f"{g.name} t={t:g}s", position=(p[0], p[1], 0.3), font_screen_scale=0.7
                 )
-            self.scene.add_label(
-                f"/paths/{gi}/name", g.name, position=(g.start[0], g.start[1], 0.6), anchor="bottom-center"
-            )
             self.scene.add_box(
                 f"/paths/{gi}/start",
                 color=color,
@@ -276,10 +286,9 @@ class Stage:
         with self.session.lock:
             highlight = set(self.session.highlight)
         ringed = highlight or self.alert_robots()  # a clicked flag shows only its own robots
-        ids = [swarm.robot_id(i) for i in range(n)]
-        marked = np.array([i for i, rid in enumerate(ids) if rid in ringed], dtype=np.int64)
+        marked = np.array(sorted(self._index[r] for r in ringed if r in self._index), dtype=np.int64)
         if highlight:
-            colors[[i for i, rid in enumerate(ids) if rid in highlight]] = HIGHLIGHT
+            colors[[self._index[r] for r in highlight if r in self._index]] = HIGHLIGHT
         lines = [np.stack([pos, pos + np.concatenate([v * VELOCITY_HORIZON, np.zeros((n, 1))], axis=1)], axis=1)]
         edges = swarm.edges
         with self.server.atomic():
@@ -306,6 +315,27 @@ class Stage:
             else:
                 self._remove_lines("/graph")
             self._draw_trails(pos)
+            self._draw_ghosts(colors, r)
+            for gi, label in enumerate(self._labels):  # names follow their group
+                members = swarm.group_start[gi], swarm.group_start[gi + 1]
+                if members[1] > members[0]:
+                    centre = z[members[0] : members[1]].mean(axis=0)
+                    label.position = (float(centre[0]), float(centre[1]), 0.6)
+
+    def _draw_ghosts(self, colors, r: float) -> None:
+        """The ORCA baseline's robots at the same control step as the frame on view, translucent."""
+        session = self.session
+        with session.lock:
+            on = session.compare_orca
+            shown = session.player.frame(session.view_frame)
+            k = shown.k if shown is not None else 0
+            ghost = session.baseline.frame(k) if on else None
+        if ghost is None or ghost.z.shape[0] != self._n:
+            self._ghosts.visible = False
+            return
+        self._ghosts.batched_positions = np.concatenate([ghost.z, np.full((self._n, 1), r)], axis=1)
+        self._ghosts.batched_colors = colors
+        self._ghosts.visible = True
 
     def _group_colors(self) -> list[str | None]:
         return [g.color for g in self.session.document.scenario.groups]

@@ -6,6 +6,7 @@ same state. Views subscribe with ``on_change`` and redraw from the state; they h
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import threading
 from collections.abc import Callable
@@ -41,6 +42,8 @@ class Session:
         self._listeners: list[Callable[[str], None]] = []
         self.player = Player(on_change=lambda: self._notify("frame"))
         self.player.load(document.scenario)
+        self.compare_orca = False
+        self.baseline = Player(on_change=lambda: self._notify("frame"))  # the ORCA ghosts
 
     # -- listeners ---------------------------------------------------------------------------
 
@@ -89,7 +92,23 @@ class Session:
             w = len(self.document.doc["groups"][self.selected_group]["path"]["waypoints"])
             self.selected_waypoint = min(self.selected_waypoint, w - 1)
         self.player.load(self.document.scenario)
+        self._load_baseline()
         self.autosave()
+
+    def _load_baseline(self) -> None:
+        if self.compare_orca:
+            self.baseline.load(dataclasses.replace(self.document.scenario, controller="orca"))
+            self.baseline.set_speed(float("inf"))
+            self.baseline.play()
+        else:
+            self.baseline.invalidate()
+
+    def set_compare_orca(self, on: bool) -> None:
+        """Run the ORCA baseline on the same scenario (at full speed) and show it beside the real run."""
+        with self.lock:
+            self.compare_orca = bool(on)
+            self._load_baseline()
+        self._notify("scenario")
 
     def autosave(self) -> None:
         if self.autosave_path is not None:
@@ -142,6 +161,7 @@ class Session:
 
     def close(self) -> None:
         self.player.close()
+        self.baseline.close()
 
 
 __all__ = ["CLICK_MODES", "EditRefused", "Session"]

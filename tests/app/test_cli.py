@@ -160,3 +160,27 @@ def test_schema_command_prints_the_json_schema():
     result = massgame("schema")
     assert result.returncode == 0
     assert json.loads(result.stdout)["$id"] == "massgame.scenario/1"
+
+
+def test_compare_writes_both_runs_and_a_table(tmp_path):
+    out = tmp_path / "cmp"
+    result = massgame("compare", str(write(tmp_path, crossing_doc(duration=60.0))), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    assert "crossing controller vs ORCA" in result.stdout and "max mix-up index" in result.stdout
+    for run in ("crossing", "orca"):
+        assert (out / run / "timeline.csv").read_text().splitlines()[0] == TIMELINE_HEADER
+        assert json.loads((out / run / "summary.json").read_text())["controller"] == run
+    table = json.loads((out / "comparison.json").read_text())
+    assert table["crossing"]["max_mixup"] < table["orca"]["max_mixup"]
+    rows = list(csv.reader(open(out / "comparison.csv")))
+    assert rows[0] == ["metric", "crossing", "orca"] and rows[1][0] == "max_mixup"
+
+
+def test_simulate_with_the_orca_controller(tmp_path):
+    out = tmp_path / "orca"
+    result = massgame(
+        "simulate", str(write(tmp_path, crossing_doc(duration=10.0))), "--out", str(out), "--controller", "orca"
+    )
+    assert result.returncode == 0, result.stderr
+    assert "ORCA baseline" in result.stdout
+    assert json.loads((out / "summary.json").read_text())["controller"] == "orca"

@@ -184,3 +184,28 @@ def test_autosave_survives_a_restart(tmp_path):
     restored.close()
     path.write_text("{ not json")
     assert Session.restore(path) is None
+
+
+def test_compare_with_orca_shows_ghosts_and_curves(designer):
+    session = designer.session
+    designer.playback.compare.value = True
+    assert session.compare_orca and session.baseline.wait(60)
+    assert session.baseline.status == "finished"
+    assert session.baseline.scenario.controller == "orca" and session.document.scenario.controller == "crossing"
+    player = session.player
+    player.set_speed(float("inf"))
+    designer.playback.press("Play")
+    assert player.wait(60)
+    designer.render_now()
+    designer.render_now()
+    assert designer.stage._ghosts.visible
+    ghost = session.baseline.frame(player.frame().k)
+    np.testing.assert_allclose(designer.stage._ghosts.batched_positions[:, :2], ghost.z, atol=1e-5)
+    mixup = designer.plots._plots["mixup"].data
+    assert len(mixup) == 1 + 2 + 1 + 1  # t, two groups, eps, ORCA
+    eps = session.document.scenario.params.epsilon
+    assert np.nanmax(mixup[-1]) > eps > np.nanmax(np.stack(mixup[1:3]))  # ORCA above eps, the controller below
+    designer.playback.compare.value = False
+    designer.render_now()
+    designer.render_now()
+    assert not designer.stage._ghosts.visible and len(designer.plots._plots["mixup"].data) == 4

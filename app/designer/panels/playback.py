@@ -14,6 +14,12 @@ class PlaybackPanel(Panel):
         self.buttons = gui.add_button_group("Run", ("Play", "Pause", "Step", "Restart"))
         self.speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value="x1")
         self.time = gui.add_slider("Time (s)", 0.0, 1.0, 0.1, 0.0, hint="Scrub back through what has been computed")
+        self.compare = gui.add_checkbox(
+            "Compare with ORCA",
+            False,
+            hint="Run the RVO2 baseline on the same program: translucent ghosts, curves in the plots",
+        )
+        self.compare.on_update(lambda ev: None if self.is_quiet else session.set_compare_orca(self.compare.value))
         player = session.player
 
         @self.buttons.on_click

@@ -14,6 +14,14 @@ MAX_POINTS = 1500
 REFRESH_S = 0.25
 
 
+def _pad(values: np.ndarray, length: int) -> np.ndarray:
+    """values padded with NaN (not computed yet) to length along the first axis, or cut to it."""
+    if len(values) >= length:
+        return values[:length]
+    pad = np.full((length - len(values), *values.shape[1:]), np.nan)
+    return np.concatenate([values.astype(float), pad])
+
+
 def _thin(t: np.ndarray) -> np.ndarray:
     return np.unique(np.linspace(0, len(t) - 1, MAX_POINTS).astype(int)) if len(t) > MAX_POINTS else np.arange(len(t))
 
@@ -24,6 +32,7 @@ class PlotsPanel(Panel):
         self._plots: dict[str, object] = {}
         self._last = 0.0
         self._groups: tuple = ()
+        self._orca = False
         self.folder = server.gui.add_folder("Plots")
         self.refresh("scenario")
 
@@ -36,41 +45,68 @@ class PlotsPanel(Panel):
         names = [g.name for g in scenario.groups]
         colors = [g.color or "#777777" for g in scenario.groups]
         groups = [uplot.Series(label=n, stroke=c, width=2) for n, c in zip(names, colors, strict=True)]
+        orca = self.session.compare_orca
+        ghost = (uplot.Series(label="ORCA", stroke="#888888", dash=(2, 3), width=2),) if orca else ()
         with self.folder:
             self._plots["mixup"] = self.server.gui.add_uplot(
-                (t0, *[t0 for _ in names], t0),
-                (uplot.Series(label="t (s)"), *groups, uplot.Series(label="eps", stroke="red", dash=(6, 4), width=1)),
+                (t0, *[t0 for _ in names], t0, *[t0 for _ in ghost]),
+                (uplot.Series(label="t (s)"), *groups, uplot.Series(label="eps", stroke="red", dash=(6, 4), width=1),
+                 *ghost),
                 title="mix-up index (m)", scales=x, aspect=1.6,
             )  # fmt: skip
             self._plots["distance"] = self.server.gui.add_uplot(
-                (t0, t0, t0),
+                (t0, t0, t0, *[t0 for _ in ghost]),
                 (uplot.Series(label="t (s)"), uplot.Series(label="min distance", stroke="#1f77b4", width=2),
-                 uplot.Series(label="2r", stroke="red", dash=(6, 4), width=1)),
+                 uplot.Series(label="2r", stroke="red", dash=(6, 4), width=1), *ghost),
                 title="minimum distance (m)", scales=x, aspect=1.6,
             )  # fmt: skip
             self._plots["tracking"] = self.server.gui.add_uplot(
-                (t0, t0),
-                (uplot.Series(label="t (s)"), uplot.Series(label="||z - z^d||^2", stroke="#2ca02c", width=2)),
+                (t0, t0, *[t0 for _ in ghost]),
+                (uplot.Series(label="t (s)"), uplot.Series(label="||z - z^d||^2", stroke="#2ca02c", width=2), *ghost),
                 title="tracking error (m^2)", scales=x, aspect=1.6,
             )  # fmt: skip
         self._groups = tuple(names)
+        self._orca = orca
 
     def refresh(self, kind: str) -> None:
         scenario = self.session.document.scenario
-        if kind == "scenario" and tuple(g.name for g in scenario.groups) != self._groups or not self._plots:
+        names = tuple(g.name for g in scenario.groups)
+        if kind == "scenario" and (names != self._groups or self.session.compare_orca != self._orca) or not self._plots:
             self._build()
         now = time.monotonic()
         if kind == "frame" and now - self._last < REFRESH_S:
             return
         self._last = now
         t, mix, dist, track = self.session.player.series()
+        ghost = self.session.baseline.series() if self._orca else None
+        if ghost is not None and len(ghost[0]) > len(t):  # one time axis for both (same Ts)
+            t, mix, dist, track = (
+                ghost[0],
+                _pad(mix, len(ghost[0])),
+                _pad(dist, len(ghost[0])),
+                _pad(track, len(ghost[0])),
+            )
         if not len(t):
             t, mix, dist, track = np.zeros(1), np.zeros((1, len(self._groups))), np.zeros(1), np.zeros(1)
+        length = len(t)
         keep = _thin(t)
         t, mix, dist, track = t[keep], mix[keep], dist[keep], track[keep]
+        extra: dict[str, tuple] = {"mixup": (), "distance": (), "tracking": ()}
+        if ghost is not None:
+            g_mix = ghost[1].max(axis=1) if ghost[1].size else np.zeros(len(ghost[0]))
+            extra = {
+                "mixup": (_pad(g_mix, length)[keep],),
+                "distance": (_pad(ghost[2], length)[keep],),
+                "tracking": (_pad(ghost[3], length)[keep],),
+            }
         p = scenario.params
         with self.server.atomic():
-            self._plots["mixup"].data = (t, *[mix[:, i] for i in range(mix.shape[1])], np.full_like(t, p.epsilon))
+            self._plots["mixup"].data = (
+                t,
+                *[mix[:, i] for i in range(mix.shape[1])],
+                np.full_like(t, p.epsilon),
+                *extra["mixup"],
+            )
             finite = np.where(np.isfinite(dist), dist, np.nan)
-            self._plots["distance"].data = (t, finite, np.full_like(t, p.collision_distance))
-            self._plots["tracking"].data = (t, track)
+            self._plots["distance"].data = (t, finite, np.full_like(t, p.collision_distance), *extra["distance"])
+            self._plots["tracking"].data = (t, track, *extra["tracking"])
