@@ -15,7 +15,7 @@ import scipy.spatial
 
 from core.errors import BarrierError
 from core.model import Swarm
-from core.neighbors import Pairs, pairs_within
+from core.neighbors import Pairs, cross_group_pairs_within, pairs_within
 from core.params import Params
 from core.terms import collision_position, collision_velocity, formation, tracking
 
@@ -124,7 +124,7 @@ class Interactions:
 
     Attributes:
         tree: k-d tree on z.
-        pairs: every pair within max(R_safe, R_sense, 2r).
+        pairs: every pair within max(R_safe, 2r) (any groups: the barrier check and N^z).
         near: the pairs in N^z (L < R_safe, any groups).
         sensed: the cross-group pairs with L < R_sense (N^v).
         cone: the velocity-cone geometry of ``sensed`` (its ``active`` mask is the active part of N^v).
@@ -140,10 +140,10 @@ class Interactions:
 def interactions(z: Array, v: Array, swarm: Swarm, params: Params) -> Interactions:
     """N^z and N^v of every robot for the state (z, v), with no barrier check (baselines use it too)."""
     tree = scipy.spatial.cKDTree(z)
-    pairs = pairs_within(z, max(params.safe_radius, params.sense_radius, params.collision_distance), tree)
-    same_group = swarm.group_of[pairs.i] == swarm.group_of[pairs.j]
+    pairs = pairs_within(z, max(params.safe_radius, params.collision_distance), tree)
     near = pairs.select(collision_position.in_range(pairs, safe_radius=params.safe_radius))
-    sensed = pairs.select((pairs.dist < params.sense_radius) & ~same_group)
+    sensed = cross_group_pairs_within(z, swarm.group_start, params.sense_radius)
+    sensed = sensed.select(sensed.dist < params.sense_radius)
     cone = collision_velocity.cone(sensed.d, sensed.dist, v[sensed.i] - v[sensed.j], safe_radius=params.safe_radius)
     return Interactions(tree, pairs, near, sensed, cone)
 

@@ -59,6 +59,35 @@ def pairs_within(z: Array, radius: float, tree: scipy.spatial.cKDTree | None = N
     return Pairs(i, j, d, np.hypot(d[:, 0], d[:, 1]))
 
 
+def cross_group_pairs_within(z: Array, group_start: IndexArray, radius: float) -> Pairs:
+    """All pairs of robots of different groups at distance <= radius, with one k-d tree per group.
+
+    Same-group pairs, the bulk of the pairs within a sensing radius, are never formed.
+
+    Args:
+        z: (N, 2) positions, ordered by group.
+        group_start: (n + 1,) first robot index of each group, then N.
+        radius: search radius, m.
+
+    Returns:
+        The pairs, each once with i < j (i in the earlier group).
+    """
+    spans = [(int(a), int(b)) for a, b in zip(group_start[:-1], group_start[1:], strict=True) if b > a]
+    trees = [scipy.spatial.cKDTree(z[a:b]) for a, b in spans]
+    found_i, found_j = [], []
+    for ga in range(len(spans)):
+        for gb in range(ga + 1, len(spans)):
+            hits = trees[ga].sparse_distance_matrix(trees[gb], radius, output_type="ndarray")
+            found_i.append(hits["i"].astype(np.int64) + spans[ga][0])
+            found_j.append(hits["j"].astype(np.int64) + spans[gb][0])
+    if not found_i:
+        empty = np.zeros(0, dtype=np.int64)
+        return Pairs(empty, empty.copy(), np.zeros((0, 2)), np.zeros(0))
+    i, j = np.concatenate(found_i), np.concatenate(found_j)
+    d = z[j] - z[i]
+    return Pairs(i, j, d, np.hypot(d[:, 0], d[:, 1]))
+
+
 def scatter_pair_force(n: int, pairs: Pairs, force_on_i: Array) -> Array:
     """Sum a pairwise force onto robots: +force on i, -force on j (equal and opposite).
 

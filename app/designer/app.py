@@ -33,9 +33,12 @@ class Designer:
         server: the viser server (bound to loopback by the caller).
         session: the shared designer state.
         store: where "Save on server" writes.
+        live: run the render thread (tests call ``render_now`` themselves instead).
     """
 
-    def __init__(self, server: viser.ViserServer, session: Session, store: storage.ScenarioStore) -> None:
+    def __init__(
+        self, server: viser.ViserServer, session: Session, store: storage.ScenarioStore, *, live: bool = True
+    ) -> None:
         self.server = server
         self.session = session
         server.gui.configure_theme(show_share_button=False, control_width="large", brand_color=(33, 90, 160))
@@ -68,7 +71,8 @@ class Designer:
             self.ground_click(event.client, np.asarray(event.ray_origin), np.asarray(event.ray_direction))
 
         self._thread = threading.Thread(target=self._render_loop, name="massgame-render", daemon=True)
-        self._thread.start()
+        if live:
+            self._thread.start()
 
     def ground_click(self, client, origin: np.ndarray, direction: np.ndarray) -> None:
         if direction[2] >= 0:
@@ -119,5 +123,6 @@ class Designer:
     def close(self) -> None:
         self._closed.set()
         self._wake.set()
-        self._thread.join(2.0)
+        if self._thread.is_alive():
+            self._thread.join(2.0)
         self.session.close()

@@ -32,7 +32,7 @@ def designer(tmp_path):
     session = Session(
         Document.from_scenario(core.load_scenario(PRESETS / "experiment.json")), tmp_path / "autosave.json"
     )
-    app = Designer(server, session, storage.ScenarioStore(tmp_path))
+    app = Designer(server, session, storage.ScenarioStore(tmp_path), live=False)  # redraws when the test says
     app.render_now()
     yield app
     app.close()

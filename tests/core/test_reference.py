@@ -1,0 +1,92 @@
+"""The vectorised controller against a plain loop over robots that follows eq. (57) term by term,
+with the paper's angles (arccos, arcsin, atan2), on random states. Whatever the neighbour search or
+the kernels do for speed, the input must stay the same to 1e-12 relative."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from core.controller import CrossingController
+from core.model import DesiredTrajectory, Swarm
+from tests.helpers import group, scenario
+
+
+def reference_input(sc, swarm, z, v, z_d, v_d, u_d):
+    p = sc.params
+    n = swarm.n_robots
+    neighbours = [[] for _ in range(n)]
+    for a, b in swarm.edges:
+        neighbours[a].append(b)
+        neighbours[b].append(a)
+    mix = np.array(
+        [
+            sum((z[i] - swarm.sigma[i]) - (z[l] - swarm.sigma[l]) for l in neighbours[i])
+            if neighbours[i]
+            else np.zeros(2)
+            for i in range(n)
+        ]
+    )
+    angle = math.pi / (2 * p.epsilon) * mix
+    d_sc = np.sin(angle) / np.cos(angle) ** 2
+    u = np.zeros((n, 2))
+    for i in range(n):
+        for l in neighbours[i]:
+            u[i] -= p.c1z * (d_sc[i] - d_sc[l]) + p.c1v * (v[i] - v[l])
+        for k in range(n):
+            if k == i:
+                continue
+            dist = float(np.linalg.norm(z[i] - z[k]))
+            if dist < p.safe_radius:
+                cz = (p.safe_radius**2 - dist**2) / (dist**2 - (2 * p.robot_radius) ** 2) ** 3
+                u[i] += p.c2z * cz * (z[i] - z[k])
+            if swarm.group_of[k] != swarm.group_of[i] and dist < p.sense_radius:
+                rel = v[i] - v[k]
+                if np.linalg.norm(rel) == 0:
+                    continue
+                d = z[k] - z[i]
+                alpha = math.acos(max(-1.0, min(1.0, float(d @ rel) / (dist * float(np.linalg.norm(rel))))))
+                beta = math.asin(p.safe_radius / dist) if dist >= p.safe_radius else math.pi / 2
+                if not alpha < beta:
+                    continue
+                cands = []
+                for sign in (1.0, -1.0):
+                    th = math.atan2(d[1], d[0]) + sign * beta
+                    c2 = np.array(
+                        [
+                            [math.cos(th) ** 2, math.cos(th) * math.sin(th)],
+                            [math.cos(th) * math.sin(th), math.sin(th) ** 2],
+                        ]
+                    )
+                    cands.append(c2 @ rel)
+                pref = cands[0] if np.linalg.norm(rel - cands[0]) <= np.linalg.norm(rel - cands[1]) else cands[1]
+                cv = (p.sense_radius**2 - dist**2) ** 2 / (dist**2 - (2 * p.robot_radius) ** 2) ** 2
+                u[i] -= p.c2v * cv * (rel - pref)
+        u[i] += -p.c3z * (z[i] - z_d[i]) - p.c3v * (v[i] - v_d[i]) + u_d[i]
+    return u
+
+
+@pytest.mark.parametrize("seed, sense", [(0, 10.0), (1, 1.5), (2, 0.8), (3, 10.0)])
+def test_vectorised_controller_equals_the_loop_reference(seed, sense):
+    rng = np.random.default_rng(seed)
+    grid = [[x * 0.5, y * 0.5] for y in range(3) for x in range(3)]
+    sc = scenario(
+        [
+            group("a", grid, [0.0, 0.0], graph="delaunay"),
+            group("b", grid, [0.25, 0.25], graph="path"),
+            group("c", grid[:5], [-0.2, 1.6], graph="ring"),
+        ],
+        params={"sense_radius": sense},
+    )
+    swarm = Swarm.from_scenario(sc)
+    z = np.concatenate([g.start + g.formation for g in sc.groups]) + rng.normal(scale=0.005, size=(swarm.n_robots, 2))
+    v = rng.normal(scale=0.3, size=z.shape)
+    z_d, v_d, u_d = DesiredTrajectory(sc, swarm)(0.0)
+    v_d = rng.normal(scale=0.1, size=z.shape)
+    u_d = rng.normal(scale=0.1, size=z.shape)
+    out = CrossingController(sc.params, swarm)(z, v, z_d, v_d, u_d)
+    expected = reference_input(sc, swarm, z, v, z_d, v_d, u_d)
+    assert len(out.nv_active_pairs) > 0 and len(out.nz_pairs) > 0  # every term is exercised
+    np.testing.assert_allclose(out.u, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
