@@ -15,7 +15,7 @@ import scipy.spatial
 
 from core.errors import BarrierError
 from core.model import Swarm
-from core.neighbors import Pairs, cross_group_pairs_within, pairs_within
+from core.neighbors import SMALL_SWARM, Pairs, all_pairs, cross_group_pairs_within, nearest_pair, pairs_within
 from core.params import Params
 from core.terms import collision_position, collision_velocity, formation, tracking
 
@@ -29,19 +29,23 @@ class ControlOutput:
     Attributes:
         u: (N, 2) acceleration input, m/s^2.
         mixup: (N, 2) mix-up entries L'(z - sigma), m.
+        mixup_rate: (N, 2) their rate of change L' v, m/s.
         nz_pairs: (P1, 2) pairs in N^z (L < R_safe, any groups), i < j.
         nv_active_pairs: (P2, 2) cross-group pairs with L < R_sense in the active velocity cone.
         terms: (N, 2) contribution of each term to u, keyed ``formation``, ``collision_position``,
             ``collision_velocity``, ``tracking`` (tracking includes u^d).
         tree: the k-d tree built on z (for metrics on the same state).
+        nearest: (distance, i, j) of the closest pair of robots (inf, -1, -1 with fewer than two).
     """
 
     u: Array
     mixup: Array
+    mixup_rate: Array
     nz_pairs: npt.NDArray[np.int64]
     nv_active_pairs: npt.NDArray[np.int64]
     terms: dict[str, Array]
     tree: scipy.spatial.cKDTree
+    nearest: tuple[float, int, int]
 
 
 class CrossingController:
@@ -77,7 +81,9 @@ class CrossingController:
             bad = np.flatnonzero(~(np.isfinite(z).all(axis=1) & np.isfinite(v).all(axis=1)))
             raise BarrierError("non-finite", bad.tolist(), float("nan"), "the state holds NaN or infinite values")
 
-        mix = formation.mixup(swarm.laplacian, z, swarm.sigma)
+        # L'(z - sigma) and L' v in one product: the mix-up and the velocity mismatch of eq. (21).
+        both = np.asarray(swarm.laplacian @ np.hstack([z - swarm.sigma, v]))
+        mix, lap_v = both[:, :2], both[:, 2:]
         over = np.abs(mix).max(axis=1) >= p.epsilon
         if np.any(over):
             worst = int(np.argmax(np.abs(mix).max(axis=1)))
@@ -95,7 +101,7 @@ class CrossingController:
 
         terms = {
             "formation": -formation.grad_z_from_mixup(swarm.laplacian, mix, epsilon=p.epsilon, c1z=p.c1z)
-            - formation.grad_v(swarm.laplacian, v, c1v=p.c1v),
+            - p.c1v * lap_v,  # formation.grad_v, from the product above
             "collision_position": collision_position.force(
                 n, near, safe_radius=p.safe_radius, robot_radius=p.robot_radius, c2z=p.c2z
             ),
@@ -111,10 +117,12 @@ class CrossingController:
         return ControlOutput(
             u=u,
             mixup=mix,
+            mixup_rate=lap_v,
             nz_pairs=near.as_array(),
             nv_active_pairs=sensed.select(geometry.active).as_array(),
             terms=terms,
             tree=found.tree,
+            nearest=found.nearest,
         )
 
 
@@ -128,6 +136,7 @@ class Interactions:
         near: the pairs in N^z (L < R_safe, any groups).
         sensed: the cross-group pairs with L < R_sense (N^v).
         cone: the velocity-cone geometry of ``sensed`` (its ``active`` mask is the active part of N^v).
+        nearest: (distance, i, j) of the closest pair of robots.
     """
 
     tree: scipy.spatial.cKDTree
@@ -135,17 +144,33 @@ class Interactions:
     near: Pairs
     sensed: Pairs
     cone: collision_velocity.Cone
+    nearest: tuple[float, int, int]
 
 
 def interactions(z: Array, v: Array, swarm: Swarm, params: Params) -> Interactions:
     """N^z and N^v of every robot for the state (z, v), with no barrier check (baselines use it too)."""
     tree = scipy.spatial.cKDTree(z)
-    pairs = pairs_within(z, max(params.safe_radius, params.collision_distance), tree)
+    reach = max(params.safe_radius, params.collision_distance)
+    extent = float(np.ptp(z, axis=0).max()) if swarm.n_robots > 1 else 0.0
+    if swarm.n_robots <= SMALL_SWARM and params.sense_radius >= 0.5 * extent:
+        # A small swarm that senses most of itself: every pair at once, then the two selections.
+        every = all_pairs(z)
+        pairs = every.select(every.dist <= reach)
+        cross = swarm.group_of[every.i] != swarm.group_of[every.j]
+        sensed = every.select(cross & (every.dist < params.sense_radius))
+        if len(every):
+            k = int(np.argmin(every.dist))
+            nearest = (float(every.dist[k]), int(every.i[k]), int(every.j[k]))
+        else:
+            nearest = (float("inf"), -1, -1)
+    else:
+        pairs = pairs_within(z, reach, tree)
+        sensed = cross_group_pairs_within(z, swarm.group_start, params.sense_radius)
+        sensed = sensed.select(sensed.dist < params.sense_radius)
+        nearest = nearest_pair(z, tree)
     near = pairs.select(collision_position.in_range(pairs, safe_radius=params.safe_radius))
-    sensed = cross_group_pairs_within(z, swarm.group_start, params.sense_radius)
-    sensed = sensed.select(sensed.dist < params.sense_radius)
     cone = collision_velocity.cone(sensed.d, sensed.dist, v[sensed.i] - v[sensed.j], safe_radius=params.safe_radius)
-    return Interactions(tree, pairs, near, sensed, cone)
+    return Interactions(tree, pairs, near, sensed, cone, nearest)
 
 
 def _check_collisions(pairs: Pairs, collision_distance: float) -> None:

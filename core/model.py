@@ -182,9 +182,20 @@ class DesiredTrajectory:
     def __init__(self, scenario: Scenario, swarm: Swarm) -> None:
         self._paths = [g.path for g in scenario.groups]
         self._swarm = swarm
+        self._last: tuple[object, tuple] | None = None
+        self._moving = not all(p.is_static_everywhere() for p in self._paths)
 
     def __call__(self, t: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """Desired position, velocity and acceleration of every robot at t, each (N, 2)."""
+        # Step paths are constant between waypoint times: key the cache on where t falls.
+        key = t if self._moving else tuple(int(np.searchsorted(p.times, t, side="right")) for p in self._paths)
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
+        result = self._evaluate(t)
+        self._last = (key, result)
+        return result
+
+    def _evaluate(self, t: float):
         per_group = [p.evaluate(t) for p in self._paths]
         zbar = np.array([g[0] for g in per_group]).reshape(-1, 2)
         vbar = np.array([g[1] for g in per_group]).reshape(-1, 2)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import numpy.typing as npt
@@ -55,6 +56,23 @@ def pairs_within(z: Array, radius: float, tree: scipy.spatial.cKDTree | None = N
     found = tree.query_pairs(radius, output_type="ndarray")
     i = found[:, 0].astype(np.int64)
     j = found[:, 1].astype(np.int64)
+    d = z[j] - z[i]
+    return Pairs(i, j, d, np.hypot(d[:, 0], d[:, 1]))
+
+
+SMALL_SWARM = 128
+"""Up to this many robots, pairs are enumerated directly: cheaper than k-d trees at that size."""
+
+
+@functools.lru_cache(maxsize=8)
+def _all_pairs(n: int) -> tuple[IndexArray, IndexArray]:
+    i, j = np.triu_indices(n, k=1)
+    return i.astype(np.int64), j.astype(np.int64)
+
+
+def all_pairs(z: Array) -> Pairs:
+    """Every pair of a small swarm (N <= SMALL_SWARM), i < j."""
+    i, j = _all_pairs(z.shape[0])
     d = z[j] - z[i]
     return Pairs(i, j, d, np.hypot(d[:, 0], d[:, 1]))
 

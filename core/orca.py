@@ -63,10 +63,12 @@ class OrcaStepper:
         return ControlOutput(
             u=u,
             mixup=formation.mixup(self.swarm.laplacian, z, self.swarm.sigma),
+            mixup_rate=np.asarray(self.swarm.laplacian @ v),
             nz_pairs=found.near.as_array(),
             nv_active_pairs=found.sensed.select(found.cone.active).as_array(),
             terms={},
             tree=found.tree,
+            nearest=found.nearest,
         )
 
     def run(self, on_step=None) -> Run:

@@ -18,7 +18,6 @@ from core import checks, metrics, sweep
 from core.controller import ControlOutput, CrossingController
 from core.errors import BarrierError
 from core.model import DesiredTrajectory, Integration, Scenario, Swarm, initial_state
-from core.neighbors import nearest_pair
 from core.run import Run, Stop
 
 Array = npt.NDArray[np.float64]
@@ -158,7 +157,7 @@ class _Stepper:
             sweep.check_period(
                 z, v, out.u, self.ts,
                 collision_distance=p.collision_distance, mix=out.mixup, laplacian=self.swarm.laplacian,
-                epsilon=p.epsilon, tree=out.tree,
+                mix_rate=out.mixup_rate, epsilon=p.epsilon, tree=out.tree,
             )  # fmt: skip
             z_next, v_next = zoh_step(z, v, out.u, self.ts)
             u_report = out.u
@@ -246,7 +245,7 @@ class _Recorder:
         for key, value in (("t", t), ("z", z), ("v", v), ("z_d", z_d), ("v_d", v_d), ("u_d", u_d)):
             self.states[key].append(value)
         per_group, worst = metrics.mixup_per_group(self.swarm, out.mixup)
-        dist, i, j = nearest_pair(z, out.tree)
+        dist, i, j = out.nearest
         measurement = metrics.Measurement(per_group, worst, dist, (i, j), metrics.tracking_error(z, z_d))
         self.meas.append(measurement)
         self.nz.append(out.nz_pairs)

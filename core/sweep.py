@@ -101,6 +101,7 @@ def check_period(
     collision_distance: float,
     mix: Array | None,
     laplacian,
+    mix_rate: Array | None = None,
     epsilon: float,
     tree: scipy.spatial.cKDTree,
 ) -> None:
@@ -122,7 +123,8 @@ def check_period(
         )
         raise err
     if mix is not None:
-        over = swept_mixup(mix, np.asarray(laplacian @ v), np.asarray(laplacian @ accel), period, epsilon)
+        rate = mix_rate if mix_rate is not None else np.asarray(laplacian @ v)
+        over = swept_mixup(mix, rate, np.asarray(laplacian @ accel), period, epsilon)
         if over is not None:
             value, robot, tau = over
             err = BarrierError(

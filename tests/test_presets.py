@@ -6,6 +6,7 @@ both and compare, so the record cannot go stale.
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from functools import cache
 from itertools import combinations
@@ -20,6 +21,7 @@ from core.model import Integration
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 PRESETS = sorted(p.stem for p in SCENARIOS.glob("*.json"))
+PAPER = ("experiment", "simulation1", "simulation2", "fig2-crossing", "four-swarms-centre")
 STATEMENT = re.compile(r"at 10 Hz \(ZOH\): (?P<zoh>[^.]*)\. Fine mode \(RK4 x(?P<n>\d+)\): (?P<fine>[^.]*)\.")
 
 
@@ -38,8 +40,10 @@ def stated(name: str) -> re.Match[str]:
     return match
 
 
-def test_the_paper_presets_are_there():
-    assert {"experiment", "simulation1", "simulation2", "fig2-crossing"} <= set(PRESETS)
+def test_the_paper_presets_and_the_showcase_are_there():
+    assert set(PAPER) <= set(PRESETS)
+    showcase = load("stadium-showcase")
+    assert sum(g.size for g in showcase.groups) >= 1000 and len(showcase.groups) >= 8
 
 
 @pytest.mark.parametrize("name", PRESETS)
@@ -47,7 +51,10 @@ def test_preset_is_canonical_and_statically_clean(name):
     path = SCENARIOS / f"{name}.json"
     sc = scenario_file.load_scenario(path)
     assert scenario_file.dumps(sc) == path.read_text()  # saving it back changes nothing
-    assert sc.params == type(sc.params)()  # Table 1
+    if name in PAPER:
+        assert sc.params == type(sc.params)()  # Table 1
+    else:  # the showcase: Table 1 but for a realistic sensing radius
+        assert dataclasses.replace(sc.params, sense_radius=10.0) == type(sc.params)()
     assert all(g.path.interpolation == "step" for g in sc.groups)  # fixed desired positions
     assert [f for f in checks.static_checks(sc) if f.severity == "violation"] == []
 

@@ -49,27 +49,29 @@ def cone(d: Array, dist: Array, rel_vel: Array, *, safe_radius: float) -> Cone:
         safe_radius: R_safe, m.
 
     Returns:
-        The cone geometry of each pair.
+        The cone geometry of each pair. Only approaching pairs (d . v > 0) can be active, so the
+        tangent is computed for them alone and left zero for the others.
     """
-    outside = dist >= safe_radius
-    ratio = np.where(outside, safe_radius / np.where(outside, dist, 1.0), 1.0)
-    sin_beta = ratio
-    cos_beta = np.sqrt(np.maximum(0.0, 1.0 - ratio * ratio))
     dot = d[:, 0] * rel_vel[:, 0] + d[:, 1] * rel_vel[:, 1]
-    cross = d[:, 0] * rel_vel[:, 1] - d[:, 1] * rel_vel[:, 0]
-    speed = np.hypot(rel_vel[:, 0], rel_vel[:, 1])
-    # alpha < beta  <=>  cos(alpha) > cos(beta), both angles in [0, pi]; v = 0 is inactive.
-    active = (speed > 0.0) & (dot > cos_beta * dist * speed)
-    unit = d / dist[:, None]
-    # e+- = R(+-beta) d / L; p+- = e+- . v; v+- = p+- e+-; ||v - v+-||^2 = |v|^2 - p+-^2.
-    p_plus = (cos_beta * dot + sin_beta * cross) / dist
-    p_minus = (cos_beta * dot - sin_beta * cross) / dist
-    take_plus = p_plus * p_plus >= p_minus * p_minus
-    sign = np.where(take_plus, 1.0, -1.0)
-    tangent = np.stack(
-        [cos_beta * unit[:, 0] - sign * sin_beta * unit[:, 1], sign * sin_beta * unit[:, 0] + cos_beta * unit[:, 1]],
-        axis=1,
-    )
+    approaching = np.flatnonzero(dot > 0.0)
+    active = np.zeros(len(dist), dtype=bool)
+    tangent = np.zeros_like(d)
+    if approaching.size:
+        d_a, v_a, dist_a, dot_a = d[approaching], rel_vel[approaching], dist[approaching], dot[approaching]
+        outside = dist_a >= safe_radius
+        sin_beta = np.where(outside, safe_radius / np.where(outside, dist_a, 1.0), 1.0)
+        cos_beta = np.sqrt(np.maximum(0.0, 1.0 - sin_beta * sin_beta))
+        cross = d_a[:, 0] * v_a[:, 1] - d_a[:, 1] * v_a[:, 0]
+        speed = np.hypot(v_a[:, 0], v_a[:, 1])
+        # alpha < beta  <=>  cos(alpha) > cos(beta), both angles in [0, pi]; v = 0 is inactive.
+        active[approaching] = (speed > 0.0) & (dot_a > cos_beta * dist_a * speed)
+        unit = d_a / dist_a[:, None]
+        # e+- = R(+-beta) d / L; p+- = e+- . v; v+- = p+- e+-; ||v - v+-||^2 = |v|^2 - p+-^2.
+        p_plus = (cos_beta * dot_a + sin_beta * cross) / dist_a
+        p_minus = (cos_beta * dot_a - sin_beta * cross) / dist_a
+        sign = np.where(p_plus * p_plus >= p_minus * p_minus, 1.0, -1.0)
+        tangent[approaching, 0] = cos_beta * unit[:, 0] - sign * sin_beta * unit[:, 1]
+        tangent[approaching, 1] = sign * sin_beta * unit[:, 0] + cos_beta * unit[:, 1]
     return Cone(active=active, tangent=tangent, rel_vel=rel_vel)
 
 

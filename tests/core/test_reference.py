@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from core.controller import CrossingController
+from core import controller
 from core.model import DesiredTrajectory, Swarm
 from tests.helpers import group, scenario
 
@@ -23,7 +23,7 @@ def reference_input(sc, swarm, z, v, z_d, v_d, u_d):
         neighbours[b].append(a)
     mix = np.array(
         [
-            sum((z[i] - swarm.sigma[i]) - (z[l] - swarm.sigma[l]) for l in neighbours[i])
+            sum((z[i] - swarm.sigma[i]) - (z[m] - swarm.sigma[m]) for m in neighbours[i])
             if neighbours[i]
             else np.zeros(2)
             for i in range(n)
@@ -33,8 +33,8 @@ def reference_input(sc, swarm, z, v, z_d, v_d, u_d):
     d_sc = np.sin(angle) / np.cos(angle) ** 2
     u = np.zeros((n, 2))
     for i in range(n):
-        for l in neighbours[i]:
-            u[i] -= p.c1z * (d_sc[i] - d_sc[l]) + p.c1v * (v[i] - v[l])
+        for m in neighbours[i]:
+            u[i] -= p.c1z * (d_sc[i] - d_sc[m]) + p.c1v * (v[i] - v[m])
         for k in range(n):
             if k == i:
                 continue
@@ -68,8 +68,11 @@ def reference_input(sc, swarm, z, v, z_d, v_d, u_d):
     return u
 
 
+@pytest.mark.parametrize("direct", [True, False], ids=["all-pairs", "k-d-trees"])
 @pytest.mark.parametrize("seed, sense", [(0, 10.0), (1, 1.5), (2, 0.8), (3, 10.0)])
-def test_vectorised_controller_equals_the_loop_reference(seed, sense):
+def test_vectorised_controller_equals_the_loop_reference(seed, sense, direct, monkeypatch):
+    # Small swarms enumerate every pair; larger ones use k-d trees: both paths must agree.
+    monkeypatch.setattr(controller, "SMALL_SWARM", 10_000 if direct else 0)
     rng = np.random.default_rng(seed)
     grid = [[x * 0.5, y * 0.5] for y in range(3) for x in range(3)]
     sc = scenario(
@@ -86,7 +89,9 @@ def test_vectorised_controller_equals_the_loop_reference(seed, sense):
     z_d, v_d, u_d = DesiredTrajectory(sc, swarm)(0.0)
     v_d = rng.normal(scale=0.1, size=z.shape)
     u_d = rng.normal(scale=0.1, size=z.shape)
-    out = CrossingController(sc.params, swarm)(z, v, z_d, v_d, u_d)
+    out = controller.CrossingController(sc.params, swarm)(z, v, z_d, v_d, u_d)
     expected = reference_input(sc, swarm, z, v, z_d, v_d, u_d)
     assert len(out.nv_active_pairs) > 0 and len(out.nz_pairs) > 0  # every term is exercised
     np.testing.assert_allclose(out.u, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+    gaps = np.linalg.norm(z[:, None] - z[None], axis=2) + np.diag(np.full(len(z), np.inf))
+    assert out.nearest[0] == pytest.approx(gaps.min(), rel=1e-12)

@@ -152,6 +152,8 @@ def test_velocity_cone_matches_the_papers_angle_formulas():
         alpha = np.arccos(np.clip(d @ vr / (dist * np.linalg.norm(vr)), -1, 1))
         beta = np.arcsin(P.safe_radius / dist) if dist >= P.safe_radius else np.pi / 2
         assert geometry.active[k] == (alpha < beta)
+        if d @ vr <= 0:
+            continue  # receding: never active, v^pref is not needed
         candidates = []
         for sign in (+1, -1):
             theta = np.arctan2(d[1], d[0]) + sign * beta
