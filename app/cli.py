@@ -142,6 +142,31 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _export(run_dir: str, name: str, out: str | None, **options) -> int:
+    from core.exporters import get_exporter, read_run_folder
+    from core.exporters.base import default_output
+    from core.exporters.timeline import RunFolderError
+
+    try:
+        run = read_run_folder(run_dir)
+    except (RunFolderError, ScenarioError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    exporter = get_exporter(name)
+    target = Path(out) if out else default_output(run, exporter)
+    written = exporter.write(run, target, **options)
+    print(f"wrote {written} ({exporter.format})")
+    return EXIT_OK
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    return _export(args.run_dir, args.format, args.out, stamped=args.stamped)
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    return _export(args.run_dir, "report", args.out)
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
     print(json.dumps(scenario_file.json_schema(), indent=2))
     return EXIT_OK
@@ -178,6 +203,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)")
     p.add_argument("--data", help="data folder for saved scenarios and autosave (default ~/.local/share/massgame)")
     p.set_defaults(func=cmd_serve)
+
+    p = sub.add_parser("export", help="export a run folder for robots: rosbag2 (MCAP), JSON show file, CSVs")
+    p.add_argument("run_dir", help="a folder written by `massgame simulate`")
+    p.add_argument("--format", required=True, choices=("rosbag", "show", "robot-csv", "csv"))
+    p.add_argument("--stamped", action="store_true", help="rosbag: geometry_msgs/TwistStamped instead of Twist")
+    p.add_argument("--out", help="output path (default: inside the run folder)")
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("report", help="an HTML report of a run folder: conditions, figures, flags, limits")
+    p.add_argument("run_dir", help="a folder written by `massgame simulate`")
+    p.add_argument("--out", help="output file (default: RUN_DIR/report.html)")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("schema", help="print the JSON Schema of the scenario file")
     p.set_defaults(func=cmd_schema)

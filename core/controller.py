@@ -36,6 +36,7 @@ class ControlOutput:
             ``collision_velocity``, ``tracking`` (tracking includes u^d).
         tree: the k-d tree built on z (for metrics on the same state).
         nearest: (distance, i, j) of the closest pair of robots (inf, -1, -1 with fewer than two).
+        saturated: robots whose input was clipped to the robots' limits (saturation).
     """
 
     u: Array
@@ -46,6 +47,7 @@ class ControlOutput:
     terms: dict[str, Array]
     tree: scipy.spatial.cKDTree
     nearest: tuple[float, int, int]
+    saturated: npt.NDArray[np.int64] = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
 
 
 class CrossingController:

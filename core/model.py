@@ -15,7 +15,7 @@ import numpy.typing as npt
 import scipy.sparse
 
 from core import graphs
-from core.params import OrcaParams, Params
+from core.params import OrcaParams, Params, RobotLimits
 from core.paths import DesiredPath
 
 IntegrationMethod = Literal["zoh", "rk4"]
@@ -96,6 +96,7 @@ class Scenario:
         integration: how the closed loop is integrated.
         controller: ``"crossing"`` (eq. 57, the default) or ``"orca"`` (the RVO2 baseline).
         orca: settings of the ORCA baseline.
+        robot: the real robots' limits (flags, and optional saturation).
     """
 
     name: str
@@ -107,6 +108,7 @@ class Scenario:
     integration: Integration = dataclasses.field(default_factory=Integration)
     controller: ControllerName = "crossing"
     orca: OrcaParams = dataclasses.field(default_factory=OrcaParams)
+    robot: RobotLimits = dataclasses.field(default_factory=RobotLimits)
 
     @property
     def n_steps(self) -> int:

@@ -86,3 +86,31 @@ class OrcaParams:
                 raise ValueError(f"orca.{name}: must be a positive finite number, got {value!r}")
         if not isinstance(self.max_neighbors, int) or self.max_neighbors < 1:
             raise ValueError(f"orca.max_neighbors: must be an integer >= 1, got {self.max_neighbors!r}")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class RobotLimits:
+    """What the real robots can do; commands beyond it are flagged, or clipped with ``saturate``.
+
+    Attributes:
+        max_speed: m/s, on the velocity command v + Ts u (None: no limit).
+        max_accel: m/s^2, on the input u (None: no limit).
+        max_jerk: m/s^3, on (u[k] - u[k-1]) / Ts (None: no limit; flagged only, never clipped).
+        saturate: clip every command to max_speed and max_accel in the simulation itself, so the run
+            shows what the real robots would do.
+    """
+
+    max_speed: float | None = None
+    max_accel: float | None = None
+    max_jerk: float | None = None
+    saturate: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("max_speed", "max_accel", "max_jerk"):
+            value = getattr(self, name)
+            if value is not None and (not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0):
+                raise ValueError(f"robot.{name}: must be a positive finite number or null, got {value!r}")
+
+    @property
+    def any(self) -> bool:
+        return any(v is not None for v in (self.max_speed, self.max_accel, self.max_jerk))

@@ -58,6 +58,7 @@ class Run:
         nz_step, nz_pairs: state index and robot pair (i < j) of every pair in N^z (L < R_safe).
         nv_step, nv_pairs: the same for cross-group pairs in the active velocity cone.
         stop: why the run ended early, or None when it reached its duration.
+        sat_step, sat_robots: control step and robot of every input clipped by saturation.
     """
 
     scenario: Scenario
@@ -79,6 +80,8 @@ class Run:
     nv_step: IndexArray
     nv_pairs: IndexArray
     stop: Stop | None = None
+    sat_step: IndexArray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
+    sat_robots: IndexArray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
 
     @property
     def n_states(self) -> int:

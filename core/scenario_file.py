@@ -26,7 +26,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 from core import graphs
 from core.errors import Problem, ScenarioError
 from core.model import Group, Integration, Scenario
-from core.params import OrcaParams, Params
+from core.params import OrcaParams, Params, RobotLimits
 from core.paths import DesiredPath
 
 FORMAT = "massgame.scenario/1"
@@ -128,6 +128,15 @@ class OrcaModel(_Strict):
     kp: Positive = Field(1.0, description="1/s: preferred velocity -kp (z - z^d) + v^d")
 
 
+class RobotModel(_Strict):
+    """The real robots' limits; null for none (see core.params.RobotLimits)."""
+
+    max_speed: Positive | None = Field(None, description="m/s, on the velocity command")
+    max_accel: Positive | None = Field(None, description="m/s^2, on the input")
+    max_jerk: Positive | None = Field(None, description="m/s^3, flagged only")
+    saturate: bool = Field(False, description="clip commands to max_speed and max_accel in the simulation")
+
+
 class ScenarioModel(_Strict):
     """A massgame choreography (format ``massgame.scenario/1``)."""
 
@@ -140,6 +149,7 @@ class ScenarioModel(_Strict):
     params: ParamsModel = Field(default_factory=ParamsModel)
     controller: Literal["crossing", "orca"] = Field("crossing", description="crossing: eq. (57); orca: RVO2 baseline")
     orca: OrcaModel = Field(default_factory=OrcaModel)
+    robot: RobotModel = Field(default_factory=RobotModel)
     groups: list[GroupModel] = Field(description="the swarms; may be empty while a program is drawn")
 
 
@@ -332,6 +342,7 @@ def to_scenario(model: ScenarioModel) -> Scenario:
         integration=Integration(method=model.integration.method, substeps=model.integration.substeps),
         controller=model.controller,
         orca=OrcaParams(**model.orca.model_dump()),
+        robot=RobotLimits(**model.robot.model_dump()),
     )
 
 
@@ -382,6 +393,12 @@ def to_document(scenario: Scenario, *, resolve_graphs: bool = False) -> dict[str
             if f.name == "max_neighbors"
             else float(getattr(scenario.orca, f.name))
             for f in dataclasses.fields(scenario.orca)
+        },
+        "robot": {
+            f.name: (None if getattr(scenario.robot, f.name) is None else float(getattr(scenario.robot, f.name)))
+            if f.name != "saturate"
+            else bool(scenario.robot.saturate)
+            for f in dataclasses.fields(scenario.robot)
         },
         "groups": groups,
     }

@@ -17,6 +17,7 @@ import scipy.spatial
 from core import checks, metrics, sweep
 from core.controller import ControlOutput, CrossingController
 from core.errors import BarrierError
+from core.limits import saturate
 from core.model import DesiredTrajectory, Integration, Scenario, Swarm, initial_state
 from core.run import Run, Stop
 
@@ -148,7 +149,12 @@ class _Stepper:
 
     def _evaluate(self, t: float, z: Array, v: Array) -> ControlOutput:
         z_d, v_d, u_d = self.desired(t)
-        return self.controller(z, v, z_d, v_d, u_d)
+        out = self.controller(z, v, z_d, v_d, u_d)
+        limits = self.scenario.robot
+        if limits.saturate and (limits.max_speed is not None or limits.max_accel is not None):
+            u, changed = saturate(out.u, v, limits, self.ts)
+            out = dataclasses.replace(out, u=u, saturated=np.flatnonzero(changed))
+        return out
 
     def _advance(self, t: float, z: Array, v: Array, out: ControlOutput) -> tuple[Array, Array, Array]:
         integration = self.scenario.integration
@@ -238,6 +244,7 @@ class _Recorder:
         self.meas: list[metrics.Measurement] = []
         self.nz: list[npt.NDArray[np.int64]] = []
         self.nv: list[npt.NDArray[np.int64]] = []
+        self.sat: list[npt.NDArray[np.int64]] = []
 
     def add_state(
         self, t: float, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array, out: ControlOutput
@@ -250,6 +257,7 @@ class _Recorder:
         self.meas.append(measurement)
         self.nz.append(out.nz_pairs)
         self.nv.append(out.nv_active_pairs)
+        self.sat.append(out.saturated)
         return measurement
 
     def add_input(self, u: Array) -> None:
@@ -270,6 +278,10 @@ class _Recorder:
 
         nz_step, nz_pairs = steps_and_pairs(self.nz)
         nv_step, nv_pairs = steps_and_pairs(self.nv)
+        n_inputs = len(s["u"])  # a clipped input counts only if it was applied
+        sat = self.sat[:n_inputs]
+        sat_step = np.repeat(np.arange(len(sat)), [len(x) for x in sat]).astype(np.int64)
+        sat_robots = np.concatenate(sat).astype(np.int64) if sat else np.zeros(0, np.int64)
         n_groups = len(self.swarm.group_names)
         return Run(
             scenario=scenario,
@@ -291,4 +303,6 @@ class _Recorder:
             nv_step=nv_step.astype(np.int64),
             nv_pairs=nv_pairs.astype(np.int64),
             stop=stop,
+            sat_step=sat_step,
+            sat_robots=sat_robots,
         )

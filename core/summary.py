@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from core import checks, run_checks
+from core import checks, limits, run_checks
 from core.run import Run
 
 SUMMARY_FORMAT = "massgame.summary/1"
@@ -57,7 +57,7 @@ def conditions(run: Run) -> dict[str, dict[str, Any]]:
 def summarize(run: Run) -> dict[str, Any]:
     """The JSON-ready summary of a run (``summary.json``)."""
     checker = run_checks.check_run(run)
-    flags = checks.static_checks(run.scenario) + run_checks.dynamic_checks(run, checker)
+    flags = checks.static_checks(run.scenario) + run_checks.dynamic_checks(run, checker) + limits.limit_flags(run)
     p = run.scenario.params
     last = checker.last_interaction
     return {
@@ -77,6 +77,7 @@ def summarize(run: Run) -> dict[str, Any]:
         else {**dataclasses.asdict(run.stop), "value": _finite_or_none(run.stop.value)},
         "conditions": conditions(run),
         "last_interaction_t": last,
+        "limits": limits.limits_summary(run),
         "flags": [f.as_dict() for f in flags],
     }
 

@@ -184,3 +184,17 @@ def test_simulate_with_the_orca_controller(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "ORCA baseline" in result.stdout
     assert json.loads((out / "summary.json").read_text())["controller"] == "orca"
+
+
+def test_export_and_report_commands(tmp_path):
+    out = tmp_path / "run"
+    assert massgame("simulate", str(write(tmp_path, crossing_doc(duration=5.0))), "--out", str(out)).returncode == 0
+    for fmt, name in (("rosbag", "rosbag"), ("show", "show.json"), ("robot-csv", "robot-csv.zip")):
+        result = massgame("export", str(out), "--format", fmt)
+        assert result.returncode == 0, result.stderr
+        assert (out / name).exists()
+    assert (out / "rosbag" / "metadata.yaml").exists() and list((out / "rosbag").glob("*.mcap"))
+    report = massgame("report", str(out), "--out", str(tmp_path / "r.html"))
+    assert report.returncode == 0 and (tmp_path / "r.html").read_text().count("data:image/png") == 4
+    missing = massgame("export", str(tmp_path / "nowhere"), "--format", "show")
+    assert missing.returncode == 2 and "no timeline.csv" in missing.stderr and "Traceback" not in missing.stderr

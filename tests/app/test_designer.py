@@ -209,3 +209,20 @@ def test_compare_with_orca_shows_ghosts_and_curves(designer):
     designer.render_now()
     designer.render_now()
     assert not designer.stage._ghosts.visible and len(designer.plots._plots["mixup"].data) == 4
+
+
+def test_rosbag_and_report_downloads_of_the_finished_run(designer):
+    import zipfile
+
+    files = designer.files
+    assert files.export_current(None, "report") is None  # nothing finished yet
+    player = designer.session.player
+    player.set_speed(float("inf"))
+    designer.playback.press("Play")
+    assert player.wait(60)
+    bag = files.export_current(None, "rosbag")
+    with zipfile.ZipFile(io.BytesIO(bag)) as zf:
+        names = zf.namelist()
+    assert "massgame-rosbag/metadata.yaml" in names and any(n.endswith(".mcap") for n in names)
+    report = files.export_current(None, "report").decode()
+    assert report.count("data:image/png") == 4 and "Experiment" in report

@@ -3,7 +3,11 @@ summary.json, save under a name on the server and open a saved one."""
 
 from __future__ import annotations
 
+import io
 import json
+import tempfile
+import zipfile
+from pathlib import Path
 
 import viser
 
@@ -33,6 +37,8 @@ class FilesPanel(Panel):
         self.download = gui.add_button("Download scenario", icon=viser.Icon.DOWNLOAD)
         self.download_timeline = gui.add_button("Download timeline.csv", icon=viser.Icon.DOWNLOAD)
         self.download_summary = gui.add_button("Download summary.json", icon=viser.Icon.DOWNLOAD)
+        self.download_rosbag = gui.add_button("Download ROS 2 bag (zip)", icon=viser.Icon.DOWNLOAD)
+        self.download_report = gui.add_button("Download report.html", icon=viser.Icon.DOWNLOAD)
         self.save_name = gui.add_text("Save as", "my-program", hint=storage.NAME_RULE)
         self.save = gui.add_button("Save on server", icon=viser.Icon.DEVICE_FLOPPY)
         self.saved = gui.add_dropdown("Saved scenarios", tuple(store.names()) or ("(none)",))
@@ -70,6 +76,18 @@ class FilesPanel(Panel):
                 return
             self.send(ev.client, "summary.json", (json.dumps(s.player.summary, indent=2) + "\n").encode())
 
+        @self.download_rosbag.on_click
+        def _(ev) -> None:
+            content = self.export_current(ev.client, "rosbag")
+            if content is not None:
+                self.send(ev.client, "massgame-rosbag.zip", content)
+
+        @self.download_report.on_click
+        def _(ev) -> None:
+            content = self.export_current(ev.client, "report")
+            if content is not None:
+                self.send(ev.client, "report.html", content)
+
         @self.save.on_click
         def _(ev) -> None:
             name = self.save_name.value.strip()
@@ -85,6 +103,27 @@ class FilesPanel(Panel):
         def _(ev) -> None:
             if self.saved.value in self.store.names():
                 self.load_path(ev.client, self.store.path(self.saved.value))
+
+    def export_current(self, client, name: str) -> bytes | None:
+        """The finished run through an exporter: a file's bytes, or a folder zipped."""
+        from core.exporters import get_exporter, read_run_folder
+
+        run = self.session.player.run
+        if run is None:
+            notify(client, "No finished run yet", _not_ready(self.session), error=True)
+            return None
+        with tempfile.TemporaryDirectory(prefix="massgame-export-") as tmp:
+            folder = Path(tmp) / "run"
+            export.write_run(run, folder)
+            exporter = get_exporter(name)
+            out = exporter.write(read_run_folder(folder), Path(tmp) / f"{name}{exporter.suffix or ''}")
+            if out.is_dir():
+                buffer = io.BytesIO()
+                with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+                    for item in sorted(out.rglob("*")):
+                        zf.write(item, Path("massgame-rosbag") / item.relative_to(out))
+                return buffer.getvalue()
+            return out.read_bytes()
 
     def send(self, client: viser.ClientHandle | None, filename: str, content: bytes) -> None:
         if client is not None:

@@ -1,0 +1,147 @@
+"""A report a team can read before the show: one HTML page with the scenario summary, the paper's
+three figures, a top view of every robot's path, the flags and the limits check (matplotlib)."""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+from pathlib import Path
+
+import numpy as np
+
+from core.exporters.base import Exporter, register
+from core.exporters.timeline import RunFolder
+from core.model import Swarm
+from core.neighbors import nearest_pair
+from core.scenario_file import atomic_write_text
+from core.terms import formation
+
+REPORT_FORMAT = "massgame.report/1"
+
+
+def curves(run: RunFolder) -> dict[str, np.ndarray]:
+    """The three curves of Figs. 7/11/13, recomputed from the timeline's positions."""
+    swarm = Swarm.from_scenario(run.scenario)
+    mix = np.array([np.abs(formation.mixup(swarm.laplacian, z, swarm.sigma)).max(axis=1) for z in run.z])
+    per_group = np.zeros((len(run.t), len(swarm.group_names)))
+    for g in range(len(swarm.group_names)):
+        members = swarm.group_of == g
+        per_group[:, g] = mix[:, members].max(axis=1) if members.any() else 0.0
+    distance = np.array([nearest_pair(z)[0] for z in run.z])
+    tracking = np.sum((run.z - run.z_d) ** 2, axis=(1, 2))
+    return {"mixup": per_group, "distance": distance, "tracking": tracking}
+
+
+def _figure_png(draw) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.0, 3.4), dpi=110)
+    draw(ax)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    plt.close(fig)
+    return base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def figures(run: RunFolder) -> dict[str, str]:
+    """Base64 PNGs keyed mixup, distance, tracking, paths."""
+    c = curves(run)
+    p = run.scenario.params
+    colors = {g.name: g.color or None for g in run.scenario.groups}
+    names = [g.name for g in run.scenario.groups]
+
+    def mixup(ax):
+        for i, name in enumerate(names):
+            ax.plot(run.t, c["mixup"][:, i], label=name, color=colors[name])
+        ax.axhline(p.epsilon, color="red", linestyle="--", label="eps")
+        ax.set(xlabel="t (s)", ylabel="mix-up index (m)", title="Formation mix-up per group, condition (6)")
+        ax.legend(fontsize=7, ncol=4)
+
+    def distance(ax):
+        ax.plot(run.t, c["distance"], label="min distance")
+        ax.axhline(p.collision_distance, color="red", linestyle="--", label="2r")
+        ax.set(xlabel="t (s)", ylabel="m", title="Minimum distance between robots, condition (7)")
+        ax.legend(fontsize=7)
+
+    def tracking(ax):
+        ax.semilogy(run.t, np.maximum(c["tracking"], 1e-12))
+        ax.set(xlabel="t (s)", ylabel="||z - z^d||^2 (m^2)", title="Tracking error, condition (8)")
+
+    def paths(ax):
+        for g in run.scenario.groups:
+            members = [i for i, grp in enumerate(run.groups) if grp == g.name]
+            for j, i in enumerate(members):
+                ax.plot(run.z[:, i, 0], run.z[:, i, 1], color=colors[g.name], lw=0.7, label=g.name if j == 0 else None)
+            ax.scatter(run.z[0, members, 0], run.z[0, members, 1], color=colors[g.name], s=6, marker="o")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set(xlabel="x (m)", ylabel="y (m)", title="Top view: every robot's path (dots: start)")
+        ax.legend(fontsize=7, ncol=4)
+
+    return {
+        name: _figure_png(draw)
+        for name, draw in (("mixup", mixup), ("distance", distance), ("tracking", tracking), ("paths", paths))
+    }
+
+
+def _table(rows: list[list[str]], head: list[str]) -> str:
+    cells = "".join(f"<th>{html.escape(h)}</th>" for h in head)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>" for row in rows)
+    return f"<table><tr>{cells}</tr>{body}</table>"
+
+
+def report_html(run: RunFolder) -> str:
+    s = run.summary
+    c = s["conditions"]
+    figs = figures(run)
+    conditions = [
+        ["(6) mix-up", f"{c['mixup']['worst']:.4g} m (eps {c['mixup']['bound']:g})", c["mixup"]["robot"], f"{c['mixup']['t']:g}", "yes" if c["mixup"]["holds"] else "NO"],
+        ["(7) min distance", f"{c['min_distance']['worst']:.4g} m (2r {c['min_distance']['bound']:g})", " - ".join(c["min_distance"]["robots"]), f"{c['min_distance']['t']:g}", "yes" if c["min_distance"]["holds"] else "NO"],
+        ["(8) tracking", f"{c['tracking']['initial']:.4g} -> {c['tracking']['final']:.4g} m^2", "", f"{s['t_end']:g}", "yes" if c["tracking"]["holds"] else "NO"],
+    ]  # fmt: skip
+    flags = [
+        [
+            f["check"],
+            f"{f['t_start']:g}-{f['t_end']:g}",
+            ", ".join(f["robots"][:6]) + (" ..." if len(f["robots"]) > 6 else ""),
+            f["detail"],
+        ]
+        for f in s["flags"]
+    ]
+    limits = s.get("limits", {})
+    limit_rows = [
+        [name, "none" if v["limit"] is None else f"{v['limit']:g}", f"{v['worst']:.4g}", v["robot"], f"{v['t']:g}", "yes" if v["ok"] else "NO"]
+        for name, v in limits.items() if isinstance(v, dict)
+    ]  # fmt: skip
+    stop = f"<p class='bad'>Stopped: {html.escape(s['stop']['message'])}</p>" if s.get("stop") else ""
+    imgs = "".join(f'<figure><img alt="{k}" src="data:image/png;base64,{v}"></figure>' for k, v in figs.items())
+    return f"""<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>massgame report: {html.escape(s["scenario"])}</title>
+<meta name="generator" content="{REPORT_FORMAT}">
+<style>body{{font-family:system-ui,sans-serif;max-width:60rem;margin:2rem auto;padding:0 1rem;color:#1d2330}}
+table{{border-collapse:collapse;margin:0.5rem 0 1.5rem}}td,th{{border:1px solid #ccc;padding:3px 8px;font-size:13px;text-align:left}}
+th{{background:#eef1f5}}.bad{{color:#b00020;font-weight:600}}img{{max-width:100%}}figure{{margin:0.5rem 0}}</style></head>
+<body><h1>{html.escape(s["scenario"])}</h1>
+<p>{html.escape(run.scenario.description)}</p>
+<p>Controller: {html.escape(str(s.get("controller", "crossing")))}; {s["n_robots"]} robots in {len(run.scenario.groups)} groups;
+t = 0..{s["t_end"]:g} s at Ts = {run.control_period:g} s ({s["n_steps"]} commands per robot);
+integration {html.escape(s["integration"]["method"])}. Run folder: {html.escape(str(run.path))}.</p>{stop}
+<h2>Conditions</h2>{_table(conditions, ["condition", "worst", "where", "t (s)", "holds"])}
+<h2>Figures</h2>{imgs}
+<h2>Flags ({len(flags)})</h2>{_table(flags, ["check", "t (s)", "robots", "detail"]) if flags else "<p>No flags.</p>"}
+<h2>Robot limits</h2>{_table(limit_rows, ["limit", "value", "worst command", "robot", "t (s)", "kept"]) if limit_rows else "<p>No commands.</p>"}
+<p>Saturation in the simulation: {"on" if limits.get("saturate") else "off"}.</p>
+</body></html>
+"""
+
+
+def write_report(run: RunFolder, out: Path, **_: object) -> Path:
+    atomic_write_text(out, report_html(run))
+    return out
+
+
+register(Exporter("report", REPORT_FORMAT, ".html", write_report, "an HTML report: conditions, figures, flags, limits"))
