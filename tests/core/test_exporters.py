@@ -69,11 +69,11 @@ def test_rosbag_round_trip_with_rosbags_and_mcap(run_dir, tmp_path, stamped):
     # A second, independent reader decodes the same MCAP file.
     seen = 0
     with open(next(bag.glob("*.mcap")), "rb") as f:
-        for _, channel, message, decoded in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, _, decoded in reader.iter_decoded_messages():
             if channel.topic == "/red_1/cmd_vel":
-                k = seen
                 twist = decoded.twist if stamped else decoded
-                assert (twist.linear.x, twist.linear.y) == tuple(run.cmd[k, 1])
+                assert (twist.linear.x, twist.linear.y) == tuple(run.cmd[seen, 1])
                 seen += 1
     assert seen == len(run.t)
 
