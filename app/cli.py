@@ -167,6 +167,68 @@ def cmd_report(args: argparse.Namespace) -> int:
     return _export(args.run_dir, "report", args.out)
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    import os
+
+    from tqdm import tqdm
+
+    from core import tuning
+
+    scenario = _load(args.scenario)
+    try:
+        varies = [tuning.parse_vary(v) for v in args.vary]
+        combos = tuning.combinations(varies)
+    except tuning.SweepError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    if args.duration is not None:
+        if args.duration <= 0:
+            print(f"error: --duration must be positive, got {args.duration:g}", file=sys.stderr)
+            return EXIT_INVALID
+        import dataclasses
+
+        scenario = dataclasses.replace(scenario, duration=args.duration)
+    names = [n for n, _ in varies]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path = out / "sweep.csv"
+    _, done = tuning.read_done(csv_path, names)
+    todo = [c for c in combos if tuning.key_of(c) not in done]
+    print(f"{len(combos)} combinations of {', '.join(names)}; {len(combos) - len(todo)} already in {csv_path}")
+    document = scenario_file.to_document(scenario)
+    try:
+        results = tuning.ResultFile(csv_path, names)
+    except tuning.SweepError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    workers = args.workers or os.cpu_count() or 1
+    source = tuning.run_dask(document, todo, args.dask) if args.dask else tuning.run_local(document, todo, workers)
+    finished = 0
+    try:
+        with tqdm(total=len(todo), unit="run", file=sys.stderr, disable=None) as bar:
+            for row in source:
+                results.append(row)
+                finished += 1
+                bar.update(1)
+    except KeyboardInterrupt:
+        print(
+            f"\ninterrupted: {finished} of {len(todo)} finished and kept in {csv_path}; rerun to go on", file=sys.stderr
+        )
+        return 130
+    except (tuning.SweepError, OSError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    finally:
+        results.close()
+    rows, _ = tuning.read_done(csv_path, names)
+    figure = tuning.plot(rows, names, out / "sweep.png")
+    good = [r for r in rows if r["all_hold"] == "True"]
+    print(f"{len(good)} of {len(rows)} combinations keep (6), (7) and (8); wrote {csv_path} and {figure}")
+    for r in good[:10]:
+        print("  " + ", ".join(f"{n}={float(r[n]):g}" for n in names) + f": max mix-up {float(r['max_mixup']):.4g}")
+    return EXIT_OK
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
     print(json.dumps(scenario_file.json_schema(), indent=2))
     return EXIT_OK
@@ -215,6 +277,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir", help="a folder written by `massgame simulate`")
     p.add_argument("--out", help="output file (default: RUN_DIR/report.html)")
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("sweep", help="simulate every combination of parameter values; sweep.csv and sweep.png")
+    p.add_argument("scenario", help="scenario file (massgame.scenario/1 JSON)")
+    p.add_argument("--vary", action="append", required=True, metavar="NAME=START:STOP:COUNT|A,B,C",
+                   help="a parameter and its values (repeatable): any of the scenario's params")  # fmt: skip
+    p.add_argument("--out", required=True, help="output folder (a rerun with the same folder skips what is done)")
+    p.add_argument("--workers", type=int, help="local processes (default: one per core)")
+    p.add_argument("--dask", metavar="ADDRESS", help="send the runs to this Dask distributed scheduler instead")
+    p.add_argument("--duration", type=float, help="run length in s (default: the scenario's)")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("schema", help="print the JSON Schema of the scenario file")
     p.set_defaults(func=cmd_schema)

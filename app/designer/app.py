@@ -20,6 +20,7 @@ from app.designer.panels.params import ParamsPanel
 from app.designer.panels.path import PathPanel
 from app.designer.panels.playback import PlaybackPanel
 from app.designer.panels.plots import PlotsPanel
+from app.designer.panels.tune import TunePanel
 from app.designer.scene import Stage, notify
 from app.designer.session import EditRefused, Session
 
@@ -56,6 +57,8 @@ class Designer:
             self.params = ParamsPanel(server, session, self.stage)
         with tabs.add_tab("Files", viser.Icon.FILE):
             self.files = FilesPanel(server, session, self.stage, store)
+        with tabs.add_tab("Tune", viser.Icon.CHART_DOTS):
+            self.tune = TunePanel(server, session, self.stage)
         self.flags.build_list()
         self.plots = PlotsPanel(server, session, self.stage)
         self.panels = [self.flags, self.playback, self.groups, self.path, self.params, self.files, self.plots]

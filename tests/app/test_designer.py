@@ -226,3 +226,19 @@ def test_rosbag_and_report_downloads_of_the_finished_run(designer):
     assert "massgame-rosbag/metadata.yaml" in names and any(n.endswith(".mcap") for n in names)
     report = files.export_current(None, "report").decode()
     assert report.count("data:image/png") == 4 and "Experiment" in report
+
+
+def test_tune_panel_sweeps_and_applies_a_combination(designer):
+    tune = designer.tune
+    tune.vary_a.value = "safe_radius=0.3,0.4"
+    tune.vary_b.value = "c3v=0.2,0.3"
+    tune.run.value = True
+    assert tune.wait(120)
+    assert len(tune.rows) == 4 and "keep all three conditions" in tune.status.content
+    target = next(label for label in tune.choice.options if label.startswith("safe_radius=0.4, c3v=0.3"))
+    tune.choice.value = target
+    tune.apply.value = True
+    params = designer.session.document.scenario.params
+    assert params.safe_radius == 0.4 and params.c3v == 0.3
+    tune.vary_a.value = "nonsense"
+    assert not tune.start(None)

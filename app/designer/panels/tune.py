@@ -1,0 +1,107 @@
+"""Tune: a small sweep of the current program (two parameters), its result table, and a button
+that applies a chosen combination."""
+
+from __future__ import annotations
+
+import os
+import threading
+
+import viser
+
+from app.designer.panels.base import Panel
+from app.designer.scene import notify
+from core import scenario_file, tuning
+
+MAX_COMBINATIONS = 36
+
+
+class TunePanel(Panel):
+    def __init__(self, server, session, stage) -> None:
+        super().__init__(server, session, stage)
+        gui = server.gui
+        gui.add_markdown("Simulate every combination (at most 36) and see which keep (6), (7) and (8).")
+        self.vary_a = gui.add_text("Vary", "safe_radius=0.30:0.45:4", hint="NAME=START:STOP:COUNT or NAME=A,B,C")
+        self.vary_b = gui.add_text("and", "sense_radius=1,2,5", hint="leave empty to vary one parameter")
+        self.run = gui.add_button("Run sweep", icon=viser.Icon.PLAYER_PLAY)
+        self.status = gui.add_markdown("")
+        self.choice = gui.add_dropdown("Combination", ("(run a sweep first)",))
+        self.apply = gui.add_button("Apply combination", disabled=True)
+        self.rows: list[dict] = []
+        self._thread: threading.Thread | None = None
+        self.run.on_click(lambda ev: self.start(ev.client))
+        self.apply.on_click(lambda ev: self.apply_choice(ev.client))
+
+    def start(self, client: viser.ClientHandle | None) -> bool:
+        """Start the sweep in the background; False (and a notification) if it cannot."""
+        if self._thread is not None and self._thread.is_alive():
+            notify(client, "A sweep is running", "wait for it to finish", error=True)
+            return False
+        try:
+            varies = [tuning.parse_vary(t.value) for t in (self.vary_a, self.vary_b) if t.value.strip()]
+            combos = tuning.combinations(varies)
+        except tuning.SweepError as err:
+            notify(client, "Cannot sweep", str(err), error=True)
+            return False
+        if not combos or len(combos) > MAX_COMBINATIONS:
+            notify(client, "Cannot sweep", f"{len(combos)} combinations; at most {MAX_COMBINATIONS} here", error=True)
+            return False
+        document = scenario_file.to_document(self.session.document.scenario)
+        self.names = [n for n, _ in varies]
+        self.rows = []
+        self.apply.disabled = True
+        self.run.disabled = True
+        self.status.content = f"running 0 of {len(combos)}..."
+        self._thread = threading.Thread(target=self._work, args=(document, combos), daemon=True, name="massgame-tune")
+        self._thread.start()
+        return True
+
+    def wait(self, timeout: float = 300.0) -> bool:
+        if self._thread is not None:
+            self._thread.join(timeout)
+            return not self._thread.is_alive()
+        return True
+
+    def _work(self, document: dict, combos: list[dict]) -> None:
+        try:
+            for row in tuning.run_local(document, combos, max(1, min(len(combos), os.cpu_count() or 1))):
+                self.rows.append(row)
+                self.status.content = f"running {len(self.rows)} of {len(combos)}..."
+        except Exception as err:  # a broken pool: say so in the panel
+            self.status.content = f"the sweep failed: {err}"
+            return
+        finally:
+            self.run.disabled = False
+        self.rows.sort(key=lambda r: tuple(r[n] for n in self.names))
+        self.status.content = self.table()
+        labels = tuple(self.label(r) for r in self.rows)
+        self.choice.options = labels
+        good = [r for r in self.rows if r["all_hold"] is True]
+        self.choice.value = self.label(good[0]) if good else labels[0]
+        self.apply.disabled = False
+
+    def label(self, row: dict) -> str:
+        mark = "ok" if row["all_hold"] is True else "fails"
+        return ", ".join(f"{n}={row[n]:g}" for n in self.names) + f" ({mark})"
+
+    def table(self) -> str:
+        head = "| " + " | ".join(self.names) + " | max mix-up | min dist | (6)(7)(8) | flags |"
+        sep = "|" + "---|" * (len(self.names) + 4)
+        lines = [head, sep]
+        for r in self.rows:
+            mix = f"{r['max_mixup']:.3f}" if r["max_mixup"] != "" else "-"
+            dist = f"{r['min_distance']:.3f}" if r["min_distance"] != "" else "-"
+            ok = "hold" if r["all_hold"] is True else "**fail**"
+            lines.append(
+                "| " + " | ".join(f"{r[n]:g}" for n in self.names) + f" | {mix} | {dist} | {ok} | {r['flags']} |"
+            )
+        good = sum(1 for r in self.rows if r["all_hold"] is True)
+        return f"**{good} of {len(self.rows)}** keep all three conditions.\n\n" + "\n".join(lines)
+
+    def apply_choice(self, client: viser.ClientHandle | None) -> None:
+        row = next((r for r in self.rows if self.label(r) == self.choice.value), None)
+        if row is None:
+            return
+        for name in self.names:
+            if not self.edit(client, "set_param", name, float(row[name])):
+                return
+        notify(client, "Applied", self.choice.value)
