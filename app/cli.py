@@ -109,7 +109,12 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     if args.scenario is not None:
         _load(args.scenario)  # exit 2 with the problems before anything starts
-    settings = Settings(host=args.host, port=args.port, data_dir=Path(args.data) if args.data else default_data_dir())
+    import os
+
+    token = args.token or os.environ.get("MASSGAME_TOKEN") or None
+    settings = Settings(
+        host=args.host, port=args.port, data_dir=Path(args.data) if args.data else default_data_dir(), token=token
+    )
     try:
         serve(args.scenario, settings)
     except ServeError as err:
@@ -264,6 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)")
     p.add_argument("--data", help="data folder for saved scenarios and autosave (default ~/.local/share/massgame)")
+    p.add_argument("--token", help="require this access token on every route and the designer (or $MASSGAME_TOKEN)")
     p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("export", help="export a run folder for robots: rosbag2 (MCAP), JSON show file, CSVs")

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 
-from fastapi import FastAPI, HTTPException, Request
+from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app import proxy
+from app.auth import TokenMiddleware
 from app.designer.session import Session
 from app.routers import designer, health, presets, scenarios, simulation
 from app.runs import RunStore
@@ -29,14 +32,15 @@ def build_app(settings: Settings, *, session: Session | None = None, viser_port:
     app.state.settings = settings
     app.state.store = ScenarioStore(settings.data_dir)
     app.state.runs = RunStore(settings.runs_kept)
+    app.state.run_slots = threading.BoundedSemaphore(settings.max_concurrent_runs)
     app.state.session = session
     for router in (health.router, presets.router, scenarios.router, simulation.router, designer.router):
         app.include_router(router)
 
-    @app.exception_handler(HTTPException)
-    async def http_error(request: Request, exc: HTTPException) -> JSONResponse:
+    @app.exception_handler(StarletteHTTPException)  # FastAPI's HTTPException and the router's 404/405
+    async def http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         detail = exc.detail if isinstance(exc.detail, dict) else {"error": str(exc.detail)}
-        return JSONResponse(detail, status_code=exc.status_code)
+        return JSONResponse(detail, status_code=exc.status_code, headers=exc.headers)
 
     @app.exception_handler(RequestValidationError)
     async def validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -50,4 +54,6 @@ def build_app(settings: Settings, *, session: Session | None = None, viser_port:
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
     if session is not None and viser_port is not None:
         proxy.install(app, viser_port)
+    if settings.token:
+        app.add_middleware(TokenMiddleware, token=settings.token)
     return app

@@ -97,14 +97,15 @@ def serve(scenario_path: str | None, settings: Settings) -> None:
     app = build_app(settings, session=session, viser_port=viser_server.get_port())
     server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
     shown = settings.host if ":" not in settings.host else f"[{settings.host}]"
-    if not is_loopback(settings.host):
+    if not is_loopback(settings.host) and not settings.token:
         print(
-            f"warning: listening on {settings.host}, not only this machine: the designer has no authentication "
-            "of its own; anyone who can reach this address can edit and run programs.",
+            f"warning: listening on {settings.host}, not only this machine, without --token: the designer has no "
+            "authentication of its own; anyone who can reach this address can edit and run programs.",
             file=sys.stderr,
         )
     print(f"massgame designer: {note}", flush=True)
-    print(f"open http://{shown}:{port}/designer/", flush=True)
+    suffix = f"?token={settings.token}" if settings.token else ""
+    print(f"open http://{shown}:{port}/designer/{suffix}", flush=True)
     try:
         server.run(sockets=[sock])
     finally:

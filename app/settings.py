@@ -26,6 +26,8 @@ class Settings:
     max_body_bytes: largest scenario accepted over REST.
     api_max_robots, api_max_steps, api_max_robot_steps: bounds of one POST /api/simulate.
     runs_kept: finished REST runs kept in memory.
+    max_concurrent_runs: POST /api/simulate runs at once; more are answered 429 at once.
+    token: when set, every route, page and the designer's websocket require it.
     """
 
     host: str = "127.0.0.1"
@@ -36,3 +38,5 @@ class Settings:
     api_max_steps: int = 20000
     api_max_robot_steps: int = 2_000_000
     runs_kept: int = 16
+    max_concurrent_runs: int = 2
+    token: str | None = None

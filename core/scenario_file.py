@@ -32,6 +32,12 @@ from core.paths import DesiredPath
 FORMAT = "massgame.scenario/1"
 MAX_FILE_BYTES = 20 * 1024 * 1024
 """Scenario files larger than this are refused before parsing."""
+MAX_ROBOTS = 50_000
+"""Robots in one scenario, all groups together."""
+MAX_STEPS = 200_000
+"""Control steps of one run (duration / control period): 5.5 hours at 10 Hz."""
+MAX_WAYPOINTS = 10_000
+"""Waypoints of one path."""
 
 
 def _vec2(value: Any) -> tuple[float, float]:
@@ -41,7 +47,11 @@ def _vec2(value: Any) -> tuple[float, float]:
         or not all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in value)
     ):
         raise ValueError("expected [x, y], two numbers")
-    if not all(math.isfinite(c) for c in value):
+    try:
+        finite = all(math.isfinite(float(c)) for c in value)
+    except OverflowError:
+        finite = False
+    if not finite:
         raise ValueError("expected [x, y] of finite numbers (NaN and infinity are not allowed)")
     return float(value[0]), float(value[1])
 
@@ -256,6 +266,14 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
 
 def _semantic_problems(model: ScenarioModel) -> list[Problem]:
     problems: list[Problem] = []
+    robots = sum(len(g.formation) for g in model.groups)
+    if robots > MAX_ROBOTS:
+        return [Problem("groups", f"{robots} robots in all, over the limit of {MAX_ROBOTS}")]
+    steps = model.duration / model.params.control_period
+    if steps > MAX_STEPS:
+        problems.append(
+            Problem("duration", f"{model.duration:g} s is {steps:.0f} control steps, over the limit of {MAX_STEPS}")
+        )
     seen: dict[str, int] = {}
     for gi, g in enumerate(model.groups):
         here = f"groups[{gi}]"
@@ -289,6 +307,13 @@ def _semantic_problems(model: ScenarioModel) -> list[Problem]:
             values = getattr(g, key)
             if values is not None and len(values) != m:
                 problems.append(Problem(f"{here}.{key}", f"expected {m} entries (one per robot), got {len(values)}"))
+        if len(g.path.waypoints) > MAX_WAYPOINTS:
+            problems.append(
+                Problem(
+                    f"{here}.path.waypoints", f"{len(g.path.waypoints)} waypoints, over the limit of {MAX_WAYPOINTS}"
+                )
+            )
+            continue
         times = [w.t for w in g.path.waypoints]
         for k in range(1, len(times)):
             if times[k] <= times[k - 1]:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter, HTTPException, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import PlainTextResponse
 
@@ -21,7 +21,7 @@ def check(scenario: ScenarioDep) -> dict:
 
 
 @router.post("/simulate", openapi_extra=SCENARIO_BODY)
-async def simulate(scenario: ScenarioDep, settings: SettingsDep, runs: RunsDep) -> dict:
+async def simulate(request: Request, scenario: ScenarioDep, settings: SettingsDep, runs: RunsDep) -> dict:
     """Run a scenario headless; returns a run id and its summary (bounded in robots and steps)."""
     n = sum(g.size for g in scenario.groups)
     k = scenario.n_steps
@@ -34,10 +34,19 @@ async def simulate(scenario: ScenarioDep, settings: SettingsDep, runs: RunsDep) 
                 "(use the command line for larger runs)"
             },
         )
+    slots = request.app.state.run_slots
+    if not slots.acquire(blocking=False):
+        raise HTTPException(
+            429,
+            detail={"error": f"busy: {settings.max_concurrent_runs} runs in progress; retry in a moment"},
+            headers={"Retry-After": "1"},
+        )
     try:
         run = await run_in_threadpool(stepper.simulate, scenario)
     except stepper.SimulationRefused as err:
         raise HTTPException(422, detail={"error": str(err), "flags": [f.as_dict() for f in err.flags]}) from None
+    finally:
+        slots.release()
     summary = summarize(run)
     return {"run_id": runs.add(run, summary), "summary": summary}
 

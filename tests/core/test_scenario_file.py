@@ -131,3 +131,20 @@ def test_json_schema_describes_the_format():
     assert schema["$id"] == "massgame.scenario/1"
     assert set(schema["required"]) >= {"format", "name", "duration", "groups"}
     assert schema["additionalProperties"] is False
+
+
+def test_limits_on_robots_steps_and_waypoints_are_placed_errors():
+    import time
+
+    doc = valid_doc()
+    doc["groups"][0]["formation"] = [[float(i), 0.0] for i in range(scenario_file.MAX_ROBOTS)]
+    doc["groups"][0]["graph"] = "path"
+    start = time.perf_counter()
+    assert problems(doc) == [f"groups: {scenario_file.MAX_ROBOTS + 3} robots in all, over the limit of 50000"]
+    assert time.perf_counter() - start < 5  # refused without building anything (generous for slow CI)
+    doc = valid_doc()
+    doc["duration"] = 1e9
+    assert problems(doc)[0].startswith("duration: 1e+09 s is 10000000000 control steps, over the limit")
+    doc = valid_doc()
+    doc["groups"][1]["path"]["waypoints"] = [{"t": float(i), "at": [0.0, 0.0]} for i in range(10_001)]
+    assert problems(doc) == ["groups[1].path.waypoints: 10001 waypoints, over the limit of 10000"]
