@@ -14,6 +14,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from app import proxy
 from app.auth import TokenMiddleware
 from app.designer.session import Session
+from app.jobs import Jobs
 from app.routers import designer, health, presets, scenarios, simulation
 from app.runs import RunStore
 from app.settings import Settings
@@ -33,6 +34,7 @@ def build_app(settings: Settings, *, session: Session | None = None, viser_port:
     app.state.store = ScenarioStore(settings.data_dir)
     app.state.runs = RunStore(settings.runs_kept)
     app.state.run_slots = threading.BoundedSemaphore(settings.max_concurrent_runs)
+    app.state.jobs = Jobs(app.state.runs, app.state.run_slots)
     app.state.session = session
     for router in (health.router, presets.router, scenarios.router, simulation.router, designer.router):
         app.include_router(router)

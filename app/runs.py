@@ -24,8 +24,8 @@ class RunStore:
         self._runs: collections.OrderedDict[str, tuple[Run, dict[str, Any]]] = collections.OrderedDict()
         self._lock = threading.Lock()
 
-    def add(self, run: Run, summary: dict[str, Any] | None = None) -> str:
-        run_id = uuid.uuid4().hex[:12]
+    def add(self, run: Run, summary: dict[str, Any] | None = None, *, run_id: str | None = None) -> str:
+        run_id = run_id or uuid.uuid4().hex[:12]
         summary = summary if summary is not None else summarize(run)
         with self._lock:
             self._runs[run_id] = (run, summary)

@@ -20,9 +20,8 @@ def check(scenario: ScenarioDep) -> dict:
     return {"ok": not any(f.severity == "violation" for f in flags), "flags": [f.as_dict() for f in flags]}
 
 
-@router.post("/simulate", openapi_extra=SCENARIO_BODY)
-async def simulate(request: Request, scenario: ScenarioDep, settings: SettingsDep, runs: RunsDep) -> dict:
-    """Run a scenario headless; returns a run id and its summary (bounded in robots and steps)."""
+def check_size(scenario, settings) -> None:
+    """413 when a run is too large for one request."""
     n = sum(g.size for g in scenario.groups)
     k = scenario.n_steps
     if n > settings.api_max_robots or k > settings.api_max_steps or n * k > settings.api_max_robot_steps:
@@ -34,11 +33,20 @@ async def simulate(request: Request, scenario: ScenarioDep, settings: SettingsDe
                 "(use the command line for larger runs)"
             },
         )
+
+
+BUSY = "busy: {n} runs in progress; retry in a moment"
+
+
+@router.post("/simulate", openapi_extra=SCENARIO_BODY)
+async def simulate(request: Request, scenario: ScenarioDep, settings: SettingsDep, runs: RunsDep) -> dict:
+    """Run a scenario headless; returns a run id and its summary (bounded in robots and steps)."""
+    check_size(scenario, settings)
     slots = request.app.state.run_slots
     if not slots.acquire(blocking=False):
         raise HTTPException(
             429,
-            detail={"error": f"busy: {settings.max_concurrent_runs} runs in progress; retry in a moment"},
+            detail={"error": BUSY.format(n=settings.max_concurrent_runs)},
             headers={"Retry-After": "1"},
         )
     try:
@@ -49,6 +57,36 @@ async def simulate(request: Request, scenario: ScenarioDep, settings: SettingsDe
         slots.release()
     summary = summarize(run)
     return {"run_id": runs.add(run, summary), "summary": summary}
+
+
+@router.post("/runs", status_code=202, openapi_extra=SCENARIO_BODY)
+def start_run(request: Request, scenario: ScenarioDep, settings: SettingsDep) -> dict:
+    """Start a run in the background; poll GET /api/runs/{id}, cancel with DELETE /api/runs/{id}."""
+    check_size(scenario, settings)
+    job = request.app.state.jobs.start(scenario)
+    if job is None:
+        raise HTTPException(
+            429, detail={"error": BUSY.format(n=settings.max_concurrent_runs)}, headers={"Retry-After": "1"}
+        )
+    return job.as_dict()
+
+
+@router.get("/runs/{run_id}")
+def run_status(request: Request, run_id: str) -> dict:
+    """Where a background run is: running, finished, stopped, cancelled or refused, and its step."""
+    job = request.app.state.jobs.get(run_id)
+    if job is None:
+        raise HTTPException(404, detail={"error": f"no background run {run_id!r}"})
+    return job.as_dict()
+
+
+@router.delete("/runs/{run_id}")
+def cancel_run(request: Request, run_id: str) -> dict:
+    """Cancel a background run; its thread ends at the next control step (the run so far is kept)."""
+    job = request.app.state.jobs.cancel(run_id)
+    if job is None:
+        raise HTTPException(404, detail={"error": f"no background run {run_id!r}"})
+    return job.as_dict()
 
 
 @router.get("/runs/{run_id}/summary")

@@ -137,3 +137,36 @@ def test_simulate_is_bounded_and_refuses_overlaps(client):
 def test_designer_state_needs_a_designer(client):
     response = client.get("/api/designer/state")
     assert response.status_code == 404 and json.loads(response.text)["error"]
+
+
+def test_background_run_can_be_watched_and_cancelled_without_a_stuck_thread(client):
+    import threading
+    import time
+
+    long = small_doc(duration=1000.0)  # 10,000 steps: long enough to cancel in the middle
+    started = client.post("/api/runs", json=long)
+    assert started.status_code == 202, started.text
+    run_id = started.json()["run_id"]
+    deadline = time.monotonic() + 20
+    while client.get(f"/api/runs/{run_id}").json()["step"] < 5 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    status = client.get(f"/api/runs/{run_id}").json()
+    assert status["status"] == "running" and 0 < status["step"] < status["steps"] == 10_000
+    cancelled = client.delete(f"/api/runs/{run_id}").json()
+    assert cancelled["status"] == "cancelled"
+    assert not [t for t in threading.enumerate() if t.name == f"massgame-job-{run_id}"]  # the worker ended
+    summary = client.get(f"/api/runs/{run_id}/summary").json()
+    assert summary["stop"]["reason"] == "cancelled" and summary["n_steps"] < 10_000
+    assert client.delete("/api/runs/nope").status_code == 404
+
+
+def test_background_runs_are_bounded(tmp_path):
+    settings = Settings(data_dir=tmp_path, max_concurrent_runs=1)
+    with TestClient(build_app(settings)) as c:
+        first = c.post("/api/runs", json=small_doc(duration=1000.0))
+        assert first.status_code == 202
+        second = c.post("/api/runs", json=small_doc(duration=10.0))
+        assert second.status_code == 429 and second.headers["retry-after"] == "1"
+        c.delete(f"/api/runs/{first.json()['run_id']}")
+        again = c.post("/api/runs", json=small_doc(duration=10.0))
+        assert again.status_code == 202  # the slot came back
