@@ -82,3 +82,33 @@ def test_designer_edit_play_pause_download(tmp_path):
     assert all(len(r) == 17 for r in body)
     assert [r[1] for r in body[:6]] == ["red"] * 3 + ["blue"] * 3
     assert float(body[-1][0]) == pytest.approx(149.9)
+
+
+def test_two_browsers_editing_at_once_see_one_consistent_scenario(tmp_path):
+    """Two real Chromium pages add groups at the same time; the server keeps every edit, with unique
+    names, and both pages end up showing the same groups."""
+    need_chromium()
+    from playwright.sync_api import sync_playwright
+
+    with serving("scenarios/experiment.json", data=tmp_path / "data") as (proc, url):
+        api = url.replace("/designer/", "/api")
+        before = len(get_json(f"{api}/designer/state")["scenario"]["groups"])
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+            pages = []
+            for _ in range(2):
+                page = browser.new_context(viewport={"width": 1300, "height": 900}).new_page()
+                page.goto(url)
+                page.wait_for_selector("canvas", timeout=60_000)
+                wait_for(lambda page=page: page.get_by_role("button", name="Play").count() > 0, timeout=60)
+                page.get_by_text("New formation").click()
+                pages.append(page)
+            for _ in range(3):  # interleaved clicks from both pages
+                for page in pages:
+                    page.get_by_role("button", name="Add group").click(no_wait_after=True)
+            state = wait_for(lambda: (s := get_json(f"{api}/designer/state"))["revision"] >= 6 and s, timeout=30)
+            names = [g["name"] for g in state["scenario"]["groups"]]
+            assert len(names) == before + 6 and len(set(names)) == len(names)
+            for page in pages:  # both pages show the newest group in their group picker
+                wait_for(lambda page=page: page.get_by_text(names[-1]).count() > 0, timeout=30)
+            browser.close()
