@@ -179,10 +179,8 @@ def _place(loc: tuple[Any, ...]) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in ("function-before[_vec2(), tuple[float, float]]",) or str(part).startswith(
-            ("function-", "literal[", "list[")
-        ):
-            continue
+        elif str(part).startswith(("function-", "literal[", "list[")):
+            continue  # pydantic's names for validator and union branches, not places in the file
         else:
             out += ("." if out else "") + str(part)
     return out
