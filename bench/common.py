@@ -10,7 +10,6 @@ import numpy as np
 
 import core
 from core.model import DesiredTrajectory, Swarm
-from core.params import Params
 
 
 def machine_line() -> str:
@@ -73,6 +72,3 @@ def crossing_swarms(n: int, *, spacing: float = 0.5, groups: int = 2, sense_radi
         v[sel, 0] *= -1 if g < groups / 2 else 1
     z_d, v_d, u_d = DesiredTrajectory(scenario, swarm)(0.0)
     return scenario, swarm, z, v, z_d, v_d, u_d
-
-
-assert Params  # re-exported for scripts

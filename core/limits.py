@@ -43,23 +43,29 @@ def saturate(u: Array, v: Array, limits: RobotLimits, ts: float) -> tuple[Array,
     return out, changed
 
 
+def command_series(run: Run) -> dict[str, tuple[float | None, Array, str, str]]:
+    """Per limit: (limit, (K, N) values, unit, what) of the run's commands; jerk is 0 at k = 0."""
+    limits = run.scenario.robot
+    ts = run.scenario.params.control_period
+    cmd = run.command_velocity()
+    du = np.diff(run.u, axis=0) / ts
+    jerk = np.concatenate([np.zeros((1, run.swarm.n_robots)), np.hypot(du[..., 0], du[..., 1])])
+    return {
+        "speed": (limits.max_speed, np.hypot(cmd[..., 0], cmd[..., 1]), "m/s", "velocity command"),
+        "accel": (limits.max_accel, np.hypot(run.u[..., 0], run.u[..., 1]), "m/s^2", "acceleration"),
+        "jerk": (limits.max_jerk, jerk, "m/s^3", "jerk"),
+    }
+
+
 def limit_flags(run: Run) -> list[Flag]:
     """Commands beyond max_speed, max_accel or max_jerk, and the intervals where saturation clipped."""
     limits = run.scenario.robot
     if not limits.any and not len(run.sat_step):
         return []
-    ts = run.scenario.params.control_period
     flags = []
-    checks = []
-    if run.u.shape[0]:
-        cmd = run.command_velocity()
-        checks.append(("speed", limits.max_speed, np.hypot(cmd[..., 0], cmd[..., 1]), "m/s", "velocity command"))
-        checks.append(("accel", limits.max_accel, np.hypot(run.u[..., 0], run.u[..., 1]), "m/s^2", "acceleration"))
-        du = np.diff(run.u, axis=0) / ts
-        jerk = np.concatenate([np.zeros((1, run.swarm.n_robots)), np.hypot(du[..., 0], du[..., 1])])
-        checks.append(("jerk", limits.max_jerk, jerk, "m/s^3", "jerk"))
+    series = command_series(run) if run.u.shape[0] else {}
     tol = 1e-9
-    for name, limit, values, unit, what in checks:
+    for name, (limit, values, unit, what) in series.items():
         if limit is None:
             continue
         intervals = _Intervals()
@@ -104,22 +110,14 @@ def limits_summary(run: Run) -> dict[str, object]:
     out: dict[str, object] = {"saturate": limits.saturate}
     if not run.u.shape[0]:
         return out
-    ts = run.scenario.params.control_period
-    cmd = run.command_velocity()
-    du = np.diff(run.u, axis=0) / ts
-    series = {
-        "max_speed": (limits.max_speed, np.hypot(cmd[..., 0], cmd[..., 1])),
-        "max_accel": (limits.max_accel, np.hypot(run.u[..., 0], run.u[..., 1])),
-        "max_jerk": (limits.max_jerk, np.hypot(du[..., 0], du[..., 1]) if len(du) else np.zeros((1, 1))),
-    }
-    for name, (limit, values) in series.items():
+    for name, (limit, values, _, _) in command_series(run).items():
         k, i = np.unravel_index(int(np.argmax(values)), values.shape)
         worst = float(values[k, i])
-        out[name] = {
+        out[f"max_{name}"] = {
             "limit": limit,
             "worst": worst,
             "robot": run.swarm.robot_id(int(i)) if values.size else None,
-            "t": float(run.t[k + (1 if name == "max_jerk" else 0)]),
+            "t": float(run.t[k]),
             "ok": limit is None or worst <= limit * (1 + 1e-9),
         }
     return out

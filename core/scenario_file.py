@@ -15,6 +15,7 @@ import dataclasses
 import json
 import math
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -434,8 +435,6 @@ def dumps(scenario: Scenario, *, resolve_graphs: bool = False) -> str:
 
 def _compact_pairs(text: str) -> str:
     """Put short numeric arrays ([x, y] and [a, b]) on one line, for readable files."""
-    import re
-
     number = r"-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?"
     return re.sub(rf"\[\s*({number}),\s*({number})\s*\]", r"[\1, \2]", text)
 

@@ -13,7 +13,7 @@ import trimesh
 import viser
 
 from app.designer.session import Session
-from core.model import Swarm, initial_state
+from core.model import DesiredTrajectory, Swarm, initial_state
 
 Array = npt.NDArray[np.float64]
 ALERT = (255, 0, 0)
@@ -262,9 +262,7 @@ class Stage:
         if frame is not None and frame.z.shape[0] == self._n:
             return frame.z, frame.v, frame.z_d, frame.t
         z0, v0 = initial_state(scenario)
-        from core.model import DesiredTrajectory
-
-        z_d = DesiredTrajectory(scenario, Swarm.from_scenario(scenario))(0.0)[0]
+        z_d = DesiredTrajectory(scenario, self._swarm)(0.0)[0]  # the swarm built by rebuild()
         return z0, v0, z_d, 0.0
 
     def alert_robots(self) -> set[str]:

@@ -35,7 +35,19 @@ def check_size(scenario, settings) -> None:
         )
 
 
-BUSY = "busy: {n} runs in progress; retry in a moment"
+def busy(settings) -> HTTPException:
+    """429 when every run slot is taken."""
+    return HTTPException(
+        429,
+        detail={"error": f"busy: {settings.max_concurrent_runs} runs in progress; retry in a moment"},
+        headers={"Retry-After": "1"},
+    )
+
+
+def job_or_404(job, run_id: str) -> dict:
+    if job is None:
+        raise HTTPException(404, detail={"error": f"no background run {run_id!r}"})
+    return job.as_dict()
 
 
 @router.post("/simulate", openapi_extra=SCENARIO_BODY)
@@ -44,11 +56,7 @@ async def simulate(request: Request, scenario: ScenarioDep, settings: SettingsDe
     check_size(scenario, settings)
     slots = request.app.state.run_slots
     if not slots.acquire(blocking=False):
-        raise HTTPException(
-            429,
-            detail={"error": BUSY.format(n=settings.max_concurrent_runs)},
-            headers={"Retry-After": "1"},
-        )
+        raise busy(settings)
     try:
         run = await run_in_threadpool(stepper.simulate, scenario)
     except stepper.SimulationRefused as err:
@@ -65,28 +73,20 @@ def start_run(request: Request, scenario: ScenarioDep, settings: SettingsDep) ->
     check_size(scenario, settings)
     job = request.app.state.jobs.start(scenario)
     if job is None:
-        raise HTTPException(
-            429, detail={"error": BUSY.format(n=settings.max_concurrent_runs)}, headers={"Retry-After": "1"}
-        )
+        raise busy(settings)
     return job.as_dict()
 
 
 @router.get("/runs/{run_id}")
 def run_status(request: Request, run_id: str) -> dict:
     """Where a background run is: running, finished, stopped, cancelled or refused, and its step."""
-    job = request.app.state.jobs.get(run_id)
-    if job is None:
-        raise HTTPException(404, detail={"error": f"no background run {run_id!r}"})
-    return job.as_dict()
+    return job_or_404(request.app.state.jobs.get(run_id), run_id)
 
 
 @router.delete("/runs/{run_id}")
 def cancel_run(request: Request, run_id: str) -> dict:
     """Cancel a background run; its thread ends at the next control step (the run so far is kept)."""
-    job = request.app.state.jobs.cancel(run_id)
-    if job is None:
-        raise HTTPException(404, detail={"error": f"no background run {run_id!r}"})
-    return job.as_dict()
+    return job_or_404(request.app.state.jobs.cancel(run_id), run_id)
 
 
 @router.get("/runs/{run_id}/summary")
