@@ -18,10 +18,22 @@ from core.model import Integration, Scenario
 from core.summary import format_summary
 
 EXIT_OK, EXIT_VIOLATION, EXIT_INVALID, EXIT_BARRIER = 0, 1, 2, 3
+SCENARIO_HELP = "scenario file (massgame.scenario/1 JSON) or a preset's name (simulation1, experiment, ...)"
 
 
-def _load(path: str) -> Scenario:
-    """Load a scenario or exit 2 with the problems listed (no traceback)."""
+def scenario_path(arg: str) -> str:
+    """A scenario argument as a file path: an existing file, else the preset of that name (``simulation1``)."""
+    if Path(arg).exists():
+        return arg
+    from app import resources
+
+    preset = resources.preset_path(arg)
+    return str(preset) if preset is not None else arg
+
+
+def _load(arg: str) -> Scenario:
+    """Load a scenario (a file or a preset's name) or exit 2 with the problems listed (no traceback)."""
+    path = scenario_path(arg)
     try:
         return scenario_file.load_scenario(path)
     except ScenarioError as err:
@@ -108,6 +120,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
     from app.settings import Settings, default_data_dir
 
     if args.scenario is not None:
+        args.scenario = scenario_path(args.scenario)
         _load(args.scenario)  # exit 2 with the problems before anything starts
     import os
 
@@ -246,11 +259,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("check", help="static checks of a scenario (A1, A2, A4, connectivity)")
-    p.add_argument("scenario", help="scenario file (massgame.scenario/1 JSON)")
+    p.add_argument("scenario", help=SCENARIO_HELP)
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("simulate", help="simulate a scenario and write timeline.csv, summary.json, scenario.json")
-    p.add_argument("scenario", help="scenario file (massgame.scenario/1 JSON)")
+    p.add_argument("scenario", help=SCENARIO_HELP)
     p.add_argument("--out", required=True, help="output folder (created if missing; its three files are replaced)")
     p.add_argument("--duration", type=float, help="run length in s (default: the scenario's)")
     p.add_argument("--fine", type=int, metavar="N", help="fine mode: RK4 with N sub-steps per control period")
@@ -259,13 +272,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("compare", help="run the crossing controller and the ORCA baseline and compare them")
-    p.add_argument("scenario", help="scenario file (massgame.scenario/1 JSON)")
+    p.add_argument("scenario", help=SCENARIO_HELP)
     p.add_argument("--out", required=True, help="output folder: crossing/, orca/, comparison.json, comparison.csv")
     p.add_argument("--duration", type=float, help="run length in s (default: the scenario's)")
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("serve", help="start the designer in the browser (and the REST API) on one URL")
-    p.add_argument("scenario", nargs="?", help="scenario to open (default: the unsaved work, else an empty stage)")
+    p.add_argument(
+        "scenario", nargs="?", help=SCENARIO_HELP + " to open (default: the unsaved work, else an empty stage)"
+    )
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)")
     p.add_argument("--data", help="data folder for saved scenarios and autosave (default ~/.local/share/massgame)")
@@ -285,7 +300,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("sweep", help="simulate every combination of parameter values; sweep.csv and sweep.png")
-    p.add_argument("scenario", help="scenario file (massgame.scenario/1 JSON)")
+    p.add_argument("scenario", help=SCENARIO_HELP)
     p.add_argument("--vary", action="append", required=True, metavar="NAME=START:STOP:COUNT|A,B,C",
                    help="a parameter and its values (repeatable): any of the scenario's params")  # fmt: skip
     p.add_argument("--out", required=True, help="output folder (a rerun with the same folder skips what is done)")

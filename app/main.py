@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import threading
-from pathlib import Path
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -11,7 +10,7 @@ from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from app import proxy
+from app import proxy, resources
 from app.auth import TokenMiddleware
 from app.designer.session import Session
 from app.jobs import Jobs
@@ -19,8 +18,6 @@ from app.routers import designer, health, presets, scenarios, simulation
 from app.runs import RunStore
 from app.settings import Settings
 from app.storage import ScenarioStore
-
-STATIC = Path(__file__).resolve().parents[1] / "static"
 
 
 def build_app(settings: Settings, *, session: Session | None = None, viser_port: int | None = None) -> FastAPI:
@@ -51,9 +48,9 @@ def build_app(settings: Settings, *, session: Session | None = None, viser_port:
 
     @app.get("/", include_in_schema=False)
     def landing() -> FileResponse:
-        return FileResponse(STATIC / "index.html")
+        return FileResponse(resources.static_dir() / "index.html")
 
-    app.mount("/static", StaticFiles(directory=STATIC), name="static")
+    app.mount("/static", StaticFiles(directory=resources.static_dir()), name="static")
     if session is not None and viser_port is not None:
         proxy.install(app, viser_port)
     if settings.token:

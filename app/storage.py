@@ -58,11 +58,3 @@ class ScenarioStore:
         path.unlink()
         return True
 
-
-def presets_dir() -> Path:
-    """The folder of preset scenarios shipped with the project."""
-    return Path(__file__).resolve().parents[1] / "scenarios"
-
-
-def preset_names() -> list[str]:
-    return sorted(p.stem for p in presets_dir().glob("*.json"))

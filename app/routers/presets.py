@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException
 
-from app import storage
+from app import resources
 from core import scenario_file
 
 router = APIRouter(prefix="/api/presets", tags=["presets"])
@@ -14,8 +14,8 @@ router = APIRouter(prefix="/api/presets", tags=["presets"])
 def list_presets() -> list[dict]:
     """Every preset: its file name, title, groups, robots and duration."""
     out = []
-    for name in storage.preset_names():
-        sc = scenario_file.load_scenario(storage.presets_dir() / f"{name}.json")
+    for name in resources.preset_names():
+        sc = scenario_file.load_scenario(resources.presets_dir() / f"{name}.json")
         out.append(
             {"name": name, "title": sc.name, "groups": len(sc.groups), "robots": sum(g.size for g in sc.groups),
              "duration": sc.duration, "description": sc.description}
@@ -26,6 +26,6 @@ def list_presets() -> list[dict]:
 @router.get("/{name}")
 def get_preset(name: str) -> dict:
     """One preset's scenario document."""
-    if name not in storage.preset_names():
-        raise HTTPException(404, detail={"error": f"no preset named {name!r}", "presets": storage.preset_names()})
-    return scenario_file.to_document(scenario_file.load_scenario(storage.presets_dir() / f"{name}.json"))
+    if name not in resources.preset_names():
+        raise HTTPException(404, detail={"error": f"no preset named {name!r}", "presets": resources.preset_names()})
+    return scenario_file.to_document(scenario_file.load_scenario(resources.presets_dir() / f"{name}.json"))

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import viser
 
-from app import storage
+from app import resources, storage
 from app.designer.panels.base import Panel
 from app.designer.scene import notify
 from app.designer.session import EditRefused
@@ -26,7 +26,7 @@ class FilesPanel(Panel):
         super().__init__(server, session, stage)
         self.store = store
         gui = server.gui
-        presets = tuple(storage.preset_names()) or ("(none)",)
+        presets = tuple(resources.preset_names()) or ("(none)",)
         self.preset = gui.add_dropdown(
             "Preset", presets, initial_value="simulation1" if "simulation1" in presets else presets[0]
         )
@@ -50,7 +50,7 @@ class FilesPanel(Panel):
 
         @self.load_preset.on_click
         def _(ev) -> None:
-            self.load_path(ev.client, storage.presets_dir() / f"{self.preset.value}.json")
+            self.load_path(ev.client, resources.presets_dir() / f"{self.preset.value}.json")
 
         @self.upload.on_upload
         def _(ev) -> None:
