@@ -15,7 +15,7 @@ import numpy.typing as npt
 import scipy.sparse
 
 from core import graphs
-from core.params import OrcaParams, Params, RobotLimits
+from core.params import OrcaParams, Params, RobotLimits, Rule, check_settings, setting
 from core.paths import DesiredPath
 
 IntegrationMethod = Literal["zoh", "rk4"]
@@ -35,14 +35,11 @@ class Integration:
         substeps: number of RK4 sub-steps per control period (ignored for ``zoh``).
     """
 
-    method: IntegrationMethod = "zoh"
-    substeps: int = 10
+    method: IntegrationMethod = setting("zoh", "zoh: input held, exact; rk4: sub-stepped", Rule(choices=("zoh", "rk4")))
+    substeps: int = setting(10, "RK4 sub-steps per control period", Rule(ge=1, le=1000, integer=True))
 
     def __post_init__(self) -> None:
-        if self.method not in ("zoh", "rk4"):
-            raise ValueError(f"integration.method: expected 'zoh' or 'rk4', got {self.method!r}")
-        if self.substeps < 1:
-            raise ValueError(f"integration.substeps: must be at least 1, got {self.substeps}")
+        check_settings(self, "integration")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

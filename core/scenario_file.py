@@ -27,7 +27,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 from core import graphs
 from core.errors import Problem, ScenarioError
 from core.model import Group, Integration, Scenario
-from core.params import OrcaParams, Params, RobotLimits
+from core.params import OrcaParams, Params, RobotLimits, Rule
 from core.paths import DesiredPath
 
 FORMAT = "massgame.scenario/1"
@@ -87,20 +87,30 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 
 
-class ParamsModel(_Strict):
-    """Controller parameters (Table 1 defaults). Lengths in m, the period in s."""
+def _annotation(rule: Rule) -> Any:
+    """The pydantic type of a setting, from its rule."""
+    if rule.boolean:
+        return bool
+    if rule.choices is not None:
+        return Literal[rule.choices]
+    base = Annotated[int if rule.integer else float, Field(gt=rule.gt, ge=rule.ge, le=rule.le)]
+    return base | None if rule.nullable else base
 
-    robot_radius: Positive = Field(0.12, description="r, m")
-    safe_radius: Positive = Field(0.36, description="R_safe, m")
-    sense_radius: Positive = Field(10.0, description="R_sense, m")
-    epsilon: Positive = Field(0.1, description="eps, m: bound on the formation mix-up (6)")
-    c1z: Positive = 0.010
-    c1v: Positive = 1.0
-    c2z: Positive = 0.002e-3
-    c2v: Positive = 0.002e-1
-    c3z: Positive = 0.005
-    c3v: Positive = 0.200
-    control_period: Positive = Field(0.1, description="Ts, s")
+
+def settings_model(cls: type, name: str, doc: str) -> type[BaseModel]:
+    """The file schema of a settings dataclass declared with ``core.params.setting``: the same defaults,
+    units and ranges (the single source), so a file and the Python API cannot disagree."""
+    fields = {
+        f.name: (_annotation(f.metadata["rule"]), Field(f.default, description=f.metadata["doc"]))
+        for f in dataclasses.fields(cls)
+    }
+    return pydantic.create_model(name, __base__=_Strict, __doc__=doc, **fields)
+
+
+ParamsModel = settings_model(Params, "ParamsModel", "Controller parameters (Table 1 defaults): m, s.")
+OrcaModel = settings_model(OrcaParams, "OrcaModel", "Settings of the ORCA baseline (core.params.OrcaParams).")
+RobotModel = settings_model(RobotLimits, "RobotModel", "The real robots' limits; null: none (core.params.RobotLimits).")
+IntegrationModel = settings_model(Integration, "IntegrationModel", "Integration of the loop (core.model.Integration).")
 
 
 class WaypointModel(_Strict):
@@ -122,30 +132,6 @@ class GroupModel(_Strict):
     path: PathModel
     initial_positions: list[Vec2] | None = None
     initial_velocities: list[Vec2] | None = None
-
-
-class IntegrationModel(_Strict):
-    method: Literal["zoh", "rk4"] = "zoh"
-    substeps: Annotated[int, Field(ge=1, le=1000)] = 10
-
-
-class OrcaModel(_Strict):
-    """Settings of the ORCA baseline (see core.params.OrcaParams)."""
-
-    neighbor_dist: Positive = Field(1.5, description="m: robots within this distance are considered")
-    max_neighbors: Annotated[int, Field(ge=1, le=1000)] = 10
-    time_horizon: Positive = Field(2.0, description="s: velocities are collision-free for this long")
-    max_speed: Positive = Field(0.5, description="m/s")
-    kp: Positive = Field(1.0, description="1/s: preferred velocity -kp (z - z^d) + v^d")
-
-
-class RobotModel(_Strict):
-    """The real robots' limits; null for none (see core.params.RobotLimits)."""
-
-    max_speed: Positive | None = Field(None, description="m/s, on the velocity command")
-    max_accel: Positive | None = Field(None, description="m/s^2, on the input")
-    max_jerk: Positive | None = Field(None, description="m/s^3, flagged only")
-    saturate: bool = Field(False, description="clip commands to max_speed and max_accel in the simulation")
 
 
 class ScenarioModel(_Strict):
