@@ -14,6 +14,7 @@ import ipaddress
 import shutil
 import socket
 import sys
+import tempfile
 from pathlib import Path
 
 import uvicorn
@@ -77,6 +78,28 @@ def make_session(scenario_path: str | None, data_dir: Path) -> tuple[Session, st
     return Session(Document(), autosave), "empty stage"
 
 
+def open_data_dir(scenario_path: str | None, data_dir: Path) -> tuple[Session, str]:
+    """The data folder made ready (it must take files: the autosave lives there) and the session,
+    or ServeError with one sentence: a read-only or full folder is the user's to fix, not a traceback."""
+    try:
+        (data_dir / "scenarios").mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=data_dir):
+            pass
+        session, note = make_session(scenario_path, data_dir)
+    except OSError as err:
+        raise ServeError(
+            f"cannot use the data folder {data_dir}: {err.strerror or err}; "
+            "choose a writable folder with --data DIR or $MASSGAME_DATA"
+        ) from None
+    if session.autosave_failure is not None:
+        session.close()
+        raise ServeError(
+            f"cannot use the data folder {data_dir}: the autosave cannot be written there "
+            f"({session.autosave_failure.cause}); choose a writable folder with --data DIR or $MASSGAME_DATA"
+        )
+    return session, note
+
+
 def start_viser() -> viser.ViserServer:
     """viser on a free loopback port, its banner kept off the terminal (the one URL is ours)."""
     with contextlib.redirect_stdout(io.StringIO()):
@@ -88,8 +111,7 @@ def start_viser() -> viser.ViserServer:
 
 def serve(scenario_path: str | None, settings: Settings) -> None:
     """Run until Ctrl-C. Raises ServeError (or ScenarioError) before anything listens."""
-    settings.data_dir.mkdir(parents=True, exist_ok=True)
-    session, note = make_session(scenario_path, settings.data_dir)
+    session, note = open_data_dir(scenario_path, settings.data_dir)
     sock = bind(settings.host, settings.port)
     port = sock.getsockname()[1]
     viser_server = start_viser()

@@ -13,6 +13,7 @@ import numpy as np
 import viser
 
 from app import storage
+from app.designer.panels.autosave import AutosavePanel
 from app.designer.panels.files import FilesPanel
 from app.designer.panels.flags import FlagsPanel
 from app.designer.panels.groups import GroupsPanel
@@ -46,6 +47,7 @@ class Designer:
         server.gui.set_panel_label("massgame designer")
         self.stage = Stage(server, session)
         self.flags = FlagsPanel(server, session, self.stage)  # its banner goes first
+        self.autosave = AutosavePanel(server, session, self.stage)
         with server.gui.add_folder("Playback"):
             self.playback = PlaybackPanel(server, session, self.stage)
         tabs = server.gui.add_tab_group()
@@ -61,7 +63,16 @@ class Designer:
             self.tune = TunePanel(server, session, self.stage)
         self.flags.build_list()
         self.plots = PlotsPanel(server, session, self.stage)
-        self.panels = [self.flags, self.playback, self.groups, self.path, self.params, self.files, self.plots]
+        self.panels = [
+            self.flags,
+            self.autosave,
+            self.playback,
+            self.groups,
+            self.path,
+            self.params,
+            self.files,
+            self.plots,
+        ]
 
         self._stale = {"scenario": True, "frame": True, "view": True}
         self._stale_lock = threading.Lock()

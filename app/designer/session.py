@@ -13,6 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from app import storage
 from app.designer.document import Document, EditRefused
 from app.designer.player import Player
 from core import scenario_file
@@ -33,6 +34,7 @@ class Session:
         self.lock = threading.RLock()
         self.document = document
         self.autosave_path = autosave_path
+        self.autosave_failure: storage.StorageError | None = None  # why the last autosave failed
         self.selected_group = 0
         self.selected_waypoint = 0
         self.click_mode = CLICK_MODES[0]
@@ -111,8 +113,22 @@ class Session:
         self._notify("scenario")
 
     def autosave(self) -> None:
-        if self.autosave_path is not None:
+        """Keep the document at autosave_path; a failure (full or read-only folder) is kept in
+        ``autosave_error`` for the designer to show, and the edit stands."""
+        if self.autosave_path is None:
+            return
+        try:
             scenario_file.atomic_write_text(self.autosave_path, scenario_file.dumps(self.document.scenario))
+        except OSError as err:
+            kept = "the last autosave is kept; the edits since are only in memory: free space or download the scenario"
+            self.autosave_failure = storage.write_failure(err, "autosave", self.autosave_path.parent, kept)
+        else:
+            self.autosave_failure = None
+
+    @property
+    def autosave_error(self) -> str | None:
+        """Why the last autosave failed, as a sentence; None when it worked."""
+        return None if self.autosave_failure is None else str(self.autosave_failure)
 
     @classmethod
     def restore(cls, autosave_path: Path) -> Session | None:

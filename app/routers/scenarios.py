@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException, Response
 
+from app.errors import name_taken, storage_failed
 from app.routers.deps import SCENARIO_BODY, ScenarioDep, StoreDep
-from app.storage import BadName
+from app.storage import BadName, NameTaken, StorageError
 from core import scenario_file
 from core.errors import ScenarioError
 
@@ -39,9 +40,14 @@ def get_scenario(name: str, store: StoreDep) -> dict:
 
 @router.put("/{name}", openapi_extra=SCENARIO_BODY)
 def put_scenario(name: str, scenario: ScenarioDep, store: StoreDep) -> dict:
-    """Save a scenario under a name (atomically; an invalid body changes nothing)."""
+    """Save a scenario under a name (atomically; an invalid body, a full or read-only folder change nothing)."""
     _path_or_422(store, name)
-    store.save(name, scenario)
+    try:
+        store.save(name, scenario)
+    except NameTaken as err:
+        raise name_taken(err) from None
+    except StorageError as err:
+        raise storage_failed(err) from None
     return {"name": name, "saved": True}
 
 
@@ -49,6 +55,10 @@ def put_scenario(name: str, scenario: ScenarioDep, store: StoreDep) -> dict:
 def delete_scenario(name: str, store: StoreDep) -> Response:
     """Delete a saved scenario."""
     _path_or_422(store, name)
-    if not store.delete(name):
+    try:
+        deleted = store.delete(name)
+    except StorageError as err:
+        raise storage_failed(err) from None
+    if not deleted:
         raise HTTPException(404, detail={"error": f"no saved scenario named {name!r}"})
     return Response(status_code=204)

@@ -93,7 +93,7 @@ class FilesPanel(Panel):
             name = self.save_name.value.strip()
             try:
                 self.store.save(name, s.document.scenario)
-            except storage.BadName as err:
+            except (storage.BadName, storage.NameTaken, storage.StorageError) as err:
                 notify(ev.client, "Not saved", str(err), error=True)
                 return
             self.refresh("saved")

@@ -8,6 +8,7 @@ import html
 import viser
 
 from app.designer.panels.base import Panel
+from app.designer.text import md_escape
 from core.checks import Flag
 
 LOUD = ("A3", "A6", "barrier")
@@ -88,7 +89,7 @@ class FlagsPanel(Panel):
         for f in flags:
             counts[f.check] = counts.get(f.check, 0) + 1
         self.summary.content = (
-            "No flags." if not flags else "**" + ", ".join(f"{k}: {v}" for k, v in counts.items()) + "**"
+            "No flags." if not flags else "**" + ", ".join(f"{md_escape(k)}: {v}" for k, v in counts.items()) + "**"
         )
         with self.folder:
             for f in flags[:MAX_BUTTONS]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from app.designer.panels.base import Panel
 from app.designer.player import SPEEDS
+from app.designer.text import md_escape
 
 
 class PlaybackPanel(Panel):
@@ -65,4 +66,6 @@ class PlaybackPanel(Panel):
                 self.time.value = t
         computed = player.frames[-1].t if player.frames else 0.0
         status = player.status + (f": {player.message}" if player.message and player.status != "finished" else "")
-        self.status.content = f"**t = {t:.1f} s** of {scenario.duration:g} s · computed to {computed:.1f} s · {status}"
+        self.status.content = (
+            f"**t = {t:.1f} s** of {scenario.duration:g} s · computed to {computed:.1f} s · {md_escape(status)}"
+        )

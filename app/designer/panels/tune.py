@@ -10,6 +10,7 @@ import viser
 
 from app.designer.panels.base import Panel
 from app.designer.scene import notify
+from app.designer.text import md_escape
 from core import scenario_file, tuning
 
 MAX_COMBINATIONS = 36
@@ -67,7 +68,7 @@ class TunePanel(Panel):
                 self.rows.append(row)
                 self.status.content = f"running {len(self.rows)} of {len(combos)}..."
         except Exception as err:  # a broken pool: say so in the panel
-            self.status.content = f"the sweep failed: {err}"
+            self.status.content = f"the sweep failed: {md_escape(err)}"
             return
         finally:
             self.run.disabled = False
@@ -84,7 +85,7 @@ class TunePanel(Panel):
         return ", ".join(f"{n}={row[n]:g}" for n in self.names) + f" ({mark})"
 
     def table(self) -> str:
-        head = "| " + " | ".join(self.names) + " | max mix-up | min dist | (6)(7)(8) | flags |"
+        head = "| " + " | ".join(md_escape(n) for n in self.names) + " | max mix-up | min dist | (6)(7)(8) | flags |"
         sep = "|" + "---|" * (len(self.names) + 4)
         lines = [head, sep]
         for r in self.rows:
@@ -92,7 +93,9 @@ class TunePanel(Panel):
             dist = f"{r['min_distance']:.3f}" if r["min_distance"] != "" else "-"
             ok = "hold" if r["all_hold"] is True else "**fail**"
             lines.append(
-                "| " + " | ".join(f"{r[n]:g}" for n in self.names) + f" | {mix} | {dist} | {ok} | {r['flags']} |"
+                "| "
+                + " | ".join(f"{r[n]:g}" for n in self.names)
+                + f" | {mix} | {dist} | {ok} | {md_escape(r['flags'])} |"
             )
         good = sum(1 for r in self.rows if r["all_hold"] is True)
         return f"**{good} of {len(self.rows)}** keep all three conditions.\n\n" + "\n".join(lines)

@@ -1,0 +1,284 @@
+"""Issue 11, finding 6 (the smaller ones): saved-scenario names, a full or read-only data folder, and
+user text in the designer's markdown.
+
+A full disk is a 64 KiB tmpfs and a read-only folder a read-only bind mount (chmod does not stop
+root): both need mount(2), so these tests run as root (CI does) and skip, saying why, elsewhere.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import gc
+import html
+import io
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import viser
+from fastapi.testclient import TestClient
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from markdown_it import MarkdownIt
+
+import core
+from app import storage
+from app.designer.app import Designer
+from app.designer.document import Document
+from app.designer.session import Session
+from app.main import build_app
+from app.settings import Settings
+from tests.helpers import TRIANGLE, document, group
+
+ROOT = Path(__file__).resolve().parents[2]
+HEADERS = {"Host": "127.0.0.1", "Content-Type": "application/json"}
+
+
+def doc(name: str = "test", duration: float = 10.0) -> dict:
+    return document(
+        [group("red", TRIANGLE, [0, 0], [3, 3]), group("blue", TRIANGLE, [3, 0], [0, 3])], duration=duration, name=name
+    )
+
+
+def put(client: TestClient, name: str, body: dict):
+    return client.put(f"/api/scenarios/{name}", content=json.dumps(body), headers=HEADERS)
+
+
+def files(folder: Path) -> list[str]:
+    """Every entry of the folder, hidden temporary files included."""
+    return sorted(p.name for p in folder.iterdir())
+
+
+@contextlib.contextmanager
+def mount(target: Path, *args: str):
+    """``mount ARGS... target`` for the block, then unmounted; skip when mounting is not permitted."""
+    target.mkdir(parents=True, exist_ok=True)
+    result = subprocess.run(["mount", *args, str(target)], capture_output=True, text=True)
+    if result.returncode != 0:
+        pytest.skip(f"mount {' '.join(args)} is not permitted here (needs root): {result.stderr.strip()}")
+    try:
+        yield target
+    finally:
+        subprocess.run(["umount", "-l", str(target)], check=True)
+
+
+@contextlib.contextmanager
+def read_only(folder: Path):
+    """The folder made read-only for root too: a read-only bind mount of itself."""
+    with mount(folder, "--bind", str(folder)):
+        result = subprocess.run(["mount", "-o", "remount,ro,bind", str(folder)], capture_output=True, text=True)
+        if result.returncode != 0:
+            pytest.skip(f"cannot remount read-only: {result.stderr.strip()}")
+        yield folder
+
+
+def fill(folder: Path) -> None:
+    """Write a filler file until the file system is full."""
+    with open(folder / "filler", "wb", buffering=0) as f:
+        with contextlib.suppress(OSError):
+            while True:
+                f.write(b"\0" * 4096)
+
+
+# -- (a) a name is matched in full ---------------------------------------------------------------
+
+
+def test_a_name_with_a_trailing_newline_is_refused(tmp_path):
+    with TestClient(build_app(Settings(data_dir=tmp_path))) as client:
+        response = put(client, "evil%0A", doc())
+        assert response.status_code == 422, response.text
+        assert "invalid scenario name" in response.json()["error"]
+        assert client.get("/api/scenarios/evil%0A", headers=HEADERS).status_code == 422
+    assert files(tmp_path / "scenarios") == []
+    with pytest.raises(storage.BadName):
+        storage.check_name("evil\n")
+
+
+# -- (b) names that differ only in case are one name -------------------------------------------
+
+
+def test_names_that_differ_only_in_case_are_one_scenario(tmp_path):
+    with TestClient(build_app(Settings(data_dir=tmp_path))) as client:
+        assert put(client, "Crossing", doc("first")).status_code == 200
+        second = put(client, "crossing", doc("second"))
+        assert second.status_code == 409, second.text
+        assert second.json()["existing"] == "Crossing" and "'Crossing'" in second.json()["error"]
+        assert files(tmp_path / "scenarios") == ["Crossing.json"]
+        assert put(client, "Crossing", doc("replaced")).status_code == 200  # the saved spelling replaces it
+        assert client.get("/api/scenarios", headers=HEADERS).json() == {"scenarios": ["Crossing"]}
+        assert client.get("/api/scenarios/CROSSING", headers=HEADERS).json()["name"] == "replaced"
+        assert client.delete("/api/scenarios/crossing", headers=HEADERS).status_code == 204
+        assert files(tmp_path / "scenarios") == []
+
+
+# -- (c) a full or read-only data folder: JSON errors, nothing changed -------------------------
+
+
+def test_a_full_data_folder_answers_507_json_and_keeps_the_saved_file(tmp_path):
+    data = tmp_path / "data"
+    with mount(data, "-t", "tmpfs", "-o", "size=64k", "tmpfs"):
+        with TestClient(build_app(Settings(data_dir=data)), raise_server_exceptions=False) as client:
+            assert put(client, "keep", doc("kept")).status_code == 200
+            saved = (data / "scenarios" / "keep.json").read_bytes()
+            fill(data)
+            for name in ("keep", "new"):
+                response = put(client, name, doc("changed", duration=12.0))
+                assert response.status_code == 507, response.text
+                body = response.json()
+                assert body["reason"] == "full" and "is full" in body["error"] and str(data) in body["error"]
+            assert (data / "scenarios" / "keep.json").read_bytes() == saved
+            assert files(data / "scenarios") == ["keep.json"]  # no temporary file left, no new.json
+
+
+def test_a_read_only_data_folder_answers_503_json_on_put_and_delete(tmp_path):
+    data = tmp_path / "data"
+    with TestClient(build_app(Settings(data_dir=data)), raise_server_exceptions=False) as client:
+        assert put(client, "keep", doc("kept")).status_code == 200
+        saved = (data / "scenarios" / "keep.json").read_bytes()
+        with read_only(data):
+            refused = (put(client, "keep", doc("changed")), client.delete("/api/scenarios/keep", headers=HEADERS))
+            for response in refused:
+                assert response.status_code == 503, response.text
+                body = response.json()
+                assert body["reason"] == "not writable" and "not writable" in body["error"], body
+            assert client.get("/api/scenarios/keep", headers=HEADERS).json()["name"] == "kept"
+            assert (data / "scenarios" / "keep.json").read_bytes() == saved
+            assert files(data / "scenarios") == ["keep.json"]
+
+
+@pytest.fixture
+def designer_in(tmp_path):
+    """A designer factory on a real viser server, its autosave in a folder the test chooses."""
+    made = []
+
+    def make(folder: Path, scenario: core.Scenario | None = None) -> Designer:
+        with contextlib.redirect_stdout(io.StringIO()):
+            server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        scenario = scenario or core.load_scenario(ROOT / "scenarios" / "experiment.json")
+        session = Session(Document.from_scenario(scenario), folder / "autosave.json")
+        designer = Designer(server, session, storage.ScenarioStore(tmp_path / "store"), live=False)
+        designer.render_now()
+        made.append(designer)
+        return designer
+
+    yield make
+    for designer in made:
+        designer.close()
+        with contextlib.redirect_stdout(io.StringIO()):
+            designer.server.stop()
+
+
+def test_the_designer_shows_a_failed_autosave_in_the_panel(tmp_path, designer_in):
+    folder = tmp_path / "data"
+    folder.mkdir()
+    designer = designer_in(folder)
+    session = designer.session
+    session.autosave()
+    before = (folder / "autosave.json").read_bytes()
+    assert not designer.autosave.status.visible
+    with read_only(folder):
+        designer.groups.name.value = "renamed"  # an edit, as a browser makes it
+        assert session.document.doc["groups"][0]["name"] == "renamed"  # the edit stands
+        designer.render_now()
+        status = designer.autosave.status
+        assert status.visible and "Not autosaved" in status.content and "not writable" in status.content
+        assert (folder / "autosave.json").read_bytes() == before
+    designer.groups.name.value = "renamed again"  # writable again: the line goes away
+    designer.render_now()
+    assert not designer.autosave.status.visible
+    assert json.loads((folder / "autosave.json").read_text())["groups"][0]["name"] == "renamed again"
+
+
+def test_the_designer_refuses_a_save_that_differs_only_in_case(tmp_path, designer_in):
+    designer = designer_in(tmp_path)
+    files_panel = designer.files
+    for name in ("Mine", "mine"):
+        files_panel.save_name.value = name
+        files_panel.save.value = True  # a click
+    assert files(tmp_path / "store" / "scenarios") == ["Mine.json"]
+
+
+# -- (d) serve with a read-only data folder -----------------------------------------------------
+
+
+def test_serve_with_a_read_only_data_folder_exits_2_with_a_sentence(tmp_path):
+    data = tmp_path / "data"
+    data.mkdir()
+    with read_only(data):
+        result = subprocess.run(
+            [sys.executable, "-m", "app.cli", "serve", "scenarios/experiment.json", "--port", "0", "--data", str(data)],
+            capture_output=True, text=True, timeout=60, cwd=ROOT,
+        )  # fmt: skip
+    assert result.returncode == 2, (result.returncode, result.stderr[-2000:])
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: cannot use the data folder"), result.stderr
+    assert str(data) in lines[0] and "--data" in lines[0]
+
+
+# -- (e) user text in the designer's markdown ---------------------------------------------------
+
+HOSTILE = "<img src=x onerror=alert(1)>"
+
+
+def markdown_handles(server: viser.ViserServer) -> list[viser.GuiMarkdownHandle]:
+    """Every markdown handle of this server still shown (found from the garbage collector's view of
+    live objects, so a panel added later is covered without naming it here)."""
+    return [
+        o
+        for o in gc.get_objects()
+        if isinstance(o, viser.GuiMarkdownHandle) and o._impl.gui_api is server.gui and not o._impl.removed
+    ]
+
+
+def raw_html(markdown: str) -> list[str]:
+    """The raw HTML a CommonMark parser finds in the markdown (viser's client renders it unsanitised)."""
+    found = []
+    for token in MarkdownIt("commonmark").enable("table").parse(markdown):
+        if token.type == "html_block":
+            found.append(token.content)
+        for child in token.children or ():
+            if child.type == "html_inline":
+                found.append(child.content)
+    return found
+
+
+def test_a_group_name_in_the_playback_status_is_text_not_html(tmp_path, designer_in):
+    # Two robots head on, fast: the run stops at the collision barrier and the status names them.
+    head_on = document(
+        [
+            group(HOSTILE, [[0.0, 0.0]], [0.0, 0.0], initial_velocities=[[6.0, 0.0]]),
+            group("b|*x*", [[0.0, 0.0]], [1.0, 0.0], initial_velocities=[[-6.0, 0.0]]),
+        ],
+        duration=5.0,
+        name=HOSTILE,
+    )
+    designer = designer_in(tmp_path)
+    designer.session.load_document(head_on)
+    designer.playback.press("Play")
+    deadline = time.monotonic() + 30
+    while designer.session.player.status == "playing" and time.monotonic() < deadline:
+        time.sleep(0.05)
+    designer.render_now()
+    status = designer.playback.status.content
+    assert designer.session.player.status == "stopped", status
+    rendered = MarkdownIt("commonmark").render(status)
+    assert html.escape(f"{HOSTILE}/0", quote=False) in rendered  # shown as the characters typed
+    handles = markdown_handles(designer.server)
+    assert designer.playback.status in handles and len(handles) >= 4
+    for handle in handles:
+        assert not [h for h in raw_html(handle.content) if "img" in h], handle.content
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.text(alphabet=st.characters(codec="utf-8", exclude_categories=("Cs",)), max_size=40))
+def test_md_escape_renders_any_text_as_itself(text):
+    from app.designer.text import md_escape
+
+    shown = "".join(" " if c < " " or c == "\x7f" else c for c in text)
+    rendered = MarkdownIt("commonmark").enable("table").enable("strikethrough").render(f"x {md_escape(text)} x")
+    expected = html.escape(shown, quote=True).replace("&#x27;", "'")  # markdown-it leaves ' as it is
+    assert rendered == f"<p>x {expected} x</p>\n"
