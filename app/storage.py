@@ -143,19 +143,16 @@ class ScenarioStore:
     @contextlib.contextmanager
     def _writing(self, what: str) -> Iterator[None]:
         """Serialise check-then-write across threads and processes; OSError becomes StorageError."""
-        with _WRITE_LOCK:
+        with _WRITE_LOCK, contextlib.ExitStack() as stack:
             try:
-                fd = os.open(self.root, os.O_RDONLY)
-            except OSError as err:
-                raise write_failure(err, what, self.root.parent) from None
-            try:
-                if fcntl is not None:
-                    fcntl.flock(fd, fcntl.LOCK_EX)  # another server on the same folder
+                self.root.mkdir(parents=True, exist_ok=True)  # removed while the server runs: made again
+                if fcntl is not None:  # another server on the same folder (a directory's fd is POSIX only)
+                    fd = os.open(self.root, os.O_RDONLY)
+                    stack.callback(os.close, fd)
+                    fcntl.flock(fd, fcntl.LOCK_EX)
                 yield
             except OSError as err:
                 raise write_failure(err, what, self.root.parent) from None
-            finally:
-                os.close(fd)
 
 
 def presets_dir() -> Path:

@@ -14,6 +14,7 @@ import io
 import json
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -112,6 +113,32 @@ def test_names_that_differ_only_in_case_are_one_scenario(tmp_path):
         assert client.get("/api/scenarios/CROSSING", headers=HEADERS).json()["name"] == "replaced"
         assert client.delete("/api/scenarios/crossing", headers=HEADERS).status_code == 204
         assert files(tmp_path / "scenarios") == []
+
+
+def test_saves_racing_on_case_make_one_file(tmp_path):
+    stores = [storage.ScenarioStore(tmp_path), storage.ScenarioStore(tmp_path)]  # the REST API's and the designer's
+    scenario = core.load_scenario(ROOT / "scenarios" / "experiment.json")
+
+    def save(store: storage.ScenarioStore, name: str, start: threading.Barrier, outcomes: list[str]) -> None:
+        start.wait()
+        try:
+            store.save(name, scenario)
+            outcomes.append("saved")
+        except storage.NameTaken:
+            outcomes.append("taken")
+
+    for round_ in range(5):
+        start, outcomes = threading.Barrier(4), []
+        names = (f"Race{round_}", f"race{round_}", f"RACE{round_}", f"rAcE{round_}")
+        threads = [
+            threading.Thread(target=save, args=(stores[i % 2], n, start, outcomes)) for i, n in enumerate(names)
+        ]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(10)
+        assert len([n for n in files(tmp_path / "scenarios") if n.lower() == f"race{round_}.json"]) == 1
+        assert outcomes.count("saved") >= 1 and len(outcomes) == 4
 
 
 # -- (c) a full or read-only data folder: JSON errors, nothing changed -------------------------
