@@ -273,9 +273,9 @@ def raw_html(markdown: str) -> list[str]:
     return found
 
 
-def test_a_group_name_in_the_playback_status_is_text_not_html(tmp_path, designer_in):
-    # Two robots head on, fast: the run stops at the collision barrier and the status names them.
-    head_on = document(
+def head_on_document() -> dict:
+    """Two robots head on, fast: the run stops at the collision barrier and the status names them."""
+    return document(
         [
             group(HOSTILE, [[0.0, 0.0]], [0.0, 0.0], initial_velocities=[[6.0, 0.0]]),
             group("b|*x*", [[0.0, 0.0]], [1.0, 0.0], initial_velocities=[[-6.0, 0.0]]),
@@ -283,8 +283,11 @@ def test_a_group_name_in_the_playback_status_is_text_not_html(tmp_path, designer
         duration=5.0,
         name=HOSTILE,
     )
+
+
+def test_a_group_name_in_the_playback_status_is_text_not_html(tmp_path, designer_in):
     designer = designer_in(tmp_path)
-    designer.session.load_document(head_on)
+    designer.session.load_document(head_on_document())
     designer.playback.press("Play")
     deadline = time.monotonic() + 30
     while designer.session.player.status == "playing" and time.monotonic() < deadline:
@@ -309,3 +312,32 @@ def test_md_escape_renders_any_text_as_itself(text):
     rendered = MarkdownIt("commonmark").enable("table").enable("strikethrough").render(f"x {md_escape(text)} x")
     expected = html.escape(shown, quote=True).replace("&#x27;", "'")  # markdown-it leaves ' as it is
     assert rendered == f"<p>x {expected} x</p>\n"
+
+
+@pytest.mark.browser
+def test_in_chromium_a_group_name_shows_as_text_and_makes_no_element(tmp_path):
+    """The same, through viser's own markdown renderer (react-markdown with raw HTML) in a real browser."""
+    from tests.app.browser import CHROMIUM, CHROMIUM_ARGS, get_json, need_chromium, serving, wait_for
+
+    need_chromium()
+    from playwright.sync_api import sync_playwright
+
+    scenario = tmp_path / "hostile.json"
+    scenario.write_text(json.dumps(head_on_document()))
+    with serving(str(scenario), data=tmp_path / "data") as (proc, url):
+        api = url.replace("/designer/", "/api")
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+            try:
+                page = browser.new_page(viewport={"width": 1000, "height": 700})
+                dialogs: list[str] = []
+                page.on("dialog", lambda d: (dialogs.append(d.message), d.dismiss()))
+                page.goto(url)
+                wait_for(lambda: page.get_by_role("button", name="Play").count() > 0, timeout=60)
+                page.get_by_role("button", name="Play").click()
+                wait_for(lambda: get_json(f"{api}/designer/state")["player"]["status"] == "stopped", timeout=30)
+                wait_for(lambda: "stopped at t" in page.inner_text("body"), timeout=20)
+                assert f"{HOSTILE}/0" in page.inner_text("body")  # the characters typed, on screen
+                assert page.locator("img[src='x']").count() == 0 and not dialogs
+            finally:
+                browser.close()
