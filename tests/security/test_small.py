@@ -130,9 +130,7 @@ def test_saves_racing_on_case_make_one_file(tmp_path):
     for round_ in range(5):
         start, outcomes = threading.Barrier(4), []
         names = (f"Race{round_}", f"race{round_}", f"RACE{round_}", f"rAcE{round_}")
-        threads = [
-            threading.Thread(target=save, args=(stores[i % 2], n, start, outcomes)) for i, n in enumerate(names)
-        ]
+        threads = [threading.Thread(target=save, args=(stores[i % 2], n, start, outcomes)) for i, n in enumerate(names)]
         for t in threads:
             t.start()
         for t in threads:
