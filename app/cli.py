@@ -104,18 +104,17 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
-    from app.server import ServeError, serve
+    from app.server import ServeError, choose_token, serve
     from app.settings import Settings, default_data_dir
 
     if args.scenario is not None:
         _load(args.scenario)  # exit 2 with the problems before anything starts
-    import os
-
-    token = args.token or os.environ.get("MASSGAME_TOKEN") or None
-    settings = Settings(
-        host=args.host, port=args.port, data_dir=Path(args.data) if args.data else default_data_dir(), token=token
-    )
     try:
+        token = choose_token(token=args.token, token_file=args.token_file, no_token=args.no_token, host=args.host)
+        settings = Settings(
+            host=args.host, port=args.port, data_dir=Path(args.data) if args.data else default_data_dir(),
+            token=token, allowed_hosts=tuple(args.allow_host),
+        )  # fmt: skip
         serve(args.scenario, settings)
     except ServeError as err:
         print(f"error: {err}", file=sys.stderr)
@@ -269,7 +268,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)")
     p.add_argument("--data", help="data folder for saved scenarios and autosave (default ~/.local/share/massgame)")
-    p.add_argument("--token", help="require this access token on every route and the designer (or $MASSGAME_TOKEN)")
+    access = p.add_mutually_exclusive_group()
+    access.add_argument("--token", help="the access token (default: $MASSGAME_TOKEN, else a random one per start)")
+    access.add_argument("--token-file", metavar="PATH", help="read the access token from this file (kept out of ps)")
+    access.add_argument("--no-token", action="store_true", help="no access token (refused with a non-loopback --host)")
+    p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
+                   help="also accept this name in the Host header, e.g. a reverse proxy's (repeatable)")  # fmt: skip
     p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("export", help="export a run folder for robots: rosbag2 (MCAP), JSON show file, CSVs")

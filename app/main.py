@@ -14,6 +14,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from app import proxy
 from app.auth import TokenMiddleware
 from app.designer.session import Session
+from app.guard import RequestGuard
 from app.jobs import Jobs
 from app.routers import designer, health, presets, scenarios, simulation
 from app.runs import RunStore
@@ -23,8 +24,13 @@ from app.storage import ScenarioStore
 STATIC = Path(__file__).resolve().parents[1] / "static"
 
 
-def build_app(settings: Settings, *, session: Session | None = None, viser_port: int | None = None) -> FastAPI:
-    """The FastAPI app. With a session and viser port, it also serves the designer at /designer/."""
+def build_app(
+    settings: Settings, *, session: Session | None = None, viser_port: int | None = None, viser_secret: str = ""
+) -> FastAPI:
+    """The FastAPI app. With a session and viser's port and secret, it also serves the designer at /designer/.
+
+    Every request passes the RequestGuard (Host, Origin, JSON bodies), then the token when one is set.
+    """
     app = FastAPI(
         title="massgame",
         version="0.1.0",
@@ -55,7 +61,8 @@ def build_app(settings: Settings, *, session: Session | None = None, viser_port:
 
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
     if session is not None and viser_port is not None:
-        proxy.install(app, viser_port)
+        proxy.install(app, viser_port, viser_secret)
     if settings.token:
         app.add_middleware(TokenMiddleware, token=settings.token)
+    app.add_middleware(RequestGuard, allowed_hosts=(settings.host, *settings.allowed_hosts))  # outermost
     return app

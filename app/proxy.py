@@ -3,23 +3,62 @@
 viser cannot be mounted in FastAPI, so it listens on a loopback port of its own and this route
 forwards the websocket both ways. The viser client derives its websocket address from the page's
 address (query and trailing slash removed), so /designer/ connects to /designer.
+
+viser's own port would answer anyone on this machine (its page, and a websocket that edits the
+scene), bypassing the token and the Host/Origin checks of the public port. So viser is started
+inside ``requiring_secret``: every request to its port, page or websocket, must carry
+``X-Massgame-Proxy: SECRET``, a random value only this process knows and only this proxy sends.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import hmac
+import http
 from pathlib import Path
 
 import viser
 import websockets
+import websockets.asyncio.server
 from fastapi import FastAPI, WebSocket, WebSocketDisconnect
 from fastapi.responses import HTMLResponse, RedirectResponse
 
 VISER_INDEX = Path(viser.__file__).parent / "client" / "build" / "index.html"
+SECRET_HEADER = "X-Massgame-Proxy"
 
 
-def install(app: FastAPI, viser_port: int, path: str = "/designer") -> None:
+@contextlib.contextmanager
+def requiring_secret(secret: str):
+    """Within this block, a websockets server that viser starts refuses (403) every request, HTTP
+    or websocket upgrade, without ``X-Massgame-Proxy: SECRET``.
+
+    viser has no hook for this: its ``ViserServer`` constructor calls
+    ``websockets.asyncio.server.serve(handler, host, port, process_request=viser_http_server, ...)``
+    in its own thread and returns once the port listens. So for the constructor's duration only,
+    that module attribute is replaced by a wrapper that puts the secret check in front of viser's
+    ``process_request``; the original is restored on leaving. Use it around the constructor alone.
+    """
+    original = websockets.asyncio.server.serve
+    expected = secret.encode()
+
+    def serve_with_secret(handler, *args, process_request=None, **kwargs):
+        def check(connection, request):
+            presented = request.headers.get(SECRET_HEADER, "").encode("latin-1", "replace")
+            if not hmac.compare_digest(presented, expected):
+                return connection.respond(http.HTTPStatus.FORBIDDEN, "this port is massgame's internal one\n")
+            return process_request(connection, request) if process_request is not None else None
+
+        return original(handler, *args, process_request=check, **kwargs)
+
+    websockets.asyncio.server.serve = serve_with_secret
+    try:
+        yield
+    finally:
+        websockets.asyncio.server.serve = original
+
+
+def install(app: FastAPI, viser_port: int, secret: str, path: str = "/designer") -> None:
     index = VISER_INDEX.read_text(encoding="utf-8")
 
     @app.get(path, include_in_schema=False)
@@ -39,8 +78,9 @@ def install(app: FastAPI, viser_port: int, path: str = "/designer") -> None:
         await ws.accept(subprotocol=protocol)
         try:
             upstream_cm = websockets.connect(
-                f"ws://127.0.0.1:{viser_port}", subprotocols=[protocol], max_size=None, compression=None
-            )
+                f"ws://127.0.0.1:{viser_port}", subprotocols=[protocol], max_size=None, compression=None,
+                additional_headers={SECRET_HEADER: secret},
+            )  # fmt: skip
             async with upstream_cm as upstream:
 
                 async def browser_to_viser() -> None:

@@ -1,8 +1,9 @@
 """``massgame serve``: the designer (viser) and the REST API (FastAPI) in one process, one URL.
 
 FastAPI listens on the chosen host and port and serves the designer at /designer/ through a proxy
-to viser, which listens on a loopback port of its own and is never reachable from outside. A port
-that is taken is an error naming it (viser would silently move to the next one).
+to viser, which listens on a loopback port of its own that answers only the proxy (app/proxy.py).
+A port that is taken is an error naming it (viser would silently move to the next one). A random
+access token is made per start unless one is given (app/auth.py); the one URL printed carries it.
 """
 
 from __future__ import annotations
@@ -11,6 +12,9 @@ import contextlib
 import errno
 import io
 import ipaddress
+import os
+import re
+import secrets
 import shutil
 import socket
 import sys
@@ -19,7 +23,8 @@ from pathlib import Path
 import uvicorn
 import viser
 
-from app import storage
+from app import proxy, storage
+from app.auth import new_token
 from app.designer.app import Designer
 from app.designer.document import Document
 from app.designer.session import Session
@@ -77,9 +82,43 @@ def make_session(scenario_path: str | None, data_dir: Path) -> tuple[Session, st
     return Session(Document(), autosave), "empty stage"
 
 
-def start_viser() -> viser.ViserServer:
-    """viser on a free loopback port, its banner kept off the terminal (the one URL is ours)."""
-    with contextlib.redirect_stdout(io.StringIO()):
+TOKEN_CHARS = re.compile(r"[A-Za-z0-9._~-]{8,256}")
+
+
+def choose_token(*, token: str | None, token_file: str | None, no_token: bool, host: str) -> str | None:
+    """The access token: --token, else --token-file's first line, else $MASSGAME_TOKEN, else a random
+    one; None with --no-token, which only a loopback --host may have. ServeError says what is wrong."""
+    if no_token:
+        if not is_loopback(host):
+            raise ServeError(
+                f"--no-token is refused with --host {host}, which other machines can reach: "
+                "keep the token (the default) or listen on 127.0.0.1"
+            )
+        return None
+    source = "--token"
+    if token is None and token_file is not None:
+        source = f"--token-file {token_file}"
+        try:
+            token = Path(token_file).read_text(encoding="utf-8").strip()
+        except (OSError, UnicodeDecodeError) as err:
+            reason = getattr(err, "strerror", None) or err
+            raise ServeError(f"cannot read the token from {token_file}: {reason}") from None
+    elif token is None and os.environ.get("MASSGAME_TOKEN"):
+        source, token = "$MASSGAME_TOKEN", os.environ["MASSGAME_TOKEN"].strip()
+    if token is None:
+        return new_token()
+    if not TOKEN_CHARS.fullmatch(token):
+        raise ServeError(
+            f"the token from {source} must be 8 to 256 characters among letters, digits and . _ ~ - "
+            f"(got {len(token)} characters)"
+        )
+    return token
+
+
+def start_viser(secret: str) -> viser.ViserServer:
+    """viser on a free loopback port that answers only requests carrying the secret (the proxy's),
+    its banner kept off the terminal (the one URL is ours)."""
+    with contextlib.redirect_stdout(io.StringIO()), proxy.requiring_secret(secret):
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     # The share button asks viser to open a public tunnel through an outside service: disable it.
     server.request_share_url = lambda *args, **kwargs: None  # type: ignore[method-assign]
@@ -92,15 +131,17 @@ def serve(scenario_path: str | None, settings: Settings) -> None:
     session, note = make_session(scenario_path, settings.data_dir)
     sock = bind(settings.host, settings.port)
     port = sock.getsockname()[1]
-    viser_server = start_viser()
+    secret = secrets.token_urlsafe(32)
+    viser_server = start_viser(secret)
     designer = Designer(viser_server, session, storage.ScenarioStore(settings.data_dir))
-    app = build_app(settings, session=session, viser_port=viser_server.get_port())
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
+    app = build_app(settings, session=session, viser_port=viser_server.get_port(), viser_secret=secret)
+    # No access log: it would hold every URL, the ?token= one included.
+    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, lifespan="on"))
     shown = settings.host if ":" not in settings.host else f"[{settings.host}]"
-    if not is_loopback(settings.host) and not settings.token:
+    if not is_loopback(settings.host):
         print(
-            f"warning: listening on {settings.host}, not only this machine, without --token: the designer has no "
-            "authentication of its own; anyone who can reach this address can edit and run programs.",
+            f"warning: listening on {settings.host}, which other machines can reach, over plain HTTP: the token "
+            "travels in clear text. Put a TLS reverse proxy in front (README, Security).",
             file=sys.stderr,
         )
     print(f"massgame designer: {note}", flush=True)

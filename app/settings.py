@@ -27,7 +27,9 @@ class Settings:
     api_max_robots, api_max_steps, api_max_robot_steps: bounds of one POST /api/simulate.
     runs_kept: finished REST runs kept in memory.
     max_concurrent_runs: POST /api/simulate runs at once; more are answered 429 at once.
-    token: when set, every route, page and the designer's websocket require it.
+    token: when set, every route, page and the designer's websocket require it (``massgame serve``
+        sets a random one unless told --no-token).
+    allowed_hosts: names accepted in the Host header besides the loopback ones and ``host``.
     """
 
     host: str = "127.0.0.1"
@@ -40,3 +42,4 @@ class Settings:
     runs_kept: int = 16
     max_concurrent_runs: int = 2
     token: str | None = None
+    allowed_hosts: tuple[str, ...] = ()
