@@ -1,4 +1,9 @@
-"""Helpers for the end-to-end tests: a real `massgame serve` and a real headless Chromium."""
+"""Helpers for the end-to-end tests: a real `massgame serve` and a real headless Chromium.
+
+Every test that starts `massgame serve` goes through `serving()`, which yields the URL the server
+printed, token and all. A browser that opens that URL gets the cookie; `api_url`, `get_json` and
+`request_json` add the token of the server they address, so tests need not know how it works.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +16,8 @@ import signal
 import subprocess
 import sys
 import time
+import urllib.error
+import urllib.parse
 import urllib.request
 from pathlib import Path
 
@@ -28,9 +35,35 @@ def massgame_command() -> list[str]:
     return [exe] if exe else [sys.executable, "-m", "app.cli"]
 
 
+_TOKENS: dict[str, str] = {}  # origin (http://host:port) of a running server -> its token
+
+
+def origin_of(url: str) -> str:
+    parts = urllib.parse.urlsplit(url)
+    return f"{parts.scheme}://{parts.netloc}"
+
+
+def token_of(url: str) -> str | None:
+    """The token in a printed URL (its ?token=), None when the server runs with --no-token."""
+    return dict(urllib.parse.parse_qsl(urllib.parse.urlsplit(url).query)).get("token")
+
+
+def api_url(url: str, path: str = "") -> str:
+    """The REST address of the server that printed `url`: api_url(url, "/health") -> http://h:p/api/health."""
+    return f"{origin_of(url)}/api{path}"
+
+
+def auth_headers(url: str) -> dict[str, str]:
+    token = _TOKENS.get(origin_of(url))
+    return {"Authorization": f"Bearer {token}"} if token else {}
+
+
 @contextlib.contextmanager
 def serving(*args: str, data: Path, timeout: float = 60.0):
-    """Start `massgame serve ARGS --port 0 --data DATA`; yield (process, base URL of the designer)."""
+    """Start `massgame serve ARGS --port 0 --data DATA`; yield (process, the URL it printed).
+
+    The URL carries the token (`?token=...`) unless ARGS has --no-token; while the server runs,
+    get_json and request_json send that token to it."""
     proc = subprocess.Popen(
         [*massgame_command(), "serve", *args, "--port", "0", "--data", str(data)],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"},
@@ -44,15 +77,19 @@ def serving(*args: str, data: Path, timeout: float = 60.0):
             if not line:
                 break
             lines.append(line)
-            match = re.search(r"open (http://\S+/designer/)", line)
+            match = re.search(r"open (http://\S+/designer/\S*)", line)
             if match:
                 url = match.group(1)
                 break
         if url is None:
             proc.kill()
             pytest.fail("massgame serve printed no URL:\n" + "".join(lines) + (proc.stdout.read() or ""))
+        if token := token_of(url):
+            _TOKENS[origin_of(url)] = token
         yield proc, url
     finally:
+        if url is not None:
+            _TOKENS.pop(origin_of(url), None)
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
             try:
@@ -61,9 +98,36 @@ def serving(*args: str, data: Path, timeout: float = 60.0):
                 proc.kill()
 
 
-def get_json(url: str):
-    with urllib.request.urlopen(url, timeout=10) as response:
+def open_page(url: str, timeout: float = 10) -> bytes:
+    """The page at `url` as a browser gets it: the printed URL's ?token= sets a cookie, the 303 that
+    follows carries it."""
+    opener = urllib.request.build_opener(urllib.request.HTTPCookieProcessor())
+    with opener.open(urllib.request.Request(url, headers={"Accept": "text/html"}), timeout=timeout) as response:
+        return response.read()
+
+
+def get_json(url: str, timeout: float = 10):
+    """GET a JSON answer from a server started by serving() (its token added); raises on 4xx/5xx."""
+    request = urllib.request.Request(url, headers=auth_headers(url))
+    with urllib.request.urlopen(request, timeout=timeout) as response:
         return json.load(response)
+
+
+def request_json(method: str, url: str, body=None, headers: dict | None = None, timeout: float = 30):
+    """(status, JSON answer or None) of one request to a server started by serving(), its token added.
+    `body` is sent as JSON (bytes as they are, with Content-Type: application/json)."""
+    data = body if body is None or isinstance(body, bytes) else json.dumps(body).encode()
+    all_headers = {**auth_headers(url), **({"Content-Type": "application/json"} if data is not None else {})}
+    request = urllib.request.Request(url, data=data, method=method, headers={**all_headers, **(headers or {})})
+    try:
+        with urllib.request.urlopen(request, timeout=timeout) as response:
+            status, raw = response.status, response.read()
+    except urllib.error.HTTPError as err:
+        status, raw = err.code, err.read()
+    try:
+        return status, json.loads(raw) if raw else None
+    except ValueError:
+        return status, None
 
 
 def wait_for(predicate, timeout: float = 60.0, interval: float = 0.25):

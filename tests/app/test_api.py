@@ -21,7 +21,7 @@ PRESETS = Path(__file__).resolve().parents[2] / "scenarios"
 @pytest.fixture
 def client(tmp_path):
     settings = Settings(data_dir=tmp_path, max_body_bytes=200_000, api_max_robot_steps=100_000)
-    with TestClient(build_app(settings)) as c:
+    with TestClient(build_app(settings), base_url="http://127.0.0.1") as c:
         yield c
 
 
@@ -162,7 +162,7 @@ def test_background_run_can_be_watched_and_cancelled_without_a_stuck_thread(clie
 
 def test_background_runs_are_bounded(tmp_path):
     settings = Settings(data_dir=tmp_path, max_concurrent_runs=1)
-    with TestClient(build_app(settings)) as c:
+    with TestClient(build_app(settings), base_url="http://127.0.0.1") as c:
         first = c.post("/api/runs", json=small_doc(duration=1000.0))
         assert first.status_code == 202
         second = c.post("/api/runs", json=small_doc(duration=10.0))

@@ -14,7 +14,8 @@ from hypothesis import HealthCheck, settings  # noqa: E402
 from app.main import build_app  # noqa: E402
 from app.settings import Settings  # noqa: E402
 
-APP = build_app(Settings(data_dir=Path(tempfile.mkdtemp(prefix="massgame-fuzz-")), api_max_robot_steps=20_000))
+DATA = Path(tempfile.mkdtemp(prefix="massgame-fuzz-"))
+APP = build_app(Settings(data_dir=DATA, api_max_robot_steps=20_000, allowed_hosts=("testserver", "localhost")))
 schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from core.export import TIMELINE_HEADER
-from tests.app.browser import CHROMIUM, CHROMIUM_ARGS, get_json, need_chromium, serving, wait_for
+from tests.app.browser import CHROMIUM, CHROMIUM_ARGS, api_url, get_json, need_chromium, serving, wait_for
 
 pytestmark = pytest.mark.browser
 
@@ -26,7 +26,7 @@ def test_designer_edit_play_pause_download(tmp_path):
     from playwright.sync_api import sync_playwright
 
     with serving("scenarios/experiment.json", data=tmp_path / "data") as (proc, url):
-        api = url.replace("/designer/", "/api")
+        api = api_url(url)
         before = get_json(f"{api}/designer/state")
         waypoints_before = before["scenario"]["groups"][0]["path"]["waypoints"]
         start_positions = np.array(
@@ -91,7 +91,7 @@ def test_two_browsers_editing_at_once_see_one_consistent_scenario(tmp_path):
     from playwright.sync_api import sync_playwright
 
     with serving("scenarios/experiment.json", data=tmp_path / "data") as (proc, url):
-        api = url.replace("/designer/", "/api")
+        api = api_url(url)
         before = len(get_json(f"{api}/designer/state")["scenario"]["groups"])
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)

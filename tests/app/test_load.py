@@ -7,10 +7,8 @@ from __future__ import annotations
 import json
 import threading
 import time
-import urllib.error
-import urllib.request
 
-from tests.app.browser import get_json, serving
+from tests.app.browser import api_url, get_json, request_json, serving
 from tests.helpers import TRIANGLE, document, group
 
 BODY = json.dumps(
@@ -19,17 +17,13 @@ BODY = json.dumps(
 
 
 def post(url: str) -> tuple[int, dict]:
-    request = urllib.request.Request(url, data=BODY, headers={"content-type": "application/json"}, method="POST")
-    try:
-        with urllib.request.urlopen(request, timeout=30) as response:
-            return response.status, json.load(response)
-    except urllib.error.HTTPError as err:
-        return err.code, json.loads(err.read() or b"{}")
+    status, body = request_json("POST", url, BODY)
+    return status, body or {}
 
 
 def test_200_requests_from_20_clients(tmp_path):
     with serving(data=tmp_path) as (proc, url):
-        api = url.replace("/designer/", "/api")
+        api = api_url(url)
         answers: list[tuple[int, dict]] = []
         lock = threading.Lock()
 

@@ -5,9 +5,8 @@ from __future__ import annotations
 import signal
 import socket
 import subprocess
-import urllib.request
 
-from tests.app.browser import get_json, massgame_command, serving
+from tests.app.browser import api_url, get_json, massgame_command, open_page, serving
 
 
 def listening_ports(pid: int) -> list[tuple[str, int]]:
@@ -25,9 +24,8 @@ def listening_ports(pid: int) -> list[tuple[str, int]]:
 def test_serve_prints_one_url_listens_on_loopback_and_stops_on_ctrl_c(tmp_path):
     with serving("scenarios/experiment.json", data=tmp_path) as (proc, url):
         assert url.startswith("http://127.0.0.1:")
-        api = url.replace("/designer/", "/api")
-        assert get_json(f"{api}/health")["designer"] is True
-        page = urllib.request.urlopen(url, timeout=10).read()
+        assert get_json(api_url(url, "/health"))["designer"] is True
+        page = open_page(url)
         assert b"<html" in page.lower() and len(page) > 100_000  # the viser client
         ports = listening_ports(proc.pid)
         assert ports and all(host == "127.0.0.1" for host, _ in ports), ports
@@ -72,7 +70,7 @@ def test_unsaved_work_is_restored_after_a_restart(tmp_path):
     text = autosave.read_text().replace('"name": "red"', '"name": "edited"')
     autosave.write_text(text)
     with serving(data=data) as (proc, url):
-        state = get_json(url.replace("/designer/", "/api") + "/designer/state")
+        state = get_json(api_url(url, "/designer/state"))
         assert state["scenario"]["groups"][0]["name"] == "edited"
 
 
@@ -81,7 +79,7 @@ def test_loopback_detection_and_share_url_disabled():
 
     assert is_loopback("127.0.0.1") and is_loopback("::1") and is_loopback("localhost") and is_loopback("127.0.0.2")
     assert not is_loopback("0.0.0.0") and not is_loopback("192.0.2.1")
-    server = start_viser()
+    server = start_viser("s3cret-for-the-proxy")
     try:
         assert server.get_host() == "127.0.0.1"
         assert server.request_share_url() is None  # no tunnel through an outside service
