@@ -130,6 +130,18 @@ def request_json(method: str, url: str, body=None, headers: dict | None = None, 
         return status, None
 
 
+def listening_ports(pid: int) -> list[tuple[str, int]]:
+    """(address, port) of the TCP sockets the process listens on, read from `ss`."""
+    out = subprocess.run(["ss", "-Hltnp"], capture_output=True, text=True).stdout
+    found = []
+    for line in out.splitlines():
+        if f"pid={pid}," in line:
+            local = line.split()[3]
+            host, port = local.rsplit(":", 1)
+            found.append((host.strip("[]"), int(port)))
+    return found
+
+
 def wait_for(predicate, timeout: float = 60.0, interval: float = 0.25):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:

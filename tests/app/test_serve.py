@@ -6,19 +6,7 @@ import signal
 import socket
 import subprocess
 
-from tests.app.browser import api_url, get_json, massgame_command, open_page, serving
-
-
-def listening_ports(pid: int) -> list[tuple[str, int]]:
-    """(address, port) of the TCP sockets the process listens on, read from `ss`."""
-    out = subprocess.run(["ss", "-Hltnp"], capture_output=True, text=True).stdout
-    found = []
-    for line in out.splitlines():
-        if f"pid={pid}," in line:
-            local = line.split()[3]
-            host, port = local.rsplit(":", 1)
-            found.append((host.strip("[]"), int(port)))
-    return found
+from tests.app.browser import api_url, get_json, listening_ports, massgame_command, open_page, serving
 
 
 def test_serve_prints_one_url_listens_on_loopback_and_stops_on_ctrl_c(tmp_path):
