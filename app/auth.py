@@ -78,7 +78,8 @@ class TokenMiddleware:
             error = "this server needs its access token: open the URL it printed, or send Authorization: Bearer TOKEN"
             body = json.dumps({"error": error}).encode()
         start = {"type": "http.response.start", "status": 401,
-                 "headers": [(b"content-type", kind), (b"www-authenticate", b"Bearer")]}  # fmt: skip
+                 "headers": [(b"content-type", kind), (b"content-length", str(len(body)).encode()),
+                             (b"www-authenticate", b"Bearer")]}  # fmt: skip
         await send(start)
         await send({"type": "http.response.body", "body": body})
 
