@@ -38,9 +38,12 @@ def requiring_secret(secret: str):
     in its own thread and returns once the port listens. So for the constructor's duration only,
     that module attribute is replaced by a wrapper that puts the secret check in front of viser's
     ``process_request``; the original is restored on leaving. Use it around the constructor alone.
+    Yields a list that holds one entry per server so guarded: empty means viser started its server
+    some other way (a newer viser) and the caller must not go on.
     """
     original = websockets.asyncio.server.serve
     expected = secret.encode()
+    guarded: list[int] = []
 
     def serve_with_secret(handler, *args, process_request=None, **kwargs):
         def check(connection, request):
@@ -49,11 +52,12 @@ def requiring_secret(secret: str):
                 return connection.respond(http.HTTPStatus.FORBIDDEN, "this port is massgame's internal one\n")
             return process_request(connection, request) if process_request is not None else None
 
+        guarded.append(1)
         return original(handler, *args, process_request=check, **kwargs)
 
     websockets.asyncio.server.serve = serve_with_secret
     try:
-        yield
+        yield guarded
     finally:
         websockets.asyncio.server.serve = original
 

@@ -118,8 +118,12 @@ def choose_token(*, token: str | None, token_file: str | None, no_token: bool, h
 def start_viser(secret: str) -> viser.ViserServer:
     """viser on a free loopback port that answers only requests carrying the secret (the proxy's),
     its banner kept off the terminal (the one URL is ours)."""
-    with contextlib.redirect_stdout(io.StringIO()), proxy.requiring_secret(secret):
+    with contextlib.redirect_stdout(io.StringIO()), proxy.requiring_secret(secret) as guarded:
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    if not guarded:
+        with contextlib.redirect_stdout(io.StringIO()):
+            server.stop()
+        raise ServeError(f"viser {viser.__version__} did not start its server the way massgame guards it: cannot serve")
     # The share button asks viser to open a public tunnel through an outside service: disable it.
     server.request_share_url = lambda *args, **kwargs: None  # type: ignore[method-assign]
     return server
