@@ -34,6 +34,14 @@ def host_name(host: str) -> str:
     return host.rstrip(".")
 
 
+def origin_netloc(origin: str) -> str | None:
+    """'http://a:8080' -> 'a:8080'; None for what is not a URL ('null', 'http://[::1')."""
+    try:
+        return urlsplit(origin).netloc.lower() or None
+    except ValueError:
+        return None
+
+
 def is_allowed_host(name: str, extra: frozenset[str]) -> bool:
     if name in LOOPBACK_NAMES or name in extra:
         return True
@@ -78,7 +86,7 @@ class RequestGuard:
         method = scope.get("method", "GET")
         if scope["type"] == "websocket" or method in STATE_CHANGING:
             origin = headers.get("origin")
-            if origin is not None and urlsplit(origin).netloc.lower() != host.strip().lower():
+            if origin is not None and origin_netloc(origin) != host.strip().lower():
                 return 403, f"Origin {origin!r} is not this server's: requests from other sites are refused"
         if scope["type"] == "http" and method in WITH_BODY:
             kind = headers.get("content-type", "").split(";", 1)[0].strip().lower()

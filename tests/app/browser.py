@@ -58,6 +58,11 @@ def auth_headers(url: str) -> dict[str, str]:
     return {"Authorization": f"Bearer {token}"} if token else {}
 
 
+def test_environment() -> dict[str, str]:
+    """The server's environment: this one, unbuffered, without a $MASSGAME_TOKEN of the user's."""
+    return {**{k: v for k, v in os.environ.items() if k != "MASSGAME_TOKEN"}, "PYTHONUNBUFFERED": "1"}
+
+
 @contextlib.contextmanager
 def serving(*args: str, data: Path, timeout: float = 60.0):
     """Start `massgame serve ARGS --port 0 --data DATA`; yield (process, the URL it printed).
@@ -66,7 +71,7 @@ def serving(*args: str, data: Path, timeout: float = 60.0):
     get_json and request_json send that token to it."""
     proc = subprocess.Popen(
         [*massgame_command(), "serve", *args, "--port", "0", "--data", str(data)],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=test_environment(),
     )  # fmt: skip
     url = None
     lines = []

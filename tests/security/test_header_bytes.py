@@ -28,6 +28,7 @@ def test_a_0xff_byte_in_any_header_never_gives_a_500(tmp_path, args):
             "host": {"Host": host + b"\xff"},
             "origin": {"Host": host, "Origin": b"http://\xff.example", "Content-Type": b"application/json"},
             "content type": {"Host": host, "Content-Type": b"application/json\xff"},
+            "broken origin": {"Host": host, "Origin": b"http://[::1", "Content-Type": b"application/json"},
         }
         for name, headers in cases.items():
             for method, path in (("GET", "/api/health"), ("GET", "/designer/?token=\xff"), ("POST", "/api/check")):
