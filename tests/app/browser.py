@@ -58,7 +58,7 @@ def auth_headers(url: str) -> dict[str, str]:
     return {"Authorization": f"Bearer {token}"} if token else {}
 
 
-def test_environment() -> dict[str, str]:
+def server_environment() -> dict[str, str]:
     """The server's environment: this one, unbuffered, without a $MASSGAME_TOKEN of the user's."""
     return {**{k: v for k, v in os.environ.items() if k != "MASSGAME_TOKEN"}, "PYTHONUNBUFFERED": "1"}
 
@@ -71,7 +71,7 @@ def serving(*args: str, data: Path, timeout: float = 60.0):
     get_json and request_json send that token to it."""
     proc = subprocess.Popen(
         [*massgame_command(), "serve", *args, "--port", "0", "--data", str(data)],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=test_environment(),
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=server_environment(),
     )  # fmt: skip
     url = None
     lines = []
