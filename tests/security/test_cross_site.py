@@ -23,6 +23,7 @@ from tests.app.browser import (
     CHROMIUM_ARGS,
     api_url,
     get_json,
+    listening_ports,
     need_chromium,
     open_page,
     request_json,
@@ -101,7 +102,7 @@ def test_origin_json_bodies_and_no_cors_in_every_mode(tmp_path, token):
             assert response.headers["referrer-policy"] == "no-referrer"
 
 
-ATTACK = """async ([target, body]) => {
+ATTACK = """async ([target, body, inner]) => {
   const out = {};
   for (const i of [1, 2]) {
     try {
@@ -119,12 +120,14 @@ ATTACK = """async ([target, body]) => {
     await fetch(target + '/api/scenarios/y', {method: 'POST', mode: 'no-cors', credentials: 'include',
                                              headers: {'Content-Type': 'text/plain'}, body});
   } catch (e) {}
-  out.ws = await new Promise((resolve) => {
-    const ws = new WebSocket(target.replace('http', 'ws') + '/designer', 'viser-v1.1.1');
+  const tryWebSocket = (address) => new Promise((resolve) => {
+    const ws = new WebSocket(address, 'viser-v1.1.1');
     ws.onopen = () => resolve('open');
     ws.onerror = () => resolve('refused');
     setTimeout(() => resolve('timeout'), 10000);
   });
+  out.ws = await tryWebSocket(target.replace('http', 'ws') + '/designer');
+  out.inner = await Promise.all(inner.map(tryWebSocket));  // viser's own port, straight
   return out;
 }"""
 
@@ -162,9 +165,10 @@ def test_a_page_from_another_loopback_port_cannot_run_save_or_open_the_designer(
             mine.goto(url)  # the user opened the designer: this browser has the cookie (same site as the attacker)
             page = context.new_page()
             page.goto(evil)
-            result = page.evaluate(ATTACK, [target, SCENARIO])
+            inner = [f"ws://127.0.0.1:{p}/" for _, p in listening_ports(proc.pid) if p != urlsplit(url).port]
+            result = page.evaluate(ATTACK, [target, SCENARIO, inner])
             browser.close()
-        assert result["ws"] != "open", result
+        assert inner and result["ws"] != "open" and "open" not in result["inner"], result
         assert not result["put"].startswith("answered 2"), result
         # On the server: no scenario saved, the stage unchanged, both run slots free.
         assert get_json(api_url(url, "/scenarios"))["scenarios"] == []
