@@ -86,8 +86,9 @@ TOKEN_CHARS = re.compile(r"[A-Za-z0-9._~-]{8,256}")
 
 
 def choose_token(*, token: str | None, token_file: str | None, no_token: bool, host: str) -> str | None:
-    """The access token: --token, else --token-file's first line, else $MASSGAME_TOKEN, else a random
-    one; None with --no-token, which only a loopback --host may have. ServeError says what is wrong."""
+    """The access token: --token, else --token-file's content (blanks trimmed, at most 1 KB read), else
+    $MASSGAME_TOKEN, else a random one; None with --no-token, which only a loopback --host may have.
+    ServeError says what is wrong."""
     if no_token:
         if not is_loopback(host):
             raise ServeError(
@@ -99,7 +100,8 @@ def choose_token(*, token: str | None, token_file: str | None, no_token: bool, h
     if token is None and token_file is not None:
         source = f"--token-file {token_file}"
         try:
-            token = Path(token_file).read_text(encoding="utf-8").strip()
+            with open(token_file, "rb") as file:
+                token = file.read(1024).decode("utf-8").strip()
         except (OSError, UnicodeDecodeError) as err:
             reason = getattr(err, "strerror", None) or err
             raise ServeError(f"cannot read the token from {token_file}: {reason}") from None
