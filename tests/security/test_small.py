@@ -315,7 +315,7 @@ def test_md_escape_renders_any_text_as_itself(text):
 @pytest.mark.browser
 def test_in_chromium_a_group_name_shows_as_text_and_makes_no_element(tmp_path):
     """The same, through viser's own markdown renderer (react-markdown with raw HTML) in a real browser."""
-    from tests.app.browser import CHROMIUM, CHROMIUM_ARGS, get_json, need_chromium, serving, wait_for
+    from tests.app.browser import CHROMIUM, CHROMIUM_ARGS, api_url, get_json, need_chromium, serving, wait_for
 
     need_chromium()
     from playwright.sync_api import sync_playwright
@@ -323,7 +323,7 @@ def test_in_chromium_a_group_name_shows_as_text_and_makes_no_element(tmp_path):
     scenario = tmp_path / "hostile.json"
     scenario.write_text(json.dumps(head_on_document()))
     with serving(str(scenario), data=tmp_path / "data") as (proc, url):
-        api = url.replace("/designer/", "/api")
+        api = api_url(url)
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
             try:
