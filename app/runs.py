@@ -1,44 +1,84 @@
-"""Finished runs kept in memory by id, for the REST API and the designer's downloads."""
+"""Finished runs kept in memory by id, for the REST API, within a byte budget."""
 
 from __future__ import annotations
 
 import collections
+import dataclasses
 import threading
 import uuid
 from typing import Any
 
-from core import export
+import numpy as np
+
 from core.run import Run
 from core.summary import summarize
 
 
+def run_nbytes(run: Run) -> int:
+    """Bytes of a run's arrays (states, inputs, measurements, pairs) and of its swarm's."""
+    total = 0
+    for obj in (run, run.swarm):
+        for field in dataclasses.fields(obj):
+            value = getattr(obj, field.name)
+            if isinstance(value, np.ndarray):
+                total += value.nbytes
+    lap = run.swarm.laplacian
+    return total + sum(getattr(lap, a).nbytes for a in ("data", "indices", "indptr") if hasattr(lap, a))
+
+
 class RunStore:
-    """The newest runs (at most ``capacity``), each with its summary; the timeline is built on demand.
+    """The newest runs whose arrays fit in ``max_bytes``, each with its summary; the oldest is dropped first.
 
     Args:
-        capacity: how many runs to keep; the oldest is dropped first.
+        max_bytes: budget of the kept runs' arrays (``run_nbytes``), bytes.
     """
 
-    def __init__(self, capacity: int = 16) -> None:
-        self.capacity = capacity
-        self._runs: collections.OrderedDict[str, tuple[Run, dict[str, Any]]] = collections.OrderedDict()
+    def __init__(self, max_bytes: int = 512 * 1024 * 1024) -> None:
+        self.max_bytes = max_bytes
+        self._runs: collections.OrderedDict[str, tuple[Run, dict[str, Any], int]] = collections.OrderedDict()
+        self._bytes = 0
         self._lock = threading.Lock()
 
-    def add(self, run: Run, summary: dict[str, Any] | None = None, *, run_id: str | None = None) -> str:
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the kept runs."""
+        return self._bytes
+
+    def __len__(self) -> int:
+        return len(self._runs)
+
+    def add(self, run: Run, summary: dict[str, Any] | None = None, *, run_id: str | None = None) -> str | None:
+        """Keep a run; its id, or None when it alone is larger than the whole budget (then nothing is dropped)."""
+        size = run_nbytes(run)
+        if size > self.max_bytes:
+            return None
         run_id = run_id or uuid.uuid4().hex[:12]
         summary = summary if summary is not None else summarize(run)
         with self._lock:
-            self._runs[run_id] = (run, summary)
-            while len(self._runs) > self.capacity:
-                self._runs.popitem(last=False)
+            old = self._runs.pop(run_id, None)
+            if old is not None:
+                self._bytes -= old[2]
+            while self._runs and self._bytes + size > self.max_bytes:
+                _, (_, _, dropped) = self._runs.popitem(last=False)
+                self._bytes -= dropped
+            self._runs[run_id] = (run, summary, size)
+            self._bytes += size
         return run_id
+
+    def get(self, run_id: str) -> Run | None:
+        with self._lock:
+            item = self._runs.get(run_id)
+        return item[0] if item else None
 
     def summary(self, run_id: str) -> dict[str, Any] | None:
         with self._lock:
             item = self._runs.get(run_id)
         return item[1] if item else None
 
-    def timeline(self, run_id: str) -> str | None:
-        with self._lock:
-            item = self._runs.get(run_id)
-        return export.timeline_csv(item[0]) if item else None
+    def too_large(self, run: Run) -> str:
+        """The sentence for a run larger than the budget."""
+        return (
+            f"the run is not kept on the server: its arrays take {run_nbytes(run) / 2**20:.1f} MB, over the "
+            f"{self.max_bytes / 2**20:.0f} MB kept for finished runs (the summary is in this answer; use the "
+            "command line `massgame simulate` for its timeline)"
+        )

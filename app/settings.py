@@ -25,8 +25,17 @@ class Settings:
     data_dir: saved scenarios and the designer's autosave.
     max_body_bytes: largest scenario accepted over REST.
     api_max_robots, api_max_steps, api_max_robot_steps: bounds of one POST /api/simulate.
-    runs_kept: finished REST runs kept in memory.
+    api_max_work: bound of the work of one REST run, in robot-evaluations (see ``app.jobs.run_work``):
+        control steps x controller evaluations per step (1 for ZOH, 4 x sub-steps for RK4) x
+        (robots + in-group graph edges + a fixed 250 per evaluation); more is refused with 413.
+    run_time_limit: wall-clock bound of every run started through REST or the designer, s; a run
+        that reaches it stops (the run so far is kept) and frees its slot. None: no bound.
+    run_workers: ``"process"`` (runs in worker processes, so they do not hold the server's
+        interpreter) or ``"thread"``; default from $MASSGAME_RUN_WORKERS, else ``"process"``.
+    runs_kept_bytes: finished REST runs are kept in memory within this many bytes of arrays
+        (oldest dropped first); a larger run is answered but not kept.
     max_concurrent_runs: POST /api/simulate runs at once; more are answered 429 at once.
+    max_concurrent_downloads: timeline.csv downloads built at once; more are answered 429.
     token: when set, every route, page and the designer's websocket require it.
     """
 
@@ -37,6 +46,10 @@ class Settings:
     api_max_robots: int = 2000
     api_max_steps: int = 20000
     api_max_robot_steps: int = 2_000_000
-    runs_kept: int = 16
+    api_max_work: int = 20_000_000
+    run_time_limit: float | None = 120.0
+    run_workers: str = dataclasses.field(default_factory=lambda: os.environ.get("MASSGAME_RUN_WORKERS", "process"))
+    runs_kept_bytes: int = 512 * 1024 * 1024
     max_concurrent_runs: int = 2
+    max_concurrent_downloads: int = 2
     token: str | None = None

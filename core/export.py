@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -17,41 +18,63 @@ TIMELINE_HEADER = "t,group,robot,x,y,vx,vy,ux,uy,cmd_vx,cmd_vy,xd,yd,vxd,vyd,uxd
 TIMELINE_FORMAT = "massgame.timeline/1"
 
 
-def timeline_rows(run: Run) -> np.ndarray:
-    """The numeric columns of the timeline, (K * N, 15), in row order (t, then group, then robot).
+def timeline_rows(run: Run, start: int = 0, stop: int | None = None) -> np.ndarray:
+    """The numeric columns of the timeline for control steps start..stop-1 (default: all),
+    ((stop - start) * N, 15), in row order (t, then group, then robot).
 
     Columns: t, x, y, vx, vy, ux, uy, cmd_vx, cmd_vy, xd, yd, vxd, vyd, uxd, uyd.
     """
-    k, n = run.u.shape[0], run.swarm.n_robots
-    t = np.repeat(run.t[:k], n)[:, None]
-    cmd = run.command_velocity()
-    blocks = [run.z[:k], run.v[:k], run.u, cmd, run.z_d[:k], run.v_d[:k], run.u_d[:k]]
+    k_all, n = run.u.shape[0], run.swarm.n_robots
+    stop = k_all if stop is None else min(stop, k_all)
+    start = min(start, stop)
+    k = stop - start
+    s = slice(start, stop)
+    t = np.repeat(run.t[s], n)[:, None]
+    cmd = run.v[s] + run.scenario.params.control_period * run.u[s]  # run.command_velocity() of these steps
+    blocks = [run.z[s], run.v[s], run.u[s], cmd, run.z_d[s], run.v_d[s], run.u_d[s]]
     return np.hstack([t] + [b.reshape(k * n, 2) for b in blocks])
 
 
-def timeline_lines(run: Run):
-    """The lines of ``timeline.csv`` (header first), each ending in a newline; floats at full precision."""
-    rows = timeline_rows(run)
+TIMELINE_ROWS_PER_CHUNK = 20_000
+
+
+def iter_timeline_csv(run: Run, rows_per_chunk: int = TIMELINE_ROWS_PER_CHUNK) -> Iterator[str]:
+    """``timeline.csv`` in pieces of about ``rows_per_chunk`` rows (whole control steps; the header
+    comes first, on its own), floats at full precision. Memory stays that of one piece: the source
+    of streamed downloads (a later on-disk run record can stand behind the same interface).
+    """
     n = run.swarm.n_robots
     group = [run.swarm.group_names[g] for g in run.swarm.group_of]
     robot = [str(int(j)) for j in run.swarm.index_in_group]
     yield TIMELINE_HEADER + "\n"
-    for r, row in enumerate(rows.tolist()):
-        i = r % n
-        values = [repr(x) for x in row]
-        yield ",".join([values[0], group[i], robot[i], *values[1:]]) + "\n"
+    steps = max(1, rows_per_chunk // max(n, 1))
+    k_all = run.u.shape[0]
+    for k0 in range(0, k_all, steps):
+        lines = []
+        for r, row in enumerate(timeline_rows(run, k0, k0 + steps).tolist()):
+            i = r % n
+            values = [repr(x) for x in row]
+            lines.append(",".join([values[0], group[i], robot[i], *values[1:]]) + "\n")
+        yield "".join(lines)
+
+
+def timeline_lines(run: Run) -> Iterator[str]:
+    """The lines of ``timeline.csv`` (header first), each ending in a newline; floats at full precision."""
+    for chunk in iter_timeline_csv(run):
+        *lines, rest = chunk.split("\n")
+        yield from (line + "\n" for line in lines)
 
 
 def timeline_csv(run: Run) -> str:
     """``timeline.csv`` as text."""
-    return "".join(timeline_lines(run))
+    return "".join(iter_timeline_csv(run))
 
 
 def write_timeline(run: Run, path: str | os.PathLike[str]) -> None:
     """Write ``timeline.csv`` (atomically): one row per robot per control step."""
     tmp = Path(str(path) + ".tmp")
     with open(tmp, "w", encoding="utf-8", newline="") as f:
-        f.writelines(timeline_lines(run))
+        f.writelines(iter_timeline_csv(run))
     os.replace(tmp, path)
 
 
