@@ -1,91 +1,271 @@
-"""Background runs for the REST API: start one, watch its progress, cancel it.
+"""Runs for the REST API: bounded slots, worker processes, cancel flags, a wall-clock bound.
 
-Each job holds one of the bounded run slots while it computes; cancelling sets an event the
-stepper's per-step callback reads, so the worker thread ends at the next control step.
+Every REST run (POST /api/simulate and POST /api/runs) holds one of ``max_concurrent_runs`` slots
+while it computes, in a worker process by default (``Settings.run_workers``): two CPU-bound runs in
+threads of the server would hold its interpreter and slow every other answer. Each slot has a
+cancel flag in shared memory that the run's per-step callback reads, so a cancel (DELETE, a client
+that went away, the wall-clock bound) ends the run at the next control step and the run so far is
+sent back (pickled). A slot is freed when its run has ended.
+
+The work of a run is counted before it starts (``run_work``) and refused over the limit.
 """
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
+import math
+import multiprocessing
 import threading
+import time
 import uuid
+from collections.abc import Callable
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import core
 from app.runs import RunStore
+from core.model import Scenario
+from core.run import Stop
+
+EVAL_OVERHEAD = 250  # the fixed cost of one controller evaluation, in robot-equivalents (measured)
+
+
+def evaluations_per_step(scenario: Scenario) -> int:
+    """Controller evaluations per control step: 1 (ZOH, ORCA), 4 per sub-step for RK4."""
+    if scenario.controller == "crossing" and scenario.integration.method == "rk4":
+        return 4 * scenario.integration.substeps
+    return 1
+
+
+def run_work(scenario: Scenario) -> int:
+    """The work of a run in robot-evaluations: steps x evaluations per step x (robots + in-group edges + 250).
+
+    Each evaluation costs about the same per robot and per graph edge (the cross-group pairs come
+    from a k-d tree within the radii; a worst case packed beyond that is caught by the wall-clock
+    bound), plus a fixed overhead of about 250 robots (measured: ~1 us per robot or edge, ~250 us
+    per evaluation of a 16-robot swarm).
+    """
+    robots = sum(g.size for g in scenario.groups)
+    edges = sum(int(g.edges.shape[0]) for g in scenario.groups)
+    return scenario.n_steps * evaluations_per_step(scenario) * (robots + edges + EVAL_OVERHEAD)
+
+
+@dataclasses.dataclass
+class Outcome:
+    """What a worker sends back: a run and its summary, or why there is none."""
+
+    run: Any = None  # core.run.Run
+    summary: dict[str, Any] | None = None
+    refused: str | None = None  # SimulationRefused's message
+    flags: list[dict[str, Any]] = dataclasses.field(default_factory=list)
+    timed_out: bool = False
+
+
+_SHARED: tuple[Any, Any] | None = None  # (cancel flags, progress) of this worker process
+
+
+def _init_worker(cancel, progress) -> None:
+    global _SHARED
+    _SHARED = (cancel, progress)
+
+
+def time_limit_message(limit: float, t: float) -> str:
+    return f"stopped after the wall-clock limit of {limit:g} s, at t = {t:.6g} s; the run so far is kept"
+
+
+def execute(scenario: Scenario, slot: int, time_limit: float | None, shared=None) -> Outcome:
+    """Run a scenario in a worker: ends at the next step when the slot's flag is set or time is up."""
+    cancel, progress = shared if shared is not None else _SHARED
+    start = time.monotonic()
+    timed_out = False
+
+    def on_step(info) -> bool:
+        nonlocal timed_out
+        progress[slot] = info.k
+        if time_limit is not None and time.monotonic() - start > time_limit:
+            timed_out = True
+            return False
+        return not cancel[slot]
+
+    try:
+        run = core.simulate(scenario, on_step=on_step)
+    except core.SimulationRefused as err:
+        return Outcome(refused=str(err), flags=[f.as_dict() for f in err.flags])
+    if timed_out and run.stop is not None and run.stop.reason == "cancelled":
+        t = run.stop.t
+        run.stop = Stop("time-limit", t, "", [], math.nan, time_limit_message(time_limit, t))
+    return Outcome(run=run, summary=core.summarize(run), timed_out=timed_out)
+
+
+class RunPool:
+    """``size`` run slots, each with a cancel flag and a progress counter, and the workers that run them.
+
+    Args:
+        size: runs at once.
+        workers: ``"process"`` (a pool of ``size`` worker processes, started by forkserver: the
+            server has threads, so plain fork is avoided) or ``"thread"``.
+    """
+
+    def __init__(self, size: int, workers: str = "process") -> None:
+        if workers not in ("process", "thread"):
+            raise ValueError(f"run_workers: expected 'process' or 'thread', got {workers!r}")
+        self.size = size
+        self.workers = workers
+        self._ctx = multiprocessing.get_context("forkserver") if workers == "process" else multiprocessing
+        self._cancel = self._ctx.RawArray("b", size)
+        self._progress = self._ctx.RawArray("q", size)
+        self._free = list(range(size))
+        self._lock = threading.Lock()
+        self._executor: concurrent.futures.Executor | None = None
+
+    def _pool(self) -> concurrent.futures.Executor:
+        if self._executor is None:
+            if self.workers == "process":
+                self._ctx.set_forkserver_preload(["app.jobs"])
+                self._executor = concurrent.futures.ProcessPoolExecutor(
+                    self.size, mp_context=self._ctx, initializer=_init_worker, initargs=(self._cancel, self._progress)
+                )
+            else:
+                self._executor = concurrent.futures.ThreadPoolExecutor(self.size, thread_name_prefix="massgame-run")
+        return self._executor
+
+    def acquire(self) -> int | None:
+        """A free slot, or None when all are busy."""
+        with self._lock:
+            return self._free.pop() if self._free else None
+
+    def release(self, slot: int) -> None:
+        with self._lock:
+            if slot not in self._free:
+                self._free.append(slot)
+
+    @property
+    def busy(self) -> int:
+        with self._lock:
+            return self.size - len(self._free)
+
+    def submit(
+        self,
+        slot: int,
+        scenario: Scenario,
+        time_limit: float | None,
+        on_done: Callable[[concurrent.futures.Future], None] | None = None,
+    ) -> concurrent.futures.Future:
+        """Start a run on an acquired slot; the slot is freed when it ends (after ``on_done``)."""
+        self._cancel[slot] = 0
+        self._progress[slot] = 0
+        shared = (self._cancel, self._progress) if self.workers == "thread" else None
+        try:
+            with self._lock:
+                pool = self._pool()
+            try:
+                future = pool.submit(execute, scenario, slot, time_limit, shared)
+            except BrokenProcessPool:  # a worker died (killed, out of memory): start a new pool
+                with self._lock:
+                    self._executor = None
+                    pool = self._pool()
+                future = pool.submit(execute, scenario, slot, time_limit, shared)
+        except BaseException:
+            self.release(slot)
+            raise
+
+        def done(f: concurrent.futures.Future) -> None:
+            try:
+                if on_done is not None:
+                    on_done(f)
+            finally:
+                self.release(slot)
+
+        future.add_done_callback(done)
+        return future
+
+    def cancel(self, slot: int) -> None:
+        """Ask the run on this slot to end at its next control step."""
+        self._cancel[slot] = 1
+
+    def progress(self, slot: int) -> int:
+        return int(self._progress[slot])
+
+    def shutdown(self) -> None:
+        """Cancel every run and stop the workers (without waiting)."""
+        for slot in range(self.size):
+            self._cancel[slot] = 1
+        with self._lock:
+            executor, self._executor = self._executor, None
+        if executor is not None:
+            executor.shutdown(wait=False, cancel_futures=True)
 
 
 @dataclasses.dataclass
 class Job:
     id: str
-    thread: threading.Thread
-    cancel: threading.Event
-    status: str = "running"  # running, finished, stopped (barrier), cancelled, refused
+    slot: int
+    future: concurrent.futures.Future | None = None
+    pool: RunPool | None = None
+    status: str = "running"  # running, finished, stopped (barrier), time-limit, cancelled, refused, failed
     step: int = 0
     steps: int = 0
     message: str = ""
 
     def as_dict(self) -> dict[str, Any]:
-        return {
-            "run_id": self.id,
-            "status": self.status,
-            "step": self.step,
-            "steps": self.steps,
-            "message": self.message,
-        }
+        step = self.pool.progress(self.slot) if self.status == "running" and self.pool is not None else self.step
+        return {"run_id": self.id, "status": self.status, "step": step, "steps": self.steps, "message": self.message}
 
 
 class Jobs:
-    """Jobs by id; finished runs go to the RunStore under the same id."""
+    """Background runs by id; finished runs go to the RunStore under the same id."""
 
-    def __init__(self, runs: RunStore, slots: threading.BoundedSemaphore) -> None:
+    def __init__(self, runs: RunStore, pool: RunPool, time_limit: float | None = None) -> None:
         self.runs = runs
-        self.slots = slots
+        self.pool = pool
+        self.time_limit = time_limit
         self._jobs: dict[str, Job] = {}
         self._lock = threading.Lock()
 
-    def start(self, scenario) -> Job | None:
+    def start(self, scenario: Scenario) -> Job | None:
         """Start a run in the background; None when every slot is busy."""
-        if not self.slots.acquire(blocking=False):
+        slot = self.pool.acquire()
+        if slot is None:
             return None
-        job_id = uuid.uuid4().hex[:12]
-        job = Job(job_id, threading.Thread(), threading.Event(), steps=scenario.n_steps)
-        job.thread = threading.Thread(
-            target=self._work, args=(job, scenario), name=f"massgame-job-{job_id}", daemon=True
-        )
+        job = Job(uuid.uuid4().hex[:12], slot, pool=self.pool, steps=scenario.n_steps)
         with self._lock:
-            self._jobs[job_id] = job
-        job.thread.start()
+            self._jobs[job.id] = job
+        job.future = self.pool.submit(slot, scenario, self.time_limit, on_done=lambda f: self._finish(job, f))
         return job
 
-    def _work(self, job: Job, scenario) -> None:
-        def on_step(info) -> bool:
-            job.step = info.k
-            return not job.cancel.is_set()
-
+    def _finish(self, job: Job, future: concurrent.futures.Future) -> None:
+        job.step = self.pool.progress(job.slot)
         try:
-            run = core.simulate(scenario, on_step=on_step)
-        except core.SimulationRefused as err:
-            job.status, job.message = "refused", str(err)
+            outcome: Outcome = future.result()
+        except BaseException as err:  # noqa: BLE001 - a worker that died or raised: say so in the status
+            job.status, job.message = "failed", f"the run failed: {type(err).__name__}: {err}"
             return
-        finally:
-            self.slots.release()
-        self.runs.add(run, run_id=job.id)
+        if outcome.refused is not None:
+            job.status, job.message = "refused", outcome.refused
+            return
+        run = outcome.run
+        job.step = run.n_states - 1
+        kept = self.runs.add(run, outcome.summary, run_id=job.id)
+        note = "" if kept else "; " + self.runs.too_large(run)
         if run.stop is None:
-            job.status, job.message = "finished", f"finished at t = {run.t[-1]:g} s"
+            job.status, job.message = "finished", f"finished at t = {run.t[-1]:g} s{note}"
         elif run.stop.reason == "cancelled":
-            job.status, job.message = "cancelled", run.stop.message
+            job.status, job.message = "cancelled", run.stop.message + note
+        elif run.stop.reason == "time-limit":
+            job.status, job.message = "time-limit", run.stop.message + note
         else:
-            job.status, job.message = "stopped", run.stop.message
+            job.status, job.message = "stopped", run.stop.message + note
 
     def get(self, job_id: str) -> Job | None:
         with self._lock:
             return self._jobs.get(job_id)
 
-    def cancel(self, job_id: str, timeout: float = 10.0) -> Job | None:
+    def cancel(self, job_id: str) -> Job | None:
+        """Set the job's cancel flag (does not wait: await ``job.future`` for the end)."""
         job = self.get(job_id)
         if job is None:
             return None
-        job.cancel.set()
-        job.thread.join(timeout)
+        if job.status == "running":
+            self.pool.cancel(job.slot)
         return job

@@ -14,7 +14,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from app import proxy
 from app.auth import TokenMiddleware
 from app.designer.session import Session
-from app.jobs import Jobs
+from app.jobs import Jobs, RunPool
 from app.routers import designer, health, presets, scenarios, simulation
 from app.runs import RunStore
 from app.settings import Settings
@@ -32,10 +32,15 @@ def build_app(settings: Settings, *, session: Session | None = None, viser_port:
     )
     app.state.settings = settings
     app.state.store = ScenarioStore(settings.data_dir)
-    app.state.runs = RunStore(settings.runs_kept)
-    app.state.run_slots = threading.BoundedSemaphore(settings.max_concurrent_runs)
-    app.state.jobs = Jobs(app.state.runs, app.state.run_slots)
+    app.state.runs = RunStore(settings.runs_kept_bytes)
+    app.state.run_pool = RunPool(settings.max_concurrent_runs, settings.run_workers)
+    app.state.jobs = Jobs(app.state.runs, app.state.run_pool, settings.run_time_limit)
+    app.state.download_slots = threading.BoundedSemaphore(settings.max_concurrent_downloads)
+    app.router.on_shutdown.append(app.state.run_pool.shutdown)
     app.state.session = session
+    if session is not None:  # the designer's live previews get the same wall-clock bound
+        for player in (session.player, session.baseline):
+            player.time_limit = settings.run_time_limit
     for router in (health.router, presets.router, scenarios.router, simulation.router, designer.router):
         app.include_router(router)
 

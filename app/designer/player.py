@@ -20,10 +20,11 @@ import numpy.typing as npt
 import core
 from core.checks import Flag
 from core.model import Scenario, Swarm
-from core.run import Run
+from core.run import Run, Stop
 from core.run_checks import RunChecker
 
 Array = npt.NDArray[np.float64]
+TIME_LIMIT = 120.0  # s of computing per run (Settings.run_time_limit when served)
 SPEEDS: dict[str, float] = {"x1": 1.0, "x2": 2.0, "x5": 5.0, "x10": 10.0, "x50": 50.0, "max": math.inf}
 
 
@@ -48,6 +49,9 @@ class Player:
         status: ``idle`` (nothing computed), ``playing``, ``paused``, ``finished`` (reached the end),
             ``stopped`` (a barrier stopped the run) or ``refused`` (cannot start: see ``message``).
         message: a sentence for the status line.
+        time_limit: wall-clock bound of the computing of one run, s (the time spent paused or
+            waiting for the chosen speed does not count); a run that reaches it stops there, the
+            frames so far kept. None: no bound.
     """
 
     def __init__(self, on_change: Callable[[], None] | None = None) -> None:
@@ -70,6 +74,10 @@ class Player:
         self._checker: RunChecker | None = None
         self._pace_wall = 0.0
         self._pace_sim = 0.0
+        self.time_limit: float | None = TIME_LIMIT
+        self._computing = 0.0
+        self._since = 0.0
+        self._timed_out = False
 
     # -- controls ----------------------------------------------------------------------------
 
@@ -185,6 +193,7 @@ class Player:
         else:
             self._resume.set()
         self._reset_pace()
+        self._computing, self._since, self._timed_out = 0.0, time.monotonic(), False
         scenario = self.scenario
         self._thread = threading.Thread(target=self._work, args=(scenario,), name="massgame-player", daemon=True)
         self._thread.start()
@@ -212,7 +221,12 @@ class Player:
             self.run = run
             self.summary = core.summarize(run)
             self.flags = [Flag(**{**f, "robots": tuple(f["robots"])}) for f in _flag_dicts(self.summary)]
-            if run.stop is not None and run.stop.reason == "barrier":
+            if self._timed_out and run.stop is not None and run.stop.reason == "cancelled":
+                t = run.stop.t
+                message = f"stopped after the wall-clock limit of {self.time_limit:g} s, at t = {t:.6g} s"
+                run.stop = Stop("time-limit", t, "", [], math.nan, message + "; the run so far is kept")
+                self.status, self.message = "stopped", message + " (the frames so far are kept)"
+            elif run.stop is not None and run.stop.reason == "barrier":
                 self.status, self.message = "stopped", run.stop.message
             else:
                 self.status, self.message = "finished", f"finished at t = {run.t[-1]:g} s"
@@ -220,6 +234,10 @@ class Player:
 
     def _on_step(self, info: core.StepInfo) -> bool:
         if self._cancel.is_set():
+            return False
+        self._computing += time.monotonic() - self._since
+        if self.time_limit is not None and self._computing > self.time_limit:
+            self._timed_out = True
             return False
         frame = Frame(
             info.k,
@@ -251,6 +269,7 @@ class Player:
                 self.flags = list(self.static_flags) + checker.flags_so_far()
         self._on_change()
         self._wait_turn(info.t)
+        self._since = time.monotonic()
         return not self._cancel.is_set()
 
     def _wait_turn(self, t: float) -> None:

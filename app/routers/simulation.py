@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import asyncio
+import threading
+
 from fastapi import APIRouter, HTTPException, Request
 from fastapi.concurrency import run_in_threadpool
-from fastapi.responses import PlainTextResponse
+from fastapi.responses import StreamingResponse
 
+from app import jobs
 from app.routers.deps import SCENARIO_BODY, RunsDep, ScenarioDep, SettingsDep
-from core import checks, stepper
-from core.summary import summarize
+from core import checks, export
 
 router = APIRouter(prefix="/api", tags=["simulation"])
 
@@ -21,7 +24,7 @@ def check(scenario: ScenarioDep) -> dict:
 
 
 def check_size(scenario, settings) -> None:
-    """413 when a run is too large for one request."""
+    """413 when a run is too large for one request: robots, steps, robot-steps, or its work."""
     n = sum(g.size for g in scenario.groups)
     k = scenario.n_steps
     if n > settings.api_max_robots or k > settings.api_max_steps or n * k > settings.api_max_robot_steps:
@@ -31,6 +34,22 @@ def check_size(scenario, settings) -> None:
                 "error": f"too large for one request: {n} robots x {k} steps; the limits are {settings.api_max_robots} "
                 f"robots, {settings.api_max_steps} steps and {settings.api_max_robot_steps} robot-steps "
                 "(use the command line for larger runs)"
+            },
+        )
+    work = jobs.run_work(scenario)
+    if work > settings.api_max_work:
+        evals = jobs.evaluations_per_step(scenario)
+        edges = sum(int(g.edges.shape[0]) for g in scenario.groups)
+        raise HTTPException(
+            413,
+            detail={
+                "error": f"too much work for one request: {k} steps x {evals} controller evaluations per step x "
+                f"({n} robots + {edges} graph edges + {jobs.EVAL_OVERHEAD}) = {work:,} robot-evaluations; the limit "
+                f"is api_max_work = {settings.api_max_work:,} (fewer RK4 sub-steps, a shorter duration, or the "
+                "command line for larger runs)",
+                "limit": "api_max_work",
+                "work": work,
+                "max_work": settings.api_max_work,
             },
         )
 
@@ -50,21 +69,43 @@ def job_or_404(job, run_id: str) -> dict:
     return job.as_dict()
 
 
+POLL = 0.1  # s between looks at a synchronous run's client
+
+
 @router.post("/simulate", openapi_extra=SCENARIO_BODY)
 async def simulate(request: Request, scenario: ScenarioDep, settings: SettingsDep, runs: RunsDep) -> dict:
-    """Run a scenario headless; returns a run id and its summary (bounded in robots and steps)."""
+    """Run a scenario headless; returns a run id and its summary (bounded in robots, steps, work and
+    wall-clock time; cancelled when the client disconnects)."""
     check_size(scenario, settings)
-    slots = request.app.state.run_slots
-    if not slots.acquire(blocking=False):
+    pool: jobs.RunPool = request.app.state.run_pool
+    slot = pool.acquire()
+    if slot is None:
         raise busy(settings)
+    future = asyncio.wrap_future(pool.submit(slot, scenario, settings.run_time_limit))
     try:
-        run = await run_in_threadpool(stepper.simulate, scenario)
-    except stepper.SimulationRefused as err:
-        raise HTTPException(422, detail={"error": str(err), "flags": [f.as_dict() for f in err.flags]}) from None
-    finally:
-        slots.release()
-    summary = summarize(run)
-    return {"run_id": runs.add(run, summary), "summary": summary}
+        while not future.done():
+            await asyncio.wait({future}, timeout=POLL)
+            if not future.done() and await request.is_disconnected():
+                pool.cancel(slot)  # the worker ends at its next step; the slot is freed then
+                future.add_done_callback(lambda f: f.exception())  # nobody reads it
+                return {"error": "the client disconnected; the run was cancelled"}
+    except asyncio.CancelledError:
+        pool.cancel(slot)
+        raise
+    try:
+        outcome: jobs.Outcome = future.result()
+    except Exception as err:  # a worker that died (killed, out of memory) or a bug: a JSON 500
+        raise HTTPException(500, detail={"error": f"the run failed: {type(err).__name__}: {err}"}) from None
+    if outcome.refused is not None:
+        raise HTTPException(422, detail={"error": outcome.refused, "flags": outcome.flags})
+    run, summary = outcome.run, outcome.summary
+    run_id = runs.add(run, summary)
+    answer = {"run_id": run_id, "summary": summary}
+    if run_id is None:
+        answer["message"] = runs.too_large(run)
+    elif run.stop is not None and run.stop.reason == "time-limit":
+        answer["message"] = run.stop.message
+    return answer
 
 
 @router.post("/runs", status_code=202, openapi_extra=SCENARIO_BODY)
@@ -84,9 +125,13 @@ def run_status(request: Request, run_id: str) -> dict:
 
 
 @router.delete("/runs/{run_id}")
-def cancel_run(request: Request, run_id: str) -> dict:
-    """Cancel a background run; its thread ends at the next control step (the run so far is kept)."""
-    return job_or_404(request.app.state.jobs.cancel(run_id), run_id)
+async def cancel_run(request: Request, run_id: str) -> dict:
+    """Cancel a background run: it ends at the next control step (the run so far is kept). Waits up to
+    10 s for that end without holding the server."""
+    job = request.app.state.jobs.cancel(run_id)
+    if job is not None and job.future is not None and not job.future.done():
+        await asyncio.wait({asyncio.wrap_future(job.future)}, timeout=10.0)
+    return job_or_404(job, run_id)
 
 
 @router.get("/runs/{run_id}/summary")
@@ -98,12 +143,35 @@ def run_summary(run_id: str, runs: RunsDep) -> dict:
     return summary
 
 
-@router.get("/runs/{run_id}/timeline.csv", response_class=PlainTextResponse)
-def run_timeline(run_id: str, runs: RunsDep) -> PlainTextResponse:
-    """The command timeline of a finished run, as CSV."""
-    text = runs.timeline(run_id)
-    if text is None:
+@router.get("/runs/{run_id}/timeline.csv", response_class=StreamingResponse)
+def run_timeline(request: Request, run_id: str, runs: RunsDep, settings: SettingsDep) -> StreamingResponse:
+    """The command timeline of a finished run, as CSV, streamed in pieces (at most
+    ``max_concurrent_downloads`` built at once; more are answered 429)."""
+    run = runs.get(run_id)
+    if run is None:
         raise HTTPException(404, detail={"error": f"no run {run_id!r}"})
-    return PlainTextResponse(
-        text, media_type="text/csv", headers={"Content-Disposition": 'attachment; filename="timeline.csv"'}
+    downloads: threading.BoundedSemaphore = request.app.state.download_slots
+    if not downloads.acquire(blocking=False):
+        raise HTTPException(
+            429,
+            detail={"error": f"busy: {settings.max_concurrent_downloads} downloads in progress; retry in a moment"},
+            headers={"Retry-After": "1"},
+        )
+    return StreamingResponse(
+        stream_released(export.iter_timeline_csv(run), downloads),
+        media_type="text/csv; charset=utf-8",
+        headers={"Content-Disposition": 'attachment; filename="timeline.csv"'},
     )
+
+
+async def stream_released(chunks, slot: threading.BoundedSemaphore):
+    """The chunks (built off the event loop), encoded; the download slot is freed at the end, also
+    when the client goes away."""
+    try:
+        while True:
+            chunk = await run_in_threadpool(next, chunks, None)
+            if chunk is None:
+                return
+            yield chunk.encode()
+    finally:
+        slot.release()
