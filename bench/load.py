@@ -15,6 +15,7 @@ requests, each with a 60 s timeout, and the server is stopped at the end.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import re
@@ -91,6 +92,28 @@ def request(url: str, token: str | None, data: bytes | None = None) -> tuple[int
     return code, time.perf_counter() - t0
 
 
+def busy_health(api: str, token: str | None, count: int) -> list[float]:
+    """Health latencies, one request at a time, while two background runs of 1,500 s (15,000 steps) compute."""
+    payload = body(1500.0)
+    ids = []
+    for _ in range(2):
+        headers = {"Content-Type": "application/json", **({"Authorization": f"Bearer {token}"} if token else {})}
+        req = urllib.request.Request(f"{api}/runs", data=payload, headers=headers, method="POST")
+        with urllib.request.urlopen(req, timeout=60) as response:
+            ids.append(json.load(response)["run_id"])
+    time.sleep(0.5)
+    times = []
+    for _ in range(count):
+        times.append(request(f"{api}/health", token)[1])
+        time.sleep(0.05)
+    for run_id in ids:
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        req = urllib.request.Request(f"{api}/runs/{run_id}", headers=headers, method="DELETE")
+        with contextlib.suppress(OSError):
+            urllib.request.urlopen(req, timeout=60).read()
+    return times
+
+
 def percentile(values: list[float], q: float) -> float:
     ordered = sorted(values)
     return ordered[min(len(ordered) - 1, int(round(q * (len(ordered) - 1))))]
@@ -102,6 +125,10 @@ def main() -> int:
     parser.add_argument("--clients", type=int, default=20)
     parser.add_argument("--requests", type=int, default=200, help="requests in all, half simulate, half health")
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds of each run")
+    parser.add_argument(
+        "--busy", type=int, default=40, metavar="N",
+        help="then N sequential health requests while 2 long background runs compute (0: skip)",
+    )  # fmt: skip
     args = parser.parse_args()
     payload = body(args.duration)
     with tempfile.TemporaryDirectory(prefix="massgame-load-") as data:
@@ -113,7 +140,8 @@ def main() -> int:
             health: list[float] = []
             codes: dict[str, dict[int, int]] = {"simulate": {}, "health": {}}
             lock = threading.Lock()
-            per_client = [args.requests // args.clients + (i < args.requests % args.clients) for i in range(args.clients)]
+            base, extra = divmod(args.requests, args.clients)
+            per_client = [base + (i < extra) for i in range(args.clients)]
 
             def client(i: int, count: int) -> None:
                 for r in range(count):
@@ -131,6 +159,7 @@ def main() -> int:
             for t in threads:
                 t.join(600)
             wall = time.perf_counter() - t0
+            busy = busy_health(api, token, args.busy) if args.busy else []
         finally:
             proc.send_signal(signal.SIGINT)
             try:
@@ -147,6 +176,11 @@ def main() -> int:
     for kind, counts in codes.items():
         shown = ", ".join(f"{code}: {n}" for code, n in sorted(counts.items()))
         print(f"{kind}: {shown}")
+    if busy:
+        print(
+            f"health while 2 long runs compute: {len(busy)} answers, p50 {percentile(busy, 0.5):.3f} s, "
+            f"p95 {percentile(busy, 0.95):.3f} s, max {max(busy):.3f} s"
+        )
     return 0
 
 

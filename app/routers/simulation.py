@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import asyncio
 import threading
+from typing import Annotated
 
-from fastapi import APIRouter, HTTPException, Request
+from fastapi import APIRouter, Depends, HTTPException, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
@@ -72,8 +73,20 @@ def job_or_404(job, run_id: str) -> dict:
 POLL = 0.1  # s between looks at a synchronous run's client
 
 
+def slot_free(request: Request, settings: SettingsDep) -> None:
+    """429 at once, before the body is read and parsed, when every run slot is busy."""
+    pool: jobs.RunPool = request.app.state.run_pool
+    if pool.busy >= pool.size:
+        raise busy(settings)
+
+
+SlotFree = Annotated[None, Depends(slot_free)]
+
+
 @router.post("/simulate", openapi_extra=SCENARIO_BODY)
-async def simulate(request: Request, scenario: ScenarioDep, settings: SettingsDep, runs: RunsDep) -> dict:
+async def simulate(
+    request: Request, _free: SlotFree, scenario: ScenarioDep, settings: SettingsDep, runs: RunsDep
+) -> dict:
     """Run a scenario headless; returns a run id and its summary (bounded in robots, steps, work and
     wall-clock time; cancelled when the client disconnects)."""
     check_size(scenario, settings)
@@ -109,7 +122,7 @@ async def simulate(request: Request, scenario: ScenarioDep, settings: SettingsDe
 
 
 @router.post("/runs", status_code=202, openapi_extra=SCENARIO_BODY)
-def start_run(request: Request, scenario: ScenarioDep, settings: SettingsDep) -> dict:
+def start_run(request: Request, _free: SlotFree, scenario: ScenarioDep, settings: SettingsDep) -> dict:
     """Start a run in the background; poll GET /api/runs/{id}, cancel with DELETE /api/runs/{id}."""
     check_size(scenario, settings)
     job = request.app.state.jobs.start(scenario)
