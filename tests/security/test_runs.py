@@ -47,6 +47,9 @@ def fig2(duration: float = 6.0, method: str = "rk4", substeps: int = 1000) -> di
     return doc
 
 
+LONG = fig2(60.0, "rk4", 100)  # a minute or more of computing, in control steps of a fraction of a second
+
+
 def small(duration: float = 5.0) -> dict:
     return fig2(duration, "zoh", 10)
 
@@ -112,14 +115,14 @@ def test_a_run_stops_at_the_wall_clock_limit_and_frees_its_slot(tmp_path):
     """With the work limit lifted, the wall-clock bound (2 s here) still ends the run and frees its slot."""
     app = build_app(settings(tmp_path, api_max_work=10**15, run_time_limit=2.0, max_concurrent_runs=1))
     client = client_for(app)
-    started = post(client, "/api/runs", fig2())
+    started = post(client, "/api/runs", LONG)
     assert started.status_code == 202, started.text
     run_id = started.json()["run_id"]
     status = wait_until(lambda: (s := client.get(f"/api/runs/{run_id}").json())["status"] != "running" and s, 15.0)
-    assert status, f"the run was still running 15 s after it started (limit 2 s): {client.get(f'/api/runs/{run_id}').json()}"
+    assert status, f"still running 15 s after it started (limit 2 s): {client.get(f'/api/runs/{run_id}').json()}"
     assert status["status"] == "time-limit" and "wall-clock limit of 2 s" in status["message"], status
     summary = client.get(f"/api/runs/{run_id}/summary").json()
-    assert summary["stop"]["reason"] == "time-limit" and summary["n_steps"] < 60  # the run so far is kept
+    assert summary["stop"]["reason"] == "time-limit" and summary["n_steps"] < 600  # the run so far is kept
     again = post(client, "/api/simulate", small())  # the slot is free again
     assert again.status_code == 200, again.text
 
@@ -128,7 +131,7 @@ def test_designer_run_stops_at_the_wall_clock_limit():
     """The designer's live preview gets the same bound (its computing time; pauses do not count)."""
     player = Player()
     player.time_limit = 1.0
-    player.load(core.scenario_file.scenario_from_data(fig2()))
+    player.load(core.scenario_file.scenario_from_data(LONG))
     player.set_speed(float("inf"))
     player.play()
     try:
@@ -144,7 +147,7 @@ def test_a_disconnecting_client_frees_its_slot(tmp_path):
     app = build_app(settings(tmp_path, api_max_work=10**15, max_concurrent_runs=1))
     with live_server(app) as url:
         with pytest.raises(httpx.TimeoutException):
-            httpx.post(f"{url}/api/simulate", content=json.dumps(fig2()), headers=HEADERS, timeout=1.5)
+            httpx.post(f"{url}/api/simulate", content=json.dumps(LONG), headers=HEADERS, timeout=1.5)
         gave_up = time.monotonic()
         answer = wait_until(
             lambda: (r := httpx.post(f"{url}/api/simulate", content=json.dumps(small()), headers=HEADERS, timeout=30))
@@ -192,9 +195,6 @@ def big_run():
 def test_timeline_downloads_stream_and_are_bounded(tmp_path):
     """Two downloads at once are built; a third is told 429 with Retry-After; each is streamed in chunks."""
     run = big_run()
-    chunks = export.iter_timeline_csv(run, rows_per_chunk=1000)
-    first, second = next(chunks), next(chunks)
-    assert first == export.TIMELINE_HEADER + "\n" and second.count("\n") == 1000  # pieces, not the whole file
     app = build_app(settings(tmp_path, max_concurrent_downloads=2))
     run_id = app.state.runs.add(run)
     with live_server(app) as url, httpx.Client(timeout=30) as http:
@@ -209,6 +209,11 @@ def test_timeline_downloads_stream_and_are_bounded(tmp_path):
             assert time.monotonic() - started < 2.0 and "downloads" in third.json()["error"]
         # both clients went away mid-download: their slots are free again
         small_id = app.state.runs.add(core.simulate(core.scenario_file.scenario_from_data(small())))
-        whole = wait_until(lambda: (r := http.get(f"{url}/api/runs/{small_id}/timeline.csv")).status_code == 200 and r, 5.0)
+        small_path = f"{url}/api/runs/{small_id}/timeline.csv"
+        whole = wait_until(lambda: (r := http.get(small_path)).status_code == 200 and r, 5.0)
         assert whole, "the downloads of clients that went away still held their slots"
         assert whole.text == export.timeline_csv(app.state.runs.get(small_id))
+    chunks = export.iter_timeline_csv(run, rows_per_chunk=1000)  # the source: pieces of whole steps
+    first, second = next(chunks), next(chunks)
+    assert first == export.TIMELINE_HEADER + "\n"
+    assert second.count("\n") == 2 * 400  # two steps of 400 robots, not the file
