@@ -130,6 +130,17 @@ class RunPool:
                 self._executor = concurrent.futures.ThreadPoolExecutor(self.size, thread_name_prefix="massgame-run")
         return self._executor
 
+    def warm(self) -> None:
+        """Start the workers now, in the background, so that the first run does not wait for them."""
+
+        def start() -> None:
+            with self._lock:
+                pool = self._pool()
+            for _ in range(self.size):
+                pool.submit(int)
+
+        threading.Thread(target=start, name="massgame-warm", daemon=True).start()
+
     def acquire(self) -> int | None:
         """A free slot, or None when all are busy."""
         with self._lock:

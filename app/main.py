@@ -36,6 +36,7 @@ def build_app(settings: Settings, *, session: Session | None = None, viser_port:
     app.state.run_pool = RunPool(settings.max_concurrent_runs, settings.run_workers)
     app.state.jobs = Jobs(app.state.runs, app.state.run_pool, settings.run_time_limit)
     app.state.download_slots = threading.BoundedSemaphore(settings.max_concurrent_downloads)
+    app.router.on_startup.append(app.state.run_pool.warm)
     app.router.on_shutdown.append(app.state.run_pool.shutdown)
     app.state.session = session
     if session is not None:  # the designer's live previews get the same wall-clock bound
