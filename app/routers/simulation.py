@@ -170,21 +170,34 @@ def run_timeline(request: Request, run_id: str, runs: RunsDep, settings: Setting
             detail={"error": f"busy: {settings.max_concurrent_downloads} downloads in progress; retry in a moment"},
             headers={"Retry-After": "1"},
         )
-    return StreamingResponse(
-        stream_released(export.iter_timeline_csv(run), downloads),
-        media_type="text/csv; charset=utf-8",
-        headers={"Content-Disposition": 'attachment; filename="timeline.csv"'},
-    )
+    return Download(export.iter_timeline_csv(run), downloads, filename="timeline.csv")
 
 
-async def stream_released(chunks, slot: threading.BoundedSemaphore):
-    """The chunks (built off the event loop), encoded; the download slot is freed at the end, also
-    when the client goes away."""
-    try:
-        while True:
-            chunk = await run_in_threadpool(next, chunks, None)
-            if chunk is None:
-                return
-            yield chunk.encode()
-    finally:
-        slot.release()
+class Download(StreamingResponse):
+    """A CSV streamed from a generator of text chunks (each built off the event loop); its download
+    slot is freed when the response ends, however it ends (done, client gone, error)."""
+
+    def __init__(self, chunks, slot: threading.BoundedSemaphore, *, filename: str) -> None:
+        super().__init__(
+            encoded(chunks),
+            media_type="text/csv; charset=utf-8",
+            headers={"Content-Disposition": f'attachment; filename="{filename}"'},
+        )
+        self._slot = slot
+        self._released = False
+
+    def release(self) -> None:
+        if not self._released:
+            self._released = True
+            self._slot.release()
+
+    async def __call__(self, scope, receive, send) -> None:
+        try:
+            await super().__call__(scope, receive, send)
+        finally:
+            self.release()
+
+
+async def encoded(chunks):
+    while (chunk := await run_in_threadpool(next, chunks, None)) is not None:
+        yield chunk.encode()
