@@ -13,6 +13,7 @@ The work of a run is counted before it starts (``run_work``) and refused over th
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import dataclasses
 import math
 import multiprocessing
@@ -136,8 +137,9 @@ class RunPool:
         def start() -> None:
             with self._lock:
                 pool = self._pool()
-            for _ in range(self.size):
-                pool.submit(int)
+            with contextlib.suppress(RuntimeError):  # shut down meanwhile
+                for _ in range(self.size):
+                    pool.submit(int)
 
         threading.Thread(target=start, name="massgame-warm", daemon=True).start()
 
