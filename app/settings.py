@@ -46,7 +46,7 @@ class Settings:
     api_max_robots: int = 2000
     api_max_steps: int = 20000
     api_max_robot_steps: int = 2_000_000
-    api_max_work: int = 20_000_000
+    api_max_work: int = 30_000_000
     run_time_limit: float | None = 120.0
     run_workers: str = dataclasses.field(default_factory=lambda: os.environ.get("MASSGAME_RUN_WORKERS", "process"))
     runs_kept_bytes: int = 512 * 1024 * 1024
