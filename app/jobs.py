@@ -229,6 +229,8 @@ class Job:
 class Jobs:
     """Background runs by id; finished runs go to the RunStore under the same id."""
 
+    max_records = 1000  # job statuses remembered
+
     def __init__(self, runs: RunStore, pool: RunPool, time_limit: float | None = None) -> None:
         self.runs = runs
         self.pool = pool
@@ -244,6 +246,10 @@ class Jobs:
         job = Job(uuid.uuid4().hex[:12], slot, pool=self.pool, steps=scenario.n_steps)
         with self._lock:
             self._jobs[job.id] = job
+            if len(self._jobs) > self.max_records:  # forget the oldest ended jobs (their runs may still be kept)
+                ended = [k for k, j in self._jobs.items() if j.status != "running"]
+                for old in ended[: len(self._jobs) - self.max_records]:
+                    del self._jobs[old]
         job.future = self.pool.submit(slot, scenario, self.time_limit, on_done=lambda f: self._finish(job, f))
         return job
 
