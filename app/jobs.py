@@ -39,6 +39,13 @@ def evaluations_per_step(scenario: Scenario) -> int:
     return 1
 
 
+def step_work(scenario: Scenario) -> int:
+    """The work of one control step: evaluations per step x (robots + in-group edges + 250)."""
+    robots = sum(g.size for g in scenario.groups)
+    edges = sum(int(g.edges.shape[0]) for g in scenario.groups)
+    return evaluations_per_step(scenario) * (robots + edges + EVAL_OVERHEAD)
+
+
 def run_work(scenario: Scenario) -> int:
     """The work of a run in robot-evaluations: steps x evaluations per step x (robots + in-group edges + 250).
 
@@ -47,9 +54,7 @@ def run_work(scenario: Scenario) -> int:
     bound), plus a fixed overhead of about 250 robots (measured: ~1 us per robot or edge, ~250 us
     per evaluation of a 16-robot swarm).
     """
-    robots = sum(g.size for g in scenario.groups)
-    edges = sum(int(g.edges.shape[0]) for g in scenario.groups)
-    return scenario.n_steps * evaluations_per_step(scenario) * (robots + edges + EVAL_OVERHEAD)
+    return scenario.n_steps * step_work(scenario)
 
 
 @dataclasses.dataclass

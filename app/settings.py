@@ -28,6 +28,8 @@ class Settings:
     api_max_work: bound of the work of one REST run, in robot-evaluations (see ``app.jobs.run_work``):
         control steps x controller evaluations per step (1 for ZOH, 4 x sub-steps for RK4) x
         (robots + in-group graph edges + a fixed 250 per evaluation); more is refused with 413.
+    api_max_step_work: bound of the work of one control step (the same count for one step): a
+        cancel, a client gone and the wall-clock bound take effect at the next control step.
     run_time_limit: wall-clock bound of every run started through REST or the designer, s; a run
         that reaches it stops (the run so far is kept) and frees its slot. None: no bound.
     run_workers: ``"process"`` (runs in worker processes, so they do not hold the server's
@@ -47,6 +49,7 @@ class Settings:
     api_max_steps: int = 20000
     api_max_robot_steps: int = 2_000_000
     api_max_work: int = 30_000_000
+    api_max_step_work: int = 1_000_000
     run_time_limit: float | None = 120.0
     run_workers: str = dataclasses.field(default_factory=lambda: os.environ.get("MASSGAME_RUN_WORKERS", "process"))
     runs_kept_bytes: int = 512 * 1024 * 1024

@@ -37,20 +37,25 @@ def check_size(scenario, settings) -> None:
                 "(use the command line for larger runs)"
             },
         )
-    work = jobs.run_work(scenario)
-    if work > settings.api_max_work:
+    work, per_step = jobs.run_work(scenario), jobs.step_work(scenario)
+    if work > settings.api_max_work or per_step > settings.api_max_step_work:
         evals = jobs.evaluations_per_step(scenario)
         edges = sum(int(g.edges.shape[0]) for g in scenario.groups)
+        cost = f"{evals} controller evaluations per step x ({n} robots + {edges} graph edges + {jobs.EVAL_OVERHEAD})"
+        if work > settings.api_max_work:
+            what, limit, value, bound = "one request", "api_max_work", work, settings.api_max_work
+            sentence = f"{k} steps x {cost} = {work:,} robot-evaluations"
+        else:
+            what, limit, value, bound = "one control step", "api_max_step_work", per_step, settings.api_max_step_work
+            sentence = f"{cost} = {per_step:,} robot-evaluations"
         raise HTTPException(
             413,
             detail={
-                "error": f"too much work for one request: {k} steps x {evals} controller evaluations per step x "
-                f"({n} robots + {edges} graph edges + {jobs.EVAL_OVERHEAD}) = {work:,} robot-evaluations; the limit "
-                f"is api_max_work = {settings.api_max_work:,} (fewer RK4 sub-steps, a shorter duration, or the "
-                "command line for larger runs)",
-                "limit": "api_max_work",
-                "work": work,
-                "max_work": settings.api_max_work,
+                "error": f"too much work for {what}: {sentence}; the limit is {limit} = {bound:,} (fewer RK4 "
+                "sub-steps, a shorter duration, or the command line for larger runs)",
+                "limit": limit,
+                "work": value,
+                "max_work": bound,
             },
         )
 

@@ -109,6 +109,8 @@ def test_rk4_x1000_is_refused_before_it_starts(tmp_path):
     assert "api_max_work" in response.json()["error"] and response.json()["limit"] == "api_max_work"
     assert time.monotonic() - started < 1.0 + 1.0  # refused on cost within about a second
     assert post(client, "/api/runs", fig2()).status_code == 413  # the background route too
+    one_step = post(client, "/api/simulate", fig2(duration=0.2))  # 2 steps, each of 4,000 evaluations
+    assert one_step.status_code == 413 and one_step.json()["limit"] == "api_max_step_work", one_step.text
 
 
 def test_a_run_stops_at_the_wall_clock_limit_and_frees_its_slot(tmp_path):
