@@ -122,6 +122,7 @@ class RunPool:
         self._cancel = self._ctx.RawArray("b", size)
         self._progress = self._ctx.RawArray("q", size)
         self._free = list(range(size))
+        self._current: dict[int, concurrent.futures.Future] = {}  # slot -> its run
         self._lock = threading.Lock()
         self._executor: concurrent.futures.Executor | None = None
 
@@ -193,14 +194,22 @@ class RunPool:
                 if on_done is not None:
                     on_done(f)
             finally:
+                with self._lock:
+                    if self._current.get(slot) is f:
+                        del self._current[slot]
                 self.release(slot)
 
+        with self._lock:
+            self._current[slot] = future
         future.add_done_callback(done)
         return future
 
-    def cancel(self, slot: int) -> None:
-        """Ask the run on this slot to end at its next control step."""
-        self._cancel[slot] = 1
+    def cancel(self, slot: int, future: concurrent.futures.Future) -> None:
+        """Ask the run ``future`` on this slot to end at its next control step (nothing if it has ended:
+        the slot may hold another run by then)."""
+        with self._lock:
+            if self._current.get(slot) is future:
+                self._cancel[slot] = 1
 
     def progress(self, slot: int) -> int:
         return int(self._progress[slot])
@@ -290,6 +299,6 @@ class Jobs:
         job = self.get(job_id)
         if job is None:
             return None
-        if job.status == "running":
-            self.pool.cancel(job.slot)
+        if job.future is not None:
+            self.pool.cancel(job.slot, job.future)
         return job

@@ -99,16 +99,17 @@ async def simulate(
     slot = pool.acquire()
     if slot is None:
         raise busy(settings)
-    future = asyncio.wrap_future(pool.submit(slot, scenario, settings.run_time_limit))
+    work = pool.submit(slot, scenario, settings.run_time_limit)
+    future = asyncio.wrap_future(work)
     try:
         while not future.done():
             await asyncio.wait({future}, timeout=POLL)
             if not future.done() and await request.is_disconnected():
-                pool.cancel(slot)  # the worker ends at its next step; the slot is freed then
+                pool.cancel(slot, work)  # the worker ends at its next step; the slot is freed then
                 future.add_done_callback(lambda f: f.exception())  # nobody reads it
                 return {"error": "the client disconnected; the run was cancelled"}
     except asyncio.CancelledError:
-        pool.cancel(slot)
+        pool.cancel(slot, work)
         raise
     try:
         outcome: jobs.Outcome = future.result()
