@@ -14,7 +14,7 @@ import numpy.typing as npt
 
 from core import graphs
 from core.model import DesiredTrajectory, Scenario, Swarm, initial_state
-from core.neighbors import pairs_within
+from core.neighbors import close_robots
 from core.terms import formation
 
 A2_BOUND = 1e6
@@ -82,8 +82,8 @@ def static_checks(scenario: Scenario) -> list[Flag]:
 def check_connectivity(scenario: Scenario) -> list[Flag]:
     """Every group's graph must be connected (the theory needs it)."""
     flags = []
-    for g in scenario.groups:
-        parts = graphs.component_count(g.size, g.edges)
+    counts = graphs.parts_per_group([g.size for g in scenario.groups], [g.edges for g in scenario.groups])
+    for g, parts in zip(scenario.groups, counts, strict=True):
         if parts > 1:
             flags.append(
                 Flag(
@@ -133,17 +133,16 @@ def check_a1(scenario: Scenario, swarm: Swarm) -> list[Flag]:
             )
         )
     if swarm.n_robots >= 2:
-        pairs = pairs_within(z0, p.collision_distance)
-        if len(pairs):
-            worst = float(pairs.dist.min())
-            robots = np.concatenate([pairs.i, pairs.j])
+        close = close_robots(z0, p.collision_distance)  # counted, not listed: bounded however many
+        if close.pairs:
+            worst = close.closest[0]
             flags.append(
                 Flag(
                     "A1",
                     0.0,
                     0.0,
-                    _ids(swarm, robots),
-                    f"{len(pairs)} pair(s) of robots overlap at t = 0: closest {worst:.4g} m apart, "
+                    _ids(swarm, close.robots),
+                    f"{close.pairs} pair(s) of robots overlap at t = 0: closest {worst:.4g} m apart, "
                     f"not more than 2r = {p.collision_distance:g} m (condition (7))",
                     worst,
                 )

@@ -24,7 +24,8 @@ def build_edges(kind: str, offsets: npt.NDArray[np.float64]) -> npt.NDArray[np.i
         offsets: (m, 2) formation offsets sigma_ij, m.
 
     Returns:
-        (E, 2) int array of undirected edges (a < b), sorted, without duplicates.
+        (E, 2) int array of undirected edges (a < b), sorted, without duplicates. Its cost is
+        bounded by ``edge_count(kind, m)``, which the loader checks first.
     """
     m = offsets.shape[0]
     if m < 2:
@@ -44,17 +45,53 @@ def build_edges(kind: str, offsets: npt.NDArray[np.float64]) -> npt.NDArray[np.i
     return normalize_edges(edges)
 
 
+def edge_count(kind: str, m: int) -> int:
+    """How many edges ``build_edges(kind, ...)`` makes on m robots (for ``delaunay`` an upper bound,
+    3m - 6), from the count alone: a cost is refused before it is paid (``complete`` on 50,000
+    robots would be 1.25e9 edges, 18.6 GB of indices)."""
+    if m < 2:
+        return 0
+    if kind == "path":
+        return m - 1
+    if kind == "ring":
+        return m if m > 2 else 1
+    if kind == "complete":
+        return m * (m - 1) // 2
+    if kind == "delaunay":
+        return max(3 * m - 6, m - 1)
+    raise ValueError(f"unknown graph {kind!r}; expected one of {GRAPH_KINDS} or an edge list")
+
+
+COLLINEAR_TOL = 1e-9
+"""Points whose second singular value (centred) is at most this, m, count as collinear for ``delaunay``."""
+
+
 def _delaunay_edges(offsets: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
+    m = offsets.shape[0]
     centred = offsets - offsets.mean(axis=0)
-    # Rank < 2 means the points are collinear (or coincide): Delaunay is undefined there.
-    if offsets.shape[0] < 3 or np.linalg.matrix_rank(centred, tol=1e-9) < 2:
-        direction = np.linalg.svd(centred)[2][0] if offsets.shape[0] > 1 else np.array([1.0, 0.0])
-        order = np.argsort(centred @ direction, kind="stable")
-        return np.stack([order[:-1], order[1:]], axis=1)
-    tri = scipy.spatial.Delaunay(offsets)
+    # The thin SVD of the (m, 2) centred points: O(m) memory (the full one asks for an m x m U:
+    # 18.6 GiB at 50,000 robots). Rank < 2 means collinear (or coincident): Delaunay is undefined.
+    _, s, vt = np.linalg.svd(centred, full_matrices=False)
+    if m < 3 or s[1] <= COLLINEAR_TOL:
+        return _path_along(centred, vt[0] if s[0] > COLLINEAR_TOL else np.array([1.0, 0.0]))
+    try:
+        tri = scipy.spatial.Delaunay(offsets)
+    except scipy.spatial.QhullError:
+        try:  # Qhull fails on extreme magnitudes (1e300); Delaunay is invariant under shift and scale
+            tri = scipy.spatial.Delaunay(centred / np.abs(centred).max())
+        except scipy.spatial.QhullError:  # nearly collinear beyond Qhull's precision
+            return _path_along(centred, vt[0])
     simplices = tri.simplices
     edges = np.concatenate([simplices[:, [0, 1]], simplices[:, [1, 2]], simplices[:, [0, 2]]])
     return edges
+
+
+def _path_along(centred: npt.NDArray[np.float64], direction: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
+    """A path through the points in the order of their projection on a direction (ties in list order)."""
+    if direction[int(np.argmax(np.abs(direction)))] < 0:  # one sign, whatever LAPACK returned
+        direction = -direction
+    order = np.argsort(centred @ direction, kind="stable")
+    return np.stack([order[:-1], order[1:]], axis=1)
 
 
 def normalize_edges(edges: npt.ArrayLike) -> npt.NDArray[np.int64]:
@@ -68,11 +105,36 @@ def normalize_edges(edges: npt.ArrayLike) -> npt.NDArray[np.int64]:
 
 def component_count(m: int, edges: npt.NDArray[np.int64]) -> int:
     """Number of connected components of the graph with m nodes and the given edges."""
+    return len(np.unique(component_labels(m, edges)))
+
+
+def parts_per_group(sizes: list[int], edges_of: list[npt.NDArray[np.int64]]) -> npt.NDArray[np.int64]:
+    """Connected parts of each group's graph, with one pass over all robots (not one per group).
+
+    Args:
+        sizes: robots of each group.
+        edges_of: each group's (E_i, 2) edges over its own robot indices.
+
+    Returns:
+        (G,) number of parts of each group's graph (0 for an empty group).
+    """
+    starts = np.concatenate([[0], np.cumsum(sizes, dtype=np.int64)]).astype(np.int64)
+    blocks = [np.asarray(e, dtype=np.int64).reshape(-1, 2) + starts[i] for i, e in enumerate(edges_of)]
+    edges = np.concatenate(blocks) if blocks else np.zeros((0, 2), dtype=np.int64)
+    labels = component_labels(int(starts[-1]), edges)
+    _, first = np.unique(labels, return_index=True)  # components never cross groups: no edge does
+    group_of = np.searchsorted(starts, first, side="right") - 1
+    return np.bincount(group_of, minlength=len(sizes)).astype(np.int64)
+
+
+def component_labels(m: int, edges: npt.NDArray[np.int64]) -> npt.NDArray[np.int32]:
+    """(m,) connected-component label of each node of the graph with m nodes and the given edges."""
     if m == 0:
-        return 0
+        return np.zeros(0, dtype=np.int32)
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
     adjacency = scipy.sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(m, m))
-    count, _ = scipy.sparse.csgraph.connected_components(adjacency, directed=False)
-    return int(count)
+    _, labels = scipy.sparse.csgraph.connected_components(adjacency, directed=False)
+    return labels
 
 
 def laplacian(n_robots: int, edges: npt.NDArray[np.int64]) -> scipy.sparse.csr_matrix:

@@ -60,6 +60,67 @@ def pairs_within(z: Array, radius: float, tree: scipy.spatial.cKDTree | None = N
     return Pairs(i, j, d, np.hypot(d[:, 0], d[:, 1]))
 
 
+@dataclasses.dataclass(frozen=True)
+class CloseRobots:
+    """The robot pairs within a radius, counted but not listed.
+
+    Attributes:
+        pairs: how many unordered pairs are at distance <= radius.
+        robots: (R,) sorted indices of every robot in at least one such pair.
+        closest: (distance in m, i, j) of the closest pair, i < j; (inf, -1, -1) when there is none.
+    """
+
+    pairs: int
+    robots: IndexArray
+    closest: tuple[float, int, int]
+
+
+def close_robots(z: Array, radius: float) -> CloseRobots:
+    """The pairs of robots at distance <= radius, in O(N) memory however many there are.
+
+    ``pairs_within`` lists every pair: 50,000 robots at one point are 1.25e9 pairs (tens of GB).
+    Here coincident robots are merged first (one k-d tree point with a weight), the pairs are
+    counted with ``count_neighbors`` (whole tree nodes at once), and each robot's nearest other
+    point says whether it is in a pair.
+
+    Args:
+        z: (N, 2) finite positions, m.
+        radius: search radius, m.
+    """
+    n = z.shape[0]
+    none = CloseRobots(0, np.zeros(0, dtype=np.int64), (float("inf"), -1, -1))
+    if n < 2:
+        return none
+    points, first, inverse, counts = np.unique(z, axis=0, return_index=True, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    tree = scipy.spatial.cKDTree(points)
+    weights = counts.astype(np.float64)
+    ordered = float(tree.count_neighbors(tree, radius, weights=(weights, weights)))  # self pairs included
+    pairs = int(round((ordered - n) / 2))
+    if pairs <= 0:
+        return none
+    if len(points) > 1:
+        dist, idx = tree.query(points, k=2, distance_upper_bound=float(np.nextafter(radius, np.inf)))
+        found = np.isfinite(dist[:, 1])
+        other = np.where(found, idx[:, 1], 0)
+        # Squared distances against radius^2, as the k-d tree's own pair searches compare them.
+        near = np.where(found, ((points[other] - points) ** 2).sum(axis=1), np.inf)
+    else:
+        near, other = np.full(1, np.inf), np.zeros(1, dtype=np.int64)
+    involved = (counts > 1) | (near <= radius * radius)
+    robots = np.flatnonzero(involved[inverse]).astype(np.int64)
+    if not robots.size:  # only pairs exactly on the radius, where the two searches' rounding differ
+        return none
+    if np.any(counts > 1):
+        u = int(np.flatnonzero(counts > 1)[0])
+        i, j = (int(k) for k in np.flatnonzero(inverse == u)[:2])
+    else:
+        u = int(np.argmin(near))
+        i, j = sorted((int(first[u]), int(first[other[u]])))
+    d = z[j] - z[i]
+    return CloseRobots(pairs, robots, (float(np.hypot(d[0], d[1])), i, j))
+
+
 SMALL_SWARM = 128
 """Up to this many robots, pairs are enumerated directly: cheaper than k-d trees at that size."""
 

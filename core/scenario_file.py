@@ -11,16 +11,22 @@ explicitly to and from the core dataclasses.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import gc
 import json
 import math
 import os
 import re
+import stat
 import tempfile
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
+import numpy.typing as npt
 import pydantic
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
@@ -31,14 +37,24 @@ from core.params import OrcaParams, Params, RobotLimits
 from core.paths import DesiredPath
 
 FORMAT = "massgame.scenario/1"
+
+# The limits of loading, in one place. Each is checked before its cost is paid: the file's size
+# before it is read, the counts below on the decoded JSON before anything is validated or built.
 MAX_FILE_BYTES = 20 * 1024 * 1024
-"""Scenario files larger than this are refused before parsing."""
+"""Scenario files larger than this are refused before parsing (at most this + 1 bytes are read)."""
 MAX_ROBOTS = 50_000
 """Robots in one scenario, all groups together."""
+MAX_EDGES = 200_000
+"""Graph edges in one scenario, explicit and generated, all groups together (``complete`` on m
+robots makes m(m-1)/2: 632 robots at most; ``delaunay`` at most 3m - 6; ``path`` m - 1; ``ring`` m)."""
 MAX_STEPS = 200_000
 """Control steps of one run (duration / control period): 5.5 hours at 10 Hz."""
+MAX_GROUPS = 5_000
+"""Groups in one scenario (each costs its own graph, path and checks)."""
 MAX_WAYPOINTS = 10_000
 """Waypoints of one path."""
+MAX_ALL_WAYPOINTS = 100_000
+"""Waypoints of all paths together."""
 
 
 def _vec2(value: Any) -> tuple[float, float]:
@@ -225,15 +241,44 @@ def parse_scenario(text: str | bytes, source: str | None = None) -> Scenario:
             text = text.decode("utf-8")
         except UnicodeDecodeError as e:
             raise ScenarioError([Problem("", f"not UTF-8 text (byte {e.start})")], source) from None
+    with _collector_paused():
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise ScenarioError(
+                [Problem(f"line {e.lineno}, column {e.colno}", f"malformed JSON: {e.msg}")], source
+            ) from None
+        except RecursionError:
+            raise ScenarioError([Problem("", "malformed JSON: nested too deeply")], source) from None
+        return scenario_from_data(data, source)
+
+
+_gc_lock = threading.Lock()
+_gc_pausers = 0
+_gc_was_enabled = False
+
+
+@contextlib.contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Pause Python's cycle collector while a document is decoded and validated.
+
+    Decoding builds up to millions of small lists and dicts, none of them in a cycle; the collector
+    would walk them over and over (a 17 MB document: 5.6 s with it, 0.9 s without). Nested and
+    concurrent pauses are counted: the collector comes back, if it was on, when the last one ends.
+    """
+    global _gc_pausers, _gc_was_enabled
+    with _gc_lock:
+        if _gc_pausers == 0:
+            _gc_was_enabled = gc.isenabled()
+            gc.disable()
+        _gc_pausers += 1
     try:
-        data = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise ScenarioError(
-            [Problem(f"line {e.lineno}, column {e.colno}", f"malformed JSON: {e.msg}")], source
-        ) from None
-    except RecursionError:
-        raise ScenarioError([Problem("", "malformed JSON: nested too deeply")], source) from None
-    return scenario_from_data(data, source)
+        yield
+    finally:
+        with _gc_lock:
+            _gc_pausers -= 1
+            if _gc_pausers == 0 and _gc_was_enabled:
+                gc.enable()
 
 
 def scenario_from_data(data: Any, source: str | None = None) -> Scenario:
@@ -244,30 +289,127 @@ def scenario_from_data(data: Any, source: str | None = None) -> Scenario:
         raise ScenarioError(
             [Problem("format", f"unsupported format {data.get('format')!r}; expected {FORMAT!r}")], source
         )
+    problems = cost_problems(data)
+    if problems:
+        raise ScenarioError(problems, source)
     try:
         model = ScenarioModel.model_validate(data)
     except pydantic.ValidationError as err:
         raise ScenarioError(_problems_from(err), source) from None
-    problems = _semantic_problems(model)
+    problems, edges = _semantic_problems(model)
     if problems:
         raise ScenarioError(problems, source)
-    return to_scenario(model)
+    return to_scenario(model, edges)
+
+
+def cost_problems(data: dict[str, Any]) -> list[Problem]:
+    """What a decoded document asks to build, counted from its lists alone (robots, graph edges
+    explicit and generated, waypoints) against the limits, before anything is validated or built.
+
+    A malformed part is skipped here: validation then reports it with its place.
+    """
+    groups = data.get("groups")
+    if not isinstance(groups, list):
+        return []
+    if len(groups) > MAX_GROUPS:
+        return [Problem("groups", f"{len(groups)} groups, over the limit of {MAX_GROUPS}")]
+    problems: list[Problem] = []
+    robots = edges = waypoint_count = 0
+    for gi, g in enumerate(groups):
+        if not isinstance(g, dict):
+            continue
+        here = f"groups[{gi}]"
+        m = len(g["formation"]) if isinstance(g.get("formation"), list) else 0
+        robots += m
+        graph = g.get("graph", "delaunay")
+        if isinstance(graph, list):
+            e, what = len(graph), f"{len(graph)} explicit edges"
+        elif isinstance(graph, str) and graph in graphs.GRAPH_KINDS:
+            e = graphs.edge_count(graph, m)
+            what = f"graph {graph!r} on {m} robots makes {'up to ' if graph == 'delaunay' else ''}{e} edges"
+        else:
+            e = 0
+        if e > MAX_EDGES:
+            problems.append(Problem(f"{here}.graph", f"{what}, over the limit of {MAX_EDGES} graph edges per scenario"))
+        edges += e
+        path = g.get("path")
+        waypoints = path.get("waypoints") if isinstance(path, dict) else None
+        waypoint_count += len(waypoints) if isinstance(waypoints, list) else 0
+        if isinstance(waypoints, list) and len(waypoints) > MAX_WAYPOINTS:
+            problems.append(
+                Problem(
+                    f"{here}.path.waypoints",
+                    f"{len(waypoints)} waypoints, over the limit of {MAX_WAYPOINTS}",
+                )
+            )
+        for key in ("initial_positions", "initial_velocities"):
+            values = g.get(key)
+            if isinstance(values, list) and len(values) > MAX_ROBOTS:
+                message = f"{len(values)} entries, over the limit of {MAX_ROBOTS} robots"
+                problems.append(Problem(f"{here}.{key}", message))
+    if robots > MAX_ROBOTS:
+        message = f"{robots} robots in all, over the limit of {MAX_ROBOTS}"
+        problems.insert(0, Problem("groups", message))
+    if waypoint_count > MAX_ALL_WAYPOINTS and not any(p.place.endswith(".waypoints") for p in problems):
+        message = f"{waypoint_count} waypoints in all paths, over the limit of {MAX_ALL_WAYPOINTS} per scenario"
+        problems.append(Problem("groups", message))
+    if edges > MAX_EDGES and not any(p.place.endswith(".graph") for p in problems):
+        problems.append(
+            Problem(
+                "groups",
+                f"the graphs make {edges} edges in all (explicit and generated), "
+                f"over the limit of {MAX_EDGES} graph edges per scenario",
+            )
+        )
+    return problems
+
+
+_NOT_REGULAR = (
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def _not_regular(mode: int) -> Problem | None:
+    if stat.S_ISREG(mode):
+        return None
+    kind = next((name for test, name in _NOT_REGULAR if test(mode)), "not a file")
+    return Problem("", f"not a regular file but {kind}: a scenario is read from a regular file")
 
 
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
-    """Load a scenario file. Raises ScenarioError (with places) or OSError."""
+    """Load a scenario file. Raises ScenarioError (with places) or OSError (missing, unreadable).
+
+    Only a regular file is read (``/dev/zero`` never ends, a FIFO blocks until a writer comes, a
+    directory has no text), and at most MAX_FILE_BYTES + 1 bytes of it, whatever its size says.
+    """
     path = Path(path)
-    size = path.stat().st_size
-    if size > MAX_FILE_BYTES:
-        raise ScenarioError([Problem("", f"file is {size} bytes, over the limit of {MAX_FILE_BYTES} bytes")], str(path))
-    return parse_scenario(path.read_bytes(), str(path))
+    problem = _not_regular(path.stat().st_mode)  # stat first: opening a FIFO blocks
+    if problem is not None:
+        raise ScenarioError([problem], str(path))
+    # Non-blocking, so that a FIFO swapped in after the stat cannot block; checked again on the fd.
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
+    with os.fdopen(fd, "rb") as f:
+        info = os.fstat(f.fileno())
+        problem = _not_regular(info.st_mode)
+        if problem is None and info.st_size > MAX_FILE_BYTES:
+            problem = Problem("", f"file is {info.st_size} bytes, over the limit of {MAX_FILE_BYTES} bytes")
+        if problem is not None:
+            raise ScenarioError([problem], str(path))
+        text = f.read(MAX_FILE_BYTES + 1)
+    if len(text) > MAX_FILE_BYTES:
+        raise ScenarioError([Problem("", f"file is over the limit of {MAX_FILE_BYTES} bytes")], str(path))
+    return parse_scenario(text, str(path))
 
 
-def _semantic_problems(model: ScenarioModel) -> list[Problem]:
+def _semantic_problems(model: ScenarioModel) -> tuple[list[Problem], list[npt.NDArray[np.int64]]]:
+    """The problems beyond the schema's, and every group's resolved edges (built once, here)."""
     problems: list[Problem] = []
-    robots = sum(len(g.formation) for g in model.groups)
-    if robots > MAX_ROBOTS:
-        return [Problem("groups", f"{robots} robots in all, over the limit of {MAX_ROBOTS}")]
+    resolved: list[npt.NDArray[np.int64]] = []
+    bad_groups: set[int] = set()
     steps = model.duration / model.params.control_period
     if steps > MAX_STEPS:
         problems.append(
@@ -280,39 +422,31 @@ def _semantic_problems(model: ScenarioModel) -> list[Problem]:
             problems.append(Problem(f"{here}.name", f"duplicate group name {g.name!r} (also groups[{seen[g.name]}])"))
         seen.setdefault(g.name, gi)
         m = len(g.formation)
+        bad_edge = False
         if isinstance(g.graph, list):
             for k, (a, b) in enumerate(g.graph):
                 if not (0 <= a < m and 0 <= b < m):
                     problems.append(Problem(f"{here}.graph[{k}]", f"robot index out of range 0..{m - 1}: [{a}, {b}]"))
+                    bad_edge = True
                 elif a == b:
                     problems.append(
                         Problem(f"{here}.graph[{k}]", f"an edge must join two different robots: [{a}, {b}]")
                     )
-        if not any(p.place.startswith(f"{here}.graph") for p in problems):
+                    bad_edge = True
+        if bad_edge:
+            bad_groups.add(gi)
+            resolved.append(np.zeros((0, 2), dtype=np.int64))
+        else:
             edges = (
-                graphs.build_edges(g.graph, np.array(g.formation))
+                graphs.build_edges(g.graph, np.array(g.formation, dtype=np.float64).reshape(-1, 2))
                 if isinstance(g.graph, str)
                 else graphs.normalize_edges(g.graph)
             )
-            parts = graphs.component_count(m, edges)
-            if parts > 1:
-                problems.append(
-                    Problem(
-                        f"{here}.graph",
-                        f"the communication graph is disconnected ({parts} parts); it must be connected",
-                    )
-                )
+            resolved.append(edges)
         for key in ("initial_positions", "initial_velocities"):
             values = getattr(g, key)
             if values is not None and len(values) != m:
                 problems.append(Problem(f"{here}.{key}", f"expected {m} entries (one per robot), got {len(values)}"))
-        if len(g.path.waypoints) > MAX_WAYPOINTS:
-            problems.append(
-                Problem(
-                    f"{here}.path.waypoints", f"{len(g.path.waypoints)} waypoints, over the limit of {MAX_WAYPOINTS}"
-                )
-            )
-            continue
         times = [w.t for w in g.path.waypoints]
         for k in range(1, len(times)):
             if times[k] <= times[k - 1]:
@@ -321,20 +455,34 @@ def _semantic_problems(model: ScenarioModel) -> list[Problem]:
                         f"{here}.path.waypoints[{k}].t", f"times must increase: {times[k]:g} after {times[k - 1]:g}"
                     )
                 )
-    return problems
+    # Connectivity, all groups in one pass (a group with a bad edge is reported for that alone).
+    counts = graphs.parts_per_group([len(g.formation) for g in model.groups], resolved)
+    for gi, parts in enumerate(counts):
+        if parts > 1 and gi not in bad_groups:
+            message = f"the communication graph is disconnected ({parts} parts); it must be connected"
+            problems.append(Problem(f"groups[{gi}].graph", message))
+    return problems, resolved
 
 
 # ---------------------------------------------------------------------------------------------
 # Conversion
 
 
-def to_scenario(model: ScenarioModel) -> Scenario:
-    """Convert a validated file model to the core Scenario."""
+def to_scenario(model: ScenarioModel, edges_of: list[npt.NDArray[np.int64]] | None = None) -> Scenario:
+    """Convert a validated file model to the core Scenario.
+
+    Args:
+        model: the validated file model.
+        edges_of: every group's resolved edges, when they are built already.
+    """
     groups = []
-    for g in model.groups:
+    for gi, g in enumerate(model.groups):
         offsets = np.array(g.formation, dtype=np.float64).reshape(-1, 2)
         spec: str | list[list[int]] = g.graph if isinstance(g.graph, str) else [list(e) for e in g.graph]
-        edges = graphs.build_edges(spec, offsets) if isinstance(spec, str) else graphs.normalize_edges(spec)
+        if edges_of is not None:
+            edges = edges_of[gi]
+        else:
+            edges = graphs.build_edges(spec, offsets) if isinstance(spec, str) else graphs.normalize_edges(spec)
         groups.append(
             Group(
                 name=g.name,
