@@ -82,6 +82,11 @@ class Session:
         scenario = scenario_file.parse_scenario(text, source)
         self.load_document(scenario_file.to_document(scenario))
 
+    def load_file(self, path: Path) -> None:
+        """Load a scenario file (a saved one) through the bounded loader; raises ScenarioError or
+        OSError, changes nothing then."""
+        self.load_document(scenario_file.to_document(scenario_file.load_scenario(path)))
+
     def _accepted(self) -> None:
         self.revision += 1
         self.highlight = ()

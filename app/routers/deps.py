@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request
+from fastapi.concurrency import run_in_threadpool
 
 from app.runs import RunStore
 from app.settings import Settings
@@ -46,7 +47,8 @@ RunsDep = Annotated[RunStore, Depends(get_runs)]
 
 
 async def scenario_body(request: Request, settings: SettingsDep) -> Scenario:
-    """The request body parsed as a scenario: 413 when too large, 422 with places when invalid."""
+    """The request body parsed as a scenario: 413 when too large, 422 with places when invalid
+    (the limits of ``core.scenario_file`` on robots, groups, graph edges and waypoints included)."""
     declared = request.headers.get("content-length")
     if declared is not None and declared.isdigit() and int(declared) > settings.max_body_bytes:
         raise HTTPException(
@@ -57,8 +59,8 @@ async def scenario_body(request: Request, settings: SettingsDep) -> Scenario:
         body += chunk
         if len(body) > settings.max_body_bytes:
             raise HTTPException(413, detail={"error": f"body is over the limit of {settings.max_body_bytes} bytes"})
-    try:
-        return scenario_file.parse_scenario(bytes(body), "request body")
+    try:  # off the event loop: a large (bounded) document takes up to a second or two to parse
+        return await run_in_threadpool(scenario_file.parse_scenario, bytes(body), "request body")
     except ScenarioError as err:
         from app.errors import invalid_scenario
 

@@ -131,7 +131,7 @@ class FilesPanel(Panel):
 
     def load_path(self, client, path) -> None:
         try:
-            self.session.load_text(path.read_bytes(), path.name)
+            self.session.load_file(path)
         except (OSError, ScenarioError, EditRefused) as err:
             notify(client, f"Cannot load {path.name}", str(err), error=True)
             return
