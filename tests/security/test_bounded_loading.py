@@ -19,7 +19,7 @@ from core import scenario_file
 from core.errors import ScenarioError
 from tests.security.bounded import load_three_ways, one_group, run_limited
 
-EDGE_LIMIT = f"over the limit of {scenario_file.MAX_EDGES} graph edges per scenario"
+EDGE_LIMIT = "over the limit of 200000 graph edges per scenario"  # MAX_EDGES, as the README states it
 
 
 def assert_refused_everywhere(out: dict, phrase: str) -> None:
@@ -48,7 +48,7 @@ def test_5000_robots_complete_within_the_size_limit_is_refused_on_its_edge_count
 def test_explicit_edges_over_the_limit_are_refused_before_they_are_validated(tmp_path):
     m = 633  # the complete graph on 633 robots, written out: 200,028 edges, connected and valid otherwise
     edges = [[a, b] for a in range(m) for b in range(a + 1, m)]
-    assert len(edges) > scenario_file.MAX_EDGES
+    assert len(edges) > 200_000
     out = load_three_ways(tmp_path, one_group([[float(i), 0.0] for i in range(m)], edges))
     assert_refused_everywhere(out, EDGE_LIMIT)
     assert f"{len(edges)} explicit edges" in out["core"]["error"]
