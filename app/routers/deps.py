@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Annotated
 
+import anyio.to_thread
 from fastapi import Depends, HTTPException, Request
-from fastapi.concurrency import run_in_threadpool
 
 from app.runs import RunStore
 from app.settings import Settings
@@ -46,6 +46,18 @@ StoreDep = Annotated[ScenarioStore, Depends(get_store)]
 RunsDep = Annotated[RunStore, Depends(get_runs)]
 
 
+PARSE_THREADS = 2
+"""Request bodies parsed at once; more wait their turn. A body at MAX_FILE_BYTES takes about 1 s
+and 300 MB while it is decoded, so this bounds the memory of parsing, not only its threads."""
+
+
+def _parse_limiter(request: Request) -> anyio.CapacityLimiter:
+    limiter = getattr(request.app.state, "parse_limiter", None)
+    if limiter is None:  # made in the event loop, on the first body (no await in between: no race)
+        limiter = request.app.state.parse_limiter = anyio.CapacityLimiter(PARSE_THREADS)
+    return limiter
+
+
 async def scenario_body(request: Request, settings: SettingsDep) -> Scenario:
     """The request body parsed as a scenario: 413 when too large, 422 with places when invalid
     (the limits of ``core.scenario_file`` on robots, groups, graph edges and waypoints included)."""
@@ -60,7 +72,9 @@ async def scenario_body(request: Request, settings: SettingsDep) -> Scenario:
         if len(body) > settings.max_body_bytes:
             raise HTTPException(413, detail={"error": f"body is over the limit of {settings.max_body_bytes} bytes"})
     try:  # off the event loop: a large (bounded) document takes up to a second or two to parse
-        return await run_in_threadpool(scenario_file.parse_scenario, bytes(body), "request body")
+        return await anyio.to_thread.run_sync(
+            scenario_file.parse_scenario, bytes(body), "request body", limiter=_parse_limiter(request)
+        )
     except ScenarioError as err:
         from app.errors import invalid_scenario
 

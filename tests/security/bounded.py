@@ -37,7 +37,7 @@ def run_limited(args: list[str], *, timeout: float = 60.0) -> subprocess.Complet
 
 # The child: one scenario body through the three ways in (core, REST /api/check, `massgame check`).
 DRIVER = r"""
-import contextlib, io, json, sys, tempfile, resource
+import contextlib, io, json, sys, tempfile
 from pathlib import Path
 
 body = Path(sys.argv[1]).read_bytes()
@@ -69,7 +69,6 @@ with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
     except SystemExit as exit:
         code = exit.code
 out["cli"] = {"code": code, "stdout": stdout.getvalue(), "stderr": stderr.getvalue()}
-out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 print("RESULT " + json.dumps(out))
 """
 
