@@ -250,6 +250,8 @@ def parse_scenario(text: str | bytes, source: str | None = None) -> Scenario:
             ) from None
         except RecursionError:
             raise ScenarioError([Problem("", "malformed JSON: nested too deeply")], source) from None
+        except ValueError as e:  # an integer of more than sys.get_int_max_str_digits() digits
+            raise ScenarioError([Problem("", f"malformed JSON: {e}")], source) from None
         return scenario_from_data(data, source)
 
 

@@ -135,3 +135,16 @@ def test_designer_restore_open_saved_and_upload_use_the_bounded_loader(tmp_path)
 def test_serve_dev_zero_exits_2_before_anything_starts():
     result = run_limited(["-m", "app.cli", "serve", "/dev/zero", "--port", "0"], timeout=30)
     assert result.returncode == 2 and "not a regular file" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_a_number_of_5000_digits_is_a_placed_error_not_a_crash():
+    # json.loads raises a plain ValueError past sys.get_int_max_str_digits() (4300): a 500 before.
+    with pytest.raises(ScenarioError, match="malformed JSON: Exceeds the limit"):
+        scenario_file.parse_scenario('{"duration": ' + "1" * 5000 + "}")
+
+
+def test_delaunay_of_extreme_offsets_loads_instead_of_crashing_qhull():
+    # Qhull raised QhullError (a 500, a traceback) on offsets of 1e300; the triangle is its own Delaunay.
+    doc = one_group([[0.0, 0.0], [1e300, 0.0], [0.0, 1e300]], "delaunay")
+    scenario = scenario_file.scenario_from_data(doc)
+    assert scenario.groups[0].edges.tolist() == [[0, 1], [0, 2], [1, 2]]
