@@ -48,7 +48,7 @@ def build_edges(kind: str, offsets: npt.NDArray[np.float64]) -> npt.NDArray[np.i
 def edge_count(kind: str, m: int) -> int:
     """How many edges ``build_edges(kind, ...)`` makes on m robots (for ``delaunay`` an upper bound,
     3m - 6), from the count alone: a cost is refused before it is paid (``complete`` on 50,000
-    robots would be 1.25e9 edges, 18.6 GB of indices)."""
+    robots would be 1.25e9 edges; ``triu_indices`` alone asked for 9.3 GiB)."""
     if m < 2:
         return 0
     if kind == "path":
