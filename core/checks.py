@@ -1,7 +1,8 @@
 """Static checks of a scenario, before it runs: which robots, and by how much.
 
-A1 (conditions (6) and (7) at t = 0), A2 (finite, bounded initial values), A4 (graph neighbours
-farther apart than R_safe in the desired formation), graph connectivity, and the radii guideline
+A1 (conditions (6) and (7) at t = 0), A2 (finite, bounded initial values), A4 (every two robots of a
+group farther apart than R_safe in the desired formation; a warning when desired end positions of
+different groups are not, as A6 then fails), graph connectivity, and the radii guideline
 2r < R_safe < R_sense (a warning). The checks that need a run are in ``core.run_checks``.
 """
 
@@ -11,6 +12,7 @@ import dataclasses
 
 import numpy as np
 import numpy.typing as npt
+import scipy.spatial
 
 from core import graphs
 from core.model import DesiredTrajectory, Scenario, Swarm, initial_state
@@ -76,6 +78,7 @@ def static_checks(scenario: Scenario) -> list[Flag]:
     if not a2:  # A1 and A4 need finite numbers
         flags += check_a1(scenario, swarm)
         flags += check_a4(scenario, swarm)
+        flags += check_end_positions(scenario, swarm)
     return flags
 
 
@@ -152,24 +155,81 @@ def check_a1(scenario: Scenario, swarm: Swarm) -> list[Flag]:
 
 
 def check_a4(scenario: Scenario, swarm: Swarm) -> list[Flag]:
-    """A4: graph neighbours are more than R_safe apart in the desired formation."""
+    """A4: every two robots of a group are more than R_safe apart in the desired formation.
+
+    The paper's A4 quantifies over every other robot of the group (l != j), not only graph
+    neighbours: N^z counts every robot within R_safe, so a same-group pair inside it at the desired
+    formation keeps a collision term alive at the goal and (8) cannot hold. A k-d tree per group
+    finds the pairs within R_safe, so the cost is bounded by the pairs found, never m^2.
+    """
     p = scenario.params
-    if not len(swarm.edges):
+    found: list[npt.NDArray[np.int64]] = []
+    for members in _group_members(swarm):
+        if members.size < 2:
+            continue
+        local = scipy.spatial.cKDTree(swarm.sigma[members]).query_pairs(p.safe_radius, output_type="ndarray")
+        if len(local):
+            found.append(members[local])
+    if not found:
         return []
-    a, b = swarm.edges[:, 0], swarm.edges[:, 1]
-    length = np.linalg.norm(swarm.sigma[a] - swarm.sigma[b], axis=1)
-    short = length <= p.safe_radius
-    if not np.any(short):
-        return []
-    worst = float(length[short].min())
+    pairs = np.concatenate(found)
+    length = np.linalg.norm(swarm.sigma[pairs[:, 0]] - swarm.sigma[pairs[:, 1]], axis=1)
+    worst = float(length.min())
     return [
         Flag(
             "A4",
             0.0,
             0.0,
-            _ids(swarm, np.concatenate([a[short], b[short]])),
-            f"{int(short.sum())} graph edge(s) are not longer than R_safe = {p.safe_radius:g} m in the formation: "
-            f"shortest {worst:.4g} m",
+            _ids(swarm, np.unique(pairs)),
+            f"{len(pairs)} pair(s) of robots of the same group are not farther apart than R_safe = "
+            f"{p.safe_radius:g} m in the desired formation: {_pair_list(swarm, pairs, length)}",
             worst,
         )
     ]
+
+
+def check_end_positions(scenario: Scenario, swarm: Swarm) -> list[Flag]:
+    """Warning: desired positions of robots of different groups within R_safe at the end of the run.
+
+    Such a pair keeps a collision term active at the goal, so A6 (the crossing finishes) and hence
+    (8) cannot be met; the desired positions are z^d at t = duration.
+    """
+    p = scenario.params
+    if swarm.n_robots < 2:
+        return []
+    z_end, _, _ = DesiredTrajectory(scenario, swarm)(scenario.duration)
+    pairs = scipy.spatial.cKDTree(z_end).query_pairs(p.safe_radius, output_type="ndarray")
+    if not len(pairs):
+        return []
+    pairs = pairs[swarm.group_of[pairs[:, 0]] != swarm.group_of[pairs[:, 1]]]
+    if not len(pairs):
+        return []
+    length = np.linalg.norm(z_end[pairs[:, 0]] - z_end[pairs[:, 1]], axis=1)
+    return [
+        Flag(
+            "A6",
+            0.0,
+            0.0,
+            _ids(swarm, np.unique(pairs)),
+            f"{len(pairs)} pair(s) of robots of different groups have desired end positions (t = "
+            f"{scenario.duration:g} s) not farther apart than R_safe = {p.safe_radius:g} m, so the crossing "
+            f"cannot finish and (8) cannot hold: {_pair_list(swarm, pairs, length)}",
+            float(length.min()),
+            severity="warning",
+        )
+    ]
+
+
+def _group_members(swarm: Swarm) -> list[npt.NDArray[np.int64]]:
+    """Robot indices of each group."""
+    return [np.flatnonzero(swarm.group_of == g) for g in range(len(swarm.group_names))]
+
+
+def _pair_list(swarm: Swarm, pairs: npt.NDArray[np.int64], length: npt.NDArray[np.float64], shown: int = 5) -> str:
+    """The closest pairs, ``red/0 - red/2 (0.2 m)``, and how many more."""
+    order = np.argsort(length, kind="stable")
+    text = ", ".join(
+        f"{swarm.robot_id(int(pairs[k, 0]))} - {swarm.robot_id(int(pairs[k, 1]))} ({length[k]:.4g} m)"
+        for k in order[:shown]
+    )
+    return text + (f" and {len(pairs) - shown} more" if len(pairs) > shown else "")

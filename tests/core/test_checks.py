@@ -80,10 +80,11 @@ def test_a3_moving_target_during_interaction_flags_only_the_moving_robots():
 
 
 def test_a5_same_group_robots_inside_safe_radius():
-    # A path graph 0-1-2 with long edges (A4 holds) but robots 0 and 2 only 0.3 m apart.
+    # A path graph 0-1-2 with long edges but robots 0 and 2 only 0.3 m apart: A4 (every pair of the
+    # group) names them before the run, and A5 sees them inside R_safe during it.
     formation = [[0.0, 0.0], [0.5, 0.5], [0.3, 0.0]]
     sc = scenario([group("a", formation, [0, 0], graph="path")], duration=3.0)
-    assert not flags_of(checks.static_checks(sc), "A4")
+    assert [set(f.robots) for f in flags_of(checks.static_checks(sc), "A4")] == [{"a/0", "a/2"}]
     run = stepper.simulate(sc)
     a5 = flags_of(run_checks.dynamic_checks(run), "A5")
     assert len(a5) == 1

@@ -16,7 +16,7 @@ EXPLAIN = {
     "A1": "conditions (6)/(7) fail at t = 0",
     "A2": "initial values not finite or bounded",
     "A3": "robots interact while their path moves",
-    "A4": "graph neighbours within R_safe in the formation",
+    "A4": "same-group robots within R_safe in the formation",
     "A5": "same-group robots inside R_safe",
     "A6": "the crossing is not finished by the end",
     "graph": "disconnected graph",
