@@ -2,7 +2,9 @@
 
 A sampled controller can jump a pair of robots past each other within one control period (the
 sampled distances both look safe) or push a mix-up entry past eps and back. Under a held input the
-motion inside the period is known exactly: z(tau) = z + tau v + tau^2 / 2 u. These checks follow it.
+motion inside the period is known exactly: z(tau) = z + tau v + tau^2 / 2 u. These checks follow it
+exactly: the closest approach of every pair near enough to meet (the minimum of a quartic, through
+the roots of its cubic derivative) and the largest mix-up entry (the vertex of a parabola).
 """
 
 from __future__ import annotations
@@ -15,14 +17,105 @@ from core.errors import BarrierError
 
 Array = npt.NDArray[np.float64]
 
-CHORDS = 8
-"""Pieces of the relative trajectory checked for the closest approach (chords of the parabola)."""
+NEWTON_STEPS = 3
+"""Newton steps that polish each closed-form root of the cubic (they are kept only where they help)."""
+
+
+def closest_approach(a: Array, b: Array, c: Array, period: float) -> tuple[Array, Array]:
+    """The exact minimum of ||a + tau b + tau^2 c|| over tau in [0, period], pair by pair.
+
+    The squared distance is a quartic in tau; its minimum over the period is at an end or at a real
+    root of its derivative, the cubic 2 c.c tau^3 + 3 b.c tau^2 + (2 a.c + b.b) tau + a.b. The roots
+    come in closed form (Cardano, or the trigonometric form when all three are real), vectorised
+    over pairs; the roots of the cubic without its leading term and of the linear part join them, so
+    that a nearly vanishing c.c (pairs with almost the same acceleration) loses no root, and a few
+    Newton steps polish every candidate. Each candidate is a time inside the period at which the
+    distance is evaluated exactly, so no candidate can report a distance below the true one.
+
+    Args:
+        a: (P, 2) relative positions at tau = 0, m.
+        b: (P, 2) relative velocities, m/s.
+        c: (P, 2) half the relative accelerations, m/s^2.
+        period: length of the period, s (> 0).
+
+    Returns:
+        ((P,) minimum distances in m, (P,) times tau of the minimum in s).
+    """
+    # In s = tau / period the coefficients share one scale (metres).
+    b = b * period
+    c = c * period**2
+    k3 = 2.0 * np.sum(c * c, axis=1)
+    k2 = 3.0 * np.sum(b * c, axis=1)
+    k1 = 2.0 * np.sum(a * c, axis=1) + np.sum(b * b, axis=1)
+    k0 = np.sum(a * b, axis=1)
+    candidates = np.concatenate(
+        [np.zeros((a.shape[0], 1)), np.ones((a.shape[0], 1)), _cubic_roots(k3, k2, k1, k0),
+         _quadratic_roots(k2, k1, k0), _linear_root(k1, k0)[:, None]],
+        axis=1,
+    )  # fmt: skip
+    s = np.clip(np.nan_to_num(candidates, nan=0.0, posinf=0.0, neginf=0.0), 0.0, 1.0)
+    for _ in range(NEWTON_STEPS):
+        g = ((k3[:, None] * s + k2[:, None]) * s + k1[:, None]) * s + k0[:, None]
+        dg = (3.0 * k3[:, None] * s + 2.0 * k2[:, None]) * s + k1[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.clip(s - g / dg, 0.0, 1.0)
+        g_step = ((k3[:, None] * step + k2[:, None]) * step + k1[:, None]) * step + k0[:, None]
+        better = np.isfinite(step) & (np.abs(g_step) < np.abs(g))
+        s = np.where(better, step, s)
+    # Both the polished and the unpolished candidates are times in the period: keep the closest.
+    s = np.concatenate([s, np.clip(np.nan_to_num(candidates, nan=0.0), 0.0, 1.0)], axis=1)
+    p = a[:, None, :] + s[..., None] * b[:, None, :] + (s * s)[..., None] * c[:, None, :]
+    dist = np.hypot(p[..., 0], p[..., 1])
+    best = np.argmin(dist, axis=1)
+    rows = np.arange(a.shape[0])
+    return dist[rows, best], s[rows, best] * period
+
+
+def _linear_root(k1: Array, k0: Array) -> Array:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(k1 != 0, -k0 / k1, np.nan)
+
+
+def _quadratic_roots(k2: Array, k1: Array, k0: Array) -> Array:
+    """(P, 2) real roots of k2 s^2 + k1 s + k0 (nan where none), in the cancellation-free form."""
+    disc = k1 * k1 - 4.0 * k2 * k0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = -0.5 * (k1 + np.copysign(np.sqrt(np.where(disc >= 0, disc, np.nan)), k1))
+        return np.stack([np.where(k2 != 0, q / k2, np.nan), np.where(q != 0, k0 / q, np.nan)], axis=1)
+
+
+def _cubic_roots(k3: Array, k2: Array, k1: Array, k0: Array) -> Array:
+    """(P, 3) real roots of k3 s^3 + k2 s^2 + k1 s + k0 (nan where fewer, or where k3 = 0)."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        bb, cc, dd = k2 / k3, k1 / k3, k0 / k3
+        shift = bb / 3.0
+        p = cc - bb * bb / 3.0
+        q = 2.0 * bb**3 / 27.0 - bb * cc / 3.0 + dd
+        disc = (q / 2.0) ** 2 + (p / 3.0) ** 3
+        # One real root (disc >= 0): Cardano.
+        root = np.sqrt(np.where(disc >= 0, disc, np.nan))
+        one = np.cbrt(-q / 2.0 + root) + np.cbrt(-q / 2.0 - root) - shift
+        # Three real roots (disc < 0, so p < 0): the trigonometric form.
+        m = 2.0 * np.sqrt(np.where(disc < 0, -p / 3.0, np.nan))
+        arg = np.clip(3.0 * q / (p * m), -1.0, 1.0)
+        phi = np.arccos(arg) / 3.0
+        three = [m * np.cos(phi - 2.0 * np.pi * j / 3.0) - shift for j in range(3)]
+        single = disc >= 0
+        out = np.stack(
+            [np.where(single, one, three[0]), np.where(single, np.nan, three[1]), np.where(single, np.nan, three[2])],
+            axis=1,
+        )
+        return np.where((k3 != 0)[:, None], out, np.nan)
 
 
 def swept_collision(
     z: Array, v: Array, accel: Array, period: float, collision_distance: float, tree: scipy.spatial.cKDTree
 ) -> tuple[float, int, int, float] | None:
     """The closest approach of any pair during z(tau) = z + tau v + tau^2 / 2 accel, tau in [0, period].
+
+    Exact (``closest_approach``): under a held input each pair's relative position is a quadratic
+    in tau. With accel = 0 it is the closest approach along the straight chord from z to
+    z + period v (the RK4 sub-steps use it so).
 
     Args:
         z, v, accel: (N, 2) state at the start of the period and the held acceleration.
@@ -41,24 +134,11 @@ def swept_collision(
     if not len(found):
         return None
     i, j = found[:, 0], found[:, 1]
-    a = z[j] - z[i]
-    b = v[j] - v[i]
-    c = 0.5 * (accel[j] - accel[i])
-    tau = np.linspace(0.0, period, CHORDS + 1)
-    # Relative position at each chord end: (P, CHORDS + 1, 2).
-    p = a[:, None, :] + tau[None, :, None] * b[:, None, :] + (tau**2)[None, :, None] * c[:, None, :]
-    start, seg = p[:, :-1], np.diff(p, axis=1)
-    seg_sq = np.sum(seg * seg, axis=2)
-    s = np.clip(-np.sum(start * seg, axis=2) / np.where(seg_sq > 0, seg_sq, 1.0), 0.0, 1.0)
-    closest = start + s[..., None] * seg
-    dist = np.hypot(closest[..., 0], closest[..., 1])  # (P, CHORDS)
-    flat = int(np.argmin(dist))
-    k, piece = divmod(flat, CHORDS)
-    best = float(dist[k, piece])
-    if best > collision_distance:
+    dist, when = closest_approach(z[j] - z[i], v[j] - v[i], 0.5 * (accel[j] - accel[i]), period)
+    k = int(np.argmin(dist))
+    if dist[k] > collision_distance:
         return None
-    when = float(tau[piece] + s[k, piece] * (tau[piece + 1] - tau[piece]))
-    return best, int(i[k]), int(j[k]), when
+    return float(dist[k]), int(i[k]), int(j[k]), float(when[k])
 
 
 def swept_mixup(

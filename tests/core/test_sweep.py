@@ -1,0 +1,112 @@
+"""The between-samples collision check is exact: the closest approach of a held-input pair is the
+minimum of a quartic, found through the roots of its cubic derivative (issue 12, point 5)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.optimize
+import scipy.spatial
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from core import sweep
+from core.errors import BarrierError
+
+
+def reference_min(a, b, c, period):
+    """The minimum of ||a + tau b + tau^2 c|| on [0, period], by dense sampling then Brent's method
+    around the best few samples (independent of the closed form)."""
+
+    def dist(tau):
+        p = a + tau * b + tau * tau * c
+        return float(np.hypot(p[0], p[1]))
+
+    tau = np.linspace(0.0, period, 4001)
+    p = a[None, :] + tau[:, None] * b[None, :] + (tau**2)[:, None] * c[None, :]
+    sampled = np.hypot(p[:, 0], p[:, 1])
+    best = float(sampled.min())
+    for k in np.argsort(sampled)[:6]:
+        lo, hi = tau[max(k - 1, 0)], tau[min(k + 1, tau.size - 1)]
+        res = scipy.optimize.minimize_scalar(dist, bounds=(lo, hi), method="bounded", options={"xatol": 1e-13})
+        best = min(best, float(res.fun))
+    return best, float(sampled.min())
+
+
+coord = st.floats(-3.0, 3.0, allow_nan=False, allow_subnormal=False)
+pair_motion = st.tuples(
+    st.tuples(coord, coord),
+    st.tuples(coord, coord),
+    st.tuples(coord, coord),
+    st.sampled_from([1.0, 1.0, 1e-3, 1e-7, 0.0]),  # scale of c: nearly equal accelerations included
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(motions=st.lists(pair_motion, min_size=1, max_size=8), period=st.floats(0.01, 2.0))
+def test_closest_approach_matches_dense_sampling(motions, period):
+    a = np.array([m[0] for m in motions], dtype=np.float64)
+    b = np.array([m[1] for m in motions], dtype=np.float64) * 3.0
+    c = np.array([m[2] for m in motions], dtype=np.float64) * np.array([m[3] for m in motions])[:, None] * 5.0
+    dist, when = sweep.closest_approach(a, b, c, period)
+    assert dist.shape == when.shape == (len(motions),)
+    assert np.all((when >= 0.0) & (when <= period))
+    for k in range(len(motions)):
+        p = a[k] + when[k] * b[k] + when[k] ** 2 * c[k]
+        assert dist[k] == pytest.approx(float(np.hypot(*p)), abs=1e-12)  # the distance at the time it names
+        ref, sampled = reference_min(a[k], b[k], c[k], period)
+        # Never above the reference (no minimum missed); below it only by the reference's own
+        # tolerance (Brent's bracket, which matters where the path passes through a contact).
+        assert dist[k] <= min(ref, sampled) + 1e-12, (a[k], b[k], c[k], period)
+        assert dist[k] >= ref - 1e-7, (a[k], b[k], c[k], period)
+
+
+def test_random_pairs_against_dense_sampling():
+    rng = np.random.default_rng(5)
+    a, b = rng.normal(size=(300, 2)), 3.0 * rng.normal(size=(300, 2))
+    c = 5.0 * rng.normal(size=(300, 2)) * rng.choice([1.0, 1e-4, 0.0], size=(300, 1))
+    dist, _ = sweep.closest_approach(a, b, c, 0.5)
+    ref = np.array([reference_min(a[k], b[k], c[k], 0.5)[0] for k in range(300)])
+    assert np.all(dist <= ref + 1e-12) and np.all(dist >= ref - 1e-7)
+
+
+def dipping_pair(period=1.0):
+    """Two robots whose relative path bends towards each other: 0.22 m apart at tau ~ 0.56 period,
+    but every chord of an 8-piece split of the period stays beyond 2r = 0.24 m, and so do both samples."""
+    h, y0, x = 2.0, 2.188, 20.0
+    a = np.array([x * -0.5625, y0])  # relative position p(s) = (x (s - 0.5625), y0 - 4 h s (1 - s))
+    b = np.array([x, -4.0 * h]) / period
+    c = np.array([0.0, 4.0 * h]) / period**2
+    z = np.array([[0.0, 0.0], a])
+    v = np.array([[0.0, 0.0], b])
+    accel = np.array([[0.0, 0.0], 2.0 * c])
+    return z, v, accel
+
+
+def test_a_pair_that_dips_below_2r_only_between_samples_is_caught():
+    z, v, accel = dipping_pair()
+    start, end = z, z + v + 0.5 * accel
+    assert np.linalg.norm(start[1] - start[0]) > 0.24 and np.linalg.norm(end[1] - end[0]) > 0.24
+    # Eight chords of the parabola stay outside 2r: a chord check would miss this pair.
+    s = np.linspace(0.0, 1.0, 9)
+    pts = (z[1] - z[0]) + s[:, None] * (v[1] - v[0]) + (s**2)[:, None] * 0.5 * (accel[1] - accel[0])
+    seg = np.diff(pts, axis=0)
+    t = np.clip(-np.sum(pts[:-1] * seg, axis=1) / np.sum(seg * seg, axis=1), 0.0, 1.0)
+    assert np.hypot(*(pts[:-1] + t[:, None] * seg).T).min() > 0.24
+    ref, _ = reference_min(z[1] - z[0], v[1] - v[0], 0.5 * (accel[1] - accel[0]), 1.0)
+    assert ref < 0.23
+    hit = sweep.swept_collision(z, v, accel, 1.0, 0.24, scipy.spatial.cKDTree(z))
+    assert hit is not None
+    dist, i, j, tau = hit
+    assert (i, j) == (0, 1) and dist == pytest.approx(ref, abs=1e-9) and 0.5 < tau < 0.625
+    with pytest.raises(BarrierError) as err:
+        sweep.check_period(
+            z, v, accel, 1.0, collision_distance=0.24, mix=None, laplacian=None, epsilon=0.1,
+            tree=scipy.spatial.cKDTree(z),
+        )  # fmt: skip
+    assert err.value.condition == "collision" and err.value.robots == [0, 1] and err.value.tau == pytest.approx(tau)
+
+
+def test_a_pair_that_stays_outside_2r_is_not_flagged():
+    z, v, accel = dipping_pair()
+    assert sweep.swept_collision(z, v, accel, 1.0, 0.20, scipy.spatial.cKDTree(z)) is None
