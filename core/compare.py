@@ -7,8 +7,6 @@ import dataclasses
 import io
 from typing import Any
 
-import numpy as np
-
 from core import run_checks
 from core.model import Scenario
 from core.run import Run
@@ -19,24 +17,16 @@ COMPARISON_FORMAT = "massgame.comparison/1"
 METRICS = (
     ("max_mixup", "max mix-up index (m)"),
     ("min_distance", "min distance (m)"),
-    ("final_tracking_error", "final tracking error (m^2)"),
+    ("final_tracking_error", "final tracking error (m)"),
     ("crossing_finished_t", "crossing finished at (s)"),
     ("tracking_1pct_t", "tracking below 1 % from (s)"),
     ("collision_intervals", "collision intervals (7)"),
 )
 
 
-def settle_time_to(run: Run, fraction: float = 0.01) -> float | None:
-    """First time from which the tracking error stays at or below fraction x its initial value."""
-    err = run.tracking_error
-    above = np.flatnonzero(err > fraction * err[0])
-    if not above.size:
-        return 0.0
-    k = int(above[-1]) + 1
-    return float(run.t[k]) if k < run.n_states else None
-
-
 def metrics(run: Run) -> dict[str, Any]:
+    """The comparison's columns for one run; "tracking below 1 % from" is where condition (8) settles
+    (``run_checks.tracking_condition``), None when it does not hold at the end."""
     checker = run_checks.check_run(run)
     flags = run_checks.dynamic_checks(run, checker)
     return {
@@ -44,7 +34,7 @@ def metrics(run: Run) -> dict[str, Any]:
         "min_distance": float(run.min_distance.min()),
         "final_tracking_error": float(run.tracking_error[-1]),
         "crossing_finished_t": checker.last_interaction,
-        "tracking_1pct_t": settle_time_to(run),
+        "tracking_1pct_t": run_checks.tracking(run).settled_t,
         "collision_intervals": sum(1 for f in flags if f.check == "(7)"),
         "completed": run.completed,
     }

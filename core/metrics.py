@@ -21,7 +21,7 @@ class Measurement:
         mixup_robot: robot with the largest mix-up entry overall.
         min_distance: smallest distance between any two robots, m (7).
         min_pair: the two robots at that distance (i < j), or (-1, -1).
-        tracking_error: ||z - z^d||^2 over all robots, m^2 (8).
+        tracking_error: sqrt(sum over robots of ||z - z^d||^2), m (8).
     """
 
     mixup_per_group: Array
@@ -41,6 +41,6 @@ def mixup_per_group(swarm: Swarm, mix: Array) -> tuple[Array, int]:
 
 
 def tracking_error(z: Array, z_d: Array) -> float:
-    """||z - z^d||^2, m^2."""
+    """The tracking error of condition (8): sqrt(sum over robots of ||z_ij - z_ij^d||^2), m."""
     err = z - z_d
-    return float(np.sum(err * err))
+    return float(np.sqrt(np.sum(err * err)))

@@ -54,7 +54,7 @@ class Run:
         mixup_robot: (S,) robot with the largest mix-up entry.
         min_distance: (S,) smallest distance between two robots, m.
         min_pair: (S, 2) the robots at that distance.
-        tracking_error: (S,) ||z - z^d||^2, m^2.
+        tracking_error: (S,) sqrt(sum over robots of ||z - z^d||^2), m.
         nz_step, nz_pairs: state index and robot pair (i < j) of every pair in N^z (L < R_safe).
         nv_step, nv_pairs: the same for cross-group pairs in the active velocity cone.
         stop: why the run ended early, or None when it reached its duration.

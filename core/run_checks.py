@@ -34,7 +34,11 @@ COLLISION_TOLERANCE = 1e-6
 """m: a pair closer than 2r by less than this touches rather than overlaps (RVO2 computes in float32)."""
 
 TRACKING_TOLERANCE = 0.01
-"""Condition (8) holds when the final tracking error is at most this fraction of its peak."""
+"""Condition (8) holds when the tracking error at the end of the run is at most this fraction of
+its peak since the last change of the desired positions (see ``tracking_condition``)."""
+
+TRACKING_NEGLIGIBLE = 1e-9
+"""m: a tracking error whose peak (since the last change of z^d) is below this counts as none at all."""
 
 
 @dataclasses.dataclass
@@ -65,11 +69,42 @@ class _Intervals:
             self.items.append(_Interval(k, k, t, t, members, value))
 
 
+def last_desired_change(scenario: Scenario) -> float:
+    """The time of the last change of the desired positions z^d, s (0 if they never change).
+
+    A step path changes z^d at each waypoint time (from the second waypoint on, where the point
+    moves); a smooth path changes it continuously up to such a waypoint. Either way the last change
+    is the latest waypoint time whose point differs from the one before. It may lie after the end
+    of the run (a path still moving when the run ends).
+    """
+    last = 0.0
+    for g in scenario.groups:
+        moves = np.flatnonzero(np.any(np.diff(g.path.points, axis=0) != 0, axis=1))
+        if moves.size:
+            last = max(last, float(g.path.times[moves[-1] + 1]))
+    return last
+
+
 @dataclasses.dataclass(frozen=True)
 class TrackingSummary:
+    """Condition (8) over one run, from ``tracking_condition``.
+
+    Attributes:
+        initial: tracking error at t = 0, m.
+        since: the last change of the desired positions, s (the start of the window).
+        peak: the largest tracking error from ``since`` to the end, m (the final one if the run
+            ended before ``since``: z^d was still changing).
+        final: tracking error at the end of the run, m.
+        settled_t: the first time from which the error stays at or below TRACKING_TOLERANCE x peak
+            to the end, s, or None when the final error is above it.
+        completed: the run reached its duration.
+    """
+
     initial: float
+    since: float
     peak: float
     final: float
+    settled_t: float | None
     completed: bool
 
     @property
@@ -78,17 +113,50 @@ class TrackingSummary:
 
     @property
     def holds(self) -> bool:
-        return (self.ratio_to_peak <= TRACKING_TOLERANCE or self.peak < 1e-12) and self.completed
+        return self.completed and (self.peak < TRACKING_NEGLIGIBLE or self.final <= TRACKING_TOLERANCE * self.peak)
 
     def as_dict(self) -> dict[str, object]:
         return {
             "initial": self.initial,
+            "since_t": self.since,
             "peak": self.peak,
             "final": self.final,
-            "ratio_to_initial": self.final / self.initial if self.initial > 0 else 0.0,
             "ratio_to_peak": self.ratio_to_peak,
+            "settled_t": self.settled_t,
             "holds": self.holds,
         }
+
+
+def tracking_condition(t: Array, error: Array, since: float, completed: bool) -> TrackingSummary:
+    """Condition (8), the one definition every check and report uses.
+
+    (8) holds when the tracking error e(t) = sqrt(sum over robots of ||z_ij - z_ij^d||^2) (m) at the
+    end of the run is at most TRACKING_TOLERANCE (1 %) of its peak measured since the last change of
+    the desired positions z^d (``last_desired_change``: since the last waypoint time of a step path,
+    the end of the last move of a smooth one, t = 0 if z^d never changes), and the run completed.
+
+    Args:
+        t: (S,) state times, s.
+        error: (S,) tracking error e at those times, m.
+        since: the last change of z^d, s.
+        completed: the run reached its duration.
+    """
+    if not t.size:
+        return TrackingSummary(0.0, since, 0.0, 0.0, None, completed)
+    window = t >= since
+    if not np.any(window):  # z^d still changing at the end: the window is the last state alone
+        window = np.arange(t.size) == t.size - 1
+    first = int(np.argmax(window))
+    peak = float(error[window].max())
+    final = float(error[-1])
+    settled: float | None = None
+    if peak < TRACKING_NEGLIGIBLE:
+        settled = float(t[first])
+    else:
+        above = np.flatnonzero(error[first:] > TRACKING_TOLERANCE * peak)
+        k = first + (int(above[-1]) + 1 if above.size else 0)
+        settled = float(t[k]) if k < t.size else None
+    return TrackingSummary(float(error[0]), since, peak, final, settled, completed)
 
 
 class RunChecker:
@@ -108,9 +176,9 @@ class RunChecker:
         self.collision = _Intervals(worst="min")
         self.last_interaction: float | None = None
         self._recent: collections.deque[tuple[float, IndexArray]] = collections.deque()
-        self.tracking_initial: float | None = None
-        self.tracking_peak = 0.0
-        self.tracking_final = 0.0
+        self._tracking_t: list[float] = []
+        self._tracking_error: list[float] = []
+        self.tracking_since = last_desired_change(scenario)
         self.t = 0.0
 
     def add_state(
@@ -129,13 +197,12 @@ class RunChecker:
         tracking_error: float,
     ) -> None:
         """Check state k (time t): positions z, velocities v, desired velocities v_d, mix-up entries mix
-        (all (N, 2)), the pairs in N^z and in the active cone, the closest pair and ||z - z^d||^2."""
+        (all (N, 2)), the pairs in N^z and in the active cone, the closest pair and the tracking error
+        sqrt(sum ||z - z^d||^2) (m)."""
         p = self.scenario.params
         self.t = t
-        if self.tracking_initial is None:
-            self.tracking_initial = tracking_error
-        self.tracking_peak = max(self.tracking_peak, tracking_error)
-        self.tracking_final = tracking_error
+        self._tracking_t.append(t)
+        self._tracking_error.append(tracking_error)
 
         nv_pairs = nv_pairs.reshape(-1, 2)
         if len(nv_pairs):
@@ -189,15 +256,17 @@ class RunChecker:
         ]
 
     def tracking(self, completed: bool) -> TrackingSummary:
-        initial = self.tracking_initial if self.tracking_initial is not None else 0.0
-        return TrackingSummary(initial, self.tracking_peak, self.tracking_final, completed)
+        """Condition (8) over the states added so far."""
+        return tracking_condition(
+            np.array(self._tracking_t), np.array(self._tracking_error), self.tracking_since, completed
+        )
 
     def finish(self, stop: Stop | None, final_errors: Array | None = None) -> list[Flag]:
         """Every flag of the run, once its last state has been added.
 
         Args:
             stop: why the run ended early, or None.
-            final_errors: (N,) per-robot ||z - z^d||^2 at the end, to name the worst robots for (8).
+            final_errors: (N,) per-robot ||z - z^d|| at the end, to name the worst robots for (8).
         """
         flags = self.flags_so_far()
         settle = self.scenario.settle_time
@@ -224,8 +293,10 @@ class RunChecker:
                     self.t,
                     self.t,
                     self._ids(set(worst.tolist())),
-                    f"tracking has not converged: final ||z - z^d||^2 = {tracking.final:.4g} m^2 is "
-                    f"{tracking.ratio_to_peak:.3g} of its peak (needs <= {TRACKING_TOLERANCE:g})",
+                    f"tracking has not converged: the final tracking error {tracking.final:.4g} m is "
+                    f"{100 * tracking.ratio_to_peak:.3g} % of its peak {tracking.peak:.4g} m since the last change "
+                    f"of the desired positions at t = {tracking.since:g} s (needs <= {100 * TRACKING_TOLERANCE:g} %"
+                    + (")" if tracking.completed else "; the run stopped early)"),
                     tracking.final,
                 )
             )
@@ -264,7 +335,7 @@ def check_run(run: Run) -> RunChecker:
 
 def dynamic_checks(run: Run, checker: RunChecker | None = None) -> list[Flag]:
     """Every check that needs the simulation, for a finished (or stopped) run."""
-    final_errors = np.sum((run.z[-1] - run.z_d[-1]) ** 2, axis=1) if run.n_states else None
+    final_errors = np.linalg.norm(run.z[-1] - run.z_d[-1], axis=1) if run.n_states else None
     return (checker or check_run(run)).finish(run.stop, final_errors)
 
 
@@ -273,7 +344,11 @@ def last_interaction_time(run: Run) -> float | None:
     return check_run(run).last_interaction
 
 
+def tracking(run: Run) -> TrackingSummary:
+    """Condition (8) of a run (``tracking_condition`` on its recorded tracking error)."""
+    return tracking_condition(run.t, run.tracking_error, last_desired_change(run.scenario), run.completed)
+
+
 def tracking_summary(run: Run) -> dict[str, object]:
-    """Initial, peak and final tracking error and whether (8) is taken to hold."""
-    err = run.tracking_error
-    return TrackingSummary(float(err[0]), float(err.max()), float(err[-1]), run.completed).as_dict()
+    """Initial, peak (since the last change of z^d) and final tracking error, m, and whether (8) holds."""
+    return tracking(run).as_dict()

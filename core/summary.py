@@ -97,8 +97,8 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"eps = {mix['bound']:g}: {mark(mix['holds'])}",
         f"  (7) min distance   {dist['worst']:.4g} m at t = {dist['t']:g} s ({' - '.join(dist['robots'])}), "
         f"2r = {dist['bound']:g}: {mark(dist['holds'])}",
-        f"  (8) tracking error {track['initial']:.4g} -> {track['final']:.4g} m^2 "
-        f"({100 * track['ratio_to_initial']:.3g} % of initial): {mark(track['holds'])}",
+        f"  (8) tracking error {track['peak']:.4g} m peak since t = {track['since_t']:g} s -> {track['final']:.4g} m "
+        f"({100 * track['ratio_to_peak']:.3g} % of peak, needs <= 1 %): {mark(track['holds'])}",
     ]
     last = summary["last_interaction_t"]
     lines.append(f"  last interaction at t = {last:g} s" if last is not None else "  no interactions")

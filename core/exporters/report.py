@@ -29,7 +29,7 @@ def curves(run: RunFolder) -> dict[str, np.ndarray]:
         members = swarm.group_of == g
         per_group[:, g] = mix[:, members].max(axis=1) if members.any() else 0.0
     distance = np.array([nearest_pair(z)[0] for z in run.z])
-    tracking = np.sum((run.z - run.z_d) ** 2, axis=(1, 2))
+    tracking = np.sqrt(np.sum((run.z - run.z_d) ** 2, axis=(1, 2)))
     return {"mixup": per_group, "distance": distance, "tracking": tracking}
 
 
@@ -70,7 +70,7 @@ def figures(run: RunFolder) -> dict[str, str]:
 
     def tracking(ax):
         ax.semilogy(run.t, np.maximum(c["tracking"], 1e-12))
-        ax.set(xlabel="t (s)", ylabel="||z - z^d||^2 (m^2)", title="Tracking error, condition (8)")
+        ax.set(xlabel="t (s)", ylabel="sqrt(sum ||z - z^d||^2) (m)", title="Tracking error, condition (8)")
 
     def paths(ax):
         for g in run.scenario.groups:
@@ -101,7 +101,7 @@ def report_html(run: RunFolder) -> str:
     conditions = [
         ["(6) mix-up", f"{c['mixup']['worst']:.4g} m (eps {c['mixup']['bound']:g})", c["mixup"]["robot"], f"{c['mixup']['t']:g}", "yes" if c["mixup"]["holds"] else "NO"],
         ["(7) min distance", f"{c['min_distance']['worst']:.4g} m (2r {c['min_distance']['bound']:g})", " - ".join(c["min_distance"]["robots"]), f"{c['min_distance']['t']:g}", "yes" if c["min_distance"]["holds"] else "NO"],
-        ["(8) tracking", f"{c['tracking']['initial']:.4g} -> {c['tracking']['final']:.4g} m^2", "", f"{s['t_end']:g}", "yes" if c["tracking"]["holds"] else "NO"],
+        ["(8) tracking", f"{c['tracking']['peak']:.4g} m peak since t = {c['tracking']['since_t']:g} s -> {c['tracking']['final']:.4g} m", "", f"{s['t_end']:g}", "yes" if c["tracking"]["holds"] else "NO"],
     ]  # fmt: skip
     flags = [
         [

@@ -63,7 +63,7 @@ class PlotsPanel(Panel):
             self._plots["tracking"] = self.server.gui.add_uplot(
                 (t0, t0, *[t0 for _ in ghost]),
                 (uplot.Series(label="t (s)"), uplot.Series(label="||z - z^d||^2", stroke="#2ca02c", width=2), *ghost),
-                title="tracking error (m^2)", scales=x, aspect=1.6,
+                title="tracking error (m)", scales=x, aspect=1.6,
             )  # fmt: skip
         self._groups = tuple(names)
         self._orca = orca
