@@ -32,7 +32,7 @@ class Flag:
         t_start, t_end: the interval in which it holds, s (0 for static checks).
         robots: robot ids ``group/index``.
         detail: a readable sentence with the amount.
-        value: the worst amount (m, m/s, m^2; see the detail), nan where none applies.
+        value: the worst amount (m, m/s, m/s^2; see the detail), nan where none applies.
         severity: ``"violation"`` or ``"warning"``.
     """
 
