@@ -8,30 +8,49 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.spatial
 
 import core
 from core import compare, run_checks
 from core.errors import ScenarioError
 from core.orca import preferred_velocity
+from core.terms import formation
 from tests.helpers import TRIANGLE, document, group
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 
-def test_on_the_experiment_orca_mixes_the_formation_more_than_the_crossing_controller():
-    """The paper's Experiment 2: RVO avoided collisions but its mix-up exceeded eps, ~5x the proposed one."""
+def test_on_the_experiment_orca_avoids_collisions_but_mixes_the_formation_about_five_times_more():
+    """The paper's Experiment 2 (Sec. 5.1.2, Fig. 9): RVO avoided collisions, but its mix-up index
+    exceeded eps = 0.1 and was about five times the proposed method's.
+
+    At the experiment preset's ORCA setting (max_speed 0.1 m/s, the pace of the crossing controller,
+    whose robots peak at 0.08 m/s on this preset; neighbor_dist = R_sense = 10 m; time_horizon 5 s;
+    K_p = I as the paper states). Measured from positions, not from the run's own records.
+    """
     scenario = core.load_scenario(SCENARIOS / "experiment.json")
+    assert (scenario.orca.kp, scenario.orca.max_speed, scenario.orca.time_horizon) == (1.0, 0.1, 5.0)
+    assert scenario.orca.neighbor_dist == scenario.params.sense_radius
     crossing, orca, table = compare.compare(scenario)
     p = scenario.params
-    ratio = table["mixup_ratio_orca_to_crossing"]
-    flags = run_checks.dynamic_checks(orca)
-    collisions = [f for f in flags if f.check == "(7)"]
-    # ORCA avoids overlap at these settings, or the overlap is reported as a collision flag.
-    assert orca.min_distance.min() >= p.collision_distance - run_checks.COLLISION_TOLERANCE or collisions
-    assert orca.mixup.max() > p.epsilon, f"ORCA max mix-up {orca.mixup.max():.4g} m"
-    assert ratio >= 2.0, f"measured ratio ORCA / crossing max mix-up = {ratio:.2f} (the paper saw about 5)"
-    assert any(f.check == "(6)" for f in flags)  # the mix-up above eps is flagged
     assert orca.completed and crossing.completed
+
+    def max_mixup(run):
+        return max(float(np.abs(formation.mixup(run.swarm.laplacian, z, run.swarm.sigma)).max()) for z in run.z)
+
+    def min_distance(run):
+        return min(float(scipy.spatial.distance.pdist(z).min()) for z in run.z)
+
+    orca_mix, crossing_mix = max_mixup(orca), max_mixup(crossing)
+    assert orca_mix > p.epsilon, f"ORCA max mix-up {orca_mix:.4g} m is not above eps"
+    assert crossing_mix < p.epsilon
+    assert orca_mix / crossing_mix >= 4.0, f"ratio ORCA / crossing max mix-up = {orca_mix / crossing_mix:.2f}"
+    assert min_distance(orca) >= p.collision_distance, f"ORCA collides: {min_distance(orca):.9g} m < 2r"
+    # What the comparison table and the flags report agrees with the recomputed figures.
+    assert abs(table["mixup_ratio_orca_to_crossing"] - orca_mix / crossing_mix) < 1e-9
+    flags = run_checks.dynamic_checks(orca)
+    assert not [f for f in flags if f.check == "(7)"]
+    assert [f for f in flags if f.check == "(6)"]
 
 
 def test_orca_timeline_positions_follow_its_velocity_commands(tmp_path):
@@ -46,7 +65,7 @@ def test_orca_timeline_positions_follow_its_velocity_commands(tmp_path):
     ts = scenario.params.control_period
     np.testing.assert_allclose(z[1:], z[:-1] + ts * cmd[:-1], atol=1e-6)  # RVO2 moves at the new velocity
     np.testing.assert_allclose(cmd, v + ts * u, atol=1e-12)  # u is the implied acceleration
-    assert np.abs(v).max() > 0.1
+    assert np.abs(v).max() > 0.05  # it moved (max_speed 0.1 m/s)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["controller"] == "orca"
 
