@@ -7,6 +7,7 @@ same code a browser does, with ``client`` None.
 from __future__ import annotations
 
 import contextlib
+import copy
 import io
 import json
 import time
@@ -107,7 +108,7 @@ def test_an_edit_invalidates_the_run_and_the_next_play_starts_at_zero(designer):
 
 
 def test_a_refused_edit_keeps_the_scenario(designer):
-    before = designer.session.document.doc
+    before = copy.deepcopy(designer.session.document.doc)
     designer.groups.name.value = "blue"  # the other group's name: refused
     assert designer.session.document.doc == before
     designer.render_now()
@@ -149,7 +150,7 @@ def test_time_slider_scrubs_computed_frames(designer):
 
 
 def test_upload_of_a_bad_file_changes_nothing(designer, tmp_path):
-    before = designer.session.document.doc
+    before = copy.deepcopy(designer.session.document.doc)
     assert not designer.files.load_upload(None, "bad.json", b'{"format": "massgame.scenario/1", "name": 1}')
     assert designer.session.document.doc == before
     good = (PRESETS / "simulation2.json").read_bytes()

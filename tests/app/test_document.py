@@ -46,17 +46,19 @@ def test_refused_edits_change_nothing():
     doc = Document()
     doc.add_group("grid", rows=1, cols=2, spacing=1.0)
     doc.add_group("grid", rows=1, cols=2, spacing=1.0, start=(5, 0))
-    before = copy.deepcopy(doc.doc)
-    with pytest.raises(EditRefused, match="duplicate group name"):
-        doc.rename_group(1, "group1")
-    with pytest.raises(EditRefused, match="expected one of|pattern"):
-        doc.recolor_group(0, "red")
-    with pytest.raises(EditRefused, match="spacing must be positive"):
-        doc.set_template(0, "grid", spacing=0.0)
-    with pytest.raises(EditRefused, match="last of group"):
-        doc.set_template(0, "line", count=1)
-        doc.delete_robot(0, 0)
-    assert doc.doc["groups"][1] == before["groups"][1]
+    single = Document()
+    single.add_group("line", count=1, spacing=1.0)
+    refused = [
+        (doc, lambda: doc.rename_group(1, "group1"), "duplicate group name"),
+        (doc, lambda: doc.recolor_group(0, "red"), "expected one of|pattern"),
+        (doc, lambda: doc.set_template(0, "grid", spacing=0.0), "spacing must be positive"),
+        (single, lambda: single.delete_robot(0, 0), "last of group"),
+    ]
+    for document, edit, message in refused:
+        before = copy.deepcopy(document.doc)
+        with pytest.raises(EditRefused, match=message):
+            edit()
+        assert document.doc == before  # every group, the program and the parameters
 
 
 def test_waypoints_append_move_time_delete():

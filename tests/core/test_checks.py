@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.spatial
 
 from core import checks, run_checks, stepper
+from tests import preset_claims as claims
 from tests.helpers import TRIANGLE, group, scenario
 
 
@@ -95,11 +97,22 @@ def test_a5_same_group_robots_inside_safe_radius():
 def test_a6_unfinished_crossing_is_flagged_and_reports_the_last_interaction():
     sc = scenario([group("a", TRIANGLE, [0, 0], [3, 3]), group("b", TRIANGLE, [3, 0], [0, 3])], duration=30.0)
     run = stepper.simulate(sc)
-    last = run_checks.last_interaction_time(run)
-    assert last is not None and last > run.t[-1] - sc.settle_time
+    p = sc.params
+    # The last interaction, recomputed from positions and velocities (a pair inside R_safe, or a
+    # cross-group pair moving into the velocity cone), not taken from the checker.
+    group_of = run.swarm.group_of
+    interacting = [
+        k
+        for k in range(run.n_states)
+        if len(scipy.spatial.cKDTree(run.z[k]).query_pairs(p.safe_radius, output_type="ndarray"))
+        or len(claims.cone_active(run.z[k], run.v[k], group_of, p.safe_radius, p.sense_radius))
+    ]
+    assert interacting and run.t[interacting[-1]] > run.t[-1] - sc.settle_time
+    last = run.t[interacting[-1]]
+    assert run_checks.last_interaction_time(run) == last
     a6 = flags_of(run_checks.dynamic_checks(run), "A6")
     assert len(a6) == 1
-    assert a6[0].t_end == last and a6[0].t_start >= run.t[-1] - sc.settle_time
+    assert a6[0].t_end == last and a6[0].t_start >= run.t[-1] - sc.settle_time - 1e-9
     assert {r.split("/")[0] for r in a6[0].robots} == {"a", "b"}
 
 
@@ -113,7 +126,8 @@ def test_finished_crossing_is_not_flagged_for_a3_or_a6():
 
 def test_intervals_join_consecutive_steps_only():
     intervals = run_checks._Intervals()
-    for k in (1, 2, 3, 6):
-        intervals.add(k, k * 0.1, [k], float(k))
+    times = {k: k * 0.1 for k in (1, 2, 3, 6)}  # t = k Ts, as the stepper computes it
+    for k, t in times.items():
+        intervals.add(k, t, [k], float(k))
     merged = [(it.t_start, it.t_end, sorted(it.robots), it.worst) for it in intervals.items]
-    assert merged == [(0.1, 0.30000000000000004, [1, 2, 3], 3.0), (0.6000000000000001, 0.6000000000000001, [6], 6.0)]
+    assert merged == [(times[1], times[3], [1, 2, 3], 3.0), (times[6], times[6], [6], 6.0)]

@@ -87,7 +87,9 @@ def test_fine_mode_finds_the_barrier_inside_a_period():
     run = stepper.simulate(head_on(speed=50.0), integration=Integration(method="rk4", substeps=4))
     assert run.stop is not None and run.stop.condition == "collision"
     assert "More RK4 sub-steps" in run.stop.message
-    assert run.stop.t % run.scenario.params.control_period > 1e-9  # at an RK4 stage, not a control step
+    steps = run.stop.t / run.scenario.params.control_period
+    assert abs(steps - round(steps)) > 1e-6, run.stop.t  # at an RK4 stage, not a control step
+    assert run.stop.t < run.scenario.params.control_period * (run.n_states)  # inside the period after the last state
 
 
 def test_the_controller_refuses_a_nan_state():
