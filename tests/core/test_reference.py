@@ -68,11 +68,26 @@ def reference_input(sc, swarm, z, v, z_d, v_d, u_d):
     return u
 
 
-@pytest.mark.parametrize("direct", [True, False], ids=["all-pairs", "k-d-trees"])
-@pytest.mark.parametrize("seed, sense", [(0, 10.0), (1, 1.5), (2, 0.8), (3, 10.0)])
+CASES = [(0, 10.0, True), (3, 10.0, True), (0, 10.0, False), (1, 1.5, False), (2, 0.8, False), (3, 10.0, False)]
+
+
+@pytest.mark.parametrize("seed, sense, direct", CASES, ids=lambda x: {True: "all-pairs", False: "k-d-trees"}.get(x, x))
 def test_vectorised_controller_equals_the_loop_reference(seed, sense, direct, monkeypatch):
-    # Small swarms enumerate every pair; larger ones use k-d trees: both paths must agree.
+    # Small swarms that sense most of themselves enumerate every pair; the others use k-d trees:
+    # both paths must agree. Which one ran is checked, not assumed (the direct path also needs
+    # R_sense >= half the swarm's extent, so it only exists for the R_sense = 10 m cases).
     monkeypatch.setattr(controller, "SMALL_SWARM", 10_000 if direct else 0)
+    calls = {"all_pairs": 0, "pairs_within": 0}
+
+    def spy(name, real):
+        def wrapper(*args, **kwargs):
+            calls[name] += 1
+            return real(*args, **kwargs)
+
+        return wrapper
+
+    monkeypatch.setattr(controller, "all_pairs", spy("all_pairs", controller.all_pairs))
+    monkeypatch.setattr(controller, "pairs_within", spy("pairs_within", controller.pairs_within))
     rng = np.random.default_rng(seed)
     grid = [[x * 0.5, y * 0.5] for y in range(3) for x in range(3)]
     sc = scenario(
@@ -80,6 +95,7 @@ def test_vectorised_controller_equals_the_loop_reference(seed, sense, direct, mo
             group("a", grid, [0.0, 0.0], graph="delaunay"),
             group("b", grid, [0.25, 0.25], graph="path"),
             group("c", grid[:5], [-0.2, 1.6], graph="ring"),
+            group("d", [[0.0, 0.0], [0.3, 0.0], [0.15, 0.5]], [1.8, -0.6], graph="path"),  # d/0-d/1 inside R_safe
         ],
         params={"sense_radius": sense},
     )
@@ -92,6 +108,9 @@ def test_vectorised_controller_equals_the_loop_reference(seed, sense, direct, mo
     out = controller.CrossingController(sc.params, swarm)(z, v, z_d, v_d, u_d)
     expected = reference_input(sc, swarm, z, v, z_d, v_d, u_d)
     assert len(out.nv_active_pairs) > 0 and len(out.nz_pairs) > 0  # every term is exercised
+    same = swarm.group_of[out.nz_pairs[:, 0]] == swarm.group_of[out.nz_pairs[:, 1]]
+    assert same.any() and (~same).any()  # same-group and cross-group pairs inside R_safe
+    assert (calls["all_pairs"] > 0, calls["pairs_within"] > 0) == (direct, not direct), calls
     np.testing.assert_allclose(out.u, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
     gaps = np.linalg.norm(z[:, None] - z[None], axis=2) + np.diag(np.full(len(z), np.inf))
     assert out.nearest[0] == pytest.approx(gaps.min(), rel=1e-12)
