@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -53,43 +54,69 @@ def mutate(doc, path, value, mode):
     return doc
 
 
-def load_or_placed_error(text) -> None:
+def check_placed(err: ScenarioError) -> None:
+    assert err.problems and all(isinstance(p.place, str) and p.message for p in err.problems)
+
+
+def load_or_placed_error(text) -> ScenarioError | None:
+    """Loads, or raises ScenarioError with a place and a message for each problem (returned)."""
     try:
         scenario_file.parse_scenario(text, "fuzz.json")
     except ScenarioError as err:
-        assert err.problems and all(isinstance(p.place, str) and p.message for p in err.problems)
+        check_placed(err)
+        return err
+    return None
+
+
+def placed_error(text) -> ScenarioError:
+    """Must be refused: a ScenarioError with a place and a message for each problem."""
+    with pytest.raises(ScenarioError) as info:
+        scenario_file.parse_scenario(text, "fuzz.json")
+    check_placed(info.value)
+    return info.value
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(path=st.sampled_from(ALL_PATHS), value=junk, mode=st.sampled_from(["replace", "delete", "extra"]))
 def test_one_broken_field_is_a_placed_error_or_loads(path, value, mode):
     doc = mutate(VALID, path, value, mode)
-    load_or_placed_error(json.dumps(doc, allow_nan=True))
+    err = load_or_placed_error(json.dumps(doc, allow_nan=True))
+    parent = VALID
+    for part in path[:-1]:
+        parent = parent[part]
+    if mode == "extra" and isinstance(parent, dict):  # an unknown key is always a problem, at its place
+        assert err is not None, f"unknown key {path[-1]}_extra was accepted"
+        assert any(f"{path[-1]}_extra" in p.place or f"{path[-1]}_extra" in p.message for p in err.problems), err
 
 
 @settings(max_examples=100, deadline=None)
 @given(doc=junk)
 def test_arbitrary_json_is_a_placed_error(doc):
-    load_or_placed_error(json.dumps(doc, allow_nan=True))
+    placed_error(json.dumps(doc, allow_nan=True))  # junk cannot spell the format line
 
 
 @settings(max_examples=100, deadline=None)
 @given(data=st.binary(max_size=200))
 def test_arbitrary_bytes_are_a_placed_error(data):
-    load_or_placed_error(data)
+    placed_error(data)
 
 
 @settings(max_examples=30, deadline=None)
 @given(big=st.sampled_from([1e308, -1e308, 1e300, 2**63, -(2**63), 10**400]))
 def test_huge_numbers_are_a_placed_error_or_load(big):
     for path in (("duration",), ("groups", 0, "start", 0), ("groups", 0, "formation", 1, 0), ("params", "c1z")):
-        load_or_placed_error(json.dumps(mutate(VALID, path, big, "replace")))
+        text = json.dumps(mutate(VALID, path, big, "replace"))
+        if big == 10**400 or path == ("duration",):  # beyond float64, or beyond the step limit
+            placed_error(text)
+        else:
+            load_or_placed_error(text)
 
 
 def test_deeply_nested_junk_and_many_groups():
     nested = "[" * 100_000 + "]" * 100_000
-    load_or_placed_error(nested)
+    placed_error(nested)
     many = document([group(f"g{i}", [[0.0, 0.0]], [i * 2.0, 0.0]) for i in range(3000)])
     assert len(scenario_file.scenario_from_data(many).groups) == 3000  # loads (and is fast enough)
     dup = document([group("same", TRIANGLE, [0, 0]), group("same", TRIANGLE, [5, 0])])
-    load_or_placed_error(json.dumps(dup))
+    err = placed_error(json.dumps(dup))
+    assert [(p.place, "duplicate" in p.message) for p in err.problems] == [("groups[1].name", True)], err
