@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import csv
 import io
+import threading
+import time
 
 import numpy as np
 import pytest
@@ -85,30 +87,66 @@ def test_designer_edit_play_pause_download(tmp_path):
 
 
 def test_two_browsers_editing_at_once_see_one_consistent_scenario(tmp_path):
-    """Two real Chromium pages add groups at the same time; the server keeps every edit, with unique
-    names, and both pages end up showing the same groups."""
+    """Two real Chromium browsers, each driven from its own thread, add groups at the same moment;
+    the server keeps every edit, with unique names, and both pages end up showing the same groups.
+    The clicks' time spans are recorded: the test fails unless the two browsers' clicks overlap."""
     need_chromium()
     from playwright.sync_api import sync_playwright
 
+    clicks_each = 3
     with serving("scenarios/experiment.json", data=tmp_path / "data") as (proc, url):
         api = url.replace("/designer/", "/api")
         before = len(get_json(f"{api}/designer/state")["scenario"]["groups"])
-        with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
-            pages = []
-            for _ in range(2):
-                page = browser.new_context(viewport={"width": 1300, "height": 900}).new_page()
-                page.goto(url)
-                page.wait_for_selector("canvas", timeout=60_000)
-                wait_for(lambda page=page: page.get_by_role("button", name="Play").count() > 0, timeout=60)
-                page.get_by_text("New formation").click()
-                pages.append(page)
-            for _ in range(3):  # interleaved clicks from both pages
-                for page in pages:
-                    page.get_by_role("button", name="Add group").click(no_wait_after=True)
-            state = wait_for(lambda: (s := get_json(f"{api}/designer/state"))["revision"] >= 6 and s, timeout=30)
-            names = [g["name"] for g in state["scenario"]["groups"]]
-            assert len(names) == before + 6 and len(set(names)) == len(names)
-            for page in pages:  # both pages show the newest group in their group picker
-                wait_for(lambda page=page: page.get_by_text(names[-1]).count() > 0, timeout=30)
-            browser.close()
+        ready = threading.Barrier(2, timeout=120)
+        added = threading.Event()
+        spans: dict[int, tuple[float, float]] = {}
+        shown: dict[int, bool] = {}
+        errors: list[BaseException] = []
+        expected: dict[str, list[str]] = {}
+
+        def designer(who: int) -> None:
+            try:
+                with sync_playwright() as pw:  # one Playwright, one browser per thread (sync API rule)
+                    browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+                    page = browser.new_context(viewport={"width": 1300, "height": 900}).new_page()
+                    page.goto(url)
+                    page.wait_for_selector("canvas", timeout=60_000)
+                    wait_for(lambda: page.get_by_role("button", name="Play").count() > 0, timeout=60)
+                    page.get_by_text("New formation").click(no_wait_after=True)
+                    button = page.get_by_role("button", name="Add group")
+                    button.wait_for(timeout=30_000)
+                    ready.wait()  # both browsers start clicking at the same moment
+                    first = time.monotonic()
+                    for _ in range(clicks_each):
+                        button.click(no_wait_after=True)
+                    spans[who] = (first, time.monotonic())
+                    added.wait(60)
+                    names = expected.get("names", [])
+                    shown[who] = bool(names) and wait_for(lambda: page.get_by_text(names[-1]).count() > 0, timeout=30)
+                    browser.close()
+            except BaseException as err:  # noqa: BLE001  (re-raised in the main thread)
+                errors.append(err)
+                ready.abort()
+                added.set()
+
+        threads = [threading.Thread(target=designer, args=(who,), daemon=True) for who in (0, 1)]
+        for thread in threads:
+            thread.start()
+        try:
+            state = wait_for(
+                lambda: errors or ((s := get_json(f"{api}/designer/state"))["revision"] >= 2 * clicks_each
+                                   and len(s["scenario"]["groups"]) >= before + 2 * clicks_each and s),
+                timeout=180,
+            )  # fmt: skip
+            assert not errors, errors
+            expected["names"] = [g["name"] for g in state["scenario"]["groups"]]
+        finally:
+            added.set()
+            for thread in threads:
+                thread.join(120)
+        assert not errors, errors
+        names = expected["names"]
+        assert len(names) == before + 2 * clicks_each and len(set(names)) == len(names), names
+        (a0, a1), (b0, b1) = spans[0], spans[1]
+        assert max(a0, b0) < min(a1, b1), f"the two browsers' clicks did not overlap: {spans}"
+        assert shown == {0: True, 1: True}  # both pages show the newest group
