@@ -131,6 +131,10 @@ def verify_statement(name: str, folder: Path, statement: str, *, exact_end: bool
     t = np.append(tl.t, tl.t[-1] + run.ts) if exact_end else tl.t
     z_d = np.concatenate([tl.z_d, tl.z_d[-1:]]) if exact_end else tl.z_d
     found: set[str] = set()
+    if exact_end:  # the rows follow each other by the ZOH formula, so the state after the last row is known
+        z_next, v_next = claims.zoh_next(tl.z[:-1], tl.v[:-1], tl.u[:-1], run.ts)
+        np.testing.assert_allclose(z_next, tl.z[1:], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(v_next, tl.v[1:], rtol=0, atol=1e-9)
 
     # Where the run stops and why: a ZOH run that stops has its last valid state after the last row;
     # the input at that state (the controller's; the timeline ends with the last command that kept
