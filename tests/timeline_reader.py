@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -40,19 +41,19 @@ class Timeline:
         """(K, N, 2) two columns side by side, e.g. ``pair("x", "y")``."""
         return np.stack([self.columns[x], self.columns[y]], axis=-1)
 
-    @property
+    @functools.cached_property
     def z(self) -> Array:
         return self.pair("x", "y")
 
-    @property
+    @functools.cached_property
     def v(self) -> Array:
         return self.pair("vx", "vy")
 
-    @property
+    @functools.cached_property
     def u(self) -> Array:
         return self.pair("ux", "uy")
 
-    @property
+    @functools.cached_property
     def z_d(self) -> Array:
         return self.pair("xd", "yd")
 
