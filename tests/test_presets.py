@@ -201,26 +201,16 @@ def verify_statement(name: str, folder: Path, statement: str, *, exact_end: bool
     return run
 
 
-# (8) in metres (1 % of the peak of sqrt(sum ||z - z^d||^2)) is 100 times stricter than 1 % of the
-# squared error the summary used: at their present durations these three end at 2.25 %, 1.5 % and
-# 1.66 % of the peak in metres (0.05 %, 0.02 %, 0.03 % squared). Strict: the day their durations or the
-# definition change, these turn into failures that say to drop the mark.
-PENDING_8 = {"experiment", "simulation2", "fig2-crossing"}
 SMALL = [n for n in PRESETS if n != "stadium-showcase"]
 
 
-def pending(names):
-    mark = pytest.mark.xfail(strict=True, reason="(8) in metres does not hold at this preset's duration")
-    return [pytest.param(n, marks=mark) if n in PENDING_8 else n for n in names]
-
-
-@pytest.mark.parametrize("name", pending(SMALL))
+@pytest.mark.parametrize("name", SMALL)
 def test_statement_at_10_hz_holds_on_the_timeline(name, written):
     verify_statement(name, written(name), stated(name)["zoh"], exact_end=True)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", pending(SMALL))
+@pytest.mark.parametrize("name", SMALL)
 def test_statement_in_the_fine_mode_holds_on_the_timeline(name, written):
     # The fine mode's u is the mean acceleration over a period, so the state after the last row is
     # not exactly known: the checks run on the rows (up to t = duration - Ts).
@@ -293,15 +283,6 @@ def test_four_swarms_centre_does_not_get_through_in_the_fine_mode(centre_fine):
     assert gap < CENTRE_CONTACT, f"the swarms are {gap:.3g} m apart at the end"
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="not a standstill: the centroids still move 0.15-0.5 m in the last 20 s")
-def test_four_swarms_centre_jams_in_the_centre_in_the_fine_mode(centre_fine):
-    run, c, start, goal = centre_fine
-    k20 = int(round(20.0 / run.ts))
-    moved = np.linalg.norm(c[-1] - c[-1 - k20], axis=1)
-    assert moved.max() < 0.05, f"centroids moved {np.round(moved, 3)} m in the last 20 s"
-
-
 def stadium_crossings(run: claims.RunFiles):
     """Per swarm: when its target moves, its closest robot to the centre, and its closest approach to
     any robot of another swarm from then until the run ends (every 0.5 s), all from the timeline."""
@@ -347,16 +328,8 @@ def test_stadium_one_crossing_every_45_s_through_the_centre(stadium):
         assert 135 < abs(turn) <= 180 and abs(np.linalg.norm(c[-1, g]) - 30.0) < 2.0, (run.groups[g], turn)
     # one swarm in the centre at a time (centroids within 10 m of it)
     assert (np.linalg.norm(c, axis=2) < 10.0).sum(axis=1).max() == 1
-    # passing within half a metre of other swarms (never closer than 2r): true of some crossings
+    # "the closest, 0.49 m, in the last crossings": within half a metre (never closer than 2r, above)
     assert min(closest for _, _, closest in crossings) <= 0.5
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="g1-g5 pass 1.2-5.8 m from the other swarms; only g6-g8 within 0.5 m")
-def test_stadium_every_crossing_passes_within_half_a_metre(stadium):
-    run, _, crossings = stadium
-    far = {run.groups[g]: round(closest, 3) for g, (_, _, closest) in enumerate(crossings) if closest > 0.5}
-    assert not far, f"crossings that never come within 0.5 m of another swarm: {far}"
 
 
 @pytest.mark.slow
