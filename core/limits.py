@@ -9,7 +9,7 @@ import numpy.typing as npt
 from core.checks import Flag
 from core.params import RobotLimits
 from core.run import Run
-from core.run_checks import _Intervals
+from core.run_checks import Intervals
 
 Array = npt.NDArray[np.float64]
 
@@ -120,7 +120,7 @@ def limit_flags(run: Run) -> list[Flag]:
     for name, (limit, values, unit, what) in series.items():
         if limit is None:
             continue
-        intervals = _Intervals()
+        intervals = Intervals()
         for k in np.flatnonzero((values > limit * (1 + tol)).any(axis=1)):
             robots = np.flatnonzero(values[k] > limit * (1 + tol))
             intervals.add(int(k), float(run.t[k]), robots, float(values[k].max()))
@@ -143,7 +143,7 @@ def limit_flags(run: Run) -> list[Flag]:
                 )
             )
     if len(run.sat_step):
-        intervals = _Intervals()
+        intervals = Intervals()
         for k in np.unique(run.sat_step):
             intervals.add(int(k), float(run.t[k]), run.sat_robots[run.sat_step == k], 0.0)
         for it in intervals.items:

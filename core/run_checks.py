@@ -51,7 +51,7 @@ class _Interval:
     worst: float
 
 
-class _Intervals:
+class Intervals:
     """Flagged states of one check, merged into intervals of consecutive control steps."""
 
     def __init__(self, worst: str = "max") -> None:
@@ -170,10 +170,10 @@ class RunChecker:
     def __init__(self, scenario: Scenario, swarm: Swarm) -> None:
         self.scenario = scenario
         self.swarm = swarm
-        self.a3 = _Intervals()
-        self.a5 = _Intervals(worst="min")
-        self.mixup = _Intervals()
-        self.collision = _Intervals(worst="min")
+        self.a3 = Intervals()
+        self.a5 = Intervals(worst="min")
+        self.mixup = Intervals()
+        self.collision = Intervals(worst="min")
         self.last_interaction: float | None = None
         self._recent: collections.deque[tuple[float, IndexArray]] = collections.deque()
         self._tracking_t: list[float] = []

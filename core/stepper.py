@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.spatial
 
-from core import checks, metrics, sweep
+from core import between_samples, checks, metrics
 from core.controller import ControlOutput, CrossingController
 from core.errors import BarrierError
 from core.limits import saturate
@@ -160,7 +160,7 @@ class _Stepper:
         integration = self.scenario.integration
         p = self.scenario.params
         if integration.method == "zoh":
-            sweep.check_period(
+            between_samples.check_period(
                 z, v, out.u, self.ts,
                 collision_distance=p.collision_distance, mix=out.mixup, laplacian=self.swarm.laplacian,
                 mix_rate=out.mixup_rate, epsilon=p.epsilon, tree=out.tree,
@@ -196,7 +196,7 @@ class _Stepper:
             z_new = z + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
             v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
             try:  # the chord of each sub-step, for pairs that would pass through each other
-                sweep.check_period(
+                between_samples.check_period(
                     z, (z_new - z) / h, np.zeros_like(z), h,
                     collision_distance=self.scenario.params.collision_distance, mix=None, laplacian=None,
                     epsilon=self.scenario.params.epsilon, tree=scipy.spatial.cKDTree(z),

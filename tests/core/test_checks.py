@@ -126,7 +126,7 @@ def test_finished_crossing_is_not_flagged_for_a3_or_a6():
 
 
 def test_intervals_join_consecutive_steps_only():
-    intervals = run_checks._Intervals()
+    intervals = run_checks.Intervals()
     times = {k: k * 0.1 for k in (1, 2, 3, 6)}  # t = k Ts, as the stepper computes it
     for k, t in times.items():
         intervals.add(k, t, [k], float(k))

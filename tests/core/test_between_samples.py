@@ -10,7 +10,7 @@ import scipy.spatial
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core import sweep
+from core import between_samples
 from core.errors import BarrierError
 
 
@@ -48,7 +48,7 @@ def test_closest_approach_matches_dense_sampling(motions, period):
     a = np.array([m[0] for m in motions], dtype=np.float64)
     b = np.array([m[1] for m in motions], dtype=np.float64) * 3.0
     c = np.array([m[2] for m in motions], dtype=np.float64) * np.array([m[3] for m in motions])[:, None] * 5.0
-    dist, when = sweep.closest_approach(a, b, c, period)
+    dist, when = between_samples.closest_approach(a, b, c, period)
     assert dist.shape == when.shape == (len(motions),)
     assert np.all((when >= 0.0) & (when <= period))
     for k in range(len(motions)):
@@ -65,7 +65,7 @@ def test_random_pairs_against_dense_sampling():
     rng = np.random.default_rng(5)
     a, b = rng.normal(size=(300, 2)), 3.0 * rng.normal(size=(300, 2))
     c = 5.0 * rng.normal(size=(300, 2)) * rng.choice([1.0, 1e-4, 0.0], size=(300, 1))
-    dist, _ = sweep.closest_approach(a, b, c, 0.5)
+    dist, _ = between_samples.closest_approach(a, b, c, 0.5)
     ref = np.array([reference_min(a[k], b[k], c[k], 0.5)[0] for k in range(300)])
     assert np.all(dist <= ref + 1e-12) and np.all(dist >= ref - 1e-7)
 
@@ -95,12 +95,12 @@ def test_a_pair_that_dips_below_2r_only_between_samples_is_caught():
     assert np.hypot(*(pts[:-1] + t[:, None] * seg).T).min() > 0.24
     ref, _ = reference_min(z[1] - z[0], v[1] - v[0], 0.5 * (accel[1] - accel[0]), 1.0)
     assert ref < 0.23
-    hit = sweep.swept_collision(z, v, accel, 1.0, 0.24, scipy.spatial.cKDTree(z))
+    hit = between_samples.swept_collision(z, v, accel, 1.0, 0.24, scipy.spatial.cKDTree(z))
     assert hit is not None
     dist, i, j, tau = hit
     assert (i, j) == (0, 1) and dist == pytest.approx(ref, abs=1e-9) and 0.5 < tau < 0.625
     with pytest.raises(BarrierError) as err:
-        sweep.check_period(
+        between_samples.check_period(
             z, v, accel, 1.0, collision_distance=0.24, mix=None, laplacian=None, epsilon=0.1,
             tree=scipy.spatial.cKDTree(z),
         )  # fmt: skip
@@ -109,4 +109,4 @@ def test_a_pair_that_dips_below_2r_only_between_samples_is_caught():
 
 def test_a_pair_that_stays_outside_2r_is_not_flagged():
     z, v, accel = dipping_pair()
-    assert sweep.swept_collision(z, v, accel, 1.0, 0.20, scipy.spatial.cKDTree(z)) is None
+    assert between_samples.swept_collision(z, v, accel, 1.0, 0.20, scipy.spatial.cKDTree(z)) is None
