@@ -8,18 +8,17 @@ that run are the wheel's.
 
 from __future__ import annotations
 
-import json
 import os
-import re
 import subprocess
 import sys
 import sysconfig
-import time
 import tomllib
 import urllib.request
 from pathlib import Path
 
 import pytest
+
+from tests.app.browser import api_url, auth_headers, get_json, open_page, serving
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -85,35 +84,11 @@ def test_simulate_a_preset_by_name_from_the_wheel(installed, tmp_path):
 
 
 def test_serve_from_the_wheel_answers_the_page_and_the_presets(installed, tmp_path):
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    proc = subprocess.Popen(
-        [str(installed / "massgame"), "serve", "simulation1", "--port", "0", "--data", str(tmp_path / "data")],
-        cwd=tmp_path, env={**env, "PYTHONUNBUFFERED": "1"}, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-    )  # fmt: skip
-    try:
-        url, lines, deadline = None, [], time.monotonic() + 60
-        while url is None and time.monotonic() < deadline:
-            line = proc.stdout.readline()
-            if not line:
-                break
-            lines.append(line)
-            match = re.search(r"open (http://\S+)", line)
-            url = match.group(1) if match else None
-        assert url, "".join(lines)
-        base = url.split("/designer/")[0]
-        token = re.search(r"[?&]token=([^&\s]+)", url)
-        headers = {"Authorization": f"Bearer {token.group(1)}"} if token else {}
-
-        def get(path: str) -> bytes:
-            request = urllib.request.Request(base + path, headers=headers)
-            with urllib.request.urlopen(request, timeout=10) as response:
-                return response.read()
-
-        assert b"massgame" in get("/")  # static/index.html from the wheel
-        assert b"body" in get("/static/style.css")
-        names = {p["name"] for p in json.loads(get("/api/presets"))}
+    command = [str(installed / "massgame")]
+    with serving("simulation1", data=tmp_path / "data", command=command, cwd=tmp_path) as (_, url):
+        site = api_url(url).removesuffix("/api")
+        landing = urllib.request.urlopen(urllib.request.Request(f"{site}/", headers=auth_headers(url)), timeout=10)
+        assert b"Open the designer" in landing.read()  # static/index.html, shipped in the wheel
+        assert b"<html" in open_page(url).lower()  # the designer page, through the token's cookie
+        names = {p["name"] for p in get_json(api_url(url, "/presets"))}
         assert {"simulation1", "experiment", "stadium-showcase"} <= names
-        assert b"<html" in get("/designer/").lower()
-    finally:
-        proc.terminate()
-        proc.wait(15)

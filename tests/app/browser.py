@@ -64,14 +64,15 @@ def server_environment() -> dict[str, str]:
 
 
 @contextlib.contextmanager
-def serving(*args: str, data: Path, timeout: float = 60.0):
+def serving(*args: str, data: Path, timeout: float = 60.0, command: list[str] | None = None, cwd: Path | None = None):
     """Start `massgame serve ARGS --port 0 --data DATA`; yield (process, the URL it printed).
 
     The URL carries the token (`?token=...`) unless ARGS has --no-token; while the server runs,
-    get_json and request_json send that token to it."""
+    get_json and request_json send that token to it. `command` replaces the massgame command (an
+    installed one, say), `cwd` the folder it runs in."""
     proc = subprocess.Popen(
-        [*massgame_command(), "serve", *args, "--port", "0", "--data", str(data)],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=server_environment(),
+        [*(command or massgame_command()), "serve", *args, "--port", "0", "--data", str(data)],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=server_environment(), cwd=cwd,
     )  # fmt: skip
     url = None
     lines = []
