@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -80,10 +82,12 @@ def test_designer_edit_play_pause_download(tmp_path):
     rows = list(csv.reader(io.StringIO(text)))
     assert ",".join(rows[0]) == TIMELINE_HEADER
     body = rows[1:]
-    assert len(body) == 1500 * 6  # 150 s at Ts = 0.1 s, 6 robots
+    preset = json.loads(Path("scenarios/experiment.json").read_text())
+    steps = round(preset["duration"] / preset["params"]["control_period"])
+    assert len(body) == steps * 6  # every control step of the preset, 6 robots
     assert all(len(r) == 17 for r in body)
     assert [r[1] for r in body[:6]] == ["red"] * 3 + ["blue"] * 3
-    assert float(body[-1][0]) == pytest.approx(149.9)
+    assert float(body[-1][0]) == pytest.approx((steps - 1) * preset["params"]["control_period"])
 
 
 def test_two_browsers_editing_at_once_see_one_consistent_scenario(tmp_path):
