@@ -35,7 +35,7 @@ _EXPORTS = {
     "parse_scenario": "core.scenario_file",
     "save_scenario": "core.scenario_file",
     "SimulationRefused": "core.stepper",
-    "StepInfo": "core.stepper",
+    "StepInfo": "core.record",
     "simulate": "core.stepper",
     "summarize": "core.summary",
 }

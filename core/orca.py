@@ -10,12 +10,15 @@ stop at barriers: overlaps are flagged as collisions (condition (7)) and the run
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import numpy.typing as npt
 
 from core.controller import ControlOutput, interactions
 from core.errors import BarrierError
 from core.model import DesiredTrajectory, Scenario, Swarm, initial_state
+from core.record import Recorder, StepInfo
 from core.run import Run, Stop
 from core.terms import formation
 
@@ -33,10 +36,8 @@ def preferred_velocity(z: Array, z_d: Array, v_d: Array, *, kp: float, max_speed
 class OrcaStepper:
     """Steps a scenario with RVO2; records the run like the crossing controller's stepper."""
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, record: str | os.PathLike[str] | None = None) -> None:
         import pyrvo  # the RVO2 2.0.3 bindings
-
-        from core.stepper import _Recorder
 
         self.scenario = scenario
         self.swarm = Swarm.from_scenario(scenario)
@@ -50,7 +51,7 @@ class OrcaStepper:
         for p, v in zip(z0, v0, strict=True):
             agent = self.sim.add_agent((float(p[0]), float(p[1])))
             self.sim.set_agent_velocity(agent, (float(v[0]), float(v[1])))
-        self.rec = _Recorder(self.swarm)
+        self.rec = Recorder(scenario, self.swarm, record)
 
     def _state(self) -> tuple[Array, Array]:
         n = self.swarm.n_robots
@@ -72,8 +73,6 @@ class OrcaStepper:
         )
 
     def run(self, on_step=None) -> Run:
-        from core.stepper import StepInfo
-
         n_steps = self.scenario.n_steps
         o = self.scenario.orca
         z, v = self._state()
@@ -104,6 +103,6 @@ class OrcaStepper:
         return self.rec.finish(self.scenario, stop)
 
 
-def simulate_orca(scenario: Scenario, *, on_step=None) -> Run:
+def simulate_orca(scenario: Scenario, *, on_step=None, record: str | os.PathLike[str] | None = None) -> Run:
     """Run a scenario with ORCA; same record, same measurements as the crossing controller."""
-    return OrcaStepper(scenario).run(on_step)
+    return OrcaStepper(scenario, record).run(on_step)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -35,12 +37,21 @@ class Stop:
     message: str
 
 
-@dataclasses.dataclass
+_HEAVY = ("z", "v", "z_d", "v_d", "u_d", "u")
+_EVENTS = ("nz_step", "nz_pairs", "nv_step", "nv_pairs", "sat_step", "sat_robots")
+
+
 class Run:
-    """A simulated run at the control period Ts.
+    """A simulated run at the control period Ts, read from its record (``core.record``) on demand.
 
     States are recorded at t = k Ts for k = 0..S-1; inputs for k = 0..S-2 (the input applied over
     [t_k, t_k + Ts) that led to state k + 1). A run that reached its end has S = K + 1 states.
+
+    The per-state measurements (t, mix-up, distances, tracking error: a few numbers a state) are
+    held in memory. The states and inputs are read from the record the first time an attribute
+    asks for them, whole (for runs that fit in memory); ``blocks()`` reads them a block of control
+    steps at a time (memory: one block) for runs that do not. A run simulated without an output
+    folder keeps its record in a temporary folder, removed when the run is closed or dropped.
 
     Attributes:
         scenario: the scenario as run.
@@ -59,33 +70,98 @@ class Run:
         nv_step, nv_pairs: the same for cross-group pairs in the active velocity cone.
         stop: why the run ended early, or None when it reached its duration.
         sat_step, sat_robots: control step and robot of every input clipped by saturation.
+        record_path: the record folder.
+        aggregates: the running checks and limits gathered while the run went (None for a run
+            opened from a folder: the summary then walks the record block by block).
     """
 
-    scenario: Scenario
-    swarm: Swarm
-    t: Array
-    z: Array
-    v: Array
-    z_d: Array
-    v_d: Array
-    u_d: Array
-    u: Array
-    mixup_per_group: Array
-    mixup_robot: IndexArray
-    min_distance: Array
-    min_pair: IndexArray
-    tracking_error: Array
-    nz_step: IndexArray
-    nz_pairs: IndexArray
-    nv_step: IndexArray
-    nv_pairs: IndexArray
-    stop: Stop | None = None
-    sat_step: IndexArray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
-    sat_robots: IndexArray = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
+    def __init__(
+        self,
+        scenario: Scenario,
+        swarm: Swarm,
+        record_path: Path,
+        states: dict[str, Array],
+        *,
+        stop: Stop | None = None,
+        owner: Any = None,
+    ) -> None:
+        self.scenario = scenario
+        self.swarm = swarm
+        self.record_path = Path(record_path)
+        self.stop = stop
+        self.aggregates: Any = None
+        self._owner = owner  # a core.record.TempRecord, removed with the run
+        n_groups = len(swarm.group_names)
+        self.t = states["t"]
+        self.mixup_robot = states["mixup_robot"]
+        self.min_distance = states["min_distance"]
+        self.min_pair = np.stack([states["min_i"], states["min_j"]], axis=1).reshape(-1, 2)
+        self.tracking_error = states["tracking_error"]
+        self.mixup_per_group = np.stack([states[f"mixup_{g}"] for g in range(n_groups)], axis=1).reshape(-1, n_groups)
+        self._arrays: dict[str, Array] = {}
+
+    @classmethod
+    def from_record(cls, scenario: Scenario, swarm: Swarm, path: Path, *, stop: Stop | None = None,
+                    owner: Any = None) -> Run:  # fmt: skip
+        """The run whose record is the folder ``path`` (as ``core.simulate`` wrote it)."""
+        from core.record import Record
+
+        return cls(scenario, swarm, path, Record(path, swarm.n_robots).states(), stop=stop, owner=owner)
+
+    @property
+    def record(self) -> Any:
+        """The ``core.record.Record`` reader of this run."""
+        from core.record import Record
+
+        return Record(self.record_path, self.swarm.n_robots)
+
+    def blocks(self) -> Any:
+        """The timeline block by block (``core.record.Block``: t, z, v, u, cmd, z_d, v_d, u_d)."""
+        return self.record.blocks()
+
+    def close(self) -> None:
+        """Remove the temporary record (a no-op for a record in an output folder)."""
+        self._arrays.clear()
+        if self._owner is not None:
+            self._owner.close()
+
+    def _load(self) -> None:
+        rec = self.record
+        n = self.swarm.n_robots
+        line = rec.timeline()
+        last = rec.last_state()
+        for name in ("z", "v", "z_d", "v_d", "u_d"):
+            tail = last[name][None] if last is not None else np.zeros((0, n, 2))
+            self._arrays[name] = np.concatenate([line[name], tail])
+        self._arrays["u"] = line["u"]
+
+    def _load_events(self) -> None:
+        events = self.record.events()
+        for kind in ("nz", "nv"):
+            self._arrays[f"{kind}_step"], self._arrays[f"{kind}_pairs"] = events[kind]
+        self._arrays["sat_step"], self._arrays["sat_robots"] = events["sat"]
+
+    def __getattr__(self, name: str) -> Any:
+        if name in _HEAVY or name in _EVENTS:
+            arrays = self.__dict__.get("_arrays")
+            if arrays is None:
+                raise AttributeError(name)
+            if name not in arrays:
+                self._load() if name in _HEAVY else self._load_events()
+            return arrays[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "_arrays": {}}
 
     @property
     def n_states(self) -> int:
         return int(self.t.shape[0])
+
+    @property
+    def n_inputs(self) -> int:
+        """S - 1: the control steps (timeline rows per robot)."""
+        return max(self.n_states - 1, 0)
 
     @property
     def completed(self) -> bool:

@@ -311,19 +311,33 @@ def _steps_index(step: IndexArray, n_states: int) -> IndexArray:
     return np.searchsorted(step, np.arange(n_states + 1))
 
 
+def iter_states(run: Run):
+    """(k, z, v, v_d) of every recorded state, read from the record block by block (memory: one block)."""
+    k = 0
+    for block in run.blocks():
+        for j in range(len(block.t)):
+            yield k, block.z[j], block.v[j], block.v_d[j]
+            k += 1
+    last = run.record.last_state()
+    if last is not None and k < run.n_states:
+        yield k, last["z"], last["v"], last["v_d"]
+
+
 def check_run(run: Run) -> RunChecker:
-    """Feed every recorded state of a run into a RunChecker."""
+    """The run's checker: the one fed as it ran, or a new one fed every recorded state (block by block)."""
+    if run.aggregates is not None:
+        return run.aggregates.checker
     checker = RunChecker(run.scenario, run.swarm)
     nz_at = _steps_index(run.nz_step, run.n_states)
     nv_at = _steps_index(run.nv_step, run.n_states)
-    for k in range(run.n_states):
+    for k, z, v, v_d in iter_states(run):
         checker.add_state(
             k,
             float(run.t[k]),
-            z=run.z[k],
-            v=run.v[k],
-            v_d=run.v_d[k],
-            mix=formation.mixup(run.swarm.laplacian, run.z[k], run.swarm.sigma),
+            z=z,
+            v=v,
+            v_d=v_d,
+            mix=formation.mixup(run.swarm.laplacian, z, run.swarm.sigma),
             nz_pairs=run.nz_pairs[nz_at[k] : nz_at[k + 1]],
             nv_pairs=run.nv_pairs[nv_at[k] : nv_at[k + 1]],
             min_distance=float(run.min_distance[k]),
@@ -335,7 +349,11 @@ def check_run(run: Run) -> RunChecker:
 
 def dynamic_checks(run: Run, checker: RunChecker | None = None) -> list[Flag]:
     """Every check that needs the simulation, for a finished (or stopped) run."""
-    final_errors = np.linalg.norm(run.z[-1] - run.z_d[-1], axis=1) if run.n_states else None
+    if run.aggregates is not None:
+        final_errors = run.aggregates.final_errors
+    else:
+        last = run.record.last_state() if run.n_states else None
+        final_errors = np.linalg.norm(last["z"] - last["z_d"], axis=1) if last is not None else None
     return (checker or check_run(run)).finish(run.stop, final_errors)
 
 

@@ -8,18 +8,21 @@ the run at once with the time, the robots and the condition; nothing is clamped 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+import os
 
 import numpy as np
 import numpy.typing as npt
 import scipy.spatial
 
-from core import checks, metrics, sweep
+from core import checks, sweep
 from core.controller import ControlOutput, CrossingController
 from core.errors import BarrierError
 from core.limits import saturate
 from core.model import DesiredTrajectory, Integration, Scenario, Swarm, initial_state
+from core.record import Recorder, StepCallback, StepInfo
 from core.run import Run, Stop
+
+__all__ = ["SimulationRefused", "StepCallback", "StepInfo", "simulate", "zoh_step"]
 
 Array = npt.NDArray[np.float64]
 
@@ -30,35 +33,6 @@ class SimulationRefused(ValueError):
     def __init__(self, flags: list[checks.Flag]) -> None:
         self.flags = flags
         super().__init__("cannot simulate: " + "; ".join(f"{f.check}: {f.detail}" for f in flags))
-
-
-@dataclasses.dataclass(frozen=True)
-class StepInfo:
-    """What a per-step callback sees after state k has been computed.
-
-    Attributes:
-        k: state index; t = k Ts.
-        n_steps: K, the number of control steps of the whole run.
-        t: time, s.
-        z, v: (N, 2) state.
-        z_d: (N, 2) desired positions.
-        v_d: (N, 2) desired velocities.
-        output: the controller's output at this state (its input u drives the next period).
-        measurement: the measurements of this state.
-    """
-
-    k: int
-    n_steps: int
-    t: float
-    z: Array
-    v: Array
-    z_d: Array
-    v_d: Array
-    output: ControlOutput
-    measurement: metrics.Measurement
-
-
-StepCallback = Callable[[StepInfo], "bool | None"]
 
 
 def zoh_step(z: Array, v: Array, u: Array, ts: float) -> tuple[Array, Array]:
@@ -75,6 +49,7 @@ def simulate(
     duration: float | None = None,
     integration: Integration | None = None,
     on_step: StepCallback | None = None,
+    record: str | os.PathLike[str] | None = None,
 ) -> Run:
     """Run a scenario with its controller (the crossing controller, or the ORCA baseline).
 
@@ -83,6 +58,9 @@ def simulate(
         duration: run length in s (default: the scenario's).
         integration: how to integrate (default: the scenario's).
         on_step: called after every state; returning False cancels the run.
+        record: the folder the run record is written to as the run goes (``core.record``; a
+            run folder's ``timeline.parquet/`` and the rest); default a temporary folder removed
+            when the returned run is closed or dropped.
 
     Returns:
         The run; ``run.stop`` says why it ended early, if it did.
@@ -102,18 +80,18 @@ def simulate(
     if scenario.controller == "orca":
         from core.orca import simulate_orca
 
-        return simulate_orca(scenario, on_step=on_step)
-    return _Stepper(scenario).run(on_step)
+        return simulate_orca(scenario, on_step=on_step, record=record)
+    return _Stepper(scenario, record).run(on_step)
 
 
 class _Stepper:
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, record: str | os.PathLike[str] | None = None) -> None:
         self.scenario = scenario
         self.swarm = Swarm.from_scenario(scenario)
         self.controller = CrossingController(scenario.params, self.swarm)
         self.desired = DesiredTrajectory(scenario, self.swarm)
         self.ts = scenario.params.control_period
-        self.rec = _Recorder(self.swarm)
+        self.rec = Recorder(scenario, self.swarm, record)
 
     def run(self, on_step: StepCallback | None) -> Run:
         n_steps = self.scenario.n_steps
@@ -233,76 +211,3 @@ class _StageBarrier(Exception):
     def __init__(self, t: float, error: BarrierError) -> None:
         self.t = t
         self.error = error
-
-
-class _Recorder:
-    """Collects states, inputs and measurements as the run goes."""
-
-    def __init__(self, swarm: Swarm) -> None:
-        self.swarm = swarm
-        self.states: dict[str, list] = {k: [] for k in ("t", "z", "v", "z_d", "v_d", "u_d", "u")}
-        self.meas: list[metrics.Measurement] = []
-        self.nz: list[npt.NDArray[np.int64]] = []
-        self.nv: list[npt.NDArray[np.int64]] = []
-        self.sat: list[npt.NDArray[np.int64]] = []
-
-    def add_state(
-        self, t: float, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array, out: ControlOutput
-    ) -> metrics.Measurement:
-        for key, value in (("t", t), ("z", z), ("v", v), ("z_d", z_d), ("v_d", v_d), ("u_d", u_d)):
-            self.states[key].append(value)
-        per_group, worst = metrics.mixup_per_group(self.swarm, out.mixup)
-        dist, i, j = out.nearest
-        measurement = metrics.Measurement(per_group, worst, dist, (i, j), metrics.tracking_error(z, z_d))
-        self.meas.append(measurement)
-        self.nz.append(out.nz_pairs)
-        self.nv.append(out.nv_active_pairs)
-        self.sat.append(out.saturated)
-        return measurement
-
-    def add_input(self, u: Array) -> None:
-        self.states["u"].append(u)
-
-    def finish(self, scenario: Scenario, stop: Stop | None) -> Run:
-        n = self.swarm.n_robots
-        s = self.states
-
-        def stack(key: str) -> Array:
-            return np.array(s[key], dtype=np.float64).reshape(-1, n, 2)
-
-        def steps_and_pairs(per_step: list[npt.NDArray[np.int64]]) -> tuple[npt.NDArray[np.int64], ...]:
-            if not per_step:
-                return np.zeros(0, np.int64), np.zeros((0, 2), np.int64)
-            counts = [len(p) for p in per_step]
-            return np.repeat(np.arange(len(per_step)), counts), np.concatenate(per_step).reshape(-1, 2)
-
-        nz_step, nz_pairs = steps_and_pairs(self.nz)
-        nv_step, nv_pairs = steps_and_pairs(self.nv)
-        n_inputs = len(s["u"])  # a clipped input counts only if it was applied
-        sat = self.sat[:n_inputs]
-        sat_step = np.repeat(np.arange(len(sat)), [len(x) for x in sat]).astype(np.int64)
-        sat_robots = np.concatenate(sat).astype(np.int64) if sat else np.zeros(0, np.int64)
-        n_groups = len(self.swarm.group_names)
-        return Run(
-            scenario=scenario,
-            swarm=self.swarm,
-            t=np.array(s["t"], dtype=np.float64),
-            z=stack("z"),
-            v=stack("v"),
-            z_d=stack("z_d"),
-            v_d=stack("v_d"),
-            u_d=stack("u_d"),
-            u=stack("u"),
-            mixup_per_group=np.array([m.mixup_per_group for m in self.meas]).reshape(-1, n_groups),
-            mixup_robot=np.array([m.mixup_robot for m in self.meas], dtype=np.int64),
-            min_distance=np.array([m.min_distance for m in self.meas]),
-            min_pair=np.array([m.min_pair for m in self.meas], dtype=np.int64).reshape(-1, 2),
-            tracking_error=np.array([m.tracking_error for m in self.meas]),
-            nz_step=nz_step.astype(np.int64),
-            nz_pairs=nz_pairs.astype(np.int64),
-            nv_step=nv_step.astype(np.int64),
-            nv_pairs=nv_pairs.astype(np.int64),
-            stop=stop,
-            sat_step=sat_step,
-            sat_robots=sat_robots,
-        )

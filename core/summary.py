@@ -70,7 +70,7 @@ def summarize(run: Run) -> dict[str, Any]:
         "settle_time": run.scenario.settle_time,
         "t_end": float(run.t[-1]),
         "n_robots": run.swarm.n_robots,
-        "n_steps": int(run.u.shape[0]),
+        "n_steps": run.n_inputs,
         "completed": run.completed,
         "stop": None
         if run.stop is None

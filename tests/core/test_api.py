@@ -22,4 +22,6 @@ def test_load_simulate_with_callback_and_read_arrays(tmp_path):
     assert run.mixup_per_group.shape == (51, len(scenario.groups))
     assert core.summarize(run)["n_steps"] == 50
     core.write_run(run, tmp_path)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["scenario.json", "summary.json", "timeline.csv"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "record", "scenario.json", "summary.json", "timeline.csv", "timeline.parquet",
+    ]

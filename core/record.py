@@ -1,0 +1,430 @@
+"""The run record on disk, written as the run goes: Apache Parquet through pyarrow.
+
+A record is a folder::
+
+    timeline.parquet/block-000000.parquet ...  the rows of timeline.csv, same columns, same order
+    record/events.parquet/block-000000.parquet ...  per state: the pairs in N^z, in the active cone, the clipped robots
+    record/states.parquet                      per state: t and the measurements (written at the end)
+    record/last_state.parquet                  the last state (it has no input, so no timeline row)
+
+Each block file holds whole control steps and is written to a temporary name, then renamed, so a
+killed run (SIGKILL included) leaves only whole blocks: ``Record(path)`` reads them. The memory a
+run holds is the block being filled (about ``BLOCK_ROWS`` rows), whatever its duration. Every file
+carries ``massgame.format`` = ``RECORD_FORMAT`` in its Parquet metadata. pandas, polars and DuckDB
+open ``timeline.parquet/`` as one table.
+
+pyarrow is imported here only: the controller never imports this module.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import tempfile
+import weakref
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from core.model import Scenario, Swarm
+
+if TYPE_CHECKING:
+    from core import metrics
+    from core.controller import ControlOutput
+
+Array = npt.NDArray[np.float64]
+IndexArray = npt.NDArray[np.int64]
+
+RECORD_FORMAT = "massgame.record/1"
+TIMELINE_COLUMNS = (
+    "t", "group", "robot", "x", "y", "vx", "vy", "ux", "uy", "cmd_vx", "cmd_vy", "xd", "yd", "vxd", "vyd", "uxd", "uyd",
+)  # fmt: skip
+TIMELINE_HEADER = ",".join(TIMELINE_COLUMNS)
+PAIRS = ("z", "v", "u", "cmd", "z_d", "v_d", "u_d")
+"""The (x, y) column pairs of a timeline row after t, group and robot, in order."""
+BLOCK_ROWS = 250_000
+"""Rows (robot-steps) per block file: about 35 MB in memory while it fills."""
+EVENT_KINDS = ("nz", "nv", "sat")
+TIMELINE_DIR, EVENTS_DIR = "timeline.parquet", "record/events.parquet"
+STATES_FILE, LAST_FILE = "record/states.parquet", "record/last_state.parquet"
+
+
+def steps_per_block(n_robots: int, block_rows: int = BLOCK_ROWS) -> int:
+    return max(1, block_rows // max(n_robots, 1))
+
+
+def _meta(extra: dict[str, str] | None = None) -> dict[bytes, bytes]:
+    return {k.encode(): v.encode() for k, v in {"massgame.format": RECORD_FORMAT, **(extra or {})}.items()}
+
+
+def _write_atomic(table: Any, path: Path) -> None:
+    """Write a Parquet file under a temporary name, then rename it (a killed run leaves whole files only)."""
+    import pyarrow.parquet as pq
+
+    tmp = path.with_name(f".{path.name}.tmp")
+    pq.write_table(table, tmp, compression="none", write_statistics=False)
+    os.replace(tmp, path)
+
+
+def timeline_schema(group_names: tuple[str, ...]) -> Any:
+    import pyarrow as pa
+
+    fields = [pa.field("t", pa.float64()), pa.field("group", pa.dictionary(pa.int32(), pa.string())),
+              pa.field("robot", pa.int64())]  # fmt: skip
+    fields += [pa.field(c, pa.float64()) for c in TIMELINE_COLUMNS[3:]]
+    return pa.schema(fields, metadata=_meta({"massgame.groups": ",".join(map(repr, group_names))}))
+
+
+class RecordWriter:
+    """Writes a record block by block: timeline rows of whole control steps, and the per-state events.
+
+    Args:
+        path: the record folder (created; an old record in it is replaced).
+        swarm: the robots (row order within a step).
+        control_period: Ts, s (the command velocity is v + Ts u).
+        block_rows: rows per block file.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], swarm: Swarm, control_period: float,
+                 block_rows: int = BLOCK_ROWS) -> None:  # fmt: skip
+        import pyarrow as pa
+
+        self.path = Path(path)
+        self.swarm = swarm
+        self.ts = control_period
+        self.steps = steps_per_block(swarm.n_robots, block_rows)
+        for name in (TIMELINE_DIR, EVENTS_DIR):
+            if (self.path / name).exists():
+                shutil.rmtree(self.path / name)
+            (self.path / name).mkdir(parents=True)
+        for name in (STATES_FILE, LAST_FILE):
+            (self.path / name).unlink(missing_ok=True)
+        n = swarm.n_robots
+        self.schema = timeline_schema(swarm.group_names)
+        self._group = pa.DictionaryArray.from_arrays(
+            pa.array(swarm.group_of.astype(np.int32)), pa.array(list(swarm.group_names), pa.string())
+        )
+        self._robot = swarm.index_in_group.astype(np.int64)
+        self._buf = np.empty((self.steps, n, 15), dtype=np.float64)
+        self._filled = 0
+        self._events: list[tuple[int, int, IndexArray]] = []
+        self.n_steps = 0
+        self.n_blocks = 0
+        self.bytes_written = 0
+
+    def add_step(self, t: float, z: Array, v: Array, u: Array, z_d: Array, v_d: Array, u_d: Array) -> None:
+        """One control step: the state at t and the input applied over [t, t + Ts), each (N, 2)."""
+        row = self._buf[self._filled]
+        row[:, 0] = t
+        row[:, 1:3], row[:, 3:5], row[:, 5:7] = z, v, u
+        row[:, 7:9] = v + self.ts * u  # as Run.command_velocity()
+        row[:, 9:11], row[:, 11:13], row[:, 13:15] = z_d, v_d, u_d
+        self._filled += 1
+        self.n_steps += 1
+        if self._filled == self.steps:
+            self.flush()
+
+    def add_events(self, k: int, kind: str, values: npt.ArrayLike) -> None:
+        """Entries of state k: pairs (M, 2) for ``nz``/``nv``, robots (M,) for ``sat``."""
+        values = np.asarray(values, dtype=np.int64)
+        if values.size:
+            self._events.append((k, EVENT_KINDS.index(kind), values.reshape(len(values), -1)))
+
+    def flush(self) -> None:
+        """Write the steps gathered so far as one block (and the events of those steps)."""
+        import pyarrow as pa
+
+        if not self._filled and not self._events:
+            return
+        k, n = self._filled, self.swarm.n_robots
+        flat = self._buf[:k].reshape(k * n, 15)
+        cols: list[Any] = [pa.array(flat[:, 0])]
+        cols.append(pa.DictionaryArray.from_arrays(pa.array(np.tile(self._group.indices, k)), self._group.dictionary))
+        cols.append(pa.array(np.tile(self._robot, k)))
+        cols += [pa.array(np.ascontiguousarray(flat[:, c])) for c in range(1, 15)]
+        name = f"block-{self.n_blocks:06d}.parquet"
+        if self._events:
+            steps = np.concatenate([np.full(len(v), kk) for kk, _, v in self._events])
+            kinds = np.concatenate([np.full(len(v), kind, np.int8) for _, kind, v in self._events])
+            i = np.concatenate([v[:, 0] for _, _, v in self._events])
+            j = np.concatenate([v[:, 1] if v.shape[1] > 1 else np.full(len(v), -1) for _, _, v in self._events])
+            events = pa.table({"step": steps.astype(np.int64), "kind": kinds, "i": i, "j": j.astype(np.int64)},
+                              metadata=_meta())  # fmt: skip
+            _write_atomic(events, self.path / EVENTS_DIR / name)
+        if k:
+            _write_atomic(pa.Table.from_arrays(cols, schema=self.schema), self.path / TIMELINE_DIR / name)
+            self.bytes_written += (self.path / TIMELINE_DIR / name).stat().st_size
+        self._filled = 0
+        self._events = []
+        self.n_blocks += 1
+
+    def finish(self, states: dict[str, Array], last: dict[str, Array] | None) -> None:
+        """Write the last block, the per-state measurements (columns of equal length) and the last state."""
+        import pyarrow as pa
+
+        self.flush()
+        _write_atomic(pa.table({k: pa.array(v) for k, v in states.items()}, metadata=_meta()), self.path / STATES_FILE)
+        if last is not None:
+            cols = {f"{name}_{axis}": np.ascontiguousarray(last[name][:, a])
+                    for name in ("z", "v", "z_d", "v_d", "u_d") for a, axis in enumerate("xy")}  # fmt: skip
+            _write_atomic(pa.table(cols, metadata=_meta()), self.path / LAST_FILE)
+
+
+@dataclasses.dataclass(frozen=True)
+class Block:
+    """Control steps k0..k0+K-1 of a timeline: t (K,), and (K, N, 2) z, v, u, cmd, z_d, v_d, u_d."""
+
+    k0: int
+    t: Array
+    z: Array
+    v: Array
+    u: Array
+    cmd: Array
+    z_d: Array
+    v_d: Array
+    u_d: Array
+
+
+def _read_table(path: Path) -> Any:
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path)
+    meta = table.schema.metadata or {}
+    found = meta.get(b"massgame.format", b"").decode()
+    if found != RECORD_FORMAT:
+        raise RecordError(f"{path}: format {found or 'missing'!r}, expected {RECORD_FORMAT!r}")
+    return table
+
+
+class RecordError(ValueError):
+    """A record folder is missing or not of this version."""
+
+
+class Record:
+    """Reads a record folder (a finished run's, or the whole blocks a killed run left).
+
+    Args:
+        path: the record folder.
+        n_robots: robots per step.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], n_robots: int) -> None:
+        self.path = Path(path)
+        self.n_robots = n_robots
+        if not (self.path / TIMELINE_DIR).is_dir():
+            raise RecordError(f"{self.path}: no {TIMELINE_DIR}/ (is this a run record?)")
+
+    def block_files(self) -> list[Path]:
+        return sorted((self.path / TIMELINE_DIR).glob("block-*.parquet"))
+
+    def tables(self) -> Iterator[Any]:
+        """The timeline blocks as pyarrow tables, in order."""
+        for f in self.block_files():
+            yield _read_table(f)
+
+    def blocks(self) -> Iterator[Block]:
+        """The timeline block by block (memory: one block)."""
+        n, k0 = self.n_robots, 0
+        for table in self.tables():
+            k = table.num_rows // n
+            cols = [table.column(c).to_numpy() for c in TIMELINE_COLUMNS[3:]]
+            pairs = {name: np.stack([cols[2 * i], cols[2 * i + 1]], axis=-1).reshape(k, n, 2)
+                     for i, name in enumerate(PAIRS)}  # fmt: skip
+            yield Block(k0, table.column("t").to_numpy()[::n].copy(), **pairs)
+            k0 += k
+
+    @property
+    def n_steps(self) -> int:
+        import pyarrow.parquet as pq
+
+        return sum(pq.ParquetFile(f).metadata.num_rows for f in self.block_files()) // max(self.n_robots, 1)
+
+    def timeline(self) -> dict[str, Array]:
+        """Whole arrays (for runs that fit in memory): t (K,), z, v, u, cmd, z_d, v_d, u_d (K, N, 2)."""
+        blocks = list(self.blocks())
+        n = self.n_robots
+        out: dict[str, Array] = {"t": np.concatenate([b.t for b in blocks]) if blocks else np.zeros(0)}
+        for name in PAIRS:
+            out[name] = np.concatenate([getattr(b, name) for b in blocks]) if blocks else np.zeros((0, n, 2))
+        return out
+
+    def events(self) -> dict[str, tuple[IndexArray, IndexArray]]:
+        """Per kind (nz, nv, sat): (state index, entries), entries (M, 2) pairs or (M,) robots."""
+        import pyarrow as pa
+
+        files = sorted((self.path / EVENTS_DIR).glob("block-*.parquet")) if (self.path / EVENTS_DIR).is_dir() else []
+        tables = [_read_table(f) for f in files]
+        out = {}
+        table = pa.concat_tables(tables) if tables else None
+        for code, kind in enumerate(EVENT_KINDS):
+            if table is None:
+                step, i, j = (np.zeros(0, np.int64),) * 3
+            else:
+                mask = table.column("kind").to_numpy() == code
+                step, i, j = (table.column(c).to_numpy()[mask].astype(np.int64) for c in ("step", "i", "j"))
+            out[kind] = (step, i if kind == "sat" else np.stack([i, j], axis=1).reshape(-1, 2))
+        return out
+
+    def states(self) -> dict[str, Array]:
+        return {name: col.to_numpy() for name, col in zip(*_columns(_read_table(self.path / STATES_FILE)), strict=True)}
+
+    def last_state(self) -> dict[str, Array] | None:
+        if not (self.path / LAST_FILE).is_file():
+            return None
+        table = _read_table(self.path / LAST_FILE)
+        return {name: np.stack([table.column(f"{name}_x").to_numpy(), table.column(f"{name}_y").to_numpy()], axis=1)
+                for name in ("z", "v", "z_d", "v_d", "u_d")}  # fmt: skip
+
+    def disk_bytes(self) -> int:
+        return sum(f.stat().st_size for f in self.path.rglob("*.parquet") if f.is_file())
+
+
+def _columns(table: Any) -> tuple[list[str], list[Any]]:
+    return table.column_names, table.columns
+
+
+class TempRecord:
+    """A record folder in the system's temporary directory, removed when the owner is dropped or closed."""
+
+    def __init__(self) -> None:
+        self.path = Path(tempfile.mkdtemp(prefix="massgame-run-"))
+        self._finalizer = weakref.finalize(self, shutil.rmtree, str(self.path), True)
+
+    def close(self) -> None:
+        self._finalizer()
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickling hands the folder over to the copy (a worker process sends its run to the server)."""
+        self._finalizer.detach()
+        return {"path": str(self.path)}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.path = Path(state["path"])
+        self._finalizer = weakref.finalize(self, shutil.rmtree, str(self.path), True)
+
+
+@dataclasses.dataclass(frozen=True)
+class StepInfo:
+    """What a per-step callback sees after state k has been computed.
+
+    Attributes:
+        k: state index; t = k Ts.
+        n_steps: K, the number of control steps of the whole run.
+        t: time, s.
+        z, v: (N, 2) state.
+        z_d: (N, 2) desired positions.
+        v_d: (N, 2) desired velocities.
+        output: the controller's output at this state (its input u drives the next period).
+        measurement: the measurements of this state.
+    """
+
+    k: int
+    n_steps: int
+    t: float
+    z: Array
+    v: Array
+    z_d: Array
+    v_d: Array
+    output: ControlOutput
+    measurement: metrics.Measurement
+
+
+StepCallback = Callable[[StepInfo], "bool | None"]
+
+
+class Recorder:
+    """Records a run as it goes: the timeline into a ``RecordWriter`` block by block, the per-state
+    measurements in memory (a few numbers a state), and the running checks (``RunChecker``) and
+    limit aggregates the summary is made of. Both steppers (crossing controller, ORCA) use it.
+
+    Args:
+        scenario: the scenario being run.
+        swarm: its robots.
+        path: the record folder, or None for a temporary one removed with the run.
+    """
+
+    def __init__(self, scenario: Scenario, swarm: Swarm, path: str | os.PathLike[str] | None = None) -> None:
+        from core.limits import LimitTracker
+        from core.run_checks import RunChecker
+
+        self.scenario = scenario
+        self.swarm = swarm
+        self.temp = TempRecord() if path is None else None
+        self.writer = RecordWriter(self.temp.path if self.temp else path, swarm, scenario.params.control_period)
+        self.checker = RunChecker(scenario, swarm)
+        self.limits = LimitTracker(scenario, swarm)
+        self.meas: list[metrics.Measurement] = []
+        self.t: list[float] = []
+        self._pending: tuple[float, Array, Array, Array, Array, Array] | None = None
+        self._sat: IndexArray = np.zeros(0, np.int64)
+
+    def add_state(
+        self, t: float, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array, out: ControlOutput
+    ) -> metrics.Measurement:
+        from core import metrics
+
+        k = len(self.t)
+        per_group, worst = metrics.mixup_per_group(self.swarm, out.mixup)
+        dist, i, j = out.nearest
+        measurement = metrics.Measurement(per_group, worst, dist, (i, j), metrics.tracking_error(z, z_d))
+        self.meas.append(measurement)
+        self.t.append(t)
+        self.writer.add_events(k, "nz", out.nz_pairs)
+        self.writer.add_events(k, "nv", out.nv_active_pairs)
+        self._sat = np.asarray(out.saturated, dtype=np.int64).ravel()
+        self.checker.add_state(
+            k, t, z=z, v=v, v_d=v_d, mix=out.mixup, nz_pairs=out.nz_pairs, nv_pairs=out.nv_active_pairs,
+            min_distance=float(dist), min_pair=(int(i), int(j)), tracking_error=measurement.tracking_error,
+        )  # fmt: skip
+        self._pending = (t, z, v, z_d, v_d, u_d)
+        return measurement
+
+    def add_input(self, u: Array) -> None:
+        """The input applied over the period after the last state added (it completes that state's row)."""
+        assert self._pending is not None, "add_input before add_state"
+        t, z, v, z_d, v_d, u_d = self._pending
+        k = len(self.t) - 1
+        self.writer.add_step(t, z, v, u, z_d, v_d, u_d)
+        if self._sat.size:  # a clipped input counts only if it was applied
+            self.writer.add_events(k, "sat", self._sat)
+        self.limits.add_step(k, t, v, u, self._sat)
+        self._pending = None
+
+    def finish(self, scenario: Scenario, stop: Any) -> Any:
+        from core.run import Run
+
+        n_groups = len(self.swarm.group_names)
+        states = {
+            "t": np.array(self.t, dtype=np.float64),
+            "mixup_robot": np.array([m.mixup_robot for m in self.meas], dtype=np.int64),
+            "min_distance": np.array([m.min_distance for m in self.meas], dtype=np.float64),
+            "min_i": np.array([m.min_pair[0] for m in self.meas], dtype=np.int64),
+            "min_j": np.array([m.min_pair[1] for m in self.meas], dtype=np.int64),
+            "tracking_error": np.array([m.tracking_error for m in self.meas], dtype=np.float64),
+        }
+        mix = np.array([m.mixup_per_group for m in self.meas], dtype=np.float64).reshape(-1, n_groups)
+        for g in range(n_groups):
+            states[f"mixup_{g}"] = np.ascontiguousarray(mix[:, g])
+        last = None
+        if self._pending is not None:
+            _, z, v, z_d, v_d, u_d = self._pending
+            last = {"z": z, "v": v, "z_d": z_d, "v_d": v_d, "u_d": u_d}
+        self.writer.finish(states, last)
+        final_errors = np.linalg.norm(last["z"] - last["z_d"], axis=1) if last is not None else None
+        run = Run.from_record(scenario, self.swarm, self.writer.path, stop=stop, owner=self.temp)
+        run.aggregates = Aggregates(self.checker, final_errors, self.limits)
+        return run
+
+
+@dataclasses.dataclass
+class Aggregates:
+    """What the summary needs, gathered while the run went: the checker, the final per-robot
+    tracking errors ((N,) ||z - z^d||, m, for naming the worst robots of (8)), the limits."""
+
+    checker: Any  # core.run_checks.RunChecker
+    final_errors: Array | None
+    limits: Any  # core.limits.LimitTracker
