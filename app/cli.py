@@ -97,18 +97,35 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
         scenario = dataclasses.replace(scenario, controller=args.controller)
     duration = args.duration if args.duration is not None else scenario.duration
+    out = Path(args.out)
+    try:
+        stepper.check_can_simulate(scenario)
+    except stepper.SimulationRefused as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_VIOLATION
+    needed = export.disk_estimate(scenario, duration, csv=not args.no_csv)
+    try:
+        export.check_disk(out, needed)
+    except export.DiskSpaceError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    what = "timeline.parquet/" + ("" if args.no_csv else " and timeline.csv")
+    print(f"writing {what} to {out}: about {needed / 1e6:.0f} MB", file=sys.stderr)
     bar, on_step = _progress(int(round(duration / scenario.params.control_period)))
     try:
-        run = stepper.simulate(scenario, duration=args.duration, integration=integration, on_step=on_step)
+        out.mkdir(parents=True, exist_ok=True)
+        scenario_file.atomic_write_text(out / "scenario.json", scenario_file.dumps(scenario, resolve_graphs=True))
+        run = stepper.simulate(scenario, duration=args.duration, integration=integration, on_step=on_step, record=out)
     except stepper.SimulationRefused as err:
         bar.close()
         print(f"error: {err}", file=sys.stderr)
         return EXIT_VIOLATION
     finally:
         bar.close()
-    summary = export.write_run(run, args.out)
+    summary = export.write_run(run, out, csv=not args.no_csv)
     print(format_summary(summary))
-    print(f"wrote {Path(args.out) / 'timeline.csv'}, summary.json, scenario.json")
+    csv_note = "" if args.no_csv else f"{out / 'timeline.csv'}, "
+    print(f"wrote {csv_note}{out / 'timeline.parquet'}/, summary.json, scenario.json")
     if run.stop is not None and run.stop.reason == "barrier":
         print(f"error: {run.stop.message}", file=sys.stderr)
         return EXIT_BARRIER
@@ -263,11 +280,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("simulate", help="simulate a scenario and write timeline.csv, summary.json, scenario.json")
     p.add_argument("scenario", help=SCENARIO_HELP)
-    p.add_argument("--out", required=True, help="output folder (created if missing; its three files are replaced)")
+    p.add_argument("--out", required=True, help="output folder (created if missing; its files are replaced)")
     p.add_argument("--duration", type=float, help="run length in s (default: the scenario's)")
     p.add_argument("--fine", type=int, metavar="N", help="fine mode: RK4 with N sub-steps per control period")
     p.add_argument("--settle-time", type=float, help="A6 window before the end, s (default: the scenario's)")
     p.add_argument("--controller", choices=("crossing", "orca"), help="override the scenario's controller")
+    p.add_argument("--no-csv", action="store_true", help="skip timeline.csv (the record timeline.parquet/ is written)")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("compare", help="run the crossing controller and the ORCA baseline and compare them")

@@ -65,14 +65,24 @@ def timeline_csv(run: Run) -> str:
 def write_timeline(run: Run, path: str | os.PathLike[str]) -> None:
     """Write ``timeline.csv`` (atomically) from the run's record, block by block: one row per robot
     per control step."""
+    write_record_csv(run.record_path, run.swarm.n_robots, run.swarm.group_names, path)
+
+
+def write_record_csv(
+    record: str | os.PathLike[str], n_robots: int, group_names: Any, path: str | os.PathLike[str]
+) -> None:
+    """``timeline.csv`` of a record folder, streamed block by block with pyarrow's CSV writer (atomic)."""
     import pyarrow.csv as pcsv
 
+    from core.record import Record
+
     tmp = Path(str(path) + ".tmp")
-    options = _csv_options(run)
+    plain = not any(c in name for name in group_names for c in ',"\r\n')
+    options = pcsv.WriteOptions(include_header=False, quoting_style="none" if plain else "needed")
     with open(tmp, "wb") as f:
         f.write((TIMELINE_HEADER + "\n").encode())
         writer = None
-        for table in run.record.tables():
+        for table in Record(record, n_robots).tables():
             if writer is None:
                 writer = pcsv.CSVWriter(f, table.schema, write_options=options)
             writer.write_table(table)

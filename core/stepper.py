@@ -22,7 +22,7 @@ from core.model import DesiredTrajectory, Integration, Scenario, Swarm, initial_
 from core.record import Recorder, StepCallback, StepInfo
 from core.run import Run, Stop
 
-__all__ = ["SimulationRefused", "StepCallback", "StepInfo", "simulate", "zoh_step"]
+__all__ = ["SimulationRefused", "StepCallback", "StepInfo", "check_can_simulate", "simulate", "zoh_step"]
 
 Array = npt.NDArray[np.float64]
 
@@ -41,6 +41,15 @@ def zoh_step(z: Array, v: Array, u: Array, ts: float) -> tuple[Array, Array]:
     z[k+1] = z[k] + Ts v[k] + Ts^2 / 2 u[k],  v[k+1] = v[k] + Ts u[k].
     """
     return z + ts * v + (0.5 * ts * ts) * u, v + ts * u
+
+
+def check_can_simulate(scenario: Scenario) -> None:
+    """Raise SimulationRefused when the initial state violates A1 or A2, or there are no robots."""
+    refused = [f for f in checks.static_checks(scenario) if f.check in ("A1", "A2") and f.severity == "violation"]
+    if not any(g.size for g in scenario.groups):
+        refused.append(checks.Flag("A2", 0.0, 0.0, (), "the scenario has no robots: add a group first"))
+    if refused:
+        raise SimulationRefused(refused)
 
 
 def simulate(
@@ -68,11 +77,7 @@ def simulate(
     Raises:
         SimulationRefused: the initial state violates A1 or A2 (the costs are undefined there).
     """
-    refused = [f for f in checks.static_checks(scenario) if f.check in ("A1", "A2") and f.severity == "violation"]
-    if not any(g.size for g in scenario.groups):
-        refused.append(checks.Flag("A2", 0.0, 0.0, (), "the scenario has no robots: add a group first"))
-    if refused:
-        raise SimulationRefused(refused)
+    check_can_simulate(scenario)
     if duration is not None:
         scenario = dataclasses.replace(scenario, duration=duration)
     if integration is not None:

@@ -21,16 +21,24 @@ REPORT_FORMAT = "massgame.report/1"
 
 
 def curves(run: RunFolder) -> dict[str, np.ndarray]:
-    """The three curves of Figs. 7/11/13, recomputed from the timeline's positions."""
+    """The three curves of Figs. 7/11/13, recomputed from the timeline's positions, block by block."""
     swarm = Swarm.from_scenario(run.scenario)
-    mix = np.array([np.abs(formation.mixup(swarm.laplacian, z, swarm.sigma)).max(axis=1) for z in run.z])
-    per_group = np.zeros((len(run.t), len(swarm.group_names)))
+    mix, distance, tracking = [], [], []
+    for block in run.blocks():
+        for z, z_d in zip(block.z, block.z_d, strict=True):
+            mix.append(np.abs(formation.mixup(swarm.laplacian, z, swarm.sigma)).max(axis=1))
+            distance.append(nearest_pair(z)[0])
+            tracking.append(np.sqrt(np.sum((z - z_d) ** 2)))
+    mix_a = np.array(mix).reshape(len(mix), swarm.n_robots)
+    per_group = np.zeros((len(mix), len(swarm.group_names)))
     for g in range(len(swarm.group_names)):
         members = swarm.group_of == g
-        per_group[:, g] = mix[:, members].max(axis=1) if members.any() else 0.0
-    distance = np.array([nearest_pair(z)[0] for z in run.z])
-    tracking = np.sqrt(np.sum((run.z - run.z_d) ** 2, axis=(1, 2)))
-    return {"mixup": per_group, "distance": distance, "tracking": tracking}
+        per_group[:, g] = mix_a[:, members].max(axis=1) if members.any() else 0.0
+    return {"mixup": per_group, "distance": np.array(distance), "tracking": np.array(tracking)}
+
+
+PATH_POINTS = 2_000
+"""A robot's path is drawn through at most this many of its positions (evenly spaced steps)."""
 
 
 def _figure_png(draw) -> str:
@@ -51,33 +59,38 @@ def _figure_png(draw) -> str:
 def figures(run: RunFolder) -> dict[str, str]:
     """Base64 PNGs keyed mixup, distance, tracking, paths."""
     c = curves(run)
+    t = np.array([x for b in run.blocks() for x in b.t]) if len(c["distance"]) else np.zeros(0)
     p = run.scenario.params
     colors = {g.name: g.color or None for g in run.scenario.groups}
     names = [g.name for g in run.scenario.groups]
 
     def mixup(ax):
         for i, name in enumerate(names):
-            ax.plot(run.t, c["mixup"][:, i], label=name, color=colors[name])
+            ax.plot(t, c["mixup"][:, i], label=name, color=colors[name])
         ax.axhline(p.epsilon, color="red", linestyle="--", label="eps")
         ax.set(xlabel="t (s)", ylabel="mix-up index (m)", title="Formation mix-up per group, condition (6)")
         ax.legend(fontsize=7, ncol=4)
 
     def distance(ax):
-        ax.plot(run.t, c["distance"], label="min distance")
+        ax.plot(t, c["distance"], label="min distance")
         ax.axhline(p.collision_distance, color="red", linestyle="--", label="2r")
         ax.set(xlabel="t (s)", ylabel="m", title="Minimum distance between robots, condition (7)")
         ax.legend(fontsize=7)
 
     def tracking(ax):
-        ax.semilogy(run.t, np.maximum(c["tracking"], 1e-12))
+        ax.semilogy(t, np.maximum(c["tracking"], 1e-12))
         ax.set(xlabel="t (s)", ylabel="sqrt(sum ||z - z^d||^2) (m)", title="Tracking error, condition (8)")
 
     def paths(ax):
-        for g in run.scenario.groups:
-            members = [i for i, grp in enumerate(run.groups) if grp == g.name]
-            for j, i in enumerate(members):
-                ax.plot(run.z[:, i, 0], run.z[:, i, 1], color=colors[g.name], lw=0.7, label=g.name if j == 0 else None)
-            ax.scatter(run.z[0, members, 0], run.z[0, members, 1], color=colors[g.name], s=6, marker="o")
+        every = max(1, run.n_steps // PATH_POINTS)
+        labelled: set[str] = set()
+        for batch in run.robot_batches():
+            for j, i in enumerate(batch.robots):
+                name = run.groups[i]
+                label = None if name in labelled else name
+                labelled.add(name)
+                ax.plot(batch.z[::every, j, 0], batch.z[::every, j, 1], color=colors[name], lw=0.7, label=label)
+                ax.scatter(batch.z[:1, j, 0], batch.z[:1, j, 1], color=colors[name], s=6, marker="o")
         ax.set_aspect("equal", adjustable="datalim")
         ax.set(xlabel="x (m)", ylabel="y (m)", title="Top view: every robot's path (dots: start)")
         ax.legend(fontsize=7, ncol=4)

@@ -52,29 +52,32 @@ def write_rosbag(run: RunFolder, out: Path, *, stamped: bool = False, **_: objec
     if tmp.exists():
         shutil.rmtree(tmp)
     with Writer(tmp, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        for i, rid in enumerate(run.ids):
-            ns = namespace(rid)
-            cmd_conn = writer.add_connection(f"/{ns}/cmd_vel", twist_t, typestore=store)
-            plan_conn = writer.add_connection(f"/{ns}/plan", "nav_msgs/msg/Path", typestore=store)
-            poses = [
-                PoseStamped(
-                    header=Header(stamp=_stamp(T, float(t)), frame_id=FRAME),
-                    pose=Pose(
-                        position=Point(x=float(run.z_d[k, i, 0]), y=float(run.z_d[k, i, 1]), z=0.0),
-                        orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
-                    ),
-                )
-                for k, t in enumerate(run.t)
-            ]
-            plan = PathMsg(header=Header(stamp=_stamp(T, 0.0), frame_id=FRAME), poses=poses)
-            writer.write(plan_conn, 0, store.serialize_cdr(plan, "nav_msgs/msg/Path"))
-            for k, t in enumerate(run.t):
-                twist = Twist(linear=Vector3(x=float(run.cmd[k, i, 0]), y=float(run.cmd[k, i, 1]), z=0.0), angular=zero)
-                if stamped:
-                    msg = T[twist_t](header=Header(stamp=_stamp(T, float(t)), frame_id=ns), twist=twist)
-                else:
-                    msg = twist
-                writer.write(cmd_conn, int(round(float(t) * 1e9)), store.serialize_cdr(msg, twist_t))
+        for batch in run.robot_batches():  # one pass over the timeline per batch of robots
+            for j, i in enumerate(batch.robots):
+                rid = run.ids[i]
+                ns = namespace(rid)
+                cmd_conn = writer.add_connection(f"/{ns}/cmd_vel", twist_t, typestore=store)
+                plan_conn = writer.add_connection(f"/{ns}/plan", "nav_msgs/msg/Path", typestore=store)
+                poses = [
+                    PoseStamped(
+                        header=Header(stamp=_stamp(T, float(t)), frame_id=FRAME),
+                        pose=Pose(
+                            position=Point(x=float(batch.z_d[k, j, 0]), y=float(batch.z_d[k, j, 1]), z=0.0),
+                            orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
+                        ),
+                    )
+                    for k, t in enumerate(batch.t)
+                ]
+                plan = PathMsg(header=Header(stamp=_stamp(T, 0.0), frame_id=FRAME), poses=poses)
+                writer.write(plan_conn, 0, store.serialize_cdr(plan, "nav_msgs/msg/Path"))
+                for k, t in enumerate(batch.t):
+                    linear = Vector3(x=float(batch.cmd[k, j, 0]), y=float(batch.cmd[k, j, 1]), z=0.0)
+                    twist = Twist(linear=linear, angular=zero)
+                    if stamped:
+                        msg = T[twist_t](header=Header(stamp=_stamp(T, float(t)), frame_id=ns), twist=twist)
+                    else:
+                        msg = twist
+                    writer.write(cmd_conn, int(round(float(t) * 1e9)), store.serialize_cdr(msg, twist_t))
     if out.exists():
         shutil.rmtree(out)
     tmp.rename(out)
