@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import collections
-import dataclasses
 import threading
 import uuid
 from typing import Any
@@ -15,11 +14,12 @@ from core.summary import summarize
 
 
 def run_nbytes(run: Run) -> int:
-    """Bytes of a run's arrays (states, inputs, measurements, pairs) and of its swarm's."""
-    total = 0
+    """Bytes a kept run costs: its record on disk (``timeline.parquet/`` and the rest, in a temporary
+    folder removed when the run is dropped) plus the arrays it holds in memory (per-state measurements)
+    and its swarm's."""
+    total = run.record.disk_bytes()
     for obj in (run, run.swarm):
-        for field in dataclasses.fields(obj):
-            value = getattr(obj, field.name)
+        for value in vars(obj).values():
             if isinstance(value, np.ndarray):
                 total += value.nbytes
     lap = run.swarm.laplacian
@@ -30,7 +30,8 @@ class RunStore:
     """The newest runs whose arrays fit in ``max_bytes``, each with its summary; the oldest is dropped first.
 
     Args:
-        max_bytes: budget of the kept runs' arrays (``run_nbytes``), bytes.
+        max_bytes: budget of the kept runs (``run_nbytes``: their records on disk and their arrays in
+            memory), bytes. A dropped run's temporary record is removed.
     """
 
     def __init__(self, max_bytes: int = 512 * 1024 * 1024) -> None:
@@ -58,9 +59,12 @@ class RunStore:
             old = self._runs.pop(run_id, None)
             if old is not None:
                 self._bytes -= old[2]
+                if old[0] is not run:
+                    old[0].close()
             while self._runs and self._bytes + size > self.max_bytes:
-                _, (_, _, dropped) = self._runs.popitem(last=False)
+                _, (gone, _, dropped) = self._runs.popitem(last=False)
                 self._bytes -= dropped
+                gone.close()
             self._runs[run_id] = (run, summary, size)
             self._bytes += size
         return run_id
@@ -78,7 +82,7 @@ class RunStore:
     def too_large(self, run: Run) -> str:
         """The sentence for a run larger than the budget."""
         return (
-            f"the run is not kept on the server: its arrays take {run_nbytes(run) / 2**20:.1f} MB, over the "
+            f"the run is not kept on the server: its record and arrays take {run_nbytes(run) / 2**20:.1f} MB, over the "
             f"{self.max_bytes / 2**20:.0f} MB kept for finished runs (the summary is in this answer; use the "
             "command line `massgame simulate` for its timeline)"
         )

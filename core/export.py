@@ -51,6 +51,51 @@ def iter_timeline_csv(run: Run, rows_per_chunk: int = TIMELINE_ROWS_PER_CHUNK) -
         yield buffer.getvalue().decode("utf-8")
 
 
+class _Chunks(io.RawIOBase):
+    """A write-only stream that keeps what was written until taken (for streaming a Parquet file)."""
+
+    def __init__(self) -> None:
+        self.parts: list[bytes] = []
+        self.pos = 0
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, data: Any) -> int:
+        data = bytes(data)
+        self.parts.append(data)
+        self.pos += len(data)
+        return len(data)
+
+    def tell(self) -> int:
+        return self.pos
+
+    def take(self) -> bytes:
+        out, self.parts = b"".join(self.parts), []
+        return out
+
+
+def iter_timeline_parquet(run: Run) -> Iterator[bytes]:
+    """``timeline.parquet`` as one file (a row group per block of the record), in pieces as each block
+    is written: the same columns and float64s as timeline.csv; memory: one block."""
+    import pyarrow.parquet as pq
+
+    sink = _Chunks()
+    writer = None
+    for table in run.record.tables():
+        if writer is None:
+            writer = pq.ParquetWriter(sink, table.schema, compression="none")
+        writer.write_table(table)
+        if chunk := sink.take():
+            yield chunk
+    if writer is None:
+        from core.record import timeline_schema
+
+        writer = pq.ParquetWriter(sink, timeline_schema(run.swarm.group_names), compression="none")
+    writer.close()
+    yield sink.take()
+
+
 def timeline_lines(run: Run) -> Iterator[str]:
     """The lines of ``timeline.csv`` (header first), each ending in a newline."""
     for chunk in iter_timeline_csv(run):

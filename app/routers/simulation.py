@@ -162,10 +162,7 @@ def run_summary(run_id: str, runs: RunsDep) -> dict:
     return summary
 
 
-@router.get("/runs/{run_id}/timeline.csv", response_class=StreamingResponse)
-def run_timeline(request: Request, run_id: str, runs: RunsDep, settings: SettingsDep) -> StreamingResponse:
-    """The command timeline of a finished run, as CSV, streamed in pieces (at most
-    ``max_concurrent_downloads`` built at once; more are answered 429)."""
+def _download(request: Request, run_id: str, runs, settings, kind: str) -> StreamingResponse:
     run = runs.get(run_id)
     if run is None:
         raise HTTPException(404, detail={"error": f"no run {run_id!r}"})
@@ -176,17 +173,40 @@ def run_timeline(request: Request, run_id: str, runs: RunsDep, settings: Setting
             detail={"error": f"busy: {settings.max_concurrent_downloads} downloads in progress; retry in a moment"},
             headers={"Retry-After": "1"},
         )
-    return Download(export.iter_timeline_csv(run), downloads, filename="timeline.csv")
+    if kind == "csv":
+        return Download(export.iter_timeline_csv(run), downloads, filename="timeline.csv")
+    return Download(
+        export.iter_timeline_parquet(run),
+        downloads,
+        filename="timeline.parquet",
+        media_type="application/vnd.apache.parquet",
+    )
+
+
+@router.get("/runs/{run_id}/timeline.csv", response_class=StreamingResponse)
+def run_timeline(request: Request, run_id: str, runs: RunsDep, settings: SettingsDep) -> StreamingResponse:
+    """The command timeline of a finished run, as CSV, streamed from its record in pieces (at most
+    ``max_concurrent_downloads`` built at once; more are answered 429)."""
+    return _download(request, run_id, runs, settings, "csv")
+
+
+@router.get("/runs/{run_id}/timeline.parquet", response_class=StreamingResponse)
+def run_timeline_parquet(request: Request, run_id: str, runs: RunsDep, settings: SettingsDep) -> StreamingResponse:
+    """The command timeline of a finished run, as one Parquet file (a row group per block of its
+    record), streamed block by block; the same columns as timeline.csv, the same float64s."""
+    return _download(request, run_id, runs, settings, "parquet")
 
 
 class Download(StreamingResponse):
-    """A CSV streamed from a generator of text chunks (each built off the event loop); its download
-    slot is freed when the response ends, however it ends (done, client gone, error)."""
+    """A file streamed from a generator of text or bytes chunks (each built off the event loop); its
+    download slot is freed when the response ends, however it ends (done, client gone, error)."""
 
-    def __init__(self, chunks, slot: threading.BoundedSemaphore, *, filename: str) -> None:
+    def __init__(
+        self, chunks, slot: threading.BoundedSemaphore, *, filename: str, media_type: str = "text/csv; charset=utf-8"
+    ) -> None:
         super().__init__(
             encoded(chunks),
-            media_type="text/csv; charset=utf-8",
+            media_type=media_type,
             headers={"Content-Disposition": f'attachment; filename="{filename}"'},
         )
         self._slot = slot
@@ -206,4 +226,4 @@ class Download(StreamingResponse):
 
 async def encoded(chunks):
     while (chunk := await run_in_threadpool(next, chunks, None)) is not None:
-        yield chunk.encode()
+        yield chunk.encode() if isinstance(chunk, str) else chunk

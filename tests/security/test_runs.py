@@ -168,7 +168,8 @@ def test_a_disconnecting_client_frees_its_slot(tmp_path):
 def test_finished_runs_are_kept_within_a_byte_budget(tmp_path):
     """Runs are dropped by bytes (oldest first), not by count; one run over the whole budget is answered, not kept."""
     run = core.simulate(core.scenario_file.scenario_from_data(small(20.0)))
-    size = sum(v.nbytes for v in vars(run).values() if isinstance(v, np.ndarray))
+    size = run.record.disk_bytes()  # the record, on disk while the run is kept
+    size += sum(v.nbytes for v in vars(run).values() if isinstance(v, np.ndarray))
     size += sum(v.nbytes for v in vars(run.swarm).values() if isinstance(v, np.ndarray))
     size += sum(getattr(run.swarm.laplacian, a).nbytes for a in ("data", "indices", "indptr"))
     app = build_app(settings(tmp_path, runs_kept_bytes=int(2.5 * size)))
