@@ -17,7 +17,7 @@ def run_nbytes(run: Run) -> int:
     """Bytes a kept run costs: its record on disk (``timeline.parquet/`` and the rest, in a temporary
     folder removed when the run is dropped) plus the arrays it holds in memory (per-state measurements)
     and its swarm's."""
-    total = run.record.disk_bytes()
+    total = run.record.disk_bytes() if run.record_path is not None else 0
     for obj in (run, run.swarm):
         for value in vars(obj).values():
             if isinstance(value, np.ndarray):

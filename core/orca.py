@@ -36,7 +36,7 @@ def preferred_velocity(z: Array, z_d: Array, v_d: Array, *, kp: float, max_speed
 class OrcaStepper:
     """Steps a scenario with RVO2; records the run like the crossing controller's stepper."""
 
-    def __init__(self, scenario: Scenario, record: str | os.PathLike[str] | None = None) -> None:
+    def __init__(self, scenario: Scenario, record: str | os.PathLike[str] | None | bool = None) -> None:
         import pyrvo  # the RVO2 2.0.3 bindings
 
         self.scenario = scenario
@@ -103,6 +103,6 @@ class OrcaStepper:
         return self.rec.finish(self.scenario, stop)
 
 
-def simulate_orca(scenario: Scenario, *, on_step=None, record: str | os.PathLike[str] | None = None) -> Run:
+def simulate_orca(scenario: Scenario, *, on_step=None, record: str | os.PathLike[str] | None | bool = None) -> Run:
     """Run a scenario with ORCA; same record, same measurements as the crossing controller."""
     return OrcaStepper(scenario, record).run(on_step)

@@ -90,13 +90,13 @@ class RecordWriter:
     """
 
     def __init__(self, path: str | os.PathLike[str], swarm: Swarm, control_period: float,
-                 block_rows: int = BLOCK_ROWS) -> None:  # fmt: skip
+                 block_rows: int | None = None) -> None:  # fmt: skip
         import pyarrow as pa
 
         self.path = Path(path)
         self.swarm = swarm
         self.ts = control_period
-        self.steps = steps_per_block(swarm.n_robots, block_rows)
+        self.steps = steps_per_block(swarm.n_robots, BLOCK_ROWS if block_rows is None else block_rows)
         for name in (TIMELINE_DIR, EVENTS_DIR):
             if (self.path / name).exists():
                 shutil.rmtree(self.path / name)
@@ -344,17 +344,19 @@ class Recorder:
     Args:
         scenario: the scenario being run.
         swarm: its robots.
-        path: the record folder, or None for a temporary one removed with the run.
+        path: the record folder; None for a temporary one removed with the run; False for no
+            timeline at all (a sweep's run: the summary and the per-state measurements only).
     """
 
-    def __init__(self, scenario: Scenario, swarm: Swarm, path: str | os.PathLike[str] | None = None) -> None:
+    def __init__(self, scenario: Scenario, swarm: Swarm, path: str | os.PathLike[str] | None | bool = None) -> None:
         from core.limits import LimitTracker
         from core.run_checks import RunChecker
 
         self.scenario = scenario
         self.swarm = swarm
         self.temp = TempRecord() if path is None else None
-        self.writer = RecordWriter(self.temp.path if self.temp else path, swarm, scenario.params.control_period)
+        target = self.temp.path if self.temp else path
+        self.writer = None if path is False else RecordWriter(target, swarm, scenario.params.control_period)
         self.checker = RunChecker(scenario, swarm)
         self.limits = LimitTracker(scenario, swarm)
         self.meas: list[metrics.Measurement] = []
@@ -373,8 +375,9 @@ class Recorder:
         measurement = metrics.Measurement(per_group, worst, dist, (i, j), metrics.tracking_error(z, z_d))
         self.meas.append(measurement)
         self.t.append(t)
-        self.writer.add_events(k, "nz", out.nz_pairs)
-        self.writer.add_events(k, "nv", out.nv_active_pairs)
+        if self.writer is not None:
+            self.writer.add_events(k, "nz", out.nz_pairs)
+            self.writer.add_events(k, "nv", out.nv_active_pairs)
         self._sat = np.asarray(out.saturated, dtype=np.int64).ravel()
         self.checker.add_state(
             k, t, z=z, v=v, v_d=v_d, mix=out.mixup, nz_pairs=out.nz_pairs, nv_pairs=out.nv_active_pairs,
@@ -388,9 +391,10 @@ class Recorder:
         assert self._pending is not None, "add_input before add_state"
         t, z, v, z_d, v_d, u_d = self._pending
         k = len(self.t) - 1
-        self.writer.add_step(t, z, v, u, z_d, v_d, u_d)
-        if self._sat.size:  # a clipped input counts only if it was applied
-            self.writer.add_events(k, "sat", self._sat)
+        if self.writer is not None:
+            self.writer.add_step(t, z, v, u, z_d, v_d, u_d)
+            if self._sat.size:  # a clipped input counts only if it was applied
+                self.writer.add_events(k, "sat", self._sat)
         self.limits.add_step(k, t, v, u, self._sat)
         self._pending = None
 
@@ -413,9 +417,11 @@ class Recorder:
         if self._pending is not None:
             _, z, v, z_d, v_d, u_d = self._pending
             last = {"z": z, "v": v, "z_d": z_d, "v_d": v_d, "u_d": u_d}
-        self.writer.finish(states, last)
+        if self.writer is not None:
+            self.writer.finish(states, last)
         final_errors = np.linalg.norm(last["z"] - last["z_d"], axis=1) if last is not None else None
-        run = Run.from_record(scenario, self.swarm, self.writer.path, stop=stop, owner=self.temp)
+        path = self.writer.path if self.writer is not None else None
+        run = Run(scenario, self.swarm, path, states, stop=stop, owner=self.temp)
         run.aggregates = Aggregates(self.checker, final_errors, self.limits)
         return run
 

@@ -37,6 +37,10 @@ class Stop:
     message: str
 
 
+class NoTimeline(RuntimeError):
+    """A run simulated with ``record=False`` has its summary and measurements, not its states."""
+
+
 _HEAVY = ("z", "v", "z_d", "v_d", "u_d", "u")
 _EVENTS = ("nz_step", "nz_pairs", "nv_step", "nv_pairs", "sat_step", "sat_robots")
 
@@ -70,7 +74,7 @@ class Run:
         nv_step, nv_pairs: the same for cross-group pairs in the active velocity cone.
         stop: why the run ended early, or None when it reached its duration.
         sat_step, sat_robots: control step and robot of every input clipped by saturation.
-        record_path: the record folder.
+        record_path: the record folder (None for a run that kept no timeline: ``record=False``).
         aggregates: the running checks and limits gathered while the run went (None for a run
             opened from a folder: the summary then walks the record block by block).
     """
@@ -79,7 +83,7 @@ class Run:
         self,
         scenario: Scenario,
         swarm: Swarm,
-        record_path: Path,
+        record_path: Path | None,
         states: dict[str, Array],
         *,
         stop: Stop | None = None,
@@ -87,7 +91,7 @@ class Run:
     ) -> None:
         self.scenario = scenario
         self.swarm = swarm
-        self.record_path = Path(record_path)
+        self.record_path = Path(record_path) if record_path is not None else None
         self.stop = stop
         self.aggregates: Any = None
         self._owner = owner  # a core.record.TempRecord, removed with the run
@@ -113,6 +117,9 @@ class Run:
         """The ``core.record.Record`` reader of this run."""
         from core.record import Record
 
+        if self.record_path is None:
+            raise NoTimeline("this run kept no timeline (simulated with record=False, as a sweep does): "
+                             "simulate it again without record=False to read its states")  # fmt: skip
         return Record(self.record_path, self.swarm.n_robots)
 
     def blocks(self) -> Any:

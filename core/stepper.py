@@ -58,7 +58,7 @@ def simulate(
     duration: float | None = None,
     integration: Integration | None = None,
     on_step: StepCallback | None = None,
-    record: str | os.PathLike[str] | None = None,
+    record: str | os.PathLike[str] | None | bool = None,
 ) -> Run:
     """Run a scenario with its controller (the crossing controller, or the ORCA baseline).
 
@@ -69,7 +69,8 @@ def simulate(
         on_step: called after every state; returning False cancels the run.
         record: the folder the run record is written to as the run goes (``core.record``; a
             run folder's ``timeline.parquet/`` and the rest); default a temporary folder removed
-            when the returned run is closed or dropped.
+            when the returned run is closed or dropped; False to keep no timeline at all (the
+            summary and the per-state measurements only, as a sweep needs).
 
     Returns:
         The run; ``run.stop`` says why it ended early, if it did.
@@ -90,7 +91,7 @@ def simulate(
 
 
 class _Stepper:
-    def __init__(self, scenario: Scenario, record: str | os.PathLike[str] | None = None) -> None:
+    def __init__(self, scenario: Scenario, record: str | os.PathLike[str] | None | bool = None) -> None:
         self.scenario = scenario
         self.swarm = Swarm.from_scenario(scenario)
         self.controller = CrossingController(scenario.params, self.swarm)

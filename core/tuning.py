@@ -77,7 +77,7 @@ def run_combination(document: dict[str, Any], combo: dict[str, float]) -> dict[s
     row: dict[str, Any] = dict(combo)
     try:
         scenario = scenario_file.scenario_from_data(doc)
-        run = simulate(scenario)
+        run = simulate(scenario, record=False)  # the summary only: a sweep keeps no timelines
     except (SimulationRefused, ValueError) as err:
         row.update({c: "" for c in RESULT_COLUMNS})
         row.update(stop=f"refused: {err}", all_hold=False, wall_s=round(time.perf_counter() - start, 3))
