@@ -176,13 +176,13 @@ def _csv_blocks(path: Path, n: int, block_rows: int = 250_000) -> Iterator[Block
 def read_run_folder(path: str | Path) -> RunFolder:
     """Read a run folder (the timeline is read when asked for); RunFolderError says what is missing or wrong."""
     path = Path(path)
+    if not (path / TIMELINE_DIR).is_dir() and not (path / "timeline.csv").is_file():
+        raise RunFolderError(
+            f"{path}: no timeline.csv nor {TIMELINE_DIR}/ (is this a folder written by `massgame simulate`?)"
+        )
     for name in ("scenario.json", "summary.json"):
         if not (path / name).is_file():
             raise RunFolderError(f"{path}: no {name} (is this a folder written by `massgame simulate`?)")
-    if not (path / TIMELINE_DIR).is_dir() and not (path / "timeline.csv").is_file():
-        raise RunFolderError(
-            f"{path}: no {TIMELINE_DIR}/ nor timeline.csv (is this a folder written by `massgame simulate`?)"
-        )
     scenario = scenario_file.load_scenario(path / "scenario.json")
     summary = json.loads((path / "summary.json").read_text())
     groups, robots = [], []

@@ -239,5 +239,5 @@ def test_memory_held_while_running_is_a_few_blocks():
 def test_a_run_folder_without_a_timeline_names_what_is_missing(tmp_path):
     (tmp_path / "scenario.json").write_text(EXPERIMENT.read_text())
     (tmp_path / "summary.json").write_text("{}")
-    with pytest.raises(ValueError, match="no timeline.parquet/ nor timeline.csv"):
+    with pytest.raises(ValueError, match="no timeline.csv nor timeline.parquet/"):
         read_run_folder(tmp_path)
