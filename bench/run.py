@@ -107,6 +107,7 @@ def baseline_child(path: str, duration: float, out: str) -> None:
         writer.add_step(t, z, v, (v_next - v) / ts, z_d, v_d, u_d)
         z, v = z_next, v_next
     writer.flush()
+    writer.wait()
 
 
 def baseline(path: Path, duration: float, out: Path) -> tuple[float, float]:

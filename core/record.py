@@ -18,6 +18,7 @@ pyarrow is imported here only: the controller never imports this module.
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import os
 import shutil
@@ -105,24 +106,29 @@ class RecordWriter:
             (self.path / name).unlink(missing_ok=True)
         n = swarm.n_robots
         self.schema = timeline_schema(swarm.group_names)
-        self._group = pa.DictionaryArray.from_arrays(
-            pa.array(swarm.group_of.astype(np.int32)), pa.array(list(swarm.group_names), pa.string())
-        )
-        self._robot = swarm.index_in_group.astype(np.int64)
-        self._buf = np.empty((self.steps, n, 15), dtype=np.float64)
+        self._dictionary = pa.array(list(swarm.group_names), pa.string())
+        self._group = np.tile(swarm.group_of.astype(np.int32), self.steps)
+        self._robot = np.tile(swarm.index_in_group.astype(np.int64), self.steps)
+        # Two column-major buffers: one fills while the other is written by the writer thread.
+        self._bufs = [np.empty((15, self.steps, n), dtype=np.float64) for _ in range(2)]
+        self._cur = 0
         self._filled = 0
         self._events: list[tuple[int, int, IndexArray]] = []
+        self._pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="massgame-record")
+        self._writing: concurrent.futures.Future | None = None
         self.n_steps = 0
         self.n_blocks = 0
-        self.bytes_written = 0
 
     def add_step(self, t: float, z: Array, v: Array, u: Array, z_d: Array, v_d: Array, u_d: Array) -> None:
         """One control step: the state at t and the input applied over [t, t + Ts), each (N, 2)."""
-        row = self._buf[self._filled]
-        row[:, 0] = t
-        row[:, 1:3], row[:, 3:5], row[:, 5:7] = z, v, u
-        row[:, 7:9] = v + self.ts * u  # as Run.command_velocity()
-        row[:, 9:11], row[:, 11:13], row[:, 13:15] = z_d, v_d, u_d
+        b, f = self._bufs[self._cur], self._filled
+        b[0, f] = t
+        for c, pair in enumerate((z, v, u)):
+            b[1 + 2 * c, f], b[2 + 2 * c, f] = pair[:, 0], pair[:, 1]
+        b[7, f] = v[:, 0] + self.ts * u[:, 0]  # as Run.command_velocity(): v + Ts u
+        b[8, f] = v[:, 1] + self.ts * u[:, 1]
+        for c, pair in enumerate((z_d, v_d, u_d)):
+            b[9 + 2 * c, f], b[10 + 2 * c, f] = pair[:, 0], pair[:, 1]
         self._filled += 1
         self.n_steps += 1
         if self._filled == self.steps:
@@ -135,18 +141,22 @@ class RecordWriter:
             self._events.append((k, EVENT_KINDS.index(kind), values.reshape(len(values), -1)))
 
     def flush(self) -> None:
-        """Write the steps gathered so far as one block (and the events of those steps)."""
+        """Hand the steps gathered so far to the writer thread as one block (and the events of those
+        steps); at most one block is being written while the next fills."""
         import pyarrow as pa
 
         if not self._filled and not self._events:
             return
+        self.wait()
         k, n = self._filled, self.swarm.n_robots
-        flat = self._buf[:k].reshape(k * n, 15)
-        cols: list[Any] = [pa.array(flat[:, 0])]
-        cols.append(pa.DictionaryArray.from_arrays(pa.array(np.tile(self._group.indices, k)), self._group.dictionary))
-        cols.append(pa.array(np.tile(self._robot, k)))
-        cols += [pa.array(np.ascontiguousarray(flat[:, c])) for c in range(1, 15)]
-        name = f"block-{self.n_blocks:06d}.parquet"
+        b = self._bufs[self._cur]
+        rows = k * n
+        cols: list[Any] = [pa.array(b[0, :k].reshape(rows))]
+        cols.append(pa.DictionaryArray.from_arrays(pa.array(self._group[:rows]), self._dictionary))
+        cols.append(pa.array(self._robot[:rows]))
+        cols += [pa.array(b[c, :k].reshape(rows)) for c in range(1, 15)]
+        timeline = pa.Table.from_arrays(cols, schema=self.schema) if k else None
+        events = None
         if self._events:
             steps = np.concatenate([np.full(len(v), kk) for kk, _, v in self._events])
             kinds = np.concatenate([np.full(len(v), kind, np.int8) for _, kind, v in self._events])
@@ -154,19 +164,32 @@ class RecordWriter:
             j = np.concatenate([v[:, 1] if v.shape[1] > 1 else np.full(len(v), -1) for _, _, v in self._events])
             events = pa.table({"step": steps.astype(np.int64), "kind": kinds, "i": i, "j": j.astype(np.int64)},
                               metadata=_meta())  # fmt: skip
-            _write_atomic(events, self.path / EVENTS_DIR / name)
-        if k:
-            _write_atomic(pa.Table.from_arrays(cols, schema=self.schema), self.path / TIMELINE_DIR / name)
-            self.bytes_written += (self.path / TIMELINE_DIR / name).stat().st_size
+        name = f"block-{self.n_blocks:06d}.parquet"
+        self._writing = self._pool.submit(self._write, timeline, events, name)
+        self._cur = 1 - self._cur
         self._filled = 0
         self._events = []
         self.n_blocks += 1
+
+    def _write(self, timeline: Any, events: Any, name: str) -> None:
+        if events is not None:  # the events first: a timeline block's events are on disk when it is
+            _write_atomic(events, self.path / EVENTS_DIR / name)
+        if timeline is not None:
+            _write_atomic(timeline, self.path / TIMELINE_DIR / name)
+
+    def wait(self) -> None:
+        """Until the block being written is on disk (its error, if any, is raised here)."""
+        if self._writing is not None:
+            writing, self._writing = self._writing, None
+            writing.result()
 
     def finish(self, states: dict[str, Array], last: dict[str, Array] | None) -> None:
         """Write the last block, the per-state measurements (columns of equal length) and the last state."""
         import pyarrow as pa
 
         self.flush()
+        self.wait()
+        self._pool.shutdown()
         _write_atomic(pa.table({k: pa.array(v) for k, v in states.items()}, metadata=_meta()), self.path / STATES_FILE)
         if last is not None:
             cols = {f"{name}_{axis}": np.ascontiguousarray(last[name][:, a])

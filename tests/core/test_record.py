@@ -226,14 +226,16 @@ def test_sweeps_keep_no_timelines(tmp_path, monkeypatch):
 
 
 def test_memory_held_while_running_is_a_few_blocks():
-    """The writer's buffer is one block, whatever the duration."""
+    """The writer holds two blocks (one filling, one being written), whatever the duration."""
     swarm = core.model.Swarm.from_scenario(core.load_scenario(EXPERIMENT))
     with tempfile.TemporaryDirectory() as folder:
         writer = record.RecordWriter(folder, swarm, TS, block_rows=60)
         zeros = np.zeros((6, 2))
         for k in range(1000):
             writer.add_step(k * TS, zeros, zeros, zeros, zeros, zeros, zeros)
-        assert writer._buf.nbytes == 10 * 6 * 15 * 8 and writer.n_blocks == 100
+        writer.wait()
+        assert sum(b.nbytes for b in writer._bufs) == 2 * 10 * 6 * 15 * 8 and writer.n_blocks == 100
+        assert len(list((Path(folder) / record.TIMELINE_DIR).glob("*.parquet"))) == 100
 
 
 def test_a_run_folder_without_a_timeline_names_what_is_missing(tmp_path):
