@@ -5,7 +5,9 @@ while it computes, in a worker process by default (``Settings.run_workers``): tw
 threads of the server would hold its interpreter and slow every other answer. Each slot has a
 cancel flag in shared memory that the run's per-step callback reads, so a cancel (DELETE, a client
 that went away, the wall-clock bound) ends the run at the next control step and the run so far is
-sent back (pickled). A slot is freed when its run has ended.
+sent back (pickled: the measurements, the running aggregates and the path of its record, a temporary
+folder on disk handed over to the server with it, not its states). A slot is freed when its run
+has ended.
 
 The work of a run is counted before it starts (``run_work``) and refused over the limit.
 """

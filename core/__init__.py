@@ -64,10 +64,11 @@ if TYPE_CHECKING:
     from core.checks import Flag, static_checks
     from core.export import write_run
     from core.model import Integration, Scenario
+    from core.record import StepInfo
     from core.run import Run, Stop
     from core.run_checks import RunChecker, dynamic_checks
     from core.scenario_file import dumps, load_scenario, parse_scenario, save_scenario
-    from core.stepper import SimulationRefused, StepInfo, simulate
+    from core.stepper import SimulationRefused, simulate
     from core.summary import summarize
 
 
