@@ -7,8 +7,9 @@ Each figure is one fresh process (``massgame simulate --no-csv``, or the baselin
 time and its peak RSS (``wait4``). Cases:
 
 - ``big``: the 10,000-robot crossing, two interpenetrating 0.8 m grids, R_sense 1.5 m, 10 Hz
-  (``bench.common.crossing_swarms(10000, spacing=0.8)``; ``--write-scenarios`` saves it as JSON).
-- ``four``: ``bench/crossing-1000x4.json``, 1,000 robots in four groups crossing, R_sense 1.5 m.
+  (``bench.common.crossing_swarms(10000, spacing=0.8)``; ``--write-big PATH`` saves it as JSON).
+- ``four``: ``bench/crossing-1000x4.json``, 1,000 robots in four groups of 250 on a 40 m circle,
+  crossing the centre one every 60 s, R_sense 1.5 m (no barrier stop over 300 s).
 - ``rvo2``: the bare RVO2 loop on the big scenario: pyrvo stepping from the same preferred velocity
   as the ORCA baseline, positions and velocities written to the same record writer
   (``core.record.RecordWriter``), no checks, no metrics.
@@ -43,15 +44,6 @@ def big_scenario_document() -> dict:
     from core import scenario_file
 
     return json.loads(scenario_file.dumps(scenario))
-
-
-def four_group_document() -> dict:
-    scenario, *_ = crossing_swarms(1_000, spacing=0.8, groups=4, sense_radius=1.5)
-    from core import scenario_file
-
-    doc = json.loads(scenario_file.dumps(scenario))
-    doc["name"] = "bench 1000 robots, four groups crossing"
-    return doc
 
 
 def measured(cmd: list[str]) -> tuple[float, float]:
@@ -135,15 +127,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--big", type=float, action="append", help="durations (s) of the 10,000-robot run")
     parser.add_argument("--four", type=float, action="append", help="durations (s) of the 1,000-robot run")
-    parser.add_argument("--write-scenarios", action="store_true", help="write bench/crossing-1000x4.json and exit")
+    parser.add_argument("--write-big", metavar="PATH", help="write the 10,000-robot scenario as JSON and exit")
     parser.add_argument("--baseline-child", nargs=3, metavar=("SCENARIO", "DURATION", "OUT"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.baseline_child:
         baseline_child(args.baseline_child[0], float(args.baseline_child[1]), args.baseline_child[2])
         return
-    if args.write_scenarios:
-        FOUR.write_text(json.dumps(four_group_document(), indent=1) + "\n")
-        print(f"wrote {FOUR}")
+    if args.write_big:
+        Path(args.write_big).write_text(json.dumps(big_scenario_document()) + "\n")
+        print(f"wrote {args.write_big}")
         return
     print(machine_line())
     print(f"load: {os.getloadavg()[0]:.2f} (the machine is shared: figures vary with the other work on it)")
