@@ -15,7 +15,15 @@ import scipy.spatial
 
 from core.errors import BarrierError
 from core.model import Swarm
-from core.neighbors import SMALL_SWARM, Pairs, all_pairs, cross_group_pairs_within, nearest_pair, pairs_within
+from core.neighbors import (
+    SMALL_SWARM,
+    Pairs,
+    all_pairs,
+    cross_group_index_pairs,
+    difference,
+    nearest_pair,
+    pairs_within,
+)
 from core.params import Params
 from core.terms import collision_position, collision_velocity, formation, tracking
 
@@ -136,7 +144,8 @@ class Interactions:
         tree: k-d tree on z.
         pairs: every pair within max(R_safe, 2r) (any groups: the barrier check and N^z).
         near: the pairs in N^z (L < R_safe, any groups).
-        sensed: the cross-group pairs with L < R_sense (N^v).
+        sensed: the approaching cross-group pairs with L < R_sense ((z_j - z_i) . (v_i - v_j) > 0):
+            the part of N^v that can be in the velocity cone (a receding pair never is).
         cone: the velocity-cone geometry of ``sensed`` (its ``active`` mask is the active part of N^v).
         nearest: (distance, i, j) of the closest pair of robots.
     """
@@ -153,13 +162,15 @@ def interactions(z: Array, v: Array, swarm: Swarm, params: Params) -> Interactio
     """N^z and N^v of every robot for the state (z, v), with no barrier check (baselines use it too)."""
     tree = scipy.spatial.cKDTree(z)
     reach = max(params.safe_radius, params.collision_distance)
-    extent = float(np.ptp(z, axis=0).max()) if swarm.n_robots > 1 else 0.0
-    if swarm.n_robots <= SMALL_SWARM and params.sense_radius >= 0.5 * extent:
+    small = swarm.n_robots <= SMALL_SWARM
+    extent = float(np.ptp(z, axis=0).max()) if small and swarm.n_robots > 1 else 0.0
+    if small and params.sense_radius >= 0.5 * extent:
         # A small swarm that senses most of itself: every pair at once, then the two selections.
         every = all_pairs(z)
         pairs = every.select(every.dist <= reach)
         cross = swarm.group_of[every.i] != swarm.group_of[every.j]
         sensed = every.select(cross & (every.dist < params.sense_radius))
+        sensed = sensed.select(_approaching(sensed.d, difference(v, sensed.j, sensed.i)))
         if len(every):
             k = int(np.argmin(every.dist))
             nearest = (float(every.dist[k]), int(every.i[k]), int(every.j[k]))
@@ -167,12 +178,31 @@ def interactions(z: Array, v: Array, swarm: Swarm, params: Params) -> Interactio
             nearest = (float("inf"), -1, -1)
     else:
         pairs = pairs_within(z, reach, tree)
-        sensed = cross_group_pairs_within(z, swarm.group_start, params.sense_radius)
-        sensed = sensed.select(sensed.dist < params.sense_radius)
-        nearest = nearest_pair(z, tree)
+        nearest = nearest_pair(z, tree, within=pairs, radius=reach)
+        sensed = _approaching_cross_pairs(z, v, swarm.group_start, params.sense_radius)
     near = pairs.select(collision_position.in_range(pairs, safe_radius=params.safe_radius))
-    cone = collision_velocity.cone(sensed.d, sensed.dist, v[sensed.i] - v[sensed.j], safe_radius=params.safe_radius)
+    rel_vel = difference(v, sensed.j, sensed.i)  # v_i - v_j
+    cone = collision_velocity.cone(sensed.d, sensed.dist, rel_vel, safe_radius=params.safe_radius)
     return Interactions(tree, pairs, near, sensed, cone, nearest)
+
+
+def _approaching(d: Array, rel_vel: Array) -> npt.NDArray[np.int64]:
+    """Indices of the pairs that approach each other: d . v_ij,kl > 0, as ``collision_velocity.cone`` tests it."""
+    return np.flatnonzero(d[:, 0] * rel_vel[:, 0] + d[:, 1] * rel_vel[:, 1] > 0.0)
+
+
+def _approaching_cross_pairs(z: Array, v: Array, group_start: npt.NDArray[np.int64], radius: float) -> Pairs:
+    """The approaching cross-group pairs with L < radius, in the order of ``cross_group_pairs_within``.
+
+    Only approaching pairs can be in the velocity cone, and in a crossing about half the sensed
+    pairs recede: they are dropped before their distance is computed.
+    """
+    i, j = cross_group_index_pairs(z, group_start, radius)
+    d = difference(z, i, j)
+    keep = _approaching(d, difference(v, j, i))
+    i, j, d = i[keep], j[keep], np.take(d, keep, axis=0)
+    dist = np.hypot(d[:, 0], d[:, 1])
+    return Pairs(i, j, d, dist).select(dist < radius)
 
 
 def _check_collisions(pairs: Pairs, collision_distance: float) -> None:

@@ -32,8 +32,11 @@ class Pairs:
     def __len__(self) -> int:
         return int(self.i.shape[0])
 
-    def select(self, mask: npt.NDArray[np.bool_]) -> Pairs:
-        return Pairs(self.i[mask], self.j[mask], self.d[mask], self.dist[mask])
+    def select(self, mask: npt.NDArray[np.bool_] | IndexArray) -> Pairs:
+        """The pairs where ``mask`` is true (or at the given indices), in their order."""
+        keep = np.flatnonzero(mask) if mask.dtype == np.bool_ else mask
+        # np.take along an axis is several times faster than boolean indexing of the (P, 2) array.
+        return Pairs(self.i[keep], self.j[keep], np.take(self.d, keep, axis=0), self.dist[keep])
 
     def as_array(self) -> IndexArray:
         """(P, 2) int array of the pairs."""
@@ -56,8 +59,13 @@ def pairs_within(z: Array, radius: float, tree: scipy.spatial.cKDTree | None = N
     found = tree.query_pairs(radius, output_type="ndarray")
     i = found[:, 0].astype(np.int64)
     j = found[:, 1].astype(np.int64)
-    d = z[j] - z[i]
+    d = difference(z, i, j)
     return Pairs(i, j, d, np.hypot(d[:, 0], d[:, 1]))
+
+
+def difference(x: Array, i: IndexArray, j: IndexArray) -> Array:
+    """x_j - x_i for each pair, (P, 2): the same numbers as ``x[j] - x[i]``, gathered faster."""
+    return np.take(x, j, axis=0) - np.take(x, i, axis=0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -134,7 +142,7 @@ def _all_pairs(n: int) -> tuple[IndexArray, IndexArray]:
 def all_pairs(z: Array) -> Pairs:
     """Every pair of a small swarm (N <= SMALL_SWARM), i < j."""
     i, j = _all_pairs(z.shape[0])
-    d = z[j] - z[i]
+    d = difference(z, i, j)
     return Pairs(i, j, d, np.hypot(d[:, 0], d[:, 1]))
 
 
@@ -151,6 +159,13 @@ def cross_group_pairs_within(z: Array, group_start: IndexArray, radius: float) -
     Returns:
         The pairs, each once with i < j (i in the earlier group).
     """
+    i, j = cross_group_index_pairs(z, group_start, radius)
+    d = difference(z, i, j)
+    return Pairs(i, j, d, np.hypot(d[:, 0], d[:, 1]))
+
+
+def cross_group_index_pairs(z: Array, group_start: IndexArray, radius: float) -> tuple[IndexArray, IndexArray]:
+    """The robots (i, j) of ``cross_group_pairs_within``, in its order, without their geometry."""
     spans = [(int(a), int(b)) for a, b in zip(group_start[:-1], group_start[1:], strict=True) if b > a]
     trees = [scipy.spatial.cKDTree(z[a:b]) for a, b in spans]
     found_i, found_j = [], []
@@ -160,11 +175,10 @@ def cross_group_pairs_within(z: Array, group_start: IndexArray, radius: float) -
             found_i.append(hits["i"].astype(np.int64) + spans[ga][0])
             found_j.append(hits["j"].astype(np.int64) + spans[gb][0])
     if not found_i:
-        empty = np.zeros(0, dtype=np.int64)
-        return Pairs(empty, empty.copy(), np.zeros((0, 2)), np.zeros(0))
-    i, j = np.concatenate(found_i), np.concatenate(found_j)
-    d = z[j] - z[i]
-    return Pairs(i, j, d, np.hypot(d[:, 0], d[:, 1]))
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    if len(found_i) == 1:
+        return found_i[0], found_j[0]
+    return np.concatenate(found_i), np.concatenate(found_j)
 
 
 def scatter_pair_force(n: int, pairs: Pairs, force_on_i: Array) -> Array:
@@ -186,14 +200,40 @@ def scatter_pair_force(n: int, pairs: Pairs, force_on_i: Array) -> Array:
     return out
 
 
-def nearest_pair(z: Array, tree: scipy.spatial.cKDTree | None = None) -> tuple[float, int, int]:
+def nearest_pair(
+    z: Array, tree: scipy.spatial.cKDTree | None = None, within: Pairs | None = None, radius: float = 0.0
+) -> tuple[float, int, int]:
     """The closest pair of robots.
+
+    Args:
+        z: (N, 2) positions, m.
+        tree: a k-d tree already built on z, if there is one.
+        within: every pair at distance <= radius (``pairs_within``), if known. When the answer
+            can be read from its closest pairs (below), no search of the tree is made; the answer
+            is the search's, to the last bit (the distance rounded as the tree rounds it).
+        radius: the radius of ``within``, m.
 
     Returns:
         (distance in m, i, j) with i < j; (inf, -1, -1) when there are fewer than two robots.
     """
     if z.shape[0] < 2:
         return float("inf"), -1, -1
+    if within is not None and len(within):
+        # sqrt(dx^2 + dy^2), the k-d tree's own rounding (np.hypot may differ in the last bit).
+        dist = np.sqrt(within.d[:, 0] * within.d[:, 0] + within.d[:, 1] * within.d[:, 1])
+        best = dist.min()
+        if 0.0 < best < radius * (1.0 - 1e-12):
+            # Any pair closer than the closest found is within the radius too, so the closest found
+            # are the closest of all. The search's answer among them: its first robot is the
+            # lowest-numbered robot of those pairs (i < j, so an i), and when that robot is in
+            # only one of them, its nearest other robot is known too. Otherwise (that robot
+            # equally near two others, or coincident robots), the search decides, as it always did.
+            tied = np.flatnonzero(dist == best)
+            first = within.i[tied]
+            a = first.min()
+            if np.count_nonzero(first == a) == 1:
+                k = int(tied[np.argmin(first)])
+                return float(best), int(within.i[k]), int(within.j[k])
     if tree is None:
         tree = scipy.spatial.cKDTree(z)
     dist, idx = tree.query(z, k=2)

@@ -54,24 +54,36 @@ def cone(d: Array, dist: Array, rel_vel: Array, *, safe_radius: float) -> Cone:
     """
     dot = d[:, 0] * rel_vel[:, 0] + d[:, 1] * rel_vel[:, 1]
     approaching = np.flatnonzero(dot > 0.0)
+    every = approaching.size == len(dist)  # the controller passes approaching pairs only
     active = np.zeros(len(dist), dtype=bool)
     tangent = np.zeros_like(d)
     if approaching.size:
-        d_a, v_a, dist_a, dot_a = d[approaching], rel_vel[approaching], dist[approaching], dot[approaching]
+        if every:
+            d_a, v_a, dist_a, dot_a = d, rel_vel, dist, dot
+        else:
+            d_a, v_a = np.take(d, approaching, axis=0), np.take(rel_vel, approaching, axis=0)
+            dist_a, dot_a = dist[approaching], dot[approaching]
         outside = dist_a >= safe_radius
         sin_beta = np.where(outside, safe_radius / np.where(outside, dist_a, 1.0), 1.0)
         cos_beta = np.sqrt(np.maximum(0.0, 1.0 - sin_beta * sin_beta))
         cross = d_a[:, 0] * v_a[:, 1] - d_a[:, 1] * v_a[:, 0]
         speed = np.hypot(v_a[:, 0], v_a[:, 1])
         # alpha < beta  <=>  cos(alpha) > cos(beta), both angles in [0, pi]; v = 0 is inactive.
-        active[approaching] = (speed > 0.0) & (dot_a > cos_beta * dist_a * speed)
-        unit = d_a / dist_a[:, None]
+        inside = (speed > 0.0) & (dot_a > cos_beta * dist_a * speed)
+        unit_x, unit_y = d_a[:, 0] / dist_a, d_a[:, 1] / dist_a
         # e+- = R(+-beta) d / L; p+- = e+- . v; v+- = p+- e+-; ||v - v+-||^2 = |v|^2 - p+-^2.
         p_plus = (cos_beta * dot_a + sin_beta * cross) / dist_a
         p_minus = (cos_beta * dot_a - sin_beta * cross) / dist_a
         sign = np.where(p_plus * p_plus >= p_minus * p_minus, 1.0, -1.0)
-        tangent[approaching, 0] = cos_beta * unit[:, 0] - sign * sin_beta * unit[:, 1]
-        tangent[approaching, 1] = sign * sin_beta * unit[:, 0] + cos_beta * unit[:, 1]
+        tangent_x = cos_beta * unit_x - sign * sin_beta * unit_y
+        tangent_y = sign * sin_beta * unit_x + cos_beta * unit_y
+        if every:
+            active = inside
+            tangent = np.stack([tangent_x, tangent_y], axis=1)
+        else:
+            active[approaching] = inside
+            tangent[approaching, 0] = tangent_x
+            tangent[approaching, 1] = tangent_y
     return Cone(active=active, tangent=tangent, rel_vel=rel_vel)
 
 
@@ -106,8 +118,11 @@ def force(n: int, pairs: Pairs, geometry: Cone, *, sense_radius: float, robot_ra
         pairs: cross-group pairs with L < R_sense, all with L > 2r.
         geometry: their cone, from ``cone``.
     """
-    active = geometry.active
-    residual = geometry.rel_vel[active] - preferred_velocity(geometry)[active]
+    active = np.flatnonzero(geometry.active)
+    tangent = np.take(geometry.tangent, active, axis=0)
+    rel_vel = np.take(geometry.rel_vel, active, axis=0)
+    along = tangent[:, 0] * rel_vel[:, 0] + tangent[:, 1] * rel_vel[:, 1]
+    residual = rel_vel - along[:, None] * tangent  # v_ij,kl - v^pref on the active pairs alone
     c = coefficient(pairs.dist[active], sense_radius=sense_radius, robot_radius=robot_radius)
     return scatter_pair_force(n, pairs.select(active), -(c2v * c)[:, None] * residual)
 
