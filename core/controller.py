@@ -94,8 +94,8 @@ class CrossingController:
         # L'(z - sigma) and L' v in one product: the mix-up and the velocity mismatch of eq. (21).
         both = np.asarray(swarm.laplacian @ np.hstack([z - swarm.sigma, v]))
         mix, lap_v = both[:, :2], both[:, 2:]
-        over = np.abs(mix).max(axis=1) >= p.epsilon
-        if np.any(over):
+        if mix.size and np.abs(mix).max() >= p.epsilon:  # one reduction; the robots only when needed
+            over = np.abs(mix).max(axis=1) >= p.epsilon
             worst = int(np.argmax(np.abs(mix).max(axis=1)))
             value = float(np.abs(mix[worst]).max())
             raise BarrierError(

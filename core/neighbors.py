@@ -65,7 +65,7 @@ def pairs_within(z: Array, radius: float, tree: scipy.spatial.cKDTree | None = N
 
 def difference(x: Array, i: IndexArray, j: IndexArray) -> Array:
     """x_j - x_i for each pair, (P, 2): the same numbers as ``x[j] - x[i]``, gathered faster."""
-    return np.take(x, j, axis=0) - np.take(x, i, axis=0)
+    return x.take(j, axis=0) - x.take(i, axis=0)
 
 
 @dataclasses.dataclass(frozen=True)
