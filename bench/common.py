@@ -66,9 +66,7 @@ def crossing_swarms(n: int, *, spacing: float = 0.5, groups: int = 2, sense_radi
     swarm = Swarm.from_scenario(scenario)
     z, _ = core.model.initial_state(scenario)
     v = np.zeros_like(z)
-    for g in range(groups):  # towards the other side
-        sel = swarm.group_of == g
-        v[sel, 0] = -0.2 if g % 2 == 0 else 0.2
-        v[sel, 0] *= -1 if g < groups / 2 else 1
+    for g in range(groups):  # 0.2 m/s towards the goal, on the other side: the groups approach each other
+        v[swarm.group_of == g, 0] = -0.2 * np.sign(doc_groups[g]["start"][0])
     z_d, v_d, u_d = DesiredTrajectory(scenario, swarm)(0.0)
     return scenario, swarm, z, v, z_d, v_d, u_d
