@@ -6,7 +6,9 @@
 Prints a table, then for each N one line
 ``N=<n> R_sense=<r> crossing_ms=<median> orca_ms=<median> ratio=<crossing/orca>``.
 The crossing step is the whole of eq. (57) with the neighbour search; ORCA's is setting every
-preferred velocity from Python and one doStep (its k-d tree, ORCA lines, update).
+preferred velocity from Python and one doStep (its k-d tree, ORCA lines, update). The state is
+bench/common.py's crossing_swarms: two 0.5 m grids interpenetrating half-way, approaching each
+other at 0.2 m/s each. The two are timed in turn, round by round, in the same process.
 """
 
 from __future__ import annotations
@@ -25,57 +27,61 @@ from core.controller import CrossingController  # noqa: E402
 from core.orca import preferred_velocity  # noqa: E402
 
 
-def time_crossing(n: int, sense_radius: float, repeats: int) -> tuple[float, int]:
+def orca_simulator(scenario, z, v, sense_radius: float):
+    import pyrvo
+
+    o = scenario.orca
+    sim = pyrvo.RVOSimulator()
+    sim.set_time_step(scenario.params.control_period)
+    sim.set_agent_defaults(
+        sense_radius, o.max_neighbors, o.time_horizon, o.time_horizon, scenario.params.robot_radius, o.max_speed
+    )
+    for p, vel in zip(z, v, strict=True):
+        a = sim.add_agent((float(p[0]), float(p[1])))
+        sim.set_agent_velocity(a, (float(vel[0]), float(vel[1])))
+    return sim
+
+
+def time_both(n: int, sense_radius: float, rounds: int, per_round: int) -> tuple[float, float, int]:
+    """Median ms of the crossing step and of ORCA's, timed in turn (per_round crossing steps, then
+    one ORCA step on a fresh simulator, each round) so that a change in the machine's load during
+    the call reaches both."""
     scenario, swarm, z, v, z_d, v_d, u_d = crossing_swarms(n, sense_radius=sense_radius)
     controller = CrossingController(scenario.params, swarm)
     out = controller(z, v, z_d, v_d, u_d)  # warm up
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        controller(z, v, z_d, v_d, u_d)
-        times.append(time.perf_counter() - start)
-    pairs = len(out.nz_pairs) + len(out.nv_active_pairs)
-    return statistics.median(times) * 1e3, pairs
-
-
-def time_orca(n: int, sense_radius: float, repeats: int) -> float:
-    import pyrvo
-
-    scenario, swarm, z, v, z_d, v_d, _ = crossing_swarms(n, sense_radius=sense_radius)
     o = scenario.orca
-    times = []
-    for _ in range(repeats):
-        sim = pyrvo.RVOSimulator()
-        sim.set_time_step(scenario.params.control_period)
-        sim.set_agent_defaults(
-            sense_radius, o.max_neighbors, o.time_horizon, o.time_horizon, scenario.params.robot_radius, o.max_speed
-        )
-        for p, vel in zip(z, v, strict=True):
-            a = sim.add_agent((float(p[0]), float(p[1])))
-            sim.set_agent_velocity(a, (float(vel[0]), float(vel[1])))
+    crossing, orca = [], []
+    for _ in range(rounds):
+        for _ in range(per_round):
+            start = time.perf_counter()
+            controller(z, v, z_d, v_d, u_d)
+            crossing.append(time.perf_counter() - start)
+        sim = orca_simulator(scenario, z, v, sense_radius)
         start = time.perf_counter()
         pref = preferred_velocity(z, z_d, v_d, kp=o.kp, max_speed=o.max_speed)
         for i, pv in enumerate(pref):
             sim.set_agent_pref_velocity(i, (float(pv[0]), float(pv[1])))
         sim.do_step()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times) * 1e3
+        orca.append(time.perf_counter() - start)
+    pairs = len(out.nz_pairs) + len(out.nv_active_pairs)
+    return statistics.median(crossing) * 1e3, statistics.median(orca) * 1e3, pairs
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, action="append", help="robot count (repeatable); default 100, 1000, 10000")
     parser.add_argument("--sense-radius", type=float, default=1.5)
-    parser.add_argument("--repeats", type=int, default=0, help="timed repeats (default: by size)")
+    parser.add_argument(
+        "--repeats", type=int, default=0, help="timed rounds, each 3 crossing steps and 1 ORCA step (default: by size)"
+    )
     args = parser.parse_args()
     sizes = args.n or [100, 1000, 10000]
     print(machine_line())
     print(f"{'N':>7} {'pairs':>8} {'crossing ms':>12} {'orca ms':>10} {'ratio':>7}")
     lines = []
     for n in sizes:
-        repeats = args.repeats or (50 if n <= 1000 else 15)
-        crossing_ms, pairs = time_crossing(n, args.sense_radius, repeats)
-        orca_ms = time_orca(n, args.sense_radius, max(5, repeats // 3))
+        rounds = args.repeats or (17 if n <= 1000 else 7)
+        crossing_ms, orca_ms, pairs = time_both(n, args.sense_radius, rounds, per_round=3)
         ratio = crossing_ms / orca_ms
         print(f"{n:>7} {pairs:>8} {crossing_ms:>12.3f} {orca_ms:>10.3f} {ratio:>7.2f}")
         lines.append(
