@@ -1,13 +1,19 @@
-"""The scenario a designer edits, as its JSON document, with one method per edit.
+"""The scenario a designer edits, as an immutable value, and the commands that change it.
 
-Every edit is applied to a copy and validated by the core loader; an edit that would make the
-scenario invalid is refused with the loader's message and changes nothing. The document is the
-canonical file form, so it can be saved, autosaved and downloaded as it is.
+A :class:`Document` is never changed: :meth:`Document.apply` turns one revision into the next and
+returns a new value (prosemirror's transactions work this way). Each group carries a stable id
+that survives edits of the others, and a :class:`Command` names its group by that id, never by an
+index: a command whose group has been removed is refused with a message. Every command is
+validated by the core loader; one that would make the scenario invalid is refused with the
+loader's message and the document stays as it was.
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
+import json
+from collections.abc import Callable
 from typing import Any
 
 from app.designer import templates
@@ -21,232 +27,400 @@ DEFAULT_SEGMENT_TIME = 20.0
 """s: time given to a new waypoint after the previous one."""
 SMOOTH_SPEED = 0.15
 """m/s: the mean speed a one-waypoint path is timed for when it is made smooth."""
+CLEARANCE = 2.0
+"""m: the gap left between a new group and the nearest robot or path of the others."""
+SETTINGS = ("name", "description", "duration", "settle_time", "params", "integration", "controller", "seed")
+"""The document's keys outside ``groups``: what a settings edit (and its undo) touches."""
 
 
 class EditRefused(ValueError):
-    """An edit would make the scenario invalid; the message says why and where."""
+    """An edit would make the scenario invalid, or addresses a group that is gone; nothing changed."""
 
 
 def empty_document(name: str = "untitled") -> dict[str, Any]:
     return scenario_file.to_document(Scenario(name=name, description="", duration=120.0, params=Params(), groups=()))
 
 
-class Document:
-    """A scenario document under edit.
+@dataclasses.dataclass(frozen=True)
+class Command:
+    """One edit, as data: replaying the same commands on the same document gives the same result.
 
     Args:
-        doc: a valid scenario document (``massgame.scenario/1``).
+        op: the edit's name, one of :data:`OPS` (``add_group``, ``move_waypoint``, ...).
+        group: the stable id of the group it edits (None: the program, or a new group).
+        args: the edit's other arguments (waypoint and robot numbers, points, values), in order.
+        kwargs: keyword arguments (a template's shape), as sorted pairs.
     """
 
-    def __init__(self, doc: dict[str, Any] | None = None) -> None:
-        doc = empty_document() if doc is None else doc
-        self.scenario = scenario_file.scenario_from_data(doc)
-        self.doc = scenario_file.to_document(self.scenario)
+    op: str
+    group: int | None = None
+    args: tuple = ()
+    kwargs: tuple[tuple[str, Any], ...] = ()
+
+    @classmethod
+    def make(cls, op: str, group: int | None = None, *args: Any, **kwargs: Any) -> Command:
+        if op not in OPS:
+            raise EditRefused(f"unknown edit {op!r}")
+        return cls(op, group, tuple(args), tuple(sorted(kwargs.items())))
+
+    @property
+    def scope(self) -> frozenset:
+        """What this command may change: group ids, ``"settings"``, or ``"all"`` (a load)."""
+        if self.op in ("load", "restore"):
+            return frozenset({"all"}) if self.op == "load" else frozenset(self.args[0])
+        if self.group is None:
+            return frozenset({"settings"})
+        return frozenset({self.group})
+
+
+@dataclasses.dataclass(frozen=True)
+class Document:
+    """One revision of the scenario under edit.
+
+    Attributes:
+        doc: the canonical file form (``massgame.scenario/1``); treat it as read-only.
+        scenario: the same, loaded by the core.
+        ids: the stable id of each group, in the order of ``doc["groups"]``.
+        next_id: the id the next new group gets.
+    """
+
+    doc: dict[str, Any] = None  # type: ignore[assignment]
+    scenario: Scenario = None  # type: ignore[assignment]
+    ids: tuple[int, ...] = ()
+    next_id: int = 1
+
+    def __post_init__(self) -> None:
+        if self.doc is None:  # Document(): an empty program
+            first = Document.new()
+            for field in ("doc", "scenario", "ids", "next_id"):
+                object.__setattr__(self, field, getattr(first, field))
+
+    @classmethod
+    def new(cls, doc: dict[str, Any] | None = None) -> Document:
+        """A first revision from a valid document (None: an empty program)."""
+        scenario = scenario_file.scenario_from_data(empty_document() if doc is None else doc)
+        n = len(scenario.groups)
+        return cls(scenario_file.to_document(scenario), scenario, tuple(range(1, n + 1)), n + 1)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> Document:
-        return cls(scenario_file.to_document(scenario))
+        return cls.new(scenario_file.to_document(scenario))
 
-    # -- the edit mechanism ------------------------------------------------------------------
-
-    def _apply(self, change) -> None:
-        candidate = copy.deepcopy(self.doc)
-        change(candidate)
-        try:
-            scenario = scenario_file.scenario_from_data(candidate)
-        except ScenarioError as err:
-            raise EditRefused("; ".join(str(p) for p in err.problems)) from None
-        self.scenario = scenario
-        self.doc = scenario_file.to_document(scenario)
-
-    def replace(self, doc: dict[str, Any]) -> None:
-        """Replace the whole document (a loaded file); refused if invalid."""
-        self._apply(lambda d: (d.clear(), d.update(copy.deepcopy(doc))))
-
-    def _group(self, doc: dict[str, Any], index: int) -> dict[str, Any]:
-        if not 0 <= index < len(doc["groups"]):
-            raise EditRefused(f"there is no group {index}")
-        return doc["groups"][index]
+    # -- reading -------------------------------------------------------------------------------
 
     @property
     def group_names(self) -> list[str]:
         return [g["name"] for g in self.doc["groups"]]
 
-    # -- groups and formations ---------------------------------------------------------------
+    def index_of(self, gid: int | None) -> int:
+        """The position of group ``gid``; EditRefused if it has been removed."""
+        if gid is None or gid not in self.ids:
+            raise EditRefused(f"group #{gid} no longer exists (deleted or replaced by a load): nothing changed")
+        return self.ids.index(gid)
 
-    def add_group(
-        self, template: str = "grid", *, start: tuple[float, float] = (0.0, 0.0), name: str | None = None, **shape: Any
-    ) -> int:
-        """Add a group built from a template at ``start``; its path holds it there. Returns its index."""
+    def group(self, gid: int) -> dict[str, Any]:
+        return self.doc["groups"][self.index_of(gid)]
+
+    def id_named(self, name: str) -> int | None:
+        names = self.group_names
+        return self.ids[names.index(name)] if name in names else None
+
+    def same_content(self, other: Document) -> bool:
+        return self.ids == other.ids and json.dumps(self.doc, sort_keys=True) == json.dumps(other.doc, sort_keys=True)
+
+    def free_spot(self, offsets: list[list[float]]) -> tuple[float, float]:
+        """A start for a new formation clear of every robot and path of the others (to the right)."""
+        points = []
+        for g in self.scenario.groups:
+            points += [p for p in (g.start + g.formation).tolist()] + g.path.points.tolist()
+        if not points:
+            return (0.0, 0.0)
+        xs = [p[0] for p in points]
+        ys = [p[1] for p in points]
+        half = max((abs(o[0]) for o in offsets), default=0.0)
+        return (round(max(xs) + CLEARANCE + half + self.scenario.params.safe_radius, 2), round(sum(ys) / len(ys), 2))
+
+    # -- the one way to change it ----------------------------------------------------------------
+
+    def apply(self, command: Command) -> tuple[Document, Any]:
+        """The next revision and the edit's result (a new group's id, a waypoint number, a note).
+
+        Raises:
+            EditRefused: the command's group is gone, or the result would be invalid.
+        """
         try:
-            offsets = templates.formation(template, **shape)
-        except ValueError as err:
-            raise EditRefused(str(err)) from None
-        taken = set(self.group_names)
-        if name is None:
-            name = next(f"group{k}" for k in range(1, len(taken) + 2) if f"group{k}" not in taken)
-        color = PALETTE[len(self.doc["groups"]) % len(PALETTE)]
-        group = {
-            "name": name,
-            "color": color,
-            "formation": offsets,
-            "graph": "delaunay",
-            "start": [float(start[0]), float(start[1])],
-            "path": {"interpolation": "step", "waypoints": [{"t": 0.0, "at": [float(start[0]), float(start[1])]}]},
-        }
-        self._apply(lambda d: d["groups"].append(group))
-        return len(self.doc["groups"]) - 1
-
-    def set_template(self, index: int, template: str, **shape: Any) -> None:
-        """Rebuild a group's formation from a template (its graph becomes Delaunay)."""
+            edit = OPS[command.op]
+        except KeyError:
+            raise EditRefused(f"unknown edit {command.op!r}") from None
+        candidate = copy.deepcopy(self.doc)
+        ids, next_id = list(self.ids), self.next_id
+        state = _Draft(candidate, ids, next_id, self)
+        result = edit(state, command.group, *command.args, **dict(command.kwargs))
         try:
-            offsets = templates.formation(template, **shape)
-        except ValueError as err:
-            raise EditRefused(str(err)) from None
+            scenario = scenario_file.scenario_from_data(state.doc)
+        except ScenarioError as err:
+            raise EditRefused("; ".join(str(p) for p in err.problems)) from None
+        return Document(scenario_file.to_document(scenario), scenario, tuple(state.ids), state.next_id), result
 
-        def change(d):
-            g = self._group(d, index)
-            g["formation"], g["graph"] = offsets, "delaunay"
-            g.pop("initial_positions", None)
-            g.pop("initial_velocities", None)
+    def edit(self, op: str, group: int | None = None, *args: Any, **kwargs: Any) -> tuple[Document, Any]:
+        """Shorthand for ``apply(Command.make(op, group, *args, **kwargs))``."""
+        return self.apply(Command.make(op, group, *args, **kwargs))
 
-        self._apply(change)
+    def restore_command(self, scope: frozenset) -> Command:
+        """A command that puts back this revision's ``scope`` (group ids and/or ``settings``): the
+        body of an undo. A group in scope that this revision lacks is removed."""
+        if "all" in scope:
+            return Command("restore", None, (frozenset(scope), self.ids, _freeze(self.doc), "null"))
+        groups = {g: (self.ids.index(g), self.doc["groups"][self.ids.index(g)]) for g in scope if g in self.ids}
+        settings = {k: self.doc[k] for k in SETTINGS if k in self.doc} if "settings" in scope else None
+        gids = tuple(sorted(g for g in scope if isinstance(g, int)))
+        return Command("restore", None, (frozenset(scope), gids, _freeze(groups), _freeze(settings)))
 
-    def rename_group(self, index: int, name: str) -> None:
-        self._apply(lambda d: self._group(d, index).update(name=name.strip()))
 
-    def recolor_group(self, index: int, color: str) -> None:
-        self._apply(lambda d: self._group(d, index).update(color=color))
+@dataclasses.dataclass
+class _Draft:
+    """The mutable copy a command works on (it never escapes ``apply``)."""
 
-    def delete_group(self, index: int) -> None:
-        self._apply(lambda d: (self._group(d, index), d["groups"].pop(index)))
+    doc: dict[str, Any]
+    ids: list[int]
+    next_id: int
+    base: Document
 
-    def set_graph(self, index: int, graph: str | list[list[int]]) -> None:
-        self._apply(lambda d: self._group(d, index).update(graph=graph))
+    def group(self, gid: int | None) -> dict[str, Any]:
+        return self.doc["groups"][self.base.index_of(gid)]
 
-    def toggle_edge(self, index: int, a: int, b: int) -> None:
-        """Add or remove one edge; the graph becomes an explicit edge list."""
-        edges = (
-            [list(e) for e in self.scenario.groups[index].edges.tolist()] if index < len(self.scenario.groups) else []
-        )
-        edge = sorted([int(a), int(b)])
-        edges = [e for e in edges if e != edge] if edge in edges else edges + [edge]
-        self.set_graph(index, edges)
+    def waypoint(self, gid: int | None, w: int) -> dict[str, Any]:
+        g = self.group(gid)
+        if not 0 <= w < len(g["path"]["waypoints"]):
+            raise EditRefused(f"group {g['name']!r} has no waypoint {w}")
+        return g["path"]["waypoints"][w]
 
-    def _explicit_offsets(self, d: dict[str, Any], index: int) -> dict[str, Any]:
-        g = self._group(d, index)
+    def explicit(self, gid: int | None) -> dict[str, Any]:
+        g = self.group(gid)
         if "initial_positions" in g:
             raise EditRefused(f"group {g['name']!r} has explicit initial positions; edit them in the file")
         return g
 
-    def add_robot(self, index: int, at: tuple[float, float]) -> None:
-        """Place a robot of the group at a ground point (at t = 0)."""
+    def robot(self, g: dict[str, Any], robot: int) -> None:
+        if not 0 <= robot < len(g["formation"]):
+            raise EditRefused(f"group {g['name']!r} has no robot {robot}")
 
-        def change(d):
-            g = self._explicit_offsets(d, index)
-            g["formation"].append([float(at[0]) - g["start"][0], float(at[1]) - g["start"][1]])
-            g.pop("initial_velocities", None)
 
-        self._apply(change)
+def _freeze(value: Any) -> str:
+    return json.dumps(value, sort_keys=True)
 
-    def move_robot(self, index: int, robot: int, at: tuple[float, float]) -> None:
-        def change(d):
-            g = self._explicit_offsets(d, index)
-            if not 0 <= robot < len(g["formation"]):
-                raise EditRefused(f"group {g['name']!r} has no robot {robot}")
-            g["formation"][robot] = [float(at[0]) - g["start"][0], float(at[1]) - g["start"][1]]
 
-        self._apply(change)
+def _xy(at: Any) -> list[float]:
+    return [float(at[0]), float(at[1])]
 
-    def delete_robot(self, index: int, robot: int) -> None:
-        def change(d):
-            g = self._explicit_offsets(d, index)
-            if not 0 <= robot < len(g["formation"]):
-                raise EditRefused(f"group {g['name']!r} has no robot {robot}")
-            if len(g["formation"]) == 1:
-                raise EditRefused(f"robot {robot} is the last of group {g['name']!r}: delete the group instead")
-            g["formation"].pop(robot)
-            g.pop("initial_velocities", None)
-            if isinstance(g["graph"], list):  # drop its edges and renumber the robots after it
-                g["graph"] = [[a - (a > robot), b - (b > robot)] for a, b in g["graph"] if robot not in (a, b)]
 
-        self._apply(change)
+# -- the edits (each changes a draft; Document.apply validates the result) ------------------------
 
-    # -- paths -------------------------------------------------------------------------------
 
-    def set_start(self, index: int, at: tuple[float, float]) -> None:
-        self._apply(lambda d: self._group(d, index).update(start=[float(at[0]), float(at[1])]))
+def _load(d: _Draft, _gid, doc_text: str) -> None:
+    doc = json.loads(doc_text)
+    d.doc.clear()
+    d.doc.update(doc)
+    n = len(doc.get("groups", []))
+    d.ids = list(range(d.next_id, d.next_id + n))
+    d.next_id += n
 
-    def append_waypoint(self, index: int, at: tuple[float, float], t: float | None = None) -> int:
-        """Append a waypoint to the group's path; its time defaults to the last one plus 20 s."""
 
-        def change(d):
-            waypoints = self._group(d, index)["path"]["waypoints"]
-            when = t if t is not None else (waypoints[-1]["t"] + DEFAULT_SEGMENT_TIME if waypoints else 0.0)
-            waypoints.append({"t": float(when), "at": [float(at[0]), float(at[1])]})
+def _restore(d: _Draft, _gid, scope: frozenset, gids: tuple, groups_text: str, settings_text: str) -> None:
+    if "all" in scope:
+        d.doc.clear()
+        d.doc.update(json.loads(groups_text))
+        d.ids = list(gids)
+        d.next_id = max([d.next_id, *[g + 1 for g in gids]])
+        return
+    groups = {int(k): v for k, v in json.loads(groups_text).items()}
+    settings = json.loads(settings_text)
+    if settings is not None:
+        for k in SETTINGS:
+            d.doc.pop(k, None)
+        d.doc.update(settings)
+    for gid in gids:
+        if gid in d.ids:  # drop the current version; put the kept one back where it was
+            i = d.ids.index(gid)
+            d.ids.pop(i)
+            d.doc["groups"].pop(i)
+        if gid in groups:
+            at, body = groups[gid]
+            at = min(at, len(d.ids))
+            d.ids.insert(at, gid)
+            d.doc["groups"].insert(at, body)
+    d.next_id = max([d.next_id, *[g + 1 for g in gids]])
 
-        self._apply(change)
-        return len(self.doc["groups"][index]["path"]["waypoints"]) - 1
 
-    def _waypoint(self, d: dict[str, Any], index: int, w: int) -> dict[str, Any]:
-        waypoints = self._group(d, index)["path"]["waypoints"]
-        if not 0 <= w < len(waypoints):
-            raise EditRefused(f"group {index} has no waypoint {w}")
-        return waypoints[w]
+def _add_group(d: _Draft, _gid, template: str = "grid", *, start=None, name: str | None = None, **shape: Any) -> int:
+    try:
+        offsets = templates.formation(template, **shape)
+    except ValueError as err:
+        raise EditRefused(str(err)) from None
+    taken = {g["name"] for g in d.doc["groups"]}
+    if name is None:
+        name = next(f"group{k}" for k in range(1, len(taken) + 2) if f"group{k}" not in taken)
+    at = d.base.free_spot(offsets) if start is None else _xy(start)
+    gid = d.next_id
+    d.doc["groups"].append({
+        "name": name,
+        "color": PALETTE[len(d.doc["groups"]) % len(PALETTE)],
+        "formation": offsets,
+        "graph": "delaunay",
+        "start": list(at),
+        "path": {"interpolation": "step", "waypoints": [{"t": 0.0, "at": list(at)}]},
+    })  # fmt: skip
+    d.ids.append(gid)
+    d.next_id += 1
+    return gid
 
-    def move_waypoint(self, index: int, w: int, at: tuple[float, float]) -> None:
-        self._apply(lambda d: self._waypoint(d, index, w).update(at=[float(at[0]), float(at[1])]))
 
-    def set_waypoint_time(self, index: int, w: int, t: float) -> None:
-        self._apply(lambda d: self._waypoint(d, index, w).update(t=float(t)))
+def _set_template(d: _Draft, gid, template: str, **shape: Any) -> None:
+    try:
+        offsets = templates.formation(template, **shape)
+    except ValueError as err:
+        raise EditRefused(str(err)) from None
+    g = d.group(gid)
+    g["formation"], g["graph"] = offsets, "delaunay"
+    g.pop("initial_positions", None)
+    g.pop("initial_velocities", None)
 
-    def delete_waypoint(self, index: int, w: int) -> None:
-        def change(d):
-            self._waypoint(d, index, w)
-            waypoints = d["groups"][index]["path"]["waypoints"]
-            if len(waypoints) == 1:
-                raise EditRefused("a path needs at least one waypoint")
-            waypoints.pop(w)
 
-        self._apply(change)
+def _rename(d: _Draft, gid, name: str) -> None:
+    d.group(gid)["name"] = name.strip()
 
-    def set_interpolation(self, index: int, interpolation: str) -> str:
-        """Set step or smooth. A one-waypoint path made smooth would hold still, so it becomes a move
-        from the group's start (t = 0) to that waypoint, timed for about 0.15 m/s. Returns a note."""
-        note = ""
 
-        def change(d):
-            nonlocal note
-            g = self._group(d, index)
-            path = g["path"]
-            path["interpolation"] = interpolation
-            if interpolation == "smooth" and len(path["waypoints"]) == 1:
-                goal = path["waypoints"][0]["at"]
-                distance = ((goal[0] - g["start"][0]) ** 2 + (goal[1] - g["start"][1]) ** 2) ** 0.5
-                if distance > 1e-9:
-                    arrive = float(max(DEFAULT_SEGMENT_TIME, round(distance / SMOOTH_SPEED)))
-                    path["waypoints"] = [{"t": 0.0, "at": list(g["start"])}, {"t": arrive, "at": goal}]
-                    note = (
-                        f"the path of {g['name']} now starts at its start position (t = 0) and reaches the waypoint "
-                        f"at t = {arrive:g} s; change the times in the Path panel"
-                    )
+def _recolor(d: _Draft, gid, color: str) -> None:
+    d.group(gid)["color"] = color
 
-        self._apply(change)
-        return note
 
-    # -- program settings --------------------------------------------------------------------
+def _delete_group(d: _Draft, gid) -> None:
+    i = d.base.index_of(gid)
+    d.doc["groups"].pop(i)
+    d.ids.pop(i)
 
-    def set_param(self, name: str, value: float) -> None:
-        if name not in self.doc["params"]:
-            raise EditRefused(f"unknown parameter {name!r}")
-        self._apply(lambda d: d["params"].update({name: float(value)}))
 
-    def set_setting(self, name: str, value: Any) -> None:
-        """``name``, ``description``, ``duration``, ``settle_time``, ``integration.method``/``substeps``."""
-        if name.startswith("integration."):
-            key = name.split(".", 1)[1]
-            self._apply(lambda d: d["integration"].update({key: value}))
-        elif name in ("name", "description", "duration", "settle_time"):
-            self._apply(lambda d: d.update({name: value}))
-        else:
-            raise EditRefused(f"unknown setting {name!r}")
+def _set_graph(d: _Draft, gid, graph) -> None:
+    d.group(gid)["graph"] = [list(e) for e in graph] if isinstance(graph, (list, tuple)) else graph
+
+
+def _toggle_edge(d: _Draft, gid, a: int, b: int) -> None:
+    i = d.base.index_of(gid)
+    edges = [list(e) for e in d.base.scenario.groups[i].edges.tolist()]
+    edge = sorted([int(a), int(b)])
+    d.group(gid)["graph"] = [e for e in edges if e != edge] if edge in edges else edges + [edge]
+
+
+def _add_robot(d: _Draft, gid, at) -> int:
+    g = d.explicit(gid)
+    g["formation"].append([float(at[0]) - g["start"][0], float(at[1]) - g["start"][1]])
+    g.pop("initial_velocities", None)
+    return len(g["formation"]) - 1
+
+
+def _move_robot(d: _Draft, gid, robot: int, at) -> None:
+    g = d.explicit(gid)
+    d.robot(g, robot)
+    g["formation"][robot] = [float(at[0]) - g["start"][0], float(at[1]) - g["start"][1]]
+
+
+def _delete_robot(d: _Draft, gid, robot: int) -> None:
+    g = d.explicit(gid)
+    d.robot(g, robot)
+    if len(g["formation"]) == 1:
+        raise EditRefused(f"robot {robot} is the last of group {g['name']!r}: delete the group instead")
+    g["formation"].pop(robot)
+    g.pop("initial_velocities", None)
+    if isinstance(g["graph"], list):  # drop its edges and renumber the robots after it
+        g["graph"] = [[a - (a > robot), b - (b > robot)] for a, b in g["graph"] if robot not in (a, b)]
+
+
+def _set_start(d: _Draft, gid, at) -> None:
+    d.group(gid)["start"] = _xy(at)
+
+
+def _append_waypoint(d: _Draft, gid, at, t: float | None = None) -> int:
+    waypoints = d.group(gid)["path"]["waypoints"]
+    when = t if t is not None else (waypoints[-1]["t"] + DEFAULT_SEGMENT_TIME if waypoints else 0.0)
+    waypoints.append({"t": float(when), "at": _xy(at)})
+    return len(waypoints) - 1
+
+
+def _move_waypoint(d: _Draft, gid, w: int, at) -> None:
+    d.waypoint(gid, w)["at"] = _xy(at)
+
+
+def _set_waypoint_time(d: _Draft, gid, w: int, t: float) -> None:
+    d.waypoint(gid, w)["t"] = float(t)
+
+
+def _delete_waypoint(d: _Draft, gid, w: int) -> None:
+    d.waypoint(gid, w)
+    waypoints = d.group(gid)["path"]["waypoints"]
+    if len(waypoints) == 1:
+        raise EditRefused("a path needs at least one waypoint")
+    waypoints.pop(w)
+
+
+def _set_interpolation(d: _Draft, gid, interpolation: str) -> str:
+    """A one-waypoint path made smooth would hold still, so it becomes a move from the group's
+    start (t = 0) to that waypoint, timed for about 0.15 m/s. Returns a note."""
+    g = d.group(gid)
+    path = g["path"]
+    path["interpolation"] = interpolation
+    if interpolation == "smooth" and len(path["waypoints"]) == 1:
+        goal = path["waypoints"][0]["at"]
+        distance = ((goal[0] - g["start"][0]) ** 2 + (goal[1] - g["start"][1]) ** 2) ** 0.5
+        if distance > 1e-9:
+            arrive = float(max(DEFAULT_SEGMENT_TIME, round(distance / SMOOTH_SPEED)))
+            path["waypoints"] = [{"t": 0.0, "at": list(g["start"])}, {"t": arrive, "at": goal}]
+            return (
+                f"the path of {g['name']} now starts at its start position (t = 0) and reaches the waypoint "
+                f"at t = {arrive:g} s; change the times in the Path panel"
+            )
+    return ""
+
+
+def _set_param(d: _Draft, _gid, name: str, value: float) -> None:
+    if name not in d.doc["params"]:
+        raise EditRefused(f"unknown parameter {name!r}")
+    d.doc["params"][name] = float(value)
+
+
+def _set_setting(d: _Draft, _gid, name: str, value: Any) -> None:
+    """``name``, ``description``, ``duration``, ``settle_time``, ``integration.method``/``substeps``."""
+    if name.startswith("integration."):
+        d.doc["integration"][name.split(".", 1)[1]] = value
+    elif name in ("name", "description", "duration", "settle_time"):
+        d.doc[name] = value
+    else:
+        raise EditRefused(f"unknown setting {name!r}")
+
+
+OPS: dict[str, Callable[..., Any]] = {
+    "load": _load,
+    "restore": _restore,
+    "add_group": _add_group,
+    "set_template": _set_template,
+    "rename_group": _rename,
+    "recolor_group": _recolor,
+    "delete_group": _delete_group,
+    "set_graph": _set_graph,
+    "toggle_edge": _toggle_edge,
+    "add_robot": _add_robot,
+    "move_robot": _move_robot,
+    "delete_robot": _delete_robot,
+    "set_start": _set_start,
+    "append_waypoint": _append_waypoint,
+    "move_waypoint": _move_waypoint,
+    "set_waypoint_time": _set_waypoint_time,
+    "delete_waypoint": _delete_waypoint,
+    "set_interpolation": _set_interpolation,
+    "set_param": _set_param,
+    "set_setting": _set_setting,
+}
+
+
+def load_command(doc: dict[str, Any]) -> Command:
+    """A command that replaces the whole program (a preset, an upload, a saved file)."""
+    return Command("load", None, (json.dumps(doc, sort_keys=True),))
