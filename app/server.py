@@ -80,7 +80,7 @@ def make_session(scenario_path: str | None, data_dir: Path) -> tuple[Session, st
     restored = Session.restore(autosave)
     if restored is not None:
         return restored, f"restored the unsaved work from {autosave}"
-    return Session(Document(), autosave), "empty stage"
+    return Session(Document.new(), autosave), "empty stage"
 
 
 def open_data_dir(scenario_path: str | None, data_dir: Path) -> tuple[Session, str]:

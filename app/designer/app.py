@@ -1,11 +1,14 @@
-"""The designer: a viser server showing one Session, its panels, and the loop that keeps the view live.
+"""The designer: a viser server showing one Session, a View per person, and the render thread.
 
-Callbacks never draw: they change the session, which marks what is stale; one render thread redraws
-at most 30 times a second from the newest state, so frames are skipped, never queued.
+Callbacks never draw: they change the session (a command) or a person's state (a selection) and
+mark what is stale. One render thread draws, at most 30 times a second, from one snapshot taken
+under the session's lock per frame, so frames are skipped, never queued, and a draw never mixes
+two revisions.
 """
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 
@@ -13,19 +16,12 @@ import numpy as np
 import viser
 
 from app import storage
-from app.designer.panels.autosave import AutosavePanel
-from app.designer.panels.files import FilesPanel
-from app.designer.panels.flags import FlagsPanel
-from app.designer.panels.groups import GroupsPanel
-from app.designer.panels.params import ParamsPanel
-from app.designer.panels.path import PathPanel
-from app.designer.panels.playback import PlaybackPanel
-from app.designer.panels.plots import PlotsPanel
-from app.designer.panels.tune import TunePanel
 from app.designer.scene import Stage, notify
-from app.designer.session import EditRefused, Session
+from app.designer.session import LOCAL, EditRefused, Session
+from app.designer.view import Person, View
 
 FRAME_INTERVAL = 1.0 / 30.0
+log = logging.getLogger("massgame.designer")
 
 
 class Designer:
@@ -35,7 +31,10 @@ class Designer:
         server: the viser server (bound to loopback by the caller).
         session: the shared designer state.
         store: where "Save on server" writes.
-        live: run the render thread (tests call ``render_now`` themselves instead).
+        live: run the render thread, and give every browser its own panels. With False (tests),
+            one set of panels on ``server.gui`` acts for Python callers (client id None) and the
+            test calls ``render_now`` itself; its panels are this object's attributes
+            (``designer.groups``, ...).
     """
 
     def __init__(
@@ -43,100 +42,107 @@ class Designer:
     ) -> None:
         self.server = server
         self.session = session
+        self.store = store
         server.gui.configure_theme(show_share_button=False, control_width="large", brand_color=(33, 90, 160))
         server.gui.set_panel_label("massgame designer")
-        self.stage = Stage(server, session)
-        self.flags = FlagsPanel(server, session, self.stage)  # its banner goes first
-        self.autosave = AutosavePanel(server, session, self.stage)
-        with server.gui.add_folder("Playback"):
-            self.playback = PlaybackPanel(server, session, self.stage)
-        tabs = server.gui.add_tab_group()
-        with tabs.add_tab("Groups", viser.Icon.USERS):
-            self.groups = GroupsPanel(server, session, self.stage)
-        with tabs.add_tab("Path", viser.Icon.ROUTE):
-            self.path = PathPanel(server, session, self.stage)
-        with tabs.add_tab("Parameters", viser.Icon.ADJUSTMENTS):
-            self.params = ParamsPanel(server, session, self.stage)
-        with tabs.add_tab("Files", viser.Icon.FILE):
-            self.files = FilesPanel(server, session, self.stage, store)
-        with tabs.add_tab("Tune", viser.Icon.CHART_DOTS):
-            self.tune = TunePanel(server, session, self.stage)
-        self.flags.build_list()
-        self.plots = PlotsPanel(server, session, self.stage)
-        self.panels = [
-            self.flags,
-            self.autosave,
-            self.playback,
-            self.groups,
-            self.path,
-            self.params,
-            self.files,
-            self.plots,
-        ]
-
-        self._stale = {"scenario": True, "frame": True, "view": True}
-        self._stale_lock = threading.Lock()
-        self._wake = threading.Event()
+        self._wake_event = threading.Event()
         self._closed = threading.Event()
+        self._stale: set[str] = {"scenario", "frame", "view"}
+        self._stale_lock = threading.Lock()
+        self._views_lock = threading.Lock()
+        self.views: dict[int | None, View] = {}
+        self.stage = Stage(server, self.person)
         session.on_change(self._mark)
+        self.local: View | None = None
+        if not live:
+            self.local = View(self, None, server.gui, server.scene)
+            self.views[LOCAL] = self.local
+            for name in ("flags", "autosave", "edits", "playback", "groups", "path", "params", "files", "tune",
+                         "plots", "panels"):  # fmt: skip
+                setattr(self, name, getattr(self.local, name))
+
+        @server.on_client_connect
+        def _(client: viser.ClientHandle) -> None:
+            if self._closed.is_set():
+                return
+            view = View(self, client, client.gui, client.scene)
+            with self._views_lock:
+                self.views[client.client_id] = view
+            self.wake()
+
+        @server.on_client_disconnect
+        def _(client: viser.ClientHandle) -> None:
+            with self._views_lock:
+                self.views.pop(client.client_id, None)
+            session.forget(client.client_id)
 
         @server.scene.on_click()
         def _(event: viser.SceneClickEvent) -> None:
-            self.ground_click(event.client, np.asarray(event.ray_origin), np.asarray(event.ray_direction))
+            self.ground_click(event.client, np.asarray(event.ray_origin), np.asarray(event.ray_direction),
+                              event.client_id)  # fmt: skip
 
         self._thread = threading.Thread(target=self._render_loop, name="massgame-render", daemon=True)
         if live:
             self._thread.start()
 
-    def ground_click(self, client, origin: np.ndarray, direction: np.ndarray) -> None:
+    def person(self, client_id: int | None, client: viser.ClientHandle | None = None) -> Person:
+        """The person behind a client id (their view's facade; a bare one if they have no view)."""
+        with self._views_lock:
+            view = self.views.get(client_id)
+        if view is not None:
+            return view.person
+        return Person(self.session, client_id, self._mark)
+
+    def ground_click(self, client, origin: np.ndarray, direction: np.ndarray, client_id: int | None = LOCAL) -> None:
         if direction[2] >= 0:
             return  # the ray does not reach the ground
         hit = origin - origin[2] / direction[2] * direction
         try:
-            what = self.session.ground_click((float(hit[0]), float(hit[1])))
+            what = self.person(client_id).ground_click((float(hit[0]), float(hit[1])))
         except EditRefused as err:
             notify(client, "Edit refused", str(err), error=True)
             return
         if what:
             notify(client, what, f"at ({hit[0]:.2f}, {hit[1]:.2f}) m")
 
+    def wake(self) -> None:
+        self._wake_event.set()
+
     def _mark(self, kind: str) -> None:
         with self._stale_lock:
-            self._stale[kind] = True
-        self._wake.set()
+            self._stale.add(kind)
+        self._wake_event.set()
 
     def render_now(self) -> None:
-        """Redraw whatever is stale (the render thread calls this; tests may too)."""
+        """Redraw whatever is stale (tests call this; it first lets the autosave writer finish)."""
+        self.session.wait_autosaved(5.0)
+        self._render()
+
+    def _render(self) -> None:
         with self._stale_lock:
-            stale, self._stale = self._stale, {"scenario": False, "frame": False, "view": False}
-        if stale["scenario"]:
-            self.stage.rebuild()
-            for panel in self.panels:
-                panel.refresh("scenario")
-        elif stale["view"]:
-            self.stage.rebuild_paths()
-            self.stage.draw_frame()
-            for panel in self.panels:
-                panel.refresh("view")
-        elif stale["frame"]:
-            self.stage.draw_frame()
-            for panel in (self.playback, self.flags, self.plots):
-                panel.refresh("frame")
+            stale, self._stale = self._stale, set()
+        snap = self.session.snapshot()  # the one read of the shared state for this frame
+        if stale & {"scenario", "frame", "view"} or snap.revision != self.stage.revision or self.stage.forced:
+            self.stage.draw(snap)
+        with self._views_lock:
+            views = list(self.views.values())
+        for view in views:
+            view.refresh(snap, self.stage, stale)
 
     def _render_loop(self) -> None:
         while not self._closed.is_set():
-            self._wake.wait(0.5)
-            self._wake.clear()
+            self._wake_event.wait(0.5)
+            self._wake_event.clear()
             start = time.monotonic()
             try:
-                self.render_now()
-            except Exception as err:  # keep the view alive; say what broke
-                print(f"massgame designer: redraw failed: {err!r}", flush=True)
+                self._render()
+            except Exception:  # keep the view alive; say what broke
+                log.exception("massgame designer: redraw failed")
             time.sleep(max(0.0, FRAME_INTERVAL - (time.monotonic() - start)))
 
     def close(self) -> None:
         self._closed.set()
-        self._wake.set()
+        self._wake_event.set()
         if self._thread.is_alive():
             self._thread.join(2.0)
         self.session.close()

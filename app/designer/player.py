@@ -1,9 +1,13 @@
 """The live preview: the simulation steps on a worker thread while the view follows.
 
 Play, pause, step, restart, a speed (x1 is real time: one control period of simulated time per Ts
-of wall time; ``max`` as fast as it can go), and every computed frame kept so the time slider can
-scrub back. Flags are checked as the states come in. Any edit invalidates the run: the worker is
-cancelled and the next play starts from t = 0.
+of wall time; ``max`` as fast as it can go), and the computed frames kept so the time slider can
+scrub back. Flags are checked as the states come in. Any edit invalidates the run.
+
+Each run is a :class:`RunToken` of its own (its cancel and resume events, its frames, its
+checker): a worker only ever writes into its own token, and a token that is no longer the
+player's current one is ignored, so an old worker cannot add frames to a new run. Starting a run
+cancels the previous one and never waits for it: nothing here joins a thread while holding a lock.
 """
 
 from __future__ import annotations
@@ -12,7 +16,7 @@ import dataclasses
 import math
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -42,6 +46,66 @@ class Frame:
     tracking_error: float
 
 
+class FrameHistory(Sequence[Frame]):
+    """The frames of one run, in step order, as the view reads them.
+
+    Everything the designer reads goes through ``len``, indexing and ``series``; today every frame
+    is kept in a list. This is the seam for bounded memory: a history that keeps the newest frames
+    in memory and reads older ones back from the run record on disk implements the same methods.
+    """
+
+    def __init__(self) -> None:
+        self._frames: list[Frame] = []
+
+    def append(self, frame: Frame) -> None:
+        self._frames.append(frame)
+
+    def __len__(self) -> int:
+        return len(self._frames)
+
+    def __getitem__(self, k):  # type: ignore[override]
+        return self._frames[k]
+
+    def __iter__(self) -> Iterator[Frame]:
+        return iter(list(self._frames))
+
+    def at(self, k: int | None) -> Frame | None:
+        """Frame k, clamped to what is computed (None: the newest); None when nothing is."""
+        n = len(self._frames)
+        if not n:
+            return None
+        return self._frames[-1 if k is None else max(0, min(k, n - 1))]
+
+    def series(self, n_groups: int) -> tuple[Array, Array, Array, Array]:
+        frames = list(self._frames)
+        if not frames:
+            return np.zeros(0), np.zeros((0, n_groups)), np.zeros(0), np.zeros(0)
+        return (
+            np.array([f.t for f in frames]),
+            np.array([f.mixup_per_group for f in frames]).reshape(-1, n_groups),
+            np.array([f.min_distance for f in frames]),
+            np.array([f.tracking_error for f in frames]),
+        )
+
+
+class RunToken:
+    """One run's private state: only its own worker writes here, only while it is current."""
+
+    def __init__(self, scenario: Scenario, swarm: Swarm, static_flags: list[Flag]) -> None:
+        self.cancel = threading.Event()
+        self.resume = threading.Event()
+        self.scenario = scenario
+        self.swarm = swarm
+        self.history = FrameHistory()
+        self.checker = RunChecker(scenario, swarm)
+        self.static_flags = static_flags
+        self.step_budget = 0
+        self.computing = 0.0
+        self.since = time.monotonic()
+        self.timed_out = False
+        self.thread: threading.Thread | None = None
+
+
 class Player:
     """Runs a scenario on a worker thread, frame by frame.
 
@@ -57,80 +121,99 @@ class Player:
     def __init__(self, on_change: Callable[[], None] | None = None) -> None:
         self._lock = threading.RLock()
         self._on_change = on_change or (lambda: None)
-        self._thread: threading.Thread | None = None
-        self._cancel = threading.Event()
-        self._resume = threading.Event()
-        self._step_budget = 0
+        self._token: RunToken | None = None
+        self._empty = FrameHistory()
+        self._revision = -1
         self.scenario: Scenario | None = None
         self.swarm: Swarm | None = None
         self.speed = 1.0
         self.status = "idle"
         self.message = ""
-        self.frames: list[Frame] = []
         self.flags: list[Flag] = []
         self.static_flags: list[Flag] = []
         self.run: Run | None = None
         self.summary: dict | None = None
-        self._checker: RunChecker | None = None
         self._pace_wall = 0.0
         self._pace_sim = 0.0
         self.time_limit: float | None = TIME_LIMIT
-        self._computing = 0.0
-        self._since = 0.0
-        self._timed_out = False
+
+    @property
+    def frames(self) -> FrameHistory:
+        """The current run's frames (empty before a run starts)."""
+        token = self._token
+        return token.history if token is not None else self._empty
 
     # -- controls ----------------------------------------------------------------------------
 
-    def load(self, scenario: Scenario) -> None:
-        """Use this scenario from now on (an edit): the run so far is discarded."""
-        self.invalidate()
+    def load(self, scenario: Scenario, revision: int | None = None) -> bool:
+        """Use this scenario from now on (an edit): the run so far is discarded. A load older than
+        one already made (edits accepted in one order, loaded from threads in another) is ignored.
+        Returns whether it was used."""
+        swarm = Swarm.from_scenario(scenario)
+        static = core.static_checks(scenario)
         with self._lock:
-            self.scenario = scenario
-            self.swarm = Swarm.from_scenario(scenario)
-            self.static_flags = core.static_checks(scenario)
-            self.flags = list(self.static_flags)
+            if revision is not None:
+                if revision < self._revision:
+                    return False
+                self._revision = revision
+            self._drop_run()
+            self.scenario, self.swarm = scenario, swarm
+            self.static_flags = static
+            self.flags = list(static)
+            self.status, self.message = "idle", ""
         self._on_change()
+        return True
 
     def invalidate(self) -> None:
-        self._stop_worker()
         with self._lock:
-            self.frames, self.run, self.summary, self._checker = [], None, None, None
+            self._drop_run()
             self.flags = list(self.static_flags)
             self.status, self.message = "idle", ""
 
+    def _drop_run(self) -> None:
+        token, self._token = self._token, None
+        if token is not None:
+            token.cancel.set()
+            token.resume.set()
+        self.run, self.summary = None, None
+
     def play(self) -> None:
         with self._lock:
-            if self.status == "paused":
+            if self.status == "paused" and self._token is not None:
                 self.status = "playing"
                 self._reset_pace()
-                self._resume.set()
+                self._token.resume.set()
             elif self.status in ("idle", "finished", "stopped", "refused"):
                 self._start(paused=False)
         self._on_change()
 
     def pause(self) -> None:
         with self._lock:
-            if self.status == "playing":
+            if self.status == "playing" and self._token is not None:
                 self.status = "paused"
-                self._resume.clear()
+                self._token.resume.clear()
         self._on_change()
 
     def step(self) -> None:
         """One control step forward (from idle: compute the first frame and pause)."""
         with self._lock:
-            if self.status == "playing":
+            token = self._token
+            if self.status == "playing" and token is not None:
                 self.status = "paused"
-                self._resume.clear()
-            elif self.status == "paused":
-                self._step_budget += 1
-                self._resume.set()
+                token.resume.clear()
+            elif self.status == "paused" and token is not None:
+                token.step_budget += 1
+                token.resume.set()
             elif self.status in ("idle", "finished", "stopped", "refused"):
                 self._start(paused=True)
         self._on_change()
 
     def restart(self) -> None:
-        self.invalidate()
-        self.play()
+        with self._lock:
+            self._drop_run()
+            self.status = "idle"
+            self._start(paused=False)
+        self._on_change()
 
     def set_speed(self, speed: float) -> None:
         with self._lock:
@@ -138,90 +221,71 @@ class Player:
             self._reset_pace()
 
     def close(self) -> None:
-        self._stop_worker()
+        """Cancel the run and wait (briefly, holding no lock) for its worker to end."""
+        with self._lock:
+            token = self._token
+            self._drop_run()
+        if token is not None and token.thread is not None:
+            token.thread.join(5.0)
 
     def wait(self, timeout: float = 60.0) -> bool:
-        """Wait for the worker to end (tests and exports); True if it did."""
-        thread = self._thread
-        if thread is not None:
-            thread.join(timeout)
-            return not thread.is_alive()
+        """Wait for the current run's worker to end (tests and exports); True if it did."""
+        token = self._token
+        if token is not None and token.thread is not None:
+            token.thread.join(timeout)
+            return not token.thread.is_alive()
         return True
 
     # -- state for the view -------------------------------------------------------------------
 
     def frame(self, k: int | None = None) -> Frame | None:
-        with self._lock:
-            if not self.frames:
-                return None
-            return self.frames[-1 if k is None else max(0, min(k, len(self.frames) - 1))]
+        return self.frames.at(k)
 
     def series(self) -> tuple[Array, Array, Array, Array]:
         """(t, mix-up per group (S, n), min distance, tracking error) of the computed frames."""
-        with self._lock:
-            frames = list(self.frames)
         n = len(self.swarm.group_names) if self.swarm else 0
-        if not frames:
-            return np.zeros(0), np.zeros((0, n)), np.zeros(0), np.zeros(0)
-        return (
-            np.array([f.t for f in frames]),
-            np.array([f.mixup_per_group for f in frames]).reshape(-1, n),
-            np.array([f.min_distance for f in frames]),
-            np.array([f.tracking_error for f in frames]),
-        )
+        return self.frames.series(n)
 
     # -- the worker ----------------------------------------------------------------------------
 
     def _reset_pace(self) -> None:
+        frames = self.frames
         self._pace_wall = time.monotonic()
-        self._pace_sim = self.frames[-1].t if self.frames else 0.0
+        self._pace_sim = frames[-1].t if len(frames) else 0.0
 
     def _start(self, *, paused: bool) -> None:
-        if self.scenario is None:
+        if self.scenario is None or self.swarm is None:
             self.status, self.message = "refused", "nothing to play: load or draw a scenario first"
             return
-        self._stop_worker()
-        self.frames, self.run, self.summary = [], None, None
-        self._checker = RunChecker(self.scenario, self.swarm)
+        self._drop_run()
+        token = RunToken(self.scenario, self.swarm, self.static_flags)
+        self._token = token
         self.flags = list(self.static_flags)
         self.status = "paused" if paused else "playing"
         self.message = ""
-        self._cancel.clear()
-        self._step_budget = 0
-        if paused:
-            self._resume.clear()
-        else:
-            self._resume.set()
+        if not paused:
+            token.resume.set()
         self._reset_pace()
-        self._computing, self._since, self._timed_out = 0.0, time.monotonic(), False
-        scenario = self.scenario
-        self._thread = threading.Thread(target=self._work, args=(scenario,), name="massgame-player", daemon=True)
-        self._thread.start()
+        token.thread = threading.Thread(target=self._work, args=(token,), name="massgame-player", daemon=True)
+        token.thread.start()
 
-    def _stop_worker(self) -> None:
-        thread = self._thread
-        if thread is not None and thread.is_alive():
-            self._cancel.set()
-            self._resume.set()
-            thread.join(10.0)
-        self._thread = None
-
-    def _work(self, scenario: Scenario) -> None:
+    def _work(self, token: RunToken) -> None:
         try:
-            run = core.simulate(scenario, on_step=self._on_step)
+            run = core.simulate(token.scenario, on_step=lambda info: self._on_step(token, info))
         except core.SimulationRefused as err:
             with self._lock:
-                if not self._cancel.is_set():
+                if self._token is token:
                     self.status, self.message = "refused", str(err)
             self._on_change()
             return
+        summary = core.summarize(run) if self._token is token else None
         with self._lock:
-            if self._cancel.is_set():
+            if self._token is not token or summary is None:
                 return
             self.run = run
-            self.summary = core.summarize(run)
-            self.flags = [Flag(**{**f, "robots": tuple(f["robots"])}) for f in _flag_dicts(self.summary)]
-            if self._timed_out and run.stop is not None and run.stop.reason == "cancelled":
+            self.summary = summary
+            self.flags = [Flag(**{**f, "robots": tuple(f["robots"])}) for f in _flag_dicts(summary)]
+            if token.timed_out and run.stop is not None and run.stop.reason == "cancelled":
                 t = run.stop.t
                 message = f"stopped after the wall-clock limit of {self.time_limit:g} s, at t = {t:.6g} s"
                 run.stop = Stop("time-limit", t, "", [], math.nan, message + "; the run so far is kept")
@@ -232,12 +296,12 @@ class Player:
                 self.status, self.message = "finished", f"finished at t = {run.t[-1]:g} s"
         self._on_change()
 
-    def _on_step(self, info: core.StepInfo) -> bool:
-        if self._cancel.is_set():
+    def _on_step(self, token: RunToken, info: core.StepInfo) -> bool:
+        if token.cancel.is_set():
             return False
-        self._computing += time.monotonic() - self._since
-        if self.time_limit is not None and self._computing > self.time_limit:
-            self._timed_out = True
+        token.computing += time.monotonic() - token.since
+        if self.time_limit is not None and token.computing > self.time_limit:
+            token.timed_out = True
             return False
         frame = Frame(
             info.k,
@@ -249,45 +313,48 @@ class Player:
             info.measurement.min_distance,
             info.measurement.tracking_error,
         )
+        token.checker.add_state(
+            info.k,
+            info.t,
+            z=info.z,
+            v=info.v,
+            v_d=info.v_d,
+            mix=info.output.mixup,
+            nz_pairs=info.output.nz_pairs,
+            nv_pairs=info.output.nv_active_pairs,
+            min_distance=info.measurement.min_distance,
+            min_pair=info.measurement.min_pair,
+            tracking_error=info.measurement.tracking_error,
+        )
+        flags = list(token.static_flags) + token.checker.flags_so_far()
         with self._lock:
-            self.frames.append(frame)
-            checker = self._checker
-            if checker is not None:
-                checker.add_state(
-                    info.k,
-                    info.t,
-                    z=info.z,
-                    v=info.v,
-                    v_d=info.v_d,
-                    mix=info.output.mixup,
-                    nz_pairs=info.output.nz_pairs,
-                    nv_pairs=info.output.nv_active_pairs,
-                    min_distance=info.measurement.min_distance,
-                    min_pair=info.measurement.min_pair,
-                    tracking_error=info.measurement.tracking_error,
-                )
-                self.flags = list(self.static_flags) + checker.flags_so_far()
+            if self._token is not token:
+                return False
+            token.history.append(frame)
+            self.flags = flags
         self._on_change()
-        self._wait_turn(info.t)
-        self._since = time.monotonic()
-        return not self._cancel.is_set()
+        self._wait_turn(token, info.t)
+        token.since = time.monotonic()
+        return not token.cancel.is_set()
 
-    def _wait_turn(self, t: float) -> None:
+    def _wait_turn(self, token: RunToken, t: float) -> None:
         """Pace the worker to the chosen speed, then hold it while paused."""
-        while not self._cancel.is_set() and math.isfinite(self.speed) and self.status == "playing":
+        while not token.cancel.is_set() and math.isfinite(self.speed) and self.status == "playing":
             delay = self._pace_wall + (t - self._pace_sim) / self.speed - time.monotonic()
             if delay <= 0:
                 break
             time.sleep(min(delay, 0.05))
-        while not self._cancel.is_set():
+        while not token.cancel.is_set():
             with self._lock:
+                if self._token is not token:
+                    return
                 if self.status == "playing":
                     return
-                if self._step_budget > 0:
-                    self._step_budget -= 1
+                if token.step_budget > 0:
+                    token.step_budget -= 1
                     return
-                self._resume.clear()
-            self._resume.wait(0.2)
+                token.resume.clear()
+            token.resume.wait(0.2)
 
 
 def _flag_dicts(summary: dict) -> list[dict]:

@@ -12,7 +12,6 @@ import numpy.typing as npt
 import trimesh
 import viser
 
-from app.designer.session import Session
 from core.model import DesiredTrajectory, Swarm, initial_state
 
 Array = npt.NDArray[np.float64]
@@ -55,27 +54,56 @@ def ground_point(client: viser.ClientHandle | None, point: npt.ArrayLike, height
 
 
 class Stage:
-    """Draws a Session's scenario and run on a viser server."""
+    """Draws the shared part of the designer (ground, robots, rings, graphs, paths, labels) from a
+    :class:`~app.designer.session.Snapshot`, and each person's gizmos into their own scene.
 
-    def __init__(self, server: viser.ViserServer, session: Session) -> None:
+    Only the render thread calls ``draw`` and ``draw_selection``; the pointer callbacks registered
+    here never draw: they turn an instance index into a command through the mapping that was drawn
+    (kept as one immutable tuple) and hand it to ``act``.
+
+    Args:
+        server: the viser server.
+        act: ``act(client_id, client)`` returns the person (a ``Person``) who clicked.
+    """
+
+    def __init__(self, server: viser.ViserServer, act) -> None:
         self.server = server
-        self.session = session
+        self.act = act
         self.scene = server.scene
         self.show_trails = False
         self.show_safe_circles = False
+        self.extent = 10.0
+        self.centre = (0.0, 0.0)
+        self._force = True
+        self._revision = -1
         self._n = -1
         self._robots: viser.BatchedMeshHandle | None = None
         self._rings: viser.BatchedMeshHandle | None = None
         self._safe: viser.BatchedMeshHandle | None = None
         self._halo: viser.BatchedMeshHandle | None = None
         self._ghosts: viser.BatchedMeshHandle | None = None
-        self._gizmos: list[viser.TransformControlsHandle] = []
         self._swarm: Swarm | None = None
+        self._initial: tuple[Array, Array, Array] | None = None
+        self._drawn: tuple[int, tuple[int, ...], Array, Array] = (-1, (), np.zeros(0, int), np.zeros(0, int))
+        self._markers: tuple[int, tuple[tuple[int, int], ...]] = (-1, ())
         self._trail: list[Array] = []
         self._index: dict[str, int] = {}
         self._labels: list[viser.LabelHandle] = []
         self._segments: dict[str, tuple[viser.LineSegmentsHandle, tuple[int, ...]]] = {}
         self.scene.set_up_direction("+z")
+
+    @property
+    def revision(self) -> int:
+        """The revision drawn last."""
+        return self._revision
+
+    @property
+    def forced(self) -> bool:
+        return self._force
+
+    def rebuild_soon(self) -> None:
+        """Ask the next draw to rebuild the geometry (a view option changed)."""
+        self._force = True
 
     def _lines(self, name: str, segs: Array, colors, thickness: float) -> None:
         """Line segments under ``name``: updated in place while their count stays, re-added otherwise."""
@@ -92,17 +120,25 @@ class Stage:
         if self._segments.pop(name, None) is not None:
             self.scene.remove_by_name(name)
 
-    # -- after an edit -------------------------------------------------------------------------
+    # -- the one entry point of the render thread ---------------------------------------------
 
-    def rebuild(self) -> None:
-        session = self.session
-        with session.lock:
-            scenario = session.document.scenario
-            selected, waypoint = session.selected_group, session.selected_waypoint
+    def draw(self, snap) -> None:
+        """Draw this snapshot: rebuild after an edit, then the frame on view."""
+        if snap.revision != self._revision or self._force:
+            self._rebuild(snap)
+        self._draw_frame(snap)
+
+    def _rebuild(self, snap) -> None:
+        document = snap.document
+        scenario = document.scenario
+        self._force = False
+        self._revision = snap.revision
         self._swarm = swarm = Swarm.from_scenario(scenario)
+        z0, v0 = initial_state(scenario)
+        self._initial = (z0, v0, DesiredTrajectory(scenario, swarm)(0.0)[0])
         r = scenario.params.robot_radius
         self._draw_ground(scenario)
-        self._draw_paths(scenario, selected, waypoint)
+        self._draw_paths(document, snap.revision)
         n = swarm.n_robots
         sphere = trimesh.creation.icosphere(subdivisions=1, radius=r)
         ring_v, ring_f = ring_mesh(r * 1.15, r * 0.35)
@@ -132,6 +168,8 @@ class Stage:
         )  # fmt: skip
         self._n = n
         self._index = {swarm.robot_id(i): i for i in range(n)}
+        # What a pointer event on instance i means, for this revision: read once, as one tuple.
+        self._drawn = (snap.revision, document.ids, swarm.group_of.copy(), swarm.index_in_group.copy())
         self.scene.remove_by_name("/names")
         self._labels = [
             self.scene.add_label(f"/names/{gi}", g.name, position=(*g.start, 0.6), anchor="bottom-center")
@@ -143,55 +181,42 @@ class Stage:
 
         @self._robots.on_drag("left")
         def _(event: viser.SceneNodeDragEvent) -> None:
-            if event.phase != "end" or event.instance_index is None or self._swarm is None:
+            if event.phase != "end" or event.instance_index is None:
                 return
+            revision, ids, group_of, index_in_group = self._drawn
             i = int(event.instance_index)
+            if i >= len(group_of):
+                return
             at = ground_point(event.client, event.end_position, r)
-            g, j = int(self._swarm.group_of[i]), int(self._swarm.index_in_group[i])
-            self._try(event.client, "move_robot", g, j, at)
+            person = self.act(event.client_id, event.client)
+            gid, j = ids[int(group_of[i])], int(index_in_group[i])
+            person.try_edit(event.client, "move_robot", gid, j, at, base=revision)
 
         @self._robots.on_click
         def _(event: viser.SceneNodePointerEvent) -> None:
-            if event.instance_index is not None and self._swarm is not None:
-                self.session.select(group=int(self._swarm.group_of[int(event.instance_index)]))
-
-        self.draw_frame()
-
-    def rebuild_paths(self) -> None:
-        """Redraw paths and gizmos only (after a change of selection)."""
-        with self.session.lock:
-            scenario = self.session.document.scenario
-            selected, waypoint = self.session.selected_group, self.session.selected_waypoint
-        self._draw_paths(scenario, selected, waypoint)
-
-    def _try(self, client: viser.ClientHandle | None, method: str, *args) -> None:
-        from app.designer.session import EditRefused
-
-        try:
-            self.session.edit(method, *args)
-        except EditRefused as err:
-            notify(client, "Edit refused", str(err), error=True)
+            revision, ids, group_of, index_in_group = self._drawn
+            if event.instance_index is not None and int(event.instance_index) < len(group_of):
+                i = int(event.instance_index)
+                person = self.act(event.client_id, event.client)
+                person.select(group=ids[int(group_of[i])], robot=int(index_in_group[i]))
 
     def _draw_ground(self, scenario) -> None:
-        points = [np.zeros((1, 2))]
-        for g in scenario.groups:
-            points += [g.start + g.formation, g.path.points + g.formation.mean(axis=0)]
-        allp = np.concatenate(points)
-        lo, hi = allp.min(axis=0) - 2.0, allp.max(axis=0) + 2.0
+        lo, hi = program_box(scenario)
+        lo, hi = lo - 2.0, hi + 2.0
         size = float(np.ceil(max(hi - lo) + 1))
         self.extent = size
         centre = np.round((lo + hi) / 2)
+        self.centre = (float(centre[0]), float(centre[1]))
         self.scene.add_grid(
             "/ground", width=size, height=size, cell_size=1.0, section_size=5.0, position=(centre[0], centre[1], 0.0),
             plane_color=(245, 245, 245), plane_opacity=1.0,
         )  # fmt: skip
-        self.server.initial_camera.position = (centre[0], centre[1] - 0.55 * size, 0.65 * size)
-        self.server.initial_camera.look_at = (centre[0], centre[1], 0.0)
+        position, look_at = framing(scenario)
+        self.server.initial_camera.position = position
+        self.server.initial_camera.look_at = look_at
 
-    def _draw_paths(self, scenario, selected: int, waypoint: int) -> None:
-        for gizmo in self._gizmos:
-            gizmo.remove()
-        self._gizmos = []
+    def _draw_paths(self, document, revision: int) -> None:
+        scenario = document.scenario
         self.scene.remove_by_name("/paths")
         markers, owners = [], []
         for gi, g in enumerate(scenario.groups):
@@ -201,12 +226,11 @@ class Stage:
             if len(pts3) > 1:
                 segs = np.stack([pts3[:-1], pts3[1:]], axis=1)
                 self.scene.add_line_segments(
-                    f"/paths/{gi}/curve", segs, colors=color, thickness=4.0 if gi == selected else 2.0,
-                    thickness_units="screen",
-                )  # fmt: skip
+                    f"/paths/{gi}/curve", segs, colors=color, thickness=2.0, thickness_units="screen"
+                )
             for w, (t, p) in enumerate(zip(g.path.times, g.path.points, strict=True)):
                 markers.append([p[0], p[1], 0.05])
-                owners.append((gi, w))
+                owners.append((document.ids[gi], w))
                 self.scene.add_label(
                     f"/paths/{gi}/t{w}", f"{g.name} t={t:g}s", position=(p[0], p[1], 0.3), font_screen_scale=0.7
                 )
@@ -216,9 +240,11 @@ class Stage:
                 dimensions=(0.25, 0.25, 0.05),
                 position=(g.start[0], g.start[1], 0.025),
             )
+        self._markers = (revision, tuple(owners))
         if markers:
             sphere = trimesh.creation.icosphere(subdivisions=1, radius=0.12)
-            colors = np.array([hex_rgb(scenario.groups[gi].color) for gi, _ in owners], dtype=np.uint8)
+            colors = np.array([hex_rgb(scenario.groups[gi].color) for gi in range(len(scenario.groups))
+                               for _ in scenario.groups[gi].path.times], dtype=np.uint8)  # fmt: skip
             handle = self.scene.add_batched_meshes_simple(
                 "/paths/waypoints", sphere.vertices, sphere.faces,
                 batched_wxyzs=np.tile([1.0, 0, 0, 0], (len(markers), 1)), batched_positions=np.array(markers),
@@ -227,67 +253,82 @@ class Stage:
 
             @handle.on_click
             def _(event: viser.SceneNodePointerEvent) -> None:
-                if event.instance_index is not None:
-                    gi, w = owners[int(event.instance_index)]
-                    self.session.select(group=gi)
-                    self.session.select(waypoint=w)
+                _, owners_now = self._markers
+                if event.instance_index is not None and int(event.instance_index) < len(owners_now):
+                    gid, w = owners_now[int(event.instance_index)]
+                    self.act(event.client_id, event.client).select(group=gid, waypoint=w)
 
-        if 0 <= selected < len(scenario.groups):
-            g = scenario.groups[selected]
-            if 0 <= waypoint < len(g.path.points):
-                self._gizmo("/paths/gizmo_wp", g.path.points[waypoint], "move_waypoint", selected, waypoint)
-            self._gizmo("/paths/gizmo_start", g.start, "set_start", selected)
+    # -- one person's gizmos, in their own scene ------------------------------------------------
 
-    def _gizmo(self, name: str, at: Array, method: str, *args: int) -> None:
-        gizmo = self.scene.add_transform_controls(
+    def draw_selection(self, scene: viser.SceneApi, person, snap, gizmos: list) -> list:
+        """The selected group's path drawn thick and gizmos at its start and selected waypoint, in
+        ``scene`` (the person's own). Returns the new gizmo handles (the old ones are removed)."""
+        for gizmo in gizmos:
+            gizmo.remove()
+        gizmos = []
+        document = snap.document
+        state = person.state
+        gid = state.group
+        scene.remove_by_name("/selection")
+        if gid is None or gid not in document.ids:
+            return gizmos
+        gi = document.ids.index(gid)
+        g = document.scenario.groups[gi]
+        pts = np.concatenate([g.start[None], g.path.points])
+        if len(pts) > 1:
+            pts3 = np.concatenate([pts, np.full((len(pts), 1), 0.025)], axis=1)
+            scene.add_line_segments(
+                "/selection/curve", np.stack([pts3[:-1], pts3[1:]], axis=1), colors=hex_rgb(g.color), thickness=5.0,
+                thickness_units="screen",
+            )  # fmt: skip
+        w = state.waypoint
+        if 0 <= w < len(g.path.points):
+            gizmos.append(self._gizmo(scene, person, "/selection/gizmo_wp", g.path.points[w], snap.revision,
+                                      "move_waypoint", gid, w))  # fmt: skip
+        gizmos.append(self._gizmo(scene, person, "/selection/gizmo_start", g.start, snap.revision, "set_start", gid))
+        return gizmos
+
+    def _gizmo(self, scene, person, name: str, at: Array, revision: int, method: str, *args: int):
+        gizmo = scene.add_transform_controls(
             name, scale=0.8, active_axes=(True, True, False), disable_rotations=True, position=(at[0], at[1], 0.05),
             depth_test=False,
         )  # fmt: skip
-        self._gizmos.append(gizmo)
 
         @gizmo.on_update
         def _(event: viser.TransformControlsEvent) -> None:
             if event.phase == "end":
                 pos = event.target.position
-                self._try(event.client, method, *args, (float(pos[0]), float(pos[1])))
+                person.try_edit(event.client, method, *args, (float(pos[0]), float(pos[1])), base=revision)
+
+        return gizmo
 
     # -- after every frame ---------------------------------------------------------------------
 
-    def current_positions(self) -> tuple[Array, Array, Array, float]:
+    def positions(self, snap) -> tuple[Array, Array, Array, float]:
         """(z, v, z_d, t) of the frame on view, or of the initial state when nothing is computed."""
-        session = self.session
-        with session.lock:
-            frame = session.player.frame(session.view_frame)
-            scenario = session.document.scenario
+        frame = snap.frame
         if frame is not None and frame.z.shape[0] == self._n:
             return frame.z, frame.v, frame.z_d, frame.t
-        z0, v0 = initial_state(scenario)
-        z_d = DesiredTrajectory(scenario, self._swarm)(0.0)[0]  # the swarm built by rebuild()
+        z0, v0, z_d = self._initial
         return z0, v0, z_d, 0.0
 
-    def alert_robots(self) -> set[str]:
-        """Robots to ring in red: the static offenders, those of a live A3 flag and of a barrier stop.
-        (A6 names every robot still interacting at the end; it is shown in the banner instead.)"""
-        with self.session.lock:
-            flags = list(self.session.player.flags)
-        return {r for f in flags if f.check in ("A1", "A2", "A3", "A4", "barrier") for r in f.robots}
-
-    def draw_frame(self) -> None:
+    def _draw_frame(self, snap) -> None:
         swarm, robots = self._swarm, self._robots
         if swarm is None or robots is None or self._n <= 0:
             return
-        z, v, z_d, _ = self.current_positions()
+        scenario = snap.document.scenario
+        z, v, z_d, _ = self.positions(snap)
         n = self._n
-        r = self.session.document.scenario.params.robot_radius
+        r = scenario.params.robot_radius
         pos = np.concatenate([z, np.full((n, 1), r)], axis=1)
-        colors = np.array([hex_rgb(c) for c in self._group_colors()], dtype=np.uint8)[swarm.group_of]
-        with self.session.lock:
-            highlight = set(self.session.highlight)
-        ringed = highlight or self.alert_robots()  # a clicked flag shows only its own robots
+        colors = np.array([hex_rgb(g.color) for g in scenario.groups], dtype=np.uint8)[swarm.group_of]
+        highlight = set(snap.highlight)
+        alerts = {r for f in snap.flags if f.check in ("A1", "A2", "A3", "A4", "barrier") for r in f.robots}
+        ringed = highlight or alerts  # a clicked flag shows only its own robots
         marked = np.array(sorted(self._index[r] for r in ringed if r in self._index), dtype=np.int64)
         if highlight:
             colors[[self._index[r] for r in highlight if r in self._index]] = HIGHLIGHT
-        lines = [np.stack([pos, pos + np.concatenate([v * VELOCITY_HORIZON, np.zeros((n, 1))], axis=1)], axis=1)]
+        velocity = np.stack([pos, pos + np.concatenate([v * VELOCITY_HORIZON, np.zeros((n, 1))], axis=1)], axis=1)
         edges = swarm.edges
         with self.server.atomic():
             robots.batched_positions = pos
@@ -302,47 +343,30 @@ class Stage:
                 self._halo.visible = True
             else:
                 self._halo.visible = False
-            self._lines("/velocity", lines[0], np.full((n, 2, 3), 20), 2.0)
+            self._lines("/velocity", velocity, np.full((n, 2, 3), 20), 2.0)
             if len(edges):
                 segs = np.stack([pos[edges[:, 0]], pos[edges[:, 1]]], axis=1)
                 edge_colors = np.tile(np.array([[150, 150, 150]], dtype=np.uint8), (len(edges), 2, 1))
-                short = self._short_edges()
+                a, b = edges[:, 0], edges[:, 1]
+                short = np.linalg.norm(swarm.sigma[a] - swarm.sigma[b], axis=1) <= scenario.params.safe_radius
                 if short.any():
                     edge_colors[short] = ALERT
                 self._lines("/graph", segs, edge_colors, 1.5)
             else:
                 self._remove_lines("/graph")
             self._draw_trails(pos)
-            self._draw_ghosts(colors, r)
+            ghost = snap.ghost
+            if ghost is None or ghost.z.shape[0] != n:
+                self._ghosts.visible = False
+            else:
+                self._ghosts.batched_positions = np.concatenate([ghost.z, np.full((n, 1), r)], axis=1)
+                self._ghosts.batched_colors = colors
+                self._ghosts.visible = True
             for gi, label in enumerate(self._labels):  # names follow their group
                 members = swarm.group_start[gi], swarm.group_start[gi + 1]
                 if members[1] > members[0]:
                     centre = z[members[0] : members[1]].mean(axis=0)
                     label.position = (float(centre[0]), float(centre[1]), 0.6)
-
-    def _draw_ghosts(self, colors, r: float) -> None:
-        """The ORCA baseline's robots at the same control step as the frame on view, translucent."""
-        session = self.session
-        with session.lock:
-            on = session.compare_orca
-            shown = session.player.frame(session.view_frame)
-            k = shown.k if shown is not None else 0
-            ghost = session.baseline.frame(k) if on else None
-        if ghost is None or ghost.z.shape[0] != self._n:
-            self._ghosts.visible = False
-            return
-        self._ghosts.batched_positions = np.concatenate([ghost.z, np.full((self._n, 1), r)], axis=1)
-        self._ghosts.batched_colors = colors
-        self._ghosts.visible = True
-
-    def _group_colors(self) -> list[str | None]:
-        return [g.color for g in self.session.document.scenario.groups]
-
-    def _short_edges(self) -> npt.NDArray[np.bool_]:
-        swarm = self._swarm
-        scenario = self.session.document.scenario
-        a, b = swarm.edges[:, 0], swarm.edges[:, 1]
-        return np.linalg.norm(swarm.sigma[a] - swarm.sigma[b], axis=1) <= scenario.params.safe_radius
 
     def _draw_trails(self, pos: Array) -> None:
         if not self.show_trails:
@@ -358,6 +382,30 @@ class Stage:
         fade = np.repeat(np.linspace(230, 80, len(self._trail) - 1)[::-1], self._n).astype(np.uint8)
         colors = np.repeat(np.stack([fade, fade, fade], axis=1)[:, None, :], 2, axis=1)
         self._lines("/trails", segs, colors, 1.0)
+
+
+def program_box(scenario) -> tuple[Array, Array]:
+    """(lo, hi) corners of every robot's start and every path point, m (the origin when empty)."""
+    points = [np.zeros((0, 2))]
+    for g in scenario.groups:
+        points += [g.start + g.formation, g.path.points + g.formation.mean(axis=0)]
+    allp = np.concatenate(points)
+    if not len(allp):
+        return np.zeros(2) - 5.0, np.zeros(2) + 5.0
+    return allp.min(axis=0), allp.max(axis=0)
+
+
+def framing(scenario, fov: float = 1.309) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """A camera (position, look_at) that shows the whole program from the south, tilted about 50
+    degrees, with a margin: the distance grows with the box so a stadium and a six-robot
+    experiment both fill the view."""
+    lo, hi = program_box(scenario)
+    centre = (lo + hi) / 2
+    half = max(float(np.max(hi - lo)) / 2 + 1.0, 2.0)
+    distance = half / np.tan(fov / 2) * 1.3
+    elevation = np.radians(50.0)
+    position = (float(centre[0]), float(centre[1] - distance * np.cos(elevation)), float(distance * np.sin(elevation)))
+    return position, (float(centre[0]), float(centre[1]), 0.0)
 
 
 def notify(client: viser.ClientHandle | None, title: str, body: str, *, error: bool = False) -> None:

@@ -1,7 +1,12 @@
-"""The designer's shared state: the document under edit, the player, the selection, autosave.
+"""The designer's shared state: the document's revisions, who made each, the player, autosave.
 
-One lock guards it: viser runs sync callbacks on a thread pool, and the REST API may touch the
-same state. Views subscribe with ``on_change`` and redraw from the state; they hold none of it.
+One lock guards it (viser runs sync callbacks on a thread pool, and the REST API reads the same
+state), and it is held only to read or swap values: the document is an immutable
+:class:`Document`, and every accepted :class:`Command` makes a new revision recorded in the
+history. What belongs to one person (selection, click mode, their undo and redo) is a
+:class:`ClientState` keyed by viser's client id. Loading the player, writing the autosave and
+telling the views happen after the lock is released; the autosave is written by a thread of its
+own, which writes the newest revision and skips the ones that were overtaken.
 """
 
 from __future__ import annotations
@@ -14,12 +19,134 @@ from pathlib import Path
 from typing import Any
 
 from app import storage
-from app.designer.document import Document, EditRefused
-from app.designer.player import Player
+from app.designer.document import Command, Document, EditRefused, load_command
+from app.designer.player import Frame, Player
 from core import scenario_file
+from core.checks import Flag
 from core.errors import ScenarioError
 
 CLICK_MODES: tuple[str, ...] = ("add waypoint", "add robot", "select")
+HISTORY_LIMIT = 1000
+"""Accepted commands kept for undo; older ones can no longer be undone."""
+GROUP_OPS = frozenset({
+    "set_template", "rename_group", "recolor_group", "delete_group", "set_graph", "toggle_edge", "add_robot",
+    "move_robot", "delete_robot", "set_start", "append_waypoint", "move_waypoint", "set_waypoint_time",
+    "delete_waypoint", "set_interpolation",
+})  # fmt: skip
+"""The commands that edit one group (their first argument is the group's id)."""
+LOCAL = None
+"""The client id of edits made from Python (tests, scripts): a person of its own."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Entry:
+    """One accepted command in the history."""
+
+    revision: int  # the revision it made
+    client: int | None
+    command: Command
+    scope: frozenset
+    kind: str  # "edit", "undo" or "redo"
+    before: Document
+    after: Document
+
+
+@dataclasses.dataclass
+class ClientState:
+    """What belongs to one person: their selection, click mode, undo and redo, camera requests."""
+
+    client_id: int | None
+    group: int | None = None  # the selected group's stable id
+    waypoint: int = 0
+    click_mode: str = CLICK_MODES[0]
+    undo: list[int] = dataclasses.field(default_factory=list)  # revisions of their undoable entries
+    redo: list[tuple[int, Command]] = dataclasses.field(default_factory=list)  # (undo revision, command)
+    robot: int = 0  # the selected robot, within the selected group
+    frame_asked: int = 0  # increases when their camera should frame the program
+
+
+@dataclasses.dataclass(frozen=True)
+class Snapshot:
+    """Everything one drawn frame needs, read under the lock in one go."""
+
+    revision: int
+    document: Document
+    frame: Frame | None
+    ghost: Frame | None
+    flags: tuple[Flag, ...]
+    status: str
+    message: str
+    computed: float
+    view_frame: int | None
+    highlight: tuple[str, ...]
+    compare_orca: bool
+    load_revision: int
+
+
+class AutosaveWriter:
+    """A thread that writes the newest document to ``path``; callers never wait for the disk."""
+
+    def __init__(self, path: Path, on_done: Callable[[], None]) -> None:
+        self.path = path
+        self._on_done = on_done
+        self._cond = threading.Condition()
+        self._pending: tuple[int, Document] | None = None
+        self._written = -1
+        self._busy = False
+        self._closed = False
+        self.failure: storage.StorageError | None = None
+        self._thread = threading.Thread(target=self._loop, name="massgame-autosave", daemon=True)
+        self._thread.start()
+
+    def request(self, revision: int, document: Document) -> None:
+        with self._cond:
+            if self._pending is None or self._pending[0] < revision:
+                self._pending = (revision, document)
+            self._cond.notify_all()
+
+    def write_now(self, document: Document) -> None:
+        """Write at once in the calling thread (startup; it holds no session lock)."""
+        self._write(document)
+
+    def flush(self, timeout: float = 10.0) -> bool:
+        """Wait until everything requested is written (tests)."""
+        with self._cond:
+            return self._cond.wait_for(lambda: self._pending is None and not self._busy, timeout)
+
+    def close(self) -> None:
+        self.flush(5.0)
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+        self._thread.join(5.0)
+
+    def _loop(self) -> None:
+        while True:
+            with self._cond:
+                self._cond.wait_for(lambda: self._pending is not None or self._closed)
+                if self._pending is None:
+                    return
+                (revision, document), self._pending = self._pending, None
+                if revision <= self._written:
+                    continue
+                self._busy = True
+            try:
+                self._write(document)
+            finally:
+                with self._cond:
+                    self._written = max(self._written, revision)
+                    self._busy = False
+                    self._cond.notify_all()
+            self._on_done()
+
+    def _write(self, document: Document) -> None:
+        try:
+            scenario_file.atomic_write_text(self.path, scenario_file.dumps(document.scenario))
+        except OSError as err:
+            kept = "the last autosave is kept; the edits since are only in memory: free space or download the scenario"
+            self.failure = storage.write_failure(err, "autosave", self.path.parent, kept)
+        else:
+            self.failure = None
 
 
 class Session:
@@ -32,81 +159,229 @@ class Session:
 
     def __init__(self, document: Document, autosave_path: Path | None = None) -> None:
         self.lock = threading.RLock()
-        self.document = document
+        self.initial = document
+        self._document = document
+        self.revision = 0  # increases with every accepted command
+        self.load_revision = 0  # the revision of the last load (the cameras frame it)
+        self.history: list[Entry] = []
+        self.clients: dict[int | None, ClientState] = {}
         self.autosave_path = autosave_path
-        self.autosave_failure: storage.StorageError | None = None  # why the last autosave failed
-        self.selected_group = 0
-        self.selected_waypoint = 0
-        self.click_mode = CLICK_MODES[0]
         self.view_frame: int | None = None  # None: follow the newest frame
         self.highlight: tuple[str, ...] = ()
-        self.revision = 0  # increases with every accepted edit
+        self.compare_orca = False
         self._listeners: list[Callable[[str], None]] = []
         self.player = Player(on_change=lambda: self._notify("frame"))
-        self.player.load(document.scenario)
-        self.compare_orca = False
+        self.player.load(document.scenario, 0)
         self.baseline = Player(on_change=lambda: self._notify("frame"))  # the ORCA ghosts
+        self._writer = (
+            AutosaveWriter(autosave_path, lambda: self._notify("autosave")) if autosave_path is not None else None
+        )
+
+    @property
+    def document(self) -> Document:
+        """The current revision (an immutable value: read it once, use that)."""
+        return self._document
 
     # -- listeners ---------------------------------------------------------------------------
 
     def on_change(self, listener: Callable[[str], None]) -> None:
-        """Call listener(kind) after changes: ``scenario`` (an edit), ``frame`` (the run), ``view``."""
+        """Call listener(kind) after changes: ``scenario`` (an edit), ``frame`` (the run), ``view``,
+        ``autosave``. Listeners only mark what is stale; they never draw."""
         self._listeners.append(listener)
 
     def _notify(self, kind: str) -> None:
         for listener in list(self._listeners):
             listener(kind)
 
-    # -- edits -------------------------------------------------------------------------------
+    # -- per person ----------------------------------------------------------------------------
 
-    def edit(self, method: str, *args: Any, **kwargs: Any) -> Any:
-        """Apply one Document edit; the run is invalidated and the next play starts from t = 0.
+    def client(self, client_id: int | None) -> ClientState:
+        with self.lock:
+            state = self.clients.get(client_id)
+            if state is None:
+                state = self.clients[client_id] = ClientState(client_id)
+                ids = self._document.ids
+                state.group = ids[0] if ids else None
+            return state
+
+    def forget(self, client_id: int | None) -> None:
+        with self.lock:
+            self.clients.pop(client_id, None)
+
+    # -- commands --------------------------------------------------------------------------------
+
+    def submit(self, command: Command, *, client: int | None = LOCAL, base: int | None = None) -> Any:
+        """Apply one command as ``client``'s edit.
+
+        Args:
+            command: the edit.
+            client: who asks (their undo stack gets it).
+            base: the revision the asker saw; the command is refused if another person changed its
+                group since then (None: no such check).
 
         Raises:
-            EditRefused: the edit would make the scenario invalid; nothing changed.
+            EditRefused: the command is invalid, its group is gone, or it was made against a stale
+                view of its group; nothing changed.
         """
         with self.lock:
-            result = getattr(self.document, method)(*args, **kwargs)
-            self._accepted()
-        self._notify("scenario")
+            if base is not None:
+                self._check_fresh(command, client, base)
+            result = self._accept(command, client, "edit")
+            state = self.client(client)
+            state.redo.clear()
+        self._after_accept()
         return result
 
-    def load_document(self, doc: dict[str, Any]) -> None:
-        """Replace the scenario (a preset, an upload, a saved file); refused if invalid."""
-        with self.lock:
-            self.document.replace(doc)
-            self.selected_group, self.selected_waypoint = 0, 0
-            self._accepted()
-        self._notify("scenario")
+    def edit(self, op: str, *args: Any, client: int | None = LOCAL, base: int | None = None, **kwargs: Any) -> Any:
+        """Shorthand: ``edit("move_waypoint", group_id, w, at)``; ``edit("set_param", name, value)``."""
+        if op in GROUP_OPS:
+            if not args:
+                raise EditRefused(f"{op} needs a group")
+            command = Command.make(op, args[0], *args[1:], **kwargs)
+        else:
+            command = Command.make(op, None, *args, **kwargs)
+        return self.submit(command, client=client, base=base)
 
-    def load_text(self, text: str | bytes, source: str) -> None:
-        """Load scenario text (an upload); raises ScenarioError with the places, changes nothing."""
-        scenario = scenario_file.parse_scenario(text, source)
-        self.load_document(scenario_file.to_document(scenario))
+    def _check_fresh(self, command: Command, client: int | None, base: int) -> None:
+        if command.group is None:
+            return
+        if self.history and base < self.history[0].revision - 1:
+            raise EditRefused("this view is too old to edit from: look again and repeat the edit")
+        for entry in self.history:
+            if entry.revision > base and entry.client != client and _overlaps(entry.scope, command.scope):
+                name = _group_name(entry.after, command.group) or _group_name(entry.before, command.group)
+                raise EditRefused(
+                    f"group {name or command.group!r} was changed by another designer since you saw it "
+                    f"(revision {entry.revision}): look again and repeat the edit"
+                )
 
-    def load_file(self, path: Path) -> None:
-        """Load a scenario file (a saved one) through the bounded loader; raises ScenarioError or
-        OSError, changes nothing then."""
-        self.load_document(scenario_file.to_document(scenario_file.load_scenario(path)))
-
-    def _accepted(self) -> None:
+    def _accept(self, command: Command, client: int | None, kind: str) -> Any:
+        before = self._document
+        after, result = before.apply(command)
         self.revision += 1
+        self._document = after
+        scope = frozenset({result}) if command.op == "add_group" else command.scope
+        self.history.append(Entry(self.revision, client, command, scope, kind, before, after))
+        del self.history[:-HISTORY_LIMIT]
+        if command.op == "load":
+            self.load_revision = self.revision
+            for state in self.clients.values():
+                state.frame_asked += 1
+        if kind == "edit":
+            self.client(client).undo.append(self.revision)
         self.highlight = ()
         self.view_frame = None
-        n = len(self.document.doc["groups"])
-        self.selected_group = min(self.selected_group, max(n - 1, 0))
-        if n:
-            w = len(self.document.doc["groups"][self.selected_group]["path"]["waypoints"])
-            self.selected_waypoint = min(self.selected_waypoint, w - 1)
-        self.player.load(self.document.scenario)
-        self._load_baseline()
-        self.autosave()
+        for state in self.clients.values():  # a selection whose group is gone moves to the first
+            if state.group not in after.ids:
+                state.group = after.ids[0] if after.ids else None
+                state.waypoint = 0
+            if state.group is not None:
+                state.waypoint = min(state.waypoint, len(after.group(state.group)["path"]["waypoints"]) - 1)
+        return result
 
-    def _load_baseline(self) -> None:
+    def _after_accept(self) -> None:
+        """Outside the lock: load the player, ask for an autosave, tell the views."""
+        with self.lock:
+            revision, document = self.revision, self._document
+        self.player.load(document.scenario, revision)
+        self._load_baseline(document, revision)
+        if self._writer is not None:
+            self._writer.request(revision, document)
+        self._notify("scenario")
+
+    # -- undo and redo, per person ---------------------------------------------------------------
+
+    def undo(self, client: int | None = LOCAL) -> str:
+        """Undo ``client``'s last command. Returns what was undone.
+
+        Raises:
+            EditRefused: nothing to undo, or a later command by someone else depends on it.
+        """
+        with self.lock:
+            state = self.client(client)
+            entry = self._undoable(state)
+            if entry is None:
+                raise EditRefused("nothing of yours to undo")
+            self._no_later_by_others(entry, client, "undo")
+            self._accept(entry.before.restore_command(entry.scope), client, "undo")
+            state.undo.pop()
+            state.redo.append((self.revision, entry.after.restore_command(entry.scope)))
+            what = describe(entry.command, entry.before)
+        self._after_accept()
+        return what
+
+    def redo(self, client: int | None = LOCAL) -> str:
+        """Redo ``client``'s last undone command. Raises EditRefused as ``undo`` does."""
+        with self.lock:
+            state = self.client(client)
+            if not state.redo:
+                raise EditRefused("nothing of yours to redo")
+            undone_at, command = state.redo[-1]
+            entry = next((e for e in self.history if e.revision == undone_at), None)
+            if entry is None:
+                raise EditRefused("that undo is too old to redo")
+            self._no_later_by_others(entry, client, "redo")
+            self._accept(command, client, "redo")
+            state.redo.pop()
+            state.undo.append(self.revision)
+            what = describe(command, entry.before)
+        self._after_accept()
+        return what
+
+    def _undoable(self, state: ClientState) -> Entry | None:
+        while state.undo:
+            entry = next((e for e in self.history if e.revision == state.undo[-1]), None)
+            if entry is not None:
+                return entry
+            state.undo.clear()  # older than the history keeps
+        return None
+
+    def _no_later_by_others(self, entry: Entry, client: int | None, what: str) -> None:
+        for later in self.history:
+            if later.revision > entry.revision and later.client != client and _overlaps(later.scope, entry.scope):
+                raise EditRefused(
+                    f"cannot {what}: another designer's later edit ({describe(later.command, later.before)}, "
+                    f"revision {later.revision}) depends on it"
+                )
+
+    def replay(self) -> Document:
+        """The initial document with every accepted command applied in order (a check of the history)."""
+        document = self.initial
+        for entry in self.history:
+            document, _ = document.apply(entry.command)
+        return document
+
+    # -- loading -------------------------------------------------------------------------------
+
+    def load_document(self, doc: dict[str, Any], *, client: int | None = LOCAL) -> None:
+        """Replace the scenario (a preset, an upload, a saved file); refused if invalid."""
+        self.submit(load_command(doc), client=client)
+
+    def new_program(self, *, client: int | None = LOCAL) -> None:
+        """An empty stage (undoable like any edit)."""
+        from app.designer.document import empty_document
+
+        self.load_document(empty_document(), client=client)
+
+    def load_text(self, text: str | bytes, source: str, *, client: int | None = LOCAL) -> None:
+        """Load scenario text (an upload); raises ScenarioError with the places, changes nothing."""
+        scenario = scenario_file.parse_scenario(text, source)
+        self.load_document(scenario_file.to_document(scenario), client=client)
+
+    def load_file(self, path: Path, *, client: int | None = LOCAL) -> None:
+        """Load a scenario file (a saved one) through the bounded loader; raises ScenarioError or
+        OSError, changes nothing then."""
+        self.load_document(scenario_file.to_document(scenario_file.load_scenario(path)), client=client)
+
+    # -- the run ---------------------------------------------------------------------------------
+
+    def _load_baseline(self, document: Document, revision: int) -> None:
+        import dataclasses as dc
+
         if self.compare_orca:
-            self.baseline.load(dataclasses.replace(self.document.scenario, controller="orca"))
-            self.baseline.set_speed(float("inf"))
-            self.baseline.play()
+            if self.baseline.load(dc.replace(document.scenario, controller="orca"), revision):
+                self.baseline.set_speed(float("inf"))
+                self.baseline.play()
         else:
             self.baseline.invalidate()
 
@@ -114,26 +389,58 @@ class Session:
         """Run the ORCA baseline on the same scenario (at full speed) and show it beside the real run."""
         with self.lock:
             self.compare_orca = bool(on)
-            self._load_baseline()
+            revision, document = self.revision, self._document
+        self._load_baseline(document, revision + 1 if on else revision)
         self._notify("scenario")
 
+    def show_frame(self, k: int | None, highlight: tuple[str, ...] | None = None) -> None:
+        """Show frame k (None: follow the newest), optionally highlighting robots by id."""
+        with self.lock:
+            self.view_frame = k
+            if highlight is not None:
+                self.highlight = highlight
+        self._notify("view")
+
+    def snapshot(self) -> Snapshot:
+        """One consistent view of everything drawn, taken under the lock."""
+        with self.lock:
+            player = self.player
+            frame = player.frame(self.view_frame)
+            n = sum(g.size for g in self._document.scenario.groups)
+            if frame is not None and frame.z.shape[0] != n:
+                frame = None  # a frame of the run before the last edit
+            ghost = None
+            if self.compare_orca:
+                ghost = self.baseline.frame(frame.k if frame is not None else 0)
+                if ghost is not None and ghost.z.shape[0] != n:
+                    ghost = None
+            frames = player.frames
+            return Snapshot(
+                self.revision, self._document, frame, ghost, tuple(player.flags), player.status, player.message,
+                frames[-1].t if len(frames) else 0.0, self.view_frame, self.highlight, self.compare_orca,
+                self.load_revision,
+            )  # fmt: skip
+
+    # -- autosave --------------------------------------------------------------------------------
+
     def autosave(self) -> None:
-        """Keep the document at autosave_path; a failure (full or read-only folder) is kept in
-        ``autosave_error`` for the designer to show, and the edit stands."""
-        if self.autosave_path is None:
-            return
-        try:
-            scenario_file.atomic_write_text(self.autosave_path, scenario_file.dumps(self.document.scenario))
-        except OSError as err:
-            kept = "the last autosave is kept; the edits since are only in memory: free space or download the scenario"
-            self.autosave_failure = storage.write_failure(err, "autosave", self.autosave_path.parent, kept)
-        else:
-            self.autosave_failure = None
+        """Write the current document now (startup and tests; no lock is held while writing)."""
+        if self._writer is not None:
+            self._writer.write_now(self._document)
+
+    def wait_autosaved(self, timeout: float = 10.0) -> bool:
+        return True if self._writer is None else self._writer.flush(timeout)
+
+    @property
+    def autosave_failure(self) -> storage.StorageError | None:
+        """Why the last autosave failed (full or read-only folder); None when it worked."""
+        return None if self._writer is None else self._writer.failure
 
     @property
     def autosave_error(self) -> str | None:
         """Why the last autosave failed, as a sentence; None when it worked."""
-        return None if self.autosave_failure is None else str(self.autosave_failure)
+        failure = self.autosave_failure
+        return None if failure is None else str(failure)
 
     @classmethod
     def restore(cls, autosave_path: Path) -> Session | None:
@@ -144,45 +451,26 @@ class Session:
             return None
         return cls(Document.from_scenario(scenario), autosave_path)
 
-    # -- selection and view --------------------------------------------------------------------
-
-    def select(self, group: int | None = None, waypoint: int | None = None, mode: str | None = None) -> None:
-        with self.lock:
-            if group is not None:
-                self.selected_group = group
-                self.selected_waypoint = 0
-            if waypoint is not None:
-                self.selected_waypoint = waypoint
-            if mode is not None:
-                self.click_mode = mode
-        self._notify("view")
-
-    def show_frame(self, k: int | None, highlight: tuple[str, ...] | None = None) -> None:
-        """Show frame k (None: follow the newest), optionally highlighting robots by id."""
-        with self.lock:
-            self.view_frame = k
-            if highlight is not None:
-                self.highlight = highlight
-        self._notify("view")
-
-    def ground_click(self, at: tuple[float, float]) -> str:
-        """A click on the ground, by click mode. Returns what happened (for a notification)."""
-        with self.lock:
-            groups = self.document.doc["groups"]
-            if self.click_mode == "select" or not groups:
-                return "add a group first" if not groups else ""
-            g = self.selected_group
-            name = groups[g]["name"]
-            if self.click_mode == "add waypoint":
-                w = self.edit("append_waypoint", g, at)
-                self.selected_waypoint = w
-                return f"waypoint {w} added to {name}"
-            self.edit("add_robot", g, at)
-            return f"robot added to {name}"
-
     def close(self) -> None:
         self.player.close()
         self.baseline.close()
+        if self._writer is not None:
+            self._writer.close()
 
 
-__all__ = ["CLICK_MODES", "EditRefused", "Session"]
+def _overlaps(a: frozenset, b: frozenset) -> bool:
+    return "all" in a or "all" in b or bool(a & b)
+
+
+def _group_name(document: Document, gid: int | None) -> str | None:
+    return document.group(gid)["name"] if gid in document.ids else None
+
+
+def describe(command: Command, before: Document) -> str:
+    """A few words for a command ("move_waypoint of red"), for undo's messages."""
+    words = command.op.replace("_", " ")
+    name = _group_name(before, command.group)
+    return f"{words} of {name}" if name else words
+
+
+__all__ = ["CLICK_MODES", "ClientState", "EditRefused", "Session", "Snapshot"]

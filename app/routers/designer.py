@@ -19,7 +19,7 @@ def designer_state(request: Request) -> dict:
         return {
             "revision": session.revision,
             "scenario": session.document.doc,
-            "selected_group": session.selected_group,
+            "group_ids": list(session.document.ids),  # stable ids; each person's selection is their own
             "player": {
                 "status": player.status,
                 "message": player.message,

@@ -57,7 +57,8 @@ def test_add_group_from_the_template_panel(designer):
     np.testing.assert_allclose(
         np.linalg.norm(circle - circle.mean(axis=0), axis=1), 0.6 / (2 * np.sin(np.pi / 8)), rtol=1e-5
     )
-    assert designer.session.selected_group == 2
+    local = designer.local.person
+    assert local.selected_index == 2 and local.selected_group == designer.session.document.ids[2]
     designer.render_now()
     assert designer.groups.group.value == "group1"
 
@@ -70,11 +71,14 @@ def test_ground_click_appends_a_waypoint_and_gizmo_edit_moves_it(designer):
     waypoints = session.document.doc["groups"][0]["path"]["waypoints"]
     assert len(waypoints) == before + 1
     assert waypoints[-1]["at"] == pytest.approx([1.0, 2.0])
-    assert session.selected_waypoint == len(waypoints) - 1
+    person = designer.local.person
+    assert person.selected_waypoint == len(waypoints) - 1
     designer.render_now()  # the gizmo is drawn at the new waypoint
-    designer.stage._try(None, "move_waypoint", 0, len(waypoints) - 1, (1.5, 2.5))
+    red = session.document.ids[0]
+    assert person.try_edit(None, "move_waypoint", red, len(waypoints) - 1, (1.5, 2.5))
     assert session.document.doc["groups"][0]["path"]["waypoints"][-1]["at"] == [1.5, 2.5]
-    # The autosave holds the edit.
+    # The autosave holds the edit (written by its own thread).
+    assert session.wait_autosaved()
     saved = json.loads(session.autosave_path.read_text())
     assert saved["groups"][0]["path"]["waypoints"][-1]["at"] == [1.5, 2.5]
 
@@ -97,7 +101,7 @@ def test_an_edit_invalidates_the_run_and_the_next_play_starts_at_zero(designer):
     designer.playback.press("Pause")
     assert player.status == "paused" and len(player.frames) >= 20
     designer.params.numbers["safe_radius"].value = 0.4  # an edit while paused
-    assert player.status == "idle" and player.frames == []
+    assert player.status == "idle" and len(player.frames) == 0
     assert designer.session.document.scenario.params.safe_radius == 0.4
     designer.playback.press("Step")
     deadline = time.monotonic() + 10
@@ -144,7 +148,7 @@ def test_time_slider_scrubs_computed_frames(designer):
     designer.playback.time.value = 12.3
     frame = player.frame(designer.session.view_frame)
     assert frame.t == pytest.approx(12.3)
-    z, _, _, t = designer.stage.current_positions()
+    z, _, _, t = designer.stage.positions(designer.session.snapshot())
     np.testing.assert_array_equal(z, frame.z)
 
 
@@ -176,9 +180,9 @@ def test_save_and_open_by_name(designer, tmp_path):
 
 def test_autosave_survives_a_restart(tmp_path):
     path = tmp_path / "autosave.json"
-    session = Session(Document(), path)
+    session = Session(Document.new(), path)
     session.edit("add_group", "line", count=3, spacing=1.0, start=(1.0, 1.0))
-    session.close()
+    session.close()  # the writer finishes the newest revision first
     restored = Session.restore(path)
     assert restored is not None and restored.document.doc == session.document.doc
     restored.close()

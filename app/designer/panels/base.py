@@ -1,4 +1,8 @@
-"""What every panel shares: a guard so that values set from Python do not fire edits."""
+"""What every panel shares: a guard so that values set from Python do not fire edits.
+
+A panel is built for one person: ``server`` is their surface (their ``gui`` and their client),
+``session`` their :class:`~app.designer.view.Person` (the shared state plus their selection).
+Callbacks only edit or select; ``refresh`` runs on the render thread."""
 
 from __future__ import annotations
 
@@ -8,14 +12,14 @@ import threading
 import viser
 
 from app.designer.scene import Stage, notify
-from app.designer.session import EditRefused, Session
+from app.designer.session import EditRefused
 
 
 class Panel:
     """A GUI panel wired to the session. Subclasses build handles in ``__init__`` and update them in
     ``refresh(kind)``; their callbacks call ``self.edit(...)``."""
 
-    def __init__(self, server: viser.ViserServer, session: Session, stage: Stage) -> None:
+    def __init__(self, server, session, stage: Stage) -> None:
         self.server = server
         self.session = session
         self.stage = stage
@@ -42,7 +46,7 @@ class Panel:
             self.session.edit(method, *args, **kwargs)
         except EditRefused as err:
             notify(client, "Edit refused", str(err), error=True)
-            self.refresh("scenario")  # put the refused value back
+            self.session.mark("scenario")  # the render thread puts the kept value back
             return False
         return True
 

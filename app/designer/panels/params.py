@@ -46,13 +46,14 @@ class ParamsPanel(Panel):
 
         @self.trails.on_update
         def _(ev) -> None:
-            stage.show_trails = bool(self.trails.value)
-            stage.draw_frame()
+            stage.show_trails = bool(self.trails.value)  # a view option: the render thread draws it
+            session.mark("frame")
 
         @self.safe.on_update
         def _(ev) -> None:
             stage.show_safe_circles = bool(self.safe.value)
-            stage.rebuild()
+            stage.rebuild_soon()
+            session.mark("view")
 
     def refresh(self, kind: str) -> None:
         if kind != "scenario":

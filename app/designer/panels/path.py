@@ -1,7 +1,8 @@
-"""The selected group's desired path: interpolation, waypoint times, deleting a waypoint.
+"""The selected group's desired path: which group it is, interpolation, each waypoint's time and
+x/y, deleting a waypoint.
 
 Waypoints are appended by clicking on the ground (click mode "add waypoint") and moved with the
-planar gizmo on the stage; the start position has a gizmo of its own.
+planar gizmo on the stage or the x/y fields here; the start position has a gizmo of its own.
 """
 
 from __future__ import annotations
@@ -11,26 +12,30 @@ import viser
 from app.designer.panels.base import Panel
 from app.designer.scene import notify
 from app.designer.session import EditRefused
+from app.designer.text import md_escape
 
 
 class PathPanel(Panel):
     def __init__(self, server, session, stage) -> None:
         super().__init__(server, session, stage)
         gui = server.gui
+        self.title = gui.add_markdown("No group: add one in the Groups tab.")
         self.interpolation = gui.add_dropdown("Interpolation", ("step", "smooth"), initial_value="step",
             hint="step: hold each waypoint (v^d = 0, as in the paper); smooth: minimum-jerk blend")  # fmt: skip
         self.waypoint = gui.add_dropdown("Waypoint", ("0",))
         self.time = gui.add_number("Waypoint time (s)", 0.0, min=0.0, step=0.5)
+        self.at = gui.add_vector2("Waypoint x, y (m)", (0.0, 0.0), step=0.05)
         self.delete = gui.add_button("Delete waypoint", icon=viser.Icon.TRASH)
         s = session
 
         @self.interpolation.on_update
         def _(ev) -> None:
-            if s.document.doc["groups"] and not self.is_quiet:
+            if s.selected_group is not None and not self.is_quiet:
                 try:
                     note = s.edit("set_interpolation", s.selected_group, self.interpolation.value)
                 except EditRefused as err:
                     notify(ev.client, "Edit refused", str(err), error=True)
+                    s.mark("scenario")
                     return
                 if note:
                     notify(ev.client, "Smooth path", note)
@@ -42,12 +47,18 @@ class PathPanel(Panel):
 
         @self.time.on_update
         def _(ev) -> None:
-            if s.document.doc["groups"]:
+            if s.selected_group is not None:
                 self.edit(ev.client, "set_waypoint_time", s.selected_group, s.selected_waypoint, float(self.time.value))
+
+        @self.at.on_update
+        def _(ev) -> None:
+            if s.selected_group is not None:
+                at = tuple(float(c) for c in self.at.value)
+                self.edit(ev.client, "move_waypoint", s.selected_group, s.selected_waypoint, at)
 
         @self.delete.on_click
         def _(ev) -> None:
-            if s.document.doc["groups"]:
+            if s.selected_group is not None:
                 self.edit(ev.client, "delete_waypoint", s.selected_group, s.selected_waypoint)
 
         self.refresh("scenario")
@@ -56,14 +67,19 @@ class PathPanel(Panel):
         if kind == "frame":
             return
         s = self.session
-        with s.lock, self.quiet():
-            groups = s.document.doc["groups"]
-            if not groups:
+        gi = s.selected_index
+        with self.quiet():
+            if gi is None:
+                self.title.content = "No group: add one in the Groups tab."
                 self.waypoint.options = ("0",)
                 return
-            path = groups[s.selected_group]["path"]
-            labels = tuple(f"{w}: t = {wp['t']:g} s" for w, wp in enumerate(path["waypoints"]))
+            g = s.document.doc["groups"][gi]
+            path = g["path"]
+            w = min(s.selected_waypoint, len(path["waypoints"]) - 1)
+            self.title.content = f"Path of **{md_escape(g['name'])}** ({len(path['waypoints'])} waypoints)"
+            labels = tuple(f"{k}: t = {wp['t']:g} s" for k, wp in enumerate(path["waypoints"]))
             self.waypoint.options = labels
-            self.waypoint.value = labels[s.selected_waypoint]
+            self.waypoint.value = labels[w]
             self.interpolation.value = path["interpolation"]
-            self.time.value = path["waypoints"][s.selected_waypoint]["t"]
+            self.time.value = path["waypoints"][w]["t"]
+            self.at.value = tuple(path["waypoints"][w]["at"])

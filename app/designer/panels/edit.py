@@ -1,0 +1,44 @@
+"""Undo, redo (buttons, and Ctrl+Z / Ctrl+Shift+Z through viser's command hotkeys), a new empty
+program, and "Frame all" for the camera. Undo and redo are this person's own: each undoes their
+own last command, refused with a message when a later edit by someone else depends on it."""
+
+from __future__ import annotations
+
+import viser
+
+from app.designer.panels.base import Panel
+from app.designer.scene import notify
+from app.designer.session import EditRefused
+
+
+class EditPanel(Panel):
+    def __init__(self, server, session, stage) -> None:
+        super().__init__(server, session, stage)
+        gui = server.gui
+        self.buttons = gui.add_button_group("Edit", ("Undo", "Redo", "New program", "Frame all"))
+        self.buttons.on_click(lambda ev: self.press(ev.client, self.buttons.value))
+        self.commands = []
+        for label, modifier in (("Undo", "cmd/ctrl"), ("Redo", "cmd/ctrl+shift")):
+            command = gui.add_command(label, hotkey="Z", modifier=modifier, description=f"{label} your last edit")
+            command.on_trigger(lambda ev, label=label: self.press(ev.client, label))
+            self.commands.append(command)
+
+    def press(self, client: viser.ClientHandle | None, button: str) -> str:
+        """Undo, Redo, New program or Frame all; returns what happened."""
+        person = self.session
+        try:
+            if button == "Undo":
+                what = "undid " + person.undo()
+            elif button == "Redo":
+                what = "redid " + person.redo()
+            elif button == "New program":
+                person.new_program()
+                what = "new empty program (Undo brings the old one back)"
+            else:
+                person.frame_all()
+                return "framed"
+        except EditRefused as err:
+            notify(client, f"{button} refused", str(err), error=True)
+            return str(err)
+        notify(client, button, what)
+        return what

@@ -1,0 +1,239 @@
+"""One person's designer: their panels (on their own ``client.gui``), gizmos (in their own
+``client.scene``), camera, and the :class:`Person` facade their callbacks edit through.
+
+A callback only changes state (a command, a selection) and marks the view stale; the render
+thread draws. Every command a person makes carries the revision their view last showed, so an
+edit made against a stale view of a group that someone else changed is refused, not misapplied.
+"""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+from typing import Any
+
+import viser
+
+from app.designer.scene import framing, notify
+from app.designer.session import ClientState, EditRefused, Session
+
+
+class Person:
+    """What one client's panels see as "the session": the shared state, plus their own selection,
+    click mode, undo and redo. Group arguments are stable group ids."""
+
+    def __init__(self, session: Session, client_id: int | None, mark) -> None:
+        self.shared = session
+        self.client_id = client_id
+        self.state: ClientState = session.client(client_id)
+        self._mark = mark
+        self.seen = session.revision  # the revision this person's panels last showed
+
+    # the shared parts, as panels read them
+    document = property(lambda self: self.shared.document)
+    player = property(lambda self: self.shared.player)
+    baseline = property(lambda self: self.shared.baseline)
+    lock = property(lambda self: self.shared.lock)
+    revision = property(lambda self: self.shared.revision)
+    compare_orca = property(lambda self: self.shared.compare_orca)
+    view_frame = property(lambda self: self.shared.view_frame)
+    highlight = property(lambda self: self.shared.highlight)
+    autosave_error = property(lambda self: self.shared.autosave_error)
+
+    def set_compare_orca(self, on: bool) -> None:
+        self.shared.set_compare_orca(on)
+
+    def show_frame(self, k: int | None, highlight: tuple[str, ...] | None = None) -> None:
+        self.shared.show_frame(k, highlight)
+
+    # this person's own
+
+    @property
+    def selected_group(self) -> int | None:
+        """The selected group's id (None: no group)."""
+        gid = self.state.group
+        return gid if gid in self.shared.document.ids else None
+
+    @property
+    def selected_index(self) -> int | None:
+        gid = self.selected_group
+        return None if gid is None else self.shared.document.ids.index(gid)
+
+    @property
+    def selected_waypoint(self) -> int:
+        return self.state.waypoint
+
+    @property
+    def click_mode(self) -> str:
+        return self.state.click_mode
+
+    def mark(self, kind: str = "view") -> None:
+        self._mark(kind)
+
+    def select(self, group: int | None = None, waypoint: int | None = None, mode: str | None = None,
+               robot: int | None = None) -> None:  # fmt: skip
+        with self.shared.lock:
+            if group is not None:
+                self.state.group = group
+                self.state.waypoint = 0
+            if waypoint is not None:
+                self.state.waypoint = waypoint
+            if mode is not None:
+                self.state.click_mode = mode
+            if robot is not None:
+                self.state.robot = robot
+        self.mark("view")
+
+    def edit(self, op: str, *args: Any, base: int | None = -1, **kwargs: Any) -> Any:
+        """One command as this person (base -1: the revision their view shows)."""
+        return self.shared.edit(op, *args, client=self.client_id, base=self.seen if base == -1 else base, **kwargs)
+
+    def try_edit(self, client, op: str, *args: Any, **kwargs: Any) -> bool:
+        try:
+            self.edit(op, *args, **kwargs)
+        except EditRefused as err:
+            notify(client, "Edit refused", str(err), error=True)
+            self.mark("scenario")
+            return False
+        return True
+
+    def undo(self) -> str:
+        return self.shared.undo(self.client_id)
+
+    def redo(self) -> str:
+        return self.shared.redo(self.client_id)
+
+    def new_program(self) -> None:
+        self.shared.new_program(client=self.client_id)
+
+    def load_document(self, doc: dict) -> None:
+        self.shared.load_document(doc, client=self.client_id)
+
+    def load_text(self, text: str | bytes, source: str) -> None:
+        self.shared.load_text(text, source, client=self.client_id)
+
+    def load_file(self, path: Path) -> None:
+        self.shared.load_file(path, client=self.client_id)
+
+    def frame_all(self) -> None:
+        with self.shared.lock:
+            self.state.frame_asked += 1
+        self.mark("view")
+
+    def ground_click(self, at: tuple[float, float]) -> str:
+        """A click on the ground, by click mode. Returns what happened (for a notification)."""
+        document = self.shared.document
+        if not document.ids:
+            return "add a group first"
+        if self.click_mode == "select":
+            return ""
+        gid = self.selected_group
+        if gid is None:
+            return "select a group first"
+        name = document.group(gid)["name"]
+        if self.click_mode == "add waypoint":
+            w = self.edit("append_waypoint", gid, at)
+            with self.shared.lock:
+                if self.state.group == gid:
+                    self.state.waypoint = w
+            self.mark("view")
+            return f"waypoint {w} added to {name}"
+        self.edit("add_robot", gid, at)
+        return f"robot added to {name}"
+
+
+class Surface:
+    """What a panel sees as "the server": one GUI (the person's) and one client to notify."""
+
+    def __init__(self, gui: viser.GuiApi, client: viser.ClientHandle | None, server: viser.ViserServer) -> None:
+        self.gui = gui
+        self.client = client
+        self._server = server
+
+    def atomic(self):
+        return (self.client or self._server).atomic()
+
+    def get_clients(self) -> dict[int, viser.ClientHandle]:
+        return {} if self.client is None else {self.client.client_id: self.client}
+
+
+class View:
+    """One person's panels, gizmos and camera; the render thread refreshes it from a snapshot."""
+
+    def __init__(self, designer, client: viser.ClientHandle | None, gui: viser.GuiApi, scene: viser.SceneApi) -> None:
+        from app.designer.panels.autosave import AutosavePanel
+        from app.designer.panels.edit import EditPanel
+        from app.designer.panels.files import FilesPanel
+        from app.designer.panels.flags import FlagsPanel
+        from app.designer.panels.groups import GroupsPanel
+        from app.designer.panels.params import ParamsPanel
+        from app.designer.panels.path import PathPanel
+        from app.designer.panels.playback import PlaybackPanel
+        from app.designer.panels.plots import PlotsPanel
+        from app.designer.panels.tune import TunePanel
+
+        self.client = client
+        self.scene = scene
+        self.client_id = None if client is None else client.client_id
+        self.dirty: set[str] = {"scenario"}
+        self.lock = threading.Lock()
+        self.person = Person(designer.session, self.client_id, self.mark)
+        self._wake = designer.wake
+        self._shared_mark = designer._mark
+        self.gizmos: list = []
+        self.framed = 0 if client is None else -1
+        self._shown_revision = -1
+        surface = Surface(gui, client, designer.server)
+        person, stage = self.person, designer.stage
+        self.flags = FlagsPanel(surface, person, stage)  # its banner goes first
+        self.autosave = AutosavePanel(surface, person, stage)
+        self.edits = EditPanel(surface, person, stage)
+        with gui.add_folder("Playback"):
+            self.playback = PlaybackPanel(surface, person, stage)
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("Groups", viser.Icon.USERS):
+            self.groups = GroupsPanel(surface, person, stage)
+        with tabs.add_tab("Path", viser.Icon.ROUTE):
+            self.path = PathPanel(surface, person, stage)
+        with tabs.add_tab("Parameters", viser.Icon.ADJUSTMENTS):
+            self.params = ParamsPanel(surface, person, stage)
+        with tabs.add_tab("Files", viser.Icon.FILE):
+            self.files = FilesPanel(surface, person, stage, designer.store)
+        with tabs.add_tab("Tune", viser.Icon.CHART_DOTS):
+            self.tune = TunePanel(surface, person, stage)
+        self.flags.build_list()
+        self.plots = PlotsPanel(surface, person, stage)
+        self.panels = [self.flags, self.autosave, self.edits, self.playback, self.groups, self.path, self.params,
+                       self.files, self.plots]  # fmt: skip
+
+    def mark(self, kind: str) -> None:
+        with self.lock:
+            self.dirty.add(kind)
+        if kind == "frame":  # a view option of the shared stage
+            self._shared_mark(kind)
+        self._wake()
+
+    def refresh(self, snap, stage, shared: set[str]) -> None:
+        """Bring this person's panels, gizmos and camera up to the snapshot (render thread only)."""
+        with self.lock:
+            dirty, self.dirty = self.dirty | shared, set()
+        if snap.revision != self._shown_revision:
+            dirty.add("scenario")
+        self.person.seen = snap.revision
+        if "scenario" in dirty or "view" in dirty:
+            self.gizmos = stage.draw_selection(self.scene, self.person, snap, self.gizmos)
+        kind = next((k for k in ("scenario", "view", "frame") if k in dirty), None)
+        if kind is not None:
+            panels = self.panels if kind != "frame" else (self.playback, self.flags, self.plots)
+            for panel in panels:
+                panel.refresh(kind)
+        if "autosave" in dirty:
+            self.autosave.refresh("autosave")
+        self._shown_revision = snap.revision
+        asked = self.person.state.frame_asked
+        if self.client is not None and asked != self.framed:
+            self.framed = asked
+            position, look_at = framing(snap.document.scenario, float(self.client.camera.fov))
+            with self.client.atomic():
+                self.client.camera.look_at = look_at
+                self.client.camera.position = position
