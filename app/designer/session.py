@@ -164,6 +164,7 @@ class Session:
         self.revision = 0  # increases with every accepted command
         self.load_revision = 0  # the revision of the last load (the cameras frame it)
         self.history: list[Entry] = []
+        self._cancelled: set[int] = set()  # revisions of undone entries and of the undos that undid them
         self.clients: dict[int | None, ClientState] = {}
         self.autosave_path = autosave_path
         self.view_frame: int | None = None  # None: follow the newest frame
@@ -304,6 +305,7 @@ class Session:
                 raise EditRefused("nothing of yours to undo")
             self._no_later_by_others(entry, client, "undo")
             self._accept(entry.before.restore_command(entry.scope), client, "undo")
+            self._cancelled |= {entry.revision, self.revision}  # the pair no longer weighs on others
             state.undo.pop()
             state.redo.append((self.revision, entry.after.restore_command(entry.scope)))
             what = describe(entry.command, entry.before)
@@ -338,7 +340,12 @@ class Session:
 
     def _no_later_by_others(self, entry: Entry, client: int | None, what: str) -> None:
         for later in self.history:
-            if later.revision > entry.revision and later.client != client and _overlaps(later.scope, entry.scope):
+            if (
+                later.revision > entry.revision
+                and later.client != client
+                and later.revision not in self._cancelled
+                and _overlaps(later.scope, entry.scope)
+            ):
                 raise EditRefused(
                     f"cannot {what}: another designer's later edit ({describe(later.command, later.before)}, "
                     f"revision {later.revision}) depends on it"

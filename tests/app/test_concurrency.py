@@ -51,21 +51,29 @@ def click(ws, handle) -> None:
     ws.send(msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": handle._impl.uuid, "updates": {"value": True}}))
 
 
+def views_of(designer, count: int, timeout: float = 20.0) -> list:
+    """The per-client views of the first ``count`` clients, once viser has connected them."""
+    deadline = time.monotonic() + timeout
+    while len(designer.views) < count and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return [designer.views[k] for k in sorted(k for k in designer.views if k is not None)][:count]
+
+
 def test_two_clients_adding_groups_at_once_see_one_consistent_scenario(live):
     designer, url = live
     session = designer.session
     before = len(session.document.doc["groups"])
     clicks = 8
+    sockets = [client(url) for _ in range(2)]
+    views = views_of(designer, 2)
+    assert len(views) == 2  # each browser has panels of its own
 
-    def editor() -> None:
-        ws = client(url)
-        time.sleep(0.3)
+    def editor(ws, view) -> None:
         for _ in range(clicks):
-            click(ws, designer.groups.add_button)
+            click(ws, view.groups.add_button)
         time.sleep(0.5)
-        ws.close()
 
-    threads = [threading.Thread(target=editor) for _ in range(2)]
+    threads = [threading.Thread(target=editor, args=pair) for pair in zip(sockets, views, strict=True)]
     for t in threads:
         t.start()
     for t in threads:
@@ -73,11 +81,17 @@ def test_two_clients_adding_groups_at_once_see_one_consistent_scenario(live):
     deadline = time.monotonic() + 20
     while len(session.document.doc["groups"]) < before + 2 * clicks and time.monotonic() < deadline:
         time.sleep(0.05)
+    for ws in sockets:
+        ws.close()
     names = session.document.group_names
     assert len(names) == before + 2 * clicks  # every click landed, none lost
     assert len(set(names)) == len(names)  # and no two edits raced to the same name
     assert session.revision == 2 * clicks
     core.scenario_file.scenario_from_data(session.document.doc)  # the shared state is a valid scenario
+    by_client = {}
+    for entry in session.history:
+        by_client.setdefault(entry.client, []).append(entry)
+    assert sorted(len(v) for v in by_client.values()) == [clicks, clicks]  # each person's own history
 
 
 def test_clients_connecting_and_disconnecting_during_playback(live):
