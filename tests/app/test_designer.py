@@ -246,3 +246,49 @@ def test_tune_panel_sweeps_and_applies_a_combination(designer):
     assert params.safe_radius == 0.4 and params.c3v == 0.3
     tune.vary_a.value = "nonsense"
     assert not tune.start(None)
+
+
+def test_undo_redo_buttons_and_new_program(designer):
+    session = designer.session
+    designer.groups.name.value = "crimson"
+    edits = designer.edits
+    assert edits.press(None, "Undo").startswith("undid rename group")
+    assert session.document.group_names == ["red", "blue"]
+    edits.press(None, "Redo")
+    assert session.document.group_names == ["crimson", "blue"]
+    edits.buttons.value = "New program"  # a click on the button group
+    assert session.document.group_names == []
+    edits.press(None, "Undo")
+    assert session.document.group_names == ["crimson", "blue"]
+    assert {c._impl.props.modifier for c in edits.commands} == {"cmd/ctrl", "cmd/ctrl+shift"}  # Ctrl+Z, Ctrl+Shift+Z
+
+
+def test_deleting_a_group_asks_first(designer):
+    session = designer.session
+    designer.groups.delete_group.value = True
+    assert session.document.group_names == ["red", "blue"]  # nothing yet: a question
+    assert designer.groups.confirm is not None
+    designer.groups.confirm_delete.value = True
+    assert session.document.group_names == ["blue"]
+    designer.edits.press(None, "Undo")
+    assert session.document.group_names == ["red", "blue"]
+
+
+def test_numbers_for_start_waypoint_and_robot_and_the_path_tab_names_its_group(designer):
+    session = designer.session
+    person = designer.local.person
+    blue = session.document.ids[1]
+    person.select(group=blue)
+    designer.render_now()
+    assert "blue" in designer.path.title.content and designer.groups.group.value == "blue"
+    designer.groups.start.value = (1.25, -2.5)
+    designer.path.at.value = (3.5, 4.0)
+    designer.render_now()
+    designer.groups.robot.value = 1
+    designer.render_now()
+    designer.groups.robot_at.value = (2.0, -1.0)
+    g = session.document.group(blue)
+    assert g["start"] == [1.25, -2.5]
+    assert g["path"]["waypoints"][0]["at"] == [3.5, 4.0]
+    assert [g["start"][0] + g["formation"][1][0], g["start"][1] + g["formation"][1][1]] == pytest.approx([2.0, -1.0])
+    assert session.document.group(session.document.ids[0]) == session.initial.group(session.document.ids[0])
