@@ -112,3 +112,53 @@ def test_two_browsers_editing_at_once_see_one_consistent_scenario(tmp_path):
             for page in pages:  # both pages show the newest group in their group picker
                 wait_for(lambda page=page: page.get_by_text(names[-1]).count() > 0, timeout=30)
             browser.close()
+
+
+ROBOTS_ON_SCREEN = """() => {
+  const m = window.__viserMutable, cam = m.camera, obj = m.nodeRefFromName['/robots'];
+  let pos = window.__viserSceneTree.getState()['/robots'].message.props.batched_positions;
+  if (!(pos instanceof Float32Array)) pos = new Float32Array(pos.buffer, pos.byteOffset, pos.byteLength / 4);
+  obj.updateMatrixWorld(); cam.updateMatrixWorld();
+  const W = obj.matrixWorld.elements, V = cam.matrixWorldInverse.elements, P = cam.projectionMatrix.elements;
+  const mul = (M, v) => [0, 1, 2, 3].map(r => M[r] * v[0] + M[4 + r] * v[1] + M[8 + r] * v[2] + M[12 + r] * v[3]);
+  const xs = [], ys = [];
+  for (let i = 0; i < pos.length; i += 3) {
+    const c = mul(P, mul(V, mul(W, [pos[i], pos[i + 1], pos[i + 2], 1])));
+    xs.push(c[0] / c[3]); ys.push(c[1] / c[3]);
+  }
+  return [Math.min(...xs), Math.max(...xs), Math.min(...ys), Math.max(...ys), pos.length / 3];
+}"""
+
+
+def test_a_load_frames_the_program_and_ctrl_z_undoes_it(tmp_path):
+    """From the stadium (1,024 robots) to the experiment (6): the camera frames the new program,
+    so its robots' bounding box (projected with the page's own camera) covers a real share of the
+    canvas; then Ctrl+Z undoes the load."""
+    need_chromium()
+    from playwright.sync_api import sync_playwright
+
+    with serving("scenarios/experiment.json", data=tmp_path / "data") as (proc, url):
+        api = api_url(url)
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+            page = browser.new_context(viewport={"width": 1300, "height": 850}).new_page()
+            page.goto(url)
+            page.wait_for_selector("canvas", timeout=60_000)
+            wait_for(lambda: page.get_by_role("button", name="Play").count() > 0, timeout=60)
+            page.get_by_role("tab", name="Files").click()
+            for preset, groups in (("stadium-showcase", 8), ("experiment", 2)):
+                choose(page, "Preset", preset)
+                page.get_by_role("button", name="Load preset").click()
+                wait_for(lambda groups=groups: len(get_json(f"{api}/designer/state")["scenario"]["groups"]) == groups,
+                         timeout=60)  # fmt: skip
+            box = wait_for(lambda: (b := page.evaluate(ROBOTS_ON_SCREEN))[4] == 6 and b, timeout=30)
+            page.wait_for_timeout(1500)  # the camera move is animated
+            x0, x1, y0, y1, _ = page.evaluate(ROBOTS_ON_SCREEN)
+            share = max(x1 - x0, y1 - y0) / 2  # normalised device coordinates span 2
+            assert -1 <= x0 < x1 <= 1 and -1 <= y0 < y1 <= 1, box  # every robot on screen
+            assert share > 0.15, (share, box)  # not an 80-pixel patch
+            print("robots' share of the canvas after the load:", round(share, 3))
+            page.evaluate("document.activeElement && document.activeElement.blur()")  # keys to the page
+            page.keyboard.press("Control+z")
+            wait_for(lambda: len(get_json(f"{api}/designer/state")["scenario"]["groups"]) == 8, timeout=30)
+            browser.close()
