@@ -78,10 +78,12 @@ def test_designer_edit_play_pause_download(tmp_path):
     rows = list(csv.reader(io.StringIO(text)))
     assert ",".join(rows[0]) == TIMELINE_HEADER
     body = rows[1:]
-    assert len(body) == 1500 * 6  # 150 s at Ts = 0.1 s, 6 robots
+    duration, ts = before["scenario"]["duration"], before["scenario"]["params"]["control_period"]
+    steps = round(duration / ts)  # 200 s at Ts = 0.1 s since the preset runs until (8) holds
+    assert len(body) == steps * 6  # 6 robots
     assert all(len(r) == 17 for r in body)
     assert [r[1] for r in body[:6]] == ["red"] * 3 + ["blue"] * 3
-    assert float(body[-1][0]) == pytest.approx(149.9)
+    assert float(body[-1][0]) == pytest.approx(duration - ts)
 
 
 def test_two_browsers_editing_at_once_see_one_consistent_scenario(tmp_path):
@@ -137,7 +139,7 @@ def test_a_load_frames_the_program_and_ctrl_z_undoes_it(tmp_path):
     need_chromium()
     from playwright.sync_api import sync_playwright
 
-    with serving("scenarios/experiment.json", data=tmp_path / "data") as (proc, url):
+    with serving("scenarios/stadium-showcase.json", data=tmp_path / "data") as (proc, url):
         api = api_url(url)
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
@@ -146,17 +148,16 @@ def test_a_load_frames_the_program_and_ctrl_z_undoes_it(tmp_path):
             page.wait_for_selector("canvas", timeout=60_000)
             wait_for(lambda: page.get_by_role("button", name="Play").count() > 0, timeout=60)
             page.get_by_role("tab", name="Files").click()
-            for preset, groups in (("stadium-showcase", 8), ("experiment", 2)):
-                choose(page, "Preset", preset)
-                page.get_by_role("button", name="Load preset").click()
-                wait_for(lambda groups=groups: len(get_json(f"{api}/designer/state")["scenario"]["groups"]) == groups,
-                         timeout=60)  # fmt: skip
-            box = wait_for(lambda: (b := page.evaluate(ROBOTS_ON_SCREEN))[4] == 6 and b, timeout=30)
+            page.wait_for_timeout(1000)
+            choose(page, "Preset", "experiment")  # the page opened on the stadium
+            page.get_by_role("button", name="Load preset").click()
+            wait_for(lambda: len(get_json(f"{api}/designer/state")["scenario"]["groups"]) == 2, timeout=60)
+            box = wait_for(lambda: (b := page.evaluate(ROBOTS_ON_SCREEN))[4] == 6 and b, timeout=60)
             page.wait_for_timeout(1500)  # the camera move is animated
             x0, x1, y0, y1, _ = page.evaluate(ROBOTS_ON_SCREEN)
             share = max(x1 - x0, y1 - y0) / 2  # normalised device coordinates span 2
             assert -1 <= x0 < x1 <= 1 and -1 <= y0 < y1 <= 1, box  # every robot on screen
-            assert share > 0.15, (share, box)  # not an 80-pixel patch
+            assert share > 0.2, (share, box)  # not an 80-pixel patch
             print("robots' share of the canvas after the load:", round(share, 3))
             page.evaluate("document.activeElement && document.activeElement.blur()")  # keys to the page
             page.keyboard.press("Control+z")
