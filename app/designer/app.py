@@ -63,11 +63,12 @@ class Designer:
 
         @server.on_client_connect
         def _(client: viser.ClientHandle) -> None:
-            if self._closed.is_set():
-                return
+            if self._closed.is_set() or client.client_id not in server.get_clients():
+                return  # gone before its panels were built (a reload, a quick disconnect)
             view = View(self, client, client.gui, client.scene)
             with self._views_lock:
-                self.views[client.client_id] = view
+                if client.client_id in server.get_clients():
+                    self.views[client.client_id] = view
             self.wake()
 
         @server.on_client_disconnect
@@ -124,8 +125,9 @@ class Designer:
         snap = self.session.snapshot()  # the one read of the shared state for this frame
         if stale & {"scenario", "frame", "view"} or snap.revision != self.stage.revision or self.stage.forced:
             self.stage.draw(snap)
+        connected = self.server.get_clients()
         with self._views_lock:
-            views = list(self.views.values())
+            views = [v for k, v in self.views.items() if k is None or k in connected]
         for view in views:
             view.refresh(snap, self.stage, stale)
 
