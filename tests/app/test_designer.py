@@ -58,7 +58,8 @@ def test_add_group_from_the_template_panel(designer):
     np.testing.assert_allclose(
         np.linalg.norm(circle - circle.mean(axis=0), axis=1), 0.6 / (2 * np.sin(np.pi / 8)), rtol=1e-5
     )
-    assert designer.session.selected_group == 2
+    local = designer.local.person
+    assert local.selected_index == 2 and local.selected_group == designer.session.document.ids[2]
     designer.render_now()
     assert designer.groups.group.value == "group1"
 
@@ -71,11 +72,14 @@ def test_ground_click_appends_a_waypoint_and_gizmo_edit_moves_it(designer):
     waypoints = session.document.doc["groups"][0]["path"]["waypoints"]
     assert len(waypoints) == before + 1
     assert waypoints[-1]["at"] == pytest.approx([1.0, 2.0])
-    assert session.selected_waypoint == len(waypoints) - 1
+    person = designer.local.person
+    assert person.selected_waypoint == len(waypoints) - 1
     designer.render_now()  # the gizmo is drawn at the new waypoint
-    designer.stage._try(None, "move_waypoint", 0, len(waypoints) - 1, (1.5, 2.5))
+    red = session.document.ids[0]
+    assert person.try_edit(None, "move_waypoint", red, len(waypoints) - 1, (1.5, 2.5))
     assert session.document.doc["groups"][0]["path"]["waypoints"][-1]["at"] == [1.5, 2.5]
-    # The autosave holds the edit.
+    # The autosave holds the edit (written by its own thread).
+    assert session.wait_autosaved()
     saved = json.loads(session.autosave_path.read_text())
     assert saved["groups"][0]["path"]["waypoints"][-1]["at"] == [1.5, 2.5]
 
@@ -98,7 +102,7 @@ def test_an_edit_invalidates_the_run_and_the_next_play_starts_at_zero(designer):
     designer.playback.press("Pause")
     assert player.status == "paused" and len(player.frames) >= 20
     designer.params.numbers["safe_radius"].value = 0.4  # an edit while paused
-    assert player.status == "idle" and player.frames == []
+    assert player.status == "idle" and len(player.frames) == 0
     assert designer.session.document.scenario.params.safe_radius == 0.4
     designer.playback.press("Step")
     deadline = time.monotonic() + 10
@@ -145,7 +149,7 @@ def test_time_slider_scrubs_computed_frames(designer):
     designer.playback.time.value = 12.3
     frame = player.frame(designer.session.view_frame)
     assert frame.t == pytest.approx(12.3)
-    z, _, _, t = designer.stage.current_positions()
+    z, _, _, t = designer.stage.positions(designer.session.snapshot())
     np.testing.assert_array_equal(z, frame.z)
 
 
@@ -177,9 +181,9 @@ def test_save_and_open_by_name(designer, tmp_path):
 
 def test_autosave_survives_a_restart(tmp_path):
     path = tmp_path / "autosave.json"
-    session = Session(Document(), path)
+    session = Session(Document.new(), path)
     session.edit("add_group", "line", count=3, spacing=1.0, start=(1.0, 1.0))
-    session.close()
+    session.close()  # the writer finishes the newest revision first
     restored = Session.restore(path)
     assert restored is not None and restored.document.doc == session.document.doc
     restored.close()
@@ -243,3 +247,49 @@ def test_tune_panel_sweeps_and_applies_a_combination(designer):
     assert params.safe_radius == 0.4 and params.c3v == 0.3
     tune.vary_a.value = "nonsense"
     assert not tune.start(None)
+
+
+def test_undo_redo_buttons_and_new_program(designer):
+    session = designer.session
+    designer.groups.name.value = "crimson"
+    edits = designer.edits
+    assert edits.press(None, "Undo").startswith("undid rename group")
+    assert session.document.group_names == ["red", "blue"]
+    edits.press(None, "Redo")
+    assert session.document.group_names == ["crimson", "blue"]
+    edits.buttons.value = "New program"  # a click on the button group
+    assert session.document.group_names == []
+    edits.press(None, "Undo")
+    assert session.document.group_names == ["crimson", "blue"]
+    assert {c._impl.props.modifier for c in edits.commands} == {"cmd/ctrl", "cmd/ctrl+shift"}  # Ctrl+Z, Ctrl+Shift+Z
+
+
+def test_deleting_a_group_asks_first(designer):
+    session = designer.session
+    designer.groups.delete_group.value = True
+    assert session.document.group_names == ["red", "blue"]  # nothing yet: a question
+    assert designer.groups.confirm is not None
+    designer.groups.confirm_delete.value = True
+    assert session.document.group_names == ["blue"]
+    designer.edits.press(None, "Undo")
+    assert session.document.group_names == ["red", "blue"]
+
+
+def test_numbers_for_start_waypoint_and_robot_and_the_path_tab_names_its_group(designer):
+    session = designer.session
+    person = designer.local.person
+    blue = session.document.ids[1]
+    person.select(group=blue)
+    designer.render_now()
+    assert "blue" in designer.path.title.content and designer.groups.group.value == "blue"
+    designer.groups.start.value = (1.25, -2.5)
+    designer.path.at.value = (3.5, 4.0)
+    designer.render_now()
+    designer.groups.robot.value = 1
+    designer.render_now()
+    designer.groups.robot_at.value = (2.0, -1.0)
+    g = session.document.group(blue)
+    assert g["start"] == [1.25, -2.5]
+    assert g["path"]["waypoints"][0]["at"] == [3.5, 4.0]
+    assert [g["start"][0] + g["formation"][1][0], g["start"][1] + g["formation"][1][1]] == pytest.approx([2.0, -1.0])
+    assert session.document.group(session.document.ids[0]) == session.initial.group(session.document.ids[0])
