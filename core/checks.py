@@ -34,6 +34,9 @@ class Flag:
         detail: a readable sentence with the amount.
         value: the worst amount (m, m/s, m/s^2; see the detail), nan where none applies.
         severity: ``"violation"`` or ``"warning"``.
+        first_robots: the robots flagged at ``t_start`` (a flag of many control steps gathers every
+            robot of them in ``robots``; the view rings these when it jumps to the flag's start).
+            Empty: the same as ``robots``.
     """
 
     check: str
@@ -43,6 +46,16 @@ class Flag:
     detail: str
     value: float = float("nan")
     severity: str = "violation"
+    first_robots: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:  # a flag read back from JSON carries lists
+        object.__setattr__(self, "robots", tuple(self.robots))
+        object.__setattr__(self, "first_robots", tuple(self.first_robots))
+
+    @property
+    def ringed(self) -> tuple[str, ...]:
+        """The robots to ring at the flag's start: ``first_robots``, else ``robots``."""
+        return tuple(self.first_robots) or tuple(self.robots)
 
     def as_dict(self) -> dict[str, object]:
         value = None if not np.isfinite(self.value) else float(self.value)
@@ -54,6 +67,7 @@ class Flag:
             "detail": self.detail,
             "value": value,
             "severity": self.severity,
+            "first_robots": list(self.first_robots),
         }
 
 

@@ -49,6 +49,7 @@ class _Interval:
     t_end: float
     robots: set[int]
     worst: float
+    first: set[int]
 
 
 class _Intervals:
@@ -66,7 +67,7 @@ class _Intervals:
             last.robots |= members
             last.worst = self._better(last.worst, value)
         else:
-            self.items.append(_Interval(k, k, t, t, members, value))
+            self.items.append(_Interval(k, k, t, t, members, value, set(members)))
 
 
 def last_desired_change(scenario: Scenario) -> float:
@@ -250,7 +251,8 @@ class RunChecker:
              f"below 2r = {p.collision_distance:g} m"),
         )  # fmt: skip
         return [
-            Flag(check, it.t_start, it.t_end, self._ids(it.robots), detail(it.worst), it.worst)
+            Flag(check, it.t_start, it.t_end, self._ids(it.robots), detail(it.worst), it.worst,
+                 first_robots=self._ids(it.first))
             for intervals, check, detail in explain
             for it in intervals.items
         ]
@@ -282,6 +284,7 @@ class RunChecker:
                     f"(last at t = {self.last_interaction:.6g} s of {self.t:.6g} s): the crossing is not finished, "
                     f"so convergence (8) is not guaranteed",
                     self.last_interaction,
+                    first_robots=self._ids(set(self._recent[0][1].tolist())),
                 )
             )
         tracking = self.tracking(completed=stop is None)
@@ -302,8 +305,51 @@ class RunChecker:
             )
         if stop is not None and stop.reason == "barrier":
             value = stop.value if np.isfinite(stop.value) else float("nan")
-            flags.append(Flag("barrier", stop.t, stop.t, tuple(stop.robots), stop.message, value))
-        return flags
+            a3 = [f for f in flags if f.check == "A3"]
+            flags.append(Flag("barrier", stop.t, stop.t, tuple(stop.robots), explain_stop(stop, a3), value))
+        return order_flags(flags)
+
+
+FLAG_ORDER: tuple[str, ...] = ("A1", "A2", "barrier", "A3", "A4", "A5", "A6", "graph", "(6)", "(7)", "(8)")
+"""The order flags are listed in: what keeps a run from starting (A1, A2), what stopped it (the
+barrier), the assumptions that explain it (A3-A6, the graph), then the conditions they guard
+((6)-(8)); any other check (radii, robot limits) after them. Within a check, by start time."""
+
+KEPT = "The run up to the last valid state is kept."
+"""The sentence of a barrier stop's message after which the stepper's generic hint follows."""
+
+
+def order_flags(flags: list[Flag]) -> list[Flag]:
+    """Flags in their explaining order (``FLAG_ORDER``), violations before warnings of a check."""
+    rank = {check: i for i, check in enumerate(FLAG_ORDER)}
+    return sorted(
+        flags, key=lambda f: (rank.get(f.check, len(FLAG_ORDER)), f.severity != "violation", f.t_start)
+    )
+
+
+def explain_stop(stop: Stop, a3: list[Flag]) -> str:
+    """A barrier stop's sentence, its hint naming the cause.
+
+    The stepper's hint (a shorter control period, the fine mode) fits a controller that overshoots
+    on its own. When A3 was violated before the stop (robots interacting while their desired path
+    moves), that is the cause Theorem 1 names: the hint says so instead, with where and when.
+
+    Args:
+        stop: the barrier stop.
+        a3: the run's A3 flags.
+    """
+    before = [f for f in a3 if f.t_start <= stop.t + 1e-9]
+    if stop.condition not in ("collision", "formation") or not before or KEPT not in stop.message:
+        return stop.message
+    stopped = set(stop.robots)
+    cause = next((f for f in before if stopped & set(f.robots)), before[0])
+    shown = ", ".join(cause.ringed[:4]) + (f" and {len(cause.ringed) - 4} more" if len(cause.ringed) > 4 else "")
+    return (
+        stop.message.split(KEPT)[0] + KEPT + f" Cause: A3 from t = {cause.t_start:g} s: robots {shown} interact "
+        "while their desired path moves (a path that crosses another group while moving), so Theorem 1 no "
+        "longer guarantees (6) and (7); hold the path still while the groups meet (step targets or a waypoint "
+        "held until the crossing is over) or route it clear of the other group."
+    )
 
 
 def _steps_index(step: IndexArray, n_states: int) -> IndexArray:

@@ -57,7 +57,9 @@ def conditions(run: Run) -> dict[str, dict[str, Any]]:
 def summarize(run: Run) -> dict[str, Any]:
     """The JSON-ready summary of a run (``summary.json``)."""
     checker = run_checks.check_run(run)
-    flags = checks.static_checks(run.scenario) + run_checks.dynamic_checks(run, checker) + limits.limit_flags(run)
+    flags = run_checks.order_flags(
+        checks.static_checks(run.scenario) + run_checks.dynamic_checks(run, checker) + limits.limit_flags(run)
+    )
     p = run.scenario.params
     last = checker.last_interaction
     return {

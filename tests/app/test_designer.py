@@ -122,7 +122,7 @@ def test_smooth_path_raises_a3_and_a_flag_button_jumps_there(designer):
     player.set_speed(float("inf"))
     designer.playback.press("Play")
     assert player.wait(60)
-    a3 = [f for f in player.flags if f.check == "A3"]
+    a3 = [f for f in core.run_checks.order_flags(player.flags) if f.check == "A3"]
     assert a3, [f.check for f in player.flags]
     designer.render_now()
     assert designer.flags.banner.visible and "A3" in designer.flags.banner.content
@@ -131,7 +131,7 @@ def test_smooth_path_raises_a3_and_a_flag_button_jumps_there(designer):
     designer.flags._buttons[target].value = True  # click the flag
     flag = a3[0]
     assert session.view_frame == round(flag.t_start / session.document.scenario.params.control_period)
-    assert set(session.highlight) == set(flag.robots)
+    assert set(session.highlight) == set(flag.ringed)  # the robots flagged at its start
     designer.render_now()
     assert designer.playback.time.value == pytest.approx(flag.t_start)
 

@@ -1,5 +1,7 @@
-"""The flags: every finding as it appears, each a button that jumps to its start and highlights its
-robots. A3 and A6 also raise a red banner and a notification, so they cannot be missed."""
+"""The flags: every finding as it appears, in the order that explains a run (what kept it from
+starting, what stopped it, the assumptions behind that, the conditions), each a button that jumps to
+its start and rings the robots flagged there. A run that cannot start (A1/A2), a barrier stop, A3
+and A6 also raise a red banner and a notification, so they cannot be missed."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ import viser
 from app.designer.panels.base import Panel
 from app.designer.text import md_escape
 from core.checks import Flag
+from core.run_checks import order_flags
 
 LOUD = ("A3", "A6", "barrier")
 MAX_BUTTONS = 40
@@ -43,7 +46,7 @@ class FlagsPanel(Panel):
         self.summary = None
         self._buttons: list[viser.GuiButtonHandle] = []
         self._shown: tuple = ()
-        self._announced: set[str] = set()
+        self._announced: set = set()  # checks (and ("refused", message)) already notified
 
     def build_list(self) -> None:
         """The folder of flag buttons (placed after the editing tabs)."""
@@ -54,10 +57,14 @@ class FlagsPanel(Panel):
     def refresh(self, kind: str) -> None:
         if self.folder is None:
             return
-        flags = list(self.session.player.flags)
+        player = self.session.player
+        flags = order_flags(list(player.flags))
         loud = [f for f in flags if f.check in LOUD]
-        if loud:
-            items = "".join(
+        refused = player.message if player.status == "refused" else ""
+        if refused or loud:
+            items = (
+                f"<div><b>Cannot start</b>: {html.escape(refused)}</div>" if refused else ""
+            ) + "".join(
                 f"<div><b>{html.escape(f.check)}</b>: {html.escape(EXPLAIN.get(f.check, ''))} "
                 f"({html.escape(flag_label(f).split(' · ', 1)[1])})</div>"
                 for f in loud[:4]
@@ -69,6 +76,12 @@ class FlagsPanel(Panel):
             self.banner.visible = True
         else:
             self.banner.visible = False
+        if refused and ("refused", refused) not in self._announced:
+            self._announced.add(("refused", refused))
+            for client in self.server.get_clients().values():
+                client.add_notification(
+                    "The run cannot start", refused, color="red", auto_close_seconds=None, with_close_button=True
+                )
         for check in sorted({f.check for f in loud} - self._announced):
             self._announced.add(check)
             for client in self.server.get_clients().values():
@@ -77,7 +90,7 @@ class FlagsPanel(Panel):
                     color="red", auto_close_seconds=8.0,
                 )  # fmt: skip
         if kind == "scenario" or not flags:
-            self._announced &= {f.check for f in loud}
+            self._announced &= {f.check for f in loud} | ({("refused", refused)} if refused else set())
         signature = tuple((f.check, f.t_start, f.t_end, f.robots) for f in flags[:MAX_BUTTONS])
         if signature == self._shown:
             return
@@ -98,9 +111,10 @@ class FlagsPanel(Panel):
                 self._buttons.append(button)
 
     def jump(self, flag: Flag) -> None:
-        """Jump the time slider to the flag's start and highlight its robots."""
+        """Jump the time slider to the flag's start and ring the robots flagged there (not every robot
+        the flag gathered over its whole interval)."""
         session = self.session
         player = session.player
         player.pause()
         ts = session.document.scenario.params.control_period
-        session.show_frame(int(round(flag.t_start / ts)), highlight=tuple(flag.robots))
+        session.show_frame(int(round(flag.t_start / ts)), highlight=flag.ringed)

@@ -65,7 +65,10 @@ class PlaybackPanel(Panel):
             if abs(self.time.value - t) > 1e-9:
                 self.time.value = t
         computed = player.frames[-1].t if player.frames else 0.0
-        status = player.status + (f": {player.message}" if player.message and player.status != "finished" else "")
+        message = player.message
+        if player.status == "stopped":  # the barrier flag's sentence names the cause (A3) where there is one
+            message = next((f.detail for f in player.flags if f.check == "barrier"), message)
+        status = player.status + (f": {message}" if message and player.status != "finished" else "")
         self.status.content = (
             f"**t = {t:.1f} s** of {scenario.duration:g} s · computed to {computed:.1f} s · {md_escape(status)}"
         )

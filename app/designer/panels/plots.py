@@ -22,6 +22,41 @@ def _pad(values: np.ndarray, length: int) -> np.ndarray:
     return np.concatenate([values.astype(float), pad])
 
 
+def stop_sample(stop, names: tuple[str, ...]) -> tuple[float, int | None, float, float] | None:
+    """The between-samples value a barrier stop quotes, as a point for the plots.
+
+    The stop's message says where the motion inside the last period crossed the barrier (the mix-up
+    reaching 0.108 m between two samples that are both below it): the sampled curves alone would
+    peak lower. Returns (t, group index or None, mix-up at the stop or nan, distance at the stop or
+    nan), or None when the run did not stop at a barrier with a finite value.
+    """
+    if stop is None or stop.reason != "barrier" or not np.isfinite(stop.value):
+        return None
+    if stop.condition == "formation":
+        group = stop.robots[0].rsplit("/", 1)[0] if stop.robots else ""
+        return float(stop.t), names.index(group) if group in names else None, float(stop.value), np.nan
+    if stop.condition == "collision":
+        return float(stop.t), None, np.nan, float(stop.value)
+    return None
+
+
+def _with_stop(t, mix, dist, track, stop, names):
+    """The series with the stop's between-samples point inserted at its time (other series hold)."""
+    point = stop_sample(stop, names)
+    if point is None or not len(t):
+        return t, mix, dist, track, None
+    at_t, group, m, d = point
+    k = int(np.searchsorted(t, at_t, side="right"))
+    before = max(k - 1, 0)
+    row = mix[before].astype(float).copy()
+    if group is not None:
+        row[group] = m
+    mix = np.insert(mix.astype(float), k, row, axis=0)
+    dist = np.insert(dist.astype(float), k, d if np.isfinite(d) else dist[before])
+    track = np.insert(track.astype(float), k, track[before])
+    return np.insert(t.astype(float), k, at_t), mix, dist, track, k
+
+
 def _thin(t: np.ndarray) -> np.ndarray:
     return np.unique(np.linspace(0, len(t) - 1, MAX_POINTS).astype(int)) if len(t) > MAX_POINTS else np.arange(len(t))
 
@@ -88,8 +123,16 @@ class PlotsPanel(Panel):
             )
         if not len(t):
             t, mix, dist, track = np.zeros(1), np.zeros((1, len(self._groups))), np.zeros(1), np.zeros(1)
+        run = self.session.player.run
+        t, mix, dist, track, inserted = _with_stop(
+            t, mix, dist, track, run.stop if run is not None else None, self._groups
+        )
+        if ghost is not None and inserted is not None:  # the ghost has no sample at the stop's time
+            ghost = tuple(np.insert(np.asarray(g, dtype=float), min(inserted, len(g)), np.nan, axis=0) for g in ghost)
         length = len(t)
         keep = _thin(t)
+        if inserted is not None:  # never thinned away
+            keep = np.union1d(keep, [inserted])
         t, mix, dist, track = t[keep], mix[keep], dist[keep], track[keep]
         extra: dict[str, tuple] = {"mixup": (), "distance": (), "tracking": ()}
         if ghost is not None:
