@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 import core
+from app.designer.panels import files as files_panel
 from core import run_checks, scenario_file
+from core.errors import ScenarioError
 from core.model import Swarm
 from tests.app.test_designer import PRESETS, designer  # noqa: F401 - the fixture
 
@@ -113,3 +115,28 @@ def test_the_mixup_plot_shows_the_value_the_stop_quotes(designer):
     assert np.nanmax(groups) == pytest.approx(stop.value)
     assert data[0][np.nanargmax(np.nanmax(groups, axis=0))] == pytest.approx(stop.t)
     assert np.all(np.diff(data[0]) > 0)
+
+
+def test_a_refused_upload_lists_every_problem_by_group_name(designer):
+    before = designer.session.document.doc
+    doc = json.loads((PRESETS / "simulation1.json").read_text())
+    names = [g["name"] for g in doc["groups"]]
+    doc["groups"][2]["graph"] = [[0, 1], [1, 99]]  # robot 99 does not exist
+    doc["groups"][3]["graph"] = [[0, 77]]
+    doc["groups"][1]["name"] = names[0]  # a duplicate name
+    content = json.dumps(doc).encode()
+    with pytest.raises(ScenarioError) as err:
+        scenario_file.parse_scenario(content)
+    assert len(err.value.problems) >= 3
+    assert not designer.files.load_upload(None, "broken.json", content)
+    assert designer.session.document.doc == before
+    shown = designer.files.upload_problems
+    assert shown.visible and f"{len(err.value.problems)} problems" in shown.content
+    items = [line for line in shown.content.splitlines() if line.startswith("- ")]
+    assert len(items) == len(err.value.problems)
+    lines = files_panel.describe_problems(err.value.problems, content)
+    assert not any("groups[" in line for line in lines), lines
+    assert any(f"group '{names[2]}'" in line and "graph edge 1" in line for line in lines), lines
+    assert any(f"group '{names[3]}'" in line and "graph edge 0" in line for line in lines), lines
+    assert designer.files.load_upload(None, "simulation2.json", (PRESETS / "simulation2.json").read_bytes())
+    assert not shown.visible

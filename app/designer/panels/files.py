@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 import tempfile
 import zipfile
 from pathlib import Path
@@ -15,10 +16,68 @@ from app import resources, storage
 from app.designer.panels.base import Panel
 from app.designer.scene import notify
 from app.designer.session import EditRefused
+from app.designer.text import md_escape
 from core import export, scenario_file
-from core.errors import ScenarioError
+from core.errors import Problem, ScenarioError
 
 MAX_UPLOAD_BYTES = scenario_file.MAX_FILE_BYTES
+MAX_LISTED = 25
+"""Problems of a refused upload listed one by one; the rest are counted."""
+_ITEM = {
+    "graph": "graph edge",
+    "formation": "robot",
+    "initial_positions": "initial position of robot",
+    "initial_velocities": "initial velocity of robot",
+    "waypoints": "waypoint",
+    "groups": "group",
+}
+_GROUP_PLACE = re.compile(r"^groups\[(\d+)\](?:\.(.*))?$")
+_INDEXED = re.compile(r"^([A-Za-z_]\w*)\[(\d+)\]$")
+
+
+def _names(content: bytes) -> list[str | None]:
+    """The group names of an uploaded file as far as it parses (None where a name is missing)."""
+    try:
+        data = json.loads(content)
+        groups = data.get("groups") if isinstance(data, dict) else None
+    except (ValueError, RecursionError):
+        return []
+    if not isinstance(groups, list):
+        return []
+    return [g.get("name") if isinstance(g, dict) and isinstance(g.get("name"), str) else None for g in groups]
+
+
+def describe_place(place: str, names: list[str | None]) -> str:
+    """A problem's place in the designer's words: ``groups[2].graph[5]`` -> ``group 'green', graph edge 5``."""
+    if not place:
+        return "the file"
+    parts: list[str] = []
+    rest = place
+    if place.startswith("params."):
+        return "parameter " + place.split(".", 1)[1]
+    match = _GROUP_PLACE.match(place)
+    if match:
+        gi = int(match.group(1))
+        name = names[gi] if gi < len(names) else None
+        parts.append(f"group {name!r}" if name else f"group {gi + 1} (unnamed)")
+        rest = match.group(2) or ""
+    for piece in filter(None, rest.split(".")):
+        indexed = _INDEXED.match(piece)
+        if indexed:
+            parts.append(f"{_ITEM.get(indexed.group(1), indexed.group(1))} {indexed.group(2)}")
+        else:
+            parts.append(piece.replace("_", " "))
+    return ", ".join(parts)
+
+
+def describe_problems(problems: list[Problem], content: bytes) -> list[str]:
+    """Every problem of a refused file as a line that names the group (not its index)."""
+    names = _names(content)
+    return [
+        f"{describe_place(p.place, names)}: "
+        + re.sub(r"groups\[(\d+)\]", lambda m: f"group {int(m.group(1)) + 1} in the file", p.message)
+        for p in problems
+    ]
 
 
 class FilesPanel(Panel):
@@ -34,6 +93,9 @@ class FilesPanel(Panel):
         self.upload = gui.add_upload_button(
             "Upload scenario", icon=viser.Icon.UPLOAD, mime_type=".json,application/json"
         )
+        self.upload_problems = gui.add_markdown("", visible=False)  # why the last upload was refused
+        self._transfers: dict[int, str] = {}  # client id -> its last upload's transfer id
+        self._watch_uploads()
         self.download = gui.add_button("Download scenario", icon=viser.Icon.DOWNLOAD)
         self.download_timeline = gui.add_button("Download timeline.csv", icon=viser.Icon.DOWNLOAD)
         self.download_summary = gui.add_button("Download summary.json", icon=viser.Icon.DOWNLOAD)
@@ -44,6 +106,32 @@ class FilesPanel(Panel):
         self.saved = gui.add_dropdown("Saved scenarios", tuple(store.names()) or ("(none)",))
         self.open_saved = gui.add_button("Open saved")
         self._wire()
+
+    def _watch_uploads(self) -> None:
+        """Remember each upload's transfer id: viser's client shows its own "File uploaded
+        successfully." toast (id ``upload-<transfer id>``) once the bytes arrive, whatever the server
+        makes of them; the handler hides it and says what really happened instead.
+
+        (viser 1.1.1 has no public hook for this: the handler and the message are private API.)
+        """
+        from viser import _messages
+
+        upload_uuid = self.upload._impl.uuid
+
+        def started(client_id: int, message: _messages.FileTransferStartUpload) -> None:
+            if message.source_component_uuid == upload_uuid:
+                self._transfers[client_id] = message.transfer_uuid
+
+        self.server._websock_server.register_handler(_messages.FileTransferStartUpload, started)
+
+    def _hide_upload_toast(self, client: viser.ClientHandle | None) -> None:
+        if client is None:
+            return
+        transfer = self._transfers.pop(client.client_id, None)
+        if transfer is not None:
+            from viser import _messages
+
+            client._websock_connection.queue_message(_messages.RemoveNotificationMessage("upload-" + transfer))
 
     def _wire(self) -> None:
         s = self.session
@@ -138,19 +226,35 @@ class FilesPanel(Panel):
         notify(client, "Loaded", f"{path.name}: {self.session.document.scenario.name}")
 
     def load_upload(self, client, name: str, content: bytes) -> bool:
-        """Load an uploaded file; a bad one leaves the current scenario as it was."""
+        """Load an uploaded file; a bad one leaves the current scenario as it was, and every problem
+        it has is listed (in the panel, and in a notification), each naming its group."""
+        self._hide_upload_toast(client)
         if len(content) > MAX_UPLOAD_BYTES:
-            notify(
-                client, f"{name} not loaded", f"the file is {len(content)} bytes, over {MAX_UPLOAD_BYTES}", error=True
-            )
-            return False
+            return self._refused(client, name, [f"the file is {len(content)} bytes, over {MAX_UPLOAD_BYTES}"])
         try:
             self.session.load_text(content, name)
-        except (ScenarioError, EditRefused) as err:
-            notify(client, f"{name} not loaded", str(err), error=True)
-            return False
+        except ScenarioError as err:
+            return self._refused(client, name, describe_problems(err.problems, content))
+        except EditRefused as err:
+            return self._refused(client, name, [str(err)])
+        self.upload_problems.visible = False
         notify(client, "Loaded", f"{name}: {self.session.document.scenario.name}")
         return True
+
+    def _refused(self, client, name: str, problems: list[str]) -> bool:
+        shown = problems[:MAX_LISTED]
+        more = f"\n- and {len(problems) - len(shown)} more" if len(problems) > len(shown) else ""
+        count = f"{len(problems)} problem{'s' if len(problems) != 1 else ''}"
+        self.upload_problems.content = (
+            f'<span style="color:#c62828">**{md_escape(name)} not loaded**</span> ({count}; '
+            "the program on stage is unchanged):\n\n" + "\n".join(f"- {md_escape(p)}" for p in shown) + more
+        )
+        self.upload_problems.visible = True
+        tail = f" \u2022 and {len(problems) - len(shown)} more" if more else ""
+        body = f"{count}: " + " \u2022 ".join(shown) + tail
+        if client is not None:
+            client.add_notification(f"{name} not loaded", body, color="red", auto_close_seconds=None)
+        return False
 
     def refresh(self, kind: str) -> None:
         if kind in ("saved", "scenario"):
