@@ -15,6 +15,7 @@ from core.exporters.timeline import RunFolder
 from core.model import Swarm
 from core.neighbors import nearest_pair
 from core.scenario_file import atomic_write_text
+from core.summary import outcome
 from core.terms import formation
 
 REPORT_FORMAT = "massgame.report/1"
@@ -94,7 +95,43 @@ def _table(rows: list[list[str]], head: list[str]) -> str:
     return f"<table><tr>{cells}</tr>{body}</table>"
 
 
-def report_html(run: RunFolder) -> str:
+CLAIM = "What a run shows"
+"""The phrase after which a preset's description states the outcome of its runs (``summary.outcome``)."""
+
+
+def description_html(run: RunFolder, edited: bool | None = None) -> str:
+    """The scenario's description, marked when it may not describe this run.
+
+    A preset's description says what its runs show. After edits (``edited``, told by the designer,
+    which knows where the program came from) or when the run's outcome is not the one the
+    description states, the description is kept, since it says what the program was meant to be,
+    and marked.
+    """
+    text = run.scenario.description
+    if not text:
+        return ""
+    claims = CLAIM in text
+    mismatch = claims and outcome(run.summary) not in text
+    notes = []
+    if edited:
+        notes.append("the program has been edited since this description was written")
+    if mismatch:
+        notes.append(f"this run's outcome is not the one it states: {outcome(run.summary)}")
+    mark = (
+        f"<p class='bad'>Description marked edited: {html.escape('; '.join(notes))}.</p>" if notes else ""
+    )
+    return f"<p>{html.escape(text)}</p>{mark}"
+
+
+def report_html(run: RunFolder, *, edited: bool | None = None, folder: str | None = None) -> str:
+    """The report page.
+
+    Args:
+        run: the run folder.
+        edited: the program was edited after its description was written (None: not known).
+        folder: how to name where the run lives; None names the run folder's path (a designer
+            export passes a sentence instead: its folder is temporary and gone once the report is sent).
+    """
     s = run.summary
     c = s["conditions"]
     figs = figures(run)
@@ -117,6 +154,7 @@ def report_html(run: RunFolder) -> str:
         [name, "none" if v["limit"] is None else f"{v['limit']:g}", f"{v['worst']:.4g}", v["robot"], f"{v['t']:g}", "yes" if v["ok"] else "NO"]
         for name, v in limits.items() if isinstance(v, dict)
     ]  # fmt: skip
+    where = f"Run folder: {run.path}" if folder is None else folder
     stop = f"<p class='bad'>Stopped: {html.escape(s['stop']['message'])}</p>" if s.get("stop") else ""
     imgs = "".join(f'<figure><img alt="{k}" src="data:image/png;base64,{v}"></figure>' for k, v in figs.items())
     return f"""<!doctype html>
@@ -126,10 +164,10 @@ def report_html(run: RunFolder) -> str:
 table{{border-collapse:collapse;margin:0.5rem 0 1.5rem}}td,th{{border:1px solid #ccc;padding:3px 8px;font-size:13px;text-align:left}}
 th{{background:#eef1f5}}.bad{{color:#b00020;font-weight:600}}img{{max-width:100%}}figure{{margin:0.5rem 0}}</style></head>
 <body><h1>{html.escape(s["scenario"])}</h1>
-<p>{html.escape(run.scenario.description)}</p>
+{description_html(run, edited)}
 <p>Controller: {html.escape(str(s.get("controller", "crossing")))}; {s["n_robots"]} robots in {len(run.scenario.groups)} groups;
 t = 0..{s["t_end"]:g} s at Ts = {run.control_period:g} s ({s["n_steps"]} commands per robot);
-integration {html.escape(s["integration"]["method"])}. Run folder: {html.escape(str(run.path))}.</p>{stop}
+integration {html.escape(s["integration"]["method"])}. {html.escape(where)}.</p>{stop}
 <h2>Conditions</h2>{_table(conditions, ["condition", "worst", "where", "t (s)", "holds"])}
 <h2>Figures</h2>{imgs}
 <h2>Flags ({len(flags)})</h2>{_table(flags, ["check", "t (s)", "robots", "detail"]) if flags else "<p>No flags.</p>"}
@@ -139,8 +177,10 @@ integration {html.escape(s["integration"]["method"])}. Run folder: {html.escape(
 """
 
 
-def write_report(run: RunFolder, out: Path, **_: object) -> Path:
-    atomic_write_text(out, report_html(run))
+def write_report(
+    run: RunFolder, out: Path, *, edited: bool | None = None, folder: str | None = None, **_: object
+) -> Path:
+    atomic_write_text(out, report_html(run, edited=edited, folder=folder))
     return out
 
 

@@ -140,3 +140,20 @@ def test_a_refused_upload_lists_every_problem_by_group_name(designer):
     assert any(f"group '{names[3]}'" in line and "graph edge 0" in line for line in lines), lines
     assert designer.files.load_upload(None, "simulation2.json", (PRESETS / "simulation2.json").read_bytes())
     assert not shown.visible
+
+
+def test_the_report_keeps_the_description_marks_it_edited_and_names_no_deleted_folder(designer):
+    session = designer.session
+    description = session.document.scenario.description
+    play_to_end(designer)
+    page = designer.files.export_current(None, "report").decode()
+    assert "Description marked edited" not in page and "massgame-export-" not in page
+    designer.params.numbers["c1z"].value = 0.02  # an edit
+    assert session.document.scenario.description == description
+    play_to_end(designer)
+    page = designer.files.export_current(None, "report").decode()
+    import html
+
+    assert html.escape(description) in page
+    assert "Description marked edited: the program has been edited" in page
+    assert "massgame-export-" not in page and "Exported from the designer" in page

@@ -204,7 +204,10 @@ class FilesPanel(Panel):
             folder = Path(tmp) / "run"
             export.write_run(run, folder)
             exporter = get_exporter(name)
-            out = exporter.write(read_run_folder(folder), Path(tmp) / f"{name}{exporter.suffix or ''}")
+            options = {}
+            if name == "report":  # its folder is deleted below: say where the run came from instead
+                options = {"edited": self.edited_since_loaded(), "folder": "Exported from the designer"}
+            out = exporter.write(read_run_folder(folder), Path(tmp) / f"{name}{exporter.suffix or ''}", **options)
             if out.is_dir():
                 buffer = io.BytesIO()
                 with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as zf:
@@ -212,6 +215,18 @@ class FilesPanel(Panel):
                         zf.write(item, Path("massgame-rosbag") / item.relative_to(out))
                 return buffer.getvalue()
             return out.read_bytes()
+
+    def edited_since_loaded(self) -> bool | None:
+        """Whether the program differs from the preset of the same name (None: it is no preset)."""
+        scenario = self.session.document.scenario
+        for name in resources.preset_names():
+            try:
+                preset = scenario_file.load_scenario(resources.presets_dir() / f"{name}.json")
+            except (OSError, ScenarioError):
+                continue
+            if preset.name == scenario.name:
+                return scenario_file.to_document(preset) != scenario_file.to_document(scenario)
+        return None
 
     def send(self, client: viser.ClientHandle | None, filename: str, content: bytes) -> None:
         if client is not None:
