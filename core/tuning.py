@@ -171,6 +171,27 @@ def run_dask(document: dict, todo: list[dict[str, float]], address: str) -> Iter
             client.cancel(futures)
 
 
+def _luminance(rgb: tuple[float, float, float]) -> float:
+    """WCAG relative luminance of an sRGB colour with channels in 0..1."""
+    lin = [c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in rgb[:3]]
+    return 0.2126 * lin[0] + 0.7152 * lin[1] + 0.0722 * lin[2]
+
+
+def contrast(a: tuple[float, float, float], b: tuple[float, float, float]) -> float:
+    """WCAG contrast ratio of two sRGB colours (1 to 21)."""
+    la, lb = sorted((_luminance(a), _luminance(b)), reverse=True)
+    return (la + 0.05) / (lb + 0.05)
+
+
+def text_color(background: tuple[float, float, float]) -> str:
+    """``"white"`` or ``"black"``, whichever reads better on the cell's colour (the larger contrast):
+    the heat map's ends (dark red, dark green) need white, its middle (yellow) black."""
+    return "white" if contrast(background, (1.0, 1.0, 1.0)) > contrast(background, (0.0, 0.0, 0.0)) else "black"
+
+
+HEAT_MAP = "RdYlGn"
+
+
 def plot(rows: list[dict[str, Any]], names: list[str], out: Path) -> Path:
     """Which combinations satisfy all three conditions: a heat map over the first two varied
     parameters, one panel per value of the others (small multiples)."""
@@ -198,12 +219,14 @@ def plot(rows: list[dict[str, Any]], names: list[str], out: Path) -> Path:
             ok = str(r["all_hold"]) == "True"
             grid[i, j] = 1.0 if ok else 0.0
             labels[i][j] = f"{float(r['max_mixup']):.3f}" if r.get("max_mixup") not in ("", None) else "-"
-        ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=1, origin="lower", aspect="auto")
+        cmap = matplotlib.colormaps[HEAT_MAP]
+        ax.imshow(grid, cmap=cmap, vmin=0, vmax=1, origin="lower", aspect="auto")
         ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
         ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys] if len(names) > 1 else [""])
         for i in range(len(ys)):
             for j in range(len(xs)):
-                ax.text(j, i, labels[i][j], ha="center", va="center", fontsize=7)
+                shade = cmap(grid[i, j]) if np.isfinite(grid[i, j]) else (1.0, 1.0, 1.0)
+                ax.text(j, i, labels[i][j], ha="center", va="center", fontsize=7, color=text_color(shade))
         ax.set_xlabel(names[0])
         if len(names) > 1:
             ax.set_ylabel(names[1])

@@ -7,6 +7,7 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from app.cli import main
@@ -98,3 +99,26 @@ def test_sweep_on_a_dask_local_cluster(tmp_path):
 def test_bad_vary_on_the_command_line_exits_2(tmp_path, capsys):
     assert main(["sweep", str(scenario_file(tmp_path)), "--vary", "gain=1,2", "--out", str(tmp_path / "x")]) == 2
     assert "unknown parameter 'gain'" in capsys.readouterr().err
+
+
+def test_sweep_png_writes_readable_text_on_dark_cells(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.image
+
+    cmap = matplotlib.colormaps[tuning.HEAT_MAP]
+    for end in (0.0, 1.0):  # dark red (fails), dark green (holds)
+        shade = cmap(end)
+        assert tuning.text_color(shade) == "white" and tuning.contrast(shade, (1, 1, 1)) >= 4.5
+    assert tuning.text_color(cmap(0.5)) == "black"  # the yellow middle
+    rows = [
+        {"a": 1.0, "b": 1.0, "all_hold": "False", "max_mixup": 0.123},
+        {"a": 2.0, "b": 1.0, "all_hold": "True", "max_mixup": 0.045},
+    ]
+    image = matplotlib.image.imread(tuning.plot(rows, ["a", "b"], tmp_path / "sweep.png"))[..., :3]
+    for end in (0.0, 1.0):
+        cell = np.all(np.abs(image - np.array(cmap(end)[:3])) < 0.02, axis=2)
+        ys, xs = np.nonzero(cell)
+        inside = image[ys.min() : ys.max() + 1, xs.min() : xs.max() + 1]
+        assert inside.min(axis=2).max() > 0.9, f"no light text in the cell of {end}"
