@@ -157,3 +157,17 @@ def test_the_report_keeps_the_description_marks_it_edited_and_names_no_deleted_f
     assert html.escape(description) in page
     assert "Description marked edited: the program has been edited" in page
     assert "massgame-export-" not in page and "Exported from the designer" in page
+
+
+def test_orca_mixup_has_its_own_axis_so_the_crossing_is_not_flat(designer):
+    session = designer.session
+    designer.playback.compare.value = True
+    assert session.baseline.wait(60)
+    play_to_end(designer)
+    designer.render_now()
+    plot = designer.plots._plots["mixup"]
+    scales = [s.get("scale") for s in plot.series]
+    assert scales[-1] == "orca" and set(scales[1:-1]) == {"m"}, scales
+    assert any(a.get("scale") == "orca" and a.get("side") == 1 for a in plot.axes)
+    assert any(a.get("scale") == "m" for a in plot.axes)
+    assert np.nanmax(plot.data[-1]) > np.nanmax(np.stack(plot.data[1:3]))  # ORCA's scale is the larger

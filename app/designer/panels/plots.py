@@ -82,12 +82,23 @@ class PlotsPanel(Panel):
         groups = [uplot.Series(label=n, stroke=c, width=2) for n, c in zip(names, colors, strict=True)]
         orca = self.session.compare_orca
         ghost = (uplot.Series(label="ORCA", stroke="#888888", dash=(2, 3), width=2),) if orca else ()
+        # ORCA's mix-up is several times the proposed controller's (the paper's Fig. 9: about five):
+        # on one axis the crossing's curves would lie flat along the bottom, so ORCA gets its own.
+        mix_ghost = tuple(uplot.Series(**{**g, "scale": "orca"}) for g in ghost)
+        mix_scales = {**x, "m": uplot.Scale(auto=True), **({"orca": uplot.Scale(auto=True)} if orca else {})}
+        mix_axes = (
+            (uplot.Axis(), uplot.Axis(scale="m", label="proposed, eps (m)"),
+             uplot.Axis(scale="orca", side=1, label="ORCA (m)", stroke="#888888", grid={"show": False}))
+            if orca else None
+        )  # fmt: skip
+        groups_m = [uplot.Series(**{**g, "scale": "m"}) for g in groups]
         with self.folder:
             self._plots["mixup"] = self.server.gui.add_uplot(
                 (t0, *[t0 for _ in names], t0, *[t0 for _ in ghost]),
-                (uplot.Series(label="t (s)"), *groups, uplot.Series(label="eps", stroke="red", dash=(6, 4), width=1),
-                 *ghost),
-                title="mix-up index (m)", scales=x, aspect=1.6,
+                (uplot.Series(label="t (s)"), *groups_m,
+                 uplot.Series(label="eps", stroke="red", dash=(6, 4), width=1, scale="m"), *mix_ghost),
+                title="mix-up index (m)" + (": ORCA on the right-hand axis" if orca else ""),
+                scales=mix_scales, axes=mix_axes, aspect=1.6,
             )  # fmt: skip
             self._plots["distance"] = self.server.gui.add_uplot(
                 (t0, t0, t0, *[t0 for _ in ghost]),
