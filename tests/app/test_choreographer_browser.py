@@ -36,6 +36,14 @@ def test_refused_upload_and_a_run_that_cannot_start(tmp_path):
             page.goto(url)
             page.wait_for_selector("canvas", timeout=60_000)
             wait_for(lambda: page.get_by_role("button", name="Play").count() > 0, timeout=60)
+            # Playback, the flags and the plots are in sight without scrolling (a 1400 x 900 window).
+            for text in ("Play", "No flags.", "mix-up index (m)", "minimum distance (m)", "tracking error (m)"):
+                box = page.get_by_text(text, exact=True).first.bounding_box()
+                assert box is not None and 0 <= box["y"] and box["y"] + box["height"] <= 900, (text, box)
+            page.screenshot(path=str(tmp_path / "layout.png"))
+            if keep := __import__("os").environ.get("MASSGAME_LAYOUT_SHOT"):
+                page.screenshot(path=keep)
+
             page.get_by_role("tab", name="Files").click()
             upload = page.locator("input[type=file]")
 

@@ -49,8 +49,11 @@ class FlagsPanel(Panel):
         self._announced: set = set()  # checks (and ("refused", message)) already notified
 
     def build_list(self) -> None:
-        """The folder of flag buttons (placed after the editing tabs)."""
-        self.folder = self.server.gui.add_folder("Flags")
+        """The folder of flag buttons, in the run view beside the stage (above the plots)."""
+        from app.designer.panels.plots import run_view
+
+        with run_view(self.server):
+            self.folder = self.server.gui.add_folder("Flags")
         with self.folder:
             self.summary = self.server.gui.add_markdown("No flags.")
 

@@ -4,14 +4,32 @@ distance with the 2r line, tracking error."""
 from __future__ import annotations
 
 import time
+import weakref
 
 import numpy as np
+import viser
 import viser.uplot as uplot
 
 from app.designer.panels.base import Panel
 
 MAX_POINTS = 1500
 REFRESH_S = 0.25
+RUN_VIEW_WIDTH = 380
+"""px: the left-docked panel that holds the flags and the plots."""
+_RUN_VIEWS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def run_view(server: viser.ViserServer):
+    """The "Run" tab of a panel docked on the left, made once per server: the flags and the plots
+    live there, beside the stage and in sight, not below the editing tabs of the main panel."""
+    tab = _RUN_VIEWS.get(server)
+    if tab is None:
+        panel = server.gui.add_panel()
+        tab = panel.add_tab("Run", viser.Icon.CHART_LINE)
+        panel.dock_left()
+        panel.set_width(RUN_VIEW_WIDTH)
+        _RUN_VIEWS[server] = tab
+    return tab
 
 
 def _pad(values: np.ndarray, length: int) -> np.ndarray:
@@ -68,7 +86,8 @@ class PlotsPanel(Panel):
         self._last = 0.0
         self._groups: tuple = ()
         self._orca = False
-        self.folder = server.gui.add_folder("Plots")
+        with run_view(server):
+            self.folder = server.gui.add_folder("Plots")
         self.refresh("scenario")
 
     def _build(self) -> None:
@@ -98,18 +117,18 @@ class PlotsPanel(Panel):
                 (uplot.Series(label="t (s)"), *groups_m,
                  uplot.Series(label="eps", stroke="red", dash=(6, 4), width=1, scale="m"), *mix_ghost),
                 title="mix-up index (m)" + (": ORCA on the right-hand axis" if orca else ""),
-                scales=mix_scales, axes=mix_axes, aspect=1.6,
+                scales=mix_scales, axes=mix_axes, aspect=2.2,
             )  # fmt: skip
             self._plots["distance"] = self.server.gui.add_uplot(
                 (t0, t0, t0, *[t0 for _ in ghost]),
                 (uplot.Series(label="t (s)"), uplot.Series(label="min distance", stroke="#1f77b4", width=2),
                  uplot.Series(label="2r", stroke="red", dash=(6, 4), width=1), *ghost),
-                title="minimum distance (m)", scales=x, aspect=1.6,
+                title="minimum distance (m)", scales=x, aspect=2.2,
             )  # fmt: skip
             self._plots["tracking"] = self.server.gui.add_uplot(
                 (t0, t0, *[t0 for _ in ghost]),
                 (uplot.Series(label="t (s)"), uplot.Series(label="||z - z^d||^2", stroke="#2ca02c", width=2), *ghost),
-                title="tracking error (m)", scales=x, aspect=1.6,
+                title="tracking error (m)", scales=x, aspect=2.2,
             )  # fmt: skip
         self._groups = tuple(names)
         self._orca = orca
