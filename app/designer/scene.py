@@ -287,6 +287,8 @@ class Stage:
         marked = np.array(sorted(self._index[r] for r in ringed if r in self._index), dtype=np.int64)
         if highlight:
             colors[[self._index[r] for r in highlight if r in self._index]] = HIGHLIGHT
+        if draw_level_of_detail(self, pos, colors, marked):  # a big program: robots as points
+            return
         lines = [np.stack([pos, pos + np.concatenate([v * VELOCITY_HORIZON, np.zeros((n, 1))], axis=1)], axis=1)]
         edges = swarm.edges
         with self.server.atomic():
@@ -358,6 +360,59 @@ class Stage:
         fade = np.repeat(np.linspace(230, 80, len(self._trail) - 1)[::-1], self._n).astype(np.uint8)
         colors = np.repeat(np.stack([fade, fade, fade], axis=1)[:, None, :], 2, axis=1)
         self._lines("/trails", segs, colors, 1.0)
+
+
+POINTS_ABOVE = 2000
+"""robots: above this many the stage draws robots as one point cloud and hides the edges, the desired
+rings, the velocities, the R_safe circles, the alert halos and the ORCA ghosts (see
+``level_of_detail``)."""
+
+
+def level_of_detail(n_robots: int) -> str:
+    """``"meshes"`` (every robot a sphere with its ring, velocity and graph edges) or ``"points"``.
+
+    Per frame the mesh view sends the positions of spheres and rings, two points per velocity
+    segment and two per graph edge, and the browser draws 80 triangles per sphere plus each ring;
+    as points it sends 12 bytes per robot (float32 x, y, z) and draws one point each. bench/live.py
+    prints the server's frames/s and bytes/s of both; what a GPU browser makes of them could not be
+    measured here (software WebGL only).
+    """
+    return "points" if n_robots > POINTS_ABOVE else "meshes"
+
+
+def draw_level_of_detail(
+    stage: Stage, pos: Array, colors: npt.NDArray[np.uint8], marked: npt.NDArray[np.int64]
+) -> bool:
+    """Draw the frame as points when the program is big; True if it did (the caller draws nothing more).
+
+    Robots flagged (``marked``) are shown red instead of ringed. Below the threshold it removes the
+    point cloud, if any, and returns False: the meshes of the last ``rebuild`` show again.
+    """
+    points = getattr(stage, "_lod_points", None)
+    if level_of_detail(len(pos)) == "meshes":
+        if points is not None:
+            stage.scene.remove_by_name("/robot_points")
+            stage._lod_points = None
+        return False
+    colors = colors.copy()
+    if marked.size:
+        colors[marked] = ALERT
+    r = stage.session.document.scenario.params.robot_radius
+    with stage.server.atomic():
+        if points is None or len(points.points) != len(pos):
+            stage._lod_points = stage.scene.add_point_cloud(
+                "/robot_points", pos.astype(np.float32), colors, point_size=2.5 * r, point_shape="circle",
+                precision="float32",
+            )  # fmt: skip
+        else:
+            points.points = pos.astype(np.float32)
+            points.colors = colors
+        for handle in (stage._robots, stage._rings, stage._safe, stage._halo, stage._ghosts):
+            if handle is not None and handle.visible:
+                handle.visible = False
+        for name in ("/velocity", "/graph", "/trails"):
+            stage._remove_lines(name)
+    return True
 
 
 def notify(client: viser.ClientHandle | None, title: str, body: str, *, error: bool = False) -> None:

@@ -171,3 +171,22 @@ def test_orca_mixup_has_its_own_axis_so_the_crossing_is_not_flat(designer):
     assert any(a.get("scale") == "orca" and a.get("side") == 1 for a in plot.axes)
     assert any(a.get("scale") == "m" for a in plot.axes)
     assert np.nanmax(plot.data[-1]) > np.nanmax(np.stack(plot.data[1:3]))  # ORCA's scale is the larger
+
+
+def test_a_big_program_is_drawn_as_points_without_edges(designer, monkeypatch):
+    from app.designer import scene
+
+    stage = designer.stage
+    assert scene.level_of_detail(10_000) == "points" and scene.level_of_detail(1_024) == "meshes"
+    designer.render_now()
+    assert stage._robots.visible and "/graph" in stage._segments
+    monkeypatch.setattr(scene, "POINTS_ABOVE", 5)  # the 6 robots of the experiment count as big
+    stage.draw_frame()
+    points = stage._lod_points
+    assert points is not None and len(points.points) == 6
+    np.testing.assert_allclose(points.points[:, :2], stage.current_positions()[0], atol=1e-6)
+    assert not stage._robots.visible and not stage._rings.visible
+    assert "/graph" not in stage._segments and "/velocity" not in stage._segments
+    monkeypatch.setattr(scene, "POINTS_ABOVE", 2000)
+    stage.rebuild()  # back to meshes
+    assert stage._lod_points is None and stage._robots.visible and "/graph" in stage._segments
