@@ -142,7 +142,9 @@ def measure_view(scenario: core.Scenario, seconds: float, frames: int, forced_me
         bytes0, start = counter.bytes, time.perf_counter()
         k = 0
         while time.perf_counter() - start < seconds:
-            session.show_frame(k % computed)  # a new frame to show, faster than the view draws
+            with session.lock:  # the frame on view changes as when a new one is computed (a "frame" redraw)
+                session.view_frame = k % computed
+            designer._mark("frame")
             k += 1
             time.sleep(1 / 120)
         elapsed = time.perf_counter() - start
