@@ -4,14 +4,32 @@ distance with the 2r line, tracking error."""
 from __future__ import annotations
 
 import time
+import weakref
 
 import numpy as np
+import viser
 import viser.uplot as uplot
 
 from app.designer.panels.base import Panel
 
 MAX_POINTS = 1500
 REFRESH_S = 0.25
+RUN_VIEW_WIDTH = 380
+"""px: the left-docked panel that holds the flags and the plots."""
+_RUN_VIEWS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def run_view(server: viser.ViserServer):
+    """The "Run" tab of a panel docked on the left, made once per server: the flags and the plots
+    live there, beside the stage and in sight, not below the editing tabs of the main panel."""
+    tab = _RUN_VIEWS.get(server)
+    if tab is None:
+        panel = server.gui.add_panel()
+        tab = panel.add_tab("Run", viser.Icon.CHART_LINE)
+        panel.dock_left()
+        panel.set_width(RUN_VIEW_WIDTH)
+        _RUN_VIEWS[server] = tab
+    return tab
 
 
 def _pad(values: np.ndarray, length: int) -> np.ndarray:
@@ -20,6 +38,41 @@ def _pad(values: np.ndarray, length: int) -> np.ndarray:
         return values[:length]
     pad = np.full((length - len(values), *values.shape[1:]), np.nan)
     return np.concatenate([values.astype(float), pad])
+
+
+def stop_sample(stop, names: tuple[str, ...]) -> tuple[float, int | None, float, float] | None:
+    """The between-samples value a barrier stop quotes, as a point for the plots.
+
+    The stop's message says where the motion inside the last period crossed the barrier (the mix-up
+    reaching 0.108 m between two samples that are both below it): the sampled curves alone would
+    peak lower. Returns (t, group index or None, mix-up at the stop or nan, distance at the stop or
+    nan), or None when the run did not stop at a barrier with a finite value.
+    """
+    if stop is None or stop.reason != "barrier" or not np.isfinite(stop.value):
+        return None
+    if stop.condition == "formation":
+        group = stop.robots[0].rsplit("/", 1)[0] if stop.robots else ""
+        return float(stop.t), names.index(group) if group in names else None, float(stop.value), np.nan
+    if stop.condition == "collision":
+        return float(stop.t), None, np.nan, float(stop.value)
+    return None
+
+
+def _with_stop(t, mix, dist, track, stop, names):
+    """The series with the stop's between-samples point inserted at its time (other series hold)."""
+    point = stop_sample(stop, names)
+    if point is None or not len(t):
+        return t, mix, dist, track, None
+    at_t, group, m, d = point
+    k = int(np.searchsorted(t, at_t, side="right"))
+    before = max(k - 1, 0)
+    row = mix[before].astype(float).copy()
+    if group is not None:
+        row[group] = m
+    mix = np.insert(mix.astype(float), k, row, axis=0)
+    dist = np.insert(dist.astype(float), k, d if np.isfinite(d) else dist[before])
+    track = np.insert(track.astype(float), k, track[before])
+    return np.insert(t.astype(float), k, at_t), mix, dist, track, k
 
 
 def _thin(t: np.ndarray) -> np.ndarray:
@@ -33,7 +86,8 @@ class PlotsPanel(Panel):
         self._last = 0.0
         self._groups: tuple = ()
         self._orca = False
-        self.folder = server.gui.add_folder("Plots")
+        with run_view(server):
+            self.folder = server.gui.add_folder("Plots")
         self.refresh("scenario")
 
     def _build(self) -> None:
@@ -47,23 +101,34 @@ class PlotsPanel(Panel):
         groups = [uplot.Series(label=n, stroke=c, width=2) for n, c in zip(names, colors, strict=True)]
         orca = self.session.compare_orca
         ghost = (uplot.Series(label="ORCA", stroke="#888888", dash=(2, 3), width=2),) if orca else ()
+        # ORCA's mix-up is several times the proposed controller's (the paper's Fig. 9: about five):
+        # on one axis the crossing's curves would lie flat along the bottom, so ORCA gets its own.
+        mix_ghost = tuple(uplot.Series(**{**g, "scale": "orca"}) for g in ghost)
+        mix_scales = {**x, "m": uplot.Scale(auto=True), **({"orca": uplot.Scale(auto=True)} if orca else {})}
+        mix_axes = (
+            (uplot.Axis(), uplot.Axis(scale="m", label="proposed, eps (m)"),
+             uplot.Axis(scale="orca", side=1, label="ORCA (m)", stroke="#888888", grid={"show": False}))
+            if orca else None
+        )  # fmt: skip
+        groups_m = [uplot.Series(**{**g, "scale": "m"}) for g in groups]
         with self.folder:
             self._plots["mixup"] = self.server.gui.add_uplot(
                 (t0, *[t0 for _ in names], t0, *[t0 for _ in ghost]),
-                (uplot.Series(label="t (s)"), *groups, uplot.Series(label="eps", stroke="red", dash=(6, 4), width=1),
-                 *ghost),
-                title="mix-up index (m)", scales=x, aspect=1.6,
+                (uplot.Series(label="t (s)"), *groups_m,
+                 uplot.Series(label="eps", stroke="red", dash=(6, 4), width=1, scale="m"), *mix_ghost),
+                title="mix-up index (m)" + (": ORCA on the right-hand axis" if orca else ""),
+                scales=mix_scales, axes=mix_axes, aspect=2.2,
             )  # fmt: skip
             self._plots["distance"] = self.server.gui.add_uplot(
                 (t0, t0, t0, *[t0 for _ in ghost]),
                 (uplot.Series(label="t (s)"), uplot.Series(label="min distance", stroke="#1f77b4", width=2),
                  uplot.Series(label="2r", stroke="red", dash=(6, 4), width=1), *ghost),
-                title="minimum distance (m)", scales=x, aspect=1.6,
+                title="minimum distance (m)", scales=x, aspect=2.2,
             )  # fmt: skip
             self._plots["tracking"] = self.server.gui.add_uplot(
                 (t0, t0, *[t0 for _ in ghost]),
                 (uplot.Series(label="t (s)"), uplot.Series(label="||z - z^d||^2", stroke="#2ca02c", width=2), *ghost),
-                title="tracking error (m)", scales=x, aspect=1.6,
+                title="tracking error (m)", scales=x, aspect=2.2,
             )  # fmt: skip
         self._groups = tuple(names)
         self._orca = orca
@@ -88,8 +153,16 @@ class PlotsPanel(Panel):
             )
         if not len(t):
             t, mix, dist, track = np.zeros(1), np.zeros((1, len(self._groups))), np.zeros(1), np.zeros(1)
+        run = self.session.player.run
+        t, mix, dist, track, inserted = _with_stop(
+            t, mix, dist, track, run.stop if run is not None else None, self._groups
+        )
+        if ghost is not None and inserted is not None:  # the ghost has no sample at the stop's time
+            ghost = tuple(np.insert(np.asarray(g, dtype=float), min(inserted, len(g)), np.nan, axis=0) for g in ghost)
         length = len(t)
         keep = _thin(t)
+        if inserted is not None:  # never thinned away
+            keep = np.union1d(keep, [inserted])
         t, mix, dist, track = t[keep], mix[keep], dist[keep], track[keep]
         extra: dict[str, tuple] = {"mixup": (), "distance": (), "tracking": ()}
         if ghost is not None:
