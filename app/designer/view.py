@@ -156,6 +156,11 @@ class Surface:
     def get_clients(self) -> dict[int, viser.ClientHandle]:
         return {} if self.client is None else {self.client.client_id: self.client}
 
+    @property
+    def _websock_server(self):
+        """viser's message router, for the upload-toast watcher of panels/files.py (private viser API)."""
+        return self._server._websock_server
+
 
 class View:
     """One person's panels, gizmos and camera; the render thread refreshes it from a snapshot."""

@@ -181,12 +181,14 @@ def test_a_big_program_is_drawn_as_points_without_edges(designer, monkeypatch):
     designer.render_now()
     assert stage._robots.visible and "/graph" in stage._segments
     monkeypatch.setattr(scene, "POINTS_ABOVE", 5)  # the 6 robots of the experiment count as big
-    stage.draw_frame()
+    snap = designer.session.snapshot()
+    stage.draw(snap)
     points = stage._lod_points
     assert points is not None and len(points.points) == 6
-    np.testing.assert_allclose(points.points[:, :2], stage.current_positions()[0], atol=1e-6)
+    np.testing.assert_allclose(points.points[:, :2], stage.positions(snap)[0], atol=1e-6)
     assert not stage._robots.visible and not stage._rings.visible
     assert "/graph" not in stage._segments and "/velocity" not in stage._segments
     monkeypatch.setattr(scene, "POINTS_ABOVE", 2000)
-    stage.rebuild()  # back to meshes
+    stage.rebuild_soon()  # back to meshes
+    stage.draw(designer.session.snapshot())
     assert stage._lod_points is None and stage._robots.visible and "/graph" in stage._segments
