@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ipaddress
 import json
+import re
 from urllib.parse import urlsplit
 
 LOOPBACK_NAMES = frozenset({"localhost", "127.0.0.1", "::1"})
@@ -24,13 +25,23 @@ def headers_of(scope) -> dict[str, str]:
     return {k.decode("latin-1").lower(): v.decode("latin-1") for k, v in scope.get("headers", [])}
 
 
+PORT = re.compile(r":[0-9]*")
+
+
 def host_name(host: str) -> str:
-    """The name part of a Host header value: 'a:80' -> 'a', '[::1]:80' -> '::1', '::1' -> '::1'."""
+    """The name part of a Host header value: 'a:80' -> 'a', '[::1]:80' -> '::1', '::1' -> '::1'.
+
+    What follows the name must be a port (digits) or nothing, else the whole value is returned
+    (no server's name): '[::1]evil.example' and 'localhost:evil.example' are not loopback names."""
     host = host.strip().lower()
     if host.startswith("["):
-        return host[1 : host.find("]")] if "]" in host else host
+        end = host.find("]")
+        return host[1:end] if end > 0 and (end + 1 == len(host) or PORT.fullmatch(host[end + 1 :])) else host
     if host.count(":") == 1:
-        host = host.split(":", 1)[0]
+        name, _, port = host.partition(":")
+        if not PORT.fullmatch(f":{port}"):
+            return host
+        host = name
     return host.rstrip(".")
 
 

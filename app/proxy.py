@@ -47,7 +47,8 @@ def requiring_secret(secret: str):
 
     def serve_with_secret(handler, *args, process_request=None, **kwargs):
         def check(connection, request):
-            presented = request.headers.get(SECRET_HEADER, "").encode("latin-1", "replace")
+            values = request.headers.get_all(SECRET_HEADER)  # .get raises on two: a 500 and a traceback
+            presented = values[0].encode("latin-1", "replace") if len(values) == 1 else b""
             if not hmac.compare_digest(presented, expected):
                 return connection.respond(http.HTTPStatus.FORBIDDEN, "this port is massgame's internal one\n")
             return process_request(connection, request) if process_request is not None else None

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import uvicorn
 import viser
+from uvicorn.protocols.http.h11_impl import H11Protocol
 
 from app import proxy, storage
 from app.auth import new_token
@@ -34,6 +35,32 @@ from app.settings import Settings
 from core import scenario_file
 
 AUTOSAVE = "autosave.json"
+HEADER_TIMEOUT = 10.0
+"""Seconds a connection may take to send a request's headers (from its start, or from the previous
+answer on a kept-alive connection); then it is closed. uvicorn has no such bound: without it, any
+local program could hold connections that send half a request forever, until the process has no
+file descriptors left (slowloris)."""
+
+
+class H11WithHeaderTimeout(H11Protocol):
+    """uvicorn's HTTP/1.1 protocol, closing a connection whose request headers have not all come
+    within HEADER_TIMEOUT (a websocket, once upgraded, and a request being answered are left alone)."""
+
+    def connection_made(self, transport) -> None:  # type: ignore[override]
+        super().connection_made(transport)
+        self._arm_header_timer()
+
+    def on_response_complete(self) -> None:
+        super().on_response_complete()
+        self._arm_header_timer()
+
+    def _arm_header_timer(self) -> None:
+        self.loop.call_later(HEADER_TIMEOUT, self._headers_late, self.cycle)
+
+    def _headers_late(self, cycle) -> None:
+        waiting = self.cycle is cycle and (cycle is None or cycle.response_complete)  # no new request began
+        if waiting and not self.transport.is_closing() and self.transport.get_protocol() is self:
+            self.transport.close()
 
 
 class ServeError(RuntimeError):
@@ -164,7 +191,8 @@ def serve(scenario_path: str | None, settings: Settings) -> None:
     designer = Designer(viser_server, session, storage.ScenarioStore(settings.data_dir))
     app = build_app(settings, session=session, viser_port=viser_server.get_port(), viser_secret=secret)
     # No access log: it would hold every URL, the ?token= one included.
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, lifespan="on"))
+    config = uvicorn.Config(app, log_level="warning", access_log=False, lifespan="on", http=H11WithHeaderTimeout)
+    server = uvicorn.Server(config)
     shown = settings.host if ":" not in settings.host else f"[{settings.host}]"
     if not is_loopback(settings.host):
         print(

@@ -19,6 +19,10 @@ from core.model import DesiredTrajectory, Scenario, Swarm, initial_state
 from core.neighbors import close_robots
 from core.terms import formation
 
+LISTED_PAIRS = 200_000
+"""Pairs within R_safe that A4 and the end-position check list (to name the closest); beyond it they
+are counted, never listed (50,000 robots inside a large R_safe are 1.25e9 pairs, tens of GB)."""
+
 A2_BOUND = 1e6
 """Initial positions (m), velocities (m/s) and tracking errors (m) above this count as unbounded."""
 
@@ -158,18 +162,30 @@ def check_a4(scenario: Scenario, swarm: Swarm) -> list[Flag]:
 
     The paper's A4 quantifies over every other robot of the group (l != j), not only graph
     neighbours: N^z counts every robot within R_safe, so a same-group pair inside it at the desired
-    formation keeps a collision term alive at the goal and (8) cannot hold. A k-d tree per group
-    finds the pairs within R_safe, so the cost is bounded by the pairs found, never m^2.
+    formation keeps a collision term alive at the goal and (8) cannot hold. The pairs within R_safe
+    are counted first (``close_robots``, O(m) memory) and listed with a k-d tree only when there are
+    at most LISTED_PAIRS of them: a group of 50,000 robots inside a large R_safe has 1.25e9 pairs.
     """
     p = scenario.params
     found: list[npt.NDArray[np.int64]] = []
+    robots: list[npt.NDArray[np.int64]] = []
+    total = 0
     for members in _group_members(swarm):
         if members.size < 2:
             continue
-        local = scipy.spatial.cKDTree(swarm.sigma[members]).query_pairs(p.safe_radius, output_type="ndarray")
-        if len(local):
-            found.append(members[local])
-    if not found:
+        points = swarm.sigma[members]
+        close = _few_pairs(points, p.safe_radius)
+        if close is None:  # at most LISTED_PAIRS: list them
+            local = scipy.spatial.cKDTree(points).query_pairs(p.safe_radius, output_type="ndarray")
+            if len(local):
+                total += len(local)
+                found.append(members[local])
+                robots.append(members[np.unique(local)])
+        elif close.pairs:  # too many to list: the closest pair stands for them
+            total += close.pairs
+            robots.append(members[close.robots])
+            found.append(members[np.array([close.closest[1:]], dtype=np.int64)])
+    if not total:
         return []
     pairs = np.concatenate(found)
     length = np.linalg.norm(swarm.sigma[pairs[:, 0]] - swarm.sigma[pairs[:, 1]], axis=1)
@@ -179,9 +195,9 @@ def check_a4(scenario: Scenario, swarm: Swarm) -> list[Flag]:
             "A4",
             0.0,
             0.0,
-            _ids(swarm, np.unique(pairs)),
-            f"{len(pairs)} pair(s) of robots of the same group are not farther apart than R_safe = "
-            f"{p.safe_radius:g} m in the desired formation: {_pair_list(swarm, pairs, length)}",
+            _ids(swarm, np.unique(np.concatenate(robots))),
+            f"{total} pair(s) of robots of the same group are not farther apart than R_safe = "
+            f"{p.safe_radius:g} m in the desired formation: {_pair_list(swarm, pairs, length, total=total)}",
             worst,
         )
     ]
@@ -197,6 +213,24 @@ def check_end_positions(scenario: Scenario, swarm: Swarm) -> list[Flag]:
     if swarm.n_robots < 2:
         return []
     z_end, _, _ = DesiredTrajectory(scenario, swarm)(scenario.duration)
+    close = _few_pairs(z_end, p.safe_radius)  # counted first: listing could be 1.25e9 pairs
+    if close is not None:
+        same = sum(_pair_count(z_end[members], p.safe_radius) for members in _group_members(swarm))
+        if close.pairs - same <= 0:
+            return []
+        return [
+            Flag(
+                "A6",
+                0.0,
+                0.0,
+                (),
+                f"{close.pairs - same} pair(s) of robots of different groups have desired end positions (t = "
+                f"{scenario.duration:g} s) not farther apart than R_safe = {p.safe_radius:g} m, so the crossing "
+                f"cannot finish and (8) cannot hold (too many pairs to name the robots: more than {LISTED_PAIRS:,} "
+                "within R_safe)",
+                severity="warning",
+            )
+        ]
     pairs = scipy.spatial.cKDTree(z_end).query_pairs(p.safe_radius, output_type="ndarray")
     if not len(pairs):
         return []
@@ -219,16 +253,41 @@ def check_end_positions(scenario: Scenario, swarm: Swarm) -> list[Flag]:
     ]
 
 
+def _few_pairs(points: npt.NDArray[np.float64], radius: float):
+    """None when ``points`` have at most LISTED_PAIRS pairs within ``radius`` (list them), else their
+    ``close_robots`` count (O(N) memory however many)."""
+    m = len(points)
+    if m * (m - 1) // 2 <= LISTED_PAIRS:
+        return None
+    close = close_robots(points, radius)
+    return None if close.pairs <= LISTED_PAIRS else close
+
+
+def _pair_count(points: npt.NDArray[np.float64], radius: float) -> int:
+    close = _few_pairs(points, radius)
+    if close is not None:
+        return close.pairs
+    return len(scipy.spatial.cKDTree(points).query_pairs(radius, output_type="ndarray")) if len(points) > 1 else 0
+
+
 def _group_members(swarm: Swarm) -> list[npt.NDArray[np.int64]]:
     """Robot indices of each group."""
     return [np.flatnonzero(swarm.group_of == g) for g in range(len(swarm.group_names))]
 
 
-def _pair_list(swarm: Swarm, pairs: npt.NDArray[np.int64], length: npt.NDArray[np.float64], shown: int = 5) -> str:
-    """The closest pairs, ``red/0 - red/2 (0.2 m)``, and how many more."""
+def _pair_list(
+    swarm: Swarm,
+    pairs: npt.NDArray[np.int64],
+    length: npt.NDArray[np.float64],
+    shown: int = 5,
+    total: int | None = None,
+) -> str:
+    """The closest pairs, ``red/0 - red/2 (0.2 m)``, and how many more (of ``total``, default all listed)."""
     order = np.argsort(length, kind="stable")
     text = ", ".join(
         f"{swarm.robot_id(int(pairs[k, 0]))} - {swarm.robot_id(int(pairs[k, 1]))} ({length[k]:.4g} m)"
         for k in order[:shown]
     )
-    return text + (f" and {len(pairs) - shown} more" if len(pairs) > shown else "")
+    total = len(pairs) if total is None else total
+    listed = min(shown, len(pairs))
+    return text + (f" and {total - listed} more" if total > listed else "")
