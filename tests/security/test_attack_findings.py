@@ -8,12 +8,16 @@
 3. The Host allow list read '[::1]evil.example' and 'localhost:evil.example' as loopback names.
 4. viser's internal port answered two X-Massgame-Proxy headers with a 500 and a traceback on the
    user's terminal (still refused, but not the 403 it promises).
+5. Not fixed (xfail): the token cookie is sent to every port of 127.0.0.1, so another local program
+   listening there reads it when the user's browser visits it.
 """
 
 from __future__ import annotations
 
+import http.server
 import json
 import socket
+import threading
 import time
 from urllib.parse import urlsplit
 
@@ -24,7 +28,16 @@ from fastapi.testclient import TestClient
 from app.main import build_app
 from app.server import HEADER_TIMEOUT
 from app.settings import Settings
-from tests.app.browser import auth_headers, get_json, listening_ports, serving
+from tests.app.browser import (
+    CHROMIUM,
+    CHROMIUM_ARGS,
+    auth_headers,
+    get_json,
+    listening_ports,
+    need_chromium,
+    serving,
+    token_of,
+)
 from tests.security.bounded import load_three_ways
 from tests.security.raw import raw_request
 
@@ -136,3 +149,49 @@ def test_a_host_whose_name_is_followed_by_anything_but_a_port_is_refused(tmp_pat
         assert "--allow-host" in json.loads(response.text)["error"]
         for good in ("[::1]:8080", "[::1]", "localhost:8080", "localhost.", "127.0.0.1:"):
             assert client.get("/api/health", headers={"Host": good}).status_code == 200, good
+
+
+class CookieLogger(http.server.BaseHTTPRequestHandler):
+    """A server of another local program on another port of 127.0.0.1: it notes the cookies it is sent."""
+
+    seen: list[str] = []
+
+    def do_GET(self) -> None:  # noqa: N802 - http.server's name
+        type(self).seen.append(self.headers.get("Cookie", ""))
+        self.send_response(200)
+        self.send_header("Content-Type", "text/html")
+        self.end_headers()
+        self.wfile.write(b"<html><body>another program's page</body></html>")
+
+    def log_message(self, *args) -> None:
+        pass
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="cookies are not scoped by port (RFC 6265): once the user opened the printed URL, the browser sends "
+    "the token cookie to every port of 127.0.0.1, so any local program listening there that the user visits "
+    "reads the token. No small fix on plain HTTP (no __Host-/Secure without TLS; any local user may bind any "
+    "127.x address); Jupyter has the same limit. A fix would drop the cookie for a token kept in the page.",
+)
+def test_another_local_program_listening_on_127_0_0_1_is_not_sent_the_token_cookie(server):
+    need_chromium()
+    from playwright.sync_api import sync_playwright
+
+    _, url = server
+    other = http.server.ThreadingHTTPServer(("127.0.0.1", 0), CookieLogger)
+    threading.Thread(target=other.serve_forever, daemon=True).start()
+    CookieLogger.seen = []
+    try:
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+            try:
+                page = browser.new_page()
+                page.goto(url, timeout=30_000)  # the user opens the printed URL: the cookie is set
+                page.goto(f"http://127.0.0.1:{other.server_address[1]}/", timeout=30_000)  # later, another page
+            finally:
+                browser.close()
+    finally:
+        other.shutdown()
+    assert CookieLogger.seen, "the other program's page was not fetched"
+    assert not any(token_of(url) in cookie for cookie in CookieLogger.seen), CookieLogger.seen
