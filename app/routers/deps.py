@@ -58,27 +58,72 @@ def _parse_limiter(request: Request) -> anyio.CapacityLimiter:
     return limiter
 
 
-async def scenario_body(request: Request, settings: SettingsDep) -> Scenario:
-    """The request body parsed as a scenario: 413 when too large, 422 with places when invalid
-    (the limits of ``core.scenario_file`` on robots, groups, graph edges and waypoints included)."""
-    declared = request.headers.get("content-length")
-    if declared is not None and declared.isdigit() and int(declared) > settings.max_body_bytes:
-        raise HTTPException(
-            413, detail={"error": f"body of {declared} bytes is over the limit of {settings.max_body_bytes}"}
-        )
+HELD_BODIES = 8
+"""Bodies of the largest size (``max_body_bytes``) that may be held at once, being received or
+waiting for their parse: the bodies of all requests in progress stay within HELD_BODIES x
+max_body_bytes (160 MiB by default), a body that would go over is answered 429. Without it, 40
+clients each sending a 20 MiB body while two parse at a time held 3.6 GB."""
+
+BODY_SECONDS = 30.0
+"""A body must have arrived this many seconds after its headers (408 otherwise), so that slow
+senders cannot hold the budget above (20 MiB takes milliseconds on loopback)."""
+
+
+def _busy_bodies(budget: int) -> HTTPException:
+    return HTTPException(
+        429,
+        detail={"error": f"busy: the request bodies in progress hold {budget} bytes, the limit; retry in a moment"},
+        headers={"Retry-After": "1"},
+    )
+
+
+async def _receive(request: Request, settings: Settings, reserve) -> bytearray:
     body = bytearray()
     async for chunk in request.stream():
         body += chunk
         if len(body) > settings.max_body_bytes:
             raise HTTPException(413, detail={"error": f"body is over the limit of {settings.max_body_bytes} bytes"})
-    try:  # off the event loop: a large (bounded) document takes up to a second or two to parse
-        return await anyio.to_thread.run_sync(
-            scenario_file.parse_scenario, bytes(body), "request body", limiter=_parse_limiter(request)
-        )
-    except ScenarioError as err:
-        from app.errors import invalid_scenario
+        reserve(len(chunk))
+    return body
 
-        raise invalid_scenario(err) from None
+
+async def scenario_body(request: Request, settings: SettingsDep) -> Scenario:
+    """The request body parsed as a scenario: 413 when too large, 429 when the bodies in progress
+    hold their budget, 408 when it comes too slowly, 422 with places when invalid (the limits of
+    ``core.scenario_file`` on robots, groups, graph edges and waypoints included)."""
+    declared = request.headers.get("content-length")
+    if declared is not None and declared.isdigit() and int(declared) > settings.max_body_bytes:
+        raise HTTPException(
+            413, detail={"error": f"body of {declared} bytes is over the limit of {settings.max_body_bytes}"}
+        )
+    state, budget = request.app.state, HELD_BODIES * settings.max_body_bytes
+    held = 0
+
+    def reserve(n: int) -> None:  # in the event loop, no await inside: no race
+        nonlocal held
+        if getattr(state, "held_body_bytes", 0) + n > budget:
+            raise _busy_bodies(budget)
+        state.held_body_bytes = getattr(state, "held_body_bytes", 0) + n
+        held += n
+
+    try:
+        try:
+            with anyio.fail_after(BODY_SECONDS):
+                body = await _receive(request, settings, reserve)
+        except TimeoutError:
+            raise HTTPException(
+                408, detail={"error": f"the body did not arrive within {BODY_SECONDS:g} s of the request's headers"}
+            ) from None
+        try:  # off the event loop: a large (bounded) document takes up to a second or two to parse
+            return await anyio.to_thread.run_sync(
+                scenario_file.parse_scenario, bytes(body), "request body", limiter=_parse_limiter(request)
+            )
+        except ScenarioError as err:
+            from app.errors import invalid_scenario
+
+            raise invalid_scenario(err) from None
+    finally:
+        state.held_body_bytes -= held
 
 
 ScenarioDep = Annotated[Scenario, Depends(scenario_body)]

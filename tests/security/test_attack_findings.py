@@ -19,6 +19,7 @@ import json
 import socket
 import threading
 import time
+from pathlib import Path
 from urllib.parse import urlsplit
 
 import pytest
@@ -195,3 +196,34 @@ def test_another_local_program_listening_on_127_0_0_1_is_not_sent_the_token_cook
         other.shutdown()
     assert CookieLogger.seen, "the other program's page was not fetched"
     assert not any(token_of(url) in cookie for cookie in CookieLogger.seen), CookieLogger.seen
+
+
+def test_the_bodies_in_progress_stay_within_their_budget(server):
+    # 8 clients each send all but the last byte of a 20 MiB body and wait: 160 MiB held, the budget.
+    # Before: no bound (40 such bodies held 3.6 GB while two parsed at a time).
+    _, url = server
+    port = urlsplit(url).port
+    size = 20 * 1024 * 1024
+    head = (
+        f"POST /api/check HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nAuthorization: Bearer {token_of(url)}\r\n"
+        f"Content-Type: application/json\r\nContent-Length: {size}\r\n\r\n"
+    ).encode()
+    holders = []
+    try:
+        for _ in range(8):
+            sock = socket.create_connection(("127.0.0.1", port), timeout=30)
+            sock.sendall(head + b" " * (size - 1))
+            holders.append(sock)
+        time.sleep(1.0)  # the server has read them
+        body = Path("scenarios/experiment.json").read_bytes()
+        status, answer = raw_request(port, "POST", "/api/check", {"Host": f"127.0.0.1:{port}",
+                                     "Content-Type": "application/json", **auth_headers(url)}, body)  # fmt: skip
+        assert status == 429, answer[:300]
+        assert b"retry-after: 1" in answer.lower() and b"the request bodies in progress hold" in answer
+    finally:
+        for sock in holders:
+            sock.close()
+    time.sleep(0.5)
+    status, answer = raw_request(port, "POST", "/api/check", {"Host": f"127.0.0.1:{port}",
+                                 "Content-Type": "application/json", **auth_headers(url)}, body)  # fmt: skip
+    assert status == 200, answer[:300]
