@@ -8,7 +8,12 @@
 3. The Host allow list read '[::1]evil.example' and 'localhost:evil.example' as loopback names.
 4. viser's internal port answered two X-Massgame-Proxy headers with a 500 and a traceback on the
    user's terminal (still refused, but not the 403 it promises).
-5. Not fixed (xfail): the token cookie is sent to every port of 127.0.0.1, so another local program
+5. 40 clients each sending a 20 MiB body held 3.6 GB (two parsed at a time, the rest waited with
+   their bodies); now the bodies in progress stay within 8 x 20 MiB (429 beyond) and must arrive
+   within 30 s (408).
+6. viser buffered an upload of any declared size before the designer's 20 MiB check (250 MB held
+   by one websocket): a larger declared size, or parts beyond it, are now dropped at once.
+7. Not fixed (xfail): the token cookie is sent to every port of 127.0.0.1, so another local program
    listening there reads it when the user's browser visits it.
 """
 
@@ -16,14 +21,18 @@ from __future__ import annotations
 
 import http.server
 import json
+import re
 import socket
 import threading
 import time
+import uuid
 from pathlib import Path
 from urllib.parse import urlsplit
 
+import msgspec
 import pytest
 import websockets.sync.client
+import zstandard
 from fastapi.testclient import TestClient
 
 from app.main import build_app
@@ -227,3 +236,48 @@ def test_the_bodies_in_progress_stay_within_their_budget(server):
     status, answer = raw_request(port, "POST", "/api/check", {"Host": f"127.0.0.1:{port}",
                                  "Content-Type": "application/json", **auth_headers(url)}, body)  # fmt: skip
     assert status == 200, answer[:300]
+
+
+def server_rss_mb(pid: int) -> float:
+    return int(re.search(r"VmRSS:\s+(\d+)", Path(f"/proc/{pid}/status").read_text()).group(1)) / 1024
+
+
+def upload_button_uuid(ws) -> str:
+    """The uuid of the designer's "Upload scenario" button, read from viser's first messages
+    (zstd-compressed msgpack after a 16-byte header)."""
+    blob, deadline = b"", time.monotonic() + 20
+    while b"Upload scenario" not in blob and time.monotonic() < deadline:
+        message = ws.recv(timeout=10)
+        if isinstance(message, bytes) and len(message) > 16:
+            blob += zstandard.ZstdDecompressor().decompressobj().decompress(message[16:])
+    at = blob.find(b"Upload scenario")
+    assert at >= 0, "no upload button in viser's messages"
+    return re.findall(rb"\xa4uuid\xd9\x24([0-9a-f-]{36})", blob[max(0, at - 400) : at])[-1].decode()
+
+
+def test_an_upload_declaring_more_than_the_limit_is_not_buffered(server):
+    # The designer checks an upload's size only once viser has it all in memory; viser takes any size
+    # the client declares. Before: 80 MB of parts sent here grew the server by 80 MB (250 MB with 60
+    # parts of 4 MB), and a client could go on until the machine ran out.
+    proc, url = server
+    port = urlsplit(url).port
+    with websockets.sync.client.connect(
+        f"ws://127.0.0.1:{port}/designer", subprotocols=["viser-v1.1.1"], additional_headers=auth_headers(url),
+        open_timeout=10, max_size=None,
+    ) as ws:  # fmt: skip
+        button = upload_button_uuid(ws)
+        before = server_rss_mb(proc.pid)
+        part, count = b"x" * (2 * 1024 * 1024), 40
+        for transfer, declared in ((uuid.uuid4().hex, 10**9), (uuid.uuid4().hex, 1024)):  # too large; parts too large
+            start = {"type": "FileTransferStartUpload", "source_component_uuid": button, "transfer_uuid": transfer,
+                     "filename": "big.json", "mime_type": "application/json", "part_count": count + 1,
+                     "size_bytes": declared}  # fmt: skip
+            ws.send(msgspec.msgpack.encode(start))
+            for k in range(count // 2):
+                piece = {"type": "FileTransferPart", "source_component_uuid": button, "transfer_uuid": transfer,
+                         "part_index": k, "content": part}  # fmt: skip
+                ws.send(msgspec.msgpack.encode(piece))
+        ws.ping().wait(30)
+        time.sleep(2)  # viser has handled every part
+        grown = server_rss_mb(proc.pid) - before
+        assert grown < 30, f"the server grew by {grown:.0f} MB while 80 MB of an upload over the limit came in"
