@@ -190,7 +190,8 @@ def limit_uploads(server: viser.ViserServer, max_bytes: int) -> None:
     dropped. viser registers its handlers as bound methods at construction: they are swapped here."""
     from viser import _messages
 
-    gui, interface = server.gui, server._websock_interface
+    gui = server.gui
+    interface = gui._websock_interface  # the one the handlers were registered on
     start, part = gui._handle_file_transfer_start, gui._handle_file_transfer_part
     states = gui._current_file_upload_states
 
