@@ -23,6 +23,7 @@ from pathlib import Path
 
 import uvicorn
 import viser
+from uvicorn.protocols.http.h11_impl import H11Protocol
 
 from app import proxy, storage
 from app.auth import new_token
@@ -34,6 +35,32 @@ from app.settings import Settings
 from core import scenario_file
 
 AUTOSAVE = "autosave.json"
+HEADER_TIMEOUT = 10.0
+"""Seconds a connection may take to send a request's headers (from its start, or from the previous
+answer on a kept-alive connection); then it is closed. uvicorn has no such bound: without it, any
+local program could hold connections that send half a request forever, until the process has no
+file descriptors left (slowloris)."""
+
+
+class H11WithHeaderTimeout(H11Protocol):
+    """uvicorn's HTTP/1.1 protocol, closing a connection whose request headers have not all come
+    within HEADER_TIMEOUT (a websocket, once upgraded, and a request being answered are left alone)."""
+
+    def connection_made(self, transport) -> None:  # type: ignore[override]
+        super().connection_made(transport)
+        self._arm_header_timer()
+
+    def on_response_complete(self) -> None:
+        super().on_response_complete()
+        self._arm_header_timer()
+
+    def _arm_header_timer(self) -> None:
+        self.loop.call_later(HEADER_TIMEOUT, self._headers_late, self.cycle)
+
+    def _headers_late(self, cycle) -> None:
+        waiting = self.cycle is cycle and (cycle is None or cycle.response_complete)  # no new request began
+        if waiting and not self.transport.is_closing() and self.transport.get_protocol() is self:
+            self.transport.close()
 
 
 class ServeError(RuntimeError):
@@ -151,7 +178,49 @@ def start_viser(secret: str) -> viser.ViserServer:
         raise ServeError(f"viser {viser.__version__} did not start its server the way massgame guards it: cannot serve")
     # The share button asks viser to open a public tunnel through an outside service: disable it.
     server.request_share_url = lambda *args, **kwargs: None  # type: ignore[method-assign]
+    limit_uploads(server, scenario_file.MAX_FILE_BYTES)
     return server
+
+
+def limit_uploads(server: viser.ViserServer, max_bytes: int) -> None:
+    """viser buffers an upload in memory, of whatever size its client declares, before the designer
+    sees it (and its size check): one websocket with the token held 250 MB that way. Here a transfer
+    that declares more than ``max_bytes``, or would take the uploads in progress over twice that, is
+    refused at its start (the client is told), and one whose parts add up to more than it declared is
+    dropped. viser registers its handlers as bound methods at construction: they are swapped here."""
+    from viser import _messages
+
+    gui = server.gui
+    interface = gui._websock_interface  # the one the handlers were registered on
+    start, part = gui._handle_file_transfer_start, gui._handle_file_transfer_part
+    states = gui._current_file_upload_states
+
+    def bounded_start(client_id, message) -> None:
+        held = sum(state["total_bytes"] for state in list(states.values()))
+        if not 0 <= message.size_bytes <= max_bytes or held + message.size_bytes > 2 * max_bytes:
+            client = server.get_clients().get(client_id)
+            if client is not None:
+                what = "over" if message.size_bytes > max_bytes else "with the uploads in progress, over twice"
+                client.add_notification(
+                    f"{message.filename} not loaded", f"the file is {message.size_bytes} bytes, {what} {max_bytes}",
+                    color="red", auto_close_seconds=6.0,
+                )  # fmt: skip
+            return
+        start(client_id, message)
+
+    def bounded_part(client_id, message) -> None:
+        state = states.get(message.transfer_uuid)
+        if state is not None and state["transferred_bytes"] + len(message.content) > state["total_bytes"]:
+            states.pop(message.transfer_uuid, None)
+            return
+        part(client_id, message)
+
+    for kind, original, bounded in (
+        (_messages.FileTransferStartUpload, start, bounded_start),
+        (_messages.FileTransferPart, part, bounded_part),
+    ):
+        interface.unregister_handler(kind, original)
+        interface.register_handler(kind, bounded)
 
 
 def serve(scenario_path: str | None, settings: Settings) -> None:
@@ -164,7 +233,8 @@ def serve(scenario_path: str | None, settings: Settings) -> None:
     designer = Designer(viser_server, session, storage.ScenarioStore(settings.data_dir))
     app = build_app(settings, session=session, viser_port=viser_server.get_port(), viser_secret=secret)
     # No access log: it would hold every URL, the ?token= one included.
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", access_log=False, lifespan="on"))
+    config = uvicorn.Config(app, log_level="warning", access_log=False, lifespan="on", http=H11WithHeaderTimeout)
+    server = uvicorn.Server(config)
     shown = settings.host if ":" not in settings.host else f"[{settings.host}]"
     if not is_loopback(settings.host):
         print(
