@@ -185,42 +185,57 @@ def start_viser(secret: str) -> viser.ViserServer:
 def limit_uploads(server: viser.ViserServer, max_bytes: int) -> None:
     """viser buffers an upload in memory, of whatever size its client declares, before the designer
     sees it (and its size check): one websocket with the token held 250 MB that way. Here a transfer
-    that declares more than ``max_bytes``, or would take the uploads in progress over twice that, is
-    refused at its start (the client is told), and one whose parts add up to more than it declared is
-    dropped. viser registers its handlers as bound methods at construction: they are swapped here."""
-    from viser import _messages
+    that declares more than ``max_bytes``, or would take the uploads in progress (of every person)
+    over twice that, is refused at its start (the client is told), and one whose parts add up to more
+    than it declared is dropped. viser registers these handlers as bound methods of each GuiApi (the
+    server's, and each client's own, made as it connects): they are swapped on every one of them."""
+    every_state: list[dict] = []
 
-    gui = server.gui
-    interface = gui._websock_interface  # the one the handlers were registered on
-    start, part = gui._handle_file_transfer_start, gui._handle_file_transfer_part
-    states = gui._current_file_upload_states
+    def bound(gui: viser.GuiApi, client_of) -> None:
+        from viser import _messages
 
-    def bounded_start(client_id, message) -> None:
-        held = sum(state["total_bytes"] for state in list(states.values()))
-        if not 0 <= message.size_bytes <= max_bytes or held + message.size_bytes > 2 * max_bytes:
-            client = server.get_clients().get(client_id)
-            if client is not None:
-                what = "over" if message.size_bytes > max_bytes else "with the uploads in progress, over twice"
-                client.add_notification(
-                    f"{message.filename} not loaded", f"the file is {message.size_bytes} bytes, {what} {max_bytes}",
-                    color="red", auto_close_seconds=6.0,
-                )  # fmt: skip
-            return
-        start(client_id, message)
+        interface = gui._websock_interface  # the one the handlers were registered on
+        start, part = gui._handle_file_transfer_start, gui._handle_file_transfer_part
+        states = gui._current_file_upload_states
+        every_state.append(states)
 
-    def bounded_part(client_id, message) -> None:
-        state = states.get(message.transfer_uuid)
-        if state is not None and state["transferred_bytes"] + len(message.content) > state["total_bytes"]:
-            states.pop(message.transfer_uuid, None)
-            return
-        part(client_id, message)
+        def bounded_start(client_id, message) -> None:
+            held = sum(state["total_bytes"] for known in every_state for state in list(known.values()))
+            if not 0 <= message.size_bytes <= max_bytes or held + message.size_bytes > 2 * max_bytes:
+                client = client_of(client_id)
+                if client is not None:
+                    what = "over" if message.size_bytes > max_bytes else "with the uploads in progress, over twice"
+                    client.add_notification(
+                        f"{message.filename} not loaded", f"the file is {message.size_bytes} bytes, {what} {max_bytes}",
+                        color="red", auto_close_seconds=6.0,
+                    )  # fmt: skip
+                return
+            start(client_id, message)
 
-    for kind, original, bounded in (
-        (_messages.FileTransferStartUpload, start, bounded_start),
-        (_messages.FileTransferPart, part, bounded_part),
-    ):
-        interface.unregister_handler(kind, original)
-        interface.register_handler(kind, bounded)
+        def bounded_part(client_id, message) -> None:
+            state = states.get(message.transfer_uuid)
+            if state is not None and state["transferred_bytes"] + len(message.content) > state["total_bytes"]:
+                states.pop(message.transfer_uuid, None)
+                return
+            part(client_id, message)
+
+        for kind, original, bounded in (
+            (_messages.FileTransferStartUpload, start, bounded_start),
+            (_messages.FileTransferPart, part, bounded_part),
+        ):
+            interface.unregister_handler(kind, original)
+            interface.register_handler(kind, bounded)
+
+    bound(server.gui, lambda client_id: server.get_clients().get(client_id))
+
+    @server.on_client_connect
+    def _(client: viser.ClientHandle) -> None:  # each person's panels live on their own GuiApi
+        bound(client.gui, lambda client_id: client)
+
+    @server.on_client_disconnect
+    def _(client: viser.ClientHandle) -> None:
+        states = client.gui._current_file_upload_states
+        every_state[:] = [known for known in every_state if known is not states]
 
 
 def serve(scenario_path: str | None, settings: Settings) -> None:

@@ -242,12 +242,22 @@ def server_rss_mb(pid: int) -> float:
     return int(re.search(r"VmRSS:\s+(\d+)", Path(f"/proc/{pid}/status").read_text()).group(1)) / 1024
 
 
+CAMERA = {
+    "type": "ViewerCameraMessage", "wxyz": (1.0, 0.0, 0.0, 0.0), "position": (0.0, -10.0, 10.0), "fov": 1.0,
+    "near": 0.01, "far": 1000.0, "image_height": 800, "image_width": 1280, "look_at": (0.0, 0.0, 0.0),
+    "up_direction": (0.0, 0.0, 1.0),
+}  # fmt: skip
+
+
 def upload_button_uuid(ws) -> str:
     """The uuid of the designer's "Upload scenario" button, read from viser's first messages
     (zstd-compressed msgpack after a 16-byte header)."""
-    blob, deadline = b"", time.monotonic() + 20
+    blob, deadline = b"", time.monotonic() + 60  # each person's panels are built once they connect
     while b"Upload scenario" not in blob and time.monotonic() < deadline:
-        message = ws.recv(timeout=10)
+        try:
+            message = ws.recv(timeout=2)
+        except TimeoutError:
+            continue
         if isinstance(message, bytes) and len(message) > 16:
             blob += zstandard.ZstdDecompressor().decompressobj().decompress(message[16:])
     at = blob.find(b"Upload scenario")
@@ -265,6 +275,7 @@ def test_an_upload_declaring_more_than_the_limit_is_not_buffered(server):
         f"ws://127.0.0.1:{port}/designer", subprotocols=["viser-v1.1.1"], additional_headers=auth_headers(url),
         open_timeout=10, max_size=None,
     ) as ws:  # fmt: skip
+        ws.send(msgspec.msgpack.encode(CAMERA))  # as a browser does first: its panels are built then
         button = upload_button_uuid(ws)
         before = server_rss_mb(proc.pid)
         part, count = b"x" * (2 * 1024 * 1024), 40
