@@ -7,6 +7,7 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -91,3 +92,121 @@ def test_a_run_too_fast_to_slow_in_one_period_keeps_max_accel_and_flags_the_spee
     assert len(flags) == 1 and flags[0]["t_start"] == 0.0 and flags[0]["t_end"] == run.t[over.max()]
     assert "could not bring it lower" in flags[0]["detail"]
     assert not [f for f in core.summarize(run)["flags"] if f["check"] == "limit:accel"]
+
+
+# Flags and summary of the limits, recomputed here from the run's arrays (found by mutation testing,
+# issue 12 point 1: nothing read the jerk, the units or the summary's worst command).
+LOW = {"max_speed": 0.03, "max_accel": 0.01, "max_jerk": 0.002}  # below what the run asks
+
+
+def _moving_run(**robot):
+    from core import stepper
+    from tests.helpers import TRIANGLE, group, scenario
+
+    sc = scenario([group("g", TRIANGLE, [0.0, 0.0], [3.0, 1.0])], duration=4.0, robot=robot)
+    return stepper.simulate(sc)
+
+
+def _expected_intervals(over: np.ndarray, values: np.ndarray, t: np.ndarray):
+    """(t_start, t_end, robots, worst) of consecutive steps with any robot over its limit."""
+    out = []
+    for k in np.flatnonzero(over.any(axis=1)):
+        robots = set(np.flatnonzero(over[k]).tolist())
+        if out and out[-1]["k_end"] == k - 1:
+            out[-1].update(k_end=k, t_end=t[k], worst=max(out[-1]["worst"], values[k].max()))
+            out[-1]["robots"] |= robots
+        else:
+            out.append({"k_end": k, "t_start": t[k], "t_end": t[k], "robots": robots, "worst": values[k].max()})
+    return out
+
+
+def test_limit_flags_and_summary_match_the_commands_recomputed_from_the_run():
+    from core.limits import limit_flags, limits_summary
+
+    run = _moving_run(**LOW)
+    ts = run.scenario.params.control_period
+    cmd = run.v[:-1] + ts * run.u  # the command sent: v + Ts u
+    jerk = np.zeros(run.u.shape[:2])
+    jerk[1:] = np.hypot(*((run.u[1:] - run.u[:-1]) / ts).transpose(2, 0, 1))
+    series = {
+        "speed": (np.hypot(cmd[..., 0], cmd[..., 1]), "m/s", "velocity command"),
+        "accel": (np.hypot(run.u[..., 0], run.u[..., 1]), "m/s^2", "acceleration"),
+        "jerk": (jerk, "m/s^3", "jerk"),
+    }
+    flags = limit_flags(run)
+    summary = limits_summary(run)
+    assert summary["saturate"] is False
+    for name, (values, unit, what) in series.items():
+        limit = LOW[f"max_{name}"]
+        want = _expected_intervals(values > limit * (1 + TOL), values, run.t)
+        got = [f for f in flags if f.check == f"limit:{name}"]
+        assert want, f"the test run must exceed max_{name}"
+        assert len(got) == len(want)
+        for f, w in zip(got, want, strict=True):
+            assert (f.t_start, f.t_end) == (w["t_start"], w["t_end"])
+            assert f.robots == tuple(run.swarm.robot_ids(sorted(w["robots"])))
+            assert f.value == pytest.approx(w["worst"], rel=1e-12)
+            assert f.severity == "violation"
+            assert f"{what} up to {w['worst']:.4g} {unit}" in f.detail
+            assert f"limit of {limit:g} {unit} (by {100 * (w['worst'] / limit - 1):.3g} %)" in f.detail
+            assert "could not bring it lower" not in f.detail  # no saturation in this run
+        k, i = np.unravel_index(np.argmax(values), values.shape)
+        worst = summary[f"max_{name}"]
+        assert worst["limit"] == limit and worst["worst"] == pytest.approx(values.max(), rel=1e-12)
+        assert worst["robot"] == run.swarm.robot_id(int(i)) and worst["t"] == run.t[k]
+        assert worst["ok"] is False
+    assert not [f for f in flags if f.check == "saturated"]
+
+
+def test_limits_summary_says_ok_when_the_commands_stay_within_the_limits():
+    from core.limits import limit_flags, limits_summary
+
+    run = _moving_run(max_speed=50.0, max_accel=50.0, max_jerk=1e4)
+    summary = limits_summary(run)
+    for name in ("speed", "accel", "jerk"):
+        assert summary[f"max_{name}"]["ok"] is True
+        assert summary[f"max_{name}"]["worst"] > 0.0 and summary[f"max_{name}"]["robot"].startswith("g/")
+    assert limit_flags(run) == []
+    assert limit_flags(_moving_run()) == []  # no limits, no saturation: nothing to flag
+
+
+def test_saturated_flags_cover_exactly_the_clipped_steps_and_robots():
+    from core.limits import limit_flags
+
+    run = _moving_run(max_speed=0.03, max_accel=0.01, saturate=True)
+    assert len(run.sat_step), "the test run must clip some commands"
+    accel = np.hypot(run.u[..., 0], run.u[..., 1])
+    assert accel.max() <= 0.01 * (1 + TOL)
+    clipped = np.zeros(run.u.shape[:2], dtype=bool)
+    clipped[run.sat_step, run.sat_robots] = True
+    want = _expected_intervals(clipped, clipped.astype(float), run.t)
+    got = [f for f in limit_flags(run) if f.check == "saturated"]
+    assert len(got) == len(want)
+    for f, w in zip(got, want, strict=True):
+        assert (f.t_start, f.t_end) == (w["t_start"], w["t_end"])
+        assert f.robots == tuple(run.swarm.robot_ids(sorted(w["robots"])))
+        assert f.severity == "warning" and np.isnan(f.value) and "saturation" in f.detail
+
+
+def test_saturation_between_the_two_circles_picks_the_nearer_crossing_point():
+    # |u| <= 1 and |v + Ts u| <= 0.1 with v = (0.15, 0), Ts = 0.1: the discs |x| <= 1 and
+    # |x + (1.5, 0)| <= 1 overlap in a lens whose corners are (-0.75, +-sqrt(1 - 0.75^2)).
+    # Neither disc's own projection of u lies in the other, so the answer is the corner nearest u.
+    limits = RobotLimits(max_speed=0.1, max_accel=1.0, saturate=True)
+    v = np.array([[0.15, 0.0], [0.15, 0.0]])
+    out, changed = saturate(np.array([[0.0, 3.0], [0.0, -3.0]]), v, limits, 0.1)
+    corner = np.sqrt(1 - 0.75**2)
+    np.testing.assert_allclose(out, [[-0.75, corner], [-0.75, -corner]], atol=1e-12)
+    assert changed.tolist() == [True, True]
+
+
+def test_saturation_of_integer_inputs_is_that_of_the_same_float_inputs():
+    limits = RobotLimits(max_speed=0.1, max_accel=1.0, saturate=True)
+    v = np.array([[0.15, 0.0], [0.0, 0.0]])
+    u_int = np.array([[0, 3], [2, 1]])
+    out_int, _ = saturate(u_int, v, limits, 0.1)
+    out_float, _ = saturate(u_int.astype(np.float64), v, limits, 0.1)
+    assert out_int.dtype == np.float64
+    np.testing.assert_array_equal(out_int, out_float)
+    only_speed, _ = saturate(u_int, v, RobotLimits(max_speed=0.1), 0.1)
+    np.testing.assert_allclose(np.hypot(*(v + 0.1 * only_speed).T), [0.1, 0.1])
