@@ -11,6 +11,7 @@ function, the tests of that selection which called it (its stats run).
     python dev/mutation.py limits terms    # some groups
     python dev/mutation.py --table         # the table of the last runs, no new run
     python dev/mutation.py --survivors     # the surviving mutants of the last runs, with their diffs
+    python dev/mutation.py --again limits  # new tests against the last run's survivors only (quick)
 
 Score = killed / (mutants - equivalent survivors), where dev/mutation-equivalents.md lists the
 survivors judged equivalent (one ``core.module.x_function__mutmut_N`` name at the start of a line).
@@ -110,6 +111,25 @@ def run(group: str, workers: int) -> float:
     return elapsed
 
 
+def again(group: str, workers: int) -> float:
+    """Copy the current tests into the group's last run and run only its survivors again."""
+    where = WORK / group
+    names = [name for name, status in survivors(group) if status == "survived"]
+    for dest in (where / "tests", where / "mutants" / "tests"):
+        shutil.rmtree(dest)
+        shutil.copytree(ROOT / "tests", dest, ignore=shutil.ignore_patterns("__pycache__", ".hypothesis"))
+    stats = where / "mutants" / "mutmut-stats.json"
+    if stats.exists():
+        stats.unlink()  # the new tests must be mapped to the functions they call
+    started = time.monotonic()
+    cmd = ["nice", "-n", "10", str(MUTMUT), "run", "--max-children", str(workers), *names]
+    with open(where / "mutmut-again.log", "w") as log:
+        subprocess.run(cmd, cwd=where, stdout=log, stderr=subprocess.STDOUT, check=False)
+    elapsed = time.monotonic() - started
+    subprocess.run([str(MUTMUT), "export-cicd-stats"], cwd=where, capture_output=True, check=False)
+    return elapsed
+
+
 def equivalents() -> set[str]:
     if not EQUIVALENTS.exists():
         return set()
@@ -161,6 +181,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("groups", nargs="*", choices=[*GROUPS, []], help="module groups (default: all)")
     parser.add_argument("--workers", type=int, default=2, help="mutmut children (default 2)")
+    parser.add_argument("--again", action="store_true", help="run the last survivors against the current tests")
     parser.add_argument("--table", action="store_true", help="print the table of the last runs only")
     parser.add_argument("--survivors", action="store_true", help="list the survivors of the last runs, with diffs")
     args = parser.parse_args()
@@ -174,7 +195,10 @@ def main() -> None:
                 shown = subprocess.run([str(MUTMUT), "show", name], cwd=WORK / group, capture_output=True, text=True)
                 print(shown.stdout)
         return
-    if not args.table:
+    if args.again:
+        for group in groups:
+            print(f"[{group}] survivors again: {again(group, args.workers):.0f} s", flush=True)
+    elif not args.table:
         for group in groups:
             elapsed = run(group, args.workers)
             print(f"[{group}] {elapsed:.0f} s", flush=True)

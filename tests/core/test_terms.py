@@ -218,3 +218,51 @@ def test_tracking_gradients_match_finite_differences(seed):
         rtol=1e-6,
         atol=1e-9,
     )
+
+
+# Values of the costs themselves, not only their gradients (found by mutation testing, issue 12
+# point 1: an added constant or a divided gain kept every gradient test passing).
+
+
+def test_formation_cost_is_zero_in_formation_and_grows_with_the_mix_up():
+    rng = np.random.default_rng(3)
+    lap, sigma, _ = formation_setup(rng, noise=0.0)
+    in_formation = sigma + np.array([2.0, -1.0])  # J_1z(z = sigma + c) = (2 eps c1z / pi) (2N - 2N) = 0
+    assert formation.cost_z(lap, in_formation, sigma, epsilon=P.epsilon, c1z=P.c1z) == pytest.approx(0.0, abs=1e-12)
+    off = in_formation.copy()
+    off[0] += 0.2 * P.epsilon
+    assert formation.cost_z(lap, off, sigma, epsilon=P.epsilon, c1z=P.c1z) > 0.0
+
+
+def test_formation_cost_is_infinite_just_past_the_barrier():
+    # One mix-up entry at 1.5 eps: the angle of eq. (17) is 3 pi / 4, past pi / 2 but below 2 pi.
+    lap = graphs.laplacian(2, graphs.build_edges("complete", np.zeros((2, 2))))
+    sigma = np.array([[0.0, 0.0], [1.0, 0.0]])
+    z = sigma + np.array([[-0.75 * P.epsilon, 0.0], [0.75 * P.epsilon, 0.0]])
+    assert np.abs(formation.mixup(lap, z, sigma)).max() == pytest.approx(1.5 * P.epsilon)
+    assert formation.cost_z(lap, z, sigma, epsilon=P.epsilon, c1z=P.c1z) == np.inf
+
+
+def test_velocity_mismatch_cost_is_half_the_gain_times_the_squared_differences_over_the_edges():
+    rng = np.random.default_rng(4)
+    sigma = rng.uniform(-1, 1, size=(6, 2))
+    edges = graphs.build_edges("delaunay", sigma)
+    lap = graphs.laplacian(6, edges)
+    v = rng.normal(size=(6, 2))
+    # v^T L v = sum over the graph's edges of |v_i - v_j|^2, eq. (15).
+    by_edges = sum(float(np.sum((v[a] - v[b]) ** 2)) for a, b in np.asarray(edges))
+    for c1v in (1.0, 3.0):
+        assert formation.cost_v(lap, v, c1v=c1v) == pytest.approx(0.5 * c1v * by_edges, rel=1e-12)
+
+
+def test_collision_cost_is_infinite_at_and_below_contact():
+    for gap in (2.0 * P.robot_radius, 1.5 * P.robot_radius):
+        z = np.array([[0.0, 0.0], [gap, 0.0], [5.0, 5.0]])
+        pairs = pairs_within(z, P.safe_radius)
+        assert pairs.dist.min() <= 2.0 * P.robot_radius
+        cost = collision_position.cost(pairs, safe_radius=P.safe_radius, robot_radius=P.robot_radius, c2z=P.c2z)
+        assert cost == np.inf
+    z = np.array([[0.0, 0.0], [2.0 * P.robot_radius + 0.01, 0.0]])
+    pairs = pairs_within(z, P.safe_radius)
+    cost = collision_position.cost(pairs, safe_radius=P.safe_radius, robot_radius=P.robot_radius, c2z=P.c2z)
+    assert np.isfinite(cost) and cost > 0.0
