@@ -14,7 +14,7 @@ function, the tests of that selection which called it (its stats run).
     python dev/mutation.py --again limits  # new tests against the last run's survivors only (quick)
 
 Score = killed / (mutants - equivalent survivors), where dev/mutation-equivalents.md lists the
-survivors judged equivalent (one ``core.module.x_function__mutmut_N`` name at the start of a line).
+survivors judged equivalent (by their ``core.module.x_function__mutmut_N`` names).
 """
 
 from __future__ import annotations
@@ -133,7 +133,7 @@ def again(group: str, workers: int) -> float:
 def equivalents() -> set[str]:
     if not EQUIVALENTS.exists():
         return set()
-    return set(re.findall(r"^[-*]?\s*`?(core\.[\w.]+__mutmut_\d+)", EQUIVALENTS.read_text(), flags=re.M))
+    return set(re.findall(r"core\.[\w.]+__mutmut_\d+", EQUIVALENTS.read_text()))
 
 
 def survivors(group: str) -> list[tuple[str, str]]:

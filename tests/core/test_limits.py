@@ -210,3 +210,10 @@ def test_saturation_of_integer_inputs_is_that_of_the_same_float_inputs():
     np.testing.assert_array_equal(out_int, out_float)
     only_speed, _ = saturate(u_int, v, RobotLimits(max_speed=0.1), 0.1)
     np.testing.assert_allclose(np.hypot(*(v + 0.1 * only_speed).T), [0.1, 0.1])
+
+
+def test_a_limit_left_unset_does_not_hide_the_limits_after_it():
+    from core.limits import limit_flags
+
+    only_jerk = [f.check for f in limit_flags(_moving_run(max_jerk=LOW["max_jerk"]))]
+    assert only_jerk and set(only_jerk) == {"limit:jerk"}
