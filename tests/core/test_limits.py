@@ -149,7 +149,7 @@ def test_limit_flags_and_summary_match_the_commands_recomputed_from_the_run():
             assert f.severity == "violation"
             assert f"{what} up to {w['worst']:.4g} {unit}" in f.detail
             assert f"limit of {limit:g} {unit} (by {100 * (w['worst'] / limit - 1):.3g} %)" in f.detail
-            assert "could not bring it lower" not in f.detail  # no saturation in this run
+            assert f.detail.endswith("%)")  # no saturation in this run: nothing said about braking
         k, i = np.unravel_index(np.argmax(values), values.shape)
         worst = summary[f"max_{name}"]
         assert worst["limit"] == limit and worst["worst"] == pytest.approx(values.max(), rel=1e-12)
@@ -177,6 +177,9 @@ def test_saturated_flags_cover_exactly_the_clipped_steps_and_robots():
     assert len(run.sat_step), "the test run must clip some commands"
     accel = np.hypot(run.u[..., 0], run.u[..., 1])
     assert accel.max() <= 0.01 * (1 + TOL)
+    from core.limits import limits_summary
+
+    assert limits_summary(run)["max_accel"]["ok"] is True  # clipped onto the limit: kept, not broken
     clipped = np.zeros(run.u.shape[:2], dtype=bool)
     clipped[run.sat_step, run.sat_robots] = True
     want = _expected_intervals(clipped, clipped.astype(float), run.t)
@@ -192,11 +195,14 @@ def test_saturation_between_the_two_circles_picks_the_nearer_crossing_point():
     # |u| <= 1 and |v + Ts u| <= 0.1 with v = (0.15, 0), Ts = 0.1: the discs |x| <= 1 and
     # |x + (1.5, 0)| <= 1 overlap in a lens whose corners are (-0.75, +-sqrt(1 - 0.75^2)).
     # Neither disc's own projection of u lies in the other, so the answer is the corner nearest u.
+    # The same figure turned by 30 degrees, so that no axis is special.
     limits = RobotLimits(max_speed=0.1, max_accel=1.0, saturate=True)
-    v = np.array([[0.15, 0.0], [0.15, 0.0]])
-    out, changed = saturate(np.array([[0.0, 3.0], [0.0, -3.0]]), v, limits, 0.1)
+    c, s = np.cos(np.pi / 6), np.sin(np.pi / 6)
+    turn = np.array([[c, -s], [s, c]])
+    v = np.array([[0.15, 0.0], [0.15, 0.0]]) @ turn.T
+    out, changed = saturate(np.array([[0.0, 3.0], [0.0, -3.0]]) @ turn.T, v, limits, 0.1)
     corner = np.sqrt(1 - 0.75**2)
-    np.testing.assert_allclose(out, [[-0.75, corner], [-0.75, -corner]], atol=1e-12)
+    np.testing.assert_allclose(out, np.array([[-0.75, corner], [-0.75, -corner]]) @ turn.T, atol=1e-12)
     assert changed.tolist() == [True, True]
 
 
