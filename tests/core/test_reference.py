@@ -114,3 +114,51 @@ def test_vectorised_controller_equals_the_loop_reference(seed, sense, direct, mo
     np.testing.assert_allclose(out.u, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
     gaps = np.linalg.norm(z[:, None] - z[None], axis=2) + np.diag(np.full(len(z), np.inf))
     assert out.nearest[0] == pytest.approx(gaps.min(), rel=1e-12)
+
+
+# The controller's refusals: which robots, what value (found by mutation testing, issue 12 point 1:
+# the barrier errors' robots and values were read by no test of the controller).
+
+
+def _barrier(z, sc=None):
+    from core.errors import BarrierError
+    from tests.helpers import TRIANGLE
+
+    sc = sc or scenario([group("a", TRIANGLE, [0.0, 0.0]), group("b", TRIANGLE, [5.0, 0.0])])
+    swarm = Swarm.from_scenario(sc)
+    zero = np.zeros_like(z)
+    with pytest.raises(BarrierError) as info:
+        controller.CrossingController(sc.params, swarm)(z, zero, swarm.sigma + 0.0, zero, zero)
+    return sc, swarm, info.value
+
+
+@pytest.mark.parametrize("gap_in_r", [2.0, 1.5])
+def test_the_controller_refuses_a_pair_at_or_below_2r_and_names_it(gap_in_r):
+    from tests.helpers import TRIANGLE
+
+    sc = scenario([group("a", TRIANGLE, [0.0, 0.0]), group("b", TRIANGLE, [5.0, 0.0])])
+    r = sc.params.robot_radius
+    # group b is a's triangle moved by (gap, 0): no mix-up; b/0 is gap from a/0 (and a/1 from b/0)
+    z = Swarm.from_scenario(sc).sigma + np.repeat([[0.0, 0.0], [gap_in_r * r, 0.0]], 3, axis=0)
+    assert np.linalg.norm(z[3] - z[0]) <= 2 * r
+    _, _, err = _barrier(z, sc)
+    assert err.condition == "collision" and sorted(err.robots)[:1] == [0] and 3 in err.robots
+    assert err.value == pytest.approx(np.linalg.norm(z[3] - z[0]))
+    assert f"{err.value:.6g} m apart" in err.detail
+
+
+def test_the_controller_refuses_a_mixup_at_eps_and_names_the_robots_over_it():
+    from tests.helpers import TRIANGLE
+
+    sc = scenario([group("a", TRIANGLE, [0.0, 0.0]), group("b", TRIANGLE, [5.0, 0.0])])
+    swarm = Swarm.from_scenario(sc)
+    eps = sc.params.epsilon
+    z = swarm.sigma + np.repeat([[0.0, 0.0], [5.0, 0.0]], 3, axis=0)
+    z[5] += [0.0, 2.0 * eps]  # b/2 leaves its triangle
+    mix = np.asarray(swarm.laplacian @ (z - swarm.sigma))  # eq. (6), recomputed
+    over = np.flatnonzero(np.abs(mix).max(axis=1) >= eps)
+    assert over.size and set(over.tolist()) <= {3, 4, 5}
+    _, _, err = _barrier(z, sc)
+    assert err.condition == "formation" and sorted(err.robots) == over.tolist()
+    assert err.value == pytest.approx(np.abs(mix).max())
+    assert "mix-up" in err.detail and f"eps = {eps:g} m" in err.detail
