@@ -162,3 +162,28 @@ def test_the_controller_refuses_a_mixup_at_eps_and_names_the_robots_over_it():
     assert err.condition == "formation" and sorted(err.robots) == over.tolist()
     assert err.value == pytest.approx(np.abs(mix).max())
     assert "mix-up" in err.detail and f"eps = {eps:g} m" in err.detail
+
+
+def test_the_controller_output_says_what_the_input_was_made_of():
+    rng = np.random.default_rng(7)
+    from tests.helpers import TRIANGLE
+
+    sc = scenario([group("a", TRIANGLE, [0.0, 0.0]), group("b", TRIANGLE, [0.9, 0.0])])
+    swarm = Swarm.from_scenario(sc)
+    z = swarm.sigma + np.repeat([[0.0, 0.0], [0.9, 0.0]], 3, axis=0) + rng.normal(scale=0.01, size=(6, 2))
+    v = rng.normal(scale=0.3, size=(6, 2))
+    v[3:] -= [1.0, 0.0]  # b drives into a: some velocity cones are active
+    out = controller.CrossingController(sc.params, swarm)(z, v, z, np.zeros_like(v), np.zeros_like(v))
+    np.testing.assert_allclose(out.mixup_rate, np.asarray(swarm.laplacian @ v))  # L' v
+    assert set(out.terms) == {"formation", "collision_position", "collision_velocity", "tracking"}
+    np.testing.assert_allclose(sum(out.terms.values()), out.u, atol=1e-12)  # eq. (13), u^d = 0
+    pairs = {tuple(p) for p in out.nv_active_pairs.tolist()}
+    assert pairs and all(swarm.group_of[i] != swarm.group_of[j] for i, j in pairs)  # cross-group only
+    assert np.abs(out.terms["collision_velocity"]).max() > 0.0
+    nan_v = v.copy()
+    nan_v[4, 0] = np.nan
+    from core.errors import BarrierError
+
+    with pytest.raises(BarrierError) as info:
+        controller.CrossingController(sc.params, swarm)(z, nan_v, z, np.zeros_like(v), np.zeros_like(v))
+    assert info.value.condition == "non-finite" and info.value.robots == [4] and np.isnan(info.value.value)
