@@ -143,6 +143,8 @@ def test_the_controller_refuses_a_pair_at_or_below_2r_and_names_it(gap_in_r):
     assert np.linalg.norm(z[3] - z[0]) <= 2 * r
     _, _, err = _barrier(z, sc)
     assert err.condition == "collision" and sorted(err.robots)[:1] == [0] and 3 in err.robots
+    gaps = np.linalg.norm(z[:, None] - z[None], axis=2) + np.eye(len(z)) * 1e9
+    assert set(err.robots) == set(np.flatnonzero((gaps <= 2 * r).any(axis=1)).tolist())  # every robot in contact
     assert err.value == pytest.approx(np.linalg.norm(z[3] - z[0]))
     assert f"{err.value:.6g} m apart" in err.detail
 
@@ -187,3 +189,23 @@ def test_the_controller_output_says_what_the_input_was_made_of():
     with pytest.raises(BarrierError) as info:
         controller.CrossingController(sc.params, swarm)(z, nan_v, z, np.zeros_like(v), np.zeros_like(v))
     assert info.value.condition == "non-finite" and info.value.robots == [4] and np.isnan(info.value.value)
+
+
+def test_the_controller_refuses_an_input_that_overflows_and_a_lone_robot_has_no_nearest_pair():
+    from core.errors import BarrierError
+    from tests.helpers import TRIANGLE
+
+    sc = scenario([group("a", TRIANGLE, [0.0, 0.0]), group("b", TRIANGLE, [0.9, 0.0])])
+    swarm = Swarm.from_scenario(sc)
+    z = swarm.sigma + np.repeat([[0.0, 0.0], [0.9, 0.0]], 3, axis=0)
+    v = np.zeros_like(z)
+    v[3], v[4] = [1e308, 0.0], [-1e308, 0.0]  # finite, but their difference in L' v is not
+    with pytest.raises(BarrierError) as info:
+        controller.CrossingController(sc.params, swarm)(z, v, z, np.zeros_like(v), np.zeros_like(v))
+    err = info.value
+    assert err.condition == "non-finite" and 4 in err.robots and np.isnan(err.value) and "overflowed" in err.detail
+    lone = scenario([group("a", [[0.0, 0.0]], [0.0, 0.0])])
+    one = Swarm.from_scenario(lone)
+    zero = np.zeros((1, 2))
+    out = controller.CrossingController(lone.params, one)(zero, zero, zero, zero, zero)
+    assert out.nearest[0] == np.inf and tuple(out.nearest[1:]) == (-1, -1)
