@@ -200,7 +200,7 @@ def test_the_controller_refuses_an_input_that_overflows_and_a_lone_robot_has_no_
     z = swarm.sigma + np.repeat([[0.0, 0.0], [0.9, 0.0]], 3, axis=0)
     v = np.zeros_like(z)
     v[3], v[4] = [1e308, 0.0], [-1e308, 0.0]  # finite, but their difference in L' v is not
-    with pytest.raises(BarrierError) as info:
+    with pytest.raises(BarrierError) as info, np.errstate(over="ignore", invalid="ignore"):
         controller.CrossingController(sc.params, swarm)(z, v, z, np.zeros_like(v), np.zeros_like(v))
     err = info.value
     assert err.condition == "non-finite" and 4 in err.robots and np.isnan(err.value) and "overflowed" in err.detail
