@@ -114,3 +114,98 @@ def test_vectorised_controller_equals_the_loop_reference(seed, sense, direct, mo
     np.testing.assert_allclose(out.u, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
     gaps = np.linalg.norm(z[:, None] - z[None], axis=2) + np.diag(np.full(len(z), np.inf))
     assert out.nearest[0] == pytest.approx(gaps.min(), rel=1e-12)
+
+
+# The controller's refusals: which robots, what value (found by mutation testing, issue 12 point 1:
+# the barrier errors' robots and values were read by no test of the controller).
+
+
+def _barrier(z, sc=None):
+    from core.errors import BarrierError
+    from tests.helpers import TRIANGLE
+
+    sc = sc or scenario([group("a", TRIANGLE, [0.0, 0.0]), group("b", TRIANGLE, [5.0, 0.0])])
+    swarm = Swarm.from_scenario(sc)
+    zero = np.zeros_like(z)
+    with pytest.raises(BarrierError) as info:
+        controller.CrossingController(sc.params, swarm)(z, zero, swarm.sigma + 0.0, zero, zero)
+    return sc, swarm, info.value
+
+
+@pytest.mark.parametrize("gap_in_r", [2.0, 1.5])
+def test_the_controller_refuses_a_pair_at_or_below_2r_and_names_it(gap_in_r):
+    from tests.helpers import TRIANGLE
+
+    sc = scenario([group("a", TRIANGLE, [0.0, 0.0]), group("b", TRIANGLE, [5.0, 0.0])])
+    r = sc.params.robot_radius
+    # group b is a's triangle moved by (gap, 0): no mix-up; b/0 is gap from a/0 (and a/1 from b/0)
+    z = Swarm.from_scenario(sc).sigma + np.repeat([[0.0, 0.0], [gap_in_r * r, 0.0]], 3, axis=0)
+    assert np.linalg.norm(z[3] - z[0]) <= 2 * r
+    _, _, err = _barrier(z, sc)
+    assert err.condition == "collision" and sorted(err.robots)[:1] == [0] and 3 in err.robots
+    gaps = np.linalg.norm(z[:, None] - z[None], axis=2) + np.eye(len(z)) * 1e9
+    assert set(err.robots) == set(np.flatnonzero((gaps <= 2 * r).any(axis=1)).tolist())  # every robot in contact
+    assert err.value == pytest.approx(np.linalg.norm(z[3] - z[0]))
+    assert f"{err.value:.6g} m apart" in err.detail
+
+
+def test_the_controller_refuses_a_mixup_at_eps_and_names_the_robots_over_it():
+    from tests.helpers import TRIANGLE
+
+    sc = scenario([group("a", TRIANGLE, [0.0, 0.0]), group("b", TRIANGLE, [5.0, 0.0])])
+    swarm = Swarm.from_scenario(sc)
+    eps = sc.params.epsilon
+    z = swarm.sigma + np.repeat([[0.0, 0.0], [5.0, 0.0]], 3, axis=0)
+    z[5] += [0.0, 2.0 * eps]  # b/2 leaves its triangle
+    mix = np.asarray(swarm.laplacian @ (z - swarm.sigma))  # eq. (6), recomputed
+    over = np.flatnonzero(np.abs(mix).max(axis=1) >= eps)
+    assert over.size and set(over.tolist()) <= {3, 4, 5}
+    _, _, err = _barrier(z, sc)
+    assert err.condition == "formation" and sorted(err.robots) == over.tolist()
+    assert err.value == pytest.approx(np.abs(mix).max())
+    assert "mix-up" in err.detail and f"eps = {eps:g} m" in err.detail
+
+
+def test_the_controller_output_says_what_the_input_was_made_of():
+    rng = np.random.default_rng(7)
+    from tests.helpers import TRIANGLE
+
+    sc = scenario([group("a", TRIANGLE, [0.0, 0.0]), group("b", TRIANGLE, [0.9, 0.0])])
+    swarm = Swarm.from_scenario(sc)
+    z = swarm.sigma + np.repeat([[0.0, 0.0], [0.9, 0.0]], 3, axis=0) + rng.normal(scale=0.01, size=(6, 2))
+    v = rng.normal(scale=0.3, size=(6, 2))
+    v[3:] -= [1.0, 0.0]  # b drives into a: some velocity cones are active
+    out = controller.CrossingController(sc.params, swarm)(z, v, z, np.zeros_like(v), np.zeros_like(v))
+    np.testing.assert_allclose(out.mixup_rate, np.asarray(swarm.laplacian @ v))  # L' v
+    assert set(out.terms) == {"formation", "collision_position", "collision_velocity", "tracking"}
+    np.testing.assert_allclose(sum(out.terms.values()), out.u, atol=1e-12)  # eq. (13), u^d = 0
+    pairs = {tuple(p) for p in out.nv_active_pairs.tolist()}
+    assert pairs and all(swarm.group_of[i] != swarm.group_of[j] for i, j in pairs)  # cross-group only
+    assert np.abs(out.terms["collision_velocity"]).max() > 0.0
+    nan_v = v.copy()
+    nan_v[4, 0] = np.nan
+    from core.errors import BarrierError
+
+    with pytest.raises(BarrierError) as info:
+        controller.CrossingController(sc.params, swarm)(z, nan_v, z, np.zeros_like(v), np.zeros_like(v))
+    assert info.value.condition == "non-finite" and info.value.robots == [4] and np.isnan(info.value.value)
+
+
+def test_the_controller_refuses_an_input_that_overflows_and_a_lone_robot_has_no_nearest_pair():
+    from core.errors import BarrierError
+    from tests.helpers import TRIANGLE
+
+    sc = scenario([group("a", TRIANGLE, [0.0, 0.0]), group("b", TRIANGLE, [0.9, 0.0])])
+    swarm = Swarm.from_scenario(sc)
+    z = swarm.sigma + np.repeat([[0.0, 0.0], [0.9, 0.0]], 3, axis=0)
+    v = np.zeros_like(z)
+    v[3], v[4] = [1e308, 0.0], [-1e308, 0.0]  # finite, but their difference in L' v is not
+    with pytest.raises(BarrierError) as info, np.errstate(over="ignore", invalid="ignore"):
+        controller.CrossingController(sc.params, swarm)(z, v, z, np.zeros_like(v), np.zeros_like(v))
+    err = info.value
+    assert err.condition == "non-finite" and 4 in err.robots and np.isnan(err.value) and "overflowed" in err.detail
+    lone = scenario([group("a", [[0.0, 0.0]], [0.0, 0.0])])
+    one = Swarm.from_scenario(lone)
+    zero = np.zeros((1, 2))
+    out = controller.CrossingController(lone.params, one)(zero, zero, zero, zero, zero)
+    assert out.nearest[0] == np.inf and tuple(out.nearest[1:]) == (-1, -1)
