@@ -13,6 +13,7 @@ import subprocess
 import sys
 import tempfile
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +58,11 @@ def test_a_killed_run_leaves_a_readable_record_of_its_whole_blocks(tmp_path):
         for line in child.stdout:
             if line.strip() == "23":
                 break
+        # the writer thread writes each full block in the background: let the fourth land, then kill
+        blocks = tmp_path / record.TIMELINE_DIR
+        deadline = time.monotonic() + 60
+        while len(list(blocks.glob("block-*.parquet"))) < 4 and time.monotonic() < deadline:
+            time.sleep(0.05)
         os.kill(child.pid, signal.SIGKILL)
         assert child.wait(timeout=30) == -signal.SIGKILL
     finally:
