@@ -35,7 +35,7 @@ _EXPORTS = {
     "parse_scenario": "core.scenario_file",
     "save_scenario": "core.scenario_file",
     "SimulationRefused": "core.stepper",
-    "StepInfo": "core.record",
+    "StepInfo": "core.recorder",
     "simulate": "core.stepper",
     "summarize": "core.summary",
 }
@@ -64,7 +64,7 @@ if TYPE_CHECKING:
     from core.checks import Flag, static_checks
     from core.export import write_run
     from core.model import Integration, Scenario
-    from core.record import StepInfo
+    from core.recorder import StepInfo
     from core.run import Run, Stop
     from core.run_checks import RunChecker, dynamic_checks
     from core.scenario_file import dumps, load_scenario, parse_scenario, save_scenario

@@ -18,7 +18,7 @@ import numpy.typing as npt
 from core.controller import ControlOutput, interactions
 from core.errors import BarrierError
 from core.model import DesiredTrajectory, Scenario, Swarm, initial_state
-from core.record import Recorder, StepInfo
+from core.recorder import Recorder, StepInfo
 from core.run import Run, Stop
 from core.terms import formation
 

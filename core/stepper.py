@@ -19,7 +19,7 @@ from core.controller import ControlOutput, CrossingController
 from core.errors import BarrierError
 from core.limits import saturate
 from core.model import DesiredTrajectory, Integration, Scenario, Swarm, initial_state
-from core.record import Recorder, StepCallback, StepInfo
+from core.recorder import Recorder, StepCallback, StepInfo
 from core.run import Run, Stop
 
 __all__ = ["SimulationRefused", "StepCallback", "StepInfo", "check_can_simulate", "simulate", "zoh_step"]
