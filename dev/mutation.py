@@ -52,6 +52,7 @@ GROUPS: dict[str, tuple[list[str], list[str]]] = {
             "tests/core/test_planted_bugs.py",
             "tests/core/test_tracking.py",
             "tests/core/test_a4.py",
+            "tests/core/test_run_checks.py",
         ],
     ),
     "between_samples": (
@@ -114,10 +115,15 @@ def run(group: str, workers: int) -> float:
 def again(group: str, workers: int) -> float:
     """Copy the current tests into the group's last run and run only its survivors again."""
     where = WORK / group
-    names = [name for name, status in survivors(group) if status == "survived"]
+    names = [name for name, status in survivors(group) if status in ("survived", "no tests")]
     for dest in (where / "tests", where / "mutants" / "tests"):
         shutil.rmtree(dest)
         shutil.copytree(ROOT / "tests", dest, ignore=shutil.ignore_patterns("__pycache__", ".hypothesis"))
+    modules, tests = GROUPS[group]  # the selection may have grown (a new test file) since the run
+    for toml in (where / "pyproject.toml", where / "mutants" / "pyproject.toml"):
+        if toml.exists():
+            text = re.sub(r"\n\[tool\.mutmut\]\n(?:(?!\n\[).)*", "\n", toml.read_text(), flags=re.S)
+            toml.write_text(text.rstrip() + "\n\n" + mutmut_section(modules, tests))
     stats = where / "mutants" / "mutmut-stats.json"
     if stats.exists():
         stats.unlink()  # the new tests must be mapped to the functions they call

@@ -1,0 +1,137 @@
+"""The run checker's pieces on their own: the barrier stop's hint, condition (8) at its edges, and the
+second pass over a recorded run (the one a reopened run takes), which must find what the live pass found."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from core import run_checks, stepper
+from core.checks import Flag
+from core.run import Stop
+from tests.helpers import TRIANGLE, group, scenario
+
+STEPPER_HINT = " Try a shorter control period or the fine mode."
+MESSAGE = "two robots come 0.2 m apart at t = 4 s (condition (7)). " + run_checks.KEPT + STEPPER_HINT
+
+
+def stop(condition="collision", robots=("a/0", "b/1"), t=4.0, message=MESSAGE):
+    return Stop("barrier", t, condition, list(robots), 0.2, message)
+
+
+def a3(t_start, robots, first=()):
+    return Flag("A3", t_start, t_start + 1.0, tuple(robots), "moving", 0.5, first_robots=tuple(first))
+
+
+def test_without_a3_before_the_stop_the_message_is_the_steppers():
+    assert run_checks.explain_stop(stop(), []) == MESSAGE
+    # An A3 that starts after the stop did not cause it.
+    assert run_checks.explain_stop(stop(t=4.0), [a3(4.0 + 1e-6, ["a/0"])]) == MESSAGE
+
+
+@pytest.mark.parametrize("condition", ["non-finite", "cancelled"])
+def test_only_a_collision_or_formation_stop_names_a3(condition):
+    assert run_checks.explain_stop(stop(condition=condition), [a3(1.0, ["a/0"])]) == MESSAGE
+
+
+def test_a_message_without_the_kept_sentence_is_left_alone():
+    message = "two robots come 0.2 m apart at t = 4 s (condition (7))."
+    assert run_checks.explain_stop(stop(message=message), [a3(1.0, ["a/0"])]) == message
+
+
+@pytest.mark.parametrize("condition", ["collision", "formation"])
+def test_the_hint_names_the_a3_flag_that_shares_a_stopped_robot(condition):
+    flags = [a3(1.0, ["c/0", "c/1"]), a3(2.5, ["b/1", "b/2"]), a3(3.0, ["a/0"])]
+    text = run_checks.explain_stop(stop(condition=condition), flags)
+    head, _, tail = text.partition(run_checks.KEPT)
+    assert head == MESSAGE.partition(run_checks.KEPT)[0]  # the stepper's sentence kept as it was
+    assert STEPPER_HINT.strip() not in tail  # its control-period hint replaced
+    # The first A3 flag (by order given) that shares a robot with the stop: t = 2.5, b/1 and b/2.
+    assert tail.startswith(" Cause: A3 from t = 2.5 s: robots b/1, b/2 interact while their desired path moves")
+    assert "Theorem 1" in tail and "(6) and (7)" in tail
+    assert text.count(run_checks.KEPT) == 1
+
+
+def test_an_a3_at_the_stop_time_counts_as_before_it():
+    text = run_checks.explain_stop(stop(t=4.0), [a3(4.0, ["a/0"])])
+    assert "Cause: A3 from t = 4 s: robots a/0 interact" in text
+
+
+def test_without_a_shared_robot_the_earliest_a3_is_named():
+    text = run_checks.explain_stop(stop(robots=("z/9",)), [a3(1.0, ["c/0"]), a3(2.0, ["d/0"])])
+    assert "Cause: A3 from t = 1 s: robots c/0 interact" in text
+
+
+def test_the_hint_rings_the_robots_flagged_first_and_counts_the_rest():
+    many = [f"a/{i}" for i in range(7)]
+    text = run_checks.explain_stop(stop(), [a3(1.0, ["a/0", "x/0"], first=many)])
+    assert "robots a/0, a/1, a/2, a/3 and 3 more interact" in text
+    text = run_checks.explain_stop(stop(), [a3(1.0, many[:4])])
+    assert "robots a/0, a/1, a/2, a/3 interact" in text and "more" not in text
+
+
+def test_tracking_of_no_state_is_zero_and_holds_only_if_completed():
+    none = run_checks.tracking_condition(np.zeros(0), np.zeros(0), 3.0, True)
+    assert (none.initial, none.since, none.peak, none.final, none.settled_t) == (0.0, 3.0, 0.0, 0.0, None)
+    assert none.holds and not run_checks.tracking_condition(np.zeros(0), np.zeros(0), 3.0, False).holds
+
+
+def test_tracking_as_dict_names_every_field():
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    error = np.array([2.0, 4.0, 1.0, 0.02])
+    d = run_checks.tracking_condition(t, error, 0.0, True).as_dict()
+    assert d == {
+        "initial": 2.0,
+        "since_t": 0.0,
+        "peak": 4.0,
+        "final": 0.02,
+        "ratio_to_peak": 0.02 / 4.0,
+        "settled_t": 3.0,
+        "holds": True,
+    }
+
+
+def _flags(run):
+    return [f.as_dict() for f in run_checks.dynamic_checks(run)]
+
+
+@pytest.mark.parametrize(
+    "groups, duration",
+    [
+        # a moves past b on a smooth path: A3 while it moves; A6 as the run ends soon after.
+        (
+            [
+                group("a", TRIANGLE, [-2.0, 0.0], interpolation="smooth",
+                      waypoints=[{"t": 0.0, "at": [-2.0, 0.0]}, {"t": 30.0, "at": [2.0, 0.0]}]),
+                group("b", TRIANGLE, [0.0, 0.9]),
+            ],
+            32.0,
+        ),
+        # Two same-group robots 0.3 m apart (A5 all run long) and an unfinished swap (A6, (8)).
+        ([group("a", [[0.0, 0.0], [0.5, 0.5], [0.3, 0.0]], [0, 0], [3, 3], graph="path"),
+          group("b", TRIANGLE, [3, 0], [0, 3])], 12.0),
+    ],
+)  # fmt: skip
+def test_the_second_pass_over_the_record_finds_what_the_live_pass_found(groups, duration):
+    run = stepper.simulate(scenario(groups, duration=duration))
+    live = _flags(run)
+    live_checker = run.aggregates.checker
+    assert {f["check"] for f in live} & {"A3", "A5", "A6"}, live  # the scenario must raise something
+    run.aggregates = None  # as a run reopened from its record: the checker is fed from the record
+    again = run_checks.check_run(run)
+    assert again is not live_checker
+    assert _flags(run) == live
+    assert again.last_interaction == live_checker.last_interaction
+    assert again.tracking(True) == live_checker.tracking(True)
+    # Fed every recorded state, the last one (kept apart from the timeline blocks) included.
+    assert again.t == run.t[-1] and len(again._tracking_t) == run.n_states
+    assert np.array_equal(again._tracking_error, run.tracking_error)
+
+
+def test_steps_index_gives_each_states_slice():
+    step = np.array([0, 0, 2, 2, 2, 4])
+    offsets = run_checks._steps_index(step, 5)
+    assert offsets.tolist() == [0, 2, 2, 5, 5, 6]
+    for k in range(5):
+        assert (step[offsets[k] : offsets[k + 1]] == k).all()
+        assert offsets[k + 1] - offsets[k] == np.count_nonzero(step == k)
