@@ -110,3 +110,38 @@ def test_a_pair_that_dips_below_2r_only_between_samples_is_caught():
 def test_a_pair_that_stays_outside_2r_is_not_flagged():
     z, v, accel = dipping_pair()
     assert between_samples.swept_collision(z, v, accel, 1.0, 0.20, scipy.spatial.cKDTree(z)) is None
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e-2, 1e-4, 1e-6, 1e-8])
+def test_a_path_through_contact_is_found_to_rounding(scale):
+    # Relative paths built to pass through the origin at a known tau0: the true minimum is 0, and the
+    # distance grows linearly away from it, so an error in the time of the minimum shows in full
+    # (an unpolished closed-form root is off by up to ~1e-7 here). Accelerations down to nearly equal.
+    rng = np.random.default_rng(7)
+    n = 2000
+    b = 3.0 * rng.normal(size=(n, 2))
+    c = 5.0 * scale * rng.normal(size=(n, 2))
+    tau0 = rng.uniform(0.05, 0.95, size=(n, 1))
+    a = -(tau0 * b + tau0**2 * c)  # a + tau0 b + tau0^2 c = 0
+    for period in (1.0, 0.1):
+        dist, when = between_samples.closest_approach(a, b / period, c / period**2, period)
+        assert dist.max() <= 1e-12
+        assert np.abs(when - tau0[:, 0] * period).max() <= 1e-9 * period
+
+
+@pytest.mark.filterwarnings("error")
+def test_degenerate_pairs_raise_no_numpy_warning():
+    # No relative motion at all (every coefficient of the cubic 0), motion without acceleration
+    # (k3 = 0), a pair at rest at a distance (k1 = 0, k0 = 0), a path through contact, and one whose
+    # cubic has k1 = 2 a.c + b.b = 0 but k0 = a.b != 0 (x/0 in Newton's step at s = 0 and in the
+    # linear root): no 0/0 or x/0 warning escapes, and each answer is a distance at a time inside
+    # the period.
+    a = np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 0.0], [-1.0, 0.0], [0.5, 0.5], [1.0, 0.0]])
+    b = np.array([[0.0, 0.0], [-1.0, 0.0], [0.0, 0.0], [2.0, 0.0], [0.0, 0.0], [1.0, 0.0]])
+    c = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [-0.5, 0.0]])
+    dist, when = between_samples.closest_approach(a, b, c, 1.0)
+    # the last: p(s) = (1 + s - s^2 / 2, 0) grows on [0, 1], so its minimum is 1 at s = 0
+    assert np.allclose(dist, [1.0, 0.0, 0.0, 0.0, np.sqrt(0.5), 1.0], atol=1e-15)
+    assert when[5] == 0.0
+    assert when[1] == pytest.approx(1.0) and when[3] == pytest.approx(0.5)
+    assert np.all((when >= 0.0) & (when <= 1.0))
