@@ -134,14 +134,15 @@ def test_degenerate_pairs_raise_no_numpy_warning():
     # No relative motion at all (every coefficient of the cubic 0), motion without acceleration
     # (k3 = 0), a pair at rest at a distance (k1 = 0, k0 = 0), a path through contact, and one whose
     # cubic has k1 = 2 a.c + b.b = 0 but k0 = a.b != 0 (x/0 in Newton's step at s = 0 and in the
-    # linear root): no 0/0 or x/0 warning escapes, and each answer is a distance at a time inside
-    # the period.
-    a = np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 0.0], [-1.0, 0.0], [0.5, 0.5], [1.0, 0.0]])
-    b = np.array([[0.0, 0.0], [-1.0, 0.0], [0.0, 0.0], [2.0, 0.0], [0.0, 0.0], [1.0, 0.0]])
-    c = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [-0.5, 0.0]])
+    # linear root), and a relative acceleration so small (1e-110) that the cubic's normalised
+    # coefficients overflow: no 0/0, x/0 or overflow warning escapes, and each answer is a distance
+    # at a time inside the period.
+    a = np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 0.0], [-1.0, 0.0], [0.5, 0.5], [1.0, 0.0], [-0.5, 0.0]])
+    b = np.array([[0.0, 0.0], [-1.0, 0.0], [0.0, 0.0], [2.0, 0.0], [0.0, 0.0], [1.0, 0.0], [1.0, 0.0]])
+    c = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [-0.5, 0.0], [1e-110, 0.0]])
     dist, when = between_samples.closest_approach(a, b, c, 1.0)
-    # the last: p(s) = (1 + s - s^2 / 2, 0) grows on [0, 1], so its minimum is 1 at s = 0
-    assert np.allclose(dist, [1.0, 0.0, 0.0, 0.0, np.sqrt(0.5), 1.0], atol=1e-15)
-    assert when[5] == 0.0
+    # the sixth: p(s) = (1 + s - s^2 / 2, 0) grows on [0, 1], so its minimum is 1 at s = 0
+    assert np.allclose(dist, [1.0, 0.0, 0.0, 0.0, np.sqrt(0.5), 1.0, 0.0], atol=1e-15)
+    assert when[5] == 0.0 and when[6] == pytest.approx(0.5)
     assert when[1] == pytest.approx(1.0) and when[3] == pytest.approx(0.5)
     assert np.all((when >= 0.0) & (when <= 1.0))

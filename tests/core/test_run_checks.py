@@ -8,6 +8,7 @@ import pytest
 
 from core import run_checks, stepper
 from core.checks import Flag
+from core.model import Swarm
 from core.run import Stop
 from tests.helpers import TRIANGLE, group, scenario
 
@@ -135,3 +136,83 @@ def test_steps_index_gives_each_states_slice():
     for k in range(5):
         assert (step[offsets[k] : offsets[k + 1]] == k).all()
         assert offsets[k + 1] - offsets[k] == np.count_nonzero(step == k)
+
+
+def test_tracking_settles_from_the_window_start_when_its_peak_is_negligible():
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    # Large before the last change of z^d (t = 2), negligible after: settled when the window opens.
+    tiny = run_checks.tracking_condition(t, np.array([5.0, 5.0, 1e-12, 1e-12]), 2.0, True)
+    assert tiny.peak == 1e-12 and tiny.settled_t == 2.0 and tiny.holds
+    # A peak of exactly TRACKING_NEGLIGIBLE is not negligible: it settles once below 1 % of it.
+    edge = run_checks.tracking_condition(t, np.array([1e-9, 1e-9, 0.0, 0.0]), 0.0, True)
+    assert edge.peak == run_checks.TRACKING_NEGLIGIBLE and edge.settled_t == 2.0
+
+
+SIX = [group("a", TRIANGLE, [0.0, 0.0]), group("b", TRIANGLE, [5.0, 0.0])]  # a/0-2 are 0-2, b/0-2 are 3-5
+
+
+def feed(checker, n_states, *, pairs=None, moving=None, collide=(), errors=None):
+    """Feed states at t = k s (k = 0 .. n_states - 1): ``pairs`` k -> N^z pairs, ``moving`` k -> desired
+    velocities, ``collide`` the steps whose closest pair (a/0, b/0) is 0.1 m apart."""
+    z = np.array(TRIANGLE + [[p[0] + 5.0, p[1]] for p in TRIANGLE])
+    for k in range(n_states):
+        v_d = np.zeros((6, 2)) if moving is None or k not in moving else moving[k]
+        checker.add_state(
+            k, float(k), z=z, v=np.zeros((6, 2)), v_d=v_d, mix=np.zeros((6, 2)),
+            nz_pairs=np.array((pairs or {}).get(k, np.zeros((0, 2))), dtype=np.int64).reshape(-1, 2),
+            nv_pairs=np.zeros((0, 2), dtype=np.int64), min_distance=0.1 if k in collide else 3.0, min_pair=(0, 3),
+            tracking_error=float(errors[k]) if errors is not None else 0.0,
+        )  # fmt: skip
+
+
+def checker_of(n_states, **kwargs):
+    sc = scenario(SIX, duration=float(n_states - 1))
+    checker = run_checks.RunChecker(sc, Swarm.from_scenario(sc))
+    feed(checker, n_states, **kwargs)
+    return sc, checker
+
+
+def test_finish_reports_a3_a6_7_and_8_with_their_robots_values_and_sentences():
+    v_d = np.zeros((6, 2))
+    v_d[0] = [0.5, 0.0]
+    errors = np.linspace(10.0, 1.0, 41)  # final 1 m is 10 % of the peak 10 m: (8) does not hold
+    sc, checker = checker_of(
+        41, pairs={5: [[0, 3]], 6: [[0, 3]], 30: [[1, 4]], 31: [[2, 5]]}, moving={5: v_d, 6: v_d},
+        collide=(10,), errors=errors,
+    )  # fmt: skip
+    assert sc.settle_time == 20.0
+    final_errors = np.array([0.1, 0.5, 0.3, 0.9, 0.05, 0.7])
+    flags = {f.check: f for f in checker.finish(None, final_errors)}
+    assert set(flags) == {"A3", "A6", "(7)", "(8)"}
+    a3 = flags["A3"]
+    assert (a3.t_start, a3.t_end, a3.robots, a3.value) == (5.0, 6.0, ("a/0",), 0.5)  # b/0 is not moving
+    assert "0.5 m/s" in a3.detail and "Theorem 1" in a3.detail
+    a6 = flags["A6"]  # the interactions of the last 20 s: t = 30 (a/1, b/1) and 31 (a/2, b/2)
+    assert (a6.t_start, a6.t_end, a6.value) == (30.0, 31.0, 31.0)
+    assert a6.robots == ("a/1", "a/2", "b/1", "b/2") and a6.first_robots == ("a/1", "b/1")
+    assert "last 20 s" in a6.detail and "t = 31 s of 40 s" in a6.detail
+    collision = flags["(7)"]
+    assert (collision.t_start, collision.t_end, collision.robots, collision.value) == (10.0, 10.0, ("a/0", "b/0"), 0.1)
+    assert "0.1 m apart" in collision.detail and "2r = 0.24 m" in collision.detail
+    eight = flags["(8)"]
+    assert (eight.t_start, eight.value) == (40.0, 1.0)
+    assert eight.robots == ("a/1", "b/0", "b/2")  # the three largest final errors: 0.9, 0.7, 0.5
+    assert "is 10 % of its peak 10 m" in eight.detail and "needs <= 1 %)" in eight.detail
+
+
+def test_a6_counts_an_interaction_exactly_settle_time_before_the_end():
+    _, checker = checker_of(41, pairs={20: [[1, 4]]})  # last interaction at t = 40 - 20
+    a6 = [f for f in checker.finish(None, None) if f.check == "A6"]
+    assert len(a6) == 1 and (a6[0].t_start, a6[0].t_end) == (20.0, 20.0)
+    _, checker = checker_of(41, pairs={19: [[1, 4]]})
+    assert not [f for f in checker.finish(None, None) if f.check == "A6"]
+
+
+def test_8_without_final_errors_names_no_robot_and_says_the_run_stopped():
+    errors = np.linspace(10.0, 1.0, 11)
+    _, checker = checker_of(11, errors=errors)
+    stop = Stop("barrier", 10.0, "collision", ["a/0", "b/0"], float("inf"), MESSAGE)
+    flags = {f.check: f for f in checker.finish(stop, None)}
+    assert flags["(8)"].robots == () and flags["(8)"].detail.endswith("; the run stopped early)")
+    assert flags["barrier"].robots == ("a/0", "b/0") and np.isnan(flags["barrier"].value)
+    assert flags["barrier"].detail == MESSAGE  # no A3 before it: the stepper's own hint
