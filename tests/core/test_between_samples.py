@@ -146,3 +146,76 @@ def test_degenerate_pairs_raise_no_numpy_warning():
     assert when[5] == 0.0 and when[6] == pytest.approx(0.5)
     assert when[1] == pytest.approx(1.0) and when[3] == pytest.approx(0.5)
     assert np.all((when >= 0.0) & (when <= 1.0))
+
+
+def _tree(z):
+    return scipy.spatial.cKDTree(z)
+
+
+@pytest.mark.parametrize("period", [0.5, 2.0, 4.0])
+def test_a_pair_brought_together_by_acceleration_alone_is_found(period):
+    # At rest 2 m apart, accelerating towards each other: each covers 1.5 m in the period, so only
+    # the acceleration's reach brings them within the pair search; they pass through each other at
+    # tau = period sqrt(2/3). Away from the origin, and with robots at rest 1 m apart before them
+    # (pairs found first, never within 2r), so the pair reported must be the closest.
+    accel = 3.0 / period**2
+    z = np.array([[7.0, 5.0], [8.0, 5.0], [10.0, 5.0], [12.0, 5.0]])
+    a = np.array([[0.0, 0.0], [0.0, 0.0], [accel, 0.0], [-accel, 0.0]])
+    hit = between_samples.swept_collision(z, np.zeros_like(z), a, period, 0.24, _tree(z))
+    assert hit is not None
+    dist, i, j, tau = hit
+    assert (i, j) == (2, 3) and dist == pytest.approx(0.0, abs=1e-9)
+    assert tau == pytest.approx(period * np.sqrt(2.0 / 3.0), rel=1e-9)
+
+
+def test_a_pair_exactly_at_2r_is_a_hit_and_one_just_beyond_is_not():
+    z = np.array([[0.0, 0.0], [0.24, 0.0]])
+    still = np.zeros_like(z)
+    assert between_samples.swept_collision(z, still, still, 0.1, 0.24, _tree(z)) == (0.24, 0, 1, 0.0)
+    z = np.array([[0.0, 0.0], [0.2400001, 0.0]])
+    assert between_samples.swept_collision(z, still, still, 0.1, 0.24, _tree(z)) is None
+
+
+def test_the_mixup_parabola_is_read_inside_the_period_only():
+    # Vertices outside [0, period] (at tau = -1 and tau = 100) must not count: inside the period
+    # the entry stays within 0.105 of zero.
+    mix = np.zeros((2, 2))
+    rate = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    accel = np.array([[1.0, 0.0], [0.01, 0.0]])
+    assert between_samples.swept_mixup(mix, rate, accel, 0.1, 0.2) is None
+    # An entry exactly at eps reaches it (robot 1, not the first): reported at tau = 0.
+    mix = np.array([[0.0, 0.0], [0.0, 0.15]])
+    assert between_samples.swept_mixup(mix, np.zeros((2, 2)), np.zeros((2, 2)), 0.1, 0.15) == (0.15, 1, 0.0)
+
+
+@pytest.mark.filterwarnings("error")
+def test_the_mixup_check_raises_no_numpy_warning_without_acceleration():
+    mix = np.array([[0.1, 0.0], [0.0, 0.0]])
+    rate = np.array([[1.0, 0.0], [0.0, 0.0]])  # one entry moving (x/0 at its vertex), one still (0/0)
+    over = between_samples.swept_mixup(mix, rate, np.zeros((2, 2)), 0.1, 0.15)
+    assert over == (pytest.approx(0.2), 0, pytest.approx(0.1))
+
+
+def test_check_period_reports_the_distance_and_the_mixup_rate_it_is_given():
+    laplacian = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    z = np.array([[0.0, 0.0], [0.2, 0.0]])
+    still = np.zeros_like(z)
+    common = dict(collision_distance=0.24, laplacian=laplacian, epsilon=0.15, tree=_tree(z))
+    with pytest.raises(BarrierError) as err:
+        between_samples.check_period(z, still, still, 0.1, mix=None, **common)
+    assert err.value.condition == "collision" and err.value.value == pytest.approx(0.2)
+    assert "0.2 m apart between control steps" in str(err.value)
+    z = np.array([[0.0, 0.0], [3.0, 0.0]])
+    common["tree"] = _tree(z)
+    mix = np.array([[0.1, 0.0], [0.0, 0.0]])
+    # The mix-up rate given wins over L v (here 0): the entry of robot 0 reaches 0.2 at the end.
+    with pytest.raises(BarrierError) as err:
+        between_samples.check_period(z, still, still, 0.1, mix=mix, mix_rate=np.array([[1.0, 0.0], [0.0, 0.0]]),
+                                     **common)  # fmt: skip
+    assert err.value.condition == "formation" and err.value.value == pytest.approx(0.2)
+    assert "mix-up reaches 0.2 m between control steps" in str(err.value)
+    # Without a rate, L v: robot 0 moving at 1 m/s gives rates (1, -1): robot 0 reaches 0.2 again.
+    v = np.array([[1.0, 0.0], [0.0, 0.0]])
+    with pytest.raises(BarrierError) as err:
+        between_samples.check_period(z, v, still, 0.1, mix=mix, **common)
+    assert err.value.robots == [0] and err.value.value == pytest.approx(0.2)
