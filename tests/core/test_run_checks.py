@@ -216,3 +216,22 @@ def test_8_without_final_errors_names_no_robot_and_says_the_run_stopped():
     assert flags["(8)"].robots == () and flags["(8)"].detail.endswith("; the run stopped early)")
     assert flags["barrier"].robots == ("a/0", "b/0") and np.isnan(flags["barrier"].value)
     assert flags["barrier"].detail == MESSAGE  # no A3 before it: the stepper's own hint
+
+
+def test_flags_are_ordered_by_check_then_violations_first_then_start():
+    def flag(check, t, severity="violation"):
+        return Flag(check, t, t, ("a/0",), check, severity=severity)
+
+    given = [flag("radii", 0.0, "warning"), flag("(8)", 0.0), flag("A4", 2.0, "warning"), flag("A3", 7.0),
+             flag("barrier", 9.0), flag("A3", 5.0), flag("A4", 3.0), flag("A1", 0.0)]  # fmt: skip
+    ordered = [(f.check, f.t_start, f.severity) for f in run_checks.order_flags(given)]
+    assert ordered == [
+        ("A1", 0.0, "violation"),
+        ("barrier", 9.0, "violation"),
+        ("A3", 5.0, "violation"),
+        ("A3", 7.0, "violation"),
+        ("A4", 3.0, "violation"),
+        ("A4", 2.0, "warning"),
+        ("(8)", 0.0, "violation"),
+        ("radii", 0.0, "warning"),  # a check outside FLAG_ORDER comes after every listed one
+    ]
