@@ -219,3 +219,12 @@ def test_check_period_reports_the_distance_and_the_mixup_rate_it_is_given():
     with pytest.raises(BarrierError) as err:
         between_samples.check_period(z, v, still, 0.1, mix=mix, **common)
     assert err.value.robots == [0] and err.value.value == pytest.approx(0.2)
+
+
+def test_a_slow_close_pair_beyond_2r_at_the_start_is_searched():
+    # 0.3 m apart, closing at 0.2 m/s for 0.5 s: they end 0.2 m apart. The search radius must reach
+    # 0.3 m (2r plus both robots' travel), not 2r minus it.
+    z = np.array([[0.0, 0.0], [0.3, 0.0]])
+    v = np.array([[0.1, 0.0], [-0.1, 0.0]])
+    hit = between_samples.swept_collision(z, v, np.zeros_like(z), 0.5, 0.24, _tree(z))
+    assert hit is not None and hit[0] == pytest.approx(0.2) and hit[3] == pytest.approx(0.5)
