@@ -115,7 +115,7 @@ def run(group: str, workers: int) -> float:
 def again(group: str, workers: int) -> float:
     """Copy the current tests into the group's last run and run only its survivors again."""
     where = WORK / group
-    names = [name for name, status in survivors(group) if status in ("survived", "no tests")]
+    names = [name for name, status in survivors(group) if status in ("survived", "no tests", "not checked")]
     for dest in (where / "tests", where / "mutants" / "tests"):
         shutil.rmtree(dest)
         shutil.copytree(ROOT / "tests", dest, ignore=shutil.ignore_patterns("__pycache__", ".hypothesis"))
