@@ -235,3 +235,52 @@ def test_flags_are_ordered_by_check_then_violations_first_then_start():
         ("(8)", 0.0, "violation"),
         ("radii", 0.0, "warning"),  # a check outside FLAG_ORDER comes after every listed one
     ]
+
+
+def test_the_hint_edges_and_its_advice():
+    assert "Cause: A3" in run_checks.explain_stop(stop(t=4.0), [a3(4.0 + 1e-9, ["a/0"])])  # within 1e-9 s
+    five = [f"a/{i}" for i in range(5)]
+    text = run_checks.explain_stop(stop(), [a3(1.0, five)])
+    assert "robots a/0, a/1, a/2, a/3 and 1 more interact" in text
+    assert "no longer guarantees (6) and (7); hold the path still while the groups meet" in text
+    assert text.endswith("held until the crossing is over) or route it clear of the other group.")
+
+
+def test_a_barrier_after_a3_names_it_through_finish():
+    v_d = np.zeros((6, 2))
+    v_d[0] = [0.5, 0.0]
+    _, checker = checker_of(11, pairs={2: [[0, 3]]}, moving={2: v_d})
+    stop = Stop("barrier", 10.0, "collision", ["a/0", "b/0"], 0.2, MESSAGE)
+    barrier = next(f for f in checker.finish(stop, None) if f.check == "barrier")
+    assert (barrier.t_start, barrier.t_end, barrier.value) == (10.0, 10.0, 0.2)
+    assert "Cause: A3 from t = 2 s: robots a/0 interact" in barrier.detail
+
+
+def test_a_checker_with_no_state_flags_8_at_t_0_when_stopped():
+    sc = scenario(SIX)
+    checker = run_checks.RunChecker(sc, Swarm.from_scenario(sc))
+    stop = Stop("barrier", 0.0, "collision", ["a/0"], 0.1, MESSAGE)
+    eight = next(f for f in checker.finish(stop, None) if f.check == "(8)")
+    assert eight.t_start == 0.0 and eight.t_end == 0.0
+
+
+def test_a5_and_7_keep_the_smallest_distance_of_an_interval():
+    sc = scenario(SIX)
+    checker = run_checks.RunChecker(sc, Swarm.from_scenario(sc))
+    z = np.array(TRIANGLE + [[p[0] + 5.0, p[1]] for p in TRIANGLE])
+    gaps = [float(np.linalg.norm(z[1] - z[0])), float(np.linalg.norm(z[2] - z[0]))]
+    none = np.zeros((0, 2), dtype=np.int64)
+    for k, (pair, dist) in enumerate([([0, 1], 0.2), ([0, 2], 0.05), ([0, 1], 0.1)]):
+        checker.add_state(k, float(k), z=z, v=np.zeros((6, 2)), v_d=np.zeros((6, 2)), mix=np.zeros((6, 2)),
+                          nz_pairs=np.array([pair]), nv_pairs=none, min_distance=dist, min_pair=(0, 3),
+                          tracking_error=0.0)  # fmt: skip
+    flags = {f.check: f for f in checker.finish(None, None)}
+    assert flags["(7)"].value == 0.05
+    assert flags["A5"].value == pytest.approx(min(gaps))
+
+
+def test_the_last_change_of_the_desired_positions_is_the_last_waypoint_that_moves():
+    path = [{"t": 0.0, "at": [0.0, 0.0]}, {"t": 5.0, "at": [3.0, 0.0]}, {"t": 9.0, "at": [3.0, 2.0]},
+            {"t": 12.0, "at": [3.0, 2.0]}]  # fmt: skip
+    sc = scenario([group("a", TRIANGLE, [0.0, 0.0], waypoints=path), group("b", TRIANGLE, [5.0, 5.0])], duration=20.0)
+    assert run_checks.last_desired_change(sc) == 9.0
