@@ -11,7 +11,7 @@ function, the tests of that selection which called it (its stats run).
     python dev/mutation.py limits terms    # some groups
     python dev/mutation.py --table         # the table of the last runs, no new run
     python dev/mutation.py --survivors     # the surviving mutants of the last runs, with their diffs
-    python dev/mutation.py --again limits  # new tests against the last run's survivors only (quick)
+    python dev/mutation.py --again limits  # new tests against the last survivors (and unchecked mutants)
 
 Score = killed / (mutants - equivalent survivors), where dev/mutation-equivalents.md lists the
 survivors judged equivalent (by their ``core.module.x_function__mutmut_N`` names).
