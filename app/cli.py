@@ -18,7 +18,7 @@ from core.model import Integration, Scenario
 from core.summary import format_summary
 
 EXIT_OK, EXIT_VIOLATION, EXIT_INVALID, EXIT_BARRIER = 0, 1, 2, 3
-SCENARIO_HELP = "scenario file (massgame.scenario/1 JSON) or a preset's name (simulation1, experiment, ...)"
+SCENARIO_HELP = "scenario file (massgame.scenario/1 or /2 JSON) or a preset's name (simulation1, experiment, ...)"
 
 
 def scenario_path(arg: str) -> str:
@@ -264,7 +264,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_schema(args: argparse.Namespace) -> int:
-    print(json.dumps(scenario_file.json_schema(), indent=2))
+    print(json.dumps(scenario_file.json_schema(args.version), indent=2))
+    return EXIT_OK
+
+
+def cmd_migrate(args: argparse.Namespace) -> int:
+    scenario = _load(args.scenario)
+    try:
+        scenario_file.atomic_write_text(args.out, scenario_file.dumps(scenario_file.migrate(scenario), version=2))
+    except OSError as err:
+        print(f"error: cannot write {args.out}: {err.strerror or err}", file=sys.stderr)
+        return EXIT_INVALID
+    print(f"wrote {args.out} ({scenario_file.FORMAT_2}, {len(scenario.groups)} groups)")
     return EXIT_OK
 
 
@@ -331,8 +342,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="run length in s (default: the scenario's)")
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("schema", help="print the JSON Schema of the scenario file")
+    p = sub.add_parser("schema", help="print the JSON Schema of the scenario file (formats 1 and 2)")
+    p.add_argument("--version", type=int, choices=(1, 2), help="one format's schema alone (default: both)")
     p.set_defaults(func=cmd_schema)
+
+    p = sub.add_parser("migrate", help="write a scenario as format 2 (massgame.scenario/2, the storyboard format)")
+    p.add_argument("scenario", help=SCENARIO_HELP)
+    p.add_argument("--out", required=True, help="the format-2 file to write")
+    p.set_defaults(func=cmd_migrate)
     return parser
 
 

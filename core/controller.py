@@ -36,8 +36,8 @@ class ControlOutput:
 
     Attributes:
         u: (N, 2) acceleration input, m/s^2.
-        mixup: (N, 2) mix-up entries L'(z - sigma), m.
-        mixup_rate: (N, 2) their rate of change L' v, m/s.
+        mixup: (N, 2) mix-up entries L'(z - sigma(t)), m.
+        mixup_rate: (N, 2) their rate of change L'(v - sigmadot(t)), m/s.
         nz_pairs: (P1, 2) pairs in N^z (L < R_safe, any groups), i < j.
         nv_active_pairs: (P2, 2) cross-group pairs with L < R_sense in the active velocity cone.
         terms: (N, 2) contribution of each term to u, keyed ``formation``, ``collision_position``,
@@ -70,12 +70,25 @@ class CrossingController:
         self.params = params
         self.swarm = swarm
 
-    def __call__(self, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array) -> ControlOutput:
+    def __call__(
+        self,
+        z: Array,
+        v: Array,
+        z_d: Array,
+        v_d: Array,
+        u_d: Array,
+        *,
+        sigma: Array | None = None,
+        sigma_dot: Array | None = None,
+    ) -> ControlOutput:
         """Input of every robot for the state (z, v) and desired values at the same time.
 
         Args:
             z, v: (N, 2) positions (m) and velocities (m/s).
-            z_d, v_d, u_d: (N, 2) desired positions, velocities, accelerations.
+            z_d, v_d, u_d: (N, 2) desired positions, velocities, accelerations (with sigma(t) in them).
+            sigma: (N, 2) the formation sigma(t) at this time (``core.storyboard.Formation``); None:
+                the constant ``swarm.sigma`` (format 1).
+            sigma_dot: (N, 2) sigmadot(t); None: zero (no morph under way).
 
         Returns:
             The input and what it was computed from.
@@ -91,8 +104,10 @@ class CrossingController:
             bad = np.flatnonzero(~(np.isfinite(z).all(axis=1) & np.isfinite(v).all(axis=1)))
             raise BarrierError("non-finite", bad.tolist(), float("nan"), "the state holds NaN or infinite values")
 
-        # L'(z - sigma) and L' v in one product: the mix-up and the velocity mismatch of eq. (21).
-        both = np.asarray(swarm.laplacian @ np.hstack([z - swarm.sigma, v]))
+        # L'(z - sigma) and L'(v - sigmadot) in one product: the mix-up and the velocity mismatch of
+        # eq. (21), with the storyboard's moving formation (L' 1 = 0: the hat variables of eq. (61)).
+        sigma = swarm.sigma if sigma is None else sigma
+        both = np.asarray(swarm.laplacian @ np.hstack([z - sigma, v if sigma_dot is None else v - sigma_dot]))
         mix, lap_v = both[:, :2], both[:, 2:]
         if mix.size and np.abs(mix).max() >= p.epsilon:  # one reduction; the robots only when needed
             over = np.abs(mix).max(axis=1) >= p.epsilon
@@ -111,7 +126,7 @@ class CrossingController:
 
         terms = {
             "formation": -formation.grad_z_from_mixup(swarm.laplacian, mix, epsilon=p.epsilon, c1z=p.c1z)
-            - p.c1v * lap_v,  # formation.grad_v, from the product above
+            - p.c1v * lap_v,  # formation.grad_v of v - sigmadot, from the product above
             "collision_position": collision_position.force(
                 n, near, safe_radius=p.safe_radius, robot_radius=p.robot_radius, c2z=p.c2z
             ),

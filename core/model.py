@@ -1,6 +1,6 @@
 """The scenario model: groups with formations, graphs and desired paths, and the swarm arrays.
 
-A ``Scenario`` is what a designer edits and a file holds (see ``core.schema`` for the file format).
+A ``Scenario`` is what a designer edits and a file holds (see ``core.scenario_file`` for the file format).
 A ``Swarm`` flattens it into the arrays the controller works on: every robot of every group in one
 (N, 2) array, in group order, then robot index.
 """
@@ -43,6 +43,39 @@ class Integration:
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
+class ShapeKey:
+    """One picture of a group's storyboard (format 2): shape S_k, reached at ``time`` after a morph.
+
+    The morph into key k occupies [time - morph, time]; key 0 is the group's starting picture
+    (``Group.formation``, time 0, no morph). See ``core.storyboard`` for sigma(t).
+
+    Attributes:
+        time: t_k, s: the picture is reached at this time.
+        morph: d_k, s: the morph into it lasts this long (0: a jump, refused when it would push
+            the mix-up past eps).
+        offsets: (m, 2) the shape's offsets S_k in slot order, as given (or resolved from a
+            template or text), m; which robot takes which slot is ``core.storyboard``'s assignment.
+        spec: the key as the file writes it, without time and morph: ``{"points": [...]}``,
+            ``{"captured": [...]}``, ``{"template": {...}}`` or ``{"text": {...}}`` (for saving).
+    """
+
+    time: float = setting(0.0, "t_k, s: the picture is reached at this time", Rule(ge=0))
+    morph: float = setting(0.0, "d_k, s: the morph into the picture lasts this long", Rule(ge=0))
+    offsets: npt.NDArray[np.float64] = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
+    spec: dict = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_settings(self, "shape")
+        if self.offsets.ndim != 2 or self.offsets.shape[1] != 2:
+            raise ValueError(f"shape.offsets: expected an (m, 2) array, got shape {self.offsets.shape}")
+
+    @property
+    def start(self) -> float:
+        """t_k - d_k, s: when the morph into this picture starts."""
+        return self.time - self.morph
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class Group:
     """One swarm.
 
@@ -56,6 +89,8 @@ class Group:
         path: the desired representative path zbar_i^d(t).
         initial_positions: (m, 2) explicit initial positions, or None for start + formation.
         initial_velocities: (m, 2) explicit initial velocities, or None for zero.
+        keys: the storyboard (format 2): key 0 is ``formation`` at time 0, then the pictures in
+            time order. Empty: format 1, the formation is constant.
     """
 
     name: str
@@ -67,6 +102,7 @@ class Group:
     path: DesiredPath
     initial_positions: npt.NDArray[np.float64] | None = None
     initial_velocities: npt.NDArray[np.float64] | None = None
+    keys: tuple[ShapeKey, ...] = ()
 
     @property
     def size(self) -> int:
@@ -176,28 +212,50 @@ def initial_state(scenario: Scenario) -> tuple[npt.NDArray[np.float64], npt.NDAr
 
 
 class DesiredTrajectory:
-    """z^d(t), v^d(t), u^d(t) of every robot: zbar_i^d(t) + sigma_ij (eq. 4)."""
+    """z^d(t), v^d(t), u^d(t) of every robot: zbar_i^d(t) + sigma_ij(t) (eq. 4, with the storyboard's sigma(t)).
 
-    def __init__(self, scenario: Scenario, swarm: Swarm) -> None:
+    v^d = vbar^d + sigmadot and u^d = ubar^d + sigmaddot; without a morph under way (always, for a
+    format-1 scenario) they are the path's alone, computed exactly as before the storyboard.
+
+    Args:
+        scenario: the groups, their paths and keys.
+        swarm: the flattened robots.
+        formation: the scenario's ``core.storyboard.Formation``, when built already.
+    """
+
+    def __init__(self, scenario: Scenario, swarm: Swarm, formation=None) -> None:
+        from core.storyboard import Formation  # core.storyboard builds on this module
+
         self._paths = [g.path for g in scenario.groups]
         self._swarm = swarm
+        self.formation = formation if formation is not None else Formation(scenario, swarm)
         self._last: tuple[object, tuple] | None = None
         self._moving = not all(p.is_static_everywhere() for p in self._paths)
 
     def __call__(self, t: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """Desired position, velocity and acceleration of every robot at t, each (N, 2)."""
-        # Step paths are constant between waypoint times: key the cache on where t falls.
-        key = t if self._moving else tuple(int(np.searchsorted(p.times, t, side="right")) for p in self._paths)
+        # Step paths are constant between waypoint times, sigma between morphs: key the cache on where t falls.
+        formation = self.formation
+        morphing = not formation.static and formation.moving(t)
+        if self._moving or morphing:
+            key: object = t
+        else:
+            key = tuple(int(np.searchsorted(p.times, t, side="right")) for p in self._paths)
+            if not formation.static:
+                key = (key, formation.phase(t))
         if self._last is not None and self._last[0] == key:
             return self._last[1]
-        result = self._evaluate(t)
+        result = self._evaluate(t, morphing)
         self._last = (key, result)
         return result
 
-    def _evaluate(self, t: float):
+    def _evaluate(self, t: float, morphing: bool):
         per_group = [p.evaluate(t) for p in self._paths]
         zbar = np.array([g[0] for g in per_group]).reshape(-1, 2)
         vbar = np.array([g[1] for g in per_group]).reshape(-1, 2)
         ubar = np.array([g[2] for g in per_group]).reshape(-1, 2)
         of = self._swarm.group_of
-        return zbar[of] + self._swarm.sigma, vbar[of], ubar[of]
+        sigma, sigma_dot, sigma_ddot = self.formation(t)
+        if not morphing:
+            return zbar[of] + sigma, vbar[of], ubar[of]
+        return zbar[of] + sigma, vbar[of] + sigma_dot, ubar[of] + sigma_ddot

@@ -84,6 +84,8 @@ def setting(default: Any, doc: str, rule: Rule = POSITIVE) -> Any:
 def check_settings(obj: Any, section: str) -> None:
     """Raise ValueError naming ``section.field`` and the bad value for the first field that breaks its rule."""
     for field in dataclasses.fields(obj):
+        if "rule" not in field.metadata:  # an array or a record, not a setting
+            continue
         problem = field.metadata["rule"].problem(getattr(obj, field.name))
         if problem is not None:
             raise ValueError(f"{section}.{field.name}: {problem}")

@@ -1,4 +1,9 @@
-"""The scenario file format ``massgame.scenario/1``: its schema, loading with placed errors, saving.
+"""The scenario file formats ``massgame.scenario/1`` and ``/2``: schema, loading with placed errors, saving.
+
+Format 2 adds the storyboard: a group has ``shapes`` (keys in time order, the first its starting
+picture) in place of ``formation``. A format-1 file loads unchanged and a scenario is saved as
+format 1 unless a group has a storyboard (``Group.keys``); ``migrate`` turns a format-1 document
+into format 2.
 
 JSON is the canonical format. Loading validates everything and reports every problem with its
 place in the file (``groups[1].formation[3]: expected [x, y]``), unknown keys included. Saving
@@ -28,15 +33,17 @@ from typing import Annotated, Any, Literal
 import numpy as np
 import numpy.typing as npt
 import pydantic
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
-from core import graphs
+from core import graphs, storyboard
 from core.errors import Problem, ScenarioError
-from core.model import Group, Integration, Scenario
+from core.model import Group, Integration, Scenario, ShapeKey
 from core.params import OrcaParams, Params, RobotLimits, Rule
 from core.paths import DesiredPath
 
 FORMAT = "massgame.scenario/1"
+FORMAT_2 = "massgame.scenario/2"
+FORMATS = (FORMAT, FORMAT_2)
 
 # The limits of loading, in one place. Each is checked before its cost is paid: the file's size
 # before it is read, the counts below on the decoded JSON before anything is validated or built.
@@ -55,6 +62,10 @@ MAX_WAYPOINTS = 10_000
 """Waypoints of one path."""
 MAX_ALL_WAYPOINTS = 100_000
 """Waypoints of all paths together."""
+MAX_TEXT_CHARS = 200
+"""Characters of one text shape."""
+# The storyboard's own limits are core.storyboard's: MAX_KEYS, MAX_KEY_POINTS, MAX_ASSIGNMENT_ROBOTS,
+# MAX_ASSIGNMENT_ENTRIES.
 
 
 def _vec2(value: Any) -> tuple[float, float]:
@@ -150,6 +161,76 @@ class GroupModel(_Strict):
     initial_velocities: list[Vec2] | None = None
 
 
+def _key_field(name: str, **extra: Any) -> Any:
+    """A storyboard key's timing field, from ``core.model.ShapeKey``'s setting (the single source)."""
+    field = next(f for f in dataclasses.fields(ShapeKey) if f.name == name)
+    return Annotated[_annotation(field.metadata["rule"]), Field(description=field.metadata["doc"], **extra)]
+
+
+class TemplateSpec(_Strict):
+    """A shape from a template (``core.shapes.template``): its kind, spacing and size."""
+
+    kind: str = Field(min_length=1, max_length=32, description="grid, line, circle, wedge, ...")
+    spacing: Positive = Field(description="distance between neighbours, m")
+    count: Annotated[int, Field(ge=1, le=MAX_ROBOTS)] | None = Field(
+        None, description="robots (default: the group's; required for the first shape unless rows x cols)"
+    )
+    rows: Annotated[int, Field(ge=1, le=MAX_ROBOTS)] | None = None
+    cols: Annotated[int, Field(ge=1, le=MAX_ROBOTS)] | None = None
+    heading: float = Field(0.0, description="rotation, degrees")
+
+
+class TextSpec(_Strict):
+    """A shape sampled along a string's glyph outlines (``core.shapes.text_points``)."""
+
+    text: str = Field(min_length=1, max_length=MAX_TEXT_CHARS)
+    spacing: Positive = Field(description="distance between neighbouring points along the outlines, m")
+    count: Annotated[int, Field(ge=1, le=MAX_ROBOTS)] | None = Field(
+        None, description="robots (default: the group's after the first shape; derived from spacing for the first)"
+    )
+    height: Positive | None = Field(None, description="letter height, m")
+
+
+SHAPE_KINDS = ("points", "template", "text", "captured")
+
+
+class ShapeModel(_Strict):
+    """One key of a group's storyboard: a picture reached at ``time`` after a morph of ``morph`` seconds."""
+
+    time: _key_field("time")  # type: ignore[valid-type]
+    morph: _key_field("morph")  # type: ignore[valid-type]
+    points: list[Vec2] | None = Field(None, description="explicit offsets, m")
+    template: TemplateSpec | None = None
+    text: TextSpec | None = None
+    captured: list[Vec2] | None = Field(None, description="offsets captured from a state, m")
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> ShapeModel:
+        given = [k for k in SHAPE_KINDS if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(
+                f"expected exactly one of {', '.join(SHAPE_KINDS)}; got {', '.join(given) if given else 'none'}"
+            )
+        return self
+
+    @property
+    def kind(self) -> str:
+        return next(k for k in SHAPE_KINDS if getattr(self, k) is not None)
+
+
+class GroupModel2(_Strict):
+    name: str = Field(min_length=1, max_length=64)
+    color: Annotated[str, Field(pattern=r"^#[0-9a-fA-F]{6}$")] | None = None
+    shapes: list[ShapeModel] = Field(
+        min_length=1, description="the storyboard: keys in time order, the first the starting picture (time 0)"
+    )
+    graph: GraphSpec = "delaunay"
+    start: Vec2 = Field(description="initial representative position, m")
+    path: PathModel
+    initial_positions: list[Vec2] | None = None
+    initial_velocities: list[Vec2] | None = None
+
+
 class ScenarioModel(_Strict):
     """A massgame choreography (format ``massgame.scenario/1``)."""
 
@@ -166,10 +247,23 @@ class ScenarioModel(_Strict):
     groups: list[GroupModel] = Field(description="the swarms; may be empty while a program is drawn")
 
 
-def json_schema() -> dict[str, Any]:
-    """The JSON Schema of the scenario file."""
-    schema = ScenarioModel.model_json_schema()
-    schema["$id"] = FORMAT
+class ScenarioModel2(ScenarioModel):
+    """A massgame choreography with a storyboard (format ``massgame.scenario/2``)."""
+
+    format: Literal["massgame.scenario/2"]  # type: ignore[assignment]
+    groups: list[GroupModel2] = Field(description="the swarms; may be empty while a program is drawn")  # type: ignore[assignment]
+
+
+def json_schema(version: int | None = None) -> dict[str, Any]:
+    """The JSON Schema of the scenario file: both formats (default), or format ``version`` alone."""
+    if version is not None:
+        schema = (ScenarioModel if version == 1 else ScenarioModel2).model_json_schema()
+        schema["$id"] = FORMATS[version - 1]
+        return schema
+    adapter = pydantic.TypeAdapter(Annotated[ScenarioModel | ScenarioModel2, Field(discriminator="format")])
+    schema = adapter.json_schema()
+    schema["$id"] = "massgame.scenario"
+    schema["title"] = "massgame scenario (format 1 or 2)"
     return schema
 
 
@@ -273,21 +367,171 @@ def scenario_from_data(data: Any, source: str | None = None) -> Scenario:
     """Validate a decoded JSON document and convert it to a Scenario."""
     if not isinstance(data, dict):
         raise ScenarioError([Problem("", "expected a JSON object at the top level")], source)
-    if data.get("format") not in (None, FORMAT):
+    if data.get("format") not in (None, *FORMATS):
         raise ScenarioError(
-            [Problem("format", f"unsupported format {data.get('format')!r}; expected {FORMAT!r}")], source
+            [Problem("format", f"unsupported format {data.get('format')!r}; expected {FORMAT!r} or {FORMAT_2!r}")],
+            source,
         )
     problems = cost_problems(data)
     if problems:
         raise ScenarioError(problems, source)
+    version2 = data.get("format") == FORMAT_2
     try:
-        model = ScenarioModel.model_validate(data)
+        model = (ScenarioModel2 if version2 else ScenarioModel).model_validate(data)
     except pydantic.ValidationError as err:
         raise ScenarioError(_problems_from(err), source) from None
-    problems, edges = _semantic_problems(model)
+    shapes: list[list[np.ndarray]] | None = None
+    if version2:
+        shapes, problems = resolve_shapes(model)
+        if problems:
+            raise ScenarioError(problems, source)
+    formations = [s[0] for s in shapes] if shapes is not None else [_array(g.formation) for g in model.groups]
+    problems, edges = _semantic_problems(model, formations)
     if problems:
         raise ScenarioError(problems, source)
-    return to_scenario(model, edges)
+    if shapes is None:
+        return to_scenario(model, edges)
+    problems = storyboard_problems(model, shapes)
+    if problems:
+        raise ScenarioError(problems, source)
+    scenario = to_scenario(model, edges, shapes=shapes)
+    problems = jump_problems(scenario)  # the assignment runs here (and is kept for the run)
+    if problems:
+        raise ScenarioError(problems, source)
+    return scenario
+
+
+def _array(points: list[tuple[float, float]]) -> npt.NDArray[np.float64]:
+    return np.array(points, dtype=np.float64).reshape(-1, 2)
+
+
+def resolve_shapes(model: ScenarioModel2) -> tuple[list[list[np.ndarray]], list[Problem]]:
+    """Every key's offsets (m_k, 2) of every group, in slot order, and the problems of resolving them.
+
+    The first key sets the group's robot count m; a later text or template key is made with m
+    points, explicit points must have m. Text and templates come from ``core.shapes``, imported
+    here only (text rendering stays off the controller's import chain).
+    """
+    out: list[list[np.ndarray]] = []
+    problems: list[Problem] = []
+    for gi, g in enumerate(model.groups):
+        arrays: list[np.ndarray] = []
+        m: int | None = None
+        for k, key in enumerate(g.shapes):
+            here = f"groups[{gi}].shapes[{k}]"
+            try:
+                points = _resolve_key(key, m, here)
+            except ValueError as err:
+                problems.append(Problem(f"{here}.{key.kind}", str(err)))
+                points = np.zeros((m or 0, 2))
+            if m is None:
+                m = points.shape[0]
+                if m == 0:
+                    problems.append(Problem(f"{here}.{key.kind}", "the first shape has no points"))
+            elif points.shape[0] != m:
+                problems.append(
+                    Problem(
+                        f"{here}.{key.kind}",
+                        f"{points.shape[0]} points, but the group has {m} robots (its first shape's count); "
+                        "they must be equal",
+                    )
+                )
+            arrays.append(points)
+        out.append(arrays)
+    return out, problems
+
+
+def _resolve_key(key: ShapeModel, m: int | None, here: str) -> np.ndarray:
+    """One key's (count, 2) offsets (m: the group's robot count, None for the first key)."""
+    if key.points is not None:
+        return _array(key.points)
+    if key.captured is not None:
+        return _array(key.captured)
+    from core import shapes  # text and templates only: matplotlib stays off the controller's imports
+
+    if key.template is not None:
+        spec = key.template
+        count = spec.count if spec.count is not None else m
+        if count is None and spec.rows is not None and spec.cols is not None:
+            count = spec.rows * spec.cols
+        if count is None:
+            raise ValueError("count is required for the first shape (it sets the group's robot count)")
+        extra = {name: getattr(spec, name) for name in ("rows", "cols") if getattr(spec, name) is not None}
+        if spec.heading:
+            extra["heading"] = spec.heading
+        return np.asarray(shapes.template(spec.kind, count, spec.spacing, **extra), dtype=np.float64).reshape(-1, 2)
+    spec = key.text
+    assert spec is not None
+    count = spec.count if spec.count is not None else m
+    return np.asarray(
+        shapes.text_points(spec.text, spacing=spec.spacing, count=count, height=spec.height), dtype=np.float64
+    ).reshape(-1, 2)
+
+
+def storyboard_problems(model: ScenarioModel2, shapes: list[list[np.ndarray]]) -> list[Problem]:
+    """The keys' times in order, each morph starting after the previous key, the assignment's limits."""
+    problems: list[Problem] = []
+    entries = 0
+    for gi, g in enumerate(model.groups):
+        first = g.shapes[0]
+        if first.time != 0:
+            problems.append(
+                Problem(
+                    f"groups[{gi}].shapes[0].time", f"the first shape is the start: time must be 0, got {first.time:g}"
+                )
+            )
+        if first.morph != 0:
+            problems.append(
+                Problem(
+                    f"groups[{gi}].shapes[0].morph",
+                    f"the first shape is the start: morph must be 0, got {first.morph:g}",
+                )
+            )
+        for k in range(1, len(g.shapes)):
+            key, before = g.shapes[k], g.shapes[k - 1]
+            here = f"groups[{gi}].shapes[{k}]"
+            if key.time <= before.time:
+                problems.append(Problem(f"{here}.time", f"times must increase: {key.time:g} after {before.time:g}"))
+            elif key.time - key.morph < before.time:
+                problems.append(
+                    Problem(
+                        f"{here}.morph",
+                        f"the morph of {key.morph:g} s would start at {key.time - key.morph:g} s, before the "
+                        f"previous shape is reached at {before.time:g} s",
+                    )
+                )
+        m = shapes[gi][0].shape[0]
+        if len(g.shapes) > 1:
+            if m > storyboard.MAX_ASSIGNMENT_ROBOTS:
+                problems.append(
+                    Problem(
+                        f"groups[{gi}].shapes",
+                        f"a group of {m} robots cannot morph: the assignment is limited to "
+                        f"{storyboard.MAX_ASSIGNMENT_ROBOTS} robots per group (its cost matrix is m^2)",
+                    )
+                )
+            entries += m * m * (len(g.shapes) - 1)
+    if entries > storyboard.MAX_ASSIGNMENT_ENTRIES:
+        problems.append(
+            Problem(
+                "groups",
+                f"the morphs need {entries} assignment cost entries in all (m^2 per morph), over the limit of "
+                f"{storyboard.MAX_ASSIGNMENT_ENTRIES}",
+            )
+        )
+    return problems
+
+
+def jump_problems(scenario: Scenario) -> list[Problem]:
+    """A zero-length morph whose jump of the mix-up index reaches eps, placed (``core.storyboard.jumps``)."""
+    return [
+        Problem(
+            f"groups[{jump.group}].shapes[{jump.key}].morph",
+            f"a zero-length morph jumps the formation mix-up index by {jump.value:.4g} m, not below "
+            f"eps = {scenario.params.epsilon:g} m (condition (6)); give it a duration",
+        )
+        for jump in storyboard.jumps(scenario)
+    ]
 
 
 def cost_problems(data: dict[str, Any]) -> list[Problem]:
@@ -302,12 +546,17 @@ def cost_problems(data: dict[str, Any]) -> list[Problem]:
     if len(groups) > MAX_GROUPS:
         return [Problem("groups", f"{len(groups)} groups, over the limit of {MAX_GROUPS}")]
     problems: list[Problem] = []
-    robots = edges = waypoint_count = 0
+    robots = edges = waypoint_count = key_points = 0
     for gi, g in enumerate(groups):
         if not isinstance(g, dict):
             continue
         here = f"groups[{gi}]"
         m = len(g["formation"]) if isinstance(g.get("formation"), list) else 0
+        if isinstance(g.get("shapes"), list):
+            m, points, problem = _shape_costs(g["shapes"], here)
+            key_points += points
+            if problem is not None:
+                problems.append(problem)
         robots += m
         graph = g.get("graph", "delaunay")
         if isinstance(graph, list):
@@ -338,6 +587,9 @@ def cost_problems(data: dict[str, Any]) -> list[Problem]:
     if robots > MAX_ROBOTS:
         message = f"{robots} robots in all, over the limit of {MAX_ROBOTS}"
         problems.insert(0, Problem("groups", message))
+    if key_points > storyboard.MAX_KEY_POINTS:
+        message = f"the shapes have {key_points} points in all, over the limit of {storyboard.MAX_KEY_POINTS}"
+        problems.append(Problem("groups", message))
     if waypoint_count > MAX_ALL_WAYPOINTS and not any(p.place.endswith(".waypoints") for p in problems):
         message = f"{waypoint_count} waypoints in all paths, over the limit of {MAX_ALL_WAYPOINTS} per scenario"
         problems.append(Problem("groups", message))
@@ -350,6 +602,43 @@ def cost_problems(data: dict[str, Any]) -> list[Problem]:
             )
         )
     return problems
+
+
+def _shape_count(shape: Any) -> int:
+    """Points a decoded key declares (explicit points, or a text's or template's count; 0 if unknown)."""
+    if not isinstance(shape, dict):
+        return 0
+    for kind in ("points", "captured"):
+        if isinstance(shape.get(kind), list):
+            return len(shape[kind])
+    for kind in ("template", "text"):
+        spec = shape.get(kind)
+        if isinstance(spec, dict):
+            count = spec.get("count")
+            if isinstance(count, int) and not isinstance(count, bool):
+                return count
+            rows, cols = spec.get("rows"), spec.get("cols")
+            if all(isinstance(x, int) and not isinstance(x, bool) for x in (rows, cols)):
+                return int(rows) * int(cols)
+    return 0
+
+
+def _shape_costs(shapes: list[Any], here: str) -> tuple[int, int, Problem | None]:
+    """(robots, key points, a problem) of a decoded group's storyboard, counted before validation."""
+    if len(shapes) > storyboard.MAX_KEYS:
+        return (
+            0,
+            0,
+            Problem(f"{here}.shapes", f"{len(shapes)} shapes, over the limit of {storyboard.MAX_KEYS} per group"),
+        )
+    counts = [_shape_count(s) for s in shapes]
+    m = counts[0] if counts else 0
+    # A later key without a count is made with the group's m points.
+    points = sum(c if c else m for c in counts)
+    if any(c > MAX_ROBOTS for c in counts):
+        k = next(i for i, c in enumerate(counts) if c > MAX_ROBOTS)
+        return m, points, Problem(f"{here}.shapes[{k}]", f"{counts[k]} points, over the limit of {MAX_ROBOTS} robots")
+    return min(m, MAX_ROBOTS + 1), points, None
 
 
 _NOT_REGULAR = (
@@ -393,8 +682,15 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     return parse_scenario(text, str(path))
 
 
-def _semantic_problems(model: ScenarioModel) -> tuple[list[Problem], list[npt.NDArray[np.int64]]]:
-    """The problems beyond the schema's, and every group's resolved edges (built once, here)."""
+def _semantic_problems(
+    model: ScenarioModel, formations: list[npt.NDArray[np.float64]]
+) -> tuple[list[Problem], list[npt.NDArray[np.int64]]]:
+    """The problems beyond the schema's, and every group's resolved edges (built once, here).
+
+    Args:
+        model: the validated file model (either format).
+        formations: every group's starting offsets S_0, (m, 2) (format 1: its ``formation``).
+    """
     problems: list[Problem] = []
     resolved: list[npt.NDArray[np.int64]] = []
     bad_groups: set[int] = set()
@@ -409,7 +705,7 @@ def _semantic_problems(model: ScenarioModel) -> tuple[list[Problem], list[npt.ND
         if g.name in seen:
             problems.append(Problem(f"{here}.name", f"duplicate group name {g.name!r} (also groups[{seen[g.name]}])"))
         seen.setdefault(g.name, gi)
-        m = len(g.formation)
+        m = len(formations[gi])
         bad_edge = False
         if isinstance(g.graph, list):
             for k, (a, b) in enumerate(g.graph):
@@ -426,7 +722,7 @@ def _semantic_problems(model: ScenarioModel) -> tuple[list[Problem], list[npt.ND
             resolved.append(np.zeros((0, 2), dtype=np.int64))
         else:
             edges = (
-                graphs.build_edges(g.graph, np.array(g.formation, dtype=np.float64).reshape(-1, 2))
+                graphs.build_edges(g.graph, formations[gi])
                 if isinstance(g.graph, str)
                 else graphs.normalize_edges(g.graph)
             )
@@ -444,7 +740,7 @@ def _semantic_problems(model: ScenarioModel) -> tuple[list[Problem], list[npt.ND
                     )
                 )
     # Connectivity, all groups in one pass (a group with a bad edge is reported for that alone).
-    counts = graphs.parts_per_group([len(g.formation) for g in model.groups], resolved)
+    counts = graphs.parts_per_group([len(f) for f in formations], resolved)
     for gi, parts in enumerate(counts):
         if parts > 1 and gi not in bad_groups:
             message = f"the communication graph is disconnected ({parts} parts); it must be connected"
@@ -456,16 +752,34 @@ def _semantic_problems(model: ScenarioModel) -> tuple[list[Problem], list[npt.ND
 # Conversion
 
 
-def to_scenario(model: ScenarioModel, edges_of: list[npt.NDArray[np.int64]] | None = None) -> Scenario:
+def to_scenario(
+    model: ScenarioModel,
+    edges_of: list[npt.NDArray[np.int64]] | None = None,
+    *,
+    shapes: list[list[np.ndarray]] | None = None,
+) -> Scenario:
     """Convert a validated file model to the core Scenario.
 
     Args:
-        model: the validated file model.
+        model: the validated file model (either format).
         edges_of: every group's resolved edges, when they are built already.
+        shapes: a format-2 model's resolved key offsets (``resolve_shapes``), when resolved already.
     """
+    if isinstance(model, ScenarioModel2) and shapes is None:
+        shapes, problems = resolve_shapes(model)
+        if problems:
+            raise ScenarioError(problems)
     groups = []
     for gi, g in enumerate(model.groups):
-        offsets = np.array(g.formation, dtype=np.float64).reshape(-1, 2)
+        keys: tuple[ShapeKey, ...] = ()
+        if shapes is not None:
+            keys = tuple(
+                ShapeKey(time=float(key.time), morph=float(key.morph), offsets=shapes[gi][k], spec=_key_spec(key))
+                for k, key in enumerate(g.shapes)
+            )
+            offsets = shapes[gi][0]
+        else:
+            offsets = np.array(g.formation, dtype=np.float64).reshape(-1, 2)
         spec: str | list[list[int]] = g.graph if isinstance(g.graph, str) else [list(e) for e in g.graph]
         if edges_of is not None:
             edges = edges_of[gi]
@@ -490,6 +804,7 @@ def to_scenario(model: ScenarioModel, edges_of: list[npt.NDArray[np.int64]] | No
                 initial_velocities=None
                 if g.initial_velocities is None
                 else np.array(g.initial_velocities, dtype=np.float64),
+                keys=keys,
             )
         )
     return Scenario(
@@ -510,19 +825,65 @@ def _points(array: np.ndarray) -> list[list[float]]:
     return [[float(x), float(y)] for x, y in np.asarray(array).reshape(-1, 2)]
 
 
-def to_document(scenario: Scenario, *, resolve_graphs: bool = False) -> dict[str, Any]:
+def _key_spec(key: ShapeModel) -> dict[str, Any]:
+    """A key's shape as the file writes it, without time and morph (``ShapeKey.spec``)."""
+    kind = key.kind
+    if kind in ("points", "captured"):
+        return {kind: _points(_array(getattr(key, kind)))}
+    spec = getattr(key, kind)
+    return {kind: {k: v for k, v in spec.model_dump().items() if v is not None}}
+
+
+def _key_document(key: ShapeKey) -> dict[str, Any]:
+    doc: dict[str, Any] = {"time": float(key.time), "morph": float(key.morph)}
+    spec = key.spec or {"points": _points(key.offsets)}
+    kind = next(iter(spec))
+    if kind in ("points", "captured"):
+        doc[kind] = _points(np.asarray(spec[kind], dtype=np.float64))
+    else:
+        doc[kind] = dict(spec[kind])
+    return doc
+
+
+def uses_format_2(scenario: Scenario) -> bool:
+    """Whether a scenario needs format 2 (a group has a storyboard)."""
+    return any(g.keys for g in scenario.groups)
+
+
+def migrate(scenario: Scenario) -> Scenario:
+    """The same scenario in format 2: each group without a storyboard gets one key, its formation."""
+    groups = tuple(
+        g
+        if g.keys
+        else dataclasses.replace(
+            g, keys=(ShapeKey(time=0.0, morph=0.0, offsets=g.formation, spec={"points": _points(g.formation)}),)
+        )
+        for g in scenario.groups
+    )
+    return dataclasses.replace(scenario, groups=groups)
+
+
+def to_document(scenario: Scenario, *, resolve_graphs: bool = False, version: int | None = None) -> dict[str, Any]:
     """The canonical JSON document of a scenario.
 
     Args:
         scenario: the scenario.
         resolve_graphs: write every graph as its explicit edge list (the scenario as run).
+        version: the file format, 1 or 2; default 2 if a group has a storyboard, else 1.
     """
+    version2 = uses_format_2(scenario) if version is None else version == 2
+    if not version2 and uses_format_2(scenario):
+        raise ValueError("this scenario has a storyboard: it can only be written as format 2")
     groups = []
     for g in scenario.groups:
         doc: dict[str, Any] = {"name": g.name}
         if g.color is not None:
             doc["color"] = g.color
-        doc["formation"] = _points(g.formation)
+        if version2:
+            keys = g.keys or migrate(dataclasses.replace(scenario, groups=(g,))).groups[0].keys
+            doc["shapes"] = [_key_document(key) for key in keys]
+        else:
+            doc["formation"] = _points(g.formation)
         doc["graph"] = (
             [[int(a), int(b)] for a, b in g.edges] if resolve_graphs or not isinstance(g.graph, str) else g.graph
         )
@@ -540,7 +901,7 @@ def to_document(scenario: Scenario, *, resolve_graphs: bool = False) -> dict[str
             doc["initial_velocities"] = _points(g.initial_velocities)
         groups.append(doc)
     return {
-        "format": FORMAT,
+        "format": FORMAT_2 if version2 else FORMAT,
         "name": scenario.name,
         "description": scenario.description,
         "duration": float(scenario.duration),
@@ -564,9 +925,10 @@ def to_document(scenario: Scenario, *, resolve_graphs: bool = False) -> dict[str
     }
 
 
-def dumps(scenario: Scenario, *, resolve_graphs: bool = False) -> str:
-    """The canonical JSON text of a scenario (two-space indent, newline at the end)."""
-    return _compact_pairs(json.dumps(to_document(scenario, resolve_graphs=resolve_graphs), indent=2)) + "\n"
+def dumps(scenario: Scenario, *, resolve_graphs: bool = False, version: int | None = None) -> str:
+    """The canonical JSON text of a scenario (two-space indent, newline at the end; ``version`` as to_document)."""
+    document = to_document(scenario, resolve_graphs=resolve_graphs, version=version)
+    return _compact_pairs(json.dumps(document, indent=2)) + "\n"
 
 
 def _compact_pairs(text: str) -> str:

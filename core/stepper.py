@@ -133,7 +133,14 @@ class _Stepper:
 
     def _evaluate(self, t: float, z: Array, v: Array) -> ControlOutput:
         z_d, v_d, u_d = self.desired(t)
-        out = self.controller(z, v, z_d, v_d, u_d)
+        formation = self.desired.formation
+        if formation.static:
+            out = self.controller(z, v, z_d, v_d, u_d)
+        else:
+            sigma, sigma_dot, _ = formation(t)
+            out = self.controller(
+                z, v, z_d, v_d, u_d, sigma=sigma, sigma_dot=sigma_dot if formation.moving(t) else None
+            )
         limits = self.scenario.robot
         if limits.saturate and (limits.max_speed is not None or limits.max_accel is not None):
             u, changed = saturate(out.u, v, limits, self.ts)

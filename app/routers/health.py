@@ -17,5 +17,5 @@ def health(request: Request) -> dict:
 
 @router.get("/schema")
 def schema() -> dict:
-    """The JSON Schema of the scenario file (massgame.scenario/1)."""
+    """The JSON Schema of the scenario file (massgame.scenario/1 and /2)."""
     return scenario_file.json_schema()

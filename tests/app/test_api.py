@@ -33,7 +33,8 @@ def small_doc(duration=20.0):
 
 def test_health_and_schema(client):
     assert client.get("/api/health").json() == {"status": "ok", "format": "massgame.scenario/1", "designer": False}
-    assert client.get("/api/schema").json()["$id"] == "massgame.scenario/1"
+    schema = client.get("/api/schema").json()
+    assert schema["$id"] == "massgame.scenario" and "massgame.scenario/2" in schema["discriminator"]["mapping"]
     assert client.get("/docs").status_code == 200
     assert "/api/simulate" in client.get("/openapi.json").json()["paths"]
 

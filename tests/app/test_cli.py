@@ -159,7 +159,26 @@ def test_a_barrier_stop_exits_3_and_keeps_the_run_up_to_it(tmp_path):
 def test_schema_command_prints_the_json_schema():
     result = massgame("schema")
     assert result.returncode == 0
-    assert json.loads(result.stdout)["$id"] == "massgame.scenario/1"
+    schema = json.loads(result.stdout)
+    assert schema["$id"] == "massgame.scenario"
+    assert set(schema["discriminator"]["mapping"]) == {"massgame.scenario/1", "massgame.scenario/2"}
+    one = massgame("schema", "--version", "1")
+    assert one.returncode == 0 and json.loads(one.stdout)["$id"] == "massgame.scenario/1"
+
+
+def test_migrate_writes_format_2_that_loads_as_the_same_scenario(tmp_path):
+    out = tmp_path / "v2.json"
+    result = massgame("migrate", "fig2-crossing", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    doc = json.loads(out.read_text())
+    assert doc["format"] == "massgame.scenario/2" and all("formation" not in g for g in doc["groups"])
+    original = json.loads((Path(__file__).resolve().parents[2] / "scenarios" / "fig2-crossing.json").read_text())
+    for g, was in zip(doc["groups"], original["groups"], strict=True):
+        assert g["shapes"] == [{"time": 0.0, "morph": 0.0, "points": was["formation"]}]
+    checked = massgame("check", str(out))
+    assert checked.returncode == 0, checked.stdout + checked.stderr
+    bad = massgame("migrate", str(write(tmp_path, {"format": "massgame.scenario/2"})), "--out", str(out))
+    assert bad.returncode == 2 and "name: missing required key" in bad.stderr
 
 
 def test_compare_writes_both_runs_and_a_table(tmp_path):

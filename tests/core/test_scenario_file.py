@@ -127,7 +127,7 @@ def test_round_trip_is_the_identity(tmp_path: Path):
 
 
 def test_json_schema_describes_the_format():
-    schema = scenario_file.json_schema()
+    schema = scenario_file.json_schema(1)
     assert schema["$id"] == "massgame.scenario/1"
     assert set(schema["required"]) >= {"format", "name", "duration", "groups"}
     assert schema["additionalProperties"] is False

@@ -1,0 +1,281 @@
+"""The storyboard: each group's pictures over time, and the time-varying formation sigma(t).
+
+A group has key shapes S_0, S_1, ... (``core.model.ShapeKey``), key k reached at t_k after a morph
+of duration d_k over [t_k - d_k, t_k]. ``assign`` matches the robots to the slots of the next shape
+(min sum of squared distances, CAPT), ``composed_offsets`` composes the matches from key to key
+(P_0 = S_0, P_k[j] = S_k[pi_k(j)]), and ``Formation`` evaluates sigma(t), sigmadot(t), sigmaddot(t)
+of every robot: straight lines between P_{k-1} and P_k with the quintic minimum-jerk profile
+s = 10 tau^3 - 15 tau^4 + 6 tau^5, held still between morphs (``shared/spec/storyboard-notes.md``).
+
+A format-1 group (no keys) has the constant sigma of ``Swarm.sigma``, and ``Formation`` hands
+back exactly that array with zero derivatives, so format-1 runs are unchanged bit for bit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import weakref
+
+import numpy as np
+import numpy.typing as npt
+import scipy.optimize
+
+from core import graphs
+from core.model import Group, Scenario, Swarm
+
+Array = npt.NDArray[np.float64]
+
+MAX_ASSIGNMENT_ROBOTS = 3_000
+"""Robots of one group that morph (the assignment's cost matrix is m^2: 72 MB and about 2 s at 3,000)."""
+MAX_ASSIGNMENT_ENTRIES = 40_000_000
+"""Cost-matrix entries of all the morphs of a scenario together (sum of m^2 over the keys after the first)."""
+MAX_KEYS = 100
+"""Keys (pictures) of one group, the starting one included."""
+MAX_KEY_POINTS = 500_000
+"""Shape points of all keys of all groups together."""
+
+
+def assign(previous: Array, shape: Array, *, where: str = "shape") -> npt.NDArray[np.int64]:
+    """The robots' slots in the next shape: min sum of squared distances (CAPT).
+
+    Args:
+        previous: (m, 2) offsets P_{k-1} of the robots, m.
+        shape: (m, 2) offsets S_k of the next shape's slots, m.
+        where: the key's place, for messages.
+
+    Returns:
+        (m,) slot of each robot: P_k = shape[slots].
+
+    Raises:
+        ValueError: the counts differ, or the group is larger than MAX_ASSIGNMENT_ROBOTS.
+    """
+    m = previous.shape[0]
+    if shape.shape[0] != m:
+        raise ValueError(
+            f"{where}: the shape has {shape.shape[0]} points, the group has {m} robots; they must be equal"
+        )
+    if m > MAX_ASSIGNMENT_ROBOTS:
+        raise ValueError(
+            f"{where}: a group of {m} robots cannot morph: the assignment is limited to "
+            f"{MAX_ASSIGNMENT_ROBOTS} robots per group (its cost matrix is m^2)"
+        )
+    diff = previous[:, None, :] - shape[None, :, :]
+    cost = diff[..., 0] ** 2 + diff[..., 1] ** 2
+    rows, cols = scipy.optimize.linear_sum_assignment(cost)
+    slots = np.empty(m, dtype=np.int64)
+    slots[rows] = cols
+    return slots
+
+
+_composed: dict[int, list[Array]] = {}
+_composed_lock = threading.Lock()
+
+
+def composed_offsets(group: Group) -> list[Array]:
+    """P_0, P_1, ...: every key's offsets indexed by robot (each (m, 2), read-only); [formation] without keys.
+
+    The assignment costs up to m^3: it is made once per group object (groups are immutable) and
+    kept while the group lives.
+    """
+    found = _composed.get(id(group))
+    if found is not None:
+        return found
+    offsets = [np.asarray(group.formation, dtype=np.float64)]
+    for k, key in enumerate(group.keys[1:], start=1):
+        slots = assign(offsets[-1], key.offsets, where=f"group {group.name!r} shape {k}")
+        offsets.append(np.ascontiguousarray(key.offsets[slots]))
+    for array in offsets[1:]:
+        array.setflags(write=False)
+    with _composed_lock:
+        if id(group) not in _composed:
+            _composed[id(group)] = offsets
+            weakref.finalize(group, _composed.pop, id(group), None)
+    return offsets
+
+
+@dataclasses.dataclass(frozen=True)
+class Jump:
+    """A zero-length morph's jump of the mix-up index: group ``group``'s key ``key``, by ``value`` m."""
+
+    group: int
+    key: int
+    value: float
+
+
+def mixup_jump(edges: npt.NDArray[np.int64], delta: Array) -> float:
+    """max |L'(P_k - P_{k-1})|, m: how far a jump of sigma moves the mix-up index (z does not jump)."""
+    if not len(delta):
+        return 0.0
+    return float(np.abs(graphs.laplacian(delta.shape[0], edges) @ delta).max())
+
+
+def jumps(scenario: Scenario) -> list[Jump]:
+    """The zero-length morphs that would jump the mix-up index to eps or beyond (refused: condition (6))."""
+    found = []
+    for gi, g in enumerate(scenario.groups):
+        if len(g.keys) < 2:
+            continue
+        offsets = composed_offsets(g)
+        for k in range(1, len(g.keys)):
+            if g.keys[k].morph == 0:
+                value = mixup_jump(g.edges, offsets[k] - offsets[k - 1])
+                if value >= scenario.params.epsilon:
+                    found.append(Jump(gi, k, value))
+    return found
+
+
+def profile(tau: float) -> tuple[float, float, float]:
+    """The minimum-jerk profile s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 and its first two derivatives in tau."""
+    t2 = tau * tau
+    s = t2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
+    ds = 30.0 * t2 * (1.0 - tau) ** 2
+    dds = 60.0 * tau * (1.0 + tau * (-3.0 + 2.0 * tau))
+    return s, ds, dds
+
+
+def profile_inverse(s: float) -> float:
+    """tau with profile(tau)[0] = s, s in [0, 1] (the profile is monotone: bisection to the last bit)."""
+    s = min(max(float(s), 0.0), 1.0)
+    if s in (0.0, 1.0):
+        return s
+    lo, hi = 0.0, 1.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if profile(mid)[0] < s:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+@dataclasses.dataclass(frozen=True)
+class Morph:
+    """One morph of one group: its robots' offsets move from ``start_offsets`` to ``end_offsets``.
+
+    Attributes:
+        group: group index.
+        key: index of the key it reaches (>= 1).
+        rows: (first, last + 1) global robot indices of the group.
+        t_start, t_end: t_k - d_k and t_k, s.
+        start_offsets: (m, 2) P_{k-1}, m.
+        end_offsets: (m, 2) P_k, m.
+    """
+
+    group: int
+    key: int
+    rows: tuple[int, int]
+    t_start: float
+    t_end: float
+    start_offsets: Array
+    end_offsets: Array
+
+    @property
+    def duration(self) -> float:
+        return self.t_end - self.t_start
+
+    @property
+    def delta(self) -> Array:
+        """(m, 2) P_k - P_{k-1}, m."""
+        return self.end_offsets - self.start_offsets
+
+
+@dataclasses.dataclass(frozen=True)
+class _Phase:
+    sigma: Array
+    active: tuple[Morph, ...]
+
+
+class Formation:
+    """sigma(t), sigmadot(t), sigmaddot(t) of every robot (each (N, 2), group order).
+
+    Between morphs the arrays are constant and shared from one call to the next (no allocation
+    per step): treat them as read-only. The phases (the spans between consecutive morph starts and
+    ends) are evaluated once each and a few are kept.
+
+    Args:
+        scenario: the groups and their keys.
+        swarm: the flattened robots (its ``sigma`` is S_0).
+        offsets: every group's composed offsets (``composed_offsets``), when computed already.
+    """
+
+    def __init__(self, scenario: Scenario, swarm: Swarm, offsets: list[list[Array]] | None = None) -> None:
+        self._swarm = swarm
+        self._zeros = np.zeros_like(swarm.sigma)
+        self._zeros.setflags(write=False)
+        self.static = not any(len(g.keys) > 1 for g in scenario.groups)
+        self.offsets: list[list[Array]] = (
+            offsets
+            if offsets is not None
+            else [composed_offsets(g) if len(g.keys) > 1 else [np.asarray(g.formation)] for g in scenario.groups]
+        )
+        morphs = []
+        for gi, g in enumerate(scenario.groups):
+            rows = (int(swarm.group_start[gi]), int(swarm.group_start[gi + 1]))
+            for k, key in enumerate(g.keys[1:], start=1):
+                morphs.append(
+                    Morph(gi, k, rows, float(key.time - key.morph), float(key.time), self.offsets[gi][k - 1],
+                          self.offsets[gi][k])
+                )  # fmt: skip
+        self.morphs: tuple[Morph, ...] = tuple(morphs)
+        self.boundaries = np.unique(np.array([t for m in morphs for t in (m.t_start, m.t_end)], dtype=np.float64))
+        self._phases: dict[int, _Phase] = {}
+
+    def phase(self, t: float) -> int:
+        """Which span between morph boundaries t falls in (constant sigma and active morphs within one)."""
+        return int(np.searchsorted(self.boundaries, t, side="right"))
+
+    def moving(self, t: float) -> bool:
+        """Whether some morph is under way at t (sigmadot may be non-zero)."""
+        return not self.static and bool(self._phase(self.phase(t)).active)
+
+    def last_change(self) -> float:
+        """The end of the last morph, s (0 without morphs)."""
+        return float(self.boundaries[-1]) if self.boundaries.size else 0.0
+
+    def __call__(self, t: float) -> tuple[Array, Array, Array]:
+        """(sigma, sigmadot, sigmaddot) at t, each (N, 2): m, m/s, m/s^2."""
+        if self.static:
+            return self._swarm.sigma, self._zeros, self._zeros
+        phase = self._phase(self.phase(t))
+        if not phase.active:
+            return phase.sigma, self._zeros, self._zeros
+        sigma = phase.sigma.copy()
+        rate = np.zeros_like(sigma)
+        accel = np.zeros_like(sigma)
+        for m in phase.active:
+            d = m.duration
+            s, ds, dds = profile((t - m.t_start) / d)
+            a, b = m.rows
+            delta = m.end_offsets - m.start_offsets
+            sigma[a:b] = m.start_offsets + s * delta
+            rate[a:b] = (ds / d) * delta
+            accel[a:b] = (dds / (d * d)) * delta
+        return sigma, rate, accel
+
+    def _phase(self, p: int) -> _Phase:
+        found = self._phases.get(p)
+        if found is not None:
+            return found
+        b = self.boundaries
+        if p == 0:
+            t = float("-inf")
+        elif p == len(b):
+            t = float("inf")
+        else:
+            t = 0.5 * (b[p - 1] + b[p])
+        sigma = self._swarm.sigma.copy()
+        active = []
+        for m in self.morphs:
+            a, e = m.rows
+            if m.t_end <= t:
+                sigma[a:e] = m.end_offsets  # keys in time order: the last completed one stays
+            elif m.t_start <= t < m.t_end:
+                active.append(m)
+                sigma[a:e] = m.start_offsets
+        sigma.setflags(write=False)
+        found = _Phase(sigma, tuple(active))
+        if len(self._phases) >= 8:
+            self._phases.pop(next(iter(self._phases)))
+        self._phases[p] = found
+        return found
