@@ -172,6 +172,57 @@ def swept_mixup(
     return value, robot, float(taus[which, robot, axis])
 
 
+def swept_mixup_morphing(
+    mix: Array,
+    v: Array,
+    accel: Array,
+    sigma_now: Array,
+    pieces: list[tuple[float, float, Array]],
+    laplacian,
+    epsilon: float,
+) -> tuple[float, int, float] | None:
+    """The largest mix-up entry over a period in which the formation moves, exactly.
+
+    m(tau) = L'(z + tau v + tau^2 / 2 accel - sigma(t + tau)) with sigma a quintic (or constant) in
+    tau on each piece (``core.storyboard.Formation.pieces``): a polynomial of degree 5 per entry.
+    A bound (the sum of |coefficient| tau_end^i) clears almost every entry at once; an entry it does
+    not clear is maximised exactly, at the ends of its piece and the real roots of its derivative.
+
+    Args:
+        mix: (N, 2) L'(z - sigma(t)) at the start of the period.
+        v, accel: (N, 2) velocities and the held acceleration.
+        sigma_now: (N, 2) sigma(t).
+        pieces: [(tau_start, tau_end, (6, N, 2) coefficients of sigma(t + tau) in tau)].
+        laplacian: (N, N) L'.
+        epsilon: eps, m.
+
+    Returns:
+        (entry, robot, tau) of the largest |entry| if it reaches eps inside the period; else None.
+    """
+    n = mix.shape[0]
+    worst: tuple[float, int, float] | None = None
+    for lo, hi, coef in pieces:
+        # Coefficients of m(tau) in tau, (6, N, 2), from one sparse product of 12 columns.
+        rhs = np.concatenate([sigma_now - coef[0], v - coef[1], 0.5 * accel - coef[2], -coef[3], -coef[4], -coef[5]],
+                             axis=1)  # fmt: skip
+        prod = np.asarray(laplacian @ rhs).reshape(n, 6, 2).transpose(1, 0, 2)
+        prod[0] += mix
+        powers = hi ** np.arange(6)
+        bound = np.tensordot(powers, np.abs(prod), axes=1)  # (N, 2)
+        for robot, axis in zip(*np.nonzero(bound >= epsilon), strict=True):
+            c = prod[:, robot, axis]
+            deriv = np.polynomial.polynomial.polyder(c)
+            taus = [lo, hi]
+            if np.any(deriv):
+                roots = np.polynomial.polynomial.polyroots(np.trim_zeros(deriv, "b"))
+                taus += [float(r.real) for r in roots if abs(r.imag) < 1e-9 and lo <= r.real <= hi]
+            values = np.abs(np.polynomial.polynomial.polyval(np.array(taus), c))
+            k = int(np.argmax(values))
+            if values[k] >= epsilon and (worst is None or values[k] > worst[0]):
+                worst = (float(values[k]), int(robot), float(taus[k]))
+    return worst
+
+
 def check_period(
     z: Array,
     v: Array,
@@ -184,11 +235,15 @@ def check_period(
     mix_rate: Array | None = None,
     epsilon: float,
     tree: scipy.spatial.cKDTree,
+    formation=None,
+    t: float = 0.0,
 ) -> None:
     """Raise BarrierError if the held-input motion over the period touches a barrier.
 
     The error's ``value`` is the offending distance or mix-up entry, its ``tau`` the time after the
-    start of the period.
+    start of the period. With a ``formation`` (``core.storyboard.Formation``) that moves within
+    [t, t + period], the mix-up follows sigma's own motion in the period (``swept_mixup_morphing``);
+    ``mix`` and ``mix_rate`` are then L'(z - sigma(t)) and L'(v - sigmadot(t)).
     """
     hit = swept_collision(z, v, accel, period, collision_distance, tree)
     if hit is not None:
@@ -203,8 +258,13 @@ def check_period(
         )
         raise err
     if mix is not None:
-        rate = mix_rate if mix_rate is not None else np.asarray(laplacian @ v)
-        over = swept_mixup(mix, rate, np.asarray(laplacian @ accel), period, epsilon)
+        if formation is not None and formation.moving_within(t, period):
+            over = swept_mixup_morphing(
+                mix, v, accel, formation(t)[0], formation.pieces(t, period), laplacian, epsilon
+            )
+        else:
+            rate = mix_rate if mix_rate is not None else np.asarray(laplacian @ v)
+            over = swept_mixup(mix, rate, np.asarray(laplacian @ accel), period, epsilon)
         if over is not None:
             value, robot, tau = over
             err = BarrierError(

@@ -1,9 +1,10 @@
 """Static checks of a scenario, before it runs: which robots, and by how much.
 
 A1 (conditions (6) and (7) at t = 0), A2 (finite, bounded initial values), A4 (every two robots of a
-group farther apart than R_safe in the desired formation; a warning when desired end positions of
-different groups are not, as A6 then fails), graph connectivity, and the radii guideline
-2r < R_safe < R_sense (a warning). The checks that need a run are in ``core.run_checks``.
+group farther apart than R_safe in the desired formation; with a storyboard at every key and exactly
+along every morph; a warning when desired end positions of different groups are not, as A6 then
+fails), a zero-length morph that jumps the mix-up index (refused), graph connectivity, and the radii
+guideline 2r < R_safe < R_sense (a warning). The checks that need a run are in ``core.run_checks``.
 """
 
 from __future__ import annotations
@@ -96,8 +97,122 @@ def static_checks(scenario: Scenario) -> list[Flag]:
     if not a2:  # A1 and A4 need finite numbers
         flags += check_a1(scenario, swarm)
         flags += check_a4(scenario, swarm)
+        flags += check_storyboard(scenario, swarm)
+        flags += check_jumps(scenario)
         flags += check_end_positions(scenario, swarm)
     return flags
+
+
+def check_jumps(scenario: Scenario) -> list[Flag]:
+    """A zero-length morph whose jump of sigma moves the mix-up index by eps or more (refused: (6))."""
+    from core import storyboard
+
+    flags = []
+    for jump in storyboard.jumps(scenario):
+        g = scenario.groups[jump.group]
+        key = g.keys[jump.key]
+        flags.append(
+            Flag(
+                "morph",
+                key.time,
+                key.time,
+                tuple(f"{g.name}/{j}" for j in range(g.size)),
+                f"group {g.name!r} jumps to shape {jump.key} at t = {key.time:g} s with no morph: the formation "
+                f"mix-up index jumps by {jump.value:.4g} m, not below eps = {scenario.params.epsilon:g} m "
+                "(condition (6)); give the key a morph duration",
+                jump.value,
+            )
+        )
+    return flags
+
+
+def check_storyboard(scenario: Scenario, swarm: Swarm) -> list[Flag]:
+    """A4 with a storyboard: at every key after the first (as ``check_a4`` for the first), and exactly
+    along every morph (``core.storyboard.close_approaches``: the pair, the time, the distance)."""
+    from core import storyboard
+
+    p = scenario.params
+    flags: list[Flag] = []
+    formation_of = storyboard.Formation(scenario, swarm)
+    for gi, g in enumerate(scenario.groups):
+        if len(g.keys) < 2:
+            continue
+        first = int(swarm.group_start[gi])
+        offsets = formation_of.offsets[gi]
+        for k in range(1, len(g.keys)):
+            close = _key_pairs(offsets[k], p.safe_radius)
+            if close is not None:
+                pairs, length, total = close
+                flags.append(
+                    Flag(
+                        "A4",
+                        g.keys[k].time,
+                        g.keys[k].time,
+                        _ids(swarm, first + np.unique(pairs)),
+                        f"{total} pair(s) of robots of group {g.name!r} are not farther apart than R_safe = "
+                        f"{p.safe_radius:g} m in shape {k} (reached at t = {g.keys[k].time:g} s): "
+                        f"{_pair_list(swarm, first + pairs, length, total=total)}",
+                        float(length.min()),
+                    )
+                )
+    for morph in formation_of.morphs:
+        if morph.duration <= 0:
+            continue  # a jump: z does not move with it (check_jumps)
+        found = storyboard.close_approaches(morph, p.safe_radius)
+        g = scenario.groups[morph.group]
+        where = f"group {g.name!r}'s morph into shape {morph.key} ({morph.t_start:g} s to {morph.t_end:g} s)"
+        if found.candidates > storyboard.CANDIDATE_PAIRS:
+            flags.append(
+                Flag(
+                    "A4",
+                    morph.t_start,
+                    morph.t_end,
+                    (),
+                    f"{where} was not tested: {found.candidates} pairs of its shapes are within sqrt(2) R_safe, over "
+                    f"{storyboard.CANDIDATE_PAIRS} (shapes this dense break A4 at the keys)",
+                )
+            )
+            continue
+        if not len(found.pairs):
+            continue
+        first = morph.rows[0]
+        worst = int(np.argmin(found.distance))
+        order = np.argsort(found.distance, kind="stable")[:5]
+        listed = ", ".join(
+            f"{swarm.robot_id(first + int(found.pairs[i, 0]))} - {swarm.robot_id(first + int(found.pairs[i, 1]))} "
+            f"({found.distance[i]:.4g} m at t = {found.time[i]:.4g} s)"
+            for i in order
+        )
+        more = f" and {len(found.pairs) - len(order)} more" if len(found.pairs) > len(order) else ""
+        flags.append(
+            Flag(
+                "A4",
+                float(found.t_in.min()),
+                float(found.t_out.max()),
+                _ids(swarm, first + np.unique(found.pairs)),
+                f"{len(found.pairs)} pair(s) of robots come within R_safe = {p.safe_radius:g} m of each other in the "
+                f"desired formation during {where}: {listed}{more}",
+                float(found.distance[worst]),
+                first_robots=_ids(swarm, first + found.pairs[worst]),
+            )
+        )
+    return flags
+
+
+def _key_pairs(points: npt.NDArray[np.float64], radius: float):
+    """(pairs (P, 2), their lengths, how many in all) of a shape's points within ``radius``, or None."""
+    if len(points) < 2:
+        return None
+    close = _few_pairs(points, radius)
+    if close is not None:
+        if not close.pairs:
+            return None
+        pair = np.array([close.closest[1:]], dtype=np.int64)
+        return pair, np.array([close.closest[0]]), close.pairs
+    pairs = scipy.spatial.cKDTree(points).query_pairs(radius, output_type="ndarray")
+    if not len(pairs):
+        return None
+    return pairs, np.linalg.norm(points[pairs[:, 0]] - points[pairs[:, 1]], axis=1), len(pairs)
 
 
 def check_connectivity(scenario: Scenario) -> list[Flag]:

@@ -59,12 +59,13 @@ class OrcaStepper:
         v = np.array([self.sim.get_agent_velocity(i).to_tuple() for i in range(n)], dtype=np.float64).reshape(n, 2)
         return z, v
 
-    def _output(self, z: Array, v: Array, u: Array) -> ControlOutput:
+    def _output(self, z: Array, v: Array, u: Array, t: float = 0.0) -> ControlOutput:
         found = interactions(z, v, self.swarm, self.scenario.params)
+        sigma, sigma_dot, _ = self.desired.formation(t)  # the storyboard's sigma(t); swarm.sigma without one
         return ControlOutput(
             u=u,
-            mixup=formation.mixup(self.swarm.laplacian, z, self.swarm.sigma),
-            mixup_rate=np.asarray(self.swarm.laplacian @ v),
+            mixup=formation.mixup(self.swarm.laplacian, z, sigma),
+            mixup_rate=np.asarray(self.swarm.laplacian @ (v - sigma_dot)),
             nz_pairs=found.near.as_array(),
             nv_active_pairs=found.sensed.select(found.cone.active).as_array(),
             terms={},
@@ -80,7 +81,7 @@ class OrcaStepper:
         for k in range(n_steps + 1):
             t = k * self.ts
             z_d, v_d, u_d = self.desired(t)
-            out = self._output(z, v, np.zeros_like(z))
+            out = self._output(z, v, np.zeros_like(z), t)
             measurement = self.rec.add_state(t, z, v, z_d, v_d, u_d, out)
             if on_step is not None and on_step(StepInfo(k, n_steps, t, z, v, z_d, v_d, out, measurement)) is False:
                 stop = Stop("cancelled", t, "", [], float("nan"), f"cancelled at t = {t:.6g} s")

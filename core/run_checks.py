@@ -1,8 +1,9 @@
 """Checks that need the simulation, fed one state at a time so a live view can show them as they appear.
 
 A3 (strict reading: a robot in an interacting pair, N^z or the active part of N^v, whose desired
-velocity is not zero), A5 (two robots of the same group inside R_safe), A6 (interactions within the
-last ``settle_time`` seconds of the run), conditions (6)-(8), and a barrier stop. Consecutive
+path velocity is not zero, or whose formation morphs: sigmadot not zero), A5 (two robots of the
+same group inside R_safe), A6 (interactions within the last ``settle_time`` seconds of the run),
+conditions (6)-(8), a storyboard's pictures reached ("picture"), and a barrier stop. Consecutive
 flagged control steps merge into one interval.
 """
 
@@ -36,6 +37,12 @@ COLLISION_TOLERANCE = 1e-6
 TRACKING_TOLERANCE = 0.01
 """Condition (8) holds when the tracking error at the end of the run is at most this fraction of
 its peak since the last change of the desired positions (see ``tracking_condition``)."""
+
+PICTURE_TOLERANCE = 0.25
+"""A storyboard's picture k is reached when, at some state between t_k and the start of the next
+morph (the end of the run for the last), every robot of the group is within this fraction of R_safe
+of its place in the picture, both taken relative to the group's centre (the shape, wherever the
+path has the group: where the group is, is condition (8)'s)."""
 
 TRACKING_NEGLIGIBLE = 1e-9
 """m: a tracking error whose peak (since the last change of z^d) is below this counts as none at all."""
@@ -75,10 +82,11 @@ def last_desired_change(scenario: Scenario) -> float:
 
     A step path changes z^d at each waypoint time (from the second waypoint on, where the point
     moves); a smooth path changes it continuously up to such a waypoint. Either way the last change
-    is the latest waypoint time whose point differs from the one before. It may lie after the end
-    of the run (a path still moving when the run ends).
+    is the latest waypoint time whose point differs from the one before. A storyboard changes it
+    until the end of its last morph (sigma(t) is part of z^d). It may lie after the end of the run
+    (a path still moving when the run ends).
     """
-    last = 0.0
+    last = max((key.time for g in scenario.groups for key in g.keys[1:]), default=0.0)
     for g in scenario.groups:
         moves = np.flatnonzero(np.any(np.diff(g.path.points, axis=0) != 0, axis=1))
         if moves.size:
@@ -160,6 +168,83 @@ def tracking_condition(t: Array, error: Array, since: float, completed: bool) ->
     return TrackingSummary(float(error[0]), since, peak, final, settled, completed)
 
 
+@dataclasses.dataclass
+class Picture:
+    """Whether one picture of a storyboard is reached (``PICTURE_TOLERANCE``), fed state by state.
+
+    Attributes:
+        group: group index.
+        key: key index k.
+        t_start: t_k, s.
+        t_end: the next morph's start (inf for the last key), s.
+        best: the smallest, over the states of the window so far, of the largest robot's distance
+            from its place relative to the group's centre, m (inf before the window).
+        best_t: when, s.
+        worst_robots: at that state, the robots beyond the tolerance (global indices).
+        states: states seen in the window.
+    """
+
+    group: int
+    key: int
+    t_start: float
+    t_end: float
+    best: float = float("inf")
+    best_t: float = float("nan")
+    worst_robots: tuple[int, ...] = ()
+    states: int = 0
+    target: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 2)), repr=False)
+    """(m, 2) the picture's offsets P_k relative to their centre, m."""
+
+    def add(self, t: float, z: Array, swarm: Swarm, safe_radius: float) -> None:
+        if t < self.t_start - 1e-9 or (t > self.t_end + 1e-9 and self.states) or self.best <= 0.0:
+            return
+        a, b = int(swarm.group_start[self.group]), int(swarm.group_start[self.group + 1])
+        target = self.target
+        here = z[a:b] - z[a:b].mean(axis=0)
+        error = np.hypot(here[:, 0] - target[:, 0], here[:, 1] - target[:, 1])
+        self.states += 1
+        worst = float(error.max())
+        if worst < self.best:
+            self.best, self.best_t = worst, t
+            self.worst_robots = tuple((a + np.flatnonzero(error > PICTURE_TOLERANCE * safe_radius)).tolist())
+
+    def flag(self, scenario: Scenario, swarm: Swarm, t_now: float) -> Flag | None:
+        """The flag of a picture not reached (None if reached, or its window has not begun)."""
+        tol = PICTURE_TOLERANCE * scenario.params.safe_radius
+        if not self.states or self.best <= tol:
+            return None
+        g = scenario.groups[self.group]
+        until = (
+            f"before its next morph starts at t = {self.t_end:g} s"
+            if np.isfinite(self.t_end)
+            else f"by the end of the run (t = {t_now:g} s)"
+        )
+        return Flag(
+            "picture",
+            self.t_start,
+            min(self.t_end, t_now),
+            tuple(swarm.robot_ids(list(self.worst_robots))),
+            f"group {g.name!r} does not reach picture {self.key} (shape {self.key}, due at t = {self.t_start:g} s) "
+            f"{until}: at best (t = {self.best_t:g} s) a robot is {self.best:.4g} m from its place relative to the "
+            f"group's centre, over {tol:.4g} m ({PICTURE_TOLERANCE:g} R_safe)",
+            self.best,
+        )
+
+
+def _pictures(scenario: Scenario) -> list[Picture]:
+    from core.storyboard import composed_offsets
+
+    found = []
+    for gi, g in enumerate(scenario.groups):
+        if len(g.keys) < 2:
+            continue
+        offsets = composed_offsets(g)
+        for k, key in enumerate(g.keys):
+            end = g.keys[k + 1].time - g.keys[k + 1].morph if k + 1 < len(g.keys) else float("inf")
+            found.append(Picture(gi, k, float(key.time), float(end), target=offsets[k] - offsets[k].mean(axis=0)))
+    return found
+
+
 class RunChecker:
     """Accumulates the dynamic checks state by state.
 
@@ -181,6 +266,11 @@ class RunChecker:
         self._tracking_error: list[float] = []
         self.tracking_since = last_desired_change(scenario)
         self.t = 0.0
+        from core.storyboard import Formation
+
+        self.formation = Formation(scenario, swarm)
+        self.a3_morph = Intervals()
+        self.pictures = [] if self.formation.static else _pictures(scenario)
 
     def add_state(
         self,
@@ -210,11 +300,20 @@ class RunChecker:
             rel = v[nv_pairs[:, 0]] - v[nv_pairs[:, 1]]
             nv_pairs = nv_pairs[np.hypot(rel[:, 0], rel[:, 1]) > INTERACTION_SPEED_TOLERANCE]
         interacting = np.concatenate([nz_pairs.reshape(-1, 2), nv_pairs])
+        morphing = not self.formation.static and self.formation.moving(t)
         if len(interacting):
             members = np.unique(interacting)
             self.last_interaction = t
             self._recent.append((t, members))
-            speed = np.hypot(v_d[members, 0], v_d[members, 1])
+            path_v = v_d[members]
+            if morphing:  # the path's part of v^d = vbar^d + sigmadot; the morph's is its own A3 below
+                sigma_dot = self.formation(t)[1][members]
+                path_v = path_v - sigma_dot
+                rate = np.hypot(sigma_dot[:, 0], sigma_dot[:, 1])
+                changing = rate > A3_SPEED_TOLERANCE
+                if np.any(changing):
+                    self.a3_morph.add(k, t, members[changing], float(rate[changing].max()))
+            speed = np.hypot(path_v[:, 0], path_v[:, 1])
             moving = speed > A3_SPEED_TOLERANCE
             if np.any(moving):
                 self.a3.add(k, t, members[moving], float(speed[moving].max()))
@@ -234,6 +333,8 @@ class RunChecker:
             self.mixup.add(k, t, over, float(per_robot.max()))
         if min_distance < p.collision_distance - COLLISION_TOLERANCE:
             self.collision.add(k, t, np.array(min_pair), min_distance)
+        for picture in self.pictures:
+            picture.add(t, z, self.swarm, p.safe_radius)
 
     def _ids(self, robots: set[int]) -> tuple[str, ...]:
         return tuple(self.swarm.robot_ids(sorted(robots)))
@@ -244,6 +345,9 @@ class RunChecker:
         explain = (
             (self.a3, "A3", lambda w: f"robots interact (inside R_safe or the velocity cone) while their desired path "
              f"moves, at up to {w:.4g} m/s: Theorem 1 no longer guarantees (6) and (7)"),
+            (self.a3_morph, "A3", lambda w: f"robots interact (inside R_safe or the velocity cone) while their "
+             f"formation morphs, at up to {w:.4g} m/s: Theorem 1 no longer guarantees (6) and (7); morph while "
+             "clear of other groups"),
             (self.a5, "A5", lambda w: f"robots of the same group come within {w:.4g} m of each other, "
              f"inside R_safe = {p.safe_radius:g} m"),
             (self.mixup, "(6)", lambda w: f"formation mix-up {w:.4g} m exceeds eps = {p.epsilon:g} m"),
@@ -271,6 +375,10 @@ class RunChecker:
             final_errors: (N,) per-robot ||z - z^d|| at the end, to name the worst robots for (8).
         """
         flags = self.flags_so_far()
+        for picture in self.pictures:
+            flag = picture.flag(self.scenario, self.swarm, self.t)
+            if flag is not None:
+                flags.append(flag)
         settle = self.scenario.settle_time
         if self.last_interaction is not None and self.last_interaction >= self.t - settle and self._recent:
             robots = np.unique(np.concatenate([m for _, m in self._recent]))
@@ -310,7 +418,9 @@ class RunChecker:
         return order_flags(flags)
 
 
-FLAG_ORDER: tuple[str, ...] = ("A1", "A2", "barrier", "A3", "A4", "A5", "A6", "graph", "(6)", "(7)", "(8)")
+FLAG_ORDER: tuple[str, ...] = (
+    "A1", "A2", "morph", "barrier", "A3", "A4", "A5", "A6", "graph", "(6)", "(7)", "(8)", "picture"
+)  # fmt: skip
 """The order flags are listed in: what keeps a run from starting (A1, A2), what stopped it (the
 barrier), the assumptions that explain it (A3-A6, the graph), then the conditions they guard
 ((6)-(8)); any other check (radii, robot limits) after them. Within a check, by start time."""
@@ -374,6 +484,7 @@ def check_run(run: Run) -> RunChecker:
     if run.aggregates is not None:
         return run.aggregates.checker
     checker = RunChecker(run.scenario, run.swarm)
+    sigma_of = checker.formation
     nz_at = _steps_index(run.nz_step, run.n_states)
     nv_at = _steps_index(run.nv_step, run.n_states)
     for k, z, v, v_d in iter_states(run):
@@ -383,7 +494,7 @@ def check_run(run: Run) -> RunChecker:
             z=z,
             v=v,
             v_d=v_d,
-            mix=formation.mixup(run.swarm.laplacian, z, run.swarm.sigma),
+            mix=formation.mixup(run.swarm.laplacian, z, sigma_of(float(run.t[k]))[0]),
             nz_pairs=run.nz_pairs[nz_at[k] : nz_at[k + 1]],
             nv_pairs=run.nv_pairs[nv_at[k] : nv_at[k + 1]],
             min_distance=float(run.min_distance[k]),

@@ -44,8 +44,11 @@ def zoh_step(z: Array, v: Array, u: Array, ts: float) -> tuple[Array, Array]:
 
 
 def check_can_simulate(scenario: Scenario) -> None:
-    """Raise SimulationRefused when the initial state violates A1 or A2, or there are no robots."""
-    refused = [f for f in checks.static_checks(scenario) if f.check in ("A1", "A2") and f.severity == "violation"]
+    """Raise SimulationRefused when the initial state violates A1 or A2, a zero-length morph jumps the
+    mix-up index to eps (``checks.check_jumps``), or there are no robots."""
+    refused = [
+        f for f in checks.static_checks(scenario) if f.check in ("A1", "A2", "morph") and f.severity == "violation"
+    ]
     if not any(g.size for g in scenario.groups):
         refused.append(checks.Flag("A2", 0.0, 0.0, (), "the scenario has no robots: add a group first"))
     if refused:
@@ -155,6 +158,7 @@ class _Stepper:
                 z, v, out.u, self.ts,
                 collision_distance=p.collision_distance, mix=out.mixup, laplacian=self.swarm.laplacian,
                 mix_rate=out.mixup_rate, epsilon=p.epsilon, tree=out.tree,
+                formation=None if self.desired.formation.static else self.desired.formation, t=t,
             )  # fmt: skip
             z_next, v_next = zoh_step(z, v, out.u, self.ts)
             u_report = out.u

@@ -134,19 +134,40 @@ def profile(tau: float) -> tuple[float, float, float]:
     return s, ds, dds
 
 
-def profile_inverse(s: float) -> float:
-    """tau with profile(tau)[0] = s, s in [0, 1] (the profile is monotone: bisection to the last bit)."""
-    s = min(max(float(s), 0.0), 1.0)
-    if s in (0.0, 1.0):
-        return s
-    lo, hi = 0.0, 1.0
+def profile_inverse(s):
+    """tau with s(tau) = s for s in [0, 1] (the profile is monotone: bisection to the last bit).
+
+    Args:
+        s: a number or an array of them (clipped to [0, 1]).
+
+    Returns:
+        tau, a float for a number, else an array of the same shape. Near the ends the profile is
+        flat (s = 1 - 10 (1 - tau)^3 + ...), so tau there is only as sharp as s allows.
+    """
+    target = np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)
+    lo, hi = np.zeros_like(target), np.ones_like(target)
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        if profile(mid)[0] < s:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+        below = mid * mid * mid * (10.0 + mid * (-15.0 + 6.0 * mid)) < target
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    tau = np.where(target <= 0.0, 0.0, np.where(target >= 1.0, 1.0, 0.5 * (lo + hi)))
+    return float(tau) if tau.ndim == 0 else tau
+
+
+_PROFILE = (0.0, 0.0, 0.0, 10.0, -15.0, 6.0)
+"""s(y) = 10 y^3 - 15 y^4 + 6 y^5, lowest degree first."""
+
+
+def _shifted_profile(alpha: float, beta: float) -> npt.NDArray[np.float64]:
+    """(6,) coefficients in tau of s(alpha + beta tau), lowest degree first (binomial expansion)."""
+    from math import comb
+
+    q = np.zeros(6)
+    for n, a_n in enumerate(_PROFILE):
+        if a_n:
+            for k in range(n + 1):
+                q[k] += a_n * comb(n, k) * alpha ** (n - k) * beta**k
+    return q
 
 
 @dataclasses.dataclass(frozen=True)
@@ -253,6 +274,41 @@ class Formation:
             accel[a:b] = (dds / (d * d)) * delta
         return sigma, rate, accel
 
+    def moving_within(self, t: float, period: float) -> bool:
+        """Whether sigma changes anywhere in [t, t + period] (a morph under way, or one starting,
+        ending or jumping inside it)."""
+        if self.static:
+            return False
+        b = self.boundaries
+        inside = np.searchsorted(b, t, side="right") < np.searchsorted(b, t + period, side="right")
+        return bool(inside) or self.moving(t)
+
+    def pieces(self, t: float, period: float) -> list[tuple[float, float, Array]]:
+        """sigma(t + tau) over tau in [0, period] as polynomials in tau, piece by piece.
+
+        The morph boundaries inside the period split it; on each piece every robot's sigma is a
+        polynomial of degree 5 (a morph's quintic) or 0 (held).
+
+        Returns:
+            [(tau_start, tau_end, coefficients (6, N, 2), lowest degree first)], the pieces in order.
+        """
+        b = self.boundaries
+        cuts = b[(b > t) & (b < t + period)] - t
+        edges = [0.0, *cuts.tolist(), period]
+        out = []
+        for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+            phase = self._phase(self.phase(t + 0.5 * (lo + hi)))
+            coef = np.zeros((6, *phase.sigma.shape))
+            coef[0] = phase.sigma
+            for m in phase.active:
+                q = _shifted_profile((t - m.t_start) / m.duration, 1.0 / m.duration)
+                a, e = m.rows
+                delta = m.end_offsets - m.start_offsets
+                coef[:, a:e] = q[:, None, None] * delta[None]
+                coef[0, a:e] += m.start_offsets
+            out.append((lo, hi, coef))
+        return out
+
     def _phase(self, p: int) -> _Phase:
         found = self._phases.get(p)
         if found is not None:
@@ -279,3 +335,93 @@ class Formation:
             self._phases.pop(next(iter(self._phases)))
         self._phases[p] = found
         return found
+
+
+# ---------------------------------------------------------------------------------------------
+# A4 along a morph
+
+
+CANDIDATE_PAIRS = 200_000
+"""Pairs of one morph that may come within R_safe (|a| or |b| <= sqrt(2) R_safe) that are tested; a
+morph with more has shapes far denser than A4 allows at its keys, which that check reports."""
+
+
+@dataclasses.dataclass(frozen=True)
+class CloseApproach:
+    """The pairs of one morph that come within a radius of each other, found exactly.
+
+    Attributes:
+        morph: the morph.
+        pairs: (P, 2) robot indices within the group (j < l).
+        distance: (P,) the smallest distance of each pair along the morph, m.
+        time: (P,) when it is reached, s.
+        t_in, t_out: (P,) the interval in which the pair is within the radius, s.
+        candidates: how many pairs were tested (the others cannot come within the radius).
+    """
+
+    morph: Morph
+    pairs: npt.NDArray[np.int64]
+    distance: Array
+    time: Array
+    t_in: Array
+    t_out: Array
+    candidates: int
+
+
+def segment_minimum(a: Array, b: Array) -> tuple[Array, Array]:
+    """The exact minimum of ||(1 - s) a + s b|| over s in [0, 1], pair by pair.
+
+    Args:
+        a, b: (P, 2) a pair's relative offsets at the start and at the end of a morph, m.
+
+    Returns:
+        ((P,) minimum distances, m; (P,) s at the minimum: clip(-a.(b - a) / |b - a|^2, 0, 1)).
+    """
+    d = b - a
+    dd = d[:, 0] ** 2 + d[:, 1] ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(dd > 0, -(a[:, 0] * d[:, 0] + a[:, 1] * d[:, 1]) / dd, 0.0)
+    s = np.clip(s, 0.0, 1.0)
+    p = a + s[:, None] * d
+    return np.hypot(p[:, 0], p[:, 1]), s
+
+
+def close_approaches(morph: Morph, radius: float) -> CloseApproach:
+    """The pairs of a morph whose offsets come to ``radius`` or closer (A4 along the morph: R_safe).
+
+    Only pairs with |a| or |b| <= sqrt(2) radius can (the assignment's bound, notes "Which robot goes
+    where"): they are found with a k-d tree on each shape, then each is tested exactly
+    (``segment_minimum``); the time follows by inverting the minimum-jerk profile.
+    """
+    import scipy.spatial
+
+    start, end = morph.start_offsets, morph.end_offsets
+    reach = float(np.sqrt(2.0) * radius)
+    trees = [scipy.spatial.cKDTree(x) for x in (start, end)]
+    m = start.shape[0]
+    counts = [int(round((float(tree.count_neighbors(tree, reach)) - m) / 2)) for tree in trees]  # O(m) memory
+    if sum(counts) > CANDIDATE_PAIRS:
+        empty = np.zeros(0)
+        return CloseApproach(morph, np.zeros((0, 2), np.int64), empty, empty, empty, empty, sum(counts))
+    found = [tree.query_pairs(reach, output_type="ndarray") for tree in trees]
+    pairs = np.unique(np.concatenate(found).reshape(-1, 2), axis=0)
+    a = start[pairs[:, 1]] - start[pairs[:, 0]]
+    b = end[pairs[:, 1]] - end[pairs[:, 0]]
+    dist, s = segment_minimum(a, b)
+    bad = dist <= radius
+    a, b, s, dist, pairs = a[bad], b[bad], s[bad], dist[bad], pairs[bad]
+    # |a + s (b - a)|^2 <= radius^2 between the roots of a quadratic in s.
+    d = b - a
+    k2 = np.sum(d * d, axis=1)
+    k1 = 2.0 * np.sum(a * d, axis=1)
+    k0 = np.sum(a * a, axis=1) - radius * radius
+    root = np.sqrt(np.maximum(k1 * k1 - 4.0 * k2 * k0, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_in = np.where(k2 > 0, (-k1 - root) / (2.0 * k2), 0.0)
+        s_out = np.where(k2 > 0, (-k1 + root) / (2.0 * k2), 1.0)
+    s_in, s_out = np.clip(s_in, 0.0, 1.0), np.clip(s_out, 0.0, 1.0)
+
+    def when(values: Array) -> Array:
+        return morph.t_start + morph.duration * np.asarray(profile_inverse(values)).reshape(-1)
+
+    return CloseApproach(morph, pairs.astype(np.int64), dist, when(s), when(s_in), when(s_out), sum(counts))

@@ -23,11 +23,14 @@ REPORT_FORMAT = "massgame.report/1"
 
 def curves(run: RunFolder) -> dict[str, np.ndarray]:
     """The three curves of Figs. 7/11/13, recomputed from the timeline's positions, block by block."""
+    from core.storyboard import Formation
+
     swarm = Swarm.from_scenario(run.scenario)
+    sigma_of = Formation(run.scenario, swarm)  # sigma(t): the storyboard's pictures, or the one formation
     mix, distance, tracking = [], [], []
     for block in run.blocks():
-        for z, z_d in zip(block.z, block.z_d, strict=True):
-            mix.append(np.abs(formation.mixup(swarm.laplacian, z, swarm.sigma)).max(axis=1))
+        for t, z, z_d in zip(block.t, block.z, block.z_d, strict=True):
+            mix.append(np.abs(formation.mixup(swarm.laplacian, z, sigma_of(float(t))[0])).max(axis=1))
             distance.append(nearest_pair(z)[0])
             tracking.append(np.sqrt(np.sum((z - z_d) ** 2)))
     mix_a = np.array(mix).reshape(len(mix), swarm.n_robots)
