@@ -14,8 +14,12 @@ from core.model import DesiredTrajectory, Swarm
 from tests.helpers import group, scenario
 
 
-def reference_input(sc, swarm, z, v, z_d, v_d, u_d):
+def reference_input(sc, swarm, z, v, z_d, v_d, u_d, sigma=None, sigma_dot=None):
+    """Eq. (57) robot by robot; with a storyboard's sigma(t) and sigmadot(t) (notes: L(z - sigma(t)),
+    c1v [(v_ij - sigmadot_ij) - (v_il - sigmadot_il)]), default the constant formation."""
     p = sc.params
+    sigma = swarm.sigma if sigma is None else sigma
+    sigma_dot = np.zeros_like(v) if sigma_dot is None else sigma_dot
     n = swarm.n_robots
     neighbours = [[] for _ in range(n)]
     for a, b in swarm.edges:
@@ -23,7 +27,7 @@ def reference_input(sc, swarm, z, v, z_d, v_d, u_d):
         neighbours[b].append(a)
     mix = np.array(
         [
-            sum((z[i] - swarm.sigma[i]) - (z[m] - swarm.sigma[m]) for m in neighbours[i])
+            sum((z[i] - sigma[i]) - (z[m] - sigma[m]) for m in neighbours[i])
             if neighbours[i]
             else np.zeros(2)
             for i in range(n)
@@ -34,7 +38,7 @@ def reference_input(sc, swarm, z, v, z_d, v_d, u_d):
     u = np.zeros((n, 2))
     for i in range(n):
         for m in neighbours[i]:
-            u[i] -= p.c1z * (d_sc[i] - d_sc[m]) + p.c1v * (v[i] - v[m])
+            u[i] -= p.c1z * (d_sc[i] - d_sc[m]) + p.c1v * ((v[i] - sigma_dot[i]) - (v[m] - sigma_dot[m]))
         for k in range(n):
             if k == i:
                 continue
