@@ -2,6 +2,7 @@
 
     python bench/step.py                 # N = 100, 1,000, 10,000
     python bench/step.py --n 10000       # the headline line
+    python bench/step.py --morph         # the storyboard's cost: a step mid-morph against a static one
 
 Prints a table, then for each N one line
 ``N=<n> R_sense=<r> crossing_ms=<median> orca_ms=<median> ratio=<crossing/orca>``.
@@ -67,6 +68,70 @@ def time_both(n: int, sense_radius: float, rounds: int, per_round: int) -> tuple
     return statistics.median(crossing) * 1e3, statistics.median(orca) * 1e3, pairs
 
 
+def time_morph(n: int, sense_radius: float, rounds: int) -> tuple[float, float, float]:
+    """Median ms of one step's desired values and input, the format-1 swarm (constant sigma) against
+    the same swarm mid-morph (each grid growing over [0, 10] s, at t ~ 5 s: sigma(t),
+    sigmadot, sigmaddot and the controller with them), timed in turn. Four groups: the assignment is
+    bounded to core.storyboard.MAX_ASSIGNMENT_ROBOTS per group. Also the median ms of sigma(t) alone."""
+    import dataclasses
+
+    import numpy as np
+
+    from core.model import DesiredTrajectory, ShapeKey
+    from core.storyboard import Formation
+
+    scenario, swarm, z, v, _, _, _ = crossing_swarms(n, groups=4, sense_radius=sense_radius)
+    # Each grid grows by 0.1 % (the mid-crossing snapshot stays clear of the other groups); what a
+    # morph costs does not depend on how far it goes.
+    groups = tuple(
+        dataclasses.replace(g, keys=(ShapeKey(offsets=g.formation), ShapeKey(time=10.0, morph=10.0,
+                                                                             offsets=1.001 * g.formation)))
+        for g in scenario.groups
+    )  # fmt: skip
+    morphing = dataclasses.replace(scenario, groups=groups)
+    static_desired = DesiredTrajectory(scenario, swarm)
+    formation = Formation(morphing, swarm)
+    morph_desired = DesiredTrajectory(morphing, swarm, formation)
+    controller = CrossingController(scenario.params, swarm)
+    controller(z, v, *static_desired(0.0))  # warm up
+    # The same snapshot for both (sigma(5 s) is within 6 mm of sigma(0): the mix-up stays far below
+    # eps): adding sigmadot to v would change which cross-group pairs approach, a different state.
+
+    def static_step(t: float) -> None:
+        controller(z, v, *static_desired(t))
+
+    def morph_step(t: float) -> None:
+        z_d, v_d, u_d = morph_desired(t)
+        sigma, sigma_dot, _ = formation(t)
+        controller(z, v, z_d, v_d, u_d, sigma=sigma, sigma_dot=sigma_dot)
+
+    from core import between_samples
+
+    lap, mix = swarm.laplacian, np.asarray(swarm.laplacian @ (z - formation(5.0)[0]))
+    u = np.zeros_like(z)
+    swept = {"static": [], "morph": []}
+    static, morph, sigma_only = [], [], []
+    for r in range(rounds):
+        for step, out in ((static_step, static), (morph_step, morph)):
+            for k in range(3):
+                t = 5.0 + 1e-6 * (3 * r + k)  # a new time each call: nothing cached across steps
+                start = time.perf_counter()
+                step(t)
+                out.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        formation(5.0 + 1e-6 * r)
+        sigma_only.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        between_samples.swept_mixup(mix, np.asarray(lap @ v), np.asarray(lap @ u), 0.1, 0.1)
+        swept["static"].append(time.perf_counter() - start)
+        start = time.perf_counter()
+        between_samples.swept_mixup_morphing(mix, v, u, formation(5.0)[0], formation.pieces(5.0, 0.1), lap, 0.1)
+        swept["morph"].append(time.perf_counter() - start)
+    ms = {k: statistics.median(x) * 1e3 for k, x in swept.items()}
+    print(f"between samples, the swept mix-up: held formation {ms['static']:.3f} ms, moving {ms['morph']:.3f} ms")
+    return statistics.median(static) * 1e3, statistics.median(morph) * 1e3, statistics.median(sigma_only) * 1e3
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, action="append", help="robot count (repeatable); default 100, 1000, 10000")
@@ -74,9 +139,17 @@ def main() -> None:
     parser.add_argument(
         "--repeats", type=int, default=0, help="timed rounds, each 3 crossing steps and 1 ORCA step (default: by size)"
     )
+    parser.add_argument("--morph", action="store_true", help="time a step mid-morph against a static one instead")
     args = parser.parse_args()
     sizes = args.n or [100, 1000, 10000]
     print(machine_line())
+    if args.morph:
+        for n in args.n or [10000]:
+            static_ms, morph_ms, sigma_ms = time_morph(n, args.sense_radius, args.repeats or 9)
+            added = 100.0 * (morph_ms - static_ms) / static_ms
+            print(f"N={n} R_sense={args.sense_radius:g} static_step_ms={static_ms:.3f} morph_step_ms={morph_ms:.3f} "
+                  f"sigma_ms={sigma_ms:.3f} added_percent={added:.1f}")  # fmt: skip
+        return
     print(f"{'N':>7} {'pairs':>8} {'crossing ms':>12} {'orca ms':>10} {'ratio':>7}")
     lines = []
     for n in sizes:

@@ -199,18 +199,18 @@ def swept_mixup_morphing(
     Returns:
         (entry, robot, tau) of the largest |entry| if it reaches eps inside the period; else None.
     """
-    n = mix.shape[0]
     worst: tuple[float, int, float] | None = None
     for lo, hi, coef in pieces:
         # Coefficients of m(tau) in tau, (6, N, 2), from one sparse product of 12 columns.
         rhs = np.concatenate([sigma_now - coef[0], v - coef[1], 0.5 * accel - coef[2], -coef[3], -coef[4], -coef[5]],
                              axis=1)  # fmt: skip
-        prod = np.asarray(laplacian @ rhs).reshape(n, 6, 2).transpose(1, 0, 2)
-        prod[0] += mix
-        powers = hi ** np.arange(6)
-        bound = np.tensordot(powers, np.abs(prod), axes=1)  # (N, 2)
+        prod = np.asarray(laplacian @ rhs)  # (N, 12): coefficient i of entry (robot, axis) at [robot, 2 i + axis]
+        prod[:, :2] += mix
+        bound = np.abs(prod[:, :2])
+        for i in range(1, 6):
+            bound += np.abs(prod[:, 2 * i : 2 * i + 2]) * hi**i
         for robot, axis in zip(*np.nonzero(bound >= epsilon), strict=True):
-            c = prod[:, robot, axis]
+            c = prod[robot, axis::2]
             deriv = np.polynomial.polynomial.polyder(c)
             taus = [lo, hi]
             if np.any(deriv):
