@@ -223,6 +223,26 @@ def swept_mixup_morphing(
     return worst
 
 
+def swept_mixup_moving(mix, mix_rate, v, accel, period, laplacian, epsilon, formation, t):
+    """The swept mix-up with sigma's motion: a cheap sound test first, the exact one when it may hit.
+
+    Within one phase sigma(t + tau) = sigma + tau sigmadot + tau^2 / 2 sigmaddot + R(tau) with
+    |R| <= tau^3 / 6 times the bound of the third derivative (sigmaddot is Lipschitz), so each entry
+    of L' R is within 2 max-degree times that: the quadratic with L'(v - sigmadot) and
+    L'(u - sigmaddot) against eps minus this margin clears the period, or the exact polynomial
+    check (``swept_mixup_morphing``) decides, and names the entry and the time.
+    """
+    if formation.within_one_phase(t, period):
+        _, sigma_dot, sigma_ddot = formation(t)
+        rate = mix_rate if mix_rate is not None else np.asarray(laplacian @ (v - sigma_dot))
+        degree = float(laplacian.diagonal().max(initial=0.0))
+        margin = 2.0 * degree * period**3 / 6.0 * formation.third_derivative_bound(t)
+        if margin < epsilon and swept_mixup(mix, rate, np.asarray(laplacian @ (accel - sigma_ddot)), period,
+                                            epsilon - margin) is None:  # fmt: skip
+            return None
+    return swept_mixup_morphing(mix, v, accel, formation(t)[0], formation.pieces(t, period), laplacian, epsilon)
+
+
 def check_period(
     z: Array,
     v: Array,
@@ -259,9 +279,7 @@ def check_period(
         raise err
     if mix is not None:
         if formation is not None and formation.moving_within(t, period):
-            over = swept_mixup_morphing(
-                mix, v, accel, formation(t)[0], formation.pieces(t, period), laplacian, epsilon
-            )
+            over = swept_mixup_moving(mix, mix_rate, v, accel, period, laplacian, epsilon, formation, t)
         else:
             rate = mix_rate if mix_rate is not None else np.asarray(laplacian @ v)
             over = swept_mixup(mix, rate, np.asarray(laplacian @ accel), period, epsilon)

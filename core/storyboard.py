@@ -283,6 +283,21 @@ class Formation:
         inside = np.searchsorted(b, t, side="right") < np.searchsorted(b, t + period, side="right")
         return bool(inside) or self.moving(t)
 
+    def within_one_phase(self, t: float, period: float) -> bool:
+        """Whether no morph starts, ends or jumps inside (t, t + period)."""
+        b = self.boundaries
+        return not np.any((b > t) & (b < t + period))
+
+    def third_derivative_bound(self, t: float) -> float:
+        """The sup of |d^3 sigma / dt^3| over the morphs under way at t, m/s^3 (60 |delta| / d^3: |s(3)| <= 60)."""
+        if self.static:
+            return 0.0
+        return max(
+            (60.0 / m.duration**3 * float(np.abs(m.end_offsets - m.start_offsets).max(initial=0.0))
+             for m in self._phase(self.phase(t)).active),
+            default=0.0,
+        )  # fmt: skip
+
     def pieces(self, t: float, period: float) -> list[tuple[float, float, Array]]:
         """sigma(t + tau) over tau in [0, period] as polynomials in tau, piece by piece.
 

@@ -160,6 +160,12 @@ def test_swept_mixup_with_a_moving_formation_matches_dense_sampling(t):
     sampled = np.array([np.abs(true_mixup(sc, swarm, form, z, v, u, t, x)).max() for x in taus])
     assert value >= sampled.max() - 1e-12 and value <= sampled.max() + 1e-6
     assert np.abs(true_mixup(sc, swarm, form, z, v, u, t, tau)[robot]).max() == pytest.approx(value, abs=1e-9)
+    # The stepper's check (a sound quadratic test within a phase first): it sees the maximum just
+    # below it, and nothing just above it.
+    rate = np.asarray(swarm.laplacian @ (v - form(t)[1]))
+    args = (mix, rate, v, u, 0.1, swarm.laplacian)
+    assert between_samples.swept_mixup_moving(*args, 0.999 * sampled.max(), form, t) is not None
+    assert between_samples.swept_mixup_moving(*args, 1.001 * sampled.max(), form, t) is None
 
 
 def test_a_morph_that_pulls_the_formation_apart_stops_between_samples():
