@@ -125,7 +125,8 @@ def time_morph(n: int, sense_radius: float, rounds: int) -> tuple[float, float, 
         between_samples.swept_mixup(mix, np.asarray(lap @ v), np.asarray(lap @ u), 0.1, 0.1)
         swept["static"].append(time.perf_counter() - start)
         start = time.perf_counter()
-        between_samples.swept_mixup_morphing(mix, v, u, formation(5.0)[0], formation.pieces(5.0, 0.1), lap, 0.1)
+        rate = np.asarray(lap @ (v - formation(5.0)[1]))
+        between_samples.swept_mixup_moving(mix, rate, v, u, 0.1, lap, 0.1, formation, 5.0)  # the stepper's
         swept["morph"].append(time.perf_counter() - start)
     ms = {k: statistics.median(x) * 1e3 for k, x in swept.items()}
     print(f"between samples, the swept mix-up: held formation {ms['static']:.3f} ms, moving {ms['morph']:.3f} ms")
