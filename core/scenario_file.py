@@ -882,6 +882,8 @@ def to_document(scenario: Scenario, *, resolve_graphs: bool = False, version: in
         if version2:
             keys = g.keys or migrate(dataclasses.replace(scenario, groups=(g,))).groups[0].keys
             doc["shapes"] = [_key_document(key) for key in keys]
+            if not np.array_equal(keys[0].offsets, g.formation):  # the formation edited after the keys were made
+                doc["shapes"][0] = {"time": 0.0, "morph": 0.0, "points": _points(g.formation)}
         else:
             doc["formation"] = _points(g.formation)
         doc["graph"] = (

@@ -81,6 +81,7 @@ def composed_offsets(group: Group) -> list[Array]:
     found = _composed.get(id(group))
     if found is not None:
         return found
+    check_keys(group)
     offsets = [np.asarray(group.formation, dtype=np.float64)]
     for k, key in enumerate(group.keys[1:], start=1):
         slots = assign(offsets[-1], key.offsets, where=f"group {group.name!r} shape {k}")
@@ -92,6 +93,23 @@ def composed_offsets(group: Group) -> list[Array]:
             _composed[id(group)] = offsets
             weakref.finalize(group, _composed.pop, id(group), None)
     return offsets
+
+
+def check_keys(group: Group) -> None:
+    """Raise ValueError naming the group and the key when its keys are out of time order, a morph
+    starts before the previous key is reached, or there are more than MAX_KEYS (a file's loading
+    reports the same with places; this guards scenarios built in Python)."""
+    if len(group.keys) > MAX_KEYS:
+        raise ValueError(f"group {group.name!r}: {len(group.keys)} shapes, over the limit of {MAX_KEYS}")
+    for k in range(1, len(group.keys)):
+        key, before = group.keys[k], group.keys[k - 1]
+        if key.time <= before.time:
+            raise ValueError(f"group {group.name!r} shape {k}: times must increase: {key.time:g} after {before.time:g}")
+        if key.time - key.morph < before.time:
+            raise ValueError(
+                f"group {group.name!r} shape {k}: the morph of {key.morph:g} s would start at "
+                f"{key.time - key.morph:g} s, before the previous shape is reached at {before.time:g} s"
+            )
 
 
 @dataclasses.dataclass(frozen=True)

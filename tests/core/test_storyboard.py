@@ -332,3 +332,18 @@ def test_the_schema_covers_both_formats():
     assert shape["properties"]["morph"]["minimum"] == 0 and set(shape["required"]) == {"time", "morph"}
     assert scenario_file.json_schema(1)["$id"] == "massgame.scenario/1"
     assert scenario_file.json_schema(2)["$id"] == "massgame.scenario/2"
+
+
+def test_keys_built_in_python_are_checked_and_an_edited_formation_is_saved_as_key_0():
+    import dataclasses
+
+    sc = scenario_file.scenario_from_data(program())
+    g = sc.groups[0]
+    late = dataclasses.replace(g.keys[2], time=12.0, morph=1.0)
+    bad = dataclasses.replace(sc, groups=(dataclasses.replace(g, keys=(g.keys[0], g.keys[1], late)),))
+    with pytest.raises(ValueError, match=r"group 'a' shape 2: times must increase: 12 after 20"):
+        storyboard.Formation(bad, Swarm.from_scenario(bad))
+    moved = (np.array(GRID) * 1.05).tolist()
+    edited = dataclasses.replace(sc, groups=(dataclasses.replace(g, formation=np.array(moved)),))
+    doc = json.loads(scenario_file.dumps(edited))
+    assert doc["groups"][0]["shapes"][0] == {"time": 0.0, "morph": 0.0, "points": moved}
