@@ -259,6 +259,7 @@ class Formation:
         self.morphs: tuple[Morph, ...] = tuple(morphs)
         self.boundaries = np.unique(np.array([t for m in morphs for t in (m.t_start, m.t_end)], dtype=np.float64))
         self._phases: dict[int, _Phase] = {}
+        self._lock = threading.Lock()  # a designer may evaluate one Formation from several threads
 
     def phase(self, t: float) -> int:
         """Which span between morph boundaries t falls in (constant sigma and active morphs within one)."""
@@ -364,9 +365,10 @@ class Formation:
                 sigma[a:e] = m.start_offsets
         sigma.setflags(write=False)
         found = _Phase(sigma, tuple(active))
-        if len(self._phases) >= 8:
-            self._phases.pop(next(iter(self._phases)))
-        self._phases[p] = found
+        with self._lock:
+            while len(self._phases) >= 8:
+                self._phases.pop(next(iter(self._phases)))
+            self._phases[p] = found
         return found
 
 

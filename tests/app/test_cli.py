@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -217,3 +218,36 @@ def test_export_and_report_commands(tmp_path):
     assert report.returncode == 0 and (tmp_path / "r.html").read_text().count("data:image/png") == 4
     missing = massgame("export", str(tmp_path / "nowhere"), "--format", "show")
     assert missing.returncode == 2 and "no timeline.csv" in missing.stderr and "Traceback" not in missing.stderr
+
+
+def test_simulate_runs_a_format_2_file_with_the_same_timeline_columns(tmp_path):
+    ring = [[1.2 * math.cos(2 * math.pi * k / 4), 1.2 * math.sin(2 * math.pi * k / 4)] for k in range(4)]
+    doc = {
+        "format": "massgame.scenario/2",
+        "name": "morph",
+        "duration": 6.0,
+        "groups": [
+            {
+                "name": "a",
+                "shapes": [
+                    {"time": 0, "morph": 0, "points": [[-1.2, 0.0], [-0.4, 0.0], [0.4, 0.0], [1.2, 0.0]]},
+                    {"time": 5, "morph": 4, "points": ring},
+                ],
+                "graph": "path",
+                "start": [0.0, 0.0],
+                "path": {"waypoints": [{"t": 0.0, "at": [0.0, 0.0]}]},
+            }
+        ],
+    }
+    out = tmp_path / "run"
+    result = massgame("simulate", str(write(tmp_path, doc)), "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    header, rows = read_timeline(out / "timeline.csv")
+    assert ",".join(header) == TIMELINE_HEADER and len(rows) == 60 * 4
+    assert json.loads((out / "scenario.json").read_text())["format"] == "massgame.scenario/2"
+    xd = header.index("xd")
+    # At t = 3 s (halfway through the morph [1, 5] s, s = 1/2) robot a/1, sent from (-0.4, 0) to a
+    # slot at x = 0 ((0, 1.2) or (0, -1.2): the two middle robots take the two), is at x = -0.2.
+    t, group, robot = header.index("t"), header.index("group"), header.index("robot")
+    row = next(r for r in rows if float(r[t]) == pytest.approx(3.0) and (r[group], r[robot]) == ("a", "1"))
+    assert float(row[xd]) == pytest.approx(-0.2, abs=1e-9)

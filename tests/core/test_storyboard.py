@@ -347,3 +347,23 @@ def test_keys_built_in_python_are_checked_and_an_edited_formation_is_saved_as_ke
     edited = dataclasses.replace(sc, groups=(dataclasses.replace(g, formation=np.array(moved)),))
     doc = json.loads(scenario_file.dumps(edited))
     assert doc["groups"][0]["shapes"][0] == {"time": 0.0, "morph": 0.0, "points": moved}
+
+
+def test_template_and_text_shapes_resolve_through_core_shapes():
+    # core.shapes comes from the story-shapes branch: this runs once both are merged.
+    shapes = pytest.importorskip("core.shapes")
+    doc = program(
+        [
+            {"time": 0, "morph": 0, "text": {"text": "A", "spacing": 0.5}},
+            {"time": 20, "morph": 10, "template": {"kind": "circle", "spacing": 0.6}},
+        ]
+    )
+    sc = scenario_file.scenario_from_data(doc)
+    keys = sc.groups[0].keys
+    m = sc.groups[0].size
+    expected = np.asarray(shapes.text_points("A", spacing=0.5), dtype=np.float64)
+    np.testing.assert_array_equal(keys[0].offsets, expected)
+    assert keys[1].offsets.shape == (m, 2)  # made with the group's robot count
+    np.testing.assert_array_equal(keys[1].offsets, np.asarray(shapes.template("circle", m, 0.6)).reshape(-1, 2))
+    again = scenario_file.parse_scenario(scenario_file.dumps(sc))
+    assert [k.spec for k in again.groups[0].keys] == [k.spec for k in keys]
