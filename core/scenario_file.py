@@ -414,6 +414,7 @@ def resolve_shapes(model: ScenarioModel2) -> tuple[list[list[np.ndarray]], list[
     """
     out: list[list[np.ndarray]] = []
     problems: list[Problem] = []
+    robots = 0
     for gi, g in enumerate(model.groups):
         arrays: list[np.ndarray] = []
         m: int | None = None
@@ -424,6 +425,18 @@ def resolve_shapes(model: ScenarioModel2) -> tuple[list[list[np.ndarray]], list[
             except ValueError as err:
                 problems.append(Problem(f"{here}.{key.kind}", str(err)))
                 points = np.zeros((m or 0, 2))
+            except ImportError:  # core.shapes is not there (a build without the shape module)
+                problems.append(Problem(f"{here}.{key.kind}", f"{key.kind} shapes need core.shapes, not installed"))
+                points = np.zeros((m or 0, 2))
+            if not np.all(np.isfinite(points)):
+                problems.append(Problem(f"{here}.{key.kind}", "the shape has non-finite points"))
+                points = np.zeros((m or 0, 2))
+            robots += points.shape[0] if m is None else 0
+            if m is None and robots > MAX_ROBOTS:  # a text without a count: its points are known only now
+                problems.append(
+                    Problem(f"{here}.{key.kind}", f"{robots} robots in all, over the limit of {MAX_ROBOTS}")
+                )
+                return out, problems
             if m is None:
                 m = points.shape[0]
                 if m == 0:
