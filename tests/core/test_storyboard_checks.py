@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import core
 from core import between_samples, checks, controller, run_checks, scenario_file, stepper, storyboard
@@ -311,3 +313,30 @@ def test_simulate_and_every_export_work_on_a_format_2_file(tmp_path):
     for name in ("show", "robot-csv", "csv", "rosbag", "report"):
         out = get_exporter(name).write(back, tmp_path / f"out-{name}")
         assert Path(out).exists(), name
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), m=st.integers(2, 12))
+def test_min_sum_assignment_keeps_every_pair_min_a_b_over_sqrt2_apart(seed, m):
+    # The notes' bound, checked by sampling the straight-line morph: with the CAPT assignment every
+    # pair stays at least min(|a|, |b|) / sqrt(2) apart at every s; so shapes spaced beyond
+    # sqrt(2) R_safe keep A4, and close_approaches (which tests only the pairs that can break it)
+    # finds what dense sampling finds.
+    rng = np.random.default_rng(seed)
+    start, shape = rng.uniform(-2, 2, (m, 2)), rng.uniform(-2, 2, (m, 2))
+    end = shape[storyboard.assign(start, shape)]
+    s = np.linspace(0.0, 1.0, 2001)[:, None, None]
+    path = (1 - s) * start[None] + s * end[None]
+    j, k = np.triu_indices(m, 1)
+    along = np.linalg.norm(path[:, j] - path[:, k], axis=2).min(axis=0)
+    bound = np.minimum(np.linalg.norm(start[j] - start[k], axis=1), np.linalg.norm(end[j] - end[k], axis=1))
+    assert np.all(along >= bound / math.sqrt(2) - 1e-9)
+    radius = 0.5
+    morph = storyboard.Morph(0, 1, (0, m), 0.0, 10.0, start, end)
+    found = storyboard.close_approaches(morph, radius)
+    expected = {(int(a), int(b)) for a, b, d in zip(j, k, along, strict=True) if d <= radius - 1e-6}
+    got = {tuple(p) for p in found.pairs.tolist()}
+    assert expected <= got and all(d <= radius for d in found.distance)
+    for (a, b), d in zip(found.pairs.tolist(), found.distance, strict=True):
+        sampled = along[(j == a) & (k == b)][0]
+        assert d <= sampled + 1e-12 and d >= sampled - 1e-5
