@@ -1,10 +1,10 @@
 """Checks that need the simulation, fed one state at a time so a live view can show them as they appear.
 
 A3 (strict reading: a robot in an interacting pair, N^z or the active part of N^v, whose desired
-path velocity is not zero, or whose formation morphs: sigmadot not zero), A5 (two robots of the
-same group inside R_safe), A6 (interactions within the last ``settle_time`` seconds of the run),
-conditions (6)-(8), a storyboard's pictures reached ("picture"), and a barrier stop. Consecutive
-flagged control steps merge into one interval.
+path velocity is not zero, or whose formation morphs while it meets another group: sigmadot not
+zero), A5 (two robots of the same group inside R_safe), A6 (interactions within the last
+``settle_time`` seconds of the run), conditions (6)-(8), a storyboard's pictures reached
+("picture"), and a barrier stop. Consecutive flagged control steps merge into one interval.
 """
 
 from __future__ import annotations
@@ -307,12 +307,17 @@ class RunChecker:
             self._recent.append((t, members))
             path_v = v_d[members]
             if morphing:  # the path's part of v^d = vbar^d + sigmadot; the morph's is its own A3 below
-                sigma_dot = self.formation(t)[1][members]
-                path_v = path_v - sigma_dot
-                rate = np.hypot(sigma_dot[:, 0], sigma_dot[:, 1])
-                changing = rate > A3_SPEED_TOLERANCE
-                if np.any(changing):
-                    self.a3_morph.add(k, t, members[changing], float(rate[changing].max()))
+                sigma_dot_all = self.formation(t)[1]
+                path_v = path_v - sigma_dot_all[members]
+                # A morph that meets another group (a pair within one group during a morph is A4's and A5's).
+                group_of = self.swarm.group_of
+                cross = interacting[group_of[interacting[:, 0]] != group_of[interacting[:, 1]]]
+                if len(cross):
+                    met = np.unique(cross)
+                    rate = np.hypot(sigma_dot_all[met, 0], sigma_dot_all[met, 1])
+                    changing = rate > A3_SPEED_TOLERANCE
+                    if np.any(changing):
+                        self.a3_morph.add(k, t, met[changing], float(rate[changing].max()))
             speed = np.hypot(path_v[:, 0], path_v[:, 1])
             moving = speed > A3_SPEED_TOLERANCE
             if np.any(moving):

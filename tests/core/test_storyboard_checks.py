@@ -80,6 +80,12 @@ def test_a_line_turned_by_80_degrees_breaks_a4_halfway_and_the_flag_says_when():
     for t, inside in ((flag.t_start + 1e-3, True), (flag.t_end - 1e-3, True), (flag.t_start - 1e-3, False)):
         sigma = form(t)[0]
         assert (np.linalg.norm(np.diff(sigma, axis=0), axis=1).min() <= R_SAFE) == inside, t
+    # Run: the robots follow sigma into R_safe of each other (A5, inside the A4 interval), no other
+    # group is met (no A3).
+    found = run_checks.dynamic_checks(stepper.simulate(sc))
+    a5 = [f for f in found if f.check == "A5"]
+    assert a5 and not [f for f in found if f.check == "A3"]
+    assert flag.t_start - 0.5 <= a5[0].t_start <= 15.0 <= a5[0].t_end <= flag.t_end + 0.5
 
 
 def test_shapes_spaced_beyond_sqrt2_r_safe_keep_a4_through_the_morph():
