@@ -261,6 +261,17 @@ class Formation:
         self._phases: dict[int, _Phase] = {}
         self._lock = threading.Lock()  # a designer may evaluate one Formation from several threads
 
+    def __getstate__(self) -> dict:
+        # A run's checker (and so this) crosses process boundaries: the lock and the cache stay behind.
+        state = dict(self.__dict__)
+        del state["_lock"]
+        state["_phases"] = {}
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._lock = threading.Lock()
+
     def phase(self, t: float) -> int:
         """Which span between morph boundaries t falls in (constant sigma and active morphs within one)."""
         return int(np.searchsorted(self.boundaries, t, side="right"))

@@ -367,3 +367,15 @@ def test_template_and_text_shapes_resolve_through_core_shapes():
     np.testing.assert_array_equal(keys[1].offsets, np.asarray(shapes.template("circle", m, 0.6)).reshape(-1, 2))
     again = scenario_file.parse_scenario(scenario_file.dumps(sc))
     assert [k.spec for k in again.groups[0].keys] == [k.spec for k in keys]
+
+
+def test_a_formation_pickles_for_process_pools():
+    import pickle
+
+    sc = scenario_file.scenario_from_data(program())
+    form = storyboard.Formation(sc, Swarm.from_scenario(sc))
+    form(15.0)
+    again = pickle.loads(pickle.dumps(form))
+    for t in (5.0, 15.0, 27.0):
+        for x, y in zip(form(t), again(t), strict=True):
+            np.testing.assert_array_equal(x, y)
