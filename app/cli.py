@@ -263,6 +263,70 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_robustness(args: argparse.Namespace) -> int:
+    import dataclasses
+    import os
+
+    from tqdm import tqdm
+
+    from core import robustness, tuning
+    from core.perturb import Perturbation
+
+    scenario = _load(args.scenario)
+    if args.runs < 1:
+        print(f"error: --runs must be at least 1, got {args.runs}", file=sys.stderr)
+        return EXIT_INVALID
+    if args.duration is not None:
+        if args.duration <= 0:
+            print(f"error: --duration must be positive, got {args.duration:g}", file=sys.stderr)
+            return EXIT_INVALID
+        scenario = dataclasses.replace(scenario, duration=args.duration)
+    try:
+        perturbation = Perturbation(
+            placement=args.placement, sense_position=args.sense_pos, sense_velocity=args.sense_vel,
+            actuation=args.actuation, delay=args.delay, dropout=args.dropout,
+        )  # fmt: skip
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    task = robustness.RunTask(perturbation.as_dict(), args.seed)
+    document = scenario_file.to_document(scenario)
+    todo = list(range(args.runs))
+    workers = args.workers or os.cpu_count() or 1
+    if args.dask:
+        source = tuning.run_dask(document, todo, args.dask, task)
+    else:
+        source = tuning.run_local(document, todo, workers, task)
+    mode = "ZOH" if perturbation.perceives or scenario.integration.method == "zoh" else "RK4"
+    print(f"{args.runs} runs of {scenario.name!r} (seed {args.seed}, {mode}): "
+          f"{robustness.perturbation_text(perturbation.as_dict())}", file=sys.stderr)  # fmt: skip
+    rows = []
+    try:
+        with tqdm(total=len(todo), unit="run", file=sys.stderr, disable=None) as bar:
+            for row in source:
+                rows.append(row)
+                bar.update(1)
+                bar.set_postfix_str(f"all hold {sum(r['all_hold'] is True for r in rows)}/{len(rows)}")
+    except KeyboardInterrupt:
+        print(f"\ninterrupted after {len(rows)} of {len(todo)} runs; nothing written", file=sys.stderr)
+        return 130
+    except tuning.SweepError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    summary = robustness.study_summary(scenario, perturbation, args.seed, rows)
+    robustness.write_rows(out / "runs.csv", rows)
+    figures = robustness.plot_margins(summary, rows, out)
+    if summary["worst_run"] is not None:
+        robustness.write_worst(scenario, perturbation, args.seed, summary["worst_run"], out / "worst-run")
+    export.write_json(out / "robustness.json", summary)
+    print(robustness.format_study(summary))
+    worst = f", worst-run/ (run {summary['worst_run']})" if summary["worst_run"] is not None else ""
+    print(f"wrote {out / 'robustness.json'}, runs.csv, {', '.join(f.name for f in figures)}{worst}")
+    return EXIT_OK
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
     print(json.dumps(scenario_file.json_schema(), indent=2))
     return EXIT_OK
@@ -330,6 +394,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dask", metavar="ADDRESS", help="send the runs to this Dask distributed scheduler instead")
     p.add_argument("--duration", type=float, help="run length in s (default: the scenario's)")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("robustness", help="N seeded perturbed runs: shares keeping (6), (7), (8), margins, worst run")
+    p.add_argument("scenario", help=SCENARIO_HELP)
+    p.add_argument("--runs", type=int, required=True, metavar="N", help="number of perturbed runs")
+    p.add_argument("--seed", type=int, default=0, help="seed (default 0): the same seed gives the same runs")
+    p.add_argument("--placement", type=float, default=0.0, metavar="M", help="placement error, m (std per axis)")
+    p.add_argument("--sense-pos", type=float, default=0.0, metavar="M", help="noise on perceived positions, m")
+    p.add_argument("--sense-vel", type=float, default=0.0, metavar="MS", help="noise on perceived velocities, m/s")
+    p.add_argument("--actuation", type=float, default=0.0, metavar="A", help="noise on the applied input, m/s^2")
+    p.add_argument("--delay", type=int, default=0, metavar="K", help="perception and D^sc delay, control periods")
+    p.add_argument("--dropout", type=float, default=0.0, metavar="P", help="probability that a robot drops out")
+    p.add_argument("--out", required=True, help="output folder: robustness.json, runs.csv, margin-*.png, worst-run/")
+    p.add_argument("--workers", type=int, help="local processes (default: one per core)")
+    p.add_argument("--dask", metavar="ADDRESS", help="send the runs to this Dask distributed scheduler instead")
+    p.add_argument("--duration", type=float, help="run length in s (default: the scenario's)")
+    p.set_defaults(func=cmd_robustness)
 
     p = sub.add_parser("schema", help="print the JSON Schema of the scenario file")
     p.set_defaults(func=cmd_schema)

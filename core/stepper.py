@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -21,6 +22,9 @@ from core.limits import saturate
 from core.model import DesiredTrajectory, Integration, Scenario, Swarm, initial_state
 from core.recorder import Recorder, StepCallback, StepInfo
 from core.run import Run, Stop
+
+if TYPE_CHECKING:
+    from core.perturb import Perception
 
 __all__ = ["SimulationRefused", "StepCallback", "StepInfo", "check_can_simulate", "simulate", "zoh_step"]
 
@@ -59,6 +63,7 @@ def simulate(
     integration: Integration | None = None,
     on_step: StepCallback | None = None,
     record: str | os.PathLike[str] | None | bool = None,
+    perception: Perception | None = None,
 ) -> Run:
     """Run a scenario with its controller (the crossing controller, or the ORCA baseline).
 
@@ -71,6 +76,8 @@ def simulate(
             run folder's ``timeline.parquet/`` and the rest); default a temporary folder removed
             when the returned run is closed or dropped; False to keep no timeline at all (the
             summary and the per-state measurements only, as a sweep needs).
+        perception: what each robot perceives (``core.perturb.Perception``: sensing noise, delay,
+            actuation noise, dropout); None (the default) for the exact controller. Under ZOH only.
 
     Returns:
         The run; ``run.stop`` says why it ended early, if it did.
@@ -87,11 +94,19 @@ def simulate(
         from core.orca import simulate_orca
 
         return simulate_orca(scenario, on_step=on_step, record=record)
-    return _Stepper(scenario, record).run(on_step)
+    if perception is not None and scenario.integration.method != "zoh":
+        raise ValueError("a perception model (core.perturb) runs the sampled controller: integration must be zoh")
+    return _Stepper(scenario, record, perception).run(on_step)
 
 
 class _Stepper:
-    def __init__(self, scenario: Scenario, record: str | os.PathLike[str] | None | bool = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        record: str | os.PathLike[str] | None | bool = None,
+        perception: Perception | None = None,
+    ) -> None:
+        self.perception = perception
         self.scenario = scenario
         self.swarm = Swarm.from_scenario(scenario)
         self.controller = CrossingController(scenario.params, self.swarm)
@@ -110,6 +125,8 @@ class _Stepper:
         for k in range(n_steps + 1):
             t = k * self.ts
             z_d, v_d, u_d = self.desired(t)
+            if self.perception is not None:  # a robot that dropped out is no longer asked to track
+                z_d, v_d, u_d = self.perception.desired(t, z_d, v_d, u_d)
             measurement = self.rec.add_state(t, z, v, z_d, v_d, u_d, out)
             if on_step is not None:
                 info = StepInfo(k, n_steps, t, z, v, z_d, v_d, out, measurement)
@@ -133,6 +150,8 @@ class _Stepper:
 
     def _evaluate(self, t: float, z: Array, v: Array) -> ControlOutput:
         z_d, v_d, u_d = self.desired(t)
+        if self.perception is not None:  # each robot's input from what it perceives; checks on the true state
+            return self.perception(t, z, v, z_d, v_d, u_d)
         out = self.controller(z, v, z_d, v_d, u_d)
         limits = self.scenario.robot
         if limits.saturate and (limits.max_speed is not None or limits.max_accel is not None):
@@ -144,9 +163,10 @@ class _Stepper:
         integration = self.scenario.integration
         p = self.scenario.params
         if integration.method == "zoh":
+            laplacian = self.swarm.laplacian if self.perception is None else self.perception.laplacian
             between_samples.check_period(
                 z, v, out.u, self.ts,
-                collision_distance=p.collision_distance, mix=out.mixup, laplacian=self.swarm.laplacian,
+                collision_distance=p.collision_distance, mix=out.mixup, laplacian=laplacian,
                 mix_rate=out.mixup_rate, epsilon=p.epsilon, tree=out.tree,
             )  # fmt: skip
             z_next, v_next = zoh_step(z, v, out.u, self.ts)

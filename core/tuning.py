@@ -11,7 +11,7 @@ import dataclasses
 import itertools
 import math
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -142,12 +142,16 @@ class ResultFile:
         self._file.close()
 
 
-def run_local(document: dict, todo: list[dict[str, float]], workers: int) -> Iterator[dict[str, Any]]:
-    """Results as they finish, from a process pool of ``workers``."""
+def run_local(
+    document: dict, todo: list[Any], workers: int, task: Callable[[dict, Any], dict[str, Any]] = run_combination
+) -> Iterator[dict[str, Any]]:
+    """Results as they finish, from a process pool of ``workers``: ``task(document, item)`` for each
+    item of ``todo`` (a parameter combination for a sweep; a picklable callable, as for
+    ``core.robustness``)."""
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(run_combination, document, combo) for combo in todo]
+        futures = [pool.submit(task, document, item) for item in todo]
         try:
             for future in as_completed(futures):
                 yield future.result()
@@ -156,14 +160,16 @@ def run_local(document: dict, todo: list[dict[str, float]], workers: int) -> Ite
                 future.cancel()
 
 
-def run_dask(document: dict, todo: list[dict[str, float]], address: str) -> Iterator[dict[str, Any]]:
-    """Results as they finish, from an existing Dask distributed scheduler."""
+def run_dask(
+    document: dict, todo: list[Any], address: str, task: Callable[[dict, Any], dict[str, Any]] = run_combination
+) -> Iterator[dict[str, Any]]:
+    """Results as they finish, from an existing Dask distributed scheduler (``task`` as for ``run_local``)."""
     try:
         from dask.distributed import Client, as_completed
     except ImportError as err:
         raise SweepError("--dask needs dask[distributed]: pip install 'massgame[distributed]'") from err
     with Client(address, timeout="10s") as client:
-        futures = [client.submit(run_combination, document, combo, pure=False) for combo in todo]
+        futures = [client.submit(task, document, item, pure=False) for item in todo]
         try:
             for future in as_completed(futures):
                 yield future.result()
