@@ -1,0 +1,67 @@
+"""`massgame robustness`: the files it writes, the worst run as a run folder, and zero perturbation
+giving the same timeline as `massgame simulate`."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+from app.cli import main
+from core.exporters import read_run_folder
+from tests.helpers import TRIANGLE, document, group
+
+
+def _program(tmp_path):
+    doc = document(
+        [group("a", TRIANGLE, [0.0, 0.0], [2.0, 1.6]), group("b", TRIANGLE, [2.0, 0.0], [0.0, 1.6])],
+        duration=6.0, params={"sense_radius": 2.0},
+    )  # fmt: skip
+    path = tmp_path / "program.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_robustness_writes_shares_figures_and_the_worst_run(tmp_path, capsys):
+    program = _program(tmp_path)
+    out = tmp_path / "study"
+    code = main(["robustness", str(program), "--runs", "4", "--seed", "3", "--sense-pos", "0.01",
+                 "--delay", "1", "--out", str(out), "--workers", "1"])  # fmt: skip
+    assert code == 0
+    summary = json.loads((out / "robustness.json").read_text())
+    assert summary["runs"] == 4 and summary["started"] == 4 and summary["seed"] == 3
+    assert summary["perturbation"]["sense_position"] == 0.01 and summary["perturbation"]["delay"] == 1
+    for label in ("(6)", "(7)", "(8)", "all"):
+        share = summary["shares"][label]
+        low, high = share["wilson_95"]
+        assert share["runs"] == 4 and low <= share["share"] <= high
+    rows = list(csv.DictReader(open(out / "runs.csv")))
+    assert [int(r["run"]) for r in rows] == [0, 1, 2, 3]
+    held = sum(r["holds_7"] == "True" for r in rows)
+    assert summary["shares"]["(7)"]["held"] == held
+    for name in ("margin-max-mixup.png", "margin-min-distance.png", "margin-tracking-ratio.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    worst = read_run_folder(out / "worst-run")  # what `massgame serve` / export open
+    assert worst is not None
+    assert json.loads((out / "worst-run" / "perturbation.json").read_text())["run"] == summary["worst_run"]
+    worst_row = next(r for r in rows if int(r["run"]) == summary["worst_run"])
+    worst_summary = json.loads((out / "worst-run" / "summary.json").read_text())
+    assert float(worst_row["max_mixup"]) == max(
+        worst_summary["conditions"]["mixup"]["worst"], worst_summary["stop"]["value"] if worst_summary["stop"] else 0
+    )
+    printed = capsys.readouterr().out
+    assert "95 % Wilson" in printed and "worst-run/" in printed
+
+
+def test_zero_perturbation_worst_run_is_the_simulate_run(tmp_path):
+    program = _program(tmp_path)
+    assert main(["robustness", str(program), "--runs", "2", "--out", str(tmp_path / "r"), "--workers", "1"]) == 0
+    assert main(["simulate", str(program), "--out", str(tmp_path / "s")]) == 0
+    for name in ("timeline.csv", "scenario.json"):
+        assert (tmp_path / "r" / "worst-run" / name).read_bytes() == (tmp_path / "s" / name).read_bytes()
+
+
+def test_robustness_refuses_bad_magnitudes(tmp_path, capsys):
+    program = _program(tmp_path)
+    assert main(["robustness", str(program), "--runs", "2", "--dropout", "1.5", "--out", str(tmp_path / "x")]) == 2
+    assert "dropout" in capsys.readouterr().err
+    assert main(["robustness", str(program), "--runs", "0", "--out", str(tmp_path / "x")]) == 2
