@@ -289,6 +289,10 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INVALID
+    if not perturbation.is_random and args.runs > 1:
+        print(f"nothing random is perturbed (a delay alone): every run would be the same run; running 1, "
+              f"not {args.runs}", file=sys.stderr)  # fmt: skip
+        args.runs = 1
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     task = robustness.RunTask(perturbation.as_dict(), args.seed)

@@ -101,6 +101,11 @@ class Perturbation:
         return bool(self.sense_position or self.sense_velocity or self.actuation or self.delay or self.dropout)
 
     @property
+    def is_random(self) -> bool:
+        """Whether runs differ from each other (a delay alone gives the same run every time)."""
+        return bool(self.placement or self.sense_position or self.sense_velocity or self.actuation or self.dropout)
+
+    @property
     def is_zero(self) -> bool:
         return not self.perceives and not self.placement
 

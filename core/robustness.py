@@ -192,6 +192,7 @@ def study_summary(
         "duration": scenario.duration,
         "perturbation": perturbation.as_dict(),
         "integration": "zoh" if perturbation.perceives else scenario.integration.method,
+        "random": perturbation.is_random,
         "seed": seed,
         "runs": len(rows),
         "could_not_start": len(rows) - n,
@@ -293,6 +294,8 @@ def format_study(summary: dict[str, Any]) -> str:
         f"{summary['scenario']}: {summary['runs']} runs (seed {summary['seed']}), "
         f"{perturbation_text(summary['perturbation'])}; {summary['could_not_start']} could not start (A1 at t = 0)"
     ]
+    if not summary["random"]:
+        lines.append("  (nothing random is perturbed: every run is the same run)")
     for label, share in summary["shares"].items():
         if not share["runs"]:
             continue
