@@ -3,7 +3,7 @@
     python bench/robustness.py                      # N = 20 runs per placement setting, 2 workers
     python bench/robustness.py --runs 40 --figure docs/robustness.png
 
-For each preset and each setting (placement error 1, 5, 10 cm: standard deviation per axis; a delay
+For each preset and each setting (placement error 1, 2, 3, 5, 10 cm: standard deviation per axis; a delay
 of 1 and 3 control periods, which is deterministic and so one run), runs the study as
 ``massgame robustness`` does (``core.robustness.RunTask`` in a process pool) and prints one table
 row: could not start, the share keeping (6), (7), (8) and all three with the 95 % Wilson interval,
@@ -28,6 +28,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PRESETS = ("experiment", "simulation1")
 SETTINGS = (
     ("placement 1 cm", {"placement": 0.01}),
+    ("placement 2 cm", {"placement": 0.02}),
+    ("placement 3 cm", {"placement": 0.03}),
     ("placement 5 cm", {"placement": 0.05}),
     ("placement 10 cm", {"placement": 0.10}),
     ("delay 1 period", {"delay": 1}),

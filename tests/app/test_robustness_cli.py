@@ -65,3 +65,34 @@ def test_robustness_refuses_bad_magnitudes(tmp_path, capsys):
     assert main(["robustness", str(program), "--runs", "2", "--dropout", "1.5", "--out", str(tmp_path / "x")]) == 2
     assert "dropout" in capsys.readouterr().err
     assert main(["robustness", str(program), "--runs", "0", "--out", str(tmp_path / "x")]) == 2
+
+
+def _rows_without_wall(path):
+    rows = list(csv.DictReader(open(path)))
+    for r in rows:
+        r.pop("wall_s")
+    return rows
+
+
+def test_the_same_seed_gives_the_same_runs_on_dask_as_in_the_pool(tmp_path):
+    import pytest
+
+    distributed = pytest.importorskip("dask.distributed")
+    program = _program(tmp_path)
+    args = ["robustness", str(program), "--runs", "3", "--seed", "5", "--sense-vel", "0.01", "--placement", "0.003"]
+    assert main([*args, "--out", str(tmp_path / "pool"), "--workers", "2"]) == 0
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, host="127.0.0.1", dashboard_address=None, protocol="tcp"
+    ) as cluster:
+        assert main([*args, "--out", str(tmp_path / "dask"), "--dask", cluster.scheduler_address]) == 0
+    pool, dask = _rows_without_wall(tmp_path / "pool" / "runs.csv"), _rows_without_wall(tmp_path / "dask" / "runs.csv")
+    assert pool == dask and len(pool) == 3
+    assert len({r["max_mixup"] for r in pool}) == 3
+
+
+def test_a_delay_alone_runs_once(tmp_path, capsys):
+    program = _program(tmp_path)
+    assert main(["robustness", str(program), "--runs", "5", "--delay", "2", "--out", str(tmp_path / "d"),
+                 "--workers", "1"]) == 0  # fmt: skip
+    assert json.loads((tmp_path / "d" / "robustness.json").read_text())["runs"] == 1
+    assert "every run would be the same run" in capsys.readouterr().err
