@@ -289,6 +289,10 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INVALID
+    if perturbation.perceives and scenario.controller != "crossing":
+        print(f"error: sensing, actuation, delay and dropout model the crossing controller; {args.scenario} runs "
+              f"{scenario.controller} (placement alone works with it)", file=sys.stderr)  # fmt: skip
+        return EXIT_INVALID
     if not perturbation.is_random and args.runs > 1:
         print(f"nothing random is perturbed (a delay alone): every run would be the same run; running 1, "
               f"not {args.runs}", file=sys.stderr)  # fmt: skip

@@ -90,12 +90,14 @@ def simulate(
         scenario = dataclasses.replace(scenario, duration=duration)
     if integration is not None:
         scenario = dataclasses.replace(scenario, integration=integration)
+    if perception is not None and (scenario.controller != "crossing" or scenario.integration.method != "zoh"):
+        raise ValueError("a perception model (core.perturb) runs the crossing controller sampled: it needs "
+                         f"controller crossing and integration zoh, not {scenario.controller} and "
+                         f"{scenario.integration.method}")  # fmt: skip
     if scenario.controller == "orca":
         from core.orca import simulate_orca
 
         return simulate_orca(scenario, on_step=on_step, record=record)
-    if perception is not None and scenario.integration.method != "zoh":
-        raise ValueError("a perception model (core.perturb) runs the sampled controller: integration must be zoh")
     return _Stepper(scenario, record, perception).run(on_step)
 
 

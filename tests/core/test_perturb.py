@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core import stepper
+from core import scenario_file, stepper
 from core.controller import CrossingController
 from core.model import DesiredTrajectory, Swarm
 from core.perturb import Perception, Perturbation, Streams
@@ -142,10 +142,7 @@ def test_a_placement_that_breaks_a1_could_not_start_and_is_counted_apart():
     assert all("A1" in r["refused"] for r in rows)
     near = RunTask({"placement": 1e-4}, seed=1)
     rows += [dict(near(doc, i), run=4 + i) for i in range(2)]
-    from core import scenario_file
-
-    summary = study_summary(scenario_file.scenario_from_data(doc), __import__("core.perturb").perturb.Perturbation(
-        placement=0.2), 1, rows)
+    summary = study_summary(scenario_file.scenario_from_data(doc), Perturbation(placement=0.2), 1, rows)
     assert summary["could_not_start"] == 4 and summary["started"] == 2
     assert summary["shares"]["(7)"]["runs"] == 2 and summary["shares"]["(7)"]["held"] == 2
 
@@ -211,7 +208,7 @@ def test_perturbation_magnitudes_are_checked():
             Perturbation(**bad)
 
 
-def test_a_perception_needs_the_sampled_controller():
+def test_a_perception_needs_the_sampled_crossing_controller():
     sc = crossing()
     import dataclasses
 
@@ -220,6 +217,9 @@ def test_a_perception_needs_the_sampled_controller():
     fine = dataclasses.replace(sc, integration=Integration(method="rk4", substeps=2))
     with pytest.raises(ValueError, match="zoh"):
         stepper.simulate(fine, perception=Perception(fine, Perturbation(delay=1), Streams.of(0, 0)))
+    orca = dataclasses.replace(sc, controller="orca")
+    with pytest.raises(ValueError, match="crossing"):
+        stepper.simulate(orca, perception=Perception(orca, Perturbation(delay=1), Streams.of(0, 0)))
 
 
 def test_desired_trajectory_is_untouched_without_dropouts():
