@@ -1,0 +1,186 @@
+"""Robustness: N seeded perturbed runs of the program on stage in the background (``core.robustness``),
+the share of runs keeping (6), (7), (8) with their 95 % Wilson intervals, a histogram per margin, and
+a button that opens the worst run's placement on stage."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import threading
+
+import numpy as np
+import viser
+
+from app.designer.panels.base import Panel
+from app.designer.scene import notify
+from app.designer.text import md_escape
+from core import robustness, scenario_file, tuning
+from core.perturb import Perturbation
+
+MAX_RUNS = 40
+"""At most this many runs from the designer (the command line has no bound)."""
+
+MAGNITUDES = (
+    ("placement", "Placement (m)", 0.01, 0.001),
+    ("sense_position", "Sensed position (m)", 0.0, 0.001),
+    ("sense_velocity", "Sensed velocity (m/s)", 0.0, 0.001),
+    ("actuation", "Actuation (m/s^2)", 0.0, 0.001),
+    ("dropout", "Dropout (probability)", 0.0, 0.01),
+)
+
+
+class RobustnessPanel(Panel):
+    def __init__(self, server, session, stage) -> None:
+        super().__init__(server, session, stage)
+        gui = server.gui
+        gui.add_markdown("Run the program N times with perturbations drawn from the seed; each of (6), (7), (8) "
+                         "is judged on the true state.")  # fmt: skip
+        self.inputs = {
+            name: gui.add_number(label, initial, min=0.0, step=step, hint="standard deviation per axis"
+                                 if name != "dropout" else "probability that a robot drops out")  # fmt: skip
+            for name, label, initial, step in MAGNITUDES
+        }
+        self.delay = gui.add_number("Delay (periods)", 0, min=0, max=50, step=1)
+        self.runs = gui.add_number("Runs", 10, min=1, max=MAX_RUNS, step=1)
+        self.seed = gui.add_number("Seed", 0, min=0, step=1)
+        self.run = gui.add_button("Run robustness", icon=viser.Icon.PLAYER_PLAY)
+        self.cancel = gui.add_button("Cancel", icon=viser.Icon.PLAYER_STOP, disabled=True)
+        self.status = gui.add_markdown("")
+        blank = np.full((8, 8, 3), 255, np.uint8)
+        self.images = {key: gui.add_image(blank, label=key, visible=False) for key in robustness.MARGINS}
+        self.open_worst = gui.add_button("Open the worst run's placement", disabled=True)
+        self.rows: list[dict] = []
+        self.summary: dict | None = None
+        self._study: tuple | None = None
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self.run.on_click(lambda ev: self.start(ev.client))
+        self.cancel.on_click(lambda ev: self._stop.set())
+        self.open_worst.on_click(lambda ev: self.open(ev.client))
+
+    def perturbation(self) -> Perturbation:
+        return Perturbation(**{k: float(h.value) for k, h in self.inputs.items()}, delay=int(self.delay.value))
+
+    def start(self, client: viser.ClientHandle | None) -> bool:
+        """Start the study in the background; False (and a notification) if it cannot."""
+        if self._thread is not None and self._thread.is_alive():
+            notify(client, "A robustness study is running", "wait for it or cancel it", error=True)
+            return False
+        try:
+            perturbation = self.perturbation()
+        except ValueError as err:
+            notify(client, "Cannot run", str(err), error=True)
+            return False
+        scenario = self.session.document.scenario
+        if not any(g.size for g in scenario.groups):
+            notify(client, "Cannot run", "the program has no robots", error=True)
+            return False
+        if perturbation.perceives and scenario.controller != "crossing":
+            notify(client, "Cannot run", "sensing, actuation, delay and dropout model the crossing controller",
+                   error=True)  # fmt: skip
+            return False
+        runs = int(self.runs.value) if perturbation.is_random else 1
+        if not 1 <= runs <= MAX_RUNS:
+            notify(client, "Cannot run", f"{runs} runs; 1 to {MAX_RUNS} here", error=True)
+            return False
+        seed = int(self.seed.value)
+        self._study = (scenario, perturbation, seed)
+        self.rows, self.summary = [], None
+        self._stop.clear()
+        self.run.disabled, self.cancel.disabled, self.open_worst.disabled = True, False, True
+        self.status.content = f"running 0 of {runs}..." + ("" if perturbation.is_random else
+                                                          " (nothing random is perturbed: one run)")  # fmt: skip
+        document = scenario_file.to_document(scenario)
+        self._thread = threading.Thread(
+            target=self._work, args=(document, runs), daemon=True, name="massgame-robustness"
+        )
+        self._thread.start()
+        return True
+
+    def wait(self, timeout: float = 300.0) -> bool:
+        if self._thread is not None:
+            self._thread.join(timeout)
+            return not self._thread.is_alive()
+        return True
+
+    def _work(self, document: dict, runs: int) -> None:
+        scenario, perturbation, seed = self._study
+        task = robustness.RunTask(perturbation.as_dict(), seed)
+        source = tuning.run_local(document, list(range(runs)), max(1, min(runs, os.cpu_count() or 1)), task)
+        try:
+            for row in source:
+                self.rows.append(row)
+                self.status.content = f"running {len(self.rows)} of {runs}..."
+                if self._stop.is_set():
+                    break
+        except Exception as err:  # a broken pool: say so in the panel
+            self.status.content = f"the study failed: {md_escape(err)}"
+            return
+        finally:
+            source.close()  # cancels the runs not started
+            self.run.disabled, self.cancel.disabled = False, True
+        cancelled = len(self.rows) < runs
+        self.summary = robustness.study_summary(scenario, perturbation, seed, self.rows)
+        self.status.content = self.table(cancelled)
+        for key, image in self.images.items():
+            image.image = histogram(self.summary, self.rows, key)
+            image.visible = True
+        self.open_worst.disabled = self.summary["worst_run"] is None
+
+    def table(self, cancelled: bool = False) -> str:
+        s = self.summary
+        head = (f"**{s['started']} of {s['runs']} runs started** ({s['could_not_start']} broke A1 at t = 0)"
+                + (", cancelled" if cancelled else "") + ".\n")
+        lines = [head, "| condition | held | share | 95 % Wilson |", "|---|---|---|---|"]
+        for label, share in s["shares"].items():
+            if share["runs"]:
+                low, high = share["wilson_95"]
+                lines.append(f"| {'all three' if label == 'all' else label} | {share['held']} of {share['runs']} | "
+                             f"{100 * share['share']:.0f} % | {100 * low:.0f}-{100 * high:.0f} % |")  # fmt: skip
+        if s["stops"]:
+            lines.append("\nStopped at a barrier: " + ", ".join(f"{k} {v}" for k, v in s["stops"].items()) + ".")
+        lines.append(f"\nBrakes: {s['brakes']} robot-periods in {s['runs_with_brakes']} runs; "
+                     f"dropouts in {s['runs_with_dropout']} runs.")  # fmt: skip
+        if s["worst_run"] is not None:
+            lines.append(f"Worst run: {s['worst_run']}.")
+        return "\n".join(lines)
+
+    def open(self, client: viser.ClientHandle | None) -> None:
+        """Put the worst run's program on stage (its perturbed placement: one undoable load). The player
+        replays it with the exact controller: sensing, delay, actuation and dropout are not replayed."""
+        if self.summary is None or self.summary["worst_run"] is None or self._study is None:
+            return
+        scenario, perturbation, seed = self._study
+        placed, _ = robustness.prepare(scenario, perturbation, seed, self.summary["worst_run"])
+        placed = dataclasses.replace(placed, name=f"{scenario.name} (robustness run {self.summary['worst_run']})")
+        self.session.load_document(scenario_file.to_document(placed))
+        notify(client, "Opened the worst run", "its placement is on stage" + (
+            "; the player runs the exact controller (sensing, delay, actuation, dropout are not replayed)"
+            if perturbation.perceives else ""))  # fmt: skip
+
+
+def histogram(summary: dict, rows: list[dict], key: str) -> np.ndarray:
+    """(H, W, 3) uint8 image of one margin's histogram with its bound (as the command's PNGs)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    bounds = summary["bounds"]
+    label, bound, scale = {
+        "max_mixup": ("max mix-up (m)", bounds["epsilon"], 1.0),
+        "min_distance": ("min distance (m)", bounds["two_r"], 1.0),
+        "tracking_ratio": ("final / peak tracking error (%)", 100 * bounds["tracking_ratio"], 100.0),
+    }[key]
+    values = [scale * float(r[key]) for r in rows if r["started"] is True and r[key] not in ("", None)]
+    fig, ax = plt.subplots(figsize=(3.6, 2.2), dpi=90)
+    if values:
+        ax.hist(values, bins=min(20, max(5, len(values) // 2)), color="#4c72b0")
+    ax.axvline(bound, color="#d62728", linestyle="--")
+    ax.set_xlabel(label, fontsize=8)
+    ax.tick_params(labelsize=7)
+    fig.tight_layout()
+    fig.canvas.draw()
+    image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    plt.close(fig)
+    return image
