@@ -147,10 +147,10 @@ def test_a_placement_that_breaks_a1_could_not_start_and_is_counted_apart():
     assert summary["shares"]["(7)"]["runs"] == 2 and summary["shares"]["(7)"]["held"] == 2
 
 
-def _lone_group_run(graph, dropped_robot, drop_step=30):
+def _lone_group_run(graph, dropped_robot, drop_step=30, duration=250.0):
     sc = scenario(
         [group("a", [[0.0, 0.0], [0.6, 0.0], [1.2, 0.0]], [0.0, 0.0], [0.0, 3.0], graph=graph)],
-        duration=250.0,
+        duration=duration,
     )
     drop_at = np.full(3, -1)
     drop_at[dropped_robot] = drop_step
@@ -179,7 +179,7 @@ def test_a_dropped_robot_stays_put_and_leaves_its_groups_6_and_8():
 
 
 def test_a_dropout_that_splits_the_graph_is_reported():
-    _, run, perception = _lone_group_run("path", dropped_robot=1, drop_step=5)
+    _, run, perception = _lone_group_run("path", dropped_robot=1, drop_step=5, duration=2.0)
     assert perception.events.graph_split_t == pytest.approx(0.5)
     assert perception.events.graph_split_groups == ["a"]
 
