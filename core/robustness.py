@@ -318,3 +318,23 @@ def format_study(summary: dict[str, Any]) -> str:
                  f"{summary['runs_with_brakes']} runs; dropouts in {summary['runs_with_dropout']} runs, "
                  f"graph split in {summary['runs_with_graph_split']}")  # fmt: skip
     return "\n".join(lines)
+
+
+def run_study(
+    scenario: Scenario, perturbation: Perturbation, *, runs: int, seed: int = 0, workers: int = 1
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """A whole study in a process pool (``workers`` > 1) or in this process: its summary and rows.
+
+    For callers that want a robustness figure of a program (ranking repairs by robustness, scripts);
+    a delay alone (nothing random) runs once.
+    """
+    from core import tuning
+
+    runs = runs if perturbation.is_random else 1
+    task = RunTask(perturbation.as_dict(), seed)
+    document = scenario_file.to_document(scenario)
+    if workers > 1:
+        rows = list(tuning.run_local(document, list(range(runs)), workers, task))
+    else:
+        rows = [task(document, i) for i in range(runs)]
+    return study_summary(scenario, perturbation, seed, rows), rows

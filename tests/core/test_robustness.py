@@ -31,3 +31,20 @@ def test_wilson_interval_edges():
     assert high == 1.0 and low == pytest.approx(0.6097, abs=1e-4)
     with pytest.raises(ValueError, match="successes"):
         wilson_interval(7, 6)
+
+
+def test_run_study_in_process_and_in_a_pool_agree():
+    from core.perturb import Perturbation
+    from core.robustness import run_study
+    from tests.helpers import TRIANGLE, group, scenario
+
+    sc = scenario([group("a", TRIANGLE, [0.0, 0.0], [1.0, 1.0]), group("b", TRIANGLE, [3.0, 0.0])], duration=5.0)
+    p = Perturbation(placement=0.004, actuation=0.01)
+    alone, rows_alone = run_study(sc, p, runs=3, seed=2)
+    pooled, rows_pooled = run_study(sc, p, runs=3, seed=2, workers=2)
+    assert alone == pooled and alone["runs"] == 3
+
+    def strip(rows):
+        return sorted(({k: v for k, v in r.items() if k != "wall_s"} for r in rows), key=lambda r: r["run"])
+
+    assert strip(rows_alone) == strip(rows_pooled)
