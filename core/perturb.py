@@ -199,6 +199,14 @@ def _sum_onto(index: IndexArray, values: Array, n: int) -> Array:
     return out
 
 
+def _member(keys: IndexArray, sorted_keys: IndexArray) -> npt.NDArray[np.bool_]:
+    """Mask of the keys found in ``sorted_keys`` (sorted, unique)."""
+    if not sorted_keys.size:
+        return np.zeros(keys.shape, dtype=bool)
+    at = np.minimum(np.searchsorted(sorted_keys, keys), sorted_keys.size - 1)
+    return sorted_keys[at] == keys
+
+
 class Perception:
     """The per-step hook of ``core.stepper.simulate``: every robot's input from what it perceives.
 
@@ -381,7 +389,9 @@ class Perception:
         found = scipy.spatial.cKDTree(z).sparse_distance_matrix(
             scipy.spatial.cKDTree(z_seen), reach, output_type="ndarray"
         )
-        keys = np.union1d(found["i"].astype(np.int64) * n + found["j"].astype(np.int64), self._edge_keys)
+        # A sorted union (np.union1d hashes, several times slower on these sizes).
+        keys = np.sort(np.concatenate([found["i"].astype(np.int64) * n + found["j"].astype(np.int64), self._edge_keys]))
+        keys = keys[np.concatenate([[True], keys[1:] != keys[:-1]])] if keys.size else keys
         obs, tgt = keys // n, keys % n
         keep = obs != tgt
         return obs[keep], tgt[keep]
@@ -404,7 +414,7 @@ class Perception:
         dummy = np.full(obs.shape, n, np.int64)  # a partner that takes the opposite force, dropped below
 
         # Formation: i's own mix-up from its view of its neighbours; D^sc received k periods old.
-        on_edge = np.isin(obs * n + tgt, self._edge_keys, assume_unique=True)
+        on_edge = _member(obs * n + tgt, self._edge_keys)
         e_obs, e_tgt = obs[on_edge], tgt[on_edge]
         own = z - swarm.sigma
         mix = _sum_onto(e_obs, own.take(e_obs, axis=0) - (z_hat[on_edge] - swarm.sigma.take(e_tgt, axis=0)), n)
