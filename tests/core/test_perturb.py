@@ -228,3 +228,42 @@ def test_desired_trajectory_is_untouched_without_dropouts():
     values = DesiredTrajectory(sc, swarm)(0.0)
     got = Perception(sc, Perturbation(delay=1), Streams.of(0, 0)).desired(0.0, *values)
     assert all(a is b for a, b in zip(got, values, strict=True))
+
+
+def _seen_from_force(force, z_i, p):
+    """Where robot i perceived the other robot, recovered from i's position-collision force
+    c2z c^z(L) (z_i - z_seen) alone (c^z(L) L decreases on (2r, R_safe))."""
+    import scipy.optimize
+
+    def excess(dist):
+        c = (p.safe_radius**2 - dist**2) / (dist**2 - p.collision_distance**2) ** 3
+        return p.c2z * c * dist - np.hypot(*force)
+
+    dist = scipy.optimize.brentq(excess, p.collision_distance * (1 + 1e-9), p.safe_radius)
+    return z_i - dist * force / np.hypot(*force)
+
+
+def test_each_observer_draws_its_own_noise_of_each_robot_it_sees():
+    """Robots a0 and a1 both see b inside R_safe (and not each other). Each perceives b at its own
+    noisy place (not one draw of b shared by all observers), each within the 4-sigma clip of the
+    truth; and b's view of a0 is not a0's view of b (the pair's forces are no longer opposite)."""
+    sigma = 0.005
+    sc = scenario(
+        [group("a", [[-0.3, 0.0], [0.3, 0.0]], [0.0, 0.0], graph="path"), group("b", [[0.0, 0.0]], [0.0, 0.0])],
+        params={"sense_radius": 1.0},
+    )  # fmt: skip
+    p = sc.params
+    swarm = Swarm.from_scenario(sc)
+    z = swarm.sigma.copy()
+    z[2] = [0.0, 0.0]
+    v = np.zeros_like(z)
+    exact = Perception(sc, Perturbation(), Streams.of(0, 0))(0.0, z, v, z, v, v).terms["collision_position"]
+    np.testing.assert_allclose(_seen_from_force(exact[0], z[0], p), z[2], atol=1e-9)  # the recovery itself
+    out = Perception(sc, Perturbation(sense_position=sigma), Streams.of(0, 0))(0.0, z, v, z, v, v)
+    force = out.terms["collision_position"]
+    seen_by_0, seen_by_1 = _seen_from_force(force[0], z[0], p), _seen_from_force(force[1], z[1], p)
+    for seen in (seen_by_0, seen_by_1):
+        assert 0 < np.abs(seen - z[2]).max() <= 4 * sigma + 1e-9
+    assert np.abs(seen_by_0 - seen_by_1).max() > 1e-4
+    assert np.abs(force[2] + force[0] + force[1]).max() > 1e-6  # exact: the three sum to zero
+    np.testing.assert_allclose(exact[2] + exact[0] + exact[1], 0.0, atol=1e-15)
