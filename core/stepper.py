@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -21,6 +22,9 @@ from core.limits import saturate
 from core.model import DesiredTrajectory, Integration, Scenario, Swarm, initial_state
 from core.recorder import Recorder, StepCallback, StepInfo
 from core.run import Run, Stop
+
+if TYPE_CHECKING:
+    from core.perturb import Perception
 
 __all__ = ["SimulationRefused", "StepCallback", "StepInfo", "check_can_simulate", "simulate", "zoh_step"]
 
@@ -62,6 +66,7 @@ def simulate(
     integration: Integration | None = None,
     on_step: StepCallback | None = None,
     record: str | os.PathLike[str] | None | bool = None,
+    perception: Perception | None = None,
 ) -> Run:
     """Run a scenario with its controller (the crossing controller, or the ORCA baseline).
 
@@ -74,6 +79,8 @@ def simulate(
             run folder's ``timeline.parquet/`` and the rest); default a temporary folder removed
             when the returned run is closed or dropped; False to keep no timeline at all (the
             summary and the per-state measurements only, as a sweep needs).
+        perception: what each robot perceives (``core.perturb.Perception``: sensing noise, delay,
+            actuation noise, dropout); None (the default) for the exact controller. Under ZOH only.
 
     Returns:
         The run; ``run.stop`` says why it ended early, if it did.
@@ -86,15 +93,28 @@ def simulate(
         scenario = dataclasses.replace(scenario, duration=duration)
     if integration is not None:
         scenario = dataclasses.replace(scenario, integration=integration)
+    if perception is not None and (scenario.controller != "crossing" or scenario.integration.method != "zoh"):
+        raise ValueError("a perception model (core.perturb) runs the crossing controller sampled: it needs "
+                         f"controller crossing and integration zoh, not {scenario.controller} and "
+                         f"{scenario.integration.method}")  # fmt: skip
+    if perception is not None and any(len(g.keys) > 1 for g in scenario.groups):
+        raise ValueError("a perception model (core.perturb) keeps each group's formation fixed: robustness of a "
+                         "program whose pictures change (format 2 storyboard) is not supported yet")  # fmt: skip
     if scenario.controller == "orca":
         from core.orca import simulate_orca
 
         return simulate_orca(scenario, on_step=on_step, record=record)
-    return _Stepper(scenario, record).run(on_step)
+    return _Stepper(scenario, record, perception).run(on_step)
 
 
 class _Stepper:
-    def __init__(self, scenario: Scenario, record: str | os.PathLike[str] | None | bool = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        record: str | os.PathLike[str] | None | bool = None,
+        perception: Perception | None = None,
+    ) -> None:
+        self.perception = perception
         self.scenario = scenario
         self.swarm = Swarm.from_scenario(scenario)
         self.controller = CrossingController(scenario.params, self.swarm)
@@ -113,6 +133,8 @@ class _Stepper:
         for k in range(n_steps + 1):
             t = k * self.ts
             z_d, v_d, u_d = self.desired(t)
+            if self.perception is not None:  # a robot that dropped out is no longer asked to track
+                z_d, v_d, u_d = self.perception.desired(t, z_d, v_d, u_d)
             measurement = self.rec.add_state(t, z, v, z_d, v_d, u_d, out)
             if on_step is not None:
                 info = StepInfo(k, n_steps, t, z, v, z_d, v_d, out, measurement)
@@ -136,6 +158,8 @@ class _Stepper:
 
     def _evaluate(self, t: float, z: Array, v: Array) -> ControlOutput:
         z_d, v_d, u_d = self.desired(t)
+        if self.perception is not None:  # each robot's input from what it perceives; checks on the true state
+            return self.perception(t, z, v, z_d, v_d, u_d)
         formation = self.desired.formation
         if formation.static:
             out = self.controller(z, v, z_d, v_d, u_d)
@@ -154,9 +178,10 @@ class _Stepper:
         integration = self.scenario.integration
         p = self.scenario.params
         if integration.method == "zoh":
+            laplacian = self.swarm.laplacian if self.perception is None else self.perception.laplacian
             between_samples.check_period(
                 z, v, out.u, self.ts,
-                collision_distance=p.collision_distance, mix=out.mixup, laplacian=self.swarm.laplacian,
+                collision_distance=p.collision_distance, mix=out.mixup, laplacian=laplacian,
                 mix_rate=out.mixup_rate, epsilon=p.epsilon, tree=out.tree,
                 formation=None if self.desired.formation.static else self.desired.formation, t=t,
             )  # fmt: skip
