@@ -82,7 +82,7 @@ def _count(count: Any, name: str = "count", limit: int = MAX_SHAPE_POINTS) -> in
 
 def _positive(value: Any, name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a positive number of metres, got {value!r}")
+        raise ValueError(f"{name} must be positive, got {value!r} (a distance in m)")
     return float(value)
 
 
