@@ -37,8 +37,15 @@ TEMPLATES: tuple[str, ...] = ("grid", "line", "circle", "wedge", "disc")
 
 MAX_SHAPE_POINTS = 50_000
 """Points of one shape (as many as core.scenario_file.MAX_ROBOTS robots in a whole scenario)."""
-MAX_RESAMPLE_POINTS = 5_000
-"""Robots ``resample`` places: farthest-point sampling costs count x candidates (up to 9 x count + m)."""
+MAX_RESAMPLE_POINTS = 3_000
+"""Robots ``resample`` places (seconds at the limit: thinning by bisection over about
+CANDIDATES_PER_ROBOT x count candidates); as many as a group may have for the storyboard's assignment (m^2 costs)."""
+CANDIDATES_PER_ROBOT = 6
+"""``resample`` to more robots: candidate points along the spanning tree per robot placed."""
+THINNING_STEPS = 24
+"""Bisection steps of ``resample``'s thinning radius (a relative precision of 6e-8 of the shape's size)."""
+FARTHEST_POINT_WORK = 20_000_000
+"""``resample`` tries farthest-point sampling too when count x m is at most this."""
 MAX_TEXT_CHARS = 200
 """Characters of a ``text_points`` string."""
 LISTED_PROBLEMS = 5
@@ -345,11 +352,25 @@ def _exactly(
 
 
 def _trimmed(points: Points, count: int) -> Points:
-    """``points`` less its most crowded ones (a point of the closest pair, again and again) down to ``count``."""
+    """``points`` less their most crowded ones down to ``count``.
+
+    Each round sorts the points by their nearest-neighbour distance and drops, closest first, one
+    point of each closest pair that shares no point with a pair already used this round.
+    """
     keep = np.arange(len(points))
     while len(keep) > count:
         dist, idx = scipy.spatial.cKDTree(points[keep]).query(points[keep], k=2)
-        keep = np.delete(keep, int(np.argmin(dist[:, 1])))
+        touched = np.zeros(len(keep), dtype=bool)
+        drop = []
+        for i in np.argsort(dist[:, 1], kind="stable").tolist():
+            j = int(idx[i, 1])
+            if touched[i] or touched[j]:
+                continue
+            touched[i] = touched[j] = True
+            drop.append(i)
+            if len(drop) == len(keep) - count:
+                break
+        keep = np.delete(keep, drop)
     return points[keep]
 
 
@@ -443,15 +464,38 @@ def _along(contours: list[Points], shares: npt.NDArray[np.int64], phase: float) 
 
 
 def _thinned(points: Points, spacing: float) -> Points:
-    """Points in order, dropping each that is within ``spacing`` of one kept before it."""
-    tree = scipy.spatial.cKDTree(points)
-    near = tree.query_ball_point(points, r=spacing)
-    dropped = np.zeros(len(points), dtype=bool)
-    for i, others in enumerate(near):
-        if not dropped[i]:
-            dropped[others] = True
-            dropped[i] = False
-    return points[~dropped]
+    """Points in order, dropping each that is within ``spacing`` of one kept before it.
+
+    A hash of square cells ``spacing`` wide holds the kept points: each point is compared with the
+    kept ones of its 3 x 3 cells, at most a few each (kept points are more than ``spacing`` apart),
+    so time and memory stay O(n) whatever the radius.
+    """
+    if spacing <= 0:
+        _, first = np.unique(points, axis=0, return_index=True)
+        return points[np.sort(first)]
+    cells = np.floor(points / spacing).astype(np.int64).tolist()
+    xs, ys = points[:, 0].tolist(), points[:, 1].tolist()
+    r2 = spacing * spacing
+    kept: dict[tuple[int, int], list[int]] = {}
+    keep = []
+    for i, (cx, cy) in enumerate(cells):
+        x, y = xs[i], ys[i]
+        free = True
+        for key in (
+            (cx - 1, cy - 1), (cx, cy - 1), (cx + 1, cy - 1),
+            (cx - 1, cy), (cx, cy), (cx + 1, cy),
+            (cx - 1, cy + 1), (cx, cy + 1), (cx + 1, cy + 1),
+        ):  # fmt: skip
+            for j in kept.get(key, ()):
+                if (xs[j] - x) ** 2 + (ys[j] - y) ** 2 <= r2:
+                    free = False
+                    break
+            if not free:
+                break
+        if free:
+            kept.setdefault((cx, cy), []).append(i)
+            keep.append(i)
+    return points[np.array(keep, dtype=np.int64)]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -461,22 +505,25 @@ def _thinned(points: Points, spacing: float) -> Points:
 def resample(points: npt.ArrayLike, count: int) -> Points:
     """A shape for another number of robots, spaced as widely as a greedy choice can.
 
-    Method: farthest-point sampling (each new point is the candidate farthest from those already
-    chosen; the first is the one farthest from the centre), the greedy 2-approximation of the
-    largest minimum spacing.
-    - Fewer robots (count < m): the points are a subset of the shape, so the spacing never shrinks.
-    - More robots: the candidates are the shape's points plus points along the edges of its
-      minimum spanning tree, leaving out edges longer than 2.5 x the median edge (the gaps between
-      separate parts, such as letters); so the new robots fill in the outline of text and rings and
-      the rows of a grid. The spacing then shrinks about as m / count along the outline.
-    - The same count: the points unchanged.
+    The new points are taken from candidates in an order that follows the shape:
+    - fewer robots (count < m): the shape's own points, in their order (along the outline for text
+      and circles, row by row for grids), so the spacing never shrinks;
+    - more robots: the points plus points along the edges of the shape's minimum spanning tree
+      (CANDIDATES_PER_ROBOT x count), walked depth first from a leaf, leaving out edges longer than 2.5 x the
+      median edge (the gaps between separate parts, such as letters). New robots then fill in
+      the outline of text and circles, and the rows of a grid: the spacing shrinks about as m / count.
+    The candidates are thinned greedily in that order at the largest radius that still leaves
+    ``count`` points (bisection), and the few extra removed where they are most crowded. For
+    count < m, farthest-point sampling (each new point the one farthest from those chosen, the
+    greedy 2-approximation of the largest minimum spacing) is tried too, and the better spaced
+    result kept.
 
     Args:
         points: (m, 2) shape, m.
-        count: robots, 1 <= count <= MAX_RESAMPLE_POINTS (or = m).
+        count: robots, 1 <= count <= MAX_RESAMPLE_POINTS (any count = m: the points unchanged).
 
     Returns:
-        (count, 2) points with the same mean as ``points``, in the order they were chosen.
+        (count, 2) points with the same mean as ``points``.
     """
     p = _points(points)
     count = _count(count)
@@ -486,41 +533,59 @@ def resample(points: npt.ArrayLike, count: int) -> Points:
     if count > MAX_RESAMPLE_POINTS:
         raise ValueError(f"count = {count} is over the limit of {MAX_RESAMPLE_POINTS} robots for resampling")
     centre = p.mean(axis=0)
-    if count < m:
-        candidates = p
-    else:
-        candidates = _filled(p, count)
-        if len(candidates) < count:
-            raise ValueError(
-                f"a shape of {m} point(s) that all coincide cannot be spread over {count} robots"
-                if np.all(p == p[0])
-                else f"cannot find {count} distinct places in a shape of {m} points"
-            )
-    chosen = _farthest_points(candidates, count, centre)
-    out = candidates[chosen]
+    candidates = p if count < m else _filled(p, count)
+    if len(np.unique(candidates, axis=0)) < count:
+        raise ValueError(
+            f"a shape of {m} point(s) that all coincide cannot be spread over {count} robots"
+            if np.all(p == p[0])
+            else f"a shape of {m} points has fewer than {count} distinct places for robots"
+        )
+    options = [_thinned_to(candidates, count)]
+    if count < m and count * m <= FARTHEST_POINT_WORK:
+        options.append(candidates[_farthest_points(candidates, count, centre)])
+    out = max(options, key=lambda q: min_spacing(q)[0])
     return out - out.mean(axis=0) + centre
 
 
+def _thinned_to(candidates: Points, count: int) -> Points:
+    """Greedy thinning of ``candidates`` (in order) at the largest radius leaving >= ``count``, trimmed to ``count``."""
+    lo, hi = 0.0, float(np.linalg.norm(candidates.max(axis=0) - candidates.min(axis=0)))
+    for _ in range(THINNING_STEPS):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if len(_thinned(candidates, mid)) >= count else (lo, mid)
+    return _trimmed(_thinned(candidates, lo), count)
+
+
 def _filled(p: Points, count: int) -> Points:
-    """The points and points along the short edges of their minimum spanning tree, about 9 x count in all."""
+    """The points and points along the short edges of their minimum spanning tree, walked depth first."""
     unique = np.unique(p, axis=0)
-    if len(unique) < 2:
+    n = len(unique)
+    if n < 2:
         return unique
-    k = min(len(unique) - 1, 12)
+    k = min(n - 1, 12)
     dist, idx = scipy.spatial.cKDTree(unique).query(unique, k=k + 1)
-    rows = np.repeat(np.arange(len(unique)), k)
-    graph = scipy.sparse.coo_matrix((dist[:, 1:].ravel(), (rows, idx[:, 1:].ravel())), shape=(len(unique),) * 2)
+    rows = np.repeat(np.arange(n), k)
+    graph = scipy.sparse.coo_matrix((dist[:, 1:].ravel(), (rows, idx[:, 1:].ravel())), shape=(n, n))
     tree = scipy.sparse.csgraph.minimum_spanning_tree(graph.tocsr()).tocoo()
-    a, b, w = tree.row, tree.col, tree.data
-    keep = w <= 2.5 * np.median(w)
-    a, b, w = a[keep], b[keep], w[keep]
-    step = w.sum() / (8 * count)  # candidates about 8 x count along the edges
-    pieces = [unique]
-    for i, j, length in zip(a, b, w, strict=True):
-        n = int(length // step)
-        if n >= 1:
-            t = np.arange(1, n + 1)[:, None] / (n + 1)
-            pieces.append(unique[i] + t * (unique[j] - unique[i]))
+    keep = tree.data <= 2.5 * np.median(tree.data)
+    a, b, w = tree.row[keep], tree.col[keep], tree.data[keep]
+    forest = scipy.sparse.coo_matrix((w, (a, b)), shape=(n, n)).tocsr()
+    forest = (forest + forest.T).tocsr()
+    degree = np.diff(forest.indptr)
+    step = w.sum() / (CANDIDATES_PER_ROBOT * count) if len(w) else math.inf
+    seen = np.zeros(n, dtype=bool)
+    pieces = []
+    for start in np.argsort(degree != 1, kind="stable"):  # leaves first: a path is walked end to end
+        if seen[start]:
+            continue
+        order, parent = scipy.sparse.csgraph.depth_first_order(forest, int(start), directed=False)
+        seen[order] = True
+        pieces.append(unique[order[:1]])
+        for node in order[1:]:
+            a_, b_ = unique[parent[node]], unique[node]
+            pieces_on = int(np.linalg.norm(b_ - a_) // step)
+            t = np.arange(1, pieces_on + 2)[:, None] / (pieces_on + 1)  # ends at the node itself
+            pieces.append(a_ + t * (b_ - a_))
     return np.concatenate(pieces)
 
 
