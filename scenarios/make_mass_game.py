@@ -7,12 +7,13 @@ changes nothing). The geometry is here, as code, so that a change of it is a cha
 
 mass-game: four groups of 40 robots, three pictures each:
   1. a 5 x 8 grid at the group's start (two groups above, two below the field's centre line);
-  2. after the first crossing (the two upper groups cross each other, so do the two lower ones),
-     the groups stand on the centre line 16 m apart and morph into the letters M A S S;
-  3. after the second crossing (holding their letters), they morph into circles.
-Every shape is spaced SPACING > sqrt(2) R_safe, so A4 holds through every morph (the assignment's
-bound, storyboard notes); morphs happen only while the groups stand 16 m or more apart, beyond
-R_sense, so no robot that morphs interacts with another group (A3).
+  2. after the crossings (the two upper groups cross each other, holding their grids, and so do
+     the two lower ones), the groups stand on the centre line 20 m apart and morph into the
+     letters M A S S;
+  3. then into circles.
+Morph shapes are spaced > sqrt(2) R_safe, so A4 holds through every morph (the assignment's bound,
+storyboard notes); morphs happen only while the groups stand more than R_sense apart, so no robot
+that morphs interacts with another group (A3).
 
 morph-breaks-a4: the notes' construction: a line of robots spaced d (R_safe < d < 1.3 R_safe) turned
 by 80 degrees about its centre; the assignment keeps the order, so halfway neighbours are d cos 40
@@ -31,35 +32,43 @@ from core import shapes
 
 HERE = Path(__file__).resolve().parent
 R_SAFE = 0.36  # Table 1
-SPACING = 0.55
-"""m between neighbours in every shape of mass-game: > sqrt(2) R_safe = 0.509 m (A4 through morphs)."""
 ROBOTS = 40
 """Robots per group: a capital letter's outline needs about 40 points to read (core.shapes)."""
-SLOTS = [(-24.0, 0.0), (-8.0, 0.0), (8.0, 0.0), (24.0, 0.0)]
-"""m: where the letters M, A, S, S stand (16 m apart: beyond R_sense = 10 m edge to edge)."""
+GRID_SPACING = 1.1
+"""m between grid neighbours: the crossing shape. At 10 Hz two 40-robot swarms cross each other
+without stepping past the formation barrier only as grids this sparse (the paper's are 1.2 m), with
+the path graph running along the direction of travel; letters, circles, discs and wedges of 40
+robots broke (6) at 10 Hz in every pair crossing tried (60 to 120 degrees, 20 to 30 m legs)."""
+SPACING = 0.6
+"""m between neighbours in the letters and circles: > sqrt(2) R_safe = 0.509 m, so A4 holds through
+every morph (the assignment's bound in the storyboard notes)."""
+SLOTS = [(-30.0, 0.0), (-10.0, 0.0), (10.0, 0.0), (30.0, 0.0)]
+"""m: where the letters M, A, S, S stand, 20 m apart (the circles, 7.6 m across, are then more than
+R_sense = 10 m apart edge to edge, so no robot morphs while it interacts: A3)."""
 LETTERS = "MASS"
-FIRST_CROSSING_AT = 0.0
-MORPH_1 = (50.0, 20.0)
-"""(time, duration) s of the morph into the letters: [30, 50] s."""
-SECOND_CROSSING_AT = 60.0
+MORPH_1 = (90.0, 20.0)
+"""(time, duration) s of the morph into the letters: [70, 90] s, when the crossings are over."""
 MORPH_2 = (140.0, 20.0)
-"""(time, duration) s of the morph into circles: [120, 140] s."""
-DURATION = 180.0
+"""(time, duration) s of the morph into the circles: [120, 140] s."""
+DURATION = 320.0
+"""s: (8) needs the tracking error 1 % of its peak since the last change of z^d (t = 140 s); the
+slow pole of the tracking loop (c3z, c3v of Table 1) is about 34 s, so 180 s more."""
 GRAPH = "path"
 
-# Each group: name, colour, start (the grid's centre), the slot of its letter, its final place.
-# The upper pair crosses above the centre line, the lower pair below it, then each pair crosses
-# again on the other side.
+# Each group: name, colour, start (the grid's centre), the slot of its letter. The upper pair
+# (red, green) crosses above the centre line, the lower pair (blue, orange) below it; each grid
+# stands with its long side (and its path graph) along the bisector of its pair's paths.
 GROUPS = [
-    ("red", "#e6194b", (-24.0, 20.0), 1, (-24.0, -20.0)),
-    ("green", "#3cb44b", (-8.0, 20.0), 0, (-8.0, -20.0)),
-    ("blue", "#4363d8", (8.0, -20.0), 3, (8.0, 20.0)),
-    ("orange", "#f58231", (24.0, -20.0), 2, (24.0, 20.0)),
+    ("red", "#e6194b", (-30.0, 22.0), 1),
+    ("green", "#3cb44b", (-10.0, 22.0), 0),
+    ("blue", "#4363d8", (10.0, -22.0), 3),
+    ("orange", "#f58231", (30.0, -22.0), 2),
 ]
 
 
-def _check(points: Any, what: str) -> None:
-    problems = shapes.a4_problems(points, SPACING * 0.999)
+def _check(points: Any, what: str, spacing: float) -> None:
+    """Every shape is checked against A4 (and its own spacing) before it is written."""
+    problems = shapes.a4_problems(points, R_SAFE) or shapes.a4_problems(points, 0.999 * spacing)
     if problems:
         raise SystemExit(f"{what}: {problems[0]}")
 
@@ -67,42 +76,38 @@ def _check(points: Any, what: str) -> None:
 def mass_game() -> dict[str, Any]:
     """The mass-game program as a format-2 document."""
     groups = []
-    for name, color, start, slot, final in GROUPS:
+    grid = {"kind": "grid", "spacing": GRID_SPACING, "rows": 5, "cols": 8, "heading": 90.0}
+    _check(shapes.template("grid", ROBOTS, GRID_SPACING, rows=5, cols=8, heading=90.0), "grid", GRID_SPACING)
+    _check(shapes.template("circle", ROBOTS, SPACING), "circle", SPACING)
+    for name, color, start, slot in GROUPS:
         letter = LETTERS[slot]
+        _check(shapes.text_points(letter, spacing=SPACING, count=ROBOTS), f"{name}'s letter {letter}", SPACING)
         keys = [
-            {"time": 0.0, "morph": 0.0, "template": {"kind": "grid", "spacing": SPACING, "rows": 5, "cols": 8}},
+            {"time": 0.0, "morph": 0.0, "template": grid},
             {"time": MORPH_1[0], "morph": MORPH_1[1], "text": {"text": letter, "spacing": SPACING, "count": ROBOTS}},
             {"time": MORPH_2[0], "morph": MORPH_2[1], "template": {"kind": "circle", "spacing": SPACING}},
         ]
-        _check(shapes.template("grid", ROBOTS, SPACING, rows=5, cols=8), f"{name} grid")
-        _check(shapes.text_points(letter, spacing=SPACING, count=ROBOTS), f"{name} letter {letter}")
-        _check(shapes.template("circle", ROBOTS, SPACING), f"{name} circle")
         groups.append({
             "name": name,
             "color": color,
             "shapes": keys,
             "graph": GRAPH,
             "start": list(start),
-            "path": {
-                "interpolation": "step",
-                "waypoints": [
-                    {"t": FIRST_CROSSING_AT, "at": list(SLOTS[slot])},
-                    {"t": SECOND_CROSSING_AT, "at": list(final)},
-                ],
-            },
+            "path": {"interpolation": "step", "waypoints": [{"t": 0.0, "at": list(SLOTS[slot])}]},
         })  # fmt: skip
     return {
         "format": "massgame.scenario/2",
-        "name": "Mass game: grids, the word MASS, circles",
+        "name": "Mass game: four grids cross and spell MASS, then form circles",
         "description": (
-            "A mass-game program (storyboard, format 2): four groups of 40 robots, three pictures each. They "
-            "start as 5 x 8 grids, two above and two below the field's centre line; the two upper groups cross "
-            "each other, so do the two lower ones, and all four stand on the centre line 16 m apart, where they "
-            f"morph (t {MORPH_1[0] - MORPH_1[1]:g}-{MORPH_1[0]:g} s) into the letters M A S S. Holding their "
-            "letters they cross again in pairs on the other side and morph "
-            f"(t {MORPH_2[0] - MORPH_2[1]:g}-{MORPH_2[0]:g} s) into circles. Every shape is spaced "
-            f"{SPACING:g} m > sqrt(2) R_safe, so A4 holds through each morph; the groups morph only while "
-            "more than R_sense apart (A3). Table 1 parameters, fixed (step) targets. Generated by "
+            f"A mass-game program (storyboard, format 2): four groups of {ROBOTS} robots, three pictures each. "
+            f"They start as 5 x 8 grids ({GRID_SPACING:g} m, path graphs), two above and two below the field's "
+            "centre line; the two upper groups cross each other, so do the two lower ones, and the four come to "
+            f"stand on the centre line 20 m apart, where they morph (t {MORPH_1[0] - MORPH_1[1]:g}-{MORPH_1[0]:g} s) "
+            f"into the letters M A S S and then (t {MORPH_2[0] - MORPH_2[1]:g}-{MORPH_2[0]:g} s) into circles. "
+            f"Letters and circles are spaced {SPACING:g} m > sqrt(2) R_safe, so A4 holds through each morph; the "
+            "groups morph only while more than R_sense apart (A3). Table 1 parameters, fixed (step) targets. "
+            "What a run shows (the test suite checks this against a fresh run): at 10 Hz (ZOH): (6) holds, (7) "
+            "holds, (8) holds; stop: none; flags: none; every picture is reached. Generated by "
             "scenarios/make_mass_game.py."
         ),
         "duration": DURATION,
@@ -135,10 +140,13 @@ def morph_breaks_a4() -> dict[str, Any]:
             f"(R_safe = {R_SAFE:g} m < d < 1.3 R_safe) turns by {TURN_DEG:g} degrees about its centre "
             f"(morph t {TURN[0] - TURN[1]:g}-{TURN[0]:g} s). Both keys keep A4, but the assignment keeps the "
             f"order, so halfway (t = {TURN[0] - TURN[1] / 2:g} s) neighbours are d cos {TURN_DEG / 2:g} deg = "
-            f"{halfway:.3f} m apart: A4 is broken along the morph, and the check says so with the pair and "
-            "the time. Table 1 parameters; the group holds still. Generated by scenarios/make_mass_game.py."
+            f"{halfway:.3f} m apart: A4 is broken along the morph (the check names the pairs and the time of "
+            "the closest approach, exactly, from the straight-line segments), and the robots, following sigma(t), "
+            "come inside R_safe of each other (A5) while their formation morphs (A3). Table 1 parameters; the group "
+            "holds still. What a run shows (the test suite checks this against a fresh run): at 10 Hz (ZOH): (6) "
+            "holds, (7) holds, (8) holds; stop: none; flags: A3, A4, A5. Generated by scenarios/make_mass_game.py."
         ),
-        "duration": 50.0,
+        "duration": 200.0,
         "settle_time": 10.0,
         "groups": [
             {
