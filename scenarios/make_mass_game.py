@@ -46,12 +46,13 @@ SLOTS = [(-30.0, 0.0), (-10.0, 0.0), (10.0, 0.0), (30.0, 0.0)]
 """m: where the letters M, A, S, S stand, 20 m apart (the circles, 7.6 m across, are then more than
 R_sense = 10 m apart edge to edge, so no robot morphs while it interacts: A3)."""
 LETTERS = "MASS"
-MORPH_1 = (90.0, 20.0)
-"""(time, duration) s of the morph into the letters: [70, 90] s, when the crossings are over."""
-MORPH_2 = (140.0, 20.0)
-"""(time, duration) s of the morph into the circles: [120, 140] s."""
-DURATION = 320.0
-"""s: (8) needs the tracking error 1 % of its peak since the last change of z^d (t = 140 s); the
+MORPH_1 = (100.0, 20.0)
+"""(time, duration) s of the morph into the letters: [80, 100] s, when the crossings are over and
+the groups more than R_sense apart (10.2 m at 80 s, still closing in on their places)."""
+MORPH_2 = (150.0, 20.0)
+"""(time, duration) s of the morph into the circles: [130, 150] s."""
+DURATION = 330.0
+"""s: (8) needs the tracking error 1 % of its peak since the last change of z^d (t = 150 s); the
 slow pole of the tracking loop (c3z, c3v of Table 1) is about 34 s, so 180 s more."""
 GRAPH = "path"
 

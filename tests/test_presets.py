@@ -30,6 +30,10 @@ Array = np.ndarray
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 PRESETS = sorted(p.stem for p in SCENARIOS.glob("*.json"))
 PAPER = ("experiment", "simulation1", "simulation2", "fig2-crossing", "four-swarms-centre")
+# Storyboard presets (format 2): their statements are verified by tests/test_storyboard_presets.py.
+STORYBOARD = [n for n in PRESETS if '"massgame.scenario/2"' in (SCENARIOS / f"{n}.json").read_text()[:200]]
+STATIC_VIOLATIONS = {"morph-breaks-a4": {"A4"}}
+"""Presets built to break an assumption: the static checks' violations they must show (no others)."""
 STATEMENT = re.compile(r"at 10 Hz \(ZOH\): (?P<zoh>[^.]*)\. Fine mode \(RK4 x(?P<n>\d+)\): (?P<fine>[^.]*)\.")
 
 
@@ -64,7 +68,8 @@ def test_preset_is_canonical_and_statically_clean(name):
     else:  # the showcase: Table 1 but for a realistic sensing radius
         assert dataclasses.replace(sc.params, sense_radius=10.0) == type(sc.params)()
     assert all(g.path.interpolation == "step" for g in sc.groups)  # fixed desired positions
-    assert [f for f in checks.static_checks(sc) if f.severity == "violation"] == []
+    violations = {f.check for f in checks.static_checks(sc) if f.severity == "violation"}
+    assert violations == STATIC_VIOLATIONS.get(name, set())
 
 
 def segments_cross(p1, p2, q1, q2) -> bool:
@@ -74,12 +79,15 @@ def segments_cross(p1, p2, q1, q2) -> bool:
     return orient(p1, p2, q1) != orient(p1, p2, q2) and orient(q1, q2, p1) != orient(q1, q2, p2)
 
 
-@pytest.mark.parametrize("name", PRESETS)
+@pytest.mark.parametrize("name", [n for n in PRESETS if n != "morph-breaks-a4"])  # one group: a morph, no crossing
 def test_preset_is_a_real_crossing(name):
     sc = load(name)
     legs = [(g.start, g.path.points[-1]) for g in sc.groups]
     crossing = [(a, b) for a, b in combinations(range(len(legs)), 2) if segments_cross(*legs[a], *legs[b])]
-    assert len(crossing) >= len(sc.groups) - 1, f"{name}: group paths must intersect ({crossing})"
+    if name in STORYBOARD:  # pairs cross (a crossing of all at once breaks at 10 Hz): every path crosses one
+        assert {g for pair in crossing for g in pair} == set(range(len(legs))), f"{name}: {crossing}"
+    else:
+        assert len(crossing) >= len(sc.groups) - 1, f"{name}: group paths must intersect ({crossing})"
     run = zoh_run(name)
     group_of = run.swarm.group_of
     closest = np.inf
@@ -201,7 +209,7 @@ def verify_statement(name: str, folder: Path, statement: str, *, exact_end: bool
     return run
 
 
-SMALL = [n for n in PRESETS if n != "stadium-showcase"]
+SMALL = [n for n in PRESETS if n != "stadium-showcase" and n not in STORYBOARD]
 
 
 @pytest.mark.parametrize("name", SMALL)

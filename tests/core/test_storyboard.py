@@ -182,7 +182,10 @@ def test_a_morphing_run_tracks_the_moving_formation():
     assert run.mixup.max() < sc.params.epsilon
 
 
-@pytest.mark.parametrize("name", [p.stem for p in sorted(PRESETS.glob("*.json"))])
+V1_PRESETS = [p.stem for p in sorted(PRESETS.glob("*.json")) if '"massgame.scenario/1"' in p.read_text()[:200]]
+
+
+@pytest.mark.parametrize("name", V1_PRESETS)
 def test_a_v1_preset_and_its_migrated_v2_give_the_same_timeline_bit_for_bit(name, tmp_path):
     v1 = scenario_file.load_scenario(PRESETS / f"{name}.json")
     text = scenario_file.dumps(scenario_file.migrate(v1), version=2)
