@@ -378,3 +378,48 @@ def test_a4_problems_of_a_dense_blob_are_bounded_and_counted():
     assert problems[-1].startswith(f"{int((d <= R_SAFE).sum()) - shapes.LISTED_PROBLEMS} more pair(s)")
     closest = float(problems[0].split(" are ")[1].split(" m ")[0])
     assert closest == pytest.approx(d.min(), rel=1e-3)
+
+
+# ---------------------------------------------------------------------------------------------
+# Shapes in a format-2 file (core.scenario_file resolves text and template keys with these functions)
+
+
+def storyboard_doc(second_key: dict) -> dict:
+    return {
+        "format": "massgame.scenario/2",
+        "name": "shapes in a file",
+        "duration": 20.0,
+        "groups": [
+            {
+                "name": "a",
+                "shapes": [
+                    {"time": 0, "morph": 0, "template": {"kind": "grid", "spacing": 0.6, "rows": 4, "cols": 10}},
+                    {"time": 15, "morph": 10, **second_key},
+                ],
+                "graph": "path",
+                "start": [0.0, 0.0],
+                "path": {"waypoints": [{"t": 0.0, "at": [0.0, 0.0]}]},
+            }
+        ],
+    }
+
+
+def test_a_file_key_from_text_or_a_template_is_the_shape_these_functions_make():
+    from core import scenario_file
+
+    sc = scenario_file.scenario_from_data(storyboard_doc({"text": {"text": "A", "spacing": 0.6}}))
+    keys = sc.groups[0].keys
+    np.testing.assert_allclose(keys[0].offsets, shapes.template("grid", 40, 0.6, rows=4, cols=10), atol=1e-12)
+    np.testing.assert_allclose(keys[1].offsets, shapes.text_points("A", spacing=0.6, count=40), atol=1e-12)
+    sc = scenario_file.scenario_from_data(storyboard_doc({"template": {"kind": "disc", "spacing": 0.6}}))
+    np.testing.assert_allclose(sc.groups[0].keys[1].offsets, shapes.template("disc", 40, 0.6), atol=1e-12)
+
+
+def test_a_text_key_that_cannot_hold_the_group_is_refused_with_its_place():
+    from core import scenario_file
+    from core.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match=r"groups\[0\]\.shapes\[1\]\.text: count = 40 points cannot be spaced"):
+        scenario_file.scenario_from_data(storyboard_doc({"text": {"text": "i", "spacing": 0.6, "height": 1.0}}))
+    with pytest.raises(ScenarioError, match=r"groups\[0\]\.shapes\[1\]\.template: unknown template 'star'"):
+        scenario_file.scenario_from_data(storyboard_doc({"template": {"kind": "star", "spacing": 0.6}}))
