@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from app import storage
-from app.designer.document import Command, Document, EditRefused, load_command
+from app.designer.document import KEY_OPS, Command, Document, EditRefused, load_command
 from app.designer.player import Frame, Player
 from core import scenario_file
 from core.checks import Flag
@@ -32,7 +32,7 @@ GROUP_OPS = frozenset({
     "set_template", "rename_group", "recolor_group", "delete_group", "set_graph", "toggle_edge", "add_robot",
     "move_robot", "delete_robot", "set_start", "append_waypoint", "move_waypoint", "set_waypoint_time",
     "delete_waypoint", "set_interpolation",
-})  # fmt: skip
+}) | KEY_OPS  # fmt: skip
 """The commands that edit one group (their first argument is the group's id)."""
 LOCAL = None
 """The client id of edits made from Python (tests, scripts): a person of its own."""

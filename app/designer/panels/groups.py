@@ -138,7 +138,8 @@ class GroupsPanel(Panel):
         gui = self.server.gui
         self.confirm = modal = gui.add_modal(f"Delete group {g['name']}?")
         with modal:
-            gui.add_markdown(f"Its {len(g['formation'])} robots and its path go. Undo brings them back.")
+            m = s.document.scenario.groups[s.document.index_of(gid)].size
+            gui.add_markdown(f"Its {m} robots and its path go. Undo brings them back.")
             self.confirm_delete = yes = gui.add_button("Delete", color="red")
             no = gui.add_button("Cancel")
 
@@ -171,12 +172,13 @@ class GroupsPanel(Panel):
                 self.color.value = hex_rgb(g.get("color") or PALETTE[0])
                 self.start.value = tuple(g["start"])
                 self.graph.value = g["graph"] if isinstance(g["graph"], str) else "edge list"
-                self.robot.max = len(g["formation"]) - 1
-                j = min(int(s.state.robot), len(g["formation"]) - 1)
+                formation = document.scenario.groups[gi].formation  # either format: its first shape
+                self.robot.max = len(formation) - 1
+                j = min(int(s.state.robot), len(formation) - 1)
                 if int(self.robot.value) != j:
                     self.robot.value = j
-                off = g["formation"][j]
-                self.robot_at.value = (round(g["start"][0] + off[0], 6), round(g["start"][1] + off[1], 6))
+                off = formation[j]
+                self.robot_at.value = (round(g["start"][0] + float(off[0]), 6), round(g["start"][1] + float(off[1]), 6))
             for handle in (self.name, self.color, self.start, self.graph, self.toggle_edge, self.robot_at,
                            self.delete_robot, self.delete_group):  # fmt: skip
                 handle.disabled = gi is None
