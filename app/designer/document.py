@@ -555,6 +555,8 @@ def _add_key(d: _Draft, gid, shape, time: float | None = None, morph: float | No
     shapes = d.keys(gid)
     t = shapes[-1]["time"] + DEFAULT_KEY_GAP if time is None else float(time)
     k = next((i for i, key in enumerate(shapes) if key["time"] >= t), len(shapes))
+    if k < len(shapes) and shapes[k]["time"] == t:
+        raise EditRefused(f"shape {k} of {g['name']!r} is reached at {t:g} s already: two shapes cannot share a time")
     if k == 0:
         raise EditRefused(f"shape 0 of {g['name']!r} is its start at 0 s: a new shape comes after it")
     if morph is None:
