@@ -57,8 +57,8 @@ class Designer:
         if not live:
             self.local = View(self, None, server.gui, server.scene)
             self.views[LOCAL] = self.local
-            for name in ("flags", "autosave", "edits", "playback", "groups", "path", "params", "files", "tune",
-                         "plots", "panels"):  # fmt: skip
+            for name in ("flags", "autosave", "edits", "playback", "groups", "path", "storyboard", "params", "files",
+                         "tune", "plots", "panels"):  # fmt: skip
                 setattr(self, name, getattr(self.local, name))
 
         @server.on_client_connect

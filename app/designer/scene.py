@@ -12,6 +12,7 @@ import numpy.typing as npt
 import trimesh
 import viser
 
+from core import storyboard
 from core.model import DesiredTrajectory, Swarm, initial_state
 
 Array = npt.NDArray[np.float64]
@@ -19,6 +20,8 @@ ALERT = (255, 0, 0)
 HIGHLIGHT = (255, 215, 0)
 VELOCITY_HORIZON = 1.0
 """s: velocity segments show where a robot would be after this long."""
+NEXT_SHAPE_OPACITY = 0.3
+"""How strongly the ghosts of each group's next picture are drawn."""
 
 
 def hex_rgb(color: str | None) -> tuple[int, int, int]:
@@ -72,6 +75,8 @@ class Stage:
         self.scene = server.scene
         self.show_trails = False
         self.show_safe_circles = False
+        self.show_next_shape = True
+        self.show_assignment = False
         self.extent = 10.0
         self.centre = (0.0, 0.0)
         self._force = True
@@ -82,6 +87,8 @@ class Stage:
         self._safe: viser.BatchedMeshHandle | None = None
         self._halo: viser.BatchedMeshHandle | None = None
         self._ghosts: viser.BatchedMeshHandle | None = None
+        self._next_shape: viser.BatchedMeshHandle | None = None
+        self._next: tuple[tuple[int, ...], NextShapes | None] = ((), None)
         self._swarm: Swarm | None = None
         self._initial: tuple[Array, Array, Array] | None = None
         self._drawn: tuple[int, tuple[int, ...], Array, Array] = (-1, (), np.zeros(0, int), np.zeros(0, int))
@@ -166,6 +173,11 @@ class Stage:
             "/orca_ghosts", sphere.vertices, sphere.faces, batched_wxyzs=identity, batched_positions=zeros,
             visible=False, opacity=0.35, cast_shadow=False,
         )  # fmt: skip
+        self._next_shape = self.scene.add_batched_meshes_simple(
+            "/next_shape", sphere.vertices, sphere.faces, batched_wxyzs=identity[:1], batched_positions=zeros[:1],
+            visible=False, opacity=NEXT_SHAPE_OPACITY, cast_shadow=False, receive_shadow=False,
+        )  # fmt: skip
+        self._next = ((), None)
         self._n = n
         self._index = {swarm.robot_id(i): i for i in range(n)}
         # What a pointer event on instance i means, for this revision: read once, as one tuple.
@@ -317,7 +329,7 @@ class Stage:
         if swarm is None or robots is None or self._n <= 0:
             return
         scenario = snap.document.scenario
-        z, v, z_d, _ = self.positions(snap)
+        z, v, z_d, t = self.positions(snap)
         n = self._n
         r = scenario.params.robot_radius
         pos = np.concatenate([z, np.full((n, 1), r)], axis=1)
@@ -329,6 +341,9 @@ class Stage:
         if highlight:
             colors[[self._index[r] for r in highlight if r in self._index]] = HIGHLIGHT
         if draw_level_of_detail(self, pos, colors, marked, r):  # a big program: robots as points
+            if self._next_shape is not None and self._next_shape.visible:
+                self._next_shape.visible = False
+            self._remove_lines("/assignment")
             return
         velocity = np.stack([pos, pos + np.concatenate([v * VELOCITY_HORIZON, np.zeros((n, 1))], axis=1)], axis=1)
         edges = swarm.edges
@@ -357,6 +372,7 @@ class Stage:
             else:
                 self._remove_lines("/graph")
             self._draw_trails(pos)
+            self._draw_next_shapes(scenario, z, t, colors)
             ghost = snap.ghost
             if ghost is None or ghost.z.shape[0] != n:
                 self._ghosts.visible = False
@@ -369,6 +385,35 @@ class Stage:
                 if members[1] > members[0]:
                     centre = z[members[0] : members[1]].mean(axis=0)
                     label.position = (float(centre[0]), float(centre[1]), 0.6)
+
+    def _draw_next_shapes(self, scenario, z: Array, t: float, colors: npt.NDArray[np.uint8]) -> None:
+        """Ghosts of each group's next picture, and (a toggle) a line from each robot to its place there."""
+        handle = self._next_shape
+        if handle is None:
+            return
+        keys = tuple(next_key(g, t) for g in scenario.groups)
+        if not self.show_next_shape and not self.show_assignment or not any(keys):
+            handle.visible = False
+            self._remove_lines("/assignment")
+            return
+        if self._next[0] != keys or self._next[1] is None:
+            self._next = (keys, next_shapes(scenario, self._swarm, keys))
+        found = self._next[1]
+        if self.show_next_shape:
+            r = scenario.params.robot_radius
+            handle.batched_wxyzs = np.tile([1.0, 0, 0, 0], (len(found.rows), 1))
+            handle.batched_positions = np.concatenate([found.targets, np.full((len(found.rows), 1), r)], axis=1)
+            handle.batched_colors = colors[found.rows]
+            handle.visible = True
+        else:
+            handle.visible = False
+        if self.show_assignment:
+            here = np.concatenate([z[found.rows], np.full((len(found.rows), 1), 0.03)], axis=1)
+            there = np.concatenate([found.targets, np.full((len(found.rows), 1), 0.03)], axis=1)
+            line_colors = np.repeat(colors[found.rows][:, None, :], 2, axis=1)
+            self._lines("/assignment", np.stack([here, there], axis=1), line_colors, 1.5)
+        else:
+            self._remove_lines("/assignment")
 
     def _draw_trails(self, pos: Array) -> None:
         if not self.show_trails:
@@ -384,6 +429,38 @@ class Stage:
         fade = np.repeat(np.linspace(230, 80, len(self._trail) - 1)[::-1], self._n).astype(np.uint8)
         colors = np.repeat(np.stack([fade, fade, fade], axis=1)[:, None, :], 2, axis=1)
         self._lines("/trails", segs, colors, 1.0)
+
+
+def next_key(group, t: float) -> int:
+    """The key a group heads for at t: the first reached after t (0: none, the storyboard is over)."""
+    return next((k for k, key in enumerate(group.keys) if k > 0 and key.time > t), 0)
+
+
+class NextShapes:
+    """Where the robots of every group with a next picture will be when it is reached.
+
+    Attributes:
+        rows: (M,) global robot indices (group order) of the robots drawn.
+        targets: (M, 2) robot j's place in its group's next picture: zbar_i^d(t_k) + P_k[j], m
+            (P_k from ``core.storyboard.composed_offsets``: which robot takes which slot).
+    """
+
+    def __init__(self, rows: npt.NDArray[np.int64], targets: Array) -> None:
+        self.rows = rows
+        self.targets = targets
+
+
+def next_shapes(scenario, swarm: Swarm, keys: tuple[int, ...]) -> NextShapes:
+    """The places of each group's key ``keys[i]`` (0: the group is left out)."""
+    rows, targets = [np.zeros(0, np.int64)], [np.zeros((0, 2))]
+    for gi, (g, k) in enumerate(zip(scenario.groups, keys, strict=True)):
+        if k <= 0:
+            continue
+        offsets = storyboard.composed_offsets(g)[k]  # made once per group by the loader's checks
+        centre = np.asarray(g.path.evaluate(g.keys[k].time)[0], dtype=np.float64).reshape(2)
+        rows.append(np.arange(swarm.group_start[gi], swarm.group_start[gi + 1], dtype=np.int64))
+        targets.append(centre + offsets)
+    return NextShapes(np.concatenate(rows), np.concatenate(targets))
 
 
 def program_box(scenario) -> tuple[Array, Array]:

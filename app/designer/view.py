@@ -175,6 +175,7 @@ class View:
         from app.designer.panels.path import PathPanel
         from app.designer.panels.playback import PlaybackPanel
         from app.designer.panels.plots import PlotsPanel
+        from app.designer.panels.storyboard import StoryboardPanel
         from app.designer.panels.tune import TunePanel
 
         self.client = client
@@ -200,6 +201,8 @@ class View:
             self.groups = GroupsPanel(surface, person, stage)
         with tabs.add_tab("Path", viser.Icon.ROUTE):
             self.path = PathPanel(surface, person, stage)
+        with tabs.add_tab("Storyboard", viser.Icon.MOVIE):
+            self.storyboard = StoryboardPanel(surface, person, stage)
         with tabs.add_tab("Parameters", viser.Icon.ADJUSTMENTS):
             self.params = ParamsPanel(surface, person, stage)
         with tabs.add_tab("Files", viser.Icon.FILE):
@@ -208,8 +211,8 @@ class View:
             self.tune = TunePanel(surface, person, stage)
         self.flags.build_list()
         self.plots = PlotsPanel(surface, person, stage)
-        self.panels = [self.flags, self.autosave, self.edits, self.playback, self.groups, self.path, self.params,
-                       self.files, self.plots]  # fmt: skip
+        self.panels = [self.flags, self.autosave, self.edits, self.playback, self.groups, self.path, self.storyboard,
+                       self.params, self.files, self.plots]  # fmt: skip
 
     def mark(self, kind: str) -> None:
         with self.lock:

@@ -1,0 +1,218 @@
+"""The selected group's storyboard: its shapes (keys) in time order, each with its shape, the time
+it is reached and the duration of the morph into it; add a shape (a template, text, the robots'
+current positions, or explicit points), change a shape's time, morph or shape, move it earlier or
+later, delete it. Every change is a command, undoable like the others.
+
+The stage options here (the next shape's ghosts, the morph's assignment lines) are the shared
+stage's, drawn by the render thread (``scene.Stage``)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import viser
+
+from app.designer.panels.base import Panel
+from app.designer.scene import notify
+from app.designer.session import EditRefused
+from app.designer.text import md_escape
+from core import shapes
+
+KINDS: tuple[str, ...] = (*shapes.TEMPLATES, "text", "capture current positions", "points")
+"""What a new shape is made from (the templates, then text, a capture and explicit points)."""
+
+
+def describe_key(key: dict) -> str:
+    """A few words for a key's shape ("circle 1 m", "text 'A'", "6 points")."""
+    if "template" in key:
+        spec = key["template"]
+        return f"{spec['kind']} {spec['spacing']:g} m" + (f", {spec['heading']:g} deg" if spec.get("heading") else "")
+    if "text" in key:
+        return f"text {key['text']['text']!r}"
+    if "captured" in key:
+        return f"captured ({len(key['captured'])} robots)"
+    return f"{len(key.get('points', []))} points"
+
+
+def storyboard_of(group: dict) -> list[dict]:
+    """A group's keys in the file form of either format (format 1: its formation, at 0 s)."""
+    return group.get("shapes") or [{"time": 0.0, "morph": 0.0, "points": group.get("formation", [])}]
+
+
+class StoryboardPanel(Panel):
+    def __init__(self, server, session, stage) -> None:
+        super().__init__(server, session, stage)
+        gui = server.gui
+        self.selected = 1  # this person's selected shape (a panel belongs to one person)
+        self.title = gui.add_markdown("No group: add one in the Groups tab.")
+        self.table = gui.add_markdown("")
+        self.key = gui.add_dropdown("Shape", ("0",), hint="The shape that the fields below edit")
+        self.time = gui.add_number("Reached at (s)", 0.0, min=0.0, step=0.5, hint="t_k: the picture is reached then")
+        self.morph = gui.add_number("Morph (s)", 0.0, min=0.0, step=0.5,
+                                    hint="d_k: the morph into it takes [t_k - d_k, t_k]")  # fmt: skip
+        self.order = gui.add_button_group("Move shape", ("Earlier", "Later"))
+        self.delete = gui.add_button("Delete shape", icon=viser.Icon.TRASH)
+        with gui.add_folder("New shape"):
+            self.kind = gui.add_dropdown("Made from", KINDS, initial_value="circle")
+            self.spacing = gui.add_number("Shape spacing (m)", 1.0, min=0.05, max=100.0, step=0.05)
+            self.heading = gui.add_number("Shape heading (deg)", 0.0, min=-360.0, max=360.0, step=5.0)
+            self.cols = gui.add_number("Grid columns", 3, min=1, max=200, step=1)
+            self.text = gui.add_text("Text", "A")
+            self.points = gui.add_text("Points [[x, y], ...] (m)", "")
+            self.at = gui.add_number("New shape at (s)", 0.0, min=0.0, step=0.5,
+                                     hint="0: 20 s after the group's last shape")  # fmt: skip
+            self.new_morph = gui.add_number("New shape's morph (s)", 10.0, min=0.0, step=0.5)
+            self.add = gui.add_button("Add shape", icon=viser.Icon.PLUS)
+            self.replace = gui.add_button("Replace selected shape")
+        self.ghosts = gui.add_checkbox("Show next shape", True, hint="Ghosts where the group's next picture will be")
+        self.lines = gui.add_checkbox("Show assignment lines", False,
+                                      hint="Which robot goes to which place of the next picture")  # fmt: skip
+        self._wire()
+        self.refresh("scenario")
+
+    # -- reading the fields ----------------------------------------------------------------------
+
+    def shape(self) -> dict:
+        """The shape the "New shape" fields describe, as a command carries it (capture: the positions on view)."""
+        kind = self.kind.value
+        spacing = float(self.spacing.value)
+        if kind in shapes.TEMPLATES:
+            spec: dict = {"kind": kind, "spacing": spacing}
+            if float(self.heading.value):
+                spec["heading"] = float(self.heading.value)
+            if kind == "grid":
+                spec["cols"] = int(self.cols.value)
+            return {"template": spec}
+        if kind == "text":
+            return {"text": {"text": self.text.value, "spacing": spacing}}
+        if kind == "points":
+            return {"points": json.loads(self.points.value or "[]")}
+        return {"captured": self.captured().tolist()}
+
+    def captured(self) -> np.ndarray:
+        """The selected group's robots on view (the frame shown, or the start), as offsets from their mean."""
+        s = self.session
+        gi = s.selected_index
+        document = s.document
+        frame = s.player.frame(s.view_frame)
+        group = document.scenario.groups[gi]
+        first = sum(g.size for g in document.scenario.groups[:gi])
+        if frame is not None and frame.z.shape[0] == sum(g.size for g in document.scenario.groups):
+            z = frame.z[first : first + group.size]
+        else:
+            z = group.initial_positions if group.initial_positions is not None else group.start + group.formation
+        return np.round(shapes.capture(z), 6)
+
+    # -- callbacks (they only edit or select) ------------------------------------------------
+
+    def _wire(self) -> None:
+        s = self.session
+
+        @self.key.on_update
+        def _(ev) -> None:
+            if not self.is_quiet and self.key.value.split(":")[0].isdigit():
+                self.selected = int(self.key.value.split(":")[0])
+                s.mark("view")
+
+        @self.time.on_update
+        def _(ev) -> None:
+            if s.selected_group is not None:
+                self.edit(ev.client, "set_key_time", s.selected_group, self.selected, float(self.time.value))
+
+        @self.morph.on_update
+        def _(ev) -> None:
+            if s.selected_group is not None:
+                self.edit(ev.client, "set_key_morph", s.selected_group, self.selected, float(self.morph.value))
+
+        @self.order.on_click
+        def _(ev) -> None:
+            to = self.selected + (-1 if self.order.value == "Earlier" else 1)
+            if s.selected_group is not None and self.edit(ev.client, "move_key", s.selected_group, self.selected, to):
+                self.selected = to
+                s.mark("view")
+
+        @self.delete.on_click
+        def _(ev) -> None:
+            if s.selected_group is not None and self.edit(ev.client, "delete_key", s.selected_group, self.selected):
+                self.selected = max(self.selected - 1, 1)
+                s.mark("view")
+
+        @self.add.on_click
+        def _(ev) -> None:
+            shape = self.checked_shape(ev.client)
+            if shape is None or s.selected_group is None:
+                return
+            at = float(self.at.value)
+            try:
+                k = s.edit("add_key", s.selected_group, shape, at if at > 0 else None, float(self.new_morph.value))
+            except EditRefused as err:
+                notify(ev.client, "Edit refused", str(err), error=True)
+                s.mark("scenario")
+                return
+            self.selected = int(k)
+            s.mark("view")
+            duration = s.document.scenario.duration
+            t = storyboard_of(s.document.group(s.selected_group))[k]["time"]
+            if t > duration:
+                ends = f"it is reached at {t:g} s; the program ends at {duration:g} s (Parameters tab: duration)"
+                notify(ev.client, "Shape after the end", ends)
+
+        @self.replace.on_click
+        def _(ev) -> None:
+            shape = self.checked_shape(ev.client)
+            if shape is not None and s.selected_group is not None:
+                self.edit(ev.client, "set_key_shape", s.selected_group, self.selected, shape)
+
+        @self.ghosts.on_update
+        def _(ev) -> None:
+            self.stage.show_next_shape = bool(self.ghosts.value)  # a view option: the render thread draws it
+            s.mark("frame")
+
+        @self.lines.on_update
+        def _(ev) -> None:
+            self.stage.show_assignment = bool(self.lines.value)
+            s.mark("frame")
+
+    def checked_shape(self, client) -> dict | None:
+        if self.is_quiet:
+            return None
+        try:
+            return self.shape()
+        except (ValueError, TypeError) as err:  # points that are not JSON
+            notify(client, "Edit refused", f"points: expected JSON [[x, y], ...] in metres ({err})", error=True)
+            return None
+
+    # -- the render thread ---------------------------------------------------------------------
+
+    def refresh(self, kind: str) -> None:
+        if kind == "frame":
+            return
+        s = self.session
+        gi = s.selected_index
+        with self.quiet():
+            for handle in (self.key, self.time, self.morph, self.delete, self.add, self.replace):
+                handle.disabled = gi is None
+            if gi is None:
+                self.title.content = "No group: add one in the Groups tab."
+                self.table.content = ""
+                self.key.options = ("0",)
+                return
+            g = s.document.doc["groups"][gi]
+            keys = storyboard_of(g)
+            self.selected = min(max(self.selected, 0), len(keys) - 1)
+            k = self.selected
+            self.title.content = (
+                f"Storyboard of **{md_escape(g['name'])}**: {len(keys)} shape{'s' * (len(keys) != 1)}"
+                + ("" if len(keys) > 1 else " (add one below: the group morphs into it)")
+            )
+            rows = [f"| {i} | {md_escape(describe_key(key))} | {key['time']:g} | {key['morph']:g} |"
+                    for i, key in enumerate(keys)]  # fmt: skip
+            self.table.content = "| # | shape | reached at (s) | morph (s) |\n|---|---|---|---|\n" + "\n".join(rows)
+            labels = tuple(f"{i}: {describe_key(key)} at {key['time']:g} s" for i, key in enumerate(keys))
+            self.key.options = labels
+            self.key.value = labels[k]
+            self.time.value = keys[k]["time"]
+            self.morph.value = keys[k]["morph"]
+            for handle in (self.time, self.morph, self.delete):
+                handle.disabled = k == 0  # the start: time 0, no morph

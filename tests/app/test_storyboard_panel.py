@@ -1,0 +1,100 @@
+"""The Storyboard panel and the stage's storyboard drawing, called from Python on a real viser server
+(no browser): setting a GUI value runs its callback inline, as a browser's does."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from pathlib import Path
+
+import numpy as np
+import pytest
+import viser
+
+import core
+from app import storage
+from app.designer.app import Designer
+from app.designer.document import Document
+from app.designer.session import Session
+from core import shapes
+
+PRESETS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+@pytest.fixture
+def designer(tmp_path):
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    session = Session(Document.from_scenario(core.load_scenario(PRESETS / "experiment.json")))
+    app = Designer(server, session, storage.ScenarioStore(tmp_path), live=False)
+    app.render_now()
+    yield app
+    app.close()
+    with contextlib.redirect_stdout(io.StringIO()):
+        server.stop()
+
+
+def test_add_a_shape_from_the_panel_then_time_it_and_see_it_on_the_stage(designer):
+    session, panel, stage = designer.session, designer.storyboard, designer.stage
+    red = session.document.ids[0]
+    m = session.document.scenario.groups[0].size
+    panel.kind.value = "line"
+    panel.spacing.value = 0.8
+    panel.at.value = 30.0
+    panel.new_morph.value = 12.0
+    panel.add.value = True  # a click
+    g = session.document.doc["groups"][0]
+    assert session.document.doc["format"] == core.scenario_file.FORMAT_2
+    assert [(k["time"], k["morph"]) for k in g["shapes"]] == [(0.0, 0.0), (30.0, 12.0)]
+    designer.render_now()
+    assert panel.selected == 1 and panel.key.value.startswith("1: line 0.8 m at 30 s")
+    panel.time.value = 25.0
+    panel.morph.value = 6.0
+    assert [(k["time"], k["morph"]) for k in session.document.doc["groups"][0]["shapes"]] == [(0.0, 0.0), (25.0, 6.0)]
+    designer.render_now()
+    assert "| 1 | line 0\\.8 m | 25 | 6 |" in panel.table.content  # markdown-escaped
+    # The slider is marked at the key's time; the ghosts are the line, at red's desired position then.
+    marks = designer.playback.time._marks
+    assert [mark.value for mark in marks] == [25.0]
+    ghosts = stage._next_shape
+    assert ghosts.visible and len(ghosts.batched_positions) == m
+    scenario = session.document.scenario
+    centre = scenario.groups[0].path.evaluate(25.0)[0]
+    placed = np.asarray(ghosts.batched_positions)[:, :2] - centre
+    line = shapes.template("line", m, 0.8)
+    order = lambda p: p[np.lexsort(p.T[::-1].round(4))]  # noqa: E731 (the assignment orders the robots)
+    np.testing.assert_allclose(order(placed), order(line), atol=1e-4)
+    # The assignment lines: one per robot, from it to its own place (robot j to P_1[j]).
+    panel.lines.value = True
+    designer.render_now()
+    lines = np.asarray(stage._segments["/assignment"][0].points)
+    assert lines.shape == (m, 2, 3)
+    start = scenario.groups[0].start + scenario.groups[0].formation
+    np.testing.assert_allclose(lines[:, 0, :2], start, atol=1e-4)
+    np.testing.assert_allclose(lines[:, 1, :2], core.storyboard.composed_offsets(scenario.groups[0])[1] + centre,
+                               atol=1e-4)  # fmt: skip
+    # A refused edit names the reason and keeps the value.
+    revision = session.revision
+    panel.morph.value = 40.0  # would start before the start
+    assert session.revision == revision
+    designer.render_now()
+    assert panel.morph.value == 6.0
+    # Undo twice and once more: back to format 1, no marks, no ghosts.
+    for _ in range(3):
+        session.undo()
+    designer.render_now()
+    assert session.document.doc["format"] == core.scenario_file.FORMAT
+    assert designer.playback.time._marks is None and not stage._next_shape.visible
+    assert red == session.document.ids[0]
+
+
+def test_capture_current_positions_as_a_shape(designer):
+    session, panel = designer.session, designer.storyboard
+    blue = session.document.scenario.groups[1]
+    panel.session.select(group=session.document.ids[1])
+    designer.render_now()
+    panel.kind.value = "capture current positions"
+    panel.add.value = True
+    key = session.document.doc["groups"][1]["shapes"][1]
+    start = blue.start + blue.formation
+    np.testing.assert_allclose(key["captured"], start - start.mean(axis=0), atol=1e-6)
