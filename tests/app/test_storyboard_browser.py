@@ -45,6 +45,11 @@ def spread_from(points: np.ndarray, shape: np.ndarray) -> float:
     return float(cKDTree(shape - shape.mean(axis=0)).query(p)[0].max())
 
 
+def apart(a: np.ndarray, b: np.ndarray) -> float:
+    """The Hausdorff distance of two centred point sets, m."""
+    return max(spread_from(a, b), spread_from(b, a))
+
+
 def test_build_a_two_shape_program_in_the_panel_and_play_it(tmp_path):
     need_chromium()
     from playwright.sync_api import sync_playwright
@@ -58,7 +63,7 @@ def test_build_a_two_shape_program_in_the_panel_and_play_it(tmp_path):
     }]  # fmt: skip
     (tmp_path / "line.json").write_text(json.dumps(program))
     line, circle = shapes.template("line", M, 1.0), shapes.template("circle", M, 1.0)
-    assert spread_from(line, circle) > 1.0  # the two pictures are far apart: the check below can tell them
+    assert apart(line, circle) > 1.0  # the two pictures are far apart: the check below can tell them
 
     with serving(str(tmp_path / "line.json"), data=tmp_path / "data") as (_, url):
         state = f"{api_url(url)}/designer/state"
@@ -99,4 +104,4 @@ def test_build_a_two_shape_program_in_the_panel_and_play_it(tmp_path):
     final = np.array(end["player"]["positions"])
     assert final.shape == (M, 2)
     assert spread_from(final, circle) < 0.01  # the circle, every robot on its place (they started in the line)
-    assert spread_from(final, line) > 1.0
+    assert apart(final, line) > 1.0
