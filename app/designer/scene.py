@@ -20,6 +20,8 @@ ALERT = (255, 0, 0)
 HIGHLIGHT = (255, 215, 0)
 VELOCITY_HORIZON = 1.0
 """s: velocity segments show where a robot would be after this long."""
+ALERT_CHECKS = ("A1", "A2", "A3", "A4", "barrier", "morph", "picture")
+"""The flags whose robots the stage rings (the storyboard's among them: a jump, a picture not reached)."""
 NEXT_SHAPE_OPACITY = 0.3
 """How strongly the ghosts of each group's next picture are drawn."""
 
@@ -335,7 +337,7 @@ class Stage:
         pos = np.concatenate([z, np.full((n, 1), r)], axis=1)
         colors = np.array([hex_rgb(g.color) for g in scenario.groups], dtype=np.uint8)[swarm.group_of]
         highlight = set(snap.highlight)
-        alerts = {r for f in snap.flags if f.check in ("A1", "A2", "A3", "A4", "barrier") for r in f.robots}
+        alerts = {r for f in snap.flags if f.check in ALERT_CHECKS for r in f.robots}
         ringed = highlight or alerts  # a clicked flag shows only its own robots
         marked = np.array(sorted(self._index[r] for r in ringed if r in self._index), dtype=np.int64)
         if highlight:

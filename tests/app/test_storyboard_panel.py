@@ -98,3 +98,34 @@ def test_capture_current_positions_as_a_shape(designer):
     key = session.document.doc["groups"][1]["shapes"][1]
     start = blue.start + blue.formation
     np.testing.assert_allclose(key["captured"], start - start.mean(axis=0), atol=1e-6)
+
+
+def test_a_morph_that_breaks_a4_is_flagged_with_the_others(designer):
+    """The notes' construction: a line spaced d (R_safe < d < 1.3 R_safe) turned by 80 degrees about
+    its centre: halfway, neighbours are d cos 40 deg apart, inside R_safe. Built in the panel, the
+    flag appears in the Flags panel at the morph's middle and its robots are ringed."""
+    session, panel = designer.session, designer.storyboard
+    red = session.document.ids[0]
+    r_safe = session.document.scenario.params.safe_radius
+    d = 1.1 * r_safe
+    assert d * np.cos(np.radians(40)) < r_safe
+    session.edit("set_template", red, "line", count=6, spacing=d)
+    panel.kind.value = "line"
+    panel.spacing.value = round(d, 4)
+    panel.heading.value = 80.0
+    panel.at.value = 40.0
+    panel.new_morph.value = 10.0
+    panel.add.value = True
+    assert len(session.document.doc["groups"][0]["shapes"]) == 2
+    player = session.player
+    player.set_speed(float("inf"))
+    player.play()
+    assert player.wait(120)
+    designer.render_now()
+    a4 = [f for f in player.flags if f.check == "A4" and f.robots and f.robots[0].startswith("red/")]
+    assert a4, [f"{f.check} {f.t_start} {f.detail}" for f in player.flags]
+    assert any(abs(f.t_start - 35.0) < 0.5 for f in a4), [(f.t_start, f.t_end) for f in a4]  # halfway: s = 1/2
+    labels = [b.label for b in designer.flags._buttons]
+    assert any(label.startswith("A4 · t = 3") for label in labels), labels
+    assert "A4" in designer.flags.summary.content
+    assert designer.stage._halo.visible  # the robots of the flags are ringed

@@ -20,7 +20,7 @@ EXPLAIN = {
     "A1": "conditions (6)/(7) fail at t = 0",
     "A2": "initial values not finite or bounded",
     "A3": "robots interact while their path moves",
-    "A4": "same-group robots within R_safe in the formation",
+    "A4": "same-group robots within R_safe in the formation (at a shape, or along a morph)",
     "A5": "same-group robots inside R_safe",
     "A6": "the crossing is not finished by the end",
     "graph": "disconnected graph",
@@ -29,6 +29,8 @@ EXPLAIN = {
     "(7)": "collision",
     "(8)": "tracking does not converge",
     "barrier": "the run stopped at a barrier",
+    "morph": "a zero-length morph jumps the formation mix-up",
+    "picture": "a storyboard picture is not reached before the next morph",
 }
 
 
