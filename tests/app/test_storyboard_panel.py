@@ -124,7 +124,10 @@ def test_a_morph_that_breaks_a4_is_flagged_with_the_others(designer):
     designer.render_now()
     a4 = [f for f in player.flags if f.check == "A4" and f.robots and f.robots[0].startswith("red/")]
     assert a4, [f"{f.check} {f.t_start} {f.detail}" for f in player.flags]
-    assert any(abs(f.t_start - 35.0) < 0.5 for f in a4), [(f.t_start, f.t_end) for f in a4]  # halfway: s = 1/2
+    # Inside R_safe on an interval about the middle of the morph [30, 40] s (the profile is symmetric).
+    assert any(30 < f.t_start < 35 < f.t_end < 40 and abs(f.t_start + f.t_end - 70) < 1e-6 for f in a4), [
+        (f.t_start, f.t_end) for f in a4
+    ]
     labels = [b.label for b in designer.flags._buttons]
     assert any(label.startswith("A4 · t = 3") for label in labels), labels
     assert "A4" in designer.flags.summary.content
