@@ -7,6 +7,7 @@ not from the panel) ends with the group in the circle, not the line."""
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -94,6 +95,10 @@ def test_build_a_two_shape_program_in_the_panel_and_play_it(tmp_path):
             wait_for(lambda: get_json(state)["scenario"]["groups"][0]["shapes"][1]["morph"] == 6.0, timeout=30)
             assert "circle 1 m" in page.inner_text("body")  # the table of shapes shows it
 
+            if keep := os.environ.get("MASSGAME_STORYBOARD_SHOT"):  # the README's picture
+                page.get_by_text("Show assignment lines", exact=True).click()
+                page.wait_for_timeout(1500)
+                page.screenshot(path=keep)
             choose(page, "Speed", "max")
             page.get_by_role("button", name="Play").click()
             wait_for(lambda: get_json(state)["player"]["status"] == "finished", timeout=120)
