@@ -97,7 +97,8 @@ def test_build_a_two_shape_program_in_the_panel_and_play_it(tmp_path):
 
             if keep := os.environ.get("MASSGAME_STORYBOARD_SHOT"):  # the README's picture
                 page.get_by_text("Show assignment lines", exact=True).click()
-                page.wait_for_timeout(1500)
+                page.get_by_role("button", name="Frame all").click()
+                page.wait_for_timeout(6000)
                 page.screenshot(path=keep)
             choose(page, "Speed", "max")
             page.get_by_role("button", name="Play").click()
