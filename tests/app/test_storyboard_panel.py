@@ -132,3 +132,27 @@ def test_a_morph_that_breaks_a4_is_flagged_with_the_others(designer):
     assert any(label.startswith("A4 · t = 3") for label in labels), labels
     assert "A4" in designer.flags.summary.content
     assert designer.stage._halo.visible  # the robots of the flags are ringed
+
+
+def test_text_and_explicit_points_from_the_panel(designer):
+    session, panel = designer.session, designer.storyboard
+    red = session.document.ids[0]
+    session.edit("set_template", red, "line", count=24, spacing=0.5)
+    panel.kind.value = "text"
+    panel.text.value = "A"
+    panel.spacing.value = 0.45
+    panel.add.value = True
+    group = session.document.scenario.groups[0]
+    assert session.document.doc["groups"][0]["shapes"][1]["text"] == {"text": "A", "spacing": 0.45}
+    letter = group.keys[1].offsets
+    assert letter.shape == (24, 2) and shapes.min_spacing(letter)[0] > 0.45  # the group's 24, spaced as asked
+    # Explicit points: bad JSON is refused before any edit; the right count is accepted.
+    revision = session.revision
+    panel.kind.value = "points"
+    panel.points.value = "[[0, 0], [1"
+    panel.add.value = True
+    assert session.revision == revision
+    points = [[0.6 * k, 0.0] for k in range(24)]
+    panel.points.value = str(points)
+    panel.add.value = True
+    assert session.document.doc["groups"][0]["shapes"][2] == {"time": 40.0, "morph": 10.0, "points": points}
