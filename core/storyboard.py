@@ -259,6 +259,18 @@ class Formation:
         self.morphs: tuple[Morph, ...] = tuple(morphs)
         self.boundaries = np.unique(np.array([t for m in morphs for t in (m.t_start, m.t_end)], dtype=np.float64))
         self._phases: dict[int, _Phase] = {}
+        self._lock = threading.Lock()  # a designer may evaluate one Formation from several threads
+
+    def __getstate__(self) -> dict:
+        # A run's checker (and so this) crosses process boundaries: the lock and the cache stay behind.
+        state = dict(self.__dict__)
+        del state["_lock"]
+        state["_phases"] = {}
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._lock = threading.Lock()
 
     def phase(self, t: float) -> int:
         """Which span between morph boundaries t falls in (constant sigma and active morphs within one)."""
@@ -364,9 +376,10 @@ class Formation:
                 sigma[a:e] = m.start_offsets
         sigma.setflags(write=False)
         found = _Phase(sigma, tuple(active))
-        if len(self._phases) >= 8:
-            self._phases.pop(next(iter(self._phases)))
-        self._phases[p] = found
+        with self._lock:
+            while len(self._phases) >= 8:
+                self._phases.pop(next(iter(self._phases)))
+            self._phases[p] = found
         return found
 
 
