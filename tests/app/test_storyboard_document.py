@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from app.designer.document import Document, EditRefused
 from app.designer.session import Session
@@ -30,9 +31,9 @@ def key_times(doc: Document, gi: int = 0) -> list[tuple[float, float]]:
 
 
 def same_points(a: np.ndarray, b: np.ndarray) -> bool:
-    """Equal as sets of points (the assignment decides the order)."""
-    a, b = np.asarray(a), np.asarray(b)
-    return a.shape == b.shape and np.allclose(a[np.lexsort(a.T[::-1].round(6))], b[np.lexsort(b.T[::-1].round(6))])
+    """Equal as sets of points, to 1 um (the assignment decides the order)."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    return a.shape == b.shape and max(cKDTree(b).query(a)[0].max(), cKDTree(a).query(b)[0].max()) < 1e-6
 
 
 def test_a_second_key_makes_format_2_and_the_run_morphs_into_it():

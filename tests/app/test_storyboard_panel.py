@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import viser
+from scipy.spatial import cKDTree
 
 import core
 from app import storage
@@ -19,6 +20,14 @@ from app.designer.session import Session
 from core import shapes
 
 PRESETS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+def same_points(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal as sets of points, to 0.1 mm (every point of each is that close to one of the other)."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if a.shape != b.shape:
+        return False
+    return max(cKDTree(b).query(a)[0].max(), cKDTree(a).query(b)[0].max()) < 1e-4
 
 
 @pytest.fixture
@@ -61,9 +70,7 @@ def test_add_a_shape_from_the_panel_then_time_it_and_see_it_on_the_stage(designe
     scenario = session.document.scenario
     centre = scenario.groups[0].path.evaluate(25.0)[0]
     placed = np.asarray(ghosts.batched_positions)[:, :2] - centre
-    line = shapes.template("line", m, 0.8)
-    order = lambda p: p[np.lexsort(p.T[::-1].round(4))]  # noqa: E731 (the assignment orders the robots)
-    np.testing.assert_allclose(order(placed), order(line), atol=1e-4)
+    assert same_points(placed, shapes.template("line", m, 0.8))  # the assignment orders the robots
     # The assignment lines: one per robot, from it to its own place (robot j to P_1[j]).
     panel.lines.value = True
     designer.render_now()
@@ -156,3 +163,39 @@ def test_text_and_explicit_points_from_the_panel(designer):
     panel.points.value = str(points)
     panel.add.value = True
     assert session.document.doc["groups"][0]["shapes"][2] == {"time": 40.0, "morph": 10.0, "points": points}
+
+
+def test_the_mass_game_preset_in_the_designer(tmp_path):
+    """The storyboard preset loads in the designer: every group's three shapes in its panel, the
+    slider marked at the key times, and at t = 0 each group's ghosts at its second picture, placed
+    at the group's desired position then (recomputed here from the path and the composed offsets)."""
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    scenario = core.load_scenario(PRESETS / "mass-game.json")
+    session = Session(Document.from_scenario(scenario))
+    app = Designer(server, session, storage.ScenarioStore(tmp_path), live=False)
+    try:
+        app.render_now()
+        document = session.document
+        assert document.doc["format"] == core.scenario_file.FORMAT_2
+        for gid, g in zip(document.ids, scenario.groups, strict=True):
+            app.local.person.select(group=gid)
+            app.render_now()
+            assert f"Storyboard of **{g.name}**: 3 shapes" in app.storyboard.title.content
+        times = sorted({key.time for g in scenario.groups for key in g.keys[1:]})
+        assert [mark.value for mark in app.playback.time._marks] == times
+        ghosts = np.asarray(app.stage._next_shape.batched_positions)[:, :2]
+        start = 0
+        for g, doc in zip(scenario.groups, document.doc["groups"], strict=True):
+            t_1 = doc["shapes"][1]["time"]
+            waypoints = [w for w in doc["path"]["waypoints"] if w["t"] <= t_1]  # step paths: the last one holds
+            assert doc["path"]["interpolation"] == "step"
+            centre = np.array(waypoints[-1]["at"])
+            mine = ghosts[start : start + g.size] - centre
+            start += g.size
+            assert same_points(mine, g.keys[1].offsets), g.name  # the second picture's places, whoever takes which
+        assert start == len(ghosts)
+    finally:
+        app.close()
+        with contextlib.redirect_stdout(io.StringIO()):
+            server.stop()
