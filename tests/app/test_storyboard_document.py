@@ -177,6 +177,11 @@ def test_formation_edits_on_a_format_2_group():
     doc, _ = doc.edit("rename_group", gid, "dancers")
     circle = {"kind": "circle", "spacing": 1.0, "heading": 0.0}
     assert doc.doc["groups"][0]["shapes"][1] == {"time": 20.0, "morph": 10.0, "template": circle}
+    # A new group in a format-2 document gets its formation as its one shape.
+    doc, other = doc.edit("add_group", None, "line", count=3, spacing=1.0)
+    assert doc.doc["format"] == scenario_file.FORMAT_2
+    assert doc.group(other)["shapes"] == [{"time": 0.0, "morph": 0.0, "points": [[-1.0, 0.0], [0.0, 0.0], [1.0, 0.0]]}]
+    assert "formation" not in doc.group(other)
 
 
 def test_a_format_2_file_stays_format_2_and_keeps_its_template():
