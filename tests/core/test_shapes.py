@@ -364,7 +364,9 @@ def test_a4_problems_of_a_line():
         "points 1 and 2 are 0.3 m apart, not farther than R_safe = 0.36 m (A4)",
     ]
     # Exactly R_safe apart breaks A4 (it asks for more than R_safe).
-    assert len(shapes.a4_problems([[0.0, 0.0], [0.36, 0.0]], 0.36)) == 1
+    assert shapes.a4_problems([[0.0, 0.0], [0.36, 0.0]], 0.36) == [
+        "points 0 and 1 are 0.36 m apart, not farther than R_safe = 0.36 m (A4)"
+    ]
     with pytest.raises(ValueError, match="safe_radius must be positive"):
         shapes.a4_problems([[0.0, 0.0]], 0.0)
 
