@@ -199,18 +199,18 @@ def swept_mixup_morphing(
     Returns:
         (entry, robot, tau) of the largest |entry| if it reaches eps inside the period; else None.
     """
-    n = mix.shape[0]
     worst: tuple[float, int, float] | None = None
     for lo, hi, coef in pieces:
         # Coefficients of m(tau) in tau, (6, N, 2), from one sparse product of 12 columns.
         rhs = np.concatenate([sigma_now - coef[0], v - coef[1], 0.5 * accel - coef[2], -coef[3], -coef[4], -coef[5]],
                              axis=1)  # fmt: skip
-        prod = np.asarray(laplacian @ rhs).reshape(n, 6, 2).transpose(1, 0, 2)
-        prod[0] += mix
-        powers = hi ** np.arange(6)
-        bound = np.tensordot(powers, np.abs(prod), axes=1)  # (N, 2)
+        prod = np.asarray(laplacian @ rhs)  # (N, 12): coefficient i of entry (robot, axis) at [robot, 2 i + axis]
+        prod[:, :2] += mix
+        bound = np.abs(prod[:, :2])
+        for i in range(1, 6):
+            bound += np.abs(prod[:, 2 * i : 2 * i + 2]) * hi**i
         for robot, axis in zip(*np.nonzero(bound >= epsilon), strict=True):
-            c = prod[:, robot, axis]
+            c = prod[robot, axis::2]
             deriv = np.polynomial.polynomial.polyder(c)
             taus = [lo, hi]
             if np.any(deriv):
@@ -221,6 +221,26 @@ def swept_mixup_morphing(
             if values[k] >= epsilon and (worst is None or values[k] > worst[0]):
                 worst = (float(values[k]), int(robot), float(taus[k]))
     return worst
+
+
+def swept_mixup_moving(mix, mix_rate, v, accel, period, laplacian, epsilon, formation, t):
+    """The swept mix-up with sigma's motion: a cheap sound test first, the exact one when it may hit.
+
+    Within one phase sigma(t + tau) = sigma + tau sigmadot + tau^2 / 2 sigmaddot + R(tau) with
+    |R| <= tau^3 / 6 times the bound of the third derivative (sigmaddot is Lipschitz), so each entry
+    of L' R is within 2 max-degree times that: the quadratic with L'(v - sigmadot) and
+    L'(u - sigmaddot) against eps minus this margin clears the period, or the exact polynomial
+    check (``swept_mixup_morphing``) decides, and names the entry and the time.
+    """
+    if formation.within_one_phase(t, period):
+        _, sigma_dot, sigma_ddot = formation(t)
+        rate = mix_rate if mix_rate is not None else np.asarray(laplacian @ (v - sigma_dot))
+        degree = float(laplacian.diagonal().max(initial=0.0))
+        margin = 2.0 * degree * period**3 / 6.0 * formation.third_derivative_bound(t)
+        if margin < epsilon and swept_mixup(mix, rate, np.asarray(laplacian @ (accel - sigma_ddot)), period,
+                                            epsilon - margin) is None:  # fmt: skip
+            return None
+    return swept_mixup_morphing(mix, v, accel, formation(t)[0], formation.pieces(t, period), laplacian, epsilon)
 
 
 def check_period(
@@ -259,9 +279,7 @@ def check_period(
         raise err
     if mix is not None:
         if formation is not None and formation.moving_within(t, period):
-            over = swept_mixup_morphing(
-                mix, v, accel, formation(t)[0], formation.pieces(t, period), laplacian, epsilon
-            )
+            over = swept_mixup_moving(mix, mix_rate, v, accel, period, laplacian, epsilon, formation, t)
         else:
             rate = mix_rate if mix_rate is not None else np.asarray(laplacian @ v)
             over = swept_mixup(mix, rate, np.asarray(laplacian @ accel), period, epsilon)

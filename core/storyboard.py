@@ -81,6 +81,7 @@ def composed_offsets(group: Group) -> list[Array]:
     found = _composed.get(id(group))
     if found is not None:
         return found
+    check_keys(group)
     offsets = [np.asarray(group.formation, dtype=np.float64)]
     for k, key in enumerate(group.keys[1:], start=1):
         slots = assign(offsets[-1], key.offsets, where=f"group {group.name!r} shape {k}")
@@ -92,6 +93,23 @@ def composed_offsets(group: Group) -> list[Array]:
             _composed[id(group)] = offsets
             weakref.finalize(group, _composed.pop, id(group), None)
     return offsets
+
+
+def check_keys(group: Group) -> None:
+    """Raise ValueError naming the group and the key when its keys are out of time order, a morph
+    starts before the previous key is reached, or there are more than MAX_KEYS (a file's loading
+    reports the same with places; this guards scenarios built in Python)."""
+    if len(group.keys) > MAX_KEYS:
+        raise ValueError(f"group {group.name!r}: {len(group.keys)} shapes, over the limit of {MAX_KEYS}")
+    for k in range(1, len(group.keys)):
+        key, before = group.keys[k], group.keys[k - 1]
+        if key.time <= before.time:
+            raise ValueError(f"group {group.name!r} shape {k}: times must increase: {key.time:g} after {before.time:g}")
+        if key.time - key.morph < before.time:
+            raise ValueError(
+                f"group {group.name!r} shape {k}: the morph of {key.morph:g} s would start at "
+                f"{key.time - key.morph:g} s, before the previous shape is reached at {before.time:g} s"
+            )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -241,6 +259,18 @@ class Formation:
         self.morphs: tuple[Morph, ...] = tuple(morphs)
         self.boundaries = np.unique(np.array([t for m in morphs for t in (m.t_start, m.t_end)], dtype=np.float64))
         self._phases: dict[int, _Phase] = {}
+        self._lock = threading.Lock()  # a designer may evaluate one Formation from several threads
+
+    def __getstate__(self) -> dict:
+        # A run's checker (and so this) crosses process boundaries: the lock and the cache stay behind.
+        state = dict(self.__dict__)
+        del state["_lock"]
+        state["_phases"] = {}
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._lock = threading.Lock()
 
     def phase(self, t: float) -> int:
         """Which span between morph boundaries t falls in (constant sigma and active morphs within one)."""
@@ -282,6 +312,21 @@ class Formation:
         b = self.boundaries
         inside = np.searchsorted(b, t, side="right") < np.searchsorted(b, t + period, side="right")
         return bool(inside) or self.moving(t)
+
+    def within_one_phase(self, t: float, period: float) -> bool:
+        """Whether no morph starts, ends or jumps inside (t, t + period)."""
+        b = self.boundaries
+        return not np.any((b > t) & (b < t + period))
+
+    def third_derivative_bound(self, t: float) -> float:
+        """The sup of |d^3 sigma / dt^3| over the morphs under way at t, m/s^3 (60 |delta| / d^3: |s(3)| <= 60)."""
+        if self.static:
+            return 0.0
+        return max(
+            (60.0 / m.duration**3 * float(np.abs(m.end_offsets - m.start_offsets).max(initial=0.0))
+             for m in self._phase(self.phase(t)).active),
+            default=0.0,
+        )  # fmt: skip
 
     def pieces(self, t: float, period: float) -> list[tuple[float, float, Array]]:
         """sigma(t + tau) over tau in [0, period] as polynomials in tau, piece by piece.
@@ -331,9 +376,10 @@ class Formation:
                 sigma[a:e] = m.start_offsets
         sigma.setflags(write=False)
         found = _Phase(sigma, tuple(active))
-        if len(self._phases) >= 8:
-            self._phases.pop(next(iter(self._phases)))
-        self._phases[p] = found
+        with self._lock:
+            while len(self._phases) >= 8:
+                self._phases.pop(next(iter(self._phases)))
+            self._phases[p] = found
         return found
 
 

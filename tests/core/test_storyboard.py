@@ -335,3 +335,50 @@ def test_the_schema_covers_both_formats():
     assert shape["properties"]["morph"]["minimum"] == 0 and set(shape["required"]) == {"time", "morph"}
     assert scenario_file.json_schema(1)["$id"] == "massgame.scenario/1"
     assert scenario_file.json_schema(2)["$id"] == "massgame.scenario/2"
+
+
+def test_keys_built_in_python_are_checked_and_an_edited_formation_is_saved_as_key_0():
+    import dataclasses
+
+    sc = scenario_file.scenario_from_data(program())
+    g = sc.groups[0]
+    late = dataclasses.replace(g.keys[2], time=12.0, morph=1.0)
+    bad = dataclasses.replace(sc, groups=(dataclasses.replace(g, keys=(g.keys[0], g.keys[1], late)),))
+    with pytest.raises(ValueError, match=r"group 'a' shape 2: times must increase: 12 after 20"):
+        storyboard.Formation(bad, Swarm.from_scenario(bad))
+    moved = (np.array(GRID) * 1.05).tolist()
+    edited = dataclasses.replace(sc, groups=(dataclasses.replace(g, formation=np.array(moved)),))
+    doc = json.loads(scenario_file.dumps(edited))
+    assert doc["groups"][0]["shapes"][0] == {"time": 0.0, "morph": 0.0, "points": moved}
+
+
+def test_template_and_text_shapes_resolve_through_core_shapes():
+    # core.shapes comes from the story-shapes branch: this runs once both are merged.
+    shapes = pytest.importorskip("core.shapes")
+    doc = program(
+        [
+            {"time": 0, "morph": 0, "text": {"text": "A", "spacing": 0.5}},
+            {"time": 20, "morph": 10, "template": {"kind": "circle", "spacing": 0.6}},
+        ]
+    )
+    sc = scenario_file.scenario_from_data(doc)
+    keys = sc.groups[0].keys
+    m = sc.groups[0].size
+    expected = np.asarray(shapes.text_points("A", spacing=0.5), dtype=np.float64)
+    np.testing.assert_array_equal(keys[0].offsets, expected)
+    assert keys[1].offsets.shape == (m, 2)  # made with the group's robot count
+    np.testing.assert_array_equal(keys[1].offsets, np.asarray(shapes.template("circle", m, 0.6)).reshape(-1, 2))
+    again = scenario_file.parse_scenario(scenario_file.dumps(sc))
+    assert [k.spec for k in again.groups[0].keys] == [k.spec for k in keys]
+
+
+def test_a_formation_pickles_for_process_pools():
+    import pickle
+
+    sc = scenario_file.scenario_from_data(program())
+    form = storyboard.Formation(sc, Swarm.from_scenario(sc))
+    form(15.0)
+    again = pickle.loads(pickle.dumps(form))
+    for t in (5.0, 15.0, 27.0):
+        for x, y in zip(form(t), again(t), strict=True):
+            np.testing.assert_array_equal(x, y)

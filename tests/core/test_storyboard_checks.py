@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import core
 from core import between_samples, checks, controller, run_checks, scenario_file, stepper, storyboard
@@ -78,6 +80,12 @@ def test_a_line_turned_by_80_degrees_breaks_a4_halfway_and_the_flag_says_when():
     for t, inside in ((flag.t_start + 1e-3, True), (flag.t_end - 1e-3, True), (flag.t_start - 1e-3, False)):
         sigma = form(t)[0]
         assert (np.linalg.norm(np.diff(sigma, axis=0), axis=1).min() <= R_SAFE) == inside, t
+    # Run: the robots follow sigma into R_safe of each other (A5, inside the A4 interval), no other
+    # group is met (no A3).
+    found = run_checks.dynamic_checks(stepper.simulate(sc))
+    a5 = [f for f in found if f.check == "A5"]
+    assert a5 and not [f for f in found if f.check == "A3"]
+    assert flag.t_start - 0.5 <= a5[0].t_start <= 15.0 <= a5[0].t_end <= flag.t_end + 0.5
 
 
 def test_shapes_spaced_beyond_sqrt2_r_safe_keep_a4_through_the_morph():
@@ -160,6 +168,12 @@ def test_swept_mixup_with_a_moving_formation_matches_dense_sampling(t):
     sampled = np.array([np.abs(true_mixup(sc, swarm, form, z, v, u, t, x)).max() for x in taus])
     assert value >= sampled.max() - 1e-12 and value <= sampled.max() + 1e-6
     assert np.abs(true_mixup(sc, swarm, form, z, v, u, t, tau)[robot]).max() == pytest.approx(value, abs=1e-9)
+    # The stepper's check (a sound quadratic test within a phase first): it sees the maximum just
+    # below it, and nothing just above it.
+    rate = np.asarray(swarm.laplacian @ (v - form(t)[1]))
+    args = (mix, rate, v, u, 0.1, swarm.laplacian)
+    assert between_samples.swept_mixup_moving(*args, 0.999 * sampled.max(), form, t) is not None
+    assert between_samples.swept_mixup_moving(*args, 1.001 * sampled.max(), form, t) is None
 
 
 def test_a_morph_that_pulls_the_formation_apart_stops_between_samples():
@@ -305,3 +319,30 @@ def test_simulate_and_every_export_work_on_a_format_2_file(tmp_path):
     for name in ("show", "robot-csv", "csv", "rosbag", "report"):
         out = get_exporter(name).write(back, tmp_path / f"out-{name}")
         assert Path(out).exists(), name
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), m=st.integers(2, 12))
+def test_min_sum_assignment_keeps_every_pair_min_a_b_over_sqrt2_apart(seed, m):
+    # The notes' bound, checked by sampling the straight-line morph: with the CAPT assignment every
+    # pair stays at least min(|a|, |b|) / sqrt(2) apart at every s; so shapes spaced beyond
+    # sqrt(2) R_safe keep A4, and close_approaches (which tests only the pairs that can break it)
+    # finds what dense sampling finds.
+    rng = np.random.default_rng(seed)
+    start, shape = rng.uniform(-2, 2, (m, 2)), rng.uniform(-2, 2, (m, 2))
+    end = shape[storyboard.assign(start, shape)]
+    s = np.linspace(0.0, 1.0, 2001)[:, None, None]
+    path = (1 - s) * start[None] + s * end[None]
+    j, k = np.triu_indices(m, 1)
+    along = np.linalg.norm(path[:, j] - path[:, k], axis=2).min(axis=0)
+    bound = np.minimum(np.linalg.norm(start[j] - start[k], axis=1), np.linalg.norm(end[j] - end[k], axis=1))
+    assert np.all(along >= bound / math.sqrt(2) - 1e-9)
+    radius = 0.5
+    morph = storyboard.Morph(0, 1, (0, m), 0.0, 10.0, start, end)
+    found = storyboard.close_approaches(morph, radius)
+    expected = {(int(a), int(b)) for a, b, d in zip(j, k, along, strict=True) if d <= radius - 1e-6}
+    got = {tuple(p) for p in found.pairs.tolist()}
+    assert expected <= got and all(d <= radius for d in found.distance)
+    for (a, b), d in zip(found.pairs.tolist(), found.distance, strict=True):
+        sampled = along[(j == a) & (k == b)][0]
+        assert d <= sampled + 1e-12 and d >= sampled - 1e-5
