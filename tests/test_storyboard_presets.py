@@ -145,14 +145,16 @@ def _recompute(run: dict) -> tuple[dict[str, str], set[str], dict]:
     holds, final, peak = claims.tracking_holds(None, z, z_d)
     conditions["t"] = "holds" if holds else "violated"
     found |= {name for name, key in (("(6)", "m"), ("(7)", "c"), ("(8)", "t")) if conditions[key] == "violated"}
-    # A3: a robot whose desired velocity is not zero (its path or its morph) interacts with another group.
+    # A3: a robot whose desired velocity is not zero (its path or its morph) interacts with another group
+    # (inside R_safe or the velocity cone; a pair of one group inside R_safe is A5's, its desired pair A4's).
     v_d_rows = tl.pair("vxd", "vyd")
     v_d = np.concatenate([v_d_rows, v_d_rows[-1:] * 0])
     moving = np.hypot(v_d[..., 0], v_d[..., 1]) > 1e-9
     for k in np.flatnonzero(moving.any(axis=1)):
         cone = claims.cone_active(z[k], v[k], group_of, p["safe_radius"], p["sense_radius"])
-        near = scipy.spatial.cKDTree(z[k]).query_pairs(p["safe_radius"], output_type="ndarray")
-        pairs = np.concatenate([cone.reshape(-1, 2), near.reshape(-1, 2)])
+        near = scipy.spatial.cKDTree(z[k]).query_pairs(p["safe_radius"], output_type="ndarray").reshape(-1, 2)
+        near = near[group_of[near[:, 0]] != group_of[near[:, 1]]]
+        pairs = np.concatenate([cone.reshape(-1, 2), near])
         if len(pairs) and moving[k, pairs.ravel()].any():
             found.add("A3")
             break
