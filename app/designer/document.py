@@ -293,6 +293,16 @@ def _restore(d: _Draft, _gid, scope: frozenset, gids: tuple, groups_text: str, s
     d.next_id = max([d.next_id, *[g + 1 for g in gids]])
 
 
+def default_graph(template: str) -> str:
+    """The graph a new formation gets: Delaunay, except where it degenerates.
+
+    Every triangulation of points on one circle is Delaunay, and qhull returns a fan: one robot
+    linked to all the others (degree m - 1, lambda_max(L) = m), which steps past the formation
+    barrier at 10 Hz as soon as the ring moves. A ring gets the cycle, a line the path.
+    """
+    return {"circle": "ring", "line": "path"}.get(template, "delaunay")
+
+
 def _add_group(d: _Draft, _gid, template: str = "grid", *, start=None, name: str | None = None, **shape: Any) -> int:
     try:
         offsets = templates.formation(template, **shape)
@@ -307,7 +317,7 @@ def _add_group(d: _Draft, _gid, template: str = "grid", *, start=None, name: str
         "name": name,
         "color": PALETTE[len(d.doc["groups"]) % len(PALETTE)],
         "formation": offsets,
-        "graph": "delaunay",
+        "graph": default_graph(template),
         "start": list(at),
         "path": {"interpolation": "step", "waypoints": [{"t": 0.0, "at": list(at)}]},
     })  # fmt: skip
@@ -322,7 +332,7 @@ def _set_template(d: _Draft, gid, template: str, **shape: Any) -> None:
     except ValueError as err:
         raise EditRefused(str(err)) from None
     g = d.group(gid)
-    g["formation"], g["graph"] = offsets, "delaunay"
+    g["formation"], g["graph"] = offsets, default_graph(template)
     g.pop("initial_positions", None)
     g.pop("initial_velocities", None)
 

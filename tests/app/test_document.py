@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 
 import numpy as np
@@ -154,3 +155,21 @@ def test_restore_puts_back_a_deleted_group_in_its_place_and_a_load():
     assert back.same_content(doc)
     loaded, _ = doc.apply(load_command(Document.new().doc))
     assert loaded.ids == () and loaded.apply(doc.restore_command(frozenset({"all"})))[0].same_content(doc)
+
+
+def test_a_new_ring_gets_the_cycle_graph_and_moves_without_stepping_past_the_barrier():
+    # Points on one circle: qhull's Delaunay is a fan (one robot linked to all), lambda_max(L) = m,
+    # and a 40-robot ring with it stopped at the formation barrier 2.6 s into a 20 m move at 10 Hz.
+    from core.stepper import simulate
+
+    doc, g = Document.new().edit("add_group", None, "circle", count=40, spacing=0.5, start=(0.0, 0.0))
+    doc, _ = doc.edit("append_waypoint", g, (20.0, 0.0), 60.0)
+    doc, _ = doc.edit("set_interpolation", g, "smooth")
+    group = doc.scenario.groups[0]
+    assert doc.doc["groups"][0]["graph"] == "ring"
+    degree = np.bincount(group.edges.ravel(), minlength=group.size)
+    assert degree.max() == 2 and degree.min() == 2
+    run = simulate(dataclasses.replace(doc.scenario, duration=20.0))
+    assert run.stop is None, run.stop
+    doc, _ = doc.edit("set_template", g, "line", count=40, spacing=0.5)
+    assert doc.doc["groups"][0]["graph"] == "path"
