@@ -158,8 +158,9 @@ def test_restore_puts_back_a_deleted_group_in_its_place_and_a_load():
 
 
 def test_a_new_ring_gets_the_cycle_graph_and_moves_without_stepping_past_the_barrier():
-    # Points on one circle: qhull's Delaunay is a fan (one robot linked to all), lambda_max(L) = m,
-    # and a 40-robot ring with it stopped at the formation barrier 2.6 s into a 20 m move at 10 Hz.
+    # Every triangulation of points on one circle is Delaunay, so qhull's is arbitrary: for core.shapes'
+    # 40-robot circle a fan (one robot of degree 39, lambda_max(L) = 40), which stopped a lone ring at the
+    # formation barrier 2.6 s into a 20 m move at 10 Hz; the designer's rounded offsets give degree 10.
     from core.stepper import simulate
 
     doc, g = Document.new().edit("add_group", None, "circle", count=40, spacing=0.5, start=(0.0, 0.0))
