@@ -327,3 +327,37 @@ class TempRecord:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.path = Path(state["path"])
         self._finalizer = weakref.finalize(self, shutil.rmtree, str(self.path), True)
+
+
+def read_block(
+    path: str | os.PathLike[str], n_robots: int, pairs: tuple[str, ...] = PAIRS
+) -> tuple[Array, dict[str, Array]]:
+    """One timeline block file, only the columns asked for (the designer's scrubbing reads back one block).
+
+    Args:
+        path: a ``block-*.parquet`` file of a record's ``timeline.parquet/``.
+        n_robots: robots per step.
+        pairs: which (x, y) pairs to read, names from ``PAIRS``.
+
+    Returns:
+        t (K,), s, and for each pair asked for a (K, N, 2) array.
+    """
+    import pyarrow.parquet as pq
+
+    index = {name: i for i, name in enumerate(PAIRS)}
+    columns = ["t"] + [TIMELINE_COLUMNS[3 + 2 * index[p] + a] for p in pairs for a in (0, 1)]
+    table = pq.read_table(path, columns=columns)
+    found = (table.schema.metadata or {}).get(b"massgame.format", b"").decode()
+    if found != RECORD_FORMAT:
+        raise RecordError(f"{path}: format {found or 'missing'!r}, expected {RECORD_FORMAT!r}")
+    k = table.num_rows // max(n_robots, 1)
+    out = {p: np.stack([table.column(columns[1 + 2 * i]).to_numpy(), table.column(columns[2 + 2 * i]).to_numpy()],
+                       axis=-1).reshape(k, n_robots, 2) for i, p in enumerate(pairs)}  # fmt: skip
+    return table.column("t").to_numpy()[::max(n_robots, 1)].copy(), out
+
+
+def block_steps(path: str | os.PathLike[str], n_robots: int) -> int:
+    """The control steps a timeline block file holds (from its Parquet footer, without reading the rows)."""
+    import pyarrow.parquet as pq
+
+    return pq.ParquetFile(path).metadata.num_rows // max(n_robots, 1)

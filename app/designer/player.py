@@ -2,7 +2,9 @@
 
 Play, pause, step, restart, a speed (x1 is real time: one control period of simulated time per Ts
 of wall time; ``max`` as fast as it can go), and the computed frames kept so the time slider can
-scrub back. Flags are checked as the states come in. Any edit invalidates the run.
+scrub back: the newest in memory up to ``history_budget_mb``, older ones read back from the run's
+temporary record on disk (``app.designer.history``). Flags are checked as the states come in. Any
+edit invalidates the run, and a dropped run's frames and record are freed.
 
 Each run is a :class:`RunToken` of its own (its cancel and resume events, its frames, its
 checker): a worker only ever writes into its own token, and a token that is no longer the
@@ -12,18 +14,19 @@ cancels the previous one and never waits for it: nothing here joins a thread whi
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
 
 import core
+from app.designer.history import HISTORY_BUDGET_MB, Frame, FrameHistory, give_back_memory
 from core.checks import Flag
 from core.model import Scenario, Swarm
+from core.record import TempRecord
 from core.run import Run, Stop
 from core.run_checks import RunChecker
 
@@ -32,71 +35,24 @@ TIME_LIMIT = 120.0  # s of computing per run (Settings.run_time_limit when serve
 SPEEDS: dict[str, float] = {"x1": 1.0, "x2": 2.0, "x5": 5.0, "x10": 10.0, "x50": 50.0, "max": math.inf}
 
 
-@dataclasses.dataclass(frozen=True)
-class Frame:
-    """One computed state, as the view shows it."""
+class RunToken:
+    """One run's private state: only its own worker writes here, only while it is current.
 
-    k: int
-    t: float
-    z: Array
-    v: Array
-    z_d: Array
-    mixup_per_group: Array
-    min_distance: float
-    tracking_error: float
-
-
-class FrameHistory(Sequence[Frame]):
-    """The frames of one run, in step order, as the view reads them.
-
-    Everything the designer reads goes through ``len``, indexing and ``series``; today every frame
-    is kept in a list. This is the seam for bounded memory: a history that keeps the newest frames
-    in memory and reads older ones back from the run record on disk implements the same methods.
+    The run records to a temporary run record of its own (``core.record.TempRecord``), which the
+    history reads older frames back from; ``release`` deletes it once the run is dropped and its
+    worker has ended (whichever comes last).
     """
 
-    def __init__(self) -> None:
-        self._frames: list[Frame] = []
-
-    def append(self, frame: Frame) -> None:
-        self._frames.append(frame)
-
-    def __len__(self) -> int:
-        return len(self._frames)
-
-    def __getitem__(self, k):  # type: ignore[override]
-        return self._frames[k]
-
-    def __iter__(self) -> Iterator[Frame]:
-        return iter(list(self._frames))
-
-    def at(self, k: int | None) -> Frame | None:
-        """Frame k, clamped to what is computed (None: the newest); None when nothing is."""
-        n = len(self._frames)
-        if not n:
-            return None
-        return self._frames[-1 if k is None else max(0, min(k, n - 1))]
-
-    def series(self, n_groups: int) -> tuple[Array, Array, Array, Array]:
-        frames = list(self._frames)
-        if not frames:
-            return np.zeros(0), np.zeros((0, n_groups)), np.zeros(0), np.zeros(0)
-        return (
-            np.array([f.t for f in frames]),
-            np.array([f.mixup_per_group for f in frames]).reshape(-1, n_groups),
-            np.array([f.min_distance for f in frames]),
-            np.array([f.tracking_error for f in frames]),
-        )
-
-
-class RunToken:
-    """One run's private state: only its own worker writes here, only while it is current."""
-
-    def __init__(self, scenario: Scenario, swarm: Swarm, static_flags: list[Flag]) -> None:
+    def __init__(self, scenario: Scenario, swarm: Swarm, static_flags: list[Flag],
+                 budget_mb: float = HISTORY_BUDGET_MB) -> None:  # fmt: skip
         self.cancel = threading.Event()
         self.resume = threading.Event()
         self.scenario = scenario
         self.swarm = swarm
-        self.history = FrameHistory()
+        self.record: TempRecord | None = None  # made by the worker (no file is made under a lock)
+        self.history = FrameHistory(swarm.n_robots, len(swarm.group_names), None, budget_mb)
+        self.dropped = False  # no longer the player's run
+        self.ended = False  # its worker has returned
         self.checker = RunChecker(scenario, swarm)
         self.static_flags = static_flags
         self.step_budget = 0
@@ -104,6 +60,13 @@ class RunToken:
         self.since = time.monotonic()
         self.timed_out = False
         self.thread: threading.Thread | None = None
+
+    def release(self) -> None:
+        """Free the frames and delete the temporary record (the run was dropped and its worker ended)."""
+        self.history.close()
+        if self.record is not None:
+            self.record.close()
+        give_back_memory()
 
 
 class Player:
@@ -116,6 +79,8 @@ class Player:
         time_limit: wall-clock bound of the computing of one run, s (the time spent paused or
             waiting for the chosen speed does not count); a run that reaches it stops there, the
             frames so far kept. None: no bound.
+        history_budget_mb: MB of frames a run keeps in memory (``HISTORY_BUDGET_MB``), for the runs
+            started after it is set.
     """
 
     def __init__(self, on_change: Callable[[], None] | None = None) -> None:
@@ -123,6 +88,8 @@ class Player:
         self._on_change = on_change or (lambda: None)
         self._token: RunToken | None = None
         self._empty = FrameHistory()
+        self._released: list[RunToken] = []  # dropped runs whose record is deleted once the lock is let go
+        self.history_budget_mb = HISTORY_BUDGET_MB
         self._revision = -1
         self.scenario: Scenario | None = None
         self.swarm: Swarm | None = None
@@ -161,6 +128,7 @@ class Player:
             self.static_flags = static
             self.flags = list(static)
             self.status, self.message = "idle", ""
+        self._release()
         self._on_change()
         return True
 
@@ -169,13 +137,25 @@ class Player:
             self._drop_run()
             self.flags = list(self.static_flags)
             self.status, self.message = "idle", ""
+        self._release()
 
     def _drop_run(self) -> None:
         token, self._token = self._token, None
         if token is not None:
+            token.dropped = True
             token.cancel.set()
             token.resume.set()
+            token.history.close()  # its frames go at once; its record once its worker has ended
+            if token.ended:
+                self._released.append(token)
         self.run, self.summary = None, None
+
+    def _release(self) -> None:
+        """Delete the records of the dropped runs whose worker has ended (called holding no lock)."""
+        with self._lock:
+            tokens, self._released = self._released, []
+        for token in tokens:
+            token.release()
 
     def play(self) -> None:
         with self._lock:
@@ -185,6 +165,7 @@ class Player:
                 self._token.resume.set()
             elif self.status in ("idle", "finished", "stopped", "refused"):
                 self._start(paused=False)
+        self._release()
         self._on_change()
 
     def pause(self) -> None:
@@ -206,6 +187,7 @@ class Player:
                 token.resume.set()
             elif self.status in ("idle", "finished", "stopped", "refused"):
                 self._start(paused=True)
+        self._release()
         self._on_change()
 
     def restart(self) -> None:
@@ -213,6 +195,7 @@ class Player:
             self._drop_run()
             self.status = "idle"
             self._start(paused=False)
+        self._release()
         self._on_change()
 
     def set_speed(self, speed: float) -> None:
@@ -225,6 +208,7 @@ class Player:
         with self._lock:
             token = self._token
             self._drop_run()
+        self._release()
         if token is not None and token.thread is not None:
             token.thread.join(5.0)
 
@@ -251,14 +235,14 @@ class Player:
     def _reset_pace(self) -> None:
         frames = self.frames
         self._pace_wall = time.monotonic()
-        self._pace_sim = frames[-1].t if len(frames) else 0.0
+        self._pace_sim = frames.t_end
 
     def _start(self, *, paused: bool) -> None:
         if self.scenario is None or self.swarm is None:
             self.status, self.message = "refused", "nothing to play: load or draw a scenario first"
             return
         self._drop_run()
-        token = RunToken(self.scenario, self.swarm, self.static_flags)
+        token = RunToken(self.scenario, self.swarm, self.static_flags, self.history_budget_mb)
         self._token = token
         self.flags = list(self.static_flags)
         self.status = "paused" if paused else "playing"
@@ -271,7 +255,20 @@ class Player:
 
     def _work(self, token: RunToken) -> None:
         try:
-            run = core.simulate(token.scenario, on_step=lambda info: self._on_step(token, info))
+            self._simulate(token)
+        finally:
+            with self._lock:
+                token.ended = True
+                dropped = token.dropped
+            if dropped:
+                token.release()
+
+    def _simulate(self, token: RunToken) -> None:
+        try:
+            token.record = TempRecord()
+            token.history.record = token.record.path
+            run = core.simulate(token.scenario, on_step=lambda info: self._on_step(token, info),
+                                record=token.record.path)  # fmt: skip
         except core.SimulationRefused as err:
             with self._lock:
                 if self._token is token:
