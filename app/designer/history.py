@@ -99,6 +99,13 @@ class FrameHistory(Sequence[Frame]):
             self._track.append(float(frame.tracking_error))
             self._evict()
 
+    def trim(self) -> None:
+        """Drop what is over the budget now that more blocks may be on disk (the run has ended)."""
+        with self._lock:
+            if not self.closed:
+                self._scan()
+                self._evict()
+
     def _evict(self) -> None:
         if self.record is None:
             return

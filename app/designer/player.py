@@ -269,6 +269,7 @@ class Player:
             token.history.record = token.record.path
             run = core.simulate(token.scenario, on_step=lambda info: self._on_step(token, info),
                                 record=token.record.path)  # fmt: skip
+            token.history.trim()  # every block is on disk now
         except core.SimulationRefused as err:
             with self._lock:
                 if self._token is token:

@@ -1,8 +1,8 @@
-"""The stage: ground, robots, desired rings, velocities, graphs, paths, labels, all as viser nodes.
-
-Robots, rings and halos are batched meshes (one node each, however many robots), velocities and
-graph edges are line segments, so a thousand robots stay fluid. ``rebuild`` runs after an edit;
-``draw_frame`` after every new frame, and touches only the arrays that move.
+"""The stage: what every person sees alike (ground, paths, waypoint markers, start boxes) as viser
+nodes of the shared scene, rebuilt after an edit. What moves with the time slider (robots, rings,
+velocities, graphs, names) is each person's own :class:`~app.designer.layer.FrameLayer`, drawn at
+the frame their slider shows; the stage holds what those layers share (the swarm, the initial
+state, the instance-to-robot mapping, the view options).
 """
 
 from __future__ import annotations
@@ -54,12 +54,12 @@ def ground_point(client: viser.ClientHandle | None, point: npt.ArrayLike, height
 
 
 class Stage:
-    """Draws the shared part of the designer (ground, robots, rings, graphs, paths, labels) from a
+    """Draws the shared part of the designer (ground, paths, waypoints) from a
     :class:`~app.designer.session.Snapshot`, and each person's gizmos into their own scene.
 
     Only the render thread calls ``draw`` and ``draw_selection``; the pointer callbacks registered
-    here never draw: they turn an instance index into a command through the mapping that was drawn
-    (kept as one immutable tuple) and hand it to ``act``.
+    here (and by the layers) never draw: they turn an instance index into a command through the
+    mapping that was drawn (``drawn``, one immutable tuple) and hand it to ``act``.
 
     Args:
         server: the viser server.
@@ -76,20 +76,14 @@ class Stage:
         self.centre = (0.0, 0.0)
         self._force = True
         self._revision = -1
-        self._n = -1
-        self._robots: viser.BatchedMeshHandle | None = None
-        self._rings: viser.BatchedMeshHandle | None = None
-        self._safe: viser.BatchedMeshHandle | None = None
-        self._halo: viser.BatchedMeshHandle | None = None
-        self._ghosts: viser.BatchedMeshHandle | None = None
-        self._swarm: Swarm | None = None
-        self._initial: tuple[Array, Array, Array] | None = None
-        self._drawn: tuple[int, tuple[int, ...], Array, Array] = (-1, (), np.zeros(0, int), np.zeros(0, int))
+        self.generation = 0  # increases with every rebuild: the layers rebuild their nodes then
+        self.swarm: Swarm | None = None
+        self.initial: tuple[Array, Array, Array] | None = None  # z0, v0, z_d(0)
+        # What a pointer event on robot instance i means, for the revision drawn: (revision, ids,
+        # group_of, index_in_group), read once, as one tuple.
+        self.drawn: tuple[int, tuple[int, ...], Array, Array] = (-1, (), np.zeros(0, int), np.zeros(0, int))
+        self.index: dict[str, int] = {}  # robot id -> instance
         self._markers: tuple[int, tuple[tuple[int, int], ...]] = (-1, ())
-        self._trail: list[Array] = []
-        self._index: dict[str, int] = {}
-        self._labels: list[viser.LabelHandle] = []
-        self._segments: dict[str, tuple[viser.LineSegmentsHandle, tuple[int, ...]]] = {}
         self.scene.set_up_direction("+z")
 
     @property
@@ -105,100 +99,27 @@ class Stage:
         """Ask the next draw to rebuild the geometry (a view option changed)."""
         self._force = True
 
-    def _lines(self, name: str, segs: Array, colors, thickness: float) -> None:
-        """Line segments under ``name``: updated in place while their count stays, re-added otherwise."""
-        colors = np.asarray(colors, dtype=np.uint8)
-        cached = self._segments.get(name)
-        if cached is not None and cached[1] == (segs.shape, colors.shape):
-            cached[0].points = segs.astype(np.float32)
-            cached[0].colors = colors
-            return
-        handle = self.scene.add_line_segments(name, segs, colors=colors, thickness=thickness, thickness_units="screen")
-        self._segments[name] = (handle, (segs.shape, colors.shape))
-
-    def _remove_lines(self, name: str) -> None:
-        if self._segments.pop(name, None) is not None:
-            self.scene.remove_by_name(name)
-
     # -- the one entry point of the render thread ---------------------------------------------
 
     def draw(self, snap) -> None:
-        """Draw this snapshot: rebuild after an edit, then the frame on view."""
+        """Draw this snapshot's still part: rebuilt after an edit or a change of view options."""
         if snap.revision != self._revision or self._force:
             self._rebuild(snap)
-        self._draw_frame(snap)
 
     def _rebuild(self, snap) -> None:
         document = snap.document
         scenario = document.scenario
         self._force = False
         self._revision = snap.revision
-        self._swarm = swarm = Swarm.from_scenario(scenario)
+        swarm = Swarm.from_scenario(scenario)
         z0, v0 = initial_state(scenario)
-        self._initial = (z0, v0, DesiredTrajectory(scenario, swarm)(0.0)[0])
-        r = scenario.params.robot_radius
+        self.initial = (z0, v0, DesiredTrajectory(scenario, swarm)(0.0)[0])
         self._draw_ground(scenario)
         self._draw_paths(document, snap.revision)
-        n = swarm.n_robots
-        sphere = trimesh.creation.icosphere(subdivisions=1, radius=r)
-        ring_v, ring_f = ring_mesh(r * 1.15, r * 0.35)
-        safe_v, safe_f = ring_mesh(scenario.params.safe_radius, 0.01, 48)
-        halo_v, halo_f = ring_mesh(r * 2.0, r * 0.5)
-        identity = np.tile([1.0, 0.0, 0.0, 0.0], (max(n, 1), 1))
-        zeros = np.zeros((max(n, 1), 3))
-        visible = n > 0
-        self._robots = self.scene.add_batched_meshes_simple(
-            "/robots", sphere.vertices, sphere.faces, batched_wxyzs=identity, batched_positions=zeros, visible=visible
-        )
-        self._rings = self.scene.add_batched_meshes_simple(
-            "/desired", ring_v, ring_f, batched_wxyzs=identity, batched_positions=zeros, visible=visible,
-            batched_colors=(90, 90, 90), cast_shadow=False, receive_shadow=False, side="double",
-        )  # fmt: skip
-        self._safe = self.scene.add_batched_meshes_simple(
-            "/safe_radius", safe_v, safe_f, batched_wxyzs=identity, batched_positions=zeros,
-            visible=visible and self.show_safe_circles, batched_colors=(150, 150, 150), side="double",
-        )  # fmt: skip
-        self._halo = self.scene.add_batched_meshes_simple(
-            "/alerts", halo_v, halo_f, batched_wxyzs=identity[:1], batched_positions=zeros[:1], visible=False,
-            batched_colors=ALERT, side="double", cast_shadow=False,
-        )  # fmt: skip
-        self._ghosts = self.scene.add_batched_meshes_simple(
-            "/orca_ghosts", sphere.vertices, sphere.faces, batched_wxyzs=identity, batched_positions=zeros,
-            visible=False, opacity=0.35, cast_shadow=False,
-        )  # fmt: skip
-        self._n = n
-        self._index = {swarm.robot_id(i): i for i in range(n)}
-        # What a pointer event on instance i means, for this revision: read once, as one tuple.
-        self._drawn = (snap.revision, document.ids, swarm.group_of.copy(), swarm.index_in_group.copy())
-        self.scene.remove_by_name("/names")
-        self._labels = [
-            self.scene.add_label(f"/names/{gi}", g.name, position=(*g.start, 0.6), anchor="bottom-center")
-            for gi, g in enumerate(scenario.groups)
-        ]
-        self._trail = []
-        for name in list(self._segments):
-            self._remove_lines(name)
-
-        @self._robots.on_drag("left")
-        def _(event: viser.SceneNodeDragEvent) -> None:
-            if event.phase != "end" or event.instance_index is None:
-                return
-            revision, ids, group_of, index_in_group = self._drawn
-            i = int(event.instance_index)
-            if i >= len(group_of):
-                return
-            at = ground_point(event.client, event.end_position, r)
-            person = self.act(event.client_id, event.client)
-            gid, j = ids[int(group_of[i])], int(index_in_group[i])
-            person.try_edit(event.client, "move_robot", gid, j, at, base=revision)
-
-        @self._robots.on_click
-        def _(event: viser.SceneNodePointerEvent) -> None:
-            revision, ids, group_of, index_in_group = self._drawn
-            if event.instance_index is not None and int(event.instance_index) < len(group_of):
-                i = int(event.instance_index)
-                person = self.act(event.client_id, event.client)
-                person.select(group=ids[int(group_of[i])], robot=int(index_in_group[i]))
+        self.index = {swarm.robot_id(i): i for i in range(swarm.n_robots)}
+        self.drawn = (snap.revision, document.ids, swarm.group_of.copy(), swarm.index_in_group.copy())
+        self.swarm = swarm
+        self.generation += 1
 
     def _draw_ground(self, scenario) -> None:
         lo, hi = program_box(scenario)
@@ -302,90 +223,6 @@ class Stage:
 
         return gizmo
 
-    # -- after every frame ---------------------------------------------------------------------
-
-    def positions(self, snap) -> tuple[Array, Array, Array, float]:
-        """(z, v, z_d, t) of the frame on view, or of the initial state when nothing is computed."""
-        frame = snap.frame
-        if frame is not None and frame.z.shape[0] == self._n:
-            return frame.z, frame.v, frame.z_d, frame.t
-        z0, v0, z_d = self._initial
-        return z0, v0, z_d, 0.0
-
-    def _draw_frame(self, snap) -> None:
-        swarm, robots = self._swarm, self._robots
-        if swarm is None or robots is None or self._n <= 0:
-            return
-        scenario = snap.document.scenario
-        z, v, z_d, _ = self.positions(snap)
-        n = self._n
-        r = scenario.params.robot_radius
-        pos = np.concatenate([z, np.full((n, 1), r)], axis=1)
-        colors = np.array([hex_rgb(g.color) for g in scenario.groups], dtype=np.uint8)[swarm.group_of]
-        highlight = set(snap.highlight)
-        alerts = {r for f in snap.flags if f.check in ("A1", "A2", "A3", "A4", "barrier") for r in f.robots}
-        ringed = highlight or alerts  # a clicked flag shows only its own robots
-        marked = np.array(sorted(self._index[r] for r in ringed if r in self._index), dtype=np.int64)
-        if highlight:
-            colors[[self._index[r] for r in highlight if r in self._index]] = HIGHLIGHT
-        if draw_level_of_detail(self, pos, colors, marked, r):  # a big program: robots as points
-            return
-        velocity = np.stack([pos, pos + np.concatenate([v * VELOCITY_HORIZON, np.zeros((n, 1))], axis=1)], axis=1)
-        edges = swarm.edges
-        with self.server.atomic():
-            robots.batched_positions = pos
-            robots.batched_colors = colors
-            self._rings.batched_positions = np.concatenate([z_d, np.full((n, 1), 0.01)], axis=1)
-            self._rings.batched_colors = colors
-            if self.show_safe_circles:
-                self._safe.batched_positions = np.concatenate([z, np.full((n, 1), 0.015)], axis=1)
-            if marked.size:
-                self._halo.batched_wxyzs = np.tile([1.0, 0, 0, 0], (marked.size, 1))
-                self._halo.batched_positions = np.concatenate([z[marked], np.full((marked.size, 1), 0.02)], axis=1)
-                self._halo.visible = True
-            else:
-                self._halo.visible = False
-            self._lines("/velocity", velocity, np.full((n, 2, 3), 20), 2.0)
-            if len(edges):
-                segs = np.stack([pos[edges[:, 0]], pos[edges[:, 1]]], axis=1)
-                edge_colors = np.tile(np.array([[150, 150, 150]], dtype=np.uint8), (len(edges), 2, 1))
-                a, b = edges[:, 0], edges[:, 1]
-                short = np.linalg.norm(swarm.sigma[a] - swarm.sigma[b], axis=1) <= scenario.params.safe_radius
-                if short.any():
-                    edge_colors[short] = ALERT
-                self._lines("/graph", segs, edge_colors, 1.5)
-            else:
-                self._remove_lines("/graph")
-            self._draw_trails(pos)
-            ghost = snap.ghost
-            if ghost is None or ghost.z.shape[0] != n:
-                self._ghosts.visible = False
-            else:
-                self._ghosts.batched_positions = np.concatenate([ghost.z, np.full((n, 1), r)], axis=1)
-                self._ghosts.batched_colors = colors
-                self._ghosts.visible = True
-            for gi, label in enumerate(self._labels):  # names follow their group
-                members = swarm.group_start[gi], swarm.group_start[gi + 1]
-                if members[1] > members[0]:
-                    centre = z[members[0] : members[1]].mean(axis=0)
-                    label.position = (float(centre[0]), float(centre[1]), 0.6)
-
-    def _draw_trails(self, pos: Array) -> None:
-        if not self.show_trails:
-            self._trail = []
-            self._remove_lines("/trails")
-            return
-        self._trail.append(pos.copy())
-        self._trail = self._trail[-30:]
-        if len(self._trail) < 2:
-            return
-        hist = np.stack(self._trail)  # (L, N, 3)
-        segs = np.stack([hist[:-1], hist[1:]], axis=2).reshape(-1, 2, 3)
-        fade = np.repeat(np.linspace(230, 80, len(self._trail) - 1)[::-1], self._n).astype(np.uint8)
-        colors = np.repeat(np.stack([fade, fade, fade], axis=1)[:, None, :], 2, axis=1)
-        self._lines("/trails", segs, colors, 1.0)
-
-
 def program_box(scenario) -> tuple[Array, Array]:
     """(lo, hi) corners of every robot's start and every path point, m (the origin when empty)."""
     points = [np.zeros((0, 2))]
@@ -421,46 +258,12 @@ def level_of_detail(n_robots: int) -> str:
 
     Per frame the mesh view sends the positions of spheres and rings, two points per velocity
     segment and two per graph edge, and the browser draws 80 triangles per sphere plus each ring;
-    as points it sends 12 bytes per robot (float32 x, y, z) and draws one point each. bench/live.py
+    as points it sends 12 bytes per robot (float32 x, y, z) and draws one point each
+    (``FrameLayer._draw_points``). bench/live.py
     prints the server's frames/s and bytes/s of both; what a GPU browser makes of them could not be
     measured here (software WebGL only).
     """
     return "points" if n_robots > POINTS_ABOVE else "meshes"
-
-
-def draw_level_of_detail(
-    stage: Stage, pos: Array, colors: npt.NDArray[np.uint8], marked: npt.NDArray[np.int64], robot_radius: float
-) -> bool:
-    """Draw the frame as points when the program is big; True if it did (the caller draws nothing more).
-
-    Robots flagged (``marked``) are shown red instead of ringed. Below the threshold it removes the
-    point cloud, if any, and returns False: the meshes of the last ``rebuild`` show again.
-    """
-    points = getattr(stage, "_lod_points", None)
-    if level_of_detail(len(pos)) == "meshes":
-        if points is not None:
-            stage.scene.remove_by_name("/robot_points")
-            stage._lod_points = None
-        return False
-    colors = colors.copy()
-    if marked.size:
-        colors[marked] = ALERT
-    r = robot_radius
-    with stage.server.atomic():
-        if points is None or len(points.points) != len(pos):
-            stage._lod_points = stage.scene.add_point_cloud(
-                "/robot_points", pos.astype(np.float32), colors, point_size=2.5 * r, point_shape="circle",
-                precision="float32",
-            )  # fmt: skip
-        else:
-            points.points = pos.astype(np.float32)
-            points.colors = colors
-        for handle in (stage._robots, stage._rings, stage._safe, stage._halo, stage._ghosts):
-            if handle is not None and handle.visible:
-                handle.visible = False
-        for name in ("/velocity", "/graph", "/trails"):
-            stage._remove_lines(name)
-    return True
 
 
 def notify(client: viser.ClientHandle | None, title: str, body: str, *, error: bool = False) -> None:

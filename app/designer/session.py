@@ -20,7 +20,8 @@ from typing import Any
 
 from app import storage
 from app.designer.document import Command, Document, EditRefused, load_command
-from app.designer.player import Frame, Player
+from app.designer.history import Frame, FrameHistory
+from app.designer.player import Player
 from core import scenario_file
 from core.checks import Flag
 from core.errors import ScenarioError
@@ -63,24 +64,40 @@ class ClientState:
     redo: list[tuple[int, Command]] = dataclasses.field(default_factory=list)  # (undo revision, command)
     robot: int = 0  # the selected robot, within the selected group
     frame_asked: int = 0  # increases when their camera should frame the program
+    view_frame: int | None = None  # the frame their time slider shows (None: follow the newest)
+    highlight: tuple[str, ...] = ()  # the robots of the flag they clicked, by id
 
 
 @dataclasses.dataclass(frozen=True)
 class Snapshot:
-    """Everything one drawn frame needs, read under the lock in one go."""
+    """Everything one drawn frame needs, read under the lock in one go.
+
+    The run's frames are the histories themselves (each a run's own, and thread-safe): each person
+    reads the frame their slider shows from them after the lock is let go (an old frame may be
+    read back from disk), through ``frame`` and ``ghost``.
+    """
 
     revision: int
     document: Document
-    frame: Frame | None
-    ghost: Frame | None
+    frames: FrameHistory
+    ghosts: FrameHistory | None  # the ORCA baseline's, when comparing
     flags: tuple[Flag, ...]
     status: str
     message: str
     computed: float
-    view_frame: int | None
-    highlight: tuple[str, ...]
     compare_orca: bool
     load_revision: int
+    n_robots: int
+
+    def frame(self, k: int | None) -> Frame | None:
+        """Frame k of the run (None: the newest), or None if nothing is computed for this program."""
+        frame = self.frames.at(k)
+        return frame if frame is not None and frame.z.shape[0] == self.n_robots else None
+
+    def ghost(self, k: int) -> Frame | None:
+        """The ORCA baseline's frame k, when comparing and computed for this program."""
+        frame = self.ghosts.at(k) if self.ghosts is not None else None
+        return frame if frame is not None and frame.z.shape[0] == self.n_robots else None
 
 
 class AutosaveWriter:
@@ -167,8 +184,6 @@ class Session:
         self._cancelled: set[int] = set()  # revisions of undone entries and of the undos that undid them
         self.clients: dict[int | None, ClientState] = {}
         self.autosave_path = autosave_path
-        self.view_frame: int | None = None  # None: follow the newest frame
-        self.highlight: tuple[str, ...] = ()
         self.compare_orca = False
         self._listeners: list[Callable[[str], None]] = []
         self.player = Player(on_change=lambda: self._notify("frame"))
@@ -270,9 +285,8 @@ class Session:
                 state.frame_asked += 1
         if kind == "edit":
             self.client(client).undo.append(self.revision)
-        self.highlight = ()
-        self.view_frame = None
         for state in self.clients.values():  # a selection whose group is gone moves to the first
+            state.view_frame, state.highlight = None, ()  # the run is gone: follow the new one
             if state.group not in after.ids:
                 state.group = after.ids[0] if after.ids else None
                 state.waypoint = 0
@@ -400,32 +414,26 @@ class Session:
         self._load_baseline(document, revision + 1 if on else revision)
         self._notify("scenario")
 
-    def show_frame(self, k: int | None, highlight: tuple[str, ...] | None = None) -> None:
-        """Show frame k (None: follow the newest), optionally highlighting robots by id."""
+    def show_frame(self, k: int | None, highlight: tuple[str, ...] | None = None, *,
+                   client: int | None = LOCAL) -> None:  # fmt: skip
+        """Show ``client`` frame k (None: follow the newest), optionally highlighting robots by id.
+        Only that person's slider and stage move; the caller marks their view stale."""
         with self.lock:
-            self.view_frame = k
+            state = self.client(client)
+            state.view_frame = k
             if highlight is not None:
-                self.highlight = highlight
-        self._notify("view")
+                state.highlight = tuple(highlight)
 
     def snapshot(self) -> Snapshot:
         """One consistent view of everything drawn, taken under the lock."""
         with self.lock:
             player = self.player
-            frame = player.frame(self.view_frame)
             n = sum(g.size for g in self._document.scenario.groups)
-            if frame is not None and frame.z.shape[0] != n:
-                frame = None  # a frame of the run before the last edit
-            ghost = None
-            if self.compare_orca:
-                ghost = self.baseline.frame(frame.k if frame is not None else 0)
-                if ghost is not None and ghost.z.shape[0] != n:
-                    ghost = None
             frames = player.frames
+            ghosts = self.baseline.frames if self.compare_orca else None
             return Snapshot(
-                self.revision, self._document, frame, ghost, tuple(player.flags), player.status, player.message,
-                frames[-1].t if len(frames) else 0.0, self.view_frame, self.highlight, self.compare_orca,
-                self.load_revision,
+                self.revision, self._document, frames, ghosts, tuple(player.flags), player.status, player.message,
+                frames.t_end, self.compare_orca, self.load_revision, n,
             )  # fmt: skip
 
     # -- autosave --------------------------------------------------------------------------------

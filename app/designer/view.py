@@ -14,6 +14,7 @@ from typing import Any
 
 import viser
 
+from app.designer.layer import FrameLayer
 from app.designer.scene import framing, notify
 from app.designer.session import ClientState, EditRefused, Session
 
@@ -36,17 +37,27 @@ class Person:
     lock = property(lambda self: self.shared.lock)
     revision = property(lambda self: self.shared.revision)
     compare_orca = property(lambda self: self.shared.compare_orca)
-    view_frame = property(lambda self: self.shared.view_frame)
-    highlight = property(lambda self: self.shared.highlight)
     autosave_error = property(lambda self: self.shared.autosave_error)
 
     def set_compare_orca(self, on: bool) -> None:
         self.shared.set_compare_orca(on)
 
-    def show_frame(self, k: int | None, highlight: tuple[str, ...] | None = None) -> None:
-        self.shared.show_frame(k, highlight)
-
     # this person's own
+
+    @property
+    def view_frame(self) -> int | None:
+        """The frame this person's time slider shows (None: the newest)."""
+        return self.state.view_frame
+
+    @property
+    def highlight(self) -> tuple[str, ...]:
+        """The robots of the flag this person clicked."""
+        return self.state.highlight
+
+    def show_frame(self, k: int | None, highlight: tuple[str, ...] | None = None) -> None:
+        """Move this person's time slider (and stage) to frame k, optionally highlighting robots."""
+        self.shared.show_frame(k, highlight, client=self.client_id)
+        self.mark("view")
 
     @property
     def selected_group(self) -> int | None:
@@ -186,6 +197,7 @@ class View:
         self._wake = designer.wake
         self._shared_mark = designer._mark
         self.gizmos: list = []
+        self.layer = FrameLayer(scene, (client or designer.server).atomic, designer.stage)
         self.framed = 0 if client is None else -1
         self._shown_revision = -1
         surface = Surface(gui, client, designer.server)
@@ -227,6 +239,10 @@ class View:
         self.person.seen = snap.revision
         if "scenario" in dirty or "view" in dirty:
             self.gizmos = stage.draw_selection(self.scene, self.person, snap, self.gizmos)
+        state = self.person.state
+        frame = snap.frame(state.view_frame)  # this person's frame, read outside the session's lock
+        ghost = snap.ghost(frame.k if frame is not None else 0) if snap.compare_orca else None
+        self.layer.draw(snap, frame, ghost, state.highlight)
         kind = next((k for k in ("scenario", "view", "frame") if k in dirty), None)
         if kind is not None:
             panels = self.panels if kind != "frame" else (self.playback, self.flags, self.plots)

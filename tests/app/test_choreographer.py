@@ -101,7 +101,7 @@ def test_clicking_a_flag_rings_its_first_robots(designer):
     target = next(i for i, b in enumerate(designer.flags._buttons) if b.label.startswith("A3"))
     flag = next(f for f in run_checks.order_flags(session.player.flags) if f.check == "A3")
     designer.flags._buttons[target].value = True
-    assert set(session.highlight) == set(flag.ringed) and flag.first_robots
+    assert set(designer.local.person.highlight) == set(flag.ringed) and flag.first_robots
 
 
 def test_the_mixup_plot_shows_the_value_the_stop_quotes(designer):
@@ -176,19 +176,19 @@ def test_orca_mixup_has_its_own_axis_so_the_crossing_is_not_flat(designer):
 def test_a_big_program_is_drawn_as_points_without_edges(designer, monkeypatch):
     from app.designer import scene
 
-    stage = designer.stage
+    layer = designer.layer
     assert scene.level_of_detail(10_000) == "points" and scene.level_of_detail(1_024) == "meshes"
     designer.render_now()
-    assert stage._robots.visible and "/graph" in stage._segments
+    assert layer._robots.visible and "/graph" in layer._segments
     monkeypatch.setattr(scene, "POINTS_ABOVE", 5)  # the 6 robots of the experiment count as big
-    snap = designer.session.snapshot()
-    stage.draw(snap)
-    points = stage._lod_points
+    designer.stage.rebuild_soon()
+    designer.render_now()
+    points = layer._lod_points
     assert points is not None and len(points.points) == 6
-    np.testing.assert_allclose(points.points[:, :2], stage.positions(snap)[0], atol=1e-6)
-    assert not stage._robots.visible and not stage._rings.visible
-    assert "/graph" not in stage._segments and "/velocity" not in stage._segments
+    np.testing.assert_allclose(points.points[:, :2], layer.positions(None)[0], atol=1e-6)
+    assert not layer._robots.visible and not layer._rings.visible
+    assert "/graph" not in layer._segments and "/velocity" not in layer._segments
     monkeypatch.setattr(scene, "POINTS_ABOVE", 2000)
-    stage.rebuild_soon()  # back to meshes
-    stage.draw(designer.session.snapshot())
-    assert stage._lod_points is None and stage._robots.visible and "/graph" in stage._segments
+    designer.stage.rebuild_soon()  # back to meshes
+    designer.render_now()
+    assert layer._lod_points is None and layer._robots.visible and "/graph" in layer._segments

@@ -135,8 +135,9 @@ def test_smooth_path_raises_a3_and_a_flag_button_jumps_there(designer):
     target = next(i for i, label in enumerate(labels) if label.startswith("A3"))
     designer.flags._buttons[target].value = True  # click the flag
     flag = a3[0]
-    assert session.view_frame == round(flag.t_start / session.document.scenario.params.control_period)
-    assert set(session.highlight) == set(flag.ringed)  # the robots flagged at its start
+    me = designer.local.person
+    assert me.view_frame == round(flag.t_start / session.document.scenario.params.control_period)
+    assert set(me.highlight) == set(flag.ringed)  # the robots flagged at its start
     designer.render_now()
     assert designer.playback.time.value == pytest.approx(flag.t_start)
 
@@ -147,10 +148,10 @@ def test_time_slider_scrubs_computed_frames(designer):
     designer.playback.press("Play")
     assert player.wait(60) and player.status == "finished"
     designer.playback.time.value = 12.3
-    frame = player.frame(designer.session.view_frame)
+    frame = player.frame(designer.local.person.view_frame)
     assert frame.t == pytest.approx(12.3)
-    z, _, _, t = designer.stage.positions(designer.session.snapshot())
-    np.testing.assert_array_equal(z, frame.z)
+    designer.render_now()
+    np.testing.assert_allclose(designer.layer._robots.batched_positions[:, :2], frame.z, atol=1e-5)
 
 
 def test_upload_of_a_bad_file_changes_nothing(designer, tmp_path):
@@ -203,9 +204,9 @@ def test_compare_with_orca_shows_ghosts_and_curves(designer):
     assert player.wait(60)
     designer.render_now()
     designer.render_now()
-    assert designer.stage._ghosts.visible
+    assert designer.layer._ghosts.visible
     ghost = session.baseline.frame(player.frame().k)
-    np.testing.assert_allclose(designer.stage._ghosts.batched_positions[:, :2], ghost.z, atol=1e-5)
+    np.testing.assert_allclose(designer.layer._ghosts.batched_positions[:, :2], ghost.z, atol=1e-5)
     mixup = designer.plots._plots["mixup"].data
     assert len(mixup) == 1 + 2 + 1 + 1  # t, two groups, eps, ORCA
     eps = session.document.scenario.params.epsilon
@@ -213,7 +214,7 @@ def test_compare_with_orca_shows_ghosts_and_curves(designer):
     designer.playback.compare.value = False
     designer.render_now()
     designer.render_now()
-    assert not designer.stage._ghosts.visible and len(designer.plots._plots["mixup"].data) == 4
+    assert not designer.layer._ghosts.visible and len(designer.plots._plots["mixup"].data) == 4
 
 
 def test_rosbag_and_report_downloads_of_the_finished_run(designer):

@@ -74,7 +74,7 @@ def test_2000_robots_for_3000_frames_stay_under_the_bound_and_restart_frees_them
 
     frames = player.frames
     budget = history_module.HISTORY_BUDGET_MB * 1e6
-    assert frames.memory_bytes <= budget + 2 * history_module.CHUNK_BYTES, frames.memory_bytes
+    assert frames.memory_bytes <= budget, frames.memory_bytes  # once the run has ended
     assert frames.in_memory < 3001 / 2  # most frames are on disk only
     first, z0 = frames[0], core.model.initial_state(player.scenario)[0]
     np.testing.assert_array_equal(first.z, z0)  # read back from the record, to the bit
@@ -110,7 +110,7 @@ def test_every_frame_reads_back_as_computed_from_memory_and_from_disk(monkeypatc
     assert player.wait(60) and player.status == "finished"
     frames = player.frames
     assert len(frames) == len(reference) == 61
-    assert frames.in_memory <= 3 * 5  # two chunks and the newest
+    assert frames.in_memory <= 2 * 5  # two chunks (the budget), once every block is on disk
     got = list(frames)  # in order: the old ones from the record's blocks
     assert frames.disk_reads >= 61 // 7 - 3
     for k, (frame, (t, z, v, z_d)) in enumerate(zip(got, reference, strict=True)):

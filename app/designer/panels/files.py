@@ -285,7 +285,7 @@ def _slug(name: str) -> str:
 
 def _not_ready(session) -> str:
     player = session.player
-    computed = player.frames[-1].t if player.frames else 0.0
+    computed = player.frames.t_end
     return (
         f"the run is computed to t = {computed:g} s of {session.document.scenario.duration:g} s; "
         "play it to the end (speed 'max' is fastest) to download its timeline"

@@ -64,7 +64,7 @@ class PlaybackPanel(Panel):
             t = frame.t if frame is not None else 0.0
             if abs(self.time.value - t) > 1e-9:
                 self.time.value = t
-        computed = player.frames[-1].t if player.frames else 0.0
+        computed = player.frames.t_end
         message = player.message
         if player.status == "stopped":  # the barrier flag's sentence names the cause (A3) where there is one
             message = next((f.detail for f in player.flags if f.check == "barrier"), message)

@@ -1,0 +1,274 @@
+"""One person's moving part of the stage: robots, desired rings, velocities, graph edges, alert
+halos, ORCA ghosts, trails and group names, at the frame *their* time slider shows, with *their*
+highlighted flag, drawn into their own scene (``client.scene``). The still part (ground, paths,
+waypoints) is the shared :class:`~app.designer.scene.Stage`.
+
+Robots, rings and halos are batched meshes (one node each, however many robots), velocities and
+graph edges are line segments, so a thousand robots stay fluid; above ``scene.POINTS_ABOVE`` robots
+the layer draws points (``scene.level_of_detail``). Only the render thread draws; the pointer
+callbacks turn an instance index into a command through the mapping the stage drew.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import trimesh
+import viser
+
+from app.designer import scene as stage_module
+from app.designer.scene import ALERT, HIGHLIGHT, VELOCITY_HORIZON, ground_point, hex_rgb, ring_mesh
+
+Array = npt.NDArray[np.float64]
+ALERT_CHECKS = ("A1", "A2", "A3", "A4", "barrier")
+
+
+class FrameLayer:
+    """The frame-dependent nodes of one person's view.
+
+    Args:
+        scene: where to draw (the person's ``client.scene``; ``server.scene`` for the Python view).
+        atomic: a context manager factory that sends a frame's updates together (``client.atomic``).
+        stage: the shared stage (its swarm, initial state, drawn mapping and view options).
+    """
+
+    def __init__(self, scene: viser.SceneApi, atomic: Callable[[], Any], stage) -> None:
+        self.scene = scene
+        self.atomic = atomic
+        self.stage = stage
+        self._generation = -1
+        self._drawn_key: tuple = ()
+        self._n = -1
+        self._robots: viser.BatchedMeshHandle | None = None
+        self._rings: viser.BatchedMeshHandle | None = None
+        self._safe: viser.BatchedMeshHandle | None = None
+        self._halo: viser.BatchedMeshHandle | None = None
+        self._ghosts: viser.BatchedMeshHandle | None = None
+        self._lod_points: viser.PointCloudHandle | None = None
+        self._labels: list[viser.LabelHandle] = []
+        self._segments: dict[str, tuple[viser.LineSegmentsHandle, tuple]] = {}
+        self._trail: list[Array] = []
+        self.draws = 0
+
+    # -- geometry, after the stage rebuilt -----------------------------------------------------
+
+    def _build(self, snap) -> None:
+        stage = self.stage
+        scenario = snap.document.scenario
+        swarm = stage.swarm
+        self._generation = stage.generation
+        self._drawn_key = ()
+        r = scenario.params.robot_radius
+        n = swarm.n_robots
+        sphere = trimesh.creation.icosphere(subdivisions=1, radius=r)
+        ring_v, ring_f = ring_mesh(r * 1.15, r * 0.35)
+        safe_v, safe_f = ring_mesh(scenario.params.safe_radius, 0.01, 48)
+        halo_v, halo_f = ring_mesh(r * 2.0, r * 0.5)
+        identity = np.tile([1.0, 0.0, 0.0, 0.0], (max(n, 1), 1))
+        zeros = np.zeros((max(n, 1), 3))
+        visible = n > 0
+        s = self.scene
+        self._robots = s.add_batched_meshes_simple(
+            "/robots", sphere.vertices, sphere.faces, batched_wxyzs=identity, batched_positions=zeros, visible=visible
+        )
+        self._rings = s.add_batched_meshes_simple(
+            "/desired", ring_v, ring_f, batched_wxyzs=identity, batched_positions=zeros, visible=visible,
+            batched_colors=(90, 90, 90), cast_shadow=False, receive_shadow=False, side="double",
+        )  # fmt: skip
+        self._safe = s.add_batched_meshes_simple(
+            "/safe_radius", safe_v, safe_f, batched_wxyzs=identity, batched_positions=zeros,
+            visible=visible and stage.show_safe_circles, batched_colors=(150, 150, 150), side="double",
+        )  # fmt: skip
+        self._halo = s.add_batched_meshes_simple(
+            "/alerts", halo_v, halo_f, batched_wxyzs=identity[:1], batched_positions=zeros[:1], visible=False,
+            batched_colors=ALERT, side="double", cast_shadow=False,
+        )  # fmt: skip
+        self._ghosts = s.add_batched_meshes_simple(
+            "/orca_ghosts", sphere.vertices, sphere.faces, batched_wxyzs=identity, batched_positions=zeros,
+            visible=False, opacity=0.35, cast_shadow=False,
+        )  # fmt: skip
+        self._n = n
+        s.remove_by_name("/names")
+        self._labels = [
+            s.add_label(f"/names/{gi}", g.name, position=(*g.start, 0.6), anchor="bottom-center")
+            for gi, g in enumerate(scenario.groups)
+        ]
+        self._trail = []
+        for name in list(self._segments):
+            self._remove_lines(name)
+        if self._lod_points is not None:
+            s.remove_by_name("/robot_points")
+            self._lod_points = None
+
+        @self._robots.on_drag("left")
+        def _(event: viser.SceneNodeDragEvent) -> None:
+            if event.phase != "end" or event.instance_index is None:
+                return
+            revision, ids, group_of, index_in_group = stage.drawn
+            i = int(event.instance_index)
+            if i >= len(group_of):
+                return
+            at = ground_point(event.client, event.end_position, r)
+            person = stage.act(event.client_id, event.client)
+            gid, j = ids[int(group_of[i])], int(index_in_group[i])
+            person.try_edit(event.client, "move_robot", gid, j, at, base=revision)
+
+        @self._robots.on_click
+        def _(event: viser.SceneNodePointerEvent) -> None:
+            revision, ids, group_of, index_in_group = stage.drawn
+            if event.instance_index is not None and int(event.instance_index) < len(group_of):
+                i = int(event.instance_index)
+                person = stage.act(event.client_id, event.client)
+                person.select(group=ids[int(group_of[i])], robot=int(index_in_group[i]))
+
+    def _lines(self, name: str, segs: Array, colors, thickness: float) -> None:
+        """Line segments under ``name``: updated in place while their count stays, re-added otherwise."""
+        colors = np.asarray(colors, dtype=np.uint8)
+        cached = self._segments.get(name)
+        if cached is not None and cached[1] == (segs.shape, colors.shape):
+            cached[0].points = segs.astype(np.float32)
+            cached[0].colors = colors
+            return
+        handle = self.scene.add_line_segments(name, segs, colors=colors, thickness=thickness, thickness_units="screen")
+        self._segments[name] = (handle, (segs.shape, colors.shape))
+
+    def _remove_lines(self, name: str) -> None:
+        if self._segments.pop(name, None) is not None:
+            self.scene.remove_by_name(name)
+
+    # -- every frame -----------------------------------------------------------------------------
+
+    def positions(self, frame) -> tuple[Array, Array, Array, float]:
+        """(z, v, z_d, t) of ``frame``, or of the initial state when it is None or of another program."""
+        if frame is not None and frame.z.shape[0] == self._n:
+            return frame.z, frame.v, frame.z_d, frame.t
+        z0, v0, z_d = self.stage.initial
+        return z0, v0, z_d, 0.0
+
+    def draw(self, snap, frame, ghost, highlight: tuple[str, ...]) -> bool:
+        """Draw ``frame`` (None: the initial state) of the snapshot's program with this person's
+        highlight, and ``ghost`` (the ORCA run's frame, or None). Returns False when nothing changed
+        since the last draw (nothing is sent then)."""
+        stage = self.stage
+        if stage.swarm is None:
+            return False
+        if self._generation != stage.generation:
+            self._build(snap)
+        alerts = tuple(sorted({r for f in snap.flags if f.check in ALERT_CHECKS for r in f.robots}))
+        key = (stage.generation, id(snap.frames), frame.k if frame is not None else -1,
+               None if ghost is None else (id(snap.ghosts), ghost.k), tuple(highlight), alerts)  # fmt: skip
+        if key == self._drawn_key:
+            return False
+        self._drawn_key = key
+        self.draws += 1
+        if self._n > 0:
+            self._draw(snap, frame, ghost, set(highlight), alerts)
+        return True
+
+    def _draw(self, snap, frame, ghost, highlight: set[str], alerts: tuple[str, ...]) -> None:
+        stage = self.stage
+        swarm = stage.swarm
+        scenario = snap.document.scenario
+        z, v, z_d, _ = self.positions(frame)
+        n = self._n
+        r = scenario.params.robot_radius
+        index = stage.index
+        pos = np.concatenate([z, np.full((n, 1), r)], axis=1)
+        colors = np.array([hex_rgb(g.color) for g in scenario.groups], dtype=np.uint8)[swarm.group_of]
+        ringed = highlight or set(alerts)  # a clicked flag shows only its own robots
+        marked = np.array(sorted(index[r] for r in ringed if r in index), dtype=np.int64)
+        if highlight:
+            colors[[index[r] for r in highlight if r in index]] = HIGHLIGHT
+        if self._draw_points(pos, colors, marked, r):  # a big program: robots as points
+            return
+        velocity = np.stack([pos, pos + np.concatenate([v * VELOCITY_HORIZON, np.zeros((n, 1))], axis=1)], axis=1)
+        edges = swarm.edges
+        with self.atomic():
+            self._robots.batched_positions = pos
+            self._robots.batched_colors = colors
+            self._rings.batched_positions = np.concatenate([z_d, np.full((n, 1), 0.01)], axis=1)
+            self._rings.batched_colors = colors
+            if stage.show_safe_circles:
+                self._safe.batched_positions = np.concatenate([z, np.full((n, 1), 0.015)], axis=1)
+            if marked.size:
+                self._halo.batched_wxyzs = np.tile([1.0, 0, 0, 0], (marked.size, 1))
+                self._halo.batched_positions = np.concatenate([z[marked], np.full((marked.size, 1), 0.02)], axis=1)
+                self._halo.visible = True
+            else:
+                self._halo.visible = False
+            self._lines("/velocity", velocity, np.full((n, 2, 3), 20), 2.0)
+            if len(edges):
+                segs = np.stack([pos[edges[:, 0]], pos[edges[:, 1]]], axis=1)
+                edge_colors = np.tile(np.array([[150, 150, 150]], dtype=np.uint8), (len(edges), 2, 1))
+                a, b = edges[:, 0], edges[:, 1]
+                short = np.linalg.norm(swarm.sigma[a] - swarm.sigma[b], axis=1) <= scenario.params.safe_radius
+                if short.any():
+                    edge_colors[short] = ALERT
+                self._lines("/graph", segs, edge_colors, 1.5)
+            else:
+                self._remove_lines("/graph")
+            self._draw_trails(pos)
+            if ghost is None or ghost.z.shape[0] != n:
+                self._ghosts.visible = False
+            else:
+                self._ghosts.batched_positions = np.concatenate([ghost.z, np.full((n, 1), r)], axis=1)
+                self._ghosts.batched_colors = colors
+                self._ghosts.visible = True
+            for gi, label in enumerate(self._labels):  # names follow their group
+                members = swarm.group_start[gi], swarm.group_start[gi + 1]
+                if members[1] > members[0]:
+                    centre = z[members[0] : members[1]].mean(axis=0)
+                    label.position = (float(centre[0]), float(centre[1]), 0.6)
+
+    def _draw_trails(self, pos: Array) -> None:
+        if not self.stage.show_trails:
+            self._trail = []
+            self._remove_lines("/trails")
+            return
+        self._trail.append(pos.copy())
+        self._trail = self._trail[-30:]
+        if len(self._trail) < 2:
+            return
+        hist = np.stack(self._trail)  # (L, N, 3)
+        segs = np.stack([hist[:-1], hist[1:]], axis=2).reshape(-1, 2, 3)
+        fade = np.repeat(np.linspace(230, 80, len(self._trail) - 1)[::-1], self._n).astype(np.uint8)
+        colors = np.repeat(np.stack([fade, fade, fade], axis=1)[:, None, :], 2, axis=1)
+        self._lines("/trails", segs, colors, 1.0)
+
+    def _draw_points(self, pos: Array, colors: npt.NDArray[np.uint8], marked: npt.NDArray[np.int64],
+                     robot_radius: float) -> bool:  # fmt: skip
+        """Draw the frame as points when the program is big; True if it did (the caller draws nothing more).
+
+        Robots flagged (``marked``) are shown red instead of ringed. Below the threshold it removes the
+        point cloud, if any, and returns False: the meshes of the last build show again.
+        """
+        points = self._lod_points
+        if stage_module.level_of_detail(len(pos)) == "meshes":
+            if points is not None:
+                self.scene.remove_by_name("/robot_points")
+                self._lod_points = None
+                for handle in (self._robots, self._rings):
+                    handle.visible = True
+            return False
+        colors = colors.copy()
+        if marked.size:
+            colors[marked] = ALERT
+        r = robot_radius
+        with self.atomic():
+            if points is None or len(points.points) != len(pos):
+                self._lod_points = self.scene.add_point_cloud(
+                    "/robot_points", pos.astype(np.float32), colors, point_size=2.5 * r, point_shape="circle",
+                    precision="float32",
+                )  # fmt: skip
+            else:
+                points.points = pos.astype(np.float32)
+                points.colors = colors
+            for handle in (self._robots, self._rings, self._safe, self._halo, self._ghosts):
+                if handle is not None and handle.visible:
+                    handle.visible = False
+            for name in ("/velocity", "/graph", "/trails"):
+                self._remove_lines(name)
+        return True
