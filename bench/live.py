@@ -121,14 +121,14 @@ def measure_view(scenario: core.Scenario, seconds: float, frames: int, forced_me
     designer = Designer(server, session, storage.ScenarioStore(Path(tempfile.mkdtemp())))
     counter = ByteCounter(server.get_port())
     draws: list[tuple[float, float]] = []
-    original = designer.render_now
+    original = designer._render
 
     def counted() -> None:
         start = time.perf_counter()
         original()
         draws.append((start, time.perf_counter() - start))
 
-    designer.render_now = counted  # the render thread looks the method up on every call
+    designer._render = counted  # the render thread looks the method up on every call
     try:
         player = session.player
         player.set_speed(float("inf"))
@@ -143,7 +143,8 @@ def measure_view(scenario: core.Scenario, seconds: float, frames: int, forced_me
         k = 0
         while time.perf_counter() - start < seconds:
             with session.lock:  # the frame on view changes as when a new one is computed (a "frame" redraw)
-                session.view_frame = k % computed
+                for state in session.clients.values():
+                    state.view_frame = k % computed
             designer._mark("frame")
             k += 1
             time.sleep(1 / 120)
@@ -193,20 +194,21 @@ def measure_live(scenario: core.Scenario, seconds: float, speed: str) -> None:
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     session = Session(Document.from_scenario(scenario))
     designer = Designer(server, session, storage.ScenarioStore(Path(tempfile.mkdtemp())))
+    counter = ByteCounter(server.get_port())  # one browser: its layer draws the frames
     draws, lags = [], []
     lock = threading.Lock()
-    original = designer.render_now
+    original = designer._render
 
     def counted() -> None:
         original()
         with lock:
             frames = session.player.frames
-            shown = session.player.frame(session.view_frame)
             draws.append(time.perf_counter())
-            if frames and shown is not None:
-                lags.append(frames[-1].k - shown.k)
+            for view in list(designer.views.values()):
+                if len(frames) and view.layer.drawn_k >= 0:
+                    lags.append(len(frames) - 1 - view.layer.drawn_k)
 
-    designer.render_now = counted
+    designer._render = counted
     time.sleep(1.0)
     session.player.set_speed(SPEEDS[speed])
     session.player.play()
@@ -215,6 +217,7 @@ def measure_live(scenario: core.Scenario, seconds: float, speed: str) -> None:
     session.player.pause()
     elapsed = time.perf_counter() - start
     computed = len(session.player.frames)
+    counter.close()
     designer.close()
     with contextlib.redirect_stdout(io.StringIO()):
         server.stop()

@@ -52,6 +52,7 @@ class FrameLayer:
         self._segments: dict[str, tuple[viser.LineSegmentsHandle, tuple]] = {}
         self._trail: list[Array] = []
         self.draws = 0
+        self.drawn_k = -1  # the frame drawn last (-1: the initial state)
 
     # -- geometry, after the stage rebuilt -----------------------------------------------------
 
@@ -163,6 +164,7 @@ class FrameLayer:
         if key == self._drawn_key:
             return False
         self._drawn_key = key
+        self.drawn_k = frame.k if frame is not None else -1
         self.draws += 1
         if self._n > 0:
             self._draw(snap, frame, ghost, set(highlight), alerts)
