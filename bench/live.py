@@ -13,6 +13,7 @@ sends; a GPU browser's frame rate needs a machine with a GPU.
 
     python bench/live.py                          # 1,024 and 10,000 robots, 5 s each
     python bench/live.py --robots 1024 --live     # also the live simulation of the stadium showcase
+    python bench/live.py --robots 1024 --clients 2  # two browsers: each person's stage is drawn for them
 """
 
 from __future__ import annotations
@@ -110,8 +111,9 @@ class ByteCounter:
         self._thread.join(5)
 
 
-def measure_view(scenario: core.Scenario, seconds: float, frames: int, forced_meshes: bool) -> dict:
-    """Replay `frames` computed frames through the render thread for `seconds`; draws/s and bytes/s."""
+def measure_view(scenario: core.Scenario, seconds: float, frames: int, forced_meshes: bool, clients: int = 1) -> dict:
+    """Replay `frames` computed frames through the render thread for `seconds`, to `clients` browsers
+    (each has its own layer: every person's stage is drawn for them); draws/s and bytes/s (all browsers)."""
     with contextlib.redirect_stdout(io.StringIO()):
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     session = Session(Document.from_scenario(scenario))
@@ -119,7 +121,7 @@ def measure_view(scenario: core.Scenario, seconds: float, frames: int, forced_me
     if forced_meshes:
         scene.POINTS_ABOVE = 10**9
     designer = Designer(server, session, storage.ScenarioStore(Path(tempfile.mkdtemp())))
-    counter = ByteCounter(server.get_port())
+    counters = [ByteCounter(server.get_port()) for _ in range(clients)]
     draws: list[tuple[float, float]] = []
     original = designer._render
 
@@ -139,7 +141,7 @@ def measure_view(scenario: core.Scenario, seconds: float, frames: int, forced_me
         player.pause()
         computed = len(player.frames)
         time.sleep(1.0)  # the first draws (whole scene) go out before the window
-        bytes0, start = counter.bytes, time.perf_counter()
+        bytes0, start = sum(c.bytes for c in counters), time.perf_counter()
         k = 0
         while time.perf_counter() - start < seconds:
             with session.lock:  # the frame on view changes as when a new one is computed (a "frame" redraw)
@@ -149,9 +151,10 @@ def measure_view(scenario: core.Scenario, seconds: float, frames: int, forced_me
             k += 1
             time.sleep(1 / 120)
         elapsed = time.perf_counter() - start
-        sent = counter.bytes - bytes0
+        sent = sum(c.bytes for c in counters) - bytes0
     finally:
-        counter.close()
+        for counter in counters:
+            counter.close()
         designer.close()
         scene.POINTS_ABOVE = threshold
         with contextlib.redirect_stdout(io.StringIO()):
@@ -160,6 +163,7 @@ def measure_view(scenario: core.Scenario, seconds: float, frames: int, forced_me
     fps = len(window) / elapsed
     return {
         "robots": scenario_size(scenario),
+        "clients": clients,
         "view": "meshes" if forced_meshes else scene.level_of_detail(scenario_size(scenario)),
         "frames/s": fps,
         "MB/s": sent / elapsed / 1e6,
@@ -236,22 +240,23 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=20, help="frames computed, then replayed")
     parser.add_argument("--live", action="store_true", help="also play the simulation live")
     parser.add_argument("--speed", default="max", choices=tuple(SPEEDS))
+    parser.add_argument("--clients", type=int, default=1, help="browsers connected (each draws its own frame)")
     args = parser.parse_args()
     if any(not 1 <= n <= MAX_ROBOTS for n in args.robots):
         parser.error(f"--robots: each between 1 and {MAX_ROBOTS}")
-    if not 0 < args.seconds <= 60 or not 1 <= args.frames <= 200:
-        parser.error("--seconds in (0, 60], --frames in 1..200")
+    if not 0 < args.seconds <= 60 or not 1 <= args.frames <= 200 or not 1 <= args.clients <= 8:
+        parser.error("--seconds in (0, 60], --frames in 1..200, --clients in 1..8")
     print(machine_line())
-    head = ("robots", "view", "frames/s", "MB/s", "KB/frame", "draw ms")
+    head = ("robots", "clients", "view", "frames/s", "MB/s", "KB/frame", "draw ms")
     print(" ".join(f"{h:>9}" for h in head))
     for n in args.robots:
         scenario = big_program(n)
-        runs = [measure_view(scenario, args.seconds, args.frames, forced_meshes=False)]
+        runs = [measure_view(scenario, args.seconds, args.frames, False, args.clients)]
         if scene.level_of_detail(n) == "points":
-            runs.append(measure_view(scenario, args.seconds, args.frames, forced_meshes=True))
+            runs.append(measure_view(scenario, args.seconds, args.frames, True, args.clients))
         for row in runs:
             cells = [
-                f"{row['robots']}", row["view"], f"{row['frames/s']:.1f}", f"{row['MB/s']:.2f}",
+                f"{row['robots']}", f"{row['clients']}", row["view"], f"{row['frames/s']:.1f}", f"{row['MB/s']:.2f}",
                 f"{row['KB/frame']:.0f}", f"{row['draw ms']:.1f}",
             ]  # fmt: skip
             print(" ".join(f"{c:>9}" for c in cells))

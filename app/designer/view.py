@@ -8,6 +8,7 @@ edit made against a stale view of a group that someone else changed is refused, 
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from pathlib import Path
 from typing import Any
@@ -230,8 +231,31 @@ class View:
             self._shared_mark(kind)
         self._wake()
 
+    def gone(self) -> bool:
+        """Their browser has closed (viser's message buffer for it is done): nothing more is drawn."""
+        buffer = self._buffer()
+        return buffer is not None and buffer.done
+
+    def _buffer(self):
+        """viser's outgoing message buffer of this client (private viser API; None for the Python view)."""
+        connection = getattr(self.client, "_websock_connection", None)
+        return connection.get_message_buffer() if connection is not None else None
+
     def refresh(self, snap, stage, shared: set[str]) -> None:
-        """Bring this person's panels, gizmos and camera up to the snapshot (render thread only)."""
+        """Bring this person's panels, gizmos and camera up to the snapshot (render thread only).
+
+        A browser can close at any moment, also between the render thread's look at who is
+        connected and the end of this refresh: a view whose browser is gone is not refreshed, and
+        the writes of a refresh under way when it goes are dropped by viser without its "closed
+        connection" warning (expected here: the view is forgotten on the disconnect). Writes to a
+        gone client from anywhere else still warn."""
+        if self.gone():
+            return
+        buffer = self._buffer()
+        with buffer.sanctioned_dead_writes() if buffer is not None else contextlib.nullcontext():
+            self._refresh(snap, stage, shared)
+
+    def _refresh(self, snap, stage, shared: set[str]) -> None:
         with self.lock:
             dirty, self.dirty = self.dirty | shared, set()
         if snap.revision != self._shown_revision:

@@ -8,6 +8,7 @@ import contextlib
 import io
 import threading
 import time
+import warnings
 from pathlib import Path
 
 import msgspec
@@ -116,3 +117,37 @@ def test_one_person_scrubbing_and_clicking_a_flag_moves_only_their_own_slider_an
         one.playback.press("Play")  # Play follows the newest frame again, for the one who pressed it
         assert until(lambda: one.person.view_frame is None)
         assert two.person.view_frame == at
+
+
+def test_a_view_refreshed_after_its_browser_closed_sends_nothing_and_warns_nothing(tmp_path):
+    """The render thread takes the list of views, then a tab closes: viser warned "Queued a
+    GuiUpdateMessage on a closed connection" into the server log for the refresh already under way."""
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    session = Session(Document.from_scenario(core.load_scenario(PRESETS / "experiment.json")),
+                      tmp_path / "autosave.json")  # fmt: skip
+    designer = Designer(server, session, storage.ScenarioStore(tmp_path))
+    try:
+        ws = connect(f"ws://127.0.0.1:{server.get_port()}", subprotocols=[f"viser-v{viser.__version__}"],
+                     max_size=None)  # fmt: skip
+        ws.send(msgspec.msgpack.encode(CAMERA))
+        assert until(lambda: len(designer.views) == 1)
+        (view,) = designer.views.values()
+        time.sleep(0.3)  # its first draws go out
+        ws.close()
+        assert until(lambda: not designer.views and not server.get_clients())
+        red = session.document.ids[0]
+        session.edit("set_start", red, (3.0, 1.0))  # something for its panels to show
+        session.player.set_speed(float("inf"))
+        session.player.play()
+        assert session.player.wait(60)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            view.mark("scenario")
+            view.refresh(session.snapshot(), designer.stage, {"scenario", "frame"})  # the refresh under way
+        closed = [str(w.message) for w in caught if "closed connection" in str(w.message)]
+        assert not closed, closed[:2]
+    finally:
+        designer.close()
+        with contextlib.redirect_stdout(io.StringIO()):
+            server.stop()
