@@ -56,7 +56,7 @@ def big_program(n: int) -> core.Scenario:
         return core.load_scenario(SHOWCASE)
     groups = max(1, -(-n // 1000))
     sizes = [n // groups + (1 if g < n % groups else 0) for g in range(groups)]
-    radius = 6.0 * groups
+    radius = max(6.0 * groups, 0.8 * int(max(sizes) ** 0.5) + 2.0)  # wide enough that no two grids overlap
     doc_groups = []
     for g, size in enumerate(sizes):
         cols = int(size**0.5) or 1
@@ -140,6 +140,8 @@ def measure_view(scenario: core.Scenario, seconds: float, frames: int, forced_me
             time.sleep(0.05)
         player.pause()
         computed = len(player.frames)
+        if not computed:
+            raise SystemExit(f"bench/live.py: {scenario_size(scenario)} robots computed no frame: {player.message}")
         time.sleep(1.0)  # the first draws (whole scene) go out before the window
         bytes0, start = sum(c.bytes for c in counters), time.perf_counter()
         k = 0

@@ -30,6 +30,7 @@ class Person:
         self.state: ClientState = session.client(client_id)
         self._mark = mark
         self.seen = session.revision  # the revision this person's panels last showed
+        self.shown = None  # the snapshot their view draws (the render thread sets it before a refresh)
 
     # the shared parts, as panels read them
     document = property(lambda self: self.shared.document)
@@ -59,6 +60,17 @@ class Person:
         """Move this person's time slider (and stage) to frame k, optionally highlighting robots."""
         self.shared.show_frame(k, highlight, client=self.client_id)
         self.mark("view")
+
+    @property
+    def showing(self):
+        """The snapshot this person's panels draw from (one source for a whole refresh); a fresh one
+        before the first draw."""
+        return self.shown if self.shown is not None else self.shared.snapshot()
+
+    def index_in(self, document) -> int | None:
+        """The selected group's index in ``document`` (None: it has no such group)."""
+        gid = self.state.group
+        return document.ids.index(gid) if gid in document.ids else None
 
     @property
     def selected_group(self) -> int | None:
@@ -261,6 +273,7 @@ class View:
         if snap.revision != self._shown_revision:
             dirty.add("scenario")
         self.person.seen = snap.revision
+        self.person.shown = snap
         if "scenario" in dirty or "view" in dirty:
             self.gizmos = stage.draw_selection(self.scene, self.person, snap, self.gizmos)
         state = self.person.state

@@ -60,10 +60,10 @@ class FlagsPanel(Panel):
     def refresh(self, kind: str) -> None:
         if self.folder is None:
             return
-        player = self.session.player
-        flags = order_flags(list(player.flags))
+        snap = self.session.showing
+        flags = order_flags(list(snap.flags))
         loud = [f for f in flags if f.check in LOUD]
-        refused = player.message if player.status == "refused" else ""
+        refused = snap.message if snap.status == "refused" else ""
         if refused or loud:
             items = (
                 f"<div><b>Cannot start</b>: {html.escape(refused)}</div>" if refused else ""

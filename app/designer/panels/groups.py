@@ -157,10 +157,10 @@ class GroupsPanel(Panel):
         if kind == "frame":
             return
         s = self.session
-        document = s.document
+        document = s.showing.document
         groups = document.doc["groups"]
         names = tuple(g["name"] for g in groups) or ("(none)",)
-        gi = s.selected_index
+        gi = s.index_in(document)
         with self.quiet():
             self.group.options = names
             self.click_mode.value = s.click_mode

@@ -58,7 +58,7 @@ class ParamsPanel(Panel):
     def refresh(self, kind: str) -> None:
         if kind != "scenario":
             return
-        doc = self.session.document.doc
+        doc = self.session.showing.document.doc
         with self.quiet():
             for key, handle in self.numbers.items():
                 handle.value = doc["params"][key]

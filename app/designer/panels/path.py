@@ -67,13 +67,14 @@ class PathPanel(Panel):
         if kind == "frame":
             return
         s = self.session
-        gi = s.selected_index
+        document = s.showing.document
+        gi = s.index_in(document)
         with self.quiet():
             if gi is None:
                 self.title.content = "No group: add one in the Groups tab."
                 self.waypoint.options = ("0",)
                 return
-            g = s.document.doc["groups"][gi]
+            g = document.doc["groups"][gi]
             path = g["path"]
             w = min(s.selected_waypoint, len(path["waypoints"]) - 1)
             self.title.content = f"Path of **{md_escape(g['name'])}** ({len(path['waypoints'])} waypoints)"

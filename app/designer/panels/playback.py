@@ -53,22 +53,22 @@ class PlaybackPanel(Panel):
 
     def refresh(self, kind: str) -> None:
         s = self.session
-        player = s.player
-        scenario = s.document.scenario
+        snap = s.showing
+        scenario = snap.document.scenario
         ts = scenario.params.control_period
         with self.quiet():
             if kind == "scenario":
                 self.time.max = max(scenario.duration, ts)
                 self.time.step = ts
-            frame = player.frame(s.view_frame)
+            frame = snap.frames.at(s.view_frame)
             t = frame.t if frame is not None else 0.0
             if abs(self.time.value - t) > 1e-9:
                 self.time.value = t
-        computed = player.frames.t_end
-        message = player.message
-        if player.status == "stopped":  # the barrier flag's sentence names the cause (A3) where there is one
-            message = next((f.detail for f in player.flags if f.check == "barrier"), message)
-        status = player.status + (f": {message}" if message and player.status != "finished" else "")
+        computed = snap.computed
+        message = snap.message
+        if snap.status == "stopped":  # the barrier flag's sentence names the cause (A3) where there is one
+            message = next((f.detail for f in snap.flags if f.check == "barrier"), message)
+        status = snap.status + (f": {message}" if message and snap.status != "finished" else "")
         self.status.content = (
             f"**t = {t:.1f} s** of {scenario.duration:g} s · computed to {computed:.1f} s · {md_escape(status)}"
         )

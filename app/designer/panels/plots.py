@@ -75,6 +75,14 @@ def _with_stop(t, mix, dist, track, stop, names):
     return np.insert(t.astype(float), k, at_t), mix, dist, track, k
 
 
+def _series(history, n_groups: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The run's series, or empty ones while the run is of the program before an edit (another
+    group count: its player is loaded after the edit's revision is drawn)."""
+    if history.n_groups != n_groups:
+        return np.zeros(0), np.zeros((0, n_groups)), np.zeros(0), np.zeros(0)
+    return history.series(n_groups)
+
+
 def _thin(t: np.ndarray) -> np.ndarray:
     return np.unique(np.linspace(0, len(t) - 1, MAX_POINTS).astype(int)) if len(t) > MAX_POINTS else np.arange(len(t))
 
@@ -134,16 +142,17 @@ class PlotsPanel(Panel):
         self._orca = orca
 
     def refresh(self, kind: str) -> None:
-        scenario = self.session.document.scenario
+        snap = self.session.showing
+        scenario = snap.document.scenario
         names = tuple(g.name for g in scenario.groups)
-        if kind == "scenario" and (names != self._groups or self.session.compare_orca != self._orca) or not self._plots:
+        if kind == "scenario" and (names != self._groups or snap.compare_orca != self._orca) or not self._plots:
             self._build()
         now = time.monotonic()
         if kind == "frame" and now - self._last < REFRESH_S:
             return
         self._last = now
-        t, mix, dist, track = self.session.player.series()
-        ghost = self.session.baseline.series() if self._orca else None
+        t, mix, dist, track = _series(snap.frames, len(names))
+        ghost = _series(snap.ghosts, len(names)) if self._orca and snap.ghosts is not None else None
         if ghost is not None and len(ghost[0]) > len(t):  # one time axis for both (same Ts)
             t, mix, dist, track = (
                 ghost[0],
