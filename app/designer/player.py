@@ -277,9 +277,17 @@ class Player:
             self._on_change()
             return
         summary = core.summarize(run) if self._token is token else None
+        if summary is None:
+            return
+        # The run keeps its record from now on: an export still reading it after the run is dropped
+        # (another person's edit) finishes; the folder goes when the last reference does.
+        owned = Run.from_record(run.scenario, run.swarm, run.record_path, stop=run.stop, owner=token.record)
+        owned.aggregates = run.aggregates
+        run = owned
         with self._lock:
-            if self._token is not token or summary is None:
-                return
+            if self._token is not token:
+                return  # (the token still owns the record: release deletes it)
+            token.record = None
             self.run = run
             self.summary = summary
             self.flags = [Flag(**{**f, "robots": tuple(f["robots"])}) for f in _flag_dicts(summary)]

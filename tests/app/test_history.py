@@ -140,3 +140,22 @@ def test_a_run_dropped_while_it_computes_has_its_record_deleted_when_its_worker_
     thread.join(10)
     assert not thread.is_alive() and not folder.exists()  # the record once its worker has ended
     player.close()
+
+
+def test_a_finished_run_still_being_exported_keeps_its_record_until_the_export_lets_go():
+    player = Player()
+    player.load(core.load_scenario(PRESETS / "experiment.json"))
+    player.set_speed(math.inf)
+    player.play()
+    assert player.wait(60) and player.status == "finished"
+    exporting = player.run  # a download in another person's callback
+    folder = exporting.record_path
+    player.invalidate()  # someone edits meanwhile
+    assert player.run is None and player.frames.at(None) is None
+    assert folder.is_dir()
+    csv = core.export.timeline_csv(exporting)  # the export finishes
+    assert csv.count("\n") == exporting.n_inputs * exporting.swarm.n_robots + 1
+    del exporting
+    gc.collect()
+    assert not folder.exists()
+    player.close()
