@@ -18,7 +18,7 @@ import viser
 from app import storage
 from app.designer.scene import Stage, notify
 from app.designer.session import LOCAL, EditRefused, Session
-from app.designer.view import Person, View
+from app.designer.view import Person, View, may_leave
 
 FRAME_INTERVAL = 1.0 / 30.0
 log = logging.getLogger("massgame.designer")
@@ -65,7 +65,8 @@ class Designer:
         def _(client: viser.ClientHandle) -> None:
             if self._closed.is_set() or client.client_id not in server.get_clients():
                 return  # gone before its panels were built (a reload, a quick disconnect)
-            view = View(self, client, client.gui, client.scene)
+            with may_leave(client):  # a quick reload can close it while its panels are built
+                view = View(self, client, client.gui, client.scene)
             with self._views_lock:
                 if client.client_id in server.get_clients():
                     self.views[client.client_id] = view

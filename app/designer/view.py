@@ -20,6 +20,20 @@ from app.designer.scene import framing, notify
 from app.designer.session import ClientState, EditRefused, Session
 
 
+def message_buffer(client: viser.ClientHandle | None):
+    """viser's outgoing message buffer of a client (private viser API; None for the Python view)."""
+    connection = getattr(client, "_websock_connection", None)
+    return connection.get_message_buffer() if connection is not None else None
+
+
+def may_leave(client: viser.ClientHandle | None):
+    """A scope of writes to a client that may close at any moment (building or refreshing its view):
+    viser drops what is queued once it has gone, and its "closed connection" warning is expected
+    here, not a sign of a handle kept past the disconnect (the view is forgotten then)."""
+    buffer = message_buffer(client)
+    return buffer.sanctioned_dead_writes() if buffer is not None else contextlib.nullcontext()
+
+
 class Person:
     """What one client's panels see as "the session": the shared state, plus their own selection,
     click mode, undo and redo. Group arguments are stable group ids."""
@@ -245,13 +259,8 @@ class View:
 
     def gone(self) -> bool:
         """Their browser has closed (viser's message buffer for it is done): nothing more is drawn."""
-        buffer = self._buffer()
+        buffer = message_buffer(self.client)
         return buffer is not None and buffer.done
-
-    def _buffer(self):
-        """viser's outgoing message buffer of this client (private viser API; None for the Python view)."""
-        connection = getattr(self.client, "_websock_connection", None)
-        return connection.get_message_buffer() if connection is not None else None
 
     def refresh(self, snap, stage, shared: set[str]) -> None:
         """Bring this person's panels, gizmos and camera up to the snapshot (render thread only).
@@ -263,8 +272,7 @@ class View:
         gone client from anywhere else still warn."""
         if self.gone():
             return
-        buffer = self._buffer()
-        with buffer.sanctioned_dead_writes() if buffer is not None else contextlib.nullcontext():
+        with may_leave(self.client):
             self._refresh(snap, stage, shared)
 
     def _refresh(self, snap, stage, shared: set[str]) -> None:

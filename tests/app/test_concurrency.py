@@ -8,6 +8,7 @@ import contextlib
 import io
 import threading
 import time
+import warnings
 from pathlib import Path
 
 import msgspec
@@ -99,12 +100,16 @@ def test_clients_connecting_and_disconnecting_during_playback(live):
     player = designer.session.player
     player.set_speed(20.0)
     player.play()
-    for _ in range(30):
-        ws = client(url)
-        ws.recv(timeout=5)  # the scene and GUI arrive
-        ws.close()
-    frames = len(player.frames)
-    time.sleep(0.5)
+    with warnings.catch_warnings(record=True) as caught:  # (global: it sees the render thread's too)
+        warnings.simplefilter("always")
+        for _ in range(30):
+            ws = client(url)
+            ws.recv(timeout=5)  # the scene and GUI arrive
+            ws.close()
+        frames = len(player.frames)
+        time.sleep(0.5)
+    closed = [str(w.message) for w in caught if "closed connection" in str(w.message)]
+    assert not closed, closed[:3]  # a tab closing while its view is built or drawn is no warning in the log
     assert player.status == "playing" and len(player.frames) > frames  # still stepping
     assert designer._thread.is_alive()  # and the view is still being drawn
     ws = client(url)
