@@ -92,6 +92,11 @@ class FrameLayer:
             visible=False, opacity=0.35, cast_shadow=False,
         )  # fmt: skip
         self._n = n
+        # Per build, not per frame: the group colours of every robot and the velocity segments' grey.
+        self._colors = np.array([hex_rgb(g.color) for g in scenario.groups] or [(0, 0, 0)], dtype=np.uint8)[
+            swarm.group_of
+        ]
+        self._velocity_colors = np.full((n, 2, 3), 20, dtype=np.uint8)
         s.remove_by_name("/names")
         self._labels = [
             s.add_label(f"/names/{gi}", g.name, position=(*g.start, 0.6), anchor="bottom-center")
@@ -179,7 +184,7 @@ class FrameLayer:
         r = scenario.params.robot_radius
         index = stage.index
         pos = np.concatenate([z, np.full((n, 1), r)], axis=1)
-        colors = np.array([hex_rgb(g.color) for g in scenario.groups], dtype=np.uint8)[swarm.group_of]
+        colors = self._colors.copy()
         ringed = highlight or set(alerts)  # a clicked flag shows only its own robots
         marked = np.array(sorted(index[r] for r in ringed if r in index), dtype=np.int64)
         if highlight:
@@ -201,7 +206,7 @@ class FrameLayer:
                 self._halo.visible = True
             else:
                 self._halo.visible = False
-            self._lines("/velocity", velocity, np.full((n, 2, 3), 20), 2.0)
+            self._lines("/velocity", velocity, self._velocity_colors, 2.0)
             if len(edges):
                 segs = np.stack([pos[edges[:, 0]], pos[edges[:, 1]]], axis=1)
                 edge_colors = np.tile(np.array([[150, 150, 150]], dtype=np.uint8), (len(edges), 2, 1))
