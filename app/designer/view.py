@@ -8,14 +8,30 @@ edit made against a stale view of a group that someone else changed is refused, 
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from pathlib import Path
 from typing import Any
 
 import viser
 
+from app.designer.layer import FrameLayer
 from app.designer.scene import framing, notify
 from app.designer.session import ClientState, EditRefused, Session
+
+
+def message_buffer(client: viser.ClientHandle | None):
+    """viser's outgoing message buffer of a client (private viser API; None for the Python view)."""
+    connection = getattr(client, "_websock_connection", None)
+    return connection.get_message_buffer() if connection is not None else None
+
+
+def may_leave(client: viser.ClientHandle | None):
+    """A scope of writes to a client that may close at any moment (building or refreshing its view):
+    viser drops what is queued once it has gone, and its "closed connection" warning is expected
+    here, not a sign of a handle kept past the disconnect (the view is forgotten then)."""
+    buffer = message_buffer(client)
+    return buffer.sanctioned_dead_writes() if buffer is not None else contextlib.nullcontext()
 
 
 class Person:
@@ -28,6 +44,7 @@ class Person:
         self.state: ClientState = session.client(client_id)
         self._mark = mark
         self.seen = session.revision  # the revision this person's panels last showed
+        self.shown = None  # the snapshot their view draws (the render thread sets it before a refresh)
 
     # the shared parts, as panels read them
     document = property(lambda self: self.shared.document)
@@ -36,17 +53,38 @@ class Person:
     lock = property(lambda self: self.shared.lock)
     revision = property(lambda self: self.shared.revision)
     compare_orca = property(lambda self: self.shared.compare_orca)
-    view_frame = property(lambda self: self.shared.view_frame)
-    highlight = property(lambda self: self.shared.highlight)
     autosave_error = property(lambda self: self.shared.autosave_error)
 
     def set_compare_orca(self, on: bool) -> None:
         self.shared.set_compare_orca(on)
 
-    def show_frame(self, k: int | None, highlight: tuple[str, ...] | None = None) -> None:
-        self.shared.show_frame(k, highlight)
-
     # this person's own
+
+    @property
+    def view_frame(self) -> int | None:
+        """The frame this person's time slider shows (None: the newest)."""
+        return self.state.view_frame
+
+    @property
+    def highlight(self) -> tuple[str, ...]:
+        """The robots of the flag this person clicked."""
+        return self.state.highlight
+
+    def show_frame(self, k: int | None, highlight: tuple[str, ...] | None = None) -> None:
+        """Move this person's time slider (and stage) to frame k, optionally highlighting robots."""
+        self.shared.show_frame(k, highlight, client=self.client_id)
+        self.mark("view")
+
+    @property
+    def showing(self):
+        """The snapshot this person's panels draw from (one source for a whole refresh); a fresh one
+        before the first draw."""
+        return self.shown if self.shown is not None else self.shared.snapshot()
+
+    def index_in(self, document) -> int | None:
+        """The selected group's index in ``document`` (None: it has no such group)."""
+        gid = self.state.group
+        return document.ids.index(gid) if gid in document.ids else None
 
     @property
     def selected_group(self) -> int | None:
@@ -188,6 +226,7 @@ class View:
         self._wake = designer.wake
         self._shared_mark = designer._mark
         self.gizmos: list = []
+        self.layer = FrameLayer(scene, (client or designer.server).atomic, designer.stage)
         self.framed = 0 if client is None else -1
         self._shown_revision = -1
         surface = Surface(gui, client, designer.server)
@@ -224,15 +263,37 @@ class View:
             self._shared_mark(kind)
         self._wake()
 
+    def gone(self) -> bool:
+        """Their browser has closed (viser's message buffer for it is done): nothing more is drawn."""
+        buffer = message_buffer(self.client)
+        return buffer is not None and buffer.done
+
     def refresh(self, snap, stage, shared: set[str]) -> None:
-        """Bring this person's panels, gizmos and camera up to the snapshot (render thread only)."""
+        """Bring this person's panels, gizmos and camera up to the snapshot (render thread only).
+
+        A browser can close at any moment, also between the render thread's look at who is
+        connected and the end of this refresh: a view whose browser is gone is not refreshed, and
+        the writes of a refresh under way when it goes are dropped by viser without its "closed
+        connection" warning (expected here: the view is forgotten on the disconnect). Writes to a
+        gone client from anywhere else still warn."""
+        if self.gone():
+            return
+        with may_leave(self.client):
+            self._refresh(snap, stage, shared)
+
+    def _refresh(self, snap, stage, shared: set[str]) -> None:
         with self.lock:
             dirty, self.dirty = self.dirty | shared, set()
         if snap.revision != self._shown_revision:
             dirty.add("scenario")
         self.person.seen = snap.revision
+        self.person.shown = snap
         if "scenario" in dirty or "view" in dirty:
             self.gizmos = stage.draw_selection(self.scene, self.person, snap, self.gizmos)
+        state = self.person.state
+        frame = snap.frame(state.view_frame)  # this person's frame, read outside the session's lock
+        ghost = snap.ghost(frame.k if frame is not None else 0) if snap.compare_orca else None
+        self.layer.draw(snap, frame, ghost, state.highlight)
         kind = next((k for k in ("scenario", "view", "frame") if k in dirty), None)
         if kind is not None:
             panels = self.panels if kind != "frame" else (self.playback, self.flags, self.plots)

@@ -44,7 +44,7 @@ def designer(tmp_path):
 
 
 def test_add_a_shape_from_the_panel_then_time_it_and_see_it_on_the_stage(designer):
-    session, panel, stage = designer.session, designer.storyboard, designer.stage
+    session, panel, stage = designer.session, designer.storyboard, designer.layer
     red = session.document.ids[0]
     m = session.document.scenario.groups[0].size
     panel.kind.value = "line"
@@ -65,7 +65,7 @@ def test_add_a_shape_from_the_panel_then_time_it_and_see_it_on_the_stage(designe
     # The slider is marked at the key's time; the ghosts are the line, at red's desired position then.
     marks = designer.playback.time._marks
     assert [mark.value for mark in marks] == [25.0]
-    ghosts = stage._next_shape
+    ghosts = designer.layer._next_shape
     assert ghosts.visible and len(ghosts.batched_positions) == m
     scenario = session.document.scenario
     centre = scenario.groups[0].path.evaluate(25.0)[0]
@@ -74,7 +74,7 @@ def test_add_a_shape_from_the_panel_then_time_it_and_see_it_on_the_stage(designe
     # The assignment lines: one per robot, from it to its own place (robot j to P_1[j]).
     panel.lines.value = True
     designer.render_now()
-    lines = np.asarray(stage._segments["/assignment"][0].points)
+    lines = np.asarray(designer.layer._segments["/assignment"][0].points)
     assert lines.shape == (m, 2, 3)
     start = scenario.groups[0].start + scenario.groups[0].formation
     np.testing.assert_allclose(lines[:, 0, :2], start, atol=1e-4)
@@ -91,7 +91,7 @@ def test_add_a_shape_from_the_panel_then_time_it_and_see_it_on_the_stage(designe
         session.undo()
     designer.render_now()
     assert session.document.doc["format"] == core.scenario_file.FORMAT
-    assert designer.playback.time._marks is None and not stage._next_shape.visible
+    assert designer.playback.time._marks is None and not designer.layer._next_shape.visible
     assert red == session.document.ids[0]
 
 
@@ -138,7 +138,7 @@ def test_a_morph_that_breaks_a4_is_flagged_with_the_others(designer):
     labels = [b.label for b in designer.flags._buttons]
     assert any(label.startswith("A4 · t = 3") for label in labels), labels
     assert "A4" in designer.flags.summary.content
-    assert designer.stage._halo.visible  # the robots of the flags are ringed
+    assert designer.layer._halo.visible  # the robots of the flags are ringed
 
 
 def test_text_and_explicit_points_from_the_panel(designer):
@@ -184,7 +184,7 @@ def test_the_mass_game_preset_in_the_designer(tmp_path):
             assert f"Storyboard of **{g.name}**: 3 shapes" in app.storyboard.title.content
         times = sorted({key.time for g in scenario.groups for key in g.keys[1:]})
         assert [mark.value for mark in app.playback.time._marks] == times
-        ghosts = np.asarray(app.stage._next_shape.batched_positions)[:, :2]
+        ghosts = np.asarray(app.layer._next_shape.batched_positions)[:, :2]
         start = 0
         for g, doc in zip(scenario.groups, document.doc["groups"], strict=True):
             t_1 = doc["shapes"][1]["time"]
