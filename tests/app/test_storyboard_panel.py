@@ -44,7 +44,7 @@ def designer(tmp_path):
 
 
 def test_add_a_shape_from_the_panel_then_time_it_and_see_it_on_the_stage(designer):
-    session, panel, stage = designer.session, designer.storyboard, designer.layer
+    session, panel = designer.session, designer.storyboard
     red = session.document.ids[0]
     m = session.document.scenario.groups[0].size
     panel.kind.value = "line"
