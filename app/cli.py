@@ -96,7 +96,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         import dataclasses
 
         scenario = dataclasses.replace(scenario, controller=args.controller)
-    duration = args.duration if args.duration is not None else scenario.duration
+    import dataclasses
+
+    if args.duration is not None:  # scenario.json, written before the run, says what is being run
+        scenario = dataclasses.replace(scenario, duration=args.duration)
+    if integration is not None:
+        scenario = dataclasses.replace(scenario, integration=integration)
+    duration = scenario.duration
     out = Path(args.out)
     try:
         stepper.check_can_simulate(scenario)
@@ -115,7 +121,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     try:
         out.mkdir(parents=True, exist_ok=True)
         scenario_file.atomic_write_text(out / "scenario.json", scenario_file.dumps(scenario, resolve_graphs=True))
-        run = stepper.simulate(scenario, duration=args.duration, integration=integration, on_step=on_step, record=out)
+        run = stepper.simulate(scenario, on_step=on_step, record=out)
     except stepper.SimulationRefused as err:
         bar.close()
         print(f"error: {err}", file=sys.stderr)
@@ -186,6 +192,8 @@ def _export(run_dir: str, name: str, out: str | None, **options) -> int:
     except (RunFolderError, ScenarioError) as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INVALID
+    if run.rebuilt:
+        print(f"note: {run.rebuilt}", file=sys.stderr)
     exporter = get_exporter(name)
     target = Path(out) if out else default_output(run, exporter)
     written = exporter.write(run, target, **options)

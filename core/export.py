@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from core import scenario_file
-from core.record import TIMELINE_HEADER
+from core.record import TIMELINE_DICTIONARY, TIMELINE_HEADER
 from core.run import Run
 from core.summary import summarize
 
@@ -84,14 +84,16 @@ def iter_timeline_parquet(run: Run) -> Iterator[bytes]:
     writer = None
     for table in run.record.tables():
         if writer is None:
-            writer = pq.ParquetWriter(sink, table.schema, compression="none")
+            writer = pq.ParquetWriter(sink, table.schema, compression="none", use_dictionary=TIMELINE_DICTIONARY)
         writer.write_table(table)
         if chunk := sink.take():
             yield chunk
     if writer is None:
         from core.record import timeline_schema
 
-        writer = pq.ParquetWriter(sink, timeline_schema(run.swarm.group_names), compression="none")
+        writer = pq.ParquetWriter(
+            sink, timeline_schema(run.swarm.group_names), compression="none", use_dictionary=TIMELINE_DICTIONARY
+        )
     writer.close()
     yield sink.take()
 
@@ -198,9 +200,9 @@ def write_run(run: Run, out_dir: str | os.PathLike[str], *, csv: bool = True) ->
 
 def copy_record(source: Path, out: Path) -> None:
     """Copy a record folder's files into out (each block file whole)."""
-    from core.record import EVENTS_DIR, LAST_FILE, STATES_FILE, TIMELINE_DIR
+    from core.record import EVENTS_DIR, LAST_FILE, STATE_BLOCKS_DIR, STATES_FILE, TIMELINE_DIR
 
-    for name in (TIMELINE_DIR, EVENTS_DIR):
+    for name in (TIMELINE_DIR, EVENTS_DIR, STATE_BLOCKS_DIR):
         if (out / name).exists():
             shutil.rmtree(out / name)
         if (source / name).is_dir():

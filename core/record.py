@@ -4,12 +4,18 @@ A record is a folder::
 
     timeline.parquet/block-000000.parquet ...  the rows of timeline.csv, same columns, same order
     record/events.parquet/block-000000.parquet ...  per state: the pairs in N^z, in the active cone, the clipped robots
+    record/state-blocks/block-000000.parquet ...  per state of the block's steps: t and the measurements
     record/states.parquet                      per state: t and the measurements (written at the end)
     record/last_state.parquet                  the last state (it has no input, so no timeline row)
 
 Each block file holds whole control steps and is written to a temporary name, then renamed, so a
-killed run (SIGKILL included) leaves only whole blocks: ``Record(path)`` reads them. The memory a
-run holds is the block being filled (about ``BLOCK_ROWS`` rows), whatever its duration. Every file
+killed run (SIGKILL included) leaves only whole blocks: ``Record(path)`` reads them, and a record
+without ``states.parquet`` is one whose run was cut short (``Record.cut_short``): its per-state
+measurements come from the state blocks of the timeline blocks on disk. A block is handed to the
+writer thread when it has ``BLOCK_ROWS`` rows or ``FLUSH_SECONDS`` after the last one, whichever
+comes first, so a killed run loses at most the last few seconds of its work, however few robots
+it has. The memory a run holds is the block being filled (about ``BLOCK_ROWS`` rows), whatever
+its duration. Every file
 carries ``massgame.format`` = ``RECORD_FORMAT`` in its Parquet metadata. pandas, polars and DuckDB
 open ``timeline.parquet/`` as one table.
 
@@ -23,6 +29,7 @@ import dataclasses
 import os
 import shutil
 import tempfile
+import time
 import weakref
 from collections.abc import Iterator
 from pathlib import Path
@@ -48,9 +55,24 @@ PAIRS = ("z", "v", "u", "cmd", "z_d", "v_d", "u_d")
 """The (x, y) column pairs of a timeline row after t, group and robot, in order."""
 BLOCK_ROWS = 250_000
 """Rows (robot-steps) per block file: about 35 MB in memory while it fills."""
+FLUSH_SECONDS = 2.0
+"""Wall seconds after which the steps gathered so far are written as a block even if it is not full."""
 EVENT_KINDS = ("nz", "nv", "sat")
 TIMELINE_DIR, EVENTS_DIR = "timeline.parquet", "record/events.parquet"
 STATES_FILE, LAST_FILE = "record/states.parquet", "record/last_state.parquet"
+STATE_BLOCKS_DIR = "record/state-blocks"
+STATE_COLUMNS = ("t", "mixup_robot", "min_distance", "min_i", "min_j", "tracking_error")
+"""The per-state measurements (then ``mixup_0`` .. ``mixup_{n-1}``, one per group)."""
+STOP_KEY = "massgame.stop"
+"""Metadata of ``states.parquet``: how the run ended (JSON of ``core.run.Stop``, or ``null``)."""
+
+
+def state_columns(n_groups: int) -> tuple[str, ...]:
+    return (*STATE_COLUMNS, *(f"mixup_{g}" for g in range(n_groups)))
+
+
+def state_dtype(name: str) -> type:
+    return np.int64 if name in ("mixup_robot", "min_i", "min_j") else np.float64
 
 
 def steps_per_block(n_robots: int, block_rows: int = BLOCK_ROWS) -> int:
@@ -61,12 +83,18 @@ def _meta(extra: dict[str, str] | None = None) -> dict[bytes, bytes]:
     return {k.encode(): v.encode() for k, v in {"massgame.format": RECORD_FORMAT, **(extra or {})}.items()}
 
 
-def _write_atomic(table: Any, path: Path) -> None:
+TIMELINE_DICTIONARY = ["t", "group", "robot"]
+"""The timeline columns Parquet stores dictionary-encoded (a few distinct values a block). The float64
+state columns are not: trying a dictionary on them (pyarrow's default) made a block's write 6 x slower
+(324 ms against 52 ms for 250,000 rows) for no smaller file."""
+
+
+def _write_atomic(table: Any, path: Path, dictionary: bool | list[str] = True) -> None:
     """Write a Parquet file under a temporary name, then rename it (a killed run leaves whole files only)."""
     import pyarrow.parquet as pq
 
     tmp = path.with_name(f".{path.name}.tmp")
-    pq.write_table(table, tmp, compression="none", write_statistics=False)
+    pq.write_table(table, tmp, compression="none", write_statistics=False, use_dictionary=dictionary)
     os.replace(tmp, path)
 
 
@@ -97,7 +125,7 @@ class RecordWriter:
         self.swarm = swarm
         self.ts = control_period
         self.steps = steps_per_block(swarm.n_robots, BLOCK_ROWS if block_rows is None else block_rows)
-        for name in (TIMELINE_DIR, EVENTS_DIR):
+        for name in (TIMELINE_DIR, EVENTS_DIR, STATE_BLOCKS_DIR):
             if (self.path / name).exists():
                 shutil.rmtree(self.path / name)
             (self.path / name).mkdir(parents=True)
@@ -113,13 +141,20 @@ class RecordWriter:
         self._cur = 0
         self._filled = 0
         self._events: list[tuple[int, int, IndexArray]] = []
+        self._state_names = state_columns(len(swarm.group_names))
+        self._states: list[tuple[float, ...]] = []
+        self._since = time.monotonic()
         self._pool = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="massgame-record")
         self._writing: concurrent.futures.Future | None = None
         self.n_steps = 0
         self.n_blocks = 0
 
-    def add_step(self, t: float, z: Array, v: Array, u: Array, z_d: Array, v_d: Array, u_d: Array) -> None:
-        """One control step: the state at t and the input applied over [t, t + Ts), each (N, 2)."""
+    def add_step(self, t: float, z: Array, v: Array, u: Array, z_d: Array, v_d: Array, u_d: Array,
+                 state: tuple[float, ...] | None = None) -> None:  # fmt: skip
+        """One control step: the state at t and the input applied over [t, t + Ts), each (N, 2), and the
+        state's measurements (``state_columns`` order), written to the state block beside the timeline's."""
+        if state is not None:
+            self._states.append(state)
         b, f = self._bufs[self._cur], self._filled
         b[0, f] = t
         for c, pair in enumerate((z, v, u)):
@@ -130,7 +165,7 @@ class RecordWriter:
             b[9 + 2 * c, f], b[10 + 2 * c, f] = pair[:, 0], pair[:, 1]
         self._filled += 1
         self.n_steps += 1
-        if self._filled == self.steps:
+        if self._filled == self.steps or time.monotonic() - self._since >= FLUSH_SECONDS:
             self.flush()
 
     def add_events(self, k: int, kind: str, values: npt.ArrayLike) -> None:
@@ -163,18 +198,30 @@ class RecordWriter:
             j = np.concatenate([v[:, 1] if v.shape[1] > 1 else np.full(len(v), -1) for _, _, v in self._events])
             events = pa.table({"step": steps.astype(np.int64), "kind": kinds, "i": i, "j": j.astype(np.int64)},
                               metadata=_meta())  # fmt: skip
+        states = None
+        if self._states:
+            columns = list(zip(*self._states, strict=True))
+            arrays = {c: pa.array(np.array(col, dtype=state_dtype(c)))
+                      for c, col in zip(self._state_names, columns, strict=True)}  # fmt: skip
+            states = pa.table(arrays, metadata=_meta())
         name = f"block-{self.n_blocks:06d}.parquet"
-        self._writing = self._pool.submit(self._write, timeline, events, name)
+        self._writing = self._pool.submit(self._write, timeline, events, states, name)
         self._cur = 1 - self._cur
         self._filled = 0
         self._events = []
+        self._states = []
+        self._since = time.monotonic()
         self.n_blocks += 1
 
-    def _write(self, timeline: Any, events: Any, name: str) -> None:
-        if events is not None:  # the events first: a timeline block's events are on disk when it is
+    def _write(self, timeline: Any, events: Any, states: Any, name: str) -> None:
+        # the events and the states first: a timeline block's events and measurements are on disk when it is
+        if events is not None:
             _write_atomic(events, self.path / EVENTS_DIR / name)
+        if states is not None:
+            (self.path / STATE_BLOCKS_DIR).mkdir(parents=True, exist_ok=True)
+            _write_atomic(states, self.path / STATE_BLOCKS_DIR / name)
         if timeline is not None:
-            _write_atomic(timeline, self.path / TIMELINE_DIR / name)
+            _write_atomic(timeline, self.path / TIMELINE_DIR / name, TIMELINE_DICTIONARY)
 
     def wait(self) -> None:
         """Until the block being written is on disk (its error, if any, is raised here)."""
@@ -182,14 +229,16 @@ class RecordWriter:
             writing, self._writing = self._writing, None
             writing.result()
 
-    def finish(self, states: dict[str, Array], last: dict[str, Array] | None) -> None:
-        """Write the last block, the per-state measurements (columns of equal length) and the last state."""
+    def finish(self, states: dict[str, Array], last: dict[str, Array] | None, stop: str = "null") -> None:
+        """Write the last block, the per-state measurements (columns of equal length), how the run ended
+        (``stop``: JSON, in the metadata of ``states.parquet``) and the last state."""
         import pyarrow as pa
 
         self.flush()
         self.wait()
         self._pool.shutdown()
-        _write_atomic(pa.table({k: pa.array(v) for k, v in states.items()}, metadata=_meta()), self.path / STATES_FILE)
+        table = pa.table({k: pa.array(v) for k, v in states.items()}, metadata=_meta({STOP_KEY: stop}))
+        _write_atomic(table, self.path / STATES_FILE)
         if last is not None:
             cols = {f"{name}_{axis}": np.ascontiguousarray(last[name][:, a])
                     for name in ("z", "v", "z_d", "v_d", "u_d") for a, axis in enumerate("xy")}  # fmt: skip
@@ -291,8 +340,41 @@ class Record:
             out[kind] = (step, i if kind == "sat" else np.stack([i, j], axis=1).reshape(-1, 2))
         return out
 
+    @property
+    def cut_short(self) -> bool:
+        """True when the run's process ended before the run did (a SIGKILL, a crash): no ``states.parquet``."""
+        return not (self.path / STATES_FILE).is_file()
+
     def states(self) -> dict[str, Array]:
-        return {name: col.to_numpy() for name, col in zip(*_columns(_read_table(self.path / STATES_FILE)), strict=True)}
+        """The per-state measurements: of every state for a finished run; for a cut-short one, of the
+        states whose timeline rows are on disk (from the state blocks beside the timeline blocks)."""
+        import pyarrow as pa
+
+        if not self.cut_short:
+            table = _read_table(self.path / STATES_FILE)
+            return {name: col.to_numpy() for name, col in zip(*_columns(table), strict=True)}
+
+        tables = []
+        for f in self.block_files():
+            part = self.path / STATE_BLOCKS_DIR / f.name
+            if not part.is_file():
+                raise RecordError(f"{self.path}: {STATE_BLOCKS_DIR}/{f.name} is missing (a record of an older version "
+                                  "whose run was cut short: its measurements were not written as it went)")  # fmt: skip
+            tables.append(_read_table(part))
+        if not tables:
+            return {}
+        table = pa.concat_tables(tables)
+        return {name: col.to_numpy() for name, col in zip(*_columns(table), strict=True)}
+
+    def stop_json(self) -> str | None:
+        """How the run ended, as the JSON its writer stored (``null``: it reached its end), or None when cut short."""
+        import pyarrow.parquet as pq
+
+        if self.cut_short:
+            return None
+        meta = pq.read_schema(self.path / STATES_FILE).metadata or {}
+        found = meta.get(STOP_KEY.encode())
+        return found.decode() if found is not None else None
 
     def last_state(self) -> dict[str, Array] | None:
         if not (self.path / LAST_FILE).is_file():

@@ -7,6 +7,7 @@ the per-state measurements, runs the checks and the limit tracker on the fly, an
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
@@ -79,6 +80,7 @@ class Recorder:
         self.meas: list[metrics.Measurement] = []
         self.t: list[float] = []
         self._pending: tuple[float, Array, Array, Array, Array, Array] | None = None
+        self._row: tuple[float, ...] = ()
         self._sat: IndexArray = np.zeros(0, np.int64)
 
     def add_state(
@@ -101,6 +103,8 @@ class Recorder:
             min_distance=float(dist), min_pair=(int(i), int(j)), tracking_error=measurement.tracking_error,
         )  # fmt: skip
         self._pending = (t, z, v, z_d, v_d, u_d)
+        self._row = (t, measurement.mixup_robot, float(dist), int(i), int(j), measurement.tracking_error,
+                     *(float(x) for x in per_group))  # fmt: skip  (core.record.state_columns)
         return measurement
 
     def add_input(self, u: Array) -> None:
@@ -109,9 +113,9 @@ class Recorder:
         t, z, v, z_d, v_d, u_d = self._pending
         k = len(self.t) - 1
         if self.writer is not None:
-            self.writer.add_step(t, z, v, u, z_d, v_d, u_d)
             if self._sat.size:  # a clipped input counts only if it was applied
                 self.writer.add_events(k, "sat", self._sat)
+            self.writer.add_step(t, z, v, u, z_d, v_d, u_d, self._row)
         self.limits.add_step(k, t, v, u, self._sat)
         self._pending = None
 
@@ -135,12 +139,17 @@ class Recorder:
             _, z, v, z_d, v_d, u_d = self._pending
             last = {"z": z, "v": v, "z_d": z_d, "v_d": v_d, "u_d": u_d}
         if self.writer is not None:
-            self.writer.finish(states, last)
+            self.writer.finish(states, last, stop_json(stop))
         final_errors = np.linalg.norm(last["z"] - last["z_d"], axis=1) if last is not None else None
         path = self.writer.path if self.writer is not None else None
         run = Run(scenario, self.swarm, path, states, stop=stop, owner=self.temp)
         run.aggregates = Aggregates(self.checker, final_errors, self.limits)
         return run
+
+
+def stop_json(stop: Any) -> str:
+    """A ``core.run.Stop`` (or None) as the JSON the record keeps of how the run ended."""
+    return json.dumps(None if stop is None else dataclasses.asdict(stop))
 
 
 @dataclasses.dataclass

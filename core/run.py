@@ -20,8 +20,9 @@ class Stop:
     """Why a run ended before its duration.
 
     Attributes:
-        reason: ``"barrier"`` (a state left a barrier's domain or stopped being finite) or
-            ``"cancelled"`` (the caller asked to stop).
+        reason: ``"barrier"`` (a state left a barrier's domain or stopped being finite),
+            ``"cancelled"`` (the caller asked to stop) or ``"cut short"`` (its process ended before
+            the run did, e.g. killed: only the record's whole blocks are there, see ``recorded_stop``).
         t: time of the state (or RK4 stage) where it was found, s.
         condition: for a barrier: ``"collision"``, ``"formation"`` or ``"non-finite"``.
         robots: ids (``group/index``) of the robots involved.
@@ -35,6 +36,24 @@ class Stop:
     robots: list[str]
     value: float
     message: str
+
+
+def recorded_stop(record: Any) -> Stop | None:
+    """How the run of a record (``core.record.Record``) ended: the stop its writer stored, or for a
+    record whose run was cut short (no ``states.parquet``: killed, crashed) a ``"cut short"`` stop at
+    the time of its last state on disk."""
+    import json
+
+    if not record.cut_short:
+        found = record.stop_json()
+        return None if found in (None, "null") else Stop(**json.loads(found))
+    states = record.states()
+    if not len(states.get("t", ())):
+        return None
+    t = float(states["t"][-1])
+    return Stop("cut short", t, "", [], float("nan"),
+                f"the run was cut short at t = {t:.6g} s: its process ended before the run did (killed?); "
+                "what is here was rebuilt from the whole blocks of its record")  # fmt: skip
 
 
 class NoTimeline(RuntimeError):
@@ -140,7 +159,7 @@ class Run:
         for name in ("z", "v", "z_d", "v_d", "u_d"):
             tail = last[name][None] if last is not None else np.zeros((0, n, 2))
             self._arrays[name] = np.concatenate([line[name], tail])
-        self._arrays["u"] = line["u"]
+        self._arrays["u"] = line["u"][: max(self.n_states - 1, 0)]  # a cut-short record's last row is a state's
 
     def _load_events(self) -> None:
         events = self.record.events()

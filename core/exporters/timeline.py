@@ -61,6 +61,8 @@ class RunFolder:
     ids: list[str]
     groups: list[str]
     robots: list[int]
+    rebuilt: str | None = None
+    """Why ``summary`` was rebuilt from the record (no summary.json: the run was cut short), else None."""
 
     @property
     def control_period(self) -> float:
@@ -180,11 +182,16 @@ def read_run_folder(path: str | Path) -> RunFolder:
         raise RunFolderError(
             f"{path}: no timeline.csv nor {TIMELINE_DIR}/ (is this a folder written by `massgame simulate`?)"
         )
-    for name in ("scenario.json", "summary.json"):
+    names = ("scenario.json",) if (path / TIMELINE_DIR).is_dir() else ("scenario.json", "summary.json")
+    for name in names:
         if not (path / name).is_file():
             raise RunFolderError(f"{path}: no {name} (is this a folder written by `massgame simulate`?)")
     scenario = scenario_file.load_scenario(path / "scenario.json")
-    summary = json.loads((path / "summary.json").read_text())
+    rebuilt = None
+    if (path / "summary.json").is_file():
+        summary = json.loads((path / "summary.json").read_text())
+    else:
+        summary, rebuilt = rebuilt_summary(path, scenario)
     groups, robots = [], []
     for g in scenario.groups:
         groups += [g.name] * g.size
@@ -192,7 +199,7 @@ def read_run_folder(path: str | Path) -> RunFolder:
     if not groups:
         raise RunFolderError(f"{path / 'scenario.json'}: no robots")
     folder = RunFolder(
-        path, scenario, summary, [f"{g}/{r}" for g, r in zip(groups, robots, strict=True)], groups, robots
+        path, scenario, summary, [f"{g}/{r}" for g, r in zip(groups, robots, strict=True)], groups, robots, rebuilt
     )
     if not folder.has_record:  # an old folder: check its header and first step now, not mid-export
         with open(path / "timeline.csv", newline="") as f:
@@ -200,3 +207,27 @@ def read_run_folder(path: str | Path) -> RunFolder:
             if header != TIMELINE_HEADER:
                 raise RunFolderError(f"{path / 'timeline.csv'}: the header is not {TIMELINE_HEADER!r}")
     return folder
+
+
+def rebuilt_summary(path: Path, scenario: Scenario) -> tuple[dict[str, Any], str]:
+    """The summary of a run folder that has its record but no summary.json (its run was cut short, or
+    killed while writing it), rebuilt from the record's blocks on disk (one pass), and a sentence
+    saying so. Nothing is written into the folder."""
+    from core.model import Swarm
+    from core.record import Record, RecordError
+    from core.run import Run, recorded_stop
+    from core.summary import summarize
+
+    swarm = Swarm.from_scenario(scenario)
+    try:
+        record = Record(path, swarm.n_robots)
+        if not record.block_files():
+            raise RunFolderError(f"{path}: no summary.json and no whole block in {TIMELINE_DIR}/: the run was cut "
+                                 "short before its first block was written, so there is nothing to read")  # fmt: skip
+        stop = recorded_stop(record)
+        run = Run.from_record(scenario, swarm, path, stop=stop)
+    except RecordError as err:
+        raise RunFolderError(str(err)) from None
+    summary = summarize(run)
+    why = stop.message if stop is not None and stop.reason == "cut short" else "the run's summary.json is missing"
+    return summary, f"{path}: no summary.json; rebuilt from the record ({why})"
