@@ -1,7 +1,7 @@
 """Whole runs end to end (issue 13's run-level targets), beside a bare RVO2 loop, in one call.
 
     python bench/run.py                        # short: 10,000 robots 10 s and 20 s, 1,000 robots 60 s
-    python bench/run.py --big 60 --big 600 --four 600   # the targets' full lengths (minutes)
+    python bench/run.py --big 60 --big 600 --four 600 --compare-upto 60   # the targets' full lengths
 
 Each figure is one fresh process (``massgame simulate --no-csv``, or the baseline loop), its wall
 time and its peak RSS (``wait4``). Cases:
@@ -16,6 +16,9 @@ time and its peak RSS (``wait4``). Cases:
 - ``csv``: timeline.csv written from the big run's record (pyarrow's CSV writer), against the
   simulation's own wall time.
 
+``--compare-upto S`` runs the RVO2 loop and the CSV only for big runs of at most S seconds (a 600 s
+CSV of 10,000 robots is some 20 GB; the RVO2 loop of 600 s takes as long again as our run).
+
 Prints one line per figure: ``case=... robots=... duration_s=... wall_s=... real_time=... rss_mb=...``
 and the ratios the targets name.
 """
@@ -25,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -127,6 +131,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--big", type=float, action="append", help="durations (s) of the 10,000-robot run")
     parser.add_argument("--four", type=float, action="append", help="durations (s) of the 1,000-robot run")
+    parser.add_argument("--compare-upto", type=float, default=float("inf"), metavar="S",
+                        help="the RVO2 loop and the CSV only for big runs of at most S seconds")  # fmt: skip
     parser.add_argument("--write-big", metavar="PATH", help="write the 10,000-robot scenario as JSON and exit")
     parser.add_argument("--baseline-child", nargs=3, metavar=("SCENARIO", "DURATION", "OUT"), help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -138,7 +144,7 @@ def main() -> None:
         print(f"wrote {args.write_big}")
         return
     print(machine_line())
-    print(f"load: {os.getloadavg()[0]:.2f} (the machine is shared: figures vary with the other work on it)")
+    print(f"load: {_load()} (the machine is shared: figures vary with the other work on it)")
     with tempfile.TemporaryDirectory(prefix="massgame-bench-") as tmp:
         folder = Path(tmp)
         big = folder / "big.json"
@@ -148,6 +154,11 @@ def main() -> None:
             out = folder / f"big-{duration:g}"
             wall, rss[duration] = simulate(big, duration, out)
             print(line("simulate --no-csv", 10_000, duration, wall, rss[duration]))
+            if duration > args.compare_upto:
+                per = _size(out / "timeline.parquet") / (10_000 * duration * 10)
+                print(f"  disk per robot-step: timeline.parquet/ {per:.0f} B")
+                shutil.rmtree(out)
+                continue
             base_wall, base_rss = baseline(big, duration, folder / f"rvo2-{duration:g}")
             print(line("bare RVO2 loop", 10_000, duration, base_wall, base_rss))
             print(f"  ratio ours/RVO2 = {wall / base_wall:.2f} (target <= 1.0)")
@@ -156,6 +167,8 @@ def main() -> None:
             csv_b, parquet_b = (out / "timeline.csv").stat().st_size / steps, _size(out / "timeline.parquet") / steps
             print(f"  timeline.csv from the record: {csv_s:.1f} s = {csv_s / wall:.2f} x the run (target <= 1.5); "
                   f"disk per robot-step: timeline.csv {csv_b:.0f} B, timeline.parquet/ {parquet_b:.0f} B")  # fmt: skip
+            shutil.rmtree(out)
+            shutil.rmtree(folder / f"rvo2-{duration:g}", ignore_errors=True)
         if len(rss) > 1:
             lo, hi = min(rss), max(rss)
             print(f"  peak RSS {lo:g} s -> {hi:g} s: {rss[lo]:.0f} -> {rss[hi]:.0f} MB "
@@ -163,6 +176,11 @@ def main() -> None:
         for duration in args.four or [60.0]:
             wall, peak = simulate(FOUR, duration, folder / f"four-{duration:g}")
             print(line("simulate --no-csv", 1_000, duration, wall, peak) + " (target real_time < 0.05)")
+    print(f"load after: {_load()}")
+
+
+def _load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg()) + " (1, 5, 15 min)"
 
 
 def _size(path: Path) -> int:

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from core import scenario_file
-from core.record import TIMELINE_DICTIONARY, TIMELINE_HEADER
+from core.record import TIMELINE_HEADER
 from core.run import Run
 from core.summary import summarize
 
@@ -84,16 +84,14 @@ def iter_timeline_parquet(run: Run) -> Iterator[bytes]:
     writer = None
     for table in run.record.tables():
         if writer is None:
-            writer = pq.ParquetWriter(sink, table.schema, compression="none", use_dictionary=TIMELINE_DICTIONARY)
+            writer = pq.ParquetWriter(sink, table.schema, compression="none")
         writer.write_table(table)
         if chunk := sink.take():
             yield chunk
     if writer is None:
         from core.record import timeline_schema
 
-        writer = pq.ParquetWriter(
-            sink, timeline_schema(run.swarm.group_names), compression="none", use_dictionary=TIMELINE_DICTIONARY
-        )
+        writer = pq.ParquetWriter(sink, timeline_schema(run.swarm.group_names), compression="none")
     writer.close()
     yield sink.take()
 

@@ -200,17 +200,23 @@ def scatter_pair_force(n: int, pairs: Pairs, force_on_i: Array) -> Array:
     return out
 
 
+NEAREST_SAMPLE = 32
+"""Robots whose nearest neighbour bounds the closest distance before the pairs within it are listed."""
+
+
 def nearest_pair(
     z: Array, tree: scipy.spatial.cKDTree | None = None, within: Pairs | None = None, radius: float = 0.0
 ) -> tuple[float, int, int]:
-    """The closest pair of robots.
+    """The closest pair of robots: the answer of a k = 2 search of every robot in a k-d tree (the
+    robot of smallest index at the smallest distance, and its nearest other robot), to the last bit,
+    without searching from every robot.
 
     Args:
         z: (N, 2) positions, m.
         tree: a k-d tree already built on z, if there is one.
-        within: every pair at distance <= radius (``pairs_within``), if known. When the answer
-            can be read from its closest pairs (below), no search of the tree is made; the answer
-            is the search's, to the last bit (the distance rounded as the tree rounds it).
+        within: every pair at distance <= radius (``pairs_within``), if known. When its closest
+            pair is closer than the radius, it holds the closest pairs of all and no other pairs
+            are listed.
         radius: the radius of ``within``, m.
 
     Returns:
@@ -218,25 +224,48 @@ def nearest_pair(
     """
     if z.shape[0] < 2:
         return float("inf"), -1, -1
-    if within is not None and len(within):
-        # sqrt(dx^2 + dy^2), the k-d tree's own rounding (np.hypot may differ in the last bit).
-        dist = np.sqrt(within.d[:, 0] * within.d[:, 0] + within.d[:, 1] * within.d[:, 1])
-        best = dist.min()
-        if 0.0 < best < radius * (1.0 - 1e-12):
-            # Any pair closer than the closest found is within the radius too, so the closest found
-            # are the closest of all. The search's answer among them: its first robot is the
-            # lowest-numbered robot of those pairs (i < j, so an i), and when that robot is in
-            # only one of them, its nearest other robot is known too. Otherwise (that robot
-            # equally near two others, or coincident robots), the search decides, as it always did.
-            tied = np.flatnonzero(dist == best)
-            first = within.i[tied]
-            a = first.min()
-            if np.count_nonzero(first == a) == 1:
-                k = int(tied[np.argmin(first)])
-                return float(best), int(within.i[k]), int(within.j[k])
     if tree is None:
         tree = scipy.spatial.cKDTree(z)
-    dist, idx = tree.query(z, k=2)
+    if within is not None and len(within):
+        found = _closest_of(z, tree, within, radius)
+        if found is not None:
+            return found
+    # The nearest neighbours of a few robots bound the closest distance from above (each is the
+    # distance of a real pair): every closest pair is within that bound, so listing the pairs within
+    # it finds them (about 2 N pairs on a grid, a third of the time of searching from every robot).
+    sample = z[:: max(1, z.shape[0] // NEAREST_SAMPLE)]
+    bound = float(tree.query(sample, k=2)[0][:, 1].min())
+    reach = bound * (1.0 + 1e-9)
+    found = _closest_of(z, tree, pairs_within(z, reach, tree), reach)
+    if found is not None:
+        return found
+    dist, idx = tree.query(z, k=2)  # not reached for finite positions: kept as the definition
     a = int(np.argmin(dist[:, 1]))
     b = int(idx[a, 1])
     return float(dist[a, 1]), min(a, b), max(a, b)
+
+
+def _closest_of(z: Array, tree: scipy.spatial.cKDTree, within: Pairs, radius: float) -> tuple[float, int, int] | None:
+    """The search's closest pair read from ``within`` (every pair at distance <= radius), or None when
+    its closest pair is not closer than the radius (then closer pairs may be missing from it)."""
+    if not len(within):
+        return None
+    # sqrt(dx^2 + dy^2), the k-d tree's own rounding (np.hypot may differ in the last bit).
+    dist = np.sqrt(within.d[:, 0] * within.d[:, 0] + within.d[:, 1] * within.d[:, 1])
+    best = dist.min()
+    if not best < radius * (1.0 - 1e-12):
+        return None
+    # Any pair closer than the closest found is within the radius too, so the closest found are the
+    # closest of all. The search's answer among them: its first robot is the lowest-numbered robot of
+    # those pairs (i < j, so an i), and when that robot is in only one of them, its nearest other
+    # robot is known too. Otherwise (that robot equally near two others, or coincident robots), the
+    # search from that robot alone decides, as the search from every robot did.
+    tied = np.flatnonzero(dist == best)
+    first = within.i[tied]
+    a = int(first.min())
+    if best > 0.0 and np.count_nonzero(first == a) == 1:
+        k = int(tied[np.argmin(first)])
+        return float(best), int(within.i[k]), int(within.j[k])
+    d_a, idx_a = tree.query(z[a], k=2)
+    b = int(idx_a[1])
+    return float(d_a[1]), min(a, b), max(a, b)

@@ -83,18 +83,20 @@ def _meta(extra: dict[str, str] | None = None) -> dict[bytes, bytes]:
     return {k.encode(): v.encode() for k, v in {"massgame.format": RECORD_FORMAT, **(extra or {})}.items()}
 
 
-TIMELINE_DICTIONARY = ["t", "group", "robot"]
-"""The timeline columns Parquet stores dictionary-encoded (a few distinct values a block). The float64
-state columns are not: trying a dictionary on them (pyarrow's default) made a block's write 6 x slower
-(324 ms against 52 ms for 250,000 rows) for no smaller file."""
+DICTIONARY_BYTES = 128 * 1024
+"""The least dictionary page a timeline column may fill before Parquet stores it plainly. Parquet's
+dictionary encoding folds repeated values (t, still robots, z^d: 10-40 B a robot-step against 113 B
+plain), but on a column of all-different float64s pyarrow fills a 1 MB dictionary before it gives up,
+which made a block's write up to 6 x slower (324 ms against 52 ms for 250,000 rows). The writer allows
+16 B a robot above this, so the positions of still robots still fit one dictionary."""
 
 
-def _write_atomic(table: Any, path: Path, dictionary: bool | list[str] = True) -> None:
+def _write_atomic(table: Any, path: Path, dictionary_bytes: int = 1024 * 1024) -> None:
     """Write a Parquet file under a temporary name, then rename it (a killed run leaves whole files only)."""
     import pyarrow.parquet as pq
 
     tmp = path.with_name(f".{path.name}.tmp")
-    pq.write_table(table, tmp, compression="none", write_statistics=False, use_dictionary=dictionary)
+    pq.write_table(table, tmp, compression="none", write_statistics=False, dictionary_pagesize_limit=dictionary_bytes)
     os.replace(tmp, path)
 
 
@@ -221,7 +223,7 @@ class RecordWriter:
             (self.path / STATE_BLOCKS_DIR).mkdir(parents=True, exist_ok=True)
             _write_atomic(states, self.path / STATE_BLOCKS_DIR / name)
         if timeline is not None:
-            _write_atomic(timeline, self.path / TIMELINE_DIR / name, TIMELINE_DICTIONARY)
+            _write_atomic(timeline, self.path / TIMELINE_DIR / name, max(DICTIONARY_BYTES, 16 * self.swarm.n_robots))
 
     def wait(self) -> None:
         """Until the block being written is on disk (its error, if any, is raised here)."""

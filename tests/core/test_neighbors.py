@@ -10,19 +10,28 @@ from hypothesis import strategies as st
 
 from core.controller import CrossingController, interactions
 from core.model import Swarm
-from core.neighbors import Pairs, cross_group_pairs_within, nearest_pair, pairs_within
+from core.neighbors import NEAREST_SAMPLE, Pairs, cross_group_pairs_within, nearest_pair, pairs_within
 from core.terms import collision_velocity
 from tests.helpers import group, scenario
 
 
 class CountingTree(scipy.spatial.cKDTree):
-    """A k-d tree that counts its nearest-neighbour searches."""
+    """A k-d tree that counts the robots its nearest-neighbour searches start from."""
 
     queries = 0
 
-    def query(self, *args, **kwargs):
-        self.queries += 1
-        return super().query(*args, **kwargs)
+    def query(self, x, *args, **kwargs):
+        self.queries += len(np.atleast_2d(x))
+        return super().query(x, *args, **kwargs)
+
+
+def searched(z: np.ndarray) -> tuple[float, int, int]:
+    """The definition: a k = 2 search from every robot; the first robot at the smallest distance, and
+    its nearest other robot."""
+    dist, idx = scipy.spatial.cKDTree(z).query(z, k=2)
+    a = int(np.argmin(dist[:, 1]))
+    b = int(idx[a, 1])
+    return float(dist[a, 1]), min(a, b), max(a, b)
 
 
 def _grids(spacing: float, side: int, shift: float) -> np.ndarray:
@@ -35,8 +44,8 @@ def _grids(spacing: float, side: int, shift: float) -> np.ndarray:
 def _both(z: np.ndarray, radius: float) -> tuple[tuple[float, int, int], tuple[float, int, int], int]:
     tree = CountingTree(z)
     fast = nearest_pair(z, tree, within=pairs_within(z, radius, tree), radius=radius)
-    searched = tree.queries
-    return fast, nearest_pair(z, scipy.spatial.cKDTree(z)), searched
+    searched_from = tree.queries
+    return fast, searched(z), searched_from
 
 
 def test_nearest_pair_from_tied_grid_pairs_is_the_search_answer_without_a_search():
@@ -58,7 +67,16 @@ def test_nearest_pair_from_tied_grid_pairs_is_the_search_answer_without_a_search
 def test_nearest_pair_where_the_search_decides(z):
     fast, searched_answer, searches = _both(z, 0.36)
     assert fast == searched_answer
-    assert searches == 1
+    assert 1 <= searches <= len(z) + 1  # from the robot in question (and a sample bounding the distance)
+
+
+@pytest.mark.parametrize("shift", [0.0, 0.013])
+def test_nearest_pair_with_no_pair_within_reach_searches_from_a_sample_not_from_every_robot(shift):
+    # 1,250 robots, no pair within 0.3 m: a sample bounds the closest distance, the pairs within it are listed.
+    z = _grids(0.8, 25, shift)
+    tree = CountingTree(z)
+    assert nearest_pair(z, tree, within=pairs_within(z, 0.3, tree), radius=0.3) == searched(z)
+    assert tree.queries <= NEAREST_SAMPLE + 2
 
 
 @settings(max_examples=60, deadline=None)
