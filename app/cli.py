@@ -120,6 +120,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     bar, on_step = _progress(int(round(duration / scenario.params.control_period)))
     try:
         out.mkdir(parents=True, exist_ok=True)
+        for stale in ("summary.json", "timeline.csv"):  # an earlier run's, which a killed run would seem to have
+            (out / stale).unlink(missing_ok=True)
         scenario_file.atomic_write_text(out / "scenario.json", scenario_file.dumps(scenario, resolve_graphs=True))
         run = stepper.simulate(scenario, on_step=on_step, record=out)
     except stepper.SimulationRefused as err:

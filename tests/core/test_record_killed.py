@@ -39,6 +39,9 @@ def killed(tmp_path_factory) -> tuple[Path, int]:
     """A run folder of `massgame simulate` killed once a block of its record was on disk (the first is
     written some 2 s in: ``record.FLUSH_SECONDS``); its steps on disk."""
     out = tmp_path_factory.mktemp("killed") / "run"
+    out.mkdir()
+    (out / "summary.json").write_text("{}")  # an earlier run's outputs in the same folder
+    (out / "timeline.csv").write_text("t\n")
     child = subprocess.Popen(
         [sys.executable, "-m", "app.cli", "simulate", str(EXPERIMENT), "--duration", f"{LONG:g}", "--out", str(out)],
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
@@ -68,6 +71,7 @@ def uninterrupted(killed) -> core.Run:
 def test_the_killed_folder_has_no_summary_but_whole_blocks(killed):
     out, steps = killed
     assert not (out / "summary.json").exists() and not (out / record.STATES_FILE).exists()
+    assert not (out / "timeline.csv").exists()  # the earlier run's are gone: they are not this run's
     assert (out / "scenario.json").is_file() and 0 < steps < LONG / 0.1
     assert json.loads((out / "scenario.json").read_text())["duration"] == LONG  # what was being run
 
