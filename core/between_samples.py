@@ -109,8 +109,9 @@ def _cubic_roots(k3: Array, k2: Array, k1: Array, k0: Array) -> Array:
 
 
 def swept_collision(
-    z: Array, v: Array, accel: Array, period: float, collision_distance: float, tree: scipy.spatial.cKDTree
-) -> tuple[float, int, int, float] | None:
+    z: Array, v: Array, accel: Array, period: float, collision_distance: float, tree: scipy.spatial.cKDTree,
+    closest: float = 0.0,
+) -> tuple[float, int, int, float] | None:  # fmt: skip
     """The closest approach of any pair during z(tau) = z + tau v + tau^2 / 2 accel, tau in [0, period].
 
     Exact (``closest_approach``): under a held input each pair's relative position is a quadratic
@@ -122,6 +123,8 @@ def swept_collision(
         period: length of the period, s.
         collision_distance: 2r, m.
         tree: k-d tree on z.
+        closest: the distance of the closest pair at z (m), if known (the controller's): when the
+            search radius is below it, no pair can reach 2r and no search is made.
 
     Returns:
         (distance, i, j, tau) for the pair that comes closest, if it comes to or below 2r; else None.
@@ -130,6 +133,8 @@ def swept_collision(
         return None
     reach = period * np.hypot(v[:, 0], v[:, 1]) + 0.5 * period**2 * np.hypot(accel[:, 0], accel[:, 1])
     radius = collision_distance + 2.0 * float(reach.max())
+    if radius < closest * (1.0 - 1e-9):  # the search would find no pair (margin: the tree's own rounding)
+        return None
     found = tree.query_pairs(radius, output_type="ndarray")
     if not len(found):
         return None
@@ -184,13 +189,14 @@ def check_period(
     mix_rate: Array | None = None,
     epsilon: float,
     tree: scipy.spatial.cKDTree,
+    closest: float = 0.0,
 ) -> None:
     """Raise BarrierError if the held-input motion over the period touches a barrier.
 
     The error's ``value`` is the offending distance or mix-up entry, its ``tau`` the time after the
-    start of the period.
+    start of the period. ``closest``: the distance of the closest pair at z, if known (m).
     """
-    hit = swept_collision(z, v, accel, period, collision_distance, tree)
+    hit = swept_collision(z, v, accel, period, collision_distance, tree, closest)
     if hit is not None:
         dist, i, j, tau = hit
         err = BarrierError(

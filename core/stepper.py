@@ -147,7 +147,7 @@ class _Stepper:
             between_samples.check_period(
                 z, v, out.u, self.ts,
                 collision_distance=p.collision_distance, mix=out.mixup, laplacian=self.swarm.laplacian,
-                mix_rate=out.mixup_rate, epsilon=p.epsilon, tree=out.tree,
+                mix_rate=out.mixup_rate, epsilon=p.epsilon, tree=out.tree, closest=out.nearest[0],
             )  # fmt: skip
             z_next, v_next = zoh_step(z, v, out.u, self.ts)
             u_report = out.u

@@ -228,3 +228,27 @@ def test_a_slow_close_pair_beyond_2r_at_the_start_is_searched():
     v = np.array([[0.1, 0.0], [-0.1, 0.0]])
     hit = between_samples.swept_collision(z, v, np.zeros_like(z), 0.5, 0.24, _tree(z))
     assert hit is not None and hit[0] == pytest.approx(0.2) and hit[3] == pytest.approx(0.5)
+
+
+class _CountingTree(scipy.spatial.cKDTree):
+    searches = 0
+
+    def query_pairs(self, *args, **kwargs):
+        self.searches += 1
+        return super().query_pairs(*args, **kwargs)
+
+
+def test_no_pair_search_when_the_closest_pair_is_beyond_the_reach_of_the_period():
+    # Robots 1 m apart moving at 1 m/s: the search radius is 2r + 2 Ts |v| = 0.44 m.
+    z = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])
+    v = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 0.0]])
+    still = np.zeros_like(z)
+    tree = _CountingTree(z)
+    assert between_samples.swept_collision(z, v, still, 0.1, 0.24, tree, closest=1.0) is None
+    assert tree.searches == 0
+    # Told of a closer pair than the radius, it searches (and a real approach is found as before).
+    assert between_samples.swept_collision(z, v, still, 0.1, 0.24, tree, closest=0.4) is None
+    assert tree.searches == 1
+    fast = np.array([[4.0, 0.0], [-4.0, 0.0], [0.0, 0.0]])  # radius 2r + 0.8 m: robots 0 and 1 meet
+    hit = between_samples.swept_collision(z, fast, still, 0.1, 0.24, tree, closest=1.0)
+    assert hit is not None and hit[1:3] == (0, 1) and tree.searches == 2
