@@ -19,8 +19,9 @@ time and its peak RSS (``wait4``). Cases:
 ``--compare-upto S`` runs the RVO2 loop and the CSV only for big runs of at most S seconds (a 600 s
 CSV of 10,000 robots is some 20 GB; the RVO2 loop of 600 s takes as long again as our run).
 
-Prints one line per figure: ``case=... robots=... duration_s=... wall_s=... real_time=... rss_mb=...``
-and the ratios the targets name.
+Prints one line per figure: ``case=... robots=... duration_s=... wall_s=... real_time=... cpu_s=...
+cpu_real_time=... rss_mb=...`` and the ratios the targets name. On a shared machine the CPU seconds
+(every thread of the child, from ``wait4``) are the figure the other work does not inflate.
 """
 
 from __future__ import annotations
@@ -50,8 +51,12 @@ def big_scenario_document() -> dict:
     return json.loads(scenario_file.dumps(scenario))
 
 
+CPU: dict[str, float] = {}
+"""CPU seconds (user + system, every thread) of the last child of each kind, from ``wait4``."""
+
+
 def measured(cmd: list[str]) -> tuple[float, float]:
-    """(wall s, peak RSS MB) of one child process."""
+    """(wall s, peak RSS MB) of one child process (its CPU seconds in ``CPU["last"]``)."""
     start = time.perf_counter()
     child = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(child.pid, 0)
@@ -60,6 +65,7 @@ def measured(cmd: list[str]) -> tuple[float, float]:
     err = child.stderr.read().decode() if child.stderr else ""
     if child.returncode not in (0, 3):  # 3: a barrier stop (the run up to it is written)
         raise SystemExit(f"{' '.join(cmd)} failed ({child.returncode}):\n{err[-2000:]}")
+    CPU["last"] = usage.ru_utime + usage.ru_stime
     return wall, usage.ru_maxrss / 1024
 
 
@@ -123,8 +129,10 @@ def csv_cost(path: Path, record: Path) -> float:
 
 
 def line(case: str, robots: int, duration: float, wall: float, rss: float) -> str:
+    cpu = CPU.get("last", float("nan"))
     return (f"case={case} robots={robots} duration_s={duration:g} wall_s={wall:.1f} "
-            f"real_time={wall / duration:.3f} rss_mb={rss:.0f}")  # fmt: skip
+            f"real_time={wall / duration:.3f} cpu_s={cpu:.1f} cpu_real_time={cpu / duration:.3f} "
+            f"rss_mb={rss:.0f}")  # fmt: skip
 
 
 def main() -> None:
@@ -159,9 +167,10 @@ def main() -> None:
                 print(f"  disk per robot-step: timeline.parquet/ {per:.0f} B")
                 shutil.rmtree(out)
                 continue
+            ours_cpu = CPU["last"]
             base_wall, base_rss = baseline(big, duration, folder / f"rvo2-{duration:g}")
             print(line("bare RVO2 loop", 10_000, duration, base_wall, base_rss))
-            print(f"  ratio ours/RVO2 = {wall / base_wall:.2f} (target <= 1.0)")
+            print(f"  ratio ours/RVO2 = {wall / base_wall:.2f} wall, {ours_cpu / CPU['last']:.2f} CPU (target <= 1.0)")
             csv_s = csv_cost(big, out)
             steps = 10_000 * duration * 10
             csv_b, parquet_b = (out / "timeline.csv").stat().st_size / steps, _size(out / "timeline.parquet") / steps
