@@ -1,7 +1,7 @@
 """Whole runs end to end (issue 13's run-level targets), beside a bare RVO2 loop, in one call.
 
     python bench/run.py                        # short: 10,000 robots 10 s and 20 s, 1,000 robots 60 s
-    python bench/run.py --big 60 --big 600 --four 600   # the targets' full lengths (minutes)
+    python bench/run.py --big 60 --big 600 --four 600 --compare-upto 60   # the targets' full lengths
 
 Each figure is one fresh process (``massgame simulate --no-csv``, or the baseline loop), its wall
 time and its peak RSS (``wait4``). Cases:
@@ -16,8 +16,12 @@ time and its peak RSS (``wait4``). Cases:
 - ``csv``: timeline.csv written from the big run's record (pyarrow's CSV writer), against the
   simulation's own wall time.
 
-Prints one line per figure: ``case=... robots=... duration_s=... wall_s=... real_time=... rss_mb=...``
-and the ratios the targets name.
+``--compare-upto S`` runs the RVO2 loop and the CSV only for big runs of at most S seconds (a 600 s
+CSV of 10,000 robots is some 20 GB; the RVO2 loop of 600 s takes as long again as our run).
+
+Prints one line per figure: ``case=... robots=... duration_s=... wall_s=... real_time=... cpu_s=...
+cpu_real_time=... rss_mb=...`` and the ratios the targets name. On a shared machine the CPU seconds
+(every thread of the child, from ``wait4``) are the figure the other work does not inflate.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -46,8 +51,12 @@ def big_scenario_document() -> dict:
     return json.loads(scenario_file.dumps(scenario))
 
 
+CPU: dict[str, float] = {}
+"""CPU seconds (user + system, every thread) of the last child of each kind, from ``wait4``."""
+
+
 def measured(cmd: list[str]) -> tuple[float, float]:
-    """(wall s, peak RSS MB) of one child process."""
+    """(wall s, peak RSS MB) of one child process (its CPU seconds in ``CPU["last"]``)."""
     start = time.perf_counter()
     child = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(child.pid, 0)
@@ -56,6 +65,7 @@ def measured(cmd: list[str]) -> tuple[float, float]:
     err = child.stderr.read().decode() if child.stderr else ""
     if child.returncode not in (0, 3):  # 3: a barrier stop (the run up to it is written)
         raise SystemExit(f"{' '.join(cmd)} failed ({child.returncode}):\n{err[-2000:]}")
+    CPU["last"] = usage.ru_utime + usage.ru_stime
     return wall, usage.ru_maxrss / 1024
 
 
@@ -119,14 +129,18 @@ def csv_cost(path: Path, record: Path) -> float:
 
 
 def line(case: str, robots: int, duration: float, wall: float, rss: float) -> str:
+    cpu = CPU.get("last", float("nan"))
     return (f"case={case} robots={robots} duration_s={duration:g} wall_s={wall:.1f} "
-            f"real_time={wall / duration:.3f} rss_mb={rss:.0f}")  # fmt: skip
+            f"real_time={wall / duration:.3f} cpu_s={cpu:.1f} cpu_real_time={cpu / duration:.3f} "
+            f"rss_mb={rss:.0f}")  # fmt: skip
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--big", type=float, action="append", help="durations (s) of the 10,000-robot run")
     parser.add_argument("--four", type=float, action="append", help="durations (s) of the 1,000-robot run")
+    parser.add_argument("--compare-upto", type=float, default=float("inf"), metavar="S",
+                        help="the RVO2 loop and the CSV only for big runs of at most S seconds")  # fmt: skip
     parser.add_argument("--write-big", metavar="PATH", help="write the 10,000-robot scenario as JSON and exit")
     parser.add_argument("--baseline-child", nargs=3, metavar=("SCENARIO", "DURATION", "OUT"), help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -138,7 +152,7 @@ def main() -> None:
         print(f"wrote {args.write_big}")
         return
     print(machine_line())
-    print(f"load: {os.getloadavg()[0]:.2f} (the machine is shared: figures vary with the other work on it)")
+    print(f"load: {_load()} (the machine is shared: figures vary with the other work on it)")
     with tempfile.TemporaryDirectory(prefix="massgame-bench-") as tmp:
         folder = Path(tmp)
         big = folder / "big.json"
@@ -148,14 +162,22 @@ def main() -> None:
             out = folder / f"big-{duration:g}"
             wall, rss[duration] = simulate(big, duration, out)
             print(line("simulate --no-csv", 10_000, duration, wall, rss[duration]))
+            if duration > args.compare_upto:
+                per = _size(out / "timeline.parquet") / (10_000 * duration * 10)
+                print(f"  disk per robot-step: timeline.parquet/ {per:.0f} B")
+                shutil.rmtree(out)
+                continue
+            ours_cpu = CPU["last"]
             base_wall, base_rss = baseline(big, duration, folder / f"rvo2-{duration:g}")
             print(line("bare RVO2 loop", 10_000, duration, base_wall, base_rss))
-            print(f"  ratio ours/RVO2 = {wall / base_wall:.2f} (target <= 1.0)")
+            print(f"  ratio ours/RVO2 = {wall / base_wall:.2f} wall, {ours_cpu / CPU['last']:.2f} CPU (target <= 1.0)")
             csv_s = csv_cost(big, out)
             steps = 10_000 * duration * 10
             csv_b, parquet_b = (out / "timeline.csv").stat().st_size / steps, _size(out / "timeline.parquet") / steps
             print(f"  timeline.csv from the record: {csv_s:.1f} s = {csv_s / wall:.2f} x the run (target <= 1.5); "
                   f"disk per robot-step: timeline.csv {csv_b:.0f} B, timeline.parquet/ {parquet_b:.0f} B")  # fmt: skip
+            shutil.rmtree(out)
+            shutil.rmtree(folder / f"rvo2-{duration:g}", ignore_errors=True)
         if len(rss) > 1:
             lo, hi = min(rss), max(rss)
             print(f"  peak RSS {lo:g} s -> {hi:g} s: {rss[lo]:.0f} -> {rss[hi]:.0f} MB "
@@ -163,6 +185,11 @@ def main() -> None:
         for duration in args.four or [60.0]:
             wall, peak = simulate(FOUR, duration, folder / f"four-{duration:g}")
             print(line("simulate --no-csv", 1_000, duration, wall, peak) + " (target real_time < 0.05)")
+    print(f"load after: {_load()}")
+
+
+def _load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg()) + " (1, 5, 15 min)"
 
 
 def _size(path: Path) -> int:

@@ -198,9 +198,9 @@ def write_run(run: Run, out_dir: str | os.PathLike[str], *, csv: bool = True) ->
 
 def copy_record(source: Path, out: Path) -> None:
     """Copy a record folder's files into out (each block file whole)."""
-    from core.record import EVENTS_DIR, LAST_FILE, STATES_FILE, TIMELINE_DIR
+    from core.record import EVENTS_DIR, LAST_FILE, STATE_BLOCKS_DIR, STATES_FILE, TIMELINE_DIR
 
-    for name in (TIMELINE_DIR, EVENTS_DIR):
+    for name in (TIMELINE_DIR, EVENTS_DIR, STATE_BLOCKS_DIR):
         if (out / name).exists():
             shutil.rmtree(out / name)
         if (source / name).is_dir():

@@ -182,7 +182,7 @@ class _Stepper:
             between_samples.check_period(
                 z, v, out.u, self.ts,
                 collision_distance=p.collision_distance, mix=out.mixup, laplacian=laplacian,
-                mix_rate=out.mixup_rate, epsilon=p.epsilon, tree=out.tree,
+                mix_rate=out.mixup_rate, epsilon=p.epsilon, tree=out.tree, closest=out.nearest[0],
                 formation=None if self.desired.formation.static else self.desired.formation, t=t,
             )  # fmt: skip
             z_next, v_next = zoh_step(z, v, out.u, self.ts)
