@@ -28,7 +28,7 @@ import dataclasses
 import itertools
 import math
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -167,7 +167,8 @@ def apply_change(scenario: Scenario, change: Change) -> Scenario:
     if change.lever == "rate":
         return dataclasses.replace(scenario, params=dataclasses.replace(scenario.params, control_period=change.amount))
     if change.lever == "params":
-        return dataclasses.replace(scenario, params=dataclasses.replace(scenario.params, **{change.name: change.amount}))
+        params = dataclasses.replace(scenario.params, **{change.name: change.amount})
+        return dataclasses.replace(scenario, params=params)
     groups = list(scenario.groups)
     index = [g.name for g in groups].index(change.group)
     g = groups[index]
@@ -300,7 +301,9 @@ def mode_label(integration: Integration, ts: float) -> str:
     return f"ZOH Ts {ts:g} s" if integration.method == "zoh" else f"RK4 x{integration.substeps} Ts {ts:g} s"
 
 
-def verify(document: dict[str, Any], modes: Sequence[dict[str, Any]], allowed: Sequence[str], deadline: float) -> Verdict:
+def verify(
+    document: dict[str, Any], modes: Sequence[dict[str, Any]], allowed: Sequence[str], deadline: float
+) -> Verdict:
     """Simulate a scenario document in full in each mode and judge it (picklable in and out).
 
     Args:
@@ -663,8 +666,7 @@ class Report:
         """What was tried, lever by lever (for "nothing found")."""
         lines = []
         for lever in LEVERS + ("combinations",):
-            mine = [t for t in self.tried if (len(t.candidate.changes) > 1 and len(t.candidate.levers) > 1)
-                    == (lever == "combinations") and (lever == "combinations" or t.candidate.levers == (lever,))]  # fmt: skip
+            mine = [t for t in self.tried if _lever_of(t.candidate) == lever]
             if not mine and not self.untried.get(lever):
                 continue
             counts = {s: sum(1 for t in mine if t.verdict.status == s) for s in ("fix", "fails", "timeout", "refused")}
@@ -681,8 +683,10 @@ class Report:
         return {
             "format": "massgame.repair/1",
             "needed": self.needed,
-            "original": {"status": self.original.status, "modes": [
-                {k: v for k, v in m.items() if k != "flags"} for m in self.original.modes]},  # fmt: skip
+            "original": {
+                "status": self.original.status,
+                "modes": [{k: v for k, v in m.items() if k != "flags"} for m in self.original.modes],
+            },  # fmt: skip
             "modes": self.modes,
             "fixes": [t.as_dict() for t in self.fixes],
             "tried": len(self.tried),
@@ -843,12 +847,14 @@ def format_report(report: Report) -> str:
             converged = "-" if m["converged_t"] is None else f"{m['converged_t']:g} s"
             lines.append(f"  {i}. [cost {t.cost:.3g}] {t.candidate.describe()}")
             lines.append(
-                f"     max mix-up {m['max_mixup']:.4g} m (eps {m['epsilon']:g}), min distance {m['min_distance']:.4g} m "
-                f"(2r {m['collision_distance']:g}), converged (8) at {converged}"
+                f"     max mix-up {m['max_mixup']:.4g} m (eps {m['epsilon']:g}), "
+                f"min distance {m['min_distance']:.4g} m (2r {m['collision_distance']:g}), converged (8) at {converged}"
             )
     else:
-        lines.append(f"nothing found within the budget of {report.budget_s:g} s: no change tried makes (6), (7), (8) "
-                     f"hold with no flag ({len(report.tried)} candidates simulated in {report.elapsed_s:.1f} s). Tried:")  # fmt: skip
+        lines.append(
+            f"nothing found within the budget of {report.budget_s:g} s: no change tried makes (6), (7), (8) hold "
+            f"with no flag ({len(report.tried)} candidates simulated in {report.elapsed_s:.1f} s). Tried:"
+        )
         lines.append(report.summary_of_tried())
     return "\n".join(lines)
 
@@ -857,4 +863,3 @@ __all__ = [
     "LEVERS", "RATE_GRID", "REPAIRED_CHECKS", "Candidate", "Change", "Report", "RepairError", "Tried", "Verdict",
     "delay_path", "format_report", "moves", "parse_param", "repair", "single_candidates", "staged_path", "verify",
 ]  # fmt: skip
-
