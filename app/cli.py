@@ -263,6 +263,56 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_repair(args: argparse.Namespace) -> int:
+    import os
+
+    from core import repair
+
+    scenario = _load(args.scenario)
+    try:
+        param_grid = dict(repair.parse_param(p, scenario.params) for p in args.param) if args.param else None
+    except repair.RepairError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    for name, value in (("--budget", args.budget), ("--workers", args.workers), ("--keep", args.keep)):
+        if value is not None and value <= 0:
+            print(f"error: {name} must be positive, got {value:g}", file=sys.stderr)
+            return EXIT_INVALID
+    workers = args.workers or os.cpu_count() or 1
+    where = f"on {args.dask}" if args.dask else f"in {workers} worker process(es)"
+    print(f"repairing {args.scenario}: budget {args.budget:g} s, every candidate simulated in full {where}",
+          file=sys.stderr)  # fmt: skip
+
+    def on_result(item: repair.Tried, done: int, queued: int) -> None:
+        print(f"[{done}/{queued}] {item.verdict.status:<7} cost {item.cost:.3g}: {item.candidate.describe()} "
+              f"({item.verdict.wall_s:.1f} s)", file=sys.stderr, flush=True)  # fmt: skip
+
+    try:
+        report = repair.repair(
+            scenario, budget=args.budget, workers=workers, dask=args.dask, fine=args.fine, keep=args.keep,
+            levers=args.lever or repair.LEVERS, param_grid=param_grid, on_result=on_result,
+        )  # fmt: skip
+    except stepper.SimulationRefused as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_VIOLATION
+    except repair.RepairError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    if report.best is not None:
+        scenario_file.save_scenario(report.best, args.out)
+    if args.json:
+        print(json.dumps({**report.as_dict(), "written": str(args.out) if report.best is not None else None}, indent=2))
+    else:
+        print(repair.format_report(report))
+        if report.best is not None:
+            print(f"wrote the cheapest fix to {args.out}")
+        elif report.needed:
+            print(f"{args.out} not written")
+    if not report.needed:
+        return EXIT_OK
+    return EXIT_OK if report.best is not None else EXIT_VIOLATION
+
+
 def cmd_schema(args: argparse.Namespace) -> int:
     print(json.dumps(scenario_file.json_schema(), indent=2))
     return EXIT_OK
@@ -330,6 +380,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dask", metavar="ADDRESS", help="send the runs to this Dask distributed scheduler instead")
     p.add_argument("--duration", type=float, help="run length in s (default: the scenario's)")
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("repair", help="find changes that make a failing program hold, each verified by a full run")
+    p.add_argument("scenario", help=SCENARIO_HELP)
+    p.add_argument("--out", required=True, metavar="FIXED.json", help="where the cheapest verified fix is written")
+    p.add_argument("--budget", type=float, default=300.0, help="wall-time budget of the search, s (default 300)")
+    p.add_argument("--workers", type=int, help="local processes (default: one per core)")
+    p.add_argument("--dask", metavar="ADDRESS", help="verify on this Dask distributed scheduler instead")
+    p.add_argument("--fine", type=int, metavar="N", help="also verify every candidate in the fine mode, RK4 x N")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=LO:HI[:COUNT]",
+                   help="bound a parameter lever, e.g. R_safe=0.3:0.6 (repeatable; default R_safe and R_sense)")
+    p.add_argument("--lever", action="append", choices=("stagger", "staged", "rate", "params"),
+                   help="use only these levers (repeatable; default all)")
+    p.add_argument("--keep", type=int, default=5, help="stop after this many fixes once nothing cheaper is left")
+    p.add_argument("--json", action="store_true", help="print the report as JSON (massgame.repair/1)")
+    p.set_defaults(func=cmd_repair)
 
     p = sub.add_parser("schema", help="print the JSON Schema of the scenario file")
     p.set_defaults(func=cmd_schema)

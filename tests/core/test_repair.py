@@ -1,0 +1,179 @@
+"""massgame repair: levers that change a program, each fix verified by a full run, within a budget."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+import pytest
+import scipy.spatial
+
+from core import repair, scenario_file
+from core.model import DesiredTrajectory, Group, Swarm
+from core.stepper import simulate
+from core.summary import summarize
+from tests.helpers import document, group
+
+
+def grid(nx: int, ny: int, spacing: float) -> list[list[float]]:
+    return [[(i - (nx - 1) / 2) * spacing, (j - (ny - 1) / 2) * spacing] for j in range(ny) for i in range(nx)]
+
+
+SQUARE = grid(2, 2, 0.5)
+
+
+def crossing_document(duration: float = 250.0) -> dict:
+    """Two 2 x 2 swarms (0.5 m) crossing at the centre at the same time: at 10 Hz the collision barrier
+    is stepped past at about t = 24 s; delaying either swarm by 5 s gets them through."""
+    return document(
+        [group("red", SQUARE, [-4, 0], [4, 0]), group("blue", SQUARE, [0, -4], [0, 4])], duration=duration
+    )
+
+
+def impossible_document() -> dict:
+    """Blue's desired end positions 0.1 m from red's, below 2r = 0.24 m: (7) and (8) cannot both hold."""
+    return document(
+        [group("red", SQUARE, [-4, 0], [4, 0]), group("blue", SQUARE, [0, -4], [4.1, 0])], duration=60.0
+    )
+
+
+def holds_from_positions(sc) -> tuple[float, float]:
+    """The closest pair over the run and the final tracking error share, from the positions alone."""
+    run = simulate(sc)
+    try:
+        assert run.stop is None, run.stop.message
+        closest = min(
+            float(scipy.spatial.cKDTree(z).query(z, k=2)[0][:, 1].min()) for z in run.z[:: max(1, len(run.z) // 400)]
+        )
+        z_d = DesiredTrajectory(sc, Swarm.from_scenario(sc))(float(run.t[-1]))[0]
+        final = float(np.sqrt(((run.z[-1] - z_d) ** 2).sum()))
+        return closest, final
+    finally:
+        run.close()
+
+
+def test_the_crossing_fails_as_built():
+    sc = scenario_file.scenario_from_data(crossing_document())
+    run = simulate(sc, record=False)
+    assert run.stop is not None and run.stop.condition == "collision" and run.stop.t < 40
+
+
+def test_repair_finds_a_stagger_and_the_fixed_file_holds_from_disk(tmp_path):
+    sc = scenario_file.scenario_from_data(crossing_document())
+    report = repair.repair(sc, budget=120, workers=2, keep=2, levers=("stagger",))
+    assert report.needed and report.fixes, repair.format_report(report)
+    best = report.fixes[0]
+    assert best.candidate.levers == ("stagger",) and best.verdict.fixed
+    change = best.candidate.changes[0]
+    assert change.group in ("red", "blue") and change.amount > 0 and change.at == 0.0
+    m = best.verdict.margins()
+    assert m["max_mixup"] <= m["epsilon"] and m["min_distance"] >= m["collision_distance"]
+    assert m["converged_t"] is not None
+
+    out = tmp_path / "fixed.json"
+    scenario_file.save_scenario(report.best, out)
+    fixed = scenario_file.load_scenario(out)
+    staggered = next(g for g in fixed.groups if g.name == change.group)
+    # held at its start until the delay, then the original target; the program that much longer
+    np.testing.assert_array_equal(staggered.path.times, [0.0, change.amount])
+    np.testing.assert_array_equal(staggered.path.points[0], staggered.start)
+    assert fixed.duration == sc.duration + change.amount
+    summary = summarize(simulate(fixed, record=False))
+    c = summary["conditions"]
+    assert c["mixup"]["holds"] and c["min_distance"]["holds"] and c["tracking"]["holds"] and summary["stop"] is None
+    assert not summary["flags"]
+    closest, final = holds_from_positions(fixed)  # recomputed from the positions, not from the summary
+    assert closest > fixed.params.collision_distance and final < 0.05
+
+
+def test_a_program_no_lever_can_fix_reports_nothing_and_what_was_tried():
+    sc = scenario_file.scenario_from_data(impossible_document())
+    report = repair.repair(
+        sc, budget=120, workers=2, levers=("stagger", "rate", "params"), stagger_grid=(10.0,), rate_grid=(0.05,),
+        param_grid={"safe_radius": [0.3]},
+    )  # fmt: skip
+    assert report.needed and not report.fixes and report.best is None
+    assert not report.untried, "the whole (small) search should fit in the budget"
+    levers = {t.candidate.levers for t in report.tried}
+    assert {("stagger",), ("rate",), ("params",)} <= levers and any(len(x) == 2 for x in levers)
+    assert all(t.verdict.status == "fails" for t in report.tried)
+    text = repair.format_report(report)
+    assert "nothing found" in text
+    for said in ("stagger: 2 verified", "rate: 1 verified", "Ts 0.05 s: fails", "params: 1 verified", "combinations"):
+        assert said in text, text
+
+
+def test_the_budget_is_honoured():
+    sc = scenario_file.scenario_from_data(impossible_document())
+    start = time.perf_counter()
+    report = repair.repair(sc, budget=4.0, workers=2)
+    elapsed = time.perf_counter() - start
+    assert elapsed < 4.0 + 6.0, elapsed  # pool start and close, and the last runs cancelling themselves
+    assert report.untried and sum(report.untried.values()) > 0
+    assert "not reached within the budget" in repair.format_report(report)
+
+
+def test_a_program_that_holds_needs_no_repair():
+    doc = document([group("red", SQUARE, [-4, 0], [4, 0])], duration=250.0)
+    report = repair.repair(scenario_file.scenario_from_data(doc), budget=60, workers=0)
+    assert not report.needed and not report.tried and report.best is None
+
+
+def test_delay_path_holds_then_shifts_every_later_time():
+    sc = scenario_file.scenario_from_data(
+        document([group("red", SQUARE, [0, 0], waypoints=[
+            {"t": 0.0, "at": [0, 0]}, {"t": 10.0, "at": [2, 0]}, {"t": 30.0, "at": [2, 2]}])], duration=60.0)
+    )  # fmt: skip
+    g = sc.groups[0]
+    assert repair.moves(g.path, g.start) == [10.0, 30.0]
+    path = repair.delay_path(g.path, g.start, 10.0, 5.0)
+    for t, where in ((9.9, [0, 0]), (14.9, [0, 0]), (15.0, [2, 0]), (34.9, [2, 0]), (35.0, [2, 2])):
+        np.testing.assert_array_equal(path.evaluate(t)[0], where)
+    staged = repair.staged_path(g.path, g.start, 30.0, 0.5, 20.0)
+    for t, where in ((29.9, [2, 0]), (30.0, [2, 1]), (49.9, [2, 1]), (50.0, [2, 2])):
+        np.testing.assert_array_equal(staged.evaluate(t)[0], where)
+
+
+@dataclasses.dataclass(frozen=True)
+class Key:
+    time: float
+    duration: float
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class KeyedGroup(Group):
+    keys: tuple[Key, ...] = ()
+
+
+def test_a_stagger_shifts_the_groups_keys_after_the_hold_with_its_path():
+    sc = scenario_file.scenario_from_data(document([group("red", SQUARE, [-4, 0], [4, 0])], duration=100.0))
+    keyed = KeyedGroup(**{f.name: getattr(sc.groups[0], f.name) for f in dataclasses.fields(Group)},
+                       keys=(Key(0.0, 0.0), Key(20.0, 5.0), Key(40.0, 2.0)))  # fmt: skip
+    sc = dataclasses.replace(sc, groups=(keyed,))
+    changed = repair.Candidate((repair.Change("stagger", 10.0, "red", 20.0),)).apply(sc)
+    assert [k.time for k in changed.groups[0].keys] == [0.0, 30.0, 50.0]
+    assert [k.duration for k in changed.groups[0].keys] == [0.0, 5.0, 2.0]
+    assert changed.duration == 110.0
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("R_safe=0.3", "expected LO:HI or LO:HI:COUNT"),
+        ("R_safe", "expected NAME=LO:HI"),
+        ("R_safe=0.6:0.3", "LO <= HI"),
+        ("speed=1:2", "unknown parameter 'speed'"),
+        ("control_period=0.01:0.1", "rate lever"),
+    ],
+)
+def test_bad_param_bounds_say_what_is_wrong(text, message):
+    sc = scenario_file.scenario_from_data(crossing_document())
+    with pytest.raises(repair.RepairError, match=message):
+        repair.parse_param(text, sc.params)
+
+
+def test_param_bounds_give_the_grid():
+    sc = scenario_file.scenario_from_data(crossing_document())
+    assert repair.parse_param("R_safe=0.3:0.6", sc.params) == ("safe_radius", [0.3, 0.4, 0.5, 0.6])
+    assert repair.parse_param("c2v=0.0001:0.0002:2", sc.params) == ("c2v", [0.0001, 0.0002])
