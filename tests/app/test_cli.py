@@ -198,3 +198,46 @@ def test_export_and_report_commands(tmp_path):
     assert report.returncode == 0 and (tmp_path / "r.html").read_text().count("data:image/png") == 4
     missing = massgame("export", str(tmp_path / "nowhere"), "--format", "show")
     assert missing.returncode == 2 and "no timeline.csv" in missing.stderr and "Traceback" not in missing.stderr
+
+
+def repair_crossing_doc(end_blue=(0.0, 4.0), duration=250.0):
+    """Two 2 x 2 swarms (0.5 m) crossing at the same time: at 10 Hz the collision barrier is stepped past."""
+    square = [[-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]]
+    return document(
+        [group("red", square, [-4, 0], [4, 0]), group("blue", square, [0, -4], list(end_blue))], duration=duration
+    )
+
+
+def test_repair_writes_a_verified_stagger_and_its_json(tmp_path):
+    path = write(tmp_path, repair_crossing_doc())
+    out = tmp_path / "fixed.json"
+    result = massgame("repair", str(path), "--out", str(out), "--lever", "stagger", "--keep", "1", "--workers", "2",
+                      "--budget", "120", "--json")  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["format"] == "massgame.repair/1" and report["needed"] and report["written"] == str(out)
+    best = report["fixes"][0]
+    assert best["levers"] == ["stagger"] and best["status"] == "fix"
+    assert best["margins"]["min_distance"] >= best["margins"]["collision_distance"]
+    assert "stagger" in result.stderr and "[1/" in result.stderr  # progress, one line per verified candidate
+    check = massgame("simulate", str(out), "--out", str(tmp_path / "run"), "--no-csv")
+    assert check.returncode == 0, check.stderr
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["stop"] is None and not summary["flags"]
+    assert all(summary["conditions"][k]["holds"] for k in ("mixup", "min_distance", "tracking"))
+
+
+def test_repair_of_an_impossible_program_exits_1_and_says_what_was_tried(tmp_path):
+    path = write(tmp_path, repair_crossing_doc(end_blue=(4.1, 0.0), duration=60.0))
+    out = tmp_path / "fixed.json"
+    result = massgame("repair", str(path), "--out", str(out), "--lever", "rate", "--workers", "2", "--budget", "60")
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert "nothing found" in result.stdout and "rate: 3 verified" in result.stdout
+    assert "Ts 0.05 s: fails, Ts 0.02 s: fails, Ts 0.01 s: fails" in result.stdout
+    assert not out.exists()
+
+
+def test_repair_with_a_bad_param_exits_2(tmp_path):
+    path = write(tmp_path, repair_crossing_doc())
+    result = massgame("repair", str(path), "--out", str(tmp_path / "f.json"), "--param", "R_safe=0.6:0.3")
+    assert result.returncode == 2 and "--param 'R_safe=0.6:0.3'" in result.stderr and "Traceback" not in result.stderr
