@@ -177,3 +177,16 @@ def test_param_bounds_give_the_grid():
     sc = scenario_file.scenario_from_data(crossing_document())
     assert repair.parse_param("R_safe=0.3:0.6", sc.params) == ("safe_radius", [0.3, 0.4, 0.5, 0.6])
     assert repair.parse_param("c2v=0.0001:0.0002:2", sc.params) == ("c2v", [0.0001, 0.0002])
+
+
+def test_repair_on_a_dask_local_cluster():
+    distributed = pytest.importorskip("dask.distributed")
+    sc = scenario_file.scenario_from_data(crossing_document())
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, host="127.0.0.1", dashboard_address=None, protocol="tcp"
+    ) as cluster:
+        report = repair.repair(
+            sc, budget=120, dask=cluster.scheduler_address, levers=("stagger",), stagger_grid=(5.0,), keep=1
+        )
+    assert report.fixes and report.fixes[0].candidate.changes[0].amount == 5.0
+    assert report.best is not None and report.best.duration == sc.duration + 5.0
