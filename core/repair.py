@@ -647,6 +647,7 @@ class Report:
         elapsed_s: wall time of the whole search, s.
         budget_s: the time budget, s.
         modes: the modes every candidate was verified in.
+        notes: what the program itself rules out (desired end positions of two groups closer than 2r).
     """
 
     original: Verdict
@@ -657,6 +658,7 @@ class Report:
     elapsed_s: float
     budget_s: float
     modes: list[str]
+    notes: list[str] = dataclasses.field(default_factory=list)
 
     @property
     def needed(self) -> bool:
@@ -693,6 +695,7 @@ class Report:
             "untried": self.untried,
             "elapsed_s": round(self.elapsed_s, 3),
             "budget_s": self.budget_s,
+            "notes": self.notes,
         }
 
 
@@ -818,9 +821,32 @@ def repair(
         if best is not None:
             note = f"Repaired by massgame repair: {fixes[0].candidate.describe()}."
             best = dataclasses.replace(best, description=(best.description + " " + note).strip())
-        return Report(original, fixes, tried, untried, best, time.perf_counter() - started, budget, labels)
+        elapsed = time.perf_counter() - started
+        return Report(original, fixes, tried, untried, best, elapsed, budget, labels, end_conflicts(scenario))
     finally:
         runner.close()
+
+
+def end_conflicts(scenario: Scenario) -> list[str]:
+    """Desired end positions of robots of different groups closer than 2r: no lever here moves an end
+    position, so (7) and (8) cannot hold together."""
+    swarm = Swarm.from_scenario(scenario)
+    if swarm.n_robots < 2:
+        return []
+    import scipy.spatial
+
+    z_end = DesiredTrajectory(scenario, swarm)(math.inf)[0]
+    pairs = scipy.spatial.cKDTree(z_end).query_pairs(scenario.params.collision_distance, output_type="ndarray")
+    pairs = pairs[swarm.group_of[pairs[:, 0]] != swarm.group_of[pairs[:, 1]]] if len(pairs) else pairs
+    if not len(pairs):
+        return []
+    gaps = np.hypot(*(z_end[pairs[:, 0]] - z_end[pairs[:, 1]]).T)
+    a, b = pairs[int(np.argmin(gaps))]
+    return [
+        f"{len(pairs)} pair(s) of robots of different groups have desired end positions closer than "
+        f"2r = {scenario.params.collision_distance:g} m ({swarm.robot_id(int(a))} and {swarm.robot_id(int(b))}: "
+        f"{gaps.min():.3g} m): no lever here moves an end position, so (7) and (8) cannot hold together"
+    ]
 
 
 def _all_checks() -> Iterable[str]:
@@ -836,8 +862,10 @@ def format_report(report: Report) -> str:
     if not report.needed:
         lines.append("nothing to repair: (6), (7) and (8) hold and no check is flagged")
         return "\n".join(lines)
-    if report.original.status != "fails":
-        lines.append(f"cannot repair: the program as it is was {report.original.status}")
+    if report.original.status == "timeout":
+        lines.append(f"cannot repair: the program as it is did not finish within the budget of {report.budget_s:g} s")
+    elif report.original.status != "fails":
+        lines.append(f"cannot repair: the program as it is cannot start: {report.original.explain()}")
         return "\n".join(lines)
     if report.fixes:
         lines.append(f"{len(report.fixes)} verified fix(es), cheapest first ({len(report.tried)} candidates simulated "
@@ -856,6 +884,7 @@ def format_report(report: Report) -> str:
             f"with no flag ({len(report.tried)} candidates simulated in {report.elapsed_s:.1f} s). Tried:"
         )
         lines.append(report.summary_of_tried())
+        lines += [f"  note: {n}" for n in report.notes]
     return "\n".join(lines)
 
 

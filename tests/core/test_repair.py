@@ -26,16 +26,12 @@ SQUARE = grid(2, 2, 0.5)
 def crossing_document(duration: float = 250.0) -> dict:
     """Two 2 x 2 swarms (0.5 m) crossing at the centre at the same time: at 10 Hz the collision barrier
     is stepped past at about t = 24 s; delaying either swarm by 5 s gets them through."""
-    return document(
-        [group("red", SQUARE, [-4, 0], [4, 0]), group("blue", SQUARE, [0, -4], [0, 4])], duration=duration
-    )
+    return document([group("red", SQUARE, [-4, 0], [4, 0]), group("blue", SQUARE, [0, -4], [0, 4])], duration=duration)
 
 
 def impossible_document() -> dict:
     """Blue's desired end positions 0.1 m from red's, below 2r = 0.24 m: (7) and (8) cannot both hold."""
-    return document(
-        [group("red", SQUARE, [-4, 0], [4, 0]), group("blue", SQUARE, [0, -4], [4.1, 0])], duration=60.0
-    )
+    return document([group("red", SQUARE, [-4, 0], [4, 0]), group("blue", SQUARE, [0, -4], [4.1, 0])], duration=60.0)
 
 
 def holds_from_positions(sc) -> tuple[float, float]:
@@ -100,7 +96,15 @@ def test_a_program_no_lever_can_fix_reports_nothing_and_what_was_tried():
     assert all(t.verdict.status == "fails" for t in report.tried)
     text = repair.format_report(report)
     assert "nothing found" in text
-    for said in ("stagger: 2 verified", "rate: 1 verified", "Ts 0.05 s: fails", "params: 1 verified", "combinations"):
+    for said in (
+        "stagger: 2 verified",
+        "rate: 1 verified",
+        "Ts 0.05 s: fails",
+        "params: 1 verified",
+        "combinations",
+        "closer than 2r = 0.24 m",
+        "cannot hold together",
+    ):
         assert said in text, text
 
 
