@@ -575,15 +575,17 @@ class LocalRunner:
             return future
         return self._pool.submit(fn, *args)
 
-    def wait_any(self, futures: set[Any]) -> tuple[set[Any], set[Any]]:
+    def wait_any(self, futures: set[Any], timeout: float) -> set[Any]:
         from concurrent.futures import FIRST_COMPLETED, wait
 
-        done, pending = wait(futures, return_when=FIRST_COMPLETED)
-        return set(done), set(pending)
+        done, _ = wait(futures, timeout=timeout, return_when=FIRST_COMPLETED)
+        return set(done)
 
-    def close(self) -> None:
+    def close(self, wait: bool = True) -> None:
+        """Shut the pool down; ``wait=False`` leaves the runs in flight to end by themselves (each
+        stops at the budget's deadline at the latest)."""
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool.shutdown(wait=wait, cancel_futures=True)
 
 
 class DaskRunner:
@@ -600,14 +602,17 @@ class DaskRunner:
     def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
         return self.client.submit(fn, *args, pure=False)
 
-    def wait_any(self, futures: set[Any]) -> tuple[set[Any], set[Any]]:
+    def wait_any(self, futures: set[Any], timeout: float) -> set[Any]:
         from dask.distributed import wait
 
-        done, pending = wait(list(futures), return_when="FIRST_COMPLETED")
-        return set(done), set(pending)
+        try:
+            done, _ = wait(list(futures), timeout=timeout, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            return set()
+        return set(done)
 
-    def close(self) -> None:
-        self.client.close()
+    def close(self, wait: bool = True) -> None:
+        self.client.close()  # its futures are released, so the scheduler drops what has not run
 
 
 # ----------------------------------------------------------------------------------------- search
@@ -648,6 +653,7 @@ class Report:
         budget_s: the time budget, s.
         modes: the modes every candidate was verified in.
         notes: what the program itself rules out (desired end positions of two groups closer than 2r).
+        cancelled: the search was cancelled before it ended.
     """
 
     original: Verdict
@@ -659,6 +665,7 @@ class Report:
     budget_s: float
     modes: list[str]
     notes: list[str] = dataclasses.field(default_factory=list)
+    cancelled: bool = False
 
     @property
     def needed(self) -> bool:
@@ -770,6 +777,7 @@ def repair(
     labels = [mode_label(Integration(**m), scenario.params.control_period) for m in modes]
     base_document = scenario_file.to_document(scenario)
     runner: LocalRunner | DaskRunner = DaskRunner(dask) if dask else LocalRunner(workers)
+    abandoned: list[bool] = []  # cancelled with runs in flight: do not wait for them
     try:
         original = runner.submit(verify, base_document, modes, list(_all_checks()), deadline).result()
         allowed = sorted({x for m in original.modes for x in m.get("checks", ()) if x not in REPAIRED_CHECKS})
@@ -802,7 +810,14 @@ def repair(
                     queue = []
                 if not pending:
                     break
-                done, _ = runner.wait_any(set(pending))
+                if cancelled is not None and cancelled():
+                    for candidate, _cost in pending.values():
+                        untried[_lever_of(candidate)] = untried.get(_lever_of(candidate), 0) + 1
+                    for future in pending:
+                        future.cancel()
+                    abandoned.append(True)
+                    return
+                done = runner.wait_any(set(pending), timeout=0.25)
                 for future in done:
                     candidate, cost = pending.pop(future)
                     item = Tried(candidate, cost, future.result())
@@ -822,9 +837,11 @@ def repair(
             note = f"Repaired by massgame repair: {fixes[0].candidate.describe()}."
             best = dataclasses.replace(best, description=(best.description + " " + note).strip())
         elapsed = time.perf_counter() - started
-        return Report(original, fixes, tried, untried, best, elapsed, budget, labels, end_conflicts(scenario))
+        report = Report(original, fixes, tried, untried, best, elapsed, budget, labels, end_conflicts(scenario))
+        report.cancelled = bool(cancelled is not None and cancelled())
+        return report
     finally:
-        runner.close()
+        runner.close(wait=not abandoned)
 
 
 def end_conflicts(scenario: Scenario) -> list[str]:
@@ -878,6 +895,9 @@ def format_report(report: Report) -> str:
                 f"     max mix-up {m['max_mixup']:.4g} m (eps {m['epsilon']:g}), "
                 f"min distance {m['min_distance']:.4g} m (2r {m['collision_distance']:g}), converged (8) at {converged}"
             )
+    elif report.cancelled:
+        lines.append(f"cancelled after {len(report.tried)} candidates simulated, no fix among them. Tried:")
+        lines.append(report.summary_of_tried())
     else:
         lines.append(
             f"nothing found within the budget of {report.budget_s:g} s: no change tried makes (6), (7), (8) hold "

@@ -194,3 +194,21 @@ def test_repair_on_a_dask_local_cluster():
         )
     assert report.fixes and report.fixes[0].candidate.changes[0].amount == 5.0
     assert report.best is not None and report.best.duration == sc.duration + 5.0
+
+
+def test_cancel_stops_the_search_without_waiting_for_the_runs_in_flight():
+    sc = scenario_file.scenario_from_data(impossible_document())
+    asked: list[float] = []
+
+    def cancelled() -> bool:
+        return bool(asked) and time.perf_counter() >= asked[0]
+
+    def on_result(item, done, queued):
+        if not asked:
+            asked.append(time.perf_counter())
+
+    report = repair.repair(sc, budget=120, workers=2, on_result=on_result, cancelled=cancelled)
+    stopped = time.perf_counter() - asked[0]
+    assert report.cancelled and stopped < 3.0, stopped
+    assert len(report.tried) < 10 and sum(report.untried.values()) > 0
+    assert "cancelled after" in repair.format_report(report)
