@@ -175,6 +175,7 @@ class View:
         from app.designer.panels.path import PathPanel
         from app.designer.panels.playback import PlaybackPanel
         from app.designer.panels.plots import PlotsPanel
+        from app.designer.panels.repair import RepairPanel
         from app.designer.panels.tune import TunePanel
 
         self.client = client
@@ -206,6 +207,8 @@ class View:
             self.files = FilesPanel(surface, person, stage, designer.store)
         with tabs.add_tab("Tune", viser.Icon.CHART_DOTS):
             self.tune = TunePanel(surface, person, stage)
+        with tabs.add_tab("Repair", viser.Icon.TOOL):
+            self.repair = RepairPanel(surface, person, stage)
         self.flags.build_list()
         self.plots = PlotsPanel(surface, person, stage)
         self.panels = [self.flags, self.autosave, self.edits, self.playback, self.groups, self.path, self.params,

@@ -293,3 +293,52 @@ def test_numbers_for_start_waypoint_and_robot_and_the_path_tab_names_its_group(d
     assert g["path"]["waypoints"][0]["at"] == [3.5, 4.0]
     assert [g["start"][0] + g["formation"][1][0], g["start"][1] + g["formation"][1][1]] == pytest.approx([2.0, -1.0])
     assert session.document.group(session.document.ids[0]) == session.initial.group(session.document.ids[0])
+
+
+def _failing_crossing() -> dict:
+    """Two 2 x 2 swarms crossing at once: at 10 Hz the collision barrier is stepped past (t = 24 s)."""
+    square = [[-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]]
+
+    def grp(name, start, goal):
+        return {"name": name, "formation": square, "graph": "complete", "start": start,
+                "path": {"interpolation": "step", "waypoints": [{"t": 0.0, "at": goal}]}}  # fmt: skip
+
+    return {"format": "massgame.scenario/1", "name": "crossing", "duration": 250.0,
+            "groups": [grp("red", [-4.0, 0.0], [4.0, 0.0]), grp("blue", [0.0, -4.0], [0.0, 4.0])]}  # fmt: skip
+
+
+def test_repair_panel_finds_a_fix_in_the_background_and_applies_it_as_one_undoable_edit(designer):
+    session = designer.session
+    session.load_document(_failing_crossing())
+    designer.render_now()
+    panel = designer.repair
+    panel.budget.value = 120.0
+    panel.find.value = True  # a click
+    assert panel.find.disabled  # the search runs in the background: the click returned
+    assert panel.wait(150)
+    assert panel.report is not None and panel.report.fixes, panel.status.content
+    assert "verified fix" in panel.status.content and not panel.apply.disabled
+    revision = session.revision
+    panel.choice.value = panel.choice.options[0]
+    panel.apply.value = True
+    assert session.revision == revision + 1  # one edit
+    fixed = session.document.scenario
+    assert fixed.duration > 250.0
+    summary = core.summarize(core.simulate(fixed, record=False))
+    assert summary["stop"] is None and not summary["flags"]
+    designer.edits.press(None, "Undo")
+    assert session.document.scenario.duration == 250.0
+
+
+def test_repair_panel_cancel_ends_the_search(designer):
+    designer.session.load_document(_failing_crossing())
+    designer.render_now()
+    panel = designer.repair
+    panel.budget.value = 600.0
+    panel.find.value = True
+    time.sleep(1.0)
+    panel.cancel_button.value = True
+    assert panel.wait(20)
+    assert not panel.find.disabled and panel.cancel_button.disabled
+    assert panel.report is not None and panel.report.cancelled
+    assert "cancelled after" in panel.status.content
