@@ -703,6 +703,7 @@ class Report:
             "elapsed_s": round(self.elapsed_s, 3),
             "budget_s": self.budget_s,
             "notes": self.notes,
+            "rate": rate_line(self),
         }
 
 
@@ -730,6 +731,22 @@ def verification_modes(scenario: Scenario, fine: int | None = None) -> list[dict
     if fine is not None and {"method": "rk4", "substeps": fine} not in modes:
         modes.append({"method": "rk4", "substeps": fine})
     return modes
+
+
+def _is_rate(candidate: Candidate) -> bool:
+    return len(candidate.changes) == 1 and candidate.changes[0].lever == "rate"
+
+
+def rate_line(report: Report) -> str | None:
+    """What the control-rate lever found: every Ts on the grid tried, and the largest that holds."""
+    rates = sorted(
+        ((t.candidate.changes[0].amount, t.verdict.status) for t in report.tried if _is_rate(t.candidate)), reverse=True
+    )
+    if not rates:
+        return None
+    holds = [ts for ts, status in rates if status == "fix"]
+    found = f"the largest that holds: Ts = {holds[0]:g} s ({1 / holds[0]:g} Hz)" if holds else "none holds"
+    return "control rate alone: " + ", ".join(f"Ts {ts:g} s {status}" for ts, status in rates) + f"; {found}"
 
 
 def _lever_of(candidate: Candidate) -> str:
@@ -800,7 +817,7 @@ def repair(
                 while queue and len(pending) < runner.window and not stop:
                     candidate = queue.pop(0)
                     cost = candidate.cost(scenario)
-                    if cost >= bound():
+                    if cost >= bound() and not _is_rate(candidate):  # the rate grid is always run through
                         continue
                     doc = scenario_file.to_document(candidate.apply(scenario))
                     pending[runner.submit(verify, doc, modes, allowed, deadline)] = (candidate, cost)
@@ -884,6 +901,9 @@ def format_report(report: Report) -> str:
     elif report.original.status != "fails":
         lines.append(f"cannot repair: the program as it is cannot start: {report.original.explain()}")
         return "\n".join(lines)
+    rates = rate_line(report)
+    if rates is not None:
+        lines.append(rates)
     if report.fixes:
         lines.append(f"{len(report.fixes)} verified fix(es), cheapest first ({len(report.tried)} candidates simulated "
                      f"in {report.elapsed_s:.1f} s):")  # fmt: skip

@@ -212,3 +212,14 @@ def test_cancel_stops_the_search_without_waiting_for_the_runs_in_flight():
     assert report.cancelled and stopped < 3.0, stopped
     assert len(report.tried) < 10 and sum(report.untried.values()) > 0
     assert "cancelled after" in repair.format_report(report)
+
+
+def test_the_rate_grid_is_run_through_even_once_cheaper_fixes_are_found():
+    sc = scenario_file.scenario_from_data(crossing_document())
+    report = repair.repair(
+        sc, budget=120, workers=2, keep=1, levers=("stagger", "rate"), stagger_grid=(5.0,), rate_grid=(0.05,)
+    )
+    assert report.fixes[0].candidate.levers == ("stagger",)
+    rates = [t for t in report.tried if t.candidate.levers == ("rate",)]
+    assert len(rates) == 1 and rates[0].verdict.status in ("fix", "fails")
+    assert f"control rate alone: Ts 0.05 s {rates[0].verdict.status}" in repair.format_report(report)
