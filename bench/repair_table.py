@@ -114,6 +114,9 @@ def main() -> None:
         row = {"program": name, "robots": n, "original": fails, "repaired": bool(report.fixes), "change": change,
                "margins": margins, "fixes": len(report.fixes), "simulated": len(report.tried),
                "untried": sum(report.untried.values()), "wall_s": round(wall, 1), "budget_s": budget}  # fmt: skip
+        row["tried"] = report.summary_of_tried()
+        row["rate"] = repair.rate_line(report)
+        row["timeouts"] = sum(1 for t in report.tried if t.verdict.status == "timeout")
         rows.append(row)
         print(json.dumps(row), flush=True)
     print()
@@ -126,6 +129,8 @@ def main() -> None:
         print(f"| {r['program']} | {r['robots']} | {original} | {done} "
               f"| {r['change']} | {r['margins']} | {r['simulated']} ({r['untried']} not reached) "
               f"| {r['wall_s']:.0f} s of {r['budget_s']:g} |")  # fmt: skip
+    for r in rows:
+        print(f"\n{r['program']}: {r['rate']}; {r['timeouts']} runs cut by the budget\n{r['tried']}")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=2))
 

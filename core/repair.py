@@ -7,7 +7,8 @@ with the same ``simulate`` a user gets, then tries changes with these levers, ch
 - ``stagger``: a group holds where it is (v^d = 0) at the start of the move that led into the failure
   and makes that move, and every later time of its program, ``s`` seconds later (the run gets ``s``
   seconds longer); the groups in the failing interactions first; with three or more groups involved
-  also "one after another" (the k-th of them ``k s`` later);
+  also "one after another" (the k-th of them ``k s`` later, in the order they are involved and in the
+  file's order);
 - ``staged``: a group's step move goes to a staging point part of the way, clear of the others'
   desired positions and moves, holds there, and goes on ``h`` seconds later (step waypoints, so v^d
   stays 0 while groups meet);
@@ -501,11 +502,14 @@ def single_candidates(
                 continue
             out += [Candidate((Change("stagger", float(s), name, at),)) for s in stagger_grid]
         chain = [n for n in order if n in groups_first and _move_at(by_name[n], t_fail) is not None]
-        if len(chain) >= 3:
-            for s in stagger_grid:
-                out.append(Candidate(tuple(
-                    Change("stagger", float(k * s), n, _move_at(by_name[n], t_fail)) for k, n in enumerate(chain) if k
-                )))  # fmt: skip
+        in_file_order = [n for n in names if n in chain]
+        for sequence in [chain] + ([in_file_order] if in_file_order != chain else []):
+            if len(sequence) < 3:
+                continue
+            for s in stagger_grid:  # one after another: the first as it is, the k-th k s later
+                delays = [(n, k * s) for k, n in enumerate(sequence) if k]
+                changes = [Change("stagger", float(d), n, _move_at(by_name[n], t_fail)) for n, d in delays]
+                out.append(Candidate(tuple(changes)))
     if "staged" in levers:
         for name in order:
             g = by_name[name]
