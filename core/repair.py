@@ -183,13 +183,26 @@ def apply_change(scenario: Scenario, change: Change) -> Scenario:
 
 
 def shift_group(group: Group, path: DesiredPath, at: float, seconds: float) -> Group:
-    """The group with its new path and every later time of its program shifted by ``seconds``:
-    its storyboard keys (``Group.keys`` of format 2, where present) whose time is at or after ``at``."""
+    """The group with its new path and every later time of its program shifted by ``seconds``: its
+    storyboard keys (``Group.keys`` of format 2, where present) reached after ``at``, and those reached
+    at ``at`` but the first (key 0 is the starting picture at t = 0); each keeps its morph, so a morph
+    that starts at or after ``at`` starts ``seconds`` later."""
     keys = getattr(group, "keys", None)
     if not keys:
         return dataclasses.replace(group, path=path)
-    shifted = tuple(dataclasses.replace(k, time=k.time + seconds) if k.time >= at else k for k in keys)
+    shifted = tuple(
+        dataclasses.replace(k, time=k.time + seconds) if k.time > at or (k.time == at and i > 0) else k
+        for i, k in enumerate(keys)
+    )
     return dataclasses.replace(group, path=path, keys=shifted)  # type: ignore[call-arg]
+
+
+def group_moves(group: Group) -> list[float]:
+    """When the group's program starts a move, s: its path's ``moves`` and the start of each morph
+    of its storyboard keys (format 2) after key 0."""
+    starts = set(moves(group.path, group.start))
+    starts |= {float(k.time - k.morph) for k in getattr(group, "keys", ())[1:]}
+    return sorted(starts)
 
 
 def moves(path: DesiredPath, start: Array) -> list[float]:
@@ -217,10 +230,17 @@ def delay_path(path: DesiredPath, start: Array, at: float, seconds: float) -> De
             points = np.concatenate([start[None, :], points])
         else:
             times = np.where(times >= at, times + seconds, times)
-    else:
+    elif at in times:
         k = int(np.flatnonzero(times == at)[0])
         times = np.concatenate([times[: k + 1], [at + seconds], times[k + 1 :] + seconds])
         points = np.concatenate([points[: k + 1], points[k : k + 1], points[k + 1 :]])
+    elif times[0] < at < times[-1]:  # inside a smooth move (a morph starts there): stop where it is, hold
+        k = int(np.searchsorted(times, at))
+        here = path.evaluate(at)[0]
+        times = np.concatenate([times[:k], [at, at + seconds], times[k:] + seconds])
+        points = np.concatenate([points[:k], here[None, :], here[None, :], points[k:]])
+    else:
+        times = np.where(times >= at, times + seconds, times)
     return DesiredPath(interpolation=path.interpolation, times=times, points=points)
 
 
@@ -403,7 +423,7 @@ def involved_groups(scenario: Scenario, verdict: Verdict) -> tuple[list[str], fl
 
 def _move_at(group: Group, t_fail: float) -> float | None:
     """The move in progress at the failure: the latest one that starts at or before it."""
-    starts = [t for t in moves(group.path, group.start) if t <= t_fail]
+    starts = [t for t in group_moves(group) if t <= t_fail]
     return max(starts) if starts else None
 
 
@@ -514,7 +534,7 @@ def single_candidates(
         for name in order:
             g = by_name[name]
             at = _move_at(g, t_fail)
-            if at is None or g.path.interpolation != "step":
+            if at is None or g.path.interpolation != "step" or at not in moves(g.path, g.start):
                 continue
             source, target = move_ends(g.path, g.start, at)
             for f in staged_fractions:

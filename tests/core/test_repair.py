@@ -134,6 +134,12 @@ def test_delay_path_holds_then_shifts_every_later_time():
     path = repair.delay_path(g.path, g.start, 10.0, 5.0)
     for t, where in ((9.9, [0, 0]), (14.9, [0, 0]), (15.0, [2, 0]), (34.9, [2, 0]), (35.0, [2, 2])):
         np.testing.assert_array_equal(path.evaluate(t)[0], where)
+    smooth = dataclasses.replace(g.path, interpolation="smooth")
+    held = repair.delay_path(smooth, g.start, 20.0, 5.0)  # inside the move from (2, 0) to (2, 2)
+    middle = smooth.evaluate(20.0)[0]
+    for t, where in ((20.0, middle), (24.9, middle), (25.0, middle), (35.0, [2, 2])):
+        np.testing.assert_allclose(held.evaluate(t)[0], where, atol=1e-12)
+    assert np.all(held.evaluate(22.0)[1] == 0)  # held: v^d = 0
     staged = repair.staged_path(g.path, g.start, 30.0, 0.5, 20.0)
     for t, where in ((29.9, [2, 0]), (30.0, [2, 1]), (49.9, [2, 1]), (50.0, [2, 2])):
         np.testing.assert_array_equal(staged.evaluate(t)[0], where)
@@ -141,8 +147,10 @@ def test_delay_path_holds_then_shifts_every_later_time():
 
 @dataclasses.dataclass(frozen=True)
 class Key:
+    """As story-core's ``core.model.ShapeKey``: reached at ``time`` after a morph of ``morph`` s."""
+
     time: float
-    duration: float
+    morph: float
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -155,10 +163,14 @@ def test_a_stagger_shifts_the_groups_keys_after_the_hold_with_its_path():
     keyed = KeyedGroup(**{f.name: getattr(sc.groups[0], f.name) for f in dataclasses.fields(Group)},
                        keys=(Key(0.0, 0.0), Key(20.0, 5.0), Key(40.0, 2.0)))  # fmt: skip
     sc = dataclasses.replace(sc, groups=(keyed,))
-    changed = repair.Candidate((repair.Change("stagger", 10.0, "red", 20.0),)).apply(sc)
+    assert repair.group_moves(keyed) == [0.0, 15.0, 38.0]  # the path's move, then each morph's start
+    changed = repair.Candidate((repair.Change("stagger", 10.0, "red", 15.0),)).apply(sc)
     assert [k.time for k in changed.groups[0].keys] == [0.0, 30.0, 50.0]
-    assert [k.duration for k in changed.groups[0].keys] == [0.0, 5.0, 2.0]
+    assert [k.morph for k in changed.groups[0].keys] == [0.0, 5.0, 2.0]
     assert changed.duration == 110.0
+    at_start = repair.Candidate((repair.Change("stagger", 10.0, "red", 0.0),)).apply(sc)
+    assert [k.time for k in at_start.groups[0].keys] == [0.0, 30.0, 50.0]  # key 0 stays the picture at t = 0
+    np.testing.assert_array_equal(at_start.groups[0].path.times, [0.0, 10.0])
 
 
 @pytest.mark.parametrize(
