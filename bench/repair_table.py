@@ -114,6 +114,7 @@ def main() -> None:
         row = {"program": name, "robots": n, "original": fails, "repaired": bool(report.fixes), "change": change,
                "margins": margins, "fixes": len(report.fixes), "simulated": len(report.tried),
                "untried": sum(report.untried.values()), "wall_s": round(wall, 1), "budget_s": budget}  # fmt: skip
+        print(f"## {name}\n{repair.format_report(report)}", flush=True)
         row["tried"] = report.summary_of_tried()
         row["rate"] = repair.rate_line(report)
         row["timeouts"] = sum(1 for t in report.tried if t.verdict.status == "timeout")

@@ -7,8 +7,8 @@ with the same ``simulate`` a user gets, then tries changes with these levers, ch
 - ``stagger``: a group holds where it is (v^d = 0) at the start of the move that led into the failure
   and makes that move, and every later time of its program, ``s`` seconds later (the run gets ``s``
   seconds longer); the groups in the failing interactions first; with three or more groups involved
-  also "one after another" (the k-th of them ``k s`` later, in the order they are involved and in the
-  file's order);
+  also "one after another": every group with a move in progress at the failure, the k-th ``k s``
+  later (the groups in the failure first, and in the file's order);
 - ``staged``: a group's step move goes to a staging point part of the way, clear of the others'
   desired positions and moves, holds there, and goes on ``h`` seconds later (step waypoints, so v^d
   stays 0 while groups meet);
@@ -521,7 +521,8 @@ def single_candidates(
             if at is None:
                 continue
             out += [Candidate((Change("stagger", float(s), name, at),)) for s in stagger_grid]
-        chain = [n for n in order if n in groups_first and _move_at(by_name[n], t_fail) is not None]
+        # every group with a move in progress at the failure: those in it first, then the others
+        chain = [n for n in order if _move_at(by_name[n], t_fail) is not None]
         in_file_order = [n for n in names if n in chain]
         for sequence in [chain] + ([in_file_order] if in_file_order != chain else []):
             if len(sequence) < 3:
