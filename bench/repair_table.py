@@ -86,7 +86,7 @@ def cases() -> dict[str, Scenario]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--budget", type=float, default=240.0, help="budget per program, s")
-    parser.add_argument("--stadium-budget", type=float, default=600.0, help="budget for the 1,024-robot stadium, s")
+    parser.add_argument("--stadium-budget", type=float, default=1500.0, help="budget for the 1,024-robot stadium, s")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--only", action="append", help="run only this program (repeatable)")
     parser.add_argument("--json", type=Path, help="also write the rows here")
