@@ -940,6 +940,8 @@ def format_report(report: Report) -> str:
                 f"     max mix-up {m['max_mixup']:.4g} m (eps {m['epsilon']:g}), "
                 f"min distance {m['min_distance']:.4g} m (2r {m['collision_distance']:g}), converged (8) at {converged}"
             )
+        if report.cancelled:  # the fixes above were verified before the search was stopped
+            lines.append(f"cancelled after {len(report.tried)} candidates simulated; cheaper fixes may be untried")
     elif report.cancelled:
         lines.append(f"cancelled after {len(report.tried)} candidates simulated, no fix among them. Tried:")
         lines.append(report.summary_of_tried())
