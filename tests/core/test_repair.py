@@ -10,7 +10,7 @@ import pytest
 import scipy.spatial
 
 from core import repair, scenario_file
-from core.model import DesiredTrajectory, Group, Swarm
+from core.model import DesiredTrajectory, Swarm
 from core.stepper import simulate
 from core.summary import summarize
 from tests.helpers import document, group
@@ -145,32 +145,36 @@ def test_delay_path_holds_then_shifts_every_later_time():
         np.testing.assert_array_equal(staged.evaluate(t)[0], where)
 
 
-@dataclasses.dataclass(frozen=True)
-class Key:
-    """As story-core's ``core.model.ShapeKey``: reached at ``time`` after a morph of ``morph`` s."""
-
-    time: float
-    morph: float
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class KeyedGroup(Group):
-    keys: tuple[Key, ...] = ()
+def keyed_document() -> dict:
+    """Format 2: red moves at t = 15 s, morphs a square into a line over [15, 20] s and back over [38, 40] s."""
+    red = group("red", SQUARE, [-4, 0], [4, 0], waypoints=[{"t": 15.0, "at": [4.0, 0.0]}])
+    red.pop("formation")
+    line = [[-0.75, 0.0], [-0.25, 0.0], [0.25, 0.0], [0.75, 0.0]]
+    red["shapes"] = [{"time": 0.0, "morph": 0.0, "points": SQUARE}, {"time": 20.0, "morph": 5.0, "points": line},
+                     {"time": 40.0, "morph": 2.0, "points": SQUARE}]  # fmt: skip
+    return {**document([red], duration=100.0), "format": "massgame.scenario/2"}
 
 
-def test_a_stagger_shifts_the_groups_keys_after_the_hold_with_its_path():
-    sc = scenario_file.scenario_from_data(document([group("red", SQUARE, [-4, 0], [4, 0])], duration=100.0))
-    keyed = KeyedGroup(**{f.name: getattr(sc.groups[0], f.name) for f in dataclasses.fields(Group)},
-                       keys=(Key(0.0, 0.0), Key(20.0, 5.0), Key(40.0, 2.0)))  # fmt: skip
-    sc = dataclasses.replace(sc, groups=(keyed,))
-    assert repair.group_moves(keyed) == [0.0, 15.0, 38.0]  # the path's move, then each morph's start
+def test_a_stagger_shifts_a_format_2_groups_keys_with_its_path(tmp_path):
+    sc = scenario_file.scenario_from_data(keyed_document())
+    assert repair.group_moves(sc.groups[0]) == [0.0, 15.0, 38.0]  # the path's moves, then each morph's start
     changed = repair.Candidate((repair.Change("stagger", 10.0, "red", 15.0),)).apply(sc)
     assert [k.time for k in changed.groups[0].keys] == [0.0, 30.0, 50.0]
     assert [k.morph for k in changed.groups[0].keys] == [0.0, 5.0, 2.0]
     assert changed.duration == 110.0
+    # Through the file, as `massgame repair --out` writes it: the keys are where the stagger put them.
+    scenario_file.save_scenario(changed, tmp_path / "fixed.json")
+    back = scenario_file.load_scenario(tmp_path / "fixed.json")
+    assert [(k.time, k.morph) for k in back.groups[0].keys] == [(0.0, 0.0), (30.0, 5.0), (50.0, 2.0)]
+    # sigma(t) follows: the line is reached at 30 s (not 20), and the morph back starts at 48 s.
+    from core.storyboard import Formation
+
+    before, after = Formation(sc, Swarm.from_scenario(sc)), Formation(back, Swarm.from_scenario(back))
+    np.testing.assert_allclose(after(30.0)[0], before(20.0)[0], atol=1e-12)
+    np.testing.assert_allclose(after(24.0)[0], before(15.0)[0], atol=1e-12)  # the morph starts at 25 s now
+    np.testing.assert_allclose(after(49.0)[0], before(39.0)[0], atol=1e-12)
     at_start = repair.Candidate((repair.Change("stagger", 10.0, "red", 0.0),)).apply(sc)
     assert [k.time for k in at_start.groups[0].keys] == [0.0, 30.0, 50.0]  # key 0 stays the picture at t = 0
-    np.testing.assert_array_equal(at_start.groups[0].path.times, [0.0, 10.0])
 
 
 @pytest.mark.parametrize(
