@@ -1,5 +1,6 @@
 """A report a team can read before the show: one HTML page with the scenario summary, the paper's
-three figures, a top view of every robot's path, the flags and the limits check (matplotlib)."""
+three figures, a top view of every robot's path, the storyboard (each group's pictures, as planned
+and as the robots made them), the flags and the limits check (matplotlib)."""
 
 from __future__ import annotations
 
@@ -105,6 +106,94 @@ def figures(run: RunFolder) -> dict[str, str]:
     }
 
 
+def shape_words(spec: dict, size: int) -> str:
+    """A storyboard key's shape in a few words: ``template circle 1.2 m``, ``text 'MASS'``, ``24 points``."""
+    if "template" in spec:
+        t = spec["template"]
+        return f"template {t.get('kind', '?')} {t.get('spacing', '?')} m"
+    if "text" in spec:
+        return f"text {spec['text'].get('text', '')!r}"
+    if "captured" in spec:
+        return f"{size} captured positions"
+    return f"{size} points"
+
+
+def storyboard_rows(run: RunFolder) -> list[list[str]]:
+    """One row per key of every group that has a storyboard: group, key, shape, reached at, morph."""
+    rows = []
+    for g in run.scenario.groups:
+        if len(g.keys) <= 1:
+            continue
+        for k, key in enumerate(g.keys):
+            rows.append([g.name, str(k), shape_words(key.spec, g.size), f"{key.time:g}", f"{key.morph:g}"])
+    return rows
+
+
+def pictures_png(run: RunFolder) -> str | None:
+    """Small multiples of the storyboard: a row per group with keys, a column per key.
+
+    Each panel draws the picture as planned (rings: the group's desired positions while it holds,
+    the composed assignment's places) and as the robots made it (dots: the recorded positions at the
+    last state before the next morph starts, or at the end of the run for the last picture: the
+    moment the picture has had longest to form; nothing when the run stopped before). None without
+    a storyboard.
+    """
+    from core.storyboard import composed_offsets
+
+    groups = [(gi, g) for gi, g in enumerate(run.scenario.groups) if len(g.keys) > 1]
+    if not groups:
+        return None
+    swarm = Swarm.from_scenario(run.scenario)
+    end = run.scenario.duration
+
+    def shown(g, k: int) -> float:  # the last moment picture k holds: the next morph's start, or the end
+        return g.keys[k + 1].time - g.keys[k + 1].morph if k + 1 < len(g.keys) else end
+
+    times = sorted({shown(g, k) for _, g in groups for k in range(len(g.keys))})
+    seen: dict[float, np.ndarray] = {}
+    for block in run.blocks():  # one pass: the state at (or just before) every key time
+        for t, z in zip(block.t, block.z, strict=True):
+            for when in times:
+                if t <= when + 1e-9:
+                    seen[when] = np.array(z)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cols = max(len(g.keys) for _, g in groups)
+    fig, axes = plt.subplots(len(groups), cols, figsize=(2.3 * cols, 2.3 * len(groups)), dpi=100, squeeze=False)
+    for row, (gi, g) in enumerate(groups):
+        members = slice(int(swarm.group_start[gi]), int(swarm.group_start[gi + 1]))
+        places = composed_offsets(g)
+        for k in range(cols):
+            ax = axes[row][k]
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if k >= len(g.keys):
+                ax.axis("off")
+                continue
+            key = g.keys[k]
+            when = shown(g, k)
+            planned = np.asarray(g.path.evaluate(when)[0]).reshape(2) + places[k]
+            ax.scatter(planned[:, 0], planned[:, 1], s=22, facecolors="none", edgecolors="0.55", linewidths=0.8)
+            title = f"{g.name} {k}: {key.time:g} s, shown at {when:g} s"
+            if when in seen:
+                made = seen[when][members]
+                ax.scatter(made[:, 0], made[:, 1], s=6, color=g.color or "C0")
+                # The picture's shape is judged about the group's centre; where the centre is, is (8)'s.
+                off = float(np.linalg.norm(made.mean(axis=0) - planned.mean(axis=0)))
+                title += f"\ncentre {off:.2f} m from its place"
+            ax.set_aspect("equal", adjustable="datalim")
+            ax.set_title(title, fontsize=7)
+    fig.suptitle("Storyboard: each picture as planned (rings) and as the robots made it (dots)", fontsize=8)
+    fig.tight_layout()
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    plt.close(fig)
+    return base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
 def _table(rows: list[list[str]], head: list[str]) -> str:
     cells = "".join(f"<th>{html.escape(h)}</th>" for h in head)
     body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>" for row in rows)
@@ -173,6 +262,12 @@ def report_html(run: RunFolder, *, edited: bool | None = None, folder: str | Non
     where = f"Run folder: {run.path}" if folder is None else folder
     stop = f"<p class='bad'>Stopped: {html.escape(s['stop']['message'])}</p>" if s.get("stop") else ""
     imgs = "".join(f'<figure><img alt="{k}" src="data:image/png;base64,{v}"></figure>' for k, v in figs.items())
+    keys = storyboard_rows(run)
+    story = ""
+    if keys:
+        pictures = pictures_png(run)
+        story = (f"<h2>Storyboard</h2>{_table(keys, ['group', 'shape', 'made from', 'reached at (s)', 'morph (s)'])}"
+                 f'<figure><img alt="pictures" src="data:image/png;base64,{pictures}"></figure>')  # fmt: skip
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>massgame report: {html.escape(s["scenario"])}</title>
 <meta name="generator" content="{REPORT_FORMAT}">
@@ -185,7 +280,7 @@ th{{background:#eef1f5}}.bad{{color:#b00020;font-weight:600}}img{{max-width:100%
 t = 0..{s["t_end"]:g} s at Ts = {run.control_period:g} s ({s["n_steps"]} commands per robot);
 integration {html.escape(s["integration"]["method"])}. {html.escape(where)}.</p>{stop}
 <h2>Conditions</h2>{_table(conditions, ["condition", "worst", "where", "t (s)", "holds"])}
-<h2>Figures</h2>{imgs}
+<h2>Figures</h2>{imgs}{story}
 <h2>Flags ({len(flags)})</h2>{_table(flags, ["check", "t (s)", "robots", "detail"]) if flags else "<p>No flags.</p>"}
 <h2>Robot limits</h2>{_table(limit_rows, ["limit", "value", "worst command", "robot", "t (s)", "kept"]) if limit_rows else "<p>No commands.</p>"}
 <p>Saturation in the simulation: {"on" if limits.get("saturate") else "off"}.</p>

@@ -321,6 +321,30 @@ def test_simulate_and_every_export_work_on_a_format_2_file(tmp_path):
         assert Path(out).exists(), name
 
 
+def test_the_report_lists_each_groups_keys_and_draws_each_picture_as_made(tmp_path):
+    import base64
+    import io
+
+    import matplotlib.image
+
+    sc = two_key(line(5, 0.6), line(5, 0.6, 45.0), t_key=8.0, morph=4.0, duration=12.0)
+    folder = tmp_path / "run"
+    core.write_run(core.simulate(sc), folder)
+    page = get_exporter("report").write(read_run_folder(folder), tmp_path / "r.html").read_text()
+    story = page.split("<h2>Storyboard</h2>")[1].split("<h2>")[0]
+    rows = [r for r in story.split("<tr>")[2:]]
+    assert len(rows) == 2 and "<td>1</td>" in rows[1] and "<td>8</td><td>4</td>" in rows[1]
+    png = story.split('alt="pictures" src="data:image/png;base64,')[1].split('"')[0]
+    image = matplotlib.image.imread(io.BytesIO(base64.b64decode(png)))
+    assert image.shape[1] > 1.5 * image.shape[0]  # one group, two pictures side by side
+    # Without a storyboard there is no such section.
+    plain = two_key(line(5, 0.6), line(5, 0.6), t_key=8.0, morph=4.0, duration=2.0)
+    plain = dataclasses.replace(plain, groups=tuple(dataclasses.replace(g, keys=()) for g in plain.groups))
+    core.write_run(core.simulate(plain), tmp_path / "plain")
+    assert "<h2>Storyboard</h2>" not in get_exporter("report").write(
+        read_run_folder(tmp_path / "plain"), tmp_path / "p.html").read_text()
+
+
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), m=st.integers(2, 12))
 def test_min_sum_assignment_keeps_every_pair_min_a_b_over_sqrt2_apart(seed, m):
