@@ -21,6 +21,13 @@ The model (every magnitude off by default; ``Perturbation``):
   position becomes where it comes to rest, so it is out of (8); it still counts for (7). The run
   says when a dropout split a group's remaining graph.
 
+A storyboard (format 2) is the choreography: every robot knows sigma(t) and sigmadot(t) exactly
+and at the current time (they are planned, not sensed). A robot's formation terms use them as the
+central controller does (its mix-up entry from (z_i - sigma_i(t)) - (z_j seen - sigma_j(t)), its
+velocity term from (v_i - sigmadot_i(t)) - (v_j seen - sigmadot_j(t))), and its desired values are
+the stepper's (``DesiredTrajectory``: sigma's derivatives in v^d and u^d). With a delay, only what
+is perceived of the other robots (their states, their D^sc) is old, never sigma.
+
 Every noise is Gaussian with the magnitude as its standard deviation per coordinate, clipped at
 ``TRUNCATE`` (4) standard deviations (so a robot's candidate neighbours can be found exactly with a
 search radius widened by 4 sqrt(2) sigma). Each kind of noise has its own random stream, spawned
@@ -53,6 +60,7 @@ from core.errors import BarrierError
 from core.limits import saturate
 from core.model import Scenario, Swarm, initial_state
 from core.neighbors import Pairs
+from core.storyboard import Formation
 from core.terms import collision_position, collision_velocity, tracking
 
 Array = npt.NDArray[np.float64]
@@ -225,6 +233,7 @@ class Perception:
     ) -> None:
         self.scenario = scenario
         self.swarm = Swarm.from_scenario(scenario)
+        self.formation = Formation(scenario, self.swarm)  # the choreography: every robot knows it, undelayed
         self.perturbation = perturbation
         self.streams = streams
         self.ts = scenario.params.control_period
@@ -330,9 +339,10 @@ class Perception:
         newly = np.flatnonzero((self.drop_at == k) & ~self.dropped)
         if newly.size:
             self._drop(newly, z, v, t)
-        truth = self._true_state(z, v)
+        sigma, sigma_dot = self._choreography(t)
+        truth = self._true_state(z, v, sigma, sigma_dot)
         z_seen, v_seen = self._states[max(k - delay, 0)]
-        u, terms, braking = self._perceived_input(k, t, z, v, z_seen, v_seen, z_d, v_d, u_d)
+        u, terms, braking = self._perceived_input(k, t, z, v, z_seen, v_seen, z_d, v_d, u_d, sigma, sigma_dot)
         limits = self.scenario.robot
         saturated = np.zeros(0, np.int64)
         if limits.saturate and (limits.max_speed is not None or limits.max_accel is not None):
@@ -348,12 +358,20 @@ class Perception:
             raise BarrierError("non-finite", bad.tolist(), float("nan"), "the input overflowed to a non-finite value")
         return dataclasses.replace(truth, u=u, terms=terms, saturated=saturated)
 
-    def _true_state(self, z: Array, v: Array) -> ControlOutput:
-        p, swarm = self.scenario.params, self.swarm
+    def _choreography(self, t: float) -> tuple[Array, Array | None]:
+        """sigma(t) and sigmadot(t) (None: no morph under way), exactly as the central controller takes them."""
+        formation = self.formation
+        if formation.static:
+            return self.swarm.sigma, None
+        sigma, sigma_dot, _ = formation(t)
+        return sigma, sigma_dot if formation.moving(t) else None
+
+    def _true_state(self, z: Array, v: Array, sigma: Array, sigma_dot: Array | None) -> ControlOutput:
+        p = self.scenario.params
         if not (np.all(np.isfinite(z)) and np.all(np.isfinite(v))):
             bad = np.flatnonzero(~(np.isfinite(z).all(axis=1) & np.isfinite(v).all(axis=1)))
             raise BarrierError("non-finite", bad.tolist(), float("nan"), "the state holds NaN or infinite values")
-        both = np.asarray(self.laplacian @ np.hstack([z - swarm.sigma, v]))
+        both = np.asarray(self.laplacian @ np.hstack([z - sigma, v if sigma_dot is None else v - sigma_dot]))
         mix, lap_v = both[:, :2], both[:, 2:]
         if mix.size and np.abs(mix).max() >= p.epsilon:
             per_robot = np.abs(mix).max(axis=1)
@@ -362,7 +380,7 @@ class Perception:
                 "formation", np.flatnonzero(per_robot >= p.epsilon).tolist(), value,
                 f"formation mix-up {value:.6g} m reached eps = {p.epsilon:g} m (condition (6))",
             )  # fmt: skip
-        found = interactions(z, v, swarm, p)
+        found = interactions(z, v, self.swarm, p)
         hit = found.pairs.dist <= p.collision_distance
         if np.any(hit):
             k = int(np.argmin(np.where(hit, found.pairs.dist, np.inf)))
@@ -397,8 +415,21 @@ class Perception:
         return obs[keep], tgt[keep]
 
     def _perceived_input(
-        self, k: int, t: float, z: Array, v: Array, z_seen: Array, v_seen: Array, z_d: Array, v_d: Array, u_d: Array
+        self,
+        k: int,
+        t: float,
+        z: Array,
+        v: Array,
+        z_seen: Array,
+        v_seen: Array,
+        z_d: Array,
+        v_d: Array,
+        u_d: Array,
+        sigma: Array,
+        sigma_dot: Array | None,
     ) -> tuple[Array, dict[str, Array], npt.NDArray[np.bool_]]:
+        """Every robot's eq. (57) from its own view of the others (delayed, noisy) and the choreography
+        sigma(t), sigmadot(t) at the current time (known to every robot, not sensed: never delayed)."""
         p, swarm, pert = self.scenario.params, self.swarm, self.perturbation
         n = swarm.n_robots
         obs, tgt = self._observed_pairs(z, z_seen)
@@ -413,12 +444,17 @@ class Perception:
         rel_vel = v.take(obs, axis=0) - v_hat  # v_i - v_j as i sees it
         dummy = np.full(obs.shape, n, np.int64)  # a partner that takes the opposite force, dropped below
 
-        # Formation: i's own mix-up from its view of its neighbours; D^sc received k periods old.
+        # Formation: i's own mix-up from its view of its neighbours against sigma(t) (the choreography
+        # now, whatever the delay); D^sc received k periods old.
         on_edge = _member(obs * n + tgt, self._edge_keys)
         e_obs, e_tgt = obs[on_edge], tgt[on_edge]
-        own = z - swarm.sigma
-        mix = _sum_onto(e_obs, own.take(e_obs, axis=0) - (z_hat[on_edge] - swarm.sigma.take(e_tgt, axis=0)), n)
-        lap_v = _sum_onto(e_obs, v.take(e_obs, axis=0) - v_hat[on_edge], n)
+        own = z - sigma
+        mix = _sum_onto(e_obs, own.take(e_obs, axis=0) - (z_hat[on_edge] - sigma.take(e_tgt, axis=0)), n)
+        if sigma_dot is None:
+            lap_v = _sum_onto(e_obs, v.take(e_obs, axis=0) - v_hat[on_edge], n)
+        else:  # c1v L(v - sigmadot), as i sees it
+            own_v = v - sigma_dot
+            lap_v = _sum_onto(e_obs, own_v.take(e_obs, axis=0) - (v_hat[on_edge] - sigma_dot.take(e_tgt, axis=0)), n)
         brake_formation = np.abs(mix).max(axis=1) >= p.epsilon
         angle = np.where(brake_formation[:, None], 0.0, (np.pi / (2.0 * p.epsilon)) * mix)
         cos = np.cos(angle)

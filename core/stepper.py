@@ -97,9 +97,6 @@ def simulate(
         raise ValueError("a perception model (core.perturb) runs the crossing controller sampled: it needs "
                          f"controller crossing and integration zoh, not {scenario.controller} and "
                          f"{scenario.integration.method}")  # fmt: skip
-    if perception is not None and any(len(g.keys) > 1 for g in scenario.groups):
-        raise ValueError("a perception model (core.perturb) keeps each group's formation fixed: robustness of a "
-                         "program whose pictures change (format 2 storyboard) is not supported yet")  # fmt: skip
     if scenario.controller == "orca":
         from core.orca import simulate_orca
 
