@@ -96,3 +96,41 @@ def test_a_delay_alone_runs_once(tmp_path, capsys):
                  "--workers", "1"]) == 0  # fmt: skip
     assert json.loads((tmp_path / "d" / "robustness.json").read_text())["runs"] == 1
     assert "every run would be the same run" in capsys.readouterr().err
+
+
+def _storyboard_program(tmp_path):
+    """Format 2: two triangles that pass each other while both morph (a: t 1-4 s, b: t 2-6 s)."""
+
+    def one(name, start, goal, picture, time, morph):
+        return {"name": name, "graph": "complete", "start": start,
+                "path": {"interpolation": "step", "waypoints": [{"t": 0.0, "at": goal}]},
+                "shapes": [{"time": 0, "morph": 0, "points": TRIANGLE},
+                           {"time": time, "morph": morph, "points": picture}]}  # fmt: skip
+
+    doc = {"format": "massgame.scenario/2", "name": "morphing crossing", "duration": 8.0,
+           "params": {"sense_radius": 2.0},
+           "groups": [one("a", [0.0, 0.0], [2.0, 1.6], [[-0.5, -0.3], [0.5, -0.3], [0.0, 0.55]], 4, 3),
+                      one("b", [2.0, 0.0], [0.0, 1.6], [[0.2, -0.35], [0.25, 0.3], [-0.35, 0.0]], 6, 4)]}  # fmt: skip
+    path = tmp_path / "storyboard.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_robustness_of_a_storyboard_program_runs_and_writes_its_outputs(tmp_path):
+    """A format-2 program (its pictures change) under sensing noise and a delay of one period: the
+    study runs (it was refused before), and the worst run's folder holds the morphing desired path."""
+    program = _storyboard_program(tmp_path)
+    out = tmp_path / "study"
+    code = main(["robustness", str(program), "--runs", "3", "--seed", "2", "--sense-pos", "0.003",
+                 "--delay", "1", "--out", str(out), "--workers", "1"])  # fmt: skip
+    assert code == 0
+    summary = json.loads((out / "robustness.json").read_text())
+    assert summary["runs"] == 3 and summary["started"] == 3
+    rows = list(csv.DictReader(open(out / "runs.csv")))
+    assert len(rows) == 3 and all(r["stop"] == "" for r in rows), [r["stop"] for r in rows]
+    assert summary["shares"]["(6)"]["held"] == 3 and summary["shares"]["(7)"]["held"] == 3
+    for name in ("margin-max-mixup.png", "margin-min-distance.png", "margin-tracking-ratio.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    worst = read_run_folder(out / "worst-run")
+    assert worst is not None
+    assert json.loads((out / "worst-run" / "scenario.json").read_text())["format"] == "massgame.scenario/2"
