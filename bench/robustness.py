@@ -2,6 +2,7 @@
 
     python bench/robustness.py                      # N = 20 runs per placement setting, 2 workers
     python bench/robustness.py --runs 40 --figure docs/robustness.png
+    python bench/robustness.py --preset mass-game --setting "placement 1 cm" --setting "delay 1 period" --runs 6
 
 For each preset and each setting (placement error 1, 2, 3, 5, 10 cm: standard deviation per axis; a delay
 of 1 and 3 control periods, which is deterministic and so one run), runs the study as
@@ -56,16 +57,20 @@ def main() -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--figure", type=Path, help="write the max mix-up of every run per setting here (PNG)")
+    parser.add_argument("--preset", action="append", help=f"a preset (repeatable; default {', '.join(PRESETS)})")
+    labels = [label for label, _ in SETTINGS]
+    parser.add_argument("--setting", action="append", choices=labels, help="a setting (repeatable; default all)")
     args = parser.parse_args()
+    settings = [s for s in SETTINGS if args.setting is None or s[0] in args.setting]
     print(machine_line())
     print("| preset | perturbation | could not start | (6) | (7) | (8) | all three | max mix-up (m) | "
           "min distance (m) | brakes | wall |")  # fmt: skip
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     collected: dict[str, list[tuple[str, list[float], int]]] = {}
-    for preset in PRESETS:
+    for preset in args.preset or PRESETS:
         scenario = scenario_file.load_scenario(ROOT / "scenarios" / f"{preset}.json")
         document = scenario_file.to_document(scenario)
-        for label, magnitudes in SETTINGS:
+        for label, magnitudes in settings:
             perturbation = Perturbation(**magnitudes)
             runs = args.runs if perturbation.is_random else 1
             start = time.perf_counter()
