@@ -175,3 +175,25 @@ def test_a_perturbed_storyboard_run_is_reproducible_and_judged_on_the_true_movin
     for step in (0, 25, 40, 79):
         true_mix = np.abs(swarm.laplacian @ (a.z[step] - formation(float(a.t[step]))[0]))
         np.testing.assert_allclose(a.mixup[step], true_mix.max(), rtol=1e-12, atol=1e-15)
+
+
+def test_a_robot_that_drops_out_before_a_picture_leaves_6_and_is_flagged_for_the_picture():
+    """a/2 drops out at t = 0.5 s, before group a's morph (t 1-4 s): it rests where it stopped, the
+    rest of a morphs and moves on without it ((6) over the remaining edge holds), and a's picture 1
+    is flagged as not reached (the dropped robot is still one of a's robots there)."""
+    sc = program(duration=12.0)
+    drop_at = np.full(6, -1)
+    drop_at[2] = 5
+    perception = Perception(sc, Perturbation(dropout=1.0), Streams.of(0, 0), drop_at)
+    run = stepper.simulate(sc, perception=perception)
+    assert run.completed, run.stop
+    assert perception.events.dropped == [(2, pytest.approx(0.5))]
+    np.testing.assert_allclose(run.z[-1, 2], perception.rest[2], rtol=0, atol=1e-12)
+    summary = summarize(run)
+    assert summary["conditions"]["mixup"]["holds"]
+    swarm = Swarm.from_scenario(sc)
+    sigma = Formation(sc, swarm)(float(run.t[-1]))[0]
+    with_it = np.abs(swarm.laplacian @ (run.z[-1] - sigma))[:3].max()
+    assert with_it >= sc.params.epsilon > run.mixup[-1], "with the dropped robot in the graph (6) would fail"
+    pictures = [f for f in summary["flags"] if f["check"] == "picture"]
+    assert len(pictures) == 1 and "group 'a'" in pictures[0]["detail"], pictures
