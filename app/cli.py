@@ -360,6 +360,31 @@ def cmd_repair(args: argparse.Namespace) -> int:
         if value is not None and value <= 0:
             print(f"error: {name} must be positive, got {value:g}", file=sys.stderr)
             return EXIT_INVALID
+    perturbation = None
+    if args.robustness is not None or args.rank == "robustness":
+        from core.perturb import Perturbation
+
+        if args.robustness is None or args.robustness < 1:
+            print("error: --rank robustness needs --robustness N (perturbed runs per fix, at least 1)"
+                  if args.robustness is None else f"error: --robustness must be at least 1, got {args.robustness}",
+                  file=sys.stderr)  # fmt: skip
+            return EXIT_INVALID
+        try:
+            perturbation = Perturbation(
+                placement=args.placement, sense_position=args.sense_pos, sense_velocity=args.sense_vel,
+                actuation=args.actuation, delay=args.delay, dropout=args.dropout,
+            )  # fmt: skip
+        except ValueError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return EXIT_INVALID
+        if perturbation.is_zero:
+            print("error: --robustness needs a perturbation: --placement, --sense-pos, --sense-vel, --actuation, "
+                  "--delay or --dropout", file=sys.stderr)  # fmt: skip
+            return EXIT_INVALID
+        if perturbation.perceives and scenario.controller != "crossing":
+            print(f"error: sensing, actuation, delay and dropout model the crossing controller; {args.scenario} runs "
+                  f"{scenario.controller} (placement alone works with it)", file=sys.stderr)  # fmt: skip
+            return EXIT_INVALID
     workers = args.workers or os.cpu_count() or 1
     where = f"on {args.dask}" if args.dask else f"in {workers} worker process(es)"
     print(f"repairing {args.scenario}: budget {args.budget:g} s, every candidate simulated in full {where}",
@@ -380,6 +405,21 @@ def cmd_repair(args: argparse.Namespace) -> int:
     except repair.RepairError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INVALID
+    if perturbation is not None and report.fixes:
+        from core.robustness import perturbation_text
+
+        n = min(args.keep, len(report.fixes))
+        print(f"robustness of the {n} cheapest fix(es): {args.robustness} run(s) each, "
+              f"{perturbation_text(perturbation.as_dict())}, seed {args.seed}", file=sys.stderr)  # fmt: skip
+
+        def on_fix(item: repair.Tried, done: int, total: int) -> None:
+            print(f"[{done}/{total}] {repair.robustness_line(item.robustness)}: {item.candidate.describe()}",
+                  file=sys.stderr, flush=True)  # fmt: skip
+
+        repair.rank_by_robustness(
+            scenario, report, perturbation, runs=args.robustness, seed=args.seed, workers=workers, keep=args.keep,
+            rank=args.rank, on_fix=on_fix,
+        )  # fmt: skip
     if report.best is not None:
         scenario_file.save_scenario(report.best, args.out)
     if args.json:
@@ -387,7 +427,7 @@ def cmd_repair(args: argparse.Namespace) -> int:
     else:
         print(repair.format_report(report))
         if report.best is not None:
-            print(f"wrote the cheapest fix to {args.out}")
+            print(f"wrote the {'most robust' if report.rank == 'robustness' else 'cheapest'} fix to {args.out}")
         elif report.needed:
             print(f"{args.out} not written")
     if not report.needed:
@@ -503,6 +543,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="use only these levers (repeatable; default all)")
     p.add_argument("--keep", type=int, default=5, help="stop after this many fixes once nothing cheaper is left")
     p.add_argument("--json", action="store_true", help="print the report as JSON (massgame.repair/1)")
+    p.add_argument("--robustness", type=int, metavar="N",
+                   help="give each of the --keep cheapest fixes N seeded perturbed runs (perturbations as robustness)")
+    p.add_argument("--rank", choices=("cost", "robustness"), default="cost",
+                   help="rank the fixes by cost (default) or by the share of perturbed runs that hold, then cost")
+    p.add_argument("--seed", type=int, default=0, help="seed of the perturbed runs (default 0)")
+    p.add_argument("--placement", type=float, default=0.0, metavar="M", help="placement error, m (std per axis)")
+    p.add_argument("--sense-pos", type=float, default=0.0, metavar="M", help="noise on perceived positions, m")
+    p.add_argument("--sense-vel", type=float, default=0.0, metavar="MS", help="noise on perceived velocities, m/s")
+    p.add_argument("--actuation", type=float, default=0.0, metavar="A", help="noise on the applied input, m/s^2")
+    p.add_argument("--delay", type=int, default=0, metavar="K", help="perception and D^sc delay, control periods")
+    p.add_argument("--dropout", type=float, default=0.0, metavar="P", help="probability that a robot drops out")
     p.set_defaults(func=cmd_repair)
 
     p = sub.add_parser("schema", help="print the JSON Schema of the scenario file (formats 1 and 2)")

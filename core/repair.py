@@ -650,9 +650,12 @@ class Tried:
     candidate: Candidate
     cost: float
     verdict: Verdict
+    robustness: dict[str, Any] | None = None
+    """The fix's perturbed runs (``rank_by_robustness``): runs started, could not start, the share of
+    started runs in which all of (6)-(8) held and its 95 % Wilson interval, per condition too."""
 
     def as_dict(self) -> dict[str, Any]:
-        return {
+        out = {
             "changes": [c.as_dict() for c in self.candidate.changes],
             "text": self.candidate.describe(),
             "levers": list(self.candidate.levers),
@@ -662,6 +665,9 @@ class Tried:
             "modes": [{k: v for k, v in m.items() if k != "flags"} for m in self.verdict.modes],
             "wall_s": self.verdict.wall_s,
         }
+        if self.robustness is not None:
+            out["robustness"] = self.robustness
+        return out
 
 
 @dataclasses.dataclass
@@ -691,6 +697,9 @@ class Report:
     modes: list[str]
     notes: list[str] = dataclasses.field(default_factory=list)
     cancelled: bool = False
+    rank: str = "cost"
+    robustness: dict[str, Any] | None = None
+    """The robustness study every ranked fix got: perturbation, runs, seed (``rank_by_robustness``)."""
 
     @property
     def needed(self) -> bool:
@@ -729,6 +738,8 @@ class Report:
             "budget_s": self.budget_s,
             "notes": self.notes,
             "rate": rate_line(self),
+            "rank": self.rank,
+            "robustness": self.robustness,
         }
 
 
@@ -874,16 +885,111 @@ def repair(
         if time.time() < deadline and not (cancelled is not None and cancelled()) and len(levers) > 1:
             below = fixes[0].cost if fixes else math.inf
             run_all(pair_candidates(scenario, singles, below))
-        best = fixes[0].candidate.apply(scenario) if fixes else None
-        if best is not None:
-            note = f"Repaired by massgame repair: {fixes[0].candidate.describe()}."
-            best = dataclasses.replace(best, description=(best.description + " " + note).strip())
+        best = best_scenario(scenario, fixes)
         elapsed = time.perf_counter() - started
         report = Report(original, fixes, tried, untried, best, elapsed, budget, labels, end_conflicts(scenario))
         report.cancelled = bool(cancelled is not None and cancelled())
         return report
     finally:
         runner.close(wait=not abandoned)
+
+
+def best_scenario(scenario: Scenario, fixes: Sequence[Tried]) -> Scenario | None:
+    """The first fix applied to the scenario, its description saying what was changed; None without fixes."""
+    if not fixes:
+        return None
+    best = fixes[0].candidate.apply(scenario)
+    note = f"Repaired by massgame repair: {fixes[0].candidate.describe()}."
+    return dataclasses.replace(best, description=(best.description + " " + note).strip())
+
+
+RANKS: tuple[str, ...] = ("cost", "robustness")
+"""How the verified fixes are ranked: by cost, or by the share of perturbed runs that hold, then cost."""
+
+
+def robustness_key(t: Tried) -> tuple[float, float]:
+    """Sort key of ``--rank robustness``: the larger share of perturbed runs in which all of (6)-(8)
+    held first (a fix none of whose runs could start, or not studied, last), then the cheaper."""
+    share = None if t.robustness is None else t.robustness["share"]
+    return (-share if share is not None else 1.0, t.cost)
+
+
+def rank_by_robustness(
+    scenario: Scenario,
+    report: Report,
+    perturbation: Any,
+    *,
+    runs: int,
+    seed: int = 0,
+    workers: int = 1,
+    keep: int = 5,
+    rank: str = "cost",
+    on_fix: Callable[[Tried, int, int], None] | None = None,
+) -> Report:
+    """Give each of the report's first ``keep`` fixes (cheapest first) ``runs`` seeded perturbed runs
+    (``core.robustness.run_study``: the same seed, the same draws for every fix) and rank the fixes
+    by ``rank``; ``report.best`` becomes the first of the ranking. The report is changed in place.
+
+    Args:
+        scenario: the program as it is (each fix is applied to it).
+        report: ``repair``'s report.
+        perturbation: a ``core.perturb.Perturbation`` (something on).
+        runs: perturbed runs per fix (one when nothing random is perturbed: a delay alone).
+        seed: the study's seed.
+        workers: processes of each study (1: in this process).
+        keep: how many of the cheapest fixes are studied; the others keep their place after them.
+        rank: ``"cost"`` (the order stays) or ``"robustness"`` (``robustness_key``).
+        on_fix: called with each studied fix, the number done and the number to study.
+    """
+    from core import robustness
+
+    if rank not in RANKS:
+        raise RepairError(f"unknown rank {rank!r}: expected one of {', '.join(RANKS)}")
+    if perturbation.is_zero:
+        raise RepairError("ranking by robustness needs a perturbation (placement, sensing, actuation, delay, dropout)")
+    if runs < 1:
+        raise RepairError(f"ranking by robustness needs at least 1 run per fix, got {runs}")
+    studied: list[Tried] = []
+    by_cost = sorted(report.fixes, key=lambda t: t.cost)  # stable: a second ranking starts from the cheapest again
+    todo, rest = by_cost[:keep], by_cost[keep:]
+    for i, t in enumerate(todo, 1):
+        summary, _rows = robustness.run_study(
+            t.candidate.apply(scenario), perturbation, runs=runs, seed=seed, workers=workers
+        )
+        shares = summary["shares"]
+        facts = {
+            "runs": summary["runs"],
+            "started": summary["started"],
+            "could_not_start": summary["could_not_start"],
+            "held": shares["all"]["held"],
+            "share": shares["all"]["share"],
+            "wilson_95": shares["all"]["wilson_95"],
+            "conditions": {k: shares[k] for k in ("(6)", "(7)", "(8)")},
+            "stops": summary["stops"],
+        }
+        studied.append(dataclasses.replace(t, robustness=facts))
+        if on_fix is not None:
+            on_fix(studied[-1], i, len(todo))
+    if rank == "robustness":
+        studied.sort(key=robustness_key)
+    report.fixes = studied + rest
+    report.best = best_scenario(scenario, report.fixes)
+    report.rank = rank
+    report.robustness = {"perturbation": perturbation.as_dict(), "runs": runs if perturbation.is_random else 1,
+                         "seed": seed, "studied": len(studied)}  # fmt: skip
+    return report
+
+
+def robustness_line(facts: dict[str, Any]) -> str:
+    """One fix's perturbed runs as a line of the report."""
+    if not facts["started"]:
+        return f"robustness: none of {facts['runs']} perturbed runs could start (A1 at t = 0)"
+    low, high = facts["wilson_95"]
+    cns = f", {facts['could_not_start']} could not start" if facts["could_not_start"] else ""
+    return (
+        f"robustness: all of (6)-(8) held in {facts['held']} of {facts['started']} perturbed runs, "
+        f"{100 * facts['share']:.0f} % (95 % Wilson {100 * low:.0f}-{100 * high:.0f} %){cns}"
+    )
 
 
 def end_conflicts(scenario: Scenario) -> list[str]:
@@ -930,7 +1036,15 @@ def format_report(report: Report) -> str:
     if rates is not None:
         lines.append(rates)
     if report.fixes:
-        lines.append(f"{len(report.fixes)} verified fix(es), cheapest first ({len(report.tried)} candidates simulated "
+        order = "cheapest first"
+        if report.robustness is not None:
+            from core.robustness import perturbation_text
+
+            r = report.robustness
+            order = (("most robust first, then cheapest" if report.rank == "robustness" else "cheapest first")
+                     + f"; the first {r['studied']} each in {r['runs']} perturbed run(s), "
+                     f"{perturbation_text(r['perturbation'])}, seed {r['seed']}")  # fmt: skip
+        lines.append(f"{len(report.fixes)} verified fix(es), {order} ({len(report.tried)} candidates simulated "
                      f"in {report.elapsed_s:.1f} s):")  # fmt: skip
         for i, t in enumerate(report.fixes, 1):
             m = t.verdict.margins()
@@ -940,6 +1054,8 @@ def format_report(report: Report) -> str:
                 f"     max mix-up {m['max_mixup']:.4g} m (eps {m['epsilon']:g}), "
                 f"min distance {m['min_distance']:.4g} m (2r {m['collision_distance']:g}), converged (8) at {converged}"
             )
+            if t.robustness is not None:
+                lines.append("     " + robustness_line(t.robustness))
         if report.cancelled:  # the fixes above were verified before the search was stopped
             lines.append(f"cancelled after {len(report.tried)} candidates simulated; cheaper fixes may be untried")
     elif report.cancelled:
@@ -957,5 +1073,6 @@ def format_report(report: Report) -> str:
 
 __all__ = [
     "LEVERS", "RATE_GRID", "REPAIRED_CHECKS", "Candidate", "Change", "Report", "RepairError", "Tried", "Verdict",
-    "delay_path", "format_report", "moves", "parse_param", "repair", "single_candidates", "staged_path", "verify",
+    "RANKS", "delay_path", "format_report", "moves", "parse_param", "rank_by_robustness", "repair",
+    "single_candidates", "staged_path", "verify",
 ]  # fmt: skip

@@ -239,3 +239,37 @@ def test_the_rate_grid_is_run_through_even_once_cheaper_fixes_are_found():
     rates = [t for t in report.tried if t.candidate.levers == ("rate",)]
     assert len(rates) == 1 and rates[0].verdict.status in ("fix", "fails")
     assert f"control rate alone: Ts 0.05 s {rates[0].verdict.status}" in repair.format_report(report)
+
+
+def test_fixes_ranked_by_robustness_get_reproducible_shares_and_the_more_robust_comes_first():
+    from core import robustness
+    from core.perturb import Perturbation
+
+    sc = scenario_file.scenario_from_data(crossing_document())
+    report = repair.repair(sc, budget=120, workers=2, keep=4, levers=("stagger",), stagger_grid=(5.0, 20.0))
+    assert len(report.fixes) == 4, repair.format_report(report)
+    by_cost = [t.candidate for t in sorted(report.fixes, key=lambda t: t.cost)]
+    noise = Perturbation(sense_position=0.005)  # each robot sees the others 5 mm off, afresh every period
+    repair.rank_by_robustness(sc, report, noise, runs=4, seed=1, workers=2, keep=4, rank="robustness")
+    assert report.rank == "robustness" and report.robustness["runs"] == 4
+    facts = [t.robustness for t in report.fixes]
+    assert all(f is not None and f["started"] == 4 and 0 <= f["held"] <= 4 for f in facts)
+    for f in facts:
+        low, high = f["wilson_95"]
+        assert low <= f["share"] <= high and (low, high) == robustness.wilson_interval(f["held"], 4)
+    # ordered by share, then cost; at this seed a 5 s stagger loses runs at the barrier, a 20 s one none
+    keys = [(-t.robustness["share"], t.cost) for t in report.fixes]
+    assert keys == sorted(keys)
+    assert {t.candidate for t in report.fixes} == set(by_cost)
+    assert report.fixes[0].candidate.changes[0].amount == 20.0 and report.fixes[0].robustness["share"] == 1.0
+    assert min(f["share"] for f in facts) < 1.0, "a perturbation that separates the fixes"
+    assert [t.candidate for t in report.fixes] != by_cost
+    # the best written is the first of the ranking, and its report lines say so
+    assert report.best.duration == sc.duration + 20.0
+    text = repair.format_report(report)
+    assert "most robust first, then cheapest" in text and "perturbed runs" in text and "95 % Wilson" in text
+    # the same seed gives the same runs: a 5 s stagger's study again, row for row
+    weak = next(t for t in report.fixes if t.robustness["share"] < 1.0)
+    again, rows = robustness.run_study(weak.candidate.apply(sc), noise, runs=4, seed=1, workers=2)
+    assert again["shares"]["all"]["held"] == weak.robustness["held"]
+    assert again["stops"] == weak.robustness["stops"]
