@@ -297,6 +297,7 @@ class View:
         frame = snap.frame(state.view_frame)  # this person's frame, read outside the session's lock
         ghost = snap.ghost(frame.k if frame is not None else 0) if snap.compare_orca else None
         self.layer.draw(snap, frame, ghost, state.highlight)
+        self.repair.draw_preview(self.scene, snap)  # the chosen fix's ghost paths, while its preview is on
         kind = next((k for k in ("scenario", "view", "frame") if k in dirty), None)
         if kind is not None:
             panels = self.panels if kind != "frame" else (self.playback, self.flags, self.plots)

@@ -343,3 +343,46 @@ def test_repair_panel_cancel_ends_the_search(designer):
     assert not panel.find.disabled and panel.cancel_button.disabled
     assert panel.report is not None and panel.report.cancelled
     assert "cancelled after" in panel.status.content
+
+
+def test_repair_panel_previews_the_chosen_fix_as_ghost_paths_until_applied(designer):
+    session = designer.session
+    session.load_document(_failing_crossing())
+    designer.render_now()
+    panel = designer.repair
+    panel.search_options = {"levers": ("stagger", "rate"), "stagger_grid": (5.0, 20.0), "keep": 2}
+    panel.find.value = True
+    assert panel.wait(150)
+    assert panel.report is not None and panel.report.fixes, panel.status.content
+    designer.render_now()
+    assert not panel.preview_nodes  # nothing drawn before the toggle
+    panel.preview_toggle.value = True
+    designer.render_now()
+    tried = panel.chosen()
+    change = tried.candidate.changes[0]
+    fixed = tried.candidate.apply(session.document.scenario)
+    g = next(x for x in fixed.groups if x.name == change.group)
+    lines = [h for h in panel.preview_nodes if isinstance(h, viser.LineSegmentsHandle)]
+    labels = [h.text for h in panel.preview_nodes if isinstance(h, viser.LabelHandle)]
+    assert len(lines) == 1, "only the staggered group's path changes"
+    # the ghost goes through the fixed program's desired points: held at the start, then the goal
+    drawn = lines[0].points[:, :, :2]
+    expected = np.concatenate([g.start[None], g.path.points])
+    np.testing.assert_allclose(drawn[:, 0], expected[:-1], atol=1e-6)
+    np.testing.assert_allclose(drawn[:, 1], expected[1:], atol=1e-6)
+    assert f"fix: {g.name} t={change.amount:g}s" in labels, labels
+    # another choice redraws; the toggle off removes the ghosts
+    panel.choice.value = panel.choice.options[-1]
+    designer.render_now()
+    assert panel.preview_nodes and panel.chosen() is not tried
+    panel.preview_toggle.value = False
+    designer.render_now()
+    assert not panel.preview_nodes
+    # an edit makes the preview go: it is the program the fix was found for, or nothing
+    panel.preview_toggle.value = True
+    designer.render_now()
+    assert panel.preview_nodes
+    panel.choice.value = panel.choice.options[0]
+    panel.apply.value = True
+    designer.render_now()
+    assert not panel.preview_nodes and panel.preview is None

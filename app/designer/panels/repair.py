@@ -1,15 +1,24 @@
 """Repair: "Find a fix" searches changes to the program on stage (``core.repair``) in the background,
-lists the verified fixes, and applies one as one undoable edit."""
+lists the verified fixes, previews the chosen one as ghost paths on this person's stage, and applies
+one as one undoable edit.
+
+The preview draws what the fix changes in the program, not a run: each changed group's desired path
+(its start, then its waypoints, a staging point among them) as a light ghost line with the new
+waypoint times, and the changes that have no place on the stage (control period, parameters) as one
+label. The fix was verified by the search's full runs; the preview is the program those runs ran.
+Only the render thread draws it (``draw_preview``, from ``View.refresh``); the toggle and the choice
+only set ``preview`` and mark the view."""
 
 from __future__ import annotations
 
 import os
 import threading
 
+import numpy as np
 import viser
 
 from app.designer.panels.base import Panel
-from app.designer.scene import notify
+from app.designer.scene import hex_rgb, notify
 from app.designer.text import md_escape
 from core import repair, scenario_file
 
@@ -27,14 +36,23 @@ class RepairPanel(Panel):
         self.cancel_button = gui.add_button("Cancel", disabled=True)
         self.status = gui.add_markdown("")
         self.choice = gui.add_dropdown("Fix", ("(find a fix first)",))
+        self.preview_toggle = gui.add_checkbox("Preview fix", False, disabled=True,
+                                               hint="ghost paths of the chosen fix on the stage (Apply to keep it)")
         self.apply = gui.add_button("Apply fix", disabled=True)
+        # (revision, fix, fixed scenario), set by the callbacks; drawn by the render thread
+        self.preview: tuple[int, repair.Tried, object] | None = None
+        self.preview_nodes: list = []  # the handles drawn (render thread only)
+        self._drawn: tuple | None = None
         self.report: repair.Report | None = None
+        self.search_options: dict = {}  # more keywords of ``core.repair.repair`` (a test narrows the search)
         self._revision = -1
         self._cancel = threading.Event()
         self._thread: threading.Thread | None = None
         self.find.on_click(lambda ev: self.start(ev.client))
         self.cancel_button.on_click(lambda ev: self._cancel.set())
         self.apply.on_click(lambda ev: self.apply_choice(ev.client))
+        self.preview_toggle.on_update(lambda ev: self.set_preview())
+        self.choice.on_update(lambda ev: self.set_preview())
 
     def start(self, client: viser.ClientHandle | None) -> bool:
         """Start the search in the background; False (and a notification) if it cannot."""
@@ -49,6 +67,8 @@ class RepairPanel(Panel):
         self._cancel.clear()
         self.report = None
         self.apply.disabled = True
+        self.preview_toggle.disabled = True
+        self.set_preview()
         self.find.disabled = True
         self.cancel_button.disabled = False
         self.status.content = "simulating the program as it is..."
@@ -77,7 +97,7 @@ class RepairPanel(Panel):
         try:
             report = repair.repair(
                 scenario, budget=budget, workers=max(1, min(2, os.cpu_count() or 1)), on_result=progress,
-                cancelled=self._cancel.is_set,
+                cancelled=self._cancel.is_set, **self.search_options,
             )  # fmt: skip
         except Exception as err:  # a broken pool: say so in the panel
             self.status.content = f"the search failed: {md_escape(err)}"
@@ -92,17 +112,78 @@ class RepairPanel(Panel):
             self.choice.options = labels
             self.choice.value = labels[0]
             self.apply.disabled = False
+            self.preview_toggle.disabled = False
+            self.set_preview()
 
     @staticmethod
     def label(i: int, tried: repair.Tried) -> str:
         return f"{i}. {tried.candidate.describe()}"
 
-    def apply_choice(self, client: viser.ClientHandle | None) -> bool:
-        """Apply the chosen fix to the program it was found for, as one undoable edit."""
+    def chosen(self) -> repair.Tried | None:
         report = self.report
         if report is None:
-            return False
-        tried = next((t for i, t in enumerate(report.fixes, 1) if self.label(i, t) == self.choice.value), None)
+            return None
+        return next((t for i, t in enumerate(report.fixes, 1) if self.label(i, t) == self.choice.value), None)
+
+    def set_preview(self) -> None:
+        """What the stage should preview (callbacks only: the render thread draws it)."""
+        tried = self.chosen() if self.preview_toggle.value and not self.preview_toggle.disabled else None
+        if tried is None or self.session.revision != self._revision:
+            self.preview = None
+        else:
+            self.preview = (self._revision, tried, tried.candidate.apply(self.session.document.scenario))
+        self.session.mark("view")
+
+    def draw_preview(self, scene: viser.SceneApi, snap) -> None:
+        """Draw the chosen fix's ghost paths into this person's scene (render thread only); nothing
+        once the program on stage is not the one the fix was found for."""
+        preview = self.preview
+        shown = preview if preview is not None and preview[0] == snap.revision else None
+        key = None if shown is None else (shown[0], id(shown[1]))
+        if key == self._drawn:
+            return
+        self._drawn = key
+        for handle in self.preview_nodes:
+            handle.remove()
+        self.preview_nodes = []
+        if shown is None:
+            return
+        _revision, tried, fixed = shown
+        original = {g.name: g for g in snap.document.scenario.groups}
+        z = 0.08  # above the stage's own paths (0.02) and waypoints
+        for gi, g in enumerate(fixed.groups):
+            before = original.get(g.name)
+            if before is not None and _same_path(before.path, g.path):
+                continue
+            light = tuple(int(c + (255 - c) * 0.55) for c in hex_rgb(g.color))
+            pts = np.concatenate([g.start[None], g.path.points])
+            pts3 = np.concatenate([pts, np.full((len(pts), 1), z)], axis=1)
+            if len(pts3) > 1:
+                segs = np.stack([pts3[:-1], pts3[1:]], axis=1)
+                self.preview_nodes.append(scene.add_line_segments(
+                    f"/repair-preview/{gi}/path", segs, colors=light, thickness=4.0, thickness_units="screen"
+                ))  # fmt: skip
+            times = ", ".join(f"{t:g}" for t in g.path.times)
+            for w, (t, p) in enumerate(zip(g.path.times, g.path.points, strict=True)):
+                self.preview_nodes.append(scene.add_label(
+                    f"/repair-preview/{gi}/t{w}", f"fix: {g.name} t={t:g}s", position=(p[0], p[1], 0.6),
+                    font_screen_scale=0.7,
+                ))  # fmt: skip
+            self.preview_nodes.append(scene.add_label(
+                f"/repair-preview/{gi}/start", f"fix: {g.name} waypoints at t = {times} s",
+                position=(g.start[0], g.start[1], 0.6), font_screen_scale=0.7,
+            ))  # fmt: skip
+        other = [c.describe() for c in tried.candidate.changes if c.lever in ("rate", "params")]
+        if other:
+            lo = np.min([g.start for g in fixed.groups], axis=0)
+            self.preview_nodes.append(scene.add_label(
+                "/repair-preview/other", "fix: " + "; ".join(other), position=(lo[0], lo[1] - 1.0, 0.6),
+                font_screen_scale=0.8,
+            ))  # fmt: skip
+
+    def apply_choice(self, client: viser.ClientHandle | None) -> bool:
+        """Apply the chosen fix to the program it was found for, as one undoable edit."""
+        tried = self.chosen()
         if tried is None:
             return False
         if self.session.revision != self._revision:
@@ -111,4 +192,10 @@ class RepairPanel(Panel):
         fixed = tried.candidate.apply(self.session.document.scenario)
         self.session.load_document(scenario_file.to_document(fixed))
         notify(client, "Applied", tried.candidate.describe())
+        self.set_preview()  # the program changed: the preview goes
         return True
+
+
+def _same_path(a, b) -> bool:
+    same = a.interpolation == b.interpolation and np.array_equal(a.times, b.times)
+    return same and np.array_equal(a.points, b.points)
