@@ -295,3 +295,33 @@ def test_repair_with_a_bad_param_exits_2(tmp_path):
     path = write(tmp_path, repair_crossing_doc())
     result = massgame("repair", str(path), "--out", str(tmp_path / "f.json"), "--param", "R_safe=0.6:0.3")
     assert result.returncode == 2 and "--param 'R_safe=0.6:0.3'" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_repair_ranked_by_robustness_gives_the_fix_its_share_in_the_json(tmp_path):
+    path = write(tmp_path, repair_crossing_doc())
+    out = tmp_path / "fixed.json"
+    result = massgame("repair", str(path), "--out", str(out), "--lever", "stagger", "--keep", "1", "--workers", "2",
+                      "--budget", "120", "--robustness", "2", "--placement", "0.005", "--seed", "3",
+                      "--rank", "robustness", "--json")  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["rank"] == "robustness" and report["written"] == str(out)
+    assert report["robustness"] == {"perturbation": {"placement": 0.005, "sense_position": 0.0, "sense_velocity": 0.0,
+                                                     "actuation": 0.0, "delay": 0, "dropout": 0.0},
+                                    "runs": 2, "seed": 3, "studied": 1}  # fmt: skip
+    facts = report["fixes"][0]["robustness"]
+    assert facts["runs"] == 2 and facts["started"] + facts["could_not_start"] == 2
+    assert 0 <= facts["held"] <= facts["started"] and "robustness: all of (6)-(8) held in" in result.stderr
+
+
+def test_repair_robustness_options_need_each_other(tmp_path):
+    path = write(tmp_path, repair_crossing_doc())
+    out = str(tmp_path / "f.json")
+    for args, said in (
+        (("--rank", "robustness"), "--rank robustness needs --robustness N"),
+        (("--robustness", "4"), "--robustness needs a perturbation"),
+        (("--robustness", "0", "--placement", "0.01"), "--robustness must be at least 1, got 0"),
+        (("--robustness", "4", "--placement", "-1"), "perturbation placement: expected a finite number >= 0"),
+    ):
+        result = massgame("repair", str(path), "--out", out, *args)
+        assert result.returncode == 2 and said in result.stderr and "Traceback" not in result.stderr, result.stderr
