@@ -336,9 +336,11 @@ def test_stadium_one_crossing_every_45_s_through_the_centre(stadium):
         assert 135 < abs(turn) <= 180 and abs(np.linalg.norm(c[-1, g]) - 30.0) < 2.0, (run.groups[g], turn)
     # one swarm in the centre at a time (centroids within 10 m of it)
     assert (np.linalg.norm(c, axis=2) < 10.0).sum(axis=1).max() == 1
-    # "the closest, 0.31 m, in the last crossings" (never closer than 2r, above)
-    closest = [c for _, _, c in crossings]
-    assert min(closest) == pytest.approx(0.31, abs=0.005) and int(np.argmin(closest)) >= len(closest) - 3, closest
+    # "the closest, 0.31 m, at t = 282 s, during the seventh crossing": every state, every pair
+    nearest = np.array([scipy.spatial.cKDTree(z).query(z, k=2)[0][:, 1].min() for z in tl.z])
+    k = int(np.argmin(nearest))
+    assert nearest[k] == pytest.approx(0.31, abs=0.005) and abs(tl.t[k] - 282.0) < 1.0, (nearest[k], tl.t[k])
+    assert moves[6] <= tl.t[k] < moves[7]
 
 
 @pytest.mark.slow
