@@ -199,3 +199,20 @@ def test_the_mass_game_preset_in_the_designer(tmp_path):
         app.close()
         with contextlib.redirect_stdout(io.StringIO()):
             server.stop()
+
+
+def test_a_page_opened_later_shows_the_shared_stage_options_as_they_are(designer):
+    """The stage options are the shared stage's: a page opened (or reloaded) after someone turned the
+    assignment lines on must show them ticked, not the defaults (found in the wave-3 trial)."""
+    from app.designer.view import View
+
+    designer.storyboard.lines.value = True
+    designer.storyboard.ghosts.value = False
+    designer.params.trails.value = True
+    designer.params.safe.value = True
+    stage = designer.stage
+    assert (stage.show_assignment, stage.show_next_shape, stage.show_trails, stage.show_safe_circles) == (
+        True, False, True, True)  # fmt: skip
+    later = View(designer, None, designer.server.gui, designer.server.scene)  # a second page's panels
+    assert later.storyboard.lines.value is True and later.storyboard.ghosts.value is False
+    assert later.params.trails.value is True and later.params.safe.value is True

@@ -41,8 +41,8 @@ class ParamsPanel(Panel):
         self.substeps.on_update(
             lambda ev: self.edit(ev.client, "set_setting", "integration.substeps", int(self.substeps.value))
         )
-        self.trails = gui.add_checkbox("Show trails", False)
-        self.safe = gui.add_checkbox("Show R_safe circles", False)
+        self.trails = gui.add_checkbox("Show trails", stage.show_trails)
+        self.safe = gui.add_checkbox("Show R_safe circles", stage.show_safe_circles)
 
         @self.trails.on_update
         def _(ev) -> None:

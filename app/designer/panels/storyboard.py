@@ -65,8 +65,9 @@ class StoryboardPanel(Panel):
             self.new_morph = gui.add_number("New shape's morph (s)", 10.0, min=0.0, step=0.5)
             self.add = gui.add_button("Add shape", icon=viser.Icon.PLUS)
             self.replace = gui.add_button("Replace selected shape")
-        self.ghosts = gui.add_checkbox("Show next shape", True, hint="Ghosts where the group's next picture will be")
-        self.lines = gui.add_checkbox("Show assignment lines", False,
+        self.ghosts = gui.add_checkbox("Show next shape", stage.show_next_shape,
+                                       hint="Ghosts where the group's next picture will be")  # fmt: skip
+        self.lines = gui.add_checkbox("Show assignment lines", stage.show_assignment,
                                       hint="Which robot goes to which place of the next picture")  # fmt: skip
         self._wire()
         self.refresh("scenario")
