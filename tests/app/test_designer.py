@@ -386,3 +386,32 @@ def test_repair_panel_previews_the_chosen_fix_as_ghost_paths_until_applied(desig
     panel.apply.value = True
     designer.render_now()
     assert not panel.preview_nodes and panel.preview is None
+
+
+def test_the_repair_report_shows_one_line_of_the_report_a_line():
+    """md_escape turns line breaks into spaces: the panel's report came out as one paragraph (wave-3 trial)."""
+    from app.designer.panels.repair import report_markdown
+
+    shown = report_markdown("original (ZOH Ts 0.1 s): fails\n2 verified fix(es):\n  1. [cost 0.194] stagger <red>\n")
+    assert shown.split("  \n") == [
+        "original \\(ZOH Ts 0\\.1 s\\)\\: fails",
+        "2 verified fix\\(es\\)\\:",
+        "1\\. \\[cost 0\\.194\\] stagger &lt;red&gt;",
+    ]
+
+
+def test_the_plots_show_the_last_frames_of_a_run_that_has_ended(designer):
+    """The plots skip a frame refresh within REFRESH_S of the last: the refresh that follows the end of
+    a run must not be skipped, or the plots stop seconds before the run did (wave-3 trial: a barrier
+    stop at 18 s, the plots ending at 13 s)."""
+    player = designer.session.player
+    player.set_speed(float("inf"))
+    designer.playback.press("Play")
+    designer.render_now()  # the press's own refresh, while the run goes on: from here on only frames are marked
+    assert player.wait(60) and player.status == "finished"
+    last = player.frame()
+    designer.plots._last = time.monotonic()  # as if the plots had just been refreshed mid-run
+    designer.session.player._on_change()  # the player's last mark, after the run ended
+    designer.render_now()
+    t = np.asarray(designer.plots._plots["mixup"].data[0])
+    assert abs(t[-1] - last.t) < 1e-9, (t[-1], last.t)

@@ -148,8 +148,8 @@ class PlotsPanel(Panel):
         if kind == "scenario" and (names != self._groups or snap.compare_orca != self._orca) or not self._plots:
             self._build()
         now = time.monotonic()
-        if kind == "frame" and now - self._last < REFRESH_S:
-            return
+        if kind == "frame" and now - self._last < REFRESH_S and self.session.player.status == "playing":
+            return  # (once the run has ended, its last frames are drawn: no later refresh may come)
         self._last = now
         t, mix, dist, track = _series(snap.frames, len(names))
         ghost = _series(snap.ghosts, len(names)) if self._orca and snap.ghosts is not None else None

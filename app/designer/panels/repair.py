@@ -23,6 +23,12 @@ from app.designer.text import md_escape
 from core import repair, scenario_file
 
 
+def report_markdown(text: str) -> str:
+    """The search's report as markdown, one line of the report a line (md_escape turns line breaks
+    into spaces, so each line is escaped on its own and the lines are joined by hard breaks)."""
+    return "  \n".join(md_escape(line.strip()) for line in text.splitlines() if line.strip())
+
+
 class RepairPanel(Panel):
     def __init__(self, server, session, stage) -> None:
         super().__init__(server, session, stage)
@@ -106,7 +112,7 @@ class RepairPanel(Panel):
             self.find.disabled = False
             self.cancel_button.disabled = True
         self.report = report
-        self.status.content = md_escape(repair.format_report(report)).replace("\n", "  \n")
+        self.status.content = report_markdown(repair.format_report(report))
         if report.fixes:
             labels = tuple(self.label(i, t) for i, t in enumerate(report.fixes, 1))
             self.choice.options = labels
