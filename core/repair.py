@@ -1023,7 +1023,7 @@ def _all_checks() -> Iterable[str]:
 
 def format_report(report: Report) -> str:
     """The report as text for the terminal."""
-    lines = [f"original ({', '.join(report.modes)}): {report.original.explain()}"]
+    lines = [f"original: {report.original.explain()}"]
     if not report.needed:
         lines.append("nothing to repair: (6), (7) and (8) hold and no check is flagged")
         return "\n".join(lines)
