@@ -47,7 +47,7 @@ class RobustnessPanel(Panel):
         self.cancel = gui.add_button("Cancel", icon=viser.Icon.PLAYER_STOP, disabled=True)
         self.status = gui.add_markdown("")
         blank = np.full((8, 8, 3), 255, np.uint8)
-        self.images = {key: gui.add_image(blank, label=key, visible=False) for key in robustness.MARGINS}
+        self.images = {key: gui.add_image(blank, label=MARGIN_TITLES[key], visible=False) for key in robustness.MARGINS}
         self.open_worst = gui.add_button("Open the worst run's placement", disabled=True)
         self.rows: list[dict] = []
         self.summary: dict | None = None
@@ -157,6 +157,11 @@ class RobustnessPanel(Panel):
         notify(client, "Opened the worst run", "its placement is on stage" + (
             "; the player runs the exact controller (sensing, delay, actuation, dropout are not replayed)"
             if perturbation.perceives else ""))  # fmt: skip
+
+
+# The histograms' titles, as a person reads them (the keys are runs.csv's column names).
+MARGIN_TITLES = {"max_mixup": "Max mix-up per run", "min_distance": "Min distance per run",
+                 "tracking_ratio": "Final / peak tracking error per run"}  # fmt: skip
 
 
 def histogram(summary: dict, rows: list[dict], key: str) -> np.ndarray:
