@@ -717,7 +717,7 @@ class Report:
             amounts = _amounts(lever, mine)
             untried = self.untried.get(lever, 0)
             lines.append(
-                f"  {lever}: {len(mine)} verified ({what or 'none'})" + (f" [{amounts}]" if amounts else "")
+                f"  {lever}: {len(mine)} simulated ({what or 'none'})" + (f" [{amounts}]" if amounts else "")
                 + (f"; {untried} not reached within the budget" if untried else "")
             )  # fmt: skip
         return "\n".join(lines)

@@ -39,6 +39,13 @@ class SimulationRefused(ValueError):
         super().__init__("cannot simulate: " + "; ".join(f"{f.check}: {f.detail}" for f in flags))
 
 
+REPAIR_HINT = (
+    " `massgame repair` (the designer's Repair tab) tries staggered starts, staged approaches, the control"
+    " rate and the radii, and keeps only what a full run verifies."
+)
+"""Where a barrier stop's message sends the designer: a dense crossing is rarely fixed by the rate alone."""
+
+
 def zoh_step(z: Array, v: Array, u: Array, ts: float) -> tuple[Array, Array]:
     """Exact integration of the double integrator with u held over one period.
 
@@ -230,11 +237,11 @@ class _Stepper:
         if err.condition not in ("collision", "formation"):
             hint = ""
         elif method.method == "zoh":
-            hint = " A shorter control period or the fine mode (RK4 sub-steps) may avoid it."
+            hint = " A shorter control period or the fine mode (RK4 sub-steps) may avoid it." + REPAIR_HINT
         else:
             hint = (
                 " More RK4 sub-steps or a shorter control period may avoid it,"
-                " unless the program drives robots into it."
+                " unless the program drives robots into it." + REPAIR_HINT
             )
         mode = "ZOH" if method.method == "zoh" else f"RK4 x{method.substeps}"
         message = (

@@ -132,11 +132,12 @@ def storyboard_rows(run: RunFolder) -> list[list[str]]:
 def pictures_png(run: RunFolder) -> str | None:
     """Small multiples of the storyboard: a row per group with keys, a column per key.
 
-    Each panel draws the picture as planned (rings: the group's desired positions while it holds,
-    the composed assignment's places) and as the robots made it (dots: the recorded positions at the
-    last state before the next morph starts, or at the end of the run for the last picture: the
-    moment the picture has had longest to form; nothing when the run stopped before). None without
-    a storyboard.
+    Each panel draws the picture as the robots made it (dots: the recorded positions at the last
+    state before the next morph starts, or at the end of the run for the last picture: the moment
+    the picture has had longest to form) and as planned (rings: the composed assignment's places,
+    drawn about the robots' own centre, as "picture reached" judges a shape); the title says how far
+    that centre still is from the picture's place (which is (8)'s business). Rings alone, at the
+    place, when the run stopped before. None without a storyboard.
     """
     from core.storyboard import composed_offsets
 
@@ -176,17 +177,19 @@ def pictures_png(run: RunFolder) -> str | None:
             key = g.keys[k]
             when = shown(g, k)
             planned = np.asarray(g.path.evaluate(when)[0]).reshape(2) + places[k]
-            ax.scatter(planned[:, 0], planned[:, 1], s=22, facecolors="none", edgecolors="0.55", linewidths=0.8)
             title = f"{g.name} {k}: {key.time:g} s, shown at {when:g} s"
             if when in seen:
                 made = seen[when][members]
-                ax.scatter(made[:, 0], made[:, 1], s=6, color=g.color or "C0")
                 # The picture's shape is judged about the group's centre; where the centre is, is (8)'s.
                 off = float(np.linalg.norm(made.mean(axis=0) - planned.mean(axis=0)))
+                planned = planned - planned.mean(axis=0) + made.mean(axis=0)
+                ax.scatter(made[:, 0], made[:, 1], s=6, color=g.color or "C0")
                 title += f"\ncentre {off:.2f} m from its place"
+            ax.scatter(planned[:, 0], planned[:, 1], s=22, facecolors="none", edgecolors="0.55", linewidths=0.8)
             ax.set_aspect("equal", adjustable="datalim")
             ax.set_title(title, fontsize=7)
-    fig.suptitle("Storyboard: each picture as planned (rings) and as the robots made it (dots)", fontsize=8)
+    fig.suptitle("Storyboard: each picture as the robots made it (dots) and as planned about their centre (rings)",
+                 fontsize=8)
     fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png")

@@ -285,7 +285,7 @@ def test_repair_of_an_impossible_program_exits_1_and_says_what_was_tried(tmp_pat
     out = tmp_path / "fixed.json"
     result = massgame("repair", str(path), "--out", str(out), "--lever", "rate", "--workers", "2", "--budget", "60")
     assert result.returncode == 1, result.stdout + result.stderr
-    assert "nothing found" in result.stdout and "rate: 3 verified" in result.stdout
+    assert "nothing found" in result.stdout and "rate: 3 simulated" in result.stdout
     assert "Ts 0.05 s: fails, Ts 0.02 s: fails, Ts 0.01 s: fails" in result.stdout
     assert "control rate alone: Ts 0.05 s fails, Ts 0.02 s fails, Ts 0.01 s fails; none holds" in result.stdout
     assert not out.exists()

@@ -343,6 +343,8 @@ def test_repair_panel_cancel_ends_the_search(designer):
     assert not panel.find.disabled and panel.cancel_button.disabled
     assert panel.report is not None and panel.report.cancelled
     assert "cancelled after" in panel.status.content
+    if not panel.report.fixes:  # no stale list of an earlier search's fixes
+        assert panel.choice.options == ("(find a fix first)",) and panel.apply.disabled
 
 
 def test_repair_panel_previews_the_chosen_fix_as_ghost_paths_until_applied(designer):

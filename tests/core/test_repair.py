@@ -97,10 +97,10 @@ def test_a_program_no_lever_can_fix_reports_nothing_and_what_was_tried():
     text = repair.format_report(report)
     assert "nothing found" in text
     for said in (
-        "stagger: 2 verified",
-        "rate: 1 verified",
+        "stagger: 2 simulated",
+        "rate: 1 simulated",
         "Ts 0.05 s: fails",
-        "params: 1 verified",
+        "params: 1 simulated",
         "combinations",
         "closer than 2r = 0.24 m",
         "cannot hold together",

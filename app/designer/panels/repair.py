@@ -29,6 +29,9 @@ def report_markdown(text: str) -> str:
     return "  \n".join(md_escape(line.strip()) for line in text.splitlines() if line.strip())
 
 
+NO_FIX = "(find a fix first)"
+"""What the fix list shows while no search has found one."""
+
 class RepairPanel(Panel):
     def __init__(self, server, session, stage) -> None:
         super().__init__(server, session, stage)
@@ -41,7 +44,7 @@ class RepairPanel(Panel):
         self.find = gui.add_button("Find a fix", icon=viser.Icon.TOOL)
         self.cancel_button = gui.add_button("Cancel", disabled=True)
         self.status = gui.add_markdown("")
-        self.choice = gui.add_dropdown("Fix", ("(find a fix first)",))
+        self.choice = gui.add_dropdown("Fix", (NO_FIX,))
         self.preview_toggle = gui.add_checkbox("Preview fix", False, disabled=True,
                                                hint="ghost paths of the chosen fix on the stage (Apply to keep it)")
         self.apply = gui.add_button("Apply fix", disabled=True)
@@ -113,6 +116,9 @@ class RepairPanel(Panel):
             self.cancel_button.disabled = True
         self.report = report
         self.status.content = report_markdown(repair.format_report(report))
+        if not report.fixes:  # no stale list from an earlier search
+            self.choice.options = (NO_FIX,)
+            self.choice.value = NO_FIX
         if report.fixes:
             labels = tuple(self.label(i, t) for i, t in enumerate(report.fixes, 1))
             self.choice.options = labels
