@@ -224,7 +224,7 @@ class DesiredTrajectory:
     """
 
     def __init__(self, scenario: Scenario, swarm: Swarm, formation=None) -> None:
-        from core.storyboard import Formation  # core.storyboard builds on this module
+        from core.storyboard import Formation  # the formation over time (imported where first needed)
 
         self._paths = [g.path for g in scenario.groups]
         self._swarm = swarm

@@ -16,13 +16,16 @@ from __future__ import annotations
 import dataclasses
 import threading
 import weakref
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 import scipy.optimize
 
 from core import graphs
-from core.model import Group, Scenario, Swarm
+
+if TYPE_CHECKING:  # types only: core.model builds its DesiredTrajectory on this module (no import circle)
+    from core.model import Group, Scenario, Swarm
 
 Array = npt.NDArray[np.float64]
 
