@@ -273,6 +273,26 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _perturbation(args: argparse.Namespace, scenario: Scenario):
+    """The ``--placement``/``--sense-pos``/... options as a ``core.perturb.Perturbation``, or None
+    after saying on stderr what is wrong (a bad magnitude; noise on a controller it does not model)."""
+    from core.perturb import Perturbation
+
+    try:
+        perturbation = Perturbation(
+            placement=args.placement, sense_position=args.sense_pos, sense_velocity=args.sense_vel,
+            actuation=args.actuation, delay=args.delay, dropout=args.dropout,
+        )  # fmt: skip
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return None
+    if perturbation.perceives and scenario.controller != "crossing":
+        print(f"error: sensing, actuation, delay and dropout model the crossing controller; {args.scenario} runs "
+              f"{scenario.controller} (placement alone works with it)", file=sys.stderr)  # fmt: skip
+        return None
+    return perturbation
+
+
 def cmd_robustness(args: argparse.Namespace) -> int:
     import dataclasses
     import os
@@ -280,7 +300,6 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from core import robustness, tuning
-    from core.perturb import Perturbation
 
     scenario = _load(args.scenario)
     if args.runs < 1:
@@ -291,17 +310,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             print(f"error: --duration must be positive, got {args.duration:g}", file=sys.stderr)
             return EXIT_INVALID
         scenario = dataclasses.replace(scenario, duration=args.duration)
-    try:
-        perturbation = Perturbation(
-            placement=args.placement, sense_position=args.sense_pos, sense_velocity=args.sense_vel,
-            actuation=args.actuation, delay=args.delay, dropout=args.dropout,
-        )  # fmt: skip
-    except ValueError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return EXIT_INVALID
-    if perturbation.perceives and scenario.controller != "crossing":
-        print(f"error: sensing, actuation, delay and dropout model the crossing controller; {args.scenario} runs "
-              f"{scenario.controller} (placement alone works with it)", file=sys.stderr)  # fmt: skip
+    perturbation = _perturbation(args, scenario)
+    if perturbation is None:
         return EXIT_INVALID
     if not perturbation.is_random and args.runs > 1:
         print(f"nothing random is perturbed (a delay alone): every run would be the same run; running 1, "
@@ -362,28 +372,18 @@ def cmd_repair(args: argparse.Namespace) -> int:
             return EXIT_INVALID
     perturbation = None
     if args.robustness is not None or args.rank == "robustness":
-        from core.perturb import Perturbation
 
         if args.robustness is None or args.robustness < 1:
             print("error: --rank robustness needs --robustness N (perturbed runs per fix, at least 1)"
                   if args.robustness is None else f"error: --robustness must be at least 1, got {args.robustness}",
                   file=sys.stderr)  # fmt: skip
             return EXIT_INVALID
-        try:
-            perturbation = Perturbation(
-                placement=args.placement, sense_position=args.sense_pos, sense_velocity=args.sense_vel,
-                actuation=args.actuation, delay=args.delay, dropout=args.dropout,
-            )  # fmt: skip
-        except ValueError as err:
-            print(f"error: {err}", file=sys.stderr)
+        perturbation = _perturbation(args, scenario)
+        if perturbation is None:
             return EXIT_INVALID
         if perturbation.is_zero:
             print("error: --robustness needs a perturbation: --placement, --sense-pos, --sense-vel, --actuation, "
                   "--delay or --dropout", file=sys.stderr)  # fmt: skip
-            return EXIT_INVALID
-        if perturbation.perceives and scenario.controller != "crossing":
-            print(f"error: sensing, actuation, delay and dropout model the crossing controller; {args.scenario} runs "
-                  f"{scenario.controller} (placement alone works with it)", file=sys.stderr)  # fmt: skip
             return EXIT_INVALID
     workers = args.workers or os.cpu_count() or 1
     where = f"on {args.dask}" if args.dask else f"in {workers} worker process(es)"

@@ -52,3 +52,32 @@ class Panel:
 
     def refresh(self, kind: str) -> None:  # pragma: no cover - overridden
         pass
+
+
+class Worker:
+    """A panel's one background job at a time (a sweep, a repair search, a robustness study).
+
+    Args:
+        name: the thread's name (``massgame-tune``...), as the server's thread list shows it.
+    """
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self._thread: threading.Thread | None = None
+
+    @property
+    def busy(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def start(self, target, *args) -> None:
+        """Run ``target(*args)`` on a daemon thread (the UI stays live)."""
+        self._thread = threading.Thread(target=target, args=args, daemon=True, name=self.name)
+        self._thread.start()
+
+    def wait(self, timeout: float = 300.0) -> bool:
+        """Wait for the job; True when none is running (any more)."""
+        if self._thread is not None:
+            self._thread.join(timeout)
+            return not self._thread.is_alive()
+        return True
+

@@ -17,7 +17,7 @@ import threading
 import numpy as np
 import viser
 
-from app.designer.panels.base import Panel
+from app.designer.panels.base import Panel, Worker
 from app.designer.scene import hex_rgb, notify
 from app.designer.text import md_escape
 from core import repair, scenario_file
@@ -56,7 +56,7 @@ class RepairPanel(Panel):
         self.search_options: dict = {}  # more keywords of ``core.repair.repair`` (a test narrows the search)
         self._revision = -1
         self._cancel = threading.Event()
-        self._thread: threading.Thread | None = None
+        self._worker = Worker("massgame-repair")
         self.find.on_click(lambda ev: self.start(ev.client))
         self.cancel_button.on_click(lambda ev: self._cancel.set())
         self.apply.on_click(lambda ev: self.apply_choice(ev.client))
@@ -65,7 +65,7 @@ class RepairPanel(Panel):
 
     def start(self, client: viser.ClientHandle | None) -> bool:
         """Start the search in the background; False (and a notification) if it cannot."""
-        if self._thread is not None and self._thread.is_alive():
+        if self._worker.busy:
             notify(client, "A search is running", "wait for it or press Cancel", error=True)
             return False
         scenario = self.session.document.scenario
@@ -82,15 +82,11 @@ class RepairPanel(Panel):
         self.cancel_button.disabled = False
         self.status.content = "simulating the program as it is..."
         budget = float(self.budget.value)
-        self._thread = threading.Thread(target=self._work, args=(scenario, budget), daemon=True, name="massgame-repair")
-        self._thread.start()
+        self._worker.start(self._work, scenario, budget)
         return True
 
     def wait(self, timeout: float = 300.0) -> bool:
-        if self._thread is not None:
-            self._thread.join(timeout)
-            return not self._thread.is_alive()
-        return True
+        return self._worker.wait(timeout)
 
     def _work(self, scenario, budget: float) -> None:
         fixes: list[repair.Tried] = []

@@ -11,7 +11,7 @@ import threading
 import numpy as np
 import viser
 
-from app.designer.panels.base import Panel
+from app.designer.panels.base import Panel, Worker
 from app.designer.scene import notify
 from app.designer.text import md_escape
 from core import robustness, scenario_file, tuning
@@ -52,7 +52,7 @@ class RobustnessPanel(Panel):
         self.rows: list[dict] = []
         self.summary: dict | None = None
         self._study: tuple | None = None
-        self._thread: threading.Thread | None = None
+        self._worker = Worker("massgame-robustness")
         self._stop = threading.Event()
         self.run.on_click(lambda ev: self.start(ev.client))
         self.cancel.on_click(lambda ev: self._stop.set())
@@ -63,7 +63,7 @@ class RobustnessPanel(Panel):
 
     def start(self, client: viser.ClientHandle | None) -> bool:
         """Start the study in the background; False (and a notification) if it cannot."""
-        if self._thread is not None and self._thread.is_alive():
+        if self._worker.busy:
             notify(client, "A robustness study is running", "wait for it or cancel it", error=True)
             return False
         try:
@@ -91,17 +91,11 @@ class RobustnessPanel(Panel):
         self.status.content = f"running 0 of {runs}..." + ("" if perturbation.is_random else
                                                           " (nothing random is perturbed: one run)")  # fmt: skip
         document = scenario_file.to_document(scenario)
-        self._thread = threading.Thread(
-            target=self._work, args=(document, runs), daemon=True, name="massgame-robustness"
-        )
-        self._thread.start()
+        self._worker.start(self._work, document, runs)
         return True
 
     def wait(self, timeout: float = 300.0) -> bool:
-        if self._thread is not None:
-            self._thread.join(timeout)
-            return not self._thread.is_alive()
-        return True
+        return self._worker.wait(timeout)
 
     def _work(self, document: dict, runs: int) -> None:
         scenario, perturbation, seed = self._study

@@ -4,11 +4,10 @@ that applies a chosen combination."""
 from __future__ import annotations
 
 import os
-import threading
 
 import viser
 
-from app.designer.panels.base import Panel
+from app.designer.panels.base import Panel, Worker
 from app.designer.scene import notify
 from app.designer.text import md_escape
 from core import scenario_file, tuning
@@ -28,13 +27,13 @@ class TunePanel(Panel):
         self.choice = gui.add_dropdown("Combination", ("(run a sweep first)",))
         self.apply = gui.add_button("Apply combination", disabled=True)
         self.rows: list[dict] = []
-        self._thread: threading.Thread | None = None
+        self._worker = Worker("massgame-tune")
         self.run.on_click(lambda ev: self.start(ev.client))
         self.apply.on_click(lambda ev: self.apply_choice(ev.client))
 
     def start(self, client: viser.ClientHandle | None) -> bool:
         """Start the sweep in the background; False (and a notification) if it cannot."""
-        if self._thread is not None and self._thread.is_alive():
+        if self._worker.busy:
             notify(client, "A sweep is running", "wait for it to finish", error=True)
             return False
         try:
@@ -52,15 +51,11 @@ class TunePanel(Panel):
         self.apply.disabled = True
         self.run.disabled = True
         self.status.content = f"running 0 of {len(combos)}..."
-        self._thread = threading.Thread(target=self._work, args=(document, combos), daemon=True, name="massgame-tune")
-        self._thread.start()
+        self._worker.start(self._work, document, combos)
         return True
 
     def wait(self, timeout: float = 300.0) -> bool:
-        if self._thread is not None:
-            self._thread.join(timeout)
-            return not self._thread.is_alive()
-        return True
+        return self._worker.wait(timeout)
 
     def _work(self, document: dict, combos: list[dict]) -> None:
         try:
