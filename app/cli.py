@@ -12,10 +12,12 @@ import json
 import sys
 from pathlib import Path
 
-from core import checks, export, scenario_file, stepper
+from core.checks import static
+from core.checks.summary import format_summary
 from core.errors import ScenarioError
-from core.model import Integration, Scenario
-from core.summary import format_summary
+from core.files import run_writer, scenario_file
+from core.model.scenario import Integration, Scenario
+from core.sim import stepper
 
 EXIT_OK, EXIT_VIOLATION, EXIT_INVALID, EXIT_BARRIER = 0, 1, 2, 3
 SCENARIO_HELP = "scenario file (massgame.scenario/1 or /2 JSON) or a preset's name (simulation1, experiment, ...)"
@@ -43,7 +45,7 @@ def _load(arg: str) -> Scenario:
     raise SystemExit(EXIT_INVALID)
 
 
-def format_flags(flags: list[checks.Flag]) -> str:
+def format_flags(flags: list[static.Flag]) -> str:
     lines = []
     for f in flags:
         robots = ", ".join(f.robots[:8]) + (f" and {len(f.robots) - 8} more" if len(f.robots) > 8 else "")
@@ -54,7 +56,7 @@ def format_flags(flags: list[checks.Flag]) -> str:
 
 def cmd_check(args: argparse.Namespace) -> int:
     scenario = _load(args.scenario)
-    flags = checks.static_checks(scenario)
+    flags = static.static_checks(scenario)
     n = sum(g.size for g in scenario.groups)
     print(f"{args.scenario}: {scenario.name!r}, {len(scenario.groups)} groups, {n} robots")
     if not flags:
@@ -109,10 +111,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     except stepper.SimulationRefused as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_VIOLATION
-    needed = export.disk_estimate(scenario, duration, csv=not args.no_csv)
+    needed = run_writer.disk_estimate(scenario, duration, csv=not args.no_csv)
     try:
-        export.check_disk(out, needed)
-    except export.DiskSpaceError as err:
+        run_writer.check_disk(out, needed)
+    except run_writer.DiskSpaceError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INVALID
     what = "timeline.parquet/" + ("" if args.no_csv else " and timeline.csv")
@@ -130,7 +132,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         return EXIT_VIOLATION
     finally:
         bar.close()
-    summary = export.write_run(run, out, csv=not args.no_csv)
+    summary = run_writer.write_run(run, out, csv=not args.no_csv)
     print(format_summary(summary))
     csv_note = "" if args.no_csv else f"{out / 'timeline.csv'}, "
     print(f"wrote {csv_note}{out / 'timeline.parquet'}/, summary.json, scenario.json")
@@ -163,7 +165,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from core import compare
+    from core.studies import compare
 
     scenario = _load(args.scenario)
     if args.duration is not None and args.duration <= 0:
@@ -175,9 +177,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_VIOLATION
     out = Path(args.out)
-    export.write_run(crossing, out / "crossing")
-    export.write_run(orca, out / "orca")
-    export.write_json(out / "comparison.json", {k: v for k, v in table.items() if k != "summaries"})
+    run_writer.write_run(crossing, out / "crossing")
+    run_writer.write_run(orca, out / "orca")
+    run_writer.write_json(out / "comparison.json", {k: v for k, v in table.items() if k != "summaries"})
     scenario_file.atomic_write_text(out / "comparison.csv", compare.comparison_csv(table))
     print(compare.format_comparison(table))
     print(f"wrote {out / 'crossing'}/, {out / 'orca'}/, comparison.json, comparison.csv")
@@ -185,9 +187,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _export(run_dir: str, name: str, out: str | None, **options) -> int:
-    from core.exporters import get_exporter, read_run_folder
-    from core.exporters.base import default_output
-    from core.exporters.timeline import RunFolderError
+    from core.files.exporters import get_exporter, read_run_folder
+    from core.files.exporters.base import default_output
+    from core.files.run_folder import RunFolderError
 
     try:
         run = read_run_folder(run_dir)
@@ -216,13 +218,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from core import tuning
+    from core.studies import sweep
 
     scenario = _load(args.scenario)
     try:
-        varies = [tuning.parse_vary(v) for v in args.vary]
-        combos = tuning.combinations(varies)
-    except tuning.SweepError as err:
+        varies = [sweep.parse_vary(v) for v in args.vary]
+        combos = sweep.combinations(varies)
+    except sweep.SweepError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INVALID
     if args.duration is not None:
@@ -236,17 +238,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "sweep.csv"
-    _, done = tuning.read_done(csv_path, names)
-    todo = [c for c in combos if tuning.key_of(c) not in done]
+    _, done = sweep.read_done(csv_path, names)
+    todo = [c for c in combos if sweep.key_of(c) not in done]
     print(f"{len(combos)} combinations of {', '.join(names)}; {len(combos) - len(todo)} already in {csv_path}")
     document = scenario_file.to_document(scenario)
     try:
-        results = tuning.ResultFile(csv_path, names)
-    except tuning.SweepError as err:
+        results = sweep.ResultFile(csv_path, names)
+    except sweep.SweepError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INVALID
     workers = args.workers or os.cpu_count() or 1
-    source = tuning.run_dask(document, todo, args.dask) if args.dask else tuning.run_local(document, todo, workers)
+    source = sweep.run_dask(document, todo, args.dask) if args.dask else sweep.run_local(document, todo, workers)
     finished = 0
     try:
         with tqdm(total=len(todo), unit="run", file=sys.stderr, disable=None) as bar:
@@ -259,13 +261,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             f"\ninterrupted: {finished} of {len(todo)} finished and kept in {csv_path}; rerun to go on", file=sys.stderr
         )
         return 130
-    except (tuning.SweepError, OSError) as err:
+    except (sweep.SweepError, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INVALID
     finally:
         results.close()
-    rows, _ = tuning.read_done(csv_path, names)
-    figure = tuning.plot(rows, names, out / "sweep.png")
+    rows, _ = sweep.read_done(csv_path, names)
+    figure = sweep.plot(rows, names, out / "sweep.png")
     good = [r for r in rows if r["all_hold"] == "True"]
     print(f"{len(good)} of {len(rows)} combinations keep (6), (7) and (8); wrote {csv_path} and {figure}")
     for r in good[:10]:
@@ -274,9 +276,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _perturbation(args: argparse.Namespace, scenario: Scenario):
-    """The ``--placement``/``--sense-pos``/... options as a ``core.perturb.Perturbation``, or None
+    """The ``--placement``/``--sense-pos``/... options as a ``core.control.perception.Perturbation``, or None
     after saying on stderr what is wrong (a bad magnitude; noise on a controller it does not model)."""
-    from core.perturb import Perturbation
+    from core.control.perception import Perturbation
 
     try:
         perturbation = Perturbation(
@@ -299,7 +301,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from core import robustness, tuning
+    from core.studies import robustness, sweep
 
     scenario = _load(args.scenario)
     if args.runs < 1:
@@ -324,9 +326,9 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     todo = list(range(args.runs))
     workers = args.workers or os.cpu_count() or 1
     if args.dask:
-        source = tuning.run_dask(document, todo, args.dask, task)
+        source = sweep.run_dask(document, todo, args.dask, task)
     else:
-        source = tuning.run_local(document, todo, workers, task)
+        source = sweep.run_local(document, todo, workers, task)
     mode = "ZOH" if perturbation.perceives or scenario.integration.method == "zoh" else "RK4"
     print(f"{args.runs} runs of {scenario.name!r} (seed {args.seed}, {mode}): "
           f"{robustness.perturbation_text(perturbation.as_dict())}", file=sys.stderr)  # fmt: skip
@@ -340,7 +342,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print(f"\ninterrupted after {len(rows)} of {len(todo)} runs; nothing written", file=sys.stderr)
         return 130
-    except tuning.SweepError as err:
+    except sweep.SweepError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INVALID
     summary = robustness.study_summary(scenario, perturbation, args.seed, rows)
@@ -348,7 +350,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     figures = robustness.plot_margins(summary, rows, out)
     if summary["worst_run"] is not None:
         robustness.write_worst(scenario, perturbation, args.seed, summary["worst_run"], out / "worst-run")
-    export.write_json(out / "robustness.json", summary)
+    run_writer.write_json(out / "robustness.json", summary)
     print(robustness.format_study(summary))
     worst = f", worst-run/ (run {summary['worst_run']})" if summary["worst_run"] is not None else ""
     print(f"wrote {out / 'robustness.json'}, runs.csv, {', '.join(f.name for f in figures)}{worst}")
@@ -358,7 +360,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 def cmd_repair(args: argparse.Namespace) -> int:
     import os
 
-    from core import repair
+    from core.studies import repair
 
     scenario = _load(args.scenario)
     try:
@@ -406,7 +408,7 @@ def cmd_repair(args: argparse.Namespace) -> int:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INVALID
     if perturbation is not None and report.fixes:
-        from core.robustness import perturbation_text
+        from core.studies.robustness import perturbation_text
 
         n = min(args.keep, len(report.fixes))
         print(f"robustness of the {n} cheapest fix(es): {args.robustness} run(s) each, "

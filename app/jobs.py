@@ -28,8 +28,8 @@ from typing import Any
 
 import core
 from app.runs import RunStore
-from core.model import Scenario
-from core.run import Stop
+from core.model.scenario import Scenario
+from core.results.run import Stop
 
 EVAL_OVERHEAD = 250  # the fixed cost of one controller evaluation, in robot-equivalents (measured)
 
@@ -63,7 +63,7 @@ def run_work(scenario: Scenario) -> int:
 class Outcome:
     """What a worker sends back: a run and its summary, or why there is none."""
 
-    run: Any = None  # core.run.Run
+    run: Any = None  # core.results.run.Run
     summary: dict[str, Any] | None = None
     refused: str | None = None  # SimulationRefused's message
     flags: list[dict[str, Any]] = dataclasses.field(default_factory=list)

@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from core.run import Run
-from core.summary import summarize
+from core.checks.summary import summarize
+from core.results.run import Run
 
 
 def run_nbytes(run: Run) -> int:

@@ -32,7 +32,7 @@ from app.designer.document import Document
 from app.designer.session import Session
 from app.main import build_app
 from app.settings import Settings
-from core import scenario_file
+from core.files import scenario_file
 
 AUTOSAVE = "autosave.json"
 HEADER_TIMEOUT = 10.0

@@ -6,7 +6,7 @@ import dataclasses
 import os
 from pathlib import Path
 
-from core import scenario_file
+from core.files import scenario_file
 
 
 def default_data_dir() -> Path:

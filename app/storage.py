@@ -16,8 +16,8 @@ import threading
 from collections.abc import Iterator
 from pathlib import Path
 
-from core import scenario_file
-from core.model import Scenario
+from core.files import scenario_file
+from core.model.scenario import Scenario
 
 try:
     import fcntl

@@ -9,7 +9,8 @@ import sys
 import numpy as np
 
 import core
-from core.model import DesiredTrajectory, Swarm
+from core.geometry.desired import DesiredTrajectory
+from core.model.scenario import Swarm
 
 
 def machine_line() -> str:
@@ -62,9 +63,9 @@ def crossing_swarms(n: int, *, spacing: float = 0.5, groups: int = 2, sense_radi
         "params": {"sense_radius": sense_radius},
         "groups": doc_groups,
     }
-    scenario = core.scenario_file.scenario_from_data(doc)
+    scenario = core.files.scenario_file.scenario_from_data(doc)
     swarm = Swarm.from_scenario(scenario)
-    z, _ = core.model.initial_state(scenario)
+    z, _ = core.model.scenario.initial_state(scenario)
     v = np.zeros_like(z)
     for g in range(groups):  # 0.2 m/s towards the goal, on the other side: the groups approach each other
         v[swarm.group_of == g, 0] = -0.2 * np.sign(doc_groups[g]["start"][0])

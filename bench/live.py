@@ -72,7 +72,7 @@ def big_program(n: int) -> core.Scenario:
         "format": "massgame.scenario/1", "name": f"live bench {n}", "duration": 30.0,
         "params": {"sense_radius": 1.5}, "groups": doc_groups,
     }  # fmt: skip
-    return core.scenario_file.scenario_from_data(doc)
+    return core.files.scenario_file.scenario_from_data(doc)
 
 
 class ByteCounter:

@@ -63,7 +63,8 @@ CASES = {
 CHILD = r"""
 import json, sys, tempfile, time
 from pathlib import Path
-from core import checks, scenario_file
+from core.checks import static
+from core.files import scenario_file
 from core.errors import ScenarioError
 from fastapi.testclient import TestClient
 from app.main import build_app
@@ -75,7 +76,7 @@ body = Path(sys.argv[1]).read_bytes()
 base = hwm()
 start = time.perf_counter()
 try:
-    checks.static_checks(scenario_file.parse_scenario(body, "body"))
+    static.static_checks(scenario_file.parse_scenario(body, "body"))
     outcome = "loaded"
 except ScenarioError as err:
     outcome = "refused: " + err.problems[0].message

@@ -17,7 +17,7 @@ CHILD = """
 import resource, sys
 sys.path.insert(0, {root!r})
 from bench.common import crossing_swarms
-from core.controller import CrossingController
+from core.control.controller import CrossingController
 scenario, swarm, z, v, z_d, v_d, u_d = crossing_swarms({n})
 controller = CrossingController(scenario.params, swarm)
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss

@@ -21,7 +21,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
 
-from core import compare, scenario_file, stepper  # noqa: E402
+from core.files import scenario_file
+from core.sim import stepper
+from core.studies import compare  # noqa: E402
 
 
 def floats(text: str) -> list[float]:

@@ -20,9 +20,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import numpy as np  # noqa: E402
 
-from core import repair, scenario_file  # noqa: E402
-from core.stepper import simulate  # noqa: E402
-from core.summary import outcome, summarize  # noqa: E402
+from core.checks.summary import outcome, summarize  # noqa: E402
+from core.files import scenario_file
+from core.sim.stepper import simulate  # noqa: E402
+from core.studies import repair  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 README_FIX = repair.Candidate((

@@ -3,7 +3,7 @@
 Prints one row per program (`python bench/repair_table.py [--budget S] [--stadium-budget S] [--workers N]
 [--only NAME]`): four-swarms-centre, the stadium showcase with its staggered starts removed, and programs
 made here (three- and five-way crossings at the centre, an unequal three-line crossing). Each is first
-simulated as it is (it must fail), then repaired with `core.repair.repair` within the budget.
+simulated as it is (it must fail), then repaired with `core.studies.repair.repair` within the budget.
 """
 
 from __future__ import annotations
@@ -18,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from core import repair, scenario_file
-from core.model import Scenario
+from core.files import scenario_file
+from core.model.scenario import Scenario
+from core.studies import repair
 
 ROOT = Path(__file__).resolve().parent.parent
 

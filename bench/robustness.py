@@ -6,7 +6,7 @@
 
 For each preset and each setting (placement error 1, 2, 3, 5, 10 cm: standard deviation per axis; a delay
 of 1 and 3 control periods, which is deterministic and so one run), runs the study as
-``massgame robustness`` does (``core.robustness.RunTask`` in a process pool) and prints one table
+``massgame robustness`` does (``core.studies.robustness.RunTask`` in a process pool) and prints one table
 row: could not start, the share keeping (6), (7), (8) and all three with the 95 % Wilson interval,
 the max mix-up and min distance (min..median..max over the runs that started), brakes, wall time.
 """
@@ -21,9 +21,10 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.common import machine_line  # noqa: E402
-from core import scenario_file, tuning  # noqa: E402
-from core.perturb import Perturbation  # noqa: E402
-from core.robustness import RunTask, study_summary  # noqa: E402
+from core.control.perception import Perturbation  # noqa: E402
+from core.files import scenario_file  # noqa: E402
+from core.studies import sweep
+from core.studies.robustness import RunTask, study_summary  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PRESETS = ("experiment", "simulation1")
@@ -75,7 +76,7 @@ def main() -> int:
             runs = args.runs if perturbation.is_random else 1
             start = time.perf_counter()
             task = RunTask(perturbation.as_dict(), args.seed)
-            rows = list(tuning.run_local(document, list(range(runs)), args.workers, task))
+            rows = list(sweep.run_local(document, list(range(runs)), args.workers, task))
             wall = time.perf_counter() - start
             s = study_summary(scenario, perturbation, args.seed, rows)
             sh, m = s["shares"], s["margins"]

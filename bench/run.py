@@ -12,7 +12,7 @@ time and its peak RSS (``wait4``). Cases:
   crossing the centre one every 60 s, R_sense 1.5 m (no barrier stop over 300 s).
 - ``rvo2``: the bare RVO2 loop on the big scenario: pyrvo stepping from the same preferred velocity
   as the ORCA baseline, positions and velocities written to the same record writer
-  (``core.record.RecordWriter``), no checks, no metrics.
+  (``core.results.record.RecordWriter``), no checks, no metrics.
 - ``csv``: timeline.csv written from the big run's record (pyarrow's CSV writer), against the
   simulation's own wall time.
 
@@ -46,7 +46,7 @@ FOUR = ROOT / "bench" / "crossing-1000x4.json"
 
 def big_scenario_document() -> dict:
     scenario, *_ = crossing_swarms(10_000, spacing=0.8, sense_radius=1.5)
-    from core import scenario_file
+    from core.files import scenario_file
 
     return json.loads(scenario_file.dumps(scenario))
 
@@ -79,10 +79,11 @@ def baseline_child(path: str, duration: float, out: str) -> None:
     import numpy as np
     import pyrvo
 
-    from core import scenario_file
-    from core.model import DesiredTrajectory, Swarm, initial_state
-    from core.orca import preferred_velocity
-    from core.record import RecordWriter
+    from core.control.orca import preferred_velocity
+    from core.files import scenario_file
+    from core.geometry.desired import DesiredTrajectory
+    from core.model.scenario import Swarm, initial_state
+    from core.results.record import RecordWriter
 
     scenario = scenario_file.load_scenario(path)
     swarm = Swarm.from_scenario(scenario)
@@ -119,12 +120,12 @@ def baseline(path: Path, duration: float, out: Path) -> tuple[float, float]:
 
 def csv_cost(path: Path, record: Path) -> float:
     """Wall s of writing timeline.csv from a record (in this process)."""
-    from core import export, scenario_file
-    from core.model import Swarm
+    from core.files import run_writer, scenario_file
+    from core.model.scenario import Swarm
 
     swarm = Swarm.from_scenario(scenario_file.load_scenario(path))
     start = time.perf_counter()
-    export.write_record_csv(record, swarm.n_robots, swarm.group_names, record / "timeline.csv")
+    run_writer.write_record_csv(record, swarm.n_robots, swarm.group_names, record / "timeline.csv")
     return time.perf_counter() - start
 
 

@@ -24,8 +24,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 from bench.common import crossing_swarms, machine_line  # noqa: E402
-from core.controller import CrossingController  # noqa: E402
-from core.orca import preferred_velocity  # noqa: E402
+from core.control.controller import CrossingController  # noqa: E402
+from core.control.orca import preferred_velocity  # noqa: E402
 
 
 def orca_simulator(scenario, z, v, sense_radius: float):
@@ -72,13 +72,14 @@ def time_morph(n: int, sense_radius: float, rounds: int) -> tuple[float, float, 
     """Median ms of one step's desired values and input, the format-1 swarm (constant sigma) against
     the same swarm mid-morph (each grid growing over [0, 10] s, at t ~ 5 s: sigma(t),
     sigmadot, sigmaddot and the controller with them), timed in turn. Four groups: the assignment is
-    bounded to core.storyboard.MAX_ASSIGNMENT_ROBOTS per group. Also the median ms of sigma(t) alone."""
+    bounded to core.geometry.storyboard.MAX_ASSIGNMENT_ROBOTS per group. Also the median ms of sigma(t) alone."""
     import dataclasses
 
     import numpy as np
 
-    from core.model import DesiredTrajectory, ShapeKey
-    from core.storyboard import Formation
+    from core.geometry.desired import DesiredTrajectory
+    from core.geometry.storyboard import Formation
+    from core.model.scenario import ShapeKey
 
     scenario, swarm, z, v, _, _, _ = crossing_swarms(n, groups=4, sense_radius=sense_radius)
     # Each grid grows by 0.1 % (the mid-crossing snapshot stays clear of the other groups); what a
@@ -105,7 +106,7 @@ def time_morph(n: int, sense_radius: float, rounds: int) -> tuple[float, float, 
         sigma, sigma_dot, _ = formation(t)
         controller(z, v, z_d, v_d, u_d, sigma=sigma, sigma_dot=sigma_dot)
 
-    from core import between_samples
+    from core.checks import between_samples
 
     lap, mix = swarm.laplacian, np.asarray(swarm.laplacian @ (z - formation(5.0)[0]))
     u = np.zeros_like(z)

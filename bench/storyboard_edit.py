@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from app.designer.document import Document  # noqa: E402
 from bench.common import machine_line  # noqa: E402
-from core import scenario_file  # noqa: E402
+from core.files import scenario_file  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -11,7 +11,7 @@ The Python API, for notebooks and the designer::
     core.summarize(run)["conditions"]                                          # (6), (7), (8)
     core.write_run(run, "runs/experiment")                                     # timeline.csv, ...
 
-The names below are loaded on first use (PEP 562), so that ``import core.controller`` pulls in
+The names below are loaded on first use (PEP 562), so that ``import core.control.controller`` pulls in
 numpy and scipy only, not pydantic (the file schema), the stepper or the exporters.
 """
 
@@ -21,23 +21,23 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 _EXPORTS = {
-    "Flag": "core.checks",
-    "static_checks": "core.checks",
-    "write_run": "core.export",
-    "Integration": "core.model",
-    "Scenario": "core.model",
-    "Run": "core.run",
-    "Stop": "core.run",
-    "RunChecker": "core.run_checks",
-    "dynamic_checks": "core.run_checks",
-    "dumps": "core.scenario_file",
-    "load_scenario": "core.scenario_file",
-    "parse_scenario": "core.scenario_file",
-    "save_scenario": "core.scenario_file",
-    "SimulationRefused": "core.stepper",
-    "StepInfo": "core.recorder",
-    "simulate": "core.stepper",
-    "summarize": "core.summary",
+    "Flag": "core.checks.static",
+    "static_checks": "core.checks.static",
+    "write_run": "core.files.run_writer",
+    "Integration": "core.model.scenario",
+    "Scenario": "core.model.scenario",
+    "Run": "core.results.run",
+    "Stop": "core.results.run",
+    "RunChecker": "core.checks.dynamic",
+    "dynamic_checks": "core.checks.dynamic",
+    "dumps": "core.files.scenario_file",
+    "load_scenario": "core.files.scenario_file",
+    "parse_scenario": "core.files.scenario_file",
+    "save_scenario": "core.files.scenario_file",
+    "SimulationRefused": "core.sim.stepper",
+    "StepInfo": "core.sim.recorder",
+    "simulate": "core.sim.stepper",
+    "summarize": "core.checks.summary",
 }
 
 __all__ = [
@@ -61,15 +61,15 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
-    from core.checks import Flag, static_checks
-    from core.export import write_run
-    from core.model import Integration, Scenario
-    from core.recorder import StepInfo
-    from core.run import Run, Stop
-    from core.run_checks import RunChecker, dynamic_checks
-    from core.scenario_file import dumps, load_scenario, parse_scenario, save_scenario
-    from core.stepper import SimulationRefused, simulate
-    from core.summary import summarize
+    from core.checks.dynamic import RunChecker, dynamic_checks
+    from core.checks.static import Flag, static_checks
+    from core.checks.summary import summarize
+    from core.files.run_writer import write_run
+    from core.files.scenario_file import dumps, load_scenario, parse_scenario, save_scenario
+    from core.model.scenario import Integration, Scenario
+    from core.results.run import Run, Stop
+    from core.sim.recorder import StepInfo
+    from core.sim.stepper import SimulationRefused, simulate
 
 
 def __getattr__(name: str) -> Any:

@@ -133,7 +133,8 @@ def compare_folders(a: Path, b: Path) -> list[str]:
             ja = _strip(json.loads(fa.read_text()), (str(a), str(b)))
             jb = _strip(json.loads(fb.read_text()), (str(a), str(b)))
             if ja != jb:
-                keys = [k for k in ja if ja.get(k) != jb.get(k)] if isinstance(ja, dict) and isinstance(jb, dict) else []
+                both = isinstance(ja, dict) and isinstance(jb, dict)
+                keys = [k for k in ja if ja.get(k) != jb.get(k)] if both else []
                 problems.append(f"{rel}: differs (keys {keys[:8]})")
         elif rel.suffix == ".csv":
             if _csv_rows(fa) != _csv_rows(fb):

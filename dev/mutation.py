@@ -36,31 +36,35 @@ EQUIVALENTS = ROOT / "dev" / "mutation-equivalents.md"
 # group -> (modules to mutate, tests that exercise them). The fine-mode convergence study in
 # test_stepper.py (7 s, many substep counts) is left out: the other stepper tests reach the same code.
 GROUPS: dict[str, tuple[list[str], list[str]]] = {
-    "limits": (["core/limits.py"], ["tests/core/test_limits.py", "tests/core/test_stepper.py"]),
+    "limits": (["core/checks/limits.py"], ["tests/core/checks/test_limits.py", "tests/core/sim/test_stepper.py"]),
     "terms": (
-        ["core/terms/*.py"],
-        ["tests/core/test_terms.py", "tests/core/test_reference.py"],
+        ["core/control/terms/*.py"],
+        ["tests/core/control/test_terms.py", "tests/core/control/test_reference.py"],
     ),
     "controller": (
-        ["core/controller.py"],
-        ["tests/core/test_reference.py", "tests/core/test_terms.py", "tests/core/test_stepper.py"],
+        ["core/control/controller.py"],
+        ["tests/core/control/test_reference.py", "tests/core/control/test_terms.py", "tests/core/sim/test_stepper.py"],
     ),
     "run_checks": (
-        ["core/run_checks.py"],
+        ["core/checks/dynamic.py"],
         [
-            "tests/core/test_checks.py",
-            "tests/core/test_planted_bugs.py",
-            "tests/core/test_tracking.py",
-            "tests/core/test_a4.py",
-            "tests/core/test_run_checks.py",
+            "tests/core/checks/test_static.py",
+            "tests/core/checks/test_planted_bugs.py",
+            "tests/core/checks/test_tracking.py",
+            "tests/core/checks/test_a4.py",
+            "tests/core/checks/test_dynamic.py",
         ],
     ),
     "between_samples": (
-        ["core/between_samples.py"],
-        ["tests/core/test_between_samples.py", "tests/core/test_planted_bugs.py", "tests/core/test_stepper.py"],
+        ["core/checks/between_samples.py"],
+        [
+            "tests/core/checks/test_between_samples.py",
+            "tests/core/checks/test_planted_bugs.py",
+            "tests/core/sim/test_stepper.py",
+        ],
     ),
 }
-SLOW_TESTS = ["--deselect", "tests/core/test_stepper.py::test_fine_mode_converges_as_substeps_grow"]
+SLOW_TESTS = ["--deselect", "tests/core/sim/test_stepper.py::test_fine_mode_converges_as_substeps_grow"]
 
 
 def _toml_list(items: list[str]) -> str:

@@ -28,12 +28,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from core import shapes
+from core.geometry import shapes
 
 HERE = Path(__file__).resolve().parent
 R_SAFE = 0.36  # Table 1
 ROBOTS = 40
-"""Robots per group: a capital letter's outline needs about 40 points to read (core.shapes)."""
+"""Robots per group: a capital letter's outline needs about 40 points to read (core.geometry.shapes)."""
 GRID_SPACING = 1.1
 """m between grid neighbours: the crossing shape. At 10 Hz two 40-robot swarms cross each other
 without stepping past the formation barrier only as grids this sparse (the paper's are 1.2 m), with
@@ -167,7 +167,7 @@ def morph_breaks_a4() -> dict[str, Any]:
 
 def write(doc: dict[str, Any], name: str) -> Path:
     """``doc`` as ``massgame`` saves it (canonical), after loading it with every check of the format."""
-    from core import scenario_file
+    from core.files import scenario_file
 
     path = HERE / f"{name}.json"
     path.write_text(scenario_file.dumps(scenario_file.scenario_from_data(json.loads(json.dumps(doc)))))

@@ -6,8 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from core import scenario_file
-from core.model import Scenario
+from core.files import scenario_file
+from core.model.scenario import Scenario
 
 
 def group(

@@ -1,6 +1,6 @@
 """Independent checks of what a run shows, from its timeline file and its scenario.json alone.
 
-Nothing here calls ``core.summary``, ``core.run_checks`` or the recorder's measurements: the mix-up
+Nothing here calls ``core.checks.summary``, ``core.checks.dynamic`` or the recorder's measurements: the mix-up
 index is recomputed from positions and a Laplacian built from the edge lists of scenario.json, the
 distances from positions, the tracking error from the position columns, and a barrier stop from
 the ZOH formula. Definitions: /work/shared/spec/controller-notes.md (6)-(8); (8) in metres,

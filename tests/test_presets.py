@@ -19,10 +19,13 @@ import numpy as np
 import pytest
 import scipy.spatial
 
-from core import checks, scenario_file, stepper, summary
-from core.controller import CrossingController
-from core.export import write_run
-from core.model import DesiredTrajectory, Integration, Swarm
+from core.checks import static, summary
+from core.control.controller import CrossingController
+from core.files import scenario_file
+from core.files.run_writer import write_run
+from core.geometry.desired import DesiredTrajectory
+from core.model.scenario import Integration, Swarm
+from core.sim import stepper
 from tests import preset_claims as claims
 
 Array = np.ndarray
@@ -68,7 +71,7 @@ def test_preset_is_canonical_and_statically_clean(name):
     else:  # the showcase: Table 1 but for a realistic sensing radius
         assert dataclasses.replace(sc.params, sense_radius=10.0) == type(sc.params)()
     assert all(g.path.interpolation == "step" for g in sc.groups)  # fixed desired positions
-    violations = {f.check for f in checks.static_checks(sc) if f.severity == "violation"}
+    violations = {f.check for f in static.static_checks(sc) if f.severity == "violation"}
     assert violations == STATIC_VIOLATIONS.get(name, set())
 
 
@@ -109,7 +112,7 @@ FLAG_WORDS = re.compile(r"\(6\) (?P<m>holds|violated), \(7\) (?P<c>holds|violate
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory):
-    """name, mode -> the folder of a fresh run written by core.export.write_run (once per module)."""
+    """name, mode -> the folder of a fresh run written by core.files.run_writer.write_run (once per module)."""
     done: dict[tuple[str, str], Path] = {}
 
     def get(name: str, mode: str = "zoh") -> Path:

@@ -1,7 +1,7 @@
 """The storyboard presets (format 2): what each description says a 10 Hz run shows, verified from
 the run's timeline.csv and scenario.json by the suite's own reader and arithmetic.
 
-Nothing here asks core.run_checks or the summary whether a condition holds: the mix-up index is
+Nothing here asks core.checks.dynamic or the summary whether a condition holds: the mix-up index is
 L (z - z^d) from the timeline's positions and a Laplacian built here from the graph names (with a
 formation that moves, z^d = zbar^d + sigma(t) and L 1 = 0, so L (z - z^d) = L (z - sigma(t))), the
 distances from positions, (8) in metres, A3/A5/A6 from positions and velocities (tests/preset_claims.py),
@@ -21,8 +21,11 @@ import scipy.optimize
 import scipy.sparse
 import scipy.spatial
 
-from core import run_checks, scenario_file, shapes, stepper
-from core.export import write_run
+from core.checks import dynamic
+from core.files import scenario_file
+from core.files.run_writer import write_run
+from core.geometry import shapes
+from core.sim import stepper
 from tests import preset_claims as claims
 from tests.test_presets import segments_cross
 from tests.timeline_reader import read_timeline
@@ -35,7 +38,7 @@ STATEMENT = re.compile(
 )
 PICTURE_TOLERANCE = 0.25
 """A picture is reached when every robot is within this fraction of R_safe of its place, relative to
-the group's centre (the definition of core.run_checks, stated here again)."""
+the group's centre (the definition of core.checks.dynamic, stated here again)."""
 
 
 def written(name: str, folder: Path) -> Path:
@@ -192,7 +195,7 @@ def _recompute(run: dict) -> tuple[dict[str, str], set[str], dict]:
 
 def test_the_storyboard_presets_are_there():
     assert {"mass-game", "morph-breaks-a4"} <= set(STORYBOARD)
-    assert PICTURE_TOLERANCE == run_checks.PICTURE_TOLERANCE
+    assert PICTURE_TOLERANCE == dynamic.PICTURE_TOLERANCE
 
 
 @pytest.mark.slow
@@ -209,7 +212,7 @@ def test_statement_at_10_hz_holds_on_the_timeline(name, run_files):
     assert found == listed, f"{name}: recomputed flags {sorted(found)}, the description lists {sorted(listed)}"
     if said["pictures"]:
         assert "picture" not in found and seen["pictures"]
-    # The run's own checker agrees (a regression record of core.run_checks, after the checks above).
+    # The run's own checker agrees (a regression record of core.checks.dynamic, after the checks above).
     assert {f["check"] for f in run["summary"]["flags"]} == listed
 
 

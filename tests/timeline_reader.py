@@ -1,6 +1,6 @@
 """The test suite's own reader of ``timeline.csv``: columns by name into numpy arrays (csv and numpy only).
 
-It shares no code with ``core`` (not ``core.exporters.timeline``, not ``core.export``), so the preset
+It shares no code with ``core`` (not ``core.files.run_folder``, not ``core.files.run_writer``), so the preset
 checks built on it survive a change of how runs are recorded, and a bug in the recorder cannot hide
 itself. The file's documented layout (README, "Reading the outputs"): one row per robot per control
 step, ordered by t, then group order, then robot index; the header names the columns.

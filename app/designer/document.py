@@ -26,10 +26,10 @@ from collections.abc import Callable
 from typing import Any
 
 from app.designer import templates
-from core import scenario_file
 from core.errors import ScenarioError
-from core.model import Scenario
-from core.params import Params
+from core.files import scenario_file
+from core.model.params import Params
+from core.model.scenario import Scenario
 
 PALETTE = ("#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f")
 DEFAULT_SEGMENT_TIME = 20.0

@@ -1,5 +1,5 @@
 """The frames of one run for the time slider, in bounded memory: the newest in memory, older ones
-read back from the run's record on disk (``core.record``, the same Parquet record ``massgame
+read back from the run's record on disk (``core.results.record``, the same Parquet record ``massgame
 simulate`` writes).
 
 The positions, velocities and desired positions of a frame (48 bytes a robot) are kept in chunks
@@ -20,13 +20,13 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from core import record as core_record
+from core.results import record as core_record
 
 Array = npt.NDArray[np.float64]
 HISTORY_BUDGET_MB = 64.0
 """MB of frames (positions, velocities, desired positions) a run keeps in memory; older frames are
 read back from the run record. The newest chunk and the frames whose block is not on disk yet are
-kept whatever the budget (a block is at most ``core.record.BLOCK_ROWS`` robot-steps)."""
+kept whatever the budget (a block is at most ``core.results.record.BLOCK_ROWS`` robot-steps)."""
 CHUNK_BYTES = 4 << 20
 """Bytes per chunk of frames in memory (at least one frame)."""
 _PAIRS = ("z", "v", "z_d")

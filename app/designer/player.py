@@ -24,11 +24,11 @@ import numpy.typing as npt
 
 import core
 from app.designer.history import HISTORY_BUDGET_MB, Frame, FrameHistory, give_back_memory
-from core.checks import Flag
-from core.model import Scenario, Swarm
-from core.record import TempRecord
-from core.run import Run, Stop
-from core.run_checks import RunChecker
+from core.checks.dynamic import RunChecker
+from core.checks.static import Flag
+from core.model.scenario import Scenario, Swarm
+from core.results.record import TempRecord
+from core.results.run import Run, Stop
 
 Array = npt.NDArray[np.float64]
 TIME_LIMIT = 120.0  # s of computing per run (Settings.run_time_limit when served)
@@ -38,7 +38,7 @@ SPEEDS: dict[str, float] = {"x1": 1.0, "x2": 2.0, "x5": 5.0, "x10": 10.0, "x50":
 class RunToken:
     """One run's private state: only its own worker writes here, only while it is current.
 
-    The run records to a temporary run record of its own (``core.record.TempRecord``), which the
+    The run records to a temporary run record of its own (``core.results.record.TempRecord``), which the
     history reads older frames back from; ``release`` deletes it once the run is dropped and its
     worker has ended (whichever comes last).
     """

@@ -12,8 +12,9 @@ import numpy.typing as npt
 import trimesh
 import viser
 
-from core import storyboard
-from core.model import DesiredTrajectory, Swarm, initial_state
+from core.geometry import storyboard
+from core.geometry.desired import DesiredTrajectory
+from core.model.scenario import Swarm, initial_state
 
 Array = npt.NDArray[np.float64]
 ALERT = (255, 0, 0)
@@ -241,7 +242,7 @@ class NextShapes:
     Attributes:
         rows: (M,) global robot indices (group order) of the robots drawn.
         targets: (M, 2) robot j's place in its group's next picture: zbar_i^d(t_k) + P_k[j], m
-            (P_k from ``core.storyboard.composed_offsets``: which robot takes which slot).
+            (P_k from ``core.geometry.storyboard.composed_offsets``: which robot takes which slot).
     """
 
     def __init__(self, rows: npt.NDArray[np.int64], targets: Array) -> None:

@@ -22,9 +22,9 @@ from app import storage
 from app.designer.document import KEY_OPS, Command, Document, EditRefused, load_command
 from app.designer.history import Frame, FrameHistory
 from app.designer.player import Player
-from core import scenario_file
-from core.checks import Flag
+from core.checks.static import Flag
 from core.errors import ScenarioError
+from core.files import scenario_file
 
 CLICK_MODES: tuple[str, ...] = ("add waypoint", "add robot", "select")
 HISTORY_LIMIT = 1000

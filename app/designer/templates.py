@@ -1,8 +1,8 @@
-"""Formation templates for the designer: core.shapes.template, as lists for the document."""
+"""Formation templates for the designer: core.geometry.shapes.template, as lists for the document."""
 
 from __future__ import annotations
 
-from core import shapes
+from core.geometry import shapes
 
 TEMPLATES: tuple[str, ...] = shapes.TEMPLATES
 
@@ -10,7 +10,7 @@ TEMPLATES: tuple[str, ...] = shapes.TEMPLATES
 def formation(
     template: str, *, count: int = 6, rows: int = 2, cols: int = 3, spacing: float = 1.0, heading: float = 0.0
 ) -> list[list[float]]:
-    """Offsets of a formation template (core.shapes.template), rounded to the micrometre for the file.
+    """Offsets of a formation template (core.geometry.shapes.template), rounded to the micrometre for the file.
 
     Args:
         template: one of TEMPLATES; ``grid`` is rows x cols robots, the others ``count`` robots.

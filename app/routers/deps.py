@@ -10,9 +10,9 @@ from fastapi import Depends, HTTPException, Request
 from app.runs import RunStore
 from app.settings import Settings
 from app.storage import ScenarioStore
-from core import scenario_file
 from core.errors import ScenarioError
-from core.model import Scenario
+from core.files import scenario_file
+from core.model.scenario import Scenario
 
 SCENARIO_BODY = {
     "requestBody": {
@@ -90,7 +90,7 @@ async def _receive(request: Request, settings: Settings, reserve) -> bytearray:
 async def scenario_body(request: Request, settings: SettingsDep) -> Scenario:
     """The request body parsed as a scenario: 413 when too large, 429 when the bodies in progress
     hold their budget, 408 when it comes too slowly, 422 with places when invalid (the limits of
-    ``core.scenario_file`` on robots, groups, graph edges and waypoints included)."""
+    ``core.files.scenario_file`` on robots, groups, graph edges and waypoints included)."""
     declared = request.headers.get("content-length")
     if declared is not None and declared.isdigit() and int(declared) > settings.max_body_bytes:
         raise HTTPException(

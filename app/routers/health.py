@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Request
 
-from core import scenario_file
+from core.files import scenario_file
 
 router = APIRouter(prefix="/api", tags=["health"])
 

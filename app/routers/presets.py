@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException
 
 from app import resources
-from core import scenario_file
+from core.files import scenario_file
 
 router = APIRouter(prefix="/api/presets", tags=["presets"])
 

@@ -7,8 +7,8 @@ from fastapi import APIRouter, HTTPException, Response
 from app.errors import name_taken, storage_failed
 from app.routers.deps import SCENARIO_BODY, ScenarioDep, StoreDep
 from app.storage import BadName, NameTaken, StorageError
-from core import scenario_file
 from core.errors import ScenarioError
+from core.files import scenario_file
 
 router = APIRouter(prefix="/api/scenarios", tags=["scenarios"])
 

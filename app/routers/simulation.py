@@ -12,7 +12,8 @@ from fastapi.responses import StreamingResponse
 
 from app import jobs
 from app.routers.deps import SCENARIO_BODY, RunsDep, ScenarioDep, SettingsDep
-from core import checks, export
+from core.checks import static
+from core.files import run_writer
 
 router = APIRouter(prefix="/api", tags=["simulation"])
 
@@ -20,7 +21,7 @@ router = APIRouter(prefix="/api", tags=["simulation"])
 @router.post("/check", openapi_extra=SCENARIO_BODY)
 def check(scenario: ScenarioDep) -> dict:
     """The static checks (A1, A2, A4, connectivity, radii) of a scenario."""
-    flags = checks.static_checks(scenario)
+    flags = static.static_checks(scenario)
     return {"ok": not any(f.severity == "violation" for f in flags), "flags": [f.as_dict() for f in flags]}
 
 
@@ -174,9 +175,9 @@ def _download(request: Request, run_id: str, runs, settings, kind: str) -> Strea
             headers={"Retry-After": "1"},
         )
     if kind == "csv":
-        return Download(export.iter_timeline_csv(run), downloads, filename="timeline.csv")
+        return Download(run_writer.iter_timeline_csv(run), downloads, filename="timeline.csv")
     return Download(
-        export.iter_timeline_parquet(run),
+        run_writer.iter_timeline_parquet(run),
         downloads,
         filename="timeline.parquet",
         media_type="application/vnd.apache.parquet",

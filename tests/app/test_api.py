@@ -12,7 +12,7 @@ from fastapi.testclient import TestClient
 
 from app.main import build_app
 from app.settings import Settings
-from core.export import TIMELINE_HEADER
+from core.files.run_writer import TIMELINE_HEADER
 from tests.helpers import TRIANGLE, document, group
 
 PRESETS = Path(__file__).resolve().parents[2] / "scenarios"

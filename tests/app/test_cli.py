@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core.export import TIMELINE_HEADER
+from core.files.run_writer import TIMELINE_HEADER
 from tests.helpers import TRIANGLE, document, group
 
 MASSGAME = shutil.which("massgame") or ""

@@ -7,7 +7,7 @@ import csv
 import json
 
 from app.cli import main
-from core.exporters import read_run_folder
+from core.files.exporters import read_run_folder
 from tests.helpers import TRIANGLE, document, group
 
 

@@ -18,7 +18,9 @@ print(json.dumps({{"modules": sorted(sys.modules), "top": top, "stdlib": sorted(
 """
 
 HEAVY = ("pydantic", "matplotlib", "pyarrow", "rosbags", "fastapi", "viser")
-NOT_ON_THE_CONTROLLER_CHAIN = ("core.stepper", "core.scenario_file", "core.export", "core.summary", "core.orca")
+NOT_ON_THE_CONTROLLER_CHAIN = (
+    "core.sim.stepper", "core.files.scenario_file", "core.files.run_writer", "core.checks.summary", "core.control.orca",
+)  # fmt: skip
 
 
 BASELINE = "numpy, scipy.sparse, scipy.sparse.csgraph, scipy.spatial"
@@ -37,21 +39,21 @@ def _imported(module: str) -> dict[str, list[str]]:
 
 
 def test_controller_imports_numpy_and_scipy_only() -> None:
-    seen = _imported("core.controller")
+    seen = _imported("core.control.controller")
     modules = set(seen["modules"])
     heavy = sorted(m for m in modules if m.split(".")[0] in HEAVY)
-    assert not heavy, f"import core.controller loads {heavy}"
+    assert not heavy, f"import core.control.controller loads {heavy}"
     chain = sorted(m for m in NOT_ON_THE_CONTROLLER_CHAIN if m in modules)
-    assert not chain, f"import core.controller loads {chain}"
+    assert not chain, f"import core.control.controller loads {chain}"
     # Every package outside the standard library is core, or one that numpy and scipy load themselves.
     extra = _third_party(seen) - _third_party(_imported(BASELINE)) - {"core"}
-    assert not extra, f"import core.controller loads {sorted(extra)} beyond numpy and scipy"
-    assert "core.controller" in modules and "scipy.spatial" in modules
+    assert not extra, f"import core.control.controller loads {sorted(extra)} beyond numpy and scipy"
+    assert "core.control.controller" in modules and "scipy.spatial" in modules
 
 
 def test_terms_import_numpy_and_scipy_only() -> None:
-    seen = _imported("core.terms.collision_velocity, core.terms.collision_position, core.terms.formation, "
-                     "core.terms.tracking")  # fmt: skip
+    terms = ("collision_velocity", "collision_position", "formation", "tracking")
+    seen = _imported(", ".join(f"core.control.terms.{t}" for t in terms))
     extra = _third_party(seen) - _third_party(_imported(BASELINE)) - {"core"}
     assert not extra, f"the cost terms load {sorted(extra)} beyond numpy and scipy"
 
@@ -61,7 +63,7 @@ def test_the_package_api_still_resolves_lazily() -> None:
 
     assert callable(core.simulate) and callable(core.load_scenario) and callable(core.summarize)
     assert issubclass(core.SimulationRefused, ValueError)
-    assert core.stepper.simulate is core.simulate
+    assert core.sim.stepper.simulate is core.simulate
     assert set(core.__all__) <= set(dir(core))
     try:
         core.no_such_name  # noqa: B018

@@ -42,11 +42,12 @@ from pathlib import Path
 
 body = Path(sys.argv[1]).read_bytes()
 out = {}
-from core import checks, scenario_file
+from core.checks import static
+from core.files import scenario_file
 from core.errors import ScenarioError
 try:
     scenario = scenario_file.parse_scenario(body, "body")
-    out["core"] = {"loaded": True, "flags": [f.as_dict() for f in checks.static_checks(scenario)]}
+    out["core"] = {"loaded": True, "flags": [f.as_dict() for f in static.static_checks(scenario)]}
     del scenario
 except ScenarioError as err:
     out["core"] = {"loaded": False, "error": str(err)}

@@ -15,8 +15,8 @@ import stat
 
 import pytest
 
-from core import scenario_file
 from core.errors import ScenarioError
+from core.files import scenario_file
 from tests.security.bounded import load_three_ways, one_group, run_limited
 
 EDGE_LIMIT = "over the limit of 200000 graph edges per scenario"  # MAX_EDGES, as the README states it

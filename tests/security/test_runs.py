@@ -28,7 +28,7 @@ import core
 from app.designer.player import Player
 from app.main import build_app
 from app.settings import Settings
-from core import export
+from core.files import run_writer
 
 FIG2 = json.loads((Path(__file__).resolve().parents[2] / "scenarios" / "fig2-crossing.json").read_text())
 HEADERS = {"Content-Type": "application/json", "Host": "127.0.0.1"}
@@ -133,7 +133,7 @@ def test_designer_run_stops_at_the_wall_clock_limit():
     """The designer's live preview gets the same bound (its computing time; pauses do not count)."""
     player = Player()
     player.time_limit = 1.0
-    player.load(core.scenario_file.scenario_from_data(LONG))
+    player.load(core.files.scenario_file.scenario_from_data(LONG))
     player.set_speed(float("inf"))
     player.play()
     try:
@@ -167,7 +167,7 @@ def test_a_disconnecting_client_frees_its_slot(tmp_path):
 
 def test_finished_runs_are_kept_within_a_byte_budget(tmp_path):
     """Runs are dropped by bytes (oldest first), not by count; one run over the whole budget is answered, not kept."""
-    run = core.simulate(core.scenario_file.scenario_from_data(small(20.0)))
+    run = core.simulate(core.files.scenario_file.scenario_from_data(small(20.0)))
     size = run.record.disk_bytes()  # the record, on disk while the run is kept
     size += sum(v.nbytes for v in vars(run).values() if isinstance(v, np.ndarray))
     size += sum(v.nbytes for v in vars(run.swarm).values() if isinstance(v, np.ndarray))
@@ -192,7 +192,7 @@ def big_run():
     group["formation"] = [[0.8 * (i % side), 0.8 * (i // side)] for i in range(side * side)]
     group["graph"] = "delaunay"
     doc["groups"] = [group]
-    return core.simulate(core.scenario_file.scenario_from_data(doc))
+    return core.simulate(core.files.scenario_file.scenario_from_data(doc))
 
 
 def test_timeline_downloads_stream_and_are_bounded(tmp_path):
@@ -205,18 +205,18 @@ def test_timeline_downloads_stream_and_are_bounded(tmp_path):
         with http.stream("GET", path) as one, http.stream("GET", path) as two:
             assert one.status_code == two.status_code == 200
             assert one.headers.get("transfer-encoding") == "chunked" and "content-length" not in one.headers
-            assert next(one.iter_bytes()).startswith(export.TIMELINE_HEADER.encode())
+            assert next(one.iter_bytes()).startswith(run_writer.TIMELINE_HEADER.encode())
             # answered while both downloads are still open: a third that waited for a slot would time out
             third = httpx.get(path, timeout=20)
             assert third.status_code == 429 and third.headers["retry-after"] == "1", third.status_code
             assert "downloads" in third.json()["error"]
         # both clients went away mid-download: their slots are free again
-        small_id = app.state.runs.add(core.simulate(core.scenario_file.scenario_from_data(small())))
+        small_id = app.state.runs.add(core.simulate(core.files.scenario_file.scenario_from_data(small())))
         small_path = f"{url}/api/runs/{small_id}/timeline.csv"
         whole = wait_until(lambda: (r := http.get(small_path)).status_code == 200 and r, 20.0)
         assert whole, "the downloads of clients that went away still held their slots"
-        assert whole.text == export.timeline_csv(app.state.runs.get(small_id))
-    chunks = export.iter_timeline_csv(run, rows_per_chunk=1000)  # the source: pieces of whole steps
+        assert whole.text == run_writer.timeline_csv(app.state.runs.get(small_id))
+    chunks = run_writer.iter_timeline_csv(run, rows_per_chunk=1000)  # the source: pieces of whole steps
     first, second = next(chunks), next(chunks)
-    assert first == export.TIMELINE_HEADER + "\n"
+    assert first == run_writer.TIMELINE_HEADER + "\n"
     assert second.count("\n") == 2 * 400  # two steps of 400 robots, not the file

@@ -17,8 +17,8 @@ from app.designer.panels.base import Panel
 from app.designer.scene import notify
 from app.designer.session import EditRefused
 from app.designer.text import md_escape
-from core import export, scenario_file
 from core.errors import Problem, ScenarioError
+from core.files import run_writer, scenario_file
 
 MAX_UPLOAD_BYTES = scenario_file.MAX_FILE_BYTES
 MAX_LISTED = 25
@@ -155,7 +155,7 @@ class FilesPanel(Panel):
             if run is None:
                 notify(ev.client, "No finished run yet", _not_ready(s), error=True)
                 return
-            self.send(ev.client, "timeline.csv", export.timeline_csv(run).encode())
+            self.send(ev.client, "timeline.csv", run_writer.timeline_csv(run).encode())
 
         @self.download_summary.on_click
         def _(ev) -> None:
@@ -194,7 +194,7 @@ class FilesPanel(Panel):
 
     def export_current(self, client, name: str) -> bytes | None:
         """The finished run through an exporter: a file's bytes, or a folder zipped."""
-        from core.exporters import get_exporter, read_run_folder
+        from core.files.exporters import get_exporter, read_run_folder
 
         run = self.session.player.run
         if run is None:
@@ -202,7 +202,7 @@ class FilesPanel(Panel):
             return None
         with tempfile.TemporaryDirectory(prefix="massgame-export-") as tmp:
             folder = Path(tmp) / "run"
-            export.write_run(run, folder)
+            run_writer.write_run(run, folder)
             exporter = get_exporter(name)
             options = {}
             if name == "report":  # its folder is deleted below: say where the run came from instead

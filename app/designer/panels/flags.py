@@ -11,8 +11,8 @@ import viser
 
 from app.designer.panels.base import Panel
 from app.designer.text import md_escape
-from core.checks import Flag
-from core.run_checks import order_flags
+from core.checks.dynamic import order_flags
+from core.checks.static import Flag
 
 LOUD = ("A3", "A6", "barrier")
 MAX_BUTTONS = 40

@@ -1,4 +1,4 @@
-"""Repair: "Find a fix" searches changes to the program on stage (``core.repair``) in the background,
+"""Repair: "Find a fix" searches changes to the program on stage (``core.studies.repair``) in the background,
 lists the verified fixes, previews the chosen one as ghost paths on this person's stage, and applies
 one as one undoable edit.
 
@@ -20,7 +20,8 @@ import viser
 from app.designer.panels.base import Panel, Worker
 from app.designer.scene import hex_rgb, notify
 from app.designer.text import md_escape
-from core import repair, scenario_file
+from core.files import scenario_file
+from core.studies import repair
 
 
 def report_markdown(text: str) -> str:
@@ -53,7 +54,7 @@ class RepairPanel(Panel):
         self.preview_nodes: list = []  # the handles drawn (render thread only)
         self._drawn: tuple | None = None
         self.report: repair.Report | None = None
-        self.search_options: dict = {}  # more keywords of ``core.repair.repair`` (a test narrows the search)
+        self.search_options: dict = {}  # more keywords of ``core.studies.repair.repair`` (a test narrows the search)
         self._revision = -1
         self._cancel = threading.Event()
         self._worker = Worker("massgame-repair")

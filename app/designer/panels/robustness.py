@@ -1,4 +1,4 @@
-"""Robustness: N seeded perturbed runs of the program on stage in the background (``core.robustness``),
+"""Robustness: N seeded perturbed runs of the program on stage in the background (``core.studies.robustness``),
 the share of runs keeping (6), (7), (8) with their 95 % Wilson intervals, a histogram per margin, and
 a button that opens the worst run's placement on stage."""
 
@@ -14,8 +14,9 @@ import viser
 from app.designer.panels.base import Panel, Worker
 from app.designer.scene import notify
 from app.designer.text import md_escape
-from core import robustness, scenario_file, tuning
-from core.perturb import Perturbation
+from core.control.perception import Perturbation
+from core.files import scenario_file
+from core.studies import robustness, sweep
 
 MAX_RUNS = 40
 """At most this many runs from the designer (the command line has no bound)."""
@@ -100,7 +101,7 @@ class RobustnessPanel(Panel):
     def _work(self, document: dict, runs: int) -> None:
         scenario, perturbation, seed = self._study
         task = robustness.RunTask(perturbation.as_dict(), seed)
-        source = tuning.run_local(document, list(range(runs)), max(1, min(runs, os.cpu_count() or 1)), task)
+        source = sweep.run_local(document, list(range(runs)), max(1, min(runs, os.cpu_count() or 1)), task)
         try:
             for row in source:
                 self.rows.append(row)

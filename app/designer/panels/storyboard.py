@@ -17,7 +17,7 @@ from app.designer.panels.base import Panel
 from app.designer.scene import notify
 from app.designer.session import EditRefused
 from app.designer.text import md_escape
-from core import shapes
+from core.geometry import shapes
 
 KINDS: tuple[str, ...] = (*shapes.TEMPLATES, "text", "capture current positions", "points")
 """What a new shape is made from (the templates, then text, a capture and explicit points)."""

@@ -10,7 +10,8 @@ import viser
 from app.designer.panels.base import Panel, Worker
 from app.designer.scene import notify
 from app.designer.text import md_escape
-from core import scenario_file, tuning
+from core.files import scenario_file
+from core.studies import sweep
 
 MAX_COMBINATIONS = 36
 
@@ -37,9 +38,9 @@ class TunePanel(Panel):
             notify(client, "A sweep is running", "wait for it to finish", error=True)
             return False
         try:
-            varies = [tuning.parse_vary(t.value) for t in (self.vary_a, self.vary_b) if t.value.strip()]
-            combos = tuning.combinations(varies)
-        except tuning.SweepError as err:
+            varies = [sweep.parse_vary(t.value) for t in (self.vary_a, self.vary_b) if t.value.strip()]
+            combos = sweep.combinations(varies)
+        except sweep.SweepError as err:
             notify(client, "Cannot sweep", str(err), error=True)
             return False
         if not combos or len(combos) > MAX_COMBINATIONS:
@@ -59,7 +60,7 @@ class TunePanel(Panel):
 
     def _work(self, document: dict, combos: list[dict]) -> None:
         try:
-            for row in tuning.run_local(document, combos, max(1, min(len(combos), os.cpu_count() or 1))):
+            for row in sweep.run_local(document, combos, max(1, min(len(combos), os.cpu_count() or 1))):
                 self.rows.append(row)
                 self.status.content = f"running {len(self.rows)} of {len(combos)}..."
         except Exception as err:  # a broken pool: say so in the panel

@@ -1,0 +1,506 @@
+"""Checks that need the simulation, fed one state at a time so a live view can show them as they appear.
+
+A3 (strict reading: a robot in an interacting pair, N^z or the active part of N^v, whose desired
+path velocity is not zero, or whose formation morphs while it meets another group: sigmadot not
+zero), A5 (two robots of the same group inside R_safe), A6 (interactions within the last
+``settle_time`` seconds of the run), conditions (6)-(8), a storyboard's pictures reached
+("picture"), and a barrier stop. Consecutive flagged control steps merge into one interval.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+
+import numpy as np
+import numpy.typing as npt
+
+from core.checks.intervals import Intervals
+from core.checks.static import Flag
+from core.control.terms import formation
+from core.model.scenario import Scenario, Swarm
+from core.results.run import Run, Stop
+
+Array = npt.NDArray[np.float64]
+IndexArray = npt.NDArray[np.int64]
+
+A3_SPEED_TOLERANCE = 1e-9
+"""m/s: a desired speed above this counts as moving for A3."""
+
+INTERACTION_SPEED_TOLERANCE = 1e-5
+"""m/s: a pair in the velocity cone whose relative speed is at most this is at rest, not interacting
+(the cone's direction is meaningless there and the term is negligible); counts for A3, A6 and the time
+the crossing finished. The controller itself uses the exact active set."""
+
+COLLISION_TOLERANCE = 1e-6
+"""m: a pair closer than 2r by less than this touches rather than overlaps (RVO2 computes in float32)."""
+
+TRACKING_TOLERANCE = 0.01
+"""Condition (8) holds when the tracking error at the end of the run is at most this fraction of
+its peak since the last change of the desired positions (see ``tracking_condition``)."""
+
+PICTURE_TOLERANCE = 0.25
+"""A storyboard's picture k is reached when, at some state between t_k and the start of the next
+morph (the end of the run for the last), every robot of the group is within this fraction of R_safe
+of its place in the picture, both taken relative to the group's centre (the shape, wherever the
+path has the group: where the group is, is condition (8)'s)."""
+
+TRACKING_NEGLIGIBLE = 1e-9
+"""m: a tracking error whose peak (since the last change of z^d) is below this counts as none at all."""
+
+
+def last_desired_change(scenario: Scenario) -> float:
+    """The time of the last change of the desired positions z^d, s (0 if they never change).
+
+    A step path changes z^d at each waypoint time (from the second waypoint on, where the point
+    moves); a smooth path changes it continuously up to such a waypoint. Either way the last change
+    is the latest waypoint time whose point differs from the one before. A storyboard changes it
+    until the end of its last morph (sigma(t) is part of z^d). It may lie after the end of the run
+    (a path still moving when the run ends).
+    """
+    last = max((key.time for g in scenario.groups for key in g.keys[1:]), default=0.0)
+    for g in scenario.groups:
+        moves = np.flatnonzero(np.any(np.diff(g.path.points, axis=0) != 0, axis=1))
+        if moves.size:
+            last = max(last, float(g.path.times[moves[-1] + 1]))
+    return last
+
+
+@dataclasses.dataclass(frozen=True)
+class TrackingSummary:
+    """Condition (8) over one run, from ``tracking_condition``.
+
+    Attributes:
+        initial: tracking error at t = 0, m.
+        since: the last change of the desired positions, s (the start of the window).
+        peak: the largest tracking error from ``since`` to the end, m (the final one if the run
+            ended before ``since``: z^d was still changing).
+        final: tracking error at the end of the run, m.
+        settled_t: the first time from which the error stays at or below TRACKING_TOLERANCE x peak
+            to the end, s, or None when the final error is above it.
+        completed: the run reached its duration.
+    """
+
+    initial: float
+    since: float
+    peak: float
+    final: float
+    settled_t: float | None
+    completed: bool
+
+    @property
+    def ratio_to_peak(self) -> float:
+        return self.final / self.peak if self.peak > 0 else 0.0
+
+    @property
+    def holds(self) -> bool:
+        return self.completed and (self.peak < TRACKING_NEGLIGIBLE or self.final <= TRACKING_TOLERANCE * self.peak)
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "initial": self.initial,
+            "since_t": self.since,
+            "peak": self.peak,
+            "final": self.final,
+            "ratio_to_peak": self.ratio_to_peak,
+            "settled_t": self.settled_t,
+            "holds": self.holds,
+        }
+
+
+def tracking_condition(t: Array, error: Array, since: float, completed: bool) -> TrackingSummary:
+    """Condition (8), the one definition every check and report uses.
+
+    (8) holds when the tracking error e(t) = sqrt(sum over robots of ||z_ij - z_ij^d||^2) (m) at the
+    end of the run is at most TRACKING_TOLERANCE (1 %) of its peak measured since the last change of
+    the desired positions z^d (``last_desired_change``: since the last waypoint time of a step path,
+    the end of the last move of a smooth one, t = 0 if z^d never changes), and the run completed.
+
+    Args:
+        t: (S,) state times, s.
+        error: (S,) tracking error e at those times, m.
+        since: the last change of z^d, s.
+        completed: the run reached its duration.
+    """
+    if not t.size:
+        return TrackingSummary(0.0, since, 0.0, 0.0, None, completed)
+    window = t >= since
+    if not np.any(window):  # z^d still changing at the end: the window is the last state alone
+        window = np.arange(t.size) == t.size - 1
+    first = int(np.argmax(window))
+    peak = float(error[window].max())
+    final = float(error[-1])
+    settled: float | None = None
+    if peak < TRACKING_NEGLIGIBLE:
+        settled = float(t[first])
+    else:
+        above = np.flatnonzero(error[first:] > TRACKING_TOLERANCE * peak)
+        k = first + (int(above[-1]) + 1 if above.size else 0)
+        settled = float(t[k]) if k < t.size else None
+    return TrackingSummary(float(error[0]), since, peak, final, settled, completed)
+
+
+@dataclasses.dataclass
+class Picture:
+    """Whether one picture of a storyboard is reached (``PICTURE_TOLERANCE``), fed state by state.
+
+    Attributes:
+        group: group index.
+        key: key index k.
+        t_start: t_k, s.
+        t_end: the next morph's start (inf for the last key), s.
+        best: the smallest, over the states of the window so far, of the largest robot's distance
+            from its place relative to the group's centre, m (inf before the window).
+        best_t: when, s.
+        worst_robots: at that state, the robots beyond the tolerance (global indices).
+        states: states seen in the window.
+    """
+
+    group: int
+    key: int
+    t_start: float
+    t_end: float
+    best: float = float("inf")
+    best_t: float = float("nan")
+    worst_robots: tuple[int, ...] = ()
+    states: int = 0
+    target: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 2)), repr=False)
+    """(m, 2) the picture's offsets P_k relative to their centre, m."""
+
+    def add(self, t: float, z: Array, swarm: Swarm, safe_radius: float) -> None:
+        if t < self.t_start - 1e-9 or (t > self.t_end + 1e-9 and self.states) or self.best <= 0.0:
+            return
+        a, b = int(swarm.group_start[self.group]), int(swarm.group_start[self.group + 1])
+        target = self.target
+        here = z[a:b] - z[a:b].mean(axis=0)
+        error = np.hypot(here[:, 0] - target[:, 0], here[:, 1] - target[:, 1])
+        self.states += 1
+        worst = float(error.max())
+        if worst < self.best:
+            self.best, self.best_t = worst, t
+            self.worst_robots = tuple((a + np.flatnonzero(error > PICTURE_TOLERANCE * safe_radius)).tolist())
+
+    def flag(self, scenario: Scenario, swarm: Swarm, t_now: float) -> Flag | None:
+        """The flag of a picture not reached (None if reached, or its window has not begun)."""
+        tol = PICTURE_TOLERANCE * scenario.params.safe_radius
+        if not self.states or self.best <= tol:
+            return None
+        g = scenario.groups[self.group]
+        until = (
+            f"before its next morph starts at t = {self.t_end:g} s"
+            if np.isfinite(self.t_end)
+            else f"by the end of the run (t = {t_now:g} s)"
+        )
+        return Flag(
+            "picture",
+            self.t_start,
+            min(self.t_end, t_now),
+            tuple(swarm.robot_ids(list(self.worst_robots))),
+            f"group {g.name!r} does not reach picture {self.key} (shape {self.key}, due at t = {self.t_start:g} s) "
+            f"{until}: at best (t = {self.best_t:g} s) a robot is {self.best:.4g} m from its place relative to the "
+            f"group's centre, over {tol:.4g} m ({PICTURE_TOLERANCE:g} R_safe)",
+            self.best,
+        )
+
+
+def _pictures(scenario: Scenario) -> list[Picture]:
+    from core.geometry.storyboard import composed_offsets
+
+    found = []
+    for gi, g in enumerate(scenario.groups):
+        if len(g.keys) < 2:
+            continue
+        offsets = composed_offsets(g)
+        for k, key in enumerate(g.keys):
+            end = g.keys[k + 1].time - g.keys[k + 1].morph if k + 1 < len(g.keys) else float("inf")
+            found.append(Picture(gi, k, float(key.time), float(end), target=offsets[k] - offsets[k].mean(axis=0)))
+    return found
+
+
+class RunChecker:
+    """Accumulates the dynamic checks state by state.
+
+    Args:
+        scenario: the scenario being run.
+        swarm: its robots.
+    """
+
+    def __init__(self, scenario: Scenario, swarm: Swarm) -> None:
+        self.scenario = scenario
+        self.swarm = swarm
+        self.a3 = Intervals()
+        self.a5 = Intervals(worst="min")
+        self.mixup = Intervals()
+        self.collision = Intervals(worst="min")
+        self.last_interaction: float | None = None
+        self._recent: collections.deque[tuple[float, IndexArray]] = collections.deque()
+        self._tracking_t: list[float] = []
+        self._tracking_error: list[float] = []
+        self.tracking_since = last_desired_change(scenario)
+        self.t = 0.0
+        from core.geometry.storyboard import Formation
+
+        self.formation = Formation(scenario, swarm)
+        self.a3_morph = Intervals()
+        self.pictures = [] if self.formation.static else _pictures(scenario)
+
+    def add_state(
+        self,
+        k: int,
+        t: float,
+        *,
+        z: Array,
+        v: Array,
+        v_d: Array,
+        mix: Array,
+        nz_pairs: IndexArray,
+        nv_pairs: IndexArray,
+        min_distance: float,
+        min_pair: tuple[int, int],
+        tracking_error: float,
+    ) -> None:
+        """Check state k (time t): positions z, velocities v, desired velocities v_d, mix-up entries mix
+        (all (N, 2)), the pairs in N^z and in the active cone, the closest pair and the tracking error
+        sqrt(sum ||z - z^d||^2) (m)."""
+        p = self.scenario.params
+        self.t = t
+        self._tracking_t.append(t)
+        self._tracking_error.append(tracking_error)
+
+        nv_pairs = nv_pairs.reshape(-1, 2)
+        if len(nv_pairs):
+            rel = v[nv_pairs[:, 0]] - v[nv_pairs[:, 1]]
+            nv_pairs = nv_pairs[np.hypot(rel[:, 0], rel[:, 1]) > INTERACTION_SPEED_TOLERANCE]
+        interacting = np.concatenate([nz_pairs.reshape(-1, 2), nv_pairs])
+        morphing = not self.formation.static and self.formation.moving(t)
+        if len(interacting):
+            members = np.unique(interacting)
+            self.last_interaction = t
+            self._recent.append((t, members))
+            path_v = v_d[members]
+            if morphing:  # the path's part of v^d = vbar^d + sigmadot; the morph's is its own A3 below
+                sigma_dot_all = self.formation(t)[1]
+                path_v = path_v - sigma_dot_all[members]
+                # A morph that meets another group (a pair within one group during a morph is A4's and A5's).
+                group_of = self.swarm.group_of
+                cross = interacting[group_of[interacting[:, 0]] != group_of[interacting[:, 1]]]
+                if len(cross):
+                    met = np.unique(cross)
+                    rate = np.hypot(sigma_dot_all[met, 0], sigma_dot_all[met, 1])
+                    changing = rate > A3_SPEED_TOLERANCE
+                    if np.any(changing):
+                        self.a3_morph.add(k, t, met[changing], float(rate[changing].max()))
+            speed = np.hypot(path_v[:, 0], path_v[:, 1])
+            moving = speed > A3_SPEED_TOLERANCE
+            if np.any(moving):
+                self.a3.add(k, t, members[moving], float(speed[moving].max()))
+        while self._recent and self._recent[0][0] < t - self.scenario.settle_time:
+            self._recent.popleft()
+
+        if len(nz_pairs):
+            group_of = self.swarm.group_of
+            same = nz_pairs[group_of[nz_pairs[:, 0]] == group_of[nz_pairs[:, 1]]]
+            if len(same):
+                gap = z[same[:, 1]] - z[same[:, 0]]
+                self.a5.add(k, t, same, float(np.hypot(gap[:, 0], gap[:, 1]).min()))
+
+        per_robot = np.abs(mix).max(axis=1) if mix.size else np.zeros(0)
+        over = np.flatnonzero(per_robot > p.epsilon)
+        if over.size:
+            self.mixup.add(k, t, over, float(per_robot.max()))
+        if min_distance < p.collision_distance - COLLISION_TOLERANCE:
+            self.collision.add(k, t, np.array(min_pair), min_distance)
+        for picture in self.pictures:
+            picture.add(t, z, self.swarm, p.safe_radius)
+
+    def _ids(self, robots: set[int]) -> tuple[str, ...]:
+        return tuple(self.swarm.robot_ids(sorted(robots)))
+
+    def flags_so_far(self) -> list[Flag]:
+        """A3, A5, (6) and (7) up to the last state added (open intervals included)."""
+        p = self.scenario.params
+        explain = (
+            (self.a3, "A3", lambda w: f"robots interact (inside R_safe or the velocity cone) while their desired path "
+             f"moves, at up to {w:.4g} m/s: Theorem 1 no longer guarantees (6) and (7)"),
+            (self.a3_morph, "A3", lambda w: f"robots interact (inside R_safe or the velocity cone) while their "
+             f"formation morphs, at up to {w:.4g} m/s: Theorem 1 no longer guarantees (6) and (7); morph while "
+             "clear of other groups"),
+            (self.a5, "A5", lambda w: f"robots of the same group come within {w:.4g} m of each other, "
+             f"inside R_safe = {p.safe_radius:g} m"),
+            (self.mixup, "(6)", lambda w: f"formation mix-up {w:.4g} m exceeds eps = {p.epsilon:g} m"),
+            (self.collision, "(7)", lambda w: f"robots collide: {w:.4g} m apart, "
+             f"below 2r = {p.collision_distance:g} m"),
+        )  # fmt: skip
+        return [
+            Flag(check, it.t_start, it.t_end, self._ids(it.robots), detail(it.worst), it.worst,
+                 first_robots=self._ids(it.first))
+            for intervals, check, detail in explain
+            for it in intervals.items
+        ]
+
+    def tracking(self, completed: bool) -> TrackingSummary:
+        """Condition (8) over the states added so far."""
+        return tracking_condition(
+            np.array(self._tracking_t), np.array(self._tracking_error), self.tracking_since, completed
+        )
+
+    def finish(self, stop: Stop | None, final_errors: Array | None = None) -> list[Flag]:
+        """Every flag of the run, once its last state has been added.
+
+        Args:
+            stop: why the run ended early, or None.
+            final_errors: (N,) per-robot ||z - z^d|| at the end, to name the worst robots for (8).
+        """
+        flags = self.flags_so_far()
+        for picture in self.pictures:
+            flag = picture.flag(self.scenario, self.swarm, self.t)
+            if flag is not None:
+                flags.append(flag)
+        settle = self.scenario.settle_time
+        if self.last_interaction is not None and self.last_interaction >= self.t - settle and self._recent:
+            robots = np.unique(np.concatenate([m for _, m in self._recent]))
+            flags.append(
+                Flag(
+                    "A6",
+                    self._recent[0][0],
+                    self.last_interaction,
+                    self._ids(set(robots.tolist())),
+                    f"robots still interact within the last {settle:g} s of the run "
+                    f"(last at t = {self.last_interaction:.6g} s of {self.t:.6g} s): the crossing is not finished, "
+                    f"so convergence (8) is not guaranteed",
+                    self.last_interaction,
+                    first_robots=self._ids(set(self._recent[0][1].tolist())),
+                )
+            )
+        tracking = self.tracking(completed=stop is None)
+        if not tracking.holds:
+            worst = np.argsort(-final_errors)[:3] if final_errors is not None else np.zeros(0, np.int64)
+            flags.append(
+                Flag(
+                    "(8)",
+                    self.t,
+                    self.t,
+                    self._ids(set(worst.tolist())),
+                    f"tracking has not converged: the final tracking error {tracking.final:.4g} m is "
+                    f"{100 * tracking.ratio_to_peak:.3g} % of its peak {tracking.peak:.4g} m since the last change "
+                    f"of the desired positions at t = {tracking.since:g} s (needs <= {100 * TRACKING_TOLERANCE:g} %"
+                    + (")" if tracking.completed else "; the run stopped early)"),
+                    tracking.final,
+                )
+            )
+        if stop is not None and stop.reason == "barrier":
+            value = stop.value if np.isfinite(stop.value) else float("nan")
+            a3 = [f for f in flags if f.check == "A3"]
+            flags.append(Flag("barrier", stop.t, stop.t, tuple(stop.robots), explain_stop(stop, a3), value))
+        return order_flags(flags)
+
+
+FLAG_ORDER: tuple[str, ...] = (
+    "A1", "A2", "morph", "barrier", "A3", "A4", "A5", "A6", "graph", "(6)", "(7)", "(8)", "picture"
+)  # fmt: skip
+"""The order flags are listed in: what keeps a run from starting (A1, A2), what stopped it (the
+barrier), the assumptions that explain it (A3-A6, the graph), then the conditions they guard
+((6)-(8)); any other check (radii, robot limits) after them. Within a check, by start time."""
+
+KEPT = "The run up to the last valid state is kept."
+"""The sentence of a barrier stop's message after which the stepper's generic hint follows."""
+
+
+def order_flags(flags: list[Flag]) -> list[Flag]:
+    """Flags in their explaining order (``FLAG_ORDER``), violations before warnings of a check."""
+    rank = {check: i for i, check in enumerate(FLAG_ORDER)}
+    return sorted(
+        flags, key=lambda f: (rank.get(f.check, len(FLAG_ORDER)), f.severity != "violation", f.t_start)
+    )
+
+
+def explain_stop(stop: Stop, a3: list[Flag]) -> str:
+    """A barrier stop's sentence, its hint naming the cause.
+
+    The stepper's hint (a shorter control period, the fine mode) fits a controller that overshoots
+    on its own. When A3 was violated before the stop (robots interacting while their desired path
+    moves), that is the cause Theorem 1 names: the hint says so instead, with where and when.
+
+    Args:
+        stop: the barrier stop.
+        a3: the run's A3 flags.
+    """
+    before = [f for f in a3 if f.t_start <= stop.t + 1e-9]
+    if stop.condition not in ("collision", "formation") or not before or KEPT not in stop.message:
+        return stop.message
+    stopped = set(stop.robots)
+    cause = next((f for f in before if stopped & set(f.robots)), before[0])
+    shown = ", ".join(cause.ringed[:4]) + (f" and {len(cause.ringed) - 4} more" if len(cause.ringed) > 4 else "")
+    return (
+        stop.message.split(KEPT)[0] + KEPT + f" Cause: A3 from t = {cause.t_start:g} s: robots {shown} interact "
+        "while their desired path moves (a path that crosses another group while moving), so Theorem 1 no "
+        "longer guarantees (6) and (7); hold the path still while the groups meet (step targets or a waypoint "
+        "held until the crossing is over) or route it clear of the other group."
+    )
+
+
+def _steps_index(step: IndexArray, n_states: int) -> IndexArray:
+    """Offsets such that the entries of state k are [offsets[k], offsets[k + 1])."""
+    return np.searchsorted(step, np.arange(n_states + 1))
+
+
+def iter_states(run: Run):
+    """(k, z, v, v_d) of every recorded state, read from the record block by block (memory: one block)."""
+    k = 0
+    for block in run.blocks():
+        for j in range(len(block.t)):
+            yield k, block.z[j], block.v[j], block.v_d[j]
+            k += 1
+    last = run.record.last_state()
+    if last is not None and k < run.n_states:
+        yield k, last["z"], last["v"], last["v_d"]
+
+
+def check_run(run: Run) -> RunChecker:
+    """The run's checker: the one fed as it ran, or a new one fed every recorded state (block by block)."""
+    if run.aggregates is not None:
+        return run.aggregates.checker
+    checker = RunChecker(run.scenario, run.swarm)
+    sigma_of = checker.formation
+    nz_at = _steps_index(run.nz_step, run.n_states)
+    nv_at = _steps_index(run.nv_step, run.n_states)
+    for k, z, v, v_d in iter_states(run):
+        checker.add_state(
+            k,
+            float(run.t[k]),
+            z=z,
+            v=v,
+            v_d=v_d,
+            mix=formation.mixup(run.swarm.laplacian, z, sigma_of(float(run.t[k]))[0]),
+            nz_pairs=run.nz_pairs[nz_at[k] : nz_at[k + 1]],
+            nv_pairs=run.nv_pairs[nv_at[k] : nv_at[k + 1]],
+            min_distance=float(run.min_distance[k]),
+            min_pair=(int(run.min_pair[k, 0]), int(run.min_pair[k, 1])),
+            tracking_error=float(run.tracking_error[k]),
+        )
+    return checker
+
+
+def dynamic_checks(run: Run, checker: RunChecker | None = None) -> list[Flag]:
+    """Every check that needs the simulation, for a finished (or stopped) run."""
+    if run.aggregates is not None:
+        final_errors = run.aggregates.final_errors
+    else:
+        last = run.record.last_state() if run.n_states else None
+        final_errors = np.linalg.norm(last["z"] - last["z_d"], axis=1) if last is not None else None
+    return (checker or check_run(run)).finish(run.stop, final_errors)
+
+
+def last_interaction_time(run: Run) -> float | None:
+    """Time of the last state with a pair in N^z or moving in the active velocity cone, or None."""
+    return check_run(run).last_interaction
+
+
+def tracking(run: Run) -> TrackingSummary:
+    """Condition (8) of a run (``tracking_condition`` on its recorded tracking error)."""
+    return tracking_condition(run.t, run.tracking_error, last_desired_change(run.scenario), run.completed)
+
+
+def tracking_summary(run: Run) -> dict[str, object]:
+    """Initial, peak (since the last change of z^d) and final tracking error, m, and whether (8) holds."""
+    return tracking(run).as_dict()

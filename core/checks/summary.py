@@ -1,0 +1,144 @@
+"""The summary of a run: the three conditions with their worst values, the flags, how it ended."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from core.checks import dynamic, limits, static
+from core.results.run import Run
+
+SUMMARY_FORMAT = "massgame.summary/1"
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def conditions(run: Run) -> dict[str, dict[str, Any]]:
+    """Conditions (6), (7), (8): worst value, where, when, and whether each holds."""
+    p = run.scenario.params
+    swarm = run.swarm
+    stop_condition = run.stop.condition if run.stop is not None and run.stop.reason == "barrier" else None
+    mix = run.mixup
+    k6 = int(np.argmax(mix))
+    robot6 = int(run.mixup_robot[k6])
+    group6 = int(np.argmax(run.mixup_per_group[k6]))
+    k7 = int(np.argmin(run.min_distance))
+    pair7 = run.min_pair[k7]
+    return {
+        "mixup": {
+            "condition": "(6)",
+            "bound": p.epsilon,
+            "worst": float(mix[k6]),
+            "t": float(run.t[k6]),
+            "group": swarm.group_names[group6],
+            "robot": swarm.robot_id(robot6) if robot6 >= 0 else None,
+            "per_group_worst": {
+                name: float(run.mixup_per_group[:, i].max()) for i, name in enumerate(swarm.group_names)
+            },
+            "holds": bool(mix[k6] <= p.epsilon) and stop_condition != "formation",
+        },
+        "min_distance": {
+            "condition": "(7)",
+            "bound": p.collision_distance,
+            "worst": _finite_or_none(run.min_distance[k7]),
+            "t": float(run.t[k7]),
+            "robots": [swarm.robot_id(int(i)) for i in pair7 if i >= 0],
+            "holds": bool(run.min_distance[k7] >= p.collision_distance - dynamic.COLLISION_TOLERANCE)
+            and stop_condition != "collision",
+        },
+        "tracking": {"condition": "(8)", **dynamic.tracking_summary(run)},
+    }
+
+
+def summarize(run: Run) -> dict[str, Any]:
+    """The JSON-ready summary of a run (``summary.json``)."""
+    checker = dynamic.check_run(run)
+    flags = dynamic.order_flags(
+        static.static_checks(run.scenario) + dynamic.dynamic_checks(run, checker) + limits.limit_flags(run)
+    )
+    p = run.scenario.params
+    last = checker.last_interaction
+    return {
+        "format": SUMMARY_FORMAT,
+        "scenario": run.scenario.name,
+        "controller": run.scenario.controller,
+        "params": {f.name: getattr(p, f.name) for f in dataclasses.fields(p)},
+        "integration": {"method": run.scenario.integration.method, "substeps": run.scenario.integration.substeps},
+        "duration": run.scenario.duration,
+        "settle_time": run.scenario.settle_time,
+        "t_end": float(run.t[-1]),
+        "n_robots": run.swarm.n_robots,
+        "n_steps": run.n_inputs,
+        "completed": run.completed,
+        "stop": None
+        if run.stop is None
+        else {**dataclasses.asdict(run.stop), "value": _finite_or_none(run.stop.value)},
+        "conditions": conditions(run),
+        "last_interaction_t": last,
+        "limits": limits.limits_summary(run),
+        "flags": [f.as_dict() for f in flags],
+    }
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """A short readable text of a summary, for the terminal."""
+    c = summary["conditions"]
+    mix, dist, track = c["mixup"], c["min_distance"], c["tracking"]
+
+    def mark(ok: bool) -> str:
+        return "holds" if ok else "VIOLATED"
+
+    lines = [
+        f"{summary['scenario']}: {summary['n_robots']} robots, t = 0..{summary['t_end']:g} s "
+        f"({summary['n_steps']} steps, {_mode(summary)})",
+        f"  (6) mix-up index   max {mix['worst']:.4g} m at t = {mix['t']:g} s ({mix['robot']}), "
+        f"eps = {mix['bound']:g}: {mark(mix['holds'])}",
+        f"  (7) min distance   {dist['worst']:.4g} m at t = {dist['t']:g} s ({' - '.join(dist['robots'])}), "
+        f"2r = {dist['bound']:g}: {mark(dist['holds'])}",
+        f"  (8) tracking error {track['peak']:.4g} m peak since t = {track['since_t']:g} s -> {track['final']:.4g} m "
+        f"({100 * track['ratio_to_peak']:.3g} % of peak, needs <= 1 %): {mark(track['holds'])}",
+    ]
+    last = summary["last_interaction_t"]
+    lines.append(f"  last interaction at t = {last:g} s" if last is not None else "  no interactions")
+    if summary["stop"]:
+        lines.append(f"  STOPPED: {summary['stop']['message']}")
+    flags = summary["flags"]
+    if flags:
+        lines.append(f"  flags ({len(flags)}):")
+        for f in flags[:20]:
+            robots = ", ".join(f["robots"][:6]) + (" ..." if len(f["robots"]) > 6 else "")
+            lines.append(f"    {f['check']:<7} t = {f['t_start']:g}..{f['t_end']:g} s  [{robots}]  {f['detail']}")
+        if len(flags) > 20:
+            lines.append(f"    ... and {len(flags) - 20} more (see summary.json)")
+    else:
+        lines.append("  no flags")
+    return "\n".join(lines)
+
+
+def _mode(summary: dict[str, Any]) -> str:
+    if summary.get("controller") == "orca":
+        return "ORCA baseline"
+    method = summary["integration"]
+    return "ZOH" if method["method"] == "zoh" else f"RK4 x{method['substeps']}"
+
+
+def outcome(summary: dict[str, Any]) -> str:
+    """One line of what a run shows, as the presets' descriptions state it.
+
+    ``(6) holds, (7) holds, (8) holds; stop: none; flags: none`` (flags: the distinct checks raised).
+    """
+    c = summary["conditions"]
+
+    def word(ok: bool) -> str:
+        return "holds" if ok else "violated"
+
+    stop = summary["stop"]["condition"] or summary["stop"]["reason"] if summary["stop"] else "none"
+    checks_raised = sorted({f["check"] for f in summary["flags"]})
+    return (
+        f"(6) {word(c['mixup']['holds'])}, (7) {word(c['min_distance']['holds'])}, (8) {word(c['tracking']['holds'])}; "
+        f"stop: {stop}; flags: {', '.join(checks_raised) if checks_raised else 'none'}"
+    )

@@ -1,0 +1,1 @@
+"""Files: the scenario format (schema, load, dump), run folders, and the exporters."""

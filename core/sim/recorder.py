@@ -1,0 +1,162 @@
+"""Recording a run as it goes: the per-step callback's view (``StepInfo``) and the ``Recorder`` that
+the stepper and the ORCA baseline feed state by state. It writes the record (``core.results.record``), keeps
+the per-state measurements, runs the checks and the limit tracker on the fly, and hands back the
+``Run``. Kept apart from the record's reader so that ``core.results.run`` -> ``core.results.record`` stays one way.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from core.model.scenario import Scenario, Swarm
+from core.results.record import RecordWriter, TempRecord
+
+if TYPE_CHECKING:
+    from core.control.controller import ControlOutput
+    from core.results import measures
+
+Array = npt.NDArray[np.float64]
+IndexArray = npt.NDArray[np.int64]
+
+@dataclasses.dataclass(frozen=True)
+class StepInfo:
+    """What a per-step callback sees after state k has been computed.
+
+    Attributes:
+        k: state index; t = k Ts.
+        n_steps: K, the number of control steps of the whole run.
+        t: time, s.
+        z, v: (N, 2) state.
+        z_d: (N, 2) desired positions.
+        v_d: (N, 2) desired velocities.
+        output: the controller's output at this state (its input u drives the next period).
+        measurement: the measurements of this state.
+    """
+
+    k: int
+    n_steps: int
+    t: float
+    z: Array
+    v: Array
+    z_d: Array
+    v_d: Array
+    output: ControlOutput
+    measurement: measures.Measurement
+
+
+StepCallback = Callable[[StepInfo], "bool | None"]
+
+
+class Recorder:
+    """Records a run as it goes: the timeline into a ``RecordWriter`` block by block, the per-state
+    measurements in memory (a few numbers a state), and the running checks (``RunChecker``) and
+    limit aggregates the summary is made of. Both steppers (crossing controller, ORCA) use it.
+
+    Args:
+        scenario: the scenario being run.
+        swarm: its robots.
+        path: the record folder; None for a temporary one removed with the run; False for no
+            timeline at all (a sweep's run: the summary and the per-state measurements only).
+    """
+
+    def __init__(self, scenario: Scenario, swarm: Swarm, path: str | os.PathLike[str] | None | bool = None) -> None:
+        from core.checks.dynamic import RunChecker
+        from core.checks.limits import LimitTracker
+
+        self.scenario = scenario
+        self.swarm = swarm
+        self.temp = TempRecord() if path is None else None
+        target = self.temp.path if self.temp else path
+        self.writer = None if path is False else RecordWriter(target, swarm, scenario.params.control_period)
+        self.checker = RunChecker(scenario, swarm)
+        self.limits = LimitTracker(scenario, swarm)
+        self.meas: list[measures.Measurement] = []
+        self.t: list[float] = []
+        self._pending: tuple[float, Array, Array, Array, Array, Array] | None = None
+        self._row: tuple[float, ...] = ()
+        self._sat: IndexArray = np.zeros(0, np.int64)
+
+    def add_state(
+        self, t: float, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array, out: ControlOutput
+    ) -> measures.Measurement:
+        from core.results import measures
+
+        k = len(self.t)
+        per_group, worst = measures.mixup_per_group(self.swarm, out.mixup)
+        dist, i, j = out.nearest
+        measurement = measures.Measurement(per_group, worst, dist, (i, j), measures.tracking_error(z, z_d))
+        self.meas.append(measurement)
+        self.t.append(t)
+        if self.writer is not None:
+            self.writer.add_events(k, "nz", out.nz_pairs)
+            self.writer.add_events(k, "nv", out.nv_active_pairs)
+        self._sat = np.asarray(out.saturated, dtype=np.int64).ravel()
+        self.checker.add_state(
+            k, t, z=z, v=v, v_d=v_d, mix=out.mixup, nz_pairs=out.nz_pairs, nv_pairs=out.nv_active_pairs,
+            min_distance=float(dist), min_pair=(int(i), int(j)), tracking_error=measurement.tracking_error,
+        )  # fmt: skip
+        self._pending = (t, z, v, z_d, v_d, u_d)
+        self._row = (t, measurement.mixup_robot, float(dist), int(i), int(j), measurement.tracking_error,
+                     *(float(x) for x in per_group))  # fmt: skip  (core.results.record.state_columns)
+        return measurement
+
+    def add_input(self, u: Array) -> None:
+        """The input applied over the period after the last state added (it completes that state's row)."""
+        assert self._pending is not None, "add_input before add_state"
+        t, z, v, z_d, v_d, u_d = self._pending
+        k = len(self.t) - 1
+        if self.writer is not None:
+            if self._sat.size:  # a clipped input counts only if it was applied
+                self.writer.add_events(k, "sat", self._sat)
+            self.writer.add_step(t, z, v, u, z_d, v_d, u_d, self._row)
+        self.limits.add_step(k, t, v, u, self._sat)
+        self._pending = None
+
+    def finish(self, scenario: Scenario, stop: Any) -> Any:
+        from core.results.run import Run
+
+        n_groups = len(self.swarm.group_names)
+        states = {
+            "t": np.array(self.t, dtype=np.float64),
+            "mixup_robot": np.array([m.mixup_robot for m in self.meas], dtype=np.int64),
+            "min_distance": np.array([m.min_distance for m in self.meas], dtype=np.float64),
+            "min_i": np.array([m.min_pair[0] for m in self.meas], dtype=np.int64),
+            "min_j": np.array([m.min_pair[1] for m in self.meas], dtype=np.int64),
+            "tracking_error": np.array([m.tracking_error for m in self.meas], dtype=np.float64),
+        }
+        mix = np.array([m.mixup_per_group for m in self.meas], dtype=np.float64).reshape(-1, n_groups)
+        for g in range(n_groups):
+            states[f"mixup_{g}"] = np.ascontiguousarray(mix[:, g])
+        last = None
+        if self._pending is not None:
+            _, z, v, z_d, v_d, u_d = self._pending
+            last = {"z": z, "v": v, "z_d": z_d, "v_d": v_d, "u_d": u_d}
+        if self.writer is not None:
+            self.writer.finish(states, last, stop_json(stop))
+        final_errors = np.linalg.norm(last["z"] - last["z_d"], axis=1) if last is not None else None
+        path = self.writer.path if self.writer is not None else None
+        run = Run(scenario, self.swarm, path, states, stop=stop, owner=self.temp)
+        run.aggregates = Aggregates(self.checker, final_errors, self.limits)
+        return run
+
+
+def stop_json(stop: Any) -> str:
+    """A ``core.results.run.Stop`` (or None) as the JSON the record keeps of how the run ended."""
+    return json.dumps(None if stop is None else dataclasses.asdict(stop))
+
+
+@dataclasses.dataclass
+class Aggregates:
+    """What the summary needs, gathered while the run went: the checker, the final per-robot
+    tracking errors ((N,) ||z - z^d||, m, for naming the worst robots of (8)), the limits."""
+
+    checker: Any  # core.checks.dynamic.RunChecker
+    final_errors: Array | None
+    limits: Any  # core.checks.limits.LimitTracker

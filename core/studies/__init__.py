@@ -1,0 +1,1 @@
+"""Studies of many runs: parameter sweeps, robustness, repair, the ORCA comparison (the top layer)."""

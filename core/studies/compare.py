@@ -1,0 +1,81 @@
+"""The crossing controller against the ORCA baseline on the same choreography, column by column."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+from typing import Any
+
+from core.checks import dynamic
+from core.checks.summary import summarize
+from core.model.scenario import Scenario
+from core.results.run import Run
+from core.sim.stepper import simulate
+
+COMPARISON_FORMAT = "massgame.comparison/1"
+METRICS = (
+    ("max_mixup", "max mix-up index (m)"),
+    ("min_distance", "min distance (m)"),
+    ("final_tracking_error", "final tracking error (m)"),
+    ("crossing_finished_t", "crossing finished at (s)"),
+    ("tracking_1pct_t", "tracking below 1 % from (s)"),
+    ("collision_intervals", "collision intervals (7)"),
+)
+
+
+def metrics(run: Run) -> dict[str, Any]:
+    """The comparison's columns for one run; "tracking below 1 % from" is where condition (8) settles
+    (``dynamic.tracking_condition``), None when it does not hold at the end."""
+    checker = dynamic.check_run(run)
+    flags = dynamic.dynamic_checks(run, checker)
+    return {
+        "max_mixup": float(run.mixup.max()),
+        "min_distance": float(run.min_distance.min()),
+        "final_tracking_error": float(run.tracking_error[-1]),
+        "crossing_finished_t": checker.last_interaction,
+        "tracking_1pct_t": dynamic.tracking(run).settled_t,
+        "collision_intervals": sum(1 for f in flags if f.check == "(7)"),
+        "completed": run.completed,
+    }
+
+
+def compare(scenario: Scenario, **kwargs: Any) -> tuple[Run, Run, dict[str, Any]]:
+    """Run both controllers; returns (crossing run, ORCA run, comparison)."""
+    crossing = simulate(dataclasses.replace(scenario, controller="crossing"), **kwargs)
+    orca = simulate(dataclasses.replace(scenario, controller="orca"), **kwargs)
+    a, b = metrics(crossing), metrics(orca)
+    ratio = b["max_mixup"] / a["max_mixup"] if a["max_mixup"] > 0 else None
+    table = {
+        "format": COMPARISON_FORMAT,
+        "scenario": scenario.name,
+        "crossing": a,
+        "orca": b,
+        "mixup_ratio_orca_to_crossing": ratio,
+        "summaries": {"crossing": summarize(crossing), "orca": summarize(orca)},
+    }
+    return crossing, orca, table
+
+
+def comparison_csv(table: dict[str, Any]) -> str:
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(["metric", "crossing", "orca"])
+    for key, _ in METRICS:
+        writer.writerow([key, table["crossing"][key], table["orca"][key]])
+    return out.getvalue()
+
+
+def format_comparison(table: dict[str, Any]) -> str:
+    def cell(value: Any) -> str:
+        if value is None:
+            return "-"
+        return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+    lines = [f"{table['scenario']}: crossing controller vs ORCA", f"  {'':<32}{'crossing':>12}{'ORCA':>12}"]
+    for key, label in METRICS:
+        lines.append(f"  {label:<32}{cell(table['crossing'][key]):>12}{cell(table['orca'][key]):>12}")
+    ratio = table["mixup_ratio_orca_to_crossing"]
+    if ratio is not None:
+        lines.append(f"  ORCA's max mix-up is {ratio:.2f} x the crossing controller's")
+    return "\n".join(lines)

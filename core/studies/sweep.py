@@ -1,0 +1,244 @@
+"""Tuning sweeps: the Cartesian product of parameter values, each simulated headless, one row each.
+
+The paper chose R_safe and R_sense "by trial and error"; a sweep answers which radii and gains keep
+the formation (6), avoid collisions (7) and still converge (8) for a given program.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import itertools
+import math
+import time
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from core.checks.summary import summarize
+from core.files import scenario_file
+from core.model.params import Params
+from core.sim.stepper import SimulationRefused, simulate
+from core.studies.compare import metrics
+
+PARAMETERS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Params))
+RESULT_COLUMNS = (
+    "max_mixup", "min_distance", "final_tracking_error", "crossing_finished_t", "holds_6", "holds_7", "holds_8",
+    "all_hold", "stop", "flags", "wall_s",
+)  # fmt: skip
+
+
+class SweepError(ValueError):
+    """A --vary that cannot be read, or names no parameter."""
+
+
+def parse_vary(text: str) -> tuple[str, list[float]]:
+    """``name=start:stop:count`` (count values, ends included) or ``name=a,b,c``."""
+    name, sep, values = text.partition("=")
+    name = name.strip()
+    if not sep or not values.strip():
+        raise SweepError(f"--vary {text!r}: expected NAME=START:STOP:COUNT or NAME=A,B,C")
+    if name not in PARAMETERS:
+        raise SweepError(f"--vary {text!r}: unknown parameter {name!r}; expected one of {', '.join(PARAMETERS)}")
+    try:
+        if ":" in values:
+            start, stop, count = values.split(":")
+            n = int(count)
+            if n < 1:
+                raise ValueError("count must be at least 1")
+            grid = np.linspace(float(start), float(stop), n).tolist() if n > 1 else [float(start)]
+        else:
+            grid = [float(v) for v in values.split(",") if v.strip()]
+    except ValueError as err:
+        raise SweepError(f"--vary {text!r}: {err}") from None
+    if not grid or not all(math.isfinite(v) and v > 0 for v in grid):
+        raise SweepError(f"--vary {text!r}: every value must be a positive number")
+    return name, [round(v, 12) for v in grid]
+
+
+def combinations(varies: Iterable[tuple[str, list[float]]]) -> list[dict[str, float]]:
+    varies = list(varies)
+    names = [n for n, _ in varies]
+    if len(set(names)) != len(names):
+        raise SweepError(f"a parameter is varied twice: {names}")
+    return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*[v for _, v in varies])]
+
+
+def key_of(combo: dict[str, float]) -> tuple[tuple[str, str], ...]:
+    return tuple(sorted((k, repr(float(v))) for k, v in combo.items()))
+
+
+def run_combination(document: dict[str, Any], combo: dict[str, float]) -> dict[str, Any]:
+    """Simulate the scenario document with these parameter values; one result row (picklable in and out)."""
+    start = time.perf_counter()
+    doc = {**document, "params": {**document["params"], **combo}}
+    row: dict[str, Any] = dict(combo)
+    try:
+        scenario = scenario_file.scenario_from_data(doc)
+        run = simulate(scenario, record=False)  # the summary only: a sweep keeps no timelines
+    except (SimulationRefused, ValueError) as err:
+        row.update({c: "" for c in RESULT_COLUMNS})
+        row.update(stop=f"refused: {err}", all_hold=False, wall_s=round(time.perf_counter() - start, 3))
+        return row
+    summary = summarize(run)
+    found = metrics(run)
+    c = summary["conditions"]
+    row.update(
+        max_mixup=found["max_mixup"],
+        min_distance=found["min_distance"],
+        final_tracking_error=found["final_tracking_error"],
+        crossing_finished_t=found["crossing_finished_t"],
+        holds_6=c["mixup"]["holds"],
+        holds_7=c["min_distance"]["holds"],
+        holds_8=c["tracking"]["holds"],
+        all_hold=c["mixup"]["holds"] and c["min_distance"]["holds"] and c["tracking"]["holds"],
+        stop="" if run.stop is None else run.stop.condition or run.stop.reason,
+        flags=" ".join(sorted({f["check"] for f in summary["flags"]})),
+        wall_s=round(time.perf_counter() - start, 3),
+    )
+    return row
+
+
+def read_done(path: Path, names: list[str]) -> tuple[list[dict[str, str]], set]:
+    """Rows already in sweep.csv and the keys of their combinations (a rerun skips them)."""
+    if not path.exists():
+        return [], set()
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    done = set()
+    for row in rows:
+        try:
+            done.add(key_of({n: float(row[n]) for n in names}))
+        except (KeyError, ValueError):
+            continue
+    return rows, done
+
+
+class ResultFile:
+    """sweep.csv, appended row by row as results arrive (flushed, so an interrupt keeps them)."""
+
+    def __init__(self, path: Path, names: list[str]) -> None:
+        self.path = path
+        self.columns = [*names, *RESULT_COLUMNS]
+        fresh = not path.exists() or path.stat().st_size == 0
+        if not fresh:
+            with open(path, newline="") as f:
+                header = next(csv.reader(f), [])
+            if header != self.columns:
+                raise SweepError(f"{path} has columns {header}, not those of this sweep: use another --out")
+        self._file = open(path, "a", newline="")
+        self._writer = csv.DictWriter(self._file, fieldnames=self.columns)
+        if fresh:
+            self._writer.writeheader()
+            self._file.flush()
+
+    def append(self, row: dict[str, Any]) -> None:
+        self._writer.writerow({k: row.get(k, "") for k in self.columns})
+        self._file.flush()
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def run_local(
+    document: dict, todo: list[Any], workers: int, task: Callable[[dict, Any], dict[str, Any]] = run_combination
+) -> Iterator[dict[str, Any]]:
+    """Results as they finish, from a process pool of ``workers``: ``task(document, item)`` for each
+    item of ``todo`` (a parameter combination for a sweep; a picklable callable, as for
+    ``core.studies.robustness``)."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(task, document, item) for item in todo]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        finally:
+            for future in futures:
+                future.cancel()
+
+
+def run_dask(
+    document: dict, todo: list[Any], address: str, task: Callable[[dict, Any], dict[str, Any]] = run_combination
+) -> Iterator[dict[str, Any]]:
+    """Results as they finish, from an existing Dask distributed scheduler (``task`` as for ``run_local``)."""
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError as err:
+        raise SweepError("--dask needs dask[distributed]: pip install 'massgame[distributed]'") from err
+    with Client(address, timeout="10s") as client:
+        futures = [client.submit(task, document, item, pure=False) for item in todo]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        finally:
+            client.cancel(futures)
+
+
+def _luminance(rgb: tuple[float, float, float]) -> float:
+    """WCAG relative luminance of an sRGB colour with channels in 0..1."""
+    lin = [c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4 for c in rgb[:3]]
+    return 0.2126 * lin[0] + 0.7152 * lin[1] + 0.0722 * lin[2]
+
+
+def contrast(a: tuple[float, float, float], b: tuple[float, float, float]) -> float:
+    """WCAG contrast ratio of two sRGB colours (1 to 21)."""
+    la, lb = sorted((_luminance(a), _luminance(b)), reverse=True)
+    return (la + 0.05) / (lb + 0.05)
+
+
+def text_color(background: tuple[float, float, float]) -> str:
+    """``"white"`` or ``"black"``, whichever reads better on the cell's colour (the larger contrast):
+    the heat map's ends (dark red, dark green) need white, its middle (yellow) black."""
+    return "white" if contrast(background, (1.0, 1.0, 1.0)) > contrast(background, (0.0, 0.0, 0.0)) else "black"
+
+
+HEAT_MAP = "RdYlGn"
+
+
+def plot(rows: list[dict[str, Any]], names: list[str], out: Path) -> Path:
+    """Which combinations satisfy all three conditions: a heat map over the first two varied
+    parameters, one panel per value of the others (small multiples)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def value(row, name):
+        return float(row[name])
+
+    xs = sorted({value(r, names[0]) for r in rows})
+    ys = sorted({value(r, names[1]) for r in rows}) if len(names) > 1 else [None]
+    rest = names[2:]
+    panels = sorted({tuple(value(r, n) for n in rest) for r in rows}) or [()]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False, dpi=110)
+    for ax, panel in zip(axes[0], panels, strict=True):
+        grid = np.full((len(ys), len(xs)), np.nan)
+        labels = [["" for _ in xs] for _ in ys]
+        for r in rows:
+            if tuple(value(r, n) for n in rest) != panel:
+                continue
+            i = ys.index(value(r, names[1])) if len(names) > 1 else 0
+            j = xs.index(value(r, names[0]))
+            ok = str(r["all_hold"]) == "True"
+            grid[i, j] = 1.0 if ok else 0.0
+            labels[i][j] = f"{float(r['max_mixup']):.3f}" if r.get("max_mixup") not in ("", None) else "-"
+        cmap = matplotlib.colormaps[HEAT_MAP]
+        ax.imshow(grid, cmap=cmap, vmin=0, vmax=1, origin="lower", aspect="auto")
+        ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
+        ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys] if len(names) > 1 else [""])
+        for i in range(len(ys)):
+            for j in range(len(xs)):
+                shade = cmap(grid[i, j]) if np.isfinite(grid[i, j]) else (1.0, 1.0, 1.0)
+                ax.text(j, i, labels[i][j], ha="center", va="center", fontsize=7, color=text_color(shade))
+        ax.set_xlabel(names[0])
+        if len(names) > 1:
+            ax.set_ylabel(names[1])
+        title = ", ".join(f"{n}={v:g}" for n, v in zip(rest, panel, strict=True))
+        ax.set_title(("green: (6), (7), (8) hold; text: max mix-up" + (f"\n{title}" if title else "")), fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out

@@ -1,0 +1,81 @@
+"""The designer's Robustness tab, driven from Python on a real viser server (as tests/app/designer/test_designer.py)."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import io
+from pathlib import Path
+
+import numpy as np
+import pytest
+import viser
+
+import core
+from app import storage
+from app.designer.app import Designer
+from app.designer.document import Document
+from app.designer.session import Session
+
+PRESETS = Path(__file__).resolve().parents[3] / "scenarios"
+
+
+@pytest.fixture
+def designer(tmp_path):
+    short = dataclasses.replace(core.load_scenario(PRESETS / "experiment.json"), duration=20.0)
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    session = Session(Document.from_scenario(short), tmp_path / "autosave.json")
+    app = Designer(server, session, storage.ScenarioStore(tmp_path), live=False)
+    app.render_now()
+    yield app
+    app.close()
+    with contextlib.redirect_stdout(io.StringIO()):
+        server.stop()
+
+
+def test_robustness_tab_runs_in_the_background_and_opens_the_worst_placement(designer):
+    panel = designer.robustness
+    panel.inputs["placement"].value = 0.005
+    panel.runs.value = 3
+    panel.seed.value = 4
+    before = designer.session.document.scenario
+    panel.run.value = True  # a click
+    assert panel.wait(120)
+    assert len(panel.rows) == 3 and panel.summary["started"] == 3
+    assert "95 % Wilson" in panel.status.content and "of 3" in panel.status.content
+    for image in panel.images.values():
+        assert image.visible and image.image.ndim == 3 and image.image.shape[0] > 50
+    assert not panel.open_worst.disabled
+    panel.open_worst.value = True
+    opened = designer.session.document.scenario
+    worst = panel.summary["worst_run"]
+    z_before, _ = core.model.scenario.initial_state(before)
+    z_opened, _ = core.model.scenario.initial_state(opened)
+    shift = np.abs(z_opened - z_before).max()
+    assert 0 < shift <= 4 * 0.005  # the perturbed placement, clipped at 4 standard deviations
+    assert f"robustness run {worst}" in opened.name
+    # The run of that placement with the exact controller is the worst row's run.
+    run = core.simulate(opened, record=False)
+    row = next(r for r in panel.rows if r["run"] == worst)
+    assert core.summarize(run)["conditions"]["mixup"]["worst"] == row["max_mixup"]
+
+
+def test_robustness_tab_refuses_bad_magnitudes_and_a_second_study(designer):
+    panel = designer.robustness
+    panel.inputs["dropout"].value = 2.0
+    assert not panel.start(None)
+    panel.inputs["dropout"].value = 0.0
+    panel.inputs["placement"].value = 0.002
+    panel.runs.value = 2
+    assert panel.start(None)
+    assert not panel.start(None)  # one at a time
+    panel.cancel.value = True
+    assert panel.wait(120)
+    assert panel.summary is not None and panel.summary["runs"] >= 1
+
+
+def test_robustness_histograms_have_titles_a_person_reads(designer):
+    """The histograms were titled max_mixup, min_distance, tracking_ratio (runs.csv's columns; wave-3 trial)."""
+    labels = [designer.robustness.images[key].label for key in ("max_mixup", "min_distance", "tracking_ratio")]
+    assert labels == ["Max mix-up per run", "Min distance per run", "Final / peak tracking error per run"]

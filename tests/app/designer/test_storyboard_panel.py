@@ -1,0 +1,218 @@
+"""The Storyboard panel and the stage's storyboard drawing, called from Python on a real viser server
+(no browser): setting a GUI value runs its callback inline, as a browser's does."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from pathlib import Path
+
+import numpy as np
+import pytest
+import viser
+from scipy.spatial import cKDTree
+
+import core
+from app import storage
+from app.designer.app import Designer
+from app.designer.document import Document
+from app.designer.session import Session
+from core.geometry import shapes
+
+PRESETS = Path(__file__).resolve().parents[3] / "scenarios"
+
+
+def same_points(a: np.ndarray, b: np.ndarray) -> bool:
+    """Equal as sets of points, to 0.1 mm (every point of each is that close to one of the other)."""
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if a.shape != b.shape:
+        return False
+    return max(cKDTree(b).query(a)[0].max(), cKDTree(a).query(b)[0].max()) < 1e-4
+
+
+@pytest.fixture
+def designer(tmp_path):
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    session = Session(Document.from_scenario(core.load_scenario(PRESETS / "experiment.json")))
+    app = Designer(server, session, storage.ScenarioStore(tmp_path), live=False)
+    app.render_now()
+    yield app
+    app.close()
+    with contextlib.redirect_stdout(io.StringIO()):
+        server.stop()
+
+
+def test_add_a_shape_from_the_panel_then_time_it_and_see_it_on_the_stage(designer):
+    session, panel = designer.session, designer.storyboard
+    red = session.document.ids[0]
+    m = session.document.scenario.groups[0].size
+    panel.kind.value = "line"
+    panel.spacing.value = 0.8
+    panel.at.value = 30.0
+    panel.new_morph.value = 12.0
+    panel.add.value = True  # a click
+    g = session.document.doc["groups"][0]
+    assert session.document.doc["format"] == core.files.scenario_file.FORMAT_2
+    assert [(k["time"], k["morph"]) for k in g["shapes"]] == [(0.0, 0.0), (30.0, 12.0)]
+    designer.render_now()
+    assert panel.selected == 1 and panel.key.value.startswith("1: line 0.8 m at 30 s")
+    panel.time.value = 25.0
+    panel.morph.value = 6.0
+    assert [(k["time"], k["morph"]) for k in session.document.doc["groups"][0]["shapes"]] == [(0.0, 0.0), (25.0, 6.0)]
+    designer.render_now()
+    assert "| 1 | line 0\\.8 m | 25 | 6 |" in panel.table.content  # markdown-escaped
+    # The slider is marked at the key's time; the ghosts are the line, at red's desired position then.
+    marks = designer.playback.time._marks
+    assert [mark.value for mark in marks] == [25.0]
+    ghosts = designer.layer._next_shape
+    assert ghosts.visible and len(ghosts.batched_positions) == m
+    scenario = session.document.scenario
+    centre = scenario.groups[0].path.evaluate(25.0)[0]
+    placed = np.asarray(ghosts.batched_positions)[:, :2] - centre
+    assert same_points(placed, shapes.template("line", m, 0.8))  # the assignment orders the robots
+    # The assignment lines: one per robot, from it to its own place (robot j to P_1[j]).
+    panel.lines.value = True
+    designer.render_now()
+    lines = np.asarray(designer.layer._segments["/assignment"][0].points)
+    assert lines.shape == (m, 2, 3)
+    start = scenario.groups[0].start + scenario.groups[0].formation
+    np.testing.assert_allclose(lines[:, 0, :2], start, atol=1e-4)
+    offsets = core.geometry.storyboard.composed_offsets(scenario.groups[0])
+    np.testing.assert_allclose(lines[:, 1, :2], offsets[1] + centre, atol=1e-4)
+    # A refused edit names the reason and keeps the value.
+    revision = session.revision
+    panel.morph.value = 40.0  # would start before the start
+    assert session.revision == revision
+    designer.render_now()
+    assert panel.morph.value == 6.0
+    # Undo twice and once more: back to format 1, no marks, no ghosts.
+    for _ in range(3):
+        session.undo()
+    designer.render_now()
+    assert session.document.doc["format"] == core.files.scenario_file.FORMAT
+    assert designer.playback.time._marks is None and not designer.layer._next_shape.visible
+    assert red == session.document.ids[0]
+
+
+def test_capture_current_positions_as_a_shape(designer):
+    session, panel = designer.session, designer.storyboard
+    blue = session.document.scenario.groups[1]
+    panel.session.select(group=session.document.ids[1])
+    designer.render_now()
+    panel.kind.value = "capture current positions"
+    panel.add.value = True
+    key = session.document.doc["groups"][1]["shapes"][1]
+    start = blue.start + blue.formation
+    np.testing.assert_allclose(key["captured"], start - start.mean(axis=0), atol=1e-6)
+
+
+def test_a_morph_that_breaks_a4_is_flagged_with_the_others(designer):
+    """The notes' construction: a line spaced d (R_safe < d < 1.3 R_safe) turned by 80 degrees about
+    its centre: halfway, neighbours are d cos 40 deg apart, inside R_safe. Built in the panel, the
+    flag appears in the Flags panel at the morph's middle and its robots are ringed."""
+    session, panel = designer.session, designer.storyboard
+    red = session.document.ids[0]
+    r_safe = session.document.scenario.params.safe_radius
+    d = 1.1 * r_safe
+    assert d * np.cos(np.radians(40)) < r_safe
+    session.edit("set_template", red, "line", count=6, spacing=d)
+    panel.kind.value = "line"
+    panel.spacing.value = round(d, 4)
+    panel.heading.value = 80.0
+    panel.at.value = 40.0
+    panel.new_morph.value = 10.0
+    panel.add.value = True
+    assert len(session.document.doc["groups"][0]["shapes"]) == 2
+    player = session.player
+    player.set_speed(float("inf"))
+    player.play()
+    assert player.wait(120)
+    designer.render_now()
+    a4 = [f for f in player.flags if f.check == "A4" and f.robots and f.robots[0].startswith("red/")]
+    assert a4, [f"{f.check} {f.t_start} {f.detail}" for f in player.flags]
+    # Inside R_safe on an interval about the middle of the morph [30, 40] s (the profile is symmetric).
+    assert any(30 < f.t_start < 35 < f.t_end < 40 and abs(f.t_start + f.t_end - 70) < 1e-6 for f in a4), [
+        (f.t_start, f.t_end) for f in a4
+    ]
+    labels = [b.label for b in designer.flags._buttons]
+    assert any(label.startswith("A4 · t = 3") for label in labels), labels
+    assert "A4" in designer.flags.summary.content
+    assert designer.layer._halo.visible  # the robots of the flags are ringed
+
+
+def test_text_and_explicit_points_from_the_panel(designer):
+    session, panel = designer.session, designer.storyboard
+    red = session.document.ids[0]
+    session.edit("set_template", red, "line", count=24, spacing=0.5)
+    panel.kind.value = "text"
+    panel.text.value = "A"
+    panel.spacing.value = 0.45
+    panel.add.value = True
+    group = session.document.scenario.groups[0]
+    assert session.document.doc["groups"][0]["shapes"][1]["text"] == {"text": "A", "spacing": 0.45}
+    letter = group.keys[1].offsets
+    assert letter.shape == (24, 2) and shapes.min_spacing(letter)[0] > 0.45  # the group's 24, spaced as asked
+    # Explicit points: bad JSON is refused before any edit; the right count is accepted.
+    revision = session.revision
+    panel.kind.value = "points"
+    panel.points.value = "[[0, 0], [1"
+    panel.add.value = True
+    assert session.revision == revision
+    points = [[0.6 * k, 0.0] for k in range(24)]
+    panel.points.value = str(points)
+    panel.add.value = True
+    assert session.document.doc["groups"][0]["shapes"][2] == {"time": 40.0, "morph": 10.0, "points": points}
+
+
+def test_the_mass_game_preset_in_the_designer(tmp_path):
+    """The storyboard preset loads in the designer: every group's three shapes in its panel, the
+    slider marked at the key times, and at t = 0 each group's ghosts at its second picture, placed
+    at the group's desired position then (recomputed here from the path and the composed offsets)."""
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    scenario = core.load_scenario(PRESETS / "mass-game.json")
+    session = Session(Document.from_scenario(scenario))
+    app = Designer(server, session, storage.ScenarioStore(tmp_path), live=False)
+    try:
+        app.render_now()
+        document = session.document
+        assert document.doc["format"] == core.files.scenario_file.FORMAT_2
+        for gid, g in zip(document.ids, scenario.groups, strict=True):
+            app.local.person.select(group=gid)
+            app.render_now()
+            assert f"Storyboard of **{g.name}**: 3 shapes" in app.storyboard.title.content
+        times = sorted({key.time for g in scenario.groups for key in g.keys[1:]})
+        assert [mark.value for mark in app.playback.time._marks] == times
+        ghosts = np.asarray(app.layer._next_shape.batched_positions)[:, :2]
+        start = 0
+        for g, doc in zip(scenario.groups, document.doc["groups"], strict=True):
+            t_1 = doc["shapes"][1]["time"]
+            waypoints = [w for w in doc["path"]["waypoints"] if w["t"] <= t_1]  # step paths: the last one holds
+            assert doc["path"]["interpolation"] == "step"
+            centre = np.array(waypoints[-1]["at"])
+            mine = ghosts[start : start + g.size] - centre
+            start += g.size
+            assert same_points(mine, g.keys[1].offsets), g.name  # the second picture's places, whoever takes which
+        assert start == len(ghosts)
+    finally:
+        app.close()
+        with contextlib.redirect_stdout(io.StringIO()):
+            server.stop()
+
+
+def test_a_page_opened_later_shows_the_shared_stage_options_as_they_are(designer):
+    """The stage options are the shared stage's: a page opened (or reloaded) after someone turned the
+    assignment lines on must show them ticked, not the defaults (found in the wave-3 trial)."""
+    from app.designer.view import View
+
+    designer.storyboard.lines.value = True
+    designer.storyboard.ghosts.value = False
+    designer.params.trails.value = True
+    designer.params.safe.value = True
+    stage = designer.stage
+    assert (stage.show_assignment, stage.show_next_shape, stage.show_trails, stage.show_safe_circles) == (
+        True, False, True, True)  # fmt: skip
+    later = View(designer, None, designer.server.gui, designer.server.scene)  # a second page's panels
+    assert later.storyboard.lines.value is True and later.storyboard.ghosts.value is False
+    assert later.params.trails.value is True and later.params.safe.value is True
