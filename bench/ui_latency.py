@@ -1,0 +1,527 @@
+"""How long the designer takes from a person's input to the new value on their screen (issue 24 item 3).
+
+    python bench/ui_latency.py                       # this tree, mass-game, 20 tries per action
+    python bench/ui_latency.py --base /path/to/tree  # the same against another checkout first (the baseline)
+    python bench/ui_latency.py --tries 5 --actions select,undo
+
+A real ``massgame serve`` on the preset (160 robots for mass-game) and a real headless Chromium at
+1400 x 900. Each try is timed inside the page: from the input event (the click on an option or a
+button, the typing of a value) until the page shows what the server made of it (the DOM field or
+dropdown that shows the new value, the stage node that moved, the file handed to the browser). The
+clock is the page's own (``performance.now()``), stamped by a capture listener and by a 4 ms poll.
+
+The actions:
+    select      pick another group in the Groups tab's "Group"; done when "Name" shows it.
+    waypoint    type a new x of the selected group's waypoint (Path tab); done when the stage's
+                waypoint marker stands there (the client's scene state).
+    add         press "Add group"; done when "Group" shows the new group.
+    undo, redo  press Undo / Redo after a waypoint time edit; done when the Path tab's "Waypoint"
+                shows the old / new time.
+    preview     toggle "Preview fix" on (done when the fix's ghost paths are on the stage) and off
+                (done when they are gone); needs a fix list: a Repair search is run first (untimed),
+                on --repair-preset (mass-game holds: there is nothing to repair).
+    apply       press "Apply fix"; done when its notification ("Applied") is on the page (then Undo,
+                untimed, brings the searched program back for the next try; a tree whose fix list
+                does not outlive that searches again, untimed: --apply-tries bounds the tries).
+    download    press "Download summary.json" after a finished run; done when the file is handed over.
+
+Prints one table per tree: action, tries, median and p95 in ms, then the machine. A try that sees
+nothing within 30 s counts as 30 s and is said. Benchmarks print figures; nothing here asserts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import re
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bench.common import machine_line  # noqa: E402
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]  # fmt: skip
+ACTIONS = ("select", "waypoint", "add", "undo", "redo", "preview", "apply", "download")
+TIMEOUT_MS = 30_000
+
+# In the page: the time of the first input event after a reset, and of the first poll that sees
+# the expected value (both performance.now(), ms).
+PAGE_HOOKS = r"""
+window.__lat = {t0: null, t1: null, pred: null, download: null};
+for (const kind of ['pointerdown', 'keydown', 'input', 'change']) {
+  document.addEventListener(kind, () => { if (window.__lat.t0 === null) window.__lat.t0 = performance.now(); }, true);
+}
+const click = HTMLAnchorElement.prototype.click;
+HTMLAnchorElement.prototype.click = function () {
+  if (this.download) window.__lat.download = {name: this.download, t: performance.now()};
+  return click.call(this);
+};
+window.__field = (label) => {
+  const l = [...document.querySelectorAll('label')].find((e) => e.textContent.trim() === label);
+  if (!l) return null;
+  let box = l;
+  while (box && !(box.className && String(box.className).includes('Flex-root'))) box = box.parentElement;
+  return box ? box.querySelector('input:not([type=hidden])') : null;
+};
+window.__node = (name) => {
+  const node = window.__viserSceneTree && window.__viserSceneTree.getState()[name];
+  return node ? node.message.props : null;
+};
+window.__markerAt = (x) => {
+  const p = window.__node('/paths/waypoints');
+  if (!p) return false;
+  const a = p.batched_positions;
+  for (let i = 0; i < a.length; i += 3) if (Math.abs(a[i] - x) < 1e-3) return true;
+  return false;
+};
+window.__markers = () => Array.from(window.__node('/paths/waypoints').batched_positions);
+window.__markersDiffer = (r) => {
+  const p = window.__node('/paths/waypoints');
+  if (!p) return false;
+  const a = p.batched_positions;
+  if (a.length !== r.length) return true;
+  for (let i = 0; i < a.length; i++) if (Math.abs(a[i] - r[i]) > 1e-4) return true;
+  return false;
+};
+window.__notes = (title) => [...document.querySelectorAll('.mantine-Notification-title')]
+  .filter((e) => e.textContent === title).length;
+window.__newGroup = (before) => {
+  const v = window.__field('Group').value;
+  return v !== before && /^group\d+$/.test(v);
+};
+setInterval(() => {
+  const lat = window.__lat;
+  if (lat.pred !== null && lat.t0 !== null && lat.t1 === null) {
+    try { if (lat.pred()) lat.t1 = performance.now(); } catch (e) {}
+  }
+}, 25);
+"""
+
+
+class Output:
+    """What a server printed, read as it comes (a full pipe would block the server)."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+
+    def problems(self) -> list[str]:
+        """The lines that a person should never see while editing: tracebacks and ERROR lines."""
+        return [line for line in self.lines if "Traceback" in line or re.search(r"\bERROR\b", line)]
+
+
+@contextlib.contextmanager
+def serving(tree: Path, preset: str, data: Path, output: Output):
+    """``python -m app.cli serve`` of ``tree`` (its own code on the path) on a free port; yields the URL.
+    Everything it prints goes to ``output``, up to its exit on Ctrl-C (SIGINT)."""
+    env = {**{k: v for k, v in os.environ.items() if k != "MASSGAME_TOKEN"}, "PYTHONUNBUFFERED": "1",
+           "PYTHONPATH": str(tree)}  # fmt: skip
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app.cli", "serve", str(tree / "scenarios" / f"{preset}.json"), "--port", "0",
+         "--data", str(data)], cwd=tree, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    try:
+        url = None
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and url is None:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            match = re.search(r"open (http://\S+/designer/\S*)", line)
+            url = match.group(1) if match else None
+        if url is None:
+            raise RuntimeError(f"massgame serve in {tree} printed no URL")
+        reader = threading.Thread(target=lambda: output.lines.extend(iter(proc.stdout.readline, "")), daemon=True)
+        reader.start()
+        yield url
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        if "reader" in locals():
+            reader.join(5)
+
+
+class Page:
+    """The designer in Chromium, with the latency hooks."""
+
+    def __init__(self, page) -> None:
+        self.page = page
+
+    def field(self, label: str):
+        return self.page.locator(f'label:text-is("{label}")').locator(
+            "xpath=ancestor::div[contains(@class,'Flex-root')][1]"
+        )
+
+    def input(self, label: str):
+        return self.field(label).locator("input:not([type=hidden])").first
+
+    def tab(self, name: str) -> None:
+        self.page.get_by_role("tab", name=name).click()
+        self.page.wait_for_timeout(300)
+
+    def value(self, label: str) -> str:
+        return self.page.evaluate("(l) => { const i = window.__field(l); return i ? i.value : null; }", label)
+
+    def timed(self, act, predicate: str) -> float:
+        """ms from the first input event of ``act()`` until ``predicate`` (JS, no arguments) holds."""
+        self.page.evaluate(
+            f"() => {{ window.__lat.t0 = null; window.__lat.t1 = null; window.__lat.pred = {predicate}; }}"
+        )
+        act()
+        try:
+            self.page.wait_for_function("() => window.__lat.t1 !== null", timeout=TIMEOUT_MS, polling=20)
+        except Exception:  # noqa: BLE001 - a try that never shows the value counts as the timeout
+            self.page.evaluate("() => { window.__lat.pred = null; }")
+            print("    (a try saw nothing within 30 s)", file=sys.stderr)
+            return float(TIMEOUT_MS)
+        lat = self.page.evaluate("() => { const l = window.__lat; l.pred = null; return [l.t0, l.t1]; }")
+        return lat[1] - lat[0]
+
+    def choose(self, label: str, option: str, predicate: str) -> float:
+        self.input(label).click()
+        opt = self.page.get_by_role("option", name=option, exact=True)
+        opt.wait_for(timeout=10_000)
+        return self.timed(opt.click, predicate)
+
+    def type_into(self, box, text: str, predicate: str) -> float:
+        def act() -> None:
+            box.fill(text)
+            box.press("Enter")
+
+        ms = self.timed(act, predicate)
+        box.blur()
+        return ms
+
+    def button(self, name: str):
+        return self.page.get_by_role("button", name=name, exact=True).first
+
+
+def js(value) -> str:
+    return json.dumps(value)
+
+
+class Action:
+    """One kind of try: ``setup`` (untimed), then ``one(k)`` per try (a dict action -> ms), then ``teardown``."""
+
+    names: tuple[str, ...] = ()
+
+    def __init__(self, p: Page, groups: list[str], budget: float) -> None:
+        self.p, self.groups, self.budget = p, groups, budget
+        self.ok = True
+
+    def setup(self) -> None:
+        pass
+
+    def one(self, k: int) -> dict[str, float]:
+        raise NotImplementedError
+
+    def teardown(self) -> None:
+        pass
+
+
+class Select(Action):
+    names = ("select",)
+
+    def setup(self) -> None:
+        self.p.tab("Groups")
+
+    def one(self, k: int) -> dict[str, float]:
+        name = self.groups[(k + 1) % len(self.groups)]
+        return {"select": self.p.choose("Group", name, f"() => window.__field('Name').value === {js(name)}")}
+
+    def teardown(self) -> None:
+        name = self.groups[0]
+        self.p.choose("Group", name, f"() => window.__field('Name').value === {js(name)}")
+
+
+def _marker_at(x: float) -> str:
+    """JS: some waypoint marker of the stage stands at x (float32 as the client holds it)."""
+    return f"() => window.__markerAt({x})"
+
+
+class Waypoint(Action):
+    names = ("waypoint",)
+
+    def setup(self) -> None:
+        self.p.tab("Path")
+        self.box = self.p.input("Waypoint x, y (m)")
+        self.start = float(self.box.input_value())
+
+    def one(self, k: int) -> dict[str, float]:
+        x = round(self.start + 0.25 * (1 + k % 2), 2)
+        return {"waypoint": self.p.type_into(self.box, f"{x:g}", _marker_at(x))}
+
+    def teardown(self) -> None:
+        self.p.type_into(self.box, f"{self.start:g}", _marker_at(self.start))
+
+
+class AddGroup(Action):
+    names = ("add",)
+
+    def setup(self) -> None:
+        self.p.tab("Groups")
+        if not self.p.button("Add group").is_visible():
+            self.p.page.get_by_text("New formation", exact=True).first.click()
+            self.p.page.wait_for_timeout(300)
+        self.added = 0
+
+    def one(self, k: int) -> dict[str, float]:
+        before = self.p.value("Group")
+        ms = self.p.timed(lambda: self.p.button("Add group").click(), f"() => window.__newGroup({js(before)})")
+        self.added += 1
+        return {"add": ms}
+
+    def teardown(self) -> None:
+        for _ in range(self.added):  # back to the preset (untimed)
+            self.p.button("Undo").click()
+            self.p.page.wait_for_timeout(200)
+        self.p.page.wait_for_timeout(1500)
+
+
+def _waypoint_label_has(t: float) -> str:
+    return f"() => (window.__field('Waypoint').value || '').includes('t = {t:g} s')"
+
+
+class UndoRedo(Action):
+    """A waypoint time edit (untimed), then Undo and Redo in turn."""
+
+    names = ("undo", "redo")
+
+    def setup(self) -> None:
+        self.p.tab("Path")
+        box = self.p.input("Waypoint time (s)")
+        self.old = float(box.input_value())
+        self.new = self.old + 5.0
+        self.p.type_into(box, f"{self.new:g}", _waypoint_label_has(self.new))
+
+    def one(self, k: int) -> dict[str, float]:
+        undo = self.p.timed(lambda: self.p.button("Undo").click(), _waypoint_label_has(self.old))
+        redo = self.p.timed(lambda: self.p.button("Redo").click(), _waypoint_label_has(self.new))
+        return {"undo": undo, "redo": redo}
+
+    def teardown(self) -> None:
+        self.p.timed(lambda: self.p.button("Undo").click(), _waypoint_label_has(self.old))
+
+
+def find_fix(p: Page, budget: float) -> bool:
+    """Run a Repair search on the program on stage (untimed); True when it listed a fix."""
+    p.tab("Repair")
+    box = p.input("Budget (s)")
+    box.fill(f"{budget:g}")
+    box.press("Enter")
+    box.blur()
+    p.page.wait_for_timeout(500)
+    p.button("Find a fix").click()
+    deadline = time.monotonic() + budget + 300
+    while time.monotonic() < deadline:
+        p.page.wait_for_timeout(2000)
+        if (p.value("Fix") or "").startswith("1. "):
+            return True
+        if p.button("Find a fix").is_enabled() and time.monotonic() > deadline - 290:
+            return False
+    return False
+
+
+PREVIEW = "Object.keys(window.__viserSceneTree.getState()).some((k) => k.startsWith('/repair-preview/'))"
+
+
+class Preview(Action):
+    names = ("preview",)
+
+    def setup(self) -> None:
+        self.ok = find_fix(self.p, self.budget)
+        if not self.ok:
+            print("    no fix found: preview not measured", file=sys.stderr)
+        self.box = self.p.field("Preview fix").locator("input[type=checkbox]").first
+
+    def one(self, k: int) -> dict[str, float]:
+        on = self.p.timed(lambda: self.box.click(), f"() => {PREVIEW}")
+        off = self.p.timed(lambda: self.box.click(), f"() => !{PREVIEW}")
+        return {"preview": (on + off) / 2}
+
+
+class Apply(Action):
+    """Apply the first fix, then Undo (untimed); a tree whose fix list does not outlive the Undo searches again."""
+
+    names = ("apply",)
+
+    def setup(self) -> None:
+        self.ok = find_fix(self.p, self.budget)
+
+    def one(self, k: int) -> dict[str, float]:
+        p = self.p
+        if not p.button("Apply fix").is_enabled() or not (p.value("Fix") or "").startswith("1. "):
+            if not find_fix(p, self.budget):
+                return {}
+        p.tab("Repair")
+        before = p.page.evaluate("() => window.__notes('Applied')")
+        ms = p.timed(lambda: p.button("Apply fix").click(), f"() => window.__notes('Applied') > {before}")
+        p.page.wait_for_timeout(500)
+        p.button("Undo").click()  # the searched program again (untimed)
+        p.page.wait_for_timeout(1500)
+        return {"apply": ms}
+
+
+class Download(Action):
+    names = ("download",)
+
+    def setup(self) -> None:
+        p = self.p
+        p.choose("Speed", "max", "() => window.__field('Speed').value === 'max'")
+        p.button("Play").click()
+        deadline = time.monotonic() + 1200
+        status = ""
+        while time.monotonic() < deadline:
+            p.page.wait_for_timeout(3000)
+            status = p.page.evaluate(
+                "() => { const e = [...document.querySelectorAll('p, div')].find((x) => "
+                "x.childElementCount <= 3 && /computed to/.test(x.textContent)); return e ? e.textContent : ''; }"
+            )
+            if "finished" in status:
+                break
+        else:
+            print(f"    the run did not finish: {status!r}", file=sys.stderr)
+            self.ok = False
+        p.tab("Files")
+
+    def one(self, k: int) -> dict[str, float]:
+        p = self.p
+        p.page.evaluate("() => { window.__lat.download = null; }")
+        with p.page.expect_download(timeout=TIMEOUT_MS * 2):
+            ms = p.timed(
+                lambda: p.button("Download summary.json").click(),
+                "() => window.__lat.download !== null && window.__lat.download.name === 'summary.json'",
+            )
+        return {"download": ms}
+
+
+KINDS: dict[str, type[Action]] = {
+    "select": Select, "waypoint": Waypoint, "add": AddGroup, "undo": UndoRedo, "redo": UndoRedo,
+    "preview": Preview, "apply": Apply, "download": Download,
+}  # fmt: skip
+
+
+def open_page(pw, url: str) -> Page:
+    browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+    context = browser.new_context(viewport={"width": 1400, "height": 900}, accept_downloads=True)
+    context.set_default_timeout(120_000)
+    context.add_init_script(PAGE_HOOKS)
+    raw = context.new_page()
+    raw.goto(url)
+    raw.wait_for_selector("canvas", timeout=120_000)
+    raw.get_by_role("button", name="Play").first.wait_for(timeout=120_000)
+    raw.wait_for_timeout(3000)
+    return Page(raw)
+
+
+def measure(trees: list[Path], preset: str, actions: list[str], tries: int, budget: float,
+            outputs: list[Output], apply_tries: int | None = None) -> list[dict]:  # fmt: skip
+    """Per tree, ms per action: every tree served and open at once, the tries taken in turn (tree A's
+    try k, tree B's try k, ...), so a busy moment of the machine weighs on both alike."""
+    from playwright.sync_api import sync_playwright
+
+    times: list[dict[str, list[float]]] = [{a: [] for a in actions} for _ in trees]
+    groups = [g["name"] for g in json.loads((trees[0] / "scenarios" / f"{preset}.json").read_text())["groups"]]
+    kinds = list(dict.fromkeys(KINDS[a] for a in actions))
+    with contextlib.ExitStack() as stack:
+        urls = []
+        for tree, output in zip(trees, outputs, strict=True):
+            data = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="massgame-latency-")))
+            urls.append(stack.enter_context(serving(tree, preset, data, output)))
+        pw = stack.enter_context(sync_playwright())
+        pages = [open_page(pw, url) for url in urls]
+        for kind in kinds:
+            print(f"  {', '.join(kind.names)} ...", file=sys.stderr, flush=True)
+            runs = [kind(p, groups, budget) for p in pages]
+            for run in runs:
+                run.setup()
+            for k in range(apply_tries if kind is Apply and apply_tries is not None else tries):
+                for run, out in zip(runs, times, strict=True):
+                    if run.ok:
+                        for name, ms in run.one(k).items():
+                            if name in out:
+                                out[name].append(ms)
+            for run in runs:
+                run.teardown()
+            for tree, out in zip(trees, times, strict=True):
+                got = {n: f"{statistics.median(out[n]):.0f} ms" for n in kind.names if out.get(n)}
+                print(f"    {tree}: median {got}", file=sys.stderr, flush=True)
+    return times
+
+
+def p95(values: list[float]) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, int(round(0.95 * (len(ordered) - 1))))]
+
+
+def table(label: str, times: dict[str, list[float]]) -> str:
+    lines = [f"{label}", f"  {'action':<30} {'tries':>5} {'median ms':>10} {'p95 ms':>8}"]
+    for action, values in times.items():
+        if values:
+            lines.append(f"  {action:<30} {len(values):>5} {statistics.median(values):>10.0f} {p95(values):>8.0f}")
+        else:
+            lines.append(f"  {action:<30} {0:>5} {'-':>10} {'-':>8}")
+    return "\n".join(lines)
+
+
+def commit_of(tree: Path) -> str:
+    out = subprocess.run(["git", "-C", str(tree), "log", "-1", "--format=%h %s"], capture_output=True, text=True)
+    dirty = subprocess.run(["git", "-C", str(tree), "status", "--porcelain", "--untracked-files=no"],
+                           capture_output=True, text=True).stdout.strip()  # fmt: skip
+    return (out.stdout.strip()[:60] or str(tree)) + (" + uncommitted changes" if dirty else "")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0], allow_abbrev=False)
+    parser.add_argument("--preset", default="mass-game")
+    parser.add_argument("--tries", type=int, default=20)
+    parser.add_argument("--actions", default=",".join(ACTIONS), help=f"comma-separated, of {', '.join(ACTIONS)}")
+    parser.add_argument("--base", type=Path, help="another checkout, measured alongside as the baseline")
+    parser.add_argument("--repair-preset", default="morph-breaks-a4",
+                        help="a failing preset for preview and apply (mass-game holds)")  # fmt: skip
+    parser.add_argument("--repair-budget", type=float, default=120.0, help="s: the Repair search's budget")
+    parser.add_argument("--apply-tries", type=int, default=5,
+                        help="tries of apply (each may need a new search)")  # fmt: skip
+    args = parser.parse_args(argv)
+    actions = [a for a in args.actions.split(",") if a]
+    unknown = [a for a in actions if a not in ACTIONS]
+    if unknown:
+        parser.error(f"unknown action {unknown[0]!r}: choose from {', '.join(ACTIONS)}")
+    trees = ([args.base.resolve()] if args.base else []) + [ROOT]
+    for tree in trees:
+        print(f"serving {tree} ({commit_of(tree)})", file=sys.stderr, flush=True)
+    plain = [a for a in actions if a not in ("preview", "apply")]
+    fixing = [a for a in actions if a in ("preview", "apply")]
+    outputs = [Output() for _ in trees]
+    results = [{} for _ in trees]
+    if plain:
+        results = measure(trees, args.preset, plain, args.tries, args.repair_budget, outputs)
+    if fixing:
+        more = measure(trees, args.repair_preset, fixing, args.tries, args.repair_budget, outputs, args.apply_tries)
+        for times, extra in zip(results, more, strict=True):
+            times.update({f"{a} ({args.repair_preset})": v for a, v in extra.items()})
+    for tree, times, output in zip(trees, results, outputs, strict=True):
+        print(table(f"{commit_of(tree)} ({args.preset}, Chromium 1400x900)", times), flush=True)
+        problems = output.problems()
+        print(f"  server output: {len(output.lines)} lines, {len(problems)} traceback or ERROR lines"
+              + "".join(f"\n    {line.rstrip()}" for line in problems[:5]), flush=True)  # fmt: skip
+    print(machine_line())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
