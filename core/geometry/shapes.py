@@ -19,6 +19,7 @@ Bad input raises ``ValueError`` with a message that names the argument and the b
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 import unicodedata
@@ -207,6 +208,11 @@ def _disc(count: int, spacing: float) -> Points:
 # Text
 
 
+TEXT_CACHE = 256
+"""Text shapes kept once made (by their arguments): the designer validates the whole program at every
+edit, and placing a text's points is the costliest part of it (a mass-game letter takes about 0.1 s)."""
+
+
 def text_points(
     text: str,
     *,
@@ -215,7 +221,8 @@ def text_points(
     height: float | None = None,
     font: str | None = None,
 ) -> Points:
-    """Points along the outlines of a string's glyphs, at equal arc length.
+    """Points along the outlines of a string's glyphs, at equal arc length (made once per arguments:
+    a later call with equal arguments returns a copy of the same points).
 
     The outlines come from ``matplotlib.textpath.TextPath`` (the font's curves, sampled finely).
     Each closed outline gets points at equal arc length, ``floor(length / step)`` of them; a point
@@ -243,6 +250,21 @@ def text_points(
     Returns:
         (m, 2) points, m, centred on their mean; ordered along the outlines.
     """
+    try:
+        made = _text_points_once(text, spacing, count, height, font)
+    except TypeError:  # unhashable arguments: the checks below say what is wrong with them
+        return _text_points(text, spacing, count, height, font)
+    return made.copy()
+
+
+@functools.lru_cache(maxsize=TEXT_CACHE)
+def _text_points_once(text, spacing, count, height, font) -> Points:
+    points = _text_points(text, spacing, count, height, font)
+    points.flags.writeable = False
+    return points
+
+
+def _text_points(text, spacing, count, height, font) -> Points:
     spacing = _positive(spacing, "spacing")
     if count is not None:
         count = _count(count)
