@@ -42,7 +42,7 @@ APP_LAYERS = (
 )  # fmt: skip
 DESIGNER_LAYERS = (
     ("app.designer.text", "app.designer.templates", "app.designer.scene", "app.designer.history",
-     "app.designer.viser_compat"),
+     "app.designer.viser_compat", "app.designer.keys"),
     ("app.designer.document", "app.designer.player", "app.designer.layer"),
     ("app.designer.session",),
     ("app.designer.panels",),
@@ -60,7 +60,6 @@ LAW = "core.control.law"
 # known offender that the rule tolerates until it is mended. An entry that is no longer needed fails the test.
 STILL_LONG = {
     "core/studies/repair.py", "core/files/scenario_file.py", "core/geometry/shapes.py",
-    "app/designer/document.py",
 }  # fmt: skip
 STILL_UPWARD = {"core.control.orca"}
 STILL_CIRCLES = [["core.files.exporters.base", "core.files.exporters.formats", "core.files.exporters.report",
