@@ -116,8 +116,10 @@ class Designer:
         self._wake_event.set()
 
     def render_now(self) -> None:
-        """Redraw whatever is stale (tests call this; it first lets the autosave writer finish)."""
+        """Redraw whatever is stale (tests call this; it first lets the autosave writer and the static
+        checks finish)."""
         self.session.wait_autosaved(5.0)
+        self.session.player.wait_checked(30.0)
         self._render()
 
     def _render(self) -> None:

@@ -69,6 +69,39 @@ class RunToken:
         give_back_memory()
 
 
+class StaticChecks:
+    """The static checks of one loaded scenario, made by the player's checking thread: an edit is
+    drawn without waiting for them (on mass-game they take longer than the rest of the edit), and the
+    flags appear when they are ready. Whoever needs them (a run starting, a reader of
+    ``Player.flags``) waits for them."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.flags: list[Flag] | None = None
+        self.failure: BaseException | None = None
+        self._ready = threading.Event()
+
+    def make(self, wanted: bool) -> None:
+        """Check (or, when a later load made these stale, leave the flags empty) and say so."""
+        try:
+            self.flags = core.static_checks(self.scenario) if wanted else []
+        except Exception as err:  # said where the flags are read (the run's start)
+            self.failure, self.flags = err, []
+        self.scenario = None  # (the thread keeps no program alive)
+        self._ready.set()
+
+    def wait(self, timeout: float = 60.0) -> list[Flag]:
+        """The flags, once made (an empty list if they took longer than ``timeout`` s)."""
+        self._ready.wait(timeout)
+        if self.failure is not None:
+            raise self.failure
+        return list(self.flags or [])
+
+    @property
+    def ready(self) -> bool:
+        return self._ready.is_set()
+
+
 class Player:
     """Runs a scenario on a worker thread, frame by frame.
 
@@ -96,13 +129,71 @@ class Player:
         self.speed = 1.0
         self.status = "idle"
         self.message = ""
-        self.flags: list[Flag] = []
-        self.static_flags: list[Flag] = []
+        self._flags: list[Flag] = []
+        self._static: StaticChecks | None = None  # the static checks of the scenario loaded last
+        self._check_queue: list[StaticChecks] = []  # loads whose static checks are still to make
+        self._check_wake = threading.Event()
+        self._checker: threading.Thread | None = None
+        # Guards the two above, never held while checking: a run's start waits for the checks holding
+        # the player's lock, so the checking thread must not need that lock to reach them.
+        self._check_lock = threading.Lock()
         self.run: Run | None = None
         self.summary: dict | None = None
         self._pace_wall = 0.0
         self._pace_sim = 0.0
         self.time_limit: float | None = TIME_LIMIT
+
+    @property
+    def flags(self) -> list[Flag]:
+        """Every flag so far: the static checks' (waited for) and the run's."""
+        static = self._static
+        if static is not None and not static.ready:
+            static.wait()
+        return self._flags
+
+    @property
+    def flags_now(self) -> list[Flag]:
+        """The flags as they stand, without waiting for the static checks (the render thread's)."""
+        return self._flags
+
+    @property
+    def static_flags(self) -> list[Flag]:
+        """The static checks' flags of the scenario loaded (waited for)."""
+        return [] if self._static is None else self._static.wait()
+
+    def wait_checked(self, timeout: float = 60.0) -> bool:
+        """Wait for the static checks of the scenario loaded; True when they are made."""
+        static = self._static
+        return static is None or static._ready.wait(timeout)
+
+    def _check_loop(self) -> None:
+        """Make the static checks of the newest load; the older ones waiting are stale (a burst of edits)."""
+        while True:
+            self._check_wake.wait(5.0)
+            with self._check_lock:
+                self._check_wake.clear()
+                queue, self._check_queue = self._check_queue, []
+                current = self._static
+            if not queue:
+                with self._check_lock:
+                    if not self._check_queue:
+                        self._checker = None
+                        return
+                continue
+            for static in queue:
+                static.make(wanted=static is current)
+            self._checked(current)
+
+    def _checked(self, static: StaticChecks | None) -> None:
+        """The static checks are made: their flags go first in the flags, unless another load came."""
+        if static is None:
+            return
+        with self._lock:
+            if static is not self._static:
+                return
+            token = self._token
+            self._flags = list(static.flags or []) + (token.checker.flags_so_far() if token is not None else [])
+        self._on_change()
 
     @property
     def frames(self) -> FrameHistory:
@@ -117,7 +208,6 @@ class Player:
         one already made (edits accepted in one order, loaded from threads in another) is ignored.
         Returns whether it was used."""
         swarm = Swarm.from_scenario(scenario)
-        static = core.static_checks(scenario)
         with self._lock:
             if revision is not None:
                 if revision < self._revision:
@@ -125,8 +215,14 @@ class Player:
                 self._revision = revision
             self._drop_run()
             self.scenario, self.swarm = scenario, swarm
-            self.static_flags = static
-            self.flags = list(static)
+            self._flags = []
+            self._static = StaticChecks(scenario)
+            with self._check_lock:
+                self._check_queue.append(self._static)
+                if self._checker is None or not self._checker.is_alive():
+                    self._checker = threading.Thread(target=self._check_loop, name="massgame-checks", daemon=True)
+                    self._checker.start()
+                self._check_wake.set()
             self.status, self.message = "idle", ""
         self._release()
         self._on_change()
@@ -135,7 +231,8 @@ class Player:
     def invalidate(self) -> None:
         with self._lock:
             self._drop_run()
-            self.flags = list(self.static_flags)
+            static = self._static
+            self._flags = list(static.flags or []) if static is not None and static.ready else []
             self.status, self.message = "idle", ""
         self._release()
 
@@ -242,9 +339,10 @@ class Player:
             self.status, self.message = "refused", "nothing to play: load or draw a scenario first"
             return
         self._drop_run()
-        token = RunToken(self.scenario, self.swarm, self.static_flags, self.history_budget_mb)
+        static = self.static_flags  # (waited for: they are made on their own thread after a load)
+        token = RunToken(self.scenario, self.swarm, static, self.history_budget_mb)
         self._token = token
-        self.flags = list(self.static_flags)
+        self._flags = list(static)
         self.status = "paused" if paused else "playing"
         self.message = ""
         if not paused:
@@ -290,7 +388,7 @@ class Player:
             token.record = None
             self.run = run
             self.summary = summary
-            self.flags = [Flag(**{**f, "robots": tuple(f["robots"])}) for f in _flag_dicts(summary)]
+            self._flags = [Flag(**{**f, "robots": tuple(f["robots"])}) for f in _flag_dicts(summary)]
             if token.timed_out and run.stop is not None and run.stop.reason == "cancelled":
                 t = run.stop.t
                 message = f"stopped after the wall-clock limit of {self.time_limit:g} s, at t = {t:.6g} s"
@@ -337,7 +435,7 @@ class Player:
             if self._token is not token:
                 return False
             token.history.append(frame)
-            self.flags = flags
+            self._flags = flags
         self._on_change()
         self._wait_turn(token, info.t)
         token.since = time.monotonic()

@@ -432,7 +432,7 @@ class Session:
             frames = player.frames
             ghosts = self.baseline.frames if self.compare_orca else None
             return Snapshot(
-                self.revision, self._document, frames, ghosts, tuple(player.flags), player.status, player.message,
+                self.revision, self._document, frames, ghosts, tuple(player.flags_now), player.status, player.message,
                 frames.t_end, self.compare_orca, self.load_revision, n,
             )  # fmt: skip
 
