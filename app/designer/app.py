@@ -16,6 +16,7 @@ import numpy as np
 import viser
 
 from app import storage
+from app.designer import framing
 from app.designer.scene import Stage, notify
 from app.designer.session import LOCAL, EditRefused, Session
 from app.designer.view import Person, View, may_leave
@@ -43,7 +44,9 @@ class Designer:
         self.server = server
         self.session = session
         self.store = store
-        server.gui.configure_theme(show_share_button=False, control_width="large", brand_color=(33, 90, 160))
+        server.gui.configure_theme(
+            show_share_button=False, control_width=framing.CONTROL_WIDTH, brand_color=(33, 90, 160)
+        )
         server.gui.set_panel_label("massgame designer")
         self._wake_event = threading.Event()
         self._closed = threading.Event()
@@ -75,7 +78,9 @@ class Designer:
         @server.on_client_disconnect
         def _(client: viser.ClientHandle) -> None:
             with self._views_lock:
-                self.views.pop(client.client_id, None)
+                view = self.views.pop(client.client_id, None)
+            if view is not None and view.person.inbox is not None:
+                view.person.inbox.close()
             session.forget(client.client_id)
 
         @server.scene.on_click()
@@ -99,13 +104,18 @@ class Designer:
         if direction[2] >= 0:
             return  # the ray does not reach the ground
         hit = origin - origin[2] / direction[2] * direction
-        try:
-            what = self.person(client_id).ground_click((float(hit[0]), float(hit[1])))
-        except EditRefused as err:
-            notify(client, "Edit refused", str(err), error=True)
-            return
-        if what:
-            notify(client, what, f"at ({hit[0]:.2f}, {hit[1]:.2f}) m")
+        person = self.person(client_id)
+
+        def click() -> None:
+            try:
+                what = person.ground_click((float(hit[0]), float(hit[1])))
+            except EditRefused as err:
+                notify(client, "Edit refused", str(err), error=True)
+                return
+            if what:
+                notify(client, what, f"at ({hit[0]:.2f}, {hit[1]:.2f}) m")
+
+        person.queue(click)
 
     def wake(self) -> None:
         self._wake_event.set()
@@ -147,6 +157,10 @@ class Designer:
 
     def close(self) -> None:
         self._closed.set()
+        with self._views_lock:
+            inboxes = [v.person.inbox for v in self.views.values() if v.person.inbox is not None]
+        for inbox in inboxes:
+            inbox.close()
         self._wake_event.set()
         if self._thread.is_alive():
             self._thread.join(2.0)

@@ -50,7 +50,7 @@ class FrameLayer:
         self.scene = scene
         self.atomic = atomic
         self.stage = stage
-        self._generation = -1
+        self._geometry: tuple | None = None  # the stage's geometry the meshes were built for
         self._drawn_key: tuple = ()
         self._n = -1
         self._robots: viser.BatchedMeshHandle | None = None
@@ -64,16 +64,17 @@ class FrameLayer:
         self._labels: list[viser.LabelHandle] = []
         self._segments: dict[str, tuple[viser.LineSegmentsHandle, tuple]] = {}
         self._trail: list[Array] = []
+        self._revision = -1
         self.draws = 0
         self.drawn_k = -1  # the frame drawn last (-1: the initial state)
 
     # -- geometry, after the stage rebuilt -----------------------------------------------------
 
-    def _build(self, snap) -> None:
+    def _build(self, snap, current) -> None:
         stage = self.stage
         scenario = snap.document.scenario
-        swarm = stage.swarm
-        self._generation = stage.generation
+        swarm = current.swarm
+        self._geometry = current.geometry
         self._drawn_key = ()
         r = scenario.params.robot_radius
         n = swarm.n_robots
@@ -138,7 +139,7 @@ class FrameLayer:
             at = ground_point(event.client, event.end_position, r)
             person = stage.act(event.client_id, event.client)
             gid, j = ids[int(group_of[i])], int(index_in_group[i])
-            person.try_edit(event.client, "move_robot", gid, j, at, base=revision)
+            person.queue(lambda: person.try_edit(event.client, "move_robot", gid, j, at, base=revision))
 
         @self._robots.on_click
         def _(event: viser.SceneNodePointerEvent) -> None:
@@ -146,7 +147,8 @@ class FrameLayer:
             if event.instance_index is not None and int(event.instance_index) < len(group_of):
                 i = int(event.instance_index)
                 person = stage.act(event.client_id, event.client)
-                person.select(group=ids[int(group_of[i])], robot=int(index_in_group[i]))
+                gid, j = ids[int(group_of[i])], int(index_in_group[i])
+                person.queue(lambda: person.select(group=gid, robot=j))
 
     def _lines(self, name: str, segs: Array, colors, thickness: float) -> None:
         """Line segments under ``name``: updated in place while their count stays, re-added otherwise."""
@@ -165,11 +167,11 @@ class FrameLayer:
 
     # -- every frame -----------------------------------------------------------------------------
 
-    def positions(self, frame) -> tuple[Array, Array, Array, float]:
+    def positions(self, frame, current=None) -> tuple[Array, Array, Array, float]:
         """(z, v, z_d, t) of ``frame``, or of the initial state when it is None or of another program."""
         if frame is not None and frame.z.shape[0] == self._n:
             return frame.z, frame.v, frame.z_d, frame.t
-        z0, v0, z_d = self.stage.initial
+        z0, v0, z_d = (current or self.stage.current).initial
         return z0, v0, z_d, 0.0
 
     def draw(self, snap, frame, ghost, highlight: tuple[str, ...]) -> bool:
@@ -177,12 +179,16 @@ class FrameLayer:
         highlight, and ``ghost`` (the ORCA run's frame, or None). Returns False when nothing changed
         since the last draw (nothing is sent then)."""
         stage = self.stage
-        if stage.swarm is None:
-            return False
-        if self._generation != stage.generation:
-            self._build(snap)
+        current = stage.current  # read once: the stage's swarm, initial state and mapping, of one revision
+        if current is None or current.revision != snap.revision:
+            return False  # the stage has not drawn this revision (yet): nothing of it to move
+        if self._geometry != current.geometry:
+            self._build(snap, current)
+        if self._revision != current.revision:
+            self._revision = current.revision
+            self._next = ((), None)  # the next pictures' places follow the paths of this revision
         alerts = tuple(sorted({r for f in snap.flags if f.check in ALERT_CHECKS for r in f.robots}))
-        key = (stage.generation, id(snap.frames), frame.k if frame is not None else -1,
+        key = (current.serial, self._geometry, id(snap.frames), frame.k if frame is not None else -1,
                None if ghost is None else (id(snap.ghosts), ghost.k), tuple(highlight), alerts,
                stage.show_trails, stage.show_next_shape, stage.show_assignment)  # fmt: skip
         if key == self._drawn_key:
@@ -191,17 +197,17 @@ class FrameLayer:
         self.drawn_k = frame.k if frame is not None else -1
         self.draws += 1
         if self._n > 0:
-            self._draw(snap, frame, ghost, set(highlight), alerts)
+            self._draw(snap, current, frame, ghost, set(highlight), alerts)
         return True
 
-    def _draw(self, snap, frame, ghost, highlight: set[str], alerts: tuple[str, ...]) -> None:
+    def _draw(self, snap, current, frame, ghost, highlight: set[str], alerts: tuple[str, ...]) -> None:
         stage = self.stage
-        swarm = stage.swarm
+        swarm = current.swarm
         scenario = snap.document.scenario
-        z, v, z_d, t = self.positions(frame)
+        z, v, z_d, t = self.positions(frame, current)
         n = self._n
         r = scenario.params.robot_radius
-        index = stage.index
+        index = current.index
         pos = np.concatenate([z, np.full((n, 1), r)], axis=1)
         colors = self._colors.copy()
         ringed = highlight or set(alerts)  # a clicked flag shows only its own robots
@@ -264,7 +270,7 @@ class FrameLayer:
             self._remove_lines("/assignment")
             return
         if self._next[0] != keys or self._next[1] is None:
-            self._next = (keys, next_shapes(scenario, stage.swarm, keys))
+            self._next = (keys, next_shapes(scenario, stage.current.swarm, keys))
         found = self._next[1]
         if stage.show_next_shape:
             r = scenario.params.robot_radius

@@ -7,11 +7,14 @@ state, the instance-to-robot mapping, the view options).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import numpy.typing as npt
 import trimesh
 import viser
 
+from app.designer.framing import framing, program_box
 from core.geometry import storyboard
 from core.geometry.desired import DesiredTrajectory
 from core.model.scenario import Swarm, initial_state
@@ -59,13 +62,45 @@ def ground_point(client: viser.ClientHandle | None, point: npt.ArrayLike, height
     return float(hit[0]), float(hit[1])
 
 
+@dataclasses.dataclass(frozen=True)
+class Drawn:
+    """What the stage drew last, as one value (the layers and the pointer callbacks read it once).
+
+    Attributes:
+        revision: the document revision drawn.
+        swarm: its swarm.
+        initial: (z0, v0, z_d(0)): the initial state and the desired positions at t = 0, (N, 2) each.
+        index: robot id -> instance index.
+        ids: the stable group id of each group, in order.
+        group_of, index_in_group: (N,) each robot instance's group and place in it.
+        geometry: what the layers' meshes depend on (robot count and radius, R_safe, the groups'
+            sizes, names and colours, the R_safe circles' toggle): a layer rebuilds its meshes only
+            when this changes, and otherwise moves them.
+        serial: counts the stage's draws (a forced one too): a layer draws again after each.
+    """
+
+    revision: int
+    swarm: Swarm
+    initial: tuple[Array, Array, Array]
+    index: dict[str, int]
+    ids: tuple[int, ...]
+    group_of: npt.NDArray[np.int64]
+    index_in_group: npt.NDArray[np.int64]
+    geometry: tuple
+    serial: int = 0
+
+
 class Stage:
     """Draws the shared part of the designer (ground, paths, waypoints) from a
     :class:`~app.designer.session.Snapshot`, and each person's gizmos into their own scene.
 
     Only the render thread calls ``draw`` and ``draw_selection``; the pointer callbacks registered
     here (and by the layers) never draw: they turn an instance index into a command through the
-    mapping that was drawn (``drawn``, one immutable tuple) and hand it to ``act``.
+    mapping that was drawn (``current``, one immutable value) and hand it to ``act``.
+
+    An edit moves what it can in place (a path's points, a label's text, the markers' positions)
+    and adds nodes only where their number changed: every node added costs the server a few
+    milliseconds and the browser a new mesh to build.
 
     Args:
         server: the viser server.
@@ -84,15 +119,26 @@ class Stage:
         self.centre = (0.0, 0.0)
         self._force = True
         self._revision = -1
-        self.generation = 0  # increases with every rebuild: the layers rebuild their nodes then
-        self.swarm: Swarm | None = None
-        self.initial: tuple[Array, Array, Array] | None = None  # z0, v0, z_d(0)
-        # What a pointer event on robot instance i means, for the revision drawn: (revision, ids,
-        # group_of, index_in_group), read once, as one tuple.
-        self.drawn: tuple[int, tuple[int, ...], Array, Array] = (-1, (), np.zeros(0, int), np.zeros(0, int))
-        self.index: dict[str, int] = {}  # robot id -> instance
+        self.current: Drawn | None = None
+        self._ground: tuple | None = None  # (size, centre) of the grid drawn
+        self._camera: tuple | None = None  # the initial camera set
+        self._paths: tuple | None = None  # the structure of the paths drawn (see _path_structure)
+        self._path_nodes: dict[str, object] = {}
         self._markers: tuple[int, tuple[tuple[int, int], ...]] = (-1, ())
         self.scene.set_up_direction("+z")
+
+    # the parts of ``current``, for the callers that read one
+    swarm = property(lambda self: None if self.current is None else self.current.swarm)
+    initial = property(lambda self: None if self.current is None else self.current.initial)
+    index = property(lambda self: {} if self.current is None else self.current.index)
+
+    @property
+    def drawn(self) -> tuple[int, tuple[int, ...], Array, Array]:
+        """(revision, ids, group_of, index_in_group) of the revision drawn: what robot instance i means."""
+        c = self.current
+        if c is None:
+            return (-1, (), np.zeros(0, int), np.zeros(0, int))
+        return (c.revision, c.ids, c.group_of, c.index_in_group)
 
     @property
     def revision(self) -> int:
@@ -104,30 +150,35 @@ class Stage:
         return self._force
 
     def rebuild_soon(self) -> None:
-        """Ask the next draw to rebuild the geometry (a view option changed)."""
+        """Ask the next draw to draw again (a view option changed)."""
         self._force = True
 
     # -- the one entry point of the render thread ---------------------------------------------
 
     def draw(self, snap) -> None:
-        """Draw this snapshot's still part: rebuilt after an edit or a change of view options."""
+        """Draw this snapshot's still part, after an edit or a change of view options."""
         if snap.revision != self._revision or self._force:
             self._rebuild(snap)
 
     def _rebuild(self, snap) -> None:
         document = snap.document
         scenario = document.scenario
-        self._force = False
-        self._revision = snap.revision
         swarm = Swarm.from_scenario(scenario)
         z0, v0 = initial_state(scenario)
-        self.initial = (z0, v0, DesiredTrajectory(scenario, swarm)(0.0)[0])
+        initial = (z0, v0, DesiredTrajectory(scenario, swarm)(0.0)[0])
         self._draw_ground(scenario)
         self._draw_paths(document, snap.revision)
-        self.index = {swarm.robot_id(i): i for i in range(swarm.n_robots)}
-        self.drawn = (snap.revision, document.ids, swarm.group_of.copy(), swarm.index_in_group.copy())
-        self.swarm = swarm
-        self.generation += 1
+        p = scenario.params
+        geometry = (swarm.n_robots, p.robot_radius, p.safe_radius, self.show_safe_circles,
+                    tuple((g.name, g.color, g.size) for g in scenario.groups))  # fmt: skip
+        self.current = Drawn(
+            snap.revision, swarm, initial, {swarm.robot_id(i): i for i in range(swarm.n_robots)}, document.ids,
+            swarm.group_of.copy(), swarm.index_in_group.copy(), geometry,
+            0 if self.current is None else self.current.serial + 1,
+        )  # fmt: skip
+        # Only now: a draw that failed half-way (a node of a browser that left) is tried again next frame.
+        self._force = False
+        self._revision = snap.revision
 
     def _draw_ground(self, scenario) -> None:
         lo, hi = program_box(scenario)
@@ -136,41 +187,64 @@ class Stage:
         self.extent = size
         centre = np.round((lo + hi) / 2)
         self.centre = (float(centre[0]), float(centre[1]))
-        self.scene.add_grid(
-            "/ground", width=size, height=size, cell_size=1.0, section_size=5.0, position=(centre[0], centre[1], 0.0),
-            plane_color=(245, 245, 245), plane_opacity=1.0,
-        )  # fmt: skip
-        position, look_at = framing(scenario)
-        self.server.initial_camera.position = position
-        self.server.initial_camera.look_at = look_at
+        if self._ground != (size, self.centre):
+            self.scene.add_grid(
+                "/ground", width=size, height=size, cell_size=1.0, section_size=5.0,
+                position=(centre[0], centre[1], 0.0), plane_color=(245, 245, 245), plane_opacity=1.0,
+            )  # fmt: skip
+            self._ground = (size, self.centre)
+        camera = framing(scenario)
+        if self._camera != camera:
+            position, look_at = camera
+            self.server.initial_camera.position = position
+            self.server.initial_camera.look_at = look_at
+            self._camera = camera
+
+    @staticmethod
+    def _path_structure(scenario) -> tuple:
+        """What decides which path nodes exist: each group's waypoint count and colour."""
+        return tuple((len(g.path.times), g.color) for g in scenario.groups)
 
     def _draw_paths(self, document, revision: int) -> None:
         scenario = document.scenario
-        self.scene.remove_by_name("/paths")
-        markers, owners = [], []
+        owners = tuple((document.ids[gi], w) for gi, g in enumerate(scenario.groups) for w in range(len(g.path.times)))
+        structure = self._path_structure(scenario)
+        if structure != self._paths:
+            self.scene.remove_by_name("/paths")
+            self._path_nodes = {}
+            self._paths = None
+        nodes = self._path_nodes
+        markers = []
         for gi, g in enumerate(scenario.groups):
             color = hex_rgb(g.color)
             pts = np.concatenate([g.start[None], g.path.points])
             pts3 = np.concatenate([pts, np.full((len(pts), 1), 0.02)], axis=1)
             if len(pts3) > 1:
-                segs = np.stack([pts3[:-1], pts3[1:]], axis=1)
-                self.scene.add_line_segments(
-                    f"/paths/{gi}/curve", segs, colors=color, thickness=2.0, thickness_units="screen"
-                )
+                segs = np.stack([pts3[:-1], pts3[1:]], axis=1).astype(np.float32)
+                name = f"/paths/{gi}/curve"
+                if name in nodes:
+                    nodes[name].points = segs
+                else:
+                    nodes[name] = self.scene.add_line_segments(
+                        name, segs, colors=color, thickness=2.0, thickness_units="screen"
+                    )
             for w, (t, p) in enumerate(zip(g.path.times, g.path.points, strict=True)):
                 markers.append([p[0], p[1], 0.05])
-                owners.append((document.ids[gi], w))
-                self.scene.add_label(
-                    f"/paths/{gi}/t{w}", f"{g.name} t={t:g}s", position=(p[0], p[1], 0.3), font_screen_scale=0.7
-                )
-            self.scene.add_box(
-                f"/paths/{gi}/start",
-                color=color,
-                dimensions=(0.25, 0.25, 0.05),
-                position=(g.start[0], g.start[1], 0.025),
-            )
-        self._markers = (revision, tuple(owners))
-        if markers:
+                name, text, at = f"/paths/{gi}/t{w}", f"{g.name} t={t:g}s", (float(p[0]), float(p[1]), 0.3)
+                if name in nodes:
+                    nodes[name].text = text
+                    nodes[name].position = at
+                else:
+                    nodes[name] = self.scene.add_label(name, text, position=at, font_screen_scale=0.7)
+            name, at = f"/paths/{gi}/start", (float(g.start[0]), float(g.start[1]), 0.025)
+            if name in nodes:
+                nodes[name].position = at
+            else:
+                nodes[name] = self.scene.add_box(name, color=color, dimensions=(0.25, 0.25, 0.05), position=at)
+        self._markers = (revision, owners)
+        if markers and "/paths/waypoints" in nodes:
+            nodes["/paths/waypoints"].batched_positions = np.array(markers, dtype=np.float32)
+        elif markers:
             sphere = trimesh.creation.icosphere(subdivisions=1, radius=0.12)
             colors = np.array([hex_rgb(scenario.groups[gi].color) for gi in range(len(scenario.groups))
                                for _ in scenario.groups[gi].path.times], dtype=np.uint8)  # fmt: skip
@@ -179,57 +253,87 @@ class Stage:
                 batched_wxyzs=np.tile([1.0, 0, 0, 0], (len(markers), 1)), batched_positions=np.array(markers),
                 batched_colors=colors,
             )  # fmt: skip
+            nodes["/paths/waypoints"] = handle
 
             @handle.on_click
             def _(event: viser.SceneNodePointerEvent) -> None:
                 _, owners_now = self._markers
                 if event.instance_index is not None and int(event.instance_index) < len(owners_now):
                     gid, w = owners_now[int(event.instance_index)]
-                    self.act(event.client_id, event.client).select(group=gid, waypoint=w)
+                    person = self.act(event.client_id, event.client)
+                    person.queue(lambda: person.select(group=gid, waypoint=w))
+
+        self._paths = structure
 
     # -- one person's gizmos, in their own scene ------------------------------------------------
 
-    def draw_selection(self, scene: viser.SceneApi, person, snap, gizmos: list) -> list:
+    def draw_selection(self, scene: viser.SceneApi, person, snap, drawn: SelectionNodes) -> None:
         """The selected group's path drawn thick and gizmos at its start and selected waypoint, in
-        ``scene`` (the person's own). Returns the new gizmo handles (the old ones are removed)."""
-        for gizmo in gizmos:
-            gizmo.remove()
-        gizmos = []
+        ``scene`` (the person's own); ``drawn`` holds that person's nodes, moved in place while the
+        selection keeps its shape, added again when it changes."""
         document = snap.document
         state = person.state
         gid = state.group
-        scene.remove_by_name("/selection")
         if gid is None or gid not in document.ids:
-            return gizmos
+            drawn.clear(scene)
+            return
         gi = document.ids.index(gid)
         g = document.scenario.groups[gi]
+        w = state.waypoint if 0 <= state.waypoint < len(g.path.points) else None
         pts = np.concatenate([g.start[None], g.path.points])
+        shape = (gid, len(pts), w is not None, g.color)
+        if drawn.shape != shape:
+            drawn.clear(scene)
+            drawn.shape = shape
+        drawn.targets["/selection/gizmo_start"] = ("set_start", (gid,), snap.revision)
+        if w is not None:
+            drawn.targets["/selection/gizmo_wp"] = ("move_waypoint", (gid, w), snap.revision)
         if len(pts) > 1:
             pts3 = np.concatenate([pts, np.full((len(pts), 1), 0.025)], axis=1)
-            scene.add_line_segments(
-                "/selection/curve", np.stack([pts3[:-1], pts3[1:]], axis=1), colors=hex_rgb(g.color), thickness=5.0,
-                thickness_units="screen",
-            )  # fmt: skip
-        w = state.waypoint
-        if 0 <= w < len(g.path.points):
-            gizmos.append(self._gizmo(scene, person, "/selection/gizmo_wp", g.path.points[w], snap.revision,
-                                      "move_waypoint", gid, w))  # fmt: skip
-        gizmos.append(self._gizmo(scene, person, "/selection/gizmo_start", g.start, snap.revision, "set_start", gid))
-        return gizmos
+            segs = np.stack([pts3[:-1], pts3[1:]], axis=1).astype(np.float32)
+            if "/selection/curve" in drawn.nodes:
+                drawn.nodes["/selection/curve"].points = segs
+            else:
+                drawn.nodes["/selection/curve"] = scene.add_line_segments(
+                    "/selection/curve", segs, colors=hex_rgb(g.color), thickness=5.0, thickness_units="screen"
+                )
+        if w is not None:
+            self._gizmo(scene, person, drawn, "/selection/gizmo_wp", g.path.points[w])
+        self._gizmo(scene, person, drawn, "/selection/gizmo_start", g.start)
 
-    def _gizmo(self, scene, person, name: str, at: Array, revision: int, method: str, *args: int):
+    def _gizmo(self, scene, person, drawn: SelectionNodes, name: str, at: Array) -> None:
+        position = (float(at[0]), float(at[1]), 0.05)
+        if name in drawn.nodes:
+            drawn.nodes[name].position = position
+            return
         gizmo = scene.add_transform_controls(
-            name, scale=0.8, active_axes=(True, True, False), disable_rotations=True, position=(at[0], at[1], 0.05),
+            name, scale=0.8, active_axes=(True, True, False), disable_rotations=True, position=position,
             depth_test=False,
         )  # fmt: skip
+        drawn.nodes[name] = gizmo
 
         @gizmo.on_update
         def _(event: viser.TransformControlsEvent) -> None:
             if event.phase == "end":
                 pos = event.target.position
-                person.try_edit(event.client, method, *args, (float(pos[0]), float(pos[1])), base=revision)
+                at = (float(pos[0]), float(pos[1]))
+                method, args, revision = drawn.targets[name]  # what the gizmo stands for now
+                person.queue(lambda: person.try_edit(event.client, method, *args, at, base=revision))
 
-        return gizmo
+
+class SelectionNodes:
+    """One person's selection nodes (thick path, gizmos) and what each gizmo edits, for ``draw_selection``."""
+
+    def __init__(self) -> None:
+        self.nodes: dict[str, object] = {}
+        self.targets: dict[str, tuple[str, tuple, int]] = {}  # gizmo -> (method, its arguments, revision)
+        self.shape: tuple | None = None
+
+    def clear(self, scene: viser.SceneApi) -> None:
+        if self.nodes or self.shape is not None:
+            scene.remove_by_name("/selection")
+        self.nodes, self.targets, self.shape = {}, {}, None
+
 
 def next_key(group, t: float) -> int:
     """The key a group heads for at t: the first reached after t (0: none, the storyboard is over)."""
@@ -261,30 +365,6 @@ def next_shapes(scenario, swarm: Swarm, keys: tuple[int, ...]) -> NextShapes:
         rows.append(np.arange(swarm.group_start[gi], swarm.group_start[gi + 1], dtype=np.int64))
         targets.append(centre + offsets)
     return NextShapes(np.concatenate(rows), np.concatenate(targets))
-
-
-def program_box(scenario) -> tuple[Array, Array]:
-    """(lo, hi) corners of every robot's start and every path point, m (the origin when empty)."""
-    points = [np.zeros((0, 2))]
-    for g in scenario.groups:
-        points += [g.start + g.formation, g.path.points + g.formation.mean(axis=0)]
-    allp = np.concatenate(points)
-    if not len(allp):
-        return np.zeros(2) - 5.0, np.zeros(2) + 5.0
-    return allp.min(axis=0), allp.max(axis=0)
-
-
-def framing(scenario, fov: float = 1.309) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """A camera (position, look_at) that shows the whole program from the south, tilted about 50
-    degrees, with a margin: the distance grows with the box so a stadium and a six-robot
-    experiment both fill the view."""
-    lo, hi = program_box(scenario)
-    centre = (lo + hi) / 2
-    half = max(float(np.max(hi - lo)) / 2 + 1.0, 2.0)
-    distance = half / np.tan(fov / 2) * 1.3
-    elevation = np.radians(50.0)
-    position = (float(centre[0]), float(centre[1] - distance * np.cos(elevation)), float(distance * np.sin(elevation)))
-    return position, (float(centre[0]), float(centre[1]), 0.0)
 
 
 POINTS_ABOVE = 2000

@@ -8,16 +8,28 @@ edit made against a stale view of a group that someone else changed is refused, 
 
 from __future__ import annotations
 
+import asyncio
+import concurrent.futures
 import contextlib
 import threading
+import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import viser
 
+from app.designer.framing import DEFAULT_VIEWPORT, Viewport, framing
+from app.designer.inbox import Inbox
 from app.designer.layer import FrameLayer
-from app.designer.scene import framing, notify
+from app.designer.scene import SelectionNodes, notify
 from app.designer.session import ClientState, EditRefused, Session
+
+LOOP_WAIT_S = 30.0
+"""s: the longest a refresh waits for viser's event loop to run the panels' part."""
+REFRAME_AFTER_LAYOUT_S = 5.0
+"""s: a canvas resize this soon after a framing frames again, whatever the camera's pose (the page's
+panels settle after the first framing was sent, maybe before the browser applied it)."""
 
 
 def message_buffer(client: viser.ClientHandle | None):
@@ -45,6 +57,7 @@ class Person:
         self._mark = mark
         self.seen = session.revision  # the revision this person's panels last showed
         self.shown = None  # the snapshot their view draws (the render thread sets it before a refresh)
+        self.inbox: Inbox | None = None  # their inputs in order (a browser's view has one)
 
     # the shared parts, as panels read them
     document = property(lambda self: self.shared.document)
@@ -107,6 +120,13 @@ class Person:
 
     def mark(self, kind: str = "view") -> None:
         self._mark(kind)
+
+    def queue(self, apply) -> None:
+        """Run ``apply()`` in order with this person's other inputs (at once without an inbox)."""
+        if self.inbox is None:
+            apply()
+        else:
+            self.inbox.put(None, apply)
 
     def select(self, group: int | None = None, waypoint: int | None = None, mode: str | None = None,
                robot: int | None = None) -> None:  # fmt: skip
@@ -224,11 +244,18 @@ class View:
         self.dirty: set[str] = {"scenario"}
         self.lock = threading.Lock()
         self.person = Person(designer.session, self.client_id, self.mark)
+        self._loop = designer.server.get_event_loop()
+        if client is not None:
+            self.person.inbox = Inbox(f"massgame-inputs-{client.client_id}", lambda: self.mark("scenario"))
         self._wake = designer.wake
         self._shared_mark = designer._mark
-        self.gizmos: list = []
+        self.selection = SelectionNodes()  # their selected group's thick path and gizmos
         self.layer = FrameLayer(scene, (client or designer.server).atomic, designer.stage)
         self.framed = 0 if client is None else -1
+        self._framed: tuple[tuple[int, int], np.ndarray, float] | None = None  # (canvas size, position, when)
+        self._reframe = False
+        if client is not None:
+            client.camera.on_update(self._camera_moved)
         self._shown_revision = -1
         surface = Surface(gui, client, designer.server)
         person, stage = self.person, designer.stage
@@ -292,24 +319,68 @@ class View:
         self.person.seen = snap.revision
         self.person.shown = snap
         if "scenario" in dirty or "view" in dirty:
-            self.gizmos = stage.draw_selection(self.scene, self.person, snap, self.gizmos)
+            stage.draw_selection(self.scene, self.person, snap, self.selection)
         state = self.person.state
         frame = snap.frame(state.view_frame)  # this person's frame, read outside the session's lock
         ghost = snap.ghost(frame.k if frame is not None else 0) if snap.compare_orca else None
         self.layer.draw(snap, frame, ghost, state.highlight)
         self.repair.draw_preview(self.scene, snap)  # the chosen fix's ghost paths, while its preview is on
         kind = next((k for k in ("scenario", "view", "frame") if k in dirty), None)
-        if kind is not None:
-            panels = self.panels if kind != "frame" else (self.playback, self.flags, self.plots)
-            for panel in panels:
-                panel.refresh(kind)
-        if "autosave" in dirty:
-            self.autosave.refresh("autosave")
+        panels = [] if kind is None else self.panels if kind != "frame" else [self.playback, self.flags, self.plots]
+        if panels or "autosave" in dirty:
+
+            def refresh_panels() -> None:
+                for panel in panels:
+                    if kind == "frame" or not panel.holding():
+                        panel.refresh(kind)
+                if "autosave" in dirty:
+                    self.autosave.refresh("autosave")
+
+            self.between_inputs(refresh_panels)
         self._shown_revision = snap.revision
         asked = self.person.state.frame_asked
-        if self.client is not None and asked != self.framed:
-            self.framed = asked
-            position, look_at = framing(snap.document.scenario, float(self.client.camera.fov))
-            with self.client.atomic():
-                self.client.camera.look_at = look_at
-                self.client.camera.position = position
+        if self.client is not None and (asked != self.framed or self._reframe):
+            self.framed, self._reframe = asked, False
+            self.frame(snap.document.scenario)
+
+    def between_inputs(self, work) -> None:
+        """Run ``work`` (the panels' refresh) on viser's event loop and wait for it, so that it never runs
+        between viser applying a person's update to a field and the panel taking that value (both happen
+        in one step of the loop): a refresh cannot put the old value into a field in that gap."""
+        if self.client is None:
+            work()
+            return
+
+        async def run() -> None:
+            work()
+
+        try:
+            asyncio.run_coroutine_threadsafe(run(), self._loop).result(LOOP_WAIT_S)
+        except (RuntimeError, concurrent.futures.TimeoutError, concurrent.futures.CancelledError):
+            pass  # the server is stopping (its loop is gone) or stalled: the next refresh tries again
+
+    def frame(self, scenario) -> None:
+        """Point this person's camera at the whole program, inside the stage their panels leave visible.
+
+        viser's ``camera.position`` setter moves ``look_at`` along with it (it keeps the orientation), so
+        the position goes first and ``look_at`` after it: the other order aims past the program."""
+        camera = self.client.camera
+        size = (camera.image_width or DEFAULT_VIEWPORT[0], camera.image_height or DEFAULT_VIEWPORT[1])
+        position, look_at = framing(scenario, Viewport.between_panels(*size, float(camera.fov)))
+        with self.client.atomic():
+            camera.up_direction = (0.0, 0.0, 1.0)
+            camera.position = position
+            camera.look_at = look_at
+        self._framed = (size, np.array(position), time.monotonic())
+
+    async def _camera_moved(self, camera: viser.CameraHandle) -> None:
+        """The browser's camera message: a canvas that changed size frames again, if the person has not
+        moved the camera since it was framed (the page lays its panels out after its first camera
+        message: the docked run panel narrows the canvas then; a window resize does the same)."""
+        framed = self._framed
+        if framed is None or (camera.image_width, camera.image_height) == framed[0]:
+            return
+        untouched = np.allclose(camera.position, framed[1], atol=1e-3 * (1.0 + float(np.linalg.norm(framed[1]))))
+        if untouched or time.monotonic() - framed[2] < REFRAME_AFTER_LAYOUT_S:
+            self._reframe = True
+            self.mark("view")

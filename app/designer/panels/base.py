@@ -1,13 +1,18 @@
-"""What every panel shares: a guard so that values set from Python do not fire edits.
+"""What every panel shares: inputs taken in order with the value they brought, and a guard so that
+values set from Python do not fire edits.
 
 A panel is built for one person: ``server`` is their surface (their ``gui`` and their client),
-``session`` their :class:`~app.designer.view.Person` (the shared state plus their selection).
-Callbacks only edit or select; ``refresh`` runs on the render thread."""
+``session`` their :class:`~app.designer.view.Person` (the shared state plus their selection and
+their :class:`~app.designer.inbox.Inbox`). Callbacks only edit or select; ``refresh`` runs on the
+render thread, and writes a field with ``show`` (which leaves alone a field whose input is still
+being applied)."""
 
 from __future__ import annotations
 
 import contextlib
 import threading
+from collections.abc import Callable
+from typing import Any
 
 import viser
 
@@ -24,19 +29,90 @@ class Panel:
         self.session = session
         self.stage = stage
         self._quiet = threading.local()
+        self.shown: Any = None  # what the panel's fields showed at its last refresh (a group id, a revision...)
+        self._inputs: list[int] = []  # the keys of its inputs in the person's inbox
 
     @contextlib.contextmanager
     def quiet(self):
         """Set handle values without their callbacks editing anything (viser runs them inline)."""
+        was = getattr(self._quiet, "on", False)
         self._quiet.on = True
         try:
             yield
         finally:
-            self._quiet.on = False
+            self._quiet.on = was
 
     @property
     def is_quiet(self) -> bool:
         return getattr(self._quiet, "on", False)
+
+    # -- inputs ---------------------------------------------------------------------------------
+
+    @property
+    def inbox(self):
+        """The person's inbox (None: a bare person, whose inputs run where they come)."""
+        return getattr(self.session, "inbox", None)
+
+    def on_input(self, handle, apply: Callable[[viser.ClientHandle | None, Any, Any], None]) -> None:
+        """Call ``apply(client, value, shown)`` for every change a person makes to ``handle``: the value
+        the change brought and what the panel showed then (``self.shown``), in the order the person
+        made them (through their inbox). A value set from Python (a test, a script) applies at once in
+        the calling thread, as viser runs its callbacks; one set by ``show`` or under ``quiet`` none."""
+        key = id(handle)
+        self._inputs.append(key)
+
+        def direct(event) -> None:
+            if event.client is None and not self.is_quiet:
+                apply(None, handle.value, self.shown)
+
+        async def arrived(event) -> None:  # on viser's event loop, right after it applied the update
+            if event.client is None:
+                return
+            client, value, shown = event.client, handle.value, self.shown
+            self.queue(key, lambda: apply(client, value, shown))
+
+        handle.on_update(direct)
+        handle.on_update(arrived)
+
+    def on_press(self, button, apply: Callable[..., None], *, which: bool = False) -> None:
+        """Call ``apply(client)`` for every press of ``button``, in order with the person's other inputs
+        (``which``: ``apply(client, label)``, the label of the button of a button group that was pressed)."""
+
+        def direct(event) -> None:
+            if event.client is None and not self.is_quiet:
+                apply(None, button.value) if which else apply(None)
+
+        async def arrived(event) -> None:
+            if event.client is not None:
+                client, value = event.client, button.value
+                self.queue(None, (lambda: apply(client, value)) if which else (lambda: apply(client)))
+
+        button.on_click(direct)
+        button.on_click(arrived)
+
+    def queue(self, key, apply: Callable[[], None]) -> None:
+        """Run ``apply`` in the person's order (at once when they have no inbox)."""
+        inbox = self.inbox
+        if inbox is None:
+            apply()
+        else:
+            inbox.put(key, apply)
+
+    def holding(self) -> bool:
+        """Whether one of this panel's inputs is still waiting or being applied: then the panel is not
+        refreshed at all (its title would name a group whose values its fields do not show yet, and the
+        person would type into a field about to change); the inbox marks the view once it is through."""
+        inbox = self.inbox
+        return inbox is not None and any([inbox.pending(key) for key in self._inputs])
+
+    def show(self, handle, value: Any) -> None:
+        """Write a field from the document (render thread, quietly), unless the person's input to it is
+        still being applied: their typing is not overwritten by the value it is about to replace."""
+        inbox = self.inbox
+        if inbox is not None and inbox.busy(id(handle)):
+            return
+        with self.quiet():
+            handle.value = value
 
     def edit(self, client: viser.ClientHandle | None, method: str, *args, **kwargs) -> bool:
         """Apply a session edit; a refusal becomes a notification for the client who asked."""
@@ -80,4 +156,3 @@ class Worker:
             self._thread.join(timeout)
             return not self._thread.is_alive()
         return True
-

@@ -16,11 +16,11 @@ class EditPanel(Panel):
         super().__init__(server, session, stage)
         gui = server.gui
         self.buttons = gui.add_button_group("Edit", ("Undo", "Redo", "New program", "Frame all"))
-        self.buttons.on_click(lambda ev: self.press(ev.client, self.buttons.value))
+        self.on_press(self.buttons, self.press, which=True)
         self.commands = []
         for label, modifier in (("Undo", "cmd/ctrl"), ("Redo", "cmd/ctrl+shift")):
             command = gui.add_command(label, hotkey="Z", modifier=modifier, description=f"{label} your last edit")
-            command.on_trigger(lambda ev, label=label: self.press(ev.client, label))
+            command.on_trigger(lambda ev, label=label: self.queue(None, lambda: self.press(ev.client, label)))
             self.commands.append(command)
 
     def press(self, client: viser.ClientHandle | None, button: str) -> str:

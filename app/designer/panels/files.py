@@ -136,61 +136,60 @@ class FilesPanel(Panel):
     def _wire(self) -> None:
         s = self.session
 
-        @self.load_preset.on_click
-        def _(ev) -> None:
-            self.load_path(ev.client, resources.presets_dir() / f"{self.preset.value}.json")
-
-        @self.upload.on_upload
-        def _(ev) -> None:
-            self.load_upload(ev.client, ev.target.value.name, ev.target.value.content)
-
-        @self.download.on_click
-        def _(ev) -> None:
+        def download(client) -> None:
             text = scenario_file.dumps(s.document.scenario)
-            self.send(ev.client, f"{_slug(s.document.scenario.name)}.json", text.encode())
+            self.send(client, f"{_slug(s.document.scenario.name)}.json", text.encode())
 
-        @self.download_timeline.on_click
-        def _(ev) -> None:
+        def timeline(client) -> None:
             run = s.player.run
             if run is None:
-                notify(ev.client, "No finished run yet", _not_ready(s), error=True)
+                notify(client, "No finished run yet", _not_ready(s), error=True)
                 return
-            self.send(ev.client, "timeline.csv", run_writer.timeline_csv(run).encode())
+            self.send(client, "timeline.csv", run_writer.timeline_csv(run).encode())
 
-        @self.download_summary.on_click
-        def _(ev) -> None:
+        def summary(client) -> None:
             if s.player.summary is None:
-                notify(ev.client, "No finished run yet", _not_ready(s), error=True)
+                notify(client, "No finished run yet", _not_ready(s), error=True)
                 return
-            self.send(ev.client, "summary.json", (json.dumps(s.player.summary, indent=2) + "\n").encode())
+            self.send(client, "summary.json", (json.dumps(s.player.summary, indent=2) + "\n").encode())
 
-        @self.download_rosbag.on_click
-        def _(ev) -> None:
-            content = self.export_current(ev.client, "rosbag")
-            if content is not None:
-                self.send(ev.client, "massgame-rosbag.zip", content)
+        def exported(name: str, filename: str):
+            def apply(client) -> None:
+                content = self.export_current(client, name)
+                if content is not None:
+                    self.send(client, filename, content)
 
-        @self.download_report.on_click
-        def _(ev) -> None:
-            content = self.export_current(ev.client, "report")
-            if content is not None:
-                self.send(ev.client, "report.html", content)
+            return apply
 
-        @self.save.on_click
-        def _(ev) -> None:
+        def save(client) -> None:
             name = self.save_name.value.strip()
             try:
                 self.store.save(name, s.document.scenario)
             except (storage.BadName, storage.NameTaken, storage.StorageError) as err:
-                notify(ev.client, "Not saved", str(err), error=True)
+                notify(client, "Not saved", str(err), error=True)
                 return
             self.refresh("saved")
-            notify(ev.client, "Saved", f"saved as {name!r} in the data folder")
+            notify(client, "Saved", f"saved as {name!r} in the data folder")
 
-        @self.open_saved.on_click
-        def _(ev) -> None:
+        def open_saved(client) -> None:
             if self.saved.value in self.store.names():
-                self.load_path(ev.client, self.store.path(self.saved.value))
+                self.load_path(client, self.store.path(self.saved.value))
+
+        self.on_press(self.load_preset, lambda client: self.load_path(
+            client, resources.presets_dir() / f"{self.preset.value}.json"))  # fmt: skip
+
+        @self.upload.on_upload
+        def _(ev) -> None:
+            name, content = ev.target.value.name, ev.target.value.content
+            self.queue(None, lambda: self.load_upload(ev.client, name, content))
+
+        self.on_press(self.download, download)
+        self.on_press(self.download_timeline, timeline)
+        self.on_press(self.download_summary, summary)
+        self.on_press(self.download_rosbag, exported("rosbag", "massgame-rosbag.zip"))
+        self.on_press(self.download_report, exported("report", "report.html"))
+        self.on_press(self.save, save)
+        self.on_press(self.open_saved, open_saved)
 
     def export_current(self, client, name: str) -> bytes | None:
         """The finished run through an exporter: a file's bytes, or a folder zipped."""

@@ -67,9 +67,7 @@ class FlagsPanel(Panel):
         loud = [f for f in flags if f.check in LOUD]
         refused = snap.message if snap.status == "refused" else ""
         if refused or loud:
-            items = (
-                f"<div><b>Cannot start</b>: {html.escape(refused)}</div>" if refused else ""
-            ) + "".join(
+            items = (f"<div><b>Cannot start</b>: {html.escape(refused)}</div>" if refused else "") + "".join(
                 f"<div><b>{html.escape(f.check)}</b>: {html.escape(EXPLAIN.get(f.check, ''))} "
                 f"({html.escape(flag_label(f).split(' · ', 1)[1])})</div>"
                 for f in loud[:4]

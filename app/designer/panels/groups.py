@@ -56,83 +56,59 @@ class GroupsPanel(Panel):
     def _wire(self) -> None:
         s = self.session
 
-        @self.group.on_update
-        def _(ev) -> None:
-            gid = s.document.id_named(self.group.value)
-            if not self.is_quiet and gid is not None:
+        def on_group(edit):
+            """An input that edits the group the panel showed when it came (``shown``: its id and revision)."""
+            return lambda client, value, shown: shown is not None and edit(client, value, shown)
+
+        def group_edit(client, op: str, shown, *args) -> bool:
+            gid, revision = shown
+            return self.edit(client, op, gid, *args, base=revision)
+
+        def pick(client, value, shown) -> None:
+            gid = s.document.id_named(value)
+            if gid is not None:
                 s.select(group=gid)
 
-        @self.click_mode.on_update
-        def _(ev) -> None:
-            if not self.is_quiet:
-                s.select(mode=self.click_mode.value)
+        self.on_input(self.group, pick)
+        self.on_input(self.click_mode, lambda client, value, shown: s.select(mode=value))
 
-        @self.add_button.on_click
-        def _(ev) -> None:
+        def add(client) -> None:
             try:
                 gid = s.edit("add_group", self.template.value, start=None, **self._shape())
             except EditRefused as err:
-                notify(ev.client, "Edit refused", str(err), error=True)
+                notify(client, "Edit refused", str(err), error=True)
                 return
             s.select(group=gid)
 
-        @self.apply_button.on_click
-        def _(ev) -> None:
-            if s.selected_group is not None:
-                self.edit(ev.client, "set_template", s.selected_group, self.template.value, **self._shape())
+        self.on_press(self.add_button, add)
+        self.on_press(self.apply_button, lambda client: self.shown is not None and group_edit(
+            client, "set_template", self.shown, self.template.value, **self._shape()))  # fmt: skip
+        self.on_input(self.name, on_group(lambda c, v, shown: group_edit(c, "rename_group", shown, v)))
 
-        @self.name.on_update
-        def _(ev) -> None:
-            if s.selected_group is not None:
-                self.edit(ev.client, "rename_group", s.selected_group, self.name.value)
+        def recolor(client, value, shown) -> None:
+            r, g, b = (int(c) for c in value)
+            group_edit(client, "recolor_group", shown, f"#{r:02x}{g:02x}{b:02x}")
 
-        @self.color.on_update
-        def _(ev) -> None:
-            r, g, b = (int(c) for c in self.color.value)
-            if s.selected_group is not None:
-                self.edit(ev.client, "recolor_group", s.selected_group, f"#{r:02x}{g:02x}{b:02x}")
-
-        @self.start.on_update
-        def _(ev) -> None:
-            if s.selected_group is not None:
-                self.edit(ev.client, "set_start", s.selected_group, tuple(float(c) for c in self.start.value))
-
-        @self.graph.on_update
-        def _(ev) -> None:
-            if s.selected_group is not None and self.graph.value != "edge list":
-                self.edit(ev.client, "set_graph", s.selected_group, self.graph.value)
-
-        @self.toggle_edge.on_click
-        def _(ev) -> None:
-            if s.selected_group is not None:
-                self.edit(ev.client, "toggle_edge", s.selected_group, int(self.edge_a.value), int(self.edge_b.value))
-
-        @self.robot.on_update
-        def _(ev) -> None:
-            if not self.is_quiet:
-                s.select(robot=int(self.robot.value))
-
-        @self.robot_at.on_update
-        def _(ev) -> None:
-            if s.selected_group is not None:
-                at = tuple(float(c) for c in self.robot_at.value)
-                self.edit(ev.client, "move_robot", s.selected_group, int(self.robot.value), at)
-
-        @self.delete_robot.on_click
-        def _(ev) -> None:
-            if s.selected_group is not None:
-                self.edit(ev.client, "delete_robot", s.selected_group, int(self.robot.value))
-
-        @self.delete_group.on_click
-        def _(ev) -> None:
-            self.ask_delete(ev.client)
+        self.on_input(self.color, on_group(recolor))
+        self.on_input(self.start, on_group(
+            lambda c, v, shown: group_edit(c, "set_start", shown, tuple(float(x) for x in v))))  # fmt: skip
+        self.on_input(self.graph, on_group(
+            lambda c, v, shown: v != "edge list" and group_edit(c, "set_graph", shown, v)))  # fmt: skip
+        self.on_press(self.toggle_edge, lambda client: self.shown is not None and group_edit(
+            client, "toggle_edge", self.shown, int(self.edge_a.value), int(self.edge_b.value)))  # fmt: skip
+        self.on_input(self.robot, lambda client, value, shown: s.select(robot=int(value)))
+        self.on_input(self.robot_at, on_group(lambda c, v, shown: group_edit(
+            c, "move_robot", shown, int(self.robot.value), tuple(float(x) for x in v))))  # fmt: skip
+        self.on_press(self.delete_robot, lambda client: self.shown is not None and group_edit(
+            client, "delete_robot", self.shown, int(self.robot.value)))  # fmt: skip
+        self.on_press(self.delete_group, self.ask_delete)
 
     def ask_delete(self, client) -> None:
         """Ask before deleting: a modal names the group and its robots; Delete removes that group
         (by id, so it is the one named even if others changed meanwhile)."""
         s = self.session
         gid = s.selected_group
-        if gid is None or self.is_quiet:
+        if gid is None:
             return
         g = s.document.group(gid)
         gui = self.server.gui
@@ -143,42 +119,48 @@ class GroupsPanel(Panel):
             self.confirm_delete = yes = gui.add_button("Delete", color="red")
             no = gui.add_button("Cancel")
 
-        @yes.on_click
-        def _(ev) -> None:
+        def delete(client) -> None:
             modal.close()
             self.confirm = self.confirm_delete = None
-            self.edit(ev.client, "delete_group", gid)
+            self.edit(client, "delete_group", gid)
 
-        @no.on_click
-        def _(ev) -> None:
+        def keep(client) -> None:
             modal.close()
             self.confirm = self.confirm_delete = None
+
+        self.on_press(yes, delete)
+        self.on_press(no, keep)
 
     def refresh(self, kind: str) -> None:
         if kind == "frame":
             return
         s = self.session
-        document = s.showing.document
+        snap = s.showing
+        document = snap.document
         groups = document.doc["groups"]
         names = tuple(g["name"] for g in groups) or ("(none)",)
         gi = s.index_in(document)
+        self.shown = None if gi is None else (document.ids[gi], snap.revision)
         with self.quiet():
-            self.group.options = names
-            self.click_mode.value = s.click_mode
+            if self.group.options != names:
+                self.group.options = names
+            self.show(self.click_mode, s.click_mode)
             if gi is not None:
                 g = groups[gi]
-                self.group.value = g["name"]
-                self.name.value = g["name"]
-                self.color.value = hex_rgb(g.get("color") or PALETTE[0])
-                self.start.value = tuple(g["start"])
-                self.graph.value = g["graph"] if isinstance(g["graph"], str) else "edge list"
+                self.show(self.group, g["name"])
+                self.show(self.name, g["name"])
+                self.show(self.color, hex_rgb(g.get("color") or PALETTE[0]))
+                self.show(self.start, tuple(g["start"]))
+                self.show(self.graph, g["graph"] if isinstance(g["graph"], str) else "edge list")
                 formation = document.scenario.groups[gi].formation  # either format: its first shape
-                self.robot.max = len(formation) - 1
+                if self.robot.max != len(formation) - 1:
+                    self.robot.max = len(formation) - 1
                 j = min(int(s.state.robot), len(formation) - 1)
-                if int(self.robot.value) != j:
-                    self.robot.value = j
+                self.show(self.robot, j)
                 off = formation[j]
-                self.robot_at.value = (round(g["start"][0] + float(off[0]), 6), round(g["start"][1] + float(off[1]), 6))
+                self.show(self.robot_at, (round(g["start"][0] + float(off[0]), 6),
+                                          round(g["start"][1] + float(off[1]), 6)))  # fmt: skip
             for handle in (self.name, self.color, self.start, self.graph, self.toggle_edge, self.robot_at,
                            self.delete_robot, self.delete_group):  # fmt: skip
-                handle.disabled = gi is None
+                if handle.disabled != (gi is None):
+                    handle.disabled = gi is None

@@ -28,41 +28,43 @@ class ParamsPanel(Panel):
         self.numbers = {}
         for key, label, step in PARAMS:
             handle = gui.add_number(label, doc["params"][key], min=0.0, step=step)
-            handle.on_update(lambda ev, key=key, h=handle: self.edit(ev.client, "set_param", key, float(h.value)))
+            self.on_input(handle, lambda client, value, shown, key=key: self.edit(
+                client, "set_param", key, float(value), base=shown))  # fmt: skip
             self.numbers[key] = handle
         self.duration = gui.add_number("Duration (s)", doc["duration"], min=0.1, step=1.0)
         self.settle = gui.add_number("Settle time for A6 (s)", doc["settle_time"], min=0.0, step=1.0)
         self.method = gui.add_dropdown("Integration", ("zoh", "rk4"), initial_value=doc["integration"]["method"],
             hint="zoh: input held over each period (a real 10 Hz robot); rk4: fine mode, sub-steps of Ts")  # fmt: skip
         self.substeps = gui.add_number("RK4 sub-steps", doc["integration"]["substeps"], min=1, max=1000, step=1)
-        self.duration.on_update(lambda ev: self.edit(ev.client, "set_setting", "duration", float(self.duration.value)))
-        self.settle.on_update(lambda ev: self.edit(ev.client, "set_setting", "settle_time", float(self.settle.value)))
-        self.method.on_update(lambda ev: self.edit(ev.client, "set_setting", "integration.method", self.method.value))
-        self.substeps.on_update(
-            lambda ev: self.edit(ev.client, "set_setting", "integration.substeps", int(self.substeps.value))
-        )
+        for handle, name, convert in ((self.duration, "duration", float), (self.settle, "settle_time", float),
+                                      (self.method, "integration.method", str),
+                                      (self.substeps, "integration.substeps", int)):  # fmt: skip
+            self.on_input(handle, lambda client, value, shown, name=name, convert=convert: self.edit(
+                client, "set_setting", name, convert(value), base=shown))  # fmt: skip
         self.trails = gui.add_checkbox("Show trails", stage.show_trails)
         self.safe = gui.add_checkbox("Show R_safe circles", stage.show_safe_circles)
 
-        @self.trails.on_update
-        def _(ev) -> None:
-            stage.show_trails = bool(self.trails.value)  # a view option: the render thread draws it
+        def trails(client, value, shown) -> None:
+            stage.show_trails = bool(value)  # a view option: the render thread draws it
             session.mark("frame")
 
-        @self.safe.on_update
-        def _(ev) -> None:
-            stage.show_safe_circles = bool(self.safe.value)
+        def safe(client, value, shown) -> None:
+            stage.show_safe_circles = bool(value)
             stage.rebuild_soon()
             session.mark("view")
+
+        self.on_input(self.trails, trails)
+        self.on_input(self.safe, safe)
 
     def refresh(self, kind: str) -> None:
         if kind != "scenario":
             return
-        doc = self.session.showing.document.doc
-        with self.quiet():
-            for key, handle in self.numbers.items():
-                handle.value = doc["params"][key]
-            self.duration.value = doc["duration"]
-            self.settle.value = doc["settle_time"]
-            self.method.value = doc["integration"]["method"]
-            self.substeps.value = doc["integration"]["substeps"]
+        snap = self.session.showing
+        doc = snap.document.doc
+        self.shown = snap.revision  # a settings edit is refused if another person changed them since
+        for key, handle in self.numbers.items():
+            self.show(handle, doc["params"][key])
+        self.show(self.duration, doc["duration"])
+        self.show(self.settle, doc["settle_time"])
+        self.show(self.method, doc["integration"]["method"])
+        self.show(self.substeps, doc["integration"]["substeps"])

@@ -28,38 +28,37 @@ class PathPanel(Panel):
         self.delete = gui.add_button("Delete waypoint", icon=viser.Icon.TRASH)
         s = session
 
-        @self.interpolation.on_update
-        def _(ev) -> None:
-            if s.selected_group is not None and not self.is_quiet:
-                try:
-                    note = s.edit("set_interpolation", s.selected_group, self.interpolation.value)
-                except EditRefused as err:
-                    notify(ev.client, "Edit refused", str(err), error=True)
-                    s.mark("scenario")
-                    return
-                if note:
-                    notify(ev.client, "Smooth path", note)
+        def interpolation(client, value, shown) -> None:
+            if shown is None:
+                return
+            gid, _w, revision = shown
+            try:
+                note = s.edit("set_interpolation", gid, value, base=revision)
+            except EditRefused as err:
+                notify(client, "Edit refused", str(err), error=True)
+                s.mark("scenario")
+                return
+            if note:
+                notify(client, "Smooth path", note)
 
-        @self.waypoint.on_update
-        def _(ev) -> None:
-            if not self.is_quiet and self.waypoint.value.split(":")[0].isdigit():
-                s.select(waypoint=int(self.waypoint.value.split(":")[0]))
+        def pick(client, value, shown) -> None:
+            if value.split(":")[0].isdigit():
+                s.select(waypoint=int(value.split(":")[0]))
 
-        @self.time.on_update
-        def _(ev) -> None:
-            if s.selected_group is not None:
-                self.edit(ev.client, "set_waypoint_time", s.selected_group, s.selected_waypoint, float(self.time.value))
+        def waypoint_edit(op: str, convert):
+            def apply(client, value, shown) -> None:
+                if shown is not None:
+                    gid, w, revision = shown
+                    self.edit(client, op, gid, w, convert(value), base=revision)
 
-        @self.at.on_update
-        def _(ev) -> None:
-            if s.selected_group is not None:
-                at = tuple(float(c) for c in self.at.value)
-                self.edit(ev.client, "move_waypoint", s.selected_group, s.selected_waypoint, at)
+            return apply
 
-        @self.delete.on_click
-        def _(ev) -> None:
-            if s.selected_group is not None:
-                self.edit(ev.client, "delete_waypoint", s.selected_group, s.selected_waypoint)
+        self.on_input(self.interpolation, interpolation)
+        self.on_input(self.waypoint, pick)
+        self.on_input(self.time, waypoint_edit("set_waypoint_time", float))
+        self.on_input(self.at, waypoint_edit("move_waypoint", lambda v: tuple(float(c) for c in v)))
+        self.on_press(self.delete, lambda client: self.shown is not None and self.edit(
+            client, "delete_waypoint", self.shown[0], self.shown[1], base=self.shown[2]))  # fmt: skip
 
         self.refresh("scenario")
 
@@ -67,20 +66,25 @@ class PathPanel(Panel):
         if kind == "frame":
             return
         s = self.session
-        document = s.showing.document
+        snap = s.showing
+        document = snap.document
         gi = s.index_in(document)
         with self.quiet():
             if gi is None:
+                self.shown = None
                 self.title.content = "No group: add one in the Groups tab."
-                self.waypoint.options = ("0",)
+                if self.waypoint.options != ("0",):
+                    self.waypoint.options = ("0",)
                 return
             g = document.doc["groups"][gi]
             path = g["path"]
             w = min(s.selected_waypoint, len(path["waypoints"]) - 1)
+            self.shown = (document.ids[gi], w, snap.revision)
             self.title.content = f"Path of **{md_escape(g['name'])}** ({len(path['waypoints'])} waypoints)"
             labels = tuple(f"{k}: t = {wp['t']:g} s" for k, wp in enumerate(path["waypoints"]))
-            self.waypoint.options = labels
-            self.waypoint.value = labels[w]
-            self.interpolation.value = path["interpolation"]
-            self.time.value = path["waypoints"][w]["t"]
-            self.at.value = tuple(path["waypoints"][w]["at"])
+            if self.waypoint.options != labels:
+                self.waypoint.options = labels
+            self.show(self.waypoint, labels[w])
+            self.show(self.interpolation, path["interpolation"])
+            self.show(self.time, path["waypoints"][w]["t"])
+            self.show(self.at, tuple(path["waypoints"][w]["at"]))

@@ -35,27 +35,19 @@ class PlaybackPanel(Panel):
             False,
             hint="Run the RVO2 baseline on the same program: translucent ghosts, curves in the plots",
         )
-        self.compare.on_update(lambda ev: None if self.is_quiet else session.set_compare_orca(self.compare.value))
+        self.on_input(self.compare, lambda client, value, shown: session.set_compare_orca(value))
         player = session.player
 
-        @self.buttons.on_click
-        def _(ev) -> None:
-            self.press(self.buttons.value)
-
-        @self.speed.on_update
-        def _(ev) -> None:
-            player.set_speed(SPEEDS[self.speed.value])
-
-        @self.time.on_update
-        def _(ev) -> None:
-            if self.is_quiet:
-                return
-            frames = player.frames
-            if not frames:
+        def scrub(client, value, shown) -> None:
+            if not player.frames:
                 return
             player.pause()
             ts = session.document.scenario.params.control_period
-            session.show_frame(int(round(float(self.time.value) / ts)))
+            session.show_frame(int(round(float(value) / ts)))
+
+        self.on_press(self.buttons, lambda client, label: self.press(label), which=True)
+        self.on_input(self.speed, lambda client, value, shown: player.set_speed(SPEEDS[value]))
+        self.on_input(self.time, scrub)
 
         self.refresh("scenario")
 
@@ -79,7 +71,7 @@ class PlaybackPanel(Panel):
             frame = snap.frames.at(s.view_frame)
             t = frame.t if frame is not None else 0.0
             if abs(self.time.value - t) > 1e-9:
-                self.time.value = t
+                self.show(self.time, t)
         computed = snap.computed
         message = snap.message
         if snap.status == "stopped":  # the barrier flag's sentence names the cause (A3) where there is one

@@ -10,11 +10,12 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
+from app.designer import framing
 from app.designer.panels.base import Panel
 
 MAX_POINTS = 1500
 REFRESH_S = 0.25
-RUN_VIEW_WIDTH = 380
+RUN_VIEW_WIDTH = framing.RUN_PANEL_PX
 """px: the left-docked panel that holds the flags and the plots."""
 _RUN_VIEWS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 

@@ -33,6 +33,7 @@ def report_markdown(text: str) -> str:
 NO_FIX = "(find a fix first)"
 """What the fix list shows while no search has found one."""
 
+
 class RepairPanel(Panel):
     def __init__(self, server, session, stage) -> None:
         super().__init__(server, session, stage)
@@ -46,8 +47,9 @@ class RepairPanel(Panel):
         self.cancel_button = gui.add_button("Cancel", disabled=True)
         self.status = gui.add_markdown("")
         self.choice = gui.add_dropdown("Fix", (NO_FIX,))
-        self.preview_toggle = gui.add_checkbox("Preview fix", False, disabled=True,
-                                               hint="ghost paths of the chosen fix on the stage (Apply to keep it)")
+        self.preview_toggle = gui.add_checkbox(
+            "Preview fix", False, disabled=True, hint="ghost paths of the chosen fix on the stage (Apply to keep it)"
+        )
         self.apply = gui.add_button("Apply fix", disabled=True)
         # (revision, fix, fixed scenario), set by the callbacks; drawn by the render thread
         self.preview: tuple[int, repair.Tried, object] | None = None

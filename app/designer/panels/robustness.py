@@ -37,8 +37,13 @@ class RobustnessPanel(Panel):
         gui.add_markdown("Run the program N times with perturbations drawn from the seed; each of (6), (7), (8) "
                          "is judged on the true state.")  # fmt: skip
         self.inputs = {
-            name: gui.add_number(label, initial, min=0.0, step=step, hint="standard deviation per axis"
-                                 if name != "dropout" else "probability that a robot drops out")  # fmt: skip
+            name: gui.add_number(
+                label,
+                initial,
+                min=0.0,
+                step=step,
+                hint="standard deviation per axis" if name != "dropout" else "probability that a robot drops out",
+            )  # fmt: skip
             for name, label, initial, step in MAGNITUDES
         }
         self.delay = gui.add_number("Delay (periods)", 0, min=0, max=50, step=1)
@@ -124,8 +129,11 @@ class RobustnessPanel(Panel):
 
     def table(self, cancelled: bool = False) -> str:
         s = self.summary
-        head = (f"**{s['started']} of {s['runs']} runs started** ({s['could_not_start']} broke A1 at t = 0)"
-                + (", cancelled" if cancelled else "") + ".\n")
+        head = (
+            f"**{s['started']} of {s['runs']} runs started** ({s['could_not_start']} broke A1 at t = 0)"
+            + (", cancelled" if cancelled else "")
+            + ".\n"
+        )
         lines = [head, "| condition | held | share | 95 % Wilson |", "|---|---|---|---|"]
         for label, share in s["shares"].items():
             if share["runs"]:

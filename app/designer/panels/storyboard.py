@@ -110,74 +110,81 @@ class StoryboardPanel(Panel):
     def _wire(self) -> None:
         s = self.session
 
-        @self.key.on_update
-        def _(ev) -> None:
-            if not self.is_quiet and self.key.value.split(":")[0].isdigit():
-                self.selected = int(self.key.value.split(":")[0])
+        def pick(client, value, shown) -> None:
+            if value.split(":")[0].isdigit():
+                self.selected = int(value.split(":")[0])
                 s.mark("view")
 
-        @self.time.on_update
-        def _(ev) -> None:
-            if s.selected_group is not None:
-                self.edit(ev.client, "set_key_time", s.selected_group, self.selected, float(self.time.value))
+        def key_edit(op: str):
+            def apply(client, value, shown) -> None:
+                if shown is not None:  # the group and shape the fields showed when the person typed
+                    gid, k, revision = shown
+                    self.edit(client, op, gid, k, float(value), base=revision)
 
-        @self.morph.on_update
-        def _(ev) -> None:
-            if s.selected_group is not None:
-                self.edit(ev.client, "set_key_morph", s.selected_group, self.selected, float(self.morph.value))
+            return apply
 
-        @self.order.on_click
-        def _(ev) -> None:
-            to = self.selected + (-1 if self.order.value == "Earlier" else 1)
-            if s.selected_group is not None and self.edit(ev.client, "move_key", s.selected_group, self.selected, to):
+        def reorder(client) -> None:
+            shown = self.shown
+            if shown is None:
+                return
+            gid, k, revision = shown
+            to = k + (-1 if self.order.value == "Earlier" else 1)
+            if self.edit(client, "move_key", gid, k, to, base=revision):
                 self.selected = to
                 s.mark("view")
 
-        @self.delete.on_click
-        def _(ev) -> None:
-            if s.selected_group is not None and self.edit(ev.client, "delete_key", s.selected_group, self.selected):
-                self.selected = max(self.selected - 1, 1)
+        def delete(client) -> None:
+            shown = self.shown
+            if shown is not None and self.edit(client, "delete_key", shown[0], shown[1], base=shown[2]):
+                self.selected = max(shown[1] - 1, 1)
                 s.mark("view")
 
-        @self.add.on_click
-        def _(ev) -> None:
-            shape = self.checked_shape(ev.client)
-            if shape is None or s.selected_group is None:
+        def add(client) -> None:
+            shape = self.checked_shape(client)
+            shown = self.shown
+            if shape is None or shown is None:
                 return
+            gid = shown[0]
             at = float(self.at.value)
             try:
-                k = s.edit("add_key", s.selected_group, shape, at if at > 0 else None, float(self.new_morph.value))
+                k = s.edit("add_key", gid, shape, at if at > 0 else None, float(self.new_morph.value), base=shown[2])
             except EditRefused as err:
-                notify(ev.client, "Edit refused", str(err), error=True)
+                notify(client, "Edit refused", str(err), error=True)
                 s.mark("scenario")
                 return
             self.selected = int(k)
             s.mark("view")
             duration = s.document.scenario.duration
-            t = storyboard_of(s.document.group(s.selected_group))[k]["time"]
+            t = storyboard_of(s.document.group(gid))[k]["time"]
             if t > duration:
                 ends = f"it is reached at {t:g} s; the program ends at {duration:g} s (Parameters tab: duration)"
-                notify(ev.client, "Shape after the end", ends)
+                notify(client, "Shape after the end", ends)
 
-        @self.replace.on_click
-        def _(ev) -> None:
-            shape = self.checked_shape(ev.client)
-            if shape is not None and s.selected_group is not None:
-                self.edit(ev.client, "set_key_shape", s.selected_group, self.selected, shape)
+        def replace(client) -> None:
+            shape = self.checked_shape(client)
+            shown = self.shown
+            if shape is not None and shown is not None:
+                self.edit(client, "set_key_shape", shown[0], shown[1], shape, base=shown[2])
 
-        @self.ghosts.on_update
-        def _(ev) -> None:
-            self.stage.show_next_shape = bool(self.ghosts.value)  # a view option: the render thread draws it
+        def ghosts(client, value, shown) -> None:
+            self.stage.show_next_shape = bool(value)  # a view option: the render thread draws it
             s.mark("frame")
 
-        @self.lines.on_update
-        def _(ev) -> None:
-            self.stage.show_assignment = bool(self.lines.value)
+        def lines(client, value, shown) -> None:
+            self.stage.show_assignment = bool(value)
             s.mark("frame")
+
+        self.on_input(self.key, pick)
+        self.on_input(self.time, key_edit("set_key_time"))
+        self.on_input(self.morph, key_edit("set_key_morph"))
+        self.on_press(self.order, reorder)
+        self.on_press(self.delete, delete)
+        self.on_press(self.add, add)
+        self.on_press(self.replace, replace)
+        self.on_input(self.ghosts, ghosts)
+        self.on_input(self.lines, lines)
 
     def checked_shape(self, client) -> dict | None:
-        if self.is_quiet:
-            return None
         try:
             return self.shape()
         except (ValueError, TypeError) as err:  # points that are not JSON
@@ -190,19 +197,23 @@ class StoryboardPanel(Panel):
         if kind == "frame":
             return
         s = self.session
-        gi = s.selected_index
+        snap = s.showing
+        gi = s.index_in(snap.document)
         with self.quiet():
             for handle in (self.key, self.time, self.morph, self.delete, self.add, self.replace):
                 handle.disabled = gi is None
             if gi is None:
+                self.shown = None
                 self.title.content = "No group: add one in the Groups tab."
                 self.table.content = ""
-                self.key.options = ("0",)
+                if self.key.options != ("0",):
+                    self.key.options = ("0",)
                 return
-            g = s.document.doc["groups"][gi]
+            g = snap.document.doc["groups"][gi]
             keys = storyboard_of(g)
             self.selected = min(max(self.selected, 0), len(keys) - 1)
             k = self.selected
+            self.shown = (snap.document.ids[gi], k, snap.revision)
             self.title.content = (
                 f"Storyboard of **{md_escape(g['name'])}**: {len(keys)} shape{'s' * (len(keys) != 1)}"
                 + ("" if len(keys) > 1 else " (add one below: the group morphs into it)")
@@ -211,9 +222,10 @@ class StoryboardPanel(Panel):
                     for i, key in enumerate(keys)]  # fmt: skip
             self.table.content = "| # | shape | reached at (s) | morph (s) |\n|---|---|---|---|\n" + "\n".join(rows)
             labels = tuple(f"{i}: {describe_key(key)} at {key['time']:g} s" for i, key in enumerate(keys))
-            self.key.options = labels
-            self.key.value = labels[k]
-            self.time.value = keys[k]["time"]
-            self.morph.value = keys[k]["morph"]
+            if self.key.options != labels:
+                self.key.options = labels
+            self.show(self.key, labels[k])
+            self.show(self.time, keys[k]["time"])
+            self.show(self.morph, keys[k]["morph"])
             for handle in (self.time, self.morph, self.delete):
                 handle.disabled = k == 0  # the start: time 0, no morph
