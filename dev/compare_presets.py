@@ -54,10 +54,12 @@ def commands(only: list[str] | None) -> dict[str, list[str]]:
     return {k: v for k, v in every.items() if not only or k in only}
 
 
-def run_all(tree: Path, out: Path, todo: dict[str, list[str]]) -> dict[str, str]:
-    """Run every command with ``tree`` first on the path; the output folder is each command's ``--out``."""
+def run_all(tree: Path, out: Path, todo: dict[str, list[str]]) -> dict[str, int]:
+    """Run every command with ``tree`` first on the path; the output folder is each command's ``--out``.
+
+    Returns each command's exit code (a barrier stop, 3, is an outcome to compare like any other)."""
     env = dict(os.environ, PYTHONPATH=str(tree), PYTHONHASHSEED="0")
-    failures = {}
+    codes = {}
     for name, args in todo.items():
         target = out / name
         shutil.rmtree(target, ignore_errors=True)
@@ -67,9 +69,8 @@ def run_all(tree: Path, out: Path, todo: dict[str, list[str]]) -> dict[str, str]
         )  # fmt: skip
         (out / f"{name}.log").write_text(proc.stdout + proc.stderr)
         print(f"  {tree.name}: {name}: exit {proc.returncode}", flush=True)
-        if proc.returncode not in (0, 1):
-            failures[name] = f"exit {proc.returncode}: {proc.stderr.strip().splitlines()[-1:]}"
-    return failures
+        codes[name] = proc.returncode
+    return codes
 
 
 def _strip(value: object, roots: tuple[str, ...]) -> object:
@@ -162,12 +163,12 @@ def main(argv: list[str] | None = None) -> int:
         (work / "here").mkdir(parents=True, exist_ok=True)
         (work / "base").mkdir(parents=True, exist_ok=True)
         print(f"running {len(todo)} commands here ({ROOT}) and at {args.base} ({base_tree})", flush=True)
-        broken = run_all(ROOT, work / "here", todo)
-        broken_base = run_all(base_tree, work / "base", todo)
+        codes = run_all(ROOT, work / "here", todo)
+        codes_base = run_all(base_tree, work / "base", todo)
         bad = 0
         for name in todo:
-            if name in broken or name in broken_base:
-                print(f"FAIL {name}: here {broken.get(name, 'ok')}, base {broken_base.get(name, 'ok')}")
+            if codes[name] != codes_base[name] or codes[name] > 3:
+                print(f"FAIL {name}: exit {codes[name]} here, {codes_base[name]} at base (see {name}.log)")
                 bad += 1
                 continue
             problems = compare_folders(work / "here" / name, work / "base" / name)
