@@ -254,7 +254,7 @@ def serve(scenario_path: str | None, settings: Settings) -> None:
     if not is_loopback(settings.host):
         print(
             f"warning: listening on {settings.host}, which other machines can reach, over plain HTTP: the token "
-            "travels in clear text. Put a TLS reverse proxy in front (README, Security).",
+            "travels in clear text. Put a TLS reverse proxy in front (docs/security.md).",
             file=sys.stderr,
         )
     print(f"massgame designer: {note}", flush=True)

@@ -1,9 +1,9 @@
-"""The README's Repair figure: four-swarms-centre over time before and after its cheapest fix (issue 16).
+"""The Repair page's figure (docs/repair.md): four-swarms-centre over time before and after its cheapest fix (issue 16).
 
-    python bench/repair_figure.py                          # the README's cheapest fix, docs/repair-four-swarms.png
+    python bench/repair_figure.py                          # the Repair page's cheapest fix, docs/repair-four-swarms.png
     python bench/repair_figure.py --search 240             # search again (massgame repair) and plot its cheapest
 
-By default the fix is the one ``massgame repair four-swarms-centre`` ranks first (README, worked example):
+By default the fix is the one ``massgame repair four-swarms-centre`` ranks first (docs/repair.md, worked example):
 red holds at t = 0 and starts its move 5 s later, R_safe 0.36 -> 0.306 m. Either way both programs are
 simulated in full here (ZOH at the program's Ts, as a user's run) and the figure shows what those runs
 did: the max mix-up index against eps and the smallest distance between two robots against 2r, over

@@ -61,7 +61,7 @@ def layer_edges(layers: tuple[tuple[str, ...], ...], files: list[Path]) -> set[t
 def _core_nodes() -> list[tuple[str, str]]:
     """(id, label) of each core layer: its folder (``core/model/``), ``core/errors.py``, ``core/__init__.py``."""
     nodes = []
-    for (name, *_) in CORE_LAYERS:
+    for name, *_ in CORE_LAYERS:
         path = ROOT / Path(*name.split("."))
         label = f"{name.replace('.', '/')}/" if path.is_dir() and name != "core" else f"{name.replace('.', '/')}.py"
         nodes.append((_node_id(name), "core/__init__.py" if name == "core" else label))

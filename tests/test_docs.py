@@ -225,9 +225,7 @@ def test_every_code_name_and_path_a_page_mentions_exists():
         names, repo_paths = mentions(path)
         missing += [f"{path.relative_to(ROOT)}: `{n}`" for n in names if not name_exists(n)]
         missing += [f"{path.relative_to(ROOT)}: `{p}`" for p in repo_paths if not (ROOT / p).exists()]
-    assert not missing, "names or paths the documentation mentions that the code does not have:\n" + "\n".join(
-        missing
-    )
+    assert not missing, "names or paths the documentation mentions that the code does not have:\n" + "\n".join(missing)
 
 
 def test_the_theory_page_names_functions_of_every_layer_it_maps():
@@ -284,7 +282,9 @@ def test_every_field_of_the_scenario_file_is_described():
     assert {"safe_radius", "shapes", "waypoints", "max_jerk"} <= fields  # the reader sees the real schema
     page = (DOCS / "scenario-file.md").read_text()
     missing = sorted(f for f in fields if f"`{f}`" not in page and f'"{f}"' not in page)
-    assert not missing, f"fields of the scenario file's JSON Schema that docs/scenario-file.md does not describe: {missing}"
+    assert not missing, (
+        f"fields of the scenario file's JSON Schema that docs/scenario-file.md does not describe: {missing}"
+    )
 
 
 # -- the architecture page's diagrams ----------------------------------------------------------------

@@ -2,7 +2,7 @@
 
 It shares no code with ``core`` (not ``core.files.run_folder``, not ``core.files.run_writer``), so the preset
 checks built on it survive a change of how runs are recorded, and a bug in the recorder cannot hide
-itself. The file's documented layout (README, "Reading the outputs"): one row per robot per control
+itself. The file's documented layout (docs/exports.md, "timeline.csv"): one row per robot per control
 step, ordered by t, then group order, then robot index; the header names the columns.
 """
 

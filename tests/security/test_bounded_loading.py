@@ -19,7 +19,7 @@ from core.errors import ScenarioError
 from core.files import scenario_file
 from tests.security.bounded import load_three_ways, one_group, run_limited
 
-EDGE_LIMIT = "over the limit of 200000 graph edges per scenario"  # MAX_EDGES, as the README states it
+EDGE_LIMIT = "over the limit of 200000 graph edges per scenario"  # MAX_EDGES, as docs/security.md states it
 
 
 def assert_refused_everywhere(out: dict, phrase: str) -> None:

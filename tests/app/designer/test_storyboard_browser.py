@@ -95,7 +95,7 @@ def test_build_a_two_shape_program_in_the_panel_and_play_it(tmp_path):
             wait_for(lambda: get_json(state)["scenario"]["groups"][0]["shapes"][1]["morph"] == 6.0, timeout=30)
             assert "circle 1 m" in page.inner_text("body")  # the table of shapes shows it
 
-            if keep := os.environ.get("MASSGAME_STORYBOARD_SHOT"):  # the README's picture
+            if keep := os.environ.get("MASSGAME_STORYBOARD_SHOT"):  # docs/storyboard-designer.png
                 page.get_by_text("Show assignment lines", exact=True).click()
                 page.get_by_role("button", name="Frame all").click()
                 page.wait_for_timeout(6000)
