@@ -95,7 +95,7 @@ def test_the_readme_shows_a_picture_and_links_the_site():
     text = README.read_text()
     pictures = [t for t in LINK.findall(text) if t.startswith("docs/") and t.endswith(".png")]
     assert pictures, "README.md shows no picture from docs/"
-    linked = {t.split("#")[0] for t in LINK.findall(text) if t.startswith("docs/") and t.endswith(".md")}
+    linked = {t.split("#")[0] for t in LINK.findall(text) if t.startswith("docs/") and t.split("#")[0].endswith(".md")}
     assert {"docs/getting-started.md", "docs/theory.md", "docs/architecture.md"} <= linked
 
 
