@@ -18,6 +18,9 @@ theme:
   palette:
     primary: indigo
 
+extra_css:
+  - stylesheets/extra.css
+
 markdown_extensions:
   - admonition
   - attr_list
