@@ -62,10 +62,10 @@ STILL_LONG = {
     "core/studies/repair.py", "core/files/scenario_file.py", "core/geometry/shapes.py",
     "app/designer/document.py",
 }  # fmt: skip
-STILL_UPWARD = {"core.control.orca"}
+STILL_UPWARD: set[str] = set()
 STILL_CIRCLES = [["core.files.exporters.base", "core.files.exporters.formats", "core.files.exporters.report",
                   "core.files.exporters.rosbag"]]  # fmt: skip
-STILL_TERM_CALLERS = ["core.control.controller"]
+STILL_TERM_CALLERS: list[str] = []
 
 
 def module_name(path: Path) -> str:

@@ -1,6 +1,15 @@
-"""The distributed crossing controller, eq. (57): the sum of the gradients of the cost terms.
+"""The controllers the loop (``core.sim.loop``) steps, behind one interface, and the exact one.
 
-u = -dJ_z/dz - dJ_v/dv + u^d (eq. 13), with J_z = J_1z + J_2z + J_3z and J_v = J_1v + J_2v + J_3v.
+A ``Controller`` turns one snapshot of the state into every robot's input (``ControlOutput``) and
+says what the run is judged against; RVO2's split is the model: the law lives in one place
+(``core.control.law``, eq. 57) and the loop only schedules it. Three controllers implement it:
+
+- ``CrossingController`` (here): the exact run, eq. (57) from the true state, for all robots at once.
+- ``core.control.perception.PerceivingController``: eq. (57) from what each robot perceives (noise,
+  delay, dropout), the true state judged for the conditions and barriers.
+- ``core.control.orca.OrcaController``: the ORCA baseline, velocity-level: it owns its integration
+  (``Integrator``), RVO2 moving the robots.
+
 Each robot's input depends only on its graph neighbours and on robots within R_safe / R_sense, so
 the controller is distributed; it is evaluated here for all robots at once from one snapshot.
 """
@@ -8,13 +17,18 @@ the controller is distributed; it is evaluated here for all robots at once from 
 from __future__ import annotations
 
 import dataclasses
+import math
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
+import scipy.sparse
 import scipy.spatial
 
-from core.control.terms import collision_position, collision_velocity, formation, tracking
-from core.errors import BarrierError
+from core.control import law
+from core.control.law import Plan
+from core.control.saturation import saturate
+from core.control.terms import collision_position, collision_velocity
 from core.geometry.neighbors import (
     SMALL_SWARM,
     Pairs,
@@ -24,7 +38,7 @@ from core.geometry.neighbors import (
     nearest_pair,
     pairs_within,
 )
-from core.model.params import Params
+from core.model.params import Params, RobotLimits
 from core.model.scenario import Swarm
 
 Array = npt.NDArray[np.float64]
@@ -58,17 +72,74 @@ class ControlOutput:
     saturated: npt.NDArray[np.int64] = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
 
 
+class Integrator(Protocol):
+    """How a controller that owns its integration moves the robots over one control period (ORCA: RVO2).
+
+    The loop's own integrators (zero-order hold, RK4 sub-steps) serve the controllers without one.
+    """
+
+    label: str
+    """How the run is integrated, for messages (``ZOH``, ``RK4 x4``, ``RVO2``)."""
+    remedy: str
+    """What may avoid a barrier met between samples, for the stop's message ('' for none)."""
+
+    def start(self, z: Array, v: Array) -> tuple[Array, Array]:
+        """The state the integration starts from, given the scenario's initial (N, 2) z (m), v (m/s)."""
+        ...
+
+    def advance(self, t: float, z: Array, v: Array, out: ControlOutput, plan: Plan) -> tuple[Array, Array, Array]:
+        """(z, v) one period after t and the (N, 2) input reported for the period (m/s^2).
+
+        Raises:
+            BarrierError: the motion over the period meets a barrier (its ``tau`` the time into the period).
+        """
+        ...
+
+
+class Controller(Protocol):
+    """What the loop steps: every robot's input from one snapshot of the state, all robots at once."""
+
+    @property
+    def laplacian(self) -> scipy.sparse.csr_matrix:
+        """(N, N) the graph Laplacian L' the mix-up is judged on (the robots still in their groups' graphs)."""
+        ...
+
+    @property
+    def integrator(self) -> Integrator | None:
+        """The controller's own integration, or None for the loop's (ZOH or RK4, from the scenario)."""
+        ...
+
+    def desired(self, plan: Plan) -> Plan:
+        """The desired values the run records and is judged against (a dropped-out robot's: where it rests)."""
+        ...
+
+    def control(self, z: Array, v: Array, plan: Plan) -> ControlOutput:
+        """The input every robot applies at the state (z, v) with the plan of the same time.
+
+        Raises:
+            BarrierError: the state is at or beyond a barrier (a pair at or below 2r, a mix-up at eps).
+        """
+        ...
+
+
 class CrossingController:
-    """Eq. (57) for every robot of a swarm.
+    """The exact run: eq. (57) for every robot of a swarm from the true state.
 
     Args:
         params: controller parameters.
         swarm: the robots (groups, offsets, graphs).
+        limits: the robots' limits; ``control`` saturates the input to them when they say so.
     """
 
-    def __init__(self, params: Params, swarm: Swarm) -> None:
+    integrator = None
+
+    def __init__(self, params: Params, swarm: Swarm, limits: RobotLimits | None = None) -> None:
         self.params = params
         self.swarm = swarm
+        self.laplacian = swarm.laplacian
+        self._limits = limits if limits is not None and limits.saturate else None
+        if self._limits is not None and self._limits.max_speed is None and self._limits.max_accel is None:
+            self._limits = None
 
     def __call__(
         self,
@@ -81,10 +152,10 @@ class CrossingController:
         sigma: Array | None = None,
         sigma_dot: Array | None = None,
     ) -> ControlOutput:
-        """Input of every robot for the state (z, v) and desired values at the same time.
+        """Input of every robot for the state (z, v) and desired values at the same time (never saturated).
 
         Args:
-            z, v: (N, 2) positions (m) and velocities (m/s).
+            z, v: (N, 2) positions (m) and velocities (m/s), finite (the loop checks them).
             z_d, v_d, u_d: (N, 2) desired positions, velocities, accelerations (with sigma(t) in them).
             sigma: (N, 2) the formation sigma(t) at this time (``core.geometry.storyboard.Formation``); None:
                 the constant ``swarm.sigma`` (format 1).
@@ -95,60 +166,92 @@ class CrossingController:
 
         Raises:
             BarrierError: the state is outside a barrier's domain (a pair at or below 2r, a mix-up
-                entry at or beyond eps) or not finite.
+                entry at or beyond eps).
         """
+        plan = Plan(math.nan, z_d, v_d, u_d, self.swarm.sigma if sigma is None else sigma, sigma_dot)
+        return self._input(z, v, plan)
+
+    def desired(self, plan: Plan) -> Plan:
+        return plan
+
+    def control(self, z: Array, v: Array, plan: Plan) -> ControlOutput:
+        """The input every robot applies (saturated to the robots' limits when they say so)."""
+        out = self._input(z, v, plan)
+        if self._limits is not None:
+            u, changed = saturate(out.u, v, self._limits, self.params.control_period)
+            out = dataclasses.replace(out, u=u, saturated=np.flatnonzero(changed))
+        return out
+
+    def _input(self, z: Array, v: Array, plan: Plan) -> ControlOutput:
         p, swarm = self.params, self.swarm
         n = swarm.n_robots
         assert z.shape == (n, 2) and v.shape == (n, 2), (z.shape, v.shape, n)
-        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(v))):
-            bad = np.flatnonzero(~(np.isfinite(z).all(axis=1) & np.isfinite(v).all(axis=1)))
-            raise BarrierError("non-finite", bad.tolist(), float("nan"), "the state holds NaN or infinite values")
+        truth = true_state(z, v, plan, self.laplacian, swarm, p)
+        found = truth.found
+        snapshot = law.Snapshot(
+            z, v, plan, truth.mix, truth.mix_rate, self.laplacian, found.near, found.sensed, found.cone
+        )
+        u, terms = law.crossing_input(snapshot, p)
+        return truth.output(u, terms)
 
-        # L'(z - sigma) and L'(v - sigmadot) in one product: the mix-up and the velocity mismatch of
-        # eq. (21), with the storyboard's moving formation (L' 1 = 0: the hat variables of eq. (61)).
-        sigma = swarm.sigma if sigma is None else sigma
-        both = np.asarray(swarm.laplacian @ np.hstack([z - sigma, v if sigma_dot is None else v - sigma_dot]))
-        mix, lap_v = both[:, :2], both[:, 2:]
-        if mix.size and np.abs(mix).max() >= p.epsilon:  # one reduction; the robots only when needed
-            over = np.abs(mix).max(axis=1) >= p.epsilon
-            worst = int(np.argmax(np.abs(mix).max(axis=1)))
-            value = float(np.abs(mix[worst]).max())
-            raise BarrierError(
-                "formation",
-                np.flatnonzero(over).tolist(),
-                value,
-                f"formation mix-up {value:.6g} m reached eps = {p.epsilon:g} m (condition (6))",
-            )
 
-        found = interactions(z, v, swarm, p)
-        _check_collisions(found.pairs, p.collision_distance)
-        near, sensed, geometry = found.near, found.sensed, found.cone
+@dataclasses.dataclass(frozen=True)
+class TrueState:
+    """What the conditions and the barriers are judged on: the true state's mix-up and neighbour sets.
 
-        terms = {
-            "formation": -formation.grad_z_from_mixup(swarm.laplacian, mix, epsilon=p.epsilon, c1z=p.c1z)
-            - p.c1v * lap_v,  # formation.grad_v of v - sigmadot, from the product above
-            "collision_position": collision_position.force(
-                n, near, safe_radius=p.safe_radius, robot_radius=p.robot_radius, c2z=p.c2z
-            ),
-            "collision_velocity": collision_velocity.force(
-                n, sensed, geometry, sense_radius=p.sense_radius, robot_radius=p.robot_radius, c2v=p.c2v
-            ),
-            "tracking": -tracking.grad_z(z, z_d, c3z=p.c3z) - tracking.grad_v(v, v_d, c3v=p.c3v) + u_d,
-        }
-        u = terms["formation"] + terms["collision_position"] + terms["collision_velocity"] + terms["tracking"]
-        if not np.all(np.isfinite(u)):
-            bad = np.flatnonzero(~np.isfinite(u).all(axis=1))
-            raise BarrierError("non-finite", bad.tolist(), float("nan"), "the input overflowed to a non-finite value")
+    Attributes:
+        mix: (N, 2) the mix-up entries L'(z - sigma(t)), m.
+        mix_rate: (N, 2) L'(v - sigmadot(t)), m/s.
+        found: the neighbour sets (N^z, N^v, the closest pair).
+    """
+
+    mix: Array
+    mix_rate: Array
+    found: Interactions
+
+    def output(
+        self, u: Array, terms: dict[str, Array], saturated: npt.NDArray[np.int64] | None = None
+    ) -> ControlOutput:
+        """The ControlOutput of the input u applied at this state."""
+        found = self.found
         return ControlOutput(
             u=u,
-            mixup=mix,
-            mixup_rate=lap_v,
-            nz_pairs=near.as_array(),
-            nv_active_pairs=sensed.select(geometry.active).as_array(),
+            mixup=self.mix,
+            mixup_rate=self.mix_rate,
+            nz_pairs=found.near.as_array(),
+            nv_active_pairs=found.sensed.select(found.cone.active).as_array(),
             terms=terms,
             tree=found.tree,
             nearest=found.nearest,
+            saturated=np.zeros(0, np.int64) if saturated is None else saturated,
         )
+
+
+def true_state(
+    z: Array, v: Array, plan: Plan, laplacian: scipy.sparse.csr_matrix, swarm: Swarm, params: Params
+) -> TrueState:
+    """The true state's mix-up and neighbour sets, after the barrier checks every controller of eq. (57) shares.
+
+    Args:
+        z, v: (N, 2) the true positions (m) and velocities (m/s).
+        plan: sigma(t) and sigmadot(t) of the same time.
+        laplacian: (N, N) the graph Laplacian L' of the robots still in their groups' graphs.
+        swarm: the robots.
+        params: controller parameters.
+
+    Raises:
+        BarrierError: a mix-up entry at or beyond eps (every robot over it named), or a pair at or
+            below 2r (the closest pair first, then every other robot in contact).
+    """
+    # L'(z - sigma) and L'(v - sigmadot) in one product: the mix-up and the velocity mismatch of
+    # eq. (21), with the storyboard's moving formation (L' 1 = 0: the hat variables of eq. (61)).
+    sigma_dot = plan.sigma_dot
+    both = np.asarray(laplacian @ np.hstack([z - plan.sigma, v if sigma_dot is None else v - sigma_dot]))
+    mix, mix_rate = both[:, :2], both[:, 2:]
+    law.check_formation(mix, params.epsilon)
+    found = interactions(z, v, swarm, params)
+    law.check_collisions(found.pairs, params.collision_distance)
+    return TrueState(mix, mix_rate, found)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -218,19 +321,3 @@ def _approaching_cross_pairs(z: Array, v: Array, group_start: npt.NDArray[np.int
     i, j, d = i[keep], j[keep], np.take(d, keep, axis=0)
     dist = np.hypot(d[:, 0], d[:, 1])
     return Pairs(i, j, d, dist).select(dist < radius)
-
-
-def _check_collisions(pairs: Pairs, collision_distance: float) -> None:
-    hit = pairs.dist <= collision_distance
-    if np.any(hit):
-        k = int(np.argmin(np.where(hit, pairs.dist, np.inf)))
-        value = float(pairs.dist[k])
-        # The closest pair first, then every other robot in an overlapping pair.
-        robots = [int(pairs.i[k]), int(pairs.j[k])]
-        robots += [r for r in np.unique(np.concatenate([pairs.i[hit], pairs.j[hit]])).tolist() if r not in robots]
-        raise BarrierError(
-            "collision",
-            robots,
-            value,
-            f"two robots are {value:.6g} m apart, at or below 2r = {collision_distance:g} m (condition (7))",
-        )

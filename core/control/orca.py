@@ -10,18 +10,14 @@ stop at barriers: overlaps are flagged as collisions (condition (7)) and the run
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import numpy.typing as npt
+import scipy.sparse
 
 from core.control.controller import ControlOutput, interactions
+from core.control.law import Plan
 from core.control.terms import formation
-from core.errors import BarrierError
-from core.geometry.desired import DesiredTrajectory
-from core.model.scenario import Scenario, Swarm, initial_state
-from core.results.run import Run, Stop
-from core.sim.recorder import Recorder, StepInfo
+from core.model.scenario import Scenario, Swarm
 
 Array = npt.NDArray[np.float64]
 
@@ -34,39 +30,33 @@ def preferred_velocity(z: Array, z_d: Array, v_d: Array, *, kp: float, max_speed
     return pref * scale[:, None]
 
 
-class OrcaStepper:
-    """Steps a scenario with RVO2; records the run like the crossing controller's stepper."""
+class OrcaController:
+    """The ORCA baseline behind the loop's interface: measurements of each state, RVO2 moving the robots.
 
-    def __init__(self, scenario: Scenario, record: str | os.PathLike[str] | None | bool = None) -> None:
-        import pyrvo  # the RVO2 2.0.3 bindings
+    Its ``control`` only measures (the input is RVO2's, chosen in ``Rvo2.advance``); it never stops at
+    a barrier.
 
+    Args:
+        scenario: the scenario (its ``orca`` settings).
+        swarm: its robots.
+    """
+
+    def __init__(self, scenario: Scenario, swarm: Swarm) -> None:
         self.scenario = scenario
-        self.swarm = Swarm.from_scenario(scenario)
-        self.desired = DesiredTrajectory(scenario, self.swarm)
-        self.ts = scenario.params.control_period
-        o, r = scenario.orca, scenario.params.robot_radius
-        self.sim = pyrvo.RVOSimulator()
-        self.sim.set_time_step(self.ts)
-        self.sim.set_agent_defaults(o.neighbor_dist, o.max_neighbors, o.time_horizon, o.time_horizon, r, o.max_speed)
-        z0, v0 = initial_state(scenario)
-        for p, v in zip(z0, v0, strict=True):
-            agent = self.sim.add_agent((float(p[0]), float(p[1])))
-            self.sim.set_agent_velocity(agent, (float(v[0]), float(v[1])))
-        self.rec = Recorder(scenario, self.swarm, record)
+        self.swarm = swarm
+        self.laplacian: scipy.sparse.csr_matrix = swarm.laplacian
+        self.integrator = Rvo2(scenario)
 
-    def _state(self) -> tuple[Array, Array]:
-        n = self.swarm.n_robots
-        z = np.array([self.sim.get_agent_position(i).to_tuple() for i in range(n)], dtype=np.float64).reshape(n, 2)
-        v = np.array([self.sim.get_agent_velocity(i).to_tuple() for i in range(n)], dtype=np.float64).reshape(n, 2)
-        return z, v
+    def desired(self, plan: Plan) -> Plan:
+        return plan
 
-    def _output(self, z: Array, v: Array, u: Array, t: float = 0.0) -> ControlOutput:
+    def control(self, z: Array, v: Array, plan: Plan) -> ControlOutput:
+        """The state's measurements, with u = 0 (the command is a velocity, chosen by RVO2 from the plan)."""
         found = interactions(z, v, self.swarm, self.scenario.params)
-        sigma, sigma_dot, _ = self.desired.formation(t)  # the storyboard's sigma(t); swarm.sigma without one
         return ControlOutput(
-            u=u,
-            mixup=formation.mixup(self.swarm.laplacian, z, sigma),
-            mixup_rate=np.asarray(self.swarm.laplacian @ (v - sigma_dot)),
+            u=np.zeros_like(z),
+            mixup=formation.mixup(self.laplacian, z, plan.sigma),
+            mixup_rate=np.asarray(self.laplacian @ (v if plan.sigma_dot is None else v - plan.sigma_dot)),
             nz_pairs=found.near.as_array(),
             nv_active_pairs=found.sensed.select(found.cone.active).as_array(),
             terms={},
@@ -74,37 +64,48 @@ class OrcaStepper:
             nearest=found.nearest,
         )
 
-    def run(self, on_step=None) -> Run:
-        n_steps = self.scenario.n_steps
-        o = self.scenario.orca
-        z, v = self._state()
-        stop: Stop | None = None
-        for k in range(n_steps + 1):
-            t = k * self.ts
-            z_d, v_d, u_d = self.desired(t)
-            out = self._output(z, v, np.zeros_like(z), t)
-            measurement = self.rec.add_state(t, z, v, z_d, v_d, u_d, out)
-            if on_step is not None and on_step(StepInfo(k, n_steps, t, z, v, z_d, v_d, out, measurement)) is False:
-                stop = Stop("cancelled", t, "", [], float("nan"), f"cancelled at t = {t:.6g} s")
-                break
-            if k == n_steps:
-                break
-            pref = preferred_velocity(z, z_d, v_d, kp=o.kp, max_speed=o.max_speed)
-            for i, p in enumerate(pref):
-                self.sim.set_agent_pref_velocity(i, (float(p[0]), float(p[1])))
-            self.sim.do_step()
-            z_next, v_next = self._state()
-            if not (np.all(np.isfinite(z_next)) and np.all(np.isfinite(v_next))):
-                bad = np.flatnonzero(~np.isfinite(z_next).all(axis=1)).tolist()
-                err = BarrierError("non-finite", bad, float("nan"), "RVO2 returned a non-finite state")
-                ids = [self.swarm.robot_id(i) for i in bad]
-                stop = Stop("barrier", t + self.ts, "non-finite", ids, float("nan"), f"stopped: {err.detail}")
-                break
-            self.rec.add_input((v_next - v) / self.ts)
-            z, v = z_next, v_next
-        return self.rec.finish(self.scenario, stop)
 
+class Rvo2:
+    """RVO2 (through ``pyrvo``) integrating the robots at the velocity each picks, in single precision.
 
-def simulate_orca(scenario: Scenario, *, on_step=None, record: str | os.PathLike[str] | None | bool = None) -> Run:
-    """Run a scenario with ORCA; same record, same measurements as the crossing controller."""
-    return OrcaStepper(scenario, record).run(on_step)
+    Args:
+        scenario: the scenario (its ``orca`` settings, the robot radius, Ts).
+    """
+
+    label = "RVO2"
+    remedy = ""
+
+    def __init__(self, scenario: Scenario) -> None:
+        import pyrvo  # the RVO2 2.0.3 bindings
+
+        self.ts = scenario.params.control_period
+        self.orca = o = scenario.orca
+        self.sim = pyrvo.RVOSimulator()
+        self.sim.set_time_step(self.ts)
+        r = scenario.params.robot_radius
+        self.sim.set_agent_defaults(o.neighbor_dist, o.max_neighbors, o.time_horizon, o.time_horizon, r, o.max_speed)
+        self.n = 0
+
+    def start(self, z: Array, v: Array) -> tuple[Array, Array]:
+        """The agents placed at (z, v); returns the state as RVO2 holds it (in float)."""
+        for p, vel in zip(z, v, strict=True):
+            agent = self.sim.add_agent((float(p[0]), float(p[1])))
+            self.sim.set_agent_velocity(agent, (float(vel[0]), float(vel[1])))
+        self.n = len(z)
+        return self._state()
+
+    def advance(self, t: float, z: Array, v: Array, out: ControlOutput, plan: Plan) -> tuple[Array, Array, Array]:
+        """One doStep from the preferred velocities of the plan; u is the implied (v[k+1] - v[k]) / Ts."""
+        o = self.orca
+        pref = preferred_velocity(z, plan.z_d, plan.v_d, kp=o.kp, max_speed=o.max_speed)
+        for i, p in enumerate(pref):
+            self.sim.set_agent_pref_velocity(i, (float(p[0]), float(p[1])))
+        self.sim.do_step()
+        z_next, v_next = self._state()
+        return z_next, v_next, (v_next - v) / self.ts
+
+    def _state(self) -> tuple[Array, Array]:
+        n, sim = self.n, self.sim
+        z = np.array([sim.get_agent_position(i).to_tuple() for i in range(n)], dtype=np.float64).reshape(n, 2)
+        v = np.array([sim.get_agent_velocity(i).to_tuple() for i in range(n)], dtype=np.float64).reshape(n, 2)
+        return z, v

@@ -34,15 +34,16 @@ search radius widened by 4 sqrt(2) sigma). Each kind of noise has its own random
 from ``(seed, run index)``: the same seed gives the same runs, and turning one perturbation on
 does not change the draws of another.
 
-Each robot computes eq. (57) from its own perception, and the whole swarm is evaluated in one pass
-over the ordered pairs (i observes j): every pairwise term is computed per ordered pair from i's
-view and summed onto i alone (``Pairs`` with a dummy partner, so the term modules are reused as
-they are). That is exact per-robot perception at the cost of twice the unordered pairs. A robot
+Each robot computes eq. (57) from its own perception (``core.control.law`` on a perceived snapshot), and
+the whole swarm is evaluated in one pass over the ordered pairs (i observes j): every pairwise term
+is computed per ordered pair from i's view and summed onto i alone. That is exact per-robot
+perception at the cost of twice the unordered pairs. A robot
 whose perception puts one of its own pairs at or below 2r, or its own mix-up entry at or beyond
 eps, cannot evaluate eq. (57): it brakes for that period (to rest, within max_accel) and the event
 is counted; it keeps broadcasting the last D^sc it could compute. Conditions (6)-(8) and the
-barriers are judged on the true state (the stepper's between-samples check and the barrier at every
-state), so a true collision or a true mix-up at eps still stops the run.
+barriers are judged on the true state (the loop's between-samples check and, at every state, the
+barrier checks the exact run makes: ``core.control.controller.true_state``), so a true collision or a
+true mix-up at eps still stops the run, naming every robot at the barrier.
 """
 
 from __future__ import annotations
@@ -54,12 +55,12 @@ import numpy as np
 import numpy.typing as npt
 import scipy.spatial
 
-from core.control.controller import ControlOutput, interactions
+from core.control import law
+from core.control.controller import ControlOutput, true_state
+from core.control.law import Plan
 from core.control.saturation import saturate
-from core.control.terms import collision_position, collision_velocity, tracking
-from core.errors import BarrierError
+from core.control.terms import collision_velocity
 from core.geometry.neighbors import Pairs
-from core.geometry.storyboard import Formation
 from core.model import graphs
 from core.model.scenario import Scenario, Swarm, initial_state
 
@@ -199,14 +200,6 @@ class Events:
         return self.brakes_collision + self.brakes_formation
 
 
-def _sum_onto(index: IndexArray, values: Array, n: int) -> Array:
-    """(N, 2): row i is the sum of the values of the entries whose index is i."""
-    out = np.empty((n, 2))
-    out[:, 0] = np.bincount(index, weights=values[:, 0], minlength=n)
-    out[:, 1] = np.bincount(index, weights=values[:, 1], minlength=n)
-    return out
-
-
 def _member(keys: IndexArray, sorted_keys: IndexArray) -> npt.NDArray[np.bool_]:
     """Mask of the keys found in ``sorted_keys`` (sorted, unique)."""
     if not sorted_keys.size:
@@ -215,10 +208,10 @@ def _member(keys: IndexArray, sorted_keys: IndexArray) -> npt.NDArray[np.bool_]:
     return sorted_keys[at] == keys
 
 
-class Perception:
-    """The per-step hook of ``core.sim.stepper.simulate``: every robot's input from what it perceives.
+class PerceivingController:
+    """A controller from perceived states: every robot's input from what it perceives (``core.sim.loop``).
 
-    Called once per state, in order (the stepper evaluates each control step's state once, under
+    Called once per state, in order (the loop evaluates each control step's state once, under
     ZOH), it keeps a ring buffer of the last ``delay`` + 1 true states and broadcast D^sc values.
 
     Args:
@@ -228,12 +221,13 @@ class Perception:
         drop_at: (N,) control step of each robot's dropout, -1 for none (``dropout_steps``).
     """
 
+    integrator = None  # the loop's zero-order hold
+
     def __init__(
         self, scenario: Scenario, perturbation: Perturbation, streams: Streams, drop_at: IndexArray | None = None
     ) -> None:
         self.scenario = scenario
         self.swarm = Swarm.from_scenario(scenario)
-        self.formation = Formation(scenario, self.swarm)  # the choreography: every robot knows it, undelayed
         self.perturbation = perturbation
         self.streams = streams
         self.ts = scenario.params.control_period
@@ -306,23 +300,22 @@ class Perception:
 
     # -- the hook -------------------------------------------------------------------------------
 
-    def desired(self, t: float, z_d: Array, v_d: Array, u_d: Array) -> tuple[Array, Array, Array]:
+    def desired(self, plan: Plan) -> Plan:
         """The desired values as recorded and checked: a dropped robot's is where it rests, still."""
         if not self.dropped.any():
-            return z_d, v_d, u_d
-        z_d, v_d, u_d = z_d.copy(), v_d.copy(), u_d.copy()
+            return plan
+        z_d, v_d, u_d = plan.z_d.copy(), plan.v_d.copy(), plan.u_d.copy()
         z_d[self.dropped] = self.rest[self.dropped]
         v_d[self.dropped] = 0.0
         u_d[self.dropped] = 0.0
-        return z_d, v_d, u_d
+        return dataclasses.replace(plan, z_d=z_d, v_d=v_d, u_d=u_d)
 
-    def __call__(self, t: float, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array) -> ControlOutput:
-        """The input every robot applies at state (z, v), time t, and the true state's checks.
+    def control(self, z: Array, v: Array, plan: Plan) -> ControlOutput:
+        """The input every robot applies at the true state (z, v), time plan.t, and the true state's checks.
 
         Args:
-            t: time, s (a multiple of Ts).
             z, v: (N, 2) the true state.
-            z_d, v_d, u_d: (N, 2) the desired values at t.
+            plan: the desired values and sigma(t) at plan.t (a multiple of Ts).
 
         Returns:
             u: the input applied; mixup, mixup_rate, pairs and nearest: of the TRUE state (what the
@@ -330,8 +323,9 @@ class Perception:
             the robots that dropped out.
 
         Raises:
-            BarrierError: the true state is at or beyond a barrier, or an input is not finite.
+            BarrierError: the true state is at or beyond a barrier.
         """
+        t = plan.t
         k = int(round(t / self.ts))
         delay = self.perturbation.delay
         self._states[k] = (z, v)
@@ -339,10 +333,9 @@ class Perception:
         newly = np.flatnonzero((self.drop_at == k) & ~self.dropped)
         if newly.size:
             self._drop(newly, z, v, t)
-        sigma, sigma_dot = self._choreography(t)
-        truth = self._true_state(z, v, sigma, sigma_dot)
+        truth = true_state(z, v, plan, self.laplacian, self.swarm, self.scenario.params)
         z_seen, v_seen = self._states[max(k - delay, 0)]
-        u, terms, braking = self._perceived_input(k, t, z, v, z_seen, v_seen, z_d, v_d, u_d, sigma, sigma_dot)
+        u, terms = self._perceived_input(k, z, v, z_seen, v_seen, plan)
         limits = self.scenario.robot
         saturated = np.zeros(0, np.int64)
         if limits.saturate and (limits.max_speed is not None or limits.max_accel is not None):
@@ -353,47 +346,7 @@ class Perception:
         shake = noise(self.streams.actuation, u.shape, self.perturbation.actuation)
         if self.perturbation.actuation:
             u = u + np.where(self.dropped[:, None], 0.0, shake)
-        if not np.all(np.isfinite(u)):
-            bad = np.flatnonzero(~np.isfinite(u).all(axis=1))
-            raise BarrierError("non-finite", bad.tolist(), float("nan"), "the input overflowed to a non-finite value")
-        return dataclasses.replace(truth, u=u, terms=terms, saturated=saturated)
-
-    def _choreography(self, t: float) -> tuple[Array, Array | None]:
-        """sigma(t) and sigmadot(t) (None: no morph under way), exactly as the central controller takes them."""
-        formation = self.formation
-        if formation.static:
-            return self.swarm.sigma, None
-        sigma, sigma_dot, _ = formation(t)
-        return sigma, sigma_dot if formation.moving(t) else None
-
-    def _true_state(self, z: Array, v: Array, sigma: Array, sigma_dot: Array | None) -> ControlOutput:
-        p = self.scenario.params
-        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(v))):
-            bad = np.flatnonzero(~(np.isfinite(z).all(axis=1) & np.isfinite(v).all(axis=1)))
-            raise BarrierError("non-finite", bad.tolist(), float("nan"), "the state holds NaN or infinite values")
-        both = np.asarray(self.laplacian @ np.hstack([z - sigma, v if sigma_dot is None else v - sigma_dot]))
-        mix, lap_v = both[:, :2], both[:, 2:]
-        if mix.size and np.abs(mix).max() >= p.epsilon:
-            per_robot = np.abs(mix).max(axis=1)
-            value = float(per_robot.max())
-            raise BarrierError(
-                "formation", np.flatnonzero(per_robot >= p.epsilon).tolist(), value,
-                f"formation mix-up {value:.6g} m reached eps = {p.epsilon:g} m (condition (6))",
-            )  # fmt: skip
-        found = interactions(z, v, self.swarm, p)
-        hit = found.pairs.dist <= p.collision_distance
-        if np.any(hit):
-            k = int(np.argmin(np.where(hit, found.pairs.dist, np.inf)))
-            value = float(found.pairs.dist[k])
-            raise BarrierError(
-                "collision", [int(found.pairs.i[k]), int(found.pairs.j[k])], value,
-                f"two robots are {value:.6g} m apart, at or below 2r = {p.collision_distance:g} m (condition (7))",
-            )  # fmt: skip
-        return ControlOutput(
-            u=np.zeros_like(z), mixup=mix, mixup_rate=lap_v, nz_pairs=found.near.as_array(),
-            nv_active_pairs=found.sensed.select(found.cone.active).as_array(), terms={}, tree=found.tree,
-            nearest=found.nearest,
-        )  # fmt: skip
+        return truth.output(u, terms, saturated)
 
     def _observed_pairs(self, z: Array, z_seen: Array) -> tuple[IndexArray, IndexArray]:
         """Every ordered pair (observer i, observed j != i) that can enter i's terms: within the
@@ -415,23 +368,13 @@ class Perception:
         return obs[keep], tgt[keep]
 
     def _perceived_input(
-        self,
-        k: int,
-        t: float,
-        z: Array,
-        v: Array,
-        z_seen: Array,
-        v_seen: Array,
-        z_d: Array,
-        v_d: Array,
-        u_d: Array,
-        sigma: Array,
-        sigma_dot: Array | None,
-    ) -> tuple[Array, dict[str, Array], npt.NDArray[np.bool_]]:
+        self, k: int, z: Array, v: Array, z_seen: Array, v_seen: Array, plan: Plan
+    ) -> tuple[Array, dict[str, Array]]:
         """Every robot's eq. (57) from its own view of the others (delayed, noisy) and the choreography
         sigma(t), sigmadot(t) at the current time (known to every robot, not sensed: never delayed)."""
         p, swarm, pert = self.scenario.params, self.swarm, self.perturbation
         n = swarm.n_robots
+        sigma, sigma_dot = plan.sigma, plan.sigma_dot
         obs, tgt = self._observed_pairs(z, z_seen)
         z_hat = z_seen.take(tgt, axis=0)
         v_hat = v_seen.take(tgt, axis=0)
@@ -442,57 +385,45 @@ class Perception:
         d = z_hat - z.take(obs, axis=0)  # z_j - z_i as i sees it
         dist = np.hypot(d[:, 0], d[:, 1])
         rel_vel = v.take(obs, axis=0) - v_hat  # v_i - v_j as i sees it
-        dummy = np.full(obs.shape, n, np.int64)  # a partner that takes the opposite force, dropped below
 
         # Formation: i's own mix-up from its view of its neighbours against sigma(t) (the choreography
         # now, whatever the delay); D^sc received k periods old.
         on_edge = _member(obs * n + tgt, self._edge_keys)
         e_obs, e_tgt = obs[on_edge], tgt[on_edge]
         own = z - sigma
-        mix = _sum_onto(e_obs, own.take(e_obs, axis=0) - (z_hat[on_edge] - sigma.take(e_tgt, axis=0)), n)
+        mix = law.sum_onto(e_obs, own.take(e_obs, axis=0) - (z_hat[on_edge] - sigma.take(e_tgt, axis=0)), n)
         if sigma_dot is None:
-            lap_v = _sum_onto(e_obs, v.take(e_obs, axis=0) - v_hat[on_edge], n)
-        else:  # c1v L(v - sigmadot), as i sees it
+            mix_rate = law.sum_onto(e_obs, v.take(e_obs, axis=0) - v_hat[on_edge], n)
+        else:  # L(v - sigmadot), as i sees it
             own_v = v - sigma_dot
-            lap_v = _sum_onto(e_obs, own_v.take(e_obs, axis=0) - (v_hat[on_edge] - sigma_dot.take(e_tgt, axis=0)), n)
-        brake_formation = np.abs(mix).max(axis=1) >= p.epsilon
-        angle = np.where(brake_formation[:, None], 0.0, (np.pi / (2.0 * p.epsilon)) * mix)
-        cos = np.cos(angle)
-        d_sc = np.sin(angle) / (cos * cos)
+            mix_rate = law.sum_onto(
+                e_obs, own_v.take(e_obs, axis=0) - (v_hat[on_edge] - sigma_dot.take(e_tgt, axis=0)), n
+            )
+        brake_formation = law.over_eps(mix, p.epsilon)
+        d_sc = law.d_sc(mix, p.epsilon, blocked=brake_formation)
         sent = np.where(brake_formation[:, None], self._last_dsc, d_sc)
         self._last_dsc = sent
         self._broadcast[k] = sent
         self._broadcast.pop(k - pert.delay - 1, None)
-        received = self._broadcast[max(k - pert.delay, 0)]
-        formation = -p.c1z * _sum_onto(e_obs, d_sc.take(e_obs, axis=0) - received.take(e_tgt, axis=0), n)
-        formation -= p.c1v * lap_v
+        heard = law.Heard(e_obs, e_tgt, d_sc, self._broadcast[max(k - pert.delay, 0)])
 
         # Collisions, from i's view of every robot (any group for N^z, other groups for N^v).
         touching = dist <= p.collision_distance
         brake_collision = np.bincount(obs[touching], minlength=n) > 0
         clear = ~touching
         near = np.flatnonzero(clear & (dist < p.safe_radius))
-        pos = collision_position.force(
-            n + 1, Pairs(obs[near], dummy[near], np.take(d, near, axis=0), dist[near]),
-            safe_radius=p.safe_radius, robot_radius=p.robot_radius, c2z=p.c2z,
-        )[:n]  # fmt: skip
         cross = swarm.group_of.take(obs) != swarm.group_of.take(tgt)
         approaching = d[:, 0] * rel_vel[:, 0] + d[:, 1] * rel_vel[:, 1] > 0.0
         sensed = np.flatnonzero(clear & cross & approaching & (dist < p.sense_radius))
         s_d, s_dist, s_rel = np.take(d, sensed, axis=0), dist[sensed], np.take(rel_vel, sensed, axis=0)
-        geometry = collision_velocity.cone(s_d, s_dist, s_rel, safe_radius=p.safe_radius)
-        vel = collision_velocity.force(
-            n + 1, Pairs(obs[sensed], dummy[sensed], s_d, s_dist), geometry,
-            sense_radius=p.sense_radius, robot_radius=p.robot_radius, c2v=p.c2v,
-        )[:n]  # fmt: skip
-
-        terms = {
-            "formation": formation,
-            "collision_position": pos,
-            "collision_velocity": vel,
-            "tracking": -tracking.grad_z(z, z_d, c3z=p.c3z) - tracking.grad_v(v, v_d, c3v=p.c3v) + u_d,
-        }
-        u = terms["formation"] + terms["collision_position"] + terms["collision_velocity"] + terms["tracking"]
+        snapshot = law.Snapshot(
+            z, v, plan, mix, mix_rate, self.laplacian,
+            near=Pairs(obs[near], tgt[near], np.take(d, near, axis=0), dist[near]),
+            sensed=Pairs(obs[sensed], tgt[sensed], s_d, s_dist),
+            cone=collision_velocity.cone(s_d, s_dist, s_rel, safe_radius=p.safe_radius),
+            heard=heard, observed=True,
+        )  # fmt: skip
+        u, terms = law.crossing_input(snapshot, p)
         braking = (brake_formation | brake_collision) & ~self.dropped
         if braking.any():
             u[braking] = self._brake(v[braking])
@@ -501,5 +432,5 @@ class Perception:
             ev.brakes_collision += int((brake_collision & ~brake_formation & ~self.dropped).sum())
             ev.braking_robots |= set(np.flatnonzero(braking).tolist())
             if ev.first_brake_t is None:
-                ev.first_brake_t = float(t)
-        return u, terms, braking
+                ev.first_brake_t = float(plan.t)
+        return u, terms

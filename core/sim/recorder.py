@@ -1,5 +1,5 @@
 """Recording a run as it goes: the per-step callback's view (``StepInfo``) and the ``Recorder`` that
-the stepper and the ORCA baseline feed state by state. It writes the record (``core.results.record``), keeps
+the loop (``core.sim.loop``) feeds state by state, whatever the controller. It writes the record (``core.results.record``), keeps
 the per-state measurements, runs the checks and the limit tracker on the fly, and hands back the
 ``Run``. Kept apart from the record's reader so that ``core.results.run`` -> ``core.results.record`` stays one way.
 """
@@ -19,6 +19,7 @@ from core.model.scenario import Scenario, Swarm
 from core.results.record import RecordWriter, TempRecord
 
 if TYPE_CHECKING:
+    from core.checks.dynamic import RunChecker
     from core.control.controller import ControlOutput
     from core.results import measures
 
@@ -38,6 +39,8 @@ class StepInfo:
         v_d: (N, 2) desired velocities.
         output: the controller's output at this state (its input u drives the next period).
         measurement: the measurements of this state.
+        checker: the run's checks (``core.checks.dynamic.RunChecker``), this state included: read
+            ``checker.flags_so_far()``, never add states to it.
     """
 
     k: int
@@ -49,6 +52,7 @@ class StepInfo:
     v_d: Array
     output: ControlOutput
     measurement: measures.Measurement
+    checker: RunChecker
 
 
 StepCallback = Callable[[StepInfo], "bool | None"]
@@ -57,7 +61,7 @@ StepCallback = Callable[[StepInfo], "bool | None"]
 class Recorder:
     """Records a run as it goes: the timeline into a ``RecordWriter`` block by block, the per-state
     measurements in memory (a few numbers a state), and the running checks (``RunChecker``) and
-    limit aggregates the summary is made of. Both steppers (crossing controller, ORCA) use it.
+    limit aggregates the summary is made of. The loop feeds it, whatever the controller.
 
     Args:
         scenario: the scenario being run.

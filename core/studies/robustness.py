@@ -20,7 +20,7 @@ import numpy as np
 
 from core.checks.dynamic import TRACKING_TOLERANCE
 from core.checks.summary import summarize
-from core.control.perception import Perception, Perturbation, Streams, dropout_steps, place
+from core.control.perception import PerceivingController, Perturbation, Streams, dropout_steps, place
 from core.files import scenario_file
 from core.model.scenario import Scenario
 from core.results.run import Run
@@ -59,19 +59,19 @@ def wilson_interval(successes: int, trials: int, z: float = WILSON_Z) -> tuple[f
 
 def prepare(
     scenario: Scenario, perturbation: Perturbation, seed: int, index: int
-) -> tuple[Scenario, Perception | None]:
+) -> tuple[Scenario, PerceivingController | None]:
     """Run ``index``'s scenario (its placement drawn) and its perception (None when only placement is perturbed)."""
     streams = Streams.of(seed, index)
     placed = place(scenario, perturbation, streams.placement)
     drop_at = dropout_steps(placed, perturbation, streams.dropout)
     if not perturbation.perceives:
         return placed, None
-    return placed, Perception(placed, perturbation, streams, drop_at)
+    return placed, PerceivingController(placed, perturbation, streams, drop_at)
 
 
 def simulate_one(
     scenario: Scenario, perturbation: Perturbation, seed: int, index: int, *, record: Any = False
-) -> tuple[Scenario, Run, Perception | None]:
+) -> tuple[Scenario, Run, PerceivingController | None]:
     """Run ``index`` of a study; zero perturbation gives ``core.simulate(scenario)`` bit for bit.
 
     Raises:
@@ -85,7 +85,7 @@ def simulate_one(
     return placed, simulate(placed, record=record, perception=perception), perception
 
 
-def result_row(index: int, run: Run, summary: dict[str, Any], perception: Perception | None, wall: float) -> dict:
+def result_row(index: int, run: Run, summary: dict[str, Any], perception: PerceivingController | None, wall: float) -> dict:
     """One run's row: the conditions, the margins, the perception events."""
     c = summary["conditions"]
     p = run.scenario.params
