@@ -3,13 +3,14 @@
 Play, pause, step, restart, a speed (x1 is real time: one control period of simulated time per Ts
 of wall time; ``max`` as fast as it can go), and the computed frames kept so the time slider can
 scrub back: the newest in memory up to ``history_budget_mb``, older ones read back from the run's
-temporary record on disk (``app.designer.history``). Flags are checked as the states come in. Any
-edit invalidates the run, and a dropped run's frames and record are freed.
+temporary record on disk (``app.designer.history``). The flags shown are the run's own checks (the
+recorder's, ``core.StepInfo.checker``) as the states come in. Any edit invalidates the run, and a
+dropped run's frames and record are freed.
 
-Each run is a :class:`RunToken` of its own (its cancel and resume events, its frames, its
-checker): a worker only ever writes into its own token, and a token that is no longer the
-player's current one is ignored, so an old worker cannot add frames to a new run. Starting a run
-cancels the previous one and never waits for it: nothing here joins a thread while holding a lock.
+Each run is a :class:`RunToken` of its own (its cancel and resume events, its frames): a worker only
+ever writes into its own token, and a token that is no longer the player's current one is ignored,
+so an old worker cannot add frames to a new run. Starting a run cancels the previous one and never
+waits for it: nothing here joins a thread while holding a lock.
 """
 
 from __future__ import annotations
@@ -24,7 +25,6 @@ import numpy.typing as npt
 
 import core
 from app.designer.history import HISTORY_BUDGET_MB, Frame, FrameHistory, give_back_memory
-from core.checks.dynamic import RunChecker
 from core.checks.static import Flag
 from core.model.scenario import Scenario, Swarm
 from core.results.record import TempRecord
@@ -53,7 +53,6 @@ class RunToken:
         self.history = FrameHistory(swarm.n_robots, len(swarm.group_names), None, budget_mb)
         self.dropped = False  # no longer the player's run
         self.ended = False  # its worker has returned
-        self.checker = RunChecker(scenario, swarm)
         self.static_flags = static_flags
         self.step_budget = 0
         self.computing = 0.0
@@ -319,20 +318,7 @@ class Player:
             info.measurement.min_distance,
             info.measurement.tracking_error,
         )
-        token.checker.add_state(
-            info.k,
-            info.t,
-            z=info.z,
-            v=info.v,
-            v_d=info.v_d,
-            mix=info.output.mixup,
-            nz_pairs=info.output.nz_pairs,
-            nv_pairs=info.output.nv_active_pairs,
-            min_distance=info.measurement.min_distance,
-            min_pair=info.measurement.min_pair,
-            tracking_error=info.measurement.tracking_error,
-        )
-        flags = list(token.static_flags) + token.checker.flags_so_far()
+        flags = list(token.static_flags) + info.checker.flags_so_far()  # the run's own checks, this state in
         with self._lock:
             if self._token is not token:
                 return False

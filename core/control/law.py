@@ -24,6 +24,7 @@ are shared by both kinds: they name every robot at the barrier.
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -33,6 +34,9 @@ from core.control.terms import collision_position, collision_velocity, formation
 from core.errors import BarrierError
 from core.geometry.neighbors import Pairs
 from core.model.params import Params
+
+if TYPE_CHECKING:
+    from core.geometry.desired import DesiredTrajectory
 
 Array = npt.NDArray[np.float64]
 IndexArray = npt.NDArray[np.int64]
@@ -59,6 +63,14 @@ class Plan:
     sigma_dot: Array | None = None
     c3z: float | Array | None = None
     c3v: float | Array | None = None
+
+    @classmethod
+    def at(cls, desired: DesiredTrajectory, t: float) -> Plan:
+        """The plan of time t from the desired trajectory and its sigma(t) (sigmadot None between morphs)."""
+        z_d, v_d, u_d = desired(t)
+        formation = desired.formation
+        sigma, sigma_dot, _ = formation(t)
+        return cls(t, z_d, v_d, u_d, sigma, sigma_dot if formation.moving(t) else None)
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

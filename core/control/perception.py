@@ -25,7 +25,7 @@ A storyboard (format 2) is the choreography: every robot knows sigma(t) and sigm
 and at the current time (they are planned, not sensed). A robot's formation terms use them as the
 central controller does (its mix-up entry from (z_i - sigma_i(t)) - (z_j seen - sigma_j(t)), its
 velocity term from (v_i - sigmadot_i(t)) - (v_j seen - sigmadot_j(t))), and its desired values are
-the stepper's (``DesiredTrajectory``: sigma's derivatives in v^d and u^d). With a delay, only what
+the loop's (``DesiredTrajectory``: sigma's derivatives in v^d and u^d). With a delay, only what
 is perceived of the other robots (their states, their D^sc) is old, never sigma.
 
 Every noise is Gaussian with the magnitude as its standard deviation per coordinate, clipped at
@@ -287,7 +287,7 @@ class PerceivingController:
         return u
 
     def _rest_position(self, z: Array, v: Array) -> Array:
-        """Where a robot at (z, v) comes to rest under ``_brake`` (the ZOH steps, as the stepper takes them)."""
+        """Where a robot at (z, v) comes to rest under ``_brake`` (the ZOH steps, as the loop takes them)."""
         z, v = z[None, :].copy(), v[None, :].copy()
         for _ in range(100_000):
             if not np.any(v):

@@ -18,7 +18,7 @@ import numpy.typing as npt
 import scipy.spatial
 
 from core.checks import between_samples
-from core.control.controller import ControlOutput, Controller, Integrator
+from core.control.controller import Controller, ControlOutput, Integrator
 from core.control.law import Plan
 from core.errors import BarrierError
 from core.geometry.desired import DesiredTrajectory
@@ -183,12 +183,7 @@ class Loop:
 
     def plan(self, t: float) -> Plan:
         """The desired values and sigma(t) at t (sigmadot None when no morph is under way)."""
-        z_d, v_d, u_d = self.desired(t)
-        formation = self.desired.formation
-        if formation.static:
-            return Plan(t, z_d, v_d, u_d, self.swarm.sigma)
-        sigma, sigma_dot, _ = formation(t)
-        return Plan(t, z_d, v_d, u_d, sigma, sigma_dot if formation.moving(t) else None)
+        return Plan.at(self.desired, t)
 
     def control(self, z: Array, v: Array, plan: Plan) -> ControlOutput:
         """The controller's output at a finite state, its input finite."""

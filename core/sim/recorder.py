@@ -1,7 +1,8 @@
 """Recording a run as it goes: the per-step callback's view (``StepInfo``) and the ``Recorder`` that
-the loop (``core.sim.loop``) feeds state by state, whatever the controller. It writes the record (``core.results.record``), keeps
-the per-state measurements, runs the checks and the limit tracker on the fly, and hands back the
-``Run``. Kept apart from the record's reader so that ``core.results.run`` -> ``core.results.record`` stays one way.
+the loop (``core.sim.loop``) feeds state by state, whatever the controller. It writes the record
+(``core.results.record``), keeps the per-state measurements, runs the checks and the limit tracker on
+the fly, and hands back the ``Run``. Kept apart from the record's reader so that ``core.results.run``
+-> ``core.results.record`` stays one way.
 """
 
 from __future__ import annotations

@@ -85,7 +85,9 @@ def simulate_one(
     return placed, simulate(placed, record=record, perception=perception), perception
 
 
-def result_row(index: int, run: Run, summary: dict[str, Any], perception: PerceivingController | None, wall: float) -> dict:
+def result_row(
+    index: int, run: Run, summary: dict[str, Any], perception: PerceivingController | None, wall: float
+) -> dict:
     """One run's row: the conditions, the margins, the perception events."""
     c = summary["conditions"]
     p = run.scenario.params

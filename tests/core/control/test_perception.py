@@ -9,7 +9,9 @@ import pytest
 from core.checks.dynamic import TRACKING_TOLERANCE
 from core.checks.summary import summarize
 from core.control.controller import CrossingController
-from core.control.perception import Perception, Perturbation, Streams
+from core.control.law import Plan
+from core.control.perception import PerceivingController, Perturbation, Streams
+from core.errors import BarrierError
 from core.files import scenario_file
 from core.geometry.desired import DesiredTrajectory
 from core.model.scenario import Swarm
@@ -42,7 +44,8 @@ def test_perception_without_noise_is_the_controller_row_by_row():
         z_d, v_d, u_d = z + rng.normal(size=z.shape), np.zeros_like(z), np.zeros_like(z)
         expected = controller(z, v, z_d, v_d, u_d)
         assert len(expected.nz_pairs) and len(expected.nv_active_pairs), "the state exercises both collision terms"
-        got = Perception(sc, Perturbation(), Streams.of(0, trial))(0.0, z, v, z_d, v_d, u_d)
+        perceiving = PerceivingController(sc, Perturbation(), Streams.of(0, trial))
+        got = perceiving.control(z, v, Plan(0.0, z_d, v_d, u_d, swarm.sigma))
         np.testing.assert_allclose(got.u, expected.u, rtol=1e-11, atol=1e-14)
         np.testing.assert_array_equal(got.mixup, expected.mixup)
 
@@ -156,7 +159,7 @@ def _lone_group_run(graph, dropped_robot, drop_step=30, duration=250.0):
     )
     drop_at = np.full(3, -1)
     drop_at[dropped_robot] = drop_step
-    perception = Perception(sc, Perturbation(dropout=1.0), Streams.of(0, 0), drop_at)
+    perception = PerceivingController(sc, Perturbation(dropout=1.0), Streams.of(0, 0), drop_at)
     return sc, stepper.simulate(sc, perception=perception), perception
 
 
@@ -218,18 +221,17 @@ def test_a_perception_needs_the_sampled_crossing_controller():
 
     fine = dataclasses.replace(sc, integration=Integration(method="rk4", substeps=2))
     with pytest.raises(ValueError, match="zoh"):
-        stepper.simulate(fine, perception=Perception(fine, Perturbation(delay=1), Streams.of(0, 0)))
+        stepper.simulate(fine, perception=PerceivingController(fine, Perturbation(delay=1), Streams.of(0, 0)))
     orca = dataclasses.replace(sc, controller="orca")
     with pytest.raises(ValueError, match="crossing"):
-        stepper.simulate(orca, perception=Perception(orca, Perturbation(delay=1), Streams.of(0, 0)))
+        stepper.simulate(orca, perception=PerceivingController(orca, Perturbation(delay=1), Streams.of(0, 0)))
 
 
 def test_desired_trajectory_is_untouched_without_dropouts():
     sc = crossing()
     swarm = Swarm.from_scenario(sc)
-    values = DesiredTrajectory(sc, swarm)(0.0)
-    got = Perception(sc, Perturbation(delay=1), Streams.of(0, 0)).desired(0.0, *values)
-    assert all(a is b for a, b in zip(got, values, strict=True))
+    plan = Plan.at(DesiredTrajectory(sc, swarm), 0.0)
+    assert PerceivingController(sc, Perturbation(delay=1), Streams.of(0, 0)).desired(plan) is plan
 
 
 def _seen_from_force(force, z_i, p):
@@ -259,9 +261,10 @@ def test_each_observer_draws_its_own_noise_of_each_robot_it_sees():
     z = swarm.sigma.copy()
     z[2] = [0.0, 0.0]
     v = np.zeros_like(z)
-    exact = Perception(sc, Perturbation(), Streams.of(0, 0))(0.0, z, v, z, v, v).terms["collision_position"]
+    plan = Plan(0.0, z, v, v, swarm.sigma)
+    exact = PerceivingController(sc, Perturbation(), Streams.of(0, 0)).control(z, v, plan).terms["collision_position"]
     np.testing.assert_allclose(_seen_from_force(exact[0], z[0], p), z[2], atol=1e-9)  # the recovery itself
-    out = Perception(sc, Perturbation(sense_position=sigma), Streams.of(0, 0))(0.0, z, v, z, v, v)
+    out = PerceivingController(sc, Perturbation(sense_position=sigma), Streams.of(0, 0)).control(z, v, plan)
     force = out.terms["collision_position"]
     seen_by_0, seen_by_1 = _seen_from_force(force[0], z[0], p), _seen_from_force(force[1], z[1], p)
     for seen in (seen_by_0, seen_by_1):
@@ -269,3 +272,32 @@ def test_each_observer_draws_its_own_noise_of_each_robot_it_sees():
     assert np.abs(seen_by_0 - seen_by_1).max() > 1e-4
     assert np.abs(force[2] + force[0] + force[1]).max() > 1e-6  # exact: the three sum to zero
     np.testing.assert_allclose(exact[2] + exact[0] + exact[1], 0.0, atol=1e-15)
+
+
+def test_a_perceiving_controller_at_a_barrier_names_every_robot_there_as_the_exact_one_does():
+    """Two pairs in contact at once (a/0-b/0 at 0.20 m, a/2-b/2 at 0.22 m, 2r = 0.24 m): both controllers
+    refuse the state with the same error, the closest pair first, then every other robot in contact."""
+    sc = scenario([group("a", TRIANGLE, [0.0, 0.0]), group("b", TRIANGLE, [5.0, 0.0])],
+                  params={"sense_radius": 1.0, "epsilon": 100.0})  # b bent out of shape: no mix-up barrier
+    swarm = Swarm.from_scenario(sc)
+    z = swarm.sigma.copy()
+    z[3] = z[0] + [0.20, 0.0]  # b/0 beside a/0
+    z[5] = z[2] + [0.0, 0.22]  # b/2 above a/2
+    z[4] = [5.0, 5.0]
+    v = np.zeros_like(z)
+    gaps = np.linalg.norm(z[:, None] - z[None], axis=2) + np.eye(len(z)) * 1e9
+    in_contact = set(np.flatnonzero((gaps <= sc.params.collision_distance).any(axis=1)).tolist())
+    assert in_contact == {0, 2, 3, 5}
+    errors = []
+    perceiving = PerceivingController(sc, Perturbation(delay=2), Streams.of(0, 0))
+    for make in (
+        lambda: CrossingController(sc.params, swarm)(z, v, z, v, v),
+        lambda: perceiving.control(z, v, Plan(0.0, z, v, v, swarm.sigma)),
+    ):
+        with pytest.raises(BarrierError) as info:
+            make()
+        errors.append(info.value)
+    exact, perceived = errors
+    assert exact.condition == perceived.condition == "collision"
+    assert perceived.robots[:2] == [0, 3] and set(perceived.robots) == in_contact
+    assert (perceived.robots, perceived.value, perceived.detail) == (exact.robots, exact.value, exact.detail)

@@ -1,4 +1,4 @@
-"""The perception model (core/control/perception.py) on a storyboard (format 2): each robot's formation terms use
+"""The perceiving controller (core/control/perception.py) on a storyboard (format 2): each robot's formation terms use
 sigma(t) and sigmadot(t), which every robot knows (the choreography, not sensed, never delayed)."""
 
 from __future__ import annotations
@@ -8,7 +8,8 @@ import pytest
 
 from core.checks.summary import summarize
 from core.control.controller import CrossingController
-from core.control.perception import Perception, Perturbation, Streams
+from core.control.law import Plan
+from core.control.perception import PerceivingController, Perturbation, Streams
 from core.files import scenario_file
 from core.geometry.desired import DesiredTrajectory
 from core.geometry.storyboard import Formation
@@ -64,7 +65,7 @@ def test_the_per_robot_kernel_is_the_central_controller_on_a_morphing_state():
             if len(expected.nz_pairs) and len(expected.nv_active_pairs):
                 break
         assert len(expected.nz_pairs) and len(expected.nv_active_pairs), "the state exercises both collision terms"
-        got = Perception(sc, Perturbation(), Streams.of(0, trial))(t, z, v, z_d, v_d, u_d)
+        got = PerceivingController(sc, Perturbation(), Streams.of(0, trial)).control(z, v, Plan.at(desired, t))
         np.testing.assert_allclose(got.u, expected.u, rtol=1e-11, atol=1e-14)
         np.testing.assert_allclose(got.terms["formation"], expected.terms["formation"], rtol=1e-11, atol=1e-14)
         np.testing.assert_array_equal(got.mixup, expected.mixup)
@@ -91,7 +92,7 @@ def test_an_unperturbed_perception_follows_the_exact_run_through_the_morphs():
     morphing program as the central controller, to rounding, and is judged the same."""
     sc = program()
     exact = stepper.simulate(sc)
-    run = stepper.simulate(sc, perception=Perception(sc, Perturbation(), Streams.of(0, 0)))
+    run = stepper.simulate(sc, perception=PerceivingController(sc, Perturbation(), Streams.of(0, 0)))
     assert run.completed and run.stop is None
     np.testing.assert_allclose(run.z, exact.z, rtol=0, atol=1e-10)
     np.testing.assert_allclose(run.u, exact.u, rtol=0, atol=1e-10)
@@ -186,7 +187,7 @@ def test_a_robot_that_drops_out_before_a_picture_leaves_6_and_is_flagged_for_the
     sc = program(duration=12.0)
     drop_at = np.full(6, -1)
     drop_at[2] = 5
-    perception = Perception(sc, Perturbation(dropout=1.0), Streams.of(0, 0), drop_at)
+    perception = PerceivingController(sc, Perturbation(dropout=1.0), Streams.of(0, 0), drop_at)
     run = stepper.simulate(sc, perception=perception)
     assert run.completed, run.stop
     assert perception.events.dropped == [(2, pytest.approx(0.5))]

@@ -187,28 +187,9 @@ def test_the_controller_output_says_what_the_input_was_made_of():
     pairs = {tuple(p) for p in out.nv_active_pairs.tolist()}
     assert pairs and all(swarm.group_of[i] != swarm.group_of[j] for i, j in pairs)  # cross-group only
     assert np.abs(out.terms["collision_velocity"]).max() > 0.0
-    nan_v = v.copy()
-    nan_v[4, 0] = np.nan
-    from core.errors import BarrierError
-
-    with pytest.raises(BarrierError) as info:
-        controller.CrossingController(sc.params, swarm)(z, nan_v, z, np.zeros_like(v), np.zeros_like(v))
-    assert info.value.condition == "non-finite" and info.value.robots == [4] and np.isnan(info.value.value)
 
 
-def test_the_controller_refuses_an_input_that_overflows_and_a_lone_robot_has_no_nearest_pair():
-    from core.errors import BarrierError
-    from tests.helpers import TRIANGLE
-
-    sc = scenario([group("a", TRIANGLE, [0.0, 0.0]), group("b", TRIANGLE, [0.9, 0.0])])
-    swarm = Swarm.from_scenario(sc)
-    z = swarm.sigma + np.repeat([[0.0, 0.0], [0.9, 0.0]], 3, axis=0)
-    v = np.zeros_like(z)
-    v[3], v[4] = [1e308, 0.0], [-1e308, 0.0]  # finite, but their difference in L' v is not
-    with pytest.raises(BarrierError) as info, np.errstate(over="ignore", invalid="ignore"):
-        controller.CrossingController(sc.params, swarm)(z, v, z, np.zeros_like(v), np.zeros_like(v))
-    err = info.value
-    assert err.condition == "non-finite" and 4 in err.robots and np.isnan(err.value) and "overflowed" in err.detail
+def test_a_lone_robot_has_no_nearest_pair():
     lone = scenario([group("a", [[0.0, 0.0]], [0.0, 0.0])])
     one = Swarm.from_scenario(lone)
     zero = np.zeros((1, 2))

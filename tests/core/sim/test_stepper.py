@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from core.control.controller import CrossingController
-from core.errors import BarrierError
 from core.geometry.desired import DesiredTrajectory
 from core.model.scenario import Integration, Swarm
 from core.sim import stepper
@@ -91,16 +90,6 @@ def test_fine_mode_finds_the_barrier_inside_a_period():
     steps = run.stop.t / run.scenario.params.control_period
     assert abs(steps - round(steps)) > 1e-6, run.stop.t  # at an RK4 stage, not a control step
     assert run.stop.t < run.scenario.params.control_period * (run.n_states)  # inside the period after the last state
-
-
-def test_the_controller_refuses_a_nan_state():
-    sc = crossing_pair()
-    swarm = Swarm.from_scenario(sc)
-    z = np.array([[0, 0], [1, 0], [2, 0], [3, 0], [4, 0], [5, 0]], dtype=float)
-    z[4, 1] = np.nan
-    with pytest.raises(BarrierError) as info:
-        CrossingController(sc.params, swarm)(z, np.zeros_like(z), z * 0, z * 0, z * 0)
-    assert info.value.condition == "non-finite" and info.value.robots == [4]
 
 
 def test_a_run_can_be_cancelled_from_the_callback():
