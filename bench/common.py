@@ -8,9 +8,9 @@ import sys
 
 import numpy as np
 
-import core
+from core.files import scenario_file
 from core.geometry.desired import DesiredTrajectory
-from core.model.scenario import Swarm
+from core.model.scenario import Swarm, initial_state
 
 
 def machine_line() -> str:
@@ -63,9 +63,9 @@ def crossing_swarms(n: int, *, spacing: float = 0.5, groups: int = 2, sense_radi
         "params": {"sense_radius": sense_radius},
         "groups": doc_groups,
     }
-    scenario = core.files.scenario_file.scenario_from_data(doc)
+    scenario = scenario_file.scenario_from_data(doc)
     swarm = Swarm.from_scenario(scenario)
-    z, _ = core.model.scenario.initial_state(scenario)
+    z, _ = initial_state(scenario)
     v = np.zeros_like(z)
     for g in range(groups):  # 0.2 m/s towards the goal, on the other side: the groups approach each other
         v[swarm.group_of == g, 0] = -0.2 * np.sign(doc_groups[g]["start"][0])
