@@ -155,7 +155,8 @@ class CrossingController:
         """Input of every robot for the state (z, v) and desired values at the same time (never saturated).
 
         Args:
-            z, v: (N, 2) positions (m) and velocities (m/s), finite (the loop checks them).
+            z, v: (N, 2) positions (m) and velocities (m/s), finite (the loop's one check,
+                ``core.sim.loop.non_finite``, sees to it: so does it for the input returned).
             z_d, v_d, u_d: (N, 2) desired positions, velocities, accelerations (with sigma(t) in them).
             sigma: (N, 2) the formation sigma(t) at this time (``core.geometry.storyboard.Formation``); None:
                 the constant ``swarm.sigma`` (format 1).

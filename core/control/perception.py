@@ -34,16 +34,16 @@ search radius widened by 4 sqrt(2) sigma). Each kind of noise has its own random
 from ``(seed, run index)``: the same seed gives the same runs, and turning one perturbation on
 does not change the draws of another.
 
-Each robot computes eq. (57) from its own perception (``core.control.law`` on a perceived snapshot), and
-the whole swarm is evaluated in one pass over the ordered pairs (i observes j): every pairwise term
-is computed per ordered pair from i's view and summed onto i alone. That is exact per-robot
-perception at the cost of twice the unordered pairs. A robot
-whose perception puts one of its own pairs at or below 2r, or its own mix-up entry at or beyond
-eps, cannot evaluate eq. (57): it brakes for that period (to rest, within max_accel) and the event
-is counted; it keeps broadcasting the last D^sc it could compute. Conditions (6)-(8) and the
-barriers are judged on the true state (the loop's between-samples check and, at every state, the
-barrier checks the exact run makes: ``core.control.controller.true_state``), so a true collision or a
-true mix-up at eps still stops the run, naming every robot at the barrier.
+Each robot computes eq. (57) from its own perception (``core.control.law`` on a perceived snapshot),
+and the whole swarm is evaluated in one pass over the ordered pairs (i observes j): every pairwise
+term is computed per ordered pair from i's view and summed onto i alone. That is exact per-robot
+perception at the cost of twice the unordered pairs. A robot whose perception puts one of its own
+pairs at or below 2r, or its own mix-up entry at or beyond eps, cannot evaluate eq. (57): it brakes
+for that period (to rest, within max_accel) and the event is counted; it keeps broadcasting the
+last D^sc it could compute. Conditions (6)-(8) and the barriers are judged on the true state (the
+loop's between-samples check and, at every state, the barrier checks the exact run makes:
+``core.control.controller.true_state``), so a true collision or a true mix-up at eps still stops the
+run, naming every robot at the barrier.
 """
 
 from __future__ import annotations
@@ -298,7 +298,7 @@ class PerceivingController:
                 break
         return z[0]
 
-    # -- the hook -------------------------------------------------------------------------------
+    # -- the controller -------------------------------------------------------------------------
 
     def desired(self, plan: Plan) -> Plan:
         """The desired values as recorded and checked: a dropped robot's is where it rests, still."""
