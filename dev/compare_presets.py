@@ -54,13 +54,10 @@ def commands(only: list[str] | None) -> dict[str, list[str]]:
     return {k: v for k, v in every.items() if not only or k in only}
 
 
-def run_all(tree: Path, out: Path, todo: dict[str, list[str]]) -> tuple[dict[str, str], dict[str, int]]:
-    """Run every command with ``tree`` first on the path; the output folder is each command's ``--out``.
-
-    Returns the commands that broke (their message) and every command's exit code: 0, 1 (a condition
-    violated) and 3 (a barrier stop, the run up to it written) are outcomes to compare."""
+def run_all(tree: Path, out: Path, todo: dict[str, list[str]]) -> dict[str, str]:
+    """Run every command with ``tree`` first on the path; the output folder is each command's ``--out``."""
     env = dict(os.environ, PYTHONPATH=str(tree), PYTHONHASHSEED="0")
-    failures, codes = {}, {}
+    failures = {}
     for name, args in todo.items():
         target = out / name
         shutil.rmtree(target, ignore_errors=True)
@@ -70,10 +67,9 @@ def run_all(tree: Path, out: Path, todo: dict[str, list[str]]) -> tuple[dict[str
         )  # fmt: skip
         (out / f"{name}.log").write_text(proc.stdout + proc.stderr)
         print(f"  {tree.name}: {name}: exit {proc.returncode}", flush=True)
-        codes[name] = proc.returncode
-        if proc.returncode not in (0, 1, 3):
+        if proc.returncode not in (0, 1):
             failures[name] = f"exit {proc.returncode}: {proc.stderr.strip().splitlines()[-1:]}"
-    return failures, codes
+    return failures
 
 
 def _strip(value: object, roots: tuple[str, ...]) -> object:
@@ -166,8 +162,8 @@ def main(argv: list[str] | None = None) -> int:
         (work / "here").mkdir(parents=True, exist_ok=True)
         (work / "base").mkdir(parents=True, exist_ok=True)
         print(f"running {len(todo)} commands here ({ROOT}) and at {args.base} ({base_tree})", flush=True)
-        broken, codes = run_all(ROOT, work / "here", todo)
-        broken_base, codes_base = run_all(base_tree, work / "base", todo)
+        broken = run_all(ROOT, work / "here", todo)
+        broken_base = run_all(base_tree, work / "base", todo)
         bad = 0
         for name in todo:
             if name in broken or name in broken_base:
@@ -175,8 +171,6 @@ def main(argv: list[str] | None = None) -> int:
                 bad += 1
                 continue
             problems = compare_folders(work / "here" / name, work / "base" / name)
-            if codes[name] != codes_base[name]:
-                problems.insert(0, f"exit {codes[name]} here, {codes_base[name]} in base")
             print(("same " if not problems else "DIFF ") + name)
             for p in problems:
                 print("   ", p)
