@@ -190,8 +190,9 @@ class Player:
         with self._lock:
             if static is not self._static:
                 return
-            token = self._token
-            self._flags = list(static.flags or []) + (token.checker.flags_so_far() if token is not None else [])
+            if self._token is not None:
+                return  # a run started since: its start waited for these, and its flags hold them already
+            self._flags = list(static.flags or [])
         self._on_change()
 
     @property

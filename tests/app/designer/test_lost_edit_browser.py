@@ -63,7 +63,7 @@ def test_switching_groups_and_typing_at_once_keeps_every_edit(tmp_path):
             except AssertionError:
                 pytest.fail(f"round {i}: typed {t:g} s for {name}; the document has {key_times(url)}")
             try:
-                wait_for(lambda: entry.input_value() == f"{t:g}", timeout=30)
+                wait_for(lambda entry=entry, t=t: entry.input_value() == f"{t:g}", timeout=30)
             except AssertionError:
                 pytest.fail(f"round {i}: typed {t:g} s for {name}; the field shows {entry.input_value()!r}")
         assert key_times(url) == expected
