@@ -129,7 +129,7 @@ class Designer:
         """Redraw whatever is stale (tests call this; it first lets the autosave writer and the static
         checks finish)."""
         self.session.wait_autosaved(5.0)
-        self.session.player.wait_checked(30.0)
+        self.session.player.wait_checked()
         self._render()
 
     def _render(self) -> None:

@@ -71,27 +71,33 @@ class RunToken:
 class StaticChecks:
     """The static checks of one loaded scenario, made by the player's checking thread: an edit is
     drawn without waiting for them (on mass-game they take longer than the rest of the edit), and the
-    flags appear when they are ready. Whoever needs them (a run starting, a reader of
-    ``Player.flags``) waits for them."""
+    flags appear when they are ready. Whoever needs them first (a run starting, a reader of
+    ``Player.flags``) makes them in its own thread if the checking thread has not yet: nobody waits
+    for another thread here, so holding the player's lock while asking cannot stall the checker."""
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self.flags: list[Flag] | None = None
         self.failure: BaseException | None = None
+        self._lock = threading.Lock()  # held while checking: one maker, the other caller waits for it
         self._ready = threading.Event()
 
-    def make(self, wanted: bool) -> None:
-        """Check (or, when a later load made these stale, leave the flags empty) and say so."""
-        try:
-            self.flags = core.static_checks(self.scenario) if wanted else []
-        except Exception as err:  # said where the flags are read (the run's start)
-            self.failure, self.flags = err, []
-        self.scenario = None  # (the thread keeps no program alive)
-        self._ready.set()
+    def make(self, wanted: bool = True) -> None:
+        """Check (or, when a later load made these stale, leave the flags empty) and say so; a second
+        call finds them made."""
+        with self._lock:
+            if self._ready.is_set():
+                return
+            try:
+                self.flags = core.static_checks(self.scenario) if wanted else []
+            except Exception as err:  # said where the flags are read (the run's start)
+                self.failure, self.flags = err, []
+            self.scenario = None  # (the thread keeps no program alive)
+            self._ready.set()
 
-    def wait(self, timeout: float = 60.0) -> list[Flag]:
-        """The flags, once made (an empty list if they took longer than ``timeout`` s)."""
-        self._ready.wait(timeout)
+    def get(self) -> list[Flag]:
+        """The flags (made here and now if they are not yet)."""
+        self.make()
         if self.failure is not None:
             raise self.failure
         return list(self.flags or [])
@@ -147,7 +153,8 @@ class Player:
         """Every flag so far: the static checks' (waited for) and the run's."""
         static = self._static
         if static is not None and not static.ready:
-            static.wait()
+            static.get()
+            self._checked(static)
         return self._flags
 
     @property
@@ -158,12 +165,14 @@ class Player:
     @property
     def static_flags(self) -> list[Flag]:
         """The static checks' flags of the scenario loaded (waited for)."""
-        return [] if self._static is None else self._static.wait()
+        return [] if self._static is None else self._static.get()
 
-    def wait_checked(self, timeout: float = 60.0) -> bool:
-        """Wait for the static checks of the scenario loaded; True when they are made."""
+    def wait_checked(self) -> None:
+        """Make the static checks of the scenario loaded if the checking thread has not yet (tests)."""
         static = self._static
-        return static is None or static._ready.wait(timeout)
+        if static is not None and not static.ready:
+            static.get()
+            self._checked(static)
 
     def _check_loop(self) -> None:
         """Make the static checks of the newest load; the older ones waiting are stale (a burst of edits)."""
@@ -339,7 +348,7 @@ class Player:
             self.status, self.message = "refused", "nothing to play: load or draw a scenario first"
             return
         self._drop_run()
-        static = self.static_flags  # (waited for: they are made on their own thread after a load)
+        static = self.static_flags  # (made here if the checking thread has not made them yet)
         token = RunToken(self.scenario, self.swarm, static, self.history_budget_mb)
         self._token = token
         self._flags = list(static)
