@@ -16,15 +16,13 @@ import asyncio
 import contextlib
 import hmac
 import http
-from pathlib import Path
 
-import viser
 import websockets
-import websockets.asyncio.server
 from fastapi import FastAPI, WebSocket, WebSocketDisconnect
 from fastapi.responses import HTMLResponse, RedirectResponse
 
-VISER_INDEX = Path(viser.__file__).parent / "client" / "build" / "index.html"
+from app import viser_compat
+
 SECRET_HEADER = "X-Massgame-Proxy"
 
 
@@ -33,19 +31,14 @@ def requiring_secret(secret: str):
     """Within this block, a websockets server that viser starts refuses (403) every request, HTTP
     or websocket upgrade, without ``X-Massgame-Proxy: SECRET``.
 
-    viser has no hook for this: its ``ViserServer`` constructor calls
-    ``websockets.asyncio.server.serve(handler, host, port, process_request=viser_http_server, ...)``
-    in its own thread and returns once the port listens. So for the constructor's duration only,
-    that module attribute is replaced by a wrapper that puts the secret check in front of viser's
-    ``process_request``; the original is restored on leaving. Use it around the constructor alone.
-    Yields a list that holds one entry per server so guarded: empty means viser started its server
-    some other way (a newer viser) and the caller must not go on.
+    viser has no hook for this: the check is put in front of viser's own ``process_request`` while
+    its constructor starts the server (``viser_compat.wrapping_process_request``). Use it around the
+    constructor alone. Yields a list that holds one entry per server so guarded: empty means viser
+    started its server some other way (a newer viser) and the caller must not go on.
     """
-    original = websockets.asyncio.server.serve
     expected = secret.encode()
-    guarded: list[int] = []
 
-    def serve_with_secret(handler, *args, process_request=None, **kwargs):
+    def wrap(process_request):
         def check(connection, request):
             values = request.headers.get_all(SECRET_HEADER)  # .get raises on two: a 500 and a traceback
             presented = values[0].encode("latin-1", "replace") if len(values) == 1 else b""
@@ -53,18 +46,14 @@ def requiring_secret(secret: str):
                 return connection.respond(http.HTTPStatus.FORBIDDEN, "this port is massgame's internal one\n")
             return process_request(connection, request) if process_request is not None else None
 
-        guarded.append(1)
-        return original(handler, *args, process_request=check, **kwargs)
+        return check
 
-    websockets.asyncio.server.serve = serve_with_secret
-    try:
+    with viser_compat.wrapping_process_request(wrap) as guarded:
         yield guarded
-    finally:
-        websockets.asyncio.server.serve = original
 
 
 def install(app: FastAPI, viser_port: int, secret: str, path: str = "/designer") -> None:
-    index = VISER_INDEX.read_text(encoding="utf-8")
+    index = viser_compat.client_page()
 
     @app.get(path, include_in_schema=False)
     def designer_redirect() -> RedirectResponse:

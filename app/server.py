@@ -25,7 +25,7 @@ import uvicorn
 import viser
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
-from app import proxy, storage
+from app import proxy, storage, viser_compat
 from app.auth import new_token
 from app.designer.app import Designer
 from app.designer.document import Document
@@ -177,7 +177,7 @@ def start_viser(secret: str) -> viser.ViserServer:
             server.stop()
         raise ServeError(f"viser {viser.__version__} did not start its server the way massgame guards it: cannot serve")
     # The share button asks viser to open a public tunnel through an outside service: disable it.
-    server.request_share_url = lambda *args, **kwargs: None  # type: ignore[method-assign]
+    viser_compat.disable_share_url(server)
     limit_uploads(server, scenario_file.MAX_FILE_BYTES)
     return server
 
@@ -187,55 +187,37 @@ def limit_uploads(server: viser.ViserServer, max_bytes: int) -> None:
     sees it (and its size check): one websocket with the token held 250 MB that way. Here a transfer
     that declares more than ``max_bytes``, or would take the uploads in progress (of every person)
     over twice that, is refused at its start (the client is told), and one whose parts add up to more
-    than it declared is dropped. viser registers these handlers as bound methods of each GuiApi (the
-    server's, and each client's own, made as it connects): they are swapped on every one of them."""
-    every_state: list[dict] = []
+    than it declared is dropped (``viser_compat.guard_uploads``). viser keeps uploads per GuiApi (the
+    server's, and each client's own, made as it connects): every one of them is guarded."""
+    every_gui: list[viser.GuiApi] = []
 
-    def bound(gui: viser.GuiApi, client_of) -> None:
-        from viser import _messages
+    def guard(gui: viser.GuiApi, client_of) -> None:
+        every_gui.append(gui)
 
-        interface = gui._websock_interface  # the one the handlers were registered on
-        start, part = gui._handle_file_transfer_start, gui._handle_file_transfer_part
-        states = gui._current_file_upload_states
-        every_state.append(states)
+        def admit(client_id: int, filename: str, size_bytes: int) -> bool:
+            held = sum(viser_compat.bytes_declared(known) for known in list(every_gui))
+            if 0 <= size_bytes <= max_bytes and held + size_bytes <= 2 * max_bytes:
+                return True
+            client = client_of(client_id)
+            if client is not None:
+                what = "over" if size_bytes > max_bytes else "with the uploads in progress, over twice"
+                client.add_notification(
+                    f"{filename} not loaded", f"the file is {size_bytes} bytes, {what} {max_bytes}",
+                    color="red", auto_close_seconds=6.0,
+                )  # fmt: skip
+            return False
 
-        def bounded_start(client_id, message) -> None:
-            held = sum(state["total_bytes"] for known in every_state for state in list(known.values()))
-            if not 0 <= message.size_bytes <= max_bytes or held + message.size_bytes > 2 * max_bytes:
-                client = client_of(client_id)
-                if client is not None:
-                    what = "over" if message.size_bytes > max_bytes else "with the uploads in progress, over twice"
-                    client.add_notification(
-                        f"{message.filename} not loaded", f"the file is {message.size_bytes} bytes, {what} {max_bytes}",
-                        color="red", auto_close_seconds=6.0,
-                    )  # fmt: skip
-                return
-            start(client_id, message)
+        viser_compat.guard_uploads(gui, admit)
 
-        def bounded_part(client_id, message) -> None:
-            state = states.get(message.transfer_uuid)
-            if state is not None and state["transferred_bytes"] + len(message.content) > state["total_bytes"]:
-                states.pop(message.transfer_uuid, None)
-                return
-            part(client_id, message)
-
-        for kind, original, bounded in (
-            (_messages.FileTransferStartUpload, start, bounded_start),
-            (_messages.FileTransferPart, part, bounded_part),
-        ):
-            interface.unregister_handler(kind, original)
-            interface.register_handler(kind, bounded)
-
-    bound(server.gui, lambda client_id: server.get_clients().get(client_id))
+    guard(server.gui, lambda client_id: server.get_clients().get(client_id))
 
     @server.on_client_connect
     def _(client: viser.ClientHandle) -> None:  # each person's panels live on their own GuiApi
-        bound(client.gui, lambda client_id: client)
+        guard(client.gui, lambda client_id: client)
 
     @server.on_client_disconnect
     def _(client: viser.ClientHandle) -> None:
-        states = client.gui._current_file_upload_states
-        every_state[:] = [known for known in every_state if known is not states]
+        every_gui[:] = [known for known in every_gui if known is not client.gui]
 
 
 def serve(scenario_path: str | None, settings: Settings) -> None:

@@ -34,15 +34,14 @@ CORE_LAYERS = (
 )
 APP_LAYERS = (
     ("app.settings", "app.resources", "app.storage", "app.runs", "app.jobs", "app.errors", "app.guard", "app.auth",
-     "app.proxy"),
+     "app.proxy", "app.viser_compat"),
     ("app.designer", "app.routers"),
     ("app.main",),
     ("app.server",),
     ("app.cli", "app"),
 )  # fmt: skip
 DESIGNER_LAYERS = (
-    ("app.designer.text", "app.designer.templates", "app.designer.scene", "app.designer.history",
-     "app.designer.viser_compat"),
+    ("app.designer.text", "app.designer.templates", "app.designer.scene", "app.designer.history"),
     ("app.designer.document", "app.designer.player", "app.designer.layer"),
     ("app.designer.session",),
     ("app.designer.panels",),

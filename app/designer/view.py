@@ -8,30 +8,23 @@ edit made against a stale view of a group that someone else changed is refused, 
 
 from __future__ import annotations
 
-import contextlib
 import threading
 from pathlib import Path
 from typing import Any
 
 import viser
 
+from app import viser_compat
 from app.designer.layer import FrameLayer
 from app.designer.scene import framing, notify
 from app.designer.session import ClientState, EditRefused, Session
-
-
-def message_buffer(client: viser.ClientHandle | None):
-    """viser's outgoing message buffer of a client (private viser API; None for the Python view)."""
-    connection = getattr(client, "_websock_connection", None)
-    return connection.get_message_buffer() if connection is not None else None
 
 
 def may_leave(client: viser.ClientHandle | None):
     """A scope of writes to a client that may close at any moment (building or refreshing its view):
     viser drops what is queued once it has gone, and its "closed connection" warning is expected
     here, not a sign of a handle kept past the disconnect (the view is forgotten then)."""
-    buffer = message_buffer(client)
-    return buffer.sanctioned_dead_writes() if buffer is not None else contextlib.nullcontext()
+    return viser_compat.dead_writes_allowed(client)
 
 
 class Person:
@@ -195,9 +188,9 @@ class Surface:
         return {} if self.client is None else {self.client.client_id: self.client}
 
     @property
-    def _websock_server(self):
-        """viser's message router, for the upload-toast watcher of panels/files.py (private viser API)."""
-        return self._server._websock_server
+    def viser_server(self) -> viser.ViserServer:
+        """The viser server itself (for ``app.viser_compat``'s hooks that only a server has)."""
+        return self._server
 
 
 class View:
@@ -268,8 +261,7 @@ class View:
 
     def gone(self) -> bool:
         """Their browser has closed (viser's message buffer for it is done): nothing more is drawn."""
-        buffer = message_buffer(self.client)
-        return buffer is not None and buffer.done
+        return viser_compat.is_gone(self.client)
 
     def refresh(self, snap, stage, shared: set[str]) -> None:
         """Bring this person's panels, gizmos and camera up to the snapshot (render thread only).

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import viser
 
-from app import resources, storage
+from app import resources, storage, viser_compat
 from app.designer.panels.base import Panel
 from app.designer.scene import notify
 from app.designer.session import EditRefused
@@ -109,29 +109,23 @@ class FilesPanel(Panel):
 
     def _watch_uploads(self) -> None:
         """Remember each upload's transfer id: viser's client shows its own "File uploaded
-        successfully." toast (id ``upload-<transfer id>``) once the bytes arrive, whatever the server
-        makes of them; the handler hides it and says what really happened instead.
+        successfully." toast once the bytes arrive, whatever the server makes of them; the handler
+        hides it and says what really happened instead (viser 1.1.1 has no public hook for this:
+        ``app.viser_compat``)."""
+        upload_uuid = viser_compat.handle_uuid(self.upload)
 
-        (viser 1.1.1 has no public hook for this: the handler and the message are private API.)
-        """
-        from viser import _messages
+        def started(client_id: int, source: str, transfer: str) -> None:
+            if source == upload_uuid:
+                self._transfers[client_id] = transfer
 
-        upload_uuid = self.upload._impl.uuid
-
-        def started(client_id: int, message: _messages.FileTransferStartUpload) -> None:
-            if message.source_component_uuid == upload_uuid:
-                self._transfers[client_id] = message.transfer_uuid
-
-        self.server._websock_server.register_handler(_messages.FileTransferStartUpload, started)
+        viser_compat.on_upload_start(self.server.viser_server, started)
 
     def _hide_upload_toast(self, client: viser.ClientHandle | None) -> None:
         if client is None:
             return
         transfer = self._transfers.pop(client.client_id, None)
         if transfer is not None:
-            from viser import _messages
-
-            client._websock_connection.queue_message(_messages.RemoveNotificationMessage("upload-" + transfer))
+            viser_compat.hide_upload_toast(client, transfer)
 
     def _wire(self) -> None:
         s = self.session

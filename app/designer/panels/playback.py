@@ -3,8 +3,9 @@ times the groups reach their storyboard's shapes)."""
 
 from __future__ import annotations
 
-from viser._messages import GuiSliderMark  # viser 1.1.1 sets marks only at creation; the prop is private
+from typing import Any
 
+from app import viser_compat
 from app.designer.panels.base import Panel
 from app.designer.player import SPEEDS
 from app.designer.text import md_escape
@@ -13,13 +14,13 @@ MAX_LABELLED_MARKS = 8
 """Above this many key times the slider's marks carry no numbers (they would overlap)."""
 
 
-def key_marks(scenario) -> tuple[GuiSliderMark, ...] | None:
+def key_marks(scenario) -> tuple[Any, ...] | None:
     """The time slider's marks: every time a group reaches a storyboard key (None: no storyboard)."""
     times = sorted({float(key.time) for g in scenario.groups for key in g.keys[1:] if key.time <= scenario.duration})
     if not times:
         return None
     label = len(times) <= MAX_LABELLED_MARKS
-    return tuple(GuiSliderMark(value=t, label=f"{t:g} s" if label else None) for t in times)
+    return viser_compat.slider_marks([(t, f"{t:g} s" if label else None) for t in times])
 
 
 class PlaybackPanel(Panel):
@@ -75,7 +76,7 @@ class PlaybackPanel(Panel):
             if kind == "scenario":
                 self.time.max = max(scenario.duration, ts)
                 self.time.step = ts
-                self.time._marks = key_marks(scenario)
+                viser_compat.set_slider_marks(self.time, key_marks(scenario))  # viser 1.1.1: a private prop
             frame = snap.frames.at(s.view_frame)
             t = frame.t if frame is not None else 0.0
             if abs(self.time.value - t) > 1e-9:
