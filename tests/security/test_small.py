@@ -10,7 +10,6 @@ from __future__ import annotations
 import contextlib
 import gc
 import html
-import io
 import json
 import subprocess
 import sys
@@ -26,10 +25,7 @@ from hypothesis import strategies as st
 from markdown_it import MarkdownIt
 
 import core
-from app import storage
-from app.designer.app import Designer
-from app.designer.document import Document
-from app.designer.session import Session
+from app import storage, viser_compat
 from app.main import build_app
 from app.settings import Settings
 from tests.helpers import TRIANGLE, document, group
@@ -174,32 +170,10 @@ def test_a_read_only_data_folder_answers_503_json_on_put_and_delete(tmp_path):
             assert files(data / "scenarios") == ["keep.json"]
 
 
-@pytest.fixture
-def designer_in(tmp_path):
-    """A designer factory on a real viser server, its autosave in a folder the test chooses."""
-    made = []
-
-    def make(folder: Path, scenario: core.Scenario | None = None) -> Designer:
-        with contextlib.redirect_stdout(io.StringIO()):
-            server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-        scenario = scenario or core.load_scenario(ROOT / "scenarios" / "experiment.json")
-        session = Session(Document.from_scenario(scenario), folder / "autosave.json")
-        designer = Designer(server, session, storage.ScenarioStore(tmp_path / "store"), live=False)
-        designer.render_now()
-        made.append(designer)
-        return designer
-
-    yield make
-    for designer in made:
-        designer.close()
-        with contextlib.redirect_stdout(io.StringIO()):
-            designer.server.stop()
-
-
-def test_the_designer_shows_a_failed_autosave_in_the_panel(tmp_path, designer_in):
+def test_the_designer_shows_a_failed_autosave_in_the_panel(tmp_path, make_designer):
     folder = tmp_path / "data"
     folder.mkdir()
-    designer = designer_in(folder)
+    designer = make_designer(autosave=folder / "autosave.json")
     session = designer.session
     session.autosave()
     before = (folder / "autosave.json").read_bytes()
@@ -217,13 +191,13 @@ def test_the_designer_shows_a_failed_autosave_in_the_panel(tmp_path, designer_in
     assert json.loads((folder / "autosave.json").read_text())["groups"][0]["name"] == "renamed again"
 
 
-def test_the_designer_refuses_a_save_that_differs_only_in_case(tmp_path, designer_in):
-    designer = designer_in(tmp_path)
+def test_the_designer_refuses_a_save_that_differs_only_in_case(tmp_path, make_designer):
+    designer = make_designer()
     files_panel = designer.files
     for name in ("Mine", "mine"):
         files_panel.save_name.value = name
         files_panel.save.value = True  # a click
-    assert files(tmp_path / "store" / "scenarios") == ["Mine.json"]
+    assert files(tmp_path / "scenarios") == ["Mine.json"]
 
 
 # -- (d) serve with a read-only data folder -----------------------------------------------------
@@ -255,7 +229,7 @@ def markdown_handles(server: viser.ViserServer) -> list[viser.GuiMarkdownHandle]
     return [
         o
         for o in gc.get_objects()
-        if isinstance(o, viser.GuiMarkdownHandle) and o._impl.gui_api is server.gui and not o._impl.removed
+        if isinstance(o, viser.GuiMarkdownHandle) and viser_compat.shown_on(o, server.gui)
     ]
 
 
@@ -283,8 +257,8 @@ def head_on_document() -> dict:
     )
 
 
-def test_a_group_name_in_the_playback_status_is_text_not_html(tmp_path, designer_in):
-    designer = designer_in(tmp_path)
+def test_a_group_name_in_the_playback_status_is_text_not_html(make_designer):
+    designer = make_designer()
     designer.session.load_document(head_on_document())
     designer.playback.press("Play")
     deadline = time.monotonic() + 30

@@ -1,9 +1,10 @@
 """What a choreographer expects of the designer's explanations (issue 14, points 4-6), on a real viser
-server driven from Python (see test_designer.py)."""
+server driven from Python (the ``designer`` fixture of conftest.py)."""
 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,9 +15,8 @@ from core.checks import dynamic
 from core.errors import ScenarioError
 from core.files import scenario_file
 from core.model.scenario import Swarm
-from tests.app.designer.test_designer import PRESETS, designer  # noqa: F401 - the fixture
 
-assert designer
+PRESETS = Path(__file__).resolve().parents[3] / "scenarios"
 
 
 def moving_crossing() -> dict:

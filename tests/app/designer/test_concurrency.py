@@ -4,52 +4,18 @@ during playback do not disturb it."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import threading
 import time
 import warnings
-from pathlib import Path
 
-import msgspec
 import pytest
-import viser
-from websockets.sync.client import connect
 
 import core
-from app import storage
-from app.designer.app import Designer
-from app.designer.document import Document
-from app.designer.session import Session
-
-PRESETS = Path(__file__).resolve().parents[3] / "scenarios"
-CAMERA = {
-    "type": "ViewerCameraMessage", "wxyz": (1.0, 0.0, 0.0, 0.0), "position": (0.0, -10.0, 10.0), "fov": 1.0,
-    "near": 0.01, "far": 1000.0, "image_height": 800, "image_width": 1280, "look_at": (0.0, 0.0, 0.0),
-    "up_direction": (0.0, 0.0, 1.0),
-}  # fmt: skip
 
 
 @pytest.fixture
-def live(tmp_path):
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    session = Session(Document.from_scenario(core.load_scenario(PRESETS / "experiment.json")), tmp_path / "a.json")
-    designer = Designer(server, session, storage.ScenarioStore(tmp_path))
-    yield designer, f"ws://127.0.0.1:{server.get_port()}"
-    designer.close()
-    with contextlib.redirect_stdout(io.StringIO()):
-        server.stop()
-
-
-def client(url: str):
-    ws = connect(url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None)
-    ws.send(msgspec.msgpack.encode(CAMERA))
-    return ws
-
-
-def click(ws, handle) -> None:
-    ws.send(msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": handle._impl.uuid, "updates": {"value": True}}))
+def live(make_designer):
+    return make_designer(live=True)
 
 
 def views_of(designer, count: int, timeout: float = 20.0) -> list:
@@ -60,18 +26,18 @@ def views_of(designer, count: int, timeout: float = 20.0) -> list:
     return [designer.views[k] for k in sorted(k for k in designer.views if k is not None)][:count]
 
 
-def test_two_clients_adding_groups_at_once_see_one_consistent_scenario(live):
-    designer, url = live
+def test_two_clients_adding_groups_at_once_see_one_consistent_scenario(live, browser):
+    designer = live
     session = designer.session
     before = len(session.document.doc["groups"])
     clicks = 8
-    sockets = [client(url) for _ in range(2)]
+    sockets = [browser(designer) for _ in range(2)]
     views = views_of(designer, 2)
     assert len(views) == 2  # each browser has panels of its own
 
     def editor(ws, view) -> None:
         for _ in range(clicks):
-            click(ws, view.groups.add_button)
+            ws.click(view.groups.add_button)
         time.sleep(0.5)
 
     threads = [threading.Thread(target=editor, args=pair) for pair in zip(sockets, views, strict=True)]
@@ -95,15 +61,15 @@ def test_two_clients_adding_groups_at_once_see_one_consistent_scenario(live):
     assert sorted(len(v) for v in by_client.values()) == [clicks, clicks]  # each person's own history
 
 
-def test_clients_connecting_and_disconnecting_during_playback(live):
-    designer, url = live
+def test_clients_connecting_and_disconnecting_during_playback(live, browser):
+    designer = live
     player = designer.session.player
     player.set_speed(20.0)
     player.play()
     with warnings.catch_warnings(record=True) as caught:  # (global: it sees the render thread's too)
         warnings.simplefilter("always")
         for _ in range(30):
-            ws = client(url)
+            ws = browser(designer)
             ws.recv(timeout=5)  # the scene and GUI arrive
             ws.close()
         frames = len(player.frames)
@@ -112,6 +78,6 @@ def test_clients_connecting_and_disconnecting_during_playback(live):
     assert not closed, closed[:3]  # a tab closing while its view is built or drawn is no warning in the log
     assert player.status == "playing" and len(player.frames) > frames  # still stepping
     assert designer._thread.is_alive()  # and the view is still being drawn
-    ws = client(url)
+    ws = browser(designer)
     assert ws.recv(timeout=5)
     ws.close()

@@ -1,12 +1,9 @@
-"""The designer's handlers, called from Python on a real viser server (no browser).
-
-Setting a GUI value from Python runs its callbacks inline (viser 1.1.1), so these tests drive the
-same code a browser does, with ``client`` None.
-"""
+"""The designer's handlers, called from Python on a real viser server (no browser): the ``designer``
+fixture of tests/app/designer/conftest.py, whose GUI values set from Python run their callbacks
+inline, as a browser's do."""
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import io
 import json
@@ -18,27 +15,10 @@ import pytest
 import viser
 
 import core
-from app import storage
-from app.designer.app import Designer
 from app.designer.document import Document
 from app.designer.session import Session
 
 PRESETS = Path(__file__).resolve().parents[3] / "scenarios"
-
-
-@pytest.fixture
-def designer(tmp_path):
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    session = Session(
-        Document.from_scenario(core.load_scenario(PRESETS / "experiment.json")), tmp_path / "autosave.json"
-    )
-    app = Designer(server, session, storage.ScenarioStore(tmp_path), live=False)  # redraws when the test says
-    app.render_now()
-    yield app
-    app.close()
-    with contextlib.redirect_stdout(io.StringIO()):
-        server.stop()
 
 
 def test_viser_binds_loopback_in_the_fixture(designer):
@@ -262,7 +242,7 @@ def test_undo_redo_buttons_and_new_program(designer):
     assert session.document.group_names == []
     edits.press(None, "Undo")
     assert session.document.group_names == ["crimson", "blue"]
-    assert {c._impl.props.modifier for c in edits.commands} == {"cmd/ctrl", "cmd/ctrl+shift"}  # Ctrl+Z, Ctrl+Shift+Z
+    assert {c.modifier for c in edits.commands} == {"cmd/ctrl", "cmd/ctrl+shift"}  # Ctrl+Z, Ctrl+Shift+Z
 
 
 def test_deleting_a_group_asks_first(designer):

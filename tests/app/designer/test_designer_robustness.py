@@ -1,37 +1,21 @@
-"""The designer's Robustness tab, driven from Python on a real viser server (as tests/app/designer/test_designer.py)."""
+"""The designer's Robustness tab, driven from Python on a real viser server (conftest.py's ``make_designer``)."""
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import io
 from pathlib import Path
 
 import numpy as np
 import pytest
-import viser
 
 import core
-from app import storage
-from app.designer.app import Designer
-from app.designer.document import Document
-from app.designer.session import Session
 
 PRESETS = Path(__file__).resolve().parents[3] / "scenarios"
 
 
 @pytest.fixture
-def designer(tmp_path):
-    short = dataclasses.replace(core.load_scenario(PRESETS / "experiment.json"), duration=20.0)
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    session = Session(Document.from_scenario(short), tmp_path / "autosave.json")
-    app = Designer(server, session, storage.ScenarioStore(tmp_path), live=False)
-    app.render_now()
-    yield app
-    app.close()
-    with contextlib.redirect_stdout(io.StringIO()):
-        server.stop()
+def designer(make_designer):
+    return make_designer(dataclasses.replace(core.load_scenario(PRESETS / "experiment.json"), duration=20.0))
 
 
 def test_robustness_tab_runs_in_the_background_and_opens_the_worst_placement(designer):

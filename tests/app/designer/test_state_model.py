@@ -3,8 +3,6 @@ per-run player tokens, autosave off the lock, and a stress test of two people ed
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import logging
 import random
@@ -12,24 +10,14 @@ import threading
 import time
 from pathlib import Path
 
-import msgspec
 import pytest
-import viser
-from websockets.sync.client import connect
 
 import core
-from app import storage
-from app.designer.app import Designer
 from app.designer.document import Document, EditRefused
 from app.designer.session import Session
 
 PRESETS = Path(__file__).resolve().parents[3] / "scenarios"
 EXPERIMENT = core.files.scenario_file.to_document(core.load_scenario(PRESETS / "experiment.json"))
-CAMERA = {
-    "type": "ViewerCameraMessage", "wxyz": (1.0, 0.0, 0.0, 0.0), "position": (0.0, -10.0, 10.0), "fov": 1.0,
-    "near": 0.01, "far": 1000.0, "image_height": 800, "image_width": 1280, "look_at": (0.0, 0.0, 0.0),
-    "up_direction": (0.0, 0.0, 1.0),
-}  # fmt: skip
 
 
 def session_of(tmp_path: Path) -> Session:
@@ -145,26 +133,15 @@ class Errors(logging.Handler):
         self.records.append(record)
 
 
-def test_two_people_editing_different_groups_200_commands_each(tmp_path):
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    session = session_of(tmp_path)
-    designer = Designer(server, session, storage.ScenarioStore(tmp_path))  # the render thread draws throughout
+def test_two_people_editing_different_groups_200_commands_each(make_designer, browser):
+    designer = make_designer(EXPERIMENT, live=True)  # the render thread draws throughout
+    session = designer.session
     errors = Errors()
     logging.getLogger().addHandler(errors)
     thread_errors: list = []
     old_hook = threading.excepthook
     threading.excepthook = lambda args: thread_errors.append(args)
-    ws = connect(f"ws://127.0.0.1:{server.get_port()}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None)
-    ws.send(msgspec.msgpack.encode(CAMERA))  # one browser whose panels are refreshed during the test
-    stop = threading.Event()
-
-    def drain() -> None:
-        with contextlib.suppress(Exception):
-            while not stop.is_set():
-                ws.recv(timeout=0.5)
-
-    threading.Thread(target=drain, daemon=True).start()
+    browser(designer, drain=True)  # one page whose panels are refreshed during the test
     landed: dict[int, list] = {1: [], 2: []}  # (revision made, selected id) of each accepted group edit
     counts: dict[int, dict[str, int]] = {1: {}, 2: {}}
 
@@ -221,16 +198,16 @@ def test_two_people_editing_different_groups_200_commands_each(tmp_path):
         for w in workers:
             w.join(240)
         assert not any(w.is_alive() for w in workers)
-        time.sleep(0.3)
-        designer.render_now()  # and one more draw of the final state
+        # The render thread draws the final state (a render_now here would be a second thread drawing
+        # the same layers at once: a draw that raises is logged, and the log is checked below).
+        deadline = time.monotonic() + 30
+        while designer.stage.revision != session.revision and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert designer.stage.revision == session.revision
+        time.sleep(0.3)  # and refreshes the page's view of it
     finally:
-        stop.set()
         threading.excepthook = old_hook
         logging.getLogger().removeHandler(errors)
-        ws.close()
-        designer.close()
-        with contextlib.redirect_stdout(io.StringIO()):
-            server.stop()
     assert not errors.records, [r.getMessage() for r in errors.records][:5]
     assert not thread_errors, thread_errors[:3]
     # Each accepted group edit changed exactly the group its person had selected, and no other.

@@ -3,20 +3,14 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 from pathlib import Path
 
 import numpy as np
 import pytest
-import viser
 from scipy.spatial import cKDTree
 
 import core
-from app import storage
-from app.designer.app import Designer
-from app.designer.document import Document
-from app.designer.session import Session
+from app import viser_compat
 from core.geometry import shapes
 
 PRESETS = Path(__file__).resolve().parents[3] / "scenarios"
@@ -31,16 +25,8 @@ def same_points(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 @pytest.fixture
-def designer(tmp_path):
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    session = Session(Document.from_scenario(core.load_scenario(PRESETS / "experiment.json")))
-    app = Designer(server, session, storage.ScenarioStore(tmp_path), live=False)
-    app.render_now()
-    yield app
-    app.close()
-    with contextlib.redirect_stdout(io.StringIO()):
-        server.stop()
+def designer(make_designer):
+    return make_designer(autosave=None)
 
 
 def test_add_a_shape_from_the_panel_then_time_it_and_see_it_on_the_stage(designer):
@@ -63,8 +49,7 @@ def test_add_a_shape_from_the_panel_then_time_it_and_see_it_on_the_stage(designe
     designer.render_now()
     assert "| 1 | line 0\\.8 m | 25 | 6 |" in panel.table.content  # markdown-escaped
     # The slider is marked at the key's time; the ghosts are the line, at red's desired position then.
-    marks = designer.playback.time._marks
-    assert [mark.value for mark in marks] == [25.0]
+    assert [value for value, _ in viser_compat.marks_of(designer.playback.time)] == [25.0]
     ghosts = designer.layer._next_shape
     assert ghosts.visible and len(ghosts.batched_positions) == m
     scenario = session.document.scenario
@@ -91,7 +76,7 @@ def test_add_a_shape_from_the_panel_then_time_it_and_see_it_on_the_stage(designe
         session.undo()
     designer.render_now()
     assert session.document.doc["format"] == core.files.scenario_file.FORMAT
-    assert designer.playback.time._marks is None and not designer.layer._next_shape.visible
+    assert viser_compat.marks_of(designer.playback.time) == [] and not designer.layer._next_shape.visible
     assert red == session.document.ids[0]
 
 
@@ -165,40 +150,32 @@ def test_text_and_explicit_points_from_the_panel(designer):
     assert session.document.doc["groups"][0]["shapes"][2] == {"time": 40.0, "morph": 10.0, "points": points}
 
 
-def test_the_mass_game_preset_in_the_designer(tmp_path):
+def test_the_mass_game_preset_in_the_designer(make_designer):
     """The storyboard preset loads in the designer: every group's three shapes in its panel, the
     slider marked at the key times, and at t = 0 each group's ghosts at its second picture, placed
     at the group's desired position then (recomputed here from the path and the composed offsets)."""
-    with contextlib.redirect_stdout(io.StringIO()):
-        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     scenario = core.load_scenario(PRESETS / "mass-game.json")
-    session = Session(Document.from_scenario(scenario))
-    app = Designer(server, session, storage.ScenarioStore(tmp_path), live=False)
-    try:
+    app = make_designer(scenario, autosave=None)
+    session = app.session
+    document = session.document
+    assert document.doc["format"] == core.files.scenario_file.FORMAT_2
+    for gid, g in zip(document.ids, scenario.groups, strict=True):
+        app.local.person.select(group=gid)
         app.render_now()
-        document = session.document
-        assert document.doc["format"] == core.files.scenario_file.FORMAT_2
-        for gid, g in zip(document.ids, scenario.groups, strict=True):
-            app.local.person.select(group=gid)
-            app.render_now()
-            assert f"Storyboard of **{g.name}**: 3 shapes" in app.storyboard.title.content
-        times = sorted({key.time for g in scenario.groups for key in g.keys[1:]})
-        assert [mark.value for mark in app.playback.time._marks] == times
-        ghosts = np.asarray(app.layer._next_shape.batched_positions)[:, :2]
-        start = 0
-        for g, doc in zip(scenario.groups, document.doc["groups"], strict=True):
-            t_1 = doc["shapes"][1]["time"]
-            waypoints = [w for w in doc["path"]["waypoints"] if w["t"] <= t_1]  # step paths: the last one holds
-            assert doc["path"]["interpolation"] == "step"
-            centre = np.array(waypoints[-1]["at"])
-            mine = ghosts[start : start + g.size] - centre
-            start += g.size
-            assert same_points(mine, g.keys[1].offsets), g.name  # the second picture's places, whoever takes which
-        assert start == len(ghosts)
-    finally:
-        app.close()
-        with contextlib.redirect_stdout(io.StringIO()):
-            server.stop()
+        assert f"Storyboard of **{g.name}**: 3 shapes" in app.storyboard.title.content
+    times = sorted({key.time for g in scenario.groups for key in g.keys[1:]})
+    assert [value for value, _ in viser_compat.marks_of(app.playback.time)] == times
+    ghosts = np.asarray(app.layer._next_shape.batched_positions)[:, :2]
+    start = 0
+    for g, doc in zip(scenario.groups, document.doc["groups"], strict=True):
+        t_1 = doc["shapes"][1]["time"]
+        waypoints = [w for w in doc["path"]["waypoints"] if w["t"] <= t_1]  # step paths: the last one holds
+        assert doc["path"]["interpolation"] == "step"
+        centre = np.array(waypoints[-1]["at"])
+        mine = ghosts[start : start + g.size] - centre
+        start += g.size
+        assert same_points(mine, g.keys[1].offsets), g.name  # the second picture's places, whoever takes which
+    assert start == len(ghosts)
 
 
 def test_a_page_opened_later_shows_the_shared_stage_options_as_they_are(designer):
