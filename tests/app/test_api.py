@@ -7,12 +7,15 @@ import io
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
 from app.main import build_app
 from app.settings import Settings
+from core.files import run_writer
 from core.files.run_writer import TIMELINE_HEADER
+from core.results import record
 from tests.helpers import TRIANGLE, document, group
 
 PRESETS = Path(__file__).resolve().parents[2] / "scenarios"
@@ -171,3 +174,28 @@ def test_background_runs_are_bounded(tmp_path):
         c.delete(f"/api/runs/{first.json()['run_id']}")
         again = c.post("/api/runs", json=small_doc(duration=10.0))
         assert again.status_code == 202  # the slot came back
+
+
+def test_rest_timeline_parquet_is_streamed_from_the_record(tmp_path):
+    """The REST API's timeline.parquet of a run is streamed from the run's record, the same float64s."""
+    import pyarrow.parquet as pq
+
+    app = build_app(Settings(data_dir=tmp_path, token=None))
+    client = TestClient(app, base_url="http://127.0.0.1")
+    doc = json.loads((PRESETS / "experiment.json").read_text())
+    doc["duration"] = 3.0
+    answer = client.post("/api/simulate", content=json.dumps(doc), headers={"Content-Type": "application/json"})
+    assert answer.status_code == 200, answer.text
+    run_id = answer.json()["run_id"]
+    run = app.state.runs.get(run_id)
+    got = client.get(f"/api/runs/{run_id}/timeline.parquet")
+    assert got.status_code == 200 and "content-length" not in got.headers  # streamed, not built whole
+    table = pq.read_table(io.BytesIO(got.content))
+    assert table.column_names == list(record.TIMELINE_COLUMNS) and table.num_rows == 30 * 6
+    np.testing.assert_array_equal(
+        table.column("cmd_vx").to_numpy().view(np.uint64),
+        (run.v[:-1] + run.scenario.params.control_period * run.u)[..., 0].ravel().view(np.uint64),
+    )
+    pieces = list(run_writer.iter_timeline_parquet(run))
+    assert b"".join(pieces) == got.content
+    assert client.get("/api/runs/nope/timeline.parquet").status_code == 404

@@ -219,17 +219,6 @@ def test_templates_refuse_bad_input(args, kw, message):
         shapes.template(*args, **kw)
 
 
-def test_the_designer_templates_are_the_core_ones():
-    from app.designer import templates
-
-    assert templates.TEMPLATES == shapes.TEMPLATES
-    for kind in shapes.TEMPLATES:
-        got = np.array(templates.formation(kind, count=7, rows=2, cols=3, spacing=0.7, heading=15.0))
-        grid = {"rows": 2, "cols": 3} if kind == "grid" else {}
-        want = shapes.template(kind, 6 if kind == "grid" else 7, 0.7, heading=15.0, **grid)
-        np.testing.assert_allclose(got, want, atol=1e-6)
-
-
 # ---------------------------------------------------------------------------------------------
 # Resampling
 

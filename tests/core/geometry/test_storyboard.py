@@ -13,7 +13,7 @@ import pytest
 
 from core.errors import ScenarioError
 from core.files import scenario_file
-from core.geometry import storyboard
+from core.geometry import shapes, storyboard
 from core.geometry.desired import DesiredTrajectory
 from core.model.scenario import Swarm
 from core.sim import stepper
@@ -356,8 +356,6 @@ def test_keys_built_in_python_are_checked_and_an_edited_formation_is_saved_as_ke
 
 
 def test_template_and_text_shapes_resolve_through_core_shapes():
-    # core.geometry.shapes comes from the story-shapes branch: this runs once both are merged.
-    shapes = pytest.importorskip("core.geometry.shapes")
     doc = program(
         [
             {"time": 0, "morph": 0, "text": {"text": "A", "spacing": 0.5}},

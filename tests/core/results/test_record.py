@@ -1,10 +1,10 @@
 """The run record on disk (issue 13): written block by block, whole after a SIGKILL, the same float64s
-as the states the stepper computed, timeline.csv written from it, exports, REST and sweeps."""
+as the states the stepper computed, timeline.csv written from it, exports and sweeps (the REST API's
+streamed timeline.parquet: tests/app/test_api.py)."""
 
 from __future__ import annotations
 
 import csv
-import io
 import json
 import os
 import shutil
@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.spatial.distance import pdist
 
 import core
 from core.files import run_writer
@@ -186,48 +187,33 @@ def test_a_csv_only_run_folder_from_the_previous_version_still_exports(tmp_path)
     assert "Conditions" in report.read_text()
 
 
-def test_rest_timeline_parquet_is_streamed_from_the_record(tmp_path):
-    import pyarrow.parquet as pq
-    from fastapi.testclient import TestClient
-
-    from app.main import build_app
-    from app.settings import Settings
-
-    app = build_app(Settings(data_dir=tmp_path, token=None))
-    client = TestClient(app, base_url="http://127.0.0.1")
-    doc = json.loads(EXPERIMENT.read_text())
-    doc["duration"] = 3.0
-    answer = client.post("/api/simulate", content=json.dumps(doc), headers={"Content-Type": "application/json"})
-    assert answer.status_code == 200, answer.text
-    run_id = answer.json()["run_id"]
-    run = app.state.runs.get(run_id)
-    got = client.get(f"/api/runs/{run_id}/timeline.parquet")
-    assert got.status_code == 200 and "content-length" not in got.headers  # streamed, not built whole
-    table = pq.read_table(io.BytesIO(got.content))
-    assert table.column_names == list(record.TIMELINE_COLUMNS) and table.num_rows == 30 * 6
-    np.testing.assert_array_equal(
-        bits(table.column("cmd_vx").to_numpy()), bits((run.v[:-1] + TS * run.u)[..., 0].ravel())
-    )
-    pieces = list(run_writer.iter_timeline_parquet(run))
-    assert b"".join(pieces) == got.content
-    assert client.get("/api/runs/nope/timeline.parquet").status_code == 404
-
-
 def test_sweeps_keep_no_timelines(tmp_path, monkeypatch):
     from core.studies import sweep
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where temporary records would go
     document = json.loads(EXPERIMENT.read_text())
     document["duration"] = 2.0
-    row = sweep.run_combination(document, {"robot_radius": 0.12})
-    assert row["all_hold"] in (True, False) and row["stop"] == ""
+    combo = {"c3z": 0.01}  # twice the file's tracking gain: another run than the file's
+    row = sweep.run_combination(document, combo)
     assert not list(tmp_path.glob("massgame-run-*"))  # no record was written, not even a temporary one
-    run = core.simulate(core.files.scenario_file.scenario_from_data(document))  # a plain run does write one
+    varied = {**document, "params": {**document["params"], **combo}}
+    run = core.simulate(core.files.scenario_file.scenario_from_data(varied))  # a plain run does write one
     assert len(list(tmp_path.glob("massgame-run-*"))) == 1
+    # The row, kept without a record, is this combination's run: its figures recomputed from the positions
+    # the plain run recorded (z^d never changes in this program, so the peak of (8) is since t = 0; 2 s
+    # are far too short for the error to fall to 1 % of it).
+    z, z_d = run.z, run.z_d
+    gap = min(pdist(z_k).min() for z_k in z)
+    error = np.sqrt(((z - z_d) ** 2).sum(axis=(1, 2)))
+    assert row["stop"] == "" and row["min_distance"] == pytest.approx(gap, rel=1e-12)
+    assert row["final_tracking_error"] == pytest.approx(error[-1], rel=1e-12)
+    assert row["holds_7"] is bool(gap >= 2 * document["params"]["robot_radius"])
+    assert error[-1] > 0.01 * error.max() and row["holds_8"] is False and row["all_hold"] is False
     run.close()
     assert not list(tmp_path.glob("massgame-run-*"))
     bare = core.simulate(core.files.scenario_file.scenario_from_data(document), record=False)
     assert bare.min_distance.shape == (21,) and core.summarize(bare)["n_steps"] == 20
+    assert bare.tracking_error[-1] != pytest.approx(row["final_tracking_error"], rel=1e-6)  # the file's gain
     with pytest.raises(NoTimeline, match="record=False"):
         bare.z  # noqa: B018
 
