@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -39,6 +41,14 @@ def scenario(groups, **kwargs) -> Scenario:
 
 
 TRIANGLE = [[-0.3, -0.2], [0.3, -0.2], [0.0, 0.35]]
+
+
+def crossing_file(folder: Path, duration: float = 40.0) -> Path:
+    """Two triangles trading places, written as ``folder/s.json``."""
+    doc = document([group("red", TRIANGLE, [0, 0], [3, 3]), group("blue", TRIANGLE, [3, 0], [0, 3])], duration=duration)
+    path = folder / "s.json"
+    path.write_text(json.dumps(doc))
+    return path
 
 
 def random_state(rng: np.random.Generator, n: int, spread: float = 3.0, min_gap: float = 0.3):

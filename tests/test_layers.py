@@ -213,6 +213,14 @@ def test_core_imports_nothing_from_the_app_layer():
     assert {k: v for k, v in offenders.items() if v} == {}
 
 
+def test_the_core_tests_need_nothing_of_the_app_layer():
+    """tests/ mirrors the code: a test of core/ (tests/core/) runs without app/, viser or fastapi, as core/ does."""
+    files = source_files("tests/core")
+    assert len(files) > 10
+    offenders = {str(f.relative_to(ROOT)): sorted(imported_roots(f) & set(FORBIDDEN)) for f in files}
+    assert {k: v for k, v in offenders.items() if v} == {}
+
+
 def test_core_is_layered():
     top = [p.name for p in (ROOT / "core").glob("*.py") if p.name != "__init__.py"]
     packages = [p.name for p in (ROOT / "core").iterdir() if (p / "__init__.py").is_file()]
