@@ -168,6 +168,8 @@ def test_the_refusal_rules_cover_each_kind_of_break():
         ((("duration",), "10", "replace"), "a number replaced by str"),
         ((("params", "c1z"), True, "replace"), "a number replaced by bool"),
         ((("groups", 0, "formation", 0, 1), math.nan, "replace"), "a number replaced by nan"),
+        ((("params", "c1z"), math.inf, "replace"), "a number replaced by inf"),
+        ((("groups", 1, "path", "waypoints", 0, "t"), -math.inf, "replace"), "a number replaced by -inf"),
         ((("groups", 0, "formation"), {}, "replace"), "a list replaced by dict"),
         ((("params",), [], "replace"), "an object replaced by list"),
         ((("groups", 0, "name"), 7, "replace"), "name replaced by int"),
