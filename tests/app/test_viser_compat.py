@@ -68,15 +68,18 @@ def _private(name: str) -> bool:
     return name.startswith("_") and not (name.startswith("__") and name.endswith("__"))
 
 
-def private_names_defined(files: list[Path]) -> set[str]:
-    """The private names these files define: modules, functions, classes, attributes, fields."""
+def private_names_defined(files: list[Path], *, own: bool = False) -> set[str]:
+    """The private names these files define: modules, functions, classes, class fields, attributes
+    assigned (``own``: only those assigned on ``self`` or ``cls``, i.e. on the file's own objects, so
+    that ``slider._marks = ...`` on a viser handle defines nothing)."""
     names = {p.stem for p in files if _private(p.stem)} | {p.parent.name for p in files if _private(p.parent.name)}
     for path in files:
         for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
                 names.add(node.name)
             elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
-                names.add(node.attr)
+                if not own or isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"):
+                    names.add(node.attr)
             if isinstance(node, ast.ClassDef):
                 for item in node.body:
                     target = item.target if isinstance(item, ast.AnnAssign) else None
@@ -125,19 +128,27 @@ def private_viser_uses(path: Path, viser_names: set[str]) -> list[str]:
     return [f"{where}:{line} {text}" for line, text in sorted(found, key=lambda item: item[0])]
 
 
-def viser_private_names(house: list[Path]) -> set[str]:
-    """viser's private names, less those the house defines for itself (``self._robots`` of its own
-    classes); those a viser object carries are then found however the object is named."""
-    return private_names_defined(sorted(VISER.rglob("*.py"))) - private_names_defined(
-        [p for p in house if p not in ALLOWED]
-    )
+SHARED_NAMES = {"_thread"}
+"""Private names the house gives its own objects that viser uses too (``Designer._thread``, its render
+thread): read on a house object, not a way into viser."""
+
+
+def viser_private_names() -> set[str]:
+    return private_names_defined(sorted(VISER.rglob("*.py")))
 
 
 def test_no_module_but_the_compat_one_names_a_private_viser_name():
     house = house_files()
-    names = viser_private_names(house)
+    names = viser_private_names()
     assert {"_websock_server", "_websock_connection", "_messages", "_impl", "_marks"} <= names
-    found = [use for path in house if path not in ALLOWED for use in private_viser_uses(path, names)]
+    # A house name equal to a private viser one would hide that name from the scan (``x._name`` is
+    # looked for whatever ``x`` is): each such name is one the house chose knowingly.
+    shared = names & private_names_defined([p for p in house if p not in ALLOWED], own=True)
+    assert shared <= SHARED_NAMES, (
+        f"the house defines {sorted(shared - SHARED_NAMES)}, private names of viser's too: rename them, or "
+        "add them to SHARED_NAMES if they are not a way to reach viser's private API"
+    )
+    found = [use for path in house if path not in ALLOWED for use in private_viser_uses(path, names - SHARED_NAMES)]
     assert not found, "private viser API outside app/viser_compat.py (move it there):\n" + "\n".join(found)
 
 
@@ -164,8 +175,12 @@ def test_the_scan_sees_each_kind_of_private_use(tmp_path, monkeypatch):
         "bad.py:11 websockets.asyncio.server.serve = ... (patches websockets)",
     ]
     house = tmp_path / "house.py"
-    house.write_text("class Stage:\n    _marks: int = 0\n\n    def __init__(self):\n        self._websock_server = 1\n")
-    assert private_names_defined([house]) == {"_marks", "_websock_server"}  # the house's own: not viser's
+    house.write_text(
+        "class Stage:\n    _marks: int = 0\n\n    def __init__(self, slider):\n        self._websock_server = 1\n"
+        "        slider._impl = 2\n"
+    )
+    assert private_names_defined([house], own=True) == {"_marks", "_websock_server"}  # not slider's _impl
+    assert private_names_defined([house]) == {"_marks", "_websock_server", "_impl"}
 
 
 # -- each function, on a real viser server ---------------------------------------------------------
