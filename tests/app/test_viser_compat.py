@@ -293,9 +293,9 @@ def test_uploads_are_admitted_checked_watched_and_their_toast_hidden(server):
     page = Page(server)
     source = viser_compat.handle_uuid(button)
 
-    def start(transfer: str, size: int) -> None:
+    def start(transfer: str, size: int, parts: int = 1) -> None:
         page.send({"type": "FileTransferStartUpload", "source_component_uuid": source, "transfer_uuid": transfer,
-                   "filename": f"{transfer}.json", "mime_type": "application/json", "part_count": 1,
+                   "filename": f"{transfer}.json", "mime_type": "application/json", "part_count": parts,
                    "size_bytes": size})  # fmt: skip
 
     def part(transfer: str, content: bytes) -> None:
@@ -306,9 +306,9 @@ def test_uploads_are_admitted_checked_watched_and_their_toast_hidden(server):
     start(big, 1000)  # over what admit allows: never buffered
     assert until(lambda: len(asked) == 1) and asked == [(page.client_id, f"{big}.json", 1000)]
     assert viser_compat.bytes_declared(server.gui) == 0
-    start(liar, 10)
+    start(liar, 10, parts=3)
     assert until(lambda: viser_compat.bytes_declared(server.gui) == 10)
-    part(liar, b"x" * 20)  # more than it declared: dropped
+    part(liar, b"x" * 20)  # its first part is more than it declared: dropped at once, not buffered
     assert until(lambda: viser_compat.bytes_declared(server.gui) == 0)
     start(good, 5)
     part(good, b"hello")
