@@ -70,13 +70,17 @@ def _private(name: str) -> bool:
 
 def private_names_defined(files: list[Path], *, own: bool = False) -> set[str]:
     """The private names these files define: modules, functions, classes, class fields, attributes
-    assigned (``own``: only those assigned on ``self`` or ``cls``, i.e. on the file's own objects, so
-    that ``slider._marks = ...`` on a viser handle defines nothing)."""
+    assigned (``own``: only the names the file's own objects carry, i.e. methods, class fields and
+    attributes assigned on ``self`` or ``cls``: ``slider._marks = ...`` on a viser handle defines
+    nothing, and a module-level ``def _helper`` is called by its bare name, not read as ``x._helper``)."""
     names = {p.stem for p in files if _private(p.stem)} | {p.parent.name for p in files if _private(p.parent.name)}
     for path in files:
-        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        tree = ast.parse(path.read_text(), filename=str(path))
+        in_class = {id(item) for node in ast.walk(tree) if isinstance(node, ast.ClassDef) for item in node.body}
+        for node in ast.walk(tree):
             if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
-                names.add(node.name)
+                if not own or id(node) in in_class:
+                    names.add(node.name)
             elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
                 if not own or isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"):
                     names.add(node.attr)
@@ -177,10 +181,11 @@ def test_the_scan_sees_each_kind_of_private_use(tmp_path, monkeypatch):
     house = tmp_path / "house.py"
     house.write_text(
         "class Stage:\n    _marks: int = 0\n\n    def __init__(self, slider):\n        self._websock_server = 1\n"
-        "        slider._impl = 2\n"
+        "        slider._impl = 2\n\n    def _label(self):\n        pass\n\n\ndef _helper():\n    pass\n"
     )
-    assert private_names_defined([house], own=True) == {"_marks", "_websock_server"}  # not slider's _impl
-    assert private_names_defined([house]) == {"_marks", "_websock_server", "_impl"}
+    # Not slider's _impl (viser's), nor the module's own _helper (called by its bare name).
+    assert private_names_defined([house], own=True) == {"_marks", "_websock_server", "_label"}
+    assert private_names_defined([house]) == {"_marks", "_websock_server", "_impl", "_label", "_helper"}
 
 
 # -- each function, on a real viser server ---------------------------------------------------------
