@@ -34,7 +34,7 @@ CORE_LAYERS = (
 )
 APP_LAYERS = (
     ("app.settings", "app.resources", "app.storage", "app.runs", "app.jobs", "app.errors", "app.guard", "app.auth",
-     "app.proxy"),
+     "app.proxy", "app.viser_compat"),
     ("app.designer", "app.routers"),
     ("app.main",),
     ("app.server",),
@@ -42,7 +42,7 @@ APP_LAYERS = (
 )  # fmt: skip
 DESIGNER_LAYERS = (
     ("app.designer.text", "app.designer.templates", "app.designer.scene", "app.designer.history",
-     "app.designer.viser_compat", "app.designer.framing", "app.designer.inbox", "app.designer.keys"),
+     "app.designer.framing", "app.designer.inbox", "app.designer.keys"),
     ("app.designer.document", "app.designer.player", "app.designer.layer"),
     ("app.designer.session",),
     ("app.designer.panels",),
@@ -210,6 +210,14 @@ def test_core_imports_nothing_from_the_app_layer():
     files = source_files("core")
     assert len(files) > 10
     offenders = {module_name(f): sorted(imported_roots(f) & set(FORBIDDEN)) for f in files}
+    assert {k: v for k, v in offenders.items() if v} == {}
+
+
+def test_the_core_tests_need_nothing_of_the_app_layer():
+    """tests/ mirrors the code: a test of core/ (tests/core/) runs without app/, viser or fastapi, as core/ does."""
+    files = source_files("tests/core")
+    assert len(files) > 10
+    offenders = {str(f.relative_to(ROOT)): sorted(imported_roots(f) & set(FORBIDDEN)) for f in files}
     assert {k: v for k, v in offenders.items() if v} == {}
 
 
