@@ -1,4 +1,4 @@
-"""Shapes (core/geometry/shapes.py): templates, text along glyph outlines, resampling, capture, and the A4
+"""Shapes (core/geometry/shapes/): templates, text along glyph outlines, resampling, capture, and the A4
 check of a shape. Distances are checked by brute force over every pair (scipy's pdist), not by the
 k-d trees the module uses."""
 
