@@ -63,8 +63,7 @@ STILL_LONG = {
     "app/designer/document.py",
 }  # fmt: skip
 STILL_UPWARD = {"core.control.orca"}
-STILL_CIRCLES = [["core.files.exporters.base", "core.files.exporters.formats", "core.files.exporters.report",
-                  "core.files.exporters.rosbag"]]  # fmt: skip
+STILL_CIRCLES: list[list[str]] = []
 STILL_TERM_CALLERS = ["core.control.controller"]
 
 

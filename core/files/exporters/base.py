@@ -1,4 +1,4 @@
-"""The exporter interface and registry."""
+"""The exporter interface: what every format module declares (``core.files.exporters.registry`` lists them)."""
 
 from __future__ import annotations
 
@@ -24,22 +24,6 @@ class Exporter:
     suffix: str
     write: Callable[..., Path]
     description: str
-
-
-EXPORTERS: dict[str, Exporter] = {}
-
-
-def register(exporter: Exporter) -> Exporter:
-    EXPORTERS[exporter.name] = exporter
-    return exporter
-
-
-def get_exporter(name: str) -> Exporter:
-    from core.files.exporters import formats, report, rosbag  # noqa: F401  (they register themselves)
-
-    if name not in EXPORTERS:
-        raise KeyError(f"unknown format {name!r}; expected one of {', '.join(sorted(EXPORTERS))}")
-    return EXPORTERS[name]
 
 
 def default_output(run: RunFolder, exporter: Exporter) -> Path:

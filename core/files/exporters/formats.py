@@ -9,7 +9,7 @@ import zipfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from core.files.exporters.base import Exporter, register
+from core.files.exporters.base import Exporter
 from core.files.run_folder import RunFolder
 from core.files.run_writer import TIMELINE_FORMAT
 
@@ -97,6 +97,6 @@ def write_robot_zip(run: RunFolder, out: Path, **_: object) -> Path:
     return out
 
 
-register(Exporter("csv", TIMELINE_FORMAT, ".csv", write_csv, "the long timeline CSV"))
-register(Exporter("show", SHOW_FORMAT, ".json", write_show, "JSON show file: per robot t, position, velocity command"))
-register(Exporter("robot-csv", ROBOT_CSV_FORMAT, ".zip", write_robot_zip, "zip of t,x,y,vx,vy CSVs, one per robot"))
+CSV = Exporter("csv", TIMELINE_FORMAT, ".csv", write_csv, "the long timeline CSV")
+SHOW = Exporter("show", SHOW_FORMAT, ".json", write_show, "JSON show file: per robot t, position, velocity command")
+ROBOT_CSV = Exporter("robot-csv", ROBOT_CSV_FORMAT, ".zip", write_robot_zip, "zip of t,x,y,vx,vy CSVs, one per robot")

@@ -14,7 +14,7 @@ import numpy as np
 from core.checks.summary import outcome
 from core.control.terms import formation
 from core.files.atomic import atomic_write_text
-from core.files.exporters.base import Exporter, register
+from core.files.exporters.base import Exporter
 from core.files.run_folder import RunFolder
 from core.geometry.neighbors import nearest_pair
 from core.model.scenario import Swarm
@@ -298,4 +298,4 @@ def write_report(
     return out
 
 
-register(Exporter("report", REPORT_FORMAT, ".html", write_report, "an HTML report: conditions, figures, flags, limits"))
+REPORT = Exporter("report", REPORT_FORMAT, ".html", write_report, "an HTML report: conditions, figures, flags, limits")

@@ -12,7 +12,7 @@ import re
 import shutil
 from pathlib import Path
 
-from core.files.exporters.base import Exporter, register
+from core.files.exporters.base import Exporter
 from core.files.run_folder import RunFolder
 
 ROSBAG_FORMAT = "massgame.rosbag2/1"
@@ -89,4 +89,4 @@ def write_rosbag(run: RunFolder, out: Path, *, stamped: bool = False, **_: objec
     return out
 
 
-register(Exporter("rosbag", ROSBAG_FORMAT, "", write_rosbag, "rosbag2 (MCAP) with cmd_vel and plan per robot"))
+ROSBAG = Exporter("rosbag", ROSBAG_FORMAT, "", write_rosbag, "rosbag2 (MCAP) with cmd_vel and plan per robot")

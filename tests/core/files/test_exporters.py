@@ -158,3 +158,26 @@ def test_report_renders_the_figures_and_tables(run_dir, tmp_path):
 
     png = page.split('alt="paths" src="data:image/png;base64,')[1].split('"')[0]
     assert base64.b64decode(png)[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+REGISTRY_PROBE = """
+import json
+from core.files.exporters import EXPORTERS
+from app.cli import build_parser
+export = build_parser()._subparsers._group_actions[0].choices["export"]
+formats = next(a.choices for a in export._actions if a.dest == "format")
+print(json.dumps({"registered": list(EXPORTERS), "cli": list(formats)}))
+"""
+
+
+def test_the_registry_is_whole_on_first_import_and_the_cli_lists_its_formats():
+    """A fresh interpreter that imports the package and nothing else sees every exporter (no format module
+    has to be imported first to register itself), and ``massgame export --format`` offers what it lists."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", REGISTRY_PROBE], cwd=SCENARIOS.parent, capture_output=True,
+                         text=True, check=True)  # fmt: skip
+    seen = json.loads(out.stdout)
+    assert sorted(seen["registered"]) == ["csv", "report", "robot-csv", "rosbag", "show"]
+    assert seen["cli"] == [name for name in seen["registered"] if name != "report"]  # the report: `massgame report`
