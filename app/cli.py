@@ -16,6 +16,7 @@ from core.checks import static
 from core.checks.summary import format_summary
 from core.errors import ScenarioError
 from core.files import run_writer, scenario_file
+from core.files.atomic import atomic_write_text
 from core.model.scenario import Integration, Scenario
 from core.sim import stepper
 
@@ -124,7 +125,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
         for stale in ("summary.json", "timeline.csv"):  # an earlier run's, which a killed run would seem to have
             (out / stale).unlink(missing_ok=True)
-        scenario_file.atomic_write_text(out / "scenario.json", scenario_file.dumps(scenario, resolve_graphs=True))
+        atomic_write_text(out / "scenario.json", scenario_file.dumps(scenario, resolve_graphs=True))
         run = stepper.simulate(scenario, on_step=on_step, record=out)
     except stepper.SimulationRefused as err:
         bar.close()
@@ -180,7 +181,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     run_writer.write_run(crossing, out / "crossing")
     run_writer.write_run(orca, out / "orca")
     run_writer.write_json(out / "comparison.json", {k: v for k, v in table.items() if k != "summaries"})
-    scenario_file.atomic_write_text(out / "comparison.csv", compare.comparison_csv(table))
+    atomic_write_text(out / "comparison.csv", compare.comparison_csv(table))
     print(compare.format_comparison(table))
     print(f"wrote {out / 'crossing'}/, {out / 'orca'}/, comparison.json, comparison.csv")
     return EXIT_OK
@@ -445,7 +446,7 @@ def cmd_schema(args: argparse.Namespace) -> int:
 def cmd_migrate(args: argparse.Namespace) -> int:
     scenario = _load(args.scenario)
     try:
-        scenario_file.atomic_write_text(args.out, scenario_file.dumps(scenario_file.migrate(scenario), version=2))
+        atomic_write_text(args.out, scenario_file.dumps(scenario_file.migrate(scenario), version=2))
     except OSError as err:
         print(f"error: cannot write {args.out}: {err.strerror or err}", file=sys.stderr)
         return EXIT_INVALID

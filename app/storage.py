@@ -17,6 +17,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from core.files import scenario_file
+from core.files.atomic import atomic_write_text
 from core.model.scenario import Scenario
 
 try:
@@ -128,7 +129,7 @@ class ScenarioStore:
             existing = self.saved_name(name)
             if existing is not None and existing != name:
                 raise NameTaken(name, existing)
-            scenario_file.atomic_write_text(self.path(name), text)
+            atomic_write_text(self.path(name), text)
 
     def delete(self, name: str) -> bool:
         """Delete the scenario saved under ``name`` in any case; False if there is none. Raises StorageError."""

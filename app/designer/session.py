@@ -25,6 +25,7 @@ from app.designer.player import Player
 from core.checks.static import Flag
 from core.errors import ScenarioError
 from core.files import scenario_file
+from core.files.atomic import atomic_write_text
 
 CLICK_MODES: tuple[str, ...] = ("add waypoint", "add robot", "select")
 HISTORY_LIMIT = 1000
@@ -158,7 +159,7 @@ class AutosaveWriter:
 
     def _write(self, document: Document) -> None:
         try:
-            scenario_file.atomic_write_text(self.path, scenario_file.dumps(document.scenario))
+            atomic_write_text(self.path, scenario_file.dumps(document.scenario))
         except OSError as err:
             kept = "the last autosave is kept; the edits since are only in memory: free space or download the scenario"
             self.failure = storage.write_failure(err, "autosave", self.path.parent, kept)

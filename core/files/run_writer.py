@@ -13,6 +13,7 @@ from typing import Any
 
 from core.checks.summary import summarize
 from core.files import scenario_file
+from core.files.atomic import atomic_write_text
 from core.results.record import TIMELINE_HEADER
 from core.results.run import Run
 
@@ -172,7 +173,7 @@ def check_disk(folder: str | os.PathLike[str], needed: int) -> None:
 
 
 def write_json(path: str | os.PathLike[str], data: Any) -> None:
-    scenario_file.atomic_write_text(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
+    atomic_write_text(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
 
 
 def write_run(run: Run, out_dir: str | os.PathLike[str], *, csv: bool = True) -> dict[str, Any]:
@@ -193,7 +194,7 @@ def write_run(run: Run, out_dir: str | os.PathLike[str], *, csv: bool = True) ->
         (out / "timeline.csv").unlink(missing_ok=True)
     summary = summarize(run)
     write_json(out / "summary.json", summary)
-    scenario_file.atomic_write_text(out / "scenario.json", scenario_file.dumps(run.scenario, resolve_graphs=True))
+    atomic_write_text(out / "scenario.json", scenario_file.dumps(run.scenario, resolve_graphs=True))
     return summary
 
 
