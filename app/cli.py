@@ -248,12 +248,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except sweep.SweepError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INVALID
+    from core.studies.runner import RunnerError, open_runner
+
     workers = args.workers or os.cpu_count() or 1
-    source = sweep.run_dask(document, todo, args.dask) if args.dask else sweep.run_local(document, todo, workers)
     finished = 0
     try:
-        with tqdm(total=len(todo), unit="run", file=sys.stderr, disable=None) as bar:
-            for row in source:
+        with (
+            open_runner(workers, dask=args.dask) as runner,
+            tqdm(total=len(todo), unit="run", file=sys.stderr, disable=None) as bar,
+        ):
+            for row in runner.results(sweep.run_combination, document, todo):
                 results.append(row)
                 finished += 1
                 bar.update(1)
@@ -262,7 +266,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             f"\ninterrupted: {finished} of {len(todo)} finished and kept in {csv_path}; rerun to go on", file=sys.stderr
         )
         return 130
-    except (sweep.SweepError, OSError) as err:
+    except (sweep.SweepError, RunnerError, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INVALID
     finally:
@@ -302,7 +306,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
     from tqdm import tqdm
 
-    from core.studies import robustness, sweep
+    from core.studies import robustness
+    from core.studies.runner import RunnerError, open_runner
 
     scenario = _load(args.scenario)
     if args.runs < 1:
@@ -326,24 +331,23 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     document = scenario_file.to_document(scenario)
     todo = list(range(args.runs))
     workers = args.workers or os.cpu_count() or 1
-    if args.dask:
-        source = sweep.run_dask(document, todo, args.dask, task)
-    else:
-        source = sweep.run_local(document, todo, workers, task)
     mode = "ZOH" if perturbation.perceives or scenario.integration.method == "zoh" else "RK4"
     print(f"{args.runs} runs of {scenario.name!r} (seed {args.seed}, {mode}): "
           f"{robustness.perturbation_text(perturbation.as_dict())}", file=sys.stderr)  # fmt: skip
     rows = []
     try:
-        with tqdm(total=len(todo), unit="run", file=sys.stderr, disable=None) as bar:
-            for row in source:
+        with (
+            open_runner(workers, dask=args.dask) as runner,
+            tqdm(total=len(todo), unit="run", file=sys.stderr, disable=None) as bar,
+        ):
+            for row in runner.results(task, document, todo):
                 rows.append(row)
                 bar.update(1)
                 bar.set_postfix_str(f"all hold {sum(r['all_hold'] is True for r in rows)}/{len(rows)}")
     except KeyboardInterrupt:
         print(f"\ninterrupted after {len(rows)} of {len(todo)} runs; nothing written", file=sys.stderr)
         return 130
-    except sweep.SweepError as err:
+    except (RunnerError, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INVALID
     summary = robustness.study_summary(scenario, perturbation, args.seed, rows)
@@ -362,6 +366,7 @@ def cmd_repair(args: argparse.Namespace) -> int:
     import os
 
     from core.studies import repair
+    from core.studies.runner import RunnerError
 
     scenario = _load(args.scenario)
     try:
@@ -405,7 +410,7 @@ def cmd_repair(args: argparse.Namespace) -> int:
     except stepper.SimulationRefused as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_VIOLATION
-    except repair.RepairError as err:
+    except (repair.RepairError, RunnerError) as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_INVALID
     if perturbation is not None and report.fixes:

@@ -23,8 +23,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench.common import machine_line  # noqa: E402
 from core.control.perception import Perturbation  # noqa: E402
 from core.files import scenario_file  # noqa: E402
-from core.studies import sweep
 from core.studies.robustness import RunTask, study_summary  # noqa: E402
+from core.studies.runner import open_runner  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PRESETS = ("experiment", "simulation1")
@@ -76,7 +76,8 @@ def main() -> int:
             runs = args.runs if perturbation.is_random else 1
             start = time.perf_counter()
             task = RunTask(perturbation.as_dict(), args.seed)
-            rows = list(sweep.run_local(document, list(range(runs)), args.workers, task))
+            with open_runner(args.workers) as runner:
+                rows = list(runner.results(task, document, range(runs)))
             wall = time.perf_counter() - start
             s = study_summary(scenario, perturbation, args.seed, rows)
             sh, m = s["shares"], s["margins"]

@@ -58,10 +58,7 @@ LAW = "core.control.law"
 
 # Where the house stood when the rules came in (issue 20), to be emptied by that issue's work: each entry is a
 # known offender that the rule tolerates until it is mended. An entry that is no longer needed fails the test.
-STILL_LONG = {
-    "core/studies/repair.py",
-    "app/designer/document.py",
-}  # fmt: skip
+STILL_LONG = {"app/designer/document.py"}
 STILL_UPWARD = {"core.control.orca"}
 STILL_CIRCLES: list[list[str]] = []
 STILL_TERM_CALLERS = ["core.control.controller"]

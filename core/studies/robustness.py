@@ -2,8 +2,8 @@
 paper's conditions holds (with a 95 % Wilson interval), the margins' distributions, the worst run.
 
 Run i of a study with seed S draws its perturbations (``core.control.perception``) from the streams spawned from
-(S, i), so the same seed gives the same runs in any order, in a process pool or on Dask (the
-machinery of ``massgame sweep``, ``core.studies.sweep.run_local`` / ``run_dask``). A run whose placement
+(S, i), so the same seed gives the same runs in any order, in worker processes or on Dask (the study
+runner of every study, ``core.studies.runner``). A run whose placement
 breaks A1 at t = 0 "could not start" and is counted apart: the shares are over the runs that started.
 """
 
@@ -25,6 +25,7 @@ from core.files import scenario_file
 from core.model.scenario import Scenario
 from core.results.run import Run
 from core.sim.stepper import SimulationRefused, check_can_simulate, simulate
+from core.studies.runner import WorkerPool, open_runner
 
 STUDY_FORMAT = "massgame.robustness/1"
 WILSON_Z = 1.959963984540054
@@ -126,7 +127,7 @@ def result_row(index: int, run: Run, summary: dict[str, Any], perception: Percep
 
 @dataclasses.dataclass(frozen=True)
 class RunTask:
-    """One study's runs as a picklable task for ``core.studies.sweep.run_local`` / ``run_dask``:
+    """One study's runs as a picklable task for a study runner (``core.studies.runner.Runner.results``):
     ``task(document, index)``."""
 
     perturbation: dict[str, Any]
@@ -322,20 +323,32 @@ def format_study(summary: dict[str, Any]) -> str:
 
 
 def run_study(
-    scenario: Scenario, perturbation: Perturbation, *, runs: int, seed: int = 0, workers: int = 1
+    scenario: Scenario,
+    perturbation: Perturbation,
+    *,
+    runs: int,
+    seed: int = 0,
+    workers: int = 1,
+    pool: WorkerPool | None = None,
 ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """A whole study in a process pool (``workers`` > 1) or in this process: its summary and rows.
+    """A whole study in worker processes (``workers`` > 1, or a shared ``pool``) or in this process: its
+    summary and rows.
 
     For callers that want a robustness figure of a program (ranking repairs by robustness, scripts);
     a delay alone (nothing random) runs once.
-    """
-    from core.studies import sweep
 
+    Args:
+        scenario: the program.
+        perturbation: what is perturbed, and how much.
+        runs: perturbed runs.
+        seed: the study's seed.
+        workers: worker processes of the study's own (1: in this process); with ``pool``, the most runs
+            in flight at once.
+        pool: a worker pool shared with other studies (``core.studies.runner.WorkerPool``).
+    """
     runs = runs if perturbation.is_random else 1
     task = RunTask(perturbation.as_dict(), seed)
     document = scenario_file.to_document(scenario)
-    if workers > 1:
-        rows = list(sweep.run_local(document, list(range(runs)), workers, task))
-    else:
-        rows = [task(document, i) for i in range(runs)]
+    with open_runner(workers if workers > 1 or pool is not None else 0, pool=pool) as runner:
+        rows = list(runner.results(task, document, range(runs)))
     return study_summary(scenario, perturbation, seed, rows), rows

@@ -1,7 +1,8 @@
 """Tuning sweeps: the Cartesian product of parameter values, each simulated headless, one row each.
 
 The paper chose R_safe and R_sense "by trial and error"; a sweep answers which radii and gains keep
-the formation (6), avoid collisions (7) and still converge (8) for a given program.
+the formation (6), avoid collisions (7) and still converge (8) for a given program. Its runs go through
+the study runner (``core.studies.runner``): ``runner.results(run_combination, document, combinations)``.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import dataclasses
 import itertools
 import math
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -140,41 +141,6 @@ class ResultFile:
 
     def close(self) -> None:
         self._file.close()
-
-
-def run_local(
-    document: dict, todo: list[Any], workers: int, task: Callable[[dict, Any], dict[str, Any]] = run_combination
-) -> Iterator[dict[str, Any]]:
-    """Results as they finish, from a process pool of ``workers``: ``task(document, item)`` for each
-    item of ``todo`` (a parameter combination for a sweep; a picklable callable, as for
-    ``core.studies.robustness``)."""
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(task, document, item) for item in todo]
-        try:
-            for future in as_completed(futures):
-                yield future.result()
-        finally:
-            for future in futures:
-                future.cancel()
-
-
-def run_dask(
-    document: dict, todo: list[Any], address: str, task: Callable[[dict, Any], dict[str, Any]] = run_combination
-) -> Iterator[dict[str, Any]]:
-    """Results as they finish, from an existing Dask distributed scheduler (``task`` as for ``run_local``)."""
-    try:
-        from dask.distributed import Client, as_completed
-    except ImportError as err:
-        raise SweepError("--dask needs dask[distributed]: pip install 'massgame[distributed]'") from err
-    with Client(address, timeout="10s") as client:
-        futures = [client.submit(task, document, item, pure=False) for item in todo]
-        try:
-            for future in as_completed(futures):
-                yield future.result()
-        finally:
-            client.cancel(futures)
 
 
 def _luminance(rgb: tuple[float, float, float]) -> float:

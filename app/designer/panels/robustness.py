@@ -16,7 +16,8 @@ from app.designer.scene import notify
 from app.designer.text import md_escape
 from core.control.perception import Perturbation
 from core.files import scenario_file
-from core.studies import robustness, sweep
+from core.studies import robustness
+from core.studies.runner import open_runner
 
 MAX_RUNS = 40
 """At most this many runs from the designer (the command line has no bound)."""
@@ -101,9 +102,9 @@ class RobustnessPanel(Panel):
     def _work(self, document: dict, runs: int) -> None:
         scenario, perturbation, seed = self._study
         task = robustness.RunTask(perturbation.as_dict(), seed)
-        source = sweep.run_local(document, list(range(runs)), max(1, min(runs, os.cpu_count() or 1)), task)
+        runner = open_runner(max(1, min(runs, os.cpu_count() or 1)))
         try:
-            for row in source:
+            for row in runner.results(task, document, range(runs)):
                 self.rows.append(row)
                 self.status.content = f"running {len(self.rows)} of {runs}..."
                 if self._stop.is_set():
@@ -112,7 +113,7 @@ class RobustnessPanel(Panel):
             self.status.content = f"the study failed: {md_escape(err)}"
             return
         finally:
-            source.close()  # cancels the runs not started
+            runner.close()  # ends the runs still going (Cancel), now
             self.run.disabled, self.cancel.disabled = False, True
         cancelled = len(self.rows) < runs
         self.summary = robustness.study_summary(scenario, perturbation, seed, self.rows)

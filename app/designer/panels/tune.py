@@ -12,6 +12,7 @@ from app.designer.scene import notify
 from app.designer.text import md_escape
 from core.files import scenario_file
 from core.studies import sweep
+from core.studies.runner import open_runner
 
 MAX_COMBINATIONS = 36
 
@@ -60,9 +61,10 @@ class TunePanel(Panel):
 
     def _work(self, document: dict, combos: list[dict]) -> None:
         try:
-            for row in sweep.run_local(document, combos, max(1, min(len(combos), os.cpu_count() or 1))):
-                self.rows.append(row)
-                self.status.content = f"running {len(self.rows)} of {len(combos)}..."
+            with open_runner(max(1, min(len(combos), os.cpu_count() or 1))) as runner:
+                for row in runner.results(sweep.run_combination, document, combos):
+                    self.rows.append(row)
+                    self.status.content = f"running {len(self.rows)} of {len(combos)}..."
         except Exception as err:  # a broken pool: say so in the panel
             self.status.content = f"the sweep failed: {md_escape(err)}"
             return

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import multiprocessing
 import time
 
 import numpy as np
@@ -217,6 +218,7 @@ def test_repair_on_a_dask_local_cluster():
 def test_cancel_stops_the_search_without_waiting_for_the_runs_in_flight():
     sc = scenario_file.scenario_from_data(impossible_document())
     asked: list[float] = []
+    before = {p.pid for p in multiprocessing.active_children()}
 
     def cancelled() -> bool:
         return bool(asked) and time.perf_counter() >= asked[0]
@@ -228,6 +230,8 @@ def test_cancel_stops_the_search_without_waiting_for_the_runs_in_flight():
     report = repair.repair(sc, budget=120, workers=2, on_result=on_result, cancelled=cancelled)
     stopped = time.perf_counter() - asked[0]
     assert report.cancelled and stopped < 3.0, stopped
+    left = [p.pid for p in multiprocessing.active_children() if p.pid not in before]
+    assert not left, f"worker processes {left} still run after the cancelled search returned"
     assert len(report.tried) < 10 and sum(report.untried.values()) > 0
     assert "cancelled after" in repair.format_report(report)
 

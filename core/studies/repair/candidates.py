@@ -1,0 +1,212 @@
+"""The candidates of a repair: which groups and moves the failure involves, every single-lever change on
+its grid (cheapest first), and pairs of them."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from core.geometry.desired import DesiredTrajectory
+from core.model.params import Params
+from core.model.scenario import Group, Scenario, Swarm, initial_state
+from core.studies.repair.changes import (
+    LEVERS,
+    Array,
+    Candidate,
+    Change,
+    RepairError,
+    group_moves,
+    move_ends,
+    moves,
+)
+from core.studies.repair.verify import REPAIRED_CHECKS, Verdict
+
+RATE_GRID: tuple[float, ...] = (0.1, 0.05, 0.02, 0.01)
+"""Control periods Ts tried by the rate lever, s (those shorter than the program's)."""
+STAGGER_GRID: tuple[float, ...] = (5.0, 10.0, 20.0, 30.0, 45.0, 60.0, 90.0)
+"""Delays s tried by the stagger lever, s."""
+STAGED_FRACTIONS: tuple[float, ...] = (0.25, 0.5, 0.75)
+"""Where a staging point lies on a group's move, as a fraction of the way."""
+STAGED_HOLDS: tuple[float, ...] = (10.0, 20.0, 30.0, 60.0)
+"""How long a group waits at its staging point before it goes on, s."""
+PARAM_ALIASES = {"R_safe": "safe_radius", "R_sense": "sense_radius"}
+PARAM_NAMES: tuple[str, ...] = ("safe_radius", "sense_radius", "c1z", "c1v", "c2z", "c2v", "c3z", "c3v", "epsilon")
+
+
+def involved_groups(scenario: Scenario, verdict: Verdict) -> tuple[list[str], float]:
+    """The groups in the failing interactions, in the order they first appear, and the time of the
+    first failure, s (the barrier stop, else the first flag of ``REPAIRED_CHECKS``, else the end)."""
+    failed = [m for m in verdict.modes if not m.get("ok", False) and "flags" in m]
+    if not failed:
+        return [], scenario.duration
+    mode = failed[0]
+    flags = [f for f in mode["flags"] if f["check"] in REPAIRED_CHECKS]
+    if mode["stop_t"] is not None:
+        t_fail = float(mode["stop_t"])
+    else:
+        firsts = [f["t_start"] for f in flags if f["check"] != "(8)" and f["t_start"] > 0]
+        t_fail = min(firsts) if firsts else scenario.duration
+    order = sorted(flags, key=lambda f: (f["check"] == "(8)", f["check"] != "barrier", f["t_start"]))
+    names: list[str] = []
+    for f in order:
+        for robot in f["robots"]:
+            name = robot.rsplit("/", 1)[0]
+            if name not in names:
+                names.append(name)
+    return names, t_fail
+
+
+def _move_at(group: Group, t_fail: float) -> float | None:
+    """The move in progress at the failure: the latest one that starts at or before it."""
+    starts = [t for t in group_moves(group) if t <= t_fail]
+    return max(starts) if starts else None
+
+
+def _clear(scenario: Scenario, group: Group, staging: Array, t0: float, t1: float) -> bool:
+    """Whether the group's formation at the staging point keeps more than 2 R_safe from every other
+    group's desired positions and moves over [t0, t1] (their straight steps between desired points)."""
+    swarm = Swarm.from_scenario(scenario)
+    desired = DesiredTrajectory(scenario, swarm)
+    times = sorted({t0, t1, *[float(t) for g in scenario.groups for t in g.path.times if t0 <= t <= t1]})
+    before = initial_state(scenario)[0] if t0 <= 0 else desired(t0 - 1e-9)[0]  # where the move at t0 starts
+    samples = [before] + [desired(t)[0] for t in times]
+    mine = staging + group.formation
+    others = swarm.group_names.index(group.name) != swarm.group_of
+    limit = 2.0 * scenario.params.safe_radius
+    for a, b in itertools.pairwise(samples):
+        a, b = a[others], b[others]
+        seg = b - a
+        length_sq = np.maximum((seg**2).sum(axis=1), 1e-18)
+        # distance of every staged robot to every other robot's straight step from a to b
+        rel = mine[:, None, :] - a[None, :, :]
+        s = np.clip((rel * seg[None, :, :]).sum(axis=2) / length_sq[None, :], 0.0, 1.0)
+        closest = a[None, :, :] + s[..., None] * seg[None, :, :]
+        if np.hypot(*(mine[:, None, :] - closest).transpose(2, 0, 1)).min() <= limit:
+            return False
+    return True
+
+
+def parse_param(text: str, params: Params) -> tuple[str, list[float]]:
+    """``NAME=LO:HI`` (4 values, ends included) or ``NAME=LO:HI:COUNT``; NAME a parameter of the
+    scenario (``R_safe`` and ``R_sense`` stand for safe_radius and sense_radius)."""
+    name, sep, spec = text.partition("=")
+    name = PARAM_ALIASES.get(name.strip(), name.strip())
+    if not sep:
+        raise RepairError(f"--param {text!r}: expected NAME=LO:HI or NAME=LO:HI:COUNT")
+    if name == "control_period":
+        raise RepairError(f"--param {text!r}: the control period is the rate lever (Ts on {RATE_GRID})")
+    if name not in PARAM_NAMES:
+        raise RepairError(
+            f"--param {text!r}: unknown parameter {name!r}; expected R_safe, R_sense or one of {', '.join(PARAM_NAMES)}"
+        )
+    parts = spec.split(":")
+    try:
+        if len(parts) not in (2, 3):
+            raise ValueError("expected LO:HI or LO:HI:COUNT")
+        lo, hi = float(parts[0]), float(parts[1])
+        count = int(parts[2]) if len(parts) == 3 else 4
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo <= hi):
+            raise ValueError("the bounds must be positive numbers with LO <= HI")
+        if not 1 <= count <= 50:
+            raise ValueError("COUNT must be 1 to 50")
+    except ValueError as err:
+        raise RepairError(f"--param {text!r}: {err}") from None
+    values = np.linspace(lo, hi, count).tolist() if count > 1 else [lo]
+    return name, [round(v, 12) for v in values]
+
+
+def default_param_grid(params: Params) -> dict[str, list[float]]:
+    """The parameters tried when the user bounds none: R_safe 15 % either way, R_sense down to a half,
+    a quarter and 0.15 of its value (a smaller R_sense softens the velocity term, which is what steps
+    past the barriers at 10 Hz)."""
+    return {
+        "safe_radius": [round(params.safe_radius * f, 12) for f in (0.85, 1.15)],
+        "sense_radius": [round(params.sense_radius * f, 12) for f in (0.5, 0.25, 0.15)],
+    }
+
+
+def _params_ok(params: Params, name: str, value: float) -> bool:
+    try:
+        changed = dataclasses.replace(params, **{name: value})
+    except ValueError:
+        return False
+    return changed.radii_warning() is None or params.radii_warning() is not None
+
+
+def single_candidates(
+    scenario: Scenario,
+    groups_first: Sequence[str],
+    t_fail: float,
+    *,
+    levers: Sequence[str] = LEVERS,
+    param_grid: dict[str, list[float]] | None = None,
+    stagger_grid: Sequence[float] = STAGGER_GRID,
+    staged_fractions: Sequence[float] = STAGED_FRACTIONS,
+    staged_holds: Sequence[float] = STAGED_HOLDS,
+    rate_grid: Sequence[float] = RATE_GRID,
+) -> list[Candidate]:
+    """Every single-lever candidate, cheapest first (the groups in the failure first among equals)."""
+    names = [g.name for g in scenario.groups]
+    order = [n for n in groups_first if n in names] + [n for n in names if n not in groups_first]
+    by_name = {g.name: g for g in scenario.groups}
+    out: list[Candidate] = []
+    if "stagger" in levers:
+        for name in order:
+            at = _move_at(by_name[name], t_fail)
+            if at is None:
+                continue
+            out += [Candidate((Change("stagger", float(s), name, at),)) for s in stagger_grid]
+        # every group with a move in progress at the failure: those in it first, then the others
+        chain = [n for n in order if _move_at(by_name[n], t_fail) is not None]
+        in_file_order = [n for n in names if n in chain]
+        for sequence in [chain] + ([in_file_order] if in_file_order != chain else []):
+            if len(sequence) < 3:
+                continue
+            for s in stagger_grid:  # one after another: the first as it is, the k-th k s later
+                delays = [(n, k * s) for k, n in enumerate(sequence) if k]
+                changes = [Change("stagger", float(d), n, _move_at(by_name[n], t_fail)) for n, d in delays]
+                out.append(Candidate(tuple(changes)))
+    if "staged" in levers:
+        for name in order:
+            g = by_name[name]
+            at = _move_at(g, t_fail)
+            if at is None or g.path.interpolation != "step" or at not in moves(g.path, g.start):
+                continue
+            source, target = move_ends(g.path, g.start, at)
+            for f in staged_fractions:
+                staging = source + f * (target - source)
+                for h in staged_holds:
+                    if _clear(scenario, g, staging, at, at + h):
+                        out.append(Candidate((Change("staged", float(h), name, at, fraction=float(f)),)))
+    ts = scenario.params.control_period
+    if "rate" in levers:
+        out += [Candidate((Change("rate", float(x), before=ts),)) for x in rate_grid if x < ts - 1e-12]
+    if "params" in levers:
+        grid = default_param_grid(scenario.params) if param_grid is None else param_grid
+        for name, values in grid.items():
+            before = float(getattr(scenario.params, name))
+            for v in values:
+                if abs(v - before) > 1e-12 and _params_ok(scenario.params, name, v):
+                    out.append(Candidate((Change("params", float(v), name=name, before=before),)))
+    rank = {n: i for i, n in enumerate(order)}
+    return sorted(out, key=lambda c: (c.cost(scenario), min((rank.get(x.group, 0) for x in c.changes), default=0)))
+
+
+def pair_candidates(scenario: Scenario, singles: Sequence[Candidate], below: float) -> list[Candidate]:
+    """Pairs of single changes of different levers (and of different groups), cheaper than ``below``,
+    cheapest first."""
+    out = []
+    for a, b in itertools.combinations(singles, 2):
+        if set(a.levers) & set(b.levers):
+            continue
+        groups_a = {c.group for c in a.changes if c.group}
+        if groups_a & {c.group for c in b.changes if c.group}:
+            continue
+        pair = Candidate(a.changes + b.changes)
+        if pair.cost(scenario) < below:
+            out.append(pair)
+    return sorted(out, key=lambda c: c.cost(scenario))

@@ -1,0 +1,233 @@
+"""The changes a repair makes to a program: a group's move delayed (stagger) or staged, a shorter control
+period (rate), a parameter (params); a candidate is a set of changes tried together, with its relative cost
+(``core.studies.repair``'s docstring)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from core.model.desired_path import DesiredPath
+from core.model.scenario import Group, Scenario
+
+Array = npt.NDArray[np.float64]
+LEVERS: tuple[str, ...] = ("stagger", "staged", "rate", "params")
+
+
+class RepairError(ValueError):
+    """A lever or a --param that cannot be read."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Change:
+    """One change to a program.
+
+    Attributes:
+        lever: one of ``LEVERS``.
+        group: the group changed (stagger, staged), else None.
+        at: the time of the move that is delayed or staged, s (stagger, staged), else None.
+        amount: seconds of delay (stagger), of hold (staged), the new Ts (rate) or the new value (params).
+        name: the parameter (params), else "".
+        fraction: where the staging point lies on the move (staged), else 0.
+        before: the old value (rate, params), else nan.
+    """
+
+    lever: str
+    amount: float
+    group: str | None = None
+    at: float | None = None
+    name: str = ""
+    fraction: float = 0.0
+    before: float = float("nan")
+
+    @property
+    def delay(self) -> float:
+        """Seconds this change adds to the group's program (stagger, staged), else 0."""
+        return self.amount if self.lever in ("stagger", "staged") else 0.0
+
+    def describe(self) -> str:
+        if self.lever == "stagger":
+            return f"stagger {self.group}: hold at t = {self.at:g} s, start its move {self.amount:g} s later"
+        if self.lever == "staged":
+            return (
+                f"staged approach {self.group}: at t = {self.at:g} s go {100 * self.fraction:g} % of the way, "
+                f"hold, go on {self.amount:g} s later"
+            )
+        if self.lever == "rate":
+            return f"control period Ts {self.before:g} -> {self.amount:g} s (robots at {1 / self.amount:g} Hz)"
+        change = 100 * (self.amount / self.before - 1)
+        return f"{self.name} {self.before:g} -> {self.amount:.4g} ({change:+.0f} %)"
+
+    def as_dict(self) -> dict[str, Any]:
+        out = {"lever": self.lever, "amount": self.amount}
+        if self.group is not None:
+            out.update(group=self.group, at=self.at)
+        if self.lever == "staged":
+            out["fraction"] = self.fraction
+        if self.name:
+            out["name"] = self.name
+        if not math.isnan(self.before):
+            out["before"] = self.before
+        out["text"] = self.describe()
+        return out
+
+
+@dataclasses.dataclass(frozen=True)
+class Candidate:
+    """A set of changes, tried together."""
+
+    changes: tuple[Change, ...]
+
+    @property
+    def levers(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(c.lever for c in self.changes))
+
+    @property
+    def extension(self) -> float:
+        """Seconds the program gets longer."""
+        return max((c.delay for c in self.changes), default=0.0)
+
+    def cost(self, scenario: Scenario) -> float:
+        """The relative cost (module docstring); 0 for no change."""
+        total = 0.0
+        delays = [c.delay for c in self.changes if c.delay > 0]
+        if delays:
+            total += (max(delays) + 0.25 * sum(delays)) / scenario.duration
+        for c in self.changes:
+            if c.lever == "rate":
+                total += c.before / c.amount - 1.0
+            elif c.lever == "params":
+                total += abs(math.log(c.amount / c.before))
+        return total
+
+    def describe(self) -> str:
+        text = "; ".join(c.describe() for c in self.changes)
+        return text + (f" (program {self.extension:g} s longer)" if self.extension > 0 else "")
+
+    def apply(self, scenario: Scenario) -> Scenario:
+        """The changed scenario (the program longer by ``extension`` s)."""
+        for change in self.changes:
+            scenario = apply_change(scenario, change)
+        if self.extension > 0:
+            scenario = dataclasses.replace(scenario, duration=scenario.duration + self.extension)
+        return scenario
+
+
+def is_rate(candidate: Candidate) -> bool:
+    return len(candidate.changes) == 1 and candidate.changes[0].lever == "rate"
+
+
+def lever_of(candidate: Candidate) -> str:
+    return candidate.levers[0] if len(candidate.levers) == 1 else "combinations"
+
+
+def apply_change(scenario: Scenario, change: Change) -> Scenario:
+    """One change applied (the duration left as it is: ``Candidate.apply`` extends it)."""
+    if change.lever == "rate":
+        return dataclasses.replace(scenario, params=dataclasses.replace(scenario.params, control_period=change.amount))
+    if change.lever == "params":
+        params = dataclasses.replace(scenario.params, **{change.name: change.amount})
+        return dataclasses.replace(scenario, params=params)
+    groups = list(scenario.groups)
+    index = [g.name for g in groups].index(change.group)
+    g = groups[index]
+    assert change.at is not None
+    if change.lever == "stagger":
+        path = delay_path(g.path, g.start, change.at, change.amount)
+    else:
+        path = staged_path(g.path, g.start, change.at, change.fraction, change.amount)
+    groups[index] = shift_group(g, path, change.at, change.amount)
+    return dataclasses.replace(scenario, groups=tuple(groups))
+
+
+def shift_group(group: Group, path: DesiredPath, at: float, seconds: float) -> Group:
+    """The group with its new path and every later time of its program shifted by ``seconds``: its
+    storyboard keys (``Group.keys`` of format 2, where present) reached after ``at``, and those reached
+    at ``at`` but the first (key 0 is the starting picture at t = 0); each keeps its morph, so a morph
+    that starts at or after ``at`` starts ``seconds`` later."""
+    keys = getattr(group, "keys", None)
+    if not keys:
+        return dataclasses.replace(group, path=path)
+    shifted = tuple(
+        dataclasses.replace(k, time=k.time + seconds) if k.time > at or (k.time == at and i > 0) else k
+        for i, k in enumerate(keys)
+    )
+    return dataclasses.replace(group, path=path, keys=shifted)  # type: ignore[call-arg]
+
+
+def group_moves(group: Group) -> list[float]:
+    """When the group's program starts a move, s: its path's ``moves`` and the start of each morph
+    of its storyboard keys (format 2) after key 0."""
+    starts = set(moves(group.path, group.start))
+    starts |= {float(k.time - k.morph) for k in getattr(group, "keys", ())[1:]}
+    return sorted(starts)
+
+
+def moves(path: DesiredPath, start: Array) -> list[float]:
+    """The times at which a group's desired point starts to move, s: for a step path each waypoint
+    whose point differs from the one before (the first from the start: it is taken at t = 0, or at its
+    time if that is earlier); for a smooth path the start of each segment that moves."""
+    times, points = path.times, path.points
+    out: list[float] = []
+    if path.interpolation == "step":
+        if np.any(points[0] != start):
+            out.append(min(float(times[0]), 0.0))
+        out += [float(times[k]) for k in range(1, times.size) if np.any(points[k] != points[k - 1])]
+    else:
+        out += [float(times[k]) for k in range(times.size - 1) if np.any(points[k + 1] != points[k])]
+    return out
+
+
+def delay_path(path: DesiredPath, start: Array, at: float, seconds: float) -> DesiredPath:
+    """The path with its move at ``at`` (one of ``moves``) made ``seconds`` later: z^d held over
+    [at, at + seconds], every later waypoint time shifted by ``seconds``."""
+    times, points = path.times.copy(), path.points.copy()
+    if path.interpolation == "step":
+        if at <= times[0] and np.any(points[0] != start):  # the first move: hold at the start
+            times = np.concatenate([[at, at + seconds], times[1:] + seconds])
+            points = np.concatenate([start[None, :], points])
+        else:
+            times = np.where(times >= at, times + seconds, times)
+    elif at in times:
+        k = int(np.flatnonzero(times == at)[0])
+        times = np.concatenate([times[: k + 1], [at + seconds], times[k + 1 :] + seconds])
+        points = np.concatenate([points[: k + 1], points[k : k + 1], points[k + 1 :]])
+    elif times[0] < at < times[-1]:  # inside a smooth move (a morph starts there): stop where it is, hold
+        k = int(np.searchsorted(times, at))
+        here = path.evaluate(at)[0]
+        times = np.concatenate([times[:k], [at, at + seconds], times[k:] + seconds])
+        points = np.concatenate([points[:k], here[None, :], here[None, :], points[k:]])
+    else:
+        times = np.where(times >= at, times + seconds, times)
+    return DesiredPath(interpolation=path.interpolation, times=times, points=points)
+
+
+def move_ends(path: DesiredPath, start: Array, at: float) -> tuple[Array, Array]:
+    """Where a step move at ``at`` goes from and to."""
+    times, points = path.times, path.points
+    if at <= times[0] and np.any(points[0] != start):
+        return np.asarray(start, dtype=np.float64), points[0]
+    k = int(np.flatnonzero(times == at)[0])
+    return points[k - 1], points[k]
+
+
+def staged_path(path: DesiredPath, start: Array, at: float, fraction: float, hold: float) -> DesiredPath:
+    """A step path whose move at ``at`` goes to a staging point ``fraction`` of the way, holds, and
+    goes on ``hold`` s later; every later waypoint time shifted by ``hold``."""
+    if path.interpolation != "step":
+        raise RepairError("a staged approach needs a step path (a smooth move has v^d != 0 while groups meet)")
+    source, target = move_ends(path, start, at)
+    staging = source + fraction * (target - source)
+    times, points = path.times.copy(), path.points.copy()
+    if at <= times[0] and np.any(points[0] != start):
+        times = np.concatenate([[at, at + hold], times[1:] + hold])
+        points = np.concatenate([staging[None, :], points])
+    else:
+        k = int(np.flatnonzero(times == at)[0])
+        times = np.concatenate([times[: k + 1], [at + hold], times[k + 1 :] + hold])
+        points = np.concatenate([points[:k], staging[None, :], points[k:]])
+    return DesiredPath(interpolation="step", times=times, points=points)

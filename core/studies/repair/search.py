@@ -1,0 +1,148 @@
+"""The search: the program diagnosed, its candidates verified cheapest first on a study runner (worker
+processes, a shared pool or Dask), within a wall-time budget, until enough fixes are found."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+import scipy.spatial
+
+from core.files import scenario_file
+from core.geometry.desired import DesiredTrajectory
+from core.model.scenario import Integration, Scenario, Swarm
+from core.studies.repair.candidates import involved_groups, pair_candidates, single_candidates
+from core.studies.repair.changes import LEVERS, Candidate, RepairError, is_rate, lever_of
+from core.studies.repair.report import Report, Tried, best_scenario
+from core.studies.repair.verify import REPAIRED_CHECKS, all_checks, mode_label, verification_modes, verify
+from core.studies.runner import WorkerPool, open_runner
+
+
+def repair(
+    scenario: Scenario,
+    *,
+    budget: float = 300.0,
+    workers: int = 2,
+    dask: str | None = None,
+    fine: int | None = None,
+    keep: int = 5,
+    levers: Sequence[str] = LEVERS,
+    param_grid: dict[str, list[float]] | None = None,
+    on_result: Callable[[Tried, int, int], None] | None = None,
+    cancelled: Callable[[], bool] | None = None,
+    pool: WorkerPool | None = None,
+    **grids: Any,
+) -> Report:
+    """Search for the cheapest verified changes that make a failing program hold.
+
+    Args:
+        scenario: the program.
+        budget: wall-time budget of the whole search, s; runs still going at the deadline are cancelled.
+        workers: local worker processes (0: in this process), unless ``dask`` is given; with ``pool``, the
+            most runs of this search in flight at once.
+        dask: the address of a Dask distributed scheduler to verify on instead.
+        fine: also verify in the fine mode with this many RK4 sub-steps.
+        keep: stop once this many fixes are verified and every remaining candidate costs more.
+        levers: which of ``LEVERS`` to use.
+        param_grid: parameter values to try (``parse_param``), default ``default_param_grid``.
+        on_result: called with each verified candidate, the number done and the number queued.
+        cancelled: polled between results; True stops the search (the fixes so far are kept) and kills
+            the runs in flight.
+        pool: a worker pool shared with other studies (``core.studies.runner.WorkerPool``), instead of a
+            pool of ``workers`` processes of the search's own.
+        **grids: ``stagger_grid``, ``staged_fractions``, ``staged_holds``, ``rate_grid`` overrides.
+
+    Returns:
+        The report; ``report.best`` is the cheapest fix, applied to the scenario, or None.
+    """
+    unknown = [x for x in levers if x not in LEVERS]
+    if unknown:
+        raise RepairError(f"unknown lever {unknown[0]!r}: expected one of {', '.join(LEVERS)}")
+    started = time.perf_counter()
+    deadline = time.time() + budget
+    modes = verification_modes(scenario, fine)
+    labels = [mode_label(Integration(**m), scenario.params.control_period) for m in modes]
+    base_document = scenario_file.to_document(scenario)
+    runner = open_runner(workers, pool=pool, dask=dask)
+    try:
+        original = runner.submit(verify, base_document, modes, list(all_checks()), deadline).result()
+        allowed = sorted({x for m in original.modes for x in m.get("checks", ()) if x not in REPAIRED_CHECKS})
+        if original.fixed or original.status != "fails":
+            return Report(original, [], [], {}, None, time.perf_counter() - started, budget, labels)
+        groups, t_fail = involved_groups(scenario, original)
+        singles = single_candidates(scenario, groups, t_fail, levers=levers, param_grid=param_grid, **grids)
+        tried: list[Tried] = []
+        fixes: list[Tried] = []
+        untried: dict[str, int] = {}
+
+        def bound() -> float:
+            return fixes[keep - 1].cost if len(fixes) >= keep else math.inf
+
+        def run_all(queue: list[Candidate]) -> None:
+            queue = list(queue)
+            pending: dict[Any, tuple[Candidate, float]] = {}
+            while queue or pending:
+                stop = time.time() >= deadline or (cancelled is not None and cancelled())
+                while queue and len(pending) < runner.window and not stop:
+                    candidate = queue.pop(0)
+                    cost = candidate.cost(scenario)
+                    if cost >= bound() and not is_rate(candidate):  # the rate grid is always run through
+                        continue
+                    doc = scenario_file.to_document(candidate.apply(scenario))
+                    pending[runner.submit(verify, doc, modes, allowed, deadline)] = (candidate, cost)
+                if stop:
+                    for c in queue:
+                        untried[lever_of(c)] = untried.get(lever_of(c), 0) + 1
+                    queue = []
+                if not pending:
+                    break
+                if cancelled is not None and cancelled():
+                    for candidate, _cost in pending.values():
+                        untried[lever_of(candidate)] = untried.get(lever_of(candidate), 0) + 1
+                    runner.cancel()  # the runs in flight end now, not at the deadline
+                    return
+                done = runner.wait_any(set(pending), timeout=0.25)
+                for future in done:
+                    candidate, cost = pending.pop(future)
+                    item = Tried(candidate, cost, future.result())
+                    tried.append(item)
+                    if item.verdict.fixed:
+                        fixes.append(item)
+                        fixes.sort(key=lambda t: t.cost)
+                    if on_result is not None:
+                        on_result(item, len(tried), len(tried) + len(pending) + len(queue))
+
+        run_all(singles)
+        if time.time() < deadline and not (cancelled is not None and cancelled()) and len(levers) > 1:
+            below = fixes[0].cost if fixes else math.inf
+            run_all(pair_candidates(scenario, singles, below))
+        best = best_scenario(scenario, fixes)
+        elapsed = time.perf_counter() - started
+        report = Report(original, fixes, tried, untried, best, elapsed, budget, labels, end_conflicts(scenario))
+        report.cancelled = bool(cancelled is not None and cancelled())
+        return report
+    finally:
+        runner.close()
+
+
+def end_conflicts(scenario: Scenario) -> list[str]:
+    """Desired end positions of robots of different groups closer than 2r: no lever here moves an end
+    position, so (7) and (8) cannot hold together."""
+    swarm = Swarm.from_scenario(scenario)
+    if swarm.n_robots < 2:
+        return []
+    z_end = DesiredTrajectory(scenario, swarm)(math.inf)[0]
+    pairs = scipy.spatial.cKDTree(z_end).query_pairs(scenario.params.collision_distance, output_type="ndarray")
+    pairs = pairs[swarm.group_of[pairs[:, 0]] != swarm.group_of[pairs[:, 1]]] if len(pairs) else pairs
+    if not len(pairs):
+        return []
+    gaps = np.hypot(*(z_end[pairs[:, 0]] - z_end[pairs[:, 1]]).T)
+    a, b = pairs[int(np.argmin(gaps))]
+    return [
+        f"{len(pairs)} pair(s) of robots of different groups have desired end positions closer than "
+        f"2r = {scenario.params.collision_distance:g} m ({swarm.robot_id(int(a))} and {swarm.robot_id(int(b))}: "
+        f"{gaps.min():.3g} m): no lever here moves an end position, so (7) and (8) cannot hold together"
+    ]

@@ -1,0 +1,151 @@
+"""A candidate verified: the changed program simulated in full in every mode asked for, and judged
+(conditions (6), (7), (8), no barrier stop, no flag of ``REPAIRED_CHECKS``, no new check)."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from core.checks.dynamic import FLAG_ORDER
+from core.checks.summary import outcome, summarize
+from core.files import scenario_file
+from core.model.scenario import Integration, Scenario
+from core.sim.stepper import SimulationRefused, simulate
+
+REPAIRED_CHECKS: tuple[str, ...] = ("barrier", "A3", "A5", "A6", "(6)", "(7)", "(8)")
+"""A fix raises none of these checks, and no check the original program did not raise."""
+STEP_CHECK = 20
+"""A verifying run looks at the clock every this many control steps (the budget's deadline)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Verdict:
+    """What the full runs of one program showed (every mode asked for).
+
+    Attributes:
+        status: ``"fix"`` (every mode: (6), (7), (8) hold, no stop, no flag of ``REPAIRED_CHECKS``,
+            no new check), ``"fails"``, ``"timeout"`` (the budget ran out during the run) or
+            ``"refused"`` (the changed program cannot start).
+        modes: per mode, its outcome: label, outcome line, the checks raised, the margins.
+        wall_s: wall time of the runs, s.
+    """
+
+    status: str
+    modes: tuple[dict[str, Any], ...]
+    wall_s: float
+
+    @property
+    def fixed(self) -> bool:
+        return self.status == "fix"
+
+    def margins(self) -> dict[str, Any]:
+        """The worst margins over the modes: eps - max mix-up, min distance - 2r (m), the latest
+        tracking settle time and end of interactions (s)."""
+        ran = [m for m in self.modes if "max_mixup" in m]
+        if not ran:
+            return {}
+
+        def latest(key: str) -> float | None:
+            values = [m[key] for m in ran]
+            return None if any(v is None for v in values) else max(values)
+
+        return {
+            "max_mixup": max(m["max_mixup"] for m in ran),
+            "epsilon": ran[0]["epsilon"],
+            "min_distance": min(m["min_distance"] for m in ran),
+            "collision_distance": ran[0]["collision_distance"],
+            "converged_t": latest("converged_t"),
+            "crossing_finished_t": latest("crossing_finished_t"),
+        }
+
+    def explain(self) -> str:
+        return "; ".join(f"{m['mode']}: {m['outcome']}" for m in self.modes)
+
+
+def mode_label(integration: Integration, ts: float) -> str:
+    return f"ZOH Ts {ts:g} s" if integration.method == "zoh" else f"RK4 x{integration.substeps} Ts {ts:g} s"
+
+
+def verify(
+    document: dict[str, Any], modes: Sequence[dict[str, Any]], allowed: Sequence[str], deadline: float
+) -> Verdict:
+    """Simulate a scenario document in full in each mode and judge it (picklable in and out).
+
+    Args:
+        document: the scenario document (``core.files.scenario_file.to_document``).
+        modes: integrations to run, each ``{"method": ..., "substeps": ...}``.
+        allowed: checks the original program raised outside ``REPAIRED_CHECKS`` (a fix may keep them).
+        deadline: ``time.time()`` after which a run is cancelled (status ``"timeout"``).
+    """
+    start = time.perf_counter()
+    results: list[dict[str, Any]] = []
+    status = "fix"
+    try:
+        scenario = scenario_file.scenario_from_data(document)
+    except ValueError as err:
+        return Verdict("refused", ({"mode": "-", "outcome": f"refused: {err}"},), 0.0)
+
+    def on_step(info) -> bool:
+        return info.k % STEP_CHECK != 0 or time.time() < deadline
+
+    for mode in modes:
+        integration = Integration(**mode)
+        label = mode_label(integration, scenario.params.control_period)
+        try:
+            run = simulate(scenario, integration=integration, record=False, on_step=on_step)
+        except SimulationRefused as err:
+            results.append({"mode": label, "outcome": f"refused: {err}"})
+            status = "refused"
+            break
+        if run.stop is not None and run.stop.reason == "cancelled":
+            results.append({"mode": label, "outcome": f"not finished within the budget (t = {run.stop.t:g} s)"})
+            status = "timeout"
+            break
+        summary = summarize(run)
+        c = summary["conditions"]
+        raised = sorted({f["check"] for f in summary["flags"]})
+        ok = (
+            c["mixup"]["holds"] and c["min_distance"]["holds"] and c["tracking"]["holds"] and summary["stop"] is None
+            and not [x for x in raised if x in REPAIRED_CHECKS or x not in allowed]
+        )  # fmt: skip
+        stop = summary["stop"]
+        results.append({
+            "mode": label,
+            "ok": bool(ok),
+            "outcome": ("holds" if ok else "fails") + f" ({outcome(summary)})",
+            "checks": raised,
+            "stop": None if stop is None else stop["message"],
+            "stop_t": None if stop is None else stop["t"],
+            "max_mixup": c["mixup"]["worst"],
+            "epsilon": c["mixup"]["bound"],
+            "min_distance": c["min_distance"]["worst"],
+            "collision_distance": c["min_distance"]["bound"],
+            "converged_t": c["tracking"]["settled_t"],
+            "crossing_finished_t": summary["last_interaction_t"],
+            "flags": [
+                {"check": f["check"], "t_start": f["t_start"], "robots": f["robots"][:50]} for f in summary["flags"]
+            ],
+        })  # fmt: skip
+        run.close()
+        if not ok:
+            status = "fails"
+            break  # a program that fails in one mode is no fix: the other mode need not run
+    return Verdict(status, tuple(results), round(time.perf_counter() - start, 3))
+
+
+def verification_modes(scenario: Scenario, fine: int | None = None) -> list[dict[str, Any]]:
+    """The modes a candidate must hold in: the default ZOH, the scenario's fine mode where its
+    integration asks for it, and RK4 x``fine`` where the user asks for it."""
+    modes = [{"method": "zoh", "substeps": scenario.integration.substeps}]
+    if scenario.integration.method == "rk4":
+        modes.append({"method": "rk4", "substeps": scenario.integration.substeps})
+    if fine is not None and {"method": "rk4", "substeps": fine} not in modes:
+        modes.append({"method": "rk4", "substeps": fine})
+    return modes
+
+
+def all_checks() -> Iterable[str]:
+    """Every check name, so that the original's verdict counts no check as new."""
+    return (*FLAG_ORDER, "radii", "limit:speed", "limit:accel", "limit:jerk", "saturated")
