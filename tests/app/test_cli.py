@@ -320,8 +320,30 @@ def test_repair_robustness_options_need_each_other(tmp_path):
     for args, said in (
         (("--rank", "robustness"), "--rank robustness needs --robustness N"),
         (("--robustness", "4"), "--robustness needs a perturbation"),
-        (("--robustness", "0", "--placement", "0.01"), "--robustness must be at least 1, got 0"),
-        (("--robustness", "4", "--placement", "-1"), "perturbation placement: expected a finite number >= 0"),
+        (("--robustness", "0", "--placement", "0.01"), "argument --robustness: must be at least 1, got 0"),
+        (("--robustness", "4", "--placement", "-1"), "argument --placement: must be at least 0, got -1"),
     ):
         result = massgame("repair", str(path), "--out", out, *args)
         assert result.returncode == 2 and said in result.stderr and "Traceback" not in result.stderr, result.stderr
+
+
+def test_an_option_shared_by_several_commands_is_checked_by_one_type(tmp_path):
+    """--duration (simulate, compare, sweep, robustness) and the perturbations (robustness, repair) come from
+    one parent parser each: the same bad value gets argparse's same one-line message from every command."""
+    path = str(write(tmp_path, crossing_doc()))
+    out = str(tmp_path / "o")
+    for command in (["simulate"], ["compare"], ["sweep", "--vary", "c1z=1,2"], ["robustness", "--runs", "2"]):
+        result = massgame(command[0], path, *command[1:], "--out", out, "--duration", "-3")
+        assert result.returncode == 2 and "argument --duration: must be more than 0 s, got -3" in result.stderr, (
+            command, result.stderr)  # fmt: skip
+        assert "Traceback" not in result.stderr
+    for command in (["robustness", "--runs", "2"], ["repair", "--robustness", "2"]):
+        result = massgame(command[0], path, *command[1:], "--out", out, "--dropout", "1.5")
+        assert result.returncode == 2 and "argument --dropout: must be at most 1, got 1.5" in result.stderr
+
+
+def test_the_cli_names_the_repair_levers_and_ranks_of_the_repair_package():
+    from app.cli import studies
+    from core.studies import repair
+
+    assert studies.LEVERS == repair.LEVERS and studies.RANKS == repair.RANKS
