@@ -4,6 +4,7 @@ options read into a ``Perturbation``, a progress bar."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -41,6 +42,19 @@ def load(arg: str) -> Scenario:
     except OSError as err:
         error(f"cannot read {path}: {err.strerror or err}")
     raise SystemExit(EXIT_INVALID)
+
+
+def with_duration(scenario: Scenario, duration: float | None) -> Scenario:
+    """The scenario with ``--duration`` (if given), or exit 2 when it asks for more control steps than a
+    scenario file may (``core.files.scenario_file.MAX_STEPS``): refused before anything runs or is written."""
+    if duration is None:
+        return scenario
+    steps = duration / scenario.params.control_period
+    if not steps <= scenario_file.MAX_STEPS:
+        error(f"--duration {duration:g} s is {steps:.3g} control steps of {scenario.params.control_period:g} s, "
+              f"over the limit of {scenario_file.MAX_STEPS} steps per run")  # fmt: skip
+        raise SystemExit(EXIT_INVALID)
+    return dataclasses.replace(scenario, duration=duration)
 
 
 def perturbation(args: argparse.Namespace, scenario: Scenario):

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from app.cli.common import EXIT_INVALID, EXIT_OK, error, load
-from app.cli.options import scenario_parent
+from app.cli.options import out_file, scenario_parent
 from core.errors import ScenarioError
 from core.files import scenario_file
 from core.files.atomic import atomic_write_text
@@ -77,5 +77,5 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("migrate", parents=[scenario_parent()],
                        help="write a scenario as format 2 (massgame.scenario/2, the storyboard format)")  # fmt: skip
-    p.add_argument("--out", required=True, help="the format-2 file to write")
+    p.add_argument("--out", required=True, type=out_file, help="the format-2 file to write")
     p.set_defaults(func=cmd_migrate)

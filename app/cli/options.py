@@ -4,8 +4,11 @@ parent parsers of the options several commands take."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
+import stat
 from collections.abc import Callable
+from pathlib import Path
 
 SCENARIO_HELP = "scenario file (massgame.scenario/1 or /2 JSON) or a preset's name (simulation1, experiment, ...)"
 
@@ -53,10 +56,64 @@ def whole(*, minimum: int | None = None, maximum: int | None = None) -> Callable
     return parse
 
 
+def _kind(path: Path) -> str | None:
+    """What is at ``path`` (None: nothing), from ``lstat`` alone: a FIFO is never opened."""
+    try:
+        mode = path.lstat().st_mode
+    except FileNotFoundError:
+        return None
+    except OSError as err:
+        raise argparse.ArgumentTypeError(f"{path}: {err.strerror or err}") from None
+    if stat.S_ISLNK(mode):
+        try:
+            mode = path.stat().st_mode
+        except OSError:
+            return "a broken link"
+    if stat.S_ISDIR(mode):
+        return "folder"
+    if stat.S_ISREG(mode):
+        return "file"
+    return "a FIFO, device or socket"
+
+
+def regular_file(text: str) -> str:
+    """An existing regular file to read (a FIFO or device is refused without opening it: it would block)."""
+    kind = _kind(Path(text))
+    if kind == "file":
+        return text
+    raise argparse.ArgumentTypeError(f"{text}: " + ("no such file" if kind is None else f"not a regular file ({kind})"))
+
+
+def out_folder(text: str) -> Path:
+    """A folder to write into: missing (it is made) or an existing folder; never a file, FIFO or device."""
+    kind = _kind(Path(text))
+    if kind in (None, "folder"):
+        return Path(text)
+    what = "a file" if kind == "file" else kind
+    raise argparse.ArgumentTypeError(f"{text} is {what}, not a folder: choose a folder (missing ones are made)")
+
+
+def out_file(text: str) -> Path:
+    """A file to write: missing or an existing regular file (replaced); never a folder, FIFO or device."""
+    kind = _kind(Path(text))
+    if kind in (None, "file"):
+        return Path(text)
+    what = "a folder" if kind == "folder" else kind
+    raise argparse.ArgumentTypeError(f"{text} is {what}, not a file")
+
+
+def _substeps_rule():
+    from core.model.scenario import Integration
+
+    return next(f for f in dataclasses.fields(Integration) if f.name == "substeps").metadata["rule"]
+
+
 SECONDS = number(above=0, unit="s")
 """A duration, s: finite and positive."""
 COUNT = whole(minimum=1)
-"""A count of at least 1 (runs, workers, sub-steps, fixes to keep)."""
+"""A count of at least 1 (runs, workers, fixes to keep)."""
+SUBSTEPS = whole(minimum=int(_substeps_rule().ge), maximum=int(_substeps_rule().le))
+"""RK4 sub-steps per control period, within the range a scenario file allows (``Integration.substeps``)."""
 
 
 # -- parent parsers: the options several commands share, declared once ----------------------------------
@@ -72,6 +129,8 @@ def scenario_parent() -> argparse.ArgumentParser:
 def duration_parent() -> argparse.ArgumentParser:
     """``--duration``: the run length."""
     p = argparse.ArgumentParser(add_help=False)
+    # Finite and positive here; the steps it makes (duration / Ts) are checked against the file's limit
+    # once the scenario (and so Ts) is known: ``common.with_duration``.
     p.add_argument("--duration", type=SECONDS, help="run length in s (default: the scenario's)")
     return p
 

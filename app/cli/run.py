@@ -7,8 +7,8 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from app.cli.common import EXIT_BARRIER, EXIT_INVALID, EXIT_OK, EXIT_VIOLATION, error, load, progress
-from app.cli.options import COUNT, duration_parent, number, scenario_parent
+from app.cli.common import EXIT_BARRIER, EXIT_INVALID, EXIT_OK, EXIT_VIOLATION, error, load, progress, with_duration
+from app.cli.options import SUBSTEPS, duration_parent, number, out_folder, scenario_parent
 from core.checks import static
 from core.checks.summary import format_summary
 from core.files import run_writer, scenario_file
@@ -44,8 +44,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         scenario = dataclasses.replace(scenario, settle_time=args.settle_time)
     if args.controller is not None:
         scenario = dataclasses.replace(scenario, controller=args.controller)
-    if args.duration is not None:  # scenario.json, written before the run, says what is being run
-        scenario = dataclasses.replace(scenario, duration=args.duration)
+    scenario = with_duration(scenario, args.duration)  # scenario.json, written before the run, says what is run
     if args.fine is not None:
         scenario = dataclasses.replace(scenario, integration=Integration(method="rk4", substeps=args.fine))
     duration = scenario.duration
@@ -90,6 +89,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from core.studies import compare
 
     scenario = load(args.scenario)
+    with_duration(scenario, args.duration)  # refused up front if it is too many steps
     try:
         crossing, orca, table = compare.compare(scenario, duration=args.duration)
     except stepper.SimulationRefused as err:
@@ -112,8 +112,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("simulate", parents=[program, duration_parent()],
                        help="simulate a scenario and write timeline.csv, summary.json, scenario.json")  # fmt: skip
-    p.add_argument("--out", required=True, help="output folder (created if missing; its files are replaced)")
-    p.add_argument("--fine", type=COUNT, metavar="N", help="fine mode: RK4 with N sub-steps per control period")
+    p.add_argument("--out", required=True, type=out_folder,
+                   help="output folder (created if missing; its files are replaced)")  # fmt: skip
+    p.add_argument("--fine", type=SUBSTEPS, metavar="N", help="fine mode: RK4 with N sub-steps per control period")
     p.add_argument("--settle-time", type=number(minimum=0, unit="s"),
                    help="A6 window before the end, s (default: the scenario's)")  # fmt: skip
     p.add_argument("--controller", choices=("crossing", "orca"), help="override the scenario's controller")
@@ -122,5 +123,6 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("compare", parents=[program, duration_parent()],
                        help="run the crossing controller and the ORCA baseline and compare them")  # fmt: skip
-    p.add_argument("--out", required=True, help="output folder: crossing/, orca/, comparison.json, comparison.csv")
+    p.add_argument("--out", required=True, type=out_folder,
+                   help="output folder: crossing/, orca/, comparison.json, comparison.csv")  # fmt: skip
     p.set_defaults(func=cmd_compare)

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from app.cli.common import EXIT_INVALID, EXIT_OK, error, load, scenario_path
-from app.cli.options import SCENARIO_HELP, whole
+from app.cli.options import SCENARIO_HELP, regular_file, whole
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -42,7 +42,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--data", help="data folder for saved scenarios and autosave (default ~/.local/share/massgame)")
     access = p.add_mutually_exclusive_group()
     access.add_argument("--token", help="the access token (default: $MASSGAME_TOKEN, else a random one per start)")
-    access.add_argument("--token-file", metavar="PATH", help="read the access token from this file (kept out of ps)")
+    access.add_argument("--token-file", type=regular_file, metavar="PATH",
+                        help="read the access token from this file (kept out of ps)")  # fmt: skip
     access.add_argument("--no-token", action="store_true", help="no access token (refused with a non-loopback --host)")
     p.add_argument("--allow-host", action="append", default=[], metavar="NAME",
                    help="also accept this name in the Host header, e.g. a reverse proxy's (repeatable)")  # fmt: skip

@@ -5,13 +5,31 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from pathlib import Path
 
-from app.cli.common import EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, EXIT_VIOLATION, error, load, perturbation
-from app.cli.options import COUNT, SECONDS, duration_parent, perturbation_parent, scenario_parent, workers_parent
+from app.cli.common import (
+    EXIT_INTERRUPTED,
+    EXIT_INVALID,
+    EXIT_OK,
+    EXIT_VIOLATION,
+    error,
+    load,
+    perturbation,
+    with_duration,
+)
+from app.cli.options import (
+    COUNT,
+    SECONDS,
+    SUBSTEPS,
+    duration_parent,
+    out_file,
+    out_folder,
+    perturbation_parent,
+    scenario_parent,
+    workers_parent,
+)  # fmt: skip
 from core.files import run_writer, scenario_file
 from core.sim import stepper
 
@@ -29,8 +47,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except sweep.SweepError as err:
         error(str(err))
         return EXIT_INVALID
-    if args.duration is not None:
-        scenario = dataclasses.replace(scenario, duration=args.duration)
+    scenario = with_duration(scenario, args.duration)
     names = [n for n, _ in varies]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -80,8 +97,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from core.studies.runner import RunnerError, cpu_workers, open_runner
 
     scenario = load(args.scenario)
-    if args.duration is not None:
-        scenario = dataclasses.replace(scenario, duration=args.duration)
+    scenario = with_duration(scenario, args.duration)
     perturbed = perturbation(args, scenario)
     if perturbed is None:
         return EXIT_INVALID
@@ -209,20 +225,23 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                        help="simulate every combination of parameter values; sweep.csv and sweep.png")  # fmt: skip
     p.add_argument("--vary", action="append", required=True, metavar="NAME=START:STOP:COUNT|A,B,C",
                    help="a parameter and its values (repeatable): any of the scenario's params")  # fmt: skip
-    p.add_argument("--out", required=True, help="output folder (a rerun with the same folder skips what is done)")
+    p.add_argument("--out", required=True, type=out_folder,
+                   help="output folder (a rerun with the same folder skips what is done)")  # fmt: skip
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("robustness", parents=[program, where, duration, perturbed],
                        help="N seeded perturbed runs: shares keeping (6), (7), (8), margins, worst run")  # fmt: skip
     p.add_argument("--runs", type=COUNT, required=True, metavar="N", help="number of perturbed runs")
-    p.add_argument("--out", required=True, help="output folder: robustness.json, runs.csv, margin-*.png, worst-run/")
+    p.add_argument("--out", required=True, type=out_folder,
+                   help="output folder: robustness.json, runs.csv, margin-*.png, worst-run/")  # fmt: skip
     p.set_defaults(func=cmd_robustness)
 
     p = sub.add_parser("repair", parents=[program, where, perturbed],
                        help="find changes that make a failing program hold, each verified by a full run")  # fmt: skip
-    p.add_argument("--out", required=True, metavar="FIXED.json", help="where the cheapest verified fix is written")
+    p.add_argument("--out", required=True, type=out_file, metavar="FIXED.json",
+                   help="where the cheapest verified fix is written")  # fmt: skip
     p.add_argument("--budget", type=SECONDS, default=300.0, help="wall-time budget of the search, s (default 300)")
-    p.add_argument("--fine", type=COUNT, metavar="N", help="also verify every candidate in the fine mode, RK4 x N")
+    p.add_argument("--fine", type=SUBSTEPS, metavar="N", help="also verify every candidate in the fine mode, RK4 x N")
     p.add_argument("--param", action="append", default=[], metavar="NAME=LO:HI[:COUNT]",
                    help="bound a parameter lever, e.g. R_safe=0.3:0.6 (repeatable; default R_safe and R_sense)")
     p.add_argument("--lever", action="append", choices=LEVERS, help="use only these levers (repeatable; default all)")

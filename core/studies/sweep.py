@@ -35,8 +35,12 @@ class SweepError(ValueError):
     """A --vary that cannot be read, or names no parameter."""
 
 
+MAX_COMBINATIONS = 10_000
+"""Runs of one sweep (the product of the value counts), refused over this before any combination is built."""
+
+
 def parse_vary(text: str) -> tuple[str, list[float]]:
-    """``name=start:stop:count`` (count values, ends included) or ``name=a,b,c``."""
+    """``name=start:stop:count`` (count values, ends included, at most MAX_COMBINATIONS) or ``name=a,b,c``."""
     name, sep, values = text.partition("=")
     name = name.strip()
     if not sep or not values.strip():
@@ -49,6 +53,8 @@ def parse_vary(text: str) -> tuple[str, list[float]]:
             n = int(count)
             if n < 1:
                 raise ValueError("count must be at least 1")
+            if n > MAX_COMBINATIONS:
+                raise ValueError(f"count {n} is over the limit of {MAX_COMBINATIONS} runs per sweep")
             grid = np.linspace(float(start), float(stop), n).tolist() if n > 1 else [float(start)]
         else:
             grid = [float(v) for v in values.split(",") if v.strip()]
@@ -64,6 +70,10 @@ def combinations(varies: Iterable[tuple[str, list[float]]]) -> list[dict[str, fl
     names = [n for n, _ in varies]
     if len(set(names)) != len(names):
         raise SweepError(f"a parameter is varied twice: {names}")
+    runs = math.prod(len(v) for _, v in varies)  # counted before any combination is built
+    if runs > MAX_COMBINATIONS:
+        counts = " x ".join(str(len(v)) for _, v in varies)
+        raise SweepError(f"{counts} = {runs} combinations, over the limit of {MAX_COMBINATIONS} runs per sweep")
     return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*[v for _, v in varies])]
 
 
