@@ -84,7 +84,8 @@ def test_closing_the_results_early_ends_the_runs_still_going():
         runner = LocalRunner(2, pool=pool)
         results = runner.results(_sleep_then, 0.0, [0.0, 600.0, 600.0])
         assert next(results) == 0.0
-        assert wait_until(lambda: len(pool.pids) == 2)
+        # Both processes up and the 600 s run handed to one (not still queued: on a loaded machine it can be).
+        assert wait_until(lambda: len(pool.pids) == 2 and not pool._queue)
         pids = pool.pids
         results.close()  # the 600 s run is killed; the worker that has finished stays for the next study
         left = pool.pids
