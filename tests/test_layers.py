@@ -58,12 +58,9 @@ LAW = "core.control.law"
 
 # Where the house stood when the rules came in (issue 20), to be emptied by that issue's work: each entry is a
 # known offender that the rule tolerates until it is mended. An entry that is no longer needed fails the test.
-STILL_LONG = {
-    "core/studies/repair.py", "core/files/scenario_file.py", "core/geometry/shapes.py",
-}  # fmt: skip
+STILL_LONG: set[str] = set()
 STILL_UPWARD: set[str] = set()
-STILL_CIRCLES = [["core.files.exporters.base", "core.files.exporters.formats", "core.files.exporters.report",
-                  "core.files.exporters.rosbag"]]  # fmt: skip
+STILL_CIRCLES: list[list[str]] = []
 STILL_TERM_CALLERS: list[str] = []
 
 
