@@ -41,7 +41,8 @@ APP_LAYERS = (
     ("app.cli", "app"),
 )  # fmt: skip
 DESIGNER_LAYERS = (
-    ("app.designer.text", "app.designer.templates", "app.designer.scene", "app.designer.history"),
+    ("app.designer.text", "app.designer.templates", "app.designer.scene", "app.designer.history",
+     "app.designer.framing", "app.designer.inbox", "app.designer.keys"),
     ("app.designer.document", "app.designer.player", "app.designer.layer"),
     ("app.designer.session",),
     ("app.designer.panels",),
@@ -57,7 +58,7 @@ LAW = "core.control.law"
 
 # Where the house stood when the rules came in (issue 20), to be emptied by that issue's work: each entry is a
 # known offender that the rule tolerates until it is mended. An entry that is no longer needed fails the test.
-STILL_LONG = {"app/designer/document.py"}
+STILL_LONG: set[str] = set()
 STILL_UPWARD: set[str] = set()
 STILL_CIRCLES: list[list[str]] = []
 STILL_TERM_CALLERS: list[str] = []
