@@ -15,6 +15,7 @@ import dataclasses
 import numpy as np
 import numpy.typing as npt
 
+from core.checks.conditions import COLLISION_TOLERANCE
 from core.checks.intervals import Intervals
 from core.checks.static import Flag
 from core.control.terms import formation
@@ -31,9 +32,6 @@ INTERACTION_SPEED_TOLERANCE = 1e-5
 """m/s: a pair in the velocity cone whose relative speed is at most this is at rest, not interacting
 (the cone's direction is meaningless there and the term is negligible); counts for A3, A6 and the time
 the crossing finished. The controller itself uses the exact active set."""
-
-COLLISION_TOLERANCE = 1e-6
-"""m: a pair closer than 2r by less than this touches rather than overlaps (RVO2 computes in float32)."""
 
 TRACKING_TOLERANCE = 0.01
 """Condition (8) holds when the tracking error at the end of the run is at most this fraction of

@@ -10,6 +10,8 @@ guideline 2r < R_safe < R_sense (a warning). The checks that need a run are in `
 from __future__ import annotations
 
 import dataclasses
+import threading
+import weakref
 
 import numpy as np
 import numpy.typing as npt
@@ -85,8 +87,28 @@ def _ids(swarm: Swarm, indices: npt.ArrayLike) -> tuple[str, ...]:
 # Static checks
 
 
+_checked: dict[int, tuple[Flag, ...]] = {}
+_checked_lock = threading.Lock()
+
+
 def static_checks(scenario: Scenario) -> list[Flag]:
-    """Checks of a scenario before it runs (A1, A2, A4, connectivity, radii guideline)."""
+    """Checks of a scenario before it runs (A1, A2, A4, connectivity, radii guideline).
+
+    They run once per scenario object (scenarios are immutable: an edit makes a new one) and are
+    kept while it lives: the designer's load, the stepper's refusal of a bad start and the summary
+    all ask for them, for one edit.
+    """
+    found = _checked.get(id(scenario))
+    if found is None:
+        found = tuple(_static_checks(scenario))
+        with _checked_lock:
+            if id(scenario) not in _checked:
+                _checked[id(scenario)] = found
+                weakref.finalize(scenario, _checked.pop, id(scenario), None)
+    return list(found)
+
+
+def _static_checks(scenario: Scenario) -> list[Flag]:
     swarm = Swarm.from_scenario(scenario)
     flags: list[Flag] = []
     warning = scenario.params.radii_warning()

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from core.checks import dynamic, limits, static
+from core.checks import conditions, dynamic, limits, static
 from core.results.run import Run
 
 SUMMARY_FORMAT = "massgame.summary/1"
@@ -15,43 +15,6 @@ SUMMARY_FORMAT = "massgame.summary/1"
 
 def _finite_or_none(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
-
-
-def conditions(run: Run) -> dict[str, dict[str, Any]]:
-    """Conditions (6), (7), (8): worst value, where, when, and whether each holds."""
-    p = run.scenario.params
-    swarm = run.swarm
-    stop_condition = run.stop.condition if run.stop is not None and run.stop.reason == "barrier" else None
-    mix = run.mixup
-    k6 = int(np.argmax(mix))
-    robot6 = int(run.mixup_robot[k6])
-    group6 = int(np.argmax(run.mixup_per_group[k6]))
-    k7 = int(np.argmin(run.min_distance))
-    pair7 = run.min_pair[k7]
-    return {
-        "mixup": {
-            "condition": "(6)",
-            "bound": p.epsilon,
-            "worst": float(mix[k6]),
-            "t": float(run.t[k6]),
-            "group": swarm.group_names[group6],
-            "robot": swarm.robot_id(robot6) if robot6 >= 0 else None,
-            "per_group_worst": {
-                name: float(run.mixup_per_group[:, i].max()) for i, name in enumerate(swarm.group_names)
-            },
-            "holds": bool(mix[k6] <= p.epsilon) and stop_condition != "formation",
-        },
-        "min_distance": {
-            "condition": "(7)",
-            "bound": p.collision_distance,
-            "worst": _finite_or_none(run.min_distance[k7]),
-            "t": float(run.t[k7]),
-            "robots": [swarm.robot_id(int(i)) for i in pair7 if i >= 0],
-            "holds": bool(run.min_distance[k7] >= p.collision_distance - dynamic.COLLISION_TOLERANCE)
-            and stop_condition != "collision",
-        },
-        "tracking": {"condition": "(8)", **dynamic.tracking_summary(run)},
-    }
 
 
 def summarize(run: Run) -> dict[str, Any]:
@@ -77,7 +40,7 @@ def summarize(run: Run) -> dict[str, Any]:
         "stop": None
         if run.stop is None
         else {**dataclasses.asdict(run.stop), "value": _finite_or_none(run.stop.value)},
-        "conditions": conditions(run),
+        "conditions": conditions.conditions(run, checker),
         "last_interaction_t": last,
         "limits": limits.limits_summary(run),
         "flags": [f.as_dict() for f in flags],

@@ -172,6 +172,12 @@ def _key_field(name: str, **extra: Any) -> Any:
     return Annotated[_annotation(field.metadata["rule"]), Field(description=field.metadata["doc"], **extra)]
 
 
+def _scenario_field(name: str) -> Any:
+    """A top-level setting of the file, with ``core.model.scenario.Scenario``'s default, meaning and range."""
+    field = next(f for f in dataclasses.fields(Scenario) if f.name == name)
+    return Annotated[_annotation(field.metadata["rule"]), Field(field.default, description=field.metadata["doc"])]
+
+
 class TemplateSpec(_Strict):
     """A shape from a template (``core.geometry.shapes.template``): its kind, spacing and size."""
 
@@ -243,10 +249,10 @@ class ScenarioModel(_Strict):
     name: str = Field(min_length=1, max_length=200)
     description: str = ""
     duration: Positive = Field(description="s")
-    settle_time: Annotated[float, Field(ge=0)] = Field(20.0, description="A6 window before the end, s")
+    settle_time: _scenario_field("settle_time")  # type: ignore[valid-type]
     integration: IntegrationModel = Field(default_factory=IntegrationModel)
     params: ParamsModel = Field(default_factory=ParamsModel)
-    controller: Literal["crossing", "orca"] = Field("crossing", description="crossing: eq. (57); orca: RVO2 baseline")
+    controller: _scenario_field("controller")  # type: ignore[valid-type]
     orca: OrcaModel = Field(default_factory=OrcaModel)
     robot: RobotModel = Field(default_factory=RobotModel)
     groups: list[GroupModel] = Field(description="the swarms; may be empty while a program is drawn")

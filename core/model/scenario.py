@@ -137,11 +137,16 @@ class Scenario:
     duration: float
     params: Params
     groups: tuple[Group, ...]
-    settle_time: float = 20.0
+    settle_time: float = setting(20.0, "s: the window before the end in which A6 looks for interactions", Rule(ge=0))
     integration: Integration = dataclasses.field(default_factory=Integration)
-    controller: ControllerName = "crossing"
+    controller: ControllerName = setting(
+        "crossing", "crossing: eq. (57); orca: the RVO2 baseline", Rule(choices=CONTROLLERS)
+    )
     orca: OrcaParams = dataclasses.field(default_factory=OrcaParams)
     robot: RobotLimits = dataclasses.field(default_factory=RobotLimits)
+
+    def __post_init__(self) -> None:
+        check_settings(self, "scenario")
 
     @property
     def n_steps(self) -> int:

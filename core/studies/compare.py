@@ -7,7 +7,6 @@ import dataclasses
 import io
 from typing import Any
 
-from core.checks import dynamic
 from core.checks.summary import summarize
 from core.model.scenario import Scenario
 from core.results.run import Run
@@ -24,18 +23,18 @@ METRICS = (
 )
 
 
-def metrics(run: Run) -> dict[str, Any]:
-    """The comparison's columns for one run; "tracking below 1 % from" is where condition (8) settles
-    (``dynamic.tracking_condition``), None when it does not hold at the end."""
-    checker = dynamic.check_run(run)
-    flags = dynamic.dynamic_checks(run, checker)
+def metrics(run: Run, summary: dict[str, Any]) -> dict[str, Any]:
+    """The comparison's columns for one run, read from its summary (``summarize(run)``): the checks
+    are not run again. "tracking below 1 % from" is where condition (8) settles, None when it does not
+    hold at the end."""
+    c = summary["conditions"]
     return {
         "max_mixup": float(run.mixup.max()),
         "min_distance": float(run.min_distance.min()),
         "final_tracking_error": float(run.tracking_error[-1]),
-        "crossing_finished_t": checker.last_interaction,
-        "tracking_1pct_t": dynamic.tracking(run).settled_t,
-        "collision_intervals": sum(1 for f in flags if f.check == "(7)"),
+        "crossing_finished_t": summary["last_interaction_t"],
+        "tracking_1pct_t": c["tracking"]["settled_t"],
+        "collision_intervals": sum(1 for f in summary["flags"] if f["check"] == "(7)"),
         "completed": run.completed,
     }
 
@@ -44,7 +43,8 @@ def compare(scenario: Scenario, **kwargs: Any) -> tuple[Run, Run, dict[str, Any]
     """Run both controllers; returns (crossing run, ORCA run, comparison)."""
     crossing = simulate(dataclasses.replace(scenario, controller="crossing"), **kwargs)
     orca = simulate(dataclasses.replace(scenario, controller="orca"), **kwargs)
-    a, b = metrics(crossing), metrics(orca)
+    summaries = {"crossing": summarize(crossing), "orca": summarize(orca)}
+    a, b = metrics(crossing, summaries["crossing"]), metrics(orca, summaries["orca"])
     ratio = b["max_mixup"] / a["max_mixup"] if a["max_mixup"] > 0 else None
     table = {
         "format": COMPARISON_FORMAT,
@@ -52,7 +52,7 @@ def compare(scenario: Scenario, **kwargs: Any) -> tuple[Run, Run, dict[str, Any]
         "crossing": a,
         "orca": b,
         "mixup_ratio_orca_to_crossing": ratio,
-        "summaries": {"crossing": summarize(crossing), "orca": summarize(orca)},
+        "summaries": summaries,
     }
     return crossing, orca, table
 

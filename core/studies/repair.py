@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from core.checks.conditions import verdicts
 from core.checks.summary import summarize
 from core.files import scenario_file
 from core.geometry.desired import DesiredTrajectory
@@ -361,10 +362,8 @@ def verify(
         summary = summarize(run)
         c = summary["conditions"]
         raised = sorted({f["check"] for f in summary["flags"]})
-        ok = (
-            c["mixup"]["holds"] and c["min_distance"]["holds"] and c["tracking"]["holds"] and summary["stop"] is None
-            and not [x for x in raised if x in REPAIRED_CHECKS or x not in allowed]
-        )  # fmt: skip
+        held = verdicts(summary)
+        ok = held.all_hold and not held.stopped and not [x for x in raised if x in REPAIRED_CHECKS or x not in allowed]
         stop = summary["stop"]
         results.append({
             "mode": label,

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from core.checks.conditions import verdicts
 from core.checks.dynamic import TRACKING_TOLERANCE
 from core.checks.summary import summarize
 from core.control.perception import Perception, Perturbation, Streams, dropout_steps, place
@@ -98,13 +99,14 @@ def result_row(index: int, run: Run, summary: dict[str, Any], perception: Percep
             min_distance = min(min_distance if min_distance is not None else math.inf, stop.value)
     ev = perception.events if perception is not None else None
     swarm = run.swarm
+    held = verdicts(summary)
     return {
         "run": index,
         "started": True,
-        "holds_6": c["mixup"]["holds"],
-        "holds_7": c["min_distance"]["holds"],
-        "holds_8": c["tracking"]["holds"],
-        "all_hold": c["mixup"]["holds"] and c["min_distance"]["holds"] and c["tracking"]["holds"],
+        "holds_6": held.mixup,
+        "holds_7": held.min_distance,
+        "holds_8": held.tracking,
+        "all_hold": held.all_hold,
         "max_mixup": max_mixup,
         "min_distance": min_distance,
         "tracking_ratio": c["tracking"]["ratio_to_peak"],

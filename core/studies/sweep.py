@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from core.checks.conditions import verdicts
 from core.checks.summary import summarize
 from core.files import scenario_file
 from core.model.params import Params
@@ -83,17 +84,17 @@ def run_combination(document: dict[str, Any], combo: dict[str, float]) -> dict[s
         row.update(stop=f"refused: {err}", all_hold=False, wall_s=round(time.perf_counter() - start, 3))
         return row
     summary = summarize(run)
-    found = metrics(run)
-    c = summary["conditions"]
+    found = metrics(run, summary)
+    held = verdicts(summary)
     row.update(
         max_mixup=found["max_mixup"],
         min_distance=found["min_distance"],
         final_tracking_error=found["final_tracking_error"],
         crossing_finished_t=found["crossing_finished_t"],
-        holds_6=c["mixup"]["holds"],
-        holds_7=c["min_distance"]["holds"],
-        holds_8=c["tracking"]["holds"],
-        all_hold=c["mixup"]["holds"] and c["min_distance"]["holds"] and c["tracking"]["holds"],
+        holds_6=held.mixup,
+        holds_7=held.min_distance,
+        holds_8=held.tracking,
+        all_hold=held.all_hold,
         stop="" if run.stop is None else run.stop.condition or run.stop.reason,
         flags=" ".join(sorted({f["check"] for f in summary["flags"]})),
         wall_s=round(time.perf_counter() - start, 3),

@@ -44,7 +44,7 @@ def test_a_late_second_move_that_has_not_settled_violates_8():
     assert c["peak"] == e[after].max() and c["final"] == e[-1]
     flags = [f for f in dynamic.dynamic_checks(run) if f.check == "(8)"]
     assert len(flags) == 1 and "t = 15 s" in flags[0].detail
-    assert compare.metrics(run)["tracking_1pct_t"] is None
+    assert compare.metrics(run, summary.summarize(run))["tracking_1pct_t"] is None
 
 
 def test_the_same_program_run_long_enough_holds_and_settles_after_the_last_waypoint():
@@ -58,7 +58,7 @@ def test_the_same_program_run_long_enough_holds_and_settles_after_the_last_waypo
     assert 15.0 < expected < 30.0
     c = summary.summarize(run)["conditions"]["tracking"]
     assert c["holds"] is True and c["settled_t"] == expected
-    assert compare.metrics(run)["tracking_1pct_t"] == expected
+    assert compare.metrics(run, summary.summarize(run))["tracking_1pct_t"] == expected
     assert not [f for f in dynamic.dynamic_checks(run) if f.check == "(8)"]
 
 
@@ -71,7 +71,7 @@ def test_a_program_that_starts_on_its_places_and_moves_later_converges():
     assert e[0] == 0.0 and e[-1] > 0.0
     c = summary.summarize(run)["conditions"]["tracking"]
     assert c["holds"] is True and c["since_t"] == 5.0
-    settled = compare.metrics(run)["tracking_1pct_t"]
+    settled = compare.metrics(run, summary.summarize(run))["tracking_1pct_t"]
     assert settled is not None and 5.0 < settled < 20.0
     k = int(np.searchsorted(run.t, settled))
     assert np.all(e[k:] <= 0.01 * e[run.t >= 5.0].max()) and e[k - 1] > 0.01 * e[run.t >= 5.0].max()
