@@ -324,13 +324,13 @@ class Player:
             info.t,
             z=info.z,
             v=info.v,
+            z_d=info.z_d,
             v_d=info.v_d,
             mix=info.output.mixup,
             nz_pairs=info.output.nz_pairs,
             nv_pairs=info.output.nv_active_pairs,
             min_distance=info.measurement.min_distance,
             min_pair=info.measurement.min_pair,
-            tracking_error=info.measurement.tracking_error,
         )
         flags = list(token.static_flags) + token.checker.flags_so_far()
         with self._lock:

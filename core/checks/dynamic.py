@@ -15,7 +15,7 @@ import dataclasses
 import numpy as np
 import numpy.typing as npt
 
-from core.checks.conditions import COLLISION_TOLERANCE
+from core.checks.conditions import COLLISION_TOLERANCE, TrackingVerdict, TrackingWatch, robot_errors
 from core.checks.intervals import Intervals
 from core.checks.static import Flag
 from core.control.terms import formation
@@ -33,110 +33,11 @@ INTERACTION_SPEED_TOLERANCE = 1e-5
 (the cone's direction is meaningless there and the term is negligible); counts for A3, A6 and the time
 the crossing finished. The controller itself uses the exact active set."""
 
-TRACKING_TOLERANCE = 0.01
-"""Condition (8) holds when the tracking error at the end of the run is at most this fraction of
-its peak since the last change of the desired positions (see ``tracking_condition``)."""
-
 PICTURE_TOLERANCE = 0.25
 """A storyboard's picture k is reached when, at some state between t_k and the start of the next
 morph (the end of the run for the last), every robot of the group is within this fraction of R_safe
 of its place in the picture, both taken relative to the group's centre (the shape, wherever the
 path has the group: where the group is, is condition (8)'s)."""
-
-TRACKING_NEGLIGIBLE = 1e-9
-"""m: a tracking error whose peak (since the last change of z^d) is below this counts as none at all."""
-
-
-def last_desired_change(scenario: Scenario) -> float:
-    """The time of the last change of the desired positions z^d, s (0 if they never change).
-
-    A step path changes z^d at each waypoint time (from the second waypoint on, where the point
-    moves); a smooth path changes it continuously up to such a waypoint. Either way the last change
-    is the latest waypoint time whose point differs from the one before. A storyboard changes it
-    until the end of its last morph (sigma(t) is part of z^d). It may lie after the end of the run
-    (a path still moving when the run ends).
-    """
-    last = max((key.time for g in scenario.groups for key in g.keys[1:]), default=0.0)
-    for g in scenario.groups:
-        moves = np.flatnonzero(np.any(np.diff(g.path.points, axis=0) != 0, axis=1))
-        if moves.size:
-            last = max(last, float(g.path.times[moves[-1] + 1]))
-    return last
-
-
-@dataclasses.dataclass(frozen=True)
-class TrackingSummary:
-    """Condition (8) over one run, from ``tracking_condition``.
-
-    Attributes:
-        initial: tracking error at t = 0, m.
-        since: the last change of the desired positions, s (the start of the window).
-        peak: the largest tracking error from ``since`` to the end, m (the final one if the run
-            ended before ``since``: z^d was still changing).
-        final: tracking error at the end of the run, m.
-        settled_t: the first time from which the error stays at or below TRACKING_TOLERANCE x peak
-            to the end, s, or None when the final error is above it.
-        completed: the run reached its duration.
-    """
-
-    initial: float
-    since: float
-    peak: float
-    final: float
-    settled_t: float | None
-    completed: bool
-
-    @property
-    def ratio_to_peak(self) -> float:
-        return self.final / self.peak if self.peak > 0 else 0.0
-
-    @property
-    def holds(self) -> bool:
-        return self.completed and (self.peak < TRACKING_NEGLIGIBLE or self.final <= TRACKING_TOLERANCE * self.peak)
-
-    def as_dict(self) -> dict[str, object]:
-        return {
-            "initial": self.initial,
-            "since_t": self.since,
-            "peak": self.peak,
-            "final": self.final,
-            "ratio_to_peak": self.ratio_to_peak,
-            "settled_t": self.settled_t,
-            "holds": self.holds,
-        }
-
-
-def tracking_condition(t: Array, error: Array, since: float, completed: bool) -> TrackingSummary:
-    """Condition (8), the one definition every check and report uses.
-
-    (8) holds when the tracking error e(t) = sqrt(sum over robots of ||z_ij - z_ij^d||^2) (m) at the
-    end of the run is at most TRACKING_TOLERANCE (1 %) of its peak measured since the last change of
-    the desired positions z^d (``last_desired_change``: since the last waypoint time of a step path,
-    the end of the last move of a smooth one, t = 0 if z^d never changes), and the run completed.
-
-    Args:
-        t: (S,) state times, s.
-        error: (S,) tracking error e at those times, m.
-        since: the last change of z^d, s.
-        completed: the run reached its duration.
-    """
-    if not t.size:
-        return TrackingSummary(0.0, since, 0.0, 0.0, None, completed)
-    window = t >= since
-    if not np.any(window):  # z^d still changing at the end: the window is the last state alone
-        window = np.arange(t.size) == t.size - 1
-    first = int(np.argmax(window))
-    peak = float(error[window].max())
-    final = float(error[-1])
-    settled: float | None = None
-    if peak < TRACKING_NEGLIGIBLE:
-        settled = float(t[first])
-    else:
-        above = np.flatnonzero(error[first:] > TRACKING_TOLERANCE * peak)
-        k = first + (int(above[-1]) + 1 if above.size else 0)
-        settled = float(t[k]) if k < t.size else None
-    return TrackingSummary(float(error[0]), since, peak, final, settled, completed)
-
 
 @dataclasses.dataclass
 class Picture:
@@ -232,9 +133,7 @@ class RunChecker:
         self.collision = Intervals(worst="min")
         self.last_interaction: float | None = None
         self._recent: collections.deque[tuple[float, IndexArray]] = collections.deque()
-        self._tracking_t: list[float] = []
-        self._tracking_error: list[float] = []
-        self.tracking_since = last_desired_change(scenario)
+        self.tracking_watch = TrackingWatch(scenario, swarm.n_robots)
         self.t = 0.0
         from core.geometry.storyboard import Formation
 
@@ -249,21 +148,20 @@ class RunChecker:
         *,
         z: Array,
         v: Array,
+        z_d: Array,
         v_d: Array,
         mix: Array,
         nz_pairs: IndexArray,
         nv_pairs: IndexArray,
         min_distance: float,
         min_pair: tuple[int, int],
-        tracking_error: float,
     ) -> None:
-        """Check state k (time t): positions z, velocities v, desired velocities v_d, mix-up entries mix
-        (all (N, 2)), the pairs in N^z and in the active cone, the closest pair and the tracking error
-        sqrt(sum ||z - z^d||^2) (m)."""
+        """Check state k (time t): positions z, velocities v, desired positions z_d and velocities v_d,
+        mix-up entries mix (all (N, 2)), the pairs in N^z and in the active cone, the closest pair."""
         p = self.scenario.params
         self.t = t
-        self._tracking_t.append(t)
-        self._tracking_error.append(tracking_error)
+        errors = robot_errors(z, z_d)
+        self.tracking_watch.add(t, errors)
 
         nv_pairs = nv_pairs.reshape(-1, 2)
         if len(nv_pairs):
@@ -336,18 +234,15 @@ class RunChecker:
             for it in intervals.items
         ]
 
-    def tracking(self, completed: bool) -> TrackingSummary:
-        """Condition (8) over the states added so far."""
-        return tracking_condition(
-            np.array(self._tracking_t), np.array(self._tracking_error), self.tracking_since, completed
-        )
+    def tracking(self, completed: bool) -> TrackingVerdict:
+        """Condition (8) over the states added so far (``core.checks.conditions.tracking_condition``)."""
+        return self.tracking_watch.verdict(completed)
 
-    def finish(self, stop: Stop | None, final_errors: Array | None = None) -> list[Flag]:
+    def finish(self, stop: Stop | None) -> list[Flag]:
         """Every flag of the run, once its last state has been added.
 
         Args:
             stop: why the run ended early, or None.
-            final_errors: (N,) per-robot ||z - z^d|| at the end, to name the worst robots for (8).
         """
         flags = self.flags_so_far()
         for picture in self.pictures:
@@ -372,25 +267,36 @@ class RunChecker:
             )
         tracking = self.tracking(completed=stop is None)
         if not tracking.holds:
-            worst = np.argsort(-final_errors)[:3] if final_errors is not None else np.zeros(0, np.int64)
-            flags.append(
-                Flag(
-                    "(8)",
-                    self.t,
-                    self.t,
-                    self._ids(set(worst.tolist())),
-                    f"tracking has not converged: the final tracking error {tracking.final:.4g} m is "
-                    f"{100 * tracking.ratio_to_peak:.3g} % of its peak {tracking.peak:.4g} m since the last change "
-                    f"of the desired positions at t = {tracking.since:g} s (needs <= {100 * TRACKING_TOLERANCE:g} %"
-                    + (")" if tracking.completed else "; the run stopped early)"),
-                    tracking.final,
-                )
-            )
+            flags.append(self._tracking_flag(tracking, stop))
         if stop is not None and stop.reason == "barrier":
             value = stop.value if np.isfinite(stop.value) else float("nan")
             a3 = [f for f in flags if f.check == "A3"]
             flags.append(Flag("barrier", stop.t, stop.t, tuple(stop.robots), explain_stop(stop, a3), value))
         return order_flags(flags)
+
+
+    def _tracking_flag(self, tracking: TrackingVerdict, stop: Stop | None) -> Flag:
+        a, b = tracking.window
+        robots = self._ids(set(tracking.robots or ((tracking.robot,) if tracking.robot >= 0 else ())))
+        who = self.swarm.robot_id(tracking.robot) if tracking.robot >= 0 else "no robot"
+        if stop is not None:
+            detail = (
+                f"the run stopped early (t = {self.t:.6g} s of {self.scenario.duration:g} s), so (8) cannot be shown: "
+                f"at the last state robot {who} is {tracking.final_m:.4g} m from its desired position"
+            )
+        else:
+            settled = (
+                f"; every robot is within it only from t = {tracking.settled_at:g} s, less than the settle time "
+                f"of {self.scenario.settle_time:g} s before the end"
+                if tracking.settled_at is not None
+                else "; still beyond it at the end"
+            )
+            detail = (
+                f"tracking has not settled: over the last {self.scenario.settle_time:g} s (t = {a:g}..{b:g} s) "
+                f"robot {who} is up to {tracking.worst_m:.4g} m from its desired position (at t = {tracking.t:g} s), "
+                f"over the tolerance of {tracking.tolerance_m:.4g} m{settled}"
+            )
+        return Flag("(8)", a if stop is None else self.t, self.t, robots, detail, tracking.worst_m)
 
 
 FLAG_ORDER: tuple[str, ...] = (
@@ -443,15 +349,15 @@ def _steps_index(step: IndexArray, n_states: int) -> IndexArray:
 
 
 def iter_states(run: Run):
-    """(k, z, v, v_d) of every recorded state, read from the record block by block (memory: one block)."""
+    """(k, z, v, z_d, v_d) of every recorded state, read from the record block by block (memory: one block)."""
     k = 0
     for block in run.blocks():
         for j in range(len(block.t)):
-            yield k, block.z[j], block.v[j], block.v_d[j]
+            yield k, block.z[j], block.v[j], block.z_d[j], block.v_d[j]
             k += 1
     last = run.record.last_state()
     if last is not None and k < run.n_states:
-        yield k, last["z"], last["v"], last["v_d"]
+        yield k, last["z"], last["v"], last["z_d"], last["v_d"]
 
 
 def check_run(run: Run) -> RunChecker:
@@ -462,43 +368,28 @@ def check_run(run: Run) -> RunChecker:
     sigma_of = checker.formation
     nz_at = _steps_index(run.nz_step, run.n_states)
     nv_at = _steps_index(run.nv_step, run.n_states)
-    for k, z, v, v_d in iter_states(run):
+    for k, z, v, z_d, v_d in iter_states(run):
         checker.add_state(
             k,
             float(run.t[k]),
             z=z,
             v=v,
+            z_d=z_d,
             v_d=v_d,
             mix=formation.mixup(run.swarm.laplacian, z, sigma_of(float(run.t[k]))[0]),
             nz_pairs=run.nz_pairs[nz_at[k] : nz_at[k + 1]],
             nv_pairs=run.nv_pairs[nv_at[k] : nv_at[k + 1]],
             min_distance=float(run.min_distance[k]),
             min_pair=(int(run.min_pair[k, 0]), int(run.min_pair[k, 1])),
-            tracking_error=float(run.tracking_error[k]),
         )
     return checker
 
 
 def dynamic_checks(run: Run, checker: RunChecker | None = None) -> list[Flag]:
     """Every check that needs the simulation, for a finished (or stopped) run."""
-    if run.aggregates is not None:
-        final_errors = run.aggregates.final_errors
-    else:
-        last = run.record.last_state() if run.n_states else None
-        final_errors = np.linalg.norm(last["z"] - last["z_d"], axis=1) if last is not None else None
-    return (checker or check_run(run)).finish(run.stop, final_errors)
+    return (checker or check_run(run)).finish(run.stop)
 
 
 def last_interaction_time(run: Run) -> float | None:
     """Time of the last state with a pair in N^z or moving in the active velocity cone, or None."""
     return check_run(run).last_interaction
-
-
-def tracking(run: Run) -> TrackingSummary:
-    """Condition (8) of a run (``tracking_condition`` on its recorded tracking error)."""
-    return tracking_condition(run.t, run.tracking_error, last_desired_change(run.scenario), run.completed)
-
-
-def tracking_summary(run: Run) -> dict[str, object]:
-    """Initial, peak (since the last change of z^d) and final tracking error, m, and whether (8) holds."""
-    return tracking(run).as_dict()

@@ -33,6 +33,8 @@ def summarize(run: Run) -> dict[str, Any]:
         "integration": {"method": run.scenario.integration.method, "substeps": run.scenario.integration.substeps},
         "duration": run.scenario.duration,
         "settle_time": run.scenario.settle_time,
+        "tracking_tolerance_m": run.scenario.tracking_tolerance_m,
+        "picture_tolerance_m": run.scenario.picture_tolerance_m,
         "t_end": float(run.t[-1]),
         "n_robots": run.swarm.n_robots,
         "n_steps": run.n_inputs,
@@ -62,8 +64,10 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"eps = {mix['bound']:g}: {mark(mix['holds'])}",
         f"  (7) min distance   {dist['worst']:.4g} m at t = {dist['t']:g} s ({' - '.join(dist['robots'])}), "
         f"2r = {dist['bound']:g}: {mark(dist['holds'])}",
-        f"  (8) tracking error {track['peak']:.4g} m peak since t = {track['since_t']:g} s -> {track['final']:.4g} m "
-        f"({100 * track['ratio_to_peak']:.3g} % of peak, needs <= 1 %): {mark(track['holds'])}",
+        f"  (8) tracking       worst robot {track['worst_m']:.4g} m from its place over t = "
+        f"{track['window'][0]:g}..{track['window'][1]:g} s ({track['robot']}), tolerance {track['tolerance_m']:.4g} m"
+        + (f", within it from t = {track['settled_at']:g} s" if track["settled_at"] is not None else "")
+        + f": {mark(track['holds'])}",
     ]
     last = summary["last_interaction_t"]
     lines.append(f"  last interaction at t = {last:g} s" if last is not None else "  no interactions")

@@ -250,6 +250,8 @@ class ScenarioModel(_Strict):
     description: str = ""
     duration: Positive = Field(description="s")
     settle_time: _scenario_field("settle_time")  # type: ignore[valid-type]
+    tracking_tolerance: _scenario_field("tracking_tolerance")  # type: ignore[valid-type]
+    picture_tolerance: _scenario_field("picture_tolerance")  # type: ignore[valid-type]
     integration: IntegrationModel = Field(default_factory=IntegrationModel)
     params: ParamsModel = Field(default_factory=ParamsModel)
     controller: _scenario_field("controller")  # type: ignore[valid-type]
@@ -840,11 +842,17 @@ def to_scenario(
         params=Params(**model.params.model_dump()),
         groups=tuple(groups),
         settle_time=model.settle_time,
+        tracking_tolerance=model.tracking_tolerance,
+        picture_tolerance=model.picture_tolerance,
         integration=Integration(method=model.integration.method, substeps=model.integration.substeps),
         controller=model.controller,
         orca=OrcaParams(**model.orca.model_dump()),
         robot=RobotLimits(**model.robot.model_dump()),
     )
+
+
+def _float_or_none(value: float | None) -> float | None:
+    return None if value is None else float(value)
 
 
 def _points(array: np.ndarray) -> list[list[float]]:
@@ -934,6 +942,7 @@ def to_document(scenario: Scenario, *, resolve_graphs: bool = False, version: in
         "description": scenario.description,
         "duration": float(scenario.duration),
         "settle_time": float(scenario.settle_time),
+        **{name: _float_or_none(getattr(scenario, name)) for name in ("tracking_tolerance", "picture_tolerance")},
         "integration": {"method": scenario.integration.method, "substeps": scenario.integration.substeps},
         "params": {f.name: float(getattr(scenario.params, f.name)) for f in dataclasses.fields(scenario.params)},
         "controller": scenario.controller,

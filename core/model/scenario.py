@@ -16,11 +16,16 @@ import scipy.sparse
 
 from core.model import graphs
 from core.model.desired_path import DesiredPath
-from core.model.params import OrcaParams, Params, RobotLimits, Rule, check_settings, setting
+from core.model.params import POSITIVE_OR_NONE, OrcaParams, Params, RobotLimits, Rule, check_settings, setting
 
 IntegrationMethod = Literal["zoh", "rk4"]
 ControllerName = Literal["crossing", "orca"]
 CONTROLLERS: tuple[str, ...] = ("crossing", "orca")
+TRACKING_FRACTION = 0.1
+"""The default tolerance of condition (8), as a fraction of R_safe (0.036 m with Table 1): a robot
+this close to its place is well inside the repulsion radius of its neighbours' places."""
+PICTURE_FRACTION = 0.25
+"""The default tolerance of a picture, as a fraction of R_safe (0.09 m with Table 1)."""
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -125,7 +130,12 @@ class Scenario:
         duration: run length, s.
         params: controller parameters.
         groups: the swarms, in order.
-        settle_time: A6 looks for interactions within this many seconds before the end, s.
+        settle_time: A6 looks for interactions within this many seconds before the end, and (8)
+            asks every robot to stay near its place over them, s.
+        tracking_tolerance: (8) holds when every robot stays within this distance of its desired
+            position over the last ``settle_time`` seconds, m; None: ``TRACKING_FRACTION`` R_safe.
+        picture_tolerance: a storyboard's picture stands when every robot of the group is within
+            this distance of its place in it, m; None: ``PICTURE_FRACTION`` R_safe.
         integration: how the closed loop is integrated.
         controller: ``"crossing"`` (eq. 57, the default) or ``"orca"`` (the RVO2 baseline).
         orca: settings of the ORCA baseline.
@@ -137,7 +147,18 @@ class Scenario:
     duration: float
     params: Params
     groups: tuple[Group, ...]
-    settle_time: float = setting(20.0, "s: the window before the end in which A6 looks for interactions", Rule(ge=0))
+    settle_time: float = setting(
+        20.0, "s: the final window of the run: A6 looks for interactions in it, (8) for every robot near its place",
+        Rule(ge=0),
+    )
+    tracking_tolerance: float | None = setting(
+        None, "m: (8) holds when every robot stays this close to its desired position over the settle time; "
+        "null: 0.1 R_safe", POSITIVE_OR_NONE,
+    )
+    picture_tolerance: float | None = setting(
+        None, "m: a picture stands when every robot of the group is this close to its place in it; "
+        "null: 0.25 R_safe", POSITIVE_OR_NONE,
+    )
     integration: Integration = dataclasses.field(default_factory=Integration)
     controller: ControllerName = setting(
         "crossing", "crossing: eq. (57); orca: the RVO2 baseline", Rule(choices=CONTROLLERS)
@@ -147,6 +168,20 @@ class Scenario:
 
     def __post_init__(self) -> None:
         check_settings(self, "scenario")
+
+    @property
+    def tracking_tolerance_m(self) -> float:
+        """The tolerance of condition (8), m: ``tracking_tolerance``, or TRACKING_FRACTION R_safe."""
+        if self.tracking_tolerance is not None:
+            return float(self.tracking_tolerance)
+        return TRACKING_FRACTION * self.params.safe_radius
+
+    @property
+    def picture_tolerance_m(self) -> float:
+        """The tolerance of a picture, m: ``picture_tolerance``, or PICTURE_FRACTION R_safe."""
+        if self.picture_tolerance is not None:
+            return float(self.picture_tolerance)
+        return PICTURE_FRACTION * self.params.safe_radius
 
     @property
     def n_steps(self) -> int:

@@ -99,8 +99,8 @@ class Recorder:
             self.writer.add_events(k, "nv", out.nv_active_pairs)
         self._sat = np.asarray(out.saturated, dtype=np.int64).ravel()
         self.checker.add_state(
-            k, t, z=z, v=v, v_d=v_d, mix=out.mixup, nz_pairs=out.nz_pairs, nv_pairs=out.nv_active_pairs,
-            min_distance=float(dist), min_pair=(int(i), int(j)), tracking_error=measurement.tracking_error,
+            k, t, z=z, v=v, z_d=z_d, v_d=v_d, mix=out.mixup, nz_pairs=out.nz_pairs, nv_pairs=out.nv_active_pairs,
+            min_distance=float(dist), min_pair=(int(i), int(j)),
         )  # fmt: skip
         self._pending = (t, z, v, z_d, v_d, u_d)
         self._row = (t, measurement.mixup_robot, float(dist), int(i), int(j), measurement.tracking_error,
@@ -140,10 +140,9 @@ class Recorder:
             last = {"z": z, "v": v, "z_d": z_d, "v_d": v_d, "u_d": u_d}
         if self.writer is not None:
             self.writer.finish(states, last, stop_json(stop))
-        final_errors = np.linalg.norm(last["z"] - last["z_d"], axis=1) if last is not None else None
         path = self.writer.path if self.writer is not None else None
         run = Run(scenario, self.swarm, path, states, stop=stop, owner=self.temp)
-        run.aggregates = Aggregates(self.checker, final_errors, self.limits)
+        run.aggregates = Aggregates(self.checker, self.limits)
         return run
 
 
@@ -154,9 +153,7 @@ def stop_json(stop: Any) -> str:
 
 @dataclasses.dataclass
 class Aggregates:
-    """What the summary needs, gathered while the run went: the checker, the final per-robot
-    tracking errors ((N,) ||z - z^d||, m, for naming the worst robots of (8)), the limits."""
+    """What the summary needs, gathered while the run went: the checker and the limits."""
 
     checker: Any  # core.checks.dynamic.RunChecker
-    final_errors: Array | None
     limits: Any  # core.checks.limits.LimitTracker

@@ -16,24 +16,24 @@ COMPARISON_FORMAT = "massgame.comparison/1"
 METRICS = (
     ("max_mixup", "max mix-up index (m)"),
     ("min_distance", "min distance (m)"),
-    ("final_tracking_error", "final tracking error (m)"),
+    ("tracking_worst_m", "(8) farthest robot, final window (m)"),
     ("crossing_finished_t", "crossing finished at (s)"),
-    ("tracking_1pct_t", "tracking below 1 % from (s)"),
+    ("tracking_settled_t", "(8) every robot settled from (s)"),
     ("collision_intervals", "collision intervals (7)"),
 )
 
 
 def metrics(run: Run, summary: dict[str, Any]) -> dict[str, Any]:
     """The comparison's columns for one run, read from its summary (``summarize(run)``): the checks
-    are not run again. "tracking below 1 % from" is where condition (8) settles, None when it does not
-    hold at the end."""
+    are not run again. (8)'s columns: the farthest any robot is from its desired position over the
+    final window, and when every robot came within the tolerance for good (None: not by the end)."""
     c = summary["conditions"]
     return {
         "max_mixup": float(run.mixup.max()),
         "min_distance": float(run.min_distance.min()),
-        "final_tracking_error": float(run.tracking_error[-1]),
+        "tracking_worst_m": c["tracking"]["worst_m"],
         "crossing_finished_t": summary["last_interaction_t"],
-        "tracking_1pct_t": c["tracking"]["settled_t"],
+        "tracking_settled_t": c["tracking"]["settled_at"],
         "collision_intervals": sum(1 for f in summary["flags"] if f["check"] == "(7)"),
         "completed": run.completed,
     }

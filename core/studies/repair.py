@@ -376,7 +376,7 @@ def verify(
             "epsilon": c["mixup"]["bound"],
             "min_distance": c["min_distance"]["worst"],
             "collision_distance": c["min_distance"]["bound"],
-            "converged_t": c["tracking"]["settled_t"],
+            "converged_t": c["tracking"]["settled_at"],
             "crossing_finished_t": summary["last_interaction_t"],
             "flags": [
                 {"check": f["check"], "t_start": f["t_start"], "robots": f["robots"][:50]} for f in summary["flags"]

@@ -19,7 +19,6 @@ from typing import Any
 import numpy as np
 
 from core.checks.conditions import verdicts
-from core.checks.dynamic import TRACKING_TOLERANCE
 from core.checks.summary import summarize
 from core.control.perception import Perception, Perturbation, Streams, dropout_steps, place
 from core.files import scenario_file
@@ -32,11 +31,11 @@ WILSON_Z = 1.959963984540054
 """The standard normal quantile of 97.5 %: a two-sided 95 % interval."""
 
 RUN_COLUMNS = (
-    "run", "started", "holds_6", "holds_7", "holds_8", "all_hold", "max_mixup", "min_distance", "tracking_ratio",
-    "final_tracking_error", "stop", "stop_t", "brakes", "brakes_collision", "brakes_formation", "braking_robots",
+    "run", "started", "holds_6", "holds_7", "holds_8", "all_hold", "max_mixup", "min_distance", "tracking_worst_m",
+    "tracking_settled_at", "stop", "stop_t", "brakes", "brakes_collision", "brakes_formation", "braking_robots",
     "dropped", "graph_split_t", "flags", "refused", "wall_s",
 )  # fmt: skip
-MARGINS = ("max_mixup", "min_distance", "tracking_ratio")
+MARGINS = ("max_mixup", "min_distance", "tracking_worst_m")
 
 
 def wilson_interval(successes: int, trials: int, z: float = WILSON_Z) -> tuple[float, float]:
@@ -109,8 +108,8 @@ def result_row(index: int, run: Run, summary: dict[str, Any], perception: Percep
         "all_hold": held.all_hold,
         "max_mixup": max_mixup,
         "min_distance": min_distance,
-        "tracking_ratio": c["tracking"]["ratio_to_peak"],
-        "final_tracking_error": c["tracking"]["final"],
+        "tracking_worst_m": c["tracking"]["worst_m"],
+        "tracking_settled_at": c["tracking"]["settled_at"],
         "stop": "" if stop is None else stop.condition or stop.reason,
         "stop_t": "" if stop is None else stop.t,
         "brakes": ev.brakes if ev else 0,
@@ -201,7 +200,7 @@ def study_summary(
         "could_not_start": len(rows) - n,
         "started": n,
         "shares": shares,
-        "bounds": {"epsilon": p.epsilon, "two_r": p.collision_distance, "tracking_ratio": TRACKING_TOLERANCE},
+        "bounds": {"epsilon": p.epsilon, "two_r": p.collision_distance, "tracking_m": scenario.tracking_tolerance_m},
         "margins": margins,
         "brakes": sum(int(r["brakes"] or 0) for r in started),
         "runs_with_brakes": sum(1 for r in started if int(r["brakes"] or 0) > 0),
@@ -231,7 +230,8 @@ def plot_margins(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path)
     what = {
         "max_mixup": ("max mix-up index over the run (m)", bounds["epsilon"], "eps", 1.0),
         "min_distance": ("min distance between two robots (m)", bounds["two_r"], "2r", 1.0),
-        "tracking_ratio": ("final tracking error / peak (%)", 100 * bounds["tracking_ratio"], "1 %", 100.0),
+        "tracking_worst_m": ("farthest robot from its place over the final window (m)", bounds["tracking_m"],
+                             "tolerance", 1.0),
     }
     started = [r for r in rows if _true(r["started"])]
     written = []
@@ -241,7 +241,7 @@ def plot_margins(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path)
         if values.size:
             ax.hist(values, bins=min(30, max(5, values.size // 2)), color="#4c72b0")
         ax.axvline(bound, color="#d62728", linestyle="--", label=f"{bound_name} = {bound:g}")
-        share = summary["shares"][{"max_mixup": "(6)", "min_distance": "(7)", "tracking_ratio": "(8)"}[key]]
+        share = summary["shares"][{"max_mixup": "(6)", "min_distance": "(7)", "tracking_worst_m": "(8)"}[key]]
         held = f"{share['held']} of {share['runs']} runs hold" if share["runs"] else "no run started"
         ax.set_title(f"{summary['scenario'][:50]}\n{held}; {perturbation_text(summary['perturbation'])}", fontsize=8)
         ax.set_xlabel(label)
@@ -312,9 +312,9 @@ def format_study(summary: dict[str, Any]) -> str:
                      f"{m['max_mixup']['max']:.4g} m (min, median, max; eps = {summary['bounds']['epsilon']:g})")
         lines.append(f"  min distance {m['min_distance']['min']:.4g} .. {m['min_distance']['median']:.4g} .. "
                      f"{m['min_distance']['max']:.4g} m (2r = {summary['bounds']['two_r']:g})")
-        ratio = m["tracking_ratio"]
-        lines.append(f"  tracking     {100 * ratio['min']:.3g} .. {100 * ratio['median']:.3g} .. "
-                     f"{100 * ratio['max']:.3g} % of peak at the end (needs <= 1 %)")  # fmt: skip
+        far = m["tracking_worst_m"]
+        lines.append(f"  tracking     {far['min']:.4g} .. {far['median']:.4g} .. {far['max']:.4g} m from its place "
+                     f"(the farthest robot over the final window; tolerance {summary['bounds']['tracking_m']:.4g} m)")
     if summary["stops"]:
         lines.append("  stopped at a barrier: " + ", ".join(f"{k} {v}" for k, v in summary["stops"].items()))
     lines.append(f"  brakes (a robot's perception at a barrier): {summary['brakes']} robot-periods in "

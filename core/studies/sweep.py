@@ -26,7 +26,7 @@ from core.studies.compare import metrics
 
 PARAMETERS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Params))
 RESULT_COLUMNS = (
-    "max_mixup", "min_distance", "final_tracking_error", "crossing_finished_t", "holds_6", "holds_7", "holds_8",
+    "max_mixup", "min_distance", "tracking_worst_m", "crossing_finished_t", "holds_6", "holds_7", "holds_8",
     "all_hold", "stop", "flags", "wall_s",
 )  # fmt: skip
 
@@ -89,7 +89,7 @@ def run_combination(document: dict[str, Any], combo: dict[str, float]) -> dict[s
     row.update(
         max_mixup=found["max_mixup"],
         min_distance=found["min_distance"],
-        final_tracking_error=found["final_tracking_error"],
+        tracking_worst_m=found["tracking_worst_m"],
         crossing_finished_t=found["crossing_finished_t"],
         holds_6=held.mixup,
         holds_7=held.min_distance,

@@ -38,7 +38,7 @@ def test_robustness_writes_shares_figures_and_the_worst_run(tmp_path, capsys):
     assert [int(r["run"]) for r in rows] == [0, 1, 2, 3]
     held = sum(r["holds_7"] == "True" for r in rows)
     assert summary["shares"]["(7)"]["held"] == held
-    for name in ("margin-max-mixup.png", "margin-min-distance.png", "margin-tracking-ratio.png"):
+    for name in ("margin-max-mixup.png", "margin-min-distance.png", "margin-tracking-worst-m.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     worst = read_run_folder(out / "worst-run")  # what `massgame serve` / export open
     assert worst is not None
@@ -129,7 +129,7 @@ def test_robustness_of_a_storyboard_program_runs_and_writes_its_outputs(tmp_path
     rows = list(csv.DictReader(open(out / "runs.csv")))
     assert len(rows) == 3 and all(r["stop"] == "" for r in rows), [r["stop"] for r in rows]
     assert summary["shares"]["(6)"]["held"] == 3 and summary["shares"]["(7)"]["held"] == 3
-    for name in ("margin-max-mixup.png", "margin-min-distance.png", "margin-tracking-ratio.png"):
+    for name in ("margin-max-mixup.png", "margin-min-distance.png", "margin-tracking-worst-m.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     worst = read_run_folder(out / "worst-run")
     assert worst is not None

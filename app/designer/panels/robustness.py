@@ -156,7 +156,7 @@ class RobustnessPanel(Panel):
 
 # The histograms' titles, as a person reads them (the keys are runs.csv's column names).
 MARGIN_TITLES = {"max_mixup": "Max mix-up per run", "min_distance": "Min distance per run",
-                 "tracking_ratio": "Final / peak tracking error per run"}  # fmt: skip
+                 "tracking_worst_m": "Farthest robot from its place, final window, per run"}  # fmt: skip
 
 
 def histogram(summary: dict, rows: list[dict], key: str) -> np.ndarray:
@@ -170,7 +170,7 @@ def histogram(summary: dict, rows: list[dict], key: str) -> np.ndarray:
     label, bound, scale = {
         "max_mixup": ("max mix-up (m)", bounds["epsilon"], 1.0),
         "min_distance": ("min distance (m)", bounds["two_r"], 1.0),
-        "tracking_ratio": ("final / peak tracking error (%)", 100 * bounds["tracking_ratio"], 100.0),
+        "tracking_worst_m": ("farthest robot from its place (m)", bounds["tracking_m"], 1.0),
     }[key]
     values = [scale * float(r[key]) for r in rows if r["started"] is True and r[key] not in ("", None)]
     fig, ax = plt.subplots(figsize=(3.6, 2.2), dpi=90)

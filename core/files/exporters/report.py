@@ -246,7 +246,7 @@ def report_html(run: RunFolder, *, edited: bool | None = None, folder: str | Non
     conditions = [
         ["(6) mix-up", f"{c['mixup']['worst']:.4g} m (eps {c['mixup']['bound']:g})", c["mixup"]["robot"], f"{c['mixup']['t']:g}", "yes" if c["mixup"]["holds"] else "NO"],
         ["(7) min distance", f"{c['min_distance']['worst']:.4g} m (2r {c['min_distance']['bound']:g})", " - ".join(c["min_distance"]["robots"]), f"{c['min_distance']['t']:g}", "yes" if c["min_distance"]["holds"] else "NO"],
-        ["(8) tracking", f"{c['tracking']['peak']:.4g} m peak since t = {c['tracking']['since_t']:g} s -> {c['tracking']['final']:.4g} m", "", f"{s['t_end']:g}", "yes" if c["tracking"]["holds"] else "NO"],
+        ["(8) tracking", f"{c['tracking']['worst_m']:.4g} m from its place over the last {s['settle_time']:g} s (tolerance {c['tracking']['tolerance_m']:.4g})", c["tracking"]["robot"] or "", f"{c['tracking']['t']:g}", "yes" if c["tracking"]["holds"] else "NO"],
     ]  # fmt: skip
     flags = [
         [

@@ -87,8 +87,8 @@ def test_a_flag_rings_only_the_robots_flagged_at_its_start():
         mix = np.zeros((n, 2))
         mix[over] = 1.0
         checker.add_state(
-            k, 0.1 * k, z=zero, v=zero, v_d=zero, mix=mix, nz_pairs=none, nv_pairs=none,
-            min_distance=1.0, min_pair=(0, 1), tracking_error=0.0,
+            k, 0.1 * k, z=zero, v=zero, z_d=zero, v_d=zero, mix=mix, nz_pairs=none, nv_pairs=none,
+            min_distance=1.0, min_pair=(0, 1),
         )  # fmt: skip
     (flag,) = [f for f in checker.flags_so_far() if f.check == "(6)"]
     assert len(flag.robots) == 5

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.checks import dynamic
+from core.checks import conditions, dynamic
 from core.checks.static import Flag
 from core.model.scenario import Swarm
 from core.results.run import Stop
@@ -72,24 +72,21 @@ def test_the_hint_rings_the_robots_flagged_first_and_counts_the_rest():
     assert "robots a/0, a/1, a/2, a/3 interact" in text and "more" not in text
 
 
-def test_tracking_of_no_state_is_zero_and_holds_only_if_completed():
-    none = dynamic.tracking_condition(np.zeros(0), np.zeros(0), 3.0, True)
-    assert (none.initial, none.since, none.peak, none.final, none.settled_t) == (0.0, 3.0, 0.0, 0.0, None)
-    assert none.holds and not dynamic.tracking_condition(np.zeros(0), np.zeros(0), 3.0, False).holds
-
-
 def test_tracking_as_dict_names_every_field():
     t = np.array([0.0, 1.0, 2.0, 3.0])
-    error = np.array([2.0, 4.0, 1.0, 0.02])
-    d = dynamic.tracking_condition(t, error, 0.0, True).as_dict()
-    assert d == {
-        "initial": 2.0,
-        "since_t": 0.0,
-        "peak": 4.0,
-        "final": 0.02,
-        "ratio_to_peak": 0.02 / 4.0,
-        "settled_t": 3.0,
-        "holds": True,
+    worst = np.array([2.0, 4.0, 0.05, 0.02])
+    sc = scenario(SIX)
+    verdict = conditions.tracking_condition(t, worst, np.array([0, 1, 2, 4]), tolerance=0.036, settle_time=1.0,
+                                            completed=True)  # fmt: skip
+    assert verdict.as_dict(Swarm.from_scenario(sc)) == {
+        "holds": False,
+        "tolerance_m": 0.036,
+        "worst_m": 0.05,
+        "settled_at": 3.0,
+        "window": [2.0, 3.0],
+        "t": 2.0,
+        "robot": "a/2",
+        "final_m": 0.02,
     }
 
 
@@ -126,8 +123,9 @@ def test_the_second_pass_over_the_record_finds_what_the_live_pass_found(groups, 
     assert again.last_interaction == live_checker.last_interaction
     assert again.tracking(True) == live_checker.tracking(True)
     # Fed every recorded state, the last one (kept apart from the timeline blocks) included.
-    assert again.t == run.t[-1] and len(again._tracking_t) == run.n_states
-    assert np.array_equal(again._tracking_error, run.tracking_error)
+    assert again.t == run.t[-1] and len(again.tracking_watch._t) == run.n_states
+    farthest = np.linalg.norm(run.z - run.z_d, axis=2).max(axis=1)
+    np.testing.assert_allclose(again.tracking_watch._worst, farthest, rtol=1e-12, atol=0)
 
 
 def test_steps_index_gives_each_states_slice():
@@ -139,30 +137,23 @@ def test_steps_index_gives_each_states_slice():
         assert offsets[k + 1] - offsets[k] == np.count_nonzero(step == k)
 
 
-def test_tracking_settles_from_the_window_start_when_its_peak_is_negligible():
-    t = np.array([0.0, 1.0, 2.0, 3.0])
-    # Large before the last change of z^d (t = 2), negligible after: settled when the window opens.
-    tiny = dynamic.tracking_condition(t, np.array([5.0, 5.0, 1e-12, 1e-12]), 2.0, True)
-    assert tiny.peak == 1e-12 and tiny.settled_t == 2.0 and tiny.holds
-    # A peak of exactly TRACKING_NEGLIGIBLE is not negligible: it settles once below 1 % of it.
-    edge = dynamic.tracking_condition(t, np.array([1e-9, 1e-9, 0.0, 0.0]), 0.0, True)
-    assert edge.peak == dynamic.TRACKING_NEGLIGIBLE and edge.settled_t == 2.0
-
-
 SIX = [group("a", TRIANGLE, [0.0, 0.0]), group("b", TRIANGLE, [5.0, 0.0])]  # a/0-2 are 0-2, b/0-2 are 3-5
 
 
 def feed(checker, n_states, *, pairs=None, moving=None, collide=(), errors=None):
     """Feed states at t = k s (k = 0 .. n_states - 1): ``pairs`` k -> N^z pairs, ``moving`` k -> desired
-    velocities, ``collide`` the steps whose closest pair (a/0, b/0) is 0.1 m apart."""
+    velocities, ``collide`` the steps whose closest pair (a/0, b/0) is 0.1 m apart, ``errors`` (S, 6)
+    each robot's distance from its desired position (along x)."""
     z = np.array(TRIANGLE + [[p[0] + 5.0, p[1]] for p in TRIANGLE])
     for k in range(n_states):
         v_d = np.zeros((6, 2)) if moving is None or k not in moving else moving[k]
+        z_d = z.copy()
+        if errors is not None:
+            z_d[:, 0] -= errors[k]
         checker.add_state(
-            k, float(k), z=z, v=np.zeros((6, 2)), v_d=v_d, mix=np.zeros((6, 2)),
+            k, float(k), z=z, v=np.zeros((6, 2)), z_d=z_d, v_d=v_d, mix=np.zeros((6, 2)),
             nz_pairs=np.array((pairs or {}).get(k, np.zeros((0, 2))), dtype=np.int64).reshape(-1, 2),
             nv_pairs=np.zeros((0, 2), dtype=np.int64), min_distance=0.1 if k in collide else 3.0, min_pair=(0, 3),
-            tracking_error=float(errors[k]) if errors is not None else 0.0,
         )  # fmt: skip
 
 
@@ -176,14 +167,16 @@ def checker_of(n_states, **kwargs):
 def test_finish_reports_a3_a6_7_and_8_with_their_robots_values_and_sentences():
     v_d = np.zeros((6, 2))
     v_d[0] = [0.5, 0.0]
-    errors = np.linspace(10.0, 1.0, 41)  # final 1 m is 10 % of the peak 10 m: (8) does not hold
+    errors = np.zeros((41, 6))
+    errors[:, 0] = np.linspace(10.0, 0.0, 41)  # a/0 settles at the end
+    errors[20:30, 3] = 0.5  # b/0 is beyond the tolerance in the final window (t >= 20), then a/1
+    errors[30:, 1] = np.linspace(0.3, 0.1, 11)
     sc, checker = checker_of(
         41, pairs={5: [[0, 3]], 6: [[0, 3]], 30: [[1, 4]], 31: [[2, 5]]}, moving={5: v_d, 6: v_d},
         collide=(10,), errors=errors,
     )  # fmt: skip
     assert sc.settle_time == 20.0
-    final_errors = np.array([0.1, 0.5, 0.3, 0.9, 0.05, 0.7])
-    flags = {f.check: f for f in checker.finish(None, final_errors)}
+    flags = {f.check: f for f in checker.finish(None)}
     assert set(flags) == {"A3", "A6", "(7)", "(8)"}
     a3 = flags["A3"]
     assert (a3.t_start, a3.t_end, a3.robots, a3.value) == (5.0, 6.0, ("a/0",), 0.5)  # b/0 is not moving
@@ -196,25 +189,29 @@ def test_finish_reports_a3_a6_7_and_8_with_their_robots_values_and_sentences():
     assert (collision.t_start, collision.t_end, collision.robots, collision.value) == (10.0, 10.0, ("a/0", "b/0"), 0.1)
     assert "0.1 m apart" in collision.detail and "2r = 0.24 m" in collision.detail
     eight = flags["(8)"]
-    assert (eight.t_start, eight.value) == (40.0, 1.0)
-    assert eight.robots == ("a/1", "b/0", "b/2")  # the three largest final errors: 0.9, 0.7, 0.5
-    assert "is 10 % of its peak 10 m" in eight.detail and "needs <= 1 %)" in eight.detail
+    assert (eight.t_start, eight.t_end, eight.value) == (20.0, 40.0, 10.0 / 40 * 20)  # a/0: 5 m at t = 20
+    assert eight.robots == ("a/0", "a/1", "b/0")  # every robot beyond the tolerance in the window
+    assert "over the last 20 s (t = 20..40 s) robot a/0 is up to 5 m" in eight.detail
+    assert "over the tolerance of 0.036 m" in eight.detail and "still beyond it at the end" in eight.detail
 
 
 def test_a6_counts_an_interaction_exactly_settle_time_before_the_end():
     _, checker = checker_of(41, pairs={20: [[1, 4]]})  # last interaction at t = 40 - 20
-    a6 = [f for f in checker.finish(None, None) if f.check == "A6"]
+    a6 = [f for f in checker.finish(None) if f.check == "A6"]
     assert len(a6) == 1 and (a6[0].t_start, a6[0].t_end) == (20.0, 20.0)
     _, checker = checker_of(41, pairs={19: [[1, 4]]})
-    assert not [f for f in checker.finish(None, None) if f.check == "A6"]
+    assert not [f for f in checker.finish(None) if f.check == "A6"]
 
 
-def test_8_without_final_errors_names_no_robot_and_says_the_run_stopped():
-    errors = np.linspace(10.0, 1.0, 11)
+def test_8_of_a_stopped_run_says_the_run_stopped():
+    errors = np.zeros((11, 6))
+    errors[:, 2] = np.linspace(10.0, 1.0, 11)
     _, checker = checker_of(11, errors=errors)
     stop = Stop("barrier", 10.0, "collision", ["a/0", "b/0"], float("inf"), MESSAGE)
-    flags = {f.check: f for f in checker.finish(stop, None)}
-    assert flags["(8)"].robots == () and flags["(8)"].detail.endswith("; the run stopped early)")
+    flags = {f.check: f for f in checker.finish(stop)}
+    assert flags["(8)"].robots == ("a/2",) and flags["(8)"].t_start == 10.0
+    assert flags["(8)"].detail.startswith("the run stopped early (t = 10 s of 10 s), so (8) cannot be shown")
+    assert "robot a/2 is 1 m from its desired position" in flags["(8)"].detail
     assert flags["barrier"].robots == ("a/0", "b/0") and np.isnan(flags["barrier"].value)
     assert flags["barrier"].detail == MESSAGE  # no A3 before it: the stepper's own hint
 
@@ -252,7 +249,7 @@ def test_a_barrier_after_a3_names_it_through_finish():
     v_d[0] = [0.5, 0.0]
     _, checker = checker_of(11, pairs={2: [[0, 3]]}, moving={2: v_d})
     stop = Stop("barrier", 10.0, "collision", ["a/0", "b/0"], 0.2, MESSAGE)
-    barrier = next(f for f in checker.finish(stop, None) if f.check == "barrier")
+    barrier = next(f for f in checker.finish(stop) if f.check == "barrier")
     assert (barrier.t_start, barrier.t_end, barrier.value) == (10.0, 10.0, 0.2)
     assert "Cause: A3 from t = 2 s: robots a/0 interact" in barrier.detail
 
@@ -261,7 +258,7 @@ def test_a_checker_with_no_state_flags_8_at_t_0_when_stopped():
     sc = scenario(SIX)
     checker = dynamic.RunChecker(sc, Swarm.from_scenario(sc))
     stop = Stop("barrier", 0.0, "collision", ["a/0"], 0.1, MESSAGE)
-    eight = next(f for f in checker.finish(stop, None) if f.check == "(8)")
+    eight = next(f for f in checker.finish(stop) if f.check == "(8)")
     assert eight.t_start == 0.0 and eight.t_end == 0.0
 
 
@@ -272,16 +269,10 @@ def test_a5_and_7_keep_the_smallest_distance_of_an_interval():
     gaps = [float(np.linalg.norm(z[1] - z[0])), float(np.linalg.norm(z[2] - z[0]))]
     none = np.zeros((0, 2), dtype=np.int64)
     for k, (pair, dist) in enumerate([([0, 1], 0.2), ([0, 2], 0.05), ([0, 1], 0.1)]):
-        checker.add_state(k, float(k), z=z, v=np.zeros((6, 2)), v_d=np.zeros((6, 2)), mix=np.zeros((6, 2)),
-                          nz_pairs=np.array([pair]), nv_pairs=none, min_distance=dist, min_pair=(0, 3),
-                          tracking_error=0.0)  # fmt: skip
-    flags = {f.check: f for f in checker.finish(None, None)}
+        checker.add_state(k, float(k), z=z, v=np.zeros((6, 2)), z_d=z, v_d=np.zeros((6, 2)), mix=np.zeros((6, 2)),
+                          nz_pairs=np.array([pair]), nv_pairs=none, min_distance=dist, min_pair=(0, 3))  # fmt: skip
+    flags = {f.check: f for f in checker.finish(None)}
     assert flags["(7)"].value == 0.05
     assert flags["A5"].value == pytest.approx(min(gaps))
 
 
-def test_the_last_change_of_the_desired_positions_is_the_last_waypoint_that_moves():
-    path = [{"t": 0.0, "at": [0.0, 0.0]}, {"t": 5.0, "at": [3.0, 0.0]}, {"t": 9.0, "at": [3.0, 2.0]},
-            {"t": 12.0, "at": [3.0, 2.0]}]  # fmt: skip
-    sc = scenario([group("a", TRIANGLE, [0.0, 0.0], waypoints=path), group("b", TRIANGLE, [5.0, 5.0])], duration=20.0)
-    assert dynamic.last_desired_change(sc) == 9.0

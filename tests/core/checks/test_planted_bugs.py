@@ -102,9 +102,9 @@ def test_a6_is_not_raised_when_the_pair_rests_outside_r_safe():
     assert not [f for f in dynamic.dynamic_checks(run) if f.check == "A6"]
 
 
-def _tracking_metres(z, z_d):
-    """sqrt(sum over robots of ||z - z^d||^2) per state, m."""
-    return np.sqrt(np.sum((z - z_d) ** 2, axis=(1, 2)))
+def _farthest_m(z, z_d):
+    """The largest ||z_ij - z_ij^d|| over the robots per state, m."""
+    return np.linalg.norm(z - z_d, axis=2).max(axis=1)
 
 
 def test_condition_8_fails_on_a_run_that_ends_far_from_its_targets():
@@ -112,10 +112,10 @@ def test_condition_8_fails_on_a_run_that_ends_far_from_its_targets():
     sc = scenario([group("a", TRIANGLE, [0, 0], [3, 3])], duration=10.0)
     run = stepper.simulate(sc)
     assert run.completed
-    err = _tracking_metres(run.z, run.z_d)
-    assert err[-1] > 0.5 * err.max()  # independent: nowhere near 1 % of the peak
+    err = _farthest_m(run.z, run.z_d)
+    assert err[-1] > 0.5 * err.max()  # independent: still far from the targets
     flags = [f for f in dynamic.dynamic_checks(run) if f.check == "(8)"]
-    assert len(flags) == 1 and flags[0].t_start == run.t[-1]
+    assert len(flags) == 1 and flags[0].t_start == run.t[0] and flags[0].t_end == run.t[-1]  # window: the run
     assert set(flags[0].robots) == {"a/0", "a/1", "a/2"}
     assert summary.summarize(run)["conditions"]["tracking"]["holds"] is False
 
@@ -123,7 +123,7 @@ def test_condition_8_fails_on_a_run_that_ends_far_from_its_targets():
 def test_condition_8_holds_on_a_run_that_converges():
     sc = scenario([group("a", TRIANGLE, [0, 0], [1, 1])], duration=300.0)
     run = stepper.simulate(sc)
-    err = _tracking_metres(run.z, run.z_d)
-    assert err[-1] <= 0.01 * err.max()  # independent, in metres
+    err = _farthest_m(run.z, run.z_d)
+    assert err[run.t >= 280.0].max() <= 0.1 * sc.params.safe_radius  # independent, in metres, every robot
     assert not [f for f in dynamic.dynamic_checks(run) if f.check == "(8)"]
     assert summary.summarize(run)["conditions"]["tracking"]["holds"] is True

@@ -301,11 +301,6 @@ def test_a_picture_not_reached_before_the_next_morph_is_flagged():
     assert not [f for f in dynamic.dynamic_checks(stepper.simulate(reached)) if f.check == "picture"]
 
 
-def test_tracking_since_is_the_end_of_the_last_morph():
-    sc = two_key(line(4, 0.6), line(4, 0.6, 45.0), t_key=22.0, morph=5.0)
-    assert dynamic.last_desired_change(sc) == 22.0
-
-
 # ---------------------------------------------------------------------------------------------
 # simulate and the exports on a format-2 file
 

@@ -1,96 +1,135 @@
-"""Condition (8) has one meaning: the tracking error at the end of the run is at most 1 % of its
-peak since the last change of the desired positions (issue 12, point 5). Every expected value here
-is recomputed from the run's positions and the scenario's waypoints, not from the checker."""
+"""Condition (8) by an absolute tolerance (issue 22): it holds when the run completed and every robot
+stays within ``tracking_tolerance`` (default 0.1 R_safe) of its desired position over the last
+``settle_time`` seconds, per robot, not summed. Every expected value here is recomputed from the run's
+positions and desired positions, not from the checker."""
 
 from __future__ import annotations
 
-import numpy as np
+import dataclasses
 
-from core.checks import dynamic, summary
+import numpy as np
+import pytest
+
+from core.checks import conditions, dynamic, summary
+from core.errors import ScenarioError
 from core.sim import stepper
 from core.studies import compare
 from tests.helpers import TRIANGLE, group, scenario
 
-FAST = {"c3z": 1.0, "c3v": 2.0}  # critically damped tracking (poles at -1 1/s): 1 % within ~7 s
+FAST = {"c3z": 1.0, "c3v": 2.0}  # critically damped tracking (poles at -1 1/s)
 
 
-def two_moves(duration):
-    """One triangle: a 3 m move at t = 0, converged by t = 15, then a 0.05 m move at t = 15."""
-    waypoints = [{"t": 0.0, "at": [3.0, 0.0]}, {"t": 15.0, "at": [3.05, 0.0]}]
-    return scenario([group("a", TRIANGLE, [0.0, 0.0], waypoints=waypoints)], duration=duration, params=FAST)
+def worst_m(run) -> np.ndarray:
+    """At every state the largest ||z_ij - z_ij^d|| over the robots, m, from the positions."""
+    return np.linalg.norm(run.z - run.z_d, axis=2).max(axis=1)
 
 
-def error_m(run):
-    """sqrt(sum over robots of ||z - z^d||^2) at every state, from the positions."""
-    return np.sqrt(np.sum((run.z - run.z_d) ** 2, axis=(1, 2)))
+def window(run) -> np.ndarray:
+    return run.t >= run.t[-1] - run.scenario.settle_time - 1e-9
 
 
-def test_the_recorded_tracking_error_is_in_metres():
-    run = stepper.simulate(two_moves(duration=2.0))
-    np.testing.assert_allclose(run.tracking_error, error_m(run), rtol=1e-12, atol=0)
-    assert run.tracking_error[0] == np.sqrt(3 * 3.0**2)  # three robots, each 3 m from its place
+def tracking(run) -> dict:
+    return summary.summarize(run)["conditions"]["tracking"]
 
 
-def test_a_late_second_move_that_has_not_settled_violates_8():
-    # The first move dwarfs the second: measured from t = 0 the final error is far below 1 % of the
-    # peak, but the second move (peak 0.087 m at t = 15) is still under way at t = 17.
-    run = stepper.simulate(two_moves(duration=17.0))
-    e = error_m(run)
-    assert run.completed and e[-1] <= 0.01 * e.max()  # the peak-since-t=0 reading would pass
-    after = run.t >= 15.0
-    assert e[-1] > 0.01 * e[after].max()  # measured from the last waypoint it has not settled
-    c = summary.summarize(run)["conditions"]["tracking"]
-    assert c["holds"] is False and c["since_t"] == 15.0
-    assert c["peak"] == e[after].max() and c["final"] == e[-1]
-    flags = [f for f in dynamic.dynamic_checks(run) if f.check == "(8)"]
-    assert len(flags) == 1 and "t = 15 s" in flags[0].detail
-    assert compare.metrics(run, summary.summarize(run))["tracking_1pct_t"] is None
+def two_moves(duration, **extra):
+    """One triangle: a 3 m move at t = 0, then a 0.5 m move at t = 15."""
+    waypoints = [{"t": 0.0, "at": [3.0, 0.0]}, {"t": 15.0, "at": [3.5, 0.0]}]
+    return scenario(
+        [group("a", TRIANGLE, [0.0, 0.0], waypoints=waypoints)], duration=duration, params=FAST, **extra
+    )
 
 
-def test_the_same_program_run_long_enough_holds_and_settles_after_the_last_waypoint():
-    run = stepper.simulate(two_moves(duration=30.0))
-    e = error_m(run)
-    after = np.flatnonzero(run.t >= 15.0)
-    peak = e[after].max()
-    assert e[-1] <= 0.01 * peak
-    above = after[e[after] > 0.01 * peak]
-    expected = float(run.t[above[-1] + 1])  # first state from which e stays within 1 % of the peak
-    assert 15.0 < expected < 30.0
-    c = summary.summarize(run)["conditions"]["tracking"]
-    assert c["holds"] is True and c["settled_t"] == expected
-    assert compare.metrics(run, summary.summarize(run))["tracking_1pct_t"] == expected
+def test_the_default_tolerance_is_a_tenth_of_r_safe_and_a_file_sets_its_own():
+    sc = two_moves(10.0)
+    assert sc.tracking_tolerance is None and sc.tracking_tolerance_m == pytest.approx(0.1 * sc.params.safe_radius)
+    own = two_moves(10.0, tracking_tolerance=0.002)
+    assert own.tracking_tolerance_m == 0.002
+    with pytest.raises(ScenarioError) as err:
+        two_moves(10.0, tracking_tolerance=-1.0)
+    assert err.value.problems[0].place == "tracking_tolerance"
+
+
+def test_robots_within_a_millimetre_at_the_end_pass_whatever_the_peak():
+    # A 30 m step: the peak is 30 m, 30,000 times the final error; the ratio rule measured how long the
+    # run went on. By the tolerance, what counts is how close every robot is over the final window.
+    sc = scenario([group("a", TRIANGLE, [0.0, 0.0], [30.0, 0.0])], duration=40.0, params=FAST, settle_time=5.0)
+    run = stepper.simulate(sc)
+    w = worst_m(run)
+    assert w.max() == pytest.approx(30.0) and w[window(run)].max() < 1e-3  # independent
+    c = tracking(run)
+    assert c["holds"] is True and c["worst_m"] == pytest.approx(w[window(run)].max(), abs=1e-12)
+    assert c["tolerance_m"] == pytest.approx(0.036)
     assert not [f for f in dynamic.dynamic_checks(run) if f.check == "(8)"]
 
 
-def test_a_program_that_starts_on_its_places_and_moves_later_converges():
-    # e(0) = 0: a fraction of the initial value can never be met; since the move at t = 5 it is.
-    waypoints = [{"t": 0.0, "at": [0.0, 0.0]}, {"t": 5.0, "at": [0.5, 0.0]}]
-    sc = scenario([group("a", TRIANGLE, [0.0, 0.0], waypoints=waypoints)], duration=20.0, params=FAST)
+def test_it_is_the_worst_robot_not_a_sum_over_robots():
+    # 40 robots each a little under the tolerance: the root of the sum is sqrt(40) = 6.3 times more.
+    grid = [[1.0 * (j % 8), 1.0 * (j // 8)] for j in range(40)]
+    sc = scenario([group("a", grid, [0.0, 0.0], [2.0, 0.0], graph="path")], duration=20.0, params=FAST,
+                  settle_time=2.0)  # fmt: skip
     run = stepper.simulate(sc)
-    e = error_m(run)
-    assert e[0] == 0.0 and e[-1] > 0.0
-    c = summary.summarize(run)["conditions"]["tracking"]
-    assert c["holds"] is True and c["since_t"] == 5.0
-    settled = compare.metrics(run, summary.summarize(run))["tracking_1pct_t"]
-    assert settled is not None and 5.0 < settled < 20.0
-    k = int(np.searchsorted(run.t, settled))
-    assert np.all(e[k:] <= 0.01 * e[run.t >= 5.0].max()) and e[k - 1] > 0.01 * e[run.t >= 5.0].max()
+    w = worst_m(run)[window(run)].max()
+    summed = np.sqrt(np.sum((run.z - run.z_d) ** 2, axis=(1, 2)))[window(run)].max()
+    assert summed > 5 * w
+    between = dataclasses.replace(sc, tracking_tolerance=2.0 * w)
+    run = stepper.simulate(between)
+    assert tracking(run)["holds"] is True and 2.0 * w < summed
 
 
-def test_a_smooth_path_still_moving_at_the_end_does_not_hold():
-    waypoints = [{"t": 0.0, "at": [0.0, 0.0]}, {"t": 30.0, "at": [3.0, 0.0]}]
-    sc = scenario(
-        [group("a", TRIANGLE, [0.0, 0.0], interpolation="smooth", waypoints=waypoints)], duration=10.0, params=FAST
-    )
-    run = stepper.simulate(sc)
-    c = summary.summarize(run)["conditions"]["tracking"]
-    assert c["since_t"] == 30.0 and c["holds"] is False and c["peak"] == c["final"] == error_m(run)[-1]
-    assert error_m(run)[-1] > 1e-6
+def test_a_late_move_that_has_not_settled_violates_8_and_names_its_robots():
+    run = stepper.simulate(two_moves(duration=17.0))
+    w = worst_m(run)
+    assert w[window(run)].max() > 0.036 and w[-1] > 0.036  # independent: 0.5 m moved at 15 s, 2 s ago
+    c = tracking(run)
+    assert c["holds"] is False and c["settled_at"] is None
+    assert c["worst_m"] == pytest.approx(w[window(run)].max(), abs=1e-12)
+    (flag,) = [f for f in dynamic.dynamic_checks(run) if f.check == "(8)"]
+    farthest = np.linalg.norm(run.z - run.z_d, axis=2)[window(run)].max(axis=0)
+    assert set(flag.robots) <= {f"a/{j}" for j in np.flatnonzero(farthest > 0.036)} and flag.robots
+    assert "still beyond it at the end" in flag.detail and "0.036 m" in flag.detail
 
 
-def test_no_change_of_the_desired_positions_measures_from_t_0():
-    sc = scenario([group("a", TRIANGLE, [0.0, 0.0], [1.0, 0.0])], duration=15.0, params=FAST)
-    assert dynamic.last_desired_change(sc) == 0.0
-    run = stepper.simulate(sc)
-    c = summary.summarize(run)["conditions"]["tracking"]
-    assert c["holds"] is True and c["peak"] == error_m(run).max() == error_m(run)[0]
+def test_the_same_program_run_long_enough_holds_and_says_when_it_settled():
+    run = stepper.simulate(two_moves(duration=40.0))
+    w = worst_m(run)
+    beyond = np.flatnonzero(w > 0.036)
+    expected = float(run.t[beyond[-1] + 1])  # the first state from which every robot stays within
+    assert 15.0 < expected < 22.0
+    c = tracking(run)
+    assert c["holds"] is True and c["settled_at"] == expected
+    assert compare.metrics(run, summary.summarize(run))["tracking_settled_t"] == expected
+
+
+def test_settled_too_late_for_the_settle_window_does_not_hold():
+    run = stepper.simulate(two_moves(duration=30.0, settle_time=15.0))  # the window opens at 15 s, with the move
+    c = tracking(run)
+    assert c["holds"] is False and c["settled_at"] is not None and c["settled_at"] > c["window"][0]
+    (flag,) = [f for f in dynamic.dynamic_checks(run) if f.check == "(8)"]
+    assert f"only from t = {c['settled_at']:g} s" in flag.detail
+
+
+def test_a_run_that_stopped_early_does_not_hold():
+    run = stepper.simulate(two_moves(duration=40.0))
+    verdict = run.aggregates.checker.tracking(completed=False)
+    assert verdict.holds is False and verdict.worst_m == pytest.approx(worst_m(run)[window(run)].max())
+
+
+def test_no_state_holds_only_if_completed():
+    empty, none = np.zeros(0), np.zeros(0, np.int64)
+    done = conditions.tracking_condition(empty, empty, none, tolerance=0.1, settle_time=20.0, completed=True)
+    assert done.holds and done.settled_at is None
+    assert not conditions.tracking_condition(empty, empty, none, tolerance=0.1, settle_time=20.0,
+                                             completed=False).holds  # fmt: skip
+
+
+def test_the_settled_time_and_the_window_from_a_series():
+    t = np.arange(6.0)
+    worst = np.array([3.0, 0.2, 0.05, 0.2, 0.01, 0.0])
+    robot = np.array([0, 1, 2, 1, 2, 0])
+    v = conditions.tracking_condition(t, worst, robot, tolerance=0.1, settle_time=1.0, completed=True)
+    assert (v.holds, v.settled_at, v.window, v.worst_m, v.t, v.robot) == (True, 4.0, (4.0, 5.0), 0.01, 4.0, 2)
+    v = conditions.tracking_condition(t, worst, robot, tolerance=0.1, settle_time=2.0, completed=True)
+    assert (v.holds, v.worst_m, v.robot, v.robots) == (False, 0.2, 1, (1,))
+    v = conditions.tracking_condition(t, worst, robot, tolerance=0.1, settle_time=0.0, completed=True)
+    assert v.window == (5.0, 5.0) and v.holds

@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.checks.dynamic import TRACKING_TOLERANCE
 from core.checks.summary import summarize
 from core.control.controller import CrossingController
 from core.control.perception import Perception, Perturbation, Streams
@@ -174,7 +173,7 @@ def test_a_dropped_robot_stays_put_and_leaves_its_groups_6_and_8():
     assert np.abs(full).max() > 5 * sc.params.epsilon
     summary = summarize(run)
     assert summary["conditions"]["mixup"]["holds"] and summary["conditions"]["tracking"]["holds"]
-    np.testing.assert_allclose(run.z[-1, :2], run.z_d[-1, :2], atol=TRACKING_TOLERANCE * 3.0)
+    np.testing.assert_allclose(run.z[-1, :2], run.z_d[-1, :2], atol=sc.tracking_tolerance_m)
     np.testing.assert_array_equal(run.z_d[k0:, 2], np.broadcast_to(rest, run.z_d[k0:, 2].shape))
     assert perception.events.dropped == [(2, pytest.approx(3.0))]
     assert perception.events.graph_split_t is None

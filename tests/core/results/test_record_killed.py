@@ -114,7 +114,7 @@ def test_the_rebuilt_summary_is_that_of_the_run_up_to_its_last_state_on_disk(kil
     expected = core.summarize(uninterrupted)
     for key in ("mixup", "min_distance"):
         assert summary["conditions"][key] == expected["conditions"][key], key
-    assert summary["conditions"]["tracking"]["peak"] == expected["conditions"]["tracking"]["peak"]
+    assert summary["conditions"]["tracking"]["holds"] is False  # a run cut short cannot show (8)
     assert summary["last_interaction_t"] == expected["last_interaction_t"]
 
 
