@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
+from core.checks.static import Flag
+from core.model.desired_path import DesiredPath
 from core.model.scenario import Scenario, Swarm
 from core.results.run import Run
 
@@ -240,6 +242,191 @@ def robot_errors(z: Array, z_d: Array) -> Array:
     return np.hypot(z[:, 0] - z_d[:, 0], z[:, 1] - z_d[:, 1])
 
 
+# ---------------------------------------------------------------------------------------------
+# Pictures: each group stands as picture k at its place, on time, through the hold
+
+
+@dataclasses.dataclass
+class PictureWatch:
+    """Whether group ``group`` stands as picture ``key`` at its place, fed state by state.
+
+    Picture k of a group is due at t_k; its hold lasts to the start of the next morph (the end of the
+    run for the last picture). Robot j's place in the picture is zbar^d(t) + P_k[j] (its desired
+    position during the hold, made here from the path and the composed offsets, so that a robot the
+    perception model dropped, whose recorded z^d is where it rests, still counts as missing): the
+    picture stands at a state when every robot of the group is within the tolerance of its place.
+    It holds when it stands at t_k and at every state of the hold (``storyboard-notes.md``).
+
+    Attributes:
+        group: group index.
+        key: key index k (>= 1).
+        due: t_k, s.
+        hold_end: the next morph's start (inf for the last key), s.
+        rows: (first, last + 1) global robot indices of the group.
+        tolerance: m.
+        path: the group's desired path zbar^d(t).
+        offsets: (m, 2) P_k, the picture's offsets in robot order, m.
+        due_t: the first state of the hold (at or just after t_k), s; None before it.
+        worst_due: at that state, the farthest robot's distance from its place, m.
+        due_robot: that robot.
+        worst_hold, hold_t, hold_robot: the farthest any robot got over the hold, when, which.
+        best, best_t: the smallest farthest distance of a state of the hold, m, and when.
+        stood_at: the first state of the hold at which the picture stands, s (None: not yet).
+        worst_after, after_t, after_robot: the farthest any robot got after it stood.
+        states: states of the hold seen.
+        closed: a state after the hold's end was seen (the hold is over).
+    """
+
+    group: int
+    key: int
+    due: float
+    hold_end: float
+    rows: tuple[int, int]
+    tolerance: float
+    path: DesiredPath = dataclasses.field(repr=False)
+    offsets: Array = dataclasses.field(repr=False)
+    due_t: float | None = None
+    worst_due: float = float("nan")
+    due_robot: int = -1
+    worst_hold: float = -1.0
+    hold_t: float = float("nan")
+    hold_robot: int = -1
+    best: float = float("inf")
+    best_t: float = float("nan")
+    stood_at: float | None = None
+    worst_after: float = -1.0
+    after_t: float = float("nan")
+    after_robot: int = -1
+    states: int = 0
+    closed: bool = False
+
+    def add(self, t: float, z: Array) -> None:
+        """State at t: z (N, 2) the positions of every robot, m."""
+        if t < self.due - 1e-9 or self.closed:
+            return
+        if t > self.hold_end + 1e-9:
+            self.closed = True
+            return
+        a, b = self.rows
+        if b <= a:
+            return
+        gap = z[a:b] - (self.path.evaluate(t)[0] + self.offsets)
+        errors = np.hypot(gap[:, 0], gap[:, 1])
+        j = int(np.argmax(errors))
+        worst = float(errors[j])
+        if self.due_t is None:
+            self.due_t, self.worst_due, self.due_robot = t, worst, a + j
+        self.states += 1
+        if worst > self.worst_hold:
+            self.worst_hold, self.hold_t, self.hold_robot = worst, t, a + j
+        if worst < self.best:
+            self.best, self.best_t = worst, t
+        if self.stood_at is None:
+            if worst <= self.tolerance:
+                self.stood_at = t
+        elif worst > self.worst_after:
+            self.worst_after, self.after_t, self.after_robot = worst, t, a + j
+
+    def over(self, completed: bool) -> bool:
+        """Whether the whole hold has been seen (a later state came, or the run reached its end)."""
+        return self.closed or (completed and self.states > 0)
+
+    def holds(self, completed: bool) -> bool:
+        return self.over(completed) and self.states > 0 and self.worst_hold <= self.tolerance
+
+    @property
+    def late_s(self) -> float | None:
+        """How late the picture first stood, s (0: at its first state), None if it never did."""
+        if self.stood_at is None:
+            return None
+        return 0.0 if self.stood_at == self.due_t else float(self.stood_at - self.due)
+
+    def as_dict(self, scenario: Scenario, completed: bool) -> dict[str, Any]:
+        """The summary's entry (``pictures``): exactly the fields the issue names."""
+        return {
+            "group": scenario.groups[self.group].name,
+            "key": self.key,
+            "time": self.due,
+            "tolerance_m": self.tolerance,
+            "holds": self.holds(completed),
+            "worst_m": None if self.due_t is None else self.worst_due,
+            "worst_hold_m": None if not self.states else self.worst_hold,
+            "stood_at": self.stood_at,
+            "late_s": self.late_s,
+        }
+
+    def flag(self, scenario: Scenario, swarm: Swarm, t_now: float, completed: bool, final: bool) -> Flag | None:
+        """The ``picture`` flag of a picture that does not hold, or None.
+
+        Args:
+            scenario, swarm: the run's.
+            t_now: the time of the last state seen, s.
+            completed: the run reached its duration.
+            final: the run has ended (else only a picture whose hold is over is flagged).
+        """
+        if self.holds(completed) or not (final or self.closed):
+            return None
+        g = scenario.groups[self.group]
+        what = f"group {g.name!r} picture {self.key} (due at t = {self.due:g} s"
+        what += f", held to {self.hold_end:g} s)" if np.isfinite(self.hold_end) else ", held to the end of the run)"
+        tol = f"{self.tolerance:.4g} m"
+        ids = tuple(swarm.robot_ids([r for r in (self.due_robot, self.hold_robot, self.after_robot) if r >= 0]))
+        end = min(self.hold_end, t_now)
+        if self.states == 0:
+            if self.due > scenario.duration + 1e-9:
+                return Flag("picture", self.due, self.due, (), f"{what}: due after the end of the run "
+                            f"(t = {scenario.duration:g} s), so it is never shown", severity="warning")  # fmt: skip
+            return Flag("picture", self.due, self.due, (),
+                        f"{what}: the run ended at t = {t_now:g} s, before it was due", severity="warning")  # fmt: skip
+        at_due = (
+            f"at t = {self.due_t:g} s robot {swarm.robot_id(self.due_robot)} is {self.worst_due:.4g} m from its place"
+        )
+        if self.stood_at is None:
+            detail = (f"{what} is missed: at no state of its hold is every robot within {tol} of its place "
+                      f"zbar^d + P_k; {at_due}, and at best (t = {self.best_t:g} s) a robot is {self.best:.4g} m "
+                      "from it")  # fmt: skip
+        else:
+            late = self.late_s or 0.0
+            detail = (f"{what} stands late by {late:g} s: every robot is within {tol} of its place only from "
+                      f"t = {self.stood_at:g} s ({at_due})" if late > 0 else
+                      f"{what} stands on time")  # fmt: skip
+            if self.worst_after > self.tolerance:
+                detail += (f"{',' if late > 0 else ''} but leaves its place during the hold: at "
+                           f"t = {self.after_t:g} s robot {swarm.robot_id(self.after_robot)} is "
+                           f"{self.worst_after:.4g} m from it (tolerance {tol})")  # fmt: skip
+        if not self.over(completed):
+            detail += f"; the run stopped at t = {t_now:g} s, during the hold"
+        return Flag("picture", self.due, end, ids, detail, self.worst_hold,
+                    first_robots=tuple(swarm.robot_ids([self.due_robot])))  # fmt: skip
+
+
+def picture_watches(scenario: Scenario, swarm: Swarm, offsets: list[list[Array]]) -> list[PictureWatch]:
+    """One watch per storyboard key after the first, of every group with a storyboard.
+
+    Args:
+        scenario, swarm: the run's.
+        offsets: every group's composed offsets P_0, P_1, ... (``core.geometry.storyboard.Formation.offsets``).
+    """
+    found = []
+    tolerance = scenario.picture_tolerance_m
+    for gi, g in enumerate(scenario.groups):
+        rows = (int(swarm.group_start[gi]), int(swarm.group_start[gi + 1]))
+        for k in range(1, len(g.keys)):
+            end = g.keys[k + 1].start if k + 1 < len(g.keys) else float("inf")
+            found.append(PictureWatch(gi, k, float(g.keys[k].time), float(end), rows, tolerance, g.path,
+                                      np.asarray(offsets[gi][k], dtype=np.float64)))  # fmt: skip
+    return found
+
+
+def shape_error(z: Array, offsets: Array) -> float:
+    """The shape error of a picture: the farthest robot from its offset P_k[j], both about their own
+    centre, m (z, offsets: (m, 2)). Wherever the group stands: a measure of the shape alone, never the
+    picture's verdict (a picture drawn 2 m from where the program puts it has no shape error)."""
+    here = z - z.mean(axis=0)
+    there = offsets - offsets.mean(axis=0)
+    return float(np.hypot(here[:, 0] - there[:, 0], here[:, 1] - there[:, 1]).max(initial=0.0))
+
+
 def conditions(run: Run, checker: RunChecker) -> dict[str, dict[str, Any]]:
     """The summary's ``conditions``: (6) ``mixup``, (7) ``min_distance``, (8) ``tracking``.
 
@@ -254,21 +441,28 @@ def conditions(run: Run, checker: RunChecker) -> dict[str, dict[str, Any]]:
     }
 
 
+def pictures(run: Run, checker: RunChecker) -> list[dict[str, Any]]:
+    """The summary's ``pictures``: one entry per storyboard key after the first, in group order."""
+    return [w.as_dict(run.scenario, run.completed) for w in checker.pictures]
+
+
 @dataclasses.dataclass(frozen=True)
 class Verdicts:
-    """What a run's summary says of the paper's conditions, read in one place.
+    """What a run's summary says of the paper's conditions and the program's pictures, read in one place.
 
     Attributes:
         mixup: (6) holds.
         min_distance: (7) holds.
         tracking: (8) holds.
         stopped: the run ended early (a barrier, a cancel, cut short).
+        pictures: every picture stands at its place on time and through its hold (True without a storyboard).
     """
 
     mixup: bool
     min_distance: bool
     tracking: bool
     stopped: bool
+    pictures: bool = True
 
     @property
     def all_hold(self) -> bool:
@@ -284,4 +478,5 @@ def verdicts(summary: dict[str, Any]) -> Verdicts:
         min_distance=bool(c["min_distance"]["holds"]),
         tracking=bool(c["tracking"]["holds"]),
         stopped=summary["stop"] is not None,
+        pictures=all(bool(p["holds"]) for p in summary.get("pictures", ())),
     )

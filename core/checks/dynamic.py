@@ -10,12 +10,17 @@ zero), A5 (two robots of the same group inside R_safe), A6 (interactions within 
 from __future__ import annotations
 
 import collections
-import dataclasses
 
 import numpy as np
 import numpy.typing as npt
 
-from core.checks.conditions import COLLISION_TOLERANCE, TrackingVerdict, TrackingWatch, robot_errors
+from core.checks.conditions import (
+    COLLISION_TOLERANCE,
+    TrackingVerdict,
+    TrackingWatch,
+    picture_watches,
+    robot_errors,
+)
 from core.checks.intervals import Intervals
 from core.checks.static import Flag
 from core.control.terms import formation
@@ -32,89 +37,6 @@ INTERACTION_SPEED_TOLERANCE = 1e-5
 """m/s: a pair in the velocity cone whose relative speed is at most this is at rest, not interacting
 (the cone's direction is meaningless there and the term is negligible); counts for A3, A6 and the time
 the crossing finished. The controller itself uses the exact active set."""
-
-PICTURE_TOLERANCE = 0.25
-"""A storyboard's picture k is reached when, at some state between t_k and the start of the next
-morph (the end of the run for the last), every robot of the group is within this fraction of R_safe
-of its place in the picture, both taken relative to the group's centre (the shape, wherever the
-path has the group: where the group is, is condition (8)'s)."""
-
-@dataclasses.dataclass
-class Picture:
-    """Whether one picture of a storyboard is reached (``PICTURE_TOLERANCE``), fed state by state.
-
-    Attributes:
-        group: group index.
-        key: key index k.
-        t_start: t_k, s.
-        t_end: the next morph's start (inf for the last key), s.
-        best: the smallest, over the states of the window so far, of the largest robot's distance
-            from its place relative to the group's centre, m (inf before the window).
-        best_t: when, s.
-        worst_robots: at that state, the robots beyond the tolerance (global indices).
-        states: states seen in the window.
-    """
-
-    group: int
-    key: int
-    t_start: float
-    t_end: float
-    best: float = float("inf")
-    best_t: float = float("nan")
-    worst_robots: tuple[int, ...] = ()
-    states: int = 0
-    target: Array = dataclasses.field(default_factory=lambda: np.zeros((0, 2)), repr=False)
-    """(m, 2) the picture's offsets P_k relative to their centre, m."""
-
-    def add(self, t: float, z: Array, swarm: Swarm, safe_radius: float) -> None:
-        if t < self.t_start - 1e-9 or (t > self.t_end + 1e-9 and self.states) or self.best <= 0.0:
-            return
-        a, b = int(swarm.group_start[self.group]), int(swarm.group_start[self.group + 1])
-        target = self.target
-        here = z[a:b] - z[a:b].mean(axis=0)
-        error = np.hypot(here[:, 0] - target[:, 0], here[:, 1] - target[:, 1])
-        self.states += 1
-        worst = float(error.max())
-        if worst < self.best:
-            self.best, self.best_t = worst, t
-            self.worst_robots = tuple((a + np.flatnonzero(error > PICTURE_TOLERANCE * safe_radius)).tolist())
-
-    def flag(self, scenario: Scenario, swarm: Swarm, t_now: float) -> Flag | None:
-        """The flag of a picture not reached (None if reached, or its window has not begun)."""
-        tol = PICTURE_TOLERANCE * scenario.params.safe_radius
-        if not self.states or self.best <= tol:
-            return None
-        g = scenario.groups[self.group]
-        until = (
-            f"before its next morph starts at t = {self.t_end:g} s"
-            if np.isfinite(self.t_end)
-            else f"by the end of the run (t = {t_now:g} s)"
-        )
-        return Flag(
-            "picture",
-            self.t_start,
-            min(self.t_end, t_now),
-            tuple(swarm.robot_ids(list(self.worst_robots))),
-            f"group {g.name!r} does not reach picture {self.key} (shape {self.key}, due at t = {self.t_start:g} s) "
-            f"{until}: at best (t = {self.best_t:g} s) a robot is {self.best:.4g} m from its place relative to the "
-            f"group's centre, over {tol:.4g} m ({PICTURE_TOLERANCE:g} R_safe)",
-            self.best,
-        )
-
-
-def _pictures(scenario: Scenario) -> list[Picture]:
-    from core.geometry.storyboard import composed_offsets
-
-    found = []
-    for gi, g in enumerate(scenario.groups):
-        if len(g.keys) < 2:
-            continue
-        offsets = composed_offsets(g)
-        for k, key in enumerate(g.keys):
-            end = g.keys[k + 1].time - g.keys[k + 1].morph if k + 1 < len(g.keys) else float("inf")
-            found.append(Picture(gi, k, float(key.time), float(end), target=offsets[k] - offsets[k].mean(axis=0)))
-    return found
-
 
 class RunChecker:
     """Accumulates the dynamic checks state by state.
@@ -139,7 +61,7 @@ class RunChecker:
 
         self.formation = Formation(scenario, swarm)
         self.a3_morph = Intervals()
-        self.pictures = [] if self.formation.static else _pictures(scenario)
+        self.pictures = picture_watches(scenario, swarm, self.formation.offsets)
 
     def add_state(
         self,
@@ -207,13 +129,14 @@ class RunChecker:
         if min_distance < p.collision_distance - COLLISION_TOLERANCE:
             self.collision.add(k, t, np.array(min_pair), min_distance)
         for picture in self.pictures:
-            picture.add(t, z, self.swarm, p.safe_radius)
+            picture.add(t, z)
 
     def _ids(self, robots: set[int]) -> tuple[str, ...]:
         return tuple(self.swarm.robot_ids(sorted(robots)))
 
     def flags_so_far(self) -> list[Flag]:
-        """A3, A5, (6) and (7) up to the last state added (open intervals included)."""
+        """A3, A5, (6) and (7) up to the last state added (open intervals included), and the pictures
+        whose hold is over and that did not hold."""
         p = self.scenario.params
         explain = (
             (self.a3, "A3", lambda w: f"robots interact (inside R_safe or the velocity cone) while their desired path "
@@ -227,12 +150,17 @@ class RunChecker:
             (self.collision, "(7)", lambda w: f"robots collide: {w:.4g} m apart, "
              f"below 2r = {p.collision_distance:g} m"),
         )  # fmt: skip
-        return [
+        found = [
             Flag(check, it.t_start, it.t_end, self._ids(it.robots), detail(it.worst), it.worst,
                  first_robots=self._ids(it.first))
             for intervals, check, detail in explain
             for it in intervals.items
         ]
+        return found + self._picture_flags(completed=False, final=False)
+
+    def _picture_flags(self, *, completed: bool, final: bool) -> list[Flag]:
+        flags = [w.flag(self.scenario, self.swarm, self.t, completed, final) for w in self.pictures]
+        return [f for f in flags if f is not None]
 
     def tracking(self, completed: bool) -> TrackingVerdict:
         """Condition (8) over the states added so far (``core.checks.conditions.tracking_condition``)."""
@@ -244,11 +172,8 @@ class RunChecker:
         Args:
             stop: why the run ended early, or None.
         """
-        flags = self.flags_so_far()
-        for picture in self.pictures:
-            flag = picture.flag(self.scenario, self.swarm, self.t)
-            if flag is not None:
-                flags.append(flag)
+        flags = [f for f in self.flags_so_far() if f.check != "picture"]
+        flags += self._picture_flags(completed=stop is None, final=True)
         settle = self.scenario.settle_time
         if self.last_interaction is not None and self.last_interaction >= self.t - settle and self._recent:
             robots = np.unique(np.concatenate([m for _, m in self._recent]))

@@ -43,6 +43,7 @@ def summarize(run: Run) -> dict[str, Any]:
         if run.stop is None
         else {**dataclasses.asdict(run.stop), "value": _finite_or_none(run.stop.value)},
         "conditions": conditions.conditions(run, checker),
+        "pictures": conditions.pictures(run, checker),
         "last_interaction_t": last,
         "limits": limits.limits_summary(run),
         "flags": [f.as_dict() for f in flags],
@@ -69,6 +70,7 @@ def format_summary(summary: dict[str, Any]) -> str:
         + (f", within it from t = {track['settled_at']:g} s" if track["settled_at"] is not None else "")
         + f": {mark(track['holds'])}",
     ]
+    lines += picture_lines(summary.get("pictures", []))
     last = summary["last_interaction_t"]
     lines.append(f"  last interaction at t = {last:g} s" if last is not None else "  no interactions")
     if summary["stop"]:
@@ -84,6 +86,35 @@ def format_summary(summary: dict[str, Any]) -> str:
     else:
         lines.append("  no flags")
     return "\n".join(lines)
+
+
+SHOWN_PICTURES = 12
+"""Pictures the terminal text lists one by one at most (summary.json has them all)."""
+
+
+def picture_word(p: dict[str, Any]) -> str:
+    """How one picture went: ``on time``, ``late by 57 s``, ``missed``, ``left its place``, ``not shown``."""
+    if p["holds"]:
+        return "on time"
+    if p["stood_at"] is None:
+        return "missed" if p["worst_m"] is not None else "not shown"
+    return f"late by {p['late_s']:g} s" if p["late_s"] else "on time, then left its place"
+
+
+def picture_lines(pictures: list[dict[str, Any]]) -> list[str]:
+    """The storyboard's pictures as lines of the terminal text (none without a storyboard)."""
+    if not pictures:
+        return []
+    held = sum(1 for p in pictures if p["holds"])
+    tol = pictures[0]["tolerance_m"]
+    lines = [f"  pictures: {held} of {len(pictures)} stand at their places on time and through their holds "
+             f"(every robot within {tol:.4g} m)"]  # fmt: skip
+    for p in pictures[:SHOWN_PICTURES]:
+        at = "" if p["worst_m"] is None else f", farthest robot {p['worst_m']:.3g} m from its place then"
+        lines.append(f"    {p['group']} {p['key']} due at t = {p['time']:g} s: {picture_word(p)}{at}")
+    if len(pictures) > SHOWN_PICTURES:
+        lines.append(f"    ... and {len(pictures) - SHOWN_PICTURES} more (see summary.json)")
+    return lines
 
 
 def _mode(summary: dict[str, Any]) -> str:

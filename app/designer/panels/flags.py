@@ -30,7 +30,7 @@ EXPLAIN = {
     "(8)": "tracking does not converge",
     "barrier": "the run stopped at a barrier",
     "morph": "a zero-length morph jumps the formation mix-up",
-    "picture": "a storyboard picture is not reached before the next morph",
+    "picture": "a storyboard picture does not stand at its place on time and through its hold",
 }
 
 

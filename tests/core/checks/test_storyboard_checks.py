@@ -279,28 +279,6 @@ def test_a_morph_next_to_another_group_is_a3_and_a_path_flag_is_not_raised():
     assert not [f for f in static.static_checks(sc) if f.check == "A3"]
 
 
-def test_a_picture_not_reached_before_the_next_morph_is_flagged():
-    first = line(9, 0.5)
-    stretched = (np.array(first) * 1.1).tolist()  # end robots 0.2 m off; mix-up 0.05 m < eps
-    sc = two_key(first, line(9, 0.5, 30.0), t_key=3.0, morph=2.0, duration=8.0, initial_positions=stretched)
-    run = stepper.simulate(sc)
-    pictures = [f for f in dynamic.dynamic_checks(run) if f.check == "picture"]
-    # Picture 0 is due at 0 and the next morph starts at 1 s; the stretch (slow to undo at Table 1's
-    # c1z) also keeps picture 1 from being reached by the end of the run.
-    assert [(f.t_start, f.t_end) for f in pictures] == [(0.0, 1.0), (3.0, 8.0)]
-    assert "before its next morph starts at t = 1 s" in pictures[0].detail
-    assert "by the end of the run" in pictures[1].detail
-    # Recomputed from the positions: the shape error over the window [0, 1] s stays above 0.25 R_safe.
-    errors = [np.abs(run.z[k] - run.z[k].mean(axis=0) - (np.array(first) - np.mean(first, axis=0))).max()
-              for k in range(11)]  # fmt: skip
-    assert min(errors) > 0.25 * R_SAFE / math.sqrt(2)
-    assert pictures[0].value == pytest.approx(
-        min(np.linalg.norm(run.z[k] - run.z[k].mean(axis=0) - np.array(first), axis=1).max() for k in range(11))
-    )
-    reached = two_key(first, line(9, 0.5, 30.0), t_key=3.0, morph=2.0, duration=8.0)
-    assert not [f for f in dynamic.dynamic_checks(stepper.simulate(reached)) if f.check == "picture"]
-
-
 # ---------------------------------------------------------------------------------------------
 # simulate and the exports on a format-2 file
 

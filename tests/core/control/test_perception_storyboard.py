@@ -11,7 +11,7 @@ from core.control.controller import CrossingController
 from core.control.perception import Perception, Perturbation, Streams
 from core.files import scenario_file
 from core.geometry.desired import DesiredTrajectory
-from core.geometry.storyboard import Formation
+from core.geometry.storyboard import Formation, composed_offsets
 from core.model.scenario import Swarm
 from core.sim import stepper
 from core.studies.robustness import simulate_one
@@ -182,7 +182,8 @@ def test_a_perturbed_storyboard_run_is_reproducible_and_judged_on_the_true_movin
 def test_a_robot_that_drops_out_before_a_picture_leaves_6_and_is_flagged_for_the_picture():
     """a/2 drops out at t = 0.5 s, before group a's morph (t 1-4 s): it rests where it stopped, the
     rest of a morphs and moves on without it ((6) over the remaining edge holds), and a's picture 1
-    is flagged as not reached (the dropped robot is still one of a's robots there)."""
+    is flagged, naming the dropped robot (it is still one of a's robots there, far from its place).
+    Neither group is at its place in 12 s with Table 1's tracking gains: b's picture is flagged too."""
     sc = program(duration=12.0)
     drop_at = np.full(6, -1)
     drop_at[2] = 5
@@ -197,5 +198,9 @@ def test_a_robot_that_drops_out_before_a_picture_leaves_6_and_is_flagged_for_the
     sigma = Formation(sc, swarm)(float(run.t[-1]))[0]
     with_it = np.abs(swarm.laplacian @ (run.z[-1] - sigma))[:3].max()
     assert with_it >= sc.params.epsilon > run.mixup[-1], "with the dropped robot in the graph (6) would fail"
-    pictures = [f for f in summary["flags"] if f["check"] == "picture"]
-    assert len(pictures) == 1 and "group 'a'" in pictures[0]["detail"], pictures
+    pictures = {f["detail"].split(" picture")[0]: f for f in summary["flags"] if f["check"] == "picture"}
+    assert set(pictures) == {"group 'a'", "group 'b'"}, pictures
+    assert pictures["group 'a'"]["robots"] == ["a/2"]
+    place = np.asarray(sc.groups[0].path.evaluate(4.0)[0]) + composed_offsets(sc.groups[0])[1][2]
+    k = int(np.argmax(run.t >= 4.0 - 1e-9))
+    assert f"robot a/2 is {np.linalg.norm(run.z[k, 2] - place):.4g} m from its place" in pictures["group 'a'"]["detail"]
