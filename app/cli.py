@@ -60,7 +60,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     n = sum(g.size for g in scenario.groups)
     print(f"{args.scenario}: {scenario.name!r}, {len(scenario.groups)} groups, {n} robots")
     if not flags:
-        print("  static checks (A1, A2, A4, connectivity, radii): all clear")
+        print("  static checks (A1, A2, A4, connectivity, stiffness, radii): all clear")
         return EXIT_OK
     print(format_flags(flags))
     return EXIT_VIOLATION if any(f.severity == "violation" for f in flags) else EXIT_OK

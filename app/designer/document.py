@@ -28,6 +28,7 @@ from typing import Any
 from app.designer import templates
 from core.errors import ScenarioError
 from core.files import scenario_file
+from core.model import graphs
 from core.model.params import Params
 from core.model.scenario import Scenario
 
@@ -294,13 +295,14 @@ def _restore(d: _Draft, _gid, scope: frozenset, gids: tuple, groups_text: str, s
 
 
 def default_graph(template: str) -> str:
-    """The graph a new formation gets: Delaunay, except where it degenerates.
+    """The graph a new formation gets: the file's default (``mesh``: Delaunay's short edges, bounded
+    degree), a ring the cycle, a line the path.
 
-    Every triangulation of points on one circle is Delaunay, and qhull returns a fan: one robot
-    linked to all the others (degree m - 1, lambda_max(L) = m), which steps past the formation
-    barrier at 10 Hz as soon as the ring moves. A ring gets the cycle, a line the path.
+    Plain Delaunay on points of one circle is a fan: one robot linked to all the others (degree
+    m - 1, lambda_max(L) = m), which steps past the formation barrier at 10 Hz as soon as the ring
+    moves (``core.checks.stiffness`` predicts it).
     """
-    return {"circle": "ring", "line": "path"}.get(template, "delaunay")
+    return {"circle": "ring", "line": "path"}.get(template, graphs.DEFAULT_GRAPH)
 
 
 def _add_group(d: _Draft, _gid, template: str = "grid", *, start=None, name: str | None = None, **shape: Any) -> int:

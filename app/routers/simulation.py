@@ -20,7 +20,7 @@ router = APIRouter(prefix="/api", tags=["simulation"])
 
 @router.post("/check", openapi_extra=SCENARIO_BODY)
 def check(scenario: ScenarioDep) -> dict:
-    """The static checks (A1, A2, A4, connectivity, radii) of a scenario."""
+    """The static checks (A1, A2, A4, connectivity, stiffness, radii) of a scenario."""
     flags = static.static_checks(scenario)
     return {"ok": not any(f.severity == "violation" for f in flags), "flags": [f.as_dict() for f in flags]}
 

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from core.checks.static import Flag
+from core.checks.flag import Flag
 from core.model.desired_path import DesiredPath
 from core.model.scenario import Scenario, Swarm
 from core.results.run import Run

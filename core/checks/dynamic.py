@@ -225,11 +225,12 @@ class RunChecker:
 
 
 FLAG_ORDER: tuple[str, ...] = (
-    "A1", "A2", "morph", "barrier", "A3", "A4", "A5", "A6", "graph", "(6)", "(7)", "(8)", "picture"
+    "A1", "A2", "morph", "stiffness", "barrier", "A3", "A4", "A5", "A6", "graph", "(6)", "(7)", "(8)", "picture"
 )  # fmt: skip
-"""The order flags are listed in: what keeps a run from starting (A1, A2), what stopped it (the
-barrier), the assumptions that explain it (A3-A6, the graph), then the conditions they guard
-((6)-(8)); any other check (radii, robot limits) after them. Within a check, by start time."""
+"""The order flags are listed in: what keeps a run from starting (A1, A2, a jump), what makes it stop
+(a graph too stiff for Ts), what stopped it (the barrier), the assumptions that explain it (A3-A6, the
+graph), then the conditions they guard ((6)-(8)) and the pictures; any other check (radii, robot
+limits) after them. Within a check, by start time."""
 
 KEPT = "The run up to the last valid state is kept."
 """The sentence of a barrier stop's message after which the stepper's generic hint follows."""

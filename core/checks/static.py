@@ -4,12 +4,13 @@ A1 (conditions (6) and (7) at t = 0), A2 (finite, bounded initial values), A4 (e
 group farther apart than R_safe in the desired formation; with a storyboard at every key and exactly
 along every morph; a warning when desired end positions of different groups are not, as A6 then
 fails), a zero-length morph that jumps the mix-up index (refused), graph connectivity, and the radii
-guideline 2r < R_safe < R_sense (a warning). The checks that need a run are in ``core.checks.dynamic``.
+guideline 2r < R_safe < R_sense (a warning); a graph too stiff for the control period, and a picture
+that stretches the graph's edges (``core.checks.stiffness``). The checks that need a run are in
+``core.checks.dynamic``.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import threading
 import weakref
 
@@ -17,6 +18,8 @@ import numpy as np
 import numpy.typing as npt
 import scipy.spatial
 
+from core.checks import stiffness
+from core.checks.flag import Flag
 from core.control.terms import formation
 from core.geometry.desired import DesiredTrajectory
 from core.geometry.neighbors import close_robots
@@ -29,54 +32,6 @@ are counted, never listed (50,000 robots inside a large R_safe are 1.25e9 pairs,
 
 A2_BOUND = 1e6
 """Initial positions (m), velocities (m/s) and tracking errors (m) above this count as unbounded."""
-
-
-@dataclasses.dataclass(frozen=True)
-class Flag:
-    """One finding of a check.
-
-    Attributes:
-        check: ``A1``..``A6``, ``graph``, ``radii``, ``(6)``, ``(7)``, ``(8)`` or ``barrier``.
-        t_start, t_end: the interval in which it holds, s (0 for static checks).
-        robots: robot ids ``group/index``.
-        detail: a readable sentence with the amount.
-        value: the worst amount (m, m/s, m/s^2; see the detail), nan where none applies.
-        severity: ``"violation"`` or ``"warning"``.
-        first_robots: the robots flagged at ``t_start`` (a flag of many control steps gathers every
-            robot of them in ``robots``; the view rings these when it jumps to the flag's start).
-            Empty: the same as ``robots``.
-    """
-
-    check: str
-    t_start: float
-    t_end: float
-    robots: tuple[str, ...]
-    detail: str
-    value: float = float("nan")
-    severity: str = "violation"
-    first_robots: tuple[str, ...] = ()
-
-    def __post_init__(self) -> None:  # a flag read back from JSON carries lists
-        object.__setattr__(self, "robots", tuple(self.robots))
-        object.__setattr__(self, "first_robots", tuple(self.first_robots))
-
-    @property
-    def ringed(self) -> tuple[str, ...]:
-        """The robots to ring at the flag's start: ``first_robots``, else ``robots``."""
-        return tuple(self.first_robots) or tuple(self.robots)
-
-    def as_dict(self) -> dict[str, object]:
-        value = None if not np.isfinite(self.value) else float(self.value)
-        return {
-            "check": self.check,
-            "t_start": float(self.t_start),
-            "t_end": float(self.t_end),
-            "robots": list(self.robots),
-            "detail": self.detail,
-            "value": value,
-            "severity": self.severity,
-            "first_robots": list(self.first_robots),
-        }
 
 
 def _ids(swarm: Swarm, indices: npt.ArrayLike) -> tuple[str, ...]:
@@ -92,7 +47,7 @@ _checked_lock = threading.Lock()
 
 
 def static_checks(scenario: Scenario) -> list[Flag]:
-    """Checks of a scenario before it runs (A1, A2, A4, connectivity, radii guideline).
+    """Checks of a scenario before it runs (A1, A2, A4, connectivity, stiffness, radii guideline).
 
     They run once per scenario object (scenarios are immutable: an edit makes a new one) and are
     kept while it lives: the designer's load, the stepper's refusal of a bad start and the summary
@@ -115,6 +70,7 @@ def _static_checks(scenario: Scenario) -> list[Flag]:
     if warning:
         flags.append(Flag("radii", 0.0, 0.0, (), warning, severity="warning"))
     flags += check_connectivity(scenario)
+    flags += stiffness.check_stiffness(scenario)
     a2 = check_a2(scenario, swarm)
     flags += a2
     if not a2:  # A1 and A4 need finite numbers
@@ -122,6 +78,7 @@ def _static_checks(scenario: Scenario) -> list[Flag]:
         flags += check_a4(scenario, swarm)
         flags += check_storyboard(scenario, swarm)
         flags += check_jumps(scenario)
+        flags += stiffness.check_stretch(scenario)
         flags += check_end_positions(scenario, swarm)
     return flags
 

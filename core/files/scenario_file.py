@@ -107,7 +107,9 @@ def _graph(value: Any) -> str | list[tuple[int, int]]:
 
 
 Vec2 = Annotated[tuple[float, float], BeforeValidator(_vec2)]
-GraphSpec = Annotated[Literal["path", "ring", "complete", "delaunay"] | list[tuple[int, int]], BeforeValidator(_graph)]
+GraphSpec = Annotated[
+    Literal["mesh", "path", "ring", "complete", "delaunay"] | list[tuple[int, int]], BeforeValidator(_graph)
+]
 Positive = Annotated[float, Field(gt=0)]
 
 
@@ -159,7 +161,7 @@ class GroupModel(_Strict):
     name: str = Field(min_length=1, max_length=64)
     color: Annotated[str, Field(pattern=r"^#[0-9a-fA-F]{6}$")] | None = None
     formation: list[Vec2] = Field(min_length=1, description="offsets sigma_ij, m")
-    graph: GraphSpec = "delaunay"
+    graph: GraphSpec = graphs.DEFAULT_GRAPH
     start: Vec2 = Field(description="initial representative position, m")
     path: PathModel
     initial_positions: list[Vec2] | None = None
@@ -235,7 +237,7 @@ class GroupModel2(_Strict):
     shapes: list[ShapeModel] = Field(
         min_length=1, description="the storyboard: keys in time order, the first the starting picture (time 0)"
     )
-    graph: GraphSpec = "delaunay"
+    graph: GraphSpec = graphs.DEFAULT_GRAPH
     start: Vec2 = Field(description="initial representative position, m")
     path: PathModel
     initial_positions: list[Vec2] | None = None
@@ -586,12 +588,12 @@ def cost_problems(data: dict[str, Any]) -> list[Problem]:
             if problem is not None:
                 problems.append(problem)
         robots += m
-        graph = g.get("graph", "delaunay")
+        graph = g.get("graph", graphs.DEFAULT_GRAPH)
         if isinstance(graph, list):
             e, what = len(graph), f"{len(graph)} explicit edges"
         elif isinstance(graph, str) and graph in graphs.GRAPH_KINDS:
             e = graphs.edge_count(graph, m)
-            what = f"graph {graph!r} on {m} robots makes {'up to ' if graph == 'delaunay' else ''}{e} edges"
+            what = f"graph {graph!r} on {m} robots makes {'up to ' if graph in ('delaunay', 'mesh') else ''}{e} edges"
         else:
             e = 0
         if e > MAX_EDGES:

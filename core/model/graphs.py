@@ -10,17 +10,25 @@ import scipy.sparse
 import scipy.sparse.csgraph
 import scipy.spatial
 
-GraphKind = Literal["path", "ring", "complete", "delaunay"]
-GRAPH_KINDS: tuple[str, ...] = ("path", "ring", "complete", "delaunay")
+GraphKind = Literal["mesh", "path", "ring", "complete", "delaunay"]
+GRAPH_KINDS: tuple[str, ...] = ("mesh", "path", "ring", "complete", "delaunay")
+DEFAULT_GRAPH = "mesh"
+"""The graph of a group whose file does not name one."""
+MESH_LONG_EDGE = 1.5
+"""``mesh`` keeps a Delaunay edge no longer than this times the nearest-neighbour distance of either end."""
+MESH_MAX_DEGREE = 8
+"""``mesh`` gives a robot at most this many neighbours (its largest Laplacian eigenvalue is then at most
+16, under the ZOH stability bound of Table 1's gains at 10 Hz: see ``core.checks.stiffness``)."""
 
 
 def build_edges(kind: str, offsets: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
     """Edges of a named graph over a group's robots.
 
     Args:
-        kind: one of ``path`` (robots linked in list order), ``ring``, ``complete``, ``delaunay``
-            (Delaunay triangulation of the offsets; a path in list order of the points sorted along
-            their line where they are collinear).
+        kind: one of ``mesh`` (the default: the Delaunay triangulation's short edges, see
+            ``mesh_edges``), ``path`` (robots linked in list order), ``ring``, ``complete``,
+            ``delaunay`` (Delaunay triangulation of the offsets; a path in list order of the points
+            sorted along their line where they are collinear).
         offsets: (m, 2) formation offsets sigma_ij, m.
 
     Returns:
@@ -40,6 +48,8 @@ def build_edges(kind: str, offsets: npt.NDArray[np.float64]) -> npt.NDArray[np.i
         edges = np.stack([a, b], axis=1)
     elif kind == "delaunay":
         edges = _delaunay_edges(offsets)
+    elif kind == "mesh":
+        return mesh_edges(offsets)  # normalized already
     else:
         raise ValueError(f"unknown graph {kind!r}; expected one of {GRAPH_KINDS} or an edge list")
     return normalize_edges(edges)
@@ -57,7 +67,7 @@ def edge_count(kind: str, m: int) -> int:
         return m if m > 2 else 1
     if kind == "complete":
         return m * (m - 1) // 2
-    if kind == "delaunay":
+    if kind in ("delaunay", "mesh"):  # a mesh is a subset of the Delaunay edges
         return max(3 * m - 6, m - 1)
     raise ValueError(f"unknown graph {kind!r}; expected one of {GRAPH_KINDS} or an edge list")
 
@@ -84,6 +94,52 @@ def _delaunay_edges(offsets: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
     simplices = tri.simplices
     edges = np.concatenate([simplices[:, [0, 1]], simplices[:, [1, 2]], simplices[:, [0, 2]]])
     return edges
+
+
+def mesh_edges(offsets: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
+    """A graph for any shape that keeps the formation on its own: short edges, bounded degree, connected.
+
+    Delaunay alone fails on common shapes: on points of one circle (every point co-circular, the
+    triangulation degenerate) Qhull returns a fan, one robot joined to all others (degree m - 1), and
+    the formation's velocity term c1v L v then makes the sampled loop unstable (``core.checks.stiffness``:
+    a 40-robot circle stops at a formation barrier within 3 s at 10 Hz). Here the Delaunay edges
+    are kept only where short (at most MESH_LONG_EDGE times the nearest-neighbour distance of both
+    ends: a sliver's long side, a chord across a circle or a letter go), at most MESH_MAX_DEGREE per
+    robot (the shortest first), and the Euclidean minimum spanning tree (a subgraph of Delaunay,
+    degree at most 6) is kept whole, so the graph stays connected. Collinear points: a path along
+    their line, as ``delaunay``.
+
+    Args:
+        offsets: (m, 2) the group's first shape, m.
+
+    Returns:
+        (E, 2) edges (a < b), sorted, E <= 3m - 6.
+    """
+    edges = normalize_edges(_delaunay_edges(offsets)) if offsets.shape[0] >= 2 else np.zeros((0, 2), np.int64)
+    m = offsets.shape[0]
+    if m < 3 or len(edges) < m:  # a path (collinear) or a tree: nothing to prune
+        return edges
+    gap = offsets[edges[:, 1]] - offsets[edges[:, 0]]
+    length = np.hypot(gap[:, 0], gap[:, 1])
+    # Every point's nearest neighbour is one of its Delaunay neighbours.
+    nearest = np.full(m, np.inf)
+    np.minimum.at(nearest, edges[:, 0], length)
+    np.minimum.at(nearest, edges[:, 1], length)
+    tree = scipy.sparse.csgraph.minimum_spanning_tree(
+        scipy.sparse.coo_matrix((length + 1e-300, (edges[:, 0], edges[:, 1])), shape=(m, m))
+    ).tocoo()
+    key = edges[:, 0] * m + edges[:, 1]
+    keep = np.isin(key, np.minimum(tree.row, tree.col).astype(np.int64) * m + np.maximum(tree.row, tree.col))
+    degree = np.bincount(edges[keep].ravel(), minlength=m)  # the tree first: it keeps the graph connected
+    short = length <= MESH_LONG_EDGE * np.minimum(nearest[edges[:, 0]], nearest[edges[:, 1]])
+    candidates = np.flatnonzero(short & ~keep)
+    for e in candidates[np.argsort(length[candidates], kind="stable")].tolist():  # shortest first
+        a, b = int(edges[e, 0]), int(edges[e, 1])
+        if degree[a] < MESH_MAX_DEGREE and degree[b] < MESH_MAX_DEGREE:
+            keep[e] = True
+            degree[a] += 1
+            degree[b] += 1
+    return edges[keep]
 
 
 def _path_along(centred: npt.NDArray[np.float64], direction: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:

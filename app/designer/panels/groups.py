@@ -11,7 +11,7 @@ from app.designer.scene import hex_rgb, notify
 from app.designer.session import CLICK_MODES, EditRefused
 from app.designer.templates import TEMPLATES
 
-GRAPHS = ("delaunay", "path", "ring", "complete", "edge list")
+GRAPHS = ("mesh", "delaunay", "path", "ring", "complete", "edge list")
 
 
 class GroupsPanel(Panel):
@@ -34,7 +34,7 @@ class GroupsPanel(Panel):
             self.name = gui.add_text("Name", "")
             self.color = gui.add_rgb("Colour", (31, 119, 180))
             self.start = gui.add_vector2("Start x, y (m)", (0.0, 0.0), step=0.05)
-            self.graph = gui.add_dropdown("Graph", GRAPHS, initial_value="delaunay")
+            self.graph = gui.add_dropdown("Graph", GRAPHS, initial_value="mesh")
             self.edge_a = gui.add_number("Edge from robot", 0, min=0, step=1)
             self.edge_b = gui.add_number("Edge to robot", 1, min=0, step=1)
             self.toggle_edge = gui.add_button("Add / remove edge")
