@@ -321,7 +321,7 @@ def _add_group(d: _Draft, _gid, template: str = "grid", *, start=None, name: str
         "formation": offsets,
         "graph": default_graph(template),
         "start": list(at),
-        "path": {"interpolation": "step", "waypoints": [{"t": 0.0, "at": list(at)}]},
+        "path": {"interpolation": "timed", "waypoints": [{"t": 0.0, "at": list(at)}]},
     })  # fmt: skip
     d.ids.append(gid)
     d.next_id += 1
@@ -416,12 +416,12 @@ def _delete_waypoint(d: _Draft, gid, w: int) -> None:
 
 
 def _set_interpolation(d: _Draft, gid, interpolation: str) -> str:
-    """A one-waypoint path made smooth would hold still, so it becomes a move from the group's
-    start (t = 0) to that waypoint, timed for about 0.15 m/s. Returns a note."""
+    """A one-waypoint path made smooth or timed would hold still, so it becomes a move from the
+    group's start (t = 0) to that waypoint, timed for about 0.15 m/s. Returns a note."""
     g = d.group(gid)
     path = g["path"]
     path["interpolation"] = interpolation
-    if interpolation == "smooth" and len(path["waypoints"]) == 1:
+    if interpolation in ("smooth", "timed") and len(path["waypoints"]) == 1:
         goal = path["waypoints"][0]["at"]
         distance = ((goal[0] - g["start"][0]) ** 2 + (goal[1] - g["start"][1]) ** 2) ** 0.5
         if distance > 1e-9:

@@ -153,7 +153,9 @@ class WaypointModel(_Strict):
 
 
 class PathModel(_Strict):
-    interpolation: Literal["step", "smooth"] = "step"
+    interpolation: Literal["step", "smooth", "timed"] = Field(
+        "step", description="step: jump to each waypoint at its time; smooth: stop at each; timed: pass each on time"
+    )
     waypoints: list[WaypointModel] = Field(min_length=1)
 
 

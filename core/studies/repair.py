@@ -210,9 +210,12 @@ def group_moves(group: Group) -> list[float]:
 def moves(path: DesiredPath, start: Array) -> list[float]:
     """The times at which a group's desired point starts to move, s: for a step path each waypoint
     whose point differs from the one before (the first from the start: it is taken at t = 0, or at its
-    time if that is earlier); for a smooth path the start of each segment that moves."""
+    time if that is earlier); for a smooth path the start of each segment that moves; for a timed path
+    (which stops only at its ends) its first waypoint, where it can wait."""
     times, points = path.times, path.points
     out: list[float] = []
+    if path.interpolation == "timed":
+        return [float(times[0])] if np.any(np.diff(points, axis=0) != 0) else []
     if path.interpolation == "step":
         if np.any(points[0] != start):
             out.append(min(float(times[0]), 0.0))
@@ -226,7 +229,9 @@ def delay_path(path: DesiredPath, start: Array, at: float, seconds: float) -> De
     """The path with its move at ``at`` (one of ``moves``) made ``seconds`` later: z^d held over
     [at, at + seconds], every later waypoint time shifted by ``seconds``."""
     times, points = path.times.copy(), path.points.copy()
-    if path.interpolation == "step":
+    if path.interpolation == "timed":  # it waits at its first waypoint: the whole flight goes later
+        times = np.where(times >= at, times + seconds, times)
+    elif path.interpolation == "step":
         if at <= times[0] and np.any(points[0] != start):  # the first move: hold at the start
             times = np.concatenate([[at, at + seconds], times[1:] + seconds])
             points = np.concatenate([start[None, :], points])

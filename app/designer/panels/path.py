@@ -14,14 +14,23 @@ from app.designer.scene import notify
 from app.designer.session import EditRefused
 from app.designer.text import md_escape
 
+INTERPOLATIONS = ("timed", "smooth", "step")
+WAYPOINT_TIME = {
+    "timed": "A waypoint's time is when the group **passes** it, without stopping (at rest at the first and last).",
+    "smooth": "A waypoint's time is when the group **arrives** there and stops (it sets off again for the next one).",
+    "step": "A waypoint's time is when the group's target **jumps** there; the group then moves to it at its own pace.",
+}
+"""What a waypoint's time means in each interpolation: the line under the Path tab's dropdown."""
+
 
 class PathPanel(Panel):
     def __init__(self, server, session, stage) -> None:
         super().__init__(server, session, stage)
         gui = server.gui
         self.title = gui.add_markdown("No group: add one in the Groups tab.")
-        self.interpolation = gui.add_dropdown("Interpolation", ("step", "smooth"), initial_value="step",
-            hint="step: hold each waypoint (v^d = 0, as in the paper); smooth: minimum-jerk blend")  # fmt: skip
+        self.interpolation = gui.add_dropdown("Interpolation", INTERPOLATIONS, initial_value="timed",
+            hint="timed: pass each waypoint at its time; smooth: stop at each; step: jump (v^d = 0)")  # fmt: skip
+        self.meaning = gui.add_markdown(WAYPOINT_TIME["timed"])
         self.waypoint = gui.add_dropdown("Waypoint", ("0",))
         self.time = gui.add_number("Waypoint time (s)", 0.0, min=0.0, step=0.5)
         self.at = gui.add_vector2("Waypoint x, y (m)", (0.0, 0.0), step=0.05)
@@ -38,7 +47,7 @@ class PathPanel(Panel):
                     s.mark("scenario")
                     return
                 if note:
-                    notify(ev.client, "Smooth path", note)
+                    notify(ev.client, f"{self.interpolation.value.capitalize()} path", note)
 
         @self.waypoint.on_update
         def _(ev) -> None:
@@ -82,5 +91,6 @@ class PathPanel(Panel):
             self.waypoint.options = labels
             self.waypoint.value = labels[w]
             self.interpolation.value = path["interpolation"]
+            self.meaning.content = WAYPOINT_TIME[path["interpolation"]]
             self.time.value = path["waypoints"][w]["t"]
             self.at.value = tuple(path["waypoints"][w]["at"])
