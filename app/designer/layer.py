@@ -263,8 +263,10 @@ class FrameLayer:
             handle.visible = False
             self._remove_lines("/assignment")
             return
-        if self._next[0] != keys or self._next[1] is None:
-            self._next = (keys, next_shapes(scenario, stage.swarm, keys))
+        # While a picture holds on a moving path its places move with it: the key alone does not settle them.
+        moving = any(k and not g.path.is_static_everywhere() for g, k in zip(scenario.groups, keys, strict=True))
+        if self._next[0] != keys or self._next[1] is None or moving:
+            self._next = (keys, next_shapes(scenario, stage.swarm, keys, t))
         found = self._next[1]
         if stage.show_next_shape:
             r = scenario.params.robot_radius

@@ -225,6 +225,16 @@ class Player:
     def frame(self, k: int | None = None) -> Frame | None:
         return self.frames.at(k)
 
+    def pictures(self) -> tuple[dict, ...]:
+        """Every storyboard picture's verdict so far (``summary.json``'s ``pictures`` entries), each with
+        ``"final"``: its hold is over or the run has ended (before that it may still stand or break)."""
+        summary, token = self.summary, self._token  # read as the snapshot reads the flags: no player lock under
+        if summary is not None:  # the session's (the worker's callbacks take them the other way round)
+            return tuple({**p, "final": True} for p in summary.get("pictures", ()))
+        if token is None:
+            return ()
+        return tuple({**w.as_dict(token.scenario, completed=False), "final": w.closed} for w in token.checker.pictures)
+
     def series(self) -> tuple[Array, Array, Array, Array]:
         """(t, mix-up per group (S, n), min distance, tracking error) of the computed frames."""
         n = len(self.swarm.group_names) if self.swarm else 0

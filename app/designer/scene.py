@@ -232,8 +232,10 @@ class Stage:
         return gizmo
 
 def next_key(group, t: float) -> int:
-    """The key a group heads for at t: the first reached after t (0: none, the storyboard is over)."""
-    return next((k for k, key in enumerate(group.keys) if k > 0 and key.time > t), 0)
+    """The picture a group heads for or holds at t: the first whose hold has not ended (the hold of key
+    k lasts to the next morph's start; the last key's to the end), 0 before none (no storyboard)."""
+    keys = group.keys
+    return next((k for k in range(1, len(keys)) if k + 1 == len(keys) or keys[k + 1].start > t), 0)
 
 
 class NextShapes:
@@ -250,14 +252,15 @@ class NextShapes:
         self.targets = targets
 
 
-def next_shapes(scenario, swarm: Swarm, keys: tuple[int, ...]) -> NextShapes:
-    """The places of each group's key ``keys[i]`` (0: the group is left out)."""
+def next_shapes(scenario, swarm: Swarm, keys: tuple[int, ...], t: float = 0.0) -> NextShapes:
+    """The places of each group's key ``keys[i]`` (0: the group is left out): zbar^d(t_k) + P_k
+    before the picture is due, zbar^d(t) + P_k while it holds (where the picture should be now)."""
     rows, targets = [np.zeros(0, np.int64)], [np.zeros((0, 2))]
     for gi, (g, k) in enumerate(zip(scenario.groups, keys, strict=True)):
         if k <= 0:
             continue
         offsets = storyboard.composed_offsets(g)[k]  # made once per group by the loader's checks
-        centre = np.asarray(g.path.evaluate(g.keys[k].time)[0], dtype=np.float64).reshape(2)
+        centre = np.asarray(g.path.evaluate(max(t, g.keys[k].time))[0], dtype=np.float64).reshape(2)
         rows.append(np.arange(swarm.group_start[gi], swarm.group_start[gi + 1], dtype=np.int64))
         targets.append(centre + offsets)
     return NextShapes(np.concatenate(rows), np.concatenate(targets))

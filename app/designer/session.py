@@ -88,6 +88,7 @@ class Snapshot:
     compare_orca: bool
     load_revision: int
     n_robots: int
+    pictures: tuple[dict, ...] = ()  # the storyboard's pictures so far (Player.pictures)
 
     def frame(self, k: int | None) -> Frame | None:
         """Frame k of the run (None: the newest), or None if nothing is computed for this program."""
@@ -433,7 +434,7 @@ class Session:
             ghosts = self.baseline.frames if self.compare_orca else None
             return Snapshot(
                 self.revision, self._document, frames, ghosts, tuple(player.flags), player.status, player.message,
-                frames.t_end, self.compare_orca, self.load_revision, n,
+                frames.t_end, self.compare_orca, self.load_revision, n, player.pictures(),
             )  # fmt: skip
 
     # -- autosave --------------------------------------------------------------------------------

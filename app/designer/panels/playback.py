@@ -13,13 +13,24 @@ MAX_LABELLED_MARKS = 8
 """Above this many key times the slider's marks carry no numbers (they would overlap)."""
 
 
-def key_marks(scenario) -> tuple[GuiSliderMark, ...] | None:
-    """The time slider's marks: every time a group reaches a storyboard key (None: no storyboard)."""
+def key_marks(scenario, pictures: tuple[dict, ...] = ()) -> tuple[GuiSliderMark, ...] | None:
+    """The time slider's marks: every time a group reaches a storyboard key (None: no storyboard); a
+    time whose picture (any group's) stood late or was missed says so (``late +57 s``, ``missed``),
+    labelled even when there are too many marks to number them all."""
     times = sorted({float(key.time) for g in scenario.groups for key in g.keys[1:] if key.time <= scenario.duration})
     if not times:
         return None
     label = len(times) <= MAX_LABELLED_MARKS
-    return tuple(GuiSliderMark(value=t, label=f"{t:g} s" if label else None) for t in times)
+    late: dict[float, str] = {}
+    for p in pictures:
+        if p.get("final") and not p["holds"] and p["worst_m"] is not None:
+            word = "missed" if p["stood_at"] is None else f"late +{p['late_s']:g} s" if p["late_s"] else "broke"
+            if late.get(float(p["time"])) != "missed":  # of several groups' pictures at one time, the worst
+                late[float(p["time"])] = word
+    return tuple(
+        GuiSliderMark(value=t, label=f"{t:g} s {late[t]}" if t in late else (f"{t:g} s" if label else None))
+        for t in times
+    )
 
 
 class PlaybackPanel(Panel):
@@ -30,6 +41,7 @@ class PlaybackPanel(Panel):
         self.buttons = gui.add_button_group("Run", ("Play", "Pause", "Step", "Restart"))
         self.speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value="x1")
         self.time = gui.add_slider("Time (s)", 0.0, 1.0, 0.1, 0.0, hint="Scrub back through what has been computed")
+        self._marks: tuple[GuiSliderMark, ...] | None = ()
         self.compare = gui.add_checkbox(
             "Compare with ORCA",
             False,
@@ -75,7 +87,10 @@ class PlaybackPanel(Panel):
             if kind == "scenario":
                 self.time.max = max(scenario.duration, ts)
                 self.time.step = ts
-                self.time._marks = key_marks(scenario)
+            marks = key_marks(scenario, snap.pictures)
+            if marks != self._marks:  # the program's key times, then a picture's verdict as it comes
+                self._marks = marks
+                self.time._marks = marks
             frame = snap.frames.at(s.view_frame)
             t = frame.t if frame is not None else 0.0
             if abs(self.time.value - t) > 1e-9:

@@ -35,6 +35,45 @@ def describe_key(key: dict) -> str:
     return f"{len(key.get('points', []))} points"
 
 
+SHOWN_PICTURES = 40
+"""Rows of the pictures table at most (the report lists them all)."""
+
+
+def picture_state(p: dict) -> str:
+    """How a picture went, or is going: ``on time``, ``late by 57 s``, ``missed``, ``left its place``,
+    ``not shown``; while its hold goes on, ``stood at 62 s`` or ``due``."""
+    if p["final"]:
+        if p["holds"]:
+            return "on time"
+        if p["stood_at"] is None:
+            return "**missed**" if p["worst_m"] is not None else "not shown"
+        return f"**late by {p['late_s']:g} s**" if p["late_s"] else "**left its place**"
+    if p["stood_at"] is not None:
+        return f"stood at {p['stood_at']:g} s" + (f" (**{p['late_s']:g} s late**)" if p["late_s"] else "")
+    return "due" if p["worst_m"] is None else "not yet at its place"
+
+
+def pictures_table(pictures: tuple[dict, ...]) -> str:
+    """Every group's pictures (the run's verdicts, at their absolute places): planned time, when it stood,
+    how late or missed, and how far the farthest robot was from its place when it was due."""
+    if not pictures:
+        return ""
+    rows = [
+        f"| {md_escape(p['group'])} | {p['key']} | {p['time']:g} | "
+        f"{'-' if p['stood_at'] is None else format(p['stood_at'], 'g')} | {picture_state(p)} | "
+        f"{'-' if p['worst_m'] is None else format(p['worst_m'], '.3g')} |"
+        for p in pictures[:SHOWN_PICTURES]
+    ]
+    more = f"\n\n... and {len(pictures) - SHOWN_PICTURES} more (the report lists them all)" if len(
+        pictures) > SHOWN_PICTURES else ""  # fmt: skip
+    tol = pictures[0]["tolerance_m"]
+    return (
+        f"**Pictures**: each stands when every robot is within {tol:.3g} m of its place (the stage's ghosts: "
+        "where the picture should be)\n\n| group | shape | due (s) | stood at (s) | | farthest at due (m) |\n"
+        "|---|---|---|---|---|---|\n" + "\n".join(rows) + more
+    )
+
+
 def storyboard_of(group: dict) -> list[dict]:
     """A group's keys in the file form of either format (format 1: its formation, at 0 s)."""
     return group.get("shapes") or [{"time": 0.0, "morph": 0.0, "points": group.get("formation", [])}]
@@ -47,6 +86,8 @@ class StoryboardPanel(Panel):
         self.selected = 1  # this person's selected shape (a panel belongs to one person)
         self.title = gui.add_markdown("No group: add one in the Groups tab.")
         self.table = gui.add_markdown("")
+        self.pictures = gui.add_markdown("")
+        self._pictures_shown = ""
         self.key = gui.add_dropdown("Shape", ("0",), hint="The shape that the fields below edit")
         self.time = gui.add_number("Reached at (s)", 0.0, min=0.0, step=0.5, hint="t_k: the picture is reached then")
         self.morph = gui.add_number("Morph (s)", 0.0, min=0.0, step=0.5,
@@ -187,6 +228,10 @@ class StoryboardPanel(Panel):
     # -- the render thread ---------------------------------------------------------------------
 
     def refresh(self, kind: str) -> None:
+        table = pictures_table(self.session.showing.pictures)
+        if table != self._pictures_shown:  # while the run goes: once a picture stands, is late, or breaks
+            self._pictures_shown = table
+            self.pictures.content = table
         if kind == "frame":
             return
         s = self.session

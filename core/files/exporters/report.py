@@ -118,45 +118,74 @@ def shape_words(spec: dict, size: int) -> str:
     return f"{size} points"
 
 
-def storyboard_rows(run: RunFolder) -> list[list[str]]:
-    """One row per key of every group that has a storyboard: group, key, shape, reached at, morph."""
+def picture_states(run: RunFolder) -> dict[tuple[int, int], np.ndarray]:
+    """The recorded positions (N, 2) at each picture's due time t_k (the first state at or after it; t = 0
+    for key 0), keyed (group index, key), in one pass over the record."""
+    due = {(gi, k): (float(key.time) if k else 0.0) for gi, g in enumerate(run.scenario.groups) if len(g.keys) > 1
+           for k, key in enumerate(g.keys)}  # fmt: skip
+    seen: dict[tuple[int, int], np.ndarray] = {}
+    for block in run.blocks():
+        for t, z in zip(block.t, block.z, strict=True):
+            for key, when in due.items():
+                if key not in seen and t >= when - 1e-9:
+                    seen[key] = np.array(z)
+    return seen
+
+
+def storyboard_rows(run: RunFolder, seen: dict[tuple[int, int], np.ndarray] | None = None) -> list[list[str]]:
+    """One row per key of every group that has a storyboard: group, key, shape, due, morph, and how the
+    picture went by ``summary.json``'s ``pictures`` (stood at, late or missed, the farthest robot from
+    its place at t_k and over the hold), with the shape error (about the group's own centre, a measure
+    of the shape alone) at t_k."""
+    from core.checks.conditions import shape_error
+    from core.checks.summary import picture_word
+    from core.geometry.storyboard import composed_offsets
+
+    verdicts = {(p["group"], p["key"]): p for p in run.summary.get("pictures", [])}
+    seen = picture_states(run) if seen is None else seen
+    swarm = Swarm.from_scenario(run.scenario)
     rows = []
-    for g in run.scenario.groups:
+    for gi, g in enumerate(run.scenario.groups):
         if len(g.keys) <= 1:
             continue
+        members = slice(int(swarm.group_start[gi]), int(swarm.group_start[gi + 1]))
+        places = composed_offsets(g)
         for k, key in enumerate(g.keys):
-            rows.append([g.name, str(k), shape_words(key.spec, g.size), f"{key.time:g}", f"{key.morph:g}"])
+            row = [g.name, str(k), shape_words(key.spec, g.size), f"{key.time:g}", f"{key.morph:g}"]
+            p = verdicts.get((g.name, k))
+            if p is None:  # key 0, the start
+                row += ["start", "", "", ""]
+            else:
+                far = "-" if p["worst_m"] is None else f"{p['worst_m']:.3g} / {p['worst_hold_m']:.3g}"
+                stood = "-" if p["stood_at"] is None else f"{p['stood_at']:g}"
+                row += [picture_word(p), stood, far, ""]
+            if (gi, k) in seen:
+                row[-1] = f"{shape_error(seen[gi, k][members], places[k]):.3g}"
+            rows.append(row)
     return rows
 
 
-def pictures_png(run: RunFolder) -> str | None:
+STORYBOARD_HEAD = ["group", "shape", "made from", "due (s)", "morph (s)", "picture", "stood at (s)",
+                   "farthest from its place at due / over the hold (m)", "shape error at due (m)"]  # fmt: skip
+
+
+def pictures_png(run: RunFolder, seen: dict[tuple[int, int], np.ndarray] | None = None) -> str | None:
     """Small multiples of the storyboard: a row per group with keys, a column per key.
 
-    Each panel draws the picture as the robots made it (dots: the recorded positions at the last
-    state before the next morph starts, or at the end of the run for the last picture: the moment
-    the picture has had longest to form) and as planned (rings: the composed assignment's places,
-    drawn about the robots' own centre, as "picture reached" judges a shape); the title says how far
-    that centre still is from the picture's place (which is (8)'s business). Rings alone, at the
-    place, when the run stopped before. None without a storyboard.
+    Each panel shows the picture when it is due (t_k; the start for key 0) at its absolute place:
+    rings where the program puts each robot, zbar^d(t_k) + P_k[j], dots where the robots are then;
+    its title says how it went (on time, late by how much, missed). Rings alone when the run ended
+    before. None without a storyboard.
     """
+    from core.checks.summary import picture_word
     from core.geometry.storyboard import composed_offsets
 
     groups = [(gi, g) for gi, g in enumerate(run.scenario.groups) if len(g.keys) > 1]
     if not groups:
         return None
     swarm = Swarm.from_scenario(run.scenario)
-    end = run.scenario.duration
-
-    def shown(g, k: int) -> float:  # the last moment picture k holds: the next morph's start, or the end
-        return g.keys[k + 1].time - g.keys[k + 1].morph if k + 1 < len(g.keys) else end
-
-    times = sorted({shown(g, k) for _, g in groups for k in range(len(g.keys))})
-    seen: dict[float, np.ndarray] = {}
-    for block in run.blocks():  # one pass: the state at (or just before) every key time
-        for t, z in zip(block.t, block.z, strict=True):
-            for when in times:
-                if t <= when + 1e-9:
-                    seen[when] = np.array(z)
+    seen = picture_states(run) if seen is None else seen
+    verdicts = {(p["group"], p["key"]): p for p in run.summary.get("pictures", [])}
     import matplotlib
 
     matplotlib.use("Agg")
@@ -174,27 +203,33 @@ def pictures_png(run: RunFolder) -> str | None:
             if k >= len(g.keys):
                 ax.axis("off")
                 continue
-            key = g.keys[k]
-            when = shown(g, k)
+            when = float(g.keys[k].time) if k else 0.0
             planned = np.asarray(g.path.evaluate(when)[0]).reshape(2) + places[k]
-            title = f"{g.name} {k}: {key.time:g} s, shown at {when:g} s"
-            if when in seen:
-                made = seen[when][members]
-                # The picture's shape is judged about the group's centre; where the centre is, is (8)'s.
-                off = float(np.linalg.norm(made.mean(axis=0) - planned.mean(axis=0)))
-                planned = planned - planned.mean(axis=0) + made.mean(axis=0)
+            p = verdicts.get((g.name, k))
+            title = f"{g.name} {k}: due {when:g} s" + (f"\n{picture_word(p)}" if p is not None else "\nstart")
+            if (gi, k) in seen:
+                made = seen[gi, k][members]
                 ax.scatter(made[:, 0], made[:, 1], s=6, color=g.color or "C0")
-                title += f"\ncentre {off:.2f} m from its place"
             ax.scatter(planned[:, 0], planned[:, 1], s=22, facecolors="none", edgecolors="0.55", linewidths=0.8)
             ax.set_aspect("equal", adjustable="datalim")
-            ax.set_title(title, fontsize=7)
-    fig.suptitle("Storyboard: each picture as the robots made it (dots) and as planned about their centre (rings)",
+            ax.set_title(title, fontsize=7, color="#b00020" if p is not None and not p["holds"] else "black")
+    fig.suptitle("Storyboard: each picture when due, at its place (rings) and where the robots are (dots)",
                  fontsize=8)
     fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png")
     plt.close(fig)
     return base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def pictures_sentence(summary: dict) -> str:
+    """How many pictures stood at their places on time, and the tolerance."""
+    pictures = summary.get("pictures", [])
+    if not pictures:
+        return ""
+    held = sum(1 for p in pictures if p["holds"])
+    return (f"{held} of {len(pictures)} pictures stand at their places on time and through their holds (every "
+            f"robot within {pictures[0]['tolerance_m']:.3g} m of zbar^d(t) + P_k).")  # fmt: skip
 
 
 def _table(rows: list[list[str]], head: list[str]) -> str:
@@ -265,11 +300,12 @@ def report_html(run: RunFolder, *, edited: bool | None = None, folder: str | Non
     where = f"Run folder: {run.path}" if folder is None else folder
     stop = f"<p class='bad'>Stopped: {html.escape(s['stop']['message'])}</p>" if s.get("stop") else ""
     imgs = "".join(f'<figure><img alt="{k}" src="data:image/png;base64,{v}"></figure>' for k, v in figs.items())
-    keys = storyboard_rows(run)
     story = ""
-    if keys:
-        pictures = pictures_png(run)
-        story = (f"<h2>Storyboard</h2>{_table(keys, ['group', 'shape', 'made from', 'reached at (s)', 'morph (s)'])}"
+    if any(len(g.keys) > 1 for g in run.scenario.groups):
+        seen = picture_states(run)
+        pictures = pictures_png(run, seen)
+        story = (f"<h2>Storyboard</h2><p>{html.escape(pictures_sentence(s))}</p>"
+                 f"{_table(storyboard_rows(run, seen), STORYBOARD_HEAD)}"
                  f'<figure><img alt="pictures" src="data:image/png;base64,{pictures}"></figure>')  # fmt: skip
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>massgame report: {html.escape(s["scenario"])}</title>

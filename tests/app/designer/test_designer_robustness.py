@@ -77,5 +77,6 @@ def test_robustness_tab_refuses_bad_magnitudes_and_a_second_study(designer):
 
 def test_robustness_histograms_have_titles_a_person_reads(designer):
     """The histograms were titled max_mixup, min_distance, tracking_ratio (runs.csv's columns; wave-3 trial)."""
-    labels = [designer.robustness.images[key].label for key in ("max_mixup", "min_distance", "tracking_ratio")]
-    assert labels == ["Max mix-up per run", "Min distance per run", "Final / peak tracking error per run"]
+    labels = [designer.robustness.images[key].label for key in ("max_mixup", "min_distance", "tracking_worst_m")]
+    farthest = "Farthest robot from its place, final window, per run"
+    assert labels == ["Max mix-up per run", "Min distance per run", farthest]

@@ -216,3 +216,47 @@ def test_a_page_opened_later_shows_the_shared_stage_options_as_they_are(designer
     later = View(designer, None, designer.server.gui, designer.server.scene)  # a second page's panels
     assert later.storyboard.lines.value is True and later.storyboard.ghosts.value is False
     assert later.params.trails.value is True and later.params.safe.value is True
+
+
+def late_program() -> dict:
+    """One group of 8: a ring due at 60 s after a 30 m step with Table 1's gains (late by some 145 s), held
+    to the end; the path holds still."""
+    grid = [[float(x), float(y)] for y in (-0.5, 0.5) for x in (-1.5, -0.5, 0.5, 1.5)]
+    ring = [[1.3 * np.cos(a), 1.3 * np.sin(a)] for a in np.linspace(0.0, 2 * np.pi, 8, endpoint=False)]
+    group = {"name": "g", "graph": "path", "start": [0.0, 0.0],
+             "path": {"interpolation": "step", "waypoints": [{"t": 0.0, "at": [30.0, 0.0]}]},
+             "shapes": [{"time": 0.0, "morph": 0.0, "points": grid}, {"time": 60.0, "morph": 20.0, "points": ring}]}
+    return {"format": "massgame.scenario/2", "name": "late", "duration": 250.0, "groups": [group]}  # fmt: skip
+
+
+def test_the_storyboard_tab_lists_each_picture_and_the_slider_marks_a_late_one(designer):
+    session = designer.session
+    session.load_document(late_program())
+    player = session.player
+    player.set_speed(float("inf"))
+    designer.playback.press("Play")
+    assert player.wait(120)
+    designer.render_now()
+    (found,) = player.summary["pictures"]
+    # Independent of the checker: the first state from t_k on at which every robot is within 0.09 m of
+    # its place zbar^d + P_k; the path holds at (30, 0), the slots are the ring's points.
+    run = player.run
+    k = run.t >= 60.0 - 1e-9
+    ring = np.array(late_program()["groups"][0]["shapes"][1]["points"])
+    from scipy.optimize import linear_sum_assignment
+
+    grid = np.array(late_program()["groups"][0]["shapes"][0]["points"])
+    rows, cols = linear_sum_assignment(((grid[:, None] - ring[None]) ** 2).sum(axis=2))
+    places = np.array([30.0, 0.0]) + ring[cols[np.argsort(rows)]]
+    far = np.linalg.norm(run.z[k] - places[None], axis=2).max(axis=1)
+    stood = float(run.t[k][np.argmax(far <= 0.09)])
+    assert found["stood_at"] == stood and found["late_s"] == pytest.approx(stood - 60.0)
+    table = designer.storyboard.pictures.content
+    assert "| g | 1 | 60 |" in table and f"| {stood:g} |" in table and f"late by {stood - 60.0:g} s" in table
+    (mark,) = designer.playback.time._marks
+    assert mark.value == 60.0 and mark.label == f"60 s late +{stood - 60.0:g} s"
+    # The stage's ghosts show where the picture should be while it holds (at t = 100 s: on the path's point).
+    session.show_frame(1000)
+    designer.render_now()
+    ghosts = np.asarray(designer.layer._next_shape.batched_positions)[:, :2]
+    assert same_points(ghosts, places) and designer.layer._next_shape.visible

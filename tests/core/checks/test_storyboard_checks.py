@@ -299,7 +299,7 @@ def test_simulate_and_every_export_work_on_a_format_2_file(tmp_path):
         assert Path(out).exists(), name
 
 
-def test_the_report_lists_each_groups_keys_and_draws_each_picture_as_made(tmp_path):
+def test_the_report_lists_each_picture_with_how_it_went_and_draws_it_at_its_place(tmp_path):
     import base64
     import io
 
@@ -307,11 +307,19 @@ def test_the_report_lists_each_groups_keys_and_draws_each_picture_as_made(tmp_pa
 
     sc = two_key(line(5, 0.6), line(5, 0.6, 45.0), t_key=8.0, morph=4.0, duration=12.0)
     folder = tmp_path / "run"
-    core.write_run(core.simulate(sc), folder)
+    run = core.simulate(sc)
+    core.write_run(run, folder)
     page = get_exporter("report").write(read_run_folder(folder), tmp_path / "r.html").read_text()
     story = page.split("<h2>Storyboard</h2>")[1].split("<h2>")[0]
     rows = [r for r in story.split("<tr>")[2:]]
     assert len(rows) == 2 and "<td>1</td>" in rows[1] and "<td>8</td><td>4</td>" in rows[1]
+    # Independent: at t_k the farthest robot from its place zbar^d + P_k (the path holds at 0: the
+    # place is the key's point whose slot the robot took, here the desired position z^d at t_k).
+    k = int(np.argmax(run.t >= 8.0 - 1e-9))
+    far = np.linalg.norm(run.z[k:] - run.z_d[k:], axis=2).max(axis=1)
+    assert far.max() <= 0.25 * R_SAFE  # it stands on time through its hold (to the end of the run)
+    assert "<td>on time</td>" in rows[1] and f"<td>{far[0]:.3g} / {far.max():.3g}</td>" in rows[1], rows[1]
+    assert "1 of 1 pictures stand at their places on time" in story
     png = story.split('alt="pictures" src="data:image/png;base64,')[1].split('"')[0]
     image = matplotlib.image.imread(io.BytesIO(base64.b64decode(png)))
     assert image.shape[1] > 1.5 * image.shape[0]  # one group, two pictures side by side
