@@ -65,6 +65,8 @@ MAX_ALL_WAYPOINTS = 100_000
 """Waypoints of all paths together."""
 MAX_TEXT_CHARS = 200
 """Characters of one text shape."""
+TOLERANCES = ("tracking_tolerance", "picture_tolerance")
+"""The verdicts' tolerances (m), top-level settings of either format."""
 # The storyboard's own limits are core.geometry.storyboard's: MAX_KEYS, MAX_KEY_POINTS, MAX_ASSIGNMENT_ROBOTS,
 # MAX_ASSIGNMENT_ENTRIES.
 
@@ -855,10 +857,6 @@ def to_scenario(
     )
 
 
-def _float_or_none(value: float | None) -> float | None:
-    return None if value is None else float(value)
-
-
 def _points(array: np.ndarray) -> list[list[float]]:
     return [[float(x), float(y)] for x, y in np.asarray(array).reshape(-1, 2)]
 
@@ -946,7 +944,8 @@ def to_document(scenario: Scenario, *, resolve_graphs: bool = False, version: in
         "description": scenario.description,
         "duration": float(scenario.duration),
         "settle_time": float(scenario.settle_time),
-        **{name: _float_or_none(getattr(scenario, name)) for name in ("tracking_tolerance", "picture_tolerance")},
+        # Written only when set: unset, they follow R_safe (and a file without them reads in older versions).
+        **{name: float(getattr(scenario, name)) for name in TOLERANCES if getattr(scenario, name) is not None},
         "integration": {"method": scenario.integration.method, "substeps": scenario.integration.substeps},
         "params": {f.name: float(getattr(scenario.params, f.name)) for f in dataclasses.fields(scenario.params)},
         "controller": scenario.controller,

@@ -133,3 +133,23 @@ def test_intervals_join_consecutive_steps_only():
         intervals.add(k, t, [k], float(k))
     merged = [(it.t_start, it.t_end, sorted(it.robots), it.worst) for it in intervals.items]
     assert merged == [(times[1], times[3], [1, 2, 3], 3.0), (times[6], times[6], [6], 6.0)]
+
+
+def test_the_static_checks_run_once_per_scenario_object(monkeypatch):
+    """Issue 20: the static checks run once per edit. The stepper's start check and the summary reuse the
+    flags found for the same (immutable) scenario; a changed scenario is checked afresh. (The real checks
+    run; the spy only counts them.)"""
+    import dataclasses
+
+    from core.checks import summary
+
+    calls = []
+    real = static._static_checks
+    monkeypatch.setattr(static, "_static_checks", lambda sc: calls.append(sc) or real(sc))
+    sc = scenario([group("a", TRIANGLE, [0, 0], [0.5, 0.0])], duration=2.0, params={"sense_radius": 0.3})
+    first = static.static_checks(sc)
+    assert [f.check for f in first] == ["radii"]  # a warning: the run goes on
+    summary.summarize(stepper.simulate(sc, record=False))  # the stepper's start check, then the summary's
+    assert calls == [sc]
+    changed = dataclasses.replace(sc, duration=3.0)
+    assert static.static_checks(changed) == first and len(calls) == 2
