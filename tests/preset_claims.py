@@ -3,8 +3,8 @@
 Nothing here calls ``core.checks.summary``, ``core.checks.dynamic`` or the recorder's measurements: the mix-up
 index is recomputed from positions and a Laplacian built from the edge lists of scenario.json, the
 distances from positions, the tracking error from the position columns, and a barrier stop from
-the ZOH formula. Definitions: /work/shared/spec/controller-notes.md (6)-(8); (8) in metres,
-sqrt(sum over robots of ||z - z^d||^2), final at most 1 % of its peak since the last change of z^d.
+the ZOH formula. Definitions: /work/shared/spec/controller-notes.md (6)-(8); (8) in metres, per robot:
+every robot within the tolerance of its desired position over the final settle window.
 """
 
 from __future__ import annotations
@@ -22,7 +22,16 @@ from tests.timeline_reader import Timeline, read_timeline
 
 Array = npt.NDArray[np.float64]
 TABLE1 = {"robot_radius": 0.12, "safe_radius": 0.36, "sense_radius": 10.0, "epsilon": 0.1, "control_period": 0.1}
-TRACKING_FRACTION = 0.01
+
+
+def tracking_tolerance(doc: dict, params: dict) -> float:
+    """(8)'s tolerance of a scenario document, m: its ``tracking_tolerance``, else TRACKING_FRACTION R_safe."""
+    given = doc.get("tracking_tolerance")
+    return float(given) if given is not None else TRACKING_FRACTION * params["safe_radius"]
+
+
+TRACKING_FRACTION = 0.1
+"""(8)'s default tolerance, as a fraction of R_safe (the scenario's ``tracking_tolerance`` overrides it)."""
 
 
 def _edges(graph, m: int) -> list[tuple[int, int]]:
@@ -115,13 +124,20 @@ def states(run: RunFiles) -> tuple[Array, Array]:
     return np.concatenate([tl.z, z_last[None]]), np.concatenate([tl.v, v_last[None]])
 
 
-def tracking_holds(run: RunFiles, z: Array, z_d: Array) -> tuple[bool, float, float]:
-    """(8) in metres: final error <= 1 % of its peak since the last change of z^d; (holds, final, peak)."""
-    err = np.sqrt(np.sum((z - z_d) ** 2, axis=(1, 2)))
-    changed = np.flatnonzero(np.any(z_d[1:] != z_d[:-1], axis=(1, 2)))
-    since = int(changed[-1]) + 1 if changed.size else 0
-    peak = float(err[since:].max())
-    return bool(err[-1] <= TRACKING_FRACTION * peak or peak < 1e-9), float(err[-1]), peak
+def tracking_holds(
+    t: Array, z: Array, z_d: Array, *, settle_time: float, tolerance: float
+) -> tuple[bool, float, float]:
+    """(8) by an absolute tolerance: every robot within ``tolerance`` (m) of its desired position at every
+    state of the last ``settle_time`` seconds; (holds, the farthest robot's distance over that window, m,
+    the first time from which every robot stays within the tolerance to the end, s, or nan)."""
+    far = np.linalg.norm(z - z_d, axis=2).max(axis=1)
+    window = t >= t[-1] - settle_time - 1e-9
+    beyond = np.flatnonzero(far > tolerance)
+    if beyond.size and beyond[-1] == len(t) - 1:
+        settled = float("nan")
+    else:
+        settled = float(t[beyond[-1] + 1 if beyond.size else 0])
+    return bool(far[window].max() <= tolerance), float(far[window].max()), settled
 
 
 def parabola_breaks(run: RunFiles, z: Array, v: Array, u: Array, samples: int = 400):

@@ -189,10 +189,11 @@ def verify_statement(name: str, folder: Path, statement: str, *, exact_end: bool
     seven = "holds" if dist.min() >= run.two_r and said["stop"] != "collision" else "violated"
     assert (six, seven) == (said["m"], said["c"]), f"{name}: max mix-up {mix.max():.4g}, min distance {dist.min():.4g}"
 
-    # (8) in metres since the last change of z^d, only for a run that reached its end.
-    holds, final, peak = claims.tracking_holds(run, z, z_d)
+    # (8): every robot near its desired position over the final settle window, only for a run that reached its end.
+    holds, far, settled = claims.tracking_holds(t, z, z_d, settle_time=doc.get("settle_time", 20.0),
+                                                tolerance=claims.tracking_tolerance(doc, p))  # fmt: skip
     eight = "holds" if holds and said["stop"] == "none" else "violated"
-    assert eight == said["t"], f"{name}: final tracking error {final:.4g} m of a peak {peak:.4g} m"
+    assert eight == said["t"], f"{name}: a robot is {far:.4g} m from its place in the final window (settled {settled})"
     if eight == "violated":
         found.add("(8)")
 

@@ -5,8 +5,10 @@ Nothing here asks core.checks.dynamic or the summary whether a condition holds: 
 L (z - z^d) from the timeline's positions and a Laplacian built here from the graph names (with a
 formation that moves, z^d = zbar^d + sigma(t) and L 1 = 0, so L (z - z^d) = L (z - sigma(t))), the
 distances from positions, (8) in metres, A3/A5/A6 from positions and velocities (tests/preset_claims.py),
-A4 from the desired positions, and "picture reached" from the positions against each key's shape
-made from the file's own spec. The summary's flags are compared with the recomputed ones afterwards.
+A4 from the desired positions, a picture standing from the positions against its place on the field
+(the key's shape made from the file's own spec, at the path's point), and the graph stretched by a
+picture from the desired positions at each key. The summary's flags are compared with the recomputed
+ones afterwards.
 """
 
 from __future__ import annotations
@@ -21,10 +23,10 @@ import scipy.optimize
 import scipy.sparse
 import scipy.spatial
 
-from core.checks import dynamic
 from core.files import scenario_file
 from core.files.run_writer import write_run
 from core.geometry import shapes
+from core.model.scenario import PICTURE_FRACTION as PICTURE_FRACTION_OF_THE_MODEL
 from core.sim import stepper
 from tests import preset_claims as claims
 from tests.test_presets import segments_cross
@@ -34,11 +36,13 @@ SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 STORYBOARD = sorted(p.stem for p in SCENARIOS.glob("*.json") if '"massgame.scenario/2"' in p.read_text()[:200])
 STATEMENT = re.compile(
     r"at 10 Hz \(ZOH\): \(6\) (?P<m>holds|violated), \(7\) (?P<c>holds|violated), \(8\) (?P<t>holds|violated); "
-    r"stop: (?P<stop>[a-z-]+); flags: (?P<flags>[^.;]*)(?P<pictures>; every picture is reached)?\."
+    r"stop: (?P<stop>[a-z-]+); flags: (?P<flags>[^.;]*)(?P<pictures>; every picture stands at its place on time)?\."
 )
-PICTURE_TOLERANCE = 0.25
-"""A picture is reached when every robot is within this fraction of R_safe of its place, relative to
-the group's centre (the definition of core.checks.dynamic, stated here again)."""
+STRETCH = 3.0
+"""A graph edge more than this times its length in the first shape is stretched by a picture (a warning)."""
+PICTURE_FRACTION = 0.25
+"""A picture stands when every robot is within this fraction of R_safe (the file's ``picture_tolerance``
+overrides it) of its place zbar^d(t) + P_k on the field (issue 22, stated here again)."""
 
 
 def written(name: str, folder: Path) -> Path:
@@ -119,6 +123,14 @@ def key_shapes(group: dict, m: int) -> list[np.ndarray]:
     return out
 
 
+def path_point(group: dict, t: float) -> np.ndarray:
+    """zbar^d(t) of a group's step path from the file: the last waypoint at or before t (the first before them)."""
+    waypoints = group["path"]["waypoints"]
+    assert group["path"]["interpolation"] == "step", "these presets' paths are step paths"
+    reached = [w for w in waypoints if w["t"] <= t + 1e-9] or waypoints[:1]
+    return np.array(reached[-1]["at"], dtype=float)
+
+
 def same_set(a: np.ndarray, b: np.ndarray) -> float:
     """The largest distance between matched points of two equal-size point sets (best matching)."""
     d = scipy.spatial.distance.cdist(a, b)
@@ -145,7 +157,8 @@ def _recompute(run: dict) -> tuple[dict[str, str], set[str], dict]:
         "m": "holds" if mix.max() < p["epsilon"] else "violated",
         "c": "holds" if dist.min() >= 2 * p["robot_radius"] else "violated",
     }
-    holds, final, peak = claims.tracking_holds(None, z, z_d)
+    holds, final, peak = claims.tracking_holds(t, z, z_d, settle_time=run["doc"].get("settle_time", 20.0),
+                                               tolerance=claims.tracking_tolerance(run["doc"], p))  # fmt: skip
     conditions["t"] = "holds" if holds else "violated"
     found |= {name for name, key in (("(6)", "m"), ("(7)", "c"), ("(8)", "t")) if conditions[key] == "violated"}
     # A3: a robot whose desired velocity is not zero (its path or its morph) interacts with another group
@@ -174,28 +187,39 @@ def _recompute(run: dict) -> tuple[dict[str, str], set[str], dict]:
         if len(near) or len(claims.cone_active(z[k], v[k], group_of, p["safe_radius"], p["sense_radius"])):
             found.add("A6")
             break
-    # Pictures: each key's z^d at t_k is the key's shape, and the robots reach it before the next morph.
+    # Pictures: each key's z^d at t_k is the key's shape at the path's point, and from t_k to the next
+    # morph's start (the end for the last) every robot is within the tolerance of it, at every state.
     pictures = {}
+    given = run["doc"].get("picture_tolerance")
+    tolerance = float(given) if given is not None else PICTURE_FRACTION * p["safe_radius"]
     for gi, g in enumerate(run["doc"]["groups"]):
         members = np.flatnonzero(group_of == gi)
         targets = key_shapes(g, len(members))
         for k, key in enumerate(g["shapes"]):
-            at = int(np.argmin(np.abs(t - key["time"])))
-            wanted = z_d[at, members] - z_d[at, members].mean(axis=0)
-            assert same_set(wanted, targets[k]) < 1e-6, f"{g['name']} key {k}: z^d at t_k is not the key's shape"
+            at = int(np.argmax(t >= key["time"] - 1e-9))
+            wanted = z_d[at, members]
+            assert same_set(wanted - wanted.mean(axis=0), targets[k]) < 1e-6, f"{g['name']} key {k}: not its shape"
+            np.testing.assert_allclose(wanted.mean(axis=0), path_point(g, t[at]), atol=1e-9)
+            if k == 0:
+                first = wanted
+                continue
+            pairs = np.array(edges(g["graph"], len(members)))
+            stretch = np.linalg.norm(wanted[pairs[:, 0]] - wanted[pairs[:, 1]], axis=1) / np.linalg.norm(
+                first[pairs[:, 0]] - first[pairs[:, 1]], axis=1)  # fmt: skip
+            if stretch.max() > STRETCH:  # the graph is fixed: a picture that pulls neighbours apart is warned of
+                found.add("graph")
             end = g["shapes"][k + 1]["time"] - g["shapes"][k + 1]["morph"] if k + 1 < len(g["shapes"]) else t[-1]
             window = np.flatnonzero((t >= key["time"] - 1e-9) & (t <= end + 1e-9))
-            here = z[window][:, members] - z[window][:, members].mean(axis=1, keepdims=True)
-            error = np.linalg.norm(here - wanted[None], axis=2).max(axis=1)
-            pictures[g["name"], k] = float(error.min())
-            if error.min() > PICTURE_TOLERANCE * p["safe_radius"]:
+            error = np.linalg.norm(z[window][:, members] - z_d[window][:, members], axis=2).max(axis=1)
+            pictures[g["name"], k] = float(error.max())
+            if error.max() > tolerance:
                 found.add("picture")
     return conditions, found, {"a4": a4, "pictures": pictures, "mix": mix, "final": final, "peak": peak}
 
 
 def test_the_storyboard_presets_are_there():
     assert {"mass-game", "morph-breaks-a4"} <= set(STORYBOARD)
-    assert PICTURE_TOLERANCE == dynamic.PICTURE_TOLERANCE
+    assert PICTURE_FRACTION == PICTURE_FRACTION_OF_THE_MODEL
 
 
 @pytest.mark.slow
@@ -245,9 +269,13 @@ def test_mass_game_crosses_spells_mass_and_forms_circles(run_files):
     letters = [next(k["text"]["text"] for k in g["shapes"] if "text" in k) for g in groups]
     assert "".join(letters[i] for i in np.argsort(centres[:, 0])) == "MASS"
     assert np.abs(centres[:, 1]).max() < 0.05 and np.allclose(np.diff(np.sort(centres[:, 0])), 20.0, atol=0.1)
-    # Every picture reached, with room to spare.
-    _, _, seen = recompute(run)
-    assert max(seen["pictures"].values()) < 0.5 * PICTURE_TOLERANCE * p["safe_radius"], seen["pictures"]
+    # Every picture at its place on time and through its hold, with room to spare, where the description
+    # says so; where it does not, a picture is not (late or missed), as the statement test checks.
+    _, found, seen = recompute(run)
+    if STATEMENT.search(doc["description"])["pictures"]:
+        assert max(seen["pictures"].values()) < 0.5 * PICTURE_FRACTION * p["safe_radius"], seen["pictures"]
+    else:
+        assert "picture" in found and max(seen["pictures"].values()) > PICTURE_FRACTION * p["safe_radius"]
 
 
 @pytest.mark.slow
