@@ -124,9 +124,15 @@ def key_shapes(group: dict, m: int) -> list[np.ndarray]:
 
 
 def path_point(group: dict, t: float) -> np.ndarray:
-    """zbar^d(t) of a group's step path from the file: the last waypoint at or before t (the first before them)."""
+    """zbar^d(t) of a group's path from the file where the file alone says it: a step path's last waypoint at
+    or before t (the first before them); a smooth or timed path is at rest at its first waypoint up to its time
+    and at its last from its time on."""
     waypoints = group["path"]["waypoints"]
-    assert group["path"]["interpolation"] == "step", "these presets' paths are step paths"
+    if group["path"]["interpolation"] != "step":
+        if t <= waypoints[0]["t"] + 1e-9:
+            return np.array(waypoints[0]["at"], dtype=float)
+        assert t >= waypoints[-1]["t"] - 1e-9, f"{group['name']}: a picture due while its path still moves"
+        return np.array(waypoints[-1]["at"], dtype=float)
     reached = [w for w in waypoints if w["t"] <= t + 1e-9] or waypoints[:1]
     return np.array(reached[-1]["at"], dtype=float)
 
@@ -269,13 +275,12 @@ def test_mass_game_crosses_spells_mass_and_forms_circles(run_files):
     letters = [next(k["text"]["text"] for k in g["shapes"] if "text" in k) for g in groups]
     assert "".join(letters[i] for i in np.argsort(centres[:, 0])) == "MASS"
     assert np.abs(centres[:, 1]).max() < 0.05 and np.allclose(np.diff(np.sort(centres[:, 0])), 20.0, atol=0.1)
-    # Every picture at its place on time and through its hold, with room to spare, where the description
-    # says so; where it does not, a picture is not (late or missed), as the statement test checks.
+    # The program keeps its promise: every picture at its place on time and through its hold, with room to
+    # spare, and the description says so.
     _, found, seen = recompute(run)
-    if STATEMENT.search(doc["description"])["pictures"]:
-        assert max(seen["pictures"].values()) < 0.5 * PICTURE_FRACTION * p["safe_radius"], seen["pictures"]
-    else:
-        assert "picture" in found and max(seen["pictures"].values()) > PICTURE_FRACTION * p["safe_radius"]
+    assert STATEMENT.search(doc["description"])["pictures"], "mass-game's description must promise its pictures"
+    assert "picture" not in found
+    assert max(seen["pictures"].values()) < 0.5 * PICTURE_FRACTION * p["safe_radius"], seen["pictures"]
 
 
 @pytest.mark.slow
