@@ -105,10 +105,9 @@ def test_the_callback_sees_the_runs_own_checks():
 
     def on_step(info):
         apart.add_state(
-            info.k, info.t, z=info.z, v=info.v, v_d=info.v_d, mix=info.output.mixup,
+            info.k, info.t, z=info.z, v=info.v, z_d=info.z_d, v_d=info.v_d, mix=info.output.mixup,
             nz_pairs=info.output.nz_pairs, nv_pairs=info.output.nv_active_pairs,
             min_distance=info.measurement.min_distance, min_pair=info.measurement.min_pair,
-            tracking_error=info.measurement.tracking_error,
         )  # fmt: skip
         assert info.checker.flags_so_far() == apart.flags_so_far()
         seen.append(len(info.checker.flags_so_far()))
