@@ -34,15 +34,14 @@ CORE_LAYERS = (
 )
 APP_LAYERS = (
     ("app.settings", "app.resources", "app.storage", "app.runs", "app.jobs", "app.errors", "app.guard", "app.auth",
-     "app.proxy"),
+     "app.proxy", "app.viser_compat"),
     ("app.designer", "app.routers"),
     ("app.main",),
     ("app.server",),
     ("app.cli", "app"),
 )  # fmt: skip
 DESIGNER_LAYERS = (
-    ("app.designer.text", "app.designer.templates", "app.designer.scene", "app.designer.history",
-     "app.designer.viser_compat"),
+    ("app.designer.text", "app.designer.templates", "app.designer.scene", "app.designer.history"),
     ("app.designer.document", "app.designer.player", "app.designer.layer"),
     ("app.designer.session",),
     ("app.designer.panels",),
@@ -58,13 +57,9 @@ LAW = "core.control.law"
 
 # Where the house stood when the rules came in (issue 20), to be emptied by that issue's work: each entry is a
 # known offender that the rule tolerates until it is mended. An entry that is no longer needed fails the test.
-STILL_LONG = {
-    "core/studies/repair.py", "core/files/scenario_file.py", "core/geometry/shapes.py",
-    "app/designer/document.py",
-}  # fmt: skip
+STILL_LONG = {"app/designer/document.py"}
 STILL_UPWARD: set[str] = set()
-STILL_CIRCLES = [["core.files.exporters.base", "core.files.exporters.formats", "core.files.exporters.report",
-                  "core.files.exporters.rosbag"]]  # fmt: skip
+STILL_CIRCLES: list[list[str]] = []
 STILL_TERM_CALLERS: list[str] = []
 
 
@@ -211,6 +206,14 @@ def test_core_imports_nothing_from_the_app_layer():
     files = source_files("core")
     assert len(files) > 10
     offenders = {module_name(f): sorted(imported_roots(f) & set(FORBIDDEN)) for f in files}
+    assert {k: v for k, v in offenders.items() if v} == {}
+
+
+def test_the_core_tests_need_nothing_of_the_app_layer():
+    """tests/ mirrors the code: a test of core/ (tests/core/) runs without app/, viser or fastapi, as core/ does."""
+    files = source_files("tests/core")
+    assert len(files) > 10
+    offenders = {str(f.relative_to(ROOT)): sorted(imported_roots(f) & set(FORBIDDEN)) for f in files}
     assert {k: v for k, v in offenders.items() if v} == {}
 
 

@@ -3,8 +3,9 @@ times the groups reach their storyboard's shapes)."""
 
 from __future__ import annotations
 
-from viser._messages import GuiSliderMark  # viser 1.1.1 sets marks only at creation; the prop is private
+from typing import Any
 
+from app import viser_compat
 from app.designer.panels.base import Panel
 from app.designer.player import SPEEDS
 from app.designer.text import md_escape
@@ -13,7 +14,7 @@ MAX_LABELLED_MARKS = 8
 """Above this many key times the slider's marks carry no numbers (they would overlap)."""
 
 
-def key_marks(scenario, pictures: tuple[dict, ...] = ()) -> tuple[GuiSliderMark, ...] | None:
+def key_marks(scenario, pictures: tuple[dict, ...] = ()) -> tuple[Any, ...] | None:
     """The time slider's marks: every time a group reaches a storyboard key (None: no storyboard); a
     time whose picture (any group's) stood late or was missed says so (``late +57 s``, ``missed``),
     labelled even when there are too many marks to number them all."""
@@ -27,9 +28,8 @@ def key_marks(scenario, pictures: tuple[dict, ...] = ()) -> tuple[GuiSliderMark,
             word = "missed" if p["stood_at"] is None else f"late +{p['late_s']:g} s" if p["late_s"] else "broke"
             if late.get(float(p["time"])) != "missed":  # of several groups' pictures at one time, the worst
                 late[float(p["time"])] = word
-    return tuple(
-        GuiSliderMark(value=t, label=f"{t:g} s {late[t]}" if t in late else (f"{t:g} s" if label else None))
-        for t in times
+    return viser_compat.slider_marks(
+        [(t, f"{t:g} s {late[t]}" if t in late else (f"{t:g} s" if label else None)) for t in times]
     )
 
 
@@ -41,7 +41,7 @@ class PlaybackPanel(Panel):
         self.buttons = gui.add_button_group("Run", ("Play", "Pause", "Step", "Restart"))
         self.speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value="x1")
         self.time = gui.add_slider("Time (s)", 0.0, 1.0, 0.1, 0.0, hint="Scrub back through what has been computed")
-        self._marks: tuple[GuiSliderMark, ...] | None = ()
+        self._marks: tuple[Any, ...] | None = ()
         self.compare = gui.add_checkbox(
             "Compare with ORCA",
             False,
@@ -90,7 +90,7 @@ class PlaybackPanel(Panel):
             marks = key_marks(scenario, snap.pictures)
             if marks != self._marks:  # the program's key times, then a picture's verdict as it comes
                 self._marks = marks
-                self.time._marks = marks
+                viser_compat.set_slider_marks(self.time, marks)  # viser 1.1.1: a private prop
             frame = snap.frames.at(s.view_frame)
             t = frame.t if frame is not None else 0.0
             if abs(self.time.value - t) > 1e-9:

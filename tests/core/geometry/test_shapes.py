@@ -1,4 +1,4 @@
-"""Shapes (core/geometry/shapes.py): templates, text along glyph outlines, resampling, capture, and the A4
+"""Shapes (core/geometry/shapes/): templates, text along glyph outlines, resampling, capture, and the A4
 check of a shape. Distances are checked by brute force over every pair (scipy's pdist), not by the
 k-d trees the module uses."""
 
@@ -217,17 +217,6 @@ def test_heading_turns_the_template_and_grid_options():
 def test_templates_refuse_bad_input(args, kw, message):
     with pytest.raises(ValueError, match=message):
         shapes.template(*args, **kw)
-
-
-def test_the_designer_templates_are_the_core_ones():
-    from app.designer import templates
-
-    assert templates.TEMPLATES == shapes.TEMPLATES
-    for kind in shapes.TEMPLATES:
-        got = np.array(templates.formation(kind, count=7, rows=2, cols=3, spacing=0.7, heading=15.0))
-        grid = {"rows": 2, "cols": 3} if kind == "grid" else {}
-        want = shapes.template(kind, 6 if kind == "grid" else 7, 0.7, heading=15.0, **grid)
-        np.testing.assert_allclose(got, want, atol=1e-6)
 
 
 # ---------------------------------------------------------------------------------------------
