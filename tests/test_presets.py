@@ -70,7 +70,8 @@ def test_preset_is_canonical_and_statically_clean(name):
         assert sc.params == type(sc.params)()  # Table 1
     else:  # the showcase: Table 1 but for a realistic sensing radius
         assert dataclasses.replace(sc.params, sense_radius=10.0) == type(sc.params)()
-    assert all(g.path.interpolation == "step" for g in sc.groups)  # fixed desired positions
+    if name not in STORYBOARD:  # fixed desired positions; mass-game walks on timed paths (its description says so)
+        assert all(g.path.interpolation == "step" for g in sc.groups)
     violations = {f.check for f in static.static_checks(sc) if f.severity == "violation"}
     assert violations == STATIC_VIOLATIONS.get(name, set())
 
