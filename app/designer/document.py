@@ -42,6 +42,7 @@ from app.designer.keys import (  # noqa: F401 (EditRefused, KEY_OPS, SHAPE_KINDS
 )
 from core.errors import ScenarioError
 from core.files import scenario_file
+from core.model import graphs
 from core.model.params import Params
 from core.model.scenario import Scenario
 
@@ -295,13 +296,14 @@ def _restore(d: _Draft, _gid, scope: frozenset, gids: tuple, groups_text: str, s
 
 
 def default_graph(template: str) -> str:
-    """The graph a new formation gets: Delaunay, except where it degenerates.
+    """The graph a new formation gets: the file's default (``mesh``: Delaunay's short edges, bounded
+    degree), a ring the cycle, a line the path.
 
-    Every triangulation of points on one circle is Delaunay, and qhull returns a fan: one robot
-    linked to all the others (degree m - 1, lambda_max(L) = m), which steps past the formation
-    barrier at 10 Hz as soon as the ring moves. A ring gets the cycle, a line the path.
+    Plain Delaunay on points of one circle is a fan: one robot linked to all the others (degree
+    m - 1, lambda_max(L) = m), which steps past the formation barrier at 10 Hz as soon as the ring
+    moves (``core.checks.stiffness`` predicts it).
     """
-    return {"circle": "ring", "line": "path"}.get(template, "delaunay")
+    return {"circle": "ring", "line": "path"}.get(template, graphs.DEFAULT_GRAPH)
 
 
 def _add_group(d: _Draft, _gid, template: str = "grid", *, start=None, name: str | None = None, **shape: Any) -> int:
@@ -320,7 +322,7 @@ def _add_group(d: _Draft, _gid, template: str = "grid", *, start=None, name: str
         "formation": offsets,
         "graph": default_graph(template),
         "start": list(at),
-        "path": {"interpolation": "step", "waypoints": [{"t": 0.0, "at": list(at)}]},
+        "path": {"interpolation": "timed", "waypoints": [{"t": 0.0, "at": list(at)}]},
     })  # fmt: skip
     d.ids.append(gid)
     d.next_id += 1
@@ -415,12 +417,12 @@ def _delete_waypoint(d: _Draft, gid, w: int) -> None:
 
 
 def _set_interpolation(d: _Draft, gid, interpolation: str) -> str:
-    """A one-waypoint path made smooth would hold still, so it becomes a move from the group's
-    start (t = 0) to that waypoint, timed for about 0.15 m/s. Returns a note."""
+    """A one-waypoint path made smooth or timed would hold still, so it becomes a move from the
+    group's start (t = 0) to that waypoint, timed for about 0.15 m/s. Returns a note."""
     g = d.group(gid)
     path = g["path"]
     path["interpolation"] = interpolation
-    if interpolation == "smooth" and len(path["waypoints"]) == 1:
+    if interpolation in ("smooth", "timed") and len(path["waypoints"]) == 1:
         goal = path["waypoints"][0]["at"]
         distance = ((goal[0] - g["start"][0]) ** 2 + (goal[1] - g["start"][1]) ** 2) ** 0.5
         if distance > 1e-9:

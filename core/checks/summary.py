@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from core.checks import dynamic, limits, static
+from core.checks import conditions, dynamic, limits, static
 from core.results.run import Run
 
 SUMMARY_FORMAT = "massgame.summary/1"
@@ -15,43 +15,6 @@ SUMMARY_FORMAT = "massgame.summary/1"
 
 def _finite_or_none(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
-
-
-def conditions(run: Run) -> dict[str, dict[str, Any]]:
-    """Conditions (6), (7), (8): worst value, where, when, and whether each holds."""
-    p = run.scenario.params
-    swarm = run.swarm
-    stop_condition = run.stop.condition if run.stop is not None and run.stop.reason == "barrier" else None
-    mix = run.mixup
-    k6 = int(np.argmax(mix))
-    robot6 = int(run.mixup_robot[k6])
-    group6 = int(np.argmax(run.mixup_per_group[k6]))
-    k7 = int(np.argmin(run.min_distance))
-    pair7 = run.min_pair[k7]
-    return {
-        "mixup": {
-            "condition": "(6)",
-            "bound": p.epsilon,
-            "worst": float(mix[k6]),
-            "t": float(run.t[k6]),
-            "group": swarm.group_names[group6],
-            "robot": swarm.robot_id(robot6) if robot6 >= 0 else None,
-            "per_group_worst": {
-                name: float(run.mixup_per_group[:, i].max()) for i, name in enumerate(swarm.group_names)
-            },
-            "holds": bool(mix[k6] <= p.epsilon) and stop_condition != "formation",
-        },
-        "min_distance": {
-            "condition": "(7)",
-            "bound": p.collision_distance,
-            "worst": _finite_or_none(run.min_distance[k7]),
-            "t": float(run.t[k7]),
-            "robots": [swarm.robot_id(int(i)) for i in pair7 if i >= 0],
-            "holds": bool(run.min_distance[k7] >= p.collision_distance - dynamic.COLLISION_TOLERANCE)
-            and stop_condition != "collision",
-        },
-        "tracking": {"condition": "(8)", **dynamic.tracking_summary(run)},
-    }
 
 
 def summarize(run: Run) -> dict[str, Any]:
@@ -70,6 +33,8 @@ def summarize(run: Run) -> dict[str, Any]:
         "integration": {"method": run.scenario.integration.method, "substeps": run.scenario.integration.substeps},
         "duration": run.scenario.duration,
         "settle_time": run.scenario.settle_time,
+        "tracking_tolerance_m": run.scenario.tracking_tolerance_m,
+        "picture_tolerance_m": run.scenario.picture_tolerance_m,
         "t_end": float(run.t[-1]),
         "n_robots": run.swarm.n_robots,
         "n_steps": run.n_inputs,
@@ -77,7 +42,8 @@ def summarize(run: Run) -> dict[str, Any]:
         "stop": None
         if run.stop is None
         else {**dataclasses.asdict(run.stop), "value": _finite_or_none(run.stop.value)},
-        "conditions": conditions(run),
+        "conditions": conditions.conditions(run, checker),
+        "pictures": conditions.pictures(run, checker),
         "last_interaction_t": last,
         "limits": limits.limits_summary(run),
         "flags": [f.as_dict() for f in flags],
@@ -99,9 +65,12 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"eps = {mix['bound']:g}: {mark(mix['holds'])}",
         f"  (7) min distance   {dist['worst']:.4g} m at t = {dist['t']:g} s ({' - '.join(dist['robots'])}), "
         f"2r = {dist['bound']:g}: {mark(dist['holds'])}",
-        f"  (8) tracking error {track['peak']:.4g} m peak since t = {track['since_t']:g} s -> {track['final']:.4g} m "
-        f"({100 * track['ratio_to_peak']:.3g} % of peak, needs <= 1 %): {mark(track['holds'])}",
+        f"  (8) tracking       worst robot {track['worst_m']:.4g} m from its place over t = "
+        f"{track['window'][0]:g}..{track['window'][1]:g} s ({track['robot']}), tolerance {track['tolerance_m']:.4g} m"
+        + (f", within it from t = {track['settled_at']:g} s" if track["settled_at"] is not None else "")
+        + f": {mark(track['holds'])}",
     ]
+    lines += picture_lines(summary.get("pictures", []))
     last = summary["last_interaction_t"]
     lines.append(f"  last interaction at t = {last:g} s" if last is not None else "  no interactions")
     if summary["stop"]:
@@ -117,6 +86,35 @@ def format_summary(summary: dict[str, Any]) -> str:
     else:
         lines.append("  no flags")
     return "\n".join(lines)
+
+
+SHOWN_PICTURES = 12
+"""Pictures the terminal text lists one by one at most (summary.json has them all)."""
+
+
+def picture_word(p: dict[str, Any]) -> str:
+    """How one picture went: ``on time``, ``late by 57 s``, ``missed``, ``left its place``, ``not shown``."""
+    if p["holds"]:
+        return "on time"
+    if p["stood_at"] is None:
+        return "missed" if p["worst_m"] is not None else "not shown"
+    return f"late by {p['late_s']:g} s" if p["late_s"] else "on time, then left its place"
+
+
+def picture_lines(pictures: list[dict[str, Any]]) -> list[str]:
+    """The storyboard's pictures as lines of the terminal text (none without a storyboard)."""
+    if not pictures:
+        return []
+    held = sum(1 for p in pictures if p["holds"])
+    tol = pictures[0]["tolerance_m"]
+    lines = [f"  pictures: {held} of {len(pictures)} stand at their places on time and through their holds "
+             f"(every robot within {tol:.4g} m)"]  # fmt: skip
+    for p in pictures[:SHOWN_PICTURES]:
+        at = "" if p["worst_m"] is None else f", farthest robot {p['worst_m']:.3g} m from its place then"
+        lines.append(f"    {p['group']} {p['key']} due at t = {p['time']:g} s: {picture_word(p)}{at}")
+    if len(pictures) > SHOWN_PICTURES:
+        lines.append(f"    ... and {len(pictures) - SHOWN_PICTURES} more (see summary.json)")
+    return lines
 
 
 def _mode(summary: dict[str, Any]) -> str:

@@ -23,14 +23,15 @@ EXPLAIN = {
     "A4": "same-group robots within R_safe in the formation (at a shape, or along a morph)",
     "A5": "same-group robots inside R_safe",
     "A6": "the crossing is not finished by the end",
-    "graph": "disconnected graph",
+    "graph": "disconnected graph, or edges a picture stretches",
+    "stiffness": "a graph too stiff for the control period: a formation barrier stop is predicted",
     "radii": "2r < R_safe < R_sense does not hold",
     "(6)": "formation mix-up above eps",
     "(7)": "collision",
-    "(8)": "tracking does not converge",
+    "(8)": "a robot is not at its place over the final settle window",
     "barrier": "the run stopped at a barrier",
     "morph": "a zero-length morph jumps the formation mix-up",
-    "picture": "a storyboard picture is not reached before the next morph",
+    "picture": "a storyboard picture does not stand at its place on time and through its hold",
 }
 
 

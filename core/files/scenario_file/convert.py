@@ -78,6 +78,8 @@ def to_scenario(
         params=Params(**model.params.model_dump()),
         groups=tuple(groups),
         settle_time=model.settle_time,
+        tracking_tolerance=model.tracking_tolerance,
+        picture_tolerance=model.picture_tolerance,
         integration=Integration(method=model.integration.method, substeps=model.integration.substeps),
         controller=model.controller,
         orca=OrcaParams(**model.orca.model_dump()),

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from core.files.atomic import atomic_write_text
+from core.files.scenario_file.limits import TOLERANCES
 from core.files.scenario_file.schema import FORMAT, FORMAT_2, point_list
 from core.model.scenario import Scenario, ShapeKey
 
@@ -90,6 +91,8 @@ def to_document(scenario: Scenario, *, resolve_graphs: bool = False, version: in
         "description": scenario.description,
         "duration": float(scenario.duration),
         "settle_time": float(scenario.settle_time),
+        # Written only when set: unset, they follow R_safe (and a file without them reads in older versions).
+        **{name: float(getattr(scenario, name)) for name in TOLERANCES if getattr(scenario, name) is not None},
         "integration": {"method": scenario.integration.method, "substeps": scenario.integration.substeps},
         "params": {f.name: float(getattr(scenario.params, f.name)) for f in dataclasses.fields(scenario.params)},
         "controller": scenario.controller,

@@ -30,6 +30,8 @@ MAX_ALL_WAYPOINTS = 100_000
 """Waypoints of all paths together."""
 MAX_TEXT_CHARS = 200
 """Characters of one text shape."""
+TOLERANCES = ("tracking_tolerance", "picture_tolerance")
+"""The verdicts' tolerances (m), top-level settings of either format."""
 
 
 def cost_problems(data: dict[str, Any]) -> list[Problem]:
@@ -56,12 +58,12 @@ def cost_problems(data: dict[str, Any]) -> list[Problem]:
             if problem is not None:
                 problems.append(problem)
         robots += m
-        graph = g.get("graph", "delaunay")
+        graph = g.get("graph", graphs.DEFAULT_GRAPH)
         if isinstance(graph, list):
             e, what = len(graph), f"{len(graph)} explicit edges"
         elif isinstance(graph, str) and graph in graphs.GRAPH_KINDS:
             e = graphs.edge_count(graph, m)
-            what = f"graph {graph!r} on {m} robots makes {'up to ' if graph == 'delaunay' else ''}{e} edges"
+            what = f"graph {graph!r} on {m} robots makes {'up to ' if graph in ('delaunay', 'mesh') else ''}{e} edges"
         else:
             e = 0
         if e > MAX_EDGES:

@@ -15,7 +15,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_valida
 from core.files.scenario_file.limits import MAX_ROBOTS, MAX_TEXT_CHARS
 from core.model import graphs
 from core.model.params import OrcaParams, Params, RobotLimits, Rule
-from core.model.scenario import Integration, ShapeKey
+from core.model.scenario import Integration, Scenario, ShapeKey
 
 FORMAT = "massgame.scenario/1"
 FORMAT_2 = "massgame.scenario/2"
@@ -60,7 +60,9 @@ def _graph(value: Any) -> str | list[tuple[int, int]]:
 
 
 Vec2 = Annotated[tuple[float, float], BeforeValidator(_vec2)]
-GraphSpec = Annotated[Literal["path", "ring", "complete", "delaunay"] | list[tuple[int, int]], BeforeValidator(_graph)]
+GraphSpec = Annotated[
+    Literal["mesh", "path", "ring", "complete", "delaunay"] | list[tuple[int, int]], BeforeValidator(_graph)
+]
 Positive = Annotated[float, Field(gt=0)]
 
 
@@ -104,7 +106,9 @@ class WaypointModel(_Strict):
 
 
 class PathModel(_Strict):
-    interpolation: Literal["step", "smooth"] = "step"
+    interpolation: Literal["step", "smooth", "timed"] = Field(
+        "step", description="step: jump to each waypoint at its time; smooth: stop at each; timed: pass each on time"
+    )
     waypoints: list[WaypointModel] = Field(min_length=1)
 
 
@@ -112,11 +116,17 @@ class GroupModel(_Strict):
     name: str = Field(min_length=1, max_length=64)
     color: Annotated[str, Field(pattern=r"^#[0-9a-fA-F]{6}$")] | None = None
     formation: list[Vec2] = Field(min_length=1, description="offsets sigma_ij, m")
-    graph: GraphSpec = "delaunay"
+    graph: GraphSpec = graphs.DEFAULT_GRAPH
     start: Vec2 = Field(description="initial representative position, m")
     path: PathModel
     initial_positions: list[Vec2] | None = None
     initial_velocities: list[Vec2] | None = None
+
+
+def _scenario_field(name: str) -> Any:
+    """A top-level setting of the file, with ``core.model.scenario.Scenario``'s default, meaning and range."""
+    field = next(f for f in dataclasses.fields(Scenario) if f.name == name)
+    return Annotated[_annotation(field.metadata["rule"]), Field(field.default, description=field.metadata["doc"])]
 
 
 def _key_field(name: str, **extra: Any) -> Any:
@@ -182,7 +192,7 @@ class GroupModel2(_Strict):
     shapes: list[ShapeModel] = Field(
         min_length=1, description="the storyboard: keys in time order, the first the starting picture (time 0)"
     )
-    graph: GraphSpec = "delaunay"
+    graph: GraphSpec = graphs.DEFAULT_GRAPH
     start: Vec2 = Field(description="initial representative position, m")
     path: PathModel
     initial_positions: list[Vec2] | None = None
@@ -196,10 +206,12 @@ class ScenarioModel(_Strict):
     name: str = Field(min_length=1, max_length=200)
     description: str = ""
     duration: Positive = Field(description="s")
-    settle_time: Annotated[float, Field(ge=0)] = Field(20.0, description="A6 window before the end, s")
+    settle_time: _scenario_field("settle_time")  # type: ignore[valid-type]
+    tracking_tolerance: _scenario_field("tracking_tolerance")  # type: ignore[valid-type]
+    picture_tolerance: _scenario_field("picture_tolerance")  # type: ignore[valid-type]
     integration: IntegrationModel = Field(default_factory=IntegrationModel)
     params: ParamsModel = Field(default_factory=ParamsModel)
-    controller: Literal["crossing", "orca"] = Field("crossing", description="crossing: eq. (57); orca: RVO2 baseline")
+    controller: _scenario_field("controller")  # type: ignore[valid-type]
     orca: OrcaModel = Field(default_factory=OrcaModel)
     robot: RobotModel = Field(default_factory=RobotModel)
     groups: list[GroupModel] = Field(description="the swarms; may be empty while a program is drawn")

@@ -8,6 +8,7 @@ import time
 from collections.abc import Iterable, Sequence
 from typing import Any
 
+from core.checks.conditions import verdicts
 from core.checks.dynamic import FLAG_ORDER
 from core.checks.summary import outcome, summarize
 from core.files import scenario_file
@@ -106,10 +107,8 @@ def verify(
         summary = summarize(run)
         c = summary["conditions"]
         raised = sorted({f["check"] for f in summary["flags"]})
-        ok = (
-            c["mixup"]["holds"] and c["min_distance"]["holds"] and c["tracking"]["holds"] and summary["stop"] is None
-            and not [x for x in raised if x in REPAIRED_CHECKS or x not in allowed]
-        )  # fmt: skip
+        held = verdicts(summary)
+        ok = held.all_hold and not held.stopped and not [x for x in raised if x in REPAIRED_CHECKS or x not in allowed]
         stop = summary["stop"]
         results.append({
             "mode": label,
@@ -122,7 +121,7 @@ def verify(
             "epsilon": c["mixup"]["bound"],
             "min_distance": c["min_distance"]["worst"],
             "collision_distance": c["min_distance"]["bound"],
-            "converged_t": c["tracking"]["settled_t"],
+            "converged_t": c["tracking"]["settled_at"],
             "crossing_finished_t": summary["last_interaction_t"],
             "flags": [
                 {"check": f["check"], "t_start": f["t_start"], "robots": f["robots"][:50]} for f in summary["flags"]

@@ -279,33 +279,6 @@ def test_a_morph_next_to_another_group_is_a3_and_a_path_flag_is_not_raised():
     assert not [f for f in static.static_checks(sc) if f.check == "A3"]
 
 
-def test_a_picture_not_reached_before_the_next_morph_is_flagged():
-    first = line(9, 0.5)
-    stretched = (np.array(first) * 1.1).tolist()  # end robots 0.2 m off; mix-up 0.05 m < eps
-    sc = two_key(first, line(9, 0.5, 30.0), t_key=3.0, morph=2.0, duration=8.0, initial_positions=stretched)
-    run = stepper.simulate(sc)
-    pictures = [f for f in dynamic.dynamic_checks(run) if f.check == "picture"]
-    # Picture 0 is due at 0 and the next morph starts at 1 s; the stretch (slow to undo at Table 1's
-    # c1z) also keeps picture 1 from being reached by the end of the run.
-    assert [(f.t_start, f.t_end) for f in pictures] == [(0.0, 1.0), (3.0, 8.0)]
-    assert "before its next morph starts at t = 1 s" in pictures[0].detail
-    assert "by the end of the run" in pictures[1].detail
-    # Recomputed from the positions: the shape error over the window [0, 1] s stays above 0.25 R_safe.
-    errors = [np.abs(run.z[k] - run.z[k].mean(axis=0) - (np.array(first) - np.mean(first, axis=0))).max()
-              for k in range(11)]  # fmt: skip
-    assert min(errors) > 0.25 * R_SAFE / math.sqrt(2)
-    assert pictures[0].value == pytest.approx(
-        min(np.linalg.norm(run.z[k] - run.z[k].mean(axis=0) - np.array(first), axis=1).max() for k in range(11))
-    )
-    reached = two_key(first, line(9, 0.5, 30.0), t_key=3.0, morph=2.0, duration=8.0)
-    assert not [f for f in dynamic.dynamic_checks(stepper.simulate(reached)) if f.check == "picture"]
-
-
-def test_tracking_since_is_the_end_of_the_last_morph():
-    sc = two_key(line(4, 0.6), line(4, 0.6, 45.0), t_key=22.0, morph=5.0)
-    assert dynamic.last_desired_change(sc) == 22.0
-
-
 # ---------------------------------------------------------------------------------------------
 # simulate and the exports on a format-2 file
 
@@ -326,7 +299,7 @@ def test_simulate_and_every_export_work_on_a_format_2_file(tmp_path):
         assert Path(out).exists(), name
 
 
-def test_the_report_lists_each_groups_keys_and_draws_each_picture_as_made(tmp_path):
+def test_the_report_lists_each_picture_with_how_it_went_and_draws_it_at_its_place(tmp_path):
     import base64
     import io
 
@@ -334,11 +307,19 @@ def test_the_report_lists_each_groups_keys_and_draws_each_picture_as_made(tmp_pa
 
     sc = two_key(line(5, 0.6), line(5, 0.6, 45.0), t_key=8.0, morph=4.0, duration=12.0)
     folder = tmp_path / "run"
-    core.write_run(core.simulate(sc), folder)
+    run = core.simulate(sc)
+    core.write_run(run, folder)
     page = get_exporter("report").write(read_run_folder(folder), tmp_path / "r.html").read_text()
     story = page.split("<h2>Storyboard</h2>")[1].split("<h2>")[0]
     rows = [r for r in story.split("<tr>")[2:]]
     assert len(rows) == 2 and "<td>1</td>" in rows[1] and "<td>8</td><td>4</td>" in rows[1]
+    # Independent: at t_k the farthest robot from its place zbar^d + P_k (the path holds at 0: the
+    # place is the key's point whose slot the robot took, here the desired position z^d at t_k).
+    k = int(np.argmax(run.t >= 8.0 - 1e-9))
+    far = np.linalg.norm(run.z[k:] - run.z_d[k:], axis=2).max(axis=1)
+    assert far.max() <= 0.25 * R_SAFE  # it stands on time through its hold (to the end of the run)
+    assert "<td>on time</td>" in rows[1] and f"<td>{far[0]:.3g} / {far.max():.3g}</td>" in rows[1], rows[1]
+    assert "1 of 1 pictures stand at their places on time" in story
     png = story.split('alt="pictures" src="data:image/png;base64,')[1].split('"')[0]
     image = matplotlib.image.imread(io.BytesIO(base64.b64decode(png)))
     assert image.shape[1] > 1.5 * image.shape[0]  # one group, two pictures side by side
