@@ -204,6 +204,7 @@ class ShapeModel(_Strict):
 
     time: _key_field("time")  # type: ignore[valid-type]
     morph: _key_field("morph")  # type: ignore[valid-type]
+    transit: _key_field("transit") = False  # type: ignore[valid-type]
     points: list[Vec2] | None = Field(None, description="explicit offsets, m")
     template: TemplateSpec | None = None
     text: TextSpec | None = None
@@ -794,7 +795,10 @@ def to_scenario(
         keys: tuple[ShapeKey, ...] = ()
         if shapes is not None:
             keys = tuple(
-                ShapeKey(time=float(key.time), morph=float(key.morph), offsets=shapes[gi][k], spec=_key_spec(key))
+                ShapeKey(
+                    time=float(key.time), morph=float(key.morph), offsets=shapes[gi][k], spec=_key_spec(key),
+                    transit=key.transit,
+                )
                 for k, key in enumerate(g.shapes)
             )
             offsets = shapes[gi][0]
@@ -856,6 +860,8 @@ def _key_spec(key: ShapeModel) -> dict[str, Any]:
 
 def _key_document(key: ShapeKey) -> dict[str, Any]:
     doc: dict[str, Any] = {"time": float(key.time), "morph": float(key.morph)}
+    if key.transit:  # written only when set: files without transit keys read and write as before
+        doc["transit"] = True
     spec = key.spec or {"points": _points(key.offsets)}
     kind = next(iter(spec))
     if kind in ("points", "captured"):

@@ -16,7 +16,7 @@ import scipy.sparse
 
 from core.model import graphs
 from core.model.desired_path import DesiredPath
-from core.model.params import OrcaParams, Params, RobotLimits, Rule, check_settings, setting
+from core.model.params import BOOLEAN, OrcaParams, Params, RobotLimits, Rule, check_settings, setting
 
 IntegrationMethod = Literal["zoh", "rk4"]
 ControllerName = Literal["crossing", "orca"]
@@ -57,10 +57,15 @@ class ShapeKey:
             template or text), m; which robot takes which slot is ``core.geometry.storyboard``'s assignment.
         spec: the key as the file writes it, without time and morph: ``{"points": [...]}``,
             ``{"captured": [...]}``, ``{"template": {...}}`` or ``{"text": {...}}`` (for saving).
+        transit: a shape the group passes through on its way (the lanes of a pass-through,
+            ``core.studies.passthrough``), not a picture promised at its time: being late to it is a warning.
     """
 
     time: float = setting(0.0, "t_k, s: the picture is reached at this time", Rule(ge=0))
     morph: float = setting(0.0, "d_k, s: the morph into the picture lasts this long", Rule(ge=0))
+    transit: bool = setting(
+        False, "a shape passed through on the way (a pass-through's lanes), not a picture due at its time", BOOLEAN
+    )
     offsets: npt.NDArray[np.float64] = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
     spec: dict = dataclasses.field(default_factory=dict)
 

@@ -1,0 +1,341 @@
+"""Where groups will meet: the motion predicted without interaction, and the pairs of groups it brings together.
+
+Without interaction every robot of a group follows the same linear loop: the formation term vanishes
+(L (z - sigma) = L zhat = 0 when all robots of the group lag their places alike), the collision terms
+vanish, and the tracking term (55) drives the common lag zhat = z - z^d as the double integrator under
+u = -c3z zhat - c3v zhat' (+ u^d, exact feed-forward). So robot j of group g stands at
+p_g(t) + sigma_gj(t), where p_g is one point that obeys the sampled loop (zero-order hold at Ts, as the
+robots do) with the group's path zbar^d as its reference. A step path is then followed with the slow
+response of Table 1's gains (poles -0.029 and -0.171 1/s), a smooth path closely. ``predict`` computes
+p_g and its velocity at every control step; ``meetings`` finds, for every pair of groups, when their
+robots come within R_sense of each other, how close they come, and with which relative velocity: what a
+pass-through is planned from (``core.studies.passthrough``) and what the crossing forecast judges.
+
+The prediction is exact until the groups interact; what the interaction then changes is what a run shows.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+import numpy.typing as npt
+
+from core.geometry.storyboard import Formation
+from core.model.scenario import Scenario, Swarm
+
+Array = npt.NDArray[np.float64]
+
+MAX_PREDICTION_SAMPLES = 2_000_000
+"""Group-samples of one prediction (groups x control steps); beyond it the prediction is refused."""
+MAX_PAIR_SAMPLES = 20_000_000
+"""Robot pairs x samples that ``meetings`` measures exactly (the rest is bounded by the groups' circles)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Prediction:
+    """The motion of every group without interaction, at every control step.
+
+    Attributes:
+        t: (T,) times k Ts, s.
+        reference: (n, T, 2) p_g(t): robot j of group g is predicted at p_g(t) + sigma_gj(t), m.
+        velocity: (n, T, 2) dp_g/dt, m/s (robot j moves at that + sigmadot_gj).
+        formation: the scenario's sigma(t).
+        swarm: the flattened robots.
+    """
+
+    t: Array
+    reference: Array
+    velocity: Array
+    formation: Formation
+    swarm: Swarm
+
+    @functools.cached_property
+    def circles(self) -> tuple[Array, Array]:
+        """``group_circles`` of this prediction (computed once)."""
+        return group_circles(self)
+
+    def positions(self, k: int) -> Array:
+        """(N, 2) every robot's predicted position at sample k, m."""
+        sigma = self.formation(float(self.t[k]))[0]
+        return self.reference[self.swarm.group_of, k] + sigma
+
+    def velocities(self, k: int) -> Array:
+        """(N, 2) every robot's predicted velocity at sample k, m/s."""
+        sigma_dot = self.formation(float(self.t[k]))[1]
+        return self.velocity[self.swarm.group_of, k] + sigma_dot
+
+
+def predict(scenario: Scenario, *, until: float | None = None, swarm: Swarm | None = None) -> Prediction:
+    """Every group's predicted motion without interaction, sampled at the control period.
+
+    Args:
+        scenario: the program.
+        until: the last time, s (default the scenario's duration).
+        swarm: its flattened robots, when built already.
+
+    Returns:
+        The prediction (``Prediction``).
+
+    Raises:
+        ValueError: more than MAX_PREDICTION_SAMPLES group-samples.
+    """
+    swarm = swarm if swarm is not None else Swarm.from_scenario(scenario)
+    p = scenario.params
+    ts = p.control_period
+    end = scenario.duration if until is None else until
+    steps = int(round(end / ts))
+    n = len(scenario.groups)
+    if n * (steps + 1) > MAX_PREDICTION_SAMPLES:
+        raise ValueError(
+            f"predicting {n} groups over {steps} control steps is {n * (steps + 1)} group-samples, over the limit "
+            f"of {MAX_PREDICTION_SAMPLES}"
+        )
+    formation = Formation(scenario, swarm)
+    t = np.arange(steps + 1) * ts
+    reference = np.zeros((n, steps + 1, 2))
+    velocity = np.zeros((n, steps + 1, 2))
+    if not n:
+        return Prediction(t, reference, velocity, formation, swarm)
+    starts = swarm.group_start
+    z0 = np.concatenate([g.initial_state()[0] for g in scenario.groups]) if swarm.n_robots else np.zeros((0, 2))
+    v0 = np.concatenate([g.initial_state()[1] for g in scenario.groups]) if swarm.n_robots else np.zeros((0, 2))
+    sigma0, sigma_dot0, _ = formation(0.0)
+    pos = np.array([(z0 - sigma0)[starts[g] : starts[g + 1]].mean(axis=0) for g in range(n)])
+    vel = np.array([(v0 - sigma_dot0)[starts[g] : starts[g + 1]].mean(axis=0) for g in range(n)])
+    paths = [g.path for g in scenario.groups]
+    for k in range(steps + 1):
+        reference[:, k], velocity[:, k] = pos, vel
+        if k == steps:
+            break
+        desired = [path.evaluate(float(t[k])) for path in paths]
+        z_d = np.array([d[0] for d in desired])
+        v_d = np.array([d[1] for d in desired])
+        u_d = np.array([d[2] for d in desired])
+        u = -p.c3z * (pos - z_d) - p.c3v * (vel - v_d) + u_d
+        pos, vel = pos + ts * vel + (0.5 * ts * ts) * u, vel + ts * u
+    return Prediction(t, reference, velocity, formation, swarm)
+
+
+def group_circles(prediction: Prediction) -> tuple[Array, Array]:
+    """Every group's bounding circle over time: ((n, T, 2) centres, m; (n, T) radii, m).
+
+    The centre is p_g + the mean of sigma_g, the radius the farthest robot from it (both follow sigma(t)).
+    """
+    swarm, formation = prediction.swarm, prediction.formation
+    n, steps = prediction.reference.shape[:2]
+    mean = np.zeros((n, steps, 2))
+    radius = np.zeros((n, steps))
+    starts = swarm.group_start
+    # sigma(t) changes only during morphs: evaluate it once per phase (between morph boundaries), else per sample.
+    last_phase = None
+    for k, t in enumerate(prediction.t):
+        phase = formation.phase(float(t))
+        if formation.moving(float(t)) or phase != last_phase:
+            sigma = formation(float(t))[0]
+            for g in range(n):
+                part = sigma[starts[g] : starts[g + 1]]
+                c = part.mean(axis=0) if len(part) else np.zeros(2)
+                mean[g, k] = c
+                radius[g, k] = float(np.hypot(*(part - c).T).max()) if len(part) else 0.0
+            last_phase = phase if not formation.moving(float(t)) else None
+        else:
+            mean[:, k], radius[:, k] = mean[:, k - 1], radius[:, k - 1]
+    return prediction.reference + mean, radius
+
+
+INTERACTION_SPEED = 1e-5
+"""m/s: a pair in the velocity cone whose relative speed is at most this is at rest, not interacting (the
+run checks' ``core.checks.dynamic.INTERACTION_SPEED_TOLERANCE``: the same reading)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Contact:
+    """What the collision terms would see between two groups over some samples of a prediction.
+
+    Attributes:
+        closest: the smallest distance between a robot of one group and one of the other, m (inf if none
+            came within R_sense).
+        t_closest: when, s (nan if never within R_sense).
+        pair: (2,) the robots at that distance (global indices), (-1, -1) if none.
+        t_sense: the first sample with a pair within R_sense, s (nan if none).
+        t_last_sense: the last one, s.
+        t_inside: the first sample with a pair inside R_safe, s (nan if none).
+        t_interact: the first sample with a pair inside R_safe or in the active velocity cone, s (nan if none).
+        t_last_interact: the last such sample, s (nan if none).
+        interacting: (P, 2) the distinct pairs that interact (global indices, first group's robot first).
+        stride: samples were taken every ``stride`` control steps (1: all of them; more when the pairs x
+            samples would exceed MAX_PAIR_SAMPLES).
+    """
+
+    closest: float
+    t_closest: float
+    pair: tuple[int, int]
+    t_sense: float
+    t_last_sense: float
+    t_inside: float
+    t_interact: float
+    t_last_interact: float
+    interacting: npt.NDArray[np.int64]
+    stride: int = 1
+
+    @property
+    def meets(self) -> bool:
+        """Whether the two groups come within R_sense of each other."""
+        return bool(np.isfinite(self.t_sense))
+
+    @property
+    def interacts(self) -> bool:
+        """Whether some pair comes inside R_safe or into the active velocity cone."""
+        return bool(np.isfinite(self.t_interact))
+
+
+def contact(
+    positions_a: Array,
+    positions_b: Array,
+    velocities_a: Array,
+    velocities_b: Array,
+    t: Array,
+    *,
+    safe_radius: float,
+    sense_radius: float,
+    rows_a: npt.NDArray[np.int64],
+    rows_b: npt.NDArray[np.int64],
+    stride: int = 1,
+) -> Contact:
+    """The collision terms' view of two groups, sample by sample.
+
+    A pair (i of a, j of b) interacts at a sample when it is inside R_safe (N^z, eq. 31) or within R_sense
+    with the relative velocity v_i - v_j pointing into the R_safe cone around d = z_j - z_i (alpha < beta,
+    eqs. 37-38: the line of the relative motion passes within R_safe, d . v > 0) at a relative speed above
+    INTERACTION_SPEED.
+
+    Args:
+        positions_a, velocities_a: (S, m_a, 2) group a's robots, m and m/s; the same for b.
+        t: (S,) sample times, s.
+        safe_radius, sense_radius: R_safe and R_sense, m.
+        rows_a, rows_b: (m_a,), (m_b,) the robots' global indices.
+        stride: recorded in the result.
+    """
+    closest, t_closest, pair = float("inf"), float("nan"), (-1, -1)
+    t_sense = t_last_sense = t_inside = t_interact = t_last = float("nan")
+    found: set[tuple[int, int]] = set()
+    r2_safe, r2_sense = safe_radius * safe_radius, sense_radius * sense_radius
+    for s in range(len(t)):
+        d = positions_b[s][None, :, :] - positions_a[s][:, None, :]
+        dist2 = d[..., 0] ** 2 + d[..., 1] ** 2
+        near = dist2 < r2_sense
+        if not near.any():
+            continue
+        if not np.isfinite(t_sense):
+            t_sense = float(t[s])
+        t_last_sense = float(t[s])
+        flat = int(np.argmin(dist2))
+        i, j = divmod(flat, dist2.shape[1])
+        if dist2[i, j] < closest * closest:
+            closest, t_closest, pair = float(np.sqrt(dist2[i, j])), float(t[s]), (int(rows_a[i]), int(rows_b[j]))
+        rel = velocities_a[s][:, None, :] - velocities_b[s][None, :, :]
+        speed2 = rel[..., 0] ** 2 + rel[..., 1] ** 2
+        toward = d[..., 0] * rel[..., 0] + d[..., 1] * rel[..., 1]
+        across = d[..., 0] * rel[..., 1] - d[..., 1] * rel[..., 0]
+        inside = dist2 < r2_safe
+        cone = near & (toward > 0) & (across * across < r2_safe * speed2) & (speed2 > INTERACTION_SPEED**2)
+        active = inside | cone
+        if inside.any() and not np.isfinite(t_inside):
+            t_inside = float(t[s])
+        if active.any():
+            if not np.isfinite(t_interact):
+                t_interact = float(t[s])
+            t_last = float(t[s])
+            ii, jj = np.nonzero(active)
+            found.update(zip(rows_a[ii].tolist(), rows_b[jj].tolist(), strict=True))
+    pairs = np.array(sorted(found), dtype=np.int64).reshape(-1, 2)
+    return Contact(closest, t_closest, pair, t_sense, t_last_sense, t_inside, t_interact, t_last, pairs, stride)
+
+
+@dataclasses.dataclass(frozen=True)
+class Meeting:
+    """Two groups whose predicted robots come within R_sense of each other.
+
+    Attributes:
+        groups: (a, b) group indices, a < b.
+        contact: what the collision terms would see (``Contact``).
+        relative_velocity: (2,) dp_a/dt - dp_b/dt at the closest approach, m/s (the groups' relative velocity
+            without their morphs).
+        keys: (k_a, k_b) the key each group last reached at the closest approach (its picture then).
+    """
+
+    groups: tuple[int, int]
+    contact: Contact
+    relative_velocity: Array
+    keys: tuple[int, int]
+
+
+def _window_samples(prediction: Prediction, a: int, b: int, reach: float) -> npt.NDArray[np.int64]:
+    """Samples at which the circles of groups a and b are within ``reach`` of each other."""
+    centre, radius = prediction.circles
+    gap = np.linalg.norm(centre[a] - centre[b], axis=1) - radius[a] - radius[b]
+    return np.flatnonzero(gap < reach)
+
+
+def pair_contact(prediction: Prediction, a: int, b: int, scenario: Scenario, *, samples=None) -> Contact:
+    """The collision terms' view of groups a and b over the prediction (``contact``), at the samples whose
+    group circles are within R_sense (or the given ones), every ``stride`` samples within MAX_PAIR_SAMPLES."""
+    p = scenario.params
+    if samples is None:
+        samples = _window_samples(prediction, a, b, p.sense_radius)
+    s = prediction.swarm.group_start
+    rows_a, rows_b = np.arange(s[a], s[a + 1]), np.arange(s[b], s[b + 1])
+    pairs = len(rows_a) * len(rows_b)
+    stride = max(1, int(np.ceil(len(samples) * pairs / MAX_PAIR_SAMPLES))) if pairs else 1
+    samples = np.asarray(samples, dtype=np.int64)[::stride]
+    if not len(samples) or not pairs:
+        nan = float("nan")
+        return Contact(float("inf"), nan, (-1, -1), nan, nan, nan, nan, nan, np.zeros((0, 2), np.int64), stride)
+    z = np.array([prediction.positions(int(k)) for k in samples])
+    v = np.array([prediction.velocities(int(k)) for k in samples])
+    return contact(
+        z[:, rows_a], z[:, rows_b], v[:, rows_a], v[:, rows_b], prediction.t[samples],
+        safe_radius=p.safe_radius, sense_radius=p.sense_radius, rows_a=rows_a, rows_b=rows_b, stride=stride,
+    )  # fmt: skip
+
+
+def key_at(scenario: Scenario, group: int, t: float) -> int:
+    """The key group ``group`` last reached at time t (0 without a storyboard)."""
+    keys = scenario.groups[group].keys
+    return max((k for k, key in enumerate(keys) if key.time <= t + 1e-9), default=0)
+
+
+def _episodes(samples: npt.NDArray[np.int64]) -> list[npt.NDArray[np.int64]]:
+    """Runs of consecutive sample indices."""
+    if not len(samples):
+        return []
+    cuts = np.flatnonzero(np.diff(samples) > 1) + 1
+    return np.split(samples, cuts)
+
+
+def meetings(scenario: Scenario, prediction: Prediction | None = None) -> list[Meeting]:
+    """Every time two groups' predicted robots come within R_sense of each other, in order of first contact.
+
+    A pair that meets, parts and meets again gives one meeting each time (each run of samples at which
+    the groups' circles are within R_sense).
+
+    Args:
+        scenario: the program.
+        prediction: its ``predict``, when made already.
+    """
+    prediction = prediction if prediction is not None else predict(scenario)
+    found = []
+    n = len(scenario.groups)
+    for a in range(n):
+        for b in range(a + 1, n):
+            for run in _episodes(_window_samples(prediction, a, b, scenario.params.sense_radius)):
+                c = pair_contact(prediction, a, b, scenario, samples=run)
+                if not c.meets:
+                    continue
+                k = int(np.searchsorted(prediction.t, c.t_closest - 1e-9))
+                rel = prediction.velocity[a, k] - prediction.velocity[b, k]
+                keys = (key_at(scenario, a, c.t_closest), key_at(scenario, b, c.t_closest))
+                found.append(Meeting((a, b), c, rel, keys))
+    return sorted(found, key=lambda m: (m.contact.t_sense, m.groups))
