@@ -12,7 +12,7 @@ import json
 import sys
 from pathlib import Path
 
-from core.checks import static
+from core.checks import forecast, static
 from core.checks.summary import format_summary
 from core.errors import ScenarioError
 from core.files import run_writer, scenario_file
@@ -56,7 +56,7 @@ def format_flags(flags: list[static.Flag]) -> str:
 
 def cmd_check(args: argparse.Namespace) -> int:
     scenario = _load(args.scenario)
-    flags = static.static_checks(scenario)
+    flags = static.static_checks(scenario) + forecast.crossing_flags(scenario)
     n = sum(g.size for g in scenario.groups)
     print(f"{args.scenario}: {scenario.name!r}, {len(scenario.groups)} groups, {n} robots")
     if not flags:

@@ -37,6 +37,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import core  # noqa: E402
 from bench.common import machine_line  # noqa: E402
+from core.checks import forecast  # noqa: E402
 from core.files import scenario_file  # noqa: E402
 from core.geometry import crossings, shapes, storyboard  # noqa: E402
 from core.geometry.lanes import lane_block  # noqa: E402
@@ -170,6 +171,144 @@ def run_case(case: Case) -> dict:
     }
 
 
+LETTERS = "AMSWEHOXKN"
+SHAPES = ("letters", "circle", "disc", "wedge", "grid", "lanes")
+
+
+def random_document(seed: int) -> tuple[dict, dict]:
+    """A generated two-group crossing for the forecast study: (document, what was drawn).
+
+    Shapes (a letter, circle, disc, wedge, grid, or a lane block with a random lane spacing, registration and
+    turn), robots per group, spacing, angle, leg, a step or a smooth path (speed), how far the paths miss
+    each other across the relative velocity, and a delay of the second group.
+    """
+    rng = np.random.default_rng(seed)
+    angle = float(rng.uniform(30.0, 180.0))
+    leg = float(rng.choice([rng.uniform(3.0, 10.0), rng.uniform(10.0, 30.0)]))
+    step = bool(rng.random() < 0.5)
+    speed = float(rng.choice([rng.uniform(0.05, 0.3), rng.uniform(0.3, 1.2)]))
+    miss = float(rng.choice([0.0, rng.uniform(0.0, 3.0), rng.uniform(0.0, 10.0)]))
+    delay = float(rng.choice([0.0, rng.uniform(0.0, 20.0)]))
+    drawn: dict = {"seed": seed, "angle": angle, "leg": leg, "step": step, "speed": 0.0 if step else speed,
+                   "miss": miss, "delay": delay}  # fmt: skip
+    directions = (unit(0.0), unit(angle))
+    e = directions[0] - directions[1]
+    e = e / np.linalg.norm(e)
+    across = np.array([-e[1], e[0]])
+    lane_w, lane_off, lane_turn = float(rng.uniform(0.6, 1.4)), float(rng.uniform(0.0, 0.5)), float(rng.uniform(0, 6))
+    groups = []
+    graph_kind = str(rng.choice(["delaunay", "path", "ring", "complete"]))
+    drawn["graph"] = graph_kind
+    for g, u in enumerate(directions):
+        kind = str(rng.choice(SHAPES))
+        robots = int(rng.choice([int(rng.integers(3, 13)), int(rng.integers(13, 41)), 40]))
+        spacing = float(rng.uniform(0.45, 1.3))
+        if kind == "letters":
+            formation = np.asarray(shapes.text_points(str(rng.choice(list(LETTERS))), spacing=spacing, count=robots))
+            graph: str | list = "delaunay"
+        elif kind == "lanes":
+            lane_dir = unit(math.degrees(math.atan2(e[1], e[0])) + lane_turn)
+            formation = lane_block(robots, lanes=max(1, round(math.sqrt(robots / 2))), lane_spacing=lane_w,
+                                   along_spacing=spacing, direction=lane_dir, shift=lane_off * lane_w * g)  # fmt: skip
+            graph = "delaunay"
+        elif kind == "grid":
+            formation = np.asarray(shapes.template("grid", robots, spacing, heading=float(rng.uniform(0, 90))))
+            graph = "delaunay"
+        else:
+            formation = np.asarray(shapes.template(kind, robots, spacing))
+            graph = "ring" if kind == "circle" else "delaunay"
+        graph = graph_kind if (graph_kind != "complete" or robots <= 12) else "delaunay"
+        if graph == "delaunay" and kind == "circle":
+            graph = "ring"  # Delaunay on a circle is a fan of degree m - 1: it breaks (6) alone (issue 22)
+        shift = across * (miss if g == 1 else 0.0)
+        start, goal = -leg * u + shift, leg * u + shift
+        late = delay if g == 1 else 0.0
+        if step:
+            waypoints = [{"t": 0.0, "at": start.tolist()}, {"t": late, "at": goal.tolist()}] if late else [
+                {"t": 0.0, "at": goal.tolist()}]  # fmt: skip
+        else:
+            travel = 2.0 * leg / speed * 1.875
+            hold = [{"t": late, "at": start.tolist()}] if late else []
+            waypoints = [{"t": 0.0, "at": start.tolist()}, *hold, {"t": late + travel, "at": goal.tolist()}]
+        groups.append({
+            "name": "ab"[g], "formation": formation.tolist(), "graph": graph, "start": start.tolist(),
+            "path": {"interpolation": "step" if step else "smooth", "waypoints": waypoints},
+        })  # fmt: skip
+        drawn[f"shape_{'ab'[g]}"] = kind
+        drawn[f"robots_{'ab'[g]}"] = robots
+        drawn[f"spacing_{'ab'[g]}"] = spacing
+    return {"format": "massgame.scenario/1", "name": f"forecast {seed}", "duration": 400.0, "groups": groups}, drawn
+
+
+def starts_apart(doc: dict, gap: float = 0.5) -> bool:
+    """Whether the two groups' start positions are more than ``gap`` m apart (else A1 refuses the run)."""
+    a, b = (np.asarray(g["start"]) + np.asarray(g["formation"]) for g in doc["groups"])
+    return float(np.min(np.linalg.norm(a[:, None] - b[None], axis=2))) > gap
+
+
+def run_forecast_case(seed: int) -> dict:
+    """One generated crossing: the forecast's features before the run, then the run's verdict. A drawing whose
+    groups start on top of each other is drawn again (seed + 100000, and so on)."""
+    doc, drawn = random_document(seed)
+    while not starts_apart(doc):
+        seed += 100_000
+        doc, drawn = random_document(seed)
+    scenario = scenario_file.scenario_from_data(doc)
+    duration = window(scenario)
+    scenario = dataclasses.replace(scenario, duration=duration)
+    started = time.perf_counter()
+    flags = forecast.crossing_flags(scenario)
+    meetings = crossings.meetings(scenario)
+    c = meetings[0].contact if meetings else None
+    prediction = crossings.predict(scenario)
+    rel_speed = 0.0
+    if c is not None and np.isfinite(c.t_inside):
+        k = int(np.searchsorted(prediction.t, c.t_inside - 1e-9))
+        rel_speed = float(np.hypot(*(prediction.velocity[0, k] - prediction.velocity[1, k])))
+    degree = [np.bincount(g.edges.ravel(), minlength=g.size).max() for g in scenario.groups]
+    forecast_s = time.perf_counter() - started
+    run = core.simulate(scenario, record=False)
+    summary = core.summarize(run)
+    cond = summary["conditions"]
+    inside = c.inside if c is not None else np.zeros((0, 2), np.int64)
+    return {
+        **drawn,
+        "warned": bool(flags),
+        "predicted_min": c.closest if c is not None else float("inf"),
+        "conflicts": int(len(inside)),
+        "conflict_robots": int(len(np.unique(inside))) if len(inside) else 0,
+        "cone_pairs": int(len(c.interacting)) if c is not None else 0,
+        "rel_speed": rel_speed,
+        "max_degree": int(max(degree)),
+        "holds6": bool(cond["mixup"]["holds"]),
+        "holds7": bool(cond["min_distance"]["holds"]),
+        "mixup": float(cond["mixup"]["worst"]),
+        "stop": summary["stop"]["condition"] if summary["stop"] else "",
+        "duration": duration,
+        "forecast_seconds": forecast_s,
+        "run_seconds": time.perf_counter() - started - forecast_s,
+    }
+
+
+def confusion(rows: list[dict]) -> str:
+    """The forecast's confusion table against the runs ((6) or (7) broken, or a barrier stop, counts as breaking)."""
+    broke = [not (r["holds6"] and r["holds7"]) or bool(r["stop"]) for r in rows]
+    warned = [r["warned"] for r in rows]
+    tp = sum(b and w for b, w in zip(broke, warned, strict=True))
+    fn = sum(b and not w for b, w in zip(broke, warned, strict=True))
+    fp = sum(w and not b for b, w in zip(broke, warned, strict=True))
+    tn = sum(not w and not b for b, w in zip(broke, warned, strict=True))
+    lines = [
+        "                 run breaks   run holds",
+        f"  warned         {tp:10d}  {fp:10d}",
+        f"  not warned     {fn:10d}  {tn:10d}",
+        f"  breaking crossings warned: {tp}/{tp + fn} = {100 * tp / max(tp + fn, 1):.1f} %",
+        f"  false alarms: {fp} of {fp + tn} holding crossings = {100 * fp / max(fp + tn, 1):.1f} %; "
+        f"{fp} of {tp + fp} warnings = {100 * fp / max(tp + fp, 1):.1f} %",
+    ]
+    return "\n".join(lines)
+
+
 def studies() -> dict[str, list[Case]]:
     found: dict[str, list[Case]] = {}
     found["pictures"] = [
@@ -208,7 +347,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=1, help="worker processes (the machine is shared)")
     parser.add_argument("--csv", type=Path, help="write every run's row here")
     parser.add_argument("--lane-spacing", type=float, help="the base case's w, m (default 1.0)")
+    parser.add_argument("--forecast", type=int, metavar="N", help="the forecast study: N generated crossings")
+    parser.add_argument("--seed", type=int, default=0, help="the forecast study's first seed")
     args = parser.parse_args(argv)
+    if args.forecast:
+        return forecast_study(args)
     chosen = args.study or list(studies())
     cases = [c for name in chosen for c in studies()[name]]
     if args.lane_spacing is not None:
@@ -232,6 +375,36 @@ def main(argv: list[str] | None = None) -> int:
               f"v {row['speed']:3.1f} miss {row['miss']:4.2f}: {verdict:6} (6) {row['mixup']:.4f} "
               f"(7) {row['min_distance']:.3f} predicted {row['predicted_min']:.3f}{stop}")  # fmt: skip
     print(f"{len(rows)} runs in {time.perf_counter() - started:.0f} s")
+    if args.csv:
+        with open(args.csv, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    return 0
+
+
+def forecast_study(args: argparse.Namespace) -> int:
+    print(machine_line())
+    print(f"forecast study: {args.forecast} generated crossings from seed {args.seed}, ZOH Ts 0.1 s, Table 1 gains")
+    seeds = list(range(args.seed, args.seed + args.forecast))
+    started = time.perf_counter()
+    if args.jobs > 1:
+        with multiprocessing.Pool(args.jobs) as pool:
+            rows = pool.map(run_forecast_case, seeds, chunksize=1)
+    else:
+        rows = [run_forecast_case(s) for s in seeds]
+    for r in rows:
+        broke = not (r["holds6"] and r["holds7"]) or bool(r["stop"])
+        path = "step" if r["step"] else f"v {r['speed']:.1f}"
+        print(f"{r['seed']:5d} {r['shape_a']:>7}/{r['robots_a']:<2} {r['shape_b']:>7}/{r['robots_b']:<2} "
+              f"angle {r['angle']:5.1f} miss {r['miss']:4.1f} delay {r['delay']:4.1f} "
+              f"{path:>6}: predicted {r['predicted_min']:7.3f} m, "
+              f"{r['conflicts']:4d} pairs inside R_safe; {'warned' if r['warned'] else '-':6} "
+              f"run {'BREAKS' if broke else 'holds'} (6) {r['mixup']:.3f} {r['stop']}")  # fmt: skip
+    print(f"{len(rows)} runs in {time.perf_counter() - started:.0f} s; forecast "
+          f"{sum(r['forecast_seconds'] for r in rows) / len(rows):.2f} s a crossing, run "
+          f"{sum(r['run_seconds'] for r in rows) / len(rows):.2f} s")  # fmt: skip
+    print(confusion(rows))
     if args.csv:
         with open(args.csv, "w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=list(rows[0]))

@@ -165,6 +165,7 @@ class Contact:
         t_interact: the first sample with a pair inside R_safe or in the active velocity cone, s (nan if none).
         t_last_interact: the last such sample, s (nan if none).
         interacting: (P, 2) the distinct pairs that interact (global indices, first group's robot first).
+        inside: (Q, 2) the distinct pairs that come inside R_safe (a subset of ``interacting``).
         stride: samples were taken every ``stride`` control steps (1: all of them; more when the pairs x
             samples would exceed MAX_PAIR_SAMPLES).
     """
@@ -178,6 +179,7 @@ class Contact:
     t_interact: float
     t_last_interact: float
     interacting: npt.NDArray[np.int64]
+    inside: npt.NDArray[np.int64]
     stride: int = 1
 
     @property
@@ -221,6 +223,7 @@ def contact(
     closest, t_closest, pair = float("inf"), float("nan"), (-1, -1)
     t_sense = t_last_sense = t_inside = t_interact = t_last = float("nan")
     found: set[tuple[int, int]] = set()
+    entered: set[tuple[int, int]] = set()
     r2_safe, r2_sense = safe_radius * safe_radius, sense_radius * sense_radius
     for s in range(len(t)):
         d = positions_b[s][None, :, :] - positions_a[s][:, None, :]
@@ -242,8 +245,11 @@ def contact(
         inside = dist2 < r2_safe
         cone = near & (toward > 0) & (across * across < r2_safe * speed2) & (speed2 > INTERACTION_SPEED**2)
         active = inside | cone
-        if inside.any() and not np.isfinite(t_inside):
-            t_inside = float(t[s])
+        if inside.any():
+            if not np.isfinite(t_inside):
+                t_inside = float(t[s])
+            ii, jj = np.nonzero(inside)
+            entered.update(zip(rows_a[ii].tolist(), rows_b[jj].tolist(), strict=True))
         if active.any():
             if not np.isfinite(t_interact):
                 t_interact = float(t[s])
@@ -251,7 +257,10 @@ def contact(
             ii, jj = np.nonzero(active)
             found.update(zip(rows_a[ii].tolist(), rows_b[jj].tolist(), strict=True))
     pairs = np.array(sorted(found), dtype=np.int64).reshape(-1, 2)
-    return Contact(closest, t_closest, pair, t_sense, t_last_sense, t_inside, t_interact, t_last, pairs, stride)
+    inside_pairs = np.array(sorted(entered), dtype=np.int64).reshape(-1, 2)
+    return Contact(
+        closest, t_closest, pair, t_sense, t_last_sense, t_inside, t_interact, t_last, pairs, inside_pairs, stride
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -292,7 +301,8 @@ def pair_contact(prediction: Prediction, a: int, b: int, scenario: Scenario, *, 
     samples = np.asarray(samples, dtype=np.int64)[::stride]
     if not len(samples) or not pairs:
         nan = float("nan")
-        return Contact(float("inf"), nan, (-1, -1), nan, nan, nan, nan, nan, np.zeros((0, 2), np.int64), stride)
+        none = np.zeros((0, 2), np.int64)
+        return Contact(float("inf"), nan, (-1, -1), nan, nan, nan, nan, nan, none, none, stride)
     z = np.array([prediction.positions(int(k)) for k in samples])
     v = np.array([prediction.velocities(int(k)) for k in samples])
     return contact(

@@ -41,6 +41,7 @@ import numpy.typing as npt
 from core.geometry import crossings, lanes, storyboard
 from core.model.params import Rule, check_settings, setting
 from core.model.scenario import Group, Scenario, ShapeKey
+from core.studies import sequencing
 
 Array = npt.NDArray[np.float64]
 
@@ -503,11 +504,16 @@ def plan(scenario: Scenario, *, pair: tuple[str, str] | None = None, options: Op
     """
     opts = options_for(scenario, options)
     program = scenario
+    waits: list[sequencing.Wait] = []
+    if pair is None:  # lanes serve one pair at a time: a third group through the same place waits
+        program, waits, problems_waits = sequencing.sequence(program, needs_lanes)
+    else:
+        problems_waits = []
     done: list[Crossing] = []
     inserted: list[Inserted] = []
     retimed: list[tuple[str, int, float, float]] = []
     shortfalls: list[Shortfall] = []
-    problems: list[str] = []
+    problems: list[str] = list(problems_waits)
     skipped: list[tuple[tuple[int, int], float]] = []
     names = [g.name for g in scenario.groups]
 
@@ -560,4 +566,7 @@ def plan(scenario: Scenario, *, pair: tuple[str, str] | None = None, options: Op
         retimed += outcome.retimed
     prediction = crossings.predict(program)
     remaining = tuple(m for m in crossings.meetings(program, prediction) if m.contact.interacts)
-    return Plan(program, tuple(done), tuple(inserted), tuple(retimed), tuple(shortfalls), tuple(problems), remaining)
+    return Plan(
+        program, tuple(done), tuple(inserted), tuple(retimed), tuple(shortfalls), tuple(problems), remaining,
+        tuple(w.sentence() for w in waits),
+    )  # fmt: skip

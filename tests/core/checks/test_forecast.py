@@ -1,0 +1,37 @@
+"""The crossing forecast: pictures that meet without lanes are warned before any run, planned lanes are not."""
+
+from __future__ import annotations
+
+from core.checks import forecast
+from core.sim.stepper import simulate
+from core.studies import passthrough
+from tests.core.studies import crossing_programs as programs
+from tests.helpers import group, scenario
+
+
+def test_letters_that_meet_are_warned_and_the_run_breaks():
+    sc = programs.letters(120.0)
+    (flag,) = forecast.crossing_flags(sc)
+    assert flag.check == "crossing" and flag.severity == "warning"
+    assert flag.detail.startswith("red's M meets green's A around t = ")
+    assert "without lanes: (6) is expected to break" in flag.detail
+    assert flag.value < programs.R_SAFE and len(flag.robots) == 2
+    run = simulate(sc, record=False)
+    assert run.stop is not None and run.stop.condition == "formation"
+    assert abs(flag.t_start - run.stop.t) < 5.0  # "around t": where the pictures meet
+
+
+def test_a_planned_pass_through_is_not_warned():
+    plan = passthrough.plan(programs.letters(120.0))
+    assert plan.crossings
+    assert forecast.crossing_flags(plan.scenario) == []
+
+
+def test_groups_that_pass_apart_are_not_warned():
+    square = [[-0.5, -0.5], [0.5, -0.5], [-0.5, 0.5], [0.5, 0.5]]
+    sc = scenario(
+        # Head-on on parallel lines 3 m apart: within R_sense of each other, never inside R_safe.
+        [group("red", square, [-10, 0], [10, 0], graph="ring"), group("blue", square, [10, 3], [-10, 3], graph="ring")],
+        duration=60.0,
+    )
+    assert forecast.crossing_flags(sc) == []
