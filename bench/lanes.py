@@ -248,11 +248,16 @@ def starts_apart(doc: dict, gap: float = 0.5) -> bool:
 
 def run_forecast_case(seed: int) -> dict:
     """One generated crossing: the forecast's features before the run, then the run's verdict. A drawing whose
-    groups start on top of each other is drawn again (seed + 100000, and so on)."""
-    doc, drawn = random_document(seed)
-    while not starts_apart(doc):
+    groups start on top of each other, or whose letter cannot hold its points, is drawn again (seed + 100000,
+    and so on)."""
+    while True:
+        try:  # a letter of many points at a wide spacing may not fit its outline: drawn again
+            doc, drawn = random_document(seed)
+        except ValueError:
+            doc = None
+        if doc is not None and starts_apart(doc):
+            break
         seed += 100_000
-        doc, drawn = random_document(seed)
     scenario = scenario_file.scenario_from_data(doc)
     duration = window(scenario)
     scenario = dataclasses.replace(scenario, duration=duration)
@@ -388,19 +393,17 @@ def forecast_study(args: argparse.Namespace) -> int:
     print(f"forecast study: {args.forecast} generated crossings from seed {args.seed}, ZOH Ts 0.1 s, Table 1 gains")
     seeds = list(range(args.seed, args.seed + args.forecast))
     started = time.perf_counter()
-    if args.jobs > 1:
-        with multiprocessing.Pool(args.jobs) as pool:
-            rows = pool.map(run_forecast_case, seeds, chunksize=1)
-    else:
-        rows = [run_forecast_case(s) for s in seeds]
-    for r in rows:
-        broke = not (r["holds6"] and r["holds7"]) or bool(r["stop"])
-        path = "step" if r["step"] else f"v {r['speed']:.1f}"
-        print(f"{r['seed']:5d} {r['shape_a']:>7}/{r['robots_a']:<2} {r['shape_b']:>7}/{r['robots_b']:<2} "
-              f"angle {r['angle']:5.1f} miss {r['miss']:4.1f} delay {r['delay']:4.1f} "
-              f"{path:>6}: predicted {r['predicted_min']:7.3f} m, "
-              f"{r['conflicts']:4d} pairs inside R_safe; {'warned' if r['warned'] else '-':6} "
-              f"run {'BREAKS' if broke else 'holds'} (6) {r['mixup']:.3f} {r['stop']}")  # fmt: skip
+    rows = []
+    with multiprocessing.Pool(max(1, args.jobs)) as pool:
+        for r in pool.imap(run_forecast_case, seeds):
+            rows.append(r)
+            broke = not (r["holds6"] and r["holds7"]) or bool(r["stop"])
+            path = "step" if r["step"] else f"v {r['speed']:.1f}"
+            print(f"{r['seed']:5d} {r['shape_a']:>7}/{r['robots_a']:<2} {r['shape_b']:>7}/{r['robots_b']:<2} "
+                  f"angle {r['angle']:5.1f} miss {r['miss']:4.1f} delay {r['delay']:4.1f} "
+                  f"{path:>6}: predicted {r['predicted_min']:7.3f} m, "
+                  f"{r['conflicts']:4d} pairs inside R_safe; {'warned' if r['warned'] else '-':6} "
+                  f"run {'BREAKS' if broke else 'holds'} (6) {r['mixup']:.3f} {r['stop']}")  # fmt: skip
     print(f"{len(rows)} runs in {time.perf_counter() - started:.0f} s; forecast "
           f"{sum(r['forecast_seconds'] for r in rows) / len(rows):.2f} s a crossing, run "
           f"{sum(r['run_seconds'] for r in rows) / len(rows):.2f} s")  # fmt: skip

@@ -2,22 +2,119 @@
 
 The rule. Predict every group's motion as if no group interacted with another (``core.geometry.crossings``:
 each group's robots follow the tracking loop at their slots, exactly what the controller does while no
-collision term acts). A pair of groups is warned when, in that motion, a robot of one comes inside R_safe
-of a robot of the other: their pictures meet without lanes, and (6) is expected to break. A pair that
-never comes inside R_safe is not warned; if also no relative velocity points into a velocity cone, no
-collision term ever acts, the run is the prediction, and the crossing cannot break (6).
+collision term acts). A pair of groups is warned when, in that motion,
 
-Measured on generated crossings against full runs: ``bench/lanes.py --study forecast`` prints the
-confusion table.
+1. a robot of one comes inside R_safe of a robot of the other, and
+2. the other group stands as a wall in its way (``wall_shift``: seen along the pair's relative velocity,
+   some robot would have to move more than WALL x R_safe across its path to find a gap through the other
+   group), or the pair meets faster than FAST m/s.
+
+Then their pictures meet without lanes, and (6) is expected to break. A pair that never comes inside
+R_safe is never warned; when also no relative velocity points into a velocity cone, no collision term
+ever acts, the run is the prediction, and the crossing cannot break (6). A slow pair with gaps to slip
+through (sparse or small groups: the paper's own crossings) is deflected by the velocity-cone term and
+usually holds: not warned.
+
+Why these two: the velocity-cone term turns a pair's relative velocity gently while the pair is far
+apart, and its gain grows as c2v R_sense^4 / L^4; at 10 Hz it is unstable for pairs closer than about
+0.71 m (c2v cv(L) Ts = 1). A pair clears before it gets that close when a small turn suffices (a gap
+nearby) and it approaches slowly; a wall needs a turn no pair-by-pair term can give, and a fast pair
+reaches the unstable range still turning.
+
+Measured on generated crossings against full runs (``bench/lanes.py --forecast N`` prints the confusion
+table): WALL and FAST were chosen on 300 crossings (seeds 1000-1299) and checked on 200 others (seeds
+5000-5199).
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import numpy.typing as npt
 
 from core.checks.static import Flag
 from core.geometry import crossings
 from core.model.scenario import Scenario
+
+WALL = 1.5
+"""x R_safe: a shift across the relative velocity larger than this to find a gap makes the other group a wall."""
+FAST = 0.8
+"""m/s: a pair whose robots come inside R_safe at a relative speed above this is expected to break anyway."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Forecast:
+    """The forecast of one meeting of two groups.
+
+    Attributes:
+        meeting: the meeting (``core.geometry.crossings.Meeting``).
+        wall: m: the largest shift across the relative velocity a robot of either group needs to find a gap
+            through the other (``wall_shift``; 0 when no pair comes inside R_safe).
+        speed: m/s: the groups' relative speed when a pair first comes inside R_safe (0 if none).
+        breaks: the rule's verdict: (6) is expected to break.
+    """
+
+    meeting: crossings.Meeting
+    wall: float
+    speed: float
+    breaks: bool
+
+
+def _gap_shift(offsets: npt.NDArray[np.float64], radius: float) -> float:
+    """The smallest |d| such that every offset is at least ``radius`` from d (the nearest gap), m."""
+    if not len(offsets):
+        return 0.0
+    order = np.argsort(offsets)
+    lo, hi = offsets[order] - radius, offsets[order] + radius
+    start, end = float(lo[0]), float(hi[0])
+    for a, b in zip(lo[1:].tolist(), hi[1:].tolist(), strict=True):
+        if a <= end:
+            end = max(end, b)
+            continue
+        if start < 0.0 < end:
+            return min(-start, end)
+        start, end = a, b
+    return min(-start, end) if start < 0.0 < end else 0.0
+
+
+def wall_shift(prediction: crossings.Prediction, meeting: crossings.Meeting, safe_radius: float) -> float:
+    """m: how far across its relative path a robot must move to slip through the other group.
+
+    At the predicted closest approach, each robot of one group is seen moving along the pair's relative
+    velocity; the robots of the other group block the stripes within R_safe of their own lines. The shift is
+    the distance from the robot's line to the nearest unblocked line, the largest over both groups' robots.
+    """
+    a, b = meeting.groups
+    rel = meeting.relative_velocity
+    speed = float(np.hypot(rel[0], rel[1]))
+    if speed <= crossings.INTERACTION_SPEED:
+        return 0.0
+    across = np.array([-rel[1], rel[0]]) / speed
+    k = int(np.searchsorted(prediction.t, meeting.contact.t_closest - 1e-9))
+    z = prediction.positions(k)
+    s = prediction.swarm.group_start
+    ya, yb = z[s[a] : s[a + 1]] @ across, z[s[b] : s[b + 1]] @ across
+    shift = max((_gap_shift(yb - y, safe_radius) for y in ya), default=0.0)
+    return max(shift, max((_gap_shift(ya - y, safe_radius) for y in yb), default=0.0))
+
+
+def forecast(scenario: Scenario, prediction: crossings.Prediction | None = None) -> list[Forecast]:
+    """The forecast of every meeting of two groups (``crossings.meetings``), in order of first contact."""
+    prediction = prediction if prediction is not None else crossings.predict(scenario)
+    r_safe = scenario.params.safe_radius
+    found = []
+    for m in crossings.meetings(scenario, prediction):
+        c = m.contact
+        if not np.isfinite(c.t_inside):
+            found.append(Forecast(m, 0.0, 0.0, False))
+            continue
+        k = int(np.searchsorted(prediction.t, c.t_inside - 1e-9))
+        a, b = m.groups
+        speed = float(np.hypot(*(prediction.velocity[a, k] - prediction.velocity[b, k])))
+        wall = wall_shift(prediction, m, r_safe)
+        found.append(Forecast(m, wall, speed, wall > WALL * r_safe or speed > FAST))
+    return found
 
 
 def picture_name(scenario: Scenario, group: int, key: int) -> str:
@@ -37,10 +134,10 @@ def picture_name(scenario: Scenario, group: int, key: int) -> str:
 
 
 def crossing_flags(scenario: Scenario) -> list[Flag]:
-    """One warning per meeting of two groups whose predicted robots come inside R_safe of each other.
+    """One warning per meeting of two groups that the rule expects to break (6) (module docstring).
 
-    Skipped (no flags) for the ORCA baseline, whose motion this does not predict, and when the prediction
-    would be larger than ``core.geometry.crossings.MAX_PREDICTION_SAMPLES`` (a warning says so).
+    Skipped (no flags) for the ORCA baseline, whose motion this does not predict; a warning says so when the
+    prediction would be larger than ``core.geometry.crossings.MAX_PREDICTION_SAMPLES``.
     """
     if scenario.controller != "crossing" or len(scenario.groups) < 2:
         return []
@@ -50,14 +147,20 @@ def crossing_flags(scenario: Scenario) -> list[Flag]:
         return [Flag("crossing", 0.0, 0.0, (), f"the crossing forecast was not made: {err}", severity="warning")]
     p = scenario.params
     flags = []
-    for m in crossings.meetings(scenario, prediction):
-        c = m.contact
-        if not np.isfinite(c.t_inside):
+    for f in forecast(scenario, prediction):
+        if not f.breaks:
             continue
-        a, b = m.groups
+        c = f.meeting.contact
+        a, b = f.meeting.groups
         names = scenario.groups[a].name, scenario.groups[b].name
         ka, kb = crossings.key_at(scenario, a, c.t_inside), crossings.key_at(scenario, b, c.t_inside)
         ids = tuple(prediction.swarm.robot_ids(list(c.pair)))
+        why = (
+            f"one group stands as a wall in the other's way: a robot would have to move {f.wall:.2g} m across to "
+            "find a gap"
+            if f.wall > WALL * p.safe_radius
+            else f"they meet at {f.speed:.2g} m/s, over {FAST:g} m/s"
+        )
         flags.append(
             Flag(
                 "crossing",
@@ -67,7 +170,8 @@ def crossing_flags(scenario: Scenario) -> list[Flag]:
                 f"{names[0]}'s {picture_name(scenario, a, ka)} meets {names[1]}'s {picture_name(scenario, b, kb)} "
                 f"around t = {c.t_inside:.0f} s without lanes: (6) is expected to break (moving as if alone, "
                 f"{' and '.join(ids)} come {c.closest:.3g} m apart at t = {c.t_closest:.1f} s, inside R_safe = "
-                f"{p.safe_radius:g} m); a pass-through (`massgame repair`, the Repair tab) puts them in lanes",
+                f"{p.safe_radius:g} m, and {why}); a pass-through (`massgame repair`, the Repair tab) puts them "
+                "in lanes",
                 float(c.closest),
                 severity="warning",
             )

@@ -23,6 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.geometry.storyboard import Formation
+from core.model.desired_path import DesiredPath
 from core.model.scenario import Scenario, Swarm
 
 Array = npt.NDArray[np.float64]
@@ -104,18 +105,48 @@ def predict(scenario: Scenario, *, until: float | None = None, swarm: Swarm | No
     sigma0, sigma_dot0, _ = formation(0.0)
     pos = np.array([(z0 - sigma0)[starts[g] : starts[g + 1]].mean(axis=0) for g in range(n)])
     vel = np.array([(v0 - sigma_dot0)[starts[g] : starts[g + 1]].mean(axis=0) for g in range(n)])
-    paths = [g.path for g in scenario.groups]
+    series = [desired_series(g.path, t) for g in scenario.groups]
+    z_d = np.stack([s[0] for s in series], axis=1)  # (T, n, 2)
+    v_d = np.stack([s[1] for s in series], axis=1)
+    u_d = np.stack([s[2] for s in series], axis=1)
+    half = 0.5 * ts * ts
     for k in range(steps + 1):
         reference[:, k], velocity[:, k] = pos, vel
         if k == steps:
             break
-        desired = [path.evaluate(float(t[k])) for path in paths]
-        z_d = np.array([d[0] for d in desired])
-        v_d = np.array([d[1] for d in desired])
-        u_d = np.array([d[2] for d in desired])
-        u = -p.c3z * (pos - z_d) - p.c3v * (vel - v_d) + u_d
-        pos, vel = pos + ts * vel + (0.5 * ts * ts) * u, vel + ts * u
+        u = -p.c3z * (pos - z_d[k]) - p.c3v * (vel - v_d[k]) + u_d[k]
+        pos, vel = pos + ts * vel + half * u, vel + ts * u
     return Prediction(t, reference, velocity, formation, swarm)
+
+
+def desired_series(path: DesiredPath, t: Array) -> tuple[Array, Array, Array]:
+    """``path.evaluate`` at every time of t: ((T, 2) zbar^d, m; vbar^d, m/s; ubar^d, m/s^2).
+
+    Step and smooth paths are evaluated all at once (the same formulas, tested equal); any other
+    interpolation one time at a time.
+    """
+    if path.interpolation not in ("step", "smooth"):
+        values = [path.evaluate(float(x)) for x in t]
+        return tuple(np.array([v[i] for v in values]).reshape(-1, 2) for i in range(3))  # type: ignore[return-value]
+    k = np.searchsorted(path.times, t, side="right") - 1
+    held = np.maximum(k, 0)
+    position = path.points[held].astype(np.float64)
+    velocity = np.zeros_like(position)
+    accel = np.zeros_like(position)
+    if path.interpolation == "smooth" and path.times.size > 1:
+        moving = (k >= 0) & (k < path.times.size - 1)
+        km = k[moving]
+        t0, t1 = path.times[km], path.times[km + 1]
+        span = t1 - t0
+        tau = (t[moving] - t0) / span
+        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+        ds = 30.0 * tau**2 * (1.0 - tau) ** 2
+        dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
+        delta = path.points[km + 1] - path.points[km]
+        position[moving] = path.points[km] + delta * s[:, None]
+        velocity[moving] = delta * (ds / span)[:, None]
+        accel[moving] = delta * (dds / span**2)[:, None]
+    return position, velocity, accel
 
 
 def group_circles(prediction: Prediction) -> tuple[Array, Array]:
@@ -128,20 +159,30 @@ def group_circles(prediction: Prediction) -> tuple[Array, Array]:
     mean = np.zeros((n, steps, 2))
     radius = np.zeros((n, steps))
     starts = swarm.group_start
-    # sigma(t) changes only during morphs: evaluate it once per phase (between morph boundaries), else per sample.
-    last_phase = None
-    for k, t in enumerate(prediction.t):
-        phase = formation.phase(float(t))
-        if formation.moving(float(t)) or phase != last_phase:
-            sigma = formation(float(t))[0]
-            for g in range(n):
-                part = sigma[starts[g] : starts[g + 1]]
-                c = part.mean(axis=0) if len(part) else np.zeros(2)
-                mean[g, k] = c
-                radius[g, k] = float(np.hypot(*(part - c).T).max()) if len(part) else 0.0
-            last_phase = phase if not formation.moving(float(t)) else None
-        else:
-            mean[:, k], radius[:, k] = mean[:, k - 1], radius[:, k - 1]
+    t = prediction.t
+
+    def circles(sigma: Array) -> tuple[Array, Array]:
+        c = np.zeros((n, 2))
+        r = np.zeros(n)
+        for g in range(n):
+            part = sigma[starts[g] : starts[g + 1]]
+            if len(part):
+                c[g] = part.mean(axis=0)
+                r[g] = float(np.hypot(*(part - c[g]).T).max())
+        return c, r
+
+    # sigma(t) changes only during morphs: once per phase between morph boundaries, else sample by sample.
+    moving = np.zeros(steps, dtype=bool)
+    for m in formation.morphs:
+        moving |= (t >= m.t_start) & (t < m.t_end)
+    phase = np.searchsorted(formation.boundaries, t, side="right")
+    for ph in np.unique(phase[~moving]):
+        where = np.flatnonzero((phase == ph) & ~moving)
+        c, r = circles(formation(float(t[where[0]]))[0])
+        mean[:, where] = c[:, None, :]
+        radius[:, where] = r[:, None]
+    for k in np.flatnonzero(moving):
+        mean[:, k], radius[:, k] = circles(formation(float(t[k]))[0])
     return prediction.reference + mean, radius
 
 

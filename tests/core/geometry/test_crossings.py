@@ -70,3 +70,17 @@ def test_contact_cone_is_the_line_of_relative_motion_passing_within_r_safe():
     assert not seen([11.0, 0.0], [1.0, 0.0]).meets  # beyond R_sense
     assert seen([0.3, 0.0], [0.0, 0.0]).interacts  # inside R_safe, at rest
     assert not seen([5.0, 0.0], [1e-6, 0.0]).interacts  # at rest (relative speed below the tolerance)
+
+
+def test_desired_series_is_the_path_evaluated_time_by_time():
+    from core.model.desired_path import DesiredPath
+
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 40.0, 0.1)
+    for interpolation in ("step", "smooth"):
+        times = np.sort(rng.uniform(2.0, 35.0, size=5))
+        path = DesiredPath(interpolation=interpolation, times=times, points=rng.normal(size=(5, 2)) * 5)
+        series = crossings.desired_series(path, t)
+        for k, x in enumerate(t):
+            for got, want in zip((s[k] for s in series), path.evaluate(float(x)), strict=True):
+                assert np.allclose(got, want, rtol=1e-12, atol=1e-12)  # the same formulas, to rounding
