@@ -38,7 +38,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from core.geometry import crossings, lanes, storyboard
+from core.geometry import crossings, lane_choice, storyboard
 from core.model.params import Rule, check_settings, setting
 from core.model.scenario import Group, Scenario, ShapeKey
 from core.studies import sequencing
@@ -47,11 +47,9 @@ Array = npt.NDArray[np.float64]
 
 MAX_ROUNDS = 50
 """Meetings planned in one call (each is re-predicted after the one before)."""
-TURNS_DEG = (0.0, 0.5, -0.5, 1.0, -1.0, 2.0, -2.0, 4.0, -4.0)
-"""Degrees the lanes are turned from the relative velocity at the closest approach, tried in turn when the
-relative velocity turns during the crossing."""
-WIDENINGS = (1.0, 1.2, 1.4)
-"""Lane spacings tried, as multiples of 2 lane_clearance R_safe."""
+RETURN_TOLERANCE = 0.25
+"""x R_safe: a key back into the group's picture is a picture (judged on time) when the predicted lag of the
+group behind its path is below this at its time (issue 22's default tolerance), else a transit key."""
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -206,6 +204,10 @@ def options_for(scenario: Scenario, options: Options | None) -> Options:
     return options if options is not None else Options()
 
 
+def _along(opts: Options, safe_radius: float) -> float:
+    return opts.along_spacing if opts.along_spacing is not None else 1.7 * safe_radius
+
+
 def _morph_time(start: Array, end: Array, opts: Options, scenario: Scenario) -> float:
     """s: the morph from one shape to the next (slots by the storyboard's assignment) at ``morph_speed``."""
     slots = storyboard.assign(start, end, where="pass-through")
@@ -213,99 +215,7 @@ def _morph_time(start: Array, end: Array, opts: Options, scenario: Scenario) -> 
     speed = opts.morph_speed
     if scenario.robot.max_speed is not None:
         speed = min(speed, 0.5 * scenario.robot.max_speed)
-    return max(opts.min_morph, 1.875 * displacement / speed)
-
-
-def _held_contact(prediction, scenario, a, b, shape_a, shape_b, samples) -> crossings.Contact:
-    """The contact of groups a and b at the given samples if they held these shapes (m_a, 2), (m_b, 2)."""
-    p = scenario.params
-    s = prediction.swarm.group_start
-    t = prediction.t[samples]
-    za = prediction.reference[a, samples][:, None, :] + shape_a[None]
-    zb = prediction.reference[b, samples][:, None, :] + shape_b[None]
-    va = np.repeat(prediction.velocity[a, samples][:, None, :], len(shape_a), axis=1)
-    vb = np.repeat(prediction.velocity[b, samples][:, None, :], len(shape_b), axis=1)
-    return crossings.contact(
-        za, zb, va, vb, t, safe_radius=p.safe_radius, sense_radius=p.sense_radius,
-        rows_a=np.arange(s[a], s[a + 1]), rows_b=np.arange(s[b], s[b + 1]),
-    )  # fmt: skip
-
-
-def _last_approach(prediction, scenario, a, b, shape_a, shape_b, samples) -> float:
-    """s: the last sample at which some robot of a approaches some robot of b within R_sense (held shapes)."""
-    r2 = scenario.params.sense_radius**2
-    last = float("nan")
-    for k in samples:
-        za = prediction.reference[a, k] + shape_a
-        zb = prediction.reference[b, k] + shape_b
-        d = zb[None, :, :] - za[:, None, :]
-        rel = prediction.velocity[a, k] - prediction.velocity[b, k]
-        near = (d[..., 0] ** 2 + d[..., 1] ** 2) < r2
-        toward = d[..., 0] * rel[0] + d[..., 1] * rel[1]
-        if np.any(near & (toward > 0)) and float(np.hypot(*rel)) > crossings.INTERACTION_SPEED:
-            last = float(prediction.t[k])
-    return last
-
-
-@dataclasses.dataclass
-class _Lanes:
-    shapes: tuple[Array, Array]
-    direction: Array
-    spacing: float
-    counts: tuple[int, int]
-    contact: crossings.Contact
-
-
-def _choose_lanes(scenario, prediction, meeting, pictures, opts) -> _Lanes | str:
-    """The lane blocks of a pair: the turn and spacing with the largest predicted clearance and no interaction."""
-    a, b = meeting.groups
-    p = scenario.params
-    rel = meeting.relative_velocity
-    speed = float(np.hypot(*rel))
-    names = scenario.groups[a].name, scenario.groups[b].name
-    if speed <= 1e-6:
-        return (f"{names[0]} and {names[1]} meet at rest relative to each other (relative speed {speed:.2g} m/s at "
-                f"t = {meeting.contact.t_closest:.1f} s): lanes need a relative motion to align with")  # fmt: skip
-    along = opts.along_spacing if opts.along_spacing is not None else 1.7 * p.safe_radius
-    base_angle = math.atan2(rel[1], rel[0])
-    centre = [pictures[i].mean(axis=0) for i in range(2)]
-    k_star = int(np.searchsorted(prediction.t, meeting.contact.t_closest))
-    best: _Lanes | None = None
-    for widen in WIDENINGS:
-        w = 2.0 * opts.lane_clearance * p.safe_radius * widen
-        for turn in TURNS_DEG:
-            e = np.array([math.cos(base_angle + math.radians(turn)), math.sin(base_angle + math.radians(turn))])
-            n = lanes.across(e)
-            counts = tuple(
-                lanes.lane_count_for(pictures[i], direction=e, lane_spacing=w, along_spacing=along) for i in range(2)
-            )
-            lateral = float(
-                (prediction.reference[a, k_star] + centre[0] - prediction.reference[b, k_star] - centre[1]) @ n
-            )
-            shift = lanes.interleave_shift(lateral, counts[0], counts[1], w)
-            blocks = tuple(
-                lanes.lane_block(len(pictures[i]), lanes=counts[i], lane_spacing=w, along_spacing=along,
-                                 direction=e, shift=shift[i]) + centre[i]
-                for i in range(2)
-            )  # fmt: skip
-            reach = p.sense_radius + sum(float(np.hypot(*(blk - blk.mean(axis=0)).T).max()) for blk in blocks)
-            gap = np.linalg.norm(
-                prediction.reference[a] + blocks[0].mean(axis=0) - prediction.reference[b] - blocks[1].mean(axis=0),
-                axis=1,
-            )
-            samples = np.flatnonzero(gap < reach)
-            c = _held_contact(prediction, scenario, a, b, blocks[0], blocks[1], samples)
-            found = _Lanes(blocks, e, w, counts, c)
-            if best is None or (not c.interacts, c.closest) > (not best.contact.interacts, best.contact.closest):
-                best = found
-            if not c.interacts and c.closest >= opts.min_clearance * p.safe_radius:
-                return found
-    assert best is not None
-    return (
-        f"{names[0]} and {names[1]}: no lanes keep them apart (the best, {best.spacing:.3g} m apart, comes to "
-        f"{best.contact.closest:.3g} m{' and interacts' if best.contact.interacts else ''}): their relative velocity "
-        "turns too much while they cross"
-    )
+    return math.ceil(10.0 * max(opts.min_morph, 1.875 * displacement / speed) - 1e-9) / 10.0
 
 
 def _with_keys(group: Group) -> Group:
@@ -353,7 +263,10 @@ def _plan_meeting(scenario: Scenario, prediction, meeting, opts: Options, *, del
     t_meet = meeting.contact.t_sense
     j = [crossings.key_at(scenario, g, t_meet) for g in pair]
     pictures = [_composed(groups[i])[j[i]] for i in range(2)]
-    chosen = _choose_lanes(scenario, prediction, meeting, pictures, opts)
+    chosen = lane_choice.choose(
+        scenario, prediction, meeting, pictures, lane_clearance=opts.lane_clearance,
+        min_clearance=opts.min_clearance, along_spacing=_along(opts, p.safe_radius),
+    )  # fmt: skip
     if isinstance(chosen, str):
         return _Outcome(problem=chosen)
     blocks = chosen.shapes
@@ -367,7 +280,8 @@ def _plan_meeting(scenario: Scenario, prediction, meeting, opts: Options, *, del
     k_in = k_close
     while k_in > 0 and gap[k_in - 1] < p.sense_radius:
         k_in -= 1
-    t_lanes = float(prediction.t[k_in]) - opts.margin
+    # Tenths of a second, rounded towards more room: files read as a person would write them.
+    t_lanes = math.floor(10.0 * (float(prediction.t[k_in]) - opts.margin) + 1e-9) / 10.0
     # Clear: no robot of one approaches a robot of the other within R_sense (lanes held).
     lanes_gap = (
         np.linalg.norm(
@@ -378,9 +292,9 @@ def _plan_meeting(scenario: Scenario, prediction, meeting, opts: Options, *, del
     )
     after = np.arange(k_close, len(prediction.t))
     after = after[lanes_gap[after] < p.sense_radius]
-    last = _last_approach(prediction, scenario, a, b, blocks[0], blocks[1], after)
+    last = lane_choice.last_approach(prediction, scenario, a, b, blocks[0], blocks[1], after)
     t_clear = (last if np.isfinite(last) else meeting.contact.t_closest) + ts
-    t_back = t_clear + opts.margin + delay
+    t_back = math.ceil(10.0 * (t_clear + opts.margin + delay) - 1e-9) / 10.0
     out = _Outcome()
     new_groups = list(scenario.groups)
     lanes_times = []
@@ -425,16 +339,21 @@ def _plan_meeting(scenario: Scenario, prediction, meeting, opts: Options, *, del
                     f"{names[1 - i]} (at t = {t_back:.1f} s) before the run ends at t = {scenario.duration:g} s",
                     d_back, scenario.duration - t_back))  # fmt: skip
                 continue
-            back = _points_key(here.offsets, t_return, d_back, transit=False, spec=dict(here.spec))
-            new_keys.append(dataclasses.replace(back, offsets=here.offsets))
-            out.inserted.append(Inserted(names[i], j[i] + 2, t_return, d_back, "return", False))
+            # A picture again, unless the path's lag keeps the group from standing there at its time.
+            k_ret = min(int(round(t_return / ts)), prediction.reference.shape[1] - 1)
+            lag = float(np.hypot(*(prediction.reference[g, k_ret] - group.path.evaluate(t_return)[0])))
+            late = lag > RETURN_TOLERANCE * p.safe_radius
+            back = ShapeKey(time=float(t_return), morph=float(d_back), offsets=here.offsets, spec=dict(here.spec),
+                            transit=late)  # fmt: skip
+            new_keys.append(back)
+            out.inserted.append(Inserted(names[i], j[i] + 2, t_return, d_back, "return", late))
         new_groups[g] = dataclasses.replace(group, keys=tuple(new_keys))
     if out.shortfalls:
         return _Outcome(shortfalls=out.shortfalls)
     out.scenario = dataclasses.replace(scenario, groups=tuple(new_groups))
     out.crossing = Crossing(
         (names[0], names[1]), chosen.direction, chosen.spacing,
-        opts.along_spacing if opts.along_spacing is not None else 1.7 * p.safe_radius,
+        _along(opts, p.safe_radius),
         chosen.counts, chosen.contact.closest, max(lanes_times), t_clear,
     )  # fmt: skip
     return out
