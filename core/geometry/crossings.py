@@ -32,6 +32,8 @@ MAX_PREDICTION_SAMPLES = 2_000_000
 """Group-samples of one prediction (groups x control steps); beyond it the prediction is refused."""
 MAX_PAIR_SAMPLES = 20_000_000
 """Robot pairs x samples that ``meetings`` measures exactly (the rest is bounded by the groups' circles)."""
+CONTACT_CHUNK = 1_000_000
+"""Robot pairs x samples ``contact`` holds in one array (about 8 MB each)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,6 +58,32 @@ class Prediction:
     def circles(self) -> tuple[Array, Array]:
         """``group_circles`` of this prediction (computed once)."""
         return group_circles(self)
+
+    def states(self, samples: npt.NDArray[np.int64]) -> tuple[Array, Array]:
+        """((S, N, 2) positions, m; (S, N, 2) velocities, m/s) of every robot at these samples.
+
+        sigma(t) is evaluated once per phase between morph boundaries, sample by sample only during morphs.
+        """
+        samples = np.asarray(samples, dtype=np.int64)
+        t = self.t[samples]
+        of = self.swarm.group_of
+        z = self.reference[:, samples].transpose(1, 0, 2)[:, of]
+        v = self.velocity[:, samples].transpose(1, 0, 2)[:, of]
+        formation = self.formation
+        if formation.static:
+            return z + formation(0.0)[0], v
+        moving = np.zeros(len(t), dtype=bool)
+        for m in formation.morphs:
+            moving |= (t >= m.t_start) & (t < m.t_end)
+        phase = np.searchsorted(formation.boundaries, t, side="right")
+        for ph in np.unique(phase[~moving]):
+            where = np.flatnonzero((phase == ph) & ~moving)
+            z[where] += formation(float(t[where[0]]))[0]
+        for k in np.flatnonzero(moving):
+            sigma, sigma_dot, _ = formation(float(t[k]))
+            z[k] += sigma
+            v[k] += sigma_dot
+        return z, v
 
     def positions(self, k: int) -> Array:
         """(N, 2) every robot's predicted position at sample k, m."""
@@ -266,37 +294,44 @@ def contact(
     found: set[tuple[int, int]] = set()
     entered: set[tuple[int, int]] = set()
     r2_safe, r2_sense = safe_radius * safe_radius, sense_radius * sense_radius
-    for s in range(len(t)):
-        d = positions_b[s][None, :, :] - positions_a[s][:, None, :]
+    m_a, m_b = positions_a.shape[1], positions_b.shape[1]
+    chunk = max(1, CONTACT_CHUNK // max(1, m_a * m_b))
+    for lo in range(0, len(t), chunk):  # samples a chunk at a time: (S, m_a, m_b) arrays, bounded in size
+        hi = min(lo + chunk, len(t))
+        d = positions_b[lo:hi, None, :, :] - positions_a[lo:hi, :, None, :]
         dist2 = d[..., 0] ** 2 + d[..., 1] ** 2
         near = dist2 < r2_sense
-        if not near.any():
+        sensed = np.flatnonzero(near.any(axis=(1, 2)))
+        if not sensed.size:
             continue
         if not np.isfinite(t_sense):
-            t_sense = float(t[s])
-        t_last_sense = float(t[s])
+            t_sense = float(t[lo + sensed[0]])
+        t_last_sense = float(t[lo + sensed[-1]])
         flat = int(np.argmin(dist2))
-        i, j = divmod(flat, dist2.shape[1])
-        if dist2[i, j] < closest * closest:
-            closest, t_closest, pair = float(np.sqrt(dist2[i, j])), float(t[s]), (int(rows_a[i]), int(rows_b[j]))
-        rel = velocities_a[s][:, None, :] - velocities_b[s][None, :, :]
-        speed2 = rel[..., 0] ** 2 + rel[..., 1] ** 2
-        toward = d[..., 0] * rel[..., 0] + d[..., 1] * rel[..., 1]
-        across = d[..., 0] * rel[..., 1] - d[..., 1] * rel[..., 0]
-        inside = dist2 < r2_safe
-        cone = near & (toward > 0) & (across * across < r2_safe * speed2) & (speed2 > INTERACTION_SPEED**2)
+        k, rest = divmod(flat, m_a * m_b)
+        i, j = divmod(rest, m_b)
+        if dist2[k, i, j] < closest * closest:
+            closest, t_closest = float(np.sqrt(dist2[k, i, j])), float(t[lo + k])
+            pair = (int(rows_a[i]), int(rows_b[j]))
+        # Only the pairs within R_sense can interact: their indices, and the cone test on them alone.
+        kk, ii, jj = np.nonzero(near)
+        dn = d[kk, ii, jj]
+        rel = velocities_a[lo + kk, ii] - velocities_b[lo + kk, jj]
+        speed2 = rel[:, 0] ** 2 + rel[:, 1] ** 2
+        toward = dn[:, 0] * rel[:, 0] + dn[:, 1] * rel[:, 1]
+        across = dn[:, 0] * rel[:, 1] - dn[:, 1] * rel[:, 0]
+        inside = dist2[kk, ii, jj] < r2_safe
+        cone = (toward > 0) & (across * across < r2_safe * speed2) & (speed2 > INTERACTION_SPEED**2)
         active = inside | cone
         if inside.any():
             if not np.isfinite(t_inside):
-                t_inside = float(t[s])
-            ii, jj = np.nonzero(inside)
-            entered.update(zip(rows_a[ii].tolist(), rows_b[jj].tolist(), strict=True))
+                t_inside = float(t[lo + kk[inside].min()])
+            entered.update(zip(rows_a[ii[inside]].tolist(), rows_b[jj[inside]].tolist(), strict=True))
         if active.any():
             if not np.isfinite(t_interact):
-                t_interact = float(t[s])
-            t_last = float(t[s])
-            ii, jj = np.nonzero(active)
-            found.update(zip(rows_a[ii].tolist(), rows_b[jj].tolist(), strict=True))
+                t_interact = float(t[lo + kk[active].min()])
+            t_last = float(t[lo + kk[active].max()])
+            found.update(zip(rows_a[ii[active]].tolist(), rows_b[jj[active]].tolist(), strict=True))
     pairs = np.array(sorted(found), dtype=np.int64).reshape(-1, 2)
     inside_pairs = np.array(sorted(entered), dtype=np.int64).reshape(-1, 2)
     return Contact(
@@ -344,8 +379,7 @@ def pair_contact(prediction: Prediction, a: int, b: int, scenario: Scenario, *, 
         nan = float("nan")
         none = np.zeros((0, 2), np.int64)
         return Contact(float("inf"), nan, (-1, -1), nan, nan, nan, nan, nan, none, none, stride)
-    z = np.array([prediction.positions(int(k)) for k in samples])
-    v = np.array([prediction.velocities(int(k)) for k in samples])
+    z, v = prediction.states(samples)
     return contact(
         z[:, rows_a], z[:, rows_b], v[:, rows_a], v[:, rows_b], prediction.t[samples],
         safe_radius=p.safe_radius, sense_radius=p.sense_radius, rows_a=rows_a, rows_b=rows_b, stride=stride,
