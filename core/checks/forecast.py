@@ -21,9 +21,12 @@ apart, and its gain grows as c2v R_sense^4 / L^4; at 10 Hz it is unstable for pa
 nearby) and it approaches slowly; a wall needs a turn no pair-by-pair term can give, and a fast pair
 reaches the unstable range still turning.
 
-Measured on generated crossings against full runs (``bench/lanes.py --forecast N`` prints the confusion
-table): WALL and FAST were chosen on 300 crossings (seeds 1000-1299) and checked on 200 others (seeds
-5000-5199).
+Measured on generated crossings against full runs (``bench/lanes.py --forecast N --seed S`` prints the
+confusion table; a run breaks when (6) or (7) fails or a barrier stops it). WALL and FAST were chosen on 300
+crossings (seeds 1000-1299: 226 of 232 breaking crossings warned, 7 of 68 holding ones) and checked on 200
+others (seeds 5000-5199: 136 of 147 warned, 92.5 %; 4 of 53 holding ones, 7.5 %). Warning on every pair that
+comes inside R_safe warns every breaking crossing (232 of 232, 147 of 147) but 16 of 68 and 9 of 53 holding
+ones, and the paper's own crossings (the experiment, simulations 1 and 2), which hold.
 """
 
 from __future__ import annotations
