@@ -566,6 +566,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help=SCENARIO_HELP)
     p.add_argument("--out", required=True, help="the format-2 file to write")
     p.set_defaults(func=cmd_migrate)
+
+    from app import cli_passthrough
+
+    cli_passthrough.add_commands(sub, SCENARIO_HELP)
     return parser
 
 

@@ -173,7 +173,7 @@ def crossing_flags(scenario: Scenario) -> list[Flag]:
                 f"{names[0]}'s {picture_name(scenario, a, ka)} meets {names[1]}'s {picture_name(scenario, b, kb)} "
                 f"around t = {c.t_inside:.0f} s without lanes: (6) is expected to break (moving as if alone, "
                 f"{' and '.join(ids)} come {c.closest:.3g} m apart at t = {c.t_closest:.1f} s, inside R_safe = "
-                f"{p.safe_radius:g} m, and {why}); a pass-through (`massgame repair`, the Repair tab) puts them "
+                f"{p.safe_radius:g} m, and {why}); a pass-through (`massgame pass-through`) puts them "
                 "in lanes",
                 float(c.closest),
                 severity="warning",

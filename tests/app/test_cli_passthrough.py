@@ -1,0 +1,62 @@
+"""`massgame pass-through` as a user runs it: plan the lanes for two letters that would meet, check the planned
+program (no crossing forecast), simulate it (it holds, every picture on time, measured from the written
+timeline's positions by ``crossing_programs.pictures_on_time``)."""
+
+from __future__ import annotations
+
+import json
+import types
+
+from core.files import scenario_file
+from core.model.scenario import Swarm
+from core.results import record
+from tests.app.test_cli import massgame
+from tests.core.studies import crossing_programs as programs
+
+
+def test_plan_check_and_simulate_a_pass_through_from_the_command_line(tmp_path):
+    drawn = tmp_path / "letters.json"
+    drawn.write_text(scenario_file.dumps(programs.letters(60.0)))
+    planned = tmp_path / "planned.json"
+
+    result = massgame("pass-through", str(drawn), "--out", str(planned))
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "red and green pass through each other in lanes" in result.stdout
+    assert f"wrote {planned}" in result.stdout
+
+    check = massgame("check", str(planned))
+    assert check.returncode == 0 and "crossing" not in check.stdout, check.stdout
+
+    out = tmp_path / "run"
+    sim = massgame("simulate", str(planned), "--out", str(out), "--no-csv")
+    assert sim.returncode == 0, sim.stdout + sim.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stop"] is None
+    assert summary["conditions"]["mixup"]["holds"] and summary["conditions"]["min_distance"]["holds"]
+    program = scenario_file.load_scenario(planned)
+    swarm = Swarm.from_scenario(program)
+    timeline = record.Record(out, swarm.n_robots).timeline()
+    run = types.SimpleNamespace(t=timeline["t"], z=timeline["z"], swarm=swarm)
+    places = programs.pictures_on_time(program, run)
+    assert places and all(worst <= programs.PICTURE_TOLERANCE for *_, worst in places), places
+
+
+def test_the_command_says_how_much_time_is_missing_and_writes_nothing(tmp_path):
+    drawn = tmp_path / "soon.json"
+    drawn.write_text(scenario_file.dumps(programs.letters(90.0, due=34.0, morph=4.0)))
+    out = tmp_path / "planned.json"
+    result = massgame("pass-through", str(drawn), "--out", str(out), "--json")
+    assert result.returncode == 1, result.stdout + result.stderr
+    doc = json.loads(result.stdout)
+    assert doc["written"] is None and not doc["crossings"] and not out.exists()
+    assert {s["group"] for s in doc["shortfalls"]} >= {"red", "green"}
+    assert all(s["short_by"] > 0 for s in doc["shortfalls"])
+
+
+def test_a_pair_that_is_not_in_the_program_is_refused(tmp_path):
+    drawn = tmp_path / "letters.json"
+    drawn.write_text(scenario_file.dumps(programs.letters(90.0)))
+    for pair, said in (("red,blue", "no group named blue"), ("red", "two different group names")):
+        result = massgame("pass-through", str(drawn), "--out", str(tmp_path / "x.json"), "--pair", pair)
+        assert result.returncode == 2 and said in result.stderr, result.stderr
+        assert not (tmp_path / "x.json").exists()
