@@ -81,6 +81,7 @@ nav:
       - Runs and checks: checks.md
       - Run folders and exports: exports.md
       - Tuning sweeps: sweeps.md
+      - Pass-throughs: passthrough.md
       - Repair: repair.md
       - Robustness: robustness.md
       - The ORCA baseline: orca.md

@@ -569,7 +569,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from app import cli_passthrough
 
-    cli_passthrough.add_commands(sub, SCENARIO_HELP)
+    cli_passthrough.add_commands(sub, SCENARIO_HELP, _load)
     return parser
 
 

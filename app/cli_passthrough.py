@@ -14,8 +14,10 @@ plan is written when anything was planned); 2 bad input.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
+from collections.abc import Callable
 
 EXIT_OK, EXIT_VIOLATION, EXIT_INVALID = 0, 1, 2
 
@@ -64,12 +66,11 @@ def complete(plan) -> bool:
     return not plan.shortfalls and not plan.problems and not any(passthrough.needs_lanes(m) for m in plan.remaining)
 
 
-def cmd_passthrough(args: argparse.Namespace) -> int:
-    from app.cli import _load
+def cmd_passthrough(args: argparse.Namespace, *, load: Callable) -> int:
     from core.files import scenario_file
     from core.studies import passthrough
 
-    scenario = _load(args.scenario)
+    scenario = load(args.scenario)
     names = {g.name for g in scenario.groups}
     if args.pair is not None and not set(args.pair) <= names:
         missing = ", ".join(sorted(set(args.pair) - names))
@@ -97,7 +98,8 @@ def cmd_passthrough(args: argparse.Namespace) -> int:
     return EXIT_OK if complete(plan) else EXIT_VIOLATION
 
 
-def add_commands(sub: argparse._SubParsersAction, scenario_help: str) -> None:
+def add_commands(sub: argparse._SubParsersAction, scenario_help: str, load: Callable) -> None:
+    """Add ``pass-through``; ``load`` reads a scenario argument (a file or a preset's name) or exits 2."""
     p = sub.add_parser(
         "pass-through", help="plan interleaved lanes for groups whose pictures would meet (keeps every key)"
     )
@@ -105,4 +107,4 @@ def add_commands(sub: argparse._SubParsersAction, scenario_help: str) -> None:
     p.add_argument("--out", required=True, metavar="PLANNED.json", help="where the planned program is written")
     p.add_argument("--pair", type=_pair, metavar="A,B", help="plan only this pair of groups (default: every crossing)")
     p.add_argument("--json", action="store_true", help="print the plan as JSON (massgame.passthrough/1)")
-    p.set_defaults(func=cmd_passthrough)
+    p.set_defaults(func=functools.partial(cmd_passthrough, load=load))
