@@ -35,6 +35,8 @@ PRESETS = sorted(p.stem for p in SCENARIOS.glob("*.json"))
 PAPER = ("experiment", "simulation1", "simulation2", "fig2-crossing", "four-swarms-centre")
 # Storyboard presets (format 2): their statements are verified by tests/test_storyboard_presets.py.
 STORYBOARD = [n for n in PRESETS if '"massgame.scenario/2"' in (SCENARIOS / f"{n}.json").read_text()[:200]]
+PASS_THROUGH = ("letters-pass-through", "three-through-one-point")
+"""Presets planned by the pass-through planner (scenarios/make_pass_through.py; tests/test_passthrough_presets.py)."""
 STATIC_VIOLATIONS = {"morph-breaks-a4": {"A4"}}
 """Presets built to break an assumption: the static checks' violations they must show (no others)."""
 STATEMENT = re.compile(r"at 10 Hz \(ZOH\): (?P<zoh>[^.]*)\. Fine mode \(RK4 x(?P<n>\d+)\): (?P<fine>[^.]*)\.")
@@ -70,7 +72,8 @@ def test_preset_is_canonical_and_statically_clean(name):
         assert sc.params == type(sc.params)()  # Table 1
     else:  # the showcase: Table 1 but for a realistic sensing radius
         assert dataclasses.replace(sc.params, sense_radius=10.0) == type(sc.params)()
-    assert all(g.path.interpolation == "step" for g in sc.groups)  # fixed desired positions
+    if name not in PASS_THROUGH:  # fixed desired positions; a pass-through's groups move on smooth paths
+        assert all(g.path.interpolation == "step" for g in sc.groups)
     violations = {f.check for f in static.static_checks(sc) if f.severity == "violation"}
     assert violations == STATIC_VIOLATIONS.get(name, set())
 
