@@ -58,7 +58,7 @@ class Designer:
             self.local = View(self, None, server.gui, server.scene)
             self.views[LOCAL] = self.local
             for name in ("flags", "autosave", "edits", "playback", "groups", "path", "storyboard", "params", "files",
-                         "tune", "robustness", "repair", "plots", "panels", "layer"):  # fmt: skip
+                         "tune", "robustness", "repair", "passthrough", "plots", "panels", "layer"):  # fmt: skip
                 setattr(self, name, getattr(self.local, name))
 
         @server.on_client_connect

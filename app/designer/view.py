@@ -210,6 +210,7 @@ class View:
         from app.designer.panels.flags import FlagsPanel
         from app.designer.panels.groups import GroupsPanel
         from app.designer.panels.params import ParamsPanel
+        from app.designer.panels.passthrough import PassThroughPanel
         from app.designer.panels.path import PathPanel
         from app.designer.panels.playback import PlaybackPanel
         from app.designer.panels.plots import PlotsPanel
@@ -252,12 +253,14 @@ class View:
             self.tune = TunePanel(surface, person, stage)
         with tabs.add_tab("Repair", viser.Icon.TOOL):
             self.repair = RepairPanel(surface, person, stage)
+            with gui.add_folder("Pass-through"):
+                self.passthrough = PassThroughPanel(surface, person, stage)
         with tabs.add_tab("Robustness", viser.Icon.SHIELD_CHECK):
             self.robustness = RobustnessPanel(surface, person, stage)
         self.flags.build_list()
         self.plots = PlotsPanel(surface, person, stage)
         self.panels = [self.flags, self.autosave, self.edits, self.playback, self.groups, self.path, self.storyboard,
-                       self.params, self.files, self.plots]  # fmt: skip
+                       self.params, self.files, self.plots, self.passthrough]  # fmt: skip
 
     def mark(self, kind: str) -> None:
         with self.lock:
@@ -298,6 +301,7 @@ class View:
         ghost = snap.ghost(frame.k if frame is not None else 0) if snap.compare_orca else None
         self.layer.draw(snap, frame, ghost, state.highlight)
         self.repair.draw_preview(self.scene, snap)  # the chosen fix's ghost paths, while its preview is on
+        self.passthrough.draw_preview(self.scene, snap)  # the planned lanes' ghosts, while their preview is on
         kind = next((k for k in ("scenario", "view", "frame") if k in dirty), None)
         if kind is not None:
             panels = self.panels if kind != "frame" else (self.playback, self.flags, self.plots)

@@ -1,0 +1,153 @@
+"""Plan pass-through (in the Repair tab): the pass-through planner (``core.studies.passthrough``) for every
+crossing of the program on stage, or for one pair of groups, in the background; the plan's report, the lane
+formations previewed as ghosts on this person's stage with their key times, and "Apply" as one undoable edit.
+
+The ghosts are each inserted key's robots at their places zbar^d(t_k) + P_k[j] (the planned program's own
+desired path and shape), with a label "<group> lanes t = 20.6 s". The plan is for the program it was made for:
+after another edit the preview goes and Apply refuses (plan again). Only the render thread draws
+(``draw_preview``, from ``View.refresh``)."""
+
+from __future__ import annotations
+
+import numpy as np
+import viser
+
+from app.designer.panels.base import Panel, Worker
+from app.designer.panels.repair import report_markdown
+from app.designer.scene import hex_rgb, notify
+from app.designer.text import md_escape
+from core.files import scenario_file
+from core.geometry import storyboard
+from core.studies import passthrough
+
+ALL = "all crossings"
+"""The pair choice that plans every crossing (sequencing a third group through the same point)."""
+
+
+class PassThroughPanel(Panel):
+    def __init__(self, server, session, stage) -> None:
+        super().__init__(server, session, stage)
+        gui = server.gui
+        gui.add_markdown(
+            "Pictures that would meet cross in interleaved lanes instead: every original shape keeps its time."
+        )
+        self.pair = gui.add_dropdown("Pass-through for", (ALL,), hint="every crossing, or one pair of groups")
+        self.plan_button = gui.add_button("Plan pass-through", icon=viser.Icon.ARROWS_CROSS)
+        self.plan_status = gui.add_markdown("")
+        self.preview_toggle = gui.add_checkbox("Preview lanes", True, disabled=True,
+                                               hint="ghosts of the lane formations at their key times")  # fmt: skip
+        self.apply_button = gui.add_button("Apply pass-through", disabled=True)
+        self.plan: passthrough.Plan | None = None
+        self.preview: tuple[int, passthrough.Plan] | None = None  # (revision, plan), drawn by the render thread
+        self.preview_nodes: list = []
+        self._drawn: tuple | None = None
+        self._revision = -1
+        self._worker = Worker("massgame-passthrough")
+        self.plan_button.on_click(lambda ev: self.start(ev.client))
+        self.apply_button.on_click(lambda ev: self.apply(ev.client))
+        self.preview_toggle.on_update(lambda ev: self.set_preview())
+
+    def refresh(self, kind: str) -> None:
+        if kind == "frame":
+            return
+        names = tuple(g.name for g in self.session.document.scenario.groups)
+        pairs = (ALL, *(f"{a} + {b}" for i, a in enumerate(names) for b in names[i + 1 :]))
+        if pairs != tuple(self.pair.options):
+            with self.quiet():
+                value = self.pair.value if self.pair.value in pairs else ALL
+                self.pair.options = pairs
+                self.pair.value = value
+        if self.session.revision != self._revision and self.plan is not None:
+            self.preview = None
+            self.apply_button.disabled = True
+
+    def start(self, client: viser.ClientHandle | None) -> bool:
+        """Plan in the background; False (and a notification) when it cannot start."""
+        if self._worker.busy:
+            notify(client, "Planning", "a plan is being made: wait for it", error=True)
+            return False
+        scenario = self.session.document.scenario
+        if len(scenario.groups) < 2:
+            notify(client, "Nothing to plan", "a pass-through needs two groups", error=True)
+            return False
+        pair = None if self.pair.value == ALL else tuple(self.pair.value.split(" + "))
+        self._revision = self.session.revision
+        self.plan = None
+        self.apply_button.disabled = True
+        self.preview_toggle.disabled = True
+        self.set_preview()
+        self.plan_button.disabled = True
+        self.plan_status.content = "predicting the crossings..."
+        self._worker.start(self._work, scenario, pair)
+        return True
+
+    def wait(self, timeout: float = 120.0) -> bool:
+        return self._worker.wait(timeout)
+
+    def _work(self, scenario, pair) -> None:
+        try:
+            plan = passthrough.plan(scenario, pair=pair)
+        except Exception as err:  # a program the planner cannot read: say so in the panel
+            self.plan_status.content = f"the plan failed: {md_escape(err)}"
+            return
+        finally:
+            self.plan_button.disabled = False
+        self.plan = plan
+        self.plan_status.content = report_markdown(plan.report())
+        if plan.changed:
+            self.apply_button.disabled = False
+            self.preview_toggle.disabled = False
+        self.set_preview()
+
+    def set_preview(self) -> None:
+        plan = self.plan
+        on = plan is not None and plan.changed and self.preview_toggle.value and not self.preview_toggle.disabled
+        self.preview = (self._revision, plan) if on and self.session.revision == self._revision else None
+        self.session.mark("view")
+
+    def draw_preview(self, scene: viser.SceneApi, snap) -> None:
+        """The inserted keys' ghosts (render thread only); nothing once the program on stage is another."""
+        preview = self.preview
+        shown = preview if preview is not None and preview[0] == snap.revision else None
+        key = None if shown is None else (shown[0], id(shown[1]))
+        if key == self._drawn:
+            return
+        self._drawn = key
+        for handle in self.preview_nodes:
+            handle.remove()
+        self.preview_nodes = []
+        if shown is None:
+            return
+        planned = shown[1].scenario
+        by_name = {g.name: (gi, g) for gi, g in enumerate(planned.groups)}
+        for n, ins in enumerate(shown[1].inserted):
+            gi, g = by_name[ins.group]
+            places = g.path.evaluate(ins.time)[0] + storyboard.composed_offsets(g)[ins.key]
+            light = tuple(int(c + (255 - c) * 0.55) for c in hex_rgb(g.color))
+            pts = np.concatenate([places, np.full((len(places), 1), 0.05)], axis=1).astype(np.float32)
+            self.preview_nodes.append(scene.add_point_cloud(
+                f"/passthrough-preview/{gi}/{n}", pts, colors=light, point_size=0.18, point_shape="circle",
+            ))  # fmt: skip
+            what = "lanes" if ins.kind == "lanes" else "back"
+            top = places[np.argmax(places[:, 1])]
+            self.preview_nodes.append(scene.add_label(
+                f"/passthrough-preview/{gi}/{n}-label", f"{g.name} {what} t = {ins.time:g} s",
+                position=(top[0], top[1] + 0.5, 0.6), font_screen_scale=0.7,
+            ))  # fmt: skip
+
+    def apply(self, client: viser.ClientHandle | None) -> bool:
+        """The plan applied to the program it was made for, as one undoable edit."""
+        plan = self.plan
+        if plan is None or not plan.changed:
+            return False
+        if self.session.revision != self._revision:
+            notify(client, "Not applied", "the program changed since the plan: press Plan pass-through again",
+                   error=True)  # fmt: skip
+            return False
+        self.session.load_document(scenario_file.to_document(plan.scenario))
+        notify(client, "Applied", f"{len(plan.crossings)} pass-through(s), {len(plan.inserted)} key(s) inserted")
+        self.plan = None
+        self.apply_button.disabled = True
+        self.preview_toggle.disabled = True
+        self.set_preview()
+        return True

@@ -1,0 +1,68 @@
+"""The designer's "Plan pass-through" (Repair tab): plan in the background, preview the lane formations as ghosts at
+their key times, apply as one undoable edit (a real viser server, the designer fixture of test_designer)."""
+
+from __future__ import annotations
+
+import numpy as np
+import viser
+
+from core.files import scenario_file
+from core.geometry import storyboard
+from tests.app.designer.test_designer import designer  # noqa: F401 (the fixture)
+from tests.core.studies import crossing_programs as programs
+
+
+def transit_keys(scenario) -> int:
+    return sum(k.transit for g in scenario.groups for k in g.keys)
+
+
+def test_plan_preview_and_apply_a_pass_through_as_one_undoable_edit(designer):  # noqa: F811
+    session = designer.session
+    session.load_document(scenario_file.to_document(programs.letters(90.0)))
+    designer.render_now()
+    panel = designer.passthrough
+    assert panel.pair.options == ("all crossings", "red + green")
+    panel.plan_button.value = True  # a click
+    assert panel.wait(120)
+    assert panel.plan is not None and panel.plan.crossings, panel.plan_status.content
+    assert "red and green pass through each other in lanes" in panel.plan_status.content
+    assert not panel.apply_button.disabled
+    designer.render_now()
+    clouds = [h for h in panel.preview_nodes if isinstance(h, viser.PointCloudHandle)]
+    labels = [h.text for h in panel.preview_nodes if isinstance(h, viser.LabelHandle)]
+    assert len(clouds) == len(panel.plan.inserted) == 2
+    planned = panel.plan.scenario
+    for ins, cloud in zip(panel.plan.inserted, clouds, strict=True):
+        g = next(x for x in planned.groups if x.name == ins.group)
+        places = g.path.evaluate(ins.time)[0] + storyboard.composed_offsets(g)[ins.key]
+        np.testing.assert_allclose(cloud.points[:, :2], places, atol=0.02)  # viser keeps float16 points
+        assert f"{ins.group} lanes t = {ins.time:g} s" in labels
+    panel.preview_toggle.value = False
+    designer.render_now()
+    assert not panel.preview_nodes
+    panel.preview_toggle.value = True
+    designer.render_now()
+    assert panel.preview_nodes
+
+    revision = session.revision
+    panel.apply_button.value = True
+    assert session.revision == revision + 1  # one edit
+    assert transit_keys(session.document.scenario) == 2
+    designer.render_now()
+    assert not panel.preview_nodes and panel.apply_button.disabled
+    designer.edits.press(None, "Undo")
+    assert transit_keys(session.document.scenario) == 0
+
+
+def test_a_plan_is_not_applied_to_a_program_edited_since(designer):  # noqa: F811
+    session = designer.session
+    session.load_document(scenario_file.to_document(programs.letters(90.0)))
+    designer.render_now()
+    panel = designer.passthrough
+    panel.plan_button.value = True
+    assert panel.wait(120) and panel.plan is not None and panel.plan.crossings
+    session.load_document(scenario_file.to_document(programs.letters(60.0)))
+    designer.render_now()
+    revision = session.revision
+    assert not panel.apply(None)
+    assert session.revision == revision and not panel.preview_nodes
