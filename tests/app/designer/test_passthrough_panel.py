@@ -1,5 +1,5 @@
 """The designer's "Plan pass-through" (Repair tab): plan in the background, preview the lane formations as ghosts at
-their key times, apply as one undoable edit (a real viser server, the designer fixture of test_designer)."""
+their key times, apply as one undoable edit (a real viser server, tests/app/designer/conftest.py's designer)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ import viser
 
 from core.files import scenario_file
 from core.geometry import storyboard
-from tests.app.designer.test_designer import designer  # noqa: F401 (the fixture)
 from tests.core.studies import crossing_programs as programs
 
 
@@ -16,7 +15,7 @@ def transit_keys(scenario) -> int:
     return sum(k.transit for g in scenario.groups for k in g.keys)
 
 
-def test_plan_preview_and_apply_a_pass_through_as_one_undoable_edit(designer):  # noqa: F811
+def test_plan_preview_and_apply_a_pass_through_as_one_undoable_edit(designer):
     session = designer.session
     session.load_document(scenario_file.to_document(programs.letters(90.0)))
     designer.render_now()
@@ -54,7 +53,7 @@ def test_plan_preview_and_apply_a_pass_through_as_one_undoable_edit(designer):  
     assert transit_keys(session.document.scenario) == 0
 
 
-def test_a_plan_is_not_applied_to_a_program_edited_since(designer):  # noqa: F811
+def test_a_plan_is_not_applied_to_a_program_edited_since(designer):
     session = designer.session
     session.load_document(scenario_file.to_document(programs.letters(90.0)))
     designer.render_now()
