@@ -14,12 +14,10 @@ plan is written when anything was planned); 2 bad input.
 from __future__ import annotations
 
 import argparse
-import functools
 import json
-import sys
-from collections.abc import Callable
 
-EXIT_OK, EXIT_VIOLATION, EXIT_INVALID = 0, 1, 2
+from app.cli.common import EXIT_INVALID, EXIT_OK, EXIT_VIOLATION, error, load
+from app.cli.options import out_file, scenario_parent
 
 
 def _pair(text: str) -> tuple[str, str]:
@@ -66,7 +64,7 @@ def complete(plan) -> bool:
     return not plan.shortfalls and not plan.problems and not any(passthrough.needs_lanes(m) for m in plan.remaining)
 
 
-def cmd_passthrough(args: argparse.Namespace, *, load: Callable) -> int:
+def cmd_passthrough(args: argparse.Namespace) -> int:
     from core.files import scenario_file
     from core.studies import passthrough
 
@@ -74,11 +72,10 @@ def cmd_passthrough(args: argparse.Namespace, *, load: Callable) -> int:
     names = {g.name for g in scenario.groups}
     if args.pair is not None and not set(args.pair) <= names:
         missing = ", ".join(sorted(set(args.pair) - names))
-        print(f"error: --pair: no group named {missing} (groups: {', '.join(sorted(names))})", file=sys.stderr)
+        error(f"--pair: no group named {missing} (groups: {', '.join(sorted(names))})")
         return EXIT_INVALID
     if scenario.controller != "crossing":
-        print(f"error: pass-throughs are planned for the crossing controller, not {scenario.controller!r}",
-              file=sys.stderr)  # fmt: skip
+        error(f"pass-throughs are planned for the crossing controller, not {scenario.controller!r}")
         return EXIT_INVALID
     plan = passthrough.plan(scenario, pair=args.pair)
     written = None
@@ -86,7 +83,7 @@ def cmd_passthrough(args: argparse.Namespace, *, load: Callable) -> int:
         try:
             scenario_file.save_scenario(plan.scenario, args.out)
         except OSError as err:
-            print(f"error: cannot write {args.out}: {err.strerror or err}", file=sys.stderr)
+            error(f"cannot write {args.out}: {err.strerror or err}")
             return EXIT_INVALID
         written = str(args.out)
     if args.json:
@@ -98,13 +95,13 @@ def cmd_passthrough(args: argparse.Namespace, *, load: Callable) -> int:
     return EXIT_OK if complete(plan) else EXIT_VIOLATION
 
 
-def add_commands(sub: argparse._SubParsersAction, scenario_help: str, load: Callable) -> None:
-    """Add ``pass-through``; ``load`` reads a scenario argument (a file or a preset's name) or exits 2."""
+def add_commands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "pass-through", help="plan interleaved lanes for groups whose pictures would meet (keeps every key)"
-    )
-    p.add_argument("scenario", help=scenario_help)
-    p.add_argument("--out", required=True, metavar="PLANNED.json", help="where the planned program is written")
+        "pass-through", parents=[scenario_parent()],
+        help="plan interleaved lanes for groups whose pictures would meet (keeps every key)",
+    )  # fmt: skip
+    p.add_argument("--out", required=True, type=out_file, metavar="PLANNED.json",
+                   help="where the planned program is written")  # fmt: skip
     p.add_argument("--pair", type=_pair, metavar="A,B", help="plan only this pair of groups (default: every crossing)")
     p.add_argument("--json", action="store_true", help="print the plan as JSON (massgame.passthrough/1)")
-    p.set_defaults(func=functools.partial(cmd_passthrough, load=load))
+    p.set_defaults(func=cmd_passthrough)

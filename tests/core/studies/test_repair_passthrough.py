@@ -1,0 +1,58 @@
+"""massgame repair's pass-through lever: letters that meet are repaired by lanes, tried first, with every original
+key kept, and the fix is confirmed by a fresh run (pictures at their places on time, measured independently)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+from core.files import scenario_file
+from core.sim.stepper import simulate
+from core.studies import repair
+from tests.app.test_cli import massgame
+from tests.core.studies import crossing_programs as programs
+
+
+def letters(angle: float):
+    # The old reading of (8) (1 % of the peak since z^d last changed) needs the run to go on ~170 s after the
+    # last picture; repair judges (8) as the summary does.
+    drawn = programs.letters(angle)
+    return dataclasses.replace(drawn, duration=90.0 + 170.0)
+
+
+def test_the_pass_through_is_tried_first_and_keeps_every_key():
+    drawn = letters(60.0)
+    singles = repair.single_candidates(drawn, ["red", "green"], 20.0)
+    assert singles[0].levers == ("pass-through",)
+    fixed = singles[0].apply(drawn)
+    before = json.loads(scenario_file.dumps(drawn))
+    after = json.loads(scenario_file.dumps(fixed))
+    for old, new in zip(before["groups"], after["groups"], strict=True):
+        kept = [k for k in new["shapes"] if not k.get("transit")]
+        assert [k["time"] for k in kept] == [k["time"] for k in old["shapes"]]
+        assert [{x: v for x, v in k.items() if x not in ("time", "morph")} for k in kept] == [
+            {x: v for x, v in k.items() if x not in ("time", "morph")} for k in old["shapes"]
+        ]
+        assert new["path"] == old["path"]
+
+
+def test_repair_writes_a_pass_through_that_a_fresh_simulate_confirms(tmp_path):
+    drawn = tmp_path / "letters.json"
+    drawn.write_text(scenario_file.dumps(letters(60.0)))
+    fixed = tmp_path / "fixed.json"
+    result = massgame("repair", str(drawn), "--out", str(fixed), "--budget", "240", "--keep", "1", "--workers", "2")
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "pass-through: 1 crossing(s) in interleaved lanes" in result.stdout
+    out = tmp_path / "run"
+    sim = massgame("simulate", str(fixed), "--out", str(out), "--no-csv")
+    assert sim.returncode == 0, sim.stdout + sim.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stop"] is None
+    assert not [f for f in summary["flags"] if f["severity"] == "violation"], summary["flags"]
+    program = scenario_file.load_scenario(fixed)
+    run = simulate(program)
+    try:
+        for name, key, transit, worst in programs.pictures_on_time(program, run):
+            assert worst <= programs.PICTURE_TOLERANCE, f"{name}'s key {key} (transit {transit}) {worst:.3f} m off"
+    finally:
+        run.close()
