@@ -4,7 +4,8 @@ declared once (``options``: parent parsers and argument types).
 - ``run``: ``check``, ``simulate``, ``compare``;
 - ``studies``: ``sweep``, ``robustness``, ``repair``;
 - ``files``: ``export``, ``report``, ``schema``, ``migrate``;
-- ``serve``: ``serve``.
+- ``serve``: ``serve``;
+- ``passthrough``: ``pass-through``.
 
 Exit codes: 0 success; 1 an assumption or condition is violated (``check``) or the scenario cannot
 be simulated from its initial state (``simulate``); 2 the input is invalid (a bad argument: argparse's
@@ -16,7 +17,7 @@ from __future__ import annotations
 
 import argparse
 
-from app.cli import files, run, serve, studies
+from app.cli import files, passthrough, run, serve, studies
 from app.cli.common import EXIT_BARRIER, EXIT_INVALID, EXIT_OK, EXIT_VIOLATION, scenario_path
 
 
@@ -29,6 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_commands(sub)
     files.add_commands(sub)
     studies.add_commands(sub)
+    passthrough.add_commands(sub)
     return parser
 
 

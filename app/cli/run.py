@@ -9,7 +9,7 @@ from pathlib import Path
 
 from app.cli.common import EXIT_BARRIER, EXIT_INVALID, EXIT_OK, EXIT_VIOLATION, error, load, progress, with_duration
 from app.cli.options import SUBSTEPS, duration_parent, number, out_folder, scenario_parent
-from core.checks import static
+from core.checks import forecast, static
 from core.checks.summary import format_summary
 from core.files import run_writer, scenario_file
 from core.files.atomic import atomic_write_text
@@ -28,7 +28,7 @@ def format_flags(flags: list[static.Flag]) -> str:
 
 def cmd_check(args: argparse.Namespace) -> int:
     scenario = load(args.scenario)
-    flags = static.static_checks(scenario)
+    flags = static.static_checks(scenario) + forecast.crossing_flags(scenario)
     n = sum(g.size for g in scenario.groups)
     print(f"{args.scenario}: {scenario.name!r}, {len(scenario.groups)} groups, {n} robots")
     if not flags:

@@ -213,7 +213,7 @@ def cmd_repair(args: argparse.Namespace) -> int:
     return EXIT_OK if report.best is not None else EXIT_VIOLATION
 
 
-LEVERS = ("stagger", "staged", "rate", "params")
+LEVERS = ("pass-through", "stagger", "staged", "rate", "params")
 """``core.studies.repair.LEVERS`` (a test keeps them equal): the repair package is imported by the command only."""
 RANKS = ("cost", "robustness")
 """``core.studies.repair.RANKS``, likewise."""

@@ -275,6 +275,8 @@ class PictureWatch:
         worst_after, after_t, after_robot: the farthest any robot got after it stood.
         states: states of the hold seen.
         closed: a state after the hold's end was seen (the hold is over).
+        transit: a key the group passes through on its way (``ShapeKey.transit``: the lanes a pass-through
+            inserts): judged as a picture, but its flag is a warning and it leaves the pictures' verdict alone.
     """
 
     group: int
@@ -299,6 +301,7 @@ class PictureWatch:
     after_robot: int = -1
     states: int = 0
     closed: bool = False
+    transit: bool = False
 
     def add(self, t: float, z: Array) -> None:
         """State at t: z (N, 2) the positions of every robot, m."""
@@ -353,7 +356,7 @@ class PictureWatch:
             "worst_hold_m": None if not self.states else self.worst_hold,
             "stood_at": self.stood_at,
             "late_s": self.late_s,
-        }
+        } | ({"transit": True} if self.transit else {})
 
     def flag(self, scenario: Scenario, swarm: Swarm, t_now: float, completed: bool, final: bool) -> Flag | None:
         """The ``picture`` flag of a picture that does not hold, or None.
@@ -367,7 +370,8 @@ class PictureWatch:
         if self.holds(completed) or not (final or self.closed):
             return None
         g = scenario.groups[self.group]
-        what = f"group {g.name!r} picture {self.key} (due at t = {self.due:g} s"
+        kind = "transit key" if self.transit else "picture"
+        what = f"group {g.name!r} {kind} {self.key} (due at t = {self.due:g} s"
         what += f", held to {self.hold_end:g} s)" if np.isfinite(self.hold_end) else ", held to the end of the run)"
         tol = f"{self.tolerance:.4g} m"
         ids = tuple(swarm.robot_ids([r for r in (self.due_robot, self.hold_robot, self.after_robot) if r >= 0]))
@@ -396,7 +400,10 @@ class PictureWatch:
                            f"{self.worst_after:.4g} m from it (tolerance {tol})")  # fmt: skip
         if not self.over(completed):
             detail += f"; the run stopped at t = {t_now:g} s, during the hold"
+        if self.transit:
+            detail += "; a transit key (the group passes through it on its way), so only a warning"
         return Flag("picture", self.due, end, ids, detail, self.worst_hold,
+                    severity="warning" if self.transit else "violation",
                     first_robots=tuple(swarm.robot_ids([self.due_robot])))  # fmt: skip
 
 
@@ -414,7 +421,8 @@ def picture_watches(scenario: Scenario, swarm: Swarm, offsets: list[list[Array]]
         for k in range(1, len(g.keys)):
             end = g.keys[k + 1].start if k + 1 < len(g.keys) else float("inf")
             found.append(PictureWatch(gi, k, float(g.keys[k].time), float(end), rows, tolerance, g.path,
-                                      np.asarray(offsets[gi][k], dtype=np.float64)))  # fmt: skip
+                                      np.asarray(offsets[gi][k], dtype=np.float64),
+                                      transit=bool(g.keys[k].transit)))  # fmt: skip
     return found
 
 
@@ -455,7 +463,8 @@ class Verdicts:
         min_distance: (7) holds.
         tracking: (8) holds.
         stopped: the run ended early (a barrier, a cancel, cut short).
-        pictures: every picture stands at its place on time and through its hold (True without a storyboard).
+        pictures: every picture stands at its place on time and through its hold (True without a storyboard;
+            transit keys, whose flags are warnings, left out).
     """
 
     mixup: bool
@@ -478,5 +487,5 @@ def verdicts(summary: dict[str, Any]) -> Verdicts:
         min_distance=bool(c["min_distance"]["holds"]),
         tracking=bool(c["tracking"]["holds"]),
         stopped=summary["stop"] is not None,
-        pictures=all(bool(p["holds"]) for p in summary.get("pictures", ())),
+        pictures=all(bool(p["holds"]) for p in summary.get("pictures", ()) if not p.get("transit")),
     )

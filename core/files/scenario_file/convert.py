@@ -38,7 +38,10 @@ def to_scenario(
         keys: tuple[ShapeKey, ...] = ()
         if shapes is not None:
             keys = tuple(
-                ShapeKey(time=float(key.time), morph=float(key.morph), offsets=shapes[gi][k], spec=_key_spec(key))
+                ShapeKey(
+                    time=float(key.time), morph=float(key.morph), offsets=shapes[gi][k], spec=_key_spec(key),
+                    transit=key.transit,
+                )
                 for k, key in enumerate(g.shapes)
             )
             offsets = shapes[gi][0]

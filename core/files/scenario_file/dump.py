@@ -19,6 +19,8 @@ from core.model.scenario import Scenario, ShapeKey
 
 def _key_document(key: ShapeKey) -> dict[str, Any]:
     doc: dict[str, Any] = {"time": float(key.time), "morph": float(key.morph)}
+    if key.transit:  # written only when set: files without transit keys read and write as before
+        doc["transit"] = True
     spec = key.spec or {"points": point_list(key.offsets)}
     kind = next(iter(spec))
     if kind in ("points", "captured"):

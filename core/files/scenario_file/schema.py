@@ -167,6 +167,7 @@ class ShapeModel(_Strict):
 
     time: _key_field("time")  # type: ignore[valid-type]
     morph: _key_field("morph")  # type: ignore[valid-type]
+    transit: _key_field("transit") = False  # type: ignore[valid-type]
     points: list[Vec2] | None = Field(None, description="explicit offsets, m")
     template: TemplateSpec | None = None
     text: TextSpec | None = None

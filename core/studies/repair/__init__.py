@@ -4,6 +4,9 @@ A program fails when a run stops at a barrier, one of conditions (6), (7), (8) d
 the checks A3, A5, A6 (or another of ``REPAIRED_CHECKS``) is flagged. ``repair`` diagnoses the program
 with the same ``simulate`` a user gets, then tries changes with these levers, cheapest first:
 
+- ``pass-through``: when groups' robots are predicted to meet, interleaved lanes for every crossing
+  (``core.studies.passthrough``): lane keys inserted, every original key and path kept; offered only when
+  every crossing is planned; it costs ``PASS_THROUGH_COST`` per crossing, so it is tried first;
 - ``stagger``: a group holds where it is (v^d = 0) at the start of the move that led into the failure
   and makes that move, and every later time of its program, ``s`` seconds later (the run gets ``s``
   seconds longer); the groups in the failing interactions first; with three or more groups involved

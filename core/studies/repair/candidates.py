@@ -154,6 +154,8 @@ def single_candidates(
     order = [n for n in groups_first if n in names] + [n for n in names if n not in groups_first]
     by_name = {g.name: g for g in scenario.groups}
     out: list[Candidate] = []
+    if "pass-through" in levers:
+        out += pass_through_candidates(scenario)
     if "stagger" in levers:
         for name in order:
             at = _move_at(by_name[name], t_fail)
@@ -194,6 +196,20 @@ def single_candidates(
                     out.append(Candidate((Change("params", float(v), name=name, before=before),)))
     rank = {n: i for i, n in enumerate(order)}
     return sorted(out, key=lambda c: (c.cost(scenario), min((rank.get(x.group, 0) for x in c.changes), default=0)))
+
+
+def pass_through_candidates(scenario: Scenario) -> list[Candidate]:
+    """The pass-through, when the planner finds crossings whose robots are predicted to meet and plans lanes for
+    every one of them (``core.studies.passthrough``)."""
+    from core.studies import passthrough
+
+    if scenario.controller != "crossing" or len(scenario.groups) < 2:
+        return []
+    plan = passthrough.plan(scenario)
+    complete = not plan.shortfalls and not plan.problems and not any(passthrough.needs_lanes(m) for m in plan.remaining)
+    if not plan.crossings or not complete:
+        return []
+    return [Candidate((Change("pass-through", float(len(plan.crossings))),))]
 
 
 def pair_candidates(scenario: Scenario, singles: Sequence[Candidate], below: float) -> list[Candidate]:

@@ -15,7 +15,10 @@ from core.model.desired_path import DesiredPath
 from core.model.scenario import Group, Scenario
 
 Array = npt.NDArray[np.float64]
-LEVERS: tuple[str, ...] = ("stagger", "staged", "rate", "params")
+LEVERS: tuple[str, ...] = ("pass-through", "stagger", "staged", "rate", "params")
+PASS_THROUGH_COST = 0.001
+"""The cost of a pass-through, per crossing planned: below every other lever's (it moves no key and no
+time of the program, only adds lane keys between them), so it is tried first when pictures cross."""
 
 
 class RepairError(ValueError):
@@ -50,6 +53,8 @@ class Change:
         return self.amount if self.lever in ("stagger", "staged") else 0.0
 
     def describe(self) -> str:
+        if self.lever == "pass-through":
+            return f"pass-through: {self.amount:g} crossing(s) in interleaved lanes (every original key kept)"
         if self.lever == "stagger":
             return f"stagger {self.group}: hold at t = {self.at:g} s, start its move {self.amount:g} s later"
         if self.lever == "staged":
@@ -102,6 +107,8 @@ class Candidate:
                 total += c.before / c.amount - 1.0
             elif c.lever == "params":
                 total += abs(math.log(c.amount / c.before))
+            elif c.lever == "pass-through":
+                total += PASS_THROUGH_COST * c.amount
         return total
 
     def describe(self) -> str:
@@ -127,6 +134,8 @@ def lever_of(candidate: Candidate) -> str:
 
 def apply_change(scenario: Scenario, change: Change) -> Scenario:
     """One change applied (the duration left as it is: ``Candidate.apply`` extends it)."""
+    if change.lever == "pass-through":
+        return planned(scenario)
     if change.lever == "rate":
         return dataclasses.replace(scenario, params=dataclasses.replace(scenario.params, control_period=change.amount))
     if change.lever == "params":
@@ -142,6 +151,23 @@ def apply_change(scenario: Scenario, change: Change) -> Scenario:
         path = staged_path(g.path, g.start, change.at, change.fraction, change.amount)
     groups[index] = shift_group(g, path, change.at, change.amount)
     return dataclasses.replace(scenario, groups=tuple(groups))
+
+
+_PLANNED: dict[int, tuple[Scenario, Scenario]] = {}
+
+
+def planned(scenario: Scenario) -> Scenario:
+    """The program with pass-throughs for its crossings (``core.studies.passthrough.plan``), the last one kept
+    (every candidate of a search is applied to the same program)."""
+    from core.studies import passthrough
+
+    hit = _PLANNED.get(id(scenario))
+    if hit is not None and hit[0] is scenario:
+        return hit[1]
+    out = passthrough.plan(scenario).scenario
+    _PLANNED.clear()
+    _PLANNED[id(scenario)] = (scenario, out)
+    return out
 
 
 def shift_group(group: Group, path: DesiredPath, at: float, seconds: float) -> Group:

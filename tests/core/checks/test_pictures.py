@@ -103,6 +103,25 @@ def test_a_30_m_step_with_table_1_gains_stands_late_and_says_by_how_much():
     assert conditions.shape_error(run.z[k], slots(doc)[1]) < 0.25 * 0.36 < far[0]
 
 
+def test_a_late_transit_key_is_a_warning_and_leaves_the_pictures_verdict_alone():
+    """A key a pass-through inserts (``"transit": true``) is judged like a picture, but only warns."""
+    doc, sc = program([{"t": 0.0, "at": [30.0, 0.0]}], duration=300.0)
+    doc["groups"][0]["shapes"][1]["transit"] = True
+    sc = scenario_file.scenario_from_data(copy.deepcopy(doc))
+    run = stepper.simulate(sc)
+    t, far = farthest_from_places(doc, run, 1, 60.0, 300.0)
+    assert far[0] > 5.0  # independent: late, as the same key without "transit" above
+    s = summary.summarize(run)
+    (found,) = s["pictures"]
+    assert found["holds"] is False and found["transit"] is True
+    (flag,) = [f for f in dynamic.dynamic_checks(run) if f.check == "picture"]
+    assert flag.severity == "warning" and "transit key 1" in flag.detail
+    assert conditions.verdicts(s).pictures is True
+    doc["groups"][0]["shapes"][1]["transit"] = False  # the same key as a picture: a violation, the verdict fails
+    run = stepper.simulate(scenario_file.scenario_from_data(copy.deepcopy(doc)))
+    assert conditions.verdicts(summary.summarize(run)).pictures is False
+
+
 def test_a_picture_never_reached_is_missed():
     doc, sc = program([{"t": 0.0, "at": [30.0, 0.0]}], duration=100.0)
     run = stepper.simulate(sc)
