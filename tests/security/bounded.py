@@ -101,3 +101,29 @@ def one_group(formation: list[list[float]], graph: Any) -> dict[str, Any]:
             }
         ],
     }
+
+
+def text_bomb(keys: int = 20, chars: int = 200) -> dict[str, Any]:
+    """One group whose first shape is one point, then ``keys`` keys of ``chars``-character text (issue 21 #1)."""
+    text = ("MASS GAME " * (chars // 10 + 1))[:chars]
+    shapes = [{"time": 0.0, "morph": 0.0, "points": [[0.0, 0.0]]}]
+    shapes += [{"time": 10.0 * (k + 1), "morph": 5.0, "text": {"text": text, "spacing": 0.6}} for k in range(keys)]
+    return text_doc(shapes)
+
+
+def text_doc(shapes: list[dict[str, Any]]) -> dict[str, Any]:
+    """A format-2 scenario of one group with these storyboard keys."""
+    return {
+        "format": "massgame.scenario/2",
+        "name": "text",
+        "duration": 10.0 * (len(shapes) + 1),
+        "groups": [
+            {
+                "name": "g",
+                "graph": "path",
+                "start": [0.0, 0.0],
+                "path": {"waypoints": [{"t": 0.0, "at": [0.0, 0.0]}]},
+                "shapes": shapes,
+            }
+        ],
+    }

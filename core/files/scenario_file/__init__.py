@@ -26,6 +26,7 @@ from __future__ import annotations
 from core.files.scenario_file.convert import to_scenario
 from core.files.scenario_file.dump import dumps, migrate, save_scenario, to_document, uses_format_2
 from core.files.scenario_file.limits import (
+    MAX_ALL_TEXT_CHARS,
     MAX_ALL_WAYPOINTS,
     MAX_EDGES,
     MAX_FILE_BYTES,
@@ -62,7 +63,8 @@ from core.files.scenario_file.schema import (
 )
 
 __all__ = [
-    "FORMAT", "FORMATS", "FORMAT_2", "MAX_ALL_WAYPOINTS", "MAX_EDGES", "MAX_FILE_BYTES", "MAX_GROUPS", "MAX_ROBOTS",
+    "FORMAT", "FORMATS", "FORMAT_2", "MAX_ALL_TEXT_CHARS",
+    "MAX_ALL_WAYPOINTS", "MAX_EDGES", "MAX_FILE_BYTES", "MAX_GROUPS", "MAX_ROBOTS",
     "MAX_STEPS", "MAX_TEXT_CHARS", "MAX_WAYPOINTS", "SHAPE_KINDS", "GroupModel", "GroupModel2", "IntegrationModel",
     "OrcaModel", "ParamsModel", "PathModel", "RobotModel", "ScenarioModel", "ScenarioModel2", "ShapeModel",
     "TemplateSpec", "TextSpec", "WaypointModel", "cost_problems", "dumps", "json_schema", "jump_problems",

@@ -30,6 +30,10 @@ MAX_ALL_WAYPOINTS = 100_000
 """Waypoints of all paths together."""
 MAX_TEXT_CHARS = 200
 """Characters of one text shape."""
+MAX_ALL_TEXT_CHARS = 1_000
+"""Characters of all text shapes together, all groups (the shape work of text: one 200-character text
+shape takes 2-4 s to make, so this bounds a file's text to about 10-20 s of CPU; counted before any
+shape is made)."""
 
 
 def cost_problems(data: dict[str, Any]) -> list[Problem]:
@@ -44,7 +48,7 @@ def cost_problems(data: dict[str, Any]) -> list[Problem]:
     if len(groups) > MAX_GROUPS:
         return [Problem("groups", f"{len(groups)} groups, over the limit of {MAX_GROUPS}")]
     problems: list[Problem] = []
-    robots = edges = waypoint_count = key_points = 0
+    robots = edges = waypoint_count = key_points = text_chars = 0
     for gi, g in enumerate(groups):
         if not isinstance(g, dict):
             continue
@@ -53,6 +57,7 @@ def cost_problems(data: dict[str, Any]) -> list[Problem]:
         if isinstance(g.get("shapes"), list):
             m, points, problem = _shape_costs(g["shapes"], here)
             key_points += points
+            text_chars += _text_chars(g["shapes"])
             if problem is not None:
                 problems.append(problem)
         robots += m
@@ -88,6 +93,12 @@ def cost_problems(data: dict[str, Any]) -> list[Problem]:
     if key_points > storyboard.MAX_KEY_POINTS:
         message = f"the shapes have {key_points} points in all, over the limit of {storyboard.MAX_KEY_POINTS}"
         problems.append(Problem("groups", message))
+    if text_chars > MAX_ALL_TEXT_CHARS:
+        message = (
+            f"the text shapes have {text_chars} characters in all, over the limit of {MAX_ALL_TEXT_CHARS} "
+            "text characters per scenario (MAX_ALL_TEXT_CHARS)"
+        )
+        problems.append(Problem("groups", message))
     if waypoint_count > MAX_ALL_WAYPOINTS and not any(p.place.endswith(".waypoints") for p in problems):
         message = f"{waypoint_count} waypoints in all paths, over the limit of {MAX_ALL_WAYPOINTS} per scenario"
         problems.append(Problem("groups", message))
@@ -119,6 +130,16 @@ def _shape_count(shape: Any) -> int:
             if all(isinstance(x, int) and not isinstance(x, bool) for x in (rows, cols)):
                 return int(rows) * int(cols)
     return 0
+
+
+def _text_chars(shapes: list[Any]) -> int:
+    """Characters of a decoded group's text shapes (a text that is not a string counts 0: validation says so)."""
+    total = 0
+    for shape in shapes[: storyboard.MAX_KEYS + 1]:
+        spec = shape.get("text") if isinstance(shape, dict) else None
+        text = spec.get("text") if isinstance(spec, dict) else None
+        total += len(text) if isinstance(text, str) else 0
+    return total
 
 
 def _shape_costs(shapes: list[Any], here: str) -> tuple[int, int, Problem | None]:

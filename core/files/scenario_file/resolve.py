@@ -27,7 +27,7 @@ def resolve_shapes(model: ScenarioModel2) -> tuple[list[list[np.ndarray]], list[
             here = f"groups[{gi}].shapes[{k}]"
             try:
                 points = _resolve_key(key, m, here)
-            except ValueError as err:
+            except (ValueError, ArithmeticError) as err:  # ArithmeticError: overflow, points 0 m apart, ...
                 problems.append(Problem(f"{here}.{key.kind}", str(err)))
                 points = np.zeros((m or 0, 2))
             except ImportError:  # core.geometry.shapes is not there (a build without the shape module)

@@ -62,6 +62,16 @@ def _graph(value: Any) -> str | list[tuple[int, int]]:
 Vec2 = Annotated[tuple[float, float], BeforeValidator(_vec2)]
 GraphSpec = Annotated[Literal["path", "ring", "complete", "delaunay"] | list[tuple[int, int]], BeforeValidator(_graph)]
 Positive = Annotated[float, Field(gt=0)]
+MIN_DISTANCE = 0.05
+"""The smallest spacing or letter height of a template or text shape, m (a robot's radius is 0.12 m in the
+presets; under 0.05 m no robot fits, and the outlines would need millions of points)."""
+MAX_DISTANCE = 100.0
+"""The largest spacing or letter height of a template or text shape, m (a stadium field is about 100 m)."""
+MAX_HEADING = 3600.0
+"""The largest rotation of a template, degrees either way (ten turns)."""
+Distance = Annotated[float, Field(ge=MIN_DISTANCE, le=MAX_DISTANCE, allow_inf_nan=False)]
+"""A shape's spacing or height, m, in [MIN_DISTANCE, MAX_DISTANCE], checked at parse time (1e308 hung the
+text maker's search for a scale, 1e-320 made its points 0 m apart)."""
 
 
 class _Strict(BaseModel):
@@ -129,24 +139,26 @@ class TemplateSpec(_Strict):
     """A shape from a template (``core.geometry.shapes.template``): its kind, spacing and size."""
 
     kind: str = Field(min_length=1, max_length=32, description="grid, line, circle, wedge, ...")
-    spacing: Positive = Field(description="distance between neighbours, m")
+    spacing: Distance = Field(description="distance between neighbours, m, in [0.05, 100]")
     count: Annotated[int, Field(ge=1, le=MAX_ROBOTS)] | None = Field(
         None, description="robots (default: the group's; required for the first shape unless rows x cols)"
     )
     rows: Annotated[int, Field(ge=1, le=MAX_ROBOTS)] | None = None
     cols: Annotated[int, Field(ge=1, le=MAX_ROBOTS)] | None = None
-    heading: float = Field(0.0, description="rotation, degrees")
+    heading: float = Field(
+        0.0, ge=-MAX_HEADING, le=MAX_HEADING, allow_inf_nan=False, description="rotation, degrees, in [-3600, 3600]"
+    )
 
 
 class TextSpec(_Strict):
     """A shape sampled along a string's glyph outlines (``core.geometry.shapes.text_points``)."""
 
     text: str = Field(min_length=1, max_length=MAX_TEXT_CHARS)
-    spacing: Positive = Field(description="distance between neighbouring points along the outlines, m")
+    spacing: Distance = Field(description="distance between neighbouring points along the outlines, m, in [0.05, 100]")
     count: Annotated[int, Field(ge=1, le=MAX_ROBOTS)] | None = Field(
         None, description="robots (default: the group's after the first shape; derived from spacing for the first)"
     )
-    height: Positive | None = Field(None, description="letter height, m")
+    height: Distance | None = Field(None, description="letter height, m, in [0.05, 100]")
 
 
 SHAPE_KINDS = ("points", "template", "text", "captured")

@@ -132,8 +132,12 @@ def _scale_for(
     if enough(smallest):
         return smallest
     lo, hi = smallest, smallest
-    while not enough(hi):  # terminates: the points grow as the outline, and count <= MAX_SHAPE_POINTS
+    for _ in range(64):  # the points grow as the outline: 2**64 times the letters' size is far past any count
+        if enough(hi):
+            break
         lo, hi = hi, 2 * hi
+    else:  # a spacing so large (1e308) that the scale overflows, or so small that the outline is 0 m
+        raise ValueError(f"no letter height holds {count} points {spacing:g} m apart: use a spacing in m near 1")
     for _ in range(24):
         mid = (lo + hi) / 2
         lo, hi = (lo, mid) if enough(mid) else (mid, hi)
