@@ -17,7 +17,7 @@ import pytest
 
 from core.errors import ScenarioError
 from core.files import scenario_file
-from tests.security.bounded import load_three_ways, one_group, run_limited
+from tests.security.bounded import load_three_ways, one_group, run_limited, text_bomb, text_doc
 
 EDGE_LIMIT = "over the limit of 200000 graph edges per scenario"  # MAX_EDGES, as docs/security.md states it
 
@@ -148,3 +148,31 @@ def test_delaunay_of_extreme_offsets_loads_instead_of_crashing_qhull():
     doc = one_group([[0.0, 0.0], [1e300, 0.0], [0.0, 1e300]], "delaunay")
     scenario = scenario_file.scenario_from_data(doc)
     assert scenario.groups[0].edges.tolist() == [[0, 1], [0, 2], [1, 2]]
+
+
+def test_twenty_keys_of_200_character_text_are_refused_on_their_characters(tmp_path):
+    # Issue 21 #1: 48.7 s in `massgame check` before (every text shape made, then accepted).
+    out = load_three_ways(tmp_path, text_bomb(keys=20, chars=200), timeout=30)
+    assert_refused_everywhere(out, "over the limit of 1000 text characters per scenario (MAX_ALL_TEXT_CHARS)")
+
+
+def _second_key(kind: str, spacing: float) -> dict:
+    second = {"kind": "grid", "spacing": spacing} if kind == "template" else {"text": "AB", "spacing": spacing}
+    return text_doc(
+        [
+            {"time": 0.0, "morph": 0.0, "template": {"kind": "grid", "spacing": 1.0, "count": 4}},
+            {"time": 10.0, "morph": 5.0, kind: second},
+        ]
+    )
+
+
+@pytest.mark.parametrize("kind", ["text", "template"])
+@pytest.mark.parametrize(("spacing", "says"), [(1e308, "less than or equal to 100"), (1e-320, "greater than or equal")])
+def test_a_spacing_of_1e308_or_1e_320_is_placed_everywhere(tmp_path, kind, spacing, says):
+    # Issue 21 #2: text 1e308 hung in _scale_for, 1e-320 was a 500 and exit 1 (ArithmeticError), template
+    # 1e308 printed numpy RuntimeWarnings.
+    out = load_three_ways(tmp_path, _second_key(kind, spacing), timeout=30)
+    place = f"groups[0].shapes[1].{kind}.spacing"
+    assert_refused_everywhere(out, place)
+    assert says in out["core"]["error"]
+    assert "RuntimeWarning" not in out["cli"]["stderr"], out["cli"]

@@ -129,14 +129,17 @@ def _scale_for(
     def enough(scale: float) -> bool:
         return len(_sampled(contours, lengths, scale, step, spacing, 0.0)) >= count
 
-    if enough(smallest):
+    def finite(scale: float) -> bool:  # a spacing of 1e308 overflows the scale; sampling inf warns and hangs
+        return bool(np.isfinite(float(lengths.sum()) * scale / step))
+
+    if finite(smallest) and enough(smallest):
         return smallest
     lo, hi = smallest, smallest
     for _ in range(64):  # the points grow as the outline: 2**64 times the letters' size is far past any count
-        if enough(hi):
+        if not finite(hi) or enough(hi):
             break
         lo, hi = hi, 2 * hi
-    else:  # a spacing so large (1e308) that the scale overflows, or so small that the outline is 0 m
+    if not finite(hi) or not enough(hi):
         raise ValueError(f"no letter height holds {count} points {spacing:g} m apart: use a spacing in m near 1")
     for _ in range(24):
         mid = (lo + hi) / 2
