@@ -4,7 +4,7 @@ in a fresh process, so its peak RSS (VmHWM) is its own; +MB is over the same pro
 before parsing (imports done, body read). Then /api/health's latency while a large scenario,
 inside every limit, is parsed and checked.
 
-    python bench/load_refusals.py
+    python bench/load_refusals.py [PART_OF_A_CASE_NAME]
 """
 
 from __future__ import annotations
@@ -49,7 +49,43 @@ def many_waypoints():
     return {"format": "massgame.scenario/1", "name": "w", "duration": 10.0, "groups": groups}
 
 
+def text_bomb():
+    """Issue 21 #1: one group, one point, then 20 keys of 200-character text (48.7 s in `check` before)."""
+    text = ("MASS GAME " * 21)[:200]
+    shapes = [{"time": 0.0, "morph": 0.0, "points": [[0.0, 0.0]]}]
+    shapes += [{"time": 10.0 * (k + 1), "morph": 5.0, "text": {"text": text, "spacing": 0.6}} for k in range(20)]
+    return two_shapes(shapes)
+
+
+def two_shapes(shapes):
+    return {
+        "format": "massgame.scenario/2",
+        "name": "text",
+        "duration": 10.0 * (len(shapes) + 1),
+        "groups": [
+            {
+                "name": "g",
+                "graph": "path",
+                "start": [0.0, 0.0],
+                "path": {"waypoints": [{"t": 0.0, "at": [0.0, 0.0]}]},
+                "shapes": shapes,
+            }
+        ],
+    }
+
+
+def spacing(kind, value):
+    """Issue 21 #2: a second key of this spacing (text 1e308 hung, template 1e308 printed RuntimeWarnings)."""
+    second = {"kind": "grid", "spacing": value} if kind == "template" else {"text": "AB", "spacing": value}
+    first = {"time": 0.0, "morph": 0.0, "template": {"kind": "grid", "spacing": 1.0, "count": 4}}
+    return two_shapes([first, {"time": 10.0, "morph": 5.0, kind: second}])
+
+
 CASES = {
+    "20 keys x 200-char text": text_bomb,
+    "text spacing 1e308": lambda: spacing("text", 1e308),
+    "text spacing 1e-320": lambda: spacing("text", 1e-320),
+    "template spacing 1e308": lambda: spacing("template", 1e308),
     "50,000 robots, complete": lambda: one_group([[float(i), 0.0] for i in range(50_000)], "complete"),
     "5,000 robots, complete": lambda: one_group([[float(i), 0.0] for i in range(5_000)], "complete"),
     "633 robots, 200,028 explicit edges": lambda: one_group(
@@ -122,7 +158,7 @@ def run(args: list[str], timeout: float = 300) -> subprocess.CompletedProcess[st
     return subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
 
 
-def main() -> None:
+def main(only: str | None = None) -> None:
     sys.path.insert(0, str(ROOT))
     from bench.common import machine_line
 
@@ -130,6 +166,8 @@ def main() -> None:
     print(f"{'case':<38} {'body KB':>8} {'core s':>7} {'REST s':>7} {'CLI s':>6} {'peak MB':>8} {'+MB':>5}  outcome")
     with tempfile.TemporaryDirectory() as tmp:
         for name, make in CASES.items():
+            if only is not None and only not in name:
+                continue
             path = Path(tmp) / "case.json"
             path.write_text(json.dumps(make()))
             out = run(["-c", CHILD, str(path)])
@@ -145,6 +183,8 @@ def main() -> None:
                 f"{cli_s:>6.2f} {r['peak']:>8.0f} {r['peak'] - r['base']:>5.0f}  "
                 f"{r['status']}, exit {cli.returncode}; {r['outcome'][:70]}"
             )
+        if only is not None:
+            return
         for special in ("/dev/zero", "fifo"):
             target = special
             if special == "fifo":
@@ -173,4 +213,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1] if len(sys.argv) > 1 else None)  # a part of a case's name: only those cases
