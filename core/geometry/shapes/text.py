@@ -150,11 +150,18 @@ def _scale_for(
     def enough(scale: float) -> bool:
         return len(_sampled(contours, lengths, scale, step, spacing, 0.0)) >= count
 
-    if enough(smallest):
+    def finite(scale: float) -> bool:  # a spacing of 1e308 overflows the scale; sampling inf warns and hangs
+        return bool(np.isfinite(float(lengths.sum()) * scale / step))
+
+    if finite(smallest) and enough(smallest):
         return smallest
     lo, hi = smallest, smallest
-    while not enough(hi):  # terminates: the points grow as the outline, and count <= MAX_SHAPE_POINTS
+    for _ in range(64):  # the points grow as the outline: 2**64 times the letters' size is far past any count
+        if not finite(hi) or enough(hi):
+            break
         lo, hi = hi, 2 * hi
+    if not finite(hi) or not enough(hi):
+        raise ValueError(f"no letter height holds {count} points {spacing:g} m apart: use a spacing in m near 1")
     for _ in range(24):
         mid = (lo + hi) / 2
         lo, hi = (lo, mid) if enough(mid) else (mid, hi)
