@@ -479,12 +479,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, help="run length in s (default: the scenario's)")
     p.set_defaults(func=cmd_compare)
 
+    from app import settings  # the defaults' one home
+
     p = sub.add_parser("serve", help="start the designer in the browser (and the REST API) on one URL")
     p.add_argument(
         "scenario", nargs="?", help=SCENARIO_HELP + " to open (default: the unsaved work, else an empty stage)"
     )
-    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
-    p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)")
+    p.add_argument("--host", default=settings.HOST,
+                   help=f"address to listen on (default {settings.HOST}: this machine only)")  # fmt: skip
+    p.add_argument("--port", type=int, default=settings.PORT,
+                   help=f"port (default {settings.PORT}; 0 picks a free one)")  # fmt: skip
     p.add_argument("--data", help="data folder for saved scenarios and autosave (default ~/.local/share/massgame)")
     access = p.add_mutually_exclusive_group()
     access.add_argument("--token", help="the access token (default: $MASSGAME_TOKEN, else a random one per start)")

@@ -11,7 +11,7 @@ from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from app import proxy, resources
-from app.auth import TokenMiddleware
+from app.auth import PagePrefix, TokenMiddleware
 from app.designer.session import Session
 from app.guard import RequestGuard
 from app.jobs import Jobs, RunPool
@@ -24,9 +24,11 @@ from app.storage import ScenarioStore
 def build_app(
     settings: Settings, *, session: Session | None = None, viser_port: int | None = None, viser_secret: str = ""
 ) -> FastAPI:
-    """The FastAPI app. With a session and viser's port and secret, it also serves the designer at /designer/.
+    """The FastAPI app. With a session and viser's port and secret, it also serves the designer at /designer/
+    (under ``settings.prefix`` only, when there is one: ``app.auth``).
 
-    Every request passes the RequestGuard (Host, Origin, JSON bodies), then the token when one is set.
+    Every request passes the RequestGuard (Host, Origin, JSON bodies), then the token when one is set, then
+    the prefix.
     """
     app = FastAPI(
         title="massgame",
@@ -65,7 +67,8 @@ def build_app(
     app.mount("/static", StaticFiles(directory=resources.static_dir()), name="static")
     if session is not None and viser_port is not None:
         proxy.install(app, viser_port, viser_secret)
+    app.add_middleware(PagePrefix, prefix=settings.prefix)
     if settings.token:
-        app.add_middleware(TokenMiddleware, token=settings.token)
+        app.add_middleware(TokenMiddleware, token=settings.token, prefix=settings.prefix)
     app.add_middleware(RequestGuard, allowed_hosts=(settings.host, *settings.allowed_hosts))  # outermost
     return app

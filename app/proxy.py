@@ -2,7 +2,8 @@
 
 viser cannot be mounted in FastAPI, so it listens on a loopback port of its own and this route
 forwards the websocket both ways. The viser client derives its websocket address from the page's
-address (query and trailing slash removed), so /designer/ connects to /designer.
+address (query and trailing slash removed), so /designer/ connects to /designer. ``massgame serve``
+answers both under the pages' random prefix only (``/s/<random>/designer/``: app/auth.py).
 
 viser's own port would answer anyone on this machine (its page, and a websocket that edits the
 scene), bypassing the token and the Host/Origin checks of the public port. So viser is started
@@ -21,7 +22,7 @@ from pathlib import Path
 import viser
 import websockets
 import websockets.asyncio.server
-from fastapi import FastAPI, WebSocket, WebSocketDisconnect
+from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
 from fastapi.responses import HTMLResponse, RedirectResponse
 
 VISER_INDEX = Path(viser.__file__).parent / "client" / "build" / "index.html"
@@ -67,8 +68,8 @@ def install(app: FastAPI, viser_port: int, secret: str, path: str = "/designer")
     index = VISER_INDEX.read_text(encoding="utf-8")
 
     @app.get(path, include_in_schema=False)
-    def designer_redirect() -> RedirectResponse:
-        return RedirectResponse(f"{path}/")
+    def designer_redirect(request: Request) -> RedirectResponse:
+        return RedirectResponse(f"{request.scope.get('root_path', '')}{path}/")  # under the pages' prefix
 
     @app.get(f"{path}/", response_class=HTMLResponse, include_in_schema=False)
     def designer_page() -> HTMLResponse:

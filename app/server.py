@@ -1,7 +1,8 @@
 """``massgame serve``: the designer (viser) and the REST API (FastAPI) in one process, one URL.
 
-FastAPI listens on the chosen host and port and serves the designer at /designer/ through a proxy
-to viser, which listens on a loopback port of its own that answers only the proxy (app/proxy.py).
+FastAPI listens on the chosen host and port and serves the designer at <prefix>/designer/ (a random
+prefix per start, the token cookie's path: app/auth.py) through a proxy to viser, which listens on a
+loopback port of its own that answers only the proxy (app/proxy.py).
 A port that is taken is an error naming it (viser would silently move to the next one). A random
 access token is made per start unless one is given (app/auth.py); the one URL printed carries it.
 """
@@ -9,6 +10,7 @@ access token is made per start unless one is given (app/auth.py); the one URL pr
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import errno
 import io
 import ipaddress
@@ -26,7 +28,7 @@ import viser
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
 from app import proxy, storage
-from app.auth import new_token
+from app.auth import new_prefix, new_token
 from app.designer.app import Designer
 from app.designer.document import Document
 from app.designer.session import Session
@@ -240,6 +242,7 @@ def limit_uploads(server: viser.ViserServer, max_bytes: int) -> None:
 
 def serve(scenario_path: str | None, settings: Settings) -> None:
     """Run until Ctrl-C. Raises ServeError (or ScenarioError) before anything listens."""
+    settings = dataclasses.replace(settings, prefix=settings.prefix or new_prefix())  # the cookie's path: app/auth.py
     session, note = open_data_dir(scenario_path, settings.data_dir)
     sock = bind(settings.host, settings.port)
     port = sock.getsockname()[1]
@@ -259,7 +262,7 @@ def serve(scenario_path: str | None, settings: Settings) -> None:
         )
     print(f"massgame designer: {note}", flush=True)
     suffix = f"?token={settings.token}" if settings.token else ""
-    print(f"open http://{shown}:{port}/designer/{suffix}", flush=True)
+    print(f"open http://{shown}:{port}{settings.prefix}/designer/{suffix}", flush=True)
     try:
         server.run(sockets=[sock])
     finally:

@@ -8,6 +8,14 @@ from pathlib import Path
 
 from core.files import scenario_file
 
+HOST = "127.0.0.1"
+"""The address ``massgame serve`` listens on unless told ``--host``: this machine only."""
+PORT = 8080
+"""The port ``massgame serve`` listens on unless told ``--port``."""
+RUN_TIME_LIMIT = 120.0
+"""Wall-clock bound of one run started through REST or the designer (its live preview and each run of its
+studies), s: a run that reaches it stops, the run so far kept."""
+
 
 def default_data_dir() -> Path:
     """$MASSGAME_DATA, else $XDG_DATA_HOME/massgame, else ~/.local/share/massgame."""
@@ -41,10 +49,13 @@ class Settings:
     token: when set, every route, page and the designer's websocket require it (``massgame serve``
         sets a random one unless told --no-token).
     allowed_hosts: names accepted in the Host header besides the loopback ones and ``host``.
+    prefix: the path prefix of the pages (``/s/<random>``: the designer, the landing page, the API docs
+        and the REST routes again for them) and the ``Path`` of the token cookie (``app.auth``);
+        ``massgame serve`` makes a random one per start. ``""``: the pages at the root.
     """
 
-    host: str = "127.0.0.1"
-    port: int = 8080
+    host: str = HOST
+    port: int = PORT
     data_dir: Path = dataclasses.field(default_factory=default_data_dir)
     max_body_bytes: int = scenario_file.MAX_FILE_BYTES
     api_max_robots: int = 2000
@@ -52,10 +63,11 @@ class Settings:
     api_max_robot_steps: int = 2_000_000
     api_max_work: int = 30_000_000
     api_max_step_work: int = 1_000_000
-    run_time_limit: float | None = 120.0
+    run_time_limit: float | None = RUN_TIME_LIMIT
     run_workers: str = dataclasses.field(default_factory=lambda: os.environ.get("MASSGAME_RUN_WORKERS", "process"))
     runs_kept_bytes: int = 512 * 1024 * 1024
     max_concurrent_runs: int = 2
     max_concurrent_downloads: int = 2
     token: str | None = None
     allowed_hosts: tuple[str, ...] = ()
+    prefix: str = ""

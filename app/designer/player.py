@@ -24,6 +24,7 @@ import numpy.typing as npt
 
 import core
 from app.designer.history import HISTORY_BUDGET_MB, Frame, FrameHistory, give_back_memory
+from app.settings import RUN_TIME_LIMIT
 from core.checks.dynamic import RunChecker
 from core.checks.static import Flag
 from core.model.scenario import Scenario, Swarm
@@ -31,7 +32,7 @@ from core.results.record import TempRecord
 from core.results.run import Run, Stop
 
 Array = npt.NDArray[np.float64]
-TIME_LIMIT = 120.0  # s of computing per run (Settings.run_time_limit when served)
+TIME_LIMIT = RUN_TIME_LIMIT  # s of computing per run (Settings.run_time_limit when served)
 SPEEDS: dict[str, float] = {"x1": 1.0, "x2": 2.0, "x5": 5.0, "x10": 10.0, "x50": 50.0, "max": math.inf}
 
 

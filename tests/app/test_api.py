@@ -41,7 +41,7 @@ def test_health_and_schema(client):
 
 def test_landing_page_links_the_designer_and_docs(client):
     page = client.get("/").text
-    assert 'href="/designer/"' in page and 'href="/docs"' in page
+    assert 'href="designer/"' in page and 'href="docs"' in page  # relative: the page is also under the prefix
 
 
 def test_presets(client):

@@ -13,17 +13,16 @@
    within 30 s (408).
 6. viser buffered an upload of any declared size before the designer's 20 MiB check (250 MB held
    by one websocket): a larger declared size, or parts beyond it, are now dropped at once.
-7. Not fixed (xfail): the token cookie is sent to every port of 127.0.0.1, so another local program
-   listening there reads it when the user's browser visits it.
+7. The token cookie was sent to every port of 127.0.0.1, so another local program listening there
+   read it when the user's browser visited it: now scoped to a random path (issue 21, finding 7, in
+   tests/security/test_redirect_and_cookie.py, with the strict xfail for what remains).
 """
 
 from __future__ import annotations
 
-import http.server
 import json
 import re
 import socket
-import threading
 import time
 import uuid
 from pathlib import Path
@@ -39,12 +38,9 @@ from app.main import build_app
 from app.server import HEADER_TIMEOUT
 from app.settings import Settings
 from tests.app.browser import (
-    CHROMIUM,
-    CHROMIUM_ARGS,
     auth_headers,
     get_json,
     listening_ports,
-    need_chromium,
     serving,
     token_of,
 )
@@ -102,6 +98,11 @@ def server(tmp_path_factory):
         yield proc, url
 
 
+def designer_socket(url: str) -> str:
+    """The designer's websocket address of the server that printed ``url`` (ws://h:p/s/<random>/designer)."""
+    return f"ws://{urlsplit(url).netloc}{urlsplit(url).path.rstrip('/')}"
+
+
 def closed_by_server(sock: socket.socket) -> bool:
     """True when the server closed it (an answer before the close, a 4xx, is fine)."""
     sock.setblocking(False)
@@ -125,7 +126,7 @@ def test_connections_that_never_finish_their_headers_are_closed(server):
                 sock.sendall(b"GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ")
         # A websocket through the proxy, and a request being answered, are not cut by the bound.
         with websockets.sync.client.connect(
-            f"ws://127.0.0.1:{port}/designer", subprotocols=["viser-v1.1.1"], additional_headers=auth_headers(url),
+            designer_socket(url), subprotocols=["viser-v1.1.1"], additional_headers=auth_headers(url),
             open_timeout=10, max_size=None,
         ) as ws:  # fmt: skip
             time.sleep(HEADER_TIMEOUT + 3)
@@ -159,52 +160,6 @@ def test_a_host_whose_name_is_followed_by_anything_but_a_port_is_refused(tmp_pat
         assert "--allow-host" in json.loads(response.text)["error"]
         for good in ("[::1]:8080", "[::1]", "localhost:8080", "localhost.", "127.0.0.1:"):
             assert client.get("/api/health", headers={"Host": good}).status_code == 200, good
-
-
-class CookieLogger(http.server.BaseHTTPRequestHandler):
-    """A server of another local program on another port of 127.0.0.1: it notes the cookies it is sent."""
-
-    seen: list[str] = []
-
-    def do_GET(self) -> None:  # noqa: N802 - http.server's name
-        type(self).seen.append(self.headers.get("Cookie", ""))
-        self.send_response(200)
-        self.send_header("Content-Type", "text/html")
-        self.end_headers()
-        self.wfile.write(b"<html><body>another program's page</body></html>")
-
-    def log_message(self, *args) -> None:
-        pass
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="cookies are not scoped by port (RFC 6265): once the user opened the printed URL, the browser sends "
-    "the token cookie to every port of 127.0.0.1, so any local program listening there that the user visits "
-    "reads the token. No small fix on plain HTTP (no __Host-/Secure without TLS; any local user may bind any "
-    "127.x address); Jupyter has the same limit. A fix would drop the cookie for a token kept in the page.",
-)
-def test_another_local_program_listening_on_127_0_0_1_is_not_sent_the_token_cookie(server):
-    need_chromium()
-    from playwright.sync_api import sync_playwright
-
-    _, url = server
-    other = http.server.ThreadingHTTPServer(("127.0.0.1", 0), CookieLogger)
-    threading.Thread(target=other.serve_forever, daemon=True).start()
-    CookieLogger.seen = []
-    try:
-        with sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
-            try:
-                page = browser.new_page()
-                page.goto(url, timeout=30_000)  # the user opens the printed URL: the cookie is set
-                page.goto(f"http://127.0.0.1:{other.server_address[1]}/", timeout=30_000)  # later, another page
-            finally:
-                browser.close()
-    finally:
-        other.shutdown()
-    assert CookieLogger.seen, "the other program's page was not fetched"
-    assert not any(token_of(url) in cookie for cookie in CookieLogger.seen), CookieLogger.seen
 
 
 def test_the_bodies_in_progress_stay_within_their_budget(server):
@@ -270,9 +225,8 @@ def test_an_upload_declaring_more_than_the_limit_is_not_buffered(server):
     # the client declares. Before: 80 MB of parts sent here grew the server by 80 MB (250 MB with 60
     # parts of 4 MB), and a client could go on until the machine ran out.
     proc, url = server
-    port = urlsplit(url).port
     with websockets.sync.client.connect(
-        f"ws://127.0.0.1:{port}/designer", subprotocols=["viser-v1.1.1"], additional_headers=auth_headers(url),
+        designer_socket(url), subprotocols=["viser-v1.1.1"], additional_headers=auth_headers(url),
         open_timeout=10, max_size=None,
     ) as ws:  # fmt: skip
         ws.send(msgspec.msgpack.encode(CAMERA))  # as a browser does first: its panels are built then

@@ -42,8 +42,9 @@ def test_the_default_is_a_random_token_per_start_printed_once_and_never_logged(t
         assert token and len(token) >= 30, url
         port = urlsplit(url).port
         assert b"<html" in open_page(url).lower()  # ?token= -> cookie -> 303 -> the page
-        status, answer = raw_request(port, "GET", f"/designer/?token={token}&x=1", {"Host": f"127.0.0.1:{port}"})
-        assert status == 303 and b"location: /designer/?x=1\r\n" in answer.lower()
+        designer = urlsplit(url).path  # /s/<random>/designer/
+        status, answer = raw_request(port, "GET", f"{designer}?token={token}&x=1", {"Host": f"127.0.0.1:{port}"})
+        assert status == 303 and f"location: {designer}?x=1\r\n".lower().encode() in answer.lower()
         assert b"referrer-policy: no-referrer" in answer.lower()
         assert raw_request(port, "GET", "/api/health?token=wrong", {"Host": f"127.0.0.1:{port}"})[0] == 401
         assert raw_request(port, "GET", "/api/health", {"Host": "evil.example"})[0] == 403
@@ -58,7 +59,7 @@ def test_a_foreign_host_is_refused_on_routes_pages_and_the_websocket(tmp_path, a
     with serving(*args, data=tmp_path) as (proc, url):
         port = urlsplit(url).port
         for host in ("evil.example", f"evil.example:{port}", "127.0.0.1.evil.example", "0.0.0.0"):
-            for path in ("/api/health", "/designer/", "/"):
+            for path in ("/api/health", "/designer/", "/", urlsplit(url).path):
                 status, answer = raw_request(port, "GET", path, {"Host": host})
                 assert status == 403 and b"--allow-host" in answer, (host, path, answer[:300])
             assert raw_request(port, "GET", "/designer", websocket_upgrade(host))[0] == 403, host
@@ -156,7 +157,8 @@ def test_a_page_from_another_loopback_port_cannot_run_save_or_open_the_designer(
     (tmp_path / "site").mkdir()
     with serving("scenarios/experiment.json", *args, data=tmp_path / "data") as (proc, url), \
             attacker_site(tmp_path / "site") as evil:  # fmt: skip
-        target = f"http://127.0.0.1:{urlsplit(url).port}"
+        # the attacker is given the pages' prefix (the worst case): the cookie goes with its requests there
+        target = f"http://127.0.0.1:{urlsplit(url).port}{urlsplit(url).path.removesuffix('/designer/')}"
         revision = get_json(api_url(url, "/designer/state"))["revision"]
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)

@@ -31,12 +31,14 @@ def test_a_0xff_byte_in_any_header_never_gives_a_500(tmp_path, args):
             "broken origin": {"Host": host, "Origin": b"http://[::1", "Content-Type": b"application/json"},
         }
         for name, headers in cases.items():
-            for method, path in (("GET", "/api/health"), ("GET", "/designer/?token=\xff"), ("POST", "/api/check")):
+            designer = urlsplit(url).path  # /s/<random>/designer/
+            for method, path in (("GET", "/api/health"), ("GET", f"{designer}?token=\xff"), ("POST", "/api/check")):
                 status, answer = raw_request(port, method, path.replace("\xff", "%FF"), headers, body=b"{}")
                 assert status < 500, (name, method, path, answer[:400])
                 if status >= 400 and b"text/html" not in answer:
                     body = answer.split(b"\r\n\r\n", 1)[1]
                     assert json.loads(body)["error"], (name, path, answer[:400])
-            status, answer = raw_request(port, "GET", "/designer", {**websocket_upgrade(host.decode()), **headers})
+            upgrade = {**websocket_upgrade(host.decode()), **headers}
+            status, answer = raw_request(port, "GET", designer.rstrip("/"), upgrade)
             assert status < 500, (name, "websocket", answer[:400])
     assert "Traceback" not in proc.stdout.read()

@@ -9,11 +9,9 @@
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import dataclasses
 import json
-import socket
 import threading
 import time
 from pathlib import Path
@@ -21,7 +19,6 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-import uvicorn
 from fastapi.testclient import TestClient
 
 import core
@@ -29,6 +26,7 @@ from app.designer.player import Player
 from app.main import build_app
 from app.settings import Settings
 from core.files import run_writer
+from tests.security.live import live_server
 
 FIG2 = json.loads((Path(__file__).resolve().parents[2] / "scenarios" / "fig2-crossing.json").read_text())
 HEADERS = {"Content-Type": "application/json", "Host": "127.0.0.1"}
@@ -60,26 +58,6 @@ def client_for(app) -> TestClient:
 
 def post(client, path: str, doc: dict):
     return client.post(path, content=json.dumps(doc), headers=HEADERS)
-
-
-@contextlib.contextmanager
-def live_server(app):
-    """A real uvicorn on a loopback port in this process (real sockets: disconnects, streaming)."""
-    sock = socket.socket()
-    sock.bind(("127.0.0.1", 0))
-    sock.listen(16)
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
-    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 10
-    while not server.started and time.monotonic() < deadline:
-        time.sleep(0.02)
-    try:
-        yield f"http://127.0.0.1:{sock.getsockname()[1]}"
-    finally:
-        server.should_exit = True
-        thread.join(10)
-        sock.close()
 
 
 def wait_until(predicate, timeout: float):

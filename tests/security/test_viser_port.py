@@ -49,6 +49,7 @@ def test_no_listening_socket_but_the_public_one_answers_and_that_one_needs_the_t
             assert status != 200, f"GET / on port {port} answered {status}"
             assert not websocket_answers(f"ws://127.0.0.1:{port}/"), f"a viser websocket opened on port {port}"
         assert http_status(f"http://127.0.0.1:{public}/designer/") == 401
-        assert not websocket_answers(f"ws://127.0.0.1:{public}/designer")
+        designer = urlsplit(url).path.rstrip("/")  # /s/<random>/designer
+        assert not websocket_answers(f"ws://127.0.0.1:{public}{designer}")
         # Through the proxy, with the token, the designer still works.
-        assert websocket_answers(f"ws://127.0.0.1:{public}/designer", headers=auth_headers(url))
+        assert websocket_answers(f"ws://127.0.0.1:{public}{designer}", headers=auth_headers(url))
