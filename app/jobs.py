@@ -19,6 +19,7 @@ import contextlib
 import dataclasses
 import math
 import multiprocessing
+import os
 import threading
 import time
 import uuid
@@ -27,10 +28,14 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 import core
+from app import workers as app_workers
 from app.runs import RunStore
 from core.model.scenario import Scenario
 from core.results.run import Stop
+from core.studies import lifeline
 
+STOP_GRACE = 3.0
+"""Seconds the workers have to end their runs when the server stops, before they are terminated."""
 EVAL_OVERHEAD = 250  # the fixed cost of one controller evaluation, in robot-equivalents (measured)
 
 
@@ -73,9 +78,10 @@ class Outcome:
 _SHARED: tuple[Any, Any] | None = None  # (cancel flags, progress) of this worker process
 
 
-def _init_worker(cancel, progress) -> None:
+def _init_worker(cancel, progress, owner: int) -> None:
     global _SHARED
     _SHARED = (cancel, progress)
+    lifeline.worker_init(owner)  # Ctrl-C is the server's; end with the server, however it ends
 
 
 def time_limit_message(limit: float, t: float) -> str:
@@ -120,7 +126,7 @@ class RunPool:
             raise ValueError(f"run_workers: expected 'process' or 'thread', got {workers!r}")
         self.size = size
         self.workers = workers
-        self._ctx = multiprocessing.get_context("forkserver") if workers == "process" else multiprocessing
+        self._ctx = app_workers.context() if workers == "process" else multiprocessing
         self._cancel = self._ctx.RawArray("b", size)
         self._progress = self._ctx.RawArray("q", size)
         self._free = list(range(size))
@@ -131,10 +137,10 @@ class RunPool:
     def _pool(self) -> concurrent.futures.Executor:
         if self._executor is None:
             if self.workers == "process":
-                self._ctx.set_forkserver_preload(["app.jobs"])
                 self._executor = concurrent.futures.ProcessPoolExecutor(
-                    self.size, mp_context=self._ctx, initializer=_init_worker, initargs=(self._cancel, self._progress)
-                )
+                    self.size, mp_context=self._ctx, initializer=_init_worker,
+                    initargs=(self._cancel, self._progress, os.getpid()),
+                )  # fmt: skip
             else:
                 self._executor = concurrent.futures.ThreadPoolExecutor(self.size, thread_name_prefix="massgame-run")
         return self._executor
@@ -216,14 +222,27 @@ class RunPool:
     def progress(self, slot: int) -> int:
         return int(self._progress[slot])
 
-    def shutdown(self) -> None:
-        """Cancel every run and stop the workers (without waiting)."""
+    def shutdown(self, grace: float = STOP_GRACE) -> None:
+        """Cancel every run and stop the workers: a run ends at its next control step, and a worker
+        still there after ``grace`` s is terminated (a step is bounded, api_max_step_work, but a
+        worker may be stuck elsewhere)."""
         for slot in range(self.size):
             self._cancel[slot] = 1
         with self._lock:
             executor, self._executor = self._executor, None
-        if executor is not None:
-            executor.shutdown(wait=False, cancel_futures=True)
+        if executor is None:
+            return
+        # ProcessPoolExecutor has no public list of its processes before Python 3.14 (terminate_workers);
+        # _processes (pid -> Process) has been there since 3.2. shutdown() drops it: read it first.
+        processes = list((getattr(executor, "_processes", None) or {}).values())
+        executor.shutdown(wait=False, cancel_futures=True)
+        deadline = time.monotonic() + grace
+        for process in processes:
+            process.join(max(0.0, deadline - time.monotonic()))
+            if process.is_alive():
+                process.terminate()
+        for process in processes:
+            process.join(1.0)
 
 
 @dataclasses.dataclass

@@ -15,10 +15,19 @@ from app.auth import PagePrefix, TokenMiddleware
 from app.designer.session import Session
 from app.guard import RequestGuard
 from app.jobs import Jobs, RunPool
+from app.parsing import ParsePool
 from app.routers import designer, health, presets, scenarios, simulation
 from app.runs import RunStore
 from app.settings import Settings
 from app.storage import ScenarioStore
+
+
+def stop_work(app: FastAPI) -> None:
+    """Cancel every run and kill the readers of request bodies (at a stop: before the server waits for its
+    connections, so that a long request ends at once, and again at the lifespan's end; a second call does
+    nothing)."""
+    app.state.parse_pool.shutdown()
+    app.state.run_pool.shutdown()
 
 
 def build_app(
@@ -41,8 +50,9 @@ def build_app(
     app.state.run_pool = RunPool(settings.max_concurrent_runs, settings.run_workers)
     app.state.jobs = Jobs(app.state.runs, app.state.run_pool, settings.run_time_limit)
     app.state.download_slots = threading.BoundedSemaphore(settings.max_concurrent_downloads)
-    app.router.on_startup.append(app.state.run_pool.warm)
-    app.router.on_shutdown.append(app.state.run_pool.shutdown)
+    app.state.parse_pool = ParsePool(settings.parse_workers, settings.run_workers, settings.parse_time_limit)
+    app.router.on_startup.extend((app.state.run_pool.warm, app.state.parse_pool.warm))
+    app.router.on_shutdown.append(lambda: stop_work(app))
     app.state.session = session
     if session is not None:  # the designer's live previews get the same wall-clock bound
         for player in (session.player, session.baseline):

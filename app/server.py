@@ -9,6 +9,7 @@ access token is made per start unless one is given (app/auth.py); the one URL pr
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import dataclasses
 import errno
@@ -18,6 +19,7 @@ import os
 import re
 import secrets
 import shutil
+import signal
 import socket
 import sys
 import tempfile
@@ -32,7 +34,7 @@ from app.auth import new_prefix, new_token
 from app.designer.app import Designer
 from app.designer.document import Document
 from app.designer.session import Session
-from app.main import build_app
+from app.main import build_app, stop_work
 from app.settings import Settings
 from core.files import scenario_file
 
@@ -240,8 +242,30 @@ def limit_uploads(server: viser.ViserServer, max_bytes: int) -> None:
         every_state[:] = [known for known in every_state if known is not states]
 
 
+class StoppingServer(uvicorn.Server):
+    """uvicorn's server, which first stops the work (``on_stop``: runs cancelled, the readers of request
+    bodies killed) when told to stop, then waits for its connections (at most GRACEFUL_S): a request that
+    waits for a run or a reading then ends at once, instead of holding the stop for as long as it takes."""
+
+    def __init__(self, config: uvicorn.Config, on_stop) -> None:
+        super().__init__(config)
+        self.on_stop = on_stop
+
+    async def shutdown(self, sockets=None) -> None:
+        await asyncio.to_thread(self.on_stop)  # joins the workers: off the event loop, which answers meanwhile
+        await super().shutdown(sockets)
+
+
+GRACEFUL_S = 5.0
+"""Seconds a stop waits for the requests in progress (the work stopped first) before cancelling them."""
+
+
 def serve(scenario_path: str | None, settings: Settings) -> None:
-    """Run until Ctrl-C. Raises ServeError (or ScenarioError) before anything listens."""
+    """Run until Ctrl-C or SIGTERM, which stop it the same way (runs cancelled, the autosave flushed,
+    KeyboardInterrupt raised to the caller). Raises ServeError (or ScenarioError) before anything listens."""
+    # uvicorn catches SIGTERM while it runs, then raises it again under the handler it found: the default
+    # one killed the process there, before the cleanup below (exit -15, the workers left behind).
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     settings = dataclasses.replace(settings, prefix=settings.prefix or new_prefix())  # the cookie's path: app/auth.py
     session, note = open_data_dir(scenario_path, settings.data_dir)
     sock = bind(settings.host, settings.port)
@@ -251,8 +275,11 @@ def serve(scenario_path: str | None, settings: Settings) -> None:
     designer = Designer(viser_server, session, storage.ScenarioStore(settings.data_dir))
     app = build_app(settings, session=session, viser_port=viser_server.get_port(), viser_secret=secret)
     # No access log: it would hold every URL, the ?token= one included.
-    config = uvicorn.Config(app, log_level="warning", access_log=False, lifespan="on", http=H11WithHeaderTimeout)
-    server = uvicorn.Server(config)
+    config = uvicorn.Config(
+        app, log_level="warning", access_log=False, lifespan="on", http=H11WithHeaderTimeout,
+        timeout_graceful_shutdown=GRACEFUL_S,
+    )  # fmt: skip
+    server = StoppingServer(config, on_stop=lambda: stop_work(app))
     shown = settings.host if ":" not in settings.host else f"[{settings.host}]"
     if not is_loopback(settings.host):
         print(
@@ -266,6 +293,9 @@ def serve(scenario_path: str | None, settings: Settings) -> None:
     try:
         server.run(sockets=[sock])
     finally:
+        for stop in (signal.SIGINT, signal.SIGTERM):  # the cleanup is bounded: a second Ctrl-C waits for it
+            signal.signal(stop, signal.SIG_IGN)
+        stop_work(app)  # done already after a stop; not if the server failed
         designer.close()
         with contextlib.redirect_stdout(io.StringIO()):
             viser_server.stop()

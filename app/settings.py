@@ -46,6 +46,9 @@ class Settings:
         (oldest dropped first); a larger run is answered but not kept.
     max_concurrent_runs: POST /api/simulate runs at once; more are answered 429 at once.
     max_concurrent_downloads: timeline.csv downloads built at once; more are answered 429.
+    parse_workers: request bodies read (and checked) at once, each in a worker process that is killed
+        when its client goes (``app.parsing``); a body that waits over 5 s for one is answered 429.
+    parse_time_limit: seconds a body may take to be read and checked, s; then 413. None: no bound.
     token: when set, every route, page and the designer's websocket require it (``massgame serve``
         sets a random one unless told --no-token).
     allowed_hosts: names accepted in the Host header besides the loopback ones and ``host``.
@@ -68,6 +71,8 @@ class Settings:
     runs_kept_bytes: int = 512 * 1024 * 1024
     max_concurrent_runs: int = 2
     max_concurrent_downloads: int = 2
+    parse_workers: int = 2
+    parse_time_limit: float | None = 60.0
     token: str | None = None
     allowed_hosts: tuple[str, ...] = ()
     prefix: str = ""

@@ -2,16 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
-import anyio.to_thread
+import anyio
 from fastapi import Depends, HTTPException, Request
 
+from app import parsing
+from app.parsing import ParsePool, ParseRefused
 from app.runs import RunStore
 from app.settings import Settings
 from app.storage import ScenarioStore
 from core.errors import ScenarioError
-from core.files import scenario_file
 from core.model.scenario import Scenario
 
 SCENARIO_BODY = {
@@ -46,18 +47,6 @@ StoreDep = Annotated[ScenarioStore, Depends(get_store)]
 RunsDep = Annotated[RunStore, Depends(get_runs)]
 
 
-PARSE_THREADS = 2
-"""Request bodies parsed at once; more wait their turn. A body at MAX_FILE_BYTES takes about 1 s
-and 300 MB while it is decoded, so this bounds the memory of parsing, not only its threads."""
-
-
-def _parse_limiter(request: Request) -> anyio.CapacityLimiter:
-    limiter = getattr(request.app.state, "parse_limiter", None)
-    if limiter is None:  # made in the event loop, on the first body (no await in between: no race)
-        limiter = request.app.state.parse_limiter = anyio.CapacityLimiter(PARSE_THREADS)
-    return limiter
-
-
 HELD_BODIES = 8
 """Bodies of the largest size (``max_body_bytes``) that may be held at once, being received or
 waiting for their parse: the bodies of all requests in progress stay within HELD_BODIES x
@@ -87,10 +76,11 @@ async def _receive(request: Request, settings: Settings, reserve) -> bytearray:
     return body
 
 
-async def scenario_body(request: Request, settings: SettingsDep) -> Scenario:
-    """The request body parsed as a scenario: 413 when too large, 429 when the bodies in progress
-    hold their budget, 408 when it comes too slowly, 422 with places when invalid (the limits of
-    ``core.files.scenario_file`` on robots, groups, graph edges and waypoints included)."""
+async def _read(request: Request, settings: Settings, task) -> Any:
+    """``task(body, "request body")`` run on the request body by the server's ParsePool (a worker process
+    that is killed when the client goes): 413 when too large or too slow to read, 429 when the bodies in
+    progress hold their budget or every reader is busy, 408 when it comes too slowly, 422 with places when
+    invalid (the limits of ``core.files.scenario_file`` on robots, groups, graph edges and waypoints included)."""
     declared = request.headers.get("content-length")
     if declared is not None and declared.isdigit() and int(declared) > settings.max_body_bytes:
         raise HTTPException(
@@ -114,16 +104,33 @@ async def scenario_body(request: Request, settings: SettingsDep) -> Scenario:
             raise HTTPException(
                 408, detail={"error": f"the body did not arrive within {BODY_SECONDS:g} s of the request's headers"}
             ) from None
-        try:  # off the event loop: a large (bounded) document takes up to a second or two to parse
-            return await anyio.to_thread.run_sync(
-                scenario_file.parse_scenario, bytes(body), "request body", limiter=_parse_limiter(request)
-            )
+        pool: ParsePool = state.parse_pool
+        try:
+            return await pool.call(task, bytes(body), "request body", gone=request.is_disconnected)
         except ScenarioError as err:
             from app.errors import invalid_scenario
 
             raise invalid_scenario(err) from None
+        except ParseRefused as err:
+            detail = {"error": err.message, **({"limit": err.limit} if err.limit else {})}
+            retry = {"Retry-After": "1"} if err.status == 429 else None
+            raise HTTPException(err.status, detail=detail, headers=retry) from None
+        except RuntimeError as err:
+            raise HTTPException(500, detail={"error": f"reading the scenario failed: {err}"}) from None
     finally:
         state.held_body_bytes -= held
 
 
+async def scenario_body(request: Request, settings: SettingsDep) -> Scenario:
+    """The request body read as a scenario (see ``_read`` for the answers when it cannot be)."""
+    return await _read(request, settings, parsing.parse)
+
+
+async def checked_body(request: Request, settings: SettingsDep) -> dict[str, Any]:
+    """The request body read as a scenario and given the static checks, in the same worker:
+    ``{"ok": ..., "flags": [...]}``."""
+    return await _read(request, settings, parsing.parse_and_check)
+
+
 ScenarioDep = Annotated[Scenario, Depends(scenario_body)]
+CheckedDep = Annotated[dict[str, Any], Depends(checked_body)]

@@ -11,18 +11,16 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 
 from app import jobs
-from app.routers.deps import SCENARIO_BODY, RunsDep, ScenarioDep, SettingsDep
-from core.checks import static
+from app.routers.deps import SCENARIO_BODY, CheckedDep, RunsDep, ScenarioDep, SettingsDep
 from core.files import run_writer
 
 router = APIRouter(prefix="/api", tags=["simulation"])
 
 
 @router.post("/check", openapi_extra=SCENARIO_BODY)
-def check(scenario: ScenarioDep) -> dict:
+def check(checked: CheckedDep) -> dict:
     """The static checks (A1, A2, A4, connectivity, radii) of a scenario."""
-    flags = static.static_checks(scenario)
-    return {"ok": not any(f.severity == "violation" for f in flags), "flags": [f.as_dict() for f in flags]}
+    return checked
 
 
 def check_size(scenario, settings) -> None:

@@ -64,6 +64,17 @@ def server_environment() -> dict[str, str]:
 
 
 @contextlib.contextmanager
+def token_known(url: str):
+    """While in this block, get_json and request_json send the token of the server that printed ``url``."""
+    if token := token_of(url):
+        _TOKENS[origin_of(url)] = token
+    try:
+        yield
+    finally:
+        _TOKENS.pop(origin_of(url), None)
+
+
+@contextlib.contextmanager
 def serving(*args: str, data: Path, timeout: float = 60.0, command: list[str] | None = None, cwd: Path | None = None):
     """Start `massgame serve ARGS --port 0 --data DATA`; yield (process, the URL it printed).
 
@@ -90,12 +101,9 @@ def serving(*args: str, data: Path, timeout: float = 60.0, command: list[str] | 
         if url is None:
             proc.kill()
             pytest.fail("massgame serve printed no URL:\n" + "".join(lines) + (proc.stdout.read() or ""))
-        if token := token_of(url):
-            _TOKENS[origin_of(url)] = token
-        yield proc, url
+        with token_known(url):
+            yield proc, url
     finally:
-        if url is not None:
-            _TOKENS.pop(origin_of(url), None)
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
             try:

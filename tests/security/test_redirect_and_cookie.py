@@ -98,6 +98,7 @@ def browsed(tmp_path_factory):
     another local program's pages: at its root, and under the designer's prefix (which it would have to
     know). Yields (the printed URL, the browser's cookies, the pages it saw, what the other program saw)."""
     need_chromium()
+    from playwright.sync_api import Error as PlaywrightError
     from playwright.sync_api import sync_playwright
 
     other = http.server.ThreadingHTTPServer(("127.0.0.1", 0), CookieLogger)
@@ -117,11 +118,14 @@ def browsed(tmp_path_factory):
                 page.get_by_text("New formation").first.wait_for(timeout=60_000)  # the websocket carried the cookie
                 seen["designer"] = page.url
                 cookies = page.context.cookies()
-                page.goto(f"{url.split('/s/')[0]}{prefix}/", timeout=30_000)  # the landing page, its presets
-                page.get_by_text("Experiment", exact=False).first.wait_for(timeout=30_000)
-                seen["landing"] = page.inner_text("#presets")
                 page.goto(f"{elsewhere}/", timeout=30_000)  # later, another program's page
                 page.goto(f"{elsewhere}{prefix}/designer/", timeout=30_000)  # one that knows the prefix
+                page.goto(f"{urlsplit(url).scheme}://{urlsplit(url).netloc}{prefix}/", timeout=30_000)  # landing page
+                try:  # its presets come from a REST call under the prefix, with the cookie
+                    page.get_by_text("robots", exact=False).first.wait_for(timeout=30_000)
+                    seen["landing"] = page.inner_text("#presets")
+                except PlaywrightError as err:
+                    seen["landing"] = f"not shown: {err}"
             finally:
                 browser.close()
             yield url, cookies, seen, list(CookieLogger.seen)
@@ -165,7 +169,7 @@ def test_a_local_program_that_knows_the_prefix_is_not_sent_the_token_cookie(brow
 def test_rest_stays_at_api_and_the_designer_is_only_under_the_prefix(tmp_path):
     with serving(data=tmp_path) as (_, url):
         prefix = urlsplit(url).path.removesuffix("/designer/")
-        origin = url.split(prefix)[0]
+        origin = f"http://{urlsplit(url).netloc}"
         assert get_json(api_url(url, "/health"))["designer"] is True  # /api/... with Bearer
         assert get_json(f"{origin}{prefix}/api/health")["designer"] is True
         status, answer = request_json("GET", f"{origin}/designer/")

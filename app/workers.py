@@ -1,0 +1,15 @@
+"""The one forkserver of the server's worker processes (runs, parses) and what it preloads."""
+
+from __future__ import annotations
+
+import multiprocessing
+
+PRELOAD = ["app.jobs", "app.parsing"]
+"""Modules the forkserver imports once, so that every worker it forks starts with them loaded."""
+
+
+def context():
+    """The forkserver context (the server has threads, so plain fork is avoided), its preload set."""
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(PRELOAD)
+    return ctx

@@ -1,0 +1,107 @@
+"""Issue 21, finding 4: a clean process life for `massgame serve`.
+
+`kill -TERM` killed the server at once (exit -15, "massgame designer stopped" never printed) and left
+the forkserver, the resource tracker and the run workers (about 290 MB) with PPID 1 for good; SIGKILL
+left the same; Ctrl-C printed two KeyboardInterrupt tracebacks from the workers. Here a real server
+with a run going is stopped by Ctrl-C (SIGINT to its whole process group, as a terminal sends it),
+SIGTERM and SIGKILL: within 10 s no process of its tree is left (read from /proc), the data folder is
+whole, and a new server on it starts.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from core.files import scenario_file
+from tests.app.browser import (
+    api_url,
+    get_json,
+    massgame_command,
+    request_json,
+    server_environment,
+    serving,
+    token_known,
+)
+from tests.proc import descendants, still_there
+
+LONG_RUN = json.loads(Path("scenarios/fig2-crossing.json").read_text())
+LONG_RUN.update(duration=60.0, integration={"method": "rk4", "substeps": 20})  # a minute or more of computing
+
+
+def wait_gone(tree: dict[int, int], seconds: float) -> dict[int, str]:
+    deadline = time.monotonic() + seconds
+    while (left := still_there(tree)) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return left
+
+
+def start_server(data: Path) -> tuple[subprocess.Popen, str]:
+    """`massgame serve` in a process group of its own (so that Ctrl-C can be sent to the group, as a
+    terminal does); its URL."""
+    log = open(data.parent / f"serve-{time.monotonic_ns()}.log", "w+")  # noqa: SIM115 - read after it ends
+    proc = subprocess.Popen(
+        [*massgame_command(), "serve", "scenarios/experiment.json", "--port", "0", "--data", str(data)],
+        stdout=log, stderr=subprocess.STDOUT, text=True, env=server_environment(), start_new_session=True,
+    )  # fmt: skip
+    proc.log = log  # type: ignore[attr-defined]
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        log.seek(0)
+        for line in log.read().splitlines():
+            if line.startswith("open http://"):
+                return proc, line.split()[1]
+        if proc.poll() is not None:
+            break
+        time.sleep(0.2)
+    proc.kill()
+    log.seek(0)
+    pytest.fail("massgame serve printed no URL:\n" + log.read())
+
+
+@pytest.mark.parametrize("stop", ["SIGINT", "SIGTERM", "SIGKILL"])
+def test_a_stopped_server_leaves_no_process_and_a_whole_data_folder(tmp_path, stop):
+    data = tmp_path / "data"
+    proc, url = start_server(data)
+    try:
+        with token_known(url):
+            status, saved = request_json("PUT", api_url(url, "/scenarios/kept"), LONG_RUN)
+            assert status == 200, saved
+            status, job = request_json("POST", api_url(url, "/runs"), LONG_RUN)
+            assert status == 202, job
+            deadline = time.monotonic() + 60
+            while get_json(api_url(url, f"/runs/{job['run_id']}"))["step"] < 5 and time.monotonic() < deadline:
+                time.sleep(0.2)  # the run is under way in its worker
+        tree = descendants(proc.pid)
+        assert len(tree) >= 3, tree  # the forkserver, the resource tracker, workers
+        start = time.monotonic()
+        if stop == "SIGINT":
+            os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the terminal sends it to every process of the group
+        else:
+            proc.send_signal(getattr(signal, stop))
+        code = proc.wait(30)
+        took = time.monotonic() - start
+        left = wait_gone(tree, 10.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    proc.log.seek(0)
+    output = proc.log.read()
+    assert not left, f"{len(left)} process(es) of the server's tree left 10 s after it ended: {left}"
+    if stop != "SIGKILL":
+        assert code == 0 and took < 10.0, (code, took, output)
+        assert output.rstrip().endswith("massgame designer stopped"), output
+        assert "Traceback" not in output and "KeyboardInterrupt" not in output, output
+    # The data folder is whole: the saved scenario and the autosave read back, no temporary file is left.
+    assert scenario_file.load_scenario(data / "scenarios" / "kept.json").name == LONG_RUN["name"]
+    assert scenario_file.load_scenario(data / "autosave.json").groups
+    assert not [p.name for p in data.rglob("*.tmp")]
+    with serving(data=data) as (_, again):
+        assert get_json(api_url(again, "/scenarios"))["scenarios"] == ["kept"]
+        assert get_json(api_url(again, "/designer/state"))["scenario"]["groups"]  # the autosave, restored
