@@ -12,6 +12,7 @@ import json
 import sys
 from pathlib import Path
 
+from app.stopping import stop_requests
 from core.checks import static
 from core.checks.summary import format_summary
 from core.errors import ScenarioError
@@ -119,20 +120,33 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         return EXIT_INVALID
     what = "timeline.parquet/" + ("" if args.no_csv else " and timeline.csv")
     print(f"writing {what} to {out}: about {needed / 1e6:.0f} MB", file=sys.stderr)
-    bar, on_step = _progress(int(round(duration / scenario.params.control_period)))
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        for stale in ("summary.json", "timeline.csv"):  # an earlier run's, which a killed run would seem to have
-            (out / stale).unlink(missing_ok=True)
-        scenario_file.atomic_write_text(out / "scenario.json", scenario_file.dumps(scenario, resolve_graphs=True))
-        run = stepper.simulate(scenario, on_step=on_step, record=out)
-    except stepper.SimulationRefused as err:
-        bar.close()
-        print(f"error: {err}", file=sys.stderr)
-        return EXIT_VIOLATION
-    finally:
-        bar.close()
-    summary = run_writer.write_run(run, out, csv=not args.no_csv)
+    bar, show_step = _progress(int(round(duration / scenario.params.control_period)))
+    with stop_requests() as stop:  # Ctrl-C or SIGTERM: the run ends at its next step, and is written
+
+        def on_step(info: stepper.StepInfo) -> bool:
+            show_step(info)
+            return not stop.requested
+
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            for stale in ("summary.json", "timeline.csv"):  # an earlier run's, which a killed run would seem to have
+                (out / stale).unlink(missing_ok=True)
+            scenario_file.atomic_write_text(out / "scenario.json", scenario_file.dumps(scenario, resolve_graphs=True))
+            run = stepper.simulate(scenario, on_step=on_step, record=out)
+            bar.close()
+            summary = run_writer.write_run(run, out, csv=not args.no_csv)
+        except stepper.SimulationRefused as err:
+            print(f"error: {err}", file=sys.stderr)
+            return EXIT_VIOLATION
+        except KeyboardInterrupt:  # a second stop while the run ended or was written
+            print(f"\nstopped by {stop.name} twice: the outputs in {out} may be incomplete", file=sys.stderr)
+            return stop.exit_code
+        finally:
+            bar.close()
+    if stop.requested:
+        print(format_summary(summary))
+        print(f"stopped by {stop.name} at t = {run.t[-1]:g} s: the run so far is written to {out}", file=sys.stderr)
+        return stop.exit_code
     print(format_summary(summary))
     csv_note = "" if args.no_csv else f"{out / 'timeline.csv'}, "
     print(f"wrote {csv_note}{out / 'timeline.parquet'}/, summary.json, scenario.json")

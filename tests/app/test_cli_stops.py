@@ -1,0 +1,69 @@
+"""Issue 21, finding 4 (the commands): Ctrl-C or SIGTERM stop a long command the same way, what is
+finished is kept, the exit code is 130 (Ctrl-C) or 143 (SIGTERM), one line says so, no traceback,
+no process of its tree is left.
+
+Before: `simulate` interrupted by Ctrl-C printed a KeyboardInterrupt traceback and wrote no summary;
+SIGTERM killed it at once (exit -15), nothing written but the record's blocks.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.app.browser import massgame_command, server_environment
+from tests.proc import descendants, still_there
+
+LONG = json.loads(Path("scenarios/fig2-crossing.json").read_text())
+LONG.update(duration=60.0, integration={"method": "rk4", "substeps": 20})  # a minute or more of computing
+CODES = {"SIGINT": 130, "SIGTERM": 143}
+
+
+def stopped(args: list[str], stop: str, ready, timeout: float = 120.0) -> tuple[subprocess.CompletedProcess, dict]:
+    """Run `massgame ARGS` in a process group of its own, send it ``stop`` once ``ready()`` (SIGINT to the
+    whole group, as a terminal's Ctrl-C); (the finished process, the processes of its tree still there 10 s
+    after it ended)."""
+    proc = subprocess.Popen(
+        [*massgame_command(), *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env=server_environment(), start_new_session=True,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + timeout
+        while not ready() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert proc.poll() is None, proc.communicate()
+        tree = descendants(proc.pid)
+        if stop == "SIGINT":
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            proc.send_signal(signal.SIGTERM)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    deadline = time.monotonic() + 10
+    while still_there(tree) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err), still_there(tree)
+
+
+@pytest.mark.parametrize("stop", CODES)
+def test_simulate_stopped_writes_the_run_so_far(tmp_path, stop):
+    scenario, out = tmp_path / "long.json", tmp_path / "out"
+    scenario.write_text(json.dumps(LONG))
+    done, left = stopped(["simulate", str(scenario), "--out", str(out), "--no-csv"], stop,
+                         ready=lambda: (out / "scenario.json").exists() and time.sleep(2) is None)  # fmt: skip
+    assert done.returncode == CODES[stop], (done.returncode, done.stderr[-2000:])
+    assert "Traceback" not in done.stderr and "KeyboardInterrupt" not in done.stderr, done.stderr
+    name = "Ctrl-C" if stop == "SIGINT" else "SIGTERM"
+    assert f"stopped by {name} at t = " in done.stderr and "the run so far is written" in done.stderr, done.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stop"]["reason"] == "cancelled" and 0 < summary["t_end"] < LONG["duration"], summary["stop"]
+    assert (out / "timeline.parquet").is_dir()
+    assert not left, left
