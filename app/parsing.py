@@ -119,7 +119,7 @@ class ParsePool:
         self._idle: list[_Worker] = []
         self._busy: set[_Worker] = set()
         self._lock = threading.Lock()
-        self._free: asyncio.Semaphore | None = None  # made in the event loop, on the first body
+        self._free: tuple[asyncio.AbstractEventLoop, asyncio.Semaphore] | None = None  # made on the first body
         self._limiter: anyio.CapacityLimiter | None = None  # the same, for thread mode
         self._stopped = False
 
@@ -141,10 +141,12 @@ class ParsePool:
             if self._limiter is None:
                 self._limiter = anyio.CapacityLimiter(self.size)
             return await anyio.to_thread.run_sync(task, *args, limiter=self._limiter)
-        if self._free is None:
-            self._free = asyncio.Semaphore(self.size)
+        loop = asyncio.get_running_loop()
+        if self._free is None or self._free[0] is not loop:  # one per event loop (a test client makes several)
+            self._free = (loop, asyncio.Semaphore(self.size))
+        free = self._free[1]
         try:
-            await asyncio.wait_for(self._free.acquire(), self.wait_limit)
+            await asyncio.wait_for(free.acquire(), self.wait_limit)
         except TimeoutError:
             raise ParseRefused(
                 429, f"busy: {self.size} scenarios are being read (parse_workers); retry in a moment", "parse_workers"
@@ -152,7 +154,7 @@ class ParsePool:
         try:
             answer = await self._run(task, args, gone)
         finally:
-            self._free.release()
+            free.release()
         if answer[0] == "invalid":
             raise ScenarioError(answer[1], answer[2])
         if answer[0] == "failed":
@@ -215,7 +217,10 @@ class ParsePool:
         return worker
 
     def warm(self) -> None:
-        """Start the workers now, in the background, so that the first body does not wait for them."""
+        """Start the workers now, in the background, so that the first body does not wait for them (at the
+        app's start: after a ``shutdown``, as a test client's next start, bodies are read again)."""
+        with self._lock:
+            self._stopped = False
 
         def start() -> None:
             started = []

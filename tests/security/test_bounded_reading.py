@@ -143,3 +143,12 @@ def test_a_reading_over_the_time_limit_is_refused_naming_the_limit(tmp_path):
         assert took < 8.0, took  # the limit, plus starting a worker
         ok = client.post("/api/check", content=SMALL, headers={"Content-Type": "application/json"})
         assert ok.status_code == 200 and ok.json()["ok"]
+
+
+def test_an_app_started_again_reads_bodies_again(tmp_path):
+    """A stop kills the readers; the app's next start (a test client's, or a server's) reads bodies again."""
+    app = build_app(Settings(data_dir=tmp_path, token=None))
+    for start in range(2):
+        with TestClient(app, base_url="http://127.0.0.1") as client:
+            response = client.post("/api/check", content=SMALL, headers={"Content-Type": "application/json"})
+            assert response.status_code == 200 and response.json()["ok"], (start, response.text[:300])
