@@ -9,7 +9,7 @@ sent back (pickled: the measurements, the running aggregates and the path of its
 folder on disk handed over to the server with it, not its states). A slot is freed when its run
 has ended.
 
-The work of a run is counted before it starts (``run_work``) and refused over the limit.
+The work of a run is counted before it starts (``core.studies.work``) and refused over the limit.
 """
 
 from __future__ import annotations
@@ -36,34 +36,6 @@ from core.studies import lifeline
 
 STOP_GRACE = 3.0
 """Seconds the workers have to end their runs when the server stops, before they are terminated."""
-EVAL_OVERHEAD = 250  # the fixed cost of one controller evaluation, in robot-equivalents (measured)
-
-
-def evaluations_per_step(scenario: Scenario) -> int:
-    """Controller evaluations per control step: 1 (ZOH, ORCA), 4 per sub-step for RK4."""
-    if scenario.controller == "crossing" and scenario.integration.method == "rk4":
-        return 4 * scenario.integration.substeps
-    return 1
-
-
-def step_work(scenario: Scenario) -> int:
-    """The work of one control step: evaluations per step x (robots + in-group edges + 250)."""
-    robots = sum(g.size for g in scenario.groups)
-    edges = sum(int(g.edges.shape[0]) for g in scenario.groups)
-    return evaluations_per_step(scenario) * (robots + edges + EVAL_OVERHEAD)
-
-
-def run_work(scenario: Scenario) -> int:
-    """The work of a run in robot-evaluations: steps x evaluations per step x (robots + in-group edges + 250).
-
-    Each evaluation costs about the same per robot and per graph edge (the cross-group pairs come
-    from a k-d tree within the radii; a worst case packed beyond that is caught by the wall-clock
-    bound), plus a fixed overhead of about 250 robots (measured: ~1 us per robot or edge, ~250 us
-    per evaluation of a 16-robot swarm).
-    """
-    return scenario.n_steps * step_work(scenario)
-
-
 @dataclasses.dataclass
 class Outcome:
     """What a worker sends back: a run and its summary, or why there is none."""

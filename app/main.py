@@ -20,14 +20,17 @@ from app.routers import designer, health, presets, scenarios, simulation
 from app.runs import RunStore
 from app.settings import Settings
 from app.storage import ScenarioStore
+from app.studies import StudyPool
 
 
 def stop_work(app: FastAPI) -> None:
-    """Cancel every run and kill the readers of request bodies (at a stop: before the server waits for its
-    connections, so that a long request ends at once, and again at the lifespan's end; a second call does
-    nothing)."""
+    """Cancel every run and the designer's studies, and kill the readers of request bodies (at a stop: before
+    the server waits for its connections, so that a long request ends at once, and again at the lifespan's
+    end; a second call does nothing)."""
     app.state.parse_pool.shutdown()
     app.state.run_pool.shutdown()
+    if app.state.session is not None:
+        app.state.session.studies.close()
 
 
 def build_app(
@@ -57,6 +60,7 @@ def build_app(
     if session is not None:  # the designer's live previews get the same wall-clock bound
         for player in (session.player, session.baseline):
             player.time_limit = settings.run_time_limit
+        session.studies = StudyPool.from_settings(settings)  # the same work limits and bound as REST runs
     for router in (health.router, presets.router, scenarios.router, simulation.router, designer.router):
         app.include_router(router)
 

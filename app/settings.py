@@ -7,6 +7,7 @@ import os
 from pathlib import Path
 
 from core.files import scenario_file
+from core.studies.work import WorkLimits
 
 HOST = "127.0.0.1"
 """The address ``massgame serve`` listens on unless told ``--host``: this machine only."""
@@ -33,11 +34,16 @@ class Settings:
     data_dir: saved scenarios and the designer's autosave.
     max_body_bytes: largest scenario accepted over REST.
     api_max_robots, api_max_steps, api_max_robot_steps: bounds of one POST /api/simulate.
-    api_max_work: bound of the work of one REST run, in robot-evaluations (see ``app.jobs.run_work``):
-        control steps x controller evaluations per step (1 for ZOH, 4 x sub-steps for RK4) x
-        (robots + in-group graph edges + a fixed 250 per evaluation); more is refused with 413.
+    api_max_work: bound of the work of one run (REST, or one run of a designer study), in
+        robot-evaluations (``core.studies.work``): control steps x controller evaluations per step (1 for
+        ZOH, 4 x sub-steps for RK4) x (robots + in-group graph edges + a fixed 250 per evaluation); more
+        is refused (413 over REST, a notification naming the limit in the designer).
     api_max_step_work: bound of the work of one control step (the same count for one step): a
         cancel, a client gone and the wall-clock bound take effect at the next control step.
+    study_max_work: bound of the work of one designer study (Robustness, Tune, and each verifying run
+        of Repair counted once), all its runs together, in the same unit; refused before it starts.
+    study_workers: worker processes of the designer's studies, one pool for the whole server (every
+        tab's Robustness, Tune and Repair share it; ``app.studies``).
     run_time_limit: wall-clock bound of every run started through REST or the designer, s; a run
         that reaches it stops (the run so far is kept) and frees its slot. None: no bound.
     run_workers: ``"process"`` (runs in worker processes, so they do not hold the server's
@@ -66,6 +72,8 @@ class Settings:
     api_max_robot_steps: int = 2_000_000
     api_max_work: int = 30_000_000
     api_max_step_work: int = 1_000_000
+    study_max_work: int = 300_000_000
+    study_workers: int = 2
     run_time_limit: float | None = RUN_TIME_LIMIT
     run_workers: str = dataclasses.field(default_factory=lambda: os.environ.get("MASSGAME_RUN_WORKERS", "process"))
     runs_kept_bytes: int = 512 * 1024 * 1024
@@ -76,3 +84,8 @@ class Settings:
     token: str | None = None
     allowed_hosts: tuple[str, ...] = ()
     prefix: str = ""
+
+    @property
+    def work_limits(self) -> WorkLimits:
+        """The work limits of a run and of a study (``core.studies.work``)."""
+        return WorkLimits(self.api_max_work, self.api_max_step_work, self.study_max_work)

@@ -1,10 +1,10 @@
-"""The one forkserver of the server's worker processes (runs, parses) and what it preloads."""
+"""The one forkserver of the server's worker processes (runs, parses, studies) and what it preloads."""
 
 from __future__ import annotations
 
 import multiprocessing
 
-PRELOAD = ["app.jobs", "app.parsing"]
+PRELOAD = ["app.jobs", "app.parsing", "app.studies"]
 """Modules the forkserver imports once, so that every worker it forks starts with them loaded."""
 
 

@@ -34,7 +34,7 @@ CORE_LAYERS = (
 )
 APP_LAYERS = (
     ("app.settings", "app.resources", "app.storage", "app.runs", "app.jobs", "app.errors", "app.guard", "app.auth",
-     "app.proxy", "app.workers", "app.parsing", "app.stopping"),
+     "app.proxy", "app.workers", "app.parsing", "app.stopping", "app.studies"),
     ("app.designer", "app.routers"),
     ("app.main",),
     ("app.server",),

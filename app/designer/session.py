@@ -22,6 +22,7 @@ from app import storage
 from app.designer.document import KEY_OPS, Command, Document, EditRefused, load_command
 from app.designer.history import Frame, FrameHistory
 from app.designer.player import Player
+from app.studies import default_pool
 from core.checks.static import Flag
 from core.errors import ScenarioError
 from core.files import scenario_file
@@ -190,6 +191,7 @@ class Session:
         self.player = Player(on_change=lambda: self._notify("frame"))
         self.player.load(document.scenario, 0)
         self.baseline = Player(on_change=lambda: self._notify("frame"))  # the ORCA ghosts
+        self.studies = default_pool()  # the studies' one pool (the server's settings replace it: app.main)
         self._writer = (
             AutosaveWriter(autosave_path, lambda: self._notify("autosave")) if autosave_path is not None else None
         )
@@ -468,6 +470,7 @@ class Session:
         return cls(Document.from_scenario(scenario), autosave_path)
 
     def close(self) -> None:
+        self.studies.close()
         self.player.close()
         self.baseline.close()
         if self._writer is not None:

@@ -54,6 +54,7 @@ class Person:
     revision = property(lambda self: self.shared.revision)
     compare_orca = property(lambda self: self.shared.compare_orca)
     autosave_error = property(lambda self: self.shared.autosave_error)
+    studies = property(lambda self: self.shared.studies)
 
     def set_compare_orca(self, on: bool) -> None:
         self.shared.set_compare_orca(on)

@@ -13,6 +13,7 @@ from fastapi.responses import StreamingResponse
 from app import jobs
 from app.routers.deps import SCENARIO_BODY, CheckedDep, RunsDep, ScenarioDep, SettingsDep
 from core.files import run_writer
+from core.studies import work
 
 router = APIRouter(prefix="/api", tags=["simulation"])
 
@@ -36,27 +37,9 @@ def check_size(scenario, settings) -> None:
                 "(use the command line for larger runs)"
             },
         )
-    work, per_step = jobs.run_work(scenario), jobs.step_work(scenario)
-    if work > settings.api_max_work or per_step > settings.api_max_step_work:
-        evals = jobs.evaluations_per_step(scenario)
-        edges = sum(int(g.edges.shape[0]) for g in scenario.groups)
-        cost = f"{evals} controller evaluations per step x ({n} robots + {edges} graph edges + {jobs.EVAL_OVERHEAD})"
-        if work > settings.api_max_work:
-            what, limit, value, bound = "one request", "api_max_work", work, settings.api_max_work
-            sentence = f"{k} steps x {cost} = {work:,} robot-evaluations"
-        else:
-            what, limit, value, bound = "one control step", "api_max_step_work", per_step, settings.api_max_step_work
-            sentence = f"{cost} = {per_step:,} robot-evaluations"
-        raise HTTPException(
-            413,
-            detail={
-                "error": f"too much work for {what}: {sentence}; the limit is {limit} = {bound:,} (fewer RK4 "
-                "sub-steps, a shorter duration, or the command line for larger runs)",
-                "limit": limit,
-                "work": value,
-                "max_work": bound,
-            },
-        )
+    refusal = work.check_run(scenario, settings.work_limits)
+    if refusal is not None:
+        raise HTTPException(413, detail=refusal.as_dict())
 
 
 def busy(settings) -> HTTPException:

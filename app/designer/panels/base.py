@@ -8,11 +8,18 @@ from __future__ import annotations
 
 import contextlib
 import threading
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import CancelledError
+from typing import Any
 
 import viser
 
 from app.designer.scene import Stage, notify
 from app.designer.session import EditRefused
+from app.designer.text import md_escape
+from app.studies import RunTimeLimit, Study, StudyPool, StudyRefused
+from core.model.scenario import Scenario
+from core.studies.runner import StudyCancelled, open_runner
 
 
 class Panel:
@@ -55,7 +62,8 @@ class Panel:
 
 
 class Worker:
-    """A panel's one background job at a time (a sweep, a repair search, a robustness study).
+    """A panel's one background job at a time (a sweep, a repair search, a robustness study): the thread
+    that waits for the study's results (the runs themselves are in the server's pool: ``app.studies``).
 
     Args:
         name: the thread's name (``massgame-tune``...), as the server's thread list shows it.
@@ -81,3 +89,36 @@ class Worker:
             return not self._thread.is_alive()
         return True
 
+
+def begin_study(
+    studies: StudyPool, client: viser.ClientHandle | None, runs: Sequence[Scenario], what: str, status
+) -> Study | None:
+    """A new study in the server's pool, or None (a notification and ``status`` say why): its work
+    counted first, each run and the whole held to the REST limits (``core.studies.work``)."""
+    refusal = studies.refusal(runs, what)
+    if refusal is not None:
+        notify(client, "Too much work", refusal.message, error=True)
+        status.content = md_escape(refusal.message)
+        return None
+    try:
+        return studies.study()
+    except StudyRefused as err:
+        notify(client, "Cannot start", str(err), error=True)
+        return None
+
+
+def run_study(study: Study, task: Any, document: dict, items: Iterable[Any], each: Callable[[Any], None]) -> str | None:
+    """``task(document, item)`` for every item on the study's share of the pool, each result handed to
+    ``each`` as it comes; the study closed at the end. None when every item finished, else why not:
+    ``"cancelled"`` (Cancel or the server's stop: the workers were killed) or the run_time_limit sentence."""
+    try:
+        with open_runner(study.size, pool=study) as runner:
+            for result in runner.results(task, document, items):
+                each(result)
+    except (StudyCancelled, CancelledError):
+        return "cancelled"
+    except RunTimeLimit as err:
+        return str(err)
+    finally:
+        study.close()
+    return "cancelled" if study.cancelled.is_set() else None

@@ -11,17 +11,24 @@ only set ``preview`` and mark the view."""
 
 from __future__ import annotations
 
-import os
+import dataclasses
 import threading
+from concurrent.futures import CancelledError
 
 import numpy as np
 import viser
 
-from app.designer.panels.base import Panel, Worker
+from app.designer.panels.base import Panel, Worker, begin_study
 from app.designer.scene import hex_rgb, notify
 from app.designer.text import md_escape
 from core.files import scenario_file
+from core.model.scenario import Integration
 from core.studies import repair
+from core.studies.runner import StudyCancelled
+
+CANCEL_GRACE = 1.0
+"""Seconds Cancel leaves the search to end itself with the fixes so far (it looks every 0.25 s) before
+its workers are killed (a search that waits for the first run of the program does not look)."""
 
 
 def report_markdown(text: str) -> str:
@@ -57,9 +64,10 @@ class RepairPanel(Panel):
         self.search_options: dict = {}  # more keywords of ``core.studies.repair.repair`` (a test narrows the search)
         self._revision = -1
         self._cancel = threading.Event()
+        self._handle = None  # this panel's study in the server's pool (app.studies), while one runs
         self._worker = Worker("massgame-repair")
         self.find.on_click(lambda ev: self.start(ev.client))
-        self.cancel_button.on_click(lambda ev: self._cancel.set())
+        self.cancel_button.on_click(lambda ev: self.stop())
         self.apply.on_click(lambda ev: self.apply_choice(ev.client))
         self.preview_toggle.on_update(lambda ev: self.set_preview())
         self.choice.on_update(lambda ev: self.set_preview())
@@ -73,6 +81,13 @@ class RepairPanel(Panel):
         if not any(g.size for g in scenario.groups):
             notify(client, "Nothing to repair", "the stage has no robots", error=True)
             return False
+        fine = self.search_options.get("fine")
+        modes = [dataclasses.replace(scenario, integration=Integration(**m))
+                 for m in repair.verification_modes(scenario, fine)]  # fmt: skip
+        handle = begin_study(self.session.studies, client, modes, "a verifying run of the search", self.status)
+        if handle is None:
+            return False
+        self._handle = handle
         self._revision = self.session.revision
         self._cancel.clear()
         self.report = None
@@ -83,16 +98,31 @@ class RepairPanel(Panel):
         self.cancel_button.disabled = False
         self.status.content = "simulating the program as it is..."
         budget = float(self.budget.value)
-        self._worker.start(self._work, scenario, budget)
+        self._worker.start(self._work, scenario, budget, handle)
         return True
+
+    def stop(self) -> None:
+        """Cancel: the search ends with the fixes so far, its workers killed (within CANCEL_GRACE s)."""
+        handle = self._handle
+        if handle is None:
+            return
+        self.cancel_button.disabled = True
+        self.status.content = "cancelling..."
+        self._cancel.set()
+        timer = threading.Timer(CANCEL_GRACE, lambda: self._worker.busy and handle.stop())
+        timer.daemon = True
+        timer.start()
 
     def wait(self, timeout: float = 300.0) -> bool:
         return self._worker.wait(timeout)
 
-    def _work(self, scenario, budget: float) -> None:
+    def _work(self, scenario, budget: float, handle) -> None:
         fixes: list[repair.Tried] = []
 
+        tried: list[repair.Tried] = []
+
         def progress(item: repair.Tried, done: int, queued: int) -> None:
+            tried.append(item)
             if item.verdict.fixed:
                 fixes.append(item)
             self.status.content = (
@@ -102,13 +132,21 @@ class RepairPanel(Panel):
 
         try:
             report = repair.repair(
-                scenario, budget=budget, workers=max(1, min(2, os.cpu_count() or 1)), on_result=progress,
+                scenario, budget=budget, workers=handle.size, pool=handle, on_result=progress,
                 cancelled=self._cancel.is_set, **self.search_options,
             )  # fmt: skip
-        except Exception as err:  # a broken pool: say so in the panel
+        except (StudyCancelled, CancelledError):  # killed while it waited for a run (CANCEL_GRACE)
+            self.status.content = (f"cancelled after {len(tried)} candidates simulated ({len(fixes)} fixes), its "
+                                   "runs stopped; press Find a fix again for fixes to apply")  # fmt: skip
+            self.choice.options = (NO_FIX,)
+            self.choice.value = NO_FIX
+            return
+        except Exception as err:  # a run over run_time_limit, a broken pool: say so in the panel
             self.status.content = f"the search failed: {md_escape(err)}"
             return
         finally:
+            handle.close()
+            self._handle = None
             self.find.disabled = False
             self.cancel_button.disabled = True
         self.report = report

@@ -5,19 +5,16 @@ a button that opens the worst run's placement on stage."""
 from __future__ import annotations
 
 import dataclasses
-import os
-import threading
 
 import numpy as np
 import viser
 
-from app.designer.panels.base import Panel, Worker
+from app.designer.panels.base import Panel, Worker, begin_study, run_study
 from app.designer.scene import notify
 from app.designer.text import md_escape
 from core.control.perception import Perturbation
 from core.files import scenario_file
 from core.studies import robustness
-from core.studies.runner import open_runner
 
 MAX_RUNS = 40
 """At most this many runs from the designer (the command line has no bound)."""
@@ -55,9 +52,9 @@ class RobustnessPanel(Panel):
         self.summary: dict | None = None
         self._study: tuple | None = None
         self._worker = Worker("massgame-robustness")
-        self._stop = threading.Event()
+        self._handle = None  # this panel's study in the server's pool (app.studies), while one runs
         self.run.on_click(lambda ev: self.start(ev.client))
-        self.cancel.on_click(lambda ev: self._stop.set())
+        self.cancel.on_click(lambda ev: self.stop())
         self.open_worst.on_click(lambda ev: self.open(ev.client))
 
     def perturbation(self) -> Perturbation:
@@ -86,47 +83,62 @@ class RobustnessPanel(Panel):
             notify(client, "Cannot run", f"{runs} runs; 1 to {MAX_RUNS} here", error=True)
             return False
         seed = int(self.seed.value)
+        handle = begin_study(self.session.studies, client, [scenario] * runs, "this robustness study",
+                             self.status)  # fmt: skip
+        if handle is None:
+            return False
+        self._handle = handle
         self._study = (scenario, perturbation, seed)
         self.rows, self.summary = [], None
-        self._stop.clear()
         self.run.disabled, self.cancel.disabled, self.open_worst.disabled = True, False, True
         self.status.content = f"running 0 of {runs}..." + ("" if perturbation.is_random else
                                                           " (nothing random is perturbed: one run)")  # fmt: skip
         document = scenario_file.to_document(scenario)
-        self._worker.start(self._work, document, runs)
+        self._worker.start(self._work, document, runs, handle)
         return True
+
+    def stop(self) -> None:
+        """Cancel: the study's workers are killed now; the panel says so when its thread has ended."""
+        handle = self._handle
+        if handle is not None:
+            self.cancel.disabled = True
+            self.status.content = "cancelling..."
+            handle.stop()
 
     def wait(self, timeout: float = 300.0) -> bool:
         return self._worker.wait(timeout)
 
-    def _work(self, document: dict, runs: int) -> None:
+    def _work(self, document: dict, runs: int, handle) -> None:
         scenario, perturbation, seed = self._study
         task = robustness.RunTask(perturbation.as_dict(), seed)
-        runner = open_runner(max(1, min(runs, os.cpu_count() or 1)))
+
+        def each(row: dict) -> None:
+            self.rows.append(row)
+            self.status.content = f"running {len(self.rows)} of {runs}..."
+
         try:
-            for row in runner.results(task, document, range(runs)):
-                self.rows.append(row)
-                self.status.content = f"running {len(self.rows)} of {runs}..."
-                if self._stop.is_set():
-                    break
+            stopped = run_study(handle, task, document, range(runs), each)
         except Exception as err:  # a broken pool: say so in the panel
             self.status.content = f"the study failed: {md_escape(err)}"
             return
         finally:
-            runner.close()  # ends the runs still going (Cancel), now
+            self._handle = None
             self.run.disabled, self.cancel.disabled = False, True
-        cancelled = len(self.rows) < runs
+        if not self.rows:
+            self.status.content = f"**{md_escape(stopped or 'cancelled')}** before any run finished."
+            return
         self.summary = robustness.study_summary(scenario, perturbation, seed, self.rows)
-        self.status.content = self.table(cancelled)
+        self.status.content = self.table(stopped)
         for key, image in self.images.items():
             image.image = histogram(self.summary, self.rows, key)
             image.visible = True
         self.open_worst.disabled = self.summary["worst_run"] is None
 
-    def table(self, cancelled: bool = False) -> str:
+    def table(self, stopped: str | None = None) -> str:
+        """The summary as markdown; ``stopped`` says why the study ended early ("cancelled", a limit)."""
         s = self.summary
         head = (f"**{s['started']} of {s['runs']} runs started** ({s['could_not_start']} broke A1 at t = 0)"
-                + (", cancelled" if cancelled else "") + ".\n")
+                + (f", {md_escape(stopped)}" if stopped else "") + ".\n")
         lines = [head, "| condition | held | share | 95 % Wilson |", "|---|---|---|---|"]
         for label, share in s["shares"].items():
             if share["runs"]:

@@ -3,16 +3,16 @@ that applies a chosen combination."""
 
 from __future__ import annotations
 
-import os
+import dataclasses
 
 import viser
 
-from app.designer.panels.base import Panel, Worker
+from app.designer.panels.base import Panel, Worker, begin_study, run_study
 from app.designer.scene import notify
 from app.designer.text import md_escape
 from core.files import scenario_file
+from core.model.scenario import Scenario
 from core.studies import sweep
-from core.studies.runner import open_runner
 
 MAX_COMBINATIONS = 36
 
@@ -25,18 +25,21 @@ class TunePanel(Panel):
         self.vary_a = gui.add_text("Vary", "safe_radius=0.30:0.45:4", hint="NAME=START:STOP:COUNT or NAME=A,B,C")
         self.vary_b = gui.add_text("and", "sense_radius=1,2,5", hint="leave empty to vary one parameter")
         self.run = gui.add_button("Run sweep", icon=viser.Icon.PLAYER_PLAY)
+        self.cancel = gui.add_button("Cancel", icon=viser.Icon.PLAYER_STOP, disabled=True)
         self.status = gui.add_markdown("")
         self.choice = gui.add_dropdown("Combination", ("(run a sweep first)",))
         self.apply = gui.add_button("Apply combination", disabled=True)
         self.rows: list[dict] = []
         self._worker = Worker("massgame-tune")
+        self._handle = None  # this panel's study in the server's pool (app.studies), while one runs
         self.run.on_click(lambda ev: self.start(ev.client))
+        self.cancel.on_click(lambda ev: self.stop())
         self.apply.on_click(lambda ev: self.apply_choice(ev.client))
 
     def start(self, client: viser.ClientHandle | None) -> bool:
         """Start the sweep in the background; False (and a notification) if it cannot."""
         if self._worker.busy:
-            notify(client, "A sweep is running", "wait for it to finish", error=True)
+            notify(client, "A sweep is running", "wait for it or cancel it", error=True)
             return False
         try:
             varies = [sweep.parse_vary(t.value) for t in (self.vary_a, self.vary_b) if t.value.strip()]
@@ -47,31 +50,51 @@ class TunePanel(Panel):
         if not combos or len(combos) > MAX_COMBINATIONS:
             notify(client, "Cannot sweep", f"{len(combos)} combinations; at most {MAX_COMBINATIONS} here", error=True)
             return False
-        document = scenario_file.to_document(self.session.document.scenario)
+        scenario = self.session.document.scenario
+        handle = begin_study(self.session.studies, client, [with_values(scenario, c) for c in combos],
+                             "this sweep", self.status)  # fmt: skip
+        if handle is None:
+            return False
+        self._handle = handle
+        document = scenario_file.to_document(scenario)
         self.names = [n for n, _ in varies]
         self.rows = []
         self.apply.disabled = True
-        self.run.disabled = True
+        self.run.disabled, self.cancel.disabled = True, False
         self.status.content = f"running 0 of {len(combos)}..."
-        self._worker.start(self._work, document, combos)
+        self._worker.start(self._work, document, combos, handle)
         return True
+
+    def stop(self) -> None:
+        """Cancel: the sweep's workers are killed now; the panel says so when its thread has ended."""
+        handle = self._handle
+        if handle is not None:
+            self.cancel.disabled = True
+            self.status.content = "cancelling..."
+            handle.stop()
 
     def wait(self, timeout: float = 300.0) -> bool:
         return self._worker.wait(timeout)
 
-    def _work(self, document: dict, combos: list[dict]) -> None:
+    def _work(self, document: dict, combos: list[dict], handle) -> None:
+        def each(row: dict) -> None:
+            self.rows.append(row)
+            self.status.content = f"running {len(self.rows)} of {len(combos)}..."
+
         try:
-            with open_runner(max(1, min(len(combos), os.cpu_count() or 1))) as runner:
-                for row in runner.results(sweep.run_combination, document, combos):
-                    self.rows.append(row)
-                    self.status.content = f"running {len(self.rows)} of {len(combos)}..."
+            stopped = run_study(handle, sweep.run_combination, document, combos, each)
         except Exception as err:  # a broken pool: say so in the panel
             self.status.content = f"the sweep failed: {md_escape(err)}"
             return
         finally:
-            self.run.disabled = False
+            self._handle = None
+            self.run.disabled, self.cancel.disabled = False, True
+        if not self.rows:
+            self.status.content = f"**{md_escape(stopped or 'cancelled')}** before any combination finished."
+            return
         self.rows.sort(key=lambda r: tuple(r[n] for n in self.names))
-        self.status.content = self.table()
+        self.status.content = (f"**{md_escape(stopped)}** after {len(self.rows)} of {len(combos)}.\n\n"
+                               if stopped else "") + self.table()  # fmt: skip
         labels = tuple(self.label(r) for r in self.rows)
         self.choice.options = labels
         good = [r for r in self.rows if r["all_hold"] is True]
@@ -106,3 +129,12 @@ class TunePanel(Panel):
             if not self.edit(client, "set_param", name, float(row[name])):
                 return
         notify(client, "Applied", self.choice.value)
+
+
+def with_values(scenario: Scenario, combo: dict[str, float]) -> Scenario:
+    """The program with a combination's parameter values, for counting its work (the control period
+    changes the number of steps); unchanged where the values are out of range (that run is refused)."""
+    try:
+        return dataclasses.replace(scenario, params=dataclasses.replace(scenario.params, **combo))
+    except (TypeError, ValueError):
+        return scenario

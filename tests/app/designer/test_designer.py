@@ -337,13 +337,19 @@ def test_repair_panel_cancel_ends_the_search(designer):
     panel = designer.repair
     panel.budget.value = 600.0
     panel.find.value = True
+    deadline = time.monotonic() + 30
+    while not designer.session.studies.pids and time.monotonic() < deadline:  # its first run is under way
+        time.sleep(0.1)
     time.sleep(1.0)
+    clicked = time.monotonic()
     panel.cancel_button.value = True
+    assert panel.cancel_button.disabled  # at once, in the click
     assert panel.wait(20)
+    assert time.monotonic() - clicked < 5.0  # its runs are killed (issue 21 item 3), not waited for
     assert not panel.find.disabled and panel.cancel_button.disabled
-    assert panel.report is not None and panel.report.cancelled
+    assert panel.report is None or panel.report.cancelled  # None: killed during the program's own run
     assert "cancelled after" in panel.status.content
-    if not panel.report.fixes:  # no stale list of an earlier search's fixes
+    if panel.report is None or not panel.report.fixes:  # no stale list of an earlier search's fixes
         assert panel.choice.options == ("(find a fix first)",) and panel.apply.disabled
 
 

@@ -70,9 +70,9 @@ def test_robustness_tab_refuses_bad_magnitudes_and_a_second_study(designer):
     panel.runs.value = 2
     assert panel.start(None)
     assert not panel.start(None)  # one at a time
-    panel.cancel.value = True
+    panel.cancel.value = True  # the runs under way are killed: the panel says so (issue 21 item 3)
     assert panel.wait(120)
-    assert panel.summary is not None and panel.summary["runs"] >= 1
+    assert "cancelled" in panel.status.content and panel.cancel.disabled and not panel.run.disabled
 
 
 def test_robustness_histograms_have_titles_a_person_reads(designer):

@@ -1,0 +1,120 @@
+"""The work of a run, counted before it starts, and the limits it is held to (one home for REST, the
+designer's studies and the command line).
+
+The unit is the robot-evaluation: one robot (or one in-group graph edge) through one controller
+evaluation. A run's work is control steps x controller evaluations per step (1 for ZOH and ORCA, 4 x
+sub-steps for RK4) x (robots + in-group graph edges + EVAL_OVERHEAD). Each evaluation costs about the
+same per robot and per graph edge (the cross-group pairs come from a k-d tree within the radii; a worst
+case packed beyond that is caught by the wall-clock bound), plus a fixed overhead of about 250 robots
+(measured: ~1 us per robot or edge, ~250 us per evaluation of a 16-robot swarm).
+
+A study (robustness, a sweep, a repair search's verifying runs) is the sum of its runs' work.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+from core.model.scenario import Scenario
+
+EVAL_OVERHEAD = 250
+"""The fixed cost of one controller evaluation, in robot-equivalents (measured)."""
+
+
+def evaluations_per_step(scenario: Scenario) -> int:
+    """Controller evaluations per control step: 1 (ZOH, ORCA), 4 per sub-step for RK4."""
+    if scenario.controller == "crossing" and scenario.integration.method == "rk4":
+        return 4 * scenario.integration.substeps
+    return 1
+
+
+def step_work(scenario: Scenario) -> int:
+    """The work of one control step: evaluations per step x (robots + in-group edges + 250)."""
+    robots = sum(g.size for g in scenario.groups)
+    edges = sum(int(g.edges.shape[0]) for g in scenario.groups)
+    return evaluations_per_step(scenario) * (robots + edges + EVAL_OVERHEAD)
+
+
+def run_work(scenario: Scenario) -> int:
+    """The work of a run in robot-evaluations: steps x ``step_work``."""
+    return scenario.n_steps * step_work(scenario)
+
+
+def cost_sentence(scenario: Scenario) -> str:
+    """How one step's work is made up, as a person reads it."""
+    n = sum(g.size for g in scenario.groups)
+    edges = sum(int(g.edges.shape[0]) for g in scenario.groups)
+    return f"{evaluations_per_step(scenario)} controller evaluations per step x ({n} robots + {edges} graph edges + " \
+        f"{EVAL_OVERHEAD})"  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class WorkLimits:
+    """Bounds of the work, in robot-evaluations, with the names of the settings that hold them.
+
+    Attributes:
+        max_run_work: one run (``Settings.api_max_work``).
+        max_step_work: one control step of a run (``Settings.api_max_step_work``): a cancel and the
+            wall-clock bound take effect at the next step.
+        max_study_work: all the runs of one study together (``Settings.study_max_work``).
+    """
+
+    max_run_work: int
+    max_step_work: int
+    max_study_work: int
+
+
+@dataclasses.dataclass(frozen=True)
+class Refusal:
+    """Work over a limit: the setting's name, the work counted, the bound and a sentence saying so."""
+
+    limit: str
+    work: int
+    bound: int
+    message: str
+
+    def as_dict(self) -> dict:
+        return {"error": self.message, "limit": self.limit, "work": self.work, "max_work": self.bound}
+
+
+HINT = "fewer RK4 sub-steps, a shorter duration, or the command line for larger runs"
+
+
+def check_run(scenario: Scenario, limits: WorkLimits, what: str = "one request") -> Refusal | None:
+    """None when one run of ``scenario`` is within ``limits`` (per step and per run), else why not."""
+    per_step, work = step_work(scenario), run_work(scenario)
+    if work > limits.max_run_work:
+        sentence = f"{scenario.n_steps} steps x {cost_sentence(scenario)} = {work:,} robot-evaluations"
+        return Refusal("api_max_work", work, limits.max_run_work, f"too much work for {what}: {sentence}; the limit "
+                       f"is api_max_work = {limits.max_run_work:,} ({HINT})")  # fmt: skip
+    if per_step > limits.max_step_work:
+        sentence = f"{cost_sentence(scenario)} = {per_step:,} robot-evaluations"
+        return Refusal("api_max_step_work", per_step, limits.max_step_work, f"too much work for one control step: "
+                       f"{sentence}; the limit is api_max_step_work = {limits.max_step_work:,} ({HINT})")  # fmt: skip
+    return None
+
+
+def study_work(runs: Sequence[Scenario]) -> int:
+    """The work of a study: the sum of its runs' work."""
+    return sum(run_work(s) for s in runs)
+
+
+def check_study(runs: Sequence[Scenario], limits: WorkLimits, what: str = "the study") -> Refusal | None:
+    """None when every run of a study and their sum are within ``limits``, else the first limit it breaks.
+
+    Args:
+        runs: the programs the study would run, one per run (a repeated one for a study of one program).
+        limits: the bounds.
+        what: the study's name, for the sentence.
+    """
+    for k, scenario in enumerate(runs):
+        refusal = check_run(scenario, limits, f"run {k + 1} of {what}")
+        if refusal is not None:
+            return refusal
+    total = study_work(runs)
+    if total > limits.max_study_work:
+        return Refusal("study_max_work", total, limits.max_study_work, f"too much work for {what}: {len(runs)} runs, "
+                       f"{total:,} robot-evaluations in all; the limit is study_max_work = "
+                       f"{limits.max_study_work:,} (fewer runs, a shorter duration, or the command line)")  # fmt: skip
+    return None
