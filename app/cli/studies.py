@@ -10,10 +10,12 @@ import json
 import sys
 from pathlib import Path
 
-from app.cli.common import EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, EXIT_VIOLATION, error, load, perturbation
+from app.cli.common import EXIT_INVALID, EXIT_OK, EXIT_VIOLATION, error, load, perturbation
 from app.cli.options import COUNT, SECONDS, duration_parent, perturbation_parent, scenario_parent, workers_parent
+from app.stopping import stop_requests
 from core.files import run_writer, scenario_file
 from core.sim import stepper
+from core.studies import work
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -44,9 +46,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     except sweep.SweepError as err:
         error(str(err))
         return EXIT_INVALID
+    print(f"work: {work.study_work([work.with_params(scenario, c) for c in todo]):,} robot-evaluations "
+          "(core.studies.work)", file=sys.stderr)  # fmt: skip
     finished = 0
     try:
         with (
+            stop_requests(raise_at_once=True) as stop,  # Ctrl-C or SIGTERM: the workers killed, the rows kept
             open_runner(cpu_workers(args.workers), dask=args.dask) as runner,
             tqdm(total=len(todo), unit="run", file=sys.stderr, disable=None) as bar,
         ):
@@ -55,10 +60,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 finished += 1
                 bar.update(1)
     except KeyboardInterrupt:
-        print(
-            f"\ninterrupted: {finished} of {len(todo)} finished and kept in {csv_path}; rerun to go on", file=sys.stderr
-        )
-        return EXIT_INTERRUPTED
+        print(f"\nstopped by {stop.name}: {finished} of {len(todo)} finished and kept in {csv_path}; rerun to go on",
+              file=sys.stderr)  # fmt: skip
+        return stop.exit_code
     except (sweep.SweepError, RunnerError, OSError) as err:
         error(str(err))
         return EXIT_INVALID
@@ -97,9 +101,11 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     mode = "ZOH" if perturbed.perceives or scenario.integration.method == "zoh" else "RK4"
     print(f"{args.runs} runs of {scenario.name!r} (seed {args.seed}, {mode}): "
           f"{robustness.perturbation_text(perturbed.as_dict())}", file=sys.stderr)  # fmt: skip
+    print(f"work: {work.study_work([scenario] * len(todo)):,} robot-evaluations (core.studies.work)", file=sys.stderr)
     rows = []
     try:
         with (
+            stop_requests(raise_at_once=True) as stop,  # Ctrl-C or SIGTERM: the workers killed, the runs kept
             open_runner(cpu_workers(args.workers), dask=args.dask) as runner,
             tqdm(total=len(todo), unit="run", file=sys.stderr, disable=None) as bar,
         ):
@@ -108,8 +114,14 @@ def cmd_robustness(args: argparse.Namespace) -> int:
                 bar.update(1)
                 bar.set_postfix_str(f"all hold {sum(r['all_hold'] is True for r in rows)}/{len(rows)}")
     except KeyboardInterrupt:
-        print(f"\ninterrupted after {len(rows)} of {len(todo)} runs; nothing written", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        if rows:  # the runs that finished, and their summary (no figures, no worst run: the person is waiting)
+            robustness.write_rows(out / "runs.csv", rows)
+            so_far = robustness.study_summary(scenario, perturbed, args.seed, rows)
+            run_writer.write_json(out / "robustness.json", so_far)
+        kept = f"the {len(rows)} finished are written to {out / 'runs.csv'} and robustness.json" if rows else \
+            "nothing written"  # fmt: skip
+        print(f"\nstopped by {stop.name} after {len(rows)} of {len(todo)} runs: {kept}", file=sys.stderr)
+        return stop.exit_code
     except (RunnerError, OSError) as err:
         error(str(err))
         return EXIT_INVALID
@@ -152,15 +164,28 @@ def cmd_repair(args: argparse.Namespace) -> int:
     print(f"repairing {args.scenario}: budget {args.budget:g} s, every candidate simulated in full {where}",
           file=sys.stderr)  # fmt: skip
 
+    found: list[repair.Tried] = []
+
     def on_result(item: repair.Tried, done: int, queued: int) -> None:
+        if item.verdict.fixed:
+            found.append(item)
         print(f"[{done}/{queued}] {item.verdict.status:<7} cost {item.cost:.3g}: {item.candidate.describe()} "
               f"({item.verdict.wall_s:.1f} s)", file=sys.stderr, flush=True)  # fmt: skip
 
     try:
-        report = repair.repair(
-            scenario, budget=args.budget, workers=workers, dask=args.dask, fine=args.fine, keep=args.keep,
-            levers=args.lever or repair.LEVERS, param_grid=param_grid, on_result=on_result,
-        )  # fmt: skip
+        with stop_requests(raise_at_once=True) as stop:  # Ctrl-C or SIGTERM: the workers killed, a fix found kept
+            report = repair.repair(
+                scenario, budget=args.budget, workers=workers, dask=args.dask, fine=args.fine, keep=args.keep,
+                levers=args.lever or repair.LEVERS, param_grid=param_grid, on_result=on_result,
+            )  # fmt: skip
+    except KeyboardInterrupt:
+        kept = f"{args.out} not written"
+        if found:  # each was verified by its full runs
+            cheapest = min(found, key=lambda t: t.cost)
+            scenario_file.save_scenario(cheapest.candidate.apply(scenario), args.out)
+            kept = f"wrote the cheapest fix found so far ({cheapest.candidate.describe()}) to {args.out}"
+        print(f"\nstopped by {stop.name} after {len(found)} fix(es) found: {kept}", file=sys.stderr)
+        return stop.exit_code
     except stepper.SimulationRefused as err:
         error(str(err))
         return EXIT_VIOLATION

@@ -41,6 +41,16 @@ def run_work(scenario: Scenario) -> int:
     return scenario.n_steps * step_work(scenario)
 
 
+def with_params(scenario: Scenario, values: dict[str, float]) -> Scenario:
+    """The program with some parameter values changed (a sweep's combination), for counting its work: the
+    control period changes the number of steps. Unchanged where the values are not parameters or out of
+    range (that run is refused when it runs)."""
+    try:
+        return dataclasses.replace(scenario, params=dataclasses.replace(scenario.params, **values))
+    except (TypeError, ValueError):
+        return scenario
+
+
 def cost_sentence(scenario: Scenario) -> str:
     """How one step's work is made up, as a person reads it."""
     n = sum(g.size for g in scenario.groups)

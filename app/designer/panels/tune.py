@@ -3,16 +3,13 @@ that applies a chosen combination."""
 
 from __future__ import annotations
 
-import dataclasses
-
 import viser
 
 from app.designer.panels.base import Panel, Worker, begin_study, run_study
 from app.designer.scene import notify
 from app.designer.text import md_escape
 from core.files import scenario_file
-from core.model.scenario import Scenario
-from core.studies import sweep
+from core.studies import sweep, work
 
 MAX_COMBINATIONS = 36
 
@@ -51,7 +48,7 @@ class TunePanel(Panel):
             notify(client, "Cannot sweep", f"{len(combos)} combinations; at most {MAX_COMBINATIONS} here", error=True)
             return False
         scenario = self.session.document.scenario
-        handle = begin_study(self.session.studies, client, [with_values(scenario, c) for c in combos],
+        handle = begin_study(self.session.studies, client, [work.with_params(scenario, c) for c in combos],
                              "this sweep", self.status)  # fmt: skip
         if handle is None:
             return False
@@ -130,11 +127,3 @@ class TunePanel(Panel):
                 return
         notify(client, "Applied", self.choice.value)
 
-
-def with_values(scenario: Scenario, combo: dict[str, float]) -> Scenario:
-    """The program with a combination's parameter values, for counting its work (the control period
-    changes the number of steps); unchanged where the values are out of range (that run is refused)."""
-    try:
-        return dataclasses.replace(scenario, params=dataclasses.replace(scenario.params, **combo))
-    except (TypeError, ValueError):
-        return scenario
