@@ -5,7 +5,8 @@ the forkserver, the resource tracker and the run workers (about 290 MB) with PPI
 left the same; Ctrl-C printed two KeyboardInterrupt tracebacks from the workers. Here a real server
 with a run going is stopped by Ctrl-C (SIGINT to its whole process group, as a terminal sends it),
 SIGTERM and SIGKILL: within 10 s no process of its tree is left (read from /proc), the data folder is
-whole, and a new server on it starts.
+whole, and a new server on it starts. A designer study (the Robustness tab, clicked in headless
+Chromium) is going too: its workers are the server's pool's (``app.studies``), and end with it.
 """
 
 from __future__ import annotations
@@ -21,13 +22,17 @@ import pytest
 
 from core.files import scenario_file
 from tests.app.browser import (
+    CHROMIUM,
+    CHROMIUM_ARGS,
     api_url,
     get_json,
     massgame_command,
+    need_chromium,
     request_json,
     server_environment,
     serving,
     token_known,
+    wait_for,
 )
 from tests.proc import descendants, still_there
 
@@ -42,12 +47,12 @@ def wait_gone(tree: dict[int, int], seconds: float) -> dict[int, str]:
     return left
 
 
-def start_server(data: Path) -> tuple[subprocess.Popen, str]:
+def start_server(data: Path, scenario: str = "scenarios/experiment.json") -> tuple[subprocess.Popen, str]:
     """`massgame serve` in a process group of its own (so that Ctrl-C can be sent to the group, as a
     terminal does); its URL."""
     log = open(data.parent / f"serve-{time.monotonic_ns()}.log", "w+")  # noqa: SIM115 - read after it ends
     proc = subprocess.Popen(
-        [*massgame_command(), "serve", "scenarios/experiment.json", "--port", "0", "--data", str(data)],
+        [*massgame_command(), "serve", scenario, "--port", "0", "--data", str(data)],
         stdout=log, stderr=subprocess.STDOUT, text=True, env=server_environment(), start_new_session=True,
     )  # fmt: skip
     proc.log = log  # type: ignore[attr-defined]
@@ -65,11 +70,37 @@ def start_server(data: Path) -> tuple[subprocess.Popen, str]:
     pytest.fail("massgame serve printed no URL:\n" + log.read())
 
 
+def start_robustness_study(url: str):
+    """Open the designer in headless Chromium and click Run robustness (its runs: a minute or more each);
+    the Playwright objects, to stop after the server."""
+    from playwright.sync_api import sync_playwright
+
+    pw = sync_playwright().start()
+    browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+    page = browser.new_context(viewport={"width": 1400, "height": 900}).new_page()
+    page.goto(url)
+    page.wait_for_selector("canvas", timeout=60_000)
+    wait_for(lambda: page.get_by_role("button", name="Play").count() > 0, timeout=60)  # the panel is built
+    page.get_by_role("tab", name="Robustness").click(timeout=60_000)
+    page.get_by_role("button", name="Run robustness").click(timeout=60_000)
+    wait_for(lambda: page.get_by_text("running 0 of").count() > 0, timeout=30)
+    return pw, browser
+
+
+@pytest.mark.browser
 @pytest.mark.parametrize("stop", ["SIGINT", "SIGTERM", "SIGKILL"])
 def test_a_stopped_server_leaves_no_process_and_a_whole_data_folder(tmp_path, stop):
+    need_chromium()
     data = tmp_path / "data"
-    proc, url = start_server(data)
+    data.mkdir()
+    program = tmp_path / "long.json"
+    program.write_text(json.dumps(LONG_RUN))
+    proc, url = start_server(data, str(program))
+    pw = browser = None
     try:
+        before_study = descendants(proc.pid)
+        pw, browser = start_robustness_study(url)
+        wait_for(lambda: len(descendants(proc.pid)) > len(before_study), timeout=60)  # its workers run
         with token_known(url):
             status, saved = request_json("PUT", api_url(url, "/scenarios/kept"), LONG_RUN)
             assert status == 200, saved
@@ -91,6 +122,10 @@ def test_a_stopped_server_leaves_no_process_and_a_whole_data_folder(tmp_path, st
     finally:
         if proc.poll() is None:
             proc.kill()
+        if browser is not None:
+            browser.close()
+        if pw is not None:
+            pw.stop()
     proc.log.seek(0)
     output = proc.log.read()
     assert not left, f"{len(left)} process(es) of the server's tree left 10 s after it ended: {left}"
@@ -100,7 +135,7 @@ def test_a_stopped_server_leaves_no_process_and_a_whole_data_folder(tmp_path, st
         assert "Traceback" not in output and "KeyboardInterrupt" not in output, output
     # The data folder is whole: the saved scenario and the autosave read back, no temporary file is left.
     assert scenario_file.load_scenario(data / "scenarios" / "kept.json").name == LONG_RUN["name"]
-    assert scenario_file.load_scenario(data / "autosave.json").groups
+    assert scenario_file.load_scenario(data / "autosave.json").name == LONG_RUN["name"]
     assert not [p.name for p in data.rglob("*.tmp")]
     with serving(data=data) as (_, again):
         assert get_json(api_url(again, "/scenarios"))["scenarios"] == ["kept"]
