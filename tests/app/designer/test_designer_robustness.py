@@ -56,7 +56,9 @@ def test_robustness_tab_refuses_bad_magnitudes_and_a_second_study(designer):
     assert not panel.start(None)  # one at a time
     panel.cancel.value = True  # the runs under way are killed: the panel says so (issue 21 item 3)
     assert panel.wait(120)
-    assert "cancelled" in panel.status.content and panel.cancel.disabled and not panel.run.disabled
+    finished = panel.summary is not None and panel.summary["runs"] == 2  # two short runs may end before the click
+    assert finished or "cancelled" in panel.status.content, panel.status.content
+    assert panel.cancel.disabled and not panel.run.disabled
 
 
 def test_robustness_histograms_have_titles_a_person_reads(designer):
