@@ -30,7 +30,7 @@ from app import workers
 from app.settings import RUN_TIME_LIMIT, Settings
 from core.model.scenario import Scenario
 from core.studies import lifeline, work
-from core.studies.pool import WorkerPool
+from core.studies.pool import StudyCancelled, WorkerPool
 
 
 class RunTimeLimit(Exception):
@@ -90,6 +90,8 @@ class Study:
         self.cancelled = threading.Event()
 
     def submit(self, fn: Any, *args: Any, owner: object = None) -> Future:
+        if self.cancelled.is_set():  # a runner that goes on submitting after Cancel starts nothing more
+            raise StudyCancelled("the study was cancelled")
         return self._pool.submit(Bounded(fn, os.getpid(), self._time_limit), *args, owner=self)
 
     def cancel(self, owner: object = None) -> int:
