@@ -9,6 +9,7 @@ from pathlib import Path
 
 from app.cli.common import EXIT_BARRIER, EXIT_INVALID, EXIT_OK, EXIT_VIOLATION, error, load, progress, with_duration
 from app.cli.options import SUBSTEPS, duration_parent, number, out_folder, scenario_parent
+from app.stopping import stop_requests
 from core.checks import forecast, static
 from core.checks.summary import format_summary
 from core.files import run_writer, scenario_file
@@ -62,20 +63,33 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         return EXIT_INVALID
     what = "timeline.parquet/" + ("" if args.no_csv else " and timeline.csv")
     print(f"writing {what} to {out}: about {needed / 1e6:.0f} MB", file=sys.stderr)
-    bar, on_step = progress(int(round(duration / scenario.params.control_period)))
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        for stale in ("summary.json", "timeline.csv"):  # an earlier run's, which a killed run would seem to have
-            (out / stale).unlink(missing_ok=True)
-        atomic_write_text(out / "scenario.json", scenario_file.dumps(scenario, resolve_graphs=True))
-        run = stepper.simulate(scenario, on_step=on_step, record=out)
-    except stepper.SimulationRefused as err:
-        bar.close()
-        error(str(err))
-        return EXIT_VIOLATION
-    finally:
-        bar.close()
-    summary = run_writer.write_run(run, out, csv=not args.no_csv)
+    bar, show_step = progress(int(round(duration / scenario.params.control_period)))
+    with stop_requests() as stop:  # Ctrl-C or SIGTERM: the run ends at its next step, and is written
+
+        def on_step(info: stepper.StepInfo) -> bool:
+            show_step(info)
+            return not stop.requested
+
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+            for stale in ("summary.json", "timeline.csv"):  # an earlier run's, which a killed run would seem to have
+                (out / stale).unlink(missing_ok=True)
+            atomic_write_text(out / "scenario.json", scenario_file.dumps(scenario, resolve_graphs=True))
+            run = stepper.simulate(scenario, on_step=on_step, record=out)
+            bar.close()
+            summary = run_writer.write_run(run, out, csv=not args.no_csv)
+        except stepper.SimulationRefused as err:
+            error(str(err))
+            return EXIT_VIOLATION
+        except KeyboardInterrupt:  # a second stop while the run ended or was written
+            error(f"stopped by {stop.name} twice: the outputs in {out} may be incomplete")
+            return stop.exit_code
+        finally:
+            bar.close()
+    if stop.requested:
+        print(format_summary(summary))
+        error(f"stopped by {stop.name} at t = {run.t[-1]:g} s: the run so far is written to {out}")
+        return stop.exit_code
     print(format_summary(summary))
     csv_note = "" if args.no_csv else f"{out / 'timeline.csv'}, "
     print(f"wrote {csv_note}{out / 'timeline.parquet'}/, summary.json, scenario.json")

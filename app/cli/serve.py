@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from app import settings
 from app.cli.common import EXIT_INVALID, EXIT_OK, error, load, scenario_path
 from app.cli.options import SCENARIO_HELP, regular_file, whole
 
@@ -36,9 +37,10 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "scenario", nargs="?", help=SCENARIO_HELP + " to open (default: the unsaved work, else an empty stage)"
     )
-    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
-    p.add_argument("--port", type=whole(minimum=0, maximum=65535), default=8080,
-                   help="port (default 8080; 0 picks a free one)")  # fmt: skip
+    p.add_argument("--host", default=settings.HOST,
+                   help=f"address to listen on (default {settings.HOST}: this machine only)")  # fmt: skip
+    p.add_argument("--port", type=whole(minimum=0, maximum=65535), default=settings.PORT,
+                   help=f"port (default {settings.PORT}; 0 picks a free one)")  # fmt: skip
     p.add_argument("--data", help="data folder for saved scenarios and autosave (default ~/.local/share/massgame)")
     access = p.add_mutually_exclusive_group()
     access.add_argument("--token", help="the access token (default: $MASSGAME_TOKEN, else a random one per start)")
