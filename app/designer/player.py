@@ -55,6 +55,7 @@ class RunToken:
         self.dropped = False  # no longer the player's run
         self.ended = False  # its worker has returned
         self.static_flags = static_flags
+        self.checker = None  # the run's own checks (core.StepInfo.checker), from its first state on
         self.step_budget = 0
         self.computing = 0.0
         self.since = time.monotonic()
