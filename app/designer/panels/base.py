@@ -25,6 +25,24 @@ from core.model.scenario import Scenario
 from core.studies.runner import StudyCancelled, open_runner
 
 
+def fresh_preview(panel: Any, snap: Any) -> tuple | None:
+    """The preview a panel should draw now (render thread only), its old ghosts removed; None when there
+    is nothing new to draw (the same preview is on stage already, or none is for the program on stage).
+
+    The panel keeps ``preview`` = (revision, found, ...) or None (what it found: a fix, a pass-through's
+    lanes), ``preview_nodes`` (the handles drawn) and ``_drawn`` (the preview they show)."""
+    preview = panel.preview
+    shown = preview if preview is not None and preview[0] == snap.revision else None
+    key = None if shown is None else (shown[0], id(shown[1]))
+    if key == panel._drawn:
+        return None
+    panel._drawn = key
+    for handle in panel.preview_nodes:
+        handle.remove()
+    panel.preview_nodes = []
+    return shown
+
+
 class Panel:
     """A GUI panel wired to the session. Subclasses build handles in ``__init__`` and update them in
     ``refresh(kind)``; their callbacks call ``self.edit(...)``."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import viser
 
-from app.designer.panels.base import Panel, Worker
+from app.designer.panels.base import Panel, Worker, fresh_preview
 from app.designer.panels.repair import report_markdown
 from app.designer.scene import hex_rgb, notify
 from app.designer.text import md_escape
@@ -107,15 +107,7 @@ class PassThroughPanel(Panel):
 
     def draw_preview(self, scene: viser.SceneApi, snap) -> None:
         """The inserted keys' ghosts (render thread only); nothing once the program on stage is another."""
-        preview = self.preview
-        shown = preview if preview is not None and preview[0] == snap.revision else None
-        key = None if shown is None else (shown[0], id(shown[1]))
-        if key == self._drawn:
-            return
-        self._drawn = key
-        for handle in self.preview_nodes:
-            handle.remove()
-        self.preview_nodes = []
+        shown = fresh_preview(self, snap)
         if shown is None:
             return
         planned = shown[1].scenario

@@ -18,7 +18,7 @@ from concurrent.futures import CancelledError
 import numpy as np
 import viser
 
-from app.designer.panels.base import Panel, Worker, begin_study
+from app.designer.panels.base import Panel, Worker, begin_study, fresh_preview
 from app.designer.scene import hex_rgb, notify
 from app.designer.text import md_escape
 from core.files import scenario_file
@@ -186,15 +186,7 @@ class RepairPanel(Panel):
     def draw_preview(self, scene: viser.SceneApi, snap) -> None:
         """Draw the chosen fix's ghost paths into this person's scene (render thread only); nothing
         once the program on stage is not the one the fix was found for."""
-        preview = self.preview
-        shown = preview if preview is not None and preview[0] == snap.revision else None
-        key = None if shown is None else (shown[0], id(shown[1]))
-        if key == self._drawn:
-            return
-        self._drawn = key
-        for handle in self.preview_nodes:
-            handle.remove()
-        self.preview_nodes = []
+        shown = fresh_preview(self, snap)
         if shown is None:
             return
         _revision, tried, fixed = shown
