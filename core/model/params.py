@@ -142,6 +142,27 @@ class Params:
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
+class GainSchedule:
+    """The tracking gain schedule (an extension beyond the paper, ``core.control.schedule``): opt-in per scenario.
+
+    Each robot uses Table 1's tracking gains (``Params.c3z``, ``Params.c3v``) while it senses a robot of
+    another group within R_sense, and these stronger arrival gains otherwise, blended over ``blend_s``.
+
+    Attributes:
+        arrival_c3z: 1/s^2: the tracking position gain of a robot that senses no other group.
+        arrival_c3v: 1/s: the tracking velocity gain of a robot that senses no other group.
+        blend_s: s: the blend from Table 1's gains to the arrival gains takes this long (back: a tenth of it).
+    """
+
+    arrival_c3z: float = setting(0.05, "1/s^2: tracking position gain while the robot senses no other group")
+    arrival_c3v: float = setting(0.6, "1/s: tracking velocity gain while the robot senses no other group")
+    blend_s: float = setting(10.0, "s: the blend up to the arrival gains lasts this long (down: a tenth of it)")
+
+    def __post_init__(self) -> None:
+        check_settings(self, "gain_schedule")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
 class OrcaParams:
     """Settings of the ORCA baseline (RVO2 2.0.3), the paper's Experiment 2 comparison.
 

@@ -16,7 +16,17 @@ import scipy.sparse
 
 from core.model import graphs
 from core.model.desired_path import DesiredPath
-from core.model.params import BOOLEAN, POSITIVE_OR_NONE, OrcaParams, Params, RobotLimits, Rule, check_settings, setting
+from core.model.params import (
+    BOOLEAN,
+    POSITIVE_OR_NONE,
+    GainSchedule,
+    OrcaParams,
+    Params,
+    RobotLimits,
+    Rule,
+    check_settings,
+    setting,
+)
 
 IntegrationMethod = Literal["zoh", "rk4"]
 ControllerName = Literal["crossing", "orca"]
@@ -145,6 +155,8 @@ class Scenario:
         controller: ``"crossing"`` (eq. 57, the default) or ``"orca"`` (the RVO2 baseline).
         orca: settings of the ORCA baseline.
         robot: the real robots' limits (flags, and optional saturation).
+        gain_schedule: the tracking gain schedule (``core.control.schedule``); None (the default): Table 1's
+            gains throughout, as in the paper.
     """
 
     name: str
@@ -170,6 +182,7 @@ class Scenario:
     )
     orca: OrcaParams = dataclasses.field(default_factory=OrcaParams)
     robot: RobotLimits = dataclasses.field(default_factory=RobotLimits)
+    gain_schedule: GainSchedule | None = None
 
     def __post_init__(self) -> None:
         check_settings(self, "scenario")

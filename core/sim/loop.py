@@ -20,6 +20,7 @@ import scipy.spatial
 from core.checks import between_samples
 from core.control.controller import Controller, ControlOutput, Integrator
 from core.control.law import Plan
+from core.control.schedule import Blend
 from core.errors import BarrierError
 from core.geometry.desired import DesiredTrajectory
 from core.model.scenario import Scenario, Swarm, initial_state
@@ -164,6 +165,11 @@ class Loop:
         swarm: its robots.
         controller: what computes the inputs (``core.control.controller.Controller``).
         record: where the run record goes (``core.sim.recorder.Recorder``).
+
+    Attributes:
+        schedule: the tracking gain schedule's blend state (``core.control.schedule.Blend``), stepped once
+            per control period from the state and held over it (RK4 stages included); None when the
+            scenario has no ``gain_schedule`` or the controller owns its integration (ORCA has no c3z, c3v).
     """
 
     def __init__(self, scenario: Scenario, swarm: Swarm, controller: Controller, record=None) -> None:
@@ -180,10 +186,20 @@ class Loop:
         else:
             self.integrator = Rk4(scenario, lambda tau, z, v: self.control(z, v, self.plan(tau)).u)
         self.rec = Recorder(scenario, swarm, record)
+        gains = scenario.gain_schedule
+        self.schedule = None if gains is None or own is not None else Blend(gains, scenario.params, swarm.group_start)
 
     def plan(self, t: float) -> Plan:
-        """The desired values and sigma(t) at t (sigmadot None when no morph is under way)."""
-        return Plan.at(self.desired, t)
+        """The desired values and sigma(t) at t (sigmadot None when no morph is under way), with each robot's
+        scheduled tracking gains of the current period when the scenario has a gain schedule."""
+        plan = Plan.at(self.desired, t)
+        return plan if self.schedule is None else self.schedule.apply(plan)
+
+    def _period(self, z: Array, t: float) -> Plan:
+        """The plan of a control period's start: the schedule's blend stepped from what the robots sense at z."""
+        if self.schedule is not None:
+            self.schedule.step(z)
+        return self.plan(t)
 
     def control(self, z: Array, v: Array, plan: Plan) -> ControlOutput:
         """The controller's output at a finite state, its input finite."""
@@ -199,7 +215,7 @@ class Loop:
         scenario, ts = self.scenario, self.ts
         n_steps = scenario.n_steps
         z, v = self.integrator.start(*initial_state(scenario))
-        plan = self.plan(0.0)
+        plan = self._period(z, 0.0)
         stop: Stop | None = None
         try:
             out = self.control(z, v, plan)
@@ -218,7 +234,7 @@ class Loop:
                 break
             try:
                 z_next, v_next, u_applied = self.integrator.advance(t, z, v, out, plan)
-                plan = self.plan((k + 1) * ts)
+                plan = self._period(z_next, (k + 1) * ts)
                 out = self.control(z_next, v_next, plan)
             except StageBarrier as stage:
                 stop = self._stop(stage.t, stage.error)

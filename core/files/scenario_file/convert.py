@@ -12,7 +12,7 @@ from core.files.scenario_file.resolve import resolve_shapes
 from core.files.scenario_file.schema import ScenarioModel, ScenarioModel2, ShapeModel, point_list, points_array
 from core.model import graphs
 from core.model.desired_path import DesiredPath
-from core.model.params import OrcaParams, Params, RobotLimits
+from core.model.params import GainSchedule, OrcaParams, Params, RobotLimits
 from core.model.scenario import Group, Integration, Scenario, ShapeKey
 
 
@@ -87,6 +87,7 @@ def to_scenario(
         controller=model.controller,
         orca=OrcaParams(**model.orca.model_dump()),
         robot=RobotLimits(**model.robot.model_dump()),
+        gain_schedule=None if model.gain_schedule is None else GainSchedule(**model.gain_schedule.model_dump()),
     )
 
 

@@ -110,6 +110,13 @@ def to_document(scenario: Scenario, *, resolve_graphs: bool = False, version: in
             else bool(scenario.robot.saturate)
             for f in dataclasses.fields(scenario.robot)
         },
+        # Written only when set: a file without it runs Table 1's gains throughout (and reads in older versions).
+        **(
+            {}
+            if scenario.gain_schedule is None
+            else {"gain_schedule": {f.name: float(getattr(scenario.gain_schedule, f.name))
+                                    for f in dataclasses.fields(scenario.gain_schedule)}}
+        ),
         "groups": groups,
     }
 

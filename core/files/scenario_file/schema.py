@@ -14,7 +14,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_valida
 
 from core.files.scenario_file.limits import MAX_ROBOTS, MAX_TEXT_CHARS
 from core.model import graphs
-from core.model.params import OrcaParams, Params, RobotLimits, Rule
+from core.model.params import GainSchedule, OrcaParams, Params, RobotLimits, Rule
 from core.model.scenario import Integration, Scenario, ShapeKey
 
 FORMAT = "massgame.scenario/1"
@@ -104,6 +104,10 @@ ParamsModel = settings_model(Params, "ParamsModel", "Controller parameters (Tabl
 OrcaModel = settings_model(OrcaParams, "OrcaModel", "Settings of the ORCA baseline (core.model.params.OrcaParams).")
 RobotModel = settings_model(
     RobotLimits, "RobotModel", "The real robots' limits; null: none (core.model.params.RobotLimits)."
+)
+GainScheduleModel = settings_model(
+    GainSchedule, "GainScheduleModel",
+    "The tracking gain schedule, beyond the paper (core.model.params.GainSchedule); absent or null: Table 1's gains.",
 )
 IntegrationModel = settings_model(
     Integration, "IntegrationModel", "Integration of the loop (core.model.scenario.Integration)."
@@ -227,6 +231,9 @@ class ScenarioModel(_Strict):
     controller: _scenario_field("controller")  # type: ignore[valid-type]
     orca: OrcaModel = Field(default_factory=OrcaModel)
     robot: RobotModel = Field(default_factory=RobotModel)
+    gain_schedule: GainScheduleModel | None = Field(  # type: ignore[valid-type]
+        None, description="Table 1's tracking gains while a robot senses another group, arrival gains otherwise"
+    )
     groups: list[GroupModel] = Field(description="the swarms; may be empty while a program is drawn")
 
 
