@@ -243,6 +243,9 @@ class PerceivingController:
         self._broadcast: dict[int, Array] = {}
         self._last_dsc = np.zeros((n, 2))
         self.events = Events()
+        # (N,) whether each robot perceived a robot of another group within R_sense at the last input
+        # (None before the first): what the gain schedule (core.control.schedule) steps on.
+        self.senses_other_group: npt.NDArray[np.bool_] | None = None
 
     # -- the graph ------------------------------------------------------------------------------
 
@@ -415,6 +418,7 @@ class PerceivingController:
         cross = swarm.group_of.take(obs) != swarm.group_of.take(tgt)
         approaching = d[:, 0] * rel_vel[:, 0] + d[:, 1] * rel_vel[:, 1] > 0.0
         sensed = np.flatnonzero(clear & cross & approaching & (dist < p.sense_radius))
+        self.senses_other_group = np.bincount(obs[cross & (dist < p.sense_radius)], minlength=n) > 0
         s_d, s_dist, s_rel = np.take(d, sensed, axis=0), dist[sensed], np.take(rel_vel, sensed, axis=0)
         snapshot = law.Snapshot(
             z, v, plan, mix, mix_rate, self.laplacian,

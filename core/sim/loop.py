@@ -168,7 +168,8 @@ class Loop:
 
     Attributes:
         schedule: the tracking gain schedule's blend state (``core.control.schedule.Blend``), stepped once
-            per control period from the state and held over it (RK4 stages included); None when the
+            per control period from the state (a perceiving controller: from what its robots perceived,
+            ``senses_other_group``) and held over it (RK4 stages included); None when the
             scenario has no ``gain_schedule`` or the controller owns its integration (ORCA has no c3z, c3v).
     """
 
@@ -198,7 +199,13 @@ class Loop:
     def _period(self, z: Array, t: float) -> Plan:
         """The plan of a control period's start: the schedule's blend stepped from what the robots sense at z."""
         if self.schedule is not None:
-            self.schedule.step(z)
+            # A perceiving controller's robots step on what they perceived at the last input (one period
+            # old); the exact controller's, and every robot's first period, on the state itself.
+            perceived = getattr(self.controller, "senses_other_group", None)
+            if perceived is None:
+                self.schedule.step(z)
+            else:
+                self.schedule.update(perceived)
         return self.plan(t)
 
     def control(self, z: Array, v: Array, plan: Plan) -> ControlOutput:

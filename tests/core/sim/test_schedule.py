@@ -10,6 +10,7 @@ import pytest
 
 from core.control import schedule
 from core.control.controller import CrossingController
+from core.control.perception import PerceivingController, Perturbation, Streams
 from core.files import scenario_file
 from core.model.scenario import Swarm
 from core.sim import stepper
@@ -36,10 +37,10 @@ def crossing(gain_schedule=None, duration=90.0):
     )  # fmt: skip
 
 
-def gains_run(sc):
+def gains_run(sc, controller=None):
     """The run and, per state, the (N,) c3z and c3v the loop used for the input of that state."""
     swarm = Swarm.from_scenario(sc)
-    loop = Loop(sc, swarm, CrossingController(sc.params, swarm, sc.robot))
+    loop = Loop(sc, swarm, controller or CrossingController(sc.params, swarm, sc.robot))
     c3z, c3v, sensing = [], [], []
 
     def on_step(info):
@@ -49,6 +50,14 @@ def gains_run(sc):
 
     run = loop.run(on_step)
     return run, np.array(c3z), np.array(c3v), np.array(sensing)
+
+
+def true_sensing(run, sc, radius=None):
+    """(S, N) whether each robot has a robot of another group within radius (default R_sense) at each state."""
+    group_of = Swarm.from_scenario(sc).group_of
+    d = np.linalg.norm(run.z[:, :, None, :] - run.z[:, None, :, :], axis=3)
+    cross = group_of[:, None] != group_of[None, :]
+    return ((d < (sc.params.sense_radius if radius is None else radius)) & cross).any(axis=2)
 
 
 def settled_at(run, tolerance):
@@ -105,11 +114,7 @@ def test_robots_that_sense_another_group_use_table_1_gains():
     # Both phases happen: arrival gains while apart, sensing while crossing.
     assert c3z.max() > 0.9 * BLOCK["arrival_c3z"] and sensing.any()
     # Sensed from the recorded positions, independently of the schedule's own test.
-    z = run.z
-    group_of = Swarm.from_scenario(sc).group_of
-    d = np.linalg.norm(z[:, :, None, :] - z[:, None, :, :], axis=3)
-    cross = group_of[:, None] != group_of[None, :]
-    senses = ((d < p.sense_radius) & cross).any(axis=2)
+    senses = true_sensing(run, sc)
     np.testing.assert_array_equal(senses, sensing)
     # A robot that has sensed another group for a whole fall (a tenth of the blend) is at Table 1's gains.
     fall = int(round(schedule.DROP_FRACTION * BLOCK["blend_s"] / p.control_period))
@@ -118,7 +123,7 @@ def test_robots_that_sense_another_group_use_table_1_gains():
     np.testing.assert_array_equal(c3z[held], p.c3z)
     np.testing.assert_array_equal(c3v[held], p.c3v)
     # And inside R_safe of another group every robot is at Table 1's gains.
-    close = ((d < p.safe_radius) & cross).any(axis=2)
+    close = true_sensing(run, sc, p.safe_radius)
     np.testing.assert_array_equal(c3z[close], p.c3z)
 
 
@@ -137,3 +142,15 @@ def test_the_blend_changes_u_only_by_its_rate():
     assert caused.max() > 0.0  # the gains did change
     # rate = 0.15: a step of u at most 15 % of the jump a switch of gains at once would make.
     assert np.all(caused <= bound + 1e-15), float((caused - bound).max())
+
+
+def test_perceiving_robots_schedule_on_what_they_perceive():
+    sc = crossing(BLOCK)
+    # Perception without noise or delay: each robot sees the true state, and steps its blend on what
+    # it perceived at its last input, one period old (the first period: the state itself).
+    run, c3z, _, sensing = gains_run(sc, PerceivingController(sc, Perturbation(), Streams.of(0, 0)))
+    assert run.stop is None
+    truth = true_sensing(run, sc)
+    np.testing.assert_array_equal(sensing[1:], truth[:-1])
+    assert (truth[1:] != truth[:-1]).any()  # the lag shows: robots start and stop sensing in this run
+    assert c3z.max() > 0.9 * BLOCK["arrival_c3z"] and c3z.min() == sc.params.c3z
