@@ -169,8 +169,12 @@ def test_the_mass_game_preset_in_the_designer(make_designer):
     start = 0
     for g, doc in zip(scenario.groups, document.doc["groups"], strict=True):
         t_1 = doc["shapes"][1]["time"]
-        waypoints = [w for w in doc["path"]["waypoints"] if w["t"] <= t_1]  # step paths: the last one holds
-        assert doc["path"]["interpolation"] == "step"
+        waypoints = [w for w in doc["path"]["waypoints"] if w["t"] <= t_1]
+        # A step path holds its last waypoint at or before t_1; a timed (or smooth) one passes each
+        # waypoint at its time and rests at its last: either way the centre at t_1 is that waypoint
+        # when t_1 is at a waypoint or after the last one (mass-game's groups arrive at 90 s).
+        last = doc["path"]["waypoints"][-1]["t"]
+        assert doc["path"]["interpolation"] == "step" or t_1 >= last or waypoints[-1]["t"] == t_1
         centre = np.array(waypoints[-1]["at"])
         mine = ghosts[start : start + g.size] - centre
         start += g.size
