@@ -41,7 +41,7 @@ class PlaybackPanel(Panel):
         self.buttons = gui.add_button_group("Run", ("Play", "Pause", "Step", "Restart"))
         self.speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value="x1")
         self.time = gui.add_slider("Time (s)", 0.0, 1.0, 0.1, 0.0, hint="Scrub back through what has been computed")
-        self._marks: tuple[Any, ...] | None = ()
+        self._shown_marks: tuple[Any, ...] | None = ()
         self.compare = gui.add_checkbox(
             "Compare with ORCA",
             False,
@@ -80,8 +80,8 @@ class PlaybackPanel(Panel):
                 self.time.max = max(scenario.duration, ts)
                 self.time.step = ts
             marks = key_marks(scenario, snap.pictures)
-            if marks != self._marks:  # the program's key times, then a picture's verdict as it comes
-                self._marks = marks
+            if marks != self._shown_marks:  # the program's key times, then a picture's verdict as it comes
+                self._shown_marks = marks
                 viser_compat.set_slider_marks(self.time, marks)  # viser 1.1.1: a private prop
             frame = snap.frames.at(s.view_frame)
             t = frame.t if frame is not None else 0.0

@@ -234,8 +234,7 @@ def test_the_storyboard_tab_lists_each_picture_and_the_slider_marks_a_late_one(d
     assert found["stood_at"] == stood and found["late_s"] == pytest.approx(stood - 60.0)
     table = designer.storyboard.pictures.content
     assert "| g | 1 | 60 |" in table and f"| {stood:g} |" in table and f"late by {stood - 60.0:g} s" in table
-    (mark,) = designer.playback.time._marks
-    assert mark.value == 60.0 and mark.label == f"60 s late +{stood - 60.0:g} s"
+    assert viser_compat.marks_of(designer.playback.time) == [(60.0, f"60 s late +{stood - 60.0:g} s")]
     # The stage's ghosts show where the picture should be while it holds (at t = 100 s: on the path's point).
     session.show_frame(1000)
     designer.render_now()
