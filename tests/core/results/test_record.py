@@ -193,6 +193,7 @@ def test_sweeps_keep_no_timelines(tmp_path, monkeypatch):
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where temporary records would go
     document = json.loads(EXPERIMENT.read_text())
     document["duration"] = 2.0
+    document["settle_time"] = 0.5  # (8)'s window: the last 0.5 s, where the gain has told
     combo = {"c3z": 0.01}  # twice the file's tracking gain: another run than the file's
     row = sweep.run_combination(document, combo)
     assert not list(tmp_path.glob("massgame-run-*"))  # no record was written, not even a temporary one
@@ -200,20 +201,24 @@ def test_sweeps_keep_no_timelines(tmp_path, monkeypatch):
     run = core.simulate(core.files.scenario_file.scenario_from_data(varied))  # a plain run does write one
     assert len(list(tmp_path.glob("massgame-run-*"))) == 1
     # The row, kept without a record, is this combination's run: its figures recomputed from the positions
-    # the plain run recorded (z^d never changes in this program, so the peak of (8) is since t = 0; 2 s
-    # are far too short for the error to fall to 1 % of it).
+    # the plain run recorded. (8)'s figure is the farthest robot from its desired position over the final
+    # settle window (the last 0.5 s), far beyond the tolerance so soon after the start.
+    scenario = core.files.scenario_file.scenario_from_data(varied)
     z, z_d = run.z, run.z_d
     gap = min(pdist(z_k).min() for z_k in z)
-    error = np.sqrt(((z - z_d) ** 2).sum(axis=(1, 2)))
+    farthest = np.linalg.norm(z - z_d, axis=2).max(axis=1)  # (S,) the farthest robot of each state
+    window = run.t >= run.t[-1] - scenario.settle_time - 1e-9
+    worst = farthest[window].max()
     assert row["stop"] == "" and row["min_distance"] == pytest.approx(gap, rel=1e-12)
-    assert row["final_tracking_error"] == pytest.approx(error[-1], rel=1e-12)
+    assert row["tracking_worst_m"] == pytest.approx(worst, rel=1e-12)
     assert row["holds_7"] is bool(gap >= 2 * document["params"]["robot_radius"])
-    assert error[-1] > 0.01 * error.max() and row["holds_8"] is False and row["all_hold"] is False
+    assert worst > scenario.tracking_tolerance_m and row["holds_8"] is False and row["all_hold"] is False
     run.close()
     assert not list(tmp_path.glob("massgame-run-*"))
     bare = core.simulate(core.files.scenario_file.scenario_from_data(document), record=False)
     assert bare.min_distance.shape == (21,) and core.summarize(bare)["n_steps"] == 20
-    assert bare.tracking_error[-1] != pytest.approx(row["final_tracking_error"], rel=1e-6)  # the file's gain
+    bare_worst = core.summarize(bare)["conditions"]["tracking"]["worst_m"]
+    assert bare_worst != pytest.approx(row["tracking_worst_m"], rel=1e-6)  # the file's gain, another run
     with pytest.raises(NoTimeline, match="record=False"):
         bare.z  # noqa: B018
 
