@@ -45,6 +45,11 @@ WALL = 1.5
 FAST = 0.8
 """m/s: a pair whose robots come inside R_safe at a relative speed above this is expected to break anyway."""
 
+MAX_FORECAST_GROUPS = 100
+"""groups: above this many the forecast is not made (a warning says so). It compares every pair of
+groups in Python (4,950 pairs at 100 groups); a program of 2,000 groups would keep ``check`` busy for
+minutes, and a mass game has a handful of groups."""
+
 
 @dataclasses.dataclass(frozen=True)
 class Forecast:
@@ -144,6 +149,9 @@ def crossing_flags(scenario: Scenario) -> list[Flag]:
     """
     if scenario.controller != "crossing" or len(scenario.groups) < 2:
         return []
+    if len(scenario.groups) > MAX_FORECAST_GROUPS:
+        why = f"{len(scenario.groups)} groups, over the limit of {MAX_FORECAST_GROUPS} it compares pair by pair"
+        return [Flag("crossing", 0.0, 0.0, (), f"the crossing forecast was not made: {why}", severity="warning")]
     try:
         prediction = crossings.predict(scenario)
     except ValueError as err:

@@ -35,3 +35,18 @@ def test_groups_that_pass_apart_are_not_warned():
         duration=60.0,
     )
     assert forecast.crossing_flags(sc) == []
+
+
+def test_a_program_of_many_groups_is_not_forecast_and_says_so():
+    """The forecast compares every pair of groups: over MAX_FORECAST_GROUPS it is not made (a warning),
+    so ``massgame check`` of 2,000 small groups ends (it ran for minutes before)."""
+    from core.checks import forecast as fc
+    from core.files import scenario_file
+
+    n = fc.MAX_FORECAST_GROUPS + 1
+    groups = [{"name": f"g{k}", "formation": [[0.0, 0.0], [0.3, 0.0]], "graph": "path", "start": [3.0 * k, 0.0],
+               "path": {"waypoints": [{"t": 0, "at": [3.0 * k, 0.0]}]}} for k in range(n)]  # fmt: skip
+    scenario = scenario_file.scenario_from_data({"format": "massgame.scenario/1", "name": "many", "duration": 10.0,
+                                                 "groups": groups})  # fmt: skip
+    (flag,) = fc.crossing_flags(scenario)
+    assert flag.severity == "warning" and f"{n} groups, over the limit of {fc.MAX_FORECAST_GROUPS}" in flag.detail
