@@ -40,7 +40,7 @@ SETTLE = 170.0
 peak since z^d last changed) needs about 4.6 time constants of the tracking loop's slow pole (~30 s here)."""
 STATEMENT = (
     "What a run shows (the test suite checks this against a fresh run): at 10 Hz (ZOH): (6) holds, (7) holds, "
-    "(8) holds; stop: none; flags: none; every picture is reached."
+    "(8) holds; stop: none; flags: graph; every picture stands at its place on time."
 )
 
 

@@ -205,7 +205,8 @@ def _recompute(run: dict) -> tuple[dict[str, str], set[str], dict]:
             at = int(np.argmax(t >= key["time"] - 1e-9))
             wanted = z_d[at, members]
             assert same_set(wanted - wanted.mean(axis=0), targets[k]) < 1e-6, f"{g['name']} key {k}: not its shape"
-            np.testing.assert_allclose(wanted.mean(axis=0), path_point(g, t[at]), atol=1e-9)
+            if not key.get("transit"):  # a pass-through's lanes are passed through while the path moves
+                np.testing.assert_allclose(wanted.mean(axis=0), path_point(g, t[at]), atol=1e-9)
             if k == 0:
                 first = wanted
                 continue
