@@ -64,7 +64,7 @@ def nav_pages(text: str) -> list[str]:
 
 def slug(heading: str) -> str:
     """The anchor MkDocs' toc makes of a heading (Python-Markdown's default slugify)."""
-    text = re.sub(r"[`*_]", "", heading).strip().lower()
+    text = re.sub(r"[`*]", "", heading).strip().lower()  # (an underscore in code, `gain_schedule`, stays)
     text = re.sub(r"[^\w\s-]", "", text)
     return re.sub(r"[-\s]+", "-", text).strip("-")
 
