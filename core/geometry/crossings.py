@@ -21,6 +21,7 @@ import functools
 
 import numpy as np
 import numpy.typing as npt
+import scipy.spatial
 
 from core.geometry.storyboard import Formation
 from core.model.desired_path import DesiredPath
@@ -59,31 +60,46 @@ class Prediction:
         """``group_circles`` of this prediction (computed once)."""
         return group_circles(self)
 
-    def states(self, samples: npt.NDArray[np.int64]) -> tuple[Array, Array]:
-        """((S, N, 2) positions, m; (S, N, 2) velocities, m/s) of every robot at these samples.
+    def states(self, samples: npt.NDArray[np.int64], rows: npt.NDArray[np.int64] | None = None) -> tuple[Array, Array]:
+        """((S, R, 2) positions, m; (S, R, 2) velocities, m/s) of robots ``rows`` (default all N) at these samples.
 
         sigma(t) is evaluated once per phase between morph boundaries, sample by sample only during morphs.
         """
         samples = np.asarray(samples, dtype=np.int64)
+        rows = np.arange(self.swarm.n_robots) if rows is None else np.asarray(rows, dtype=np.int64)
         t = self.t[samples]
-        of = self.swarm.group_of
-        z = self.reference[:, samples].transpose(1, 0, 2)[:, of]
-        v = self.velocity[:, samples].transpose(1, 0, 2)[:, of]
+        groups, of = np.unique(self.swarm.group_of[rows], return_inverse=True)  # only these groups' samples
+        z = self.reference[groups][:, samples].transpose(1, 0, 2)[:, of.reshape(-1)]
+        v = self.velocity[groups][:, samples].transpose(1, 0, 2)[:, of.reshape(-1)]
         formation = self.formation
         if formation.static:
-            return z + formation(0.0)[0], v
+            return z + self._static_sigma[rows], v
         moving = np.zeros(len(t), dtype=bool)
         for m in formation.morphs:
             moving |= (t >= m.t_start) & (t < m.t_end)
         phase = np.searchsorted(formation.boundaries, t, side="right")
         for ph in np.unique(phase[~moving]):
             where = np.flatnonzero((phase == ph) & ~moving)
-            z[where] += formation(float(t[where[0]]))[0]
+            z[where] += self._phase_sigma(float(t[where[0]]))[rows]
         for k in np.flatnonzero(moving):
             sigma, sigma_dot, _ = formation(float(t[k]))
-            z[k] += sigma
-            v[k] += sigma_dot
+            z[k] += sigma[rows]
+            v[k] += sigma_dot[rows]
         return z, v
+
+    @functools.cached_property
+    def _static_sigma(self) -> Array:
+        """(N, 2) sigma of a formation that never morphs, m (every pair's ``states`` reads it)."""
+        return self.formation(0.0)[0]
+
+    def _phase_sigma(self, t: float) -> Array:
+        """(N, 2) sigma(t) at a time outside every morph, m: the same for the whole phase, so kept per phase
+        (``meetings`` asks for it once per pair of groups)."""
+        phase = int(np.searchsorted(self.formation.boundaries, t, side="right"))
+        cache = self.__dict__.setdefault("_phases", {})
+        if phase not in cache:
+            cache[phase] = self.formation(t)[0]
+        return cache[phase]
 
     def positions(self, k: int) -> Array:
         """(N, 2) every robot's predicted position at sample k, m."""
@@ -379,9 +395,10 @@ def pair_contact(prediction: Prediction, a: int, b: int, scenario: Scenario, *, 
         nan = float("nan")
         none = np.zeros((0, 2), np.int64)
         return Contact(float("inf"), nan, (-1, -1), nan, nan, nan, nan, nan, none, none, stride)
-    z, v = prediction.states(samples)
+    z, v = prediction.states(samples, np.concatenate([rows_a, rows_b]))
+    m_a = len(rows_a)
     return contact(
-        z[:, rows_a], z[:, rows_b], v[:, rows_a], v[:, rows_b], prediction.t[samples],
+        z[:, :m_a], z[:, m_a:], v[:, :m_a], v[:, m_a:], prediction.t[samples],
         safe_radius=p.safe_radius, sense_radius=p.sense_radius, rows_a=rows_a, rows_b=rows_b, stride=stride,
     )  # fmt: skip
 
@@ -400,7 +417,9 @@ def _episodes(samples: npt.NDArray[np.int64]) -> list[npt.NDArray[np.int64]]:
     return np.split(samples, cuts)
 
 
-def meetings(scenario: Scenario, prediction: Prediction | None = None) -> list[Meeting]:
+def meetings(
+    scenario: Scenario, prediction: Prediction | None = None, *, max_pairs: int | None = None
+) -> list[Meeting]:
     """Every time two groups' predicted robots come within R_sense of each other, in order of first contact.
 
     A pair that meets, parts and meets again gives one meeting each time (each run of samples at which
@@ -409,18 +428,74 @@ def meetings(scenario: Scenario, prediction: Prediction | None = None) -> list[M
     Args:
         scenario: the program.
         prediction: its ``predict``, when made already.
+        max_pairs: refuse (ValueError) when more pairs of groups than this come within R_sense (their circles).
     """
     prediction = prediction if prediction is not None else predict(scenario)
     found = []
-    n = len(scenario.groups)
-    for a in range(n):
-        for b in range(a + 1, n):
-            for run in _episodes(_window_samples(prediction, a, b, scenario.params.sense_radius)):
-                c = pair_contact(prediction, a, b, scenario, samples=run)
-                if not c.meets:
-                    continue
-                k = int(np.searchsorted(prediction.t, c.t_closest - 1e-9))
-                rel = prediction.velocity[a, k] - prediction.velocity[b, k]
-                keys = (key_at(scenario, a, c.t_closest), key_at(scenario, b, c.t_closest))
-                found.append(Meeting((a, b), c, rel, keys))
+    windows = window_pairs(prediction, scenario.params.sense_radius, max_pairs=max_pairs)
+    for (a, b), samples in sorted(windows.items()):
+        for run in _episodes(samples):
+            c = pair_contact(prediction, a, b, scenario, samples=run)
+            if not c.meets:
+                continue
+            k = int(np.searchsorted(prediction.t, c.t_closest - 1e-9))
+            rel = prediction.velocity[a, k] - prediction.velocity[b, k]
+            keys = (key_at(scenario, a, c.t_closest), key_at(scenario, b, c.t_closest))
+            found.append(Meeting((a, b), c, rel, keys))
     return sorted(found, key=lambda m: (m.contact.t_sense, m.groups))
+
+
+WINDOW_BLOCK = 64
+"""Control steps per block of ``window_pairs``' search (each group's swept box over a block)."""
+
+
+def window_pairs(
+    prediction: Prediction, reach: float, *, max_pairs: int | None = None
+) -> dict[tuple[int, int], npt.NDArray[np.int64]]:
+    """Every pair of groups (a < b) whose circles come within ``reach`` of each other, with those samples
+    (what ``_window_samples`` gives for the pair; pairs without such samples left out).
+
+    Not pair by pair: over each block of WINDOW_BLOCK samples every group's circles sweep a box; a k-d tree
+    of the boxes' centres finds the pairs whose boxes come within ``reach``, and only those pairs' circles are
+    compared, sample by sample, all pairs of a block in one array.
+
+    Raises:
+        ValueError: more than ``max_pairs`` pairs (when given), as soon as that many are found.
+    """
+    centre, radius = prediction.circles
+    n, steps = radius.shape
+    if n < 2 or not steps:
+        return {}
+    found: dict[tuple[int, int], list[npt.NDArray[np.int64]]] = {}
+    too_many = f"more than {max_pairs} pairs of groups come within {reach:g} m of each other (R_sense)"
+    for lo in range(0, steps, WINDOW_BLOCK):
+        hi = min(lo + WINDOW_BLOCK, steps)
+        c, r = centre[:, lo:hi], radius[:, lo:hi]
+        box_lo, box_hi = (c - r[..., None]).min(axis=1), (c + r[..., None]).max(axis=1)  # (n, 2)
+        middle, half = 0.5 * (box_lo + box_hi), 0.5 * (box_hi - box_lo)
+        diagonal = np.hypot(half[:, 0], half[:, 1])
+        pairs = scipy.spatial.cKDTree(middle).query_pairs(2.0 * float(diagonal.max()) + reach, output_type="ndarray")
+        if not len(pairs):
+            continue
+        ia, ib = pairs[:, 0], pairs[:, 1]
+        # the boxes' gap along each axis; a pair whose boxes are farther apart than reach cannot come closer
+        gap_xy = np.maximum(np.abs(middle[ia] - middle[ib]) - half[ia] - half[ib], 0.0)
+        keep = np.hypot(gap_xy[:, 0], gap_xy[:, 1]) < reach
+        ia, ib = ia[keep], ib[keep]
+        per = max(1, CONTACT_CHUNK // (hi - lo))
+        for start in range(0, len(ia), per):
+            a, b = ia[start : start + per], ib[start : start + per]
+            # the same formula as _window_samples, so the same samples
+            gap = np.linalg.norm(centre[a, lo:hi] - centre[b, lo:hi], axis=2) - radius[a, lo:hi] - radius[b, lo:hi]
+            p, k = np.nonzero(gap < reach)  # p ascending
+            if not len(p):
+                continue
+            hits, first = np.unique(p, return_index=True)
+            if max_pairs is not None and max(len(found), len(hits)) > max_pairs:
+                raise ValueError(too_many)
+            for q, ks in zip(hits.tolist(), np.split(k, first[1:]), strict=True):
+                key = (int(min(a[q], b[q])), int(max(a[q], b[q])))
+                found.setdefault(key, []).append(lo + ks)
+            if max_pairs is not None and len(found) > max_pairs:
+                raise ValueError(too_many)
+    return {key: np.sort(np.concatenate(parts)) for key, parts in found.items()}

@@ -121,7 +121,8 @@ def delayed_path(path: DesiredPath, start: float, delay: float, until: float, ho
     )
 
 
-def _same_positions(old: DesiredPath, new: DesiredPath, spans: list[tuple[float, float]], ts: float) -> bool:
+def same_positions(old: DesiredPath, new: DesiredPath, spans: list[tuple[float, float]], ts: float) -> bool:
+    """Whether the two paths are at the same place (to 1e-9 m) at every control period of the spans (``protected``)."""
     for lo, hi in spans:
         for t in np.arange(lo, hi + 0.5 * ts, ts):
             if np.abs(old.evaluate(float(t))[0] - new.evaluate(float(t))[0]).max() > 1e-9:
@@ -129,7 +130,8 @@ def _same_positions(old: DesiredPath, new: DesiredPath, spans: list[tuple[float,
     return True
 
 
-def _peak_speed(path: DesiredPath, lo: float, hi: float, ts: float) -> float:
+def peak_speed(path: DesiredPath, lo: float, hi: float, ts: float) -> float:
+    """The path's highest speed over [lo, hi), sampled every ``ts`` s, m/s."""
     return max((float(np.hypot(*path.evaluate(float(t))[1])) for t in np.arange(lo, hi, ts)), default=0.0)
 
 
@@ -176,11 +178,11 @@ def _wait_for(scenario, prediction, g: int, until_free: float, first: crossings.
     else:
         hold = path.evaluate(start)[0]
     new = delayed_path(path, start, need, until, hold)
-    if not _same_positions(path, new, spans, ts):
+    if not same_positions(path, new, spans, ts):
         return f"{group.name} cannot wait for the others without moving a picture it promises"
     limit = scenario.robot.max_speed
     if limit is not None and path.interpolation != "step":
-        peak = _peak_speed(new, start, until, ts)
+        peak = peak_speed(new, start, until, ts)
         if peak > limit:
             return (
                 f"{group.name} would have to travel at {peak:.2f} m/s after waiting {need:g} s, over its robots' "

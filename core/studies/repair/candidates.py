@@ -13,12 +13,14 @@ import numpy as np
 from core.geometry.desired import DesiredTrajectory
 from core.model.params import Params
 from core.model.scenario import Group, Scenario, Swarm, initial_state
+from core.studies import sequencing
 from core.studies.repair.changes import (
     LEVERS,
     Array,
     Candidate,
     Change,
     RepairError,
+    caught_up_path,
     group_moves,
     move_ends,
     moves,
@@ -90,6 +92,66 @@ def _clear(scenario: Scenario, group: Group, staging: Array, t0: float, t1: floa
     return True
 
 
+def is_storyboard(scenario: Scenario) -> bool:
+    """Whether the program has pictures (format 2 keys after key 0): then no lever may move a key."""
+    return any(len(g.keys) > 1 for g in scenario.groups)
+
+
+def caught_up(scenario: Scenario, change: Change) -> Change | str:
+    """A stagger or staging hold on a storyboard as a wait that is caught up before the group's next picture
+    (``Change.until``), or why it cannot be: every key keeps its time and shape, and the path its position
+    at every key time and through its hold (``core.studies.sequencing``'s promise).
+
+    Returns:
+        The change with ``until`` set, or the reason (without the delay, which the caller lists).
+    """
+    names = [g.name for g in scenario.groups]
+    g = names.index(change.group)
+    group = scenario.groups[g]
+    path, at = group.path, float(change.at)  # type: ignore[arg-type]
+    if path.interpolation != "step" and float(np.hypot(*path.evaluate(at)[1])) > 1e-9:
+        return f"its path is moving at t = {at:g} s, so it cannot hold there"
+    spans = sequencing.protected(scenario, g)
+    later = [lo for lo, _hi in spans if lo > at]
+    until = min(later) if later else scenario.duration
+    what = "its next picture is due" if later else "the program ends"
+    if at + change.amount >= until:
+        return f"{what} at t = {until:g} s, {until - at:.3g} s later: the wait cannot be caught up before it"
+    out = dataclasses.replace(change, until=float(until))
+    new = caught_up_path(group, out)
+    ts = scenario.params.control_period
+    if not sequencing.same_positions(path, new, spans, ts):
+        return "the wait would move the path at a picture's time or through its hold"
+    limit = scenario.robot.max_speed
+    if limit is not None and path.interpolation != "step" and sequencing.peak_speed(new, at, until, ts) > limit:
+        return f"catching up before t = {until:g} s needs more than the robots' max_speed of {limit:g} m/s"
+    return out
+
+
+def _on_storyboard(scenario: Scenario, changes: Sequence[Change], refused: dict[tuple, list[float]] | None):
+    """The candidate of these changes, each caught up on a storyboard; None (the reason kept) when one cannot be."""
+    if not is_storyboard(scenario):
+        return Candidate(tuple(changes))
+    out = []
+    for c in changes:
+        made = caught_up(scenario, c)
+        if isinstance(made, str):
+            if refused is not None:
+                refused.setdefault((c.lever, c.group, c.at, made), []).append(c.amount)
+            return None
+        out.append(made)
+    return Candidate(tuple(out))
+
+
+def refusal_lines(refused: dict[tuple, list[float]]) -> list[str]:
+    """The candidates not proposed on a storyboard, one line per lever, group, move and reason."""
+    lines = []
+    for (lever, group, at, why), amounts in refused.items():
+        values = ", ".join(f"{a:g}" for a in sorted(set(amounts)))
+        lines.append(f"{lever} {group} at t = {at:g} s ({values} s) not proposed: {why} (no lever moves a key)")
+    return lines
+
+
 def parse_param(text: str, params: Params) -> tuple[str, list[float]]:
     """``NAME=LO:HI`` (4 values, ends included) or ``NAME=LO:HI:COUNT``; NAME a parameter of the
     scenario (``R_safe`` and ``R_sense`` stand for safe_radius and sense_radius)."""
@@ -148,8 +210,14 @@ def single_candidates(
     staged_fractions: Sequence[float] = STAGED_FRACTIONS,
     staged_holds: Sequence[float] = STAGED_HOLDS,
     rate_grid: Sequence[float] = RATE_GRID,
+    refused: list[str] | None = None,
 ) -> list[Candidate]:
-    """Every single-lever candidate, cheapest first (the groups in the failure first among equals)."""
+    """Every single-lever candidate, cheapest first (the groups in the failure first among equals).
+
+    On a storyboard (``is_storyboard``) a stagger or staging hold waits, then catches up before the group's
+    next picture (``caught_up``); one that cannot is not proposed, and why is appended to ``refused``.
+    """
+    why: dict[tuple, list[float]] = {}
     names = [g.name for g in scenario.groups]
     order = [n for n in groups_first if n in names] + [n for n in names if n not in groups_first]
     by_name = {g.name: g for g in scenario.groups}
@@ -161,7 +229,8 @@ def single_candidates(
             at = _move_at(by_name[name], t_fail)
             if at is None:
                 continue
-            out += [Candidate((Change("stagger", float(s), name, at),)) for s in stagger_grid]
+            made = [_on_storyboard(scenario, [Change("stagger", float(s), name, at)], why) for s in stagger_grid]
+            out += [c for c in made if c is not None]
         # every group with a move in progress at the failure: those in it first, then the others
         chain = [n for n in order if _move_at(by_name[n], t_fail) is not None]
         in_file_order = [n for n in names if n in chain]
@@ -171,7 +240,9 @@ def single_candidates(
             for s in stagger_grid:  # one after another: the first as it is, the k-th k s later
                 delays = [(n, k * s) for k, n in enumerate(sequence) if k]
                 changes = [Change("stagger", float(d), n, _move_at(by_name[n], t_fail)) for n, d in delays]
-                out.append(Candidate(tuple(changes)))
+                chained = _on_storyboard(scenario, changes, why)
+                if chained is not None:
+                    out.append(chained)
     if "staged" in levers:
         for name in order:
             g = by_name[name]
@@ -183,7 +254,9 @@ def single_candidates(
                 staging = source + f * (target - source)
                 for h in staged_holds:
                     if _clear(scenario, g, staging, at, at + h):
-                        out.append(Candidate((Change("staged", float(h), name, at, fraction=float(f)),)))
+                        made = _on_storyboard(scenario, [Change("staged", float(h), name, at, fraction=float(f))], why)
+                        if made is not None:
+                            out.append(made)
     ts = scenario.params.control_period
     if "rate" in levers:
         out += [Candidate((Change("rate", float(x), before=ts),)) for x in rate_grid if x < ts - 1e-12]
@@ -194,6 +267,8 @@ def single_candidates(
             for v in values:
                 if abs(v - before) > 1e-12 and _params_ok(scenario.params, name, v):
                     out.append(Candidate((Change("params", float(v), name=name, before=before),)))
+    if refused is not None:
+        refused += refusal_lines(why)
     rank = {n: i for i, n in enumerate(order)}
     return sorted(out, key=lambda c: (c.cost(scenario), min((rank.get(x.group, 0) for x in c.changes), default=0)))
 

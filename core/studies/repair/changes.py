@@ -13,6 +13,7 @@ import numpy.typing as npt
 
 from core.model.desired_path import DesiredPath
 from core.model.scenario import Group, Scenario
+from core.studies.sequencing import delayed_path
 
 Array = npt.NDArray[np.float64]
 LEVERS: tuple[str, ...] = ("pass-through", "stagger", "staged", "rate", "params")
@@ -37,6 +38,9 @@ class Change:
         name: the parameter (params), else "".
         fraction: where the staging point lies on the move (staged), else 0.
         before: the old value (rate, params), else nan.
+        until: s: on a storyboard, when the group is back on its original path (a stagger or staging hold
+            that waits, then catches up before its next picture: no key and no later time moves, the
+            program keeps its length); None: every later time of the group shifts by ``amount``.
     """
 
     lever: str
@@ -46,17 +50,31 @@ class Change:
     name: str = ""
     fraction: float = 0.0
     before: float = float("nan")
+    until: float | None = None
 
     @property
     def delay(self) -> float:
-        """Seconds this change adds to the group's program (stagger, staged), else 0."""
+        """Seconds the group waits (stagger, staged), else 0."""
         return self.amount if self.lever in ("stagger", "staged") else 0.0
+
+    @property
+    def extension(self) -> float:
+        """Seconds this change adds to the program: a wait that is not caught up (``until`` None)."""
+        return self.delay if self.until is None else 0.0
 
     def describe(self) -> str:
         if self.lever == "pass-through":
             return f"pass-through: {self.amount:g} crossing(s) in interleaved lanes (every original key kept)"
+        back = f", then faster to be back on its path by t = {self.until:g} s (every key kept)" if self.until else ""
+        if self.lever == "stagger" and self.until is not None:
+            return f"stagger {self.group}: hold at t = {self.at:g} s for {self.amount:g} s" + back
         if self.lever == "stagger":
             return f"stagger {self.group}: hold at t = {self.at:g} s, start its move {self.amount:g} s later"
+        if self.lever == "staged" and self.until is not None:
+            return (
+                f"staged approach {self.group}: at t = {self.at:g} s go {100 * self.fraction:g} % of the way, "
+                f"hold {self.amount:g} s" + back
+            )
         if self.lever == "staged":
             return (
                 f"staged approach {self.group}: at t = {self.at:g} s go {100 * self.fraction:g} % of the way, "
@@ -77,6 +95,8 @@ class Change:
             out["name"] = self.name
         if not math.isnan(self.before):
             out["before"] = self.before
+        if self.until is not None:
+            out["until"] = self.until
         out["text"] = self.describe()
         return out
 
@@ -94,14 +114,14 @@ class Candidate:
     @property
     def extension(self) -> float:
         """Seconds the program gets longer."""
-        return max((c.delay for c in self.changes), default=0.0)
+        return max((c.extension for c in self.changes), default=0.0)
 
     def cost(self, scenario: Scenario) -> float:
         """The relative cost (module docstring); 0 for no change."""
         total = 0.0
         delays = [c.delay for c in self.changes if c.delay > 0]
         if delays:
-            total += (max(delays) + 0.25 * sum(delays)) / scenario.duration
+            total += (self.extension + 0.25 * sum(delays)) / scenario.duration
         for c in self.changes:
             if c.lever == "rate":
                 total += c.before / c.amount - 1.0
@@ -145,6 +165,9 @@ def apply_change(scenario: Scenario, change: Change) -> Scenario:
     index = [g.name for g in groups].index(change.group)
     g = groups[index]
     assert change.at is not None
+    if change.until is not None:
+        groups[index] = dataclasses.replace(g, path=caught_up_path(g, change))
+        return dataclasses.replace(scenario, groups=tuple(groups))
     if change.lever == "stagger":
         path = delay_path(g.path, g.start, change.at, change.amount)
     else:
@@ -168,6 +191,27 @@ def planned(scenario: Scenario) -> Scenario:
     _PLANNED.clear()
     _PLANNED[id(scenario)] = (scenario, out)
     return out
+
+
+def held_point(group: Group, change: Change) -> Array:
+    """Where a caught-up wait holds the group's target, m: a stagger where the group is at ``at`` (a step
+    path's target before its move there), a staged approach at its staging point."""
+    path, at = group.path, float(change.at)  # type: ignore[arg-type]
+    if change.lever == "staged":
+        source, target = move_ends(path, group.start, at)
+        return source + change.fraction * (target - source)
+    if path.interpolation != "step":
+        return path.evaluate(at)[0]
+    before = np.flatnonzero(path.times < at)
+    return path.points[before[-1]] if before.size else np.asarray(group.start, dtype=np.float64)
+
+
+def caught_up_path(group: Group, change: Change) -> DesiredPath:
+    """The path of a caught-up wait (``Change.until``): held over [at, at + amount], its waypoints in
+    [at, until) flown faster in [at + amount, until), the same from ``until`` on
+    (``core.studies.sequencing.delayed_path``)."""
+    assert change.at is not None and change.until is not None
+    return delayed_path(group.path, change.at, change.amount, change.until, held_point(group, change))
 
 
 def shift_group(group: Group, path: DesiredPath, at: float, seconds: float) -> Group:

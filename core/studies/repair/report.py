@@ -54,6 +54,8 @@ class Report:
         modes: the modes every candidate was verified in.
         notes: what the program itself rules out (desired end positions of two groups closer than 2r).
         cancelled: the search was cancelled before it ended.
+        not_proposed: on a storyboard, the staggers and staging holds not proposed and why (a wait that cannot be
+            caught up before the group's next picture moves a key).
     """
 
     original: Verdict
@@ -66,6 +68,7 @@ class Report:
     modes: list[str]
     notes: list[str] = dataclasses.field(default_factory=list)
     cancelled: bool = False
+    not_proposed: list[str] = dataclasses.field(default_factory=list)
     rank: str = "cost"
     robustness: dict[str, Any] | None = None
     """The robustness study every ranked fix got: perturbation, runs, seed (``rank_by_robustness``)."""
@@ -106,6 +109,7 @@ class Report:
             "elapsed_s": round(self.elapsed_s, 3),
             "budget_s": self.budget_s,
             "notes": self.notes,
+            "not_proposed": self.not_proposed,
             "rate": rate_line(self),
             "rank": self.rank,
             "robustness": self.robustness,
@@ -174,6 +178,7 @@ def format_report(report: Report) -> str:
     rates = rate_line(report)
     if rates is not None:
         lines.append(rates)
+    lines += [f"  {n}" for n in report.not_proposed]
     if report.fixes:
         order = "cheapest first"
         if report.robustness is not None:

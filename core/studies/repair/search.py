@@ -73,7 +73,10 @@ def repair(
         if original.fixed or original.status != "fails":
             return Report(original, [], [], {}, None, time.perf_counter() - started, budget, labels)
         groups, t_fail = involved_groups(scenario, original)
-        singles = single_candidates(scenario, groups, t_fail, levers=levers, param_grid=param_grid, **grids)
+        not_proposed: list[str] = []
+        singles = single_candidates(
+            scenario, groups, t_fail, levers=levers, param_grid=param_grid, refused=not_proposed, **grids
+        )
         tried: list[Tried] = []
         fixes: list[Tried] = []
         untried: dict[str, int] = {}
@@ -123,6 +126,7 @@ def repair(
         elapsed = time.perf_counter() - started
         report = Report(original, fixes, tried, untried, best, elapsed, budget, labels, end_conflicts(scenario))
         report.cancelled = bool(cancelled is not None and cancelled())
+        report.not_proposed = not_proposed
         return report
     finally:
         runner.close()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from core.geometry import crossings
 from core.sim.stepper import simulate
@@ -84,3 +85,41 @@ def test_desired_series_is_the_path_evaluated_time_by_time():
         for k, x in enumerate(t):
             for got, want in zip((s[k] for s in series), path.evaluate(float(x)), strict=True):
                 assert np.allclose(got, want, rtol=1e-12, atol=1e-12)  # the same formulas, to rounding
+
+
+def _row_of_groups(n: int, spacing: float):
+    from core.files import scenario_file
+
+    groups = [{"name": f"g{k}", "formation": [[0.0, 0.0], [0.3, 0.0]], "graph": "path", "start": [spacing * k, 0.0],
+               "path": {"waypoints": [{"t": 0, "at": [spacing * k, 0.0]}]}} for k in range(n)]  # fmt: skip
+    return scenario_file.scenario_from_data({"format": "massgame.scenario/1", "name": "row", "duration": 10.0,
+                                             "groups": groups})  # fmt: skip
+
+
+@pytest.mark.parametrize("name", ["mass-game", "stadium-showcase", "three-through-one-point", "simulation1"])
+def test_the_pairs_found_at_once_are_the_pairs_found_one_by_one(name):
+    """``window_pairs`` (all pairs of groups at once) finds exactly the pairs and samples that comparing every
+    pair of groups' circles, one pair at a time, finds."""
+    from core.files import scenario_file
+
+    sc = scenario_file.load_scenario(f"scenarios/{name}.json")
+    prediction = crossings.predict(sc)
+    reach = sc.params.sense_radius
+    one_by_one = {}
+    for a in range(len(sc.groups)):
+        for b in range(a + 1, len(sc.groups)):
+            samples = crossings._window_samples(prediction, a, b, reach)
+            if len(samples):
+                one_by_one[(a, b)] = samples
+    at_once = crossings.window_pairs(prediction, reach)
+    assert at_once.keys() == one_by_one.keys() and one_by_one
+    for pair, samples in one_by_one.items():
+        np.testing.assert_array_equal(at_once[pair], samples)
+
+
+def test_too_many_pairs_near_each_other_are_refused_early():
+    sc = _row_of_groups(400, 0.5)  # every group within R_sense of dozens of others
+    prediction = crossings.predict(sc)
+    with pytest.raises(ValueError, match="more than 1000 pairs of groups come within"):
+        crossings.window_pairs(prediction, sc.params.sense_radius, max_pairs=1000)
+    assert len(crossings.window_pairs(prediction, sc.params.sense_radius)) > 1000

@@ -6,6 +6,9 @@ from __future__ import annotations
 import dataclasses
 import json
 
+import numpy as np
+import pytest
+
 from core.files import scenario_file
 from core.sim.stepper import simulate
 from core.studies import repair
@@ -56,3 +59,39 @@ def test_repair_writes_a_pass_through_that_a_fresh_simulate_confirms(tmp_path):
             assert worst <= programs.PICTURE_TOLERANCE, f"{name}'s key {key} (transit {transit}) {worst:.3f} m off"
     finally:
         run.close()
+
+
+def _promised(scenario, g: int) -> list[float]:
+    """Every control period of group g's pictures: each key time through its hold (key 1 on), s."""
+    group, ts = scenario.groups[g], scenario.params.control_period
+    times: list[float] = []
+    for k in range(1, len(group.keys)):
+        end = group.keys[k + 1].start if k + 1 < len(group.keys) else scenario.duration
+        times += np.arange(group.keys[k].time, end + 0.5 * ts, ts).tolist()
+    return times
+
+
+@pytest.mark.parametrize("interpolation", ["smooth", "step"])
+def test_no_lever_moves_an_original_key_on_a_storyboard(interpolation):
+    drawn = dataclasses.replace(programs.letters(60.0, interpolation=interpolation), duration=150.0)
+    refused: list[str] = []
+    singles = repair.single_candidates(
+        drawn, ["red", "green"], 20.0, levers=("stagger", "staged", "rate"), refused=refused
+    )
+    waits = [c for c in singles if set(c.levers) & {"stagger", "staged"}]
+    assert waits, "no stagger or staging hold proposed"
+    before = json.loads(scenario_file.dumps(drawn))
+    pairs = [p for p in repair.pair_candidates(drawn, singles, float("inf")) if "rate" not in p.levers]
+    for candidate in waits + pairs[:20]:
+        changed = candidate.apply(drawn)
+        assert changed.duration == drawn.duration, candidate.describe()
+        after = json.loads(scenario_file.dumps(changed))
+        for g, (old, new) in enumerate(zip(before["groups"], after["groups"], strict=True)):
+            assert new["shapes"] == old["shapes"], candidate.describe()  # time, morph and points, verbatim
+            for t in _promised(drawn, g):
+                np.testing.assert_allclose(
+                    changed.groups[g].path.evaluate(t)[0], drawn.groups[g].path.evaluate(t)[0], atol=1e-9,
+                    err_msg=f"{candidate.describe()}: {old['name']} at t = {t:g} s",
+                )  # fmt: skip
+    # A wait as long as the time to the next picture cannot be caught up: not proposed, and the report says why.
+    assert any("90 s) not proposed: its next picture is due at t = 90 s" in line for line in refused), refused
