@@ -45,10 +45,14 @@ WALL = 1.5
 FAST = 0.8
 """m/s: a pair whose robots come inside R_safe at a relative speed above this is expected to break anyway."""
 
-MAX_FORECAST_GROUPS = 100
-"""groups: above this many the forecast is not made (a warning says so). It compares every pair of
-groups in Python (4,950 pairs at 100 groups); a program of 2,000 groups would keep ``check`` busy for
-minutes, and a mass game has a handful of groups."""
+MAX_FORECAST_GROUPS = 2000
+"""groups: above this many the forecast is not made (a warning says so). The pairs of groups that come near
+each other are found all at once (``core.geometry.crossings.window_pairs``), so the time grows with the
+pairs that do (``bench/forecast_speed.py``: a row of 2,000 small groups in about 2 s; before, pair by pair in
+Python, 300 groups took 3 s and 2,000 minutes)."""
+MAX_FORECAST_PAIRS = 5000
+"""pairs of groups within R_sense of each other: above this many the forecast is not made (a warning says so):
+each such pair's robots are compared sample by sample."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -108,11 +112,15 @@ def wall_shift(prediction: crossings.Prediction, meeting: crossings.Meeting, saf
 
 
 def forecast(scenario: Scenario, prediction: crossings.Prediction | None = None) -> list[Forecast]:
-    """The forecast of every meeting of two groups (``crossings.meetings``), in order of first contact."""
+    """The forecast of every meeting of two groups (``crossings.meetings``), in order of first contact.
+
+    Raises:
+        ValueError: more than MAX_FORECAST_PAIRS pairs of groups come within R_sense of each other.
+    """
     prediction = prediction if prediction is not None else crossings.predict(scenario)
     r_safe = scenario.params.safe_radius
     found = []
-    for m in crossings.meetings(scenario, prediction):
+    for m in crossings.meetings(scenario, prediction, max_pairs=MAX_FORECAST_PAIRS):
         c = m.contact
         if not np.isfinite(c.t_inside):
             found.append(Forecast(m, 0.0, 0.0, False))
@@ -150,15 +158,16 @@ def crossing_flags(scenario: Scenario) -> list[Flag]:
     if scenario.controller != "crossing" or len(scenario.groups) < 2:
         return []
     if len(scenario.groups) > MAX_FORECAST_GROUPS:
-        why = f"{len(scenario.groups)} groups, over the limit of {MAX_FORECAST_GROUPS} it compares pair by pair"
+        why = f"{len(scenario.groups)} groups, over the limit of {MAX_FORECAST_GROUPS}"
         return [Flag("crossing", 0.0, 0.0, (), f"the crossing forecast was not made: {why}", severity="warning")]
     try:
         prediction = crossings.predict(scenario)
+        forecasts = forecast(scenario, prediction)
     except ValueError as err:
         return [Flag("crossing", 0.0, 0.0, (), f"the crossing forecast was not made: {err}", severity="warning")]
     p = scenario.params
     flags = []
-    for f in forecast(scenario, prediction):
+    for f in forecasts:
         if not f.breaks:
             continue
         c = f.meeting.contact
