@@ -26,7 +26,7 @@ import anyio
 import anyio.to_thread
 
 from app import workers
-from core.checks import static
+from core.checks import forecast
 from core.errors import ScenarioError
 from core.files import scenario_file
 from core.studies import lifeline
@@ -53,8 +53,9 @@ def parse(body: bytes, source: str) -> Any:
 
 
 def parse_and_check(body: bytes, source: str) -> dict[str, Any]:
-    """The body read and given the static checks: ``{"ok": no violation, "flags": [...]}``."""
-    flags = static.static_checks(scenario_file.parse_scenario(body, source))
+    """The body read and given the static checks and the crossing forecast
+    (``core.checks.forecast.checks_before_run``): ``{"ok": no violation, "flags": [...]}``."""
+    flags = forecast.checks_before_run(scenario_file.parse_scenario(body, source))
     return {"ok": not any(f.severity == "violation" for f in flags), "flags": [f.as_dict() for f in flags]}
 
 

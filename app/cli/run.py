@@ -29,7 +29,7 @@ def format_flags(flags: list[static.Flag]) -> str:
 
 def cmd_check(args: argparse.Namespace) -> int:
     scenario = load(args.scenario)
-    flags = static.static_checks(scenario) + forecast.crossing_flags(scenario)
+    flags = forecast.checks_before_run(scenario)
     n = sum(g.size for g in scenario.groups)
     print(f"{args.scenario}: {scenario.name!r}, {len(scenario.groups)} groups, {n} robots")
     if not flags:

@@ -26,6 +26,7 @@ import numpy.typing as npt
 import core
 from app.designer.history import HISTORY_BUDGET_MB, Frame, FrameHistory, give_back_memory
 from app.settings import RUN_TIME_LIMIT
+from core.checks import forecast
 from core.checks.static import Flag
 from core.model.scenario import Scenario, Swarm
 from core.results.record import TempRecord
@@ -91,7 +92,7 @@ class StaticChecks:
             if self._ready.is_set():
                 return
             try:
-                self.flags = core.static_checks(self.scenario) if wanted else []
+                self.flags = forecast.checks_before_run(self.scenario) if wanted else []
             except Exception as err:  # said where the flags are read (the run's start)
                 self.failure, self.flags = err, []
             self.scenario = None  # (the thread keeps no program alive)

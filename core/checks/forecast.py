@@ -36,6 +36,7 @@ import dataclasses
 import numpy as np
 import numpy.typing as npt
 
+from core.checks import static
 from core.checks.static import Flag
 from core.geometry import crossings
 from core.model.scenario import Scenario
@@ -197,3 +198,9 @@ def crossing_flags(scenario: Scenario) -> list[Flag]:
             )
         )
     return flags
+
+
+def checks_before_run(scenario: Scenario) -> list[Flag]:
+    """The static checks (``core.checks.static.static_checks``) and then the crossing forecast (``crossing_flags``):
+    what ``massgame check``, ``POST /api/check`` and the designer's flags show before any run."""
+    return static.static_checks(scenario) + crossing_flags(scenario)

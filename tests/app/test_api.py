@@ -117,6 +117,22 @@ def test_check_reports_static_flags(client):
     assert body["ok"] is False and body["flags"][0]["check"] == "A1"
 
 
+def test_check_warns_of_pictures_that_meet_without_lanes_and_not_of_their_pass_through(client):
+    from core.files import scenario_file
+    from core.studies import passthrough
+    from tests.core.studies import crossing_programs as programs
+
+    drawn = programs.letters(120.0)
+    body = client.post("/api/check", json=scenario_file.to_document(drawn)).json()
+    crossing = [f for f in body["flags"] if f["check"] == "crossing"]
+    assert len(crossing) == 1 and crossing[0]["severity"] == "warning", body["flags"]
+    assert crossing[0]["detail"].startswith("red's M meets green's A around t = ")
+    assert "without lanes: (6) is expected to break" in crossing[0]["detail"]
+    planned = passthrough.plan(drawn).scenario
+    body = client.post("/api/check", json=scenario_file.to_document(planned)).json()
+    assert not [f for f in body["flags"] if f["check"] == "crossing"], body["flags"]
+
+
 def test_simulate_then_fetch_summary_and_timeline(client):
     response = client.post("/api/simulate", json=small_doc(duration=10.0))
     assert response.status_code == 200, response.text

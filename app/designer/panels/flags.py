@@ -32,6 +32,7 @@ EXPLAIN = {
     "barrier": "the run stopped at a barrier",
     "morph": "a zero-length morph jumps the formation mix-up",
     "picture": "a storyboard picture does not stand at its place on time and through its hold",
+    "crossing": "two groups' pictures are predicted to meet without lanes: plan a pass-through (Repair tab)",
 }
 
 

@@ -65,3 +65,23 @@ def test_a_plan_is_not_applied_to_a_program_edited_since(designer):
     revision = session.revision
     assert not panel.apply(None)
     assert session.revision == revision and not panel.preview_nodes
+
+
+def test_the_flags_warn_of_pictures_that_meet_without_lanes_and_not_of_their_pass_through(designer):
+    """The crossing forecast runs with the static checks on the player's checking thread (not on the edit)."""
+    from core.studies import passthrough
+
+    session = designer.session
+    drawn = programs.letters(120.0)
+    session.load_document(scenario_file.to_document(drawn))
+    session.player.wait_checked()
+    crossing = [f for f in session.player.flags if f.check == "crossing"]
+    assert len(crossing) == 1 and crossing[0].severity == "warning", [f.check for f in session.player.flags]
+    assert crossing[0].detail.startswith("red's M meets green's A around t = ")
+    designer.render_now()
+    assert any(b.label.startswith("crossing") for b in designer.flags._buttons)
+    session.load_document(scenario_file.to_document(passthrough.plan(drawn).scenario))
+    session.player.wait_checked()
+    assert not [f for f in session.player.flags if f.check == "crossing"]
+    designer.render_now()
+    assert not any(b.label.startswith("crossing") for b in designer.flags._buttons)
