@@ -17,7 +17,10 @@ import argparse
 import json
 
 from app.cli.common import EXIT_INVALID, EXIT_OK, EXIT_VIOLATION, error, load
-from app.cli.options import out_file, scenario_parent
+from app.cli.options import number, out_file, scenario_parent
+
+LANE_CLEARANCE_MAX = 10.0
+"""x R_safe: the widest half lane ``core.studies.passthrough.Options`` takes."""
 
 
 def _pair(text: str) -> tuple[str, str]:
@@ -64,11 +67,39 @@ def complete(plan) -> bool:
     return not plan.shortfalls and not plan.problems and not any(passthrough.needs_lanes(m) for m in plan.remaining)
 
 
+def planner_options(args: argparse.Namespace, safe_radius: float):
+    """The planner's ``Options`` from the command line (the defaults where an option is not given), or a
+    sentence naming the option whose value the program's R_safe rules out."""
+    from core.studies import passthrough
+
+    given = {}
+    if args.lane_spacing is not None:
+        clearance = args.lane_spacing / (2.0 * safe_radius)
+        if not 1.0 < clearance <= LANE_CLEARANCE_MAX:
+            return (
+                f"--lane-spacing {args.lane_spacing:g}: lanes must be more than 2 R_safe = {2 * safe_radius:g} m and "
+                f"at most {2 * LANE_CLEARANCE_MAX:g} R_safe = {2 * LANE_CLEARANCE_MAX * safe_radius:g} m apart "
+                "(a robot passes half a lane from the other group's robots, and must stay outside R_safe)"
+            )
+        given["lane_clearance"] = clearance
+    for name in ("min_clearance", "along_spacing", "morph_speed", "min_morph", "margin"):
+        if getattr(args, name) is not None:
+            given[name] = getattr(args, name)
+    try:
+        return passthrough.Options(**given)
+    except ValueError as err:  # the types above check every range: a bug if this is reached
+        return f"pass-through options: {err}"
+
+
 def cmd_passthrough(args: argparse.Namespace) -> int:
     from core.files import scenario_file
     from core.studies import passthrough
 
     scenario = load(args.scenario)
+    options = planner_options(args, scenario.params.safe_radius)
+    if isinstance(options, str):
+        error(options)
+        return EXIT_INVALID
     names = {g.name for g in scenario.groups}
     if args.pair is not None and not set(args.pair) <= names:
         missing = ", ".join(sorted(set(args.pair) - names))
@@ -77,7 +108,7 @@ def cmd_passthrough(args: argparse.Namespace) -> int:
     if scenario.controller != "crossing":
         error(f"pass-throughs are planned for the crossing controller, not {scenario.controller!r}")
         return EXIT_INVALID
-    plan = passthrough.plan(scenario, pair=args.pair)
+    plan = passthrough.plan(scenario, pair=args.pair, options=options)
     written = None
     if plan.changed:
         try:
@@ -102,6 +133,29 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     )  # fmt: skip
     p.add_argument("--out", required=True, type=out_file, metavar="PLANNED.json",
                    help="where the planned program is written")  # fmt: skip
-    p.add_argument("--pair", type=_pair, metavar="A,B", help="plan only this pair of groups (default: every crossing)")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--pair", type=_pair, metavar="A,B", help="plan only this pair of groups (default: --all)")
+    which.add_argument("--all", action="store_true",
+                       help="plan every crossing, one pair at a time (a third group through the same place waits); "
+                       "the default")  # fmt: skip
+    lanes = p.add_argument_group("the lanes (defaults: Table 1's R_safe = 0.36 m gives 0.9 m lanes, 0.612 m along)")
+    lanes.add_argument("--lane-spacing", type=number(above=0.0, unit="m"), metavar="M",
+                       help="m between neighbouring lanes of one group; more than 2 R_safe (a robot passes half a "
+                       "lane from the other group's robots), default 2.5 R_safe")  # fmt: skip
+    lanes.add_argument("--along-spacing", type=number(above=0.0, maximum=10.0, unit="m"), metavar="M",
+                       help="m between robots of one lane, above 0 and at most 10; default 1.7 R_safe (above "
+                       "sqrt(2) R_safe keeps A4 along the morphs; A4 is checked along every morph anyway)")  # fmt: skip
+    lanes.add_argument("--min-clearance", type=number(above=1.0, maximum=10.0, unit="x R_safe"), metavar="X",
+                       help="the predicted closest cross-group distance a plan must keep, in R_safe: above 1 and "
+                       "at most 10, default 1.1 (else wider lanes are tried)")  # fmt: skip
+    morphs = p.add_argument_group("the morphs into the lanes and back")
+    morphs.add_argument("--morph-speed", type=number(above=0.0, maximum=10.0, unit="m/s"), metavar="M/S",
+                        help="m/s: the fastest a robot's place moves in a morph, above 0 and at most 10, "
+                        "default 0.5 (half the robots' max_speed when that is lower)")  # fmt: skip
+    morphs.add_argument("--min-morph", type=number(above=0.0, maximum=600.0, unit="s"), metavar="S",
+                        help="s: the shortest morph, above 0 and at most 600, default 4")  # fmt: skip
+    morphs.add_argument("--margin", type=number(minimum=0.0, maximum=60.0, unit="s"), metavar="S",
+                        help="s: between the end of the morph into the lanes and the pair sensing each other, and "
+                        "between the pair being clear and the morph back; 0 to 60, default 1")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print the plan as JSON (massgame.passthrough/1)")
     p.set_defaults(func=cmd_passthrough)

@@ -60,3 +60,40 @@ def test_a_pair_that_is_not_in_the_program_is_refused(tmp_path):
         result = massgame("pass-through", str(drawn), "--out", str(tmp_path / "x.json"), "--pair", pair)
         assert result.returncode == 2 and said in result.stderr, result.stderr
         assert not (tmp_path / "x.json").exists()
+
+
+def test_the_planner_options_on_the_command_line_shape_the_plan(tmp_path):
+    drawn = tmp_path / "letters.json"
+    drawn.write_text(scenario_file.dumps(programs.letters(60.0)))
+    out = tmp_path / "planned.json"
+    result = massgame("pass-through", str(drawn), "--out", str(out), "--all", "--json", "--lane-spacing", "1.2",
+                      "--along-spacing", "0.7", "--min-morph", "8", "--margin", "2")  # fmt: skip
+    assert result.returncode == 0, result.stdout + result.stderr
+    doc = json.loads(result.stdout)
+    (crossing,) = doc["crossings"]
+    assert crossing["lane_spacing"] >= 1.2 and crossing["along_spacing"] == 0.7
+    assert crossing["clearance"] >= 1.1 * programs.R_SAFE
+    assert doc["inserted"] and all(k["morph"] >= 8.0 for k in doc["inserted"])
+    default = json.loads(massgame("pass-through", str(drawn), "--out", str(tmp_path / "d.json"), "--json").stdout)
+    assert default["crossings"][0]["lane_spacing"] < 1.2 and default["crossings"][0]["along_spacing"] != 0.7
+    assert min(k["morph"] for k in default["inserted"]) < 8.0
+
+
+def test_a_planner_option_out_of_range_is_an_error_naming_it(tmp_path):
+    drawn = tmp_path / "letters.json"
+    drawn.write_text(scenario_file.dumps(programs.letters(60.0)))
+    out = tmp_path / "planned.json"
+    for args, said in (
+        (["--lane-spacing", "0.6"], "--lane-spacing 0.6: lanes must be more than 2 R_safe = 0.72 m"),
+        (["--lane-spacing", "-1"], "argument --lane-spacing: must be more than 0 m"),
+        (["--along-spacing", "0"], "argument --along-spacing: must be more than 0 m"),
+        (["--min-clearance", "0.9"], "argument --min-clearance: must be more than 1 x R_safe"),
+        (["--morph-speed", "nan"], "argument --morph-speed: expected a finite number"),
+        (["--min-morph", "1e6"], "argument --min-morph: must be at most 600 s"),
+        (["--margin", "-1"], "argument --margin: must be at least 0 s"),
+        (["--margin", "soon"], "argument --margin: expected a number"),
+        (["--pair", "red,green", "--all"], "argument --all: not allowed with argument --pair"),
+    ):
+        result = massgame("pass-through", str(drawn), "--out", str(out), *args)
+        assert result.returncode == 2 and said in result.stderr, (args, result.stderr)
+        assert "Traceback" not in result.stderr and not out.exists()
