@@ -5,15 +5,21 @@ Run from the repository root: ``python -m scenarios.make_mass_game`` (writes bot
 this one, in the canonical form ``massgame``'s own saver writes, so loading and saving them back
 changes nothing). The geometry is here, as code, so that a change of it is a change of one number.
 
-mass-game: four groups of 40 robots, three pictures each:
-  1. a 5 x 8 grid at the group's start (two groups above, two below the field's centre line);
-  2. after the crossings (the two upper groups cross each other, holding their grids, and so do
-     the two lower ones), the groups stand on the centre line 20 m apart and morph into the
-     letters M A S S;
-  3. then into circles.
-Morph shapes are spaced > sqrt(2) R_safe, so A4 holds through every morph (the assignment's bound,
-storyboard notes); morphs happen only while the groups stand more than R_sense apart, so no robot
-that morphs interacts with another group (A3).
+mass-game: four groups of 40 robots, three pictures each (and lanes between), drawn as a choreographer
+would draw them and planned by the pass-through planner (``core.studies.passthrough.plan``, what
+``massgame pass-through`` runs):
+  1. the letters G A (above the field's centre line) and M E (below it) at the groups' starts: GAME;
+  2. the two upper groups cross each other, and so do the two lower ones: drawn as letters walking
+     through each other they would meet as walls and break (6) at 10 Hz (``massgame check`` warns), so
+     the planner puts each pair in interleaved lanes for the crossing (a transit key: a shape passed
+     through, not a picture), keeping every drawn key's time and shape;
+  3. the groups stand on the centre line 20 m apart and morph into the letters M A S S;
+  4. then into circles.
+Letters and circles are spaced > sqrt(2) R_safe, so A4 holds through every morph (the assignment's bound,
+storyboard notes; the planner checks its morphs exactly); the morphs into the lanes end before the pairs
+come within R_sense and the later morphs happen while the groups stand more than R_sense apart, so no robot
+that morphs interacts with another group (A3). ``drawn()`` is the program as drawn, so a test can plan it
+again and compare it with the file.
 
 morph-breaks-a4: the notes' construction: a line of robots spaced d (R_safe < d < 1.3 R_safe) turned
 by 80 degrees about its centre; the assignment keeps the order, so halfway neighbours are d cos 40
@@ -29,42 +35,40 @@ from pathlib import Path
 from typing import Any
 
 from core.geometry import shapes
+from core.model.scenario import Scenario
+from core.studies import passthrough
 
 HERE = Path(__file__).resolve().parent
 R_SAFE = 0.36  # Table 1
 ROBOTS = 40
 """Robots per group: a capital letter's outline needs about 40 points to read (core.geometry.shapes)."""
-GRID_SPACING = 1.1
-"""m between grid neighbours: the crossing shape. At 10 Hz two 40-robot swarms cross each other
-without stepping past the formation barrier only as grids this sparse (the paper's are 1.2 m), with
-the path graph running along the direction of travel; letters, circles, discs and wedges of 40
-robots broke (6) at 10 Hz in every pair crossing tried (60 to 120 degrees, 20 to 30 m legs)."""
 SPACING = 0.6
 """m between neighbours in the letters and circles: > sqrt(2) R_safe = 0.509 m, so A4 holds through
 every morph (the assignment's bound in the storyboard notes)."""
 SLOTS = [(-30.0, 0.0), (-10.0, 0.0), (10.0, 0.0), (30.0, 0.0)]
 """m: where the letters M, A, S, S stand, 20 m apart (the circles, 7.6 m across, are then more than
 R_sense = 10 m apart edge to edge, so no robot morphs while it interacts: A3)."""
+FIRST = "GAME"
+"""The first picture's letters, one a group in the order of GROUPS: G A above the centre line, M E below."""
 LETTERS = "MASS"
-ARRIVE = 90.0
-"""s: each group walks from its start to its slot on a timed path (at rest only at both ends, a
-smooth blend of 30 m: at most 0.62 m/s, halfway at 45 s, where the pairs cross), so its targets
-move with feed-forward (v^d, u^d) and it arrives on time; the crossing's disturbance then decays
-with Table 1's slow tracking pole (about 34 s)."""
+DEPART = 20.0
+"""s: the groups stand as G A M E at their starts until they set off."""
+ARRIVE = 100.0
+"""s: each group walks from its start to its slot on a timed path (at rest only at both ends, a smooth
+blend of 30 m over 80 s: at most 0.70 m/s, halfway at 60 s, where the pairs cross in lanes), so its
+targets move with feed-forward (v^d, u^d) and it arrives on time."""
 MORPH_1 = (170.0, 20.0)
 """(time, duration) s of the morph into the letters: [150, 170] s, when the groups stand at their
-slots, 20 m apart (more than R_sense), and the crossing's disturbance has died down (the farthest
-robot is 3.3 cm from its place at 170 s, measured; 0.25 R_safe = 9 cm is the picture's tolerance)."""
+slots, 20 m apart (more than R_sense)."""
 MORPH_2 = (220.0, 20.0)
 """(time, duration) s of the morph into the circles: [200, 220] s."""
 DURATION = 240.0
 """s: what a run needs: the circles are due at 220 s, held for the settle window of 20 s, over which
-(8) asks every robot within 0.1 R_safe of its place (every robot is, for good, from about 168 s)."""
+(8) asks every robot within 0.1 R_safe of its place."""
 GRAPH = "path"
 
-# Each group: name, colour, start (the grid's centre), the slot of its letter. The upper pair
-# (red, green) crosses above the centre line, the lower pair (blue, orange) below it; each grid
-# stands with its long side (and its path graph) along the bisector of its pair's paths.
+# Each group: name, colour, start (its first letter's centre), the slot of its letter. The upper pair
+# (red, green) crosses above the centre line, the lower pair (blue, orange) below it.
 GROUPS = [
     ("red", "#e6194b", (-30.0, 22.0), 1),
     ("green", "#3cb44b", (-10.0, 22.0), 0),
@@ -80,18 +84,21 @@ def _check(points: Any, what: str, spacing: float) -> None:
         raise SystemExit(f"{what}: {problems[0]}")
 
 
-def mass_game() -> dict[str, Any]:
-    """The mass-game program as a format-2 document."""
+def _text(letter: str) -> dict[str, Any]:
+    return {"text": {"text": letter, "spacing": SPACING, "count": ROBOTS}}
+
+
+def drawn_doc() -> dict[str, Any]:
+    """The mass-game program as drawn (before the pass-through planner), a format-2 document."""
     groups = []
-    grid = {"kind": "grid", "spacing": GRID_SPACING, "rows": 5, "cols": 8, "heading": 90.0}
-    _check(shapes.template("grid", ROBOTS, GRID_SPACING, rows=5, cols=8, heading=90.0), "grid", GRID_SPACING)
     _check(shapes.template("circle", ROBOTS, SPACING), "circle", SPACING)
-    for name, color, start, slot in GROUPS:
+    for (name, color, start, slot), first in zip(GROUPS, FIRST, strict=True):
         letter = LETTERS[slot]
-        _check(shapes.text_points(letter, spacing=SPACING, count=ROBOTS), f"{name}'s letter {letter}", SPACING)
+        for shown in (first, letter):
+            _check(shapes.text_points(shown, spacing=SPACING, count=ROBOTS), f"{name}'s letter {shown}", SPACING)
         keys = [
-            {"time": 0.0, "morph": 0.0, "template": grid},
-            {"time": MORPH_1[0], "morph": MORPH_1[1], "text": {"text": letter, "spacing": SPACING, "count": ROBOTS}},
+            {"time": 0.0, "morph": 0.0, **_text(first)},
+            {"time": MORPH_1[0], "morph": MORPH_1[1], **_text(letter)},
             {"time": MORPH_2[0], "morph": MORPH_2[1], "template": {"kind": "circle", "spacing": SPACING}},
         ]
         groups.append({
@@ -102,36 +109,46 @@ def mass_game() -> dict[str, Any]:
             "start": list(start),
             "path": {
                 "interpolation": "timed",
-                "waypoints": [{"t": 0.0, "at": list(start)}, {"t": ARRIVE, "at": list(SLOTS[slot])}],
+                "waypoints": [{"t": DEPART, "at": list(start)}, {"t": ARRIVE, "at": list(SLOTS[slot])}],
             },
         })  # fmt: skip
     return {
         "format": "massgame.scenario/2",
-        "name": "Mass game: four grids cross and spell MASS, then form circles",
+        "name": "Mass game: G A M E cross in lanes, spell MASS, then form circles",
         "description": (
-            f"A mass-game program (storyboard, format 2): four groups of {ROBOTS} robots, three pictures each. "
-            f"They start as 5 x 8 grids ({GRID_SPACING:g} m, path graphs), two above and two below the field's "
-            "centre line; the two upper groups cross each other, so do the two lower ones, and the four come to "
-            f"stand on the centre line 20 m apart, where they morph (t {MORPH_1[0] - MORPH_1[1]:g}-{MORPH_1[0]:g} s) "
-            f"into the letters M A S S and then (t {MORPH_2[0] - MORPH_2[1]:g}-{MORPH_2[0]:g} s) into circles. "
-            f"Letters and circles are spaced {SPACING:g} m > sqrt(2) R_safe, so A4 holds through each morph; the "
-            "groups morph only while more than R_sense apart. Table 1 parameters. Each group walks to its slot on "
-            f"a timed path (at rest only at its start and at its slot, arriving at {ARRIVE:g} s), so the crossings "
-            "happen while the targets move: A3 is flagged (the paper's Theorem 1 assumes fixed targets while groups "
-            "interact; (6) and (7) hold in the run all the same). The timeline shows every picture at its place on "
-            "time: the crossing's disturbance decays with Table 1's slow tracking (a 34 s pole), so the groups stand "
-            f"at their slots until the letters' morph ({MORPH_1[0] - MORPH_1[1]:g} s); when the letters are due each "
-            "group's farthest robot is 3.2 to 3.4 cm from its place (the tolerance is 9 cm), 0.9 to 1.0 cm for the "
-            "circles; A3 is flagged from 25 to 50 s; the path graphs, made for the grids, stretch up to 7 x in the "
-            "circles (a warning). "
+            f"A mass-game program (storyboard, format 2): four groups of {ROBOTS} robots. They start as the "
+            f"letters G A (above the field's centre line) and M E (below it), {SPACING:g} m spaced, path graphs, "
+            f"and stand until {DEPART:g} s; then each walks on a timed path to its slot on the centre line "
+            f"(arriving at {ARRIVE:g} s): the two upper groups cross each other, so do the two lower ones. Drawn "
+            "as letters walking through each other they would meet as walls and break (6) at 10 Hz (massgame "
+            "check warns); the pass-through planner (massgame pass-through) morphs each pair into interleaved "
+            "lanes along its relative velocity before they sense each other (transit keys), and they slide "
+            "through each other: no robot comes near another group's robot, no collision term acts (no A3). "
+            f"At their slots, 20 m apart, they morph (t {MORPH_1[0] - MORPH_1[1]:g}-{MORPH_1[0]:g} s) into the "
+            f"letters M A S S and then (t {MORPH_2[0] - MORPH_2[1]:g}-{MORPH_2[0]:g} s) into circles; every drawn "
+            "key is kept verbatim. Letters and circles are spaced more than sqrt(2) R_safe, so A4 holds through "
+            "each morph. Table 1 parameters. The path graphs, made for the first letters, stretch up to 13 x in "
+            "the later pictures (a warning). "
             "What a run shows (the test suite checks this against a fresh run): at 10 Hz (ZOH): (6) holds, (7) "
-            "holds, (8) holds; stop: none; flags: A3, graph; every picture stands at its place on time. Generated by "
+            "holds, (8) holds; stop: none; flags: graph; every picture stands at its place on time. Generated by "
             "scenarios/make_mass_game.py."
         ),
         "duration": DURATION,
         "settle_time": 20.0,
         "groups": groups,
     }
+
+
+def drawn() -> Scenario:
+    """The program as drawn, before planning."""
+    from core.files import scenario_file
+
+    return scenario_file.scenario_from_data(json.loads(json.dumps(drawn_doc())))
+
+
+def planned() -> passthrough.Plan:
+    """The plan of the drawn program (what ``mass-game.json`` holds: ``plan.scenario``)."""
+    return passthrough.plan(drawn())
 
 
 LINE_ROBOTS = 9
@@ -195,8 +212,16 @@ def write(doc: dict[str, Any], name: str) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    for doc, name in ((mass_game(), "mass-game"), (morph_breaks_a4(), "morph-breaks-a4")):
-        print(write(doc, name))
+    from core.files import scenario_file
+
+    plan = planned()
+    if not plan.crossings or plan.shortfalls or plan.problems or plan.remaining:
+        print(f"mass-game: not planned:\n{plan.report()}", file=sys.stderr)
+        return 1
+    path = HERE / "mass-game.json"
+    path.write_text(scenario_file.dumps(plan.scenario))
+    print(f"wrote {path}\n{plan.report()}")
+    print(write(morph_breaks_a4(), "morph-breaks-a4"))
     return 0
 
 

@@ -1,4 +1,5 @@
-"""The pass-through presets: what scenarios/make_pass_through.py says they are, checked against the planner and a
+"""The pass-through presets: what scenarios/make_pass_through.py (and scenarios/make_mass_game.py, for
+mass-game) says they are, checked against the planner and a
 fresh run. The files are the planner's output for the drawn programs (planned again here from scratch); the
 drawn programs are forecast to break and the planned ones are not; every drawn key is in the file verbatim;
 a 10 Hz run keeps every robot of one group more than R_safe from the other groups' robots and every picture
@@ -16,42 +17,50 @@ import pytest
 from core.checks import forecast
 from core.files import scenario_file
 from core.sim.stepper import simulate
+from scenarios import make_mass_game
 from scenarios import make_pass_through as presets
 from tests.core.studies import crossing_programs as programs
 from tests.core.studies.test_passthrough import closest_across_groups
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
-NAMES = sorted(presets.DRAWN)
+NAMES = sorted([*presets.DRAWN, "mass-game"])
+
+
+def drawn(name: str):
+    return make_mass_game.drawn() if name == "mass-game" else presets.drawn(name)
+
+
+def planned(name: str):
+    return make_mass_game.planned() if name == "mass-game" else presets.planned(name)
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_the_preset_is_the_planners_output_for_the_drawn_program(name):
-    plan = presets.planned(name)
+    plan = planned(name)
     assert plan.crossings and not plan.shortfalls and not plan.problems and not plan.remaining, plan.report()
     assert scenario_file.dumps(plan.scenario) == (SCENARIOS / f"{name}.json").read_text()
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_drawn_it_is_forecast_to_break_planned_it_is_not(name):
-    drawn = presets.drawn(name)
-    warned = forecast.crossing_flags(drawn)
+    drawn_program = drawn(name)
+    warned = forecast.crossing_flags(drawn_program)
     assert warned and all("(6) is expected to break" in f.detail for f in warned), f"{name}: {warned}"
-    planned = scenario_file.load_scenario(SCENARIOS / f"{name}.json")
-    assert not forecast.crossing_flags(planned)
+    assert not forecast.crossing_flags(scenario_file.load_scenario(SCENARIOS / f"{name}.json"))
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_every_drawn_key_is_in_the_preset_verbatim(name):
-    drawn = json.loads(scenario_file.dumps(presets.drawn(name)))
-    planned = json.loads((SCENARIOS / f"{name}.json").read_text())
-    assert [g["name"] for g in planned["groups"]] == [g["name"] for g in drawn["groups"]]
-    for old, new in zip(drawn["groups"], planned["groups"], strict=True):
+    drawn_doc = json.loads(scenario_file.dumps(drawn(name)))
+    planned_doc = json.loads((SCENARIOS / f"{name}.json").read_text())
+    assert [g["name"] for g in planned_doc["groups"]] == [g["name"] for g in drawn_doc["groups"]]
+    for old, new in zip(drawn_doc["groups"], planned_doc["groups"], strict=True):
         kept = [k for k in new["shapes"] if not k.get("transit")]
         assert len(kept) == len(old["shapes"])
         for a, b in zip(old["shapes"], kept, strict=True):
             assert {k: v for k, v in a.items() if k != "morph"} == {k: v for k, v in b.items() if k != "morph"}
             assert b["morph"] <= a["morph"]  # a morph may start later (out of the lanes), never earlier
-    assert any(k.get("transit") for g in planned["groups"] for k in g["shapes"])
+    assert any(k.get("transit") for g in planned_doc["groups"] for k in g["shapes"])
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -248,13 +248,22 @@ def test_statement_at_10_hz_holds_on_the_timeline(name, run_files):
 
 
 @pytest.mark.slow
-def test_mass_game_crosses_spells_mass_and_forms_circles(run_files):
+def test_mass_game_crosses_as_letters_in_lanes_spells_mass_and_forms_circles(run_files):
     run = run_files("mass-game")
     tl, doc, group_of, z, p = run["tl"], run["doc"], run["group_of"], run["z"], run["p"]
     groups = doc["groups"]
     sizes = np.bincount(group_of)
-    assert len(groups) >= 4 and sizes.min() >= 24 and all(len(g["shapes"]) >= 3 for g in groups)
-    assert all(any("text" in key for key in g["shapes"]) for g in groups)  # one picture is letters
+    pictures = [[k for k in g["shapes"] if not k.get("transit")] for g in groups]
+    assert len(groups) >= 4 and sizes.min() >= 24 and all(len(shown) >= 3 for shown in pictures)
+    # They cross as letters: the picture each group stands in when it sets off is a letter, and the crossing
+    # is a pass-through (a transit key into lanes between that letter and the next picture).
+    assert all("text" in shown[0] for shown in pictures)
+    starts = np.array([g["start"] for g in groups])
+    rows = sorted(range(len(groups)), key=lambda i: (-starts[i, 1], starts[i, 0]))
+    assert "".join(pictures[i][0]["text"]["text"] for i in rows) == "GAME"
+    for g, shown in zip(groups, pictures, strict=True):
+        lanes = [k for k in g["shapes"] if k.get("transit")]
+        assert lanes and all(shown[0]["time"] < k["time"] < shown[1]["time"] for k in lanes), g["name"]
     # The pairs cross: their legs intersect and their robots meet (within 1 m) on the way.
     legs = {g["name"]: (np.array(g["start"]), np.array(g["path"]["waypoints"][-1]["at"])) for g in groups}
     for a, b in (("red", "green"), ("blue", "orange")):
@@ -273,14 +282,14 @@ def test_mass_game_crosses_spells_mass_and_forms_circles(run_files):
                 assert scipy.spatial.distance.cdist(mine, others).min() > p["sense_radius"]
     # The word: from left to right the groups' letters spell MASS, on the centre line, at the end.
     centres = np.array([z[-1, group_of == gi].mean(axis=0) for gi in range(len(groups))])
-    letters = [next(k["text"]["text"] for k in g["shapes"] if "text" in k) for g in groups]
+    letters = [next(k["text"]["text"] for k in reversed(g["shapes"]) if "text" in k) for g in groups]
     assert "".join(letters[i] for i in np.argsort(centres[:, 0])) == "MASS"
     assert np.abs(centres[:, 1]).max() < 0.05 and np.allclose(np.diff(np.sort(centres[:, 0])), 20.0, atol=0.1)
     # The program keeps its promise: every picture at its place on time and through its hold, with room to
     # spare, and the description says so.
     _, found, seen = recompute(run)
     assert STATEMENT.search(doc["description"])["pictures"], "mass-game's description must promise its pictures"
-    assert "picture" not in found
+    assert "picture" not in found and "A3" not in found  # in lanes no collision term acts
     assert max(seen["pictures"].values()) < 0.5 * PICTURE_FRACTION * p["safe_radius"], seen["pictures"]
 
 

@@ -151,9 +151,10 @@ def test_text_and_explicit_points_from_the_panel(designer):
 
 
 def test_the_mass_game_preset_in_the_designer(make_designer):
-    """The storyboard preset loads in the designer: every group's three shapes in its panel, the
-    slider marked at the key times, and at t = 0 each group's ghosts at its second picture, placed
-    at the group's desired position then (recomputed here from the path and the composed offsets)."""
+    """The storyboard preset loads in the designer: every group's shapes (three pictures and the lanes of its
+    pass-through) in its panel, the slider marked at the key times, and at t = 0 each group's ghosts at its
+    second shape, placed at the group's desired position then (the path's point at that time, and the
+    composed offsets)."""
     scenario = core.load_scenario(PRESETS / "mass-game.json")
     app = make_designer(scenario, autosave=None)
     session = app.session
@@ -162,20 +163,17 @@ def test_the_mass_game_preset_in_the_designer(make_designer):
     for gid, g in zip(document.ids, scenario.groups, strict=True):
         app.local.person.select(group=gid)
         app.render_now()
-        assert f"Storyboard of **{g.name}**: 3 shapes" in app.storyboard.title.content
+        assert f"Storyboard of **{g.name}**: {len(g.keys)} shapes" in app.storyboard.title.content
+        assert len(g.keys) == 4 and g.keys[1].transit  # the lanes, then M A S S and circles
     times = sorted({key.time for g in scenario.groups for key in g.keys[1:]})
     assert [value for value, _ in viser_compat.marks_of(app.playback.time)] == times
     ghosts = np.asarray(app.layer._next_shape.batched_positions)[:, :2]
     start = 0
     for g, doc in zip(scenario.groups, document.doc["groups"], strict=True):
         t_1 = doc["shapes"][1]["time"]
-        waypoints = [w for w in doc["path"]["waypoints"] if w["t"] <= t_1]
-        # A step path holds its last waypoint at or before t_1; a timed (or smooth) one passes each
-        # waypoint at its time and rests at its last: either way the centre at t_1 is that waypoint
-        # when t_1 is at a waypoint or after the last one (mass-game's groups arrive at 90 s).
-        last = doc["path"]["waypoints"][-1]["t"]
-        assert doc["path"]["interpolation"] == "step" or t_1 >= last or waypoints[-1]["t"] == t_1
-        centre = np.array(waypoints[-1]["at"])
+        # mass-game's lanes are due while the group walks its timed path: the centre is the path's point then.
+        centre, _, _ = g.path.evaluate(t_1)
+        assert not np.allclose(centre, doc["path"]["waypoints"][0]["at"])  # on its way, not at a waypoint
         mine = ghosts[start : start + g.size] - centre
         start += g.size
         assert same_points(mine, g.keys[1].offsets), g.name  # the second picture's places, whoever takes which
