@@ -14,6 +14,7 @@ plan is written when anything was planned); 2 bad input.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 
 from app.cli.common import EXIT_INVALID, EXIT_OK, EXIT_VIOLATION, error, load
@@ -64,7 +65,24 @@ def complete(plan) -> bool:
     """Whether every crossing that needed lanes got them (nothing short, nothing left inside R_safe)."""
     from core.studies import passthrough
 
-    return not plan.shortfalls and not plan.problems and not any(passthrough.needs_lanes(m) for m in plan.remaining)
+    return passthrough.complete(plan)
+
+
+def faster_hint(scenario, args: argparse.Namespace, options) -> str:
+    """When only morphs were short: the --morph-speed with which every crossing is planned (as repair's lever tries
+    it), or "" (the user set --morph-speed, or faster morphs do not help)."""
+    from core.studies import passthrough
+
+    if args.morph_speed is not None:
+        return ""
+    for factor in passthrough.FASTER_MORPHS:
+        speed = options.morph_speed * factor
+        trial = passthrough.plan(scenario, pair=args.pair, options=dataclasses.replace(options, morph_speed=speed))
+        if trial.crossings and complete(trial):
+            return f"with faster morphs every crossing is planned: try --morph-speed {speed:g} (m/s)"
+        if not trial.shortfalls:
+            return ""
+    return ""
 
 
 def planner_options(args: argparse.Namespace, safe_radius: float):
@@ -123,6 +141,8 @@ def cmd_passthrough(args: argparse.Namespace) -> int:
         print(plan.report())
         print(f"wrote {written}: check it with `massgame check {written}`, run it with `massgame simulate {written}`"
               if written else f"{args.out} not written: nothing was planned")  # fmt: skip
+        if plan.shortfalls and (hint := faster_hint(scenario, args, options)):
+            print(hint)
     return EXIT_OK if complete(plan) else EXIT_VIOLATION
 
 

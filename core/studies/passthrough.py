@@ -204,6 +204,24 @@ def options_for(scenario: Scenario, options: Options | None) -> Options:
     return options if options is not None else Options()
 
 
+FASTER_MORPHS = (1.5, 2.0)
+"""x ``Options.morph_speed``: what ``massgame repair``'s pass-through lever tries when a morph of the default
+plan is too short (a long picture, such as a wedge of 40, needs more than the time before the groups meet
+at 0.5 m/s); the robots' ``max_speed`` still caps every morph (at half of it), and the run verifies."""
+
+
+def complete(plan: Plan) -> bool:
+    """Every crossing that needed lanes got them: nothing short, nothing refused, nothing still meeting."""
+    return not plan.shortfalls and not plan.problems and not any(needs_lanes(m) for m in plan.remaining)
+
+
+def plan_faster(scenario: Scenario, factor: float) -> Plan:
+    """``plan`` with morphs ``factor`` x the default ``morph_speed`` (1: the default plan)."""
+    if factor == 1.0:
+        return plan(scenario)
+    return plan(scenario, options=Options(morph_speed=Options().morph_speed * factor))
+
+
 def _along(opts: Options, safe_radius: float) -> float:
     return opts.along_spacing if opts.along_spacing is not None else 1.7 * safe_radius
 

@@ -97,3 +97,18 @@ def test_a_planner_option_out_of_range_is_an_error_naming_it(tmp_path):
         result = massgame("pass-through", str(drawn), "--out", str(out), *args)
         assert result.returncode == 2 and said in result.stderr, (args, result.stderr)
         assert "Traceback" not in result.stderr and not out.exists()
+
+
+def test_a_morph_too_short_says_which_morph_speed_would_plan_it(tmp_path):
+    from tests.core.studies.test_repair_passthrough import disc_meets_wedge
+
+    drawn = tmp_path / "wedge.json"
+    drawn.write_text(scenario_file.dumps(disc_meets_wedge()))
+    out = tmp_path / "planned.json"
+    result = massgame("pass-through", str(drawn), "--out", str(out))
+    assert result.returncode == 1 and "short by" in result.stdout and not out.exists(), result.stdout
+    said = "with faster morphs every crossing is planned: try --morph-speed "
+    assert said in result.stdout, result.stdout
+    speed = result.stdout.split(said)[1].split()[0]
+    again = massgame("pass-through", str(drawn), "--out", str(out), "--morph-speed", speed)
+    assert again.returncode == 0 and out.exists(), again.stdout + again.stderr

@@ -275,16 +275,19 @@ def single_candidates(
 
 def pass_through_candidates(scenario: Scenario) -> list[Candidate]:
     """The pass-through, when the planner finds crossings whose robots are predicted to meet and plans lanes for
-    every one of them (``core.studies.passthrough``)."""
+    every one of them (``core.studies.passthrough``); when only the morphs are too short for the default plan,
+    with faster morphs (``passthrough.FASTER_MORPHS``, the first that fits)."""
     from core.studies import passthrough
 
     if scenario.controller != "crossing" or len(scenario.groups) < 2:
         return []
-    plan = passthrough.plan(scenario)
-    complete = not plan.shortfalls and not plan.problems and not any(passthrough.needs_lanes(m) for m in plan.remaining)
-    if not plan.crossings or not complete:
-        return []
-    return [Candidate((Change("pass-through", float(len(plan.crossings))),))]
+    for factor in (1.0, *passthrough.FASTER_MORPHS):
+        plan = passthrough.plan_faster(scenario, factor)
+        if plan.crossings and passthrough.complete(plan):
+            return [Candidate((Change("pass-through", float(len(plan.crossings)), fraction=factor),))]
+        if not plan.shortfalls:  # faster morphs help only a morph that is short
+            return []
+    return []
 
 
 def pair_candidates(scenario: Scenario, singles: Sequence[Candidate], below: float) -> list[Candidate]:

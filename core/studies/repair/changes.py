@@ -36,7 +36,8 @@ class Change:
         at: the time of the move that is delayed or staged, s (stagger, staged), else None.
         amount: seconds of delay (stagger), of hold (staged), the new Ts (rate) or the new value (params).
         name: the parameter (params), else "".
-        fraction: where the staging point lies on the move (staged), else 0.
+        fraction: where the staging point lies on the move (staged); the pass-through's morph speed in
+            ``core.studies.passthrough.Options.morph_speed``s (1: the default plan; 0 is read as 1); else 0.
         before: the old value (rate, params), else nan.
         until: s: on a storyboard, when the group is back on its original path (a stagger or staging hold
             that waits, then catches up before its next picture: no key and no later time moves, the
@@ -64,7 +65,9 @@ class Change:
 
     def describe(self) -> str:
         if self.lever == "pass-through":
-            return f"pass-through: {self.amount:g} crossing(s) in interleaved lanes (every original key kept)"
+            faster = self.fraction if self.fraction > 1.0 else 1.0
+            speed = f", morphs {faster:g} x as fast as the default" if faster > 1.0 else ""
+            return f"pass-through: {self.amount:g} crossing(s) in interleaved lanes{speed} (every original key kept)"
         back = f", then faster to be back on its path by t = {self.until:g} s (every key kept)" if self.until else ""
         if self.lever == "stagger" and self.until is not None:
             return f"stagger {self.group}: hold at t = {self.at:g} s for {self.amount:g} s" + back
@@ -89,7 +92,7 @@ class Change:
         out = {"lever": self.lever, "amount": self.amount}
         if self.group is not None:
             out.update(group=self.group, at=self.at)
-        if self.lever == "staged":
+        if self.lever == "staged" or (self.lever == "pass-through" and self.fraction > 1.0):
             out["fraction"] = self.fraction
         if self.name:
             out["name"] = self.name
@@ -155,7 +158,7 @@ def lever_of(candidate: Candidate) -> str:
 def apply_change(scenario: Scenario, change: Change) -> Scenario:
     """One change applied (the duration left as it is: ``Candidate.apply`` extends it)."""
     if change.lever == "pass-through":
-        return planned(scenario)
+        return planned(scenario, change.fraction if change.fraction > 1.0 else 1.0)
     if change.lever == "rate":
         return dataclasses.replace(scenario, params=dataclasses.replace(scenario.params, control_period=change.amount))
     if change.lever == "params":
@@ -176,20 +179,20 @@ def apply_change(scenario: Scenario, change: Change) -> Scenario:
     return dataclasses.replace(scenario, groups=tuple(groups))
 
 
-_PLANNED: dict[int, tuple[Scenario, Scenario]] = {}
+_PLANNED: dict[tuple[int, float], tuple[Scenario, Scenario]] = {}
 
 
-def planned(scenario: Scenario) -> Scenario:
-    """The program with pass-throughs for its crossings (``core.studies.passthrough.plan``), the last one kept
-    (every candidate of a search is applied to the same program)."""
+def planned(scenario: Scenario, faster: float = 1.0) -> Scenario:
+    """The program with pass-throughs for its crossings (``core.studies.passthrough.plan``, morphs ``faster`` x
+    the default speed), the last one kept (every candidate of a search is applied to the same program)."""
     from core.studies import passthrough
 
-    hit = _PLANNED.get(id(scenario))
+    hit = _PLANNED.get((id(scenario), faster))
     if hit is not None and hit[0] is scenario:
         return hit[1]
-    out = passthrough.plan(scenario).scenario
+    out = passthrough.plan_faster(scenario, faster).scenario
     _PLANNED.clear()
-    _PLANNED[id(scenario)] = (scenario, out)
+    _PLANNED[id(scenario), faster] = (scenario, out)
     return out
 
 

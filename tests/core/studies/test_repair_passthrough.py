@@ -95,3 +95,45 @@ def test_no_lever_moves_an_original_key_on_a_storyboard(interpolation):
                 )  # fmt: skip
     # A wait as long as the time to the next picture cannot be caught up: not proposed, and the report says why.
     assert any("90 s) not proposed: its next picture is due at t = 90 s" in line for line in refused), refused
+
+
+def disc_meets_wedge() -> object:
+    """A disc and a long wedge of 40 robots head-on (their paths 0.4 m apart across), on timed paths: the wedge is
+    far from any lane block, so at the default morph speed its morph into lanes does not fit before they meet."""
+    groups = []
+    for name, first, heading, across in (("disc", "disc", 0.0, 0.4), ("wedge", "wedge", 180.0, 0.0)):
+        u = np.array(programs.unit(heading))
+        side = across * np.array([-u[1], u[0]])
+        start, goal = (-22.0 * u + side).tolist(), (22.0 * u + side).tolist()
+        groups.append({
+            "name": name, "graph": "delaunay", "start": start,
+            "shapes": [{"time": 0.0, "morph": 0.0, "template": {"kind": first, "spacing": 0.6, "count": 40}},
+                       {"time": 100.0, "morph": 20.0, "template": {"kind": "circle", "spacing": 0.6}}],
+            "path": {"interpolation": "timed", "waypoints": [{"t": 0.0, "at": start}, {"t": 55.0, "at": goal}]},
+        })  # fmt: skip
+    doc = {"format": "massgame.scenario/2", "name": "disc meets wedge", "duration": 270.0, "settle_time": 20.0}
+    return scenario_file.scenario_from_data({**doc, "groups": groups})
+
+
+def test_the_pass_through_lever_tries_faster_morphs_when_the_default_ones_are_short():
+    from core.studies import passthrough
+
+    drawn = disc_meets_wedge()
+    default = passthrough.plan(drawn)
+    assert default.shortfalls and not default.crossings, default.report()  # the default plan is short
+    singles = repair.single_candidates(drawn, ["disc", "wedge"], 27.0)
+    assert singles[0].levers == ("pass-through",), [c.describe() for c in singles[:3]]
+    (change,) = singles[0].changes
+    assert change.fraction in passthrough.FASTER_MORPHS and "as fast as the default" in change.describe()
+    fixed = singles[0].apply(drawn)
+    before, after = json.loads(scenario_file.dumps(drawn)), json.loads(scenario_file.dumps(fixed))
+    for old, new in zip(before["groups"], after["groups"], strict=True):
+        assert [k for k in new["shapes"] if not k.get("transit")] == old["shapes"]
+        assert any(k.get("transit") for k in new["shapes"]) and new["path"] == old["path"]
+    run = simulate(fixed)
+    try:
+        assert run.stop is None
+        for name, key, transit, worst in programs.pictures_on_time(fixed, run):
+            assert worst <= programs.PICTURE_TOLERANCE, f"{name}'s key {key} (transit {transit}) {worst:.3f} m off"
+    finally:
+        run.close()
