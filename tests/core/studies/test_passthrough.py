@@ -8,6 +8,7 @@ from the positions alone (``crossing_programs.pictures_on_time``).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -145,3 +146,35 @@ def test_three_groups_through_one_point_cross_a_pair_at_a_time():
             assert worst <= programs.PICTURE_TOLERANCE, f"{name}'s key {key} {worst:.3f} m off"
     finally:
         run.close()
+
+
+def test_a_group_that_waits_travels_within_its_robots_max_speed_or_does_not_wait():
+    """Sequencing's catch-up stays within ``robot.max_speed``: with room it is made (its peak under the limit),
+    with a limit below the speed it needs it is not, and the plan says why."""
+    from core.studies import sequencing
+
+    drawn = programs.three_through_one_point()
+    free = passthrough.plan(drawn)
+    moved = [
+        (old, new)
+        for old, new in zip(drawn.groups, free.scenario.groups, strict=True)
+        if not np.array_equal(old.path.points, new.path.points) or not np.array_equal(old.path.times, new.path.times)
+    ]
+    assert len(free.waits) == len(moved) == 1, free.report()
+    ts = drawn.params.control_period
+    needed = sequencing.peak_speed(moved[0][1].path, 0.0, drawn.duration, ts)
+    drawn_peak = sequencing.peak_speed(moved[0][0].path, 0.0, drawn.duration, ts)
+    assert needed > drawn_peak  # it travels faster to catch up
+
+    def limited(speed: float):
+        return dataclasses.replace(drawn, robot=dataclasses.replace(drawn.robot, max_speed=speed))
+
+    roomy = passthrough.plan(limited(1.1 * needed))
+    assert roomy.waits and not any("max_speed" in p for p in roomy.problems), roomy.report()
+    waited = next(g for g in roomy.scenario.groups if g.name == moved[0][0].name)
+    assert sequencing.peak_speed(waited.path, 0.0, drawn.duration, ts) <= 1.1 * needed
+    tight = passthrough.plan(limited(0.5 * (needed + drawn_peak)))
+    assert not tight.waits, tight.report()
+    assert any(f"over its robots' max_speed of {0.5 * (needed + drawn_peak):g} m/s" in p for p in tight.problems), (
+        tight.report()
+    )
