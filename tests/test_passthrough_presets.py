@@ -80,3 +80,18 @@ def test_a_run_crosses_in_lanes_and_every_picture_stands_at_its_place(name):
         assert programs.settled(program, run) <= programs.TRACKING_TOLERANCE
     finally:
         run.close()
+
+
+def test_repair_of_the_drawn_mass_game_writes_the_preset(tmp_path):
+    """`massgame repair` on mass-game as drawn (G A M E walking through each other) finds the pass-through first and
+    writes the preset's groups: its lever is the planner the preset was made with."""
+    from tests.app.test_cli import massgame
+
+    drawn_file, fixed = tmp_path / "drawn.json", tmp_path / "fixed.json"
+    drawn_file.write_text(scenario_file.dumps(drawn("mass-game")))
+    options = ("--budget", "240", "--keep", "1", "--workers", "2")
+    result = massgame("repair", str(drawn_file), "--out", str(fixed), *options)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "1. [cost 0.002] pass-through: 2 crossing(s) in interleaved lanes" in result.stdout, result.stdout
+    preset = json.loads((SCENARIOS / "mass-game.json").read_text())
+    assert json.loads(fixed.read_text())["groups"] == preset["groups"]
