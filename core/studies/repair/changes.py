@@ -13,6 +13,7 @@ import numpy.typing as npt
 
 from core.model.desired_path import DesiredPath
 from core.model.scenario import Group, Scenario
+from core.studies.sequencing import delayed_path
 
 Array = npt.NDArray[np.float64]
 LEVERS: tuple[str, ...] = ("pass-through", "stagger", "staged", "rate", "params")
@@ -35,8 +36,12 @@ class Change:
         at: the time of the move that is delayed or staged, s (stagger, staged), else None.
         amount: seconds of delay (stagger), of hold (staged), the new Ts (rate) or the new value (params).
         name: the parameter (params), else "".
-        fraction: where the staging point lies on the move (staged), else 0.
+        fraction: where the staging point lies on the move (staged); the pass-through's morph speed in
+            ``core.studies.passthrough.Options.morph_speed``s (1: the default plan; 0 is read as 1); else 0.
         before: the old value (rate, params), else nan.
+        until: s: on a storyboard, when the group is back on its original path (a stagger or staging hold
+            that waits, then catches up before its next picture: no key and no later time moves, the
+            program keeps its length); None: every later time of the group shifts by ``amount``.
     """
 
     lever: str
@@ -46,17 +51,33 @@ class Change:
     name: str = ""
     fraction: float = 0.0
     before: float = float("nan")
+    until: float | None = None
 
     @property
     def delay(self) -> float:
-        """Seconds this change adds to the group's program (stagger, staged), else 0."""
+        """Seconds the group waits (stagger, staged), else 0."""
         return self.amount if self.lever in ("stagger", "staged") else 0.0
+
+    @property
+    def extension(self) -> float:
+        """Seconds this change adds to the program: a wait that is not caught up (``until`` None)."""
+        return self.delay if self.until is None else 0.0
 
     def describe(self) -> str:
         if self.lever == "pass-through":
-            return f"pass-through: {self.amount:g} crossing(s) in interleaved lanes (every original key kept)"
+            faster = self.fraction if self.fraction > 1.0 else 1.0
+            speed = f", morphs {faster:g} x as fast as the default" if faster > 1.0 else ""
+            return f"pass-through: {self.amount:g} crossing(s) in interleaved lanes{speed} (every original key kept)"
+        back = f", then faster to be back on its path by t = {self.until:g} s (every key kept)" if self.until else ""
+        if self.lever == "stagger" and self.until is not None:
+            return f"stagger {self.group}: hold at t = {self.at:g} s for {self.amount:g} s" + back
         if self.lever == "stagger":
             return f"stagger {self.group}: hold at t = {self.at:g} s, start its move {self.amount:g} s later"
+        if self.lever == "staged" and self.until is not None:
+            return (
+                f"staged approach {self.group}: at t = {self.at:g} s go {100 * self.fraction:g} % of the way, "
+                f"hold {self.amount:g} s" + back
+            )
         if self.lever == "staged":
             return (
                 f"staged approach {self.group}: at t = {self.at:g} s go {100 * self.fraction:g} % of the way, "
@@ -71,12 +92,14 @@ class Change:
         out = {"lever": self.lever, "amount": self.amount}
         if self.group is not None:
             out.update(group=self.group, at=self.at)
-        if self.lever == "staged":
+        if self.lever == "staged" or (self.lever == "pass-through" and self.fraction > 1.0):
             out["fraction"] = self.fraction
         if self.name:
             out["name"] = self.name
         if not math.isnan(self.before):
             out["before"] = self.before
+        if self.until is not None:
+            out["until"] = self.until
         out["text"] = self.describe()
         return out
 
@@ -94,14 +117,14 @@ class Candidate:
     @property
     def extension(self) -> float:
         """Seconds the program gets longer."""
-        return max((c.delay for c in self.changes), default=0.0)
+        return max((c.extension for c in self.changes), default=0.0)
 
     def cost(self, scenario: Scenario) -> float:
         """The relative cost (module docstring); 0 for no change."""
         total = 0.0
         delays = [c.delay for c in self.changes if c.delay > 0]
         if delays:
-            total += (max(delays) + 0.25 * sum(delays)) / scenario.duration
+            total += (self.extension + 0.25 * sum(delays)) / scenario.duration
         for c in self.changes:
             if c.lever == "rate":
                 total += c.before / c.amount - 1.0
@@ -135,7 +158,7 @@ def lever_of(candidate: Candidate) -> str:
 def apply_change(scenario: Scenario, change: Change) -> Scenario:
     """One change applied (the duration left as it is: ``Candidate.apply`` extends it)."""
     if change.lever == "pass-through":
-        return planned(scenario)
+        return planned(scenario, change.fraction if change.fraction > 1.0 else 1.0)
     if change.lever == "rate":
         return dataclasses.replace(scenario, params=dataclasses.replace(scenario.params, control_period=change.amount))
     if change.lever == "params":
@@ -145,6 +168,9 @@ def apply_change(scenario: Scenario, change: Change) -> Scenario:
     index = [g.name for g in groups].index(change.group)
     g = groups[index]
     assert change.at is not None
+    if change.until is not None:
+        groups[index] = dataclasses.replace(g, path=caught_up_path(g, change))
+        return dataclasses.replace(scenario, groups=tuple(groups))
     if change.lever == "stagger":
         path = delay_path(g.path, g.start, change.at, change.amount)
     else:
@@ -153,21 +179,42 @@ def apply_change(scenario: Scenario, change: Change) -> Scenario:
     return dataclasses.replace(scenario, groups=tuple(groups))
 
 
-_PLANNED: dict[int, tuple[Scenario, Scenario]] = {}
+_PLANNED: dict[tuple[int, float], tuple[Scenario, Scenario]] = {}
 
 
-def planned(scenario: Scenario) -> Scenario:
-    """The program with pass-throughs for its crossings (``core.studies.passthrough.plan``), the last one kept
-    (every candidate of a search is applied to the same program)."""
+def planned(scenario: Scenario, faster: float = 1.0) -> Scenario:
+    """The program with pass-throughs for its crossings (``core.studies.passthrough.plan``, morphs ``faster`` x
+    the default speed), the last one kept (every candidate of a search is applied to the same program)."""
     from core.studies import passthrough
 
-    hit = _PLANNED.get(id(scenario))
+    hit = _PLANNED.get((id(scenario), faster))
     if hit is not None and hit[0] is scenario:
         return hit[1]
-    out = passthrough.plan(scenario).scenario
+    out = passthrough.plan_faster(scenario, faster).scenario
     _PLANNED.clear()
-    _PLANNED[id(scenario)] = (scenario, out)
+    _PLANNED[id(scenario), faster] = (scenario, out)
     return out
+
+
+def held_point(group: Group, change: Change) -> Array:
+    """Where a caught-up wait holds the group's target, m: a stagger where the group is at ``at`` (a step
+    path's target before its move there), a staged approach at its staging point."""
+    path, at = group.path, float(change.at)  # type: ignore[arg-type]
+    if change.lever == "staged":
+        source, target = move_ends(path, group.start, at)
+        return source + change.fraction * (target - source)
+    if path.interpolation != "step":
+        return path.evaluate(at)[0]
+    before = np.flatnonzero(path.times < at)
+    return path.points[before[-1]] if before.size else np.asarray(group.start, dtype=np.float64)
+
+
+def caught_up_path(group: Group, change: Change) -> DesiredPath:
+    """The path of a caught-up wait (``Change.until``): held over [at, at + amount], its waypoints in
+    [at, until) flown faster in [at + amount, until), the same from ``until`` on
+    (``core.studies.sequencing.delayed_path``)."""
+    assert change.at is not None and change.until is not None
+    return delayed_path(group.path, change.at, change.amount, change.until, held_point(group, change))
 
 
 def shift_group(group: Group, path: DesiredPath, at: float, seconds: float) -> Group:
