@@ -10,7 +10,8 @@ declared once (``options``: parent parsers and argument types).
 Exit codes: 0 success; 1 an assumption or condition is violated (``check``) or the scenario cannot
 be simulated from its initial state (``simulate``); 2 the input is invalid (a bad argument: argparse's
 one-line message after the usage); 3 the run stopped at a barrier (its outputs up to the stop are
-written); 130 interrupted.
+written); 4 with ``--strict``, a condition (6), (7), (8) failed or a violation was flagged; 130 / 143
+stopped by Ctrl-C / SIGTERM (``app.stopping``).
 """
 
 from __future__ import annotations
@@ -18,11 +19,12 @@ from __future__ import annotations
 import argparse
 
 from app.cli import files, passthrough, run, serve, studies
-from app.cli.common import EXIT_BARRIER, EXIT_INVALID, EXIT_OK, EXIT_VIOLATION, scenario_path
+from app.cli.common import EXIT_BARRIER, EXIT_INVALID, EXIT_OK, EXIT_STRICT, EXIT_VIOLATION, scenario_path
+from app.cli.options import Parser
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="massgame", description="Choreography of robot swarms crossing in formation (Kobayashi et al. 2018)."
     )
     sub = parser.add_subparsers(dest="command", required=True)
@@ -44,4 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     return int(args.func(args))
 
 
-__all__ = ["EXIT_BARRIER", "EXIT_INVALID", "EXIT_OK", "EXIT_VIOLATION", "build_parser", "main", "scenario_path"]
+__all__ = [
+    "EXIT_BARRIER", "EXIT_INVALID", "EXIT_OK", "EXIT_STRICT", "EXIT_VIOLATION", "Parser", "build_parser", "main",
+    "scenario_path",
+]  # fmt: skip

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import difflib
 import sys
 from pathlib import Path
 
@@ -13,8 +14,9 @@ from core.files import scenario_file
 from core.model.scenario import Scenario
 
 EXIT_OK, EXIT_VIOLATION, EXIT_INVALID, EXIT_BARRIER = 0, 1, 2, 3
-EXIT_INTERRUPTED = 130
-"""128 + SIGINT, as a shell reports a command stopped by Ctrl-C."""
+EXIT_STRICT = 4
+"""``--strict``: the run (or study) went to its end but a condition (6), (7), (8) failed or a violation was
+flagged. The codes of a stop by Ctrl-C / SIGTERM (130 / 143) are ``app.stopping.Stop.exit_code``'s."""
 
 
 def error(message: str) -> None:
@@ -32,16 +34,81 @@ def scenario_path(arg: str) -> str:
     return str(preset) if preset is not None else arg
 
 
+MAX_LISTED_FILES = 1000
+"""Files of a folder looked at for a close name at most (a huge folder is not read whole for a hint)."""
+
+
+def close_names(arg: str) -> list[str]:
+    """The ``.json`` files beside ``arg`` and, for a bare name, the presets whose names are close to it (a
+    misspelt file or preset), closest first: ``simulaton1`` -> ``["simulation1", "simulation2"]``,
+    ``runs/simulaton1.json`` -> ``["runs/simulation1.json"]``."""
+    from app import resources
+
+    path = Path(arg)
+    try:
+        files = [f.name for _, f in zip(range(MAX_LISTED_FILES), path.parent.glob("*.json"), strict=False)]
+    except OSError:  # the folder cannot be listed: no files to offer
+        files = []
+    beside = difflib.get_close_matches(path.name, files, n=3, cutoff=0.6)
+    found = [str(path.parent / name) if str(path.parent) != "." else name for name in beside]
+    if str(path.parent) == ".":  # a bare name may be a preset's; a path names a file
+        stem = path.name[:-5] if path.name.endswith(".json") else path.name
+        found += difflib.get_close_matches(stem, resources.preset_names(), n=3, cutoff=0.6)
+    return list(dict.fromkeys(found))[:3]
+
+
+def not_found(arg: str) -> str:
+    """What to say of a scenario argument that is neither a file nor a preset: the close names, else the presets."""
+    from app import resources
+
+    close = close_names(arg)
+    if close:
+        return f"cannot read {arg}: no such file, and no preset of that name; did you mean {' or '.join(close)}?"
+    presets = ", ".join(resources.preset_names())
+    return f"cannot read {arg}: no such file, and no preset of that name (presets: {presets})"
+
+
 def load(arg: str) -> Scenario:
-    """Load a scenario (a file or a preset's name) or exit 2 with the problems listed (no traceback)."""
+    """Load a scenario (a file or a preset's name) or exit 2 with the problems listed (no traceback); a name
+    that is neither is answered with the close presets and files (``did you mean simulation1?``)."""
     path = scenario_path(arg)
     try:
         return scenario_file.load_scenario(path)
     except ScenarioError as err:
         error(str(err))
+    except FileNotFoundError:
+        error(not_found(arg))
     except OSError as err:
         error(f"cannot read {path}: {err.strerror or err}")
     raise SystemExit(EXIT_INVALID)
+
+
+def strict_failures(summary: dict) -> list[str]:
+    """What ``--strict`` fails a run for (empty: nothing): the conditions (6), (7), (8) that do not hold and the
+    checks that raised a violation (``core.checks.summary.summarize``'s summary; warnings do not count)."""
+    c = summary["conditions"]
+    failed = [label for key, label in (("mixup", "(6)"), ("min_distance", "(7)"), ("tracking", "(8)"))
+              if not c[key]["holds"]]  # fmt: skip
+    flagged = sorted({f["check"] for f in summary["flags"] if f["severity"] == "violation"})
+    flagged_line = [f"violations flagged: {', '.join(flagged)}"] if flagged else []
+    return [f"{label} violated" for label in failed] + flagged_line
+
+
+def strict_exit(reasons: list[str], what: str) -> int:
+    """EXIT_STRICT after one line saying why (``strict: ...``), or EXIT_OK when there is no reason."""
+    if not reasons:
+        return EXIT_OK
+    error(f"--strict: {what}: {'; '.join(reasons)} (exit {EXIT_STRICT})")
+    return EXIT_STRICT
+
+
+def strict_parent(when: str = "a condition (6), (7), (8) fails or a violation is flagged") -> argparse.ArgumentParser:
+    """``--strict``: a distinct non-zero exit (EXIT_STRICT) when the outcome is not clean (``when``), for scripts."""
+    from app.cli.options import Parser
+
+    p = Parser(add_help=False)
+    p.add_argument("--strict", action="store_true", help=f"exit {EXIT_STRICT} when {when}")
+    return p
 
 
 def with_duration(scenario: Scenario, duration: float | None) -> Scenario:

@@ -1,16 +1,96 @@
-"""The command line's shared parts: argument types (each option is checked once, by its type) and the
-parent parsers of the options several commands take."""
+"""The command line's shared parts: the parser class every parser is made of, argument types (each option is
+checked once, by its type) and the parent parsers of the options several commands take."""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import difflib
 import math
 import stat
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
 SCENARIO_HELP = "scenario file (massgame.scenario/1 or /2 JSON) or a preset's name (simulation1, experiment, ...)"
+
+
+# -- the parser: no abbreviations, and an unknown option named before anything else -----------------------
+
+
+class Parser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` for every parser and subparser of the command line.
+
+    ``allow_abbrev`` is off (``--ou`` is not ``--out``: a script keeps working when an option is added), and
+    Python 3.14's ``suggest_on_error`` is on where it exists. Argparse reports a missing required option
+    before an unknown one (``--ouput x`` gives only "--out is required"); here any error first names the
+    unknown options of the command, each with the closest known one (``--ouput (did you mean --out?)``).
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        if sys.version_info >= (3, 14):
+            kwargs.setdefault("suggest_on_error", True)
+        super().__init__(*args, **kwargs)
+        self._words: list[str] = []
+
+    def parse_known_args(self, args=None, namespace=None):
+        # Kept for error(): argparse does not hand the words to it.
+        self._words = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(args, namespace)
+
+    def _command(self, words: list[str]) -> tuple[Parser, list[str]]:
+        """The parser of the command the words name (itself when it has no commands) and the words after it."""
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                first = next((i for i, w in enumerate(words) if not w.startswith("-")), None)
+                if first is not None and words[first] in action.choices:
+                    return action.choices[words[first]]._command(words[first + 1 :])
+        return self, words
+
+    def _unknown_command(self, words: list[str]) -> str | None:
+        """What to say of a command name this parser has not (the close ones named), None if it is not that."""
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                word = next((w for w in words if not w.startswith("-")), None)
+                if word is not None and word not in action.choices:
+                    close = difflib.get_close_matches(word, list(action.choices), n=2, cutoff=0.6)
+                    hint = f"did you mean {' or '.join(close)}?" if close else f"commands: {', '.join(action.choices)}"
+                    return f"unknown command {word!r}; {hint}"
+        return None
+
+    def unknown_options(self, words: list[str]) -> list[str]:
+        """The words that look like options this parser does not take (``--out=x`` is ``--out``)."""
+        unknown = []
+        for word in words:
+            if word == "--":
+                break
+            if not word.startswith("-") or word == "-" or self._negative_number_matcher.match(word):
+                continue
+            name = word.split("=", 1)[0] if word.startswith("--") else word
+            if name not in self._option_string_actions and word[:2] not in self._option_string_actions:
+                unknown.append(name)
+        return unknown
+
+    def error(self, message: str):
+        parser, words = self._command(self._words)
+        command = parser._unknown_command(words)
+        if command is not None:
+            argparse.ArgumentParser.error(parser, command)
+        unknown = parser.unknown_options(words)
+        if unknown:
+            known = [o for o in parser._option_string_actions if o.startswith("--")]
+
+            def named(option: str) -> str:  # compared without the dashes, which every name shares
+                close = difflib.get_close_matches(option.lstrip("-"), [k[2:] for k in known], n=1, cutoff=0.6)
+                return f"{option} (did you mean --{close[0]}?)" if close else option
+
+            message = ("unrecognized option " if len(unknown) == 1 else "unrecognized options ") + ", ".join(
+                named(o) for o in unknown
+            )
+            if parser is not self:  # the usage of the command whose option it is
+                argparse.ArgumentParser.error(parser, message)
+        argparse.ArgumentParser.error(self, message)
 
 
 # -- argument types: a bad value is an argparse error (usage, one line, exit 2) ----------------------
@@ -121,14 +201,14 @@ SUBSTEPS = whole(minimum=int(_substeps_rule().ge), maximum=int(_substeps_rule().
 
 def scenario_parent() -> argparse.ArgumentParser:
     """The scenario argument."""
-    p = argparse.ArgumentParser(add_help=False)
+    p = Parser(add_help=False)
     p.add_argument("scenario", help=SCENARIO_HELP)
     return p
 
 
 def duration_parent() -> argparse.ArgumentParser:
     """``--duration``: the run length."""
-    p = argparse.ArgumentParser(add_help=False)
+    p = Parser(add_help=False)
     # Finite and positive here; the steps it makes (duration / Ts) are checked against the file's limit
     # once the scenario (and so Ts) is known: ``common.with_duration``.
     p.add_argument("--duration", type=SECONDS, help="run length in s (default: the scenario's)")
@@ -137,7 +217,7 @@ def duration_parent() -> argparse.ArgumentParser:
 
 def workers_parent() -> argparse.ArgumentParser:
     """``--workers`` and ``--dask``: where a study's runs go."""
-    p = argparse.ArgumentParser(add_help=False)
+    p = Parser(add_help=False)
     p.add_argument("--workers", type=COUNT, help="local processes (default: one per core)")
     p.add_argument("--dask", metavar="ADDRESS", help="send the runs to this Dask distributed scheduler instead")
     return p
@@ -147,7 +227,7 @@ def perturbation_parent() -> argparse.ArgumentParser:
     """The perturbations of a robustness study (``core.control.perception.Perturbation``) and its seed."""
     from core.control.perception import MAX_DELAY
 
-    p = argparse.ArgumentParser(add_help=False)
+    p = Parser(add_help=False)
     g = p.add_argument_group("perturbations (core.control.perception)")
     g.add_argument("--seed", type=int, default=0, help="seed of the perturbed runs (default 0): the same seed gives "
                    "the same runs")  # fmt: skip

@@ -7,7 +7,20 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from app.cli.common import EXIT_BARRIER, EXIT_INVALID, EXIT_OK, EXIT_VIOLATION, error, load, progress, with_duration
+from app.cli.common import (
+    EXIT_BARRIER,
+    EXIT_INVALID,
+    EXIT_OK,
+    EXIT_STRICT,
+    EXIT_VIOLATION,
+    error,
+    load,
+    progress,
+    strict_exit,
+    strict_failures,
+    strict_parent,
+    with_duration,
+)  # fmt: skip
 from app.cli.options import SUBSTEPS, duration_parent, number, out_folder, scenario_parent
 from app.stopping import stop_requests
 from core.checks import forecast, static
@@ -36,7 +49,10 @@ def cmd_check(args: argparse.Namespace) -> int:
         print("  static checks (A1, A2, A4, connectivity, stiffness, radii): all clear")
         return EXIT_OK
     print(format_flags(flags))
-    return EXIT_VIOLATION if any(f.severity == "violation" for f in flags) else EXIT_OK
+    if any(f.severity == "violation" for f in flags):
+        return EXIT_VIOLATION
+    warned = sorted({f.check for f in flags})
+    return strict_exit([f"warnings: {', '.join(warned)}"], "the checks warn") if args.strict else EXIT_OK
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -62,7 +78,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         error(str(err))
         return EXIT_INVALID
     what = "timeline.parquet/" + ("" if args.no_csv else " and timeline.csv")
-    print(f"writing {what} to {out}: about {needed / 1e6:.0f} MB", file=sys.stderr)
+    print(f"writing {what} to {out}: about {needed / 1e6:.1f} MB", file=sys.stderr)
     bar, show_step = progress(int(round(duration / scenario.params.control_period)))
     with stop_requests() as stop:  # Ctrl-C or SIGTERM: the run ends at its next step, and is written
 
@@ -96,7 +112,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if run.stop is not None and run.stop.reason == "barrier":
         error(run.stop.message)
         return EXIT_BARRIER
-    return EXIT_OK
+    return strict_exit(strict_failures(summary), "the run reached its end") if args.strict else EXIT_OK
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -122,9 +138,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def add_commands(sub: argparse._SubParsersAction) -> None:
     program = scenario_parent()
     p = sub.add_parser("check", parents=[program], help="static checks of a scenario (A1, A2, A4, connectivity)")
+    p.add_argument("--strict", action="store_true", help=f"exit {EXIT_STRICT} on warnings too (a violation is 1)")
     p.set_defaults(func=cmd_check)
 
-    p = sub.add_parser("simulate", parents=[program, duration_parent()],
+    p = sub.add_parser("simulate", parents=[program, duration_parent(), strict_parent()],
                        help="simulate a scenario and write timeline.csv, summary.json, scenario.json")  # fmt: skip
     p.add_argument("--out", required=True, type=out_folder,
                    help="output folder (created if missing; its files are replaced)")  # fmt: skip

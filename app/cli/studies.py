@@ -9,7 +9,17 @@ import json
 import sys
 from pathlib import Path
 
-from app.cli.common import EXIT_INVALID, EXIT_OK, EXIT_VIOLATION, error, load, perturbation, with_duration
+from app.cli.common import (
+    EXIT_INVALID,
+    EXIT_OK,
+    EXIT_VIOLATION,
+    error,
+    load,
+    perturbation,
+    strict_exit,
+    strict_parent,
+    with_duration,
+)  # fmt: skip
 from app.cli.options import (
     COUNT,
     SECONDS,
@@ -82,6 +92,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(f"{len(good)} of {len(rows)} combinations keep (6), (7) and (8); wrote {csv_path} and {figure}")
     for r in good[:10]:
         print("  " + ", ".join(f"{n}={float(r[n]):g}" for n in names) + f": max mix-up {float(r['max_mixup']):.4g}")
+    if args.strict and rows and not good:
+        return strict_exit([f"none of the {len(rows)} combinations keeps (6), (7) and (8)"], "the sweep ran")
     return EXIT_OK
 
 
@@ -141,7 +153,12 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     print(robustness.format_study(summary))
     worst = f", worst-run/ (run {summary['worst_run']})" if summary["worst_run"] is not None else ""
     print(f"wrote {out / 'robustness.json'}, runs.csv, {', '.join(f.name for f in figures)}{worst}")
-    return EXIT_OK
+    if not args.strict:
+        return EXIT_OK
+    failed = [r["run"] for r in rows if r["all_hold"] is not True]
+    shown = ", ".join(str(r) for r in failed[:10]) + (" ..." if len(failed) > 10 else "")
+    return strict_exit([f"{len(failed)} of {len(rows)} runs do not keep (6), (7) and (8) (runs {shown})"] if failed
+                       else [], "the study ran")  # fmt: skip
 
 
 def cmd_repair(args: argparse.Namespace) -> int:
@@ -237,7 +254,7 @@ RANKS = ("cost", "robustness")
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
     program, duration, where, perturbed = scenario_parent(), duration_parent(), workers_parent(), perturbation_parent()
-    p = sub.add_parser("sweep", parents=[program, where, duration],
+    p = sub.add_parser("sweep", parents=[program, where, duration, strict_parent("no combination keeps (6), (7), (8)")],
                        help="simulate every combination of parameter values; sweep.csv and sweep.png")  # fmt: skip
     p.add_argument("--vary", action="append", required=True, metavar="NAME=START:STOP:COUNT|A,B,C",
                    help="a parameter and its values (repeatable): any of the scenario's params")  # fmt: skip
@@ -245,7 +262,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    help="output folder (a rerun with the same folder skips what is done)")  # fmt: skip
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("robustness", parents=[program, where, duration, perturbed],
+    p = sub.add_parser("robustness", parents=[program, where, duration, perturbed,
+                                              strict_parent("a run does not keep (6), (7), (8)")],
                        help="N seeded perturbed runs: shares keeping (6), (7), (8), margins, worst run")  # fmt: skip
     p.add_argument("--runs", type=COUNT, required=True, metavar="N", help="number of perturbed runs")
     p.add_argument("--out", required=True, type=out_folder,

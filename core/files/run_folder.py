@@ -178,6 +178,9 @@ def _csv_blocks(path: Path, n: int, block_rows: int = 250_000) -> Iterator[Block
 def read_run_folder(path: str | Path) -> RunFolder:
     """Read a run folder (the timeline is read when asked for); RunFolderError says what is missing or wrong."""
     path = Path(path)
+    if not path.is_dir():  # said first: "no timeline.csv" of a folder that is not there reads as a broken run
+        what = "not a folder" if path.exists() else "no such folder"
+        raise RunFolderError(f"{path}: {what} (a run folder is the --out of `massgame simulate`)")
     if not (path / TIMELINE_DIR).is_dir() and not (path / "timeline.csv").is_file():
         raise RunFolderError(
             f"{path}: no timeline.csv nor {TIMELINE_DIR}/ (is this a folder written by `massgame simulate`?)"

@@ -138,20 +138,25 @@ def write_record_csv(
     os.replace(tmp, path)
 
 
-CSV_BYTES_PER_ROBOT_STEP = 330
-"""About what a timeline.csv row takes (17 numbers at full precision), bytes: measured 300-320."""
-RECORD_BYTES_PER_ROBOT_STEP = 150
-"""What a robot-step takes in ``timeline.parquet/`` (15 float64s, the group code and the robot index,
-uncompressed), bytes, plus the events of interacting pairs: measured 137-145."""
+CSV_BYTES_PER_ROBOT_STEP = 215
+"""What a timeline.csv row takes (17 numbers as repr writes them), bytes: measured 193-220 on the presets
+simulation1, fig2-crossing, experiment and four-swarms-centre (2026-12-17; the old 330 made the estimate 2x)."""
+RECORD_BYTES_PER_ROBOT_STEP = 80
+"""What a robot-step takes in the record (``timeline.parquet/`` as Parquet compresses it, 68-80 bytes, and
+``record/``'s events of interacting pairs and states, 3-13 bytes), measured on the same presets."""
+RECORD_FIXED_BYTES = 250_000
+"""The part of a run folder that does not grow with the run (Parquet footers, scenario.json, summary.json,
+the last state), bytes: a generous bound of the 0.17-0.38 MB measured."""
 DISK_MARGIN = 1.1
 
 
 def disk_estimate(scenario: Any, duration: float | None = None, *, csv: bool = True) -> int:
-    """Bytes a run of the scenario will write into its run folder (record, and timeline.csv unless not)."""
+    """Bytes a run of the scenario will write into its run folder (record, and timeline.csv unless not),
+    if it runs to its end: within 0.7-1.5x of what ``du`` finds after (tests/app/test_cli_small.py)."""
     duration = scenario.duration if duration is None else duration
     robot_steps = sum(g.size for g in scenario.groups) * (int(round(duration / scenario.params.control_period)) + 1)
     per = RECORD_BYTES_PER_ROBOT_STEP + (CSV_BYTES_PER_ROBOT_STEP if csv else 0)
-    return int(DISK_MARGIN * robot_steps * per) + 1_000_000
+    return int(DISK_MARGIN * robot_steps * per) + RECORD_FIXED_BYTES
 
 
 class DiskSpaceError(OSError):

@@ -217,7 +217,7 @@ def test_export_and_report_commands(tmp_path):
     report = massgame("report", str(out), "--out", str(tmp_path / "r.html"))
     assert report.returncode == 0 and (tmp_path / "r.html").read_text().count("data:image/png") == 4
     missing = massgame("export", str(tmp_path / "nowhere"), "--format", "show")
-    assert missing.returncode == 2 and "no timeline.csv" in missing.stderr and "Traceback" not in missing.stderr
+    assert missing.returncode == 2 and "no such folder" in missing.stderr and "Traceback" not in missing.stderr
 
 
 def test_simulate_runs_a_format_2_file_with_the_same_timeline_columns(tmp_path):
