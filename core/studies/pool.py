@@ -224,6 +224,12 @@ class WorkerPool:
         with self._lock:
             return [w.process.pid for w in self._workers if w.process.pid is not None]
 
+    @property
+    def waiting(self) -> int:
+        """How many submitted tasks wait for a worker now (those handed to a worker not counted)."""
+        with self._lock:
+            return len(self._queue)
+
     def __enter__(self) -> WorkerPool:
         return self
 

@@ -85,7 +85,7 @@ def test_closing_the_results_early_ends_the_runs_still_going():
         results = runner.results(_sleep_then, 0.0, [0.0, 600.0, 600.0])
         assert next(results) == 0.0
         # Both processes up and the 600 s run handed to one (not still queued: on a loaded machine it can be).
-        assert wait_until(lambda: len(pool.pids) == 2 and not pool._queue)
+        assert wait_until(lambda: len(pool.pids) == 2 and pool.waiting == 0)
         pids = pool.pids
         results.close()  # the 600 s run is killed; the worker that has finished stays for the next study
         left = pool.pids
@@ -133,3 +133,13 @@ def test_workers_end_when_their_parent_is_killed_outright():
         assert wait_until(lambda: not any(alive(pid) for pid in pids), timeout=10.0), "an orphaned worker is left"
     finally:
         parent.kill()
+
+
+def test_waiting_counts_the_tasks_no_worker_has_yet():
+    with WorkerPool(1) as pool:
+        owner = object()
+        futures = [pool.submit(time.sleep, 600, owner=owner) for _ in range(3)]
+        assert wait_until(lambda: futures[0].running())  # handed to the one worker: the other two wait
+        assert pool.waiting == 2
+        pool.cancel(owner)
+        assert pool.waiting == 0 and all(f.done() for f in futures)
