@@ -153,6 +153,27 @@ class Panel:
         pass
 
 
+class StudyPanel(Panel):
+    """A panel that runs one study at a time in the server's pool (Tune, Robustness): its Cancel and its wait,
+    written once. The subclass makes ``self.cancel`` (the Cancel button), ``self.status`` (a markdown),
+    ``self._worker`` (a ``Worker``) and sets ``self._handle`` to its study while one runs."""
+
+    _handle: Any = None
+    """This panel's study in the server's pool (``app.studies``) while one runs, else None."""
+
+    def stop(self) -> None:
+        """Cancel: the study's workers are killed now; the panel says so when its thread has ended."""
+        handle = self._handle
+        if handle is not None:
+            self.cancel.disabled = True
+            self.status.content = "cancelling..."
+            handle.stop()
+
+    def wait(self, timeout: float = 300.0) -> bool:
+        """Wait for the study's thread; True when none runs (any more)."""
+        return self._worker.wait(timeout)
+
+
 class Worker:
     """A panel's one background job at a time (a sweep, a repair search, a robustness study): the thread
     that waits for the study's results (the runs themselves are in the server's pool: ``app.studies``).

@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import viser
 
-from app.designer.panels.base import Panel, Worker, begin_study, run_study
+from app.designer.panels.base import StudyPanel, Worker, begin_study, run_study
 from app.designer.scene import notify
 from app.designer.text import md_escape
 from core.control.perception import Perturbation
@@ -28,7 +28,7 @@ MAGNITUDES = (
 )
 
 
-class RobustnessPanel(Panel):
+class RobustnessPanel(StudyPanel):
     def __init__(self, server, session, stage) -> None:
         super().__init__(server, session, stage)
         gui = server.gui
@@ -101,17 +101,6 @@ class RobustnessPanel(Panel):
         document = scenario_file.to_document(scenario)
         self._worker.start(self._work, document, runs, handle)
         return True
-
-    def stop(self) -> None:
-        """Cancel: the study's workers are killed now; the panel says so when its thread has ended."""
-        handle = self._handle
-        if handle is not None:
-            self.cancel.disabled = True
-            self.status.content = "cancelling..."
-            handle.stop()
-
-    def wait(self, timeout: float = 300.0) -> bool:
-        return self._worker.wait(timeout)
 
     def _work(self, document: dict, runs: int, handle) -> None:
         scenario, perturbation, seed = self._study

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import viser
 
-from app.designer.panels.base import Panel, Worker, begin_study, run_study
+from app.designer.panels.base import StudyPanel, Worker, begin_study, run_study
 from app.designer.scene import notify
 from app.designer.text import md_escape
 from core.files import scenario_file
@@ -14,7 +14,7 @@ from core.studies import sweep, work
 MAX_COMBINATIONS = 36
 
 
-class TunePanel(Panel):
+class TunePanel(StudyPanel):
     def __init__(self, server, session, stage) -> None:
         super().__init__(server, session, stage)
         gui = server.gui
@@ -61,17 +61,6 @@ class TunePanel(Panel):
         self.status.content = f"running 0 of {len(combos)}..."
         self._worker.start(self._work, document, combos, handle)
         return True
-
-    def stop(self) -> None:
-        """Cancel: the sweep's workers are killed now; the panel says so when its thread has ended."""
-        handle = self._handle
-        if handle is not None:
-            self.cancel.disabled = True
-            self.status.content = "cancelling..."
-            handle.stop()
-
-    def wait(self, timeout: float = 300.0) -> bool:
-        return self._worker.wait(timeout)
 
     def _work(self, document: dict, combos: list[dict], handle) -> None:
         def each(row: dict) -> None:
