@@ -17,23 +17,9 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
-
-def one_group(formation, graph):
-    return {
-        "format": "massgame.scenario/1",
-        "name": "big",
-        "duration": 10.0,
-        "groups": [
-            {
-                "name": "g",
-                "formation": formation,
-                "graph": graph,
-                "start": [0.0, 0.0],
-                "path": {"waypoints": [{"t": 0.0, "at": [0.0, 0.0]}]},
-            }
-        ],
-    }
+from tests.security.big_documents import one_group, text_bomb, text_doc  # noqa: E402  (the tests' own documents)
 
 
 def many_waypoints():
@@ -49,36 +35,11 @@ def many_waypoints():
     return {"format": "massgame.scenario/1", "name": "w", "duration": 10.0, "groups": groups}
 
 
-def text_bomb():
-    """Issue 21 #1: one group, one point, then 20 keys of 200-character text (48.7 s in `check` before)."""
-    text = ("MASS GAME " * 21)[:200]
-    shapes = [{"time": 0.0, "morph": 0.0, "points": [[0.0, 0.0]]}]
-    shapes += [{"time": 10.0 * (k + 1), "morph": 5.0, "text": {"text": text, "spacing": 0.6}} for k in range(20)]
-    return two_shapes(shapes)
-
-
-def two_shapes(shapes):
-    return {
-        "format": "massgame.scenario/2",
-        "name": "text",
-        "duration": 10.0 * (len(shapes) + 1),
-        "groups": [
-            {
-                "name": "g",
-                "graph": "path",
-                "start": [0.0, 0.0],
-                "path": {"waypoints": [{"t": 0.0, "at": [0.0, 0.0]}]},
-                "shapes": shapes,
-            }
-        ],
-    }
-
-
 def spacing(kind, value):
     """Issue 21 #2: a second key of this spacing (text 1e308 hung, template 1e308 printed RuntimeWarnings)."""
     second = {"kind": "grid", "spacing": value} if kind == "template" else {"text": "AB", "spacing": value}
     first = {"time": 0.0, "morph": 0.0, "template": {"kind": "grid", "spacing": 1.0, "count": 4}}
-    return two_shapes([first, {"time": 10.0, "morph": 5.0, kind: second}])
+    return text_doc([first, {"time": 10.0, "morph": 5.0, kind: second}])
 
 
 CASES = {
@@ -159,7 +120,6 @@ def run(args: list[str], timeout: float = 300) -> subprocess.CompletedProcess[st
 
 
 def main(only: str | None = None) -> None:
-    sys.path.insert(0, str(ROOT))
     from bench.common import machine_line
 
     print(machine_line())

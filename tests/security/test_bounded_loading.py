@@ -17,7 +17,8 @@ import pytest
 
 from core.errors import ScenarioError
 from core.files import scenario_file
-from tests.security.bounded import load_three_ways, one_group, run_limited, text_bomb, text_doc
+from tests.security.big_documents import one_group, text_bomb, text_doc
+from tests.security.bounded import load_three_ways, run_limited
 
 EDGE_LIMIT = "over the limit of 200000 graph edges per scenario"  # MAX_EDGES, as docs/security.md states it
 

@@ -8,7 +8,7 @@ from core.errors import ScenarioError
 from core.files import scenario_file
 from core.geometry import shapes
 from core.geometry.shapes import glyphs
-from tests.security.bounded import text_bomb, text_doc
+from tests.security.big_documents import text_bomb, text_doc
 
 
 @pytest.fixture
