@@ -23,7 +23,7 @@ from app.cli.common import (
 )  # fmt: skip
 from app.cli.options import SUBSTEPS, duration_parent, number, out_folder, scenario_parent
 from app.stopping import stop_requests
-from core.checks import forecast, static
+from core.checks import forecast, schedule, static
 from core.checks.summary import format_summary
 from core.files import run_writer, scenario_file
 from core.files.atomic import atomic_write_text
@@ -42,7 +42,7 @@ def format_flags(flags: list[static.Flag]) -> str:
 
 def cmd_check(args: argparse.Namespace) -> int:
     scenario = load(args.scenario)
-    flags = static.static_checks(scenario) + forecast.crossing_flags(scenario)
+    flags = static.static_checks(scenario) + forecast.crossing_flags(scenario) + schedule.schedule_flags(scenario)
     n = sum(g.size for g in scenario.groups)
     print(f"{args.scenario}: {scenario.name!r}, {len(scenario.groups)} groups, {n} robots")
     if not flags:

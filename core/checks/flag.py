@@ -13,7 +13,8 @@ class Flag:
 
     Attributes:
         check: ``A1``..``A6``, ``graph``, ``stiffness``, ``radii``, ``(6)``, ``(7)``, ``(8)``, ``picture``
-            or ``barrier`` (and the storyboard's ``morph``, the limits' ``limit:...``).
+            or ``barrier`` (and the storyboard's ``morph``, the limits' ``limit:...``, the crossing forecast's
+            ``crossing``, the gain schedule's ``schedule``).
         t_start, t_end: the interval in which it holds, s (0 for static checks).
         robots: robot ids ``group/index``.
         detail: a readable sentence with the amount.
