@@ -21,7 +21,6 @@ import dataclasses
 import numpy as np
 
 from core.checks.flag import Flag
-from core.checks.forecast import MAX_FORECAST_GROUPS
 from core.control.schedule import DROP_FRACTION
 from core.geometry import crossings
 from core.model.scenario import Scenario
@@ -30,6 +29,9 @@ CHECK = "schedule"
 """The flags' ``check``."""
 AT_REST = 1e-6
 """m/s: a desired path (or morph) slower than this is at rest for A3."""
+MAX_GROUPS = 100
+"""groups: above this many the schedule is not checked (a warning says so): every pair of groups that
+meets is compared in Python (the crossing forecast's limit when this was written)."""
 
 
 def arrival_scenario(scenario: Scenario) -> Scenario:
@@ -39,15 +41,14 @@ def arrival_scenario(scenario: Scenario) -> Scenario:
     return dataclasses.replace(scenario, params=params, gain_schedule=None)
 
 
-def schedule_flags(scenario: Scenario, *, max_groups: int = MAX_FORECAST_GROUPS) -> list[Flag]:
+def schedule_flags(scenario: Scenario, *, max_groups: int = MAX_GROUPS) -> list[Flag]:
     """Warnings when the ``gain_schedule`` block meets a crossing that breaks A3, or an R_sense too short
     for its fall back to Table 1's gains (module docstring). None without the block, for the ORCA baseline
     (no tracking gains) or for one group; one warning saying so when the prediction is too large.
 
     Args:
         scenario: the program.
-        max_groups: above this many groups the pairs are not compared (a warning says so), as for the
-            crossing forecast (``core.checks.forecast``).
+        max_groups: above this many groups the pairs are not compared (a warning says so).
     """
     schedule = scenario.gain_schedule
     if schedule is None or scenario.controller != "crossing" or len(scenario.groups) < 2:
