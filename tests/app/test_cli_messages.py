@@ -4,15 +4,14 @@ disk estimate against what a run writes. Run as a user runs it (a real subproces
 
 from __future__ import annotations
 
-import json
 import re
 import subprocess
 from pathlib import Path
 
 import pytest
 
-from app import resources
 from app.cli.common import EXIT_STRICT
+from scenarios import make_mass_game
 from tests.app.test_cli import crossing_doc, massgame, write
 
 
@@ -102,19 +101,19 @@ def test_strict_gives_its_own_exit_code_when_a_condition_fails_and_zero_when_all
 def test_check_strict_fails_on_warnings_too(tmp_path):
     plain, strict = massgame("check", "mass-game"), massgame("check", "mass-game", "--strict")
     assert plain.returncode == 0 and "WARNING" in plain.stdout
-    assert strict.returncode == EXIT_STRICT and "warnings: crossing, graph" in strict.stderr, strict.stderr
+    assert strict.returncode == EXIT_STRICT and "warnings: graph" in strict.stderr, strict.stderr
     assert massgame("check", "simulation1", "--strict").returncode == 0
 
 
 def test_check_warns_of_a_gain_schedule_block_whose_crossings_break_a3(tmp_path):
-    doc = json.loads(resources.preset_path("mass-game").read_text())
+    doc = make_mass_game.drawn_doc()  # its letters walk through each other (the preset crosses in lanes)
     doc["gain_schedule"] = {"arrival_c3z": 0.05, "arrival_c3v": 0.6, "blend_s": 10.0}
     result = massgame("check", str(write(tmp_path, doc, "mass-game-scheduled.json")))
     no_traceback(result)
     lines = [line for line in result.stdout.splitlines() if "schedule:" in line]
     assert result.returncode == 0 and len(lines) == 2, result.stdout
     assert all(line.lstrip().startswith("WARNING") and "A3 with the gain schedule" in line for line in lines), lines
-    assert "schedule:" not in massgame("check", "mass-game").stdout
+    assert "schedule:" not in massgame("check", str(write(tmp_path, make_mass_game.drawn_doc(), "drawn.json"))).stdout
 
 
 def du_bytes(folder: Path) -> int:

@@ -1,6 +1,7 @@
 """The gain schedule's warnings (core/checks/schedule.py): when a ``gain_schedule`` block meets crossings
 that break A3 and an R_sense too short for the fall back to Table 1's gains, on the presets whose runs
-with the block show both (docs/theory.md: mass-game and stadium-showcase stop at a barrier)."""
+with the block show both: mass-game as drawn (its letters walking through each other, before the pass-through
+planner gives them lanes: scenarios/make_mass_game.py) and stadium-showcase."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import core
 from core.checks import schedule
 from core.model.params import GainSchedule
 from core.model.scenario import Scenario
+from scenarios import make_mass_game
 
 PRESETS = Path(__file__).resolve().parents[3] / "scenarios"
 BLOCK = {"arrival_c3z": 0.05, "arrival_c3v": 0.6, "blend_s": 10.0}
@@ -27,13 +29,16 @@ def with_block(preset: str, **block) -> Scenario:
 
 
 def test_a_crossing_while_the_paths_move_is_warned_with_the_block_only():
-    flags = schedule.schedule_flags(with_block("mass-game"))
+    drawn = make_mass_game.drawn()
+    flags = schedule.schedule_flags(dataclasses.replace(drawn, gain_schedule=GainSchedule(**BLOCK)))
     assert [f.check for f in flags] == ["schedule", "schedule"] and all(f.severity == "warning" for f in flags)
     assert all("A3 with the gain schedule" in f.detail for f in flags), flags
-    assert "red and green interact from t = 25" in flags[0].detail and "blue and orange" in flags[1].detail
-    assert flags[0].robots == ("red/0", "green/0") and flags[0].t_start == pytest.approx(25.4, abs=0.2)
+    assert "red and green interact from t = 40" in flags[0].detail and "blue and orange" in flags[1].detail
+    assert flags[0].robots == ("red/25", "green/24") and flags[0].t_start == pytest.approx(40.7, abs=0.2)
     assert flags[0].value > schedule.AT_REST  # the paths' speed while they interact, m/s
-    assert schedule.schedule_flags(plain("mass-game")) == []
+    assert schedule.schedule_flags(drawn) == []
+    # The preset itself crosses in lanes, out of each other's R_sense: nothing to warn with the block.
+    assert schedule.schedule_flags(with_block("mass-game")) == []
 
 
 def test_an_r_sense_too_short_for_the_fall_is_warned_with_what_would_do():
