@@ -116,7 +116,10 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             open_runner(cpu_workers(args.workers), dask=args.dask) as runner,
             tqdm(total=len(todo), unit="run", file=sys.stderr, disable=None) as bar,
         ):
-            for row in runner.results(task, document, todo):
+            batch = args.batch or work.default_batch(scenario, len(todo), runner.window)
+            chosen = "--batch" if args.batch else "core.studies.work.default_batch"
+            print(f"batch: {batch} run(s) a simulation ({chosen})", file=sys.stderr)
+            for row in runner.results(task, document, todo, batch=batch):
                 rows.append(row)
                 bar.update(1)
                 bar.set_postfix_str(f"all hold {sum(r['all_hold'] is True for r in rows)}/{len(rows)}")
@@ -248,6 +251,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("robustness", parents=[program, where, duration, perturbed],
                        help="N seeded perturbed runs: shares keeping (6), (7), (8), margins, worst run")  # fmt: skip
     p.add_argument("--runs", type=COUNT, required=True, metavar="N", help="number of perturbed runs")
+    p.add_argument("--batch", type=COUNT, metavar="N",
+                   help="step up to N runs as one swarm in one simulation (1: one run a simulation; default: "
+                   "from the runs' size, core.studies.work.default_batch); runs.csv is the same apart from wall_s")
     p.add_argument("--out", required=True, type=out_folder,
                    help="output folder: robustness.json, runs.csv, margin-*.png, worst-run/")  # fmt: skip
     p.set_defaults(func=cmd_robustness)

@@ -161,12 +161,7 @@ def swept_mixup(
     Returns:
         (entry, robot, tau) of the largest |entry| if it reaches eps inside the period; else None.
     """
-    candidates = [np.zeros_like(mix), np.full_like(mix, period)]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        vertex = np.where(mix_accel != 0, -mix_rate / mix_accel, 0.0)
-    candidates.append(np.clip(vertex, 0.0, period))
-    taus = np.stack(candidates)  # (3, N, 2)
-    values = np.abs(mix + taus * mix_rate + 0.5 * taus**2 * mix_accel)
+    taus, values = swept_mixup_values(mix, mix_rate, mix_accel, period)
     worst = values.max(axis=0)  # (N, 2)
     flat = int(np.argmax(worst))
     robot, axis = divmod(flat, 2)
@@ -175,6 +170,17 @@ def swept_mixup(
         return None
     which = int(np.argmax(values[:, robot, axis]))
     return value, robot, float(taus[which, robot, axis])
+
+
+def swept_mixup_values(mix: Array, mix_rate: Array, mix_accel: Array, period: float) -> tuple[Array, Array]:
+    """(3, N, 2) the candidate times of each entry's largest |value| in the period (its ends and the
+    parabola's vertex) and the |value| at each, entry by entry (a batch of runs screens them at once)."""
+    candidates = [np.zeros_like(mix), np.full_like(mix, period)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vertex = np.where(mix_accel != 0, -mix_rate / mix_accel, 0.0)
+    candidates.append(np.clip(vertex, 0.0, period))
+    taus = np.stack(candidates)  # (3, N, 2)
+    return taus, np.abs(mix + taus * mix_rate + 0.5 * taus**2 * mix_accel)
 
 
 def swept_mixup_morphing(

@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -62,6 +63,7 @@ from core.control.saturation import saturate
 from core.control.terms import collision_velocity
 from core.geometry.neighbors import Pairs
 from core.model import graphs
+from core.model.params import Params
 from core.model.scenario import Scenario, Swarm, initial_state
 
 Array = npt.NDArray[np.float64]
@@ -375,9 +377,7 @@ class PerceivingController:
     ) -> tuple[Array, dict[str, Array]]:
         """Every robot's eq. (57) from its own view of the others (delayed, noisy) and the choreography
         sigma(t), sigmadot(t) at the current time (known to every robot, not sensed: never delayed)."""
-        p, swarm, pert = self.scenario.params, self.swarm, self.perturbation
-        n = swarm.n_robots
-        sigma, sigma_dot = plan.sigma, plan.sigma_dot
+        pert, n = self.perturbation, self.swarm.n_robots
         obs, tgt = self._observed_pairs(z, z_seen)
         z_hat = z_seen.take(tgt, axis=0)
         v_hat = v_seen.take(tgt, axis=0)
@@ -385,56 +385,118 @@ class PerceivingController:
             z_hat = z_hat + noise(self.streams.sensing, z_hat.shape, pert.sense_position)
         if pert.sense_velocity:
             v_hat = v_hat + noise(self.streams.sensing, v_hat.shape, pert.sense_velocity)
-        d = z_hat - z.take(obs, axis=0)  # z_j - z_i as i sees it
-        dist = np.hypot(d[:, 0], d[:, 1])
-        rel_vel = v.take(obs, axis=0) - v_hat  # v_i - v_j as i sees it
 
-        # Formation: i's own mix-up from its view of its neighbours against sigma(t) (the choreography
-        # now, whatever the delay); D^sc received k periods old.
+        def received(sent: Array) -> Array:  # D^sc received k periods old
+            self._broadcast[k] = sent
+            self._broadcast.pop(k - pert.delay - 1, None)
+            return self._broadcast[max(k - pert.delay, 0)]
+
         on_edge = _member(obs * n + tgt, self._edge_keys)
-        e_obs, e_tgt = obs[on_edge], tgt[on_edge]
-        own = z - sigma
-        mix = law.sum_onto(e_obs, own.take(e_obs, axis=0) - (z_hat[on_edge] - sigma.take(e_tgt, axis=0)), n)
-        if sigma_dot is None:
-            mix_rate = law.sum_onto(e_obs, v.take(e_obs, axis=0) - v_hat[on_edge], n)
-        else:  # L(v - sigmadot), as i sees it
-            own_v = v - sigma_dot
-            mix_rate = law.sum_onto(
-                e_obs, own_v.take(e_obs, axis=0) - (v_hat[on_edge] - sigma_dot.take(e_tgt, axis=0)), n
-            )
-        brake_formation = law.over_eps(mix, p.epsilon)
-        d_sc = law.d_sc(mix, p.epsilon, blocked=brake_formation)
-        sent = np.where(brake_formation[:, None], self._last_dsc, d_sc)
-        self._last_dsc = sent
-        self._broadcast[k] = sent
-        self._broadcast.pop(k - pert.delay - 1, None)
-        heard = law.Heard(e_obs, e_tgt, d_sc, self._broadcast[max(k - pert.delay, 0)])
-
-        # Collisions, from i's view of every robot (any group for N^z, other groups for N^v).
-        touching = dist <= p.collision_distance
-        brake_collision = np.bincount(obs[touching], minlength=n) > 0
-        clear = ~touching
-        near = np.flatnonzero(clear & (dist < p.safe_radius))
-        cross = swarm.group_of.take(obs) != swarm.group_of.take(tgt)
-        approaching = d[:, 0] * rel_vel[:, 0] + d[:, 1] * rel_vel[:, 1] > 0.0
-        sensed = np.flatnonzero(clear & cross & approaching & (dist < p.sense_radius))
-        self.senses_other_group = np.bincount(obs[cross & (dist < p.sense_radius)], minlength=n) > 0
-        s_d, s_dist, s_rel = np.take(d, sensed, axis=0), dist[sensed], np.take(rel_vel, sensed, axis=0)
-        snapshot = law.Snapshot(
-            z, v, plan, mix, mix_rate, self.laplacian,
-            near=Pairs(obs[near], tgt[near], np.take(d, near, axis=0), dist[near]),
-            sensed=Pairs(obs[sensed], tgt[sensed], s_d, s_dist),
-            cone=collision_velocity.cone(s_d, s_dist, s_rel, safe_radius=p.safe_radius),
-            heard=heard, observed=True,
-        )  # fmt: skip
-        u, terms = law.crossing_input(snapshot, p)
-        braking = (brake_formation | brake_collision) & ~self.dropped
+        result = perceived_law(z, v, plan, obs, tgt, on_edge, z_hat, v_hat, self.swarm.group_of,
+                               self.scenario.params, self.laplacian, self._last_dsc, received)  # fmt: skip
+        self._last_dsc = result.sent
+        self.senses_other_group = result.senses_other_group
+        u = result.u
+        braking = (result.brake_formation | result.brake_collision) & ~self.dropped
         if braking.any():
             u[braking] = self._brake(v[braking])
-            ev = self.events
-            ev.brakes_formation += int((brake_formation & ~self.dropped).sum())
-            ev.brakes_collision += int((brake_collision & ~brake_formation & ~self.dropped).sum())
-            ev.braking_robots |= set(np.flatnonzero(braking).tolist())
-            if ev.first_brake_t is None:
-                ev.first_brake_t = float(plan.t)
-        return u, terms
+            self.count_brakes(result.brake_formation, result.brake_collision, plan.t)
+        return u, result.terms
+
+    def count_brakes(
+        self, brake_formation: npt.NDArray[np.bool_], brake_collision: npt.NDArray[np.bool_], t: float
+    ) -> None:
+        """Count one period's brakes (N,) masks of the robots that could not evaluate eq. (57)) in ``events``."""
+        braking = (brake_formation | brake_collision) & ~self.dropped
+        ev = self.events
+        ev.brakes_formation += int((brake_formation & ~self.dropped).sum())
+        ev.brakes_collision += int((brake_collision & ~brake_formation & ~self.dropped).sum())
+        ev.braking_robots |= set(np.flatnonzero(braking).tolist())
+        if ev.first_brake_t is None:
+            ev.first_brake_t = float(t)
+
+
+@dataclasses.dataclass(frozen=True)
+class Perceived:
+    """Eq. (57) from every robot's perception, before the brakes (``perceived_law``).
+
+    Attributes:
+        u: (N, 2) the input, m/s^2; terms: each term's (N, 2) contribution.
+        brake_formation: (N,) robots whose perceived own mix-up reached eps.
+        brake_collision: (N,) robots that perceive one of their own pairs at or below 2r.
+        sent: (N, 2) the D^sc each robot broadcasts (its last computable one where it brakes).
+        senses_other_group: (N,) whether each robot perceives a robot of another group within R_sense.
+    """
+
+    u: Array
+    terms: dict[str, Array]
+    brake_formation: npt.NDArray[np.bool_]
+    brake_collision: npt.NDArray[np.bool_]
+    sent: Array
+    senses_other_group: npt.NDArray[np.bool_]
+
+
+def perceived_law(
+    z: Array, v: Array, plan: Plan, obs: IndexArray, tgt: IndexArray, on_edge: npt.NDArray[np.bool_],
+    z_hat: Array, v_hat: Array, group_of: IndexArray, p: Params, laplacian, last_dsc: Array,
+    received: Callable[[Array], Array],
+) -> Perceived:  # fmt: skip
+    """Eq. (57) of every robot from its perception of the others: the ordered pairs (obs, tgt) sorted by
+    observer, and what each observer perceives of each target (z_hat, v_hat: (P, 2)).
+
+    Every step is elementwise or a sum onto the observer of its own pairs in their order, so a batch of
+    runs (``core.control.batch``: the runs' robots in one array, each run's pairs within it) gives each
+    run the numbers it gets alone.
+
+    Args:
+        z, v: (N, 2) the true state (each robot knows its own exactly).
+        plan: sigma(t), sigmadot(t) and the desired values.
+        obs, tgt: (P,) observer and observed robot of each ordered pair.
+        on_edge: (P,) whether the pair is a graph edge.
+        z_hat, v_hat: (P, 2) the observed robot as the observer perceives it.
+        group_of: (N,) group of each robot (distinct per run in a batch).
+        p: the parameters.
+        laplacian: (N, N) L' of the robots still in their graphs.
+        last_dsc: (N, 2) the D^sc each robot broadcast last.
+        received: from the D^sc broadcast now, the D^sc heard (``delay`` periods old).
+    """
+    n = z.shape[0]
+    sigma, sigma_dot = plan.sigma, plan.sigma_dot
+    d = z_hat - z.take(obs, axis=0)  # z_j - z_i as i sees it
+    dist = np.hypot(d[:, 0], d[:, 1])
+    rel_vel = v.take(obs, axis=0) - v_hat  # v_i - v_j as i sees it
+
+    # Formation: i's own mix-up from its view of its neighbours against sigma(t) (the choreography
+    # now, whatever the delay); D^sc received k periods old.
+    e_obs, e_tgt = obs[on_edge], tgt[on_edge]
+    own = z - sigma
+    mix = law.sum_onto(e_obs, own.take(e_obs, axis=0) - (z_hat[on_edge] - sigma.take(e_tgt, axis=0)), n)
+    if sigma_dot is None:
+        mix_rate = law.sum_onto(e_obs, v.take(e_obs, axis=0) - v_hat[on_edge], n)
+    else:  # L(v - sigmadot), as i sees it
+        own_v = v - sigma_dot
+        mix_rate = law.sum_onto(e_obs, own_v.take(e_obs, axis=0) - (v_hat[on_edge] - sigma_dot.take(e_tgt, axis=0)), n)
+    brake_formation = law.over_eps(mix, p.epsilon)
+    d_sc = law.d_sc(mix, p.epsilon, blocked=brake_formation)
+    sent = np.where(brake_formation[:, None], last_dsc, d_sc)
+    heard = law.Heard(e_obs, e_tgt, d_sc, received(sent))
+
+    # Collisions, from i's view of every robot (any group for N^z, other groups for N^v).
+    touching = dist <= p.collision_distance
+    brake_collision = np.bincount(obs[touching], minlength=n) > 0
+    clear = ~touching
+    near = np.flatnonzero(clear & (dist < p.safe_radius))
+    cross = group_of.take(obs) != group_of.take(tgt)
+    approaching = d[:, 0] * rel_vel[:, 0] + d[:, 1] * rel_vel[:, 1] > 0.0
+    sensed = np.flatnonzero(clear & cross & approaching & (dist < p.sense_radius))
+    senses_other_group = np.bincount(obs[cross & (dist < p.sense_radius)], minlength=n) > 0
+    s_d, s_dist, s_rel = np.take(d, sensed, axis=0), dist[sensed], np.take(rel_vel, sensed, axis=0)
+    snapshot = law.Snapshot(
+        z, v, plan, mix, mix_rate, laplacian,
+        near=Pairs(obs[near], tgt[near], np.take(d, near, axis=0), dist[near]),
+        sensed=Pairs(obs[sensed], tgt[sensed], s_d, s_dist),
+        cone=collision_velocity.cone(s_d, s_dist, s_rel, safe_radius=p.safe_radius),
+        heard=heard, observed=True,
+    )  # fmt: skip
+    u, terms = law.crossing_input(snapshot, p)
+    return Perceived(u, terms, brake_formation, brake_collision, sent, senses_other_group)

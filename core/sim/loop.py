@@ -254,11 +254,16 @@ class Loop:
         return self.rec.finish(scenario, stop)
 
     def _stop(self, t: float, err: BarrierError) -> Stop:
-        ids = [self.swarm.robot_id(i) for i in err.robots]
-        shown = ", ".join(ids[:8]) + (f" and {len(ids) - 8} more" if len(ids) > 8 else "")
-        hint = self.integrator.remedy if err.condition in ("collision", "formation") else ""
-        message = (
-            f"stopped at t = {t:.6g} s ({self.integrator.label}, Ts = {self.ts:g} s): {err.detail}; robots {shown}. "
-            f"The run up to the last valid state is kept.{hint}"
-        )
-        return Stop("barrier", float(t), err.condition, ids, err.value, message)
+        return barrier_stop(self.swarm, self.integrator, self.ts, t, err)
+
+
+def barrier_stop(swarm: Swarm, integrator: Integrator, ts: float, t: float, err: BarrierError) -> Stop:
+    """The Stop of a run that met a barrier at t: the robots named by id, the integration's remedy."""
+    ids = [swarm.robot_id(i) for i in err.robots]
+    shown = ", ".join(ids[:8]) + (f" and {len(ids) - 8} more" if len(ids) > 8 else "")
+    hint = integrator.remedy if err.condition in ("collision", "formation") else ""
+    message = (
+        f"stopped at t = {t:.6g} s ({integrator.label}, Ts = {ts:g} s): {err.detail}; robots {shown}. "
+        f"The run up to the last valid state is kept.{hint}"
+    )
+    return Stop("barrier", float(t), err.condition, ids, err.value, message)

@@ -78,12 +78,24 @@ def simulate_one(
     Raises:
         SimulationRefused: the placement breaks A1 (or A2) at t = 0: the run could not start.
     """
+    placed, perception = prepared(scenario, perturbation, seed, index)
+    return placed, simulate(placed, record=record, perception=perception), perception
+
+
+def prepared(
+    scenario: Scenario, perturbation: Perturbation, seed: int, index: int
+) -> tuple[Scenario, PerceivingController | None]:
+    """Run ``index``'s scenario and perception as it runs (a perceiving run under ZOH), checked to start.
+
+    Raises:
+        SimulationRefused: the placement breaks A1 (or A2) at t = 0.
+    """
     placed, perception = prepare(scenario, perturbation, seed, index)
     check_can_simulate(placed)
     if perception is not None and placed.integration.method != "zoh":
         placed = dataclasses.replace(placed, integration=dataclasses.replace(placed.integration, method="zoh"))
         perception.scenario = placed
-    return placed, simulate(placed, record=record, perception=perception), perception
+    return placed, perception
 
 
 def result_row(
@@ -146,13 +158,51 @@ class RunTask:
         try:
             _, run, perception = simulate_one(scenario, perturbation, self.seed, index)
         except SimulationRefused as err:
-            row: dict[str, Any] = {c: "" for c in RUN_COLUMNS}
-            row.update(run=index, started=False, all_hold=False, refused=str(err),
-                       wall_s=round(time.perf_counter() - start, 3))  # fmt: skip
-            return row
+            return refused_row(index, err, time.perf_counter() - start)
         row = result_row(index, run, summarize(run), perception, time.perf_counter() - start)
         row.pop("_bound")
         return row
+
+
+    def batch(self, document: dict[str, Any], indices: list[int]) -> list[dict[str, Any]]:
+        """The rows of runs ``indices`` stepped as one batch (``core.sim.batch``): the same rows as
+        ``task(document, i)`` for each, apart from ``wall_s`` (the batch's wall time shared evenly).
+        A program that cannot be batched (``core.sim.batch.batchable``) runs one run at a time."""
+        from core.sim.batch import Member, batchable, simulate_batch
+
+        start = time.perf_counter()
+        scenario = scenario_file.scenario_from_data(document)
+        if self.duration is not None:
+            scenario = dataclasses.replace(scenario, duration=self.duration)
+        perturbation = Perturbation(**self.perturbation)
+        rows: dict[int, dict[str, Any]] = {}
+        members: list[tuple[int, Member]] = []
+        for index in indices:
+            try:
+                placed, perception = prepared(scenario, perturbation, self.seed, index)
+            except SimulationRefused as err:
+                rows[index] = refused_row(index, err, 0.0)
+                continue
+            members.append((index, Member(placed, perception)))
+        if members and not batchable(members[0][1].scenario):
+            return [self(document, index) for index in indices]
+        if members:
+            runs = simulate_batch([m for _, m in members])
+            for (index, member), run in zip(members, runs, strict=True):
+                row = result_row(index, run, summarize(run), member.perception, 0.0)
+                row.pop("_bound")
+                rows[index] = row
+        wall = round((time.perf_counter() - start) / max(len(indices), 1), 3)
+        for row in rows.values():
+            row["wall_s"] = wall
+        return [rows[i] for i in indices]
+
+
+def refused_row(index: int, err: SimulationRefused, wall: float) -> dict[str, Any]:
+    """The row of a run whose placement could not start."""
+    row: dict[str, Any] = {c: "" for c in RUN_COLUMNS}
+    row.update(run=index, started=False, all_hold=False, refused=str(err), wall_s=round(wall, 3))
+    return row
 
 
 def badness(row: dict[str, Any], epsilon: float, collision_distance: float) -> tuple[int, float, int]:
@@ -334,6 +384,7 @@ def run_study(
     seed: int = 0,
     workers: int = 1,
     pool: WorkerPool | None = None,
+    batch: int | None = None,
 ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """A whole study in worker processes (``workers`` > 1, or a shared ``pool``) or in this process: its
     summary and rows.
@@ -349,10 +400,15 @@ def run_study(
         workers: worker processes of the study's own (1: in this process); with ``pool``, the most runs
             in flight at once.
         pool: a worker pool shared with other studies (``core.studies.runner.WorkerPool``).
+        batch: runs stepped as one swarm in one simulation (``core.sim.batch``; 1: one run a simulation);
+            None: ``core.studies.work.default_batch``. The rows are the same either way, apart from ``wall_s``.
     """
+    from core.studies.work import default_batch
+
     runs = runs if perturbation.is_random else 1
     task = RunTask(perturbation.as_dict(), seed)
     document = scenario_file.to_document(scenario)
     with open_runner(workers if workers > 1 or pool is not None else 0, pool=pool) as runner:
-        rows = list(runner.results(task, document, range(runs)))
+        size = batch if batch is not None else default_batch(scenario, runs, runner.window)
+        rows = list(runner.results(task, document, range(runs), batch=size))
     return study_summary(scenario, perturbation, seed, rows), rows

@@ -45,11 +45,20 @@ class Runner:
     def close(self) -> None:
         """Release what the runner holds (its own pool, its client); runs still going are cancelled."""
 
-    def results(self, task: Task, document: Any, items: Iterable[Any]) -> Iterator[Any]:
+    def results(self, task: Task, document: Any, items: Iterable[Any], *, batch: int = 1) -> Iterator[Any]:
         """``task(document, item)`` for every item, as they finish, at most ``window`` in flight.
+
+        With ``batch`` > 1, the items go in chunks of up to ``batch`` to ``task.batch(document, chunk)``
+        (each chunk one task: its runs stepped as one swarm, ``core.sim.batch``), and the chunk's results
+        come back one by one; chunks are made so that every worker gets one when there are fewer items.
 
         Closing the iterator early (a consumer that stops, Ctrl-C) cancels the tasks still going.
         """
+        if batch > 1 and hasattr(task, "batch"):
+            chunks = make_chunks(list(items), batch, self.window)
+            for results in self.results(Batched(task), document, chunks):
+                yield from results
+            return
         todo = collections.deque(items)
         pending: set[Any] = set()
         finished = False
@@ -70,6 +79,26 @@ class Runner:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+class Batched:
+    """A task's ``batch`` method as a picklable task of its own: ``Batched(task)(document, chunk)``."""
+
+    def __init__(self, task: Any) -> None:
+        self.task = task
+
+    def __call__(self, document: Any, chunk: list[Any]) -> list[Any]:
+        return self.task.batch(document, chunk)
+
+
+def make_chunks(items: list[Any], batch: int, window: int) -> list[list[Any]]:
+    """The items in chunks of at most ``batch``, as even as can be, at least ``window`` chunks when there are
+    as many items (so that every worker has a batch)."""
+    if not items:
+        return []
+    count = max(-(-len(items) // batch), min(window, len(items)))
+    size = -(-len(items) // count)
+    return [items[i : i + size] for i in range(0, len(items), size)]
 
 
 class InlineRunner(Runner):
@@ -172,6 +201,6 @@ def cpu_workers(asked: int | None = None) -> int:
 
 
 __all__ = [
-    "DaskRunner", "InlineRunner", "LocalRunner", "RemoteTraceback", "Runner", "RunnerError", "StudyCancelled",
-    "WorkerDied", "WorkerPool", "cpu_workers", "open_runner",
+    "Batched", "DaskRunner", "InlineRunner", "LocalRunner", "RemoteTraceback", "Runner", "RunnerError",
+    "StudyCancelled", "WorkerDied", "WorkerPool", "cpu_workers", "make_chunks", "open_runner",
 ]  # fmt: skip

@@ -59,6 +59,38 @@ def cost_sentence(scenario: Scenario) -> str:
         f"{EVAL_OVERHEAD})"  # fmt: skip
 
 
+BATCH_ROBOTS = 2048
+"""The most robots of one batch (``core.sim.batch``): its pair arrays grow as runs x n^2."""
+
+RUN_BOOKKEEPING = 100
+"""Each run's own part of a batched step (its recorder and checks, its noise draws, its stops), in
+robot-evaluations (measured on experiment's 6 robots: ~0.13 ms a run a step in a batch of 40, ~1.5 ms alone)."""
+
+
+def batch_step_work(scenario: Scenario, runs: int) -> int:
+    """The work of one step of ``runs`` runs of ``scenario`` stepped as one swarm (``core.sim.batch``): one
+    evaluation's overhead for the whole batch, then each run's robots, edges and bookkeeping. Against
+    ``runs`` x ``step_work`` (each run alone, each paying the overhead), a batch saves
+    (runs - 1) x EVAL_OVERHEAD - runs x RUN_BOOKKEEPING a step: it pays from two runs on."""
+    robots = sum(g.size for g in scenario.groups)
+    edges = sum(int(g.edges.shape[0]) for g in scenario.groups)
+    return EVAL_OVERHEAD + runs * (robots + edges + RUN_BOOKKEEPING)
+
+
+def default_batch(scenario: Scenario, runs: int, workers: int = 1) -> int:
+    """How many runs of ``scenario`` to step as one swarm by default: 1 when they cannot share a batch
+    (``core.sim.batch.batchable``: ZOH crossing controller, no gain schedule, at most 128 robots) or when a
+    batch of them would not be cheaper than its runs alone (``batch_step_work`` against ``step_work``);
+    else the runs spread evenly over the workers (one batch each), at most ``BATCH_ROBOTS`` robots a batch."""
+    from core.sim.batch import batchable
+
+    robots = sum(g.size for g in scenario.groups)
+    per_worker = -(-runs // max(workers, 1))
+    if per_worker < 2 or not batchable(scenario) or batch_step_work(scenario, 2) >= 2 * step_work(scenario):
+        return 1
+    return max(1, min(per_worker, BATCH_ROBOTS // max(robots, 1)))
+
+
 @dataclasses.dataclass(frozen=True)
 class WorkLimits:
     """Bounds of the work, in robot-evaluations, with the names of the settings that hold them.

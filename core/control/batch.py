@@ -1,0 +1,405 @@
+"""Many runs of one program as one swarm: the controllers of eq. (57) evaluated for a whole batch at once.
+
+A batch is K runs of the same program (a robustness study's runs: the same groups, graphs, parameters
+and plan, each with its own placement, noise streams, delay buffers and dropouts). Their robots sit in
+one (K n, 2) array, run after run; every pair search is made within a run only (the run's pairs, in
+the order the run alone would list them, moved by the run's offset), never by moving runs apart in
+space. Every operation is then either elementwise, a row of a block-diagonal product, or a sum onto a
+robot of its own pairs in its own order, so each run's numbers are the same to the last bit as when
+it runs alone (``core.sim.batch`` tests that over the presets).
+
+The barriers are screened for the whole batch at once; a run that may be at one is judged by the
+alone check on its own slice (``core.control.law.check_formation``, ``check_collisions``), so its
+message is the alone run's, and that run leaves the batch (``Evaluation.failed``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+import numpy.typing as npt
+import scipy.sparse
+
+from core.control import law
+from core.control.controller import ControlOutput, CrossingController, interactions
+from core.control.law import Plan
+from core.control.perception import TRUNCATE, PerceivingController, noise, perceived_law
+from core.control.saturation import saturate
+from core.control.terms import collision_position, collision_velocity
+from core.errors import BarrierError
+from core.geometry.neighbors import SMALL_SWARM, Pairs, difference
+from core.model.params import Params
+from core.model.scenario import Swarm
+
+Array = npt.NDArray[np.float64]
+IndexArray = npt.NDArray[np.int64]
+
+
+@functools.lru_cache(maxsize=8)
+def unordered_pairs(n: int) -> tuple[IndexArray, IndexArray]:
+    """Every pair i < j of n robots, in ``core.geometry.neighbors.all_pairs`` order."""
+    i, j = np.triu_indices(n, k=1)
+    return i.astype(np.int64), j.astype(np.int64)
+
+
+@functools.lru_cache(maxsize=8)
+def ordered_pairs(n: int) -> tuple[IndexArray, IndexArray]:
+    """Every ordered pair (i, j != i) of n robots, sorted by i then j (a perceiving controller's order)."""
+    i, j = np.divmod(np.arange(n * n, dtype=np.int64), n)
+    keep = i != j
+    return i[keep], j[keep]
+
+
+def tiled(index: IndexArray, runs: int, n: int) -> IndexArray:
+    """(runs x P,) a run's robot indices repeated for every run of the batch, moved by each run's offset."""
+    return (index[None, :] + n * np.arange(runs, dtype=np.int64)[:, None]).ravel()
+
+
+def block_laplacian(laplacians: list[scipy.sparse.csr_matrix]) -> scipy.sparse.csr_matrix:
+    """The block-diagonal L' of the runs, each row's entries in its run's own order (so each row's product
+    sums in the same order as the run's own L')."""
+    n = sum(lap.shape[0] for lap in laplacians)
+    data = np.concatenate([lap.data for lap in laplacians]) if laplacians else np.zeros(0)
+    offsets = np.cumsum([0] + [lap.shape[0] for lap in laplacians])
+    indices = np.concatenate([lap.indices + o for lap, o in zip(laplacians, offsets, strict=False)]) \
+        if laplacians else np.zeros(0, np.int32)  # fmt: skip
+    starts = np.cumsum([0] + [lap.nnz for lap in laplacians])
+    indptr = np.concatenate([[0]] + [lap.indptr[1:] + s for lap, s in zip(laplacians, starts, strict=False)])
+    return scipy.sparse.csr_matrix((data, indices, indptr), shape=(n, n))
+
+
+@dataclasses.dataclass
+class Evaluation:
+    """The batch's controller output at one state.
+
+    Attributes:
+        outputs: the ControlOutput of each run that is not at a barrier (its own robot indices), by member.
+        failed: the BarrierError of each run at a barrier at this state, by member.
+    """
+
+    outputs: dict[int, ControlOutput]
+    failed: dict[int, BarrierError]
+
+
+class BatchController:
+    """The controller of every run of a batch, evaluated for all of them at once.
+
+    Args:
+        params: the program's parameters (one for the batch).
+        swarm: one run's robots (every run has the same).
+        members: each run's controller: the exact one (``CrossingController``) or a perceiving one
+            (``PerceivingController``, every run with the same perturbation magnitudes).
+    """
+
+    def __init__(self, params: Params, swarm: Swarm, members: list[CrossingController | PerceivingController]):
+        self.params = params
+        self.swarm = swarm
+        self.members = members
+        self.n = swarm.n_robots
+        self.alive = list(range(len(members)))
+        self.perceiving = isinstance(members[0], PerceivingController)
+        self._laplacians: list[int] = []
+        self.laplacian = block_laplacian([])
+        self._states: dict[int, tuple[Array, Array]] = {}
+        self._broadcast: dict[int, Array] = {}
+        self._last_dsc = np.zeros((len(members) * self.n, 2))
+        self._edge_key: tuple[int, ...] = ()
+        self._refresh()
+
+    # -- the members still running -----------------------------------------------------------------
+
+    def keep(self, members: list[int]) -> None:
+        """Only these members go on (in their order in ``alive``): every buffer keeps their robots' rows."""
+        rows = self._rows(members)
+        self.alive = [m for m in self.alive if m in set(members)]
+        self._states = {k: (z[rows], v[rows]) for k, (z, v) in self._states.items()}
+        self._broadcast = {k: b[rows] for k, b in self._broadcast.items()}
+        self._last_dsc = self._last_dsc[rows]
+        self._refresh()
+
+    def _rows(self, members: list[int]) -> IndexArray:
+        where = {m: a for a, m in enumerate(self.alive)}
+        base = np.array([where[m] for m in self.alive if m in set(members)], np.int64) * self.n
+        return (base[:, None] + np.arange(self.n)[None, :]).ravel()
+
+    def _refresh(self) -> None:
+        """The batch's L', group of each robot and (perceiving) graph-edge mask, from the members' own."""
+        key = tuple((m, id(self.members[m].laplacian)) for m in self.alive)
+        if key == self._edge_key:
+            return
+        self._edge_key = key
+        k = len(self.alive)
+        self.laplacian = block_laplacian([self.members[m].laplacian for m in self.alive])
+        self.group_of = np.tile(self.swarm.group_of, k)
+        if self.perceiving:
+            oi, oj = ordered_pairs(self.n)
+            masks = [_member_mask(oi * self.n + oj, self.members[m]._edge_keys) for m in self.alive]
+            self.on_edge_template = np.concatenate(masks) if masks else np.zeros(0, bool)
+
+    def slices(self) -> list[tuple[int, slice]]:
+        return [(m, slice(a * self.n, (a + 1) * self.n)) for a, m in enumerate(self.alive)]
+
+    # -- one state ------------------------------------------------------------------------------------
+
+    def control(self, k: int, z: Array, v: Array, plan: Plan) -> Evaluation:
+        """Every alive run's input at its state (z, v), (K n, 2), with the plan of time plan.t tiled over the runs.
+
+        A run at a barrier is in ``failed`` (the alone run's error) and left out of the rest of the
+        evaluation (its perception does not go on: no brakes, no draws).
+        """
+        failed: dict[int, BarrierError] = {}
+        if self.perceiving:
+            delay = self.members[self.alive[0]].perturbation.delay
+            self._states[k] = (z, v)
+            self._states.pop(k - delay - 1, None)
+            for m, rows in self.slices():
+                c = self.members[m]
+                newly = np.flatnonzero((c.drop_at == k) & ~c.dropped)
+                if newly.size:
+                    c._drop(newly, z[rows], v[rows], plan.t)
+            self._refresh()
+        sigma_dot = plan.sigma_dot
+        both = np.asarray(self.laplacian @ np.hstack([z - plan.sigma, v if sigma_dot is None else v - sigma_dot]))
+        mix, mix_rate = both[:, :2], both[:, 2:]
+        p = self.params
+        if mix.size:
+            over = (np.abs(mix).max(axis=1) >= p.epsilon).reshape(-1, self.n).any(axis=1)
+            for a in np.flatnonzero(over).tolist():
+                failed[self.alive[a]] = _raised(law.check_formation, mix[a * self.n : (a + 1) * self.n], p.epsilon)
+        found = self._interactions(z, v)
+        hit = found.pairs.dist <= p.collision_distance
+        if hit.any():
+            for a in np.unique(found.pairs.i[hit] // self.n).tolist():
+                m = self.alive[a]
+                if m not in failed:
+                    failed[m] = _raised(law.check_collisions, _local(found.pairs, a, self.n), p.collision_distance)
+        if failed:
+            go_on = [m for m in self.alive if m not in failed]
+            rows = self._rows(go_on)
+            self.keep(go_on)  # the failed runs' perception stops before this state's input
+            if not go_on:
+                return Evaluation({}, failed)
+            z, v, mix, mix_rate = z[rows], v[rows], mix[rows], mix_rate[rows]
+            plan = _rows_of_plan(plan, rows)
+            found = found.keep_rows(rows, self.n)
+        if self.perceiving:
+            u, terms, saturated = self._perceived(k, z, v, plan, mix, mix_rate)
+        else:
+            snapshot = law.Snapshot(z, v, plan, mix, mix_rate, self.laplacian, found.near, found.sensed, found.cone)
+            u, terms = law.crossing_input(snapshot, p)
+            saturated = np.zeros(len(z), bool)
+            limits = self.members[self.alive[0]]._limits
+            if limits is not None:
+                u, saturated = saturate(u, v, limits, p.control_period)
+        return Evaluation(self._outputs(u, terms, mix, mix_rate, found, saturated), failed)
+
+    def _outputs(self, u, terms, mix, mix_rate, found: BatchInteractions, saturated) -> dict[int, ControlOutput]:
+        n = self.n
+        near_run = found.near.i // n
+        active = found.sensed.select(found.cone.active)
+        active_run = active.i // n
+        near_at = np.searchsorted(near_run, np.arange(len(self.alive) + 1))
+        active_at = np.searchsorted(active_run, np.arange(len(self.alive) + 1))
+        near_pairs = found.near.as_array()
+        active_pairs = active.as_array()
+        outs = {}
+        for a, m in enumerate(self.alive):
+            rows = slice(a * n, (a + 1) * n)
+            dist, i, j = found.nearest[a]
+            outs[m] = ControlOutput(
+                u=u[rows], mixup=mix[rows], mixup_rate=mix_rate[rows],
+                nz_pairs=near_pairs[near_at[a] : near_at[a + 1]] - a * n,
+                nv_active_pairs=active_pairs[active_at[a] : active_at[a + 1]] - a * n,
+                terms={key: value[rows] for key, value in terms.items()}, tree=None, nearest=(dist, i, j),
+                saturated=np.flatnonzero(saturated[rows]),
+            )  # fmt: skip
+        return outs
+
+    def _interactions(self, z: Array, v: Array) -> BatchInteractions:
+        """N^z and N^v of every run, each within its own robots, in the order the run alone finds them."""
+        p, n, k = self.params, self.n, len(self.alive)
+        reach = max(p.safe_radius, p.collision_distance)
+        if n > 1 and n <= SMALL_SWARM:
+            extent = np.ptp(z.reshape(k, n, 2), axis=1).max(axis=1)
+            every_pair = p.sense_radius >= 0.5 * extent
+        else:
+            every_pair = np.zeros(k, bool)
+        parts: list[Pairs] = []
+        sensed_parts: list[Pairs] = []
+        nearest: list[tuple[float, int, int]] = [(math.inf, -1, -1)] * k
+        if every_pair.all():
+            i0, j0 = unordered_pairs(n)
+            ib, jb = tiled(i0, k, n), tiled(j0, k, n)
+            d = difference(z, ib, jb)
+            every = Pairs(ib, jb, d, np.hypot(d[:, 0], d[:, 1]))
+            parts.append(every.select(every.dist <= reach))
+            cross = self.group_of[every.i] != self.group_of[every.j]
+            sensed = every.select(cross & (every.dist < p.sense_radius))
+            rel = difference(v, sensed.j, sensed.i)
+            sensed_parts.append(sensed.select(np.flatnonzero(sensed.d[:, 0] * rel[:, 0] + sensed.d[:, 1] * rel[:, 1]
+                                                             > 0.0)))  # fmt: skip
+            if len(i0):
+                dist = every.dist.reshape(k, -1)
+                best = np.argmin(dist, axis=1)
+                nearest = [(float(dist[a, b]), int(i0[b]), int(j0[b])) for a, b in enumerate(best.tolist())]
+        else:  # some run's robots are spread beyond R_sense: each run as it runs alone, one after another
+            for a in range(k):
+                rows = slice(a * n, (a + 1) * n)
+                one = interactions(z[rows], v[rows], self.swarm, p)
+                parts.append(_moved(one.pairs, a * n))
+                sensed_parts.append(_moved(one.sensed, a * n))
+                nearest[a] = one.nearest
+        pairs, sensed = _concat(parts), _concat(sensed_parts)
+        near = pairs.select(collision_position.in_range(pairs, safe_radius=p.safe_radius))
+        rel_vel = difference(v, sensed.j, sensed.i)
+        cone = collision_velocity.cone(sensed.d, sensed.dist, rel_vel, safe_radius=p.safe_radius)
+        return BatchInteractions(pairs, near, sensed, cone, nearest)
+
+    # -- perceiving runs ------------------------------------------------------------------------------
+
+    def _perceived(self, k: int, z: Array, v: Array, plan: Plan, mix_true: Array, rate_true: Array):
+        """Every run's eq. (57) from its robots' perception (``PerceivingController._perceived_input``)."""
+        first = self.members[self.alive[0]]
+        pert, p, n = first.perturbation, self.params, self.n
+        z_seen, v_seen = self._states[max(k - pert.delay, 0)]
+        runs = len(self.alive)
+        oi, oj = ordered_pairs(n)
+        ob, tb = tiled(oi, runs, n), tiled(oj, runs, n)
+        reach = max(p.sense_radius, p.safe_radius, p.collision_distance)
+        reach += TRUNCATE * math.sqrt(2.0) * pert.sense_position
+        gap = z.take(ob, axis=0) - z_seen.take(tb, axis=0)
+        within = gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1] <= reach * reach
+        keep = np.flatnonzero(within | self.on_edge_template)
+        obs, tgt = ob[keep], tb[keep]
+        on_edge = self.on_edge_template[keep]
+        z_hat = z_seen.take(tgt, axis=0)
+        v_hat = v_seen.take(tgt, axis=0)
+        if pert.sense_position or pert.sense_velocity:
+            counts = np.bincount(obs // n, minlength=runs)
+            cuts = np.concatenate([[0], np.cumsum(counts)])
+            if pert.sense_position:  # each run's draws from its own stream, in its own order
+                z_hat = z_hat + self._draws(cuts, pert.sense_position)
+            if pert.sense_velocity:
+                v_hat = v_hat + self._draws(cuts, pert.sense_velocity)
+        dropped = np.concatenate([self.members[m].dropped for m in self.alive])
+        received = self._broadcast_ring(k, pert.delay)
+        result = perceived_law(z, v, plan, obs, tgt, on_edge, z_hat, v_hat, self.group_of, p, self.laplacian,
+                               self._last_dsc, received)  # fmt: skip
+        self._last_dsc = result.sent
+        u = result.u
+        braking = (result.brake_formation | result.brake_collision) & ~dropped
+        if braking.any():
+            u[braking] = first._brake(v[braking])
+            for a in np.unique(np.flatnonzero(braking) // n).tolist():
+                rows = slice(a * n, (a + 1) * n)
+                self.members[self.alive[a]].count_brakes(
+                    result.brake_formation[rows], result.brake_collision[rows], plan.t
+                )
+        for a, m in enumerate(self.alive):
+            self.members[m].senses_other_group = result.senses_other_group[a * n : (a + 1) * n]
+        limits = first.scenario.robot
+        saturated = np.zeros(len(z), bool)
+        if limits.saturate and (limits.max_speed is not None or limits.max_accel is not None):
+            u, saturated = saturate(u, v, limits, first.ts)
+        if dropped.any():
+            u[dropped] = first._brake(v[dropped])
+        if pert.actuation:
+            shake = np.concatenate([noise(self.members[m].streams.actuation, (n, 2), pert.actuation)
+                                    for m in self.alive])  # fmt: skip
+            u = u + np.where(dropped[:, None], 0.0, shake)
+        return u, result.terms, saturated
+
+    def _draws(self, cuts: IndexArray, scale: float) -> Array:
+        return np.concatenate([
+            noise(self.members[m].streams.sensing, (int(cuts[a + 1] - cuts[a]), 2), scale)
+            for a, m in enumerate(self.alive)
+        ])  # fmt: skip
+
+    def _broadcast_ring(self, k: int, delay: int):
+        def received(sent: Array) -> Array:
+            self._broadcast[k] = sent
+            self._broadcast.pop(k - delay - 1, None)
+            return self._broadcast[max(k - delay, 0)]
+
+        return received
+
+    def desired(self, m: int, plan_rows: tuple[Array, Array, Array]) -> tuple[Array, Array, Array]:
+        """(z_d, v_d, u_d) of member m as recorded (a dropped robot's: where it rests)."""
+        c = self.members[m]
+        if not self.perceiving or not c.dropped.any():
+            return plan_rows
+        z_d, v_d, u_d = (x.copy() for x in plan_rows)
+        z_d[c.dropped] = c.rest[c.dropped]
+        v_d[c.dropped] = 0.0
+        u_d[c.dropped] = 0.0
+        return z_d, v_d, u_d
+
+
+@dataclasses.dataclass(frozen=True)
+class BatchInteractions:
+    """The neighbour sets of every run of a batch (batch robot indices; ``nearest`` in each run's own)."""
+
+    pairs: Pairs
+    near: Pairs
+    sensed: Pairs
+    cone: collision_velocity.Cone
+    nearest: list[tuple[float, int, int]]
+
+    def keep_rows(self, rows: IndexArray, n: int) -> BatchInteractions:
+        """The sets of the runs whose robots are ``rows`` (whole runs, in order), renumbered."""
+        runs = rows[::n] // n
+        where = np.full(int(runs.max(initial=-1)) + 2, -1, np.int64)
+        where[runs] = np.arange(runs.size)
+
+        def of(pairs: Pairs) -> tuple[Pairs, IndexArray]:
+            run = pairs.i // n
+            keep = np.flatnonzero(np.isin(run, runs))
+            moved = (where[run[keep]] - run[keep]) * n
+            return Pairs(pairs.i[keep] + moved, pairs.j[keep] + moved, np.take(pairs.d, keep, axis=0),
+                         pairs.dist[keep]), keep  # fmt: skip
+
+        sensed, kept = of(self.sensed)
+        cone = collision_velocity.Cone(*(np.take(x, kept, axis=0) for x in dataclasses.astuple(self.cone)))
+        return BatchInteractions(of(self.pairs)[0], of(self.near)[0], sensed, cone,
+                                 [self.nearest[r] for r in runs.tolist()])  # fmt: skip
+
+
+def _raised(check, *args) -> BarrierError:
+    try:
+        check(*args)
+    except BarrierError as err:
+        return err
+    raise AssertionError("a barrier screened as met was not met by the run's own check")
+
+
+def _local(pairs: Pairs, a: int, n: int) -> Pairs:
+    keep = np.flatnonzero(pairs.i // n == a)
+    return Pairs(pairs.i[keep] - a * n, pairs.j[keep] - a * n, np.take(pairs.d, keep, axis=0), pairs.dist[keep])
+
+
+def _moved(pairs: Pairs, offset: int) -> Pairs:
+    return Pairs(pairs.i + offset, pairs.j + offset, pairs.d, pairs.dist)
+
+
+def _concat(parts: list[Pairs]) -> Pairs:
+    if len(parts) == 1:
+        return parts[0]
+    return Pairs(*(np.concatenate([getattr(x, f) for x in parts]) for f in ("i", "j", "d", "dist")))
+
+
+def _member_mask(keys: IndexArray, sorted_keys: IndexArray) -> npt.NDArray[np.bool_]:
+    if not sorted_keys.size:
+        return np.zeros(keys.shape, dtype=bool)
+    at = np.minimum(np.searchsorted(sorted_keys, keys), sorted_keys.size - 1)
+    return sorted_keys[at] == keys
+
+
+def _rows_of_plan(plan: Plan, rows: IndexArray) -> Plan:
+    def of(x):
+        return x[rows] if isinstance(x, np.ndarray) and x.ndim >= 1 and x.shape[0] > 1 else x
+
+    return Plan(plan.t, plan.z_d[rows], plan.v_d[rows], plan.u_d[rows], plan.sigma[rows],
+                None if plan.sigma_dot is None else plan.sigma_dot[rows], of(plan.c3z), of(plan.c3v))  # fmt: skip
