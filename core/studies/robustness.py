@@ -163,7 +163,6 @@ class RunTask:
         row.pop("_bound")
         return row
 
-
     def batch(self, document: dict[str, Any], indices: list[int]) -> list[dict[str, Any]]:
         """The rows of runs ``indices`` stepped as one batch (``core.sim.batch``): the same rows as
         ``task(document, i)`` for each, apart from ``wall_s`` (the batch's wall time shared evenly).

@@ -1,0 +1,163 @@
+"""The loop's batched form (core/sim/batch.py): K runs of one program stepped as one swarm give every run
+the numbers it gets alone, to the last bit (runs.csv apart from wall_s, every recorded state, the summary),
+whatever stops which run when, and whatever perturbs them."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from core.checks.summary import summarize
+from core.control.perception import Perturbation
+from core.files import scenario_file
+from core.sim.batch import Member, batchable, simulate_batch
+from core.sim.stepper import SimulationRefused
+from core.studies import robustness, work
+from core.studies.runner import InlineRunner, make_chunks
+from tests.helpers import TRIANGLE, group, scenario
+
+CASES = {
+    # preset, duration (s), perturbation, runs
+    "experiment-noise": ("experiment", 60.0, dict(placement=0.01, sense_position=0.005, sense_velocity=0.002,
+                                                  actuation=0.001), 6),  # fmt: skip
+    "simulation2-delay-dropout": ("simulation2", 40.0, dict(placement=0.005, sense_position=0.002, delay=2,
+                                                            dropout=0.2), 4),  # fmt: skip
+    "fig2-dropout": ("fig2-crossing", 40.0, dict(sense_position=0.003, dropout=0.1), 3),
+    "simulation1-placement": ("simulation1", 25.0, dict(placement=0.005), 3),
+    "morph-breaks-a4-storyboard": ("morph-breaks-a4", 40.0, dict(placement=0.01, sense_position=0.002), 3),
+}
+
+
+def preset(name: str, duration: float):
+    return dataclasses.replace(scenario_file.load_scenario(f"scenarios/{name}.json"), duration=duration)
+
+
+def csv_text(rows: list[dict]) -> list[dict]:
+    """runs.csv as written, without the columns starting with ``wall``."""
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(robustness.RUN_COLUMNS), extrasaction="ignore")
+    writer.writeheader()
+    for row in sorted(rows, key=lambda r: int(r["run"])):
+        writer.writerow(row)
+    return [{k: v for k, v in r.items() if not k.startswith("wall")} for r in csv.DictReader(io.StringIO(
+        buffer.getvalue()))]  # fmt: skip
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_batched_runs_csv_equals_one_run_a_simulation(case):
+    name, duration, magnitudes, runs = CASES[case]
+    program = preset(name, duration)
+    perturbation = Perturbation(**magnitudes)
+    assert batchable(program)
+    task = robustness.RunTask(perturbation.as_dict(), 11)
+    document = scenario_file.to_document(program)
+    alone = [task(document, i) for i in range(runs)]
+    batched = task.batch(document, list(range(runs)))
+    assert sum(r["started"] is True for r in alone) >= 2, "the case must batch at least two runs"
+    assert csv_text(batched) == csv_text(alone)
+
+
+@pytest.mark.parametrize("case", ["experiment-noise", "simulation2-delay-dropout", "morph-breaks-a4-storyboard"])
+def test_every_recorded_state_and_summary_equal_alone(case):
+    name, duration, magnitudes, runs = CASES[case]
+    program, perturbation = preset(name, duration), Perturbation(**magnitudes)
+    members, alone = [], []
+    for i in range(runs):
+        try:
+            _, run, _ = robustness.simulate_one(program, perturbation, 11, i, record=None)
+        except SimulationRefused:
+            continue
+        alone.append(run)
+        members.append(Member(*robustness.prepared(program, perturbation, 11, i)))
+    batched = simulate_batch(members, record=True)
+    for one, other in zip(alone, batched, strict=True):
+        assert_same_run(one, other)
+        assert summarize(one) == summarize(other)
+
+
+RECORDED = ("t", "mixup_robot", "min_distance", "min_pair", "tracking_error", "mixup_per_group", "z", "v", "z_d",
+            "v_d", "u_d", "u", "nz_step", "nz_pairs", "nv_step", "nv_pairs", "sat_step", "sat_robots")  # fmt: skip
+
+
+def assert_same_run(one, other, recorded=RECORDED):
+    assert one.stop == other.stop
+    for key in recorded:
+        np.testing.assert_array_equal(getattr(one, key), getattr(other, key), err_msg=key)
+
+
+def test_runs_of_different_lengths_and_stops_leave_the_batch():
+    """A run that meets a barrier or ends leaves the batch; the others go on as they would alone."""
+    program = preset("experiment", 80.0)
+    perturbation = Perturbation(placement=0.01, sense_position=0.005)
+    lengths = [80.0, 30.0, 55.0, 80.0, 12.0, 80.0]
+    members, alone = [], []
+    for i, length in enumerate(lengths):
+        placed, perception = robustness.prepared(program, perturbation, 11, i)
+        placed = dataclasses.replace(placed, duration=length)
+        perception.scenario = placed
+        members.append(Member(placed, perception))
+        placed_alone, perception_alone = robustness.prepared(program, perturbation, 11, i)
+        placed_alone = dataclasses.replace(placed_alone, duration=length)
+        perception_alone.scenario = placed_alone
+        from core.sim.stepper import simulate
+
+        alone.append(simulate(placed_alone, record=False, perception=perception_alone))
+    batched = simulate_batch(members)
+    stops = [r.stop.condition if r.stop else None for r in alone]
+    assert any(stops) and not all(stops), stops  # some stop at a barrier, some run to their end
+    assert len({len(r.t) for r in alone}) >= 3
+    for one, other in zip(alone, batched, strict=True):
+        assert_same_run(one, other, RECORDED[:6])
+        assert summarize(one) == summarize(other)
+
+
+def test_runs_far_apart_in_one_run_take_each_run_alone():
+    """Groups spread beyond R_sense: the pair search of each run is the run's own k-d tree search."""
+    sc = scenario([group("a", TRIANGLE, [0.0, 0.0], [2.0, 1.6]), group("b", TRIANGLE, [6.0, 0.0], [3.0, 1.6])],
+                  duration=8.0, params={"sense_radius": 1.0})  # fmt: skip
+    task = robustness.RunTask(Perturbation(placement=0.01, sense_position=0.003).as_dict(), 4)
+    document = scenario_file.to_document(sc)
+    assert csv_text(task.batch(document, [0, 1, 2])) == csv_text([task(document, i) for i in range(3)])
+
+
+def test_chunks_and_the_runner_hand_back_every_row():
+    assert make_chunks(list(range(10)), 4, 1) == [[0, 1, 2, 3], [4, 5, 6, 7], [8, 9]]
+    assert make_chunks(list(range(10)), 40, 2) == [[0, 1, 2, 3, 4], [5, 6, 7, 8, 9]]
+    assert make_chunks([1], 8, 4) == [[1]] and make_chunks([], 3, 2) == []
+    sc = scenario([group("a", TRIANGLE, [0.0, 0.0], [1.0, 1.0]), group("b", TRIANGLE, [3.0, 0.0])], duration=4.0)
+    task = robustness.RunTask(Perturbation(placement=0.004, actuation=0.01).as_dict(), 2)
+    document = scenario_file.to_document(sc)
+    with InlineRunner() as runner:
+        rows = list(runner.results(task, document, range(5), batch=2))
+    assert sorted(r["run"] for r in rows) == list(range(5))
+    assert csv_text(rows) == csv_text([task(document, i) for i in range(5)])
+
+
+def test_default_batch_follows_the_cost_model():
+    experiment = preset("experiment", 220.0)
+    assert work.default_batch(experiment, 40, 2) == 20  # two workers, a batch each
+    assert work.default_batch(experiment, 40, 1) == 40
+    assert work.default_batch(experiment, 1, 1) == 1
+    rk4 = dataclasses.replace(experiment, integration=dataclasses.replace(experiment.integration, method="rk4"))
+    assert work.default_batch(rk4, 40, 1) == 1  # RK4 runs are not batched
+    big = preset("stadium-showcase", 10.0)
+    assert work.default_batch(big, 40, 1) == 1  # over SMALL_SWARM robots a run
+    assert work.batch_step_work(experiment, 40) < 40 * work.step_work(experiment)
+
+
+def test_cli_batch_writes_the_same_runs_csv(tmp_path):
+    def run(batch: str) -> list[dict]:
+        out = tmp_path / f"batch-{batch}"
+        subprocess.run([sys.executable, "-m", "app.cli", "robustness", "scenarios/experiment.json", "--runs", "4",
+                        "--seed", "11", "--placement", "0.01", "--sense-pos", "0.005", "--duration", "30",
+                        "--workers", "1", "--batch", batch, "--out", str(out)], check=True, capture_output=True)
+        with open(out / "runs.csv") as f:
+            return [{k: v for k, v in r.items() if not k.startswith("wall")} for r in csv.DictReader(f)]
+
+    assert run("4") == run("1")
