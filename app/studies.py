@@ -31,6 +31,7 @@ from app.settings import RUN_TIME_LIMIT, Settings
 from core.model.scenario import Scenario
 from core.studies import lifeline, work
 from core.studies.pool import StudyCancelled, WorkerPool
+from core.studies.runner import Batched
 
 
 class RunTimeLimit(Exception):
@@ -70,9 +71,12 @@ class Bounded:
         if not self.time_limit:
             return self.task(*args)
         # SIGALRM in the worker's main thread, which runs the task: the run stops between two bytecodes.
-        _LIMIT_MESSAGE = f"a run of the study took over {self.time_limit:g} s (run_time_limit) and was stopped"
+        # A batch (``core.studies.runner.Batched``: its runs stepped as one swarm) has the bound of its runs.
+        runs = len(args[1]) if isinstance(self.task, Batched) and len(args) > 1 else 1
+        what = "a run" if runs == 1 else f"a batch of {runs} runs"
+        _LIMIT_MESSAGE = f"{what} of the study took over {runs * self.time_limit:g} s (run_time_limit) and was stopped"
         previous = signal.signal(signal.SIGALRM, _over_time)
-        signal.setitimer(signal.ITIMER_REAL, self.time_limit)
+        signal.setitimer(signal.ITIMER_REAL, runs * self.time_limit)
         try:
             return self.task(*args)
         finally:

@@ -199,13 +199,16 @@ def begin_study(
         return None
 
 
-def run_study(study: Study, task: Any, document: dict, items: Iterable[Any], each: Callable[[Any], None]) -> str | None:
+def run_study(
+    study: Study, task: Any, document: dict, items: Iterable[Any], each: Callable[[Any], None], *, batch: int = 1
+) -> str | None:
     """``task(document, item)`` for every item on the study's share of the pool, each result handed to
     ``each`` as it comes; the study closed at the end. None when every item finished, else why not:
-    ``"cancelled"`` (Cancel or the server's stop: the workers were killed) or the run_time_limit sentence."""
+    ``"cancelled"`` (Cancel or the server's stop: the workers were killed) or the run_time_limit sentence.
+    ``batch`` > 1: up to that many items a task, stepped as one swarm (``core.studies.runner.Runner.results``)."""
     try:
         with open_runner(study.size, pool=study) as runner:
-            for result in runner.results(task, document, items):
+            for result in runner.results(task, document, items, batch=batch):
                 each(result)
     except (StudyCancelled, CancelledError):
         return "cancelled"

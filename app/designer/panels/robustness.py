@@ -14,7 +14,7 @@ from app.designer.scene import notify
 from app.designer.text import md_escape
 from core.control.perception import Perturbation
 from core.files import scenario_file
-from core.studies import robustness
+from core.studies import robustness, work
 
 MAX_RUNS = 40
 """At most this many runs from the designer (the command line has no bound)."""
@@ -54,6 +54,7 @@ class RobustnessPanel(Panel):
         self.images = {key: gui.add_image(blank, label=MARGIN_TITLES[key], visible=False) for key in robustness.MARGINS}
         self.open_worst = gui.add_button("Open the worst run's placement", disabled=True)
         self.rows: list[dict] = []
+        self.batch = 1  # runs stepped as one swarm in the last study (core.studies.work.default_batch)
         self.summary: dict | None = None
         self._study: tuple | None = None
         self._worker = Worker("massgame-robustness")
@@ -122,7 +123,8 @@ class RobustnessPanel(Panel):
             self.status.content = f"running {len(self.rows)} of {runs}..."
 
         try:
-            stopped = run_study(handle, task, document, range(runs), each)
+            self.batch = work.default_batch(scenario, runs, handle.size)
+            stopped = run_study(handle, task, document, range(runs), each, batch=self.batch)
         except Exception as err:  # a broken pool: say so in the panel
             self.status.content = f"the study failed: {md_escape(err)}"
             return
@@ -156,6 +158,8 @@ class RobustnessPanel(Panel):
                      f"dropouts in {s['runs_with_dropout']} runs.")  # fmt: skip
         if s["worst_run"] is not None:
             lines.append(f"Worst run: {s['worst_run']}.")
+        if self.batch > 1:
+            lines.append(f"Up to {self.batch} runs stepped as one swarm a simulation (each run's numbers as alone).")
         return "\n".join(lines)
 
     def open(self, client: viser.ClientHandle | None) -> None:

@@ -66,3 +66,27 @@ def test_robustness_histograms_have_titles_a_person_reads(designer):
     labels = [designer.robustness.images[key].label for key in ("max_mixup", "min_distance", "tracking_worst_m")]
     farthest = "Farthest robot from its place, final window, per run"
     assert labels == ["Max mix-up per run", "Min distance per run", farthest]
+
+
+def test_robustness_tab_steps_its_runs_in_batches_with_the_rows_of_one_run_a_simulation(designer):
+    """Six noisy runs on the server's two study workers: two batches of three (core.studies.work.default_batch),
+    every row as the command line's ``--batch 1`` gives it, apart from wall_s."""
+    from core.control.perception import Perturbation
+    from core.studies import robustness
+
+    panel = designer.robustness
+    panel.inputs["placement"].value = 0.005
+    panel.inputs["sense_position"].value = 0.003
+    panel.runs.value = 6
+    panel.seed.value = 5
+    program = designer.session.document.scenario
+    panel.run.value = True
+    assert panel.wait(120)
+    assert panel.batch == 3 and "Up to 3 runs stepped as one swarm" in panel.status.content, panel.status.content
+    _, alone = robustness.run_study(program, Perturbation(placement=0.005, sense_position=0.003), runs=6, seed=5,
+                                    batch=1)  # fmt: skip
+
+    def without_wall(rows):
+        return sorted(({k: v for k, v in r.items() if not k.startswith("wall")} for r in rows), key=lambda r: r["run"])
+
+    assert without_wall(panel.rows) == without_wall(alone)

@@ -1,0 +1,98 @@
+"""Batched studies against one run a simulation (issue 25): the same command with ``--batch 1`` and batched.
+
+    python bench/studies.py                          # robustness, 40 runs of experiment, default batch
+    python bench/studies.py --batch 20 --rounds 2    # a given batch size, each pair timed twice
+    python bench/studies.py --runs 10 --workers 1    # a quicker look
+
+Each figure is one whole ``massgame`` process (start-up included) timed from outside with
+``time.perf_counter`` (and its CPU time, its workers' included, from ``getrusage``: the fairer figure
+on a loaded machine), the ``--batch 1`` command and the batched one in turn (1, B, 1, B ... over
+``--rounds``), so that the ratio is taken in the same sitting; the median of each is printed with the
+ratio of the medians. The batched run's ``runs.csv`` is compared with ``--batch 1``'s apart from the
+columns starting with ``wall`` (the acceptance of issue 25): the ``same runs.csv`` column says yes or
+no. The figures wired so far: ``robustness`` (``sweep`` and ``repair`` have no ``--batch`` yet).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import resource
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench.common import machine_line  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+ROBUSTNESS = ["robustness", "scenarios/experiment.json", "--seed", "11", "--placement", "0.01", "--sense-pos", "0.005"]
+
+
+def massgame() -> list[str]:
+    """This tree's command line: the interpreter running this script on ``app.cli``."""
+    return [sys.executable, "-m", "app.cli"]
+
+
+def without_wall(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return [{k: v for k, v in row.items() if not k.startswith("wall")} for row in csv.DictReader(f)]
+
+
+def timed(command: list[str]) -> tuple[float, float]:
+    """The command's wall time and CPU time (user + system of it and the workers it waited for), s."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode not in (0, 3):
+        raise SystemExit(f"{' '.join(command)} exited {done.returncode}:\n{done.stderr[-2000:]}")
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def robustness(runs: int, batch: str, workers: int | None, rounds: int, scratch: Path) -> str:
+    """One table row: robustness ``runs`` runs, ``--batch 1`` against ``--batch batch`` (or the default)."""
+    base = [*massgame(), *ROBUSTNESS, "--runs", str(runs)] + ([] if workers is None else ["--workers", str(workers)])
+    one_out, many_out = scratch / "batch-1", scratch / "batched"
+    one_cmd = [*base, "--batch", "1", "--out", str(one_out)]
+    many_cmd = [*base, *([] if batch == "default" else ["--batch", batch]), "--out", str(many_out)]
+    ones, manys = [], []
+    for _ in range(rounds):
+        for folder in (one_out, many_out):
+            shutil.rmtree(folder, ignore_errors=True)
+        ones.append(timed(one_cmd))
+        manys.append(timed(many_cmd))
+        print(f"  round: --batch 1 {ones[-1][0]:.1f} s wall {ones[-1][1]:.1f} s CPU, batched {manys[-1][0]:.1f} s "
+              f"wall {manys[-1][1]:.1f} s CPU", file=sys.stderr, flush=True)  # fmt: skip
+    same = without_wall(one_out / "runs.csv") == without_wall(many_out / "runs.csv")
+    one, many = (statistics.median(w for w, _ in ones), statistics.median(w for w, _ in manys))
+    one_cpu, many_cpu = (statistics.median(c for _, c in ones), statistics.median(c for _, c in manys))
+    shown = "default (core.studies.work.default_batch)" if batch == "default" else batch
+    return (f"| robustness experiment, {runs} runs, placement 1 cm, sensing 5 mm, seed 11 | {shown} | "
+            f"{one:.1f} s ({one_cpu:.1f} s CPU) | {many:.1f} s ({many_cpu:.1f} s CPU) | {one / many:.2f}x "
+            f"({one_cpu / many_cpu:.2f}x CPU) | 8x | {'yes' if same else 'NO'} |")  # fmt: skip
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=40, help="robustness runs (default 40)")
+    parser.add_argument("--batch", default="default", help="the batched command's --batch (default: its default)")
+    parser.add_argument("--workers", type=int, help="--workers of both commands (default: theirs, one per core)")
+    parser.add_argument("--rounds", type=int, default=1, help="times each command is run, in turn (default 1)")
+    args = parser.parse_args()
+    print(machine_line())
+    print("| study | batch | --batch 1 | batched | ratio | target | same runs.csv |")
+    print("|---|---|---|---|---|---|---|")
+    with tempfile.TemporaryDirectory(prefix="bench-studies-") as tmp:
+        print(robustness(args.runs, args.batch, args.workers, args.rounds, Path(tmp)), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
