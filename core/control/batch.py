@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Mapping
 
 import numpy as np
 import numpy.typing as npt
@@ -107,6 +108,8 @@ class BatchController:
         self._broadcast: dict[int, Array] = {}
         self._last_dsc = np.zeros((len(members) * self.n, 2))
         self._edge_key: tuple[int, ...] = ()
+        # the control steps at which some robot of each member drops out (drop_at: -1 for none)
+        self._drop_steps = [set(c.drop_at.tolist()) if self.perceiving else set() for c in members]
         self._refresh()
 
     # -- the members still running -----------------------------------------------------------------
@@ -156,6 +159,8 @@ class BatchController:
             self._states[k] = (z, v)
             self._states.pop(k - delay - 1, None)
             for m, rows in self.slices():
+                if k not in self._drop_steps[m]:
+                    continue
                 c = self.members[m]
                 newly = np.flatnonzero((c.drop_at == k) & ~c.dropped)
                 if newly.size:
@@ -205,16 +210,17 @@ class BatchController:
         active_at = np.searchsorted(active_run, np.arange(len(self.alive) + 1))
         near_pairs = found.near.as_array()
         active_pairs = active.as_array()
+        clipped = np.flatnonzero(saturated)
+        clipped_at = np.searchsorted(clipped // n, np.arange(len(self.alive) + 1))
         outs = {}
         for a, m in enumerate(self.alive):
             rows = slice(a * n, (a + 1) * n)
-            dist, i, j = found.nearest[a]
             outs[m] = ControlOutput(
                 u=u[rows], mixup=mix[rows], mixup_rate=mix_rate[rows],
                 nz_pairs=near_pairs[near_at[a] : near_at[a + 1]] - a * n,
                 nv_active_pairs=active_pairs[active_at[a] : active_at[a + 1]] - a * n,
-                terms={key: value[rows] for key, value in terms.items()}, tree=None, nearest=(dist, i, j),
-                saturated=np.flatnonzero(saturated[rows]),
+                terms=_TermRows(terms, rows), tree=None, nearest=found.nearest[a],
+                saturated=clipped[clipped_at[a] : clipped_at[a + 1]] - a * n,
             )  # fmt: skip
         return outs
 
@@ -336,6 +342,23 @@ class BatchController:
         v_d[c.dropped] = 0.0
         u_d[c.dropped] = 0.0
         return z_d, v_d, u_d
+
+
+class _TermRows(Mapping):
+    """A run's rows of each term of eq. (57), sliced when read: no recorder reads them (a run of a batch
+    has no per-step callback), so a batched step does not slice every term for every run."""
+
+    def __init__(self, terms: dict[str, Array], rows: slice) -> None:
+        self._terms, self._rows = terms, rows
+
+    def __getitem__(self, key: str) -> Array:
+        return self._terms[key][self._rows]
+
+    def __iter__(self):
+        return iter(self._terms)
+
+    def __len__(self) -> int:
+        return len(self._terms)
 
 
 @dataclasses.dataclass(frozen=True)

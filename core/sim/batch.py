@@ -83,6 +83,7 @@ def simulate_batch(
     steps = [m.scenario.n_steps for m in members]
     runs: list[Run | None] = [None] * len(members)
     integrator = Zoh(first, controllers[0], desired.formation)
+    groups = len(swarm.group_names)
 
     def end(m: int, stop: Stop | None) -> None:
         runs[m] = recs[m].finish(members[m].scenario, stop)
@@ -114,7 +115,9 @@ def simulate_batch(
             failed.update(result.failed)
             rows = _rows(before, batch.alive, n)
             z, v = z[rows], v[rows]
-        bad = [m for m, out in outs.items() if non_finite(None, None, out.u) is not None]
+        bad = []
+        if outs and not np.isfinite(np.concatenate([out.u for out in outs.values()])).all():
+            bad = [m for m, out in outs.items() if non_finite(None, None, out.u) is not None]
         for m in bad:
             failed[m] = non_finite(None, None, outs.pop(m).u)
         if bad:
@@ -129,10 +132,15 @@ def simulate_batch(
     while batch.alive:
         t = k * ts
         plan = plan_at(t)
+        desired_rows = []
         for a, m in enumerate(batch.alive):
             rows = slice(a * n, (a + 1) * n)
-            z_d, v_d, u_d = batch.desired(m, (plan.z_d[rows], plan.v_d[rows], plan.u_d[rows]))
-            recs[m].add_state(t, z[rows], v[rows], z_d, v_d, u_d, outs[m])
+            desired_rows.append(batch.desired(m, (plan.z_d[rows], plan.v_d[rows], plan.u_d[rows])))
+        measured = _measure(batch, z, [d[0] for d in desired_rows], [outs[m].mixup for m in batch.alive], groups)
+        for a, m in enumerate(batch.alive):
+            rows = slice(a * n, (a + 1) * n)
+            z_d, v_d, u_d = desired_rows[a]
+            recs[m].add_state(t, z[rows], v[rows], z_d, v_d, u_d, outs[m], measured[a])
         if cancelled is not None and cancelled():
             for m in batch.alive:
                 end(m, Stop("cancelled", t, "", [], float("nan"), f"cancelled at t = {t:.6g} s"))
@@ -165,6 +173,23 @@ def simulate_batch(
         z, v, outs = z_next, v_next, outs_next
         k += 1
     return [r for r in runs if r is not None]
+
+
+def _measure(
+    batch: BatchController, z: Array, z_d: list[Array], mix: list[Array], groups: int
+) -> list[tuple[Array, int, float]]:
+    """Each alive run's (mix-up per group, robot of the largest entry, tracking error) at one state, measured
+    for the whole batch at once; each the value ``core.results.measures`` gives the run alone (maxima,
+    and each run's own sum over its own robots in their order)."""
+    k, n = len(batch.alive), batch.n
+    per_robot = np.abs(np.concatenate(mix)).max(axis=1)
+    per_group = np.zeros(k * groups)
+    np.maximum.at(per_group, batch.swarm.group_of[None, :] + groups * np.arange(k)[:, None], per_robot.reshape(k, n))
+    per_group = per_group.reshape(k, groups)
+    worst = per_robot.reshape(k, n).argmax(axis=1).tolist()
+    err = z - np.concatenate(z_d)
+    tracking = np.sqrt(np.sum((err * err).reshape(k, 2 * n), axis=1)).tolist()
+    return [(per_group[a], worst[a], tracking[a]) for a in range(k)]
 
 
 def _rows(before: list[int], after: list[int], n: int) -> npt.NDArray[np.int64]:

@@ -89,14 +89,22 @@ class Recorder:
         self._sat: IndexArray = np.zeros(0, np.int64)
 
     def add_state(
-        self, t: float, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array, out: ControlOutput
+        self, t: float, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array, out: ControlOutput,
+        measured: tuple[Array, int, float] | None = None,
     ) -> measures.Measurement:
+        """State k at t and the controller's output there. ``measured``: its (mix-up per group, robot of the
+        largest entry, tracking error) when already measured (a batch measures all its runs at once,
+        ``core.sim.batch``), else measured here (``core.results.measures``)."""
         from core.results import measures
 
         k = len(self.t)
-        per_group, worst = measures.mixup_per_group(self.swarm, out.mixup)
+        if measured is None:
+            per_group, worst = measures.mixup_per_group(self.swarm, out.mixup)
+            tracking = measures.tracking_error(z, z_d)
+        else:
+            per_group, worst, tracking = measured
         dist, i, j = out.nearest
-        measurement = measures.Measurement(per_group, worst, dist, (i, j), measures.tracking_error(z, z_d))
+        measurement = measures.Measurement(per_group, worst, dist, (i, j), tracking)
         self.meas.append(measurement)
         self.t.append(t)
         if self.writer is not None:
