@@ -27,7 +27,7 @@ import scipy.sparse
 from core.control import law
 from core.control.controller import ControlOutput, CrossingController, interactions
 from core.control.law import Plan
-from core.control.perception import TRUNCATE, PerceivingController, noise, perceived_law
+from core.control.perception import TRUNCATE, PerceivingController, perceived_law
 from core.control.saturation import saturate
 from core.control.terms import collision_position, collision_velocity
 from core.errors import BarrierError
@@ -313,16 +313,17 @@ class BatchController:
         if dropped.any():
             u[dropped] = first._brake(v[dropped])
         if pert.actuation:
-            shake = np.concatenate([noise(self.members[m].streams.actuation, (n, 2), pert.actuation)
-                                    for m in self.alive])  # fmt: skip
+            raw = np.concatenate([self.members[m].streams.actuation.standard_normal((n, 2)) for m in self.alive])
+            shake = pert.actuation * np.clip(raw, -TRUNCATE, TRUNCATE)  # perception.noise, for the batch at once
             u = u + np.where(dropped[:, None], 0.0, shake)
         return u, result.terms, saturated
 
     def _draws(self, cuts: IndexArray, scale: float) -> Array:
-        return np.concatenate([
-            noise(self.members[m].streams.sensing, (int(cuts[a + 1] - cuts[a]), 2), scale)
-            for a, m in enumerate(self.alive)
-        ])  # fmt: skip
+        """Each run's sensing noise from its own stream, in its order (``perception.noise``: the normals
+        drawn run by run, clipped and scaled for the batch at once, elementwise)."""
+        counts = np.diff(cuts).tolist()
+        raw = [self.members[m].streams.sensing.standard_normal((counts[a], 2)) for a, m in enumerate(self.alive)]
+        return scale * np.clip(np.concatenate(raw), -TRUNCATE, TRUNCATE)
 
     def _broadcast_ring(self, k: int, delay: int):
         def received(sent: Array) -> Array:

@@ -166,3 +166,32 @@ def test_each_run_of_a_study_is_held_to_the_run_time_limit(long_designer):
     assert panel.wait(30)
     assert time.monotonic() - start < 20
     assert "run_time_limit" in shown(panel.status.content) and "2 s" in panel.status.content, panel.status.content
+
+
+class _Sleeps:
+    """A study task whose every item takes ``seconds`` (a batch: one after another)."""
+
+    def __init__(self, seconds: float) -> None:
+        self.seconds = seconds
+
+    def __call__(self, document, item):
+        time.sleep(self.seconds)
+        return item
+
+    def batch(self, document, items):
+        return [self(document, item) for item in items]
+
+
+def test_a_batch_of_runs_is_held_to_its_runs_run_time_limit():
+    """run_time_limit bounds each run: a batch of three runs (core.studies.runner.Batched) gets three times it,
+    and one run alone still gets it once."""
+
+    from app.studies import Bounded, RunTimeLimit
+    from core.studies.runner import Batched
+
+    limit = 0.6
+    assert Bounded(Batched(_Sleeps(0.3)), os.getpid(), limit)({}, [0, 1, 2]) == [0, 1, 2]  # 0.9 s < 3 x 0.6 s
+    with pytest.raises(RunTimeLimit, match="a run of the study took over 0.6 s"):
+        Bounded(_Sleeps(0.9), os.getpid(), limit)({}, 0)
+    with pytest.raises(RunTimeLimit, match="a batch of 2 runs of the study took over 1.2 s"):
+        Bounded(Batched(_Sleeps(0.9)), os.getpid(), limit)({}, [0, 1])
