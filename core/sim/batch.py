@@ -91,14 +91,21 @@ def simulate_batch(
     def stop_at(m: int, t: float, err: BarrierError) -> None:
         end(m, barrier_stop(swarms[m], integrator, ts, t, err))
 
+    last_plan: dict[tuple[float, int], Plan] = {}
+
     def plan_at(t: float) -> Plan:
-        one = Plan.at(desired, t)
+        """The plan at t tiled over the alive runs (the same for every run), kept for the next call at t."""
         k = len(batch.alive)
+        if (t, k) in last_plan:
+            return last_plan[t, k]
+        one = Plan.at(desired, t)
 
         def tile(x: Array | None) -> Array | None:
             return None if x is None else np.tile(x, (k, 1))
 
-        return Plan(t, tile(one.z_d), tile(one.v_d), tile(one.u_d), tile(one.sigma), tile(one.sigma_dot))
+        last_plan.clear()
+        last_plan[t, k] = Plan(t, tile(one.z_d), tile(one.v_d), tile(one.u_d), tile(one.sigma), tile(one.sigma_dot))
+        return last_plan[t, k]
 
     def evaluate(k: int, z: Array, v: Array) -> tuple[Array, Array, dict[int, ControlOutput], dict[int, BarrierError]]:
         """The outputs at state k; the failed runs leave the batch (z, v returned for the rest)."""
