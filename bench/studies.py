@@ -3,6 +3,7 @@
     python bench/studies.py                          # robustness, 40 runs of experiment, default batch
     python bench/studies.py --batch 20 --rounds 2    # a given batch size, each pair timed twice
     python bench/studies.py --runs 10 --workers 1    # a quicker look
+    python bench/studies.py --designer-only          # the designer's Robustness tab alone
 
 Each figure is one whole ``massgame`` process (start-up included) timed from outside with
 ``time.perf_counter`` (and its CPU time, its workers' included, from ``getrusage``: the fairer figure
@@ -10,7 +11,9 @@ on a loaded machine), the ``--batch 1`` command and the batched one in turn (1, 
 ``--rounds``), so that the ratio is taken in the same sitting; the median of each is printed with the
 ratio of the medians. The batched run's ``runs.csv`` is compared with ``--batch 1``'s apart from the
 columns starting with ``wall`` (the acceptance of issue 25): the ``same runs.csv`` column says yes or
-no. The figures wired so far: ``robustness`` (``sweep`` and ``repair`` have no ``--batch`` yet).
+no. The figures wired so far: ``robustness`` on the command line, and the designer's Robustness tab
+(in this process on a real viser server: from the Run click to the table, one run a simulation
+against the default batch, the rows compared); ``sweep`` and ``repair`` have no ``--batch`` yet.
 """
 
 from __future__ import annotations
@@ -79,18 +82,76 @@ def robustness(runs: int, batch: str, workers: int | None, rounds: int, scratch:
             f"({one_cpu / many_cpu:.2f}x CPU) | 8x | {'yes' if same else 'NO'} |")  # fmt: skip
 
 
+def designer_robustness(runs: int, rounds: int, scratch: Path) -> str:
+    """One table row: the designer's Robustness tab (a real viser server, the server's study pool) on the
+    experiment, ``runs`` runs at 1 cm placement, one run a simulation against its default batch."""
+    import contextlib
+    import io
+
+    import viser
+
+    import core
+    from app import storage
+    from app.designer.app import Designer
+    from app.designer.document import Document
+    from app.designer.panels import robustness as panel_module
+    from app.designer.session import Session
+
+    scenario = core.load_scenario(ROOT / "scenarios" / "experiment.json")
+    session = Session(Document.from_scenario(scenario), scratch / "autosave.json")
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    designer = Designer(server, session, storage.ScenarioStore(scratch), live=False)
+    default_batch = panel_module.work.default_batch
+    times: dict[str, list[float]] = {"1": [], "default": []}
+    rows: dict[str, list[dict]] = {}
+    try:
+        panel = designer.robustness
+        panel.inputs["placement"].value = 0.01
+        panel.runs.value = runs
+        panel.seed.value = 11
+        panel.start(None)  # a warm-up: the pool's workers started and their imports made
+        panel.wait(600)
+        for _ in range(rounds):
+            for mode in ("1", "default"):
+                panel_module.work.default_batch = (lambda *a, **k: 1) if mode == "1" else default_batch
+                start = time.perf_counter()
+                assert panel.start(None), panel.status.content
+                assert panel.wait(600)
+                times[mode].append(time.perf_counter() - start)
+                rows[mode] = sorted(({k: v for k, v in r.items() if not k.startswith("wall")} for r in panel.rows),
+                                    key=lambda r: r["run"])  # fmt: skip
+            print(f"  round: Robustness tab one run a simulation {times['1'][-1]:.1f} s, batched "
+                  f"{times['default'][-1]:.1f} s", file=sys.stderr, flush=True)  # fmt: skip
+        batch = panel.batch
+    finally:
+        panel_module.work.default_batch = default_batch
+        designer.close()
+        with contextlib.redirect_stdout(io.StringIO()):
+            server.stop()
+    one, many = statistics.median(times["1"]), statistics.median(times["default"])
+    same = rows["1"] == rows["default"]
+    return (f"| designer Robustness tab, experiment, {runs} runs, placement 1 cm (in process, from Run to the "
+            f"table) | default ({batch}) | {one:.1f} s | {many:.1f} s | {one / many:.2f}x | under 5 s | "
+            f"{'yes' if same else 'NO'} (rows) |")  # fmt: skip
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=40, help="robustness runs (default 40)")
     parser.add_argument("--batch", default="default", help="the batched command's --batch (default: its default)")
     parser.add_argument("--workers", type=int, help="--workers of both commands (default: theirs, one per core)")
     parser.add_argument("--rounds", type=int, default=1, help="times each command is run, in turn (default 1)")
+    parser.add_argument("--designer-runs", type=int, default=10, help="the Robustness tab's runs (default 10)")
+    parser.add_argument("--designer-only", action="store_true", help="only the designer's Robustness tab")
     args = parser.parse_args()
     print(machine_line())
     print("| study | batch | --batch 1 | batched | ratio | target | same runs.csv |")
     print("|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory(prefix="bench-studies-") as tmp:
-        print(robustness(args.runs, args.batch, args.workers, args.rounds, Path(tmp)), flush=True)
+        if not args.designer_only:
+            print(robustness(args.runs, args.batch, args.workers, args.rounds, Path(tmp)), flush=True)
+        print(designer_robustness(args.designer_runs, args.rounds, Path(tmp)), flush=True)
     return 0
 
 
