@@ -74,17 +74,17 @@ def _rows_without_wall(path):
     return rows
 
 
-def test_the_same_seed_gives_the_same_runs_on_dask_as_in_the_pool(tmp_path):
+def test_the_same_seed_gives_the_same_runs_on_dask_batched_as_in_the_pool_one_by_one(tmp_path):
     import pytest
 
     distributed = pytest.importorskip("dask.distributed")
     program = _program(tmp_path)
     args = ["robustness", str(program), "--runs", "3", "--seed", "5", "--sense-vel", "0.01", "--placement", "0.003"]
-    assert main([*args, "--out", str(tmp_path / "pool"), "--workers", "2"]) == 0
+    assert main([*args, "--out", str(tmp_path / "pool"), "--workers", "2", "--batch", "1"]) == 0
     with distributed.LocalCluster(
         n_workers=1, threads_per_worker=2, processes=False, host="127.0.0.1", dashboard_address=None, protocol="tcp"
-    ) as cluster:
-        assert main([*args, "--out", str(tmp_path / "dask"), "--dask", cluster.scheduler_address]) == 0
+    ) as cluster:  # a Dask worker runs a batch of the three runs (core.studies.runner.Batched)
+        assert main([*args, "--out", str(tmp_path / "dask"), "--dask", cluster.scheduler_address, "--batch", "3"]) == 0
     pool, dask = _rows_without_wall(tmp_path / "pool" / "runs.csv"), _rows_without_wall(tmp_path / "dask" / "runs.csv")
     assert pool == dask and len(pool) == 3
     assert len({r["max_mixup"] for r in pool}) == 3
