@@ -5,7 +5,8 @@ group farther apart than R_safe in the desired formation; with a storyboard at e
 along every morph; a warning when desired end positions of different groups are not, as A6 then
 fails), a zero-length morph that jumps the mix-up index (refused), graph connectivity, and the radii
 guideline 2r < R_safe < R_sense (a warning); a graph too stiff for the control period, and a picture
-that stretches the graph's edges (``core.checks.stiffness``). The checks that need a run are in
+that stretches the graph's edges (``core.checks.stiffness``); a text picture with too few robots to read and a
+picture over another group's place (warnings, ``core.checks.places``). The checks that need a run are in
 ``core.checks.dynamic``.
 """
 
@@ -18,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 import scipy.spatial
 
-from core.checks import stiffness
+from core.checks import places, stiffness
 from core.checks.flag import Flag
 from core.control.terms import formation
 from core.geometry.desired import DesiredTrajectory
@@ -80,6 +81,8 @@ def _static_checks(scenario: Scenario) -> list[Flag]:
         flags += check_jumps(scenario)
         flags += stiffness.check_stretch(scenario)
         flags += check_end_positions(scenario, swarm)
+        flags += places.check_picture_overlaps(scenario, swarm)
+        flags += places.check_text_counts(scenario)
     return flags
 
 

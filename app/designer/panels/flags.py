@@ -32,6 +32,8 @@ EXPLAIN = {
     "barrier": "the run stopped at a barrier",
     "morph": "a zero-length morph jumps the formation mix-up",
     "picture": "a storyboard picture does not stand at its place on time and through its hold",
+    "overlap": "a picture of one group lies over another group's place at the same time",
+    "text": "a text picture has too few robots to read as letters",
 }
 
 

@@ -6,7 +6,8 @@ scenario file (a storyboard key made from a template, a text or captured positio
 designer, and by the presets' generators.
 
 - ``template`` (``templates``): grids, lines, circles, wedges, discs.
-- ``text_points`` (``text``): a string sampled along its glyph outlines (``glyphs``: matplotlib's
+- ``text_points`` (``text``): a string sampled along its glyph outlines; ``robots_to_read``: how many robots
+  a text needs to read as letters (``glyphs``: matplotlib's
   TextPath; matplotlib is imported inside it only, so ``import core.control.controller`` never loads it).
 - ``resample`` (``resample``): a shape to another robot count, by farthest-point sampling.
 - ``capture`` (``points``, with the argument checks every maker shares): robots' current positions as a shape.
@@ -37,6 +38,7 @@ from core.geometry.shapes.text import (
     MIN_HEIGHT_SPACINGS,
     PHASES,
     STEP_RUNGS,
+    robots_to_read,
     text_points,
 )
 
@@ -44,5 +46,5 @@ __all__ = [
     "ARC_STEP", "CANDIDATES_PER_ROBOT", "DEFAULT_FONT", "DEFAULT_HEIGHT_SPACINGS", "FARTHEST_POINT_WORK",
     "LINE_SPACING_EM", "LISTED_PROBLEMS", "MAX_RESAMPLE_POINTS", "MAX_SHAPE_POINTS", "MAX_TEXT_CHARS",
     "MIN_HEIGHT_SPACINGS", "PHASES", "STEP_RUNGS", "TEMPLATES", "THINNING_STEPS", "Points", "a4_problems",
-    "capture", "min_spacing", "resample", "template", "text_points",
+    "capture", "min_spacing", "resample", "robots_to_read", "template", "text_points",
 ]  # fmt: skip

@@ -87,6 +87,29 @@ def _text_points_once(text, spacing, count, height, font) -> Points:
     return points
 
 
+def robots_to_read(text: str, *, spacing: float, height: float | None = None, font: str | None = None) -> int:
+    """How many robots a text needs to read as letters: about its strokes' length divided by the spacing.
+
+    It is the number of points ``text_points`` places without a count: the glyph outlines (at ``height``,
+    default DEFAULT_HEIGHT_SPACINGS x spacing, the shortest letters whose strokes keep both edges) every
+    ARC_STEP x spacing of arc length, less the few thinned at corners. With fewer robots the points spread
+    out along the outlines and the letters stop reading (6 robots on "HI" are a scatter of dots).
+
+    Args:
+        text: the string, as for ``text_points``.
+        spacing: the shape's spacing, m.
+        height: height of the capital letters, m, or None.
+        font: a fontconfig pattern or font file, or None for DEFAULT_FONT.
+
+    Returns:
+        The robot count (>= 1).
+
+    Raises:
+        ValueError: the arguments ``text_points`` refuses.
+    """
+    return len(text_points(text, spacing=spacing, height=height, font=font))
+
+
 def _text_points(text, spacing, count, height, font) -> Points:
     spacing = check_positive(spacing, "spacing")
     if count is not None:
