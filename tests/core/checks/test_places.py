@@ -14,9 +14,9 @@ import pytest
 import scipy.spatial
 
 import core
-from core.files import scenario_file
 from core.checks import places
 from core.checks.static import static_checks
+from core.files import scenario_file
 from core.geometry import shapes
 from core.geometry.desired import DesiredTrajectory
 from core.geometry.shapes.glyphs import outlines, polyline_length
@@ -52,7 +52,8 @@ def test_robots_to_read_is_about_the_strokes_length_over_the_spacing(text):
         needed = shapes.robots_to_read(text, spacing=spacing)
         contours, cap = outlines(text, None)
         strokes = sum(polyline_length(c) for c in contours) * shapes.DEFAULT_HEIGHT_SPACINGS * spacing / cap  # m
-        assert 0.75 * strokes / spacing / shapes.ARC_STEP <= needed <= strokes / spacing / shapes.ARC_STEP + len(contours)
+        along = strokes / spacing / shapes.ARC_STEP  # points along the strokes every ARC_STEP spacings
+        assert 0.75 * along <= needed <= along + len(contours)
         # that many robots make the letters at their default height, the points at the arc step apart
         made = shapes.text_points(text, spacing=spacing, count=needed)
         assert np.ptp(made[:, 1]) >= shapes.DEFAULT_HEIGHT_SPACINGS * spacing * 0.99
