@@ -36,6 +36,17 @@ from app.designer.scene import (
 
 Array = npt.NDArray[np.float64]
 
+NEXT_SHAPE_SIDES = 4
+"""The next picture's marks are hollow polygons of this many sides (diamonds), the desired positions round rings."""
+NEXT_SHAPE_PALE = 0.6
+"""How far the next picture's marks are mixed from the group's colour towards white."""
+
+
+def pale(colors: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    """Group colours mixed NEXT_SHAPE_PALE of the way to white: the next picture's marks."""
+    c = np.asarray(colors, dtype=np.float64)
+    return np.round(c + (255.0 - c) * NEXT_SHAPE_PALE).astype(np.uint8)
+
 
 class FrameLayer:
     """The frame-dependent nodes of one person's view.
@@ -105,9 +116,12 @@ class FrameLayer:
             "/orca_ghosts", sphere.vertices, sphere.faces, batched_wxyzs=identity, batched_positions=zeros,
             visible=False, opacity=0.35, cast_shadow=False,
         )  # fmt: skip
+        # The next picture's places: hollow pale diamonds flat on the ground, so that they cannot be taken for
+        # the desired positions (round rings in the group's colour) nor for robots (balls).
+        next_v, next_f = ring_mesh(r * 1.6, r * 0.3, NEXT_SHAPE_SIDES)
         self._next_shape = s.add_batched_meshes_simple(
-            "/next_shape", sphere.vertices, sphere.faces, batched_wxyzs=identity[:1], batched_positions=zeros[:1],
-            visible=False, opacity=NEXT_SHAPE_OPACITY, cast_shadow=False, receive_shadow=False,
+            "/next_shape", next_v, next_f, batched_wxyzs=identity[:1], batched_positions=zeros[:1],
+            visible=False, opacity=NEXT_SHAPE_OPACITY, cast_shadow=False, receive_shadow=False, side="double",
         )  # fmt: skip
         self._next = ((), None)
         self._n = n
@@ -275,10 +289,9 @@ class FrameLayer:
             self._next = (keys, next_shapes(scenario, stage.current.swarm, keys, t))
         found = self._next[1]
         if stage.show_next_shape:
-            r = scenario.params.robot_radius
             handle.batched_wxyzs = np.tile([1.0, 0, 0, 0], (len(found.rows), 1))
-            handle.batched_positions = np.concatenate([found.targets, np.full((len(found.rows), 1), r)], axis=1)
-            handle.batched_colors = colors[found.rows]
+            handle.batched_positions = np.concatenate([found.targets, np.full((len(found.rows), 1), 0.012)], axis=1)
+            handle.batched_colors = pale(colors[found.rows])
             handle.visible = True
         else:
             handle.visible = False

@@ -112,7 +112,9 @@ class FlagsPanel(Panel):
         )
         with self.folder:
             for f in flags[:MAX_BUTTONS]:
-                button = self.server.gui.add_button(flag_label(f), color="red" if f.check in LOUD else None)
+                button = self.server.gui.add_button(
+                    flag_label(f), color="red" if f.check in LOUD else None, hint=f.detail[:400]
+                )  # the sentence says what and how much: a newcomer sees it on hovering
                 button.on_click(lambda ev, f=f: self.jump(f))
                 self._buttons.append(button)
 

@@ -35,6 +35,13 @@ def describe_key(key: dict) -> str:
     return f"{len(key.get('points', []))} points"
 
 
+LEGEND = (
+    "**On the stage**: ball = a robot (its group's colour); round ring = its desired position now; "
+    "pale hollow diamond = its place in the group's **next picture** (Show next shape); thin line = which "
+    "robot goes to which place (Show assignment lines)"
+)
+"""What each mark of the stage is (the Storyboard tab, under the stage options)."""
+
 SHOWN_PICTURES = 40
 """Rows of the pictures table at most (the report lists them all)."""
 
@@ -100,6 +107,9 @@ class StoryboardPanel(Panel):
             self.heading = gui.add_number("Shape heading (deg)", 0.0, min=-360.0, max=360.0, step=5.0)
             self.cols = gui.add_number("Grid columns", 3, min=1, max=200, step=1)
             self.text = gui.add_text("Text", "A")
+            self.guide = gui.add_markdown("")
+            self.use_count = gui.add_button("Use robots", visible=False,
+                                            hint="Give the group as many robots as the text needs to read")  # fmt: skip
             self.points = gui.add_text("Points [[x, y], ...] (m)", "")
             self.at = gui.add_number("New shape at (s)", 0.0, min=0.0, step=0.5,
                                      hint="0: 20 s after the group's last shape")  # fmt: skip
@@ -110,8 +120,51 @@ class StoryboardPanel(Panel):
                                        hint="Ghosts where the group's next picture will be")  # fmt: skip
         self.lines = gui.add_checkbox("Show assignment lines", stage.show_assignment,
                                       hint="Which robot goes to which place of the next picture")  # fmt: skip
+        self.legend = gui.add_markdown(LEGEND)
         self._wire()
         self.refresh("scenario")
+
+    # -- guidance for a text picture ----------------------------------------------------------------
+
+    def text_guidance(self) -> tuple[str, int | None]:
+        """What the "New shape" fields' text needs: (a sentence, the robot count to offer, or None when the
+        group has enough or the kind is not text)."""
+        if self.kind.value != "text":
+            return "", None
+        gi = self.session.selected_index
+        if gi is None:
+            return "", None
+        text, spacing = self.text.value, float(self.spacing.value)
+        try:
+            needed = shapes.robots_to_read(text, spacing=spacing)
+        except ValueError as err:
+            return f"Text: {md_escape(err)}", None
+        group = self.session.document.scenario.groups[gi]
+        says = (f"**{md_escape(text)}** needs about **{needed} robots** to read as letters (its strokes' length "
+                f"divided by the spacing); {md_escape(group.name)} has {group.size}")  # fmt: skip
+        if group.size >= needed:
+            return says + ".", None
+        return says + ": with fewer the letters break into dots.", needed
+
+    def show_guidance(self) -> None:
+        says, offer = self.text_guidance()
+        self.guide.content = says
+        if offer is not None:
+            self.use_count.label = f"Use {offer} robots"
+        self.use_count.visible = offer is not None
+
+    def start_with(self, gid: int, count: int) -> dict:
+        """The group's start picture (shape 0) for ``count`` robots, as ``set_key_shape`` takes it: its
+        template with that count, else a grid at its closest spacing (the spacing stays: a resampled start
+        would squeeze the robots)."""
+        first = storyboard_of(self.session.document.group(gid))[0]
+        if "template" in first:
+            spec = {k: v for k, v in first["template"].items() if k not in ("count", "rows")}
+            return {"template": {**spec, "count": count}}
+        gi = self.session.document.index_of(gid)
+        spacing = shapes.min_spacing(self.session.document.scenario.groups[gi].formation)[0]
+        spacing = float(self.spacing.value) if not np.isfinite(spacing) else round(float(spacing), 6)
+        return {"template": {"kind": "grid", "spacing": spacing, "count": count}}
 
     # -- reading the fields ----------------------------------------------------------------------
 
@@ -195,11 +248,25 @@ class StoryboardPanel(Panel):
                 return
             self.selected = int(k)
             s.mark("view")
+            says, offer = self.text_guidance() if "text" in shape else ("", None)
+            if offer is not None:
+                notify(client, "Too few robots to read", says.replace("**", "") + f' (press "Use {offer} robots")')
             duration = s.document.scenario.duration
             t = storyboard_of(s.document.group(gid))[k]["time"]
             if t > duration:
                 ends = f"it is reached at {t:g} s; the program ends at {duration:g} s (Parameters tab: duration)"
                 notify(client, "Shape after the end", ends)
+
+        def use_count(client) -> None:
+            _says, offer = self.text_guidance()
+            shown = self.shown
+            if offer is not None and shown is not None:
+                if self.edit(client, "set_key_shape", shown[0], 0, self.start_with(shown[0], offer), base=shown[2]):
+                    notify(client, "Robots for the text", f"the group starts with {offer} robots now (Undo: back)")
+            self.show_guidance()
+
+        def guidance(client, value, shown) -> None:
+            self.show_guidance()
 
         def replace(client) -> None:
             shape = self.checked_shape(client)
@@ -222,6 +289,9 @@ class StoryboardPanel(Panel):
         self.on_press(self.delete, delete)
         self.on_press(self.add, add)
         self.on_press(self.replace, replace)
+        self.on_press(self.use_count, use_count)
+        for handle in (self.kind, self.text, self.spacing):
+            self.on_input(handle, guidance)
         self.on_input(self.ghosts, ghosts)
         self.on_input(self.lines, lines)
 
@@ -274,3 +344,5 @@ class StoryboardPanel(Panel):
             self.show(self.morph, keys[k]["morph"])
             for handle in (self.time, self.morph, self.delete):
                 handle.disabled = k == 0  # the start: time 0, no morph
+        if self.kind.value == "text":  # the group or its robot count may have changed
+            self.show_guidance()

@@ -240,3 +240,50 @@ def test_the_storyboard_tab_lists_each_picture_and_the_slider_marks_a_late_one(d
     designer.render_now()
     ghosts = np.asarray(designer.layer._next_shape.batched_positions)[:, :2]
     assert same_points(ghosts, places) and designer.layer._next_shape.visible
+
+
+def test_a_text_shape_says_how_many_robots_it_needs_and_offers_them(designer):
+    """Issue 24 item 4: "HI" on the preset's 3 robots says the count it needs to read; the button gives the
+    group that many robots (its start picture, spaced as before), one undoable edit."""
+    session, panel = designer.session, designer.storyboard
+    m = session.document.scenario.groups[0].size
+    needed = shapes.robots_to_read("HI", spacing=1.0)
+    assert m < needed
+    panel.kind.value = "text"
+    panel.spacing.value = 1.0
+    panel.text.value = "HI"
+    assert f"needs about **{needed} robots**" in panel.guide.content and f"has {m}" in panel.guide.content
+    assert panel.use_count.visible and panel.use_count.label == f"Use {needed} robots"
+    before = shapes.min_spacing(session.document.scenario.groups[0].formation)[0]
+    panel.use_count.value = True  # a click
+    group = session.document.scenario.groups[0]
+    assert group.size == needed
+    assert shapes.min_spacing(group.formation)[0] >= before - 1e-6  # not squeezed
+    assert not panel.use_count.visible and f"has {needed}." in panel.guide.content
+    panel.add.value = True  # the text picture, now on enough robots
+    assert session.document.doc["groups"][0]["shapes"][-1]["text"] == {"text": "HI", "spacing": 1.0}
+    assert session.document.scenario.groups[0].keys[-1].offsets.shape == (needed, 2)
+    session.undo()
+    session.undo()
+    assert session.document.scenario.groups[0].size == m
+    panel.kind.value = "circle"
+    assert panel.guide.content == "" and not panel.use_count.visible
+
+
+def test_the_next_pictures_marks_are_drawn_unlike_the_desired_positions(designer):
+    """Issue 24 item 4: the next picture's ghosts are hollow pale diamonds flat on the ground, the desired
+    positions round rings in the group's colour; the legend names both."""
+    session, panel = designer.session, designer.storyboard
+    panel.kind.value = "line"
+    panel.at.value = 30.0
+    panel.add.value = True
+    designer.render_now()
+    ghosts, rings = designer.layer._next_shape, designer.layer._rings
+    assert ghosts.visible
+    assert len(ghosts.vertices) != len(rings.vertices)  # another outline: 4 corners, not a round ring
+    flat = np.asarray(ghosts.vertices)
+    assert np.ptp(flat[:, 2]) == 0.0  # a flat mark, not a ball
+    g = np.asarray(ghosts.batched_colors, dtype=float)
+    own = np.asarray(rings.batched_colors, dtype=float)[: len(g)]
+    assert (g.mean(axis=1) > own.mean(axis=1) + 40).all()  # paler than the group's own colour
+    assert "desired position" in panel.legend.content and "next picture" in panel.legend.content
