@@ -273,7 +273,7 @@ def test_a_text_shape_says_how_many_robots_it_needs_and_offers_them(designer):
 def test_the_next_pictures_marks_are_drawn_unlike_the_desired_positions(designer):
     """Issue 24 item 4: the next picture's ghosts are hollow pale diamonds flat on the ground, the desired
     positions round rings in the group's colour; the legend names both."""
-    session, panel = designer.session, designer.storyboard
+    panel = designer.storyboard
     panel.kind.value = "line"
     panel.at.value = 30.0
     panel.add.value = True
