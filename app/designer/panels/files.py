@@ -1,8 +1,9 @@
-"""Files: load a preset, upload a file, download the scenario, the run's timeline.csv and
+"""Files: load a preset, upload a file, download the scenario, the run's timeline.csv, timeline.parquet and
 summary.json, save under a name on the server and open a saved one."""
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import json
 import re
@@ -22,6 +23,8 @@ from core.files import run_writer, scenario_file
 
 MAX_UPLOAD_BYTES = scenario_file.MAX_FILE_BYTES
 MAX_LISTED = 25
+UPLOAD_NOTICE_S = 12
+"""Seconds a refused upload's notification stays (its problems stay listed in the Files panel)."""
 """Problems of a refused upload listed one by one; the rest are counted."""
 _ITEM = {
     "graph": "graph edge",
@@ -98,6 +101,9 @@ class FilesPanel(Panel):
         self._watch_uploads()
         self.download = gui.add_button("Download scenario", icon=viser.Icon.DOWNLOAD)
         self.download_timeline = gui.add_button("Download timeline.csv", icon=viser.Icon.DOWNLOAD)
+        self.download_parquet = gui.add_button(
+            "Download timeline.parquet", icon=viser.Icon.DOWNLOAD, hint="the run's every robot-step in one Parquet file"
+        )
         self.download_summary = gui.add_button("Download summary.json", icon=viser.Icon.DOWNLOAD)
         self.download_rosbag = gui.add_button("Download ROS 2 bag (zip)", icon=viser.Icon.DOWNLOAD)
         self.download_report = gui.add_button("Download report.html", icon=viser.Icon.DOWNLOAD)
@@ -141,6 +147,13 @@ class FilesPanel(Panel):
                 return
             self.send(client, "timeline.csv", run_writer.timeline_csv(run).encode())
 
+        def parquet(client) -> None:
+            run = s.player.run
+            if run is None:
+                notify(client, "No finished run yet", _not_ready(s), error=True)
+                return
+            self.send(client, "timeline.parquet", b"".join(run_writer.iter_timeline_parquet(run)))
+
         def summary(client) -> None:
             if s.player.summary is None:
                 notify(client, "No finished run yet", _not_ready(s), error=True)
@@ -156,12 +169,17 @@ class FilesPanel(Panel):
             return apply
 
         def save(client) -> None:
+            """Save under NAME: the program is then called NAME (its downloads and its report's title), as
+            one undoable edit when it had another name."""
             name = self.save_name.value.strip()
+            scenario = s.document.scenario
             try:
-                self.store.save(name, s.document.scenario)
+                self.store.save(name, dataclasses.replace(scenario, name=name))
             except (storage.BadName, storage.NameTaken, storage.StorageError) as err:
                 notify(client, "Not saved", str(err), error=True)
                 return
+            if scenario.name != name:
+                self.edit(client, "set_setting", "name", name)
             self.refresh("saved")
             notify(client, "Saved", f"saved as {name!r} in the data folder")
 
@@ -179,6 +197,7 @@ class FilesPanel(Panel):
 
         self.on_press(self.download, download)
         self.on_press(self.download_timeline, timeline)
+        self.on_press(self.download_parquet, parquet)
         self.on_press(self.download_summary, summary)
         self.on_press(self.download_rosbag, exported("rosbag", "massgame-rosbag.zip"))
         self.on_press(self.download_report, exported("report", "report.html"))
@@ -261,7 +280,7 @@ class FilesPanel(Panel):
         tail = f" \u2022 and {len(problems) - len(shown)} more" if more else ""
         body = f"{count}: " + " \u2022 ".join(shown) + tail
         if client is not None:
-            client.add_notification(f"{name} not loaded", body, color="red", auto_close_seconds=None)
+            client.add_notification(f"{name} not loaded", body, color="red", auto_close_seconds=UPLOAD_NOTICE_S)
         return False
 
     def refresh(self, kind: str) -> None:

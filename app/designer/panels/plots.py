@@ -136,7 +136,7 @@ class PlotsPanel(Panel):
             )  # fmt: skip
             self._plots["tracking"] = self.server.gui.add_uplot(
                 (t0, t0, *[t0 for _ in ghost]),
-                (uplot.Series(label="t (s)"), uplot.Series(label="||z - z^d||^2", stroke="#2ca02c", width=2), *ghost),
+                (uplot.Series(label="t (s)"), uplot.Series(label="||z - z^d|| (m)", stroke="#2ca02c", width=2), *ghost),
                 title="tracking error (m)", scales=x, aspect=2.2,
             )  # fmt: skip
         self._groups = tuple(names)

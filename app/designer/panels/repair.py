@@ -37,6 +37,14 @@ def report_markdown(text: str) -> str:
     return "  \n".join(md_escape(line.strip()) for line in text.splitlines() if line.strip())
 
 
+def intro_text() -> str:
+    """What the search tries: every lever it has, and pairs of them (the report says which gave no candidate)."""
+    words = list(repair.LEVER_WORDS.values())
+    return (f"After a failing run: tries {', '.join(words[:-1])} and {words[-1]}, then pairs of them, each "
+            "verified by a full run; when nothing holds, the report says what broke, where and when, and what "
+            "to try.")  # fmt: skip
+
+
 NO_FIX = "(find a fix first)"
 """What the fix list shows while no search has found one."""
 
@@ -45,10 +53,7 @@ class RepairPanel(Panel):
     def __init__(self, server, session, stage) -> None:
         super().__init__(server, session, stage)
         gui = server.gui
-        gui.add_markdown(
-            "After a failing run: try staggered starts, staged approaches, a shorter control period and "
-            "R_safe / R_sense, each verified by a full run."
-        )
+        gui.add_markdown(intro_text())
         self.budget = gui.add_number("Budget (s)", 120.0, min=5.0, max=3600.0, step=5.0)
         self.find = gui.add_button("Find a fix", icon=viser.Icon.TOOL)
         self.cancel_button = gui.add_button("Cancel", disabled=True)
@@ -123,12 +128,12 @@ class RepairPanel(Panel):
 
         tried: list[repair.Tried] = []
 
-        def progress(item: repair.Tried, done: int, queued: int) -> None:
+        def progress(item: repair.Tried, done: int, total: int) -> None:
             tried.append(item)
             if item.verdict.fixed:
                 fixes.append(item)
             self.status.content = (
-                f"simulated {done} of {queued} candidates, {len(fixes)} fix(es) so far; last: "
+                f"simulated {done} of {total} candidates, {len(fixes)} fix(es) so far; last: "
                 f"{md_escape(item.candidate.describe())} ({item.verdict.status})"
             )
 
@@ -233,6 +238,13 @@ class RepairPanel(Panel):
         fixed = tried.candidate.apply(self.session.document.scenario)
         self.session.load_document(scenario_file.to_document(fixed))
         notify(client, "Applied", tried.candidate.describe())
+        self.report = None  # its fixes were found for the program before: the list goes with it
+        self.choice.options = (NO_FIX,)
+        self.choice.value = NO_FIX
+        self.apply.disabled = True
+        self.preview_toggle.value = False
+        self.preview_toggle.disabled = True
+        self.status.content = f"applied: {md_escape(tried.candidate.describe())}; press Find a fix to search again"
         self.set_preview()  # the program changed: the preview goes
         return True
 

@@ -47,6 +47,7 @@ from core.studies.repair.candidates import (
     single_candidates,
 )
 from core.studies.repair.changes import (
+    LEVER_WORDS,
     LEVERS,
     Candidate,
     Change,
@@ -64,7 +65,8 @@ from core.studies.repair.search import end_conflicts, repair
 from core.studies.repair.verify import REPAIRED_CHECKS, STEP_CHECK, Verdict, verification_modes, verify
 
 __all__ = [
-    "LEVERS", "PARAM_ALIASES", "PARAM_NAMES", "RANKS", "RATE_GRID", "REPAIRED_CHECKS", "STAGED_FRACTIONS",
+    "LEVER_WORDS", "LEVERS", "PARAM_ALIASES", "PARAM_NAMES", "RANKS", "RATE_GRID", "REPAIRED_CHECKS",
+    "STAGED_FRACTIONS",
     "STAGED_HOLDS", "STAGGER_GRID", "STEP_CHECK", "Candidate", "Change", "RepairError", "Report", "Tried",
     "Verdict", "apply_change", "best_scenario", "default_param_grid", "delay_path", "end_conflicts",
     "format_report", "group_moves", "involved_groups", "moves", "pair_candidates", "parse_param",

@@ -148,14 +148,18 @@ def single_candidates(
     staged_fractions: Sequence[float] = STAGED_FRACTIONS,
     staged_holds: Sequence[float] = STAGED_HOLDS,
     rate_grid: Sequence[float] = RATE_GRID,
+    why: dict[str, str] | None = None,
 ) -> list[Candidate]:
-    """Every single-lever candidate, cheapest first (the groups in the failure first among equals)."""
+    """Every single-lever candidate, cheapest first (the groups in the failure first among equals).
+
+    ``why``, when given, gets for each lever of ``levers`` that gives no candidate the reason, in words."""
+    why = {} if why is None else why
     names = [g.name for g in scenario.groups]
     order = [n for n in groups_first if n in names] + [n for n in names if n not in groups_first]
     by_name = {g.name: g for g in scenario.groups}
     out: list[Candidate] = []
     if "pass-through" in levers:
-        out += pass_through_candidates(scenario)
+        out += pass_through_candidates(scenario, why)
     if "stagger" in levers:
         for name in order:
             at = _move_at(by_name[name], t_fail)
@@ -172,42 +176,72 @@ def single_candidates(
                 delays = [(n, k * s) for k, n in enumerate(sequence) if k]
                 changes = [Change("stagger", float(d), n, _move_at(by_name[n], t_fail)) for n, d in delays]
                 out.append(Candidate(tuple(changes)))
+        if not any(c.levers == ("stagger",) for c in out):
+            why["stagger"] = f"no group has a move in progress at the failure (t = {t_fail:g} s) to delay"
     if "staged" in levers:
+        reasons = []
         for name in order:
             g = by_name[name]
             at = _move_at(g, t_fail)
-            if at is None or g.path.interpolation != "step" or at not in moves(g.path, g.start):
+            if at is None:
+                continue
+            if g.path.interpolation != "step":
+                reasons.append(f"{name} moves on a {g.path.interpolation} path (a staged approach needs step "
+                               "waypoints)")  # fmt: skip
+                continue
+            if at not in moves(g.path, g.start):
+                reasons.append(f"{name}'s move at t = {at:g} s is a morph of its storyboard, not a step waypoint")
                 continue
             source, target = move_ends(g.path, g.start, at)
+            before = len(out)
             for f in staged_fractions:
                 staging = source + f * (target - source)
                 for h in staged_holds:
                     if _clear(scenario, g, staging, at, at + h):
                         out.append(Candidate((Change("staged", float(h), name, at, fraction=float(f)),)))
+            if len(out) == before:
+                reasons.append(f"no staging point on {name}'s move at t = {at:g} s keeps 2 R_safe from the others")
+        if not any(c.levers == ("staged",) for c in out):
+            why["staged"] = "; ".join(reasons) or f"no group has a move in progress at the failure (t = {t_fail:g} s)"
     ts = scenario.params.control_period
     if "rate" in levers:
-        out += [Candidate((Change("rate", float(x), before=ts),)) for x in rate_grid if x < ts - 1e-12]
+        shorter = [Candidate((Change("rate", float(x), before=ts),)) for x in rate_grid if x < ts - 1e-12]
+        out += shorter
+        if not shorter:
+            grid_text = ", ".join(f"{x:g}" for x in rate_grid)
+            why["rate"] = f"Ts = {ts:g} s is already as short as the grid goes ({grid_text} s)"
     if "params" in levers:
         grid = default_param_grid(scenario.params) if param_grid is None else param_grid
+        before_params = len(out)
         for name, values in grid.items():
             before = float(getattr(scenario.params, name))
             for v in values:
                 if abs(v - before) > 1e-12 and _params_ok(scenario.params, name, v):
                     out.append(Candidate((Change("params", float(v), name=name, before=before),)))
+        if len(out) == before_params:
+            why["params"] = "no value on the grid keeps R_safe, R_sense and r consistent"
     rank = {n: i for i, n in enumerate(order)}
     return sorted(out, key=lambda c: (c.cost(scenario), min((rank.get(x.group, 0) for x in c.changes), default=0)))
 
 
-def pass_through_candidates(scenario: Scenario) -> list[Candidate]:
+def pass_through_candidates(scenario: Scenario, why: dict[str, str] | None = None) -> list[Candidate]:
     """The pass-through, when the planner finds crossings whose robots are predicted to meet and plans lanes for
-    every one of them (``core.studies.passthrough``)."""
+    every one of them (``core.studies.passthrough``); else none, and ``why["pass-through"]`` says why."""
     from core.studies import passthrough
 
+    why = {} if why is None else why
     if scenario.controller != "crossing" or len(scenario.groups) < 2:
+        why["pass-through"] = ("it needs two groups or more" if len(scenario.groups) < 2
+                               else f"it is for the crossing controller, not {scenario.controller}")  # fmt: skip
         return []
     plan = passthrough.plan(scenario)
     complete = not plan.shortfalls and not plan.problems and not any(passthrough.needs_lanes(m) for m in plan.remaining)
-    if not plan.crossings or not complete:
+    if not plan.crossings:
+        why["pass-through"] = "no two pictures cross with robots predicted to meet"
+        return []
+    if not complete:
+        why["pass-through"] = (f"lanes could not be planned for every crossing ({len(plan.crossings)} planned, "
+                               f"{len(plan.shortfalls) + len(plan.problems)} not)")  # fmt: skip
         return []
     return [Candidate((Change("pass-through", float(len(plan.crossings))),))]
 

@@ -16,6 +16,15 @@ from core.model.scenario import Group, Scenario
 
 Array = npt.NDArray[np.float64]
 LEVERS: tuple[str, ...] = ("pass-through", "stagger", "staged", "rate", "params")
+LEVER_WORDS: dict[str, str] = {
+    "pass-through": "interleaved lanes where groups cross",
+    "stagger": "staggered starts",
+    "staged": "staged approaches (on step waypoints)",
+    "rate": "a shorter control period",
+    "params": "R_safe / R_sense",
+}
+"""Every lever of ``LEVERS`` in a few words, for the panel that offers the search (the report names each lever
+that gave no candidate, with the reason)."""
 PASS_THROUGH_COST = 0.001
 """The cost of a pass-through, per crossing planned: below every other lever's (it moves no key and no
 time of the program, only adds lane keys between them), so it is tried first when pictures cross."""

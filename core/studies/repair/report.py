@@ -8,6 +8,7 @@ from typing import Any
 
 from core.model.scenario import Scenario
 from core.studies.repair.changes import LEVERS, Candidate, is_rate, lever_of
+from core.studies.repair.explain import advice, closest, verdict_text
 from core.studies.repair.verify import Verdict
 from core.studies.robustness import perturbation_text
 
@@ -54,6 +55,9 @@ class Report:
         modes: the modes every candidate was verified in.
         notes: what the program itself rules out (desired end positions of two groups closer than 2r).
         cancelled: the search was cancelled before it ended.
+        levers: the levers the search used.
+        not_applicable: per lever of ``levers`` that gave no candidate for this program, why.
+        skipped: candidates not simulated because they cost more than the fixes kept (``keep``).
     """
 
     original: Verdict
@@ -69,17 +73,25 @@ class Report:
     rank: str = "cost"
     robustness: dict[str, Any] | None = None
     """The robustness study every ranked fix got: perturbation, runs, seed (``rank_by_robustness``)."""
+    levers: tuple[str, ...] = LEVERS
+    not_applicable: dict[str, str] = dataclasses.field(default_factory=dict)
+    skipped: int = 0
 
     @property
     def needed(self) -> bool:
         return not self.original.fixed
 
     def summary_of_tried(self) -> str:
-        """What was tried, lever by lever (for "nothing found")."""
+        """What was tried, lever by lever (for "nothing found"); every lever of the search is named, one
+        that gave no candidate with the reason."""
         lines = []
         for lever in LEVERS + ("combinations",):
             mine = [t for t in self.tried if lever_of(t.candidate) == lever]
             if not mine and not self.untried.get(lever):
+                if lever in self.not_applicable:
+                    lines.append(f"  {lever}: not tried: {self.not_applicable[lever]}")
+                elif lever in self.levers:
+                    lines.append(f"  {lever}: none simulated")
                 continue
             counts = {s: sum(1 for t in mine if t.verdict.status == s) for s in ("fix", "fails", "timeout", "refused")}
             what = ", ".join(f"{n} {s}" for s, n in counts.items() if n)
@@ -109,7 +121,13 @@ class Report:
             "rate": rate_line(self),
             "rank": self.rank,
             "robustness": self.robustness,
-        }
+            "levers": list(self.levers),
+            "not_applicable": self.not_applicable,
+            "skipped": self.skipped,
+            "closest": [{"text": t.candidate.describe(), "cost": t.cost, "broke": verdict_text(t.verdict)}
+                        for t in closest(self.tried)] if self.needed and not self.fixes else [],
+            "advice": advice(self) if self.needed and not self.fixes and self.original.status == "fails" else [],
+        }  # fmt: skip
 
 
 def _amounts(lever: str, tried: list[Tried]) -> str:
@@ -181,8 +199,9 @@ def format_report(report: Report) -> str:
             order = (("most robust first, then cheapest" if report.rank == "robustness" else "cheapest first")
                      + f"; the first {r['studied']} each in {r['runs']} perturbed run(s), "
                      f"{perturbation_text(r['perturbation'])}, seed {r['seed']}")  # fmt: skip
+        skipped = f", {report.skipped} costlier than those skipped" if report.skipped else ""
         lines.append(f"{len(report.fixes)} verified fix(es), {order} ({len(report.tried)} candidates simulated "
-                     f"in {report.elapsed_s:.1f} s):")  # fmt: skip
+                     f"in {report.elapsed_s:.1f} s{skipped}):")  # fmt: skip
         for i, t in enumerate(report.fixes, 1):
             m = t.verdict.margins()
             converged = "-" if m["converged_t"] is None else f"{m['converged_t']:g} s"
@@ -198,6 +217,7 @@ def format_report(report: Report) -> str:
     elif report.cancelled:
         lines.append(f"cancelled after {len(report.tried)} candidates simulated, no fix among them. Tried:")
         lines.append(report.summary_of_tried())
+        lines += why_lines(report)
     else:
         lines.append(
             f"nothing found within the budget of {report.budget_s:g} s: no change tried makes (6), (7), (8) hold "
@@ -205,4 +225,22 @@ def format_report(report: Report) -> str:
         )
         lines.append(report.summary_of_tried())
         lines += [f"  note: {n}" for n in report.notes]
+        lines += why_lines(report)
     return "\n".join(lines)
+
+
+def why_lines(report: Report) -> list[str]:
+    """Why nothing worked, in plain words: what broke in the program, what still broke in the candidates
+    that came closest, and what to try."""
+    lines = []
+    if report.original.status == "fails":
+        lines.append(f"why: the program as it is: {verdict_text(report.original)}")
+    near = closest(report.tried)
+    if near:
+        lines.append("the closest candidates, and what still broke in them:")
+        lines += [f"  {i}. {t.candidate.describe()}: {verdict_text(t.verdict)}" for i, t in enumerate(near, 1)]
+    tips = advice(report) if report.original.status == "fails" else []
+    if tips:
+        lines.append("what to try:")
+        lines += [f"  - {tip}" for tip in tips]
+    return lines

@@ -48,7 +48,9 @@ def repair(
         keep: stop once this many fixes are verified and every remaining candidate costs more.
         levers: which of ``LEVERS`` to use.
         param_grid: parameter values to try (``parse_param``), default ``default_param_grid``.
-        on_result: called with each verified candidate, the number done and the number queued.
+        on_result: called with each verified candidate, the number simulated so far and the number of candidates
+            generated so far (it never goes down: those skipped as costlier than ``keep`` fixes found, or
+            not reached within the budget, still count; the pairs are added when they are generated).
         cancelled: polled between results; True stops the search (the fixes so far are kept) and kills
             the runs in flight.
         pool: a worker pool shared with other studies (``core.studies.runner.WorkerPool``), instead of a
@@ -73,10 +75,16 @@ def repair(
         if original.fixed or original.status != "fails":
             return Report(original, [], [], {}, None, time.perf_counter() - started, budget, labels)
         groups, t_fail = involved_groups(scenario, original)
-        singles = single_candidates(scenario, groups, t_fail, levers=levers, param_grid=param_grid, **grids)
+        why: dict[str, str] = {}
+        singles = single_candidates(scenario, groups, t_fail, levers=levers, param_grid=param_grid, why=why, **grids)
         tried: list[Tried] = []
         fixes: list[Tried] = []
         untried: dict[str, int] = {}
+        pairs_too = len(levers) > 1
+        # the counter's total is known from the start: every single and every pair (those of the pairs that
+        # turn out costlier than a fix found are skipped, and counted as such)
+        generated = [len(singles) + (len(pair_candidates(scenario, singles, math.inf)) if pairs_too else 0)]
+        skipped = [0]
 
         def bound() -> float:
             return fixes[keep - 1].cost if len(fixes) >= keep else math.inf
@@ -90,6 +98,7 @@ def repair(
                     candidate = queue.pop(0)
                     cost = candidate.cost(scenario)
                     if cost >= bound() and not is_rate(candidate):  # the rate grid is always run through
+                        skipped[0] += 1
                         continue
                     doc = scenario_file.to_document(candidate.apply(scenario))
                     pending[runner.submit(verify, doc, modes, allowed, deadline)] = (candidate, cost)
@@ -113,15 +122,20 @@ def repair(
                         fixes.append(item)
                         fixes.sort(key=lambda t: t.cost)
                     if on_result is not None:
-                        on_result(item, len(tried), len(tried) + len(pending) + len(queue))
+                        on_result(item, len(tried), generated[0])
 
         run_all(singles)
-        if time.time() < deadline and not (cancelled is not None and cancelled()) and len(levers) > 1:
+        if time.time() < deadline and not (cancelled is not None and cancelled()) and pairs_too:
             below = fixes[0].cost if fixes else math.inf
-            run_all(pair_candidates(scenario, singles, below))
+            pairs = pair_candidates(scenario, singles, below)
+            skipped[0] += generated[0] - len(singles) - len(pairs)  # costlier than the cheapest fix
+            run_all(pairs)
+        elif pairs_too and generated[0] > len(singles):  # the budget ran out (or Cancel) before the pairs
+            untried["combinations"] = generated[0] - len(singles)
         best = best_scenario(scenario, fixes)
         elapsed = time.perf_counter() - started
-        report = Report(original, fixes, tried, untried, best, elapsed, budget, labels, end_conflicts(scenario))
+        report = Report(original, fixes, tried, untried, best, elapsed, budget, labels, end_conflicts(scenario),
+                        levers=tuple(levers), not_applicable=why, skipped=skipped[0])  # fmt: skip
         report.cancelled = bool(cancelled is not None and cancelled())
         return report
     finally:

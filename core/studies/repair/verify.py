@@ -8,12 +8,15 @@ import time
 from collections.abc import Iterable, Sequence
 from typing import Any
 
+import numpy as np
+
 from core.checks.conditions import verdicts
 from core.checks.dynamic import FLAG_ORDER
 from core.checks.summary import outcome, summarize
 from core.files import scenario_file
 from core.model.scenario import Integration, Scenario
 from core.sim.stepper import SimulationRefused, simulate
+from core.studies.repair.explain import shortfall, what_broke
 
 REPAIRED_CHECKS: tuple[str, ...] = ("barrier", "A3", "A5", "A6", "(6)", "(7)", "(8)")
 """A fix raises none of these checks, and no check the original program did not raise."""
@@ -88,14 +91,12 @@ def verify(
     except ValueError as err:
         return Verdict("refused", ({"mode": "-", "outcome": f"refused: {err}"},), 0.0)
 
-    def on_step(info) -> bool:
-        return info.k % STEP_CHECK != 0 or time.time() < deadline
-
     for mode in modes:
         integration = Integration(**mode)
         label = mode_label(integration, scenario.params.control_period)
+        track = Positions()
         try:
-            run = simulate(scenario, integration=integration, record=False, on_step=on_step)
+            run = simulate(scenario, integration=integration, record=False, on_step=track.step_until(deadline))
         except SimulationRefused as err:
             results.append({"mode": label, "outcome": f"refused: {err}"})
             status = "refused"
@@ -110,6 +111,7 @@ def verify(
         held = verdicts(summary)
         ok = held.all_hold and not held.stopped and not [x for x in raised if x in REPAIRED_CHECKS or x not in allowed]
         stop = summary["stop"]
+        broke = [] if ok else what_broke(summary, allowed, REPAIRED_CHECKS, track.where(run.swarm))
         results.append({
             "mode": label,
             "ok": bool(ok),
@@ -126,12 +128,45 @@ def verify(
             "flags": [
                 {"check": f["check"], "t_start": f["t_start"], "robots": f["robots"][:50]} for f in summary["flags"]
             ],
+            "broke": broke,
+            "shortfall": shortfall(summary, broke),
         })  # fmt: skip
         run.close()
         if not ok:
             status = "fails"
             break  # a program that fails in one mode is no fix: the other mode need not run
     return Verdict(status, tuple(results), round(time.perf_counter() - start, 3))
+
+
+class Positions:
+    """The robots' positions at every control step of a verifying run (float32), to say where a failure was."""
+
+    def __init__(self) -> None:
+        self.t: list[float] = []
+        self.z: list[np.ndarray] = []
+
+    def step_until(self, deadline: float):
+        """The run's per-step callback: keeps the positions; False (stop) once ``deadline`` has passed."""
+
+        def on_step(info) -> bool:
+            self.t.append(float(info.t))
+            self.z.append(np.asarray(info.z, dtype=np.float32))
+            return info.k % STEP_CHECK != 0 or time.time() < deadline
+
+        return on_step
+
+    def where(self, swarm):
+        """``(t, robot ids) -> [x, y]``: the middle of those robots at the step nearest t, m (None unknown)."""
+
+        def at(t: float, robots: list[str]) -> list[float] | None:
+            index = {swarm.robot_id(i): i for i in range(swarm.n_robots)}
+            mine = [index[r] for r in robots if r in index]
+            if not self.t or not mine:
+                return None
+            k = min(int(np.searchsorted(self.t, t)), len(self.t) - 1)
+            return [round(float(x), 3) for x in self.z[k][mine].astype(np.float64).mean(axis=0)]
+
+        return at
 
 
 def verification_modes(scenario: Scenario, fine: int | None = None) -> list[dict[str, Any]]:
