@@ -7,6 +7,7 @@ from __future__ import annotations
 import base64
 import html
 import io
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -169,7 +170,25 @@ STORYBOARD_HEAD = ["group", "shape", "made from", "due (s)", "morph (s)", "pictu
                    "farthest from its place at due / over the hold (m)", "shape error at due (m)"]  # fmt: skip
 
 
+PICTURES_TITLE = "Storyboard: each picture when due, at its place (rings) and where the robots are (dots)"
+TITLE_CHARS_PER_INCH = 13
+"""About as many characters of the 8 pt suptitle fit in an inch of the figure (it is wrapped to the width)."""
+
+
 def pictures_png(run: RunFolder, seen: dict[tuple[int, int], np.ndarray] | None = None) -> str | None:
+    """``pictures_figure`` as a base64 PNG, None without a storyboard."""
+    fig = pictures_figure(run, seen)
+    if fig is None:
+        return None
+    import matplotlib.pyplot as plt
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    plt.close(fig)
+    return base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def pictures_figure(run: RunFolder, seen: dict[tuple[int, int], np.ndarray] | None = None):
     """Small multiples of the storyboard: a row per group with keys, a column per key.
 
     Each panel shows the picture when it is due (t_k; the start for key 0) at its absolute place:
@@ -213,13 +232,11 @@ def pictures_png(run: RunFolder, seen: dict[tuple[int, int], np.ndarray] | None 
             ax.scatter(planned[:, 0], planned[:, 1], s=22, facecolors="none", edgecolors="0.55", linewidths=0.8)
             ax.set_aspect("equal", adjustable="datalim")
             ax.set_title(title, fontsize=7, color="#b00020" if p is not None and not p["holds"] else "black")
-    fig.suptitle("Storyboard: each picture when due, at its place (rings) and where the robots are (dots)",
-                 fontsize=8)
+    # wrapped to the figure's width: a figure of two keys is narrower than the title's one line
+    width = max(int(fig.get_figwidth() * TITLE_CHARS_PER_INCH), 20)
+    fig.suptitle(textwrap.fill(PICTURES_TITLE, width), fontsize=8)
     fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png")
-    plt.close(fig)
-    return base64.b64encode(buffer.getvalue()).decode("ascii")
+    return fig
 
 
 def pictures_sentence(summary: dict) -> str:
