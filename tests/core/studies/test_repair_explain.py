@@ -27,7 +27,8 @@ def test_nothing_found_says_what_broke_where_and_when_the_closest_candidates_and
     assert report.needed and not report.fixes and not report.untried, repair.format_report(report)
     text = repair.format_report(report)
     lines = text.splitlines()
-    why = next(line for line in lines if line.startswith("why: the program as it is: "))
+    why = next((line for line in lines if line.startswith("why: the program as it is: ")), None)
+    assert why is not None, text
     assert "(8) broke" in why and "near x = " in why, why
     at = lines.index("the closest candidates, and what still broke in them:")
     closest = [line for line in lines[at + 1 : at + 4] if line.startswith("  ") and ". " in line]
@@ -42,7 +43,8 @@ def test_nothing_found_says_what_broke_where_and_when_the_closest_candidates_and
 
     # where: the (8) failure's robot at its time, from a run of the program with its positions kept
     broke = next(m for m in report.original.modes if m.get("ok") is False)["broke"]
-    tracking = next(b for b in broke if b["check"] == "(8)")
+    tracking = next((b for b in broke if b["check"] == "(8)"), None)
+    assert tracking is not None, broke
     run = simulate(sc)
     try:
         swarm = Swarm.from_scenario(sc)
