@@ -157,7 +157,8 @@ def test_save_and_open_by_name(designer, tmp_path):
     assert designer.session.document.scenario.name.startswith("Simulation 1")
     files.saved.value = "crossing-1"
     files.open_saved.value = True
-    assert designer.session.document.scenario.name.startswith("Experiment")
+    assert designer.session.document.scenario.name == "crossing-1"  # Save as names the program (issue 24 item 6)
+    assert designer.session.document.scenario.description.startswith("The paper's experiment")  # the program saved
 
 
 def test_autosave_survives_a_restart(tmp_path):
