@@ -33,6 +33,8 @@ EXPLAIN = {
     "morph": "a zero-length morph jumps the formation mix-up",
     "picture": "a storyboard picture does not stand at its place on time and through its hold",
     "crossing": "two groups' pictures are predicted to meet without lanes: plan a pass-through (Repair tab)",
+    "overlap": "a picture of one group lies over another group's place at the same time",
+    "text": "a text picture has too few robots to read as letters",
 }
 
 
@@ -111,7 +113,9 @@ class FlagsPanel(Panel):
         )
         with self.folder:
             for f in flags[:MAX_BUTTONS]:
-                button = self.server.gui.add_button(flag_label(f), color="red" if f.check in LOUD else None)
+                button = self.server.gui.add_button(
+                    flag_label(f), color="red" if f.check in LOUD else None, hint=f.detail[:400]
+                )  # the sentence says what and how much: a newcomer sees it on hovering
                 button.on_click(lambda ev, f=f: self.jump(f))
                 self._buttons.append(button)
 

@@ -211,25 +211,28 @@ def single_candidates(
     staged_holds: Sequence[float] = STAGED_HOLDS,
     rate_grid: Sequence[float] = RATE_GRID,
     refused: list[str] | None = None,
+    why: dict[str, str] | None = None,
 ) -> list[Candidate]:
     """Every single-lever candidate, cheapest first (the groups in the failure first among equals).
 
     On a storyboard (``is_storyboard``) a stagger or staging hold waits, then catches up before the group's
     next picture (``caught_up``); one that cannot is not proposed, and why is appended to ``refused``.
+    ``why``, when given, gets for each lever of ``levers`` that gives no candidate the reason, in words.
     """
-    why: dict[tuple, list[float]] = {}
+    why = {} if why is None else why
+    held_back: dict[tuple, list[float]] = {}  # the storyboard's refusals, for ``refused``
     names = [g.name for g in scenario.groups]
     order = [n for n in groups_first if n in names] + [n for n in names if n not in groups_first]
     by_name = {g.name: g for g in scenario.groups}
     out: list[Candidate] = []
     if "pass-through" in levers:
-        out += pass_through_candidates(scenario)
+        out += pass_through_candidates(scenario, why)
     if "stagger" in levers:
         for name in order:
             at = _move_at(by_name[name], t_fail)
             if at is None:
                 continue
-            made = [_on_storyboard(scenario, [Change("stagger", float(s), name, at)], why) for s in stagger_grid]
+            made = [_on_storyboard(scenario, [Change("stagger", float(s), name, at)], held_back) for s in stagger_grid]
             out += [c for c in made if c is not None]
         # every group with a move in progress at the failure: those in it first, then the others
         chain = [n for n in order if _move_at(by_name[n], t_fail) is not None]
@@ -240,53 +243,90 @@ def single_candidates(
             for s in stagger_grid:  # one after another: the first as it is, the k-th k s later
                 delays = [(n, k * s) for k, n in enumerate(sequence) if k]
                 changes = [Change("stagger", float(d), n, _move_at(by_name[n], t_fail)) for n, d in delays]
-                chained = _on_storyboard(scenario, changes, why)
+                chained = _on_storyboard(scenario, changes, held_back)
                 if chained is not None:
                     out.append(chained)
+        if not any(c.levers == ("stagger",) for c in out):
+            why["stagger"] = (
+                "no delay can be caught up before the group's next picture (no lever moves a key)"
+                if chain
+                else f"no group has a move in progress at the failure (t = {t_fail:g} s) to delay"
+            )
     if "staged" in levers:
+        reasons = []
         for name in order:
             g = by_name[name]
             at = _move_at(g, t_fail)
-            if at is None or g.path.interpolation != "step" or at not in moves(g.path, g.start):
+            if at is None:
+                continue
+            if g.path.interpolation != "step":
+                reasons.append(f"{name} moves on a {g.path.interpolation} path (a staged approach needs step "
+                               "waypoints)")  # fmt: skip
+                continue
+            if at not in moves(g.path, g.start):
+                reasons.append(f"{name}'s move at t = {at:g} s is a morph of its storyboard, not a step waypoint")
                 continue
             source, target = move_ends(g.path, g.start, at)
+            before = len(out)
             for f in staged_fractions:
                 staging = source + f * (target - source)
                 for h in staged_holds:
                     if _clear(scenario, g, staging, at, at + h):
-                        made = _on_storyboard(scenario, [Change("staged", float(h), name, at, fraction=float(f))], why)
+                        change = Change("staged", float(h), name, at, fraction=float(f))
+                        made = _on_storyboard(scenario, [change], held_back)
                         if made is not None:
                             out.append(made)
+            if len(out) == before:
+                reasons.append(f"no staging point on {name}'s move at t = {at:g} s keeps 2 R_safe from the others"
+                               " and is caught up before its next picture")  # fmt: skip
+        if not any(c.levers == ("staged",) for c in out):
+            why["staged"] = "; ".join(reasons) or f"no group has a move in progress at the failure (t = {t_fail:g} s)"
     ts = scenario.params.control_period
     if "rate" in levers:
-        out += [Candidate((Change("rate", float(x), before=ts),)) for x in rate_grid if x < ts - 1e-12]
+        shorter = [Candidate((Change("rate", float(x), before=ts),)) for x in rate_grid if x < ts - 1e-12]
+        out += shorter
+        if not shorter:
+            grid_text = ", ".join(f"{x:g}" for x in rate_grid)
+            why["rate"] = f"Ts = {ts:g} s is already as short as the grid goes ({grid_text} s)"
     if "params" in levers:
         grid = default_param_grid(scenario.params) if param_grid is None else param_grid
+        before_params = len(out)
         for name, values in grid.items():
             before = float(getattr(scenario.params, name))
             for v in values:
                 if abs(v - before) > 1e-12 and _params_ok(scenario.params, name, v):
                     out.append(Candidate((Change("params", float(v), name=name, before=before),)))
+        if len(out) == before_params:
+            why["params"] = "no value on the grid keeps R_safe, R_sense and r consistent"
     if refused is not None:
-        refused += refusal_lines(why)
+        refused += refusal_lines(held_back)
     rank = {n: i for i, n in enumerate(order)}
     return sorted(out, key=lambda c: (c.cost(scenario), min((rank.get(x.group, 0) for x in c.changes), default=0)))
 
 
-def pass_through_candidates(scenario: Scenario) -> list[Candidate]:
+def pass_through_candidates(scenario: Scenario, why: dict[str, str] | None = None) -> list[Candidate]:
     """The pass-through, when the planner finds crossings whose robots are predicted to meet and plans lanes for
     every one of them (``core.studies.passthrough``); when only the morphs are too short for the default plan,
-    with faster morphs (``passthrough.FASTER_MORPHS``, the first that fits)."""
+    with faster morphs (``passthrough.FASTER_MORPHS``, the first that fits). Else none, and
+    ``why["pass-through"]`` says why."""
     from core.studies import passthrough
 
+    why = {} if why is None else why
     if scenario.controller != "crossing" or len(scenario.groups) < 2:
+        why["pass-through"] = ("it needs two groups or more" if len(scenario.groups) < 2
+                               else f"it is for the crossing controller, not {scenario.controller}")  # fmt: skip
         return []
     for factor in (1.0, *passthrough.FASTER_MORPHS):
         plan = passthrough.plan_faster(scenario, factor)
-        if plan.crossings and passthrough.complete(plan):
+        if not plan.crossings:
+            why["pass-through"] = "no two pictures cross with robots predicted to meet"
+            return []
+        if passthrough.complete(plan):
             return [Candidate((Change("pass-through", float(len(plan.crossings)), fraction=factor),))]
         if not plan.shortfalls:  # faster morphs help only a morph that is short
-            return []
+            break
+    why["pass-through"] = (f"lanes could not be planned for every crossing ({len(plan.crossings)} planned, "
+                           f"{len(plan.shortfalls) + len(plan.problems)} not)")  # fmt: skip
     return []
 
 
