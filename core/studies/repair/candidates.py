@@ -318,15 +318,15 @@ def pass_through_candidates(scenario: Scenario, why: dict[str, str] | None = Non
         return []
     for factor in (1.0, *passthrough.FASTER_MORPHS):
         plan = passthrough.plan_faster(scenario, factor)
-        if not plan.crossings:
-            why["pass-through"] = "no two pictures cross with robots predicted to meet"
-            return []
-        if passthrough.complete(plan):
+        if plan.crossings and passthrough.complete(plan):
             return [Candidate((Change("pass-through", float(len(plan.crossings)), fraction=factor),))]
         if not plan.shortfalls:  # faster morphs help only a morph that is short
             break
-    why["pass-through"] = (f"lanes could not be planned for every crossing ({len(plan.crossings)} planned, "
-                           f"{len(plan.shortfalls) + len(plan.problems)} not)")  # fmt: skip
+    if not (plan.crossings or plan.shortfalls or plan.problems):
+        why["pass-through"] = "no two pictures cross with robots predicted to meet"
+    else:
+        why["pass-through"] = (f"lanes could not be planned for every crossing ({len(plan.crossings)} planned, "
+                               f"{len(plan.shortfalls) + len(plan.problems)} not)")  # fmt: skip
     return []
 
 
