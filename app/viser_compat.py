@@ -21,6 +21,8 @@ viser names outside this module, and drives each function below against the inst
   ``_marks`` prop (1.1.1 takes marks only at creation).
 - ``dead_writes_allowed``: a client's message buffer (``_websock_connection.get_message_buffer()``,
   ``sanctioned_dead_writes``).
+- ``sent``: the same buffer's ``message_counter``, ``generator_cursors`` (how far the connection's window
+  generator has taken messages), ``flush`` and ``done``.
 
 Before moving the ``viser`` pin in ``pyproject.toml``: re-check each of the names above in the new
 viser's source, run ``tests/app/test_viser_compat.py`` and the designer tests, then add the version to
@@ -29,7 +31,9 @@ viser's source, run ``tests/app/test_viser_compat.py`` and the designer tests, t
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -212,3 +216,21 @@ def dead_writes_allowed(client: viser.ClientHandle | None):
     "closed connection" warning (a null scope for no client, i.e. the server's own GUI)."""
     buffer = _message_buffer(client)
     return buffer.sanctioned_dead_writes() if buffer is not None else contextlib.nullcontext()
+
+
+async def sent(client: viser.ClientHandle | None, timeout: float) -> bool:
+    """On viser's event loop: flush this client's messages and wait until every one queued so far has
+    been taken into a window (a batch the page applies together), so that what is queued next goes in
+    a later one. True when they were within ``timeout`` s (also for no client, or a closed one)."""
+    buffer = _message_buffer(client)
+    if buffer is None:
+        return True
+    last = buffer.message_counter - 1
+    buffer.flush()
+    deadline = time.monotonic() + timeout
+    while not buffer.done and buffer.generator_cursors.get(client.client_id, last) < last:
+        if time.monotonic() > deadline:
+            return False
+        await asyncio.sleep(0.001)
+    await asyncio.sleep(0)  # the window's sender writes it to the socket in the step after taking it
+    return True

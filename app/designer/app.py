@@ -136,13 +136,17 @@ class Designer:
         with self._stale_lock:
             stale, self._stale = self._stale, set()
         snap = self.session.snapshot()  # the one read of the shared state for this frame
-        if stale & {"scenario", "frame", "view"} or snap.revision != self.stage.revision or self.stage.forced:
-            self.stage.draw(snap)
         connected = self.server.get_clients()
         with self._views_lock:
             views = [v for k, v in self.views.items() if k is None or k in connected]
-        for view in views:
-            view.refresh(snap, self.stage, stale)
+        # Every person's fields first, each in a batch of their own, then the scene: the page shows a
+        # field at once, but holds scene nodes for its next 3D frame (View.refresh_panels).
+        dirty = [view.refresh_panels(snap, stale) for view in views]
+        if stale & {"scenario", "frame", "view"} or snap.revision != self.stage.revision or self.stage.forced:
+            self.stage.draw(snap)
+        for view, seen in zip(views, dirty, strict=True):
+            if seen is not None:
+                view.refresh_scene(snap, self.stage, seen)
 
     def _render_loop(self) -> None:
         while not self._closed.is_set():

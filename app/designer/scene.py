@@ -126,6 +126,9 @@ class Stage:
         self._path_nodes: dict[str, object] = {}
         self._markers: tuple[int, tuple[tuple[int, int], ...]] = (-1, ())
         self.scene.set_up_direction("+z")
+        # No shadows: viser's default light renders three cascaded shadow maps every 3D frame, which on a
+        # machine without a GPU is a good part of each frame the page waits for after an edit (bench/ui_latency.py).
+        self.scene.configure_default_lights(enabled=True, cast_shadow=False)
 
     # the parts of ``current``, for the callers that read one
     swarm = property(lambda self: None if self.current is None else self.current.swarm)
@@ -281,7 +284,9 @@ class Stage:
         g = document.scenario.groups[gi]
         w = state.waypoint if 0 <= state.waypoint < len(g.path.points) else None
         pts = np.concatenate([g.start[None], g.path.points])
-        shape = (gid, len(pts), w is not None, g.color)
+        # Another group of as many points is the same nodes moved and recoloured: a new node costs the
+        # page a mesh (and gizmo) to build, and a select would wait for that.
+        shape = (len(pts), w is not None)
         if drawn.shape != shape:
             drawn.clear(scene)
             drawn.shape = shape
@@ -292,7 +297,9 @@ class Stage:
             pts3 = np.concatenate([pts, np.full((len(pts), 1), 0.025)], axis=1)
             segs = np.stack([pts3[:-1], pts3[1:]], axis=1).astype(np.float32)
             if "/selection/curve" in drawn.nodes:
-                drawn.nodes["/selection/curve"].points = segs
+                curve = drawn.nodes["/selection/curve"]
+                curve.points = segs
+                curve.colors = np.broadcast_to(np.array(hex_rgb(g.color), dtype=np.uint8), segs.shape).copy()
             else:
                 drawn.nodes["/selection/curve"] = scene.add_line_segments(
                     "/selection/curve", segs, colors=hex_rgb(g.color), thickness=5.0, thickness_units="screen"

@@ -27,6 +27,8 @@ from app.designer.session import ClientState, EditRefused, Session
 
 LOOP_WAIT_S = 30.0
 """s: the longest a refresh waits for viser's event loop to run the panels' part."""
+SEND_WAIT_S = 0.05
+"""s: the longest a refresh waits for its panels' batch to leave before it draws the scene."""
 REFRAME_AFTER_LAYOUT_S = 5.0
 """s: a canvas resize this soon after a framing frames again, whatever the camera's pose (the page's
 panels settle after the first framing was sent, maybe before the browser applied it)."""
@@ -295,25 +297,58 @@ class View:
         return viser_compat.is_gone(self.client)
 
     def refresh(self, snap, stage, shared: set[str]) -> None:
-        """Bring this person's panels, gizmos and camera up to the snapshot (render thread only).
+        """Bring this person's panels, gizmos and camera up to the snapshot (render thread only): the
+        panels first, then the scene (``refresh_panels``, ``refresh_scene``).
 
         A browser can close at any moment, also between the render thread's look at who is
         connected and the end of this refresh: a view whose browser is gone is not refreshed, and
         the writes of a refresh under way when it goes are dropped by viser without its "closed
         connection" warning (expected here: the view is forgotten on the disconnect). Writes to a
         gone client from anywhere else still warn."""
+        dirty = self.refresh_panels(snap, shared)
+        if dirty is not None:
+            self.refresh_scene(snap, stage, dirty)
+
+    def refresh_panels(self, snap, shared: set[str]) -> set[str] | None:
+        """The panels' part of a refresh, sent to the browser before anything of the scene.
+
+        viser's page applies a batch of GUI messages at once, but holds a batch that touches the
+        scene until its next 3D frame, and a frame of software WebGL takes a few hundred ms (the
+        page's main thread waits for it): a field sent in one batch with scene nodes, or after
+        them, shows that much later. So the fields go alone, and the scene follows. Returns what
+        was stale (for ``refresh_scene``), None when the browser has gone."""
+        if self.gone():
+            return None
+        with may_leave(self.client):
+            with self.lock:
+                dirty, self.dirty = self.dirty | shared, set()
+            if snap.revision != self._shown_revision:
+                dirty.add("scenario")
+            self.person.seen = snap.revision
+            self.person.shown = snap
+            kind = next((k for k in ("scenario", "view", "frame") if k in dirty), None)
+            panels = [] if kind is None else self.panels if kind != "frame" else [self.playback, self.flags, self.plots]
+            if panels or "autosave" in dirty:
+
+                def refresh_panels() -> None:
+                    for panel in panels:
+                        if kind == "frame" or not panel.holding():
+                            panel.refresh(kind)
+                    if "autosave" in dirty:
+                        self.autosave.refresh("autosave")
+
+                self.between_inputs(refresh_panels, send=kind in ("scenario", "view"))
+        return dirty
+
+    def refresh_scene(self, snap, stage, dirty: set[str]) -> None:
+        """The scene's part of a refresh (after ``refresh_panels`` and the stage's draw): this
+        person's selection gizmos, moving layer, previews and camera."""
         if self.gone():
             return
         with may_leave(self.client):
-            self._refresh(snap, stage, shared)
+            self._refresh_scene(snap, stage, dirty)
 
-    def _refresh(self, snap, stage, shared: set[str]) -> None:
-        with self.lock:
-            dirty, self.dirty = self.dirty | shared, set()
-        if snap.revision != self._shown_revision:
-            dirty.add("scenario")
-        self.person.seen = snap.revision
-        self.person.shown = snap
+    def _refresh_scene(self, snap, stage, dirty: set[str]) -> None:
         if "scenario" in dirty or "view" in dirty:
             stage.draw_selection(self.scene, self.person, snap, self.selection)
         state = self.person.state
@@ -322,34 +357,26 @@ class View:
         self.layer.draw(snap, frame, ghost, state.highlight)
         self.repair.draw_preview(self.scene, snap)  # the chosen fix's ghost paths, while its preview is on
         self.passthrough.draw_preview(self.scene, snap)  # the planned lanes' ghosts, while their preview is on
-        kind = next((k for k in ("scenario", "view", "frame") if k in dirty), None)
-        panels = [] if kind is None else self.panels if kind != "frame" else [self.playback, self.flags, self.plots]
-        if panels or "autosave" in dirty:
-
-            def refresh_panels() -> None:
-                for panel in panels:
-                    if kind == "frame" or not panel.holding():
-                        panel.refresh(kind)
-                if "autosave" in dirty:
-                    self.autosave.refresh("autosave")
-
-            self.between_inputs(refresh_panels)
         self._shown_revision = snap.revision
         asked = self.person.state.frame_asked
         if self.client is not None and (asked != self.framed or self._reframe):
             self.framed, self._reframe = asked, False
             self.frame(snap.document.scenario)
 
-    def between_inputs(self, work) -> None:
+    def between_inputs(self, work, *, send: bool = False) -> None:
         """Run ``work`` (the panels' refresh) on viser's event loop and wait for it, so that it never runs
         between viser applying a person's update to a field and the panel taking that value (both happen
-        in one step of the loop): a refresh cannot put the old value into a field in that gap."""
+        in one step of the loop): a refresh cannot put the old value into a field in that gap. ``send``:
+        wait also until what it wrote is on its way to the browser, in a batch of its own."""
         if self.client is None:
             work()
             return
+        client = self.client
 
         async def run() -> None:
             work()
+            if send:
+                await viser_compat.sent(client, SEND_WAIT_S)
 
         try:
             asyncio.run_coroutine_threadsafe(run(), self._loop).result(LOOP_WAIT_S)
