@@ -6,6 +6,7 @@ viser server with a client at the protocol level."""
 from __future__ import annotations
 
 import ast
+import asyncio
 import contextlib
 import io
 import re
@@ -226,6 +227,22 @@ class Page:
     def send(self, message: dict) -> None:
         self.ws.send(msgspec.msgpack.encode(message))
 
+    def batches_until(self, wanted, timeout: float = 10.0) -> list[list[dict]]:
+        """The server's frames (each one batch's messages) up to the first with a message ``wanted(message)``."""
+        got: list[list[dict]] = []
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            try:
+                frame = self.ws.recv(timeout=0.2)
+            except TimeoutError:
+                continue
+            got.append(
+                msgspec.msgpack.decode(zstandard.ZstdDecompressor().decompressobj().decompress(frame[16:]))["messages"]
+            )
+            if any(wanted(m) for m in got[-1]):
+                return got
+        raise AssertionError("the server sent no such message")
+
     def wait_for(self, wanted, timeout: float = 10.0) -> dict:
         """The first message from the server for which ``wanted(message)`` is true."""
         deadline = time.monotonic() + timeout
@@ -370,3 +387,23 @@ def test_writes_to_a_closed_page_warn_only_outside_the_allowed_scope(server):
     assert [w for w in map(str, (c.message for c in caught)) if "closed connection" in w], "viser no longer warns"
     with viser_compat.dead_writes_allowed(None):  # the server's own GUI: nothing to allow
         server.gui.add_markdown("fine")
+
+
+def test_sent_lets_what_was_queued_leave_in_a_batch_before_what_comes_next(server):
+    page = Page(server)
+    note = page.client.gui.add_markdown("before")
+    uuid = viser_compat.handle_uuid(note)
+    page.wait_for(lambda m: m.get("uuid") == uuid)  # the page has the note
+    for k in range(5):
+
+        async def write(k=k) -> bool:  # on viser's loop, as View.between_inputs runs a refresh
+            note.content = f"after {k}"
+            done = await viser_compat.sent(page.client, 1.0)
+            page.client.scene.add_frame(f"/marker{k}")
+            return done
+
+        assert asyncio.run_coroutine_threadsafe(write(), server.get_event_loop()).result(10)
+        batches = page.batches_until(lambda m, k=k: m.get("name") == f"/marker{k}")
+        (field,) = [i for i, b in enumerate(batches) for m in b if m.get("uuid") == uuid]
+        assert field < len(batches) - 1, f"try {k}: the field left in one batch with the scene node"
+    assert asyncio.run_coroutine_threadsafe(viser_compat.sent(None, 1.0), server.get_event_loop()).result(10)
