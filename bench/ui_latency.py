@@ -21,8 +21,8 @@ The actions:
                 (done when they are gone); needs a fix list: a Repair search is run first (untimed),
                 on --repair-preset (mass-game holds: there is nothing to repair).
     apply       press "Apply fix"; done when its notification ("Applied") is on the page (then Undo,
-                untimed, brings the searched program back for the next try; a tree whose fix list
-                does not outlive that searches again, untimed: --apply-tries bounds the tries).
+                untimed, brings the searched program back; a fix is applied only to the revision it
+                was found for, so each later try searches again, untimed: --apply-tries bounds the tries).
     download    press "Download summary.json" after a finished run; done when the file is handed over.
 
 Prints one table per tree: action, tries, median and p95 in ms, then the machine. A try that sees
@@ -326,13 +326,14 @@ def find_fix(p: Page, budget: float) -> bool:
     box.blur()
     p.page.wait_for_timeout(500)
     p.button("Find a fix").click()
+    started = time.monotonic() + 15
+    while p.button("Find a fix").is_enabled() and time.monotonic() < started:
+        p.page.wait_for_timeout(100)  # the search has begun (the list of an earlier one may still show)
     deadline = time.monotonic() + budget + 300
     while time.monotonic() < deadline:
-        p.page.wait_for_timeout(2000)
-        if (p.value("Fix") or "").startswith("1. "):
-            return True
-        if p.button("Find a fix").is_enabled() and time.monotonic() > deadline - 290:
-            return False
+        p.page.wait_for_timeout(1000)
+        if p.button("Find a fix").is_enabled():  # the search is over
+            return (p.value("Fix") or "").startswith("1. ") and p.button("Apply fix").is_enabled()
     return False
 
 
@@ -355,7 +356,7 @@ class Preview(Action):
 
 
 class Apply(Action):
-    """Apply the first fix, then Undo (untimed); a tree whose fix list does not outlive the Undo searches again."""
+    """Apply the first fix, then Undo (untimed); each later try searches again (the Undo made the fix stale)."""
 
     names = ("apply",)
 
@@ -364,9 +365,8 @@ class Apply(Action):
 
     def one(self, k: int) -> dict[str, float]:
         p = self.p
-        if not p.button("Apply fix").is_enabled() or not (p.value("Fix") or "").startswith("1. "):
-            if not find_fix(p, self.budget):
-                return {}
+        if k > 0 and not find_fix(p, self.budget):  # the Undo made the found fix stale ("Not applied")
+            return {}
         p.tab("Repair")
         before = p.page.evaluate("() => window.__notes('Applied')")
         ms = p.timed(lambda: p.button("Apply fix").click(), f"() => window.__notes('Applied') > {before}")
