@@ -28,6 +28,7 @@ from app.designer.scene import (
     VELOCITY_HORIZON,
     NextShapes,
     ground_point,
+    group_color,
     hex_rgb,
     next_key,
     next_shapes,
@@ -126,7 +127,8 @@ class FrameLayer:
         self._next = ((), None)
         self._n = n
         # Per build, not per frame: the group colours of every robot and the velocity segments' grey.
-        self._colors = np.array([hex_rgb(g.color) for g in scenario.groups] or [(0, 0, 0)], dtype=np.uint8)[
+        rgb = [hex_rgb(group_color(scenario, gi)) for gi in range(len(scenario.groups))]
+        self._colors = np.array(rgb or [(0, 0, 0)], dtype=np.uint8)[
             swarm.group_of
         ]
         self._velocity_colors = np.full((n, 2, 3), 20, dtype=np.uint8)

@@ -14,6 +14,7 @@ import numpy.typing as npt
 import trimesh
 import viser
 
+from app.designer.document import PALETTE
 from app.designer.framing import framing, program_box
 from core.geometry import storyboard
 from core.geometry.desired import DesiredTrajectory
@@ -34,6 +35,12 @@ def hex_rgb(color: str | None) -> tuple[int, int, int]:
     if not color:
         return (120, 120, 120)
     return (int(color[1:3], 16), int(color[3:5], 16), int(color[5:7], 16))
+
+
+def group_color(scenario, gi: int) -> str:
+    """Group ``gi``'s colour on the stage and in the plots: its own, else the palette's by its place in the
+    program (the colour a new group is given), so that groups without a ``color`` are told apart."""
+    return scenario.groups[gi].color or PALETTE[gi % len(PALETTE)]
 
 
 def ring_mesh(radius: float, width: float, segments: int = 32) -> tuple[Array, npt.NDArray[np.int32]]:
@@ -219,7 +226,7 @@ class Stage:
         nodes = self._path_nodes
         markers = []
         for gi, g in enumerate(scenario.groups):
-            color = hex_rgb(g.color)
+            color = hex_rgb(group_color(scenario, gi))
             pts = np.concatenate([g.start[None], g.path.points])
             pts3 = np.concatenate([pts, np.full((len(pts), 1), 0.02)], axis=1)
             if len(pts3) > 1:
@@ -249,7 +256,7 @@ class Stage:
             nodes["/paths/waypoints"].batched_positions = np.array(markers, dtype=np.float32)
         elif markers:
             sphere = trimesh.creation.icosphere(subdivisions=1, radius=0.12)
-            colors = np.array([hex_rgb(scenario.groups[gi].color) for gi in range(len(scenario.groups))
+            colors = np.array([hex_rgb(group_color(scenario, gi)) for gi in range(len(scenario.groups))
                                for _ in scenario.groups[gi].path.times], dtype=np.uint8)  # fmt: skip
             handle = self.scene.add_batched_meshes_simple(
                 "/paths/waypoints", sphere.vertices, sphere.faces,
@@ -294,15 +301,16 @@ class Stage:
         if w is not None:
             drawn.targets["/selection/gizmo_wp"] = ("move_waypoint", (gid, w), snap.revision)
         if len(pts) > 1:
+            rgb = hex_rgb(group_color(document.scenario, gi))
             pts3 = np.concatenate([pts, np.full((len(pts), 1), 0.025)], axis=1)
             segs = np.stack([pts3[:-1], pts3[1:]], axis=1).astype(np.float32)
             if "/selection/curve" in drawn.nodes:
                 curve = drawn.nodes["/selection/curve"]
                 curve.points = segs
-                curve.colors = np.broadcast_to(np.array(hex_rgb(g.color), dtype=np.uint8), segs.shape).copy()
+                curve.colors = np.broadcast_to(np.array(rgb, dtype=np.uint8), segs.shape).copy()
             else:
                 drawn.nodes["/selection/curve"] = scene.add_line_segments(
-                    "/selection/curve", segs, colors=hex_rgb(g.color), thickness=5.0, thickness_units="screen"
+                    "/selection/curve", segs, colors=rgb, thickness=5.0, thickness_units="screen"
                 )
         if w is not None:
             self._gizmo(scene, person, drawn, "/selection/gizmo_wp", g.path.points[w])

@@ -149,7 +149,7 @@ class GroupsPanel(Panel):
                 g = groups[gi]
                 self.show(self.group, g["name"])
                 self.show(self.name, g["name"])
-                self.show(self.color, hex_rgb(g.get("color") or PALETTE[0]))
+                self.show(self.color, hex_rgb(g.get("color") or PALETTE[gi % len(PALETTE)]))
                 self.show(self.start, tuple(g["start"]))
                 self.show(self.graph, g["graph"] if isinstance(g["graph"], str) else "edge list")
                 formation = document.scenario.groups[gi].formation  # either format: its first shape

@@ -14,7 +14,7 @@ import viser
 
 from app.designer.panels.base import Panel, Worker, fresh_preview
 from app.designer.panels.repair import report_markdown
-from app.designer.scene import hex_rgb, notify
+from app.designer.scene import group_color, hex_rgb, notify
 from app.designer.text import md_escape
 from core.files import scenario_file
 from core.geometry import storyboard
@@ -115,7 +115,7 @@ class PassThroughPanel(Panel):
         for n, ins in enumerate(shown[1].inserted):
             gi, g = by_name[ins.group]
             places = g.path.evaluate(ins.time)[0] + storyboard.composed_offsets(g)[ins.key]
-            light = tuple(int(c + (255 - c) * 0.55) for c in hex_rgb(g.color))
+            light = tuple(int(c + (255 - c) * 0.55) for c in hex_rgb(group_color(planned, gi)))
             pts = np.concatenate([places, np.full((len(places), 1), 0.05)], axis=1).astype(np.float32)
             self.preview_nodes.append(scene.add_point_cloud(
                 f"/passthrough-preview/{gi}/{n}", pts, colors=light, point_size=0.18, point_shape="circle",

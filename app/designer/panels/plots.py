@@ -12,6 +12,7 @@ import viser.uplot as uplot
 
 from app.designer import framing
 from app.designer.panels.base import Panel
+from app.designer.scene import group_color
 
 MAX_POINTS = 1500
 REFRESH_S = 0.25
@@ -106,7 +107,7 @@ class PlotsPanel(Panel):
         x = {"x": uplot.Scale(time=False, auto=True)}
         t0 = np.zeros(1)
         names = [g.name for g in scenario.groups]
-        colors = [g.color or "#777777" for g in scenario.groups]
+        colors = [group_color(scenario, gi) for gi in range(len(scenario.groups))]
         groups = [uplot.Series(label=n, stroke=c, width=2) for n, c in zip(names, colors, strict=True)]
         orca = self.session.compare_orca
         ghost = (uplot.Series(label="ORCA", stroke="#888888", dash=(2, 3), width=2),) if orca else ()

@@ -19,7 +19,7 @@ import numpy as np
 import viser
 
 from app.designer.panels.base import Panel, Worker, begin_study, fresh_preview
-from app.designer.scene import hex_rgb, notify
+from app.designer.scene import group_color, hex_rgb, notify
 from app.designer.text import md_escape
 from core.files import scenario_file
 from core.model.scenario import Integration
@@ -201,7 +201,7 @@ class RepairPanel(Panel):
             before = original.get(g.name)
             if before is not None and _same_path(before.path, g.path):
                 continue
-            light = tuple(int(c + (255 - c) * 0.55) for c in hex_rgb(g.color))
+            light = tuple(int(c + (255 - c) * 0.55) for c in hex_rgb(group_color(fixed, gi)))
             pts = np.concatenate([g.start[None], g.path.points])
             pts3 = np.concatenate([pts, np.full((len(pts), 1), z)], axis=1)
             if len(pts3) > 1:
