@@ -40,13 +40,13 @@ from app.designer.keys import (  # noqa: F401 (EditRefused, KEY_OPS, SHAPE_KINDS
     file_form,
     working_form,
 )
+from app.designer.scene import PALETTE
 from core.errors import ScenarioError
 from core.files import scenario_file
 from core.model import graphs
 from core.model.params import Params
 from core.model.scenario import Scenario
 
-PALETTE = ("#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f")
 DEFAULT_SEGMENT_TIME = 20.0
 """s: time given to a new waypoint after the previous one."""
 SMOOTH_SPEED = 0.15

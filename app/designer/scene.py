@@ -14,7 +14,6 @@ import numpy.typing as npt
 import trimesh
 import viser
 
-from app.designer.document import PALETTE
 from app.designer.framing import framing, program_box
 from core.geometry import storyboard
 from core.geometry.desired import DesiredTrajectory
@@ -29,6 +28,10 @@ ALERT_CHECKS = ("A1", "A2", "A3", "A4", "barrier", "morph", "picture")
 """The flags whose robots the stage rings (the storyboard's among them: a jump, a picture not reached)."""
 NEXT_SHAPE_OPACITY = 0.3
 """How strongly the ghosts of each group's next picture are drawn."""
+
+
+PALETTE = ("#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f")
+"""The colours groups are given by their place in the program: a new group, and a group whose file gives none."""
 
 
 def hex_rgb(color: str | None) -> tuple[int, int, int]:

@@ -5,9 +5,8 @@ from __future__ import annotations
 
 import viser
 
-from app.designer.document import PALETTE
 from app.designer.panels.base import Panel
-from app.designer.scene import hex_rgb, notify
+from app.designer.scene import PALETTE, hex_rgb, notify
 from app.designer.session import CLICK_MODES, EditRefused
 from app.designer.templates import TEMPLATES
 
