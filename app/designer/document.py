@@ -22,6 +22,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import re
 from collections.abc import Callable
 from typing import Any
 
@@ -41,13 +42,39 @@ from app.designer.keys import (  # noqa: F401 (EditRefused, KEY_OPS, SHAPE_KINDS
     working_form,
 )
 from app.designer.scene import PALETTE
-from core.errors import ScenarioError
+from core.errors import Problem, ScenarioError
 from core.files import scenario_file
 from core.model import graphs
 from core.model.params import Params
 from core.model.scenario import Scenario
 
 DEFAULT_SEGMENT_TIME = 20.0
+
+_PLACE_PART = re.compile(r"(\w+)(?:\[(\d+)\])?")
+_PLACE_WORDS = {"waypoints": "waypoint", "shapes": "shape", "formation": "robot", "points": "point"}
+
+
+def in_words(problem: Problem, doc: dict[str, Any]) -> str:
+    """A problem with its place in the designer's words: ``groups[1].path.waypoints[1].t: times must increase``
+    as ``group 'blue', waypoint 1, time: times must increase`` (the numbers as the panels show them)."""
+    words = []
+    for part in problem.place.split("."):
+        match = _PLACE_PART.fullmatch(part)
+        if match is None:
+            words.append(part)
+            continue
+        name, index = match.group(1), match.group(2)
+        groups = doc.get("groups") or []
+        if name == "groups" and index is not None and int(index) < len(groups):
+            words.append(f"group {groups[int(index)].get('name', index)!r}")
+        elif name == "path":  # the waypoints are the path's
+            continue
+        elif index is not None and name in _PLACE_WORDS:
+            words.append(f"{_PLACE_WORDS[name]} {index}")
+        else:
+            words.append("time" if part == "t" else part)
+    place = ", ".join(words)
+    return f"{place}: {problem.message}" if place else problem.message
 """s: time given to a new waypoint after the previous one."""
 SMOOTH_SPEED = 0.15
 """m/s: the mean speed a one-waypoint path is timed for when it is made smooth."""
@@ -184,7 +211,7 @@ class Document:
         try:
             scenario = scenario_file.scenario_from_data(state.doc)
         except ScenarioError as err:
-            raise EditRefused("; ".join(str(p) for p in err.problems)) from None
+            raise EditRefused("; ".join(in_words(p, state.doc) for p in err.problems)) from None
         return Document(scenario_file.to_document(scenario), scenario, tuple(state.ids), state.next_id), result
 
     def edit(self, op: str, group: int | None = None, *args: Any, **kwargs: Any) -> tuple[Document, Any]:

@@ -91,8 +91,11 @@ def test_waypoints_append_move_time_delete():
     assert (w1, w2) == (1, 2) and times == [0.0, 20.0, 40.0]
     doc, _ = doc.edit("move_waypoint", g, 1, (5.0, 5.0))
     doc, _ = doc.edit("set_waypoint_time", g, 1, 12.5)
-    with pytest.raises(EditRefused, match="times must increase"):
+    with pytest.raises(EditRefused, match="times must increase") as refused:
         doc.edit("set_waypoint_time", g, 2, 10.0)
+    name = doc.group(g)["name"]  # the place in the designer's words, not the file's groups[0].path.waypoints[2].t
+    assert str(refused.value).startswith(f"group {name!r}, waypoint 2, time: "), refused.value
+    assert "groups[" not in str(refused.value)
     doc, _ = doc.edit("delete_waypoint", g, 0)
     path = doc.scenario.groups[0].path
     np.testing.assert_allclose(path.points, [[5.0, 5.0], [8.0, 0.0]])

@@ -107,7 +107,7 @@ def test_time_morph_shape_and_order_edits():
         ("add_key", (CIRCLE, 20.0), "shape 1 of 'group1' is reached at 20 s already: two shapes cannot share a time"),
         ("add_key", (CIRCLE, -1.0), "shape 0 of 'group1' is its start at 0 s: a new shape comes after it"),
         ("set_key_shape", (1, {"template": {"kind": "star", "spacing": 1.0}}), "unknown template 'star'"),
-        ("add_robot", ((9.0, 9.0),), "shapes[2].points: 6 points, but the group has 7 robots"),
+        ("add_robot", ((9.0, 9.0),), "group 'group1', shape 2, points: 6 points, but the group has 7 robots"),
     ],
 )
 def test_refused_edits_say_why_and_change_nothing(edit, args, words):
