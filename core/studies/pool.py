@@ -3,9 +3,12 @@
 A study's cancel kills the processes that run its tasks, at once (a task keeps nothing but its result,
 so nothing is lost that would have been kept) and drops its queued tasks; the pool starts new processes
 when it needs them, and the other studies' runs go on. Workers ignore SIGINT: Ctrl-C reaches the whole
-process group, and the study (not each worker) answers it, by cancelling. A worker watches its parent
-and ends when the parent has gone (killed outright, even by SIGKILL), within ``PARENT_POLL_S``: no
-worker outlives its study or server.
+process group, and the study (not each worker) answers it, by cancelling. A worker says it is ready once it
+ignores SIGINT; one that ends before (a Ctrl-C that reached it while it was starting) is replaced and
+its task handed to the new one (``EARLY_TRIES`` times at most), while one that ends after is reported
+(``WorkerDied``). A worker watches the process that started it (``core.studies.lifeline``, whatever the
+start method) and ends when that process has gone (killed outright, even by SIGKILL, even before the
+worker got going): no worker outlives its study or server.
 """
 
 from __future__ import annotations
@@ -19,18 +22,21 @@ import os
 import pickle
 import signal
 import threading
-import time
 import traceback
 from collections.abc import Callable
 from concurrent.futures import Future
 from typing import Any
 
+from core.studies import lifeline
+
 Task = Callable[..., Any]
 """A picklable callable (a module-level function or an instance of a module-level class)."""
 KILL_WAIT_S = 5.0
 """How long a cancel waits for a killed worker to be gone, s (SIGKILL: milliseconds in practice)."""
-PARENT_POLL_S = 0.5
-"""How often a worker looks whether its parent is still there, s."""
+EARLY_TRIES = 3
+"""How many times a task goes to a new worker when its worker ended before it was ready (then ``WorkerDied``)."""
+READY = b"ready"
+"""A worker's first message: SIGINT is ignored from now on (a pickled answer never equals it)."""
 
 
 class StudyCancelled(Exception):
@@ -55,24 +61,21 @@ class RemoteTraceback(Exception):
 # ------------------------------------------------------------------------------------ the worker side
 
 
-def _watch_parent(parent: int) -> None:
-    """End this worker once its parent has gone (the worker is then re-parented: its parent id changes).
+def _serve(conn: multiprocessing.connection.Connection, owner: int) -> None:
+    """A worker of the pool in process ``owner``: send ``READY``, then run each task sent on ``conn`` and send
+    back ``("ok", result, "")`` or ``("error", exception, its traceback)``; an empty message or a closed pipe
+    ends it, and so does the end of ``owner``.
 
-    A thread polling the parent id, not ``PR_SET_PDEATHSIG``: that signal follows the *thread* that
-    started the worker, and a shared pool's workers outlive the study thread that started them.
+    The owner's pid, not ``os.getppid()`` here: a forked worker slow to get here may find its parent gone
+    already (and itself re-parented), and a forkserver's worker is the forkserver's child.
     """
-    while True:
-        time.sleep(PARENT_POLL_S)
-        if os.getppid() != parent:
-            os._exit(1)
-
-
-def _serve(conn: multiprocessing.connection.Connection) -> None:
-    """A worker: run each task sent on ``conn`` and send back ``("ok", result, "")`` or ``("error", exception,
-    its traceback)``; an empty message or a closed pipe ends it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a forked worker must not run its parent's handler
-    threading.Thread(target=_watch_parent, args=(os.getppid(),), name="massgame-watch-parent", daemon=True).start()
+    lifeline.watch(owner)  # ends this process at once if the owner has ended already
+    try:
+        conn.send_bytes(READY)  # a SIGINT from now on is ignored; one before has ended this process
+    except (BrokenPipeError, OSError):
+        return
     while True:
         try:
             payload = conn.recv_bytes()
@@ -104,6 +107,7 @@ class _Job:
     future: Future
     payload: bytes
     owner: object
+    early: int = 0  # how many of its workers ended before they were ready (its future is running since the first)
 
 
 @dataclasses.dataclass
@@ -111,6 +115,7 @@ class _Worker:
     process: Any  # multiprocessing.Process
     conn: multiprocessing.connection.Connection
     job: _Job | None = None
+    ready: bool = False  # its READY has been read: SIGINT is ignored, an end from now on is the task's
 
 
 class WorkerPool:
@@ -177,8 +182,9 @@ class WorkerPool:
                     w.process.kill()
                     killed.append(w)
             self._workers = [w for w in self._workers if w not in killed]
-        for job in dropped:
-            job.future.cancel()
+        for job in dropped:  # a task back in the queue after an early end is running: it is told instead
+            if not job.future.cancel() and not job.future.done():
+                job.future.set_exception(StudyCancelled("the study was cancelled: its task was waiting for a worker"))
         for w in killed:
             w.process.join(KILL_WAIT_S)
             job, w.job = w.job, None
@@ -255,7 +261,7 @@ class WorkerPool:
                     if stuck:
                         self._queue.clear()
                 for job in stuck:  # nothing would ever run them
-                    if job.future.set_running_or_notify_cancel():
+                    if job.early or job.future.set_running_or_notify_cancel():  # (early: running already)
                         job.future.set_exception(WorkerDied(f"no worker process could be started: {err!r}"))
                 return
             with self._lock:
@@ -264,7 +270,7 @@ class WorkerPool:
 
     def _start_worker(self) -> _Worker:
         parent, child = self._ctx.Pipe(duplex=True)
-        process = self._ctx.Process(target=_serve, args=(child,), name="massgame-study-worker", daemon=True)
+        process = self._ctx.Process(target=_serve, args=(child, os.getpid()), name="massgame-study-worker", daemon=True)
         process.start()
         child.close()
         return _Worker(process, parent)
@@ -283,14 +289,18 @@ class WorkerPool:
             if idle is None:
                 break
             job = self._queue.popleft()
-            if not job.future.set_running_or_notify_cancel():
+            if job.early == 0 and not job.future.set_running_or_notify_cancel():
                 continue  # cancelled by its study before it ran
             try:
                 idle.conn.send_bytes(job.payload)
                 idle.job = job
             except OSError as err:  # the worker has just died: its sentinel says so next
                 idle.job = _Job(Future(), b"", None)  # busy until then, so it gets no other task
-                failed.append((job.future, WorkerDied(f"a worker process could not take the task: {err!r}")))
+                if not idle.ready and job.early < EARLY_TRIES:
+                    job.early += 1  # ended while starting: the task waits for the next worker
+                    self._queue.appendleft(job)
+                else:
+                    failed.append((job.future, WorkerDied(f"a worker process could not take the task: {err!r}")))
         return failed
 
     def _dispatch_loop(self) -> None:
@@ -302,7 +312,7 @@ class WorkerPool:
                 settle = self._hand_out()
                 if self._closed and not self._queue and all(w.job is None for w in self._workers):
                     return
-                by_conn = {w.conn: w for w in self._workers if w.job is not None}
+                by_conn = {w.conn: w for w in self._workers if w.job is not None or not w.ready}
                 by_sentinel = {w.process.sentinel: w for w in self._workers}
             self._settle(settle)
             ready = multiprocessing.connection.wait([self._wake_r, *by_conn, *by_sentinel])
@@ -316,11 +326,7 @@ class WorkerPool:
                 for w in seen.values():
                     if w not in self._workers:
                         continue  # killed by a cancel meanwhile
-                    answer = None
-                    if w.job is not None:
-                        with contextlib.suppress(EOFError, OSError):
-                            if w.conn.poll():
-                                answer = pickle.loads(w.conn.recv_bytes())
+                    answer = self._read(w)
                     if answer is None and w.process.is_alive():
                         continue  # woken before its answer is whole, or by its end of pipe just before it exits
                     job, w.job = w.job, None
@@ -332,13 +338,33 @@ class WorkerPool:
                     w.process.join(KILL_WAIT_S)
                     w.conn.close()
                     crashed = True
-                    if job is not None:
-                        code = w.process.exitcode
+                    if job is None or not job.payload:
+                        continue  # idle, or the stand-in of a task that could not be sent (already told)
+                    code = w.process.exitcode
+                    if w.ready:
                         settle.append((job.future, WorkerDied(f"a worker process ended (exit code {code}) "
                                                               "before its task did")))  # fmt: skip
+                    elif job.early < EARLY_TRIES:
+                        job.early += 1  # a Ctrl-C while it was starting: the next worker takes the task
+                        self._queue.appendleft(job)
+                    else:
+                        settle.append((job.future, WorkerDied(f"a worker process ended (exit code {code}) before "
+                                                              f"it was ready, {job.early + 1} times")))  # fmt: skip
             self._settle(settle)
             if crashed:
                 self._grow()  # the only fork from this thread: a worker died of itself and tasks wait
+
+    @staticmethod
+    def _read(w: _Worker) -> Any:
+        """The answer waiting on ``w``'s pipe or None; a ``READY`` on the way marks ``w`` ready. Under the lock."""
+        with contextlib.suppress(EOFError, OSError):
+            while w.conn.poll():
+                data = w.conn.recv_bytes()
+                if data == READY:
+                    w.ready = True
+                elif w.job is not None:
+                    return pickle.loads(data)
+        return None
 
     @staticmethod
     def _settle(settle: list[tuple[Future, Any]]) -> None:

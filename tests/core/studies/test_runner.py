@@ -3,6 +3,7 @@ workers at once (and only its own on a shared pool), workers that never outlive 
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -13,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from core.studies.pool import EARLY_TRIES
 from core.studies.runner import (
     InlineRunner,
     LocalRunner,
@@ -104,9 +106,40 @@ def test_a_worker_ignores_sigint_and_a_worker_that_dies_is_reported():
         assert wait_until(lambda: bool(pool.pids) and slow.running())
         os.kill(pool.pids[0], signal.SIGINT)  # Ctrl-C reaches the whole process group; the study answers it
         assert slow.result(timeout=30) is None
-        with pytest.raises(WorkerDied, match="exit code 3"):
+        with pytest.raises(WorkerDied, match=r"exit code 3\) before its task did"):  # once, not handed on
             runner.submit(os._exit, 3).result(timeout=30)
         assert runner.submit(divmod, 5, 5).result(timeout=30) == (1, 0)
+
+
+def test_a_ctrl_c_that_reaches_a_worker_still_starting_costs_no_task():
+    # Right after submit the worker is still starting (spawn: a new interpreter), SIGINT not yet ignored:
+    # the signal kills it, and its task goes to the next worker instead of failing (every try, before).
+    for _ in range(3):
+        with WorkerPool(1, context="spawn") as pool:
+            task = pool.submit(os.getpid)
+            first = pool.pids[0]
+            os.kill(first, signal.SIGINT)
+            assert task.result(timeout=30) != first
+            assert pool.pids and first not in pool.pids
+
+
+class _StillbornPool(WorkerPool):
+    """Every worker killed as soon as it is started, before it can be ready (spawn: long before)."""
+
+    started = 0
+
+    def _start_worker(self):
+        worker = super()._start_worker()
+        worker.process.kill()
+        self.started += 1
+        return worker
+
+
+def test_a_task_whose_workers_never_get_ready_fails_after_a_few_new_ones():
+    with _StillbornPool(1, context="spawn") as pool:
+        with pytest.raises(WorkerDied, match=f"before it was ready, {EARLY_TRIES + 1} times"):
+            pool.submit(divmod, 7, 2).result(timeout=60)
+        assert pool.started == EARLY_TRIES + 1
 
 
 PARENT = textwrap.dedent(
@@ -133,6 +166,34 @@ def test_workers_end_when_their_parent_is_killed_outright():
         assert wait_until(lambda: not any(alive(pid) for pid in pids), timeout=10.0), "an orphaned worker is left"
     finally:
         parent.kill()
+
+
+LATE_PARENT = textwrap.dedent(
+    """
+    import os, time
+    os.register_at_fork(after_in_child=lambda: time.sleep(1.0))  # a loaded machine: the worker gets going late
+    from core.studies.runner import LocalRunner
+    runner = LocalRunner(1, context="fork")
+    runner.submit(time.sleep, 600)
+    print(runner._pool.pids[0], flush=True)
+    time.sleep(600)
+    """
+)
+
+
+def test_a_worker_ends_when_its_parent_was_killed_before_the_worker_got_going():
+    # A forked worker keeps the parent's end of its pipe open itself, so only its watch can end it; it
+    # watches the pool's process, not whatever parent it finds (once orphaned, init: it stayed 600 s).
+    parent = subprocess.Popen([sys.executable, "-c", LATE_PARENT], cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    try:
+        pid = int(parent.stdout.readline())
+        parent.kill()
+        parent.wait(10)
+        assert wait_until(lambda: not alive(pid), timeout=10.0), "an orphaned worker is left"
+    finally:
+        parent.kill()
+        with contextlib.suppress(ProcessLookupError, ValueError, NameError):
+            os.kill(pid, signal.SIGKILL)  # not left behind when the test fails
 
 
 def test_waiting_counts_the_tasks_no_worker_has_yet():
