@@ -245,17 +245,7 @@ class Page:
 
     def wait_for(self, wanted, timeout: float = 10.0) -> dict:
         """The first message from the server for which ``wanted(message)`` is true."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            try:
-                frame = self.ws.recv(timeout=0.2)
-            except TimeoutError:
-                continue
-            body = msgspec.msgpack.decode(zstandard.ZstdDecompressor().decompressobj().decompress(frame[16:]))
-            for message in body["messages"]:
-                if wanted(message):
-                    return message
-        raise AssertionError("the server sent no such message")
+        return next(m for m in self.batches_until(wanted, timeout)[-1] if wanted(m))
 
 
 def http_get(server: viser.ViserServer, path: str) -> tuple[int, bytes]:
