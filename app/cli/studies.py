@@ -190,6 +190,9 @@ def cmd_repair(args: argparse.Namespace) -> int:
     where = f"on {args.dask}" if args.dask else f"in {workers} worker process(es)"
     print(f"repairing {args.scenario}: budget {args.budget:g} s, every candidate simulated in full {where}",
           file=sys.stderr)  # fmt: skip
+    chosen = f"--batch {args.batch}" if args.batch else "default: core.studies.work.default_batch"
+    print(f"batch: up to {args.batch or 'the default number of'} candidates a simulation ({chosen}); the same "
+          "candidates are tried, in the same order, with any batch", file=sys.stderr)  # fmt: skip
 
     found: list[repair.Tried] = []
 
@@ -203,7 +206,7 @@ def cmd_repair(args: argparse.Namespace) -> int:
         with stop_requests(raise_at_once=True) as stop:  # Ctrl-C or SIGTERM: the workers killed, a fix found kept
             report = repair.repair(
                 scenario, budget=args.budget, workers=workers, dask=args.dask, fine=args.fine, keep=args.keep,
-                levers=args.lever or repair.LEVERS, param_grid=param_grid, on_result=on_result,
+                levers=args.lever or repair.LEVERS, param_grid=param_grid, on_result=on_result, batch=args.batch,
             )  # fmt: skip
     except KeyboardInterrupt:
         kept = f"{args.out} not written"
@@ -287,6 +290,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--lever", action="append", choices=LEVERS, help="use only these levers (repeatable; default all)")
     p.add_argument("--keep", type=COUNT, default=5, help="stop after this many fixes once nothing cheaper is left")
     p.add_argument("--json", action="store_true", help="print the report as JSON (massgame.repair/1)")
+    p.add_argument("--batch", type=COUNT, metavar="N",
+                   help="verify up to N candidates in one simulation, their ZOH runs stepped as one swarm (1: one "
+                   "run a simulation; default: core.studies.work.default_batch); the same candidates and fixes")
     p.add_argument("--robustness", type=COUNT, metavar="N",
                    help="give each of the --keep cheapest fixes N seeded perturbed runs (perturbations as robustness)")
     p.add_argument("--rank", choices=RANKS, default="cost",

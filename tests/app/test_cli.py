@@ -280,6 +280,27 @@ def test_repair_writes_a_verified_stagger_and_its_json(tmp_path):
     assert all(summary["conditions"][k]["holds"] for k in ("mixup", "min_distance", "tracking"))
 
 
+def test_repair_batch_1_and_batched_write_the_same_fix_and_report(tmp_path):
+    path = write(tmp_path, repair_crossing_doc())
+
+    def repaired(batch: str) -> tuple[dict, str, str]:
+        out = tmp_path / f"fixed-{batch}.json"
+        result = massgame("repair", str(path), "--out", str(out), "--lever", "stagger", "--keep", "2", "--workers",
+                          "2", "--budget", "300", "--json", "--batch", batch)  # fmt: skip
+        assert result.returncode == 0, result.stderr
+        assert f"--batch {batch}" in result.stderr
+        report = json.loads(result.stdout)
+        for t in report["fixes"]:
+            t.pop("wall_s")
+        return report, out.read_text(), result.stderr
+
+    one, fixed_one, _ = repaired("1")
+    many, fixed_many, _ = repaired("4")
+    assert one["batch"] == [1] and many["batch"] == [4]
+    assert fixed_many == fixed_one and many["fixes"] == one["fixes"] and len(one["fixes"]) == 2
+    assert (many["tried"], many["untried"], many["skipped"]) == (one["tried"], one["untried"], one["skipped"])
+
+
 def test_repair_of_an_impossible_program_exits_1_and_says_what_was_tried(tmp_path):
     path = write(tmp_path, repair_crossing_doc(end_blue=(4.1, 0.0), duration=60.0))
     out = tmp_path / "fixed.json"

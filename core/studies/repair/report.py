@@ -47,7 +47,8 @@ class Report:
     Attributes:
         original: the verdict on the program as it is.
         fixes: the verified fixes, cheapest first.
-        tried: every candidate verified, in the order they finished.
+        tried: every candidate verified, in the search's order (cost order, singles then pairs: the same for
+            every batch size, ``core.studies.repair.batching``).
         untried: candidates generated but not verified (the budget ran out), by lever.
         best: the cheapest fix as a scenario, or None.
         elapsed_s: wall time of the whole search, s.
@@ -60,6 +61,7 @@ class Report:
         levers: the levers the search used.
         not_applicable: per lever of ``levers`` that gave no candidate for this program, why.
         skipped: candidates not simulated because they cost more than the fixes kept (``keep``).
+        batch: per stage run (the singles, then the pairs), the most candidates verified in one simulation.
     """
 
     original: Verdict
@@ -79,6 +81,7 @@ class Report:
     levers: tuple[str, ...] = LEVERS
     not_applicable: dict[str, str] = dataclasses.field(default_factory=dict)
     skipped: int = 0
+    batch: tuple[int, ...] = ()
 
     @property
     def needed(self) -> bool:
@@ -118,6 +121,7 @@ class Report:
             "fixes": [t.as_dict() for t in self.fixes],
             "tried": len(self.tried),
             "untried": self.untried,
+            "batch": list(self.batch),
             "elapsed_s": round(self.elapsed_s, 3),
             "budget_s": self.budget_s,
             "notes": self.notes,

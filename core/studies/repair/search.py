@@ -3,6 +3,7 @@ processes, a shared pool or Dask), within a wall-time budget, until enough fixes
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -14,11 +15,13 @@ import scipy.spatial
 from core.files import scenario_file
 from core.geometry.desired import DesiredTrajectory
 from core.model.scenario import Integration, Scenario, Swarm
+from core.studies.repair.batching import InOrder
 from core.studies.repair.candidates import involved_groups, pair_candidates, single_candidates
-from core.studies.repair.changes import LEVERS, Candidate, RepairError, is_rate, lever_of
+from core.studies.repair.changes import LEVERS, Candidate, RepairError
 from core.studies.repair.report import Report, Tried, best_scenario
 from core.studies.repair.verify import REPAIRED_CHECKS, all_checks, mode_label, verification_modes, verify
 from core.studies.runner import WorkerPool, open_runner
+from core.studies.work import default_batch
 
 
 def repair(
@@ -34,6 +37,7 @@ def repair(
     on_result: Callable[[Tried, int, int], None] | None = None,
     cancelled: Callable[[], bool] | None = None,
     pool: WorkerPool | None = None,
+    batch: int | None = None,
     **grids: Any,
 ) -> Report:
     """Search for the cheapest verified changes that make a failing program hold.
@@ -55,6 +59,10 @@ def repair(
             the runs in flight.
         pool: a worker pool shared with other studies (``core.studies.runner.WorkerPool``), instead of a
             pool of ``workers`` processes of the search's own.
+        batch: candidates at most verified in one task, their ZOH runs stepped as one swarm
+            (``core.sim.batch``; 1: one run a simulation); None: ``core.studies.work.default_batch`` of a stage's
+            candidates on the runner's workers. The candidates tried, in their order, and their verdicts are
+            the same for every batch size (``core.studies.repair.batching``), apart from wall times.
         **grids: ``stagger_grid``, ``staged_fractions``, ``staged_holds``, ``rate_grid`` overrides.
 
     Returns:
@@ -88,51 +96,37 @@ def repair(
         # turn out costlier than a fix found are skipped, and counted as such)
         generated = [len(singles) + (len(pair_candidates(scenario, singles, math.inf)) if pairs_too else 0)]
         skipped = [0]
+        sizes: list[int] = []
 
         def bound() -> float:
             return fixes[keep - 1].cost if len(fixes) >= keep else math.inf
 
-        def run_all(queue: list[Candidate]) -> None:
-            queue = list(queue)
-            pending: dict[Any, tuple[Candidate, float]] = {}
-            while queue or pending:
-                stop = time.time() >= deadline or (cancelled is not None and cancelled())
-                while queue and len(pending) < runner.window and not stop:
-                    candidate = queue.pop(0)
-                    cost = candidate.cost(scenario)
-                    if cost >= bound() and not is_rate(candidate):  # the rate grid is always run through
-                        skipped[0] += 1
-                        continue
-                    doc = scenario_file.to_document(candidate.apply(scenario))
-                    pending[runner.submit(verify, doc, modes, allowed, deadline)] = (candidate, cost)
-                if stop:
-                    for c in queue:
-                        untried[lever_of(c)] = untried.get(lever_of(c), 0) + 1
-                    queue = []
-                if not pending:
-                    break
-                if cancelled is not None and cancelled():
-                    for candidate, _cost in pending.values():
-                        untried[lever_of(candidate)] = untried.get(lever_of(candidate), 0) + 1
-                    runner.cancel()  # the runs in flight end now, not at the deadline
-                    return
-                done = runner.wait_any(set(pending), timeout=0.25)
-                for future in done:
-                    candidate, cost = pending.pop(future)
-                    item = Tried(candidate, cost, future.result())
-                    tried.append(item)
-                    if item.verdict.fixed:
-                        fixes.append(item)
-                        fixes.sort(key=lambda t: t.cost)
-                    if on_result is not None:
-                        on_result(item, len(tried), generated[0])
+        def take(item: Tried) -> None:
+            tried.append(item)
+            if item.verdict.fixed:
+                fixes.append(item)
+                fixes.sort(key=lambda t: t.cost)
+            if on_result is not None:
+                on_result(item, len(tried), generated[0])
 
-        run_all(singles)
-        if time.time() < deadline and not (cancelled is not None and cancelled()) and pairs_too:
+        zoh = dataclasses.replace(scenario, integration=Integration(**modes[0]))
+
+        def run_stage(queue: list[Candidate]) -> bool:
+            size = batch if batch is not None else default_batch(zoh, len(queue), runner.window)
+            sizes.append(size)
+            stage = InOrder(scenario, queue, runner, modes, allowed, deadline, size, bound, take)
+            went_on = stage.run(cancelled)
+            skipped[0] += stage.skipped
+            for what, count in stage.untried.items():
+                untried[what] = untried.get(what, 0) + count
+            return went_on
+
+        went_on = run_stage(singles)
+        if went_on and time.time() < deadline and pairs_too:
             below = fixes[0].cost if fixes else math.inf
             pairs = pair_candidates(scenario, singles, below)
             skipped[0] += generated[0] - len(singles) - len(pairs)  # costlier than the cheapest fix
-            run_all(pairs)
+            run_stage(pairs)
         elif pairs_too and generated[0] > len(singles):  # the budget ran out (or Cancel) before the pairs
             untried["combinations"] = generated[0] - len(singles)
         best = best_scenario(scenario, fixes)
@@ -141,6 +135,7 @@ def repair(
                         levers=tuple(levers), not_applicable=why, skipped=skipped[0])  # fmt: skip
         report.cancelled = bool(cancelled is not None and cancelled())
         report.not_proposed = not_proposed
+        report.batch = tuple(sizes)
         return report
     finally:
         runner.close()

@@ -4,8 +4,9 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Hashable, Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -15,7 +16,7 @@ from core.checks.dynamic import FLAG_ORDER
 from core.checks.summary import outcome, summarize
 from core.files import scenario_file
 from core.model.scenario import Integration, Scenario
-from core.sim.stepper import SimulationRefused, simulate
+from core.sim.stepper import SimulationRefused, check_can_simulate, simulate
 from core.studies.repair.explain import shortfall, what_broke
 
 REPAIRED_CHECKS: tuple[str, ...] = ("barrier", "A3", "A5", "A6", "(6)", "(7)", "(8)")
@@ -84,13 +85,78 @@ def verify(
         deadline: ``time.time()`` after which a run is cancelled (status ``"timeout"``).
     """
     start = time.perf_counter()
-    results: list[dict[str, Any]] = []
-    status = "fix"
     try:
         scenario = scenario_file.scenario_from_data(document)
     except ValueError as err:
         return Verdict("refused", ({"mode": "-", "outcome": f"refused: {err}"},), 0.0)
+    status, results = run_modes(scenario, modes, allowed, deadline)
+    return Verdict(status, tuple(results), round(time.perf_counter() - start, 3))
 
+
+def verify_batch(
+    documents: Sequence[dict[str, Any]], modes: Sequence[dict[str, Any]], allowed: Sequence[str], deadline: float
+) -> list[Verdict]:
+    """``verify`` of several candidates, their first mode (ZOH) stepped as one batch (``core.sim.batch``), the
+    other modes of those that hold in it run alone: each verdict the one ``verify`` gives that document, apart
+    from ``wall_s`` (the batch's time shared evenly, plus the candidate's own runs alone).
+
+    The documents must share one ``share_key`` in the first mode (``core.studies.repair.batching``); those
+    that do not, or cannot start, are verified as ``verify`` would (alone, or refused).
+    """
+    from core.sim.batch import Member, simulate_batch
+    start = time.perf_counter()
+    verdicts: list[Verdict | None] = [None] * len(documents)
+    first = Integration(**modes[0])
+    members: list[tuple[int, Scenario]] = []
+    for i, document in enumerate(documents):
+        try:
+            scenario = scenario_file.scenario_from_data(document)
+        except ValueError as err:
+            verdicts[i] = Verdict("refused", ({"mode": "-", "outcome": f"refused: {err}"},), 0.0)
+            continue
+        members.append((i, scenario))
+    keys = {share_key(dataclasses.replace(sc, integration=first)) for _, sc in members}
+    if first.method != "zoh" or None in keys or len(keys) > 1:  # not one batch: each alone, as verify does
+        for i, scenario in members:
+            mine = time.perf_counter()
+            status, results = run_modes(scenario, modes, allowed, deadline)
+            verdicts[i] = Verdict(status, tuple(results), round(time.perf_counter() - mine, 3))
+        return [v for v in verdicts if v is not None]
+    label = mode_label(first, members[0][1].params.control_period) if members else ""
+    batch: list[tuple[int, Scenario]] = []
+    for i, scenario in members:
+        try:
+            check_can_simulate(scenario)
+        except SimulationRefused as err:
+            verdicts[i] = Verdict("refused", ({"mode": label, "outcome": f"refused: {err}"},), 0.0)
+            continue
+        batch.append((i, scenario))
+    own: dict[int, float] = {}
+    if batch:
+        runs = simulate_batch(
+            [Member(dataclasses.replace(sc, integration=first)) for _, sc in batch], record=True,
+            cancelled=lambda: time.time() >= deadline,
+        )  # fmt: skip
+        shared = (time.perf_counter() - start) / len(batch)
+        for (i, scenario), run in zip(batch, runs, strict=True):
+            result, status = judge(run, label, allowed, recorded_positions(run))
+            run.close()
+            results = [result]
+            mine = time.perf_counter()
+            if status == "fix" and len(modes) > 1:
+                status, rest = run_modes(scenario, modes[1:], allowed, deadline)
+                results += rest
+            own[i] = shared + time.perf_counter() - mine
+            verdicts[i] = Verdict(status, tuple(results), round(own[i], 3))
+    return [v for v in verdicts if v is not None]
+
+
+def run_modes(
+    scenario: Scenario, modes: Sequence[dict[str, Any]], allowed: Sequence[str], deadline: float
+) -> tuple[str, list[dict[str, Any]]]:
+    """The program simulated alone in each mode, in order, until one fails: the status and each mode's result."""
+    results: list[dict[str, Any]] = []
+    status = "fix"
     for mode in modes:
         integration = Integration(**mode)
         label = mode_label(integration, scenario.params.control_period)
@@ -99,43 +165,68 @@ def verify(
             run = simulate(scenario, integration=integration, record=False, on_step=track.step_until(deadline))
         except SimulationRefused as err:
             results.append({"mode": label, "outcome": f"refused: {err}"})
-            status = "refused"
-            break
-        if run.stop is not None and run.stop.reason == "cancelled":
-            results.append({"mode": label, "outcome": f"not finished within the budget (t = {run.stop.t:g} s)"})
-            status = "timeout"
-            break
-        summary = summarize(run)
-        c = summary["conditions"]
-        raised = sorted({f["check"] for f in summary["flags"]})
-        held = verdicts(summary)
-        ok = held.all_hold and not held.stopped and not [x for x in raised if x in REPAIRED_CHECKS or x not in allowed]
-        stop = summary["stop"]
-        broke = [] if ok else what_broke(summary, allowed, REPAIRED_CHECKS, track.where(run.swarm))
-        results.append({
-            "mode": label,
-            "ok": bool(ok),
-            "outcome": ("holds" if ok else "fails") + f" ({outcome(summary)})",
-            "checks": raised,
-            "stop": None if stop is None else stop["message"],
-            "stop_t": None if stop is None else stop["t"],
-            "max_mixup": c["mixup"]["worst"],
-            "epsilon": c["mixup"]["bound"],
-            "min_distance": c["min_distance"]["worst"],
-            "collision_distance": c["min_distance"]["bound"],
-            "converged_t": c["tracking"]["settled_at"],
-            "crossing_finished_t": summary["last_interaction_t"],
-            "flags": [
-                {"check": f["check"], "t_start": f["t_start"], "robots": f["robots"][:50]} for f in summary["flags"]
-            ],
-            "broke": broke,
-            "shortfall": shortfall(summary, broke),
-        })  # fmt: skip
+            return "refused", results
+        result, status = judge(run, label, allowed, track.where(run.swarm))
         run.close()
-        if not ok:
-            status = "fails"
+        results.append(result)
+        if status != "fix":
             break  # a program that fails in one mode is no fix: the other mode need not run
-    return Verdict(status, tuple(results), round(time.perf_counter() - start, 3))
+    return status, results
+
+
+def judge(run, label: str, allowed: Sequence[str], where) -> tuple[dict[str, Any], str]:
+    """One mode's result of a run and the status it gives (``"fix"``, ``"fails"`` or ``"timeout"``).
+
+    Args:
+        run: the run (``core.results.run.Run``).
+        label: the mode's label.
+        allowed: checks the original program raised outside ``REPAIRED_CHECKS``.
+        where: ``(t, robot ids) -> [x, y]``, where those robots were (``Positions.where``).
+    """
+    if run.stop is not None and run.stop.reason == "cancelled":
+        return {"mode": label, "outcome": f"not finished within the budget (t = {run.stop.t:g} s)"}, "timeout"
+    summary = summarize(run)
+    c = summary["conditions"]
+    raised = sorted({f["check"] for f in summary["flags"]})
+    held = verdicts(summary)
+    ok = held.all_hold and not held.stopped and not [x for x in raised if x in REPAIRED_CHECKS or x not in allowed]
+    stop = summary["stop"]
+    broke = [] if ok else what_broke(summary, allowed, REPAIRED_CHECKS, where)
+    result = {
+        "mode": label,
+        "ok": bool(ok),
+        "outcome": ("holds" if ok else "fails") + f" ({outcome(summary)})",
+        "checks": raised,
+        "stop": None if stop is None else stop["message"],
+        "stop_t": None if stop is None else stop["t"],
+        "max_mixup": c["mixup"]["worst"],
+        "epsilon": c["mixup"]["bound"],
+        "min_distance": c["min_distance"]["worst"],
+        "collision_distance": c["min_distance"]["bound"],
+        "converged_t": c["tracking"]["settled_at"],
+        "crossing_finished_t": summary["last_interaction_t"],
+        "flags": [
+            {"check": f["check"], "t_start": f["t_start"], "robots": f["robots"][:50]} for f in summary["flags"]
+        ],
+        "broke": broke,
+        "shortfall": shortfall(summary, broke),
+    }  # fmt: skip
+    return result, "fix" if ok else "fails"
+
+
+def share_key(scenario: Scenario) -> Hashable | None:
+    """``core.sim.batch.share_key``: equal keys may share a batch; None: the program runs alone.
+
+    Until ``core.sim.batch`` has it, a stand-in that batches only identical programs (any two candidates of a
+    search differ, so every candidate then runs alone)."""
+    import core.sim.batch as sim_batch
+
+    key = getattr(sim_batch, "share_key", None)
+    if key is not None:
+        return key(scenario)
+    if not sim_batch.batchable(scenario):
+        return None
+    return json.dumps(scenario_file.to_document(scenario), sort_keys=True)
 
 
 class Positions:
@@ -167,6 +258,16 @@ class Positions:
             return [round(float(x), 3) for x in self.z[k][mine].astype(np.float64).mean(axis=0)]
 
         return at
+
+
+def recorded_positions(run):
+    """``Positions.where`` of a run from its record (a batched run keeps one: ``simulate_batch(record=True)``):
+    the same float32 positions at the same states, so the same answer."""
+    track = Positions()
+    if run.n_states:
+        track.t = [float(t) for t in run.t]
+        track.z = list(np.asarray(run.z, dtype=np.float32))
+    return track.where(run.swarm)
 
 
 def verification_modes(scenario: Scenario, fine: int | None = None) -> list[dict[str, Any]]:

@@ -1,0 +1,153 @@
+"""The search's candidates verified in batches, with the same outcome as one at a time.
+
+The rule (the same for ``--batch 1`` and ``--batch N``, for any number of workers): the candidates of a
+stage (the single changes, then the pairs) are tried as if one at a time in cost order. Candidate i is
+skipped when ``keep`` fixes are already verified among the candidates before it and it costs as much
+as the keep-th cheapest of them or more (``bound``; a rate candidate is never skipped). Runs may go
+ahead of that order (several at once on the workers, and in batches of candidates that share a key,
+``core.sim.batch.share_key``); their results are taken in order, and a result that the rule skips is
+dropped (counted as skipped, as if never run). So the candidates tried, their order and their verdicts
+are those of one worker running one candidate at a time, whatever the batch size; only the wall times
+differ. At the budget's deadline or a Cancel, the candidates not verified are counted as not reached.
+
+A batch is one task on the study runner: ``verify.verify_batch`` steps the members' ZOH mode as one
+swarm (``core.sim.batch.simulate_batch``) and runs the other modes (RK4 ``--fine``, the program's own
+RK4) of the members that hold in ZOH alone, in the same task.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Hashable
+from typing import Any
+
+from core.files import scenario_file
+from core.model.scenario import Integration, Scenario
+from core.studies.repair.changes import Candidate, is_rate, lever_of
+from core.studies.repair.report import Tried
+from core.studies.repair.verify import share_key, verify, verify_batch
+from core.studies.runner import Runner
+
+
+class InOrder:
+    """One stage of the search (its candidates in cost order) verified on ``runner``, ``batch`` at most in a
+    task, the results taken in order under the rule above.
+
+    Args:
+        scenario: the program repaired.
+        queue: the stage's candidates, cheapest first.
+        runner: the study runner.
+        modes: the verification modes (ZOH first).
+        allowed: checks the original program raised (``verify``).
+        deadline: ``time.time()`` of the budget's end.
+        batch: candidates at most in one task (1: each alone, ``verify``).
+        bound: the cost from which a candidate is skipped, from the fixes taken so far.
+        take: called with each candidate verified, in order (the search adds it to what was tried).
+    """
+
+    def __init__(self, scenario: Scenario, queue: list[Candidate], runner: Runner, modes: list[dict[str, Any]],
+                 allowed: list[str], deadline: float, batch: int, bound: Callable[[], float],
+                 take: Callable[[Tried], None]) -> None:  # fmt: skip
+        self.scenario, self.queue, self.runner = scenario, queue, runner
+        self.modes, self.allowed, self.deadline, self.batch = modes, allowed, deadline, max(1, batch)
+        self.bound, self.take = bound, take
+        self.costs = [c.cost(scenario) for c in queue]
+        self.documents: dict[int, dict[str, Any]] = {}
+        self.keys: dict[int, Hashable | None] = {}
+        self.results: dict[int, Any] = {}
+        self.submitted: set[int] = set()
+        self.done = 0  # the candidates before this one are taken or skipped
+        self.skipped = 0
+        self.untried: dict[str, int] = {}
+        self.first = Integration(**modes[0])
+
+    def skip(self, i: int) -> bool:
+        return self.costs[i] >= self.bound() and not is_rate(self.queue[i])
+
+    def document(self, i: int) -> dict[str, Any]:
+        if i not in self.documents:
+            changed = self.queue[i].apply(self.scenario)
+            self.documents[i] = scenario_file.to_document(changed)
+            if self.batch > 1:
+                self.keys[i] = share_key(dataclasses.replace(changed, integration=self.first))
+        return self.documents[i]
+
+    def next_task(self) -> list[int]:
+        """The next candidates to verify in one task: the first not yet sent (nor skipped), and after it those
+        that share its key, up to ``batch``; the batch is smaller when few are left, so that every worker gets
+        some (the runner's window)."""
+        left = [i for i in range(self.done, len(self.queue)) if i not in self.submitted and not self.skip(i)]
+        if not left:
+            return []
+        head = left[0]
+        self.document(head)
+        size = min(self.batch, math.ceil(len(left) / max(self.runner.window, 1)))
+        chosen = [head]
+        if size > 1 and self.keys.get(head) is not None:
+            for i in left[1:]:
+                if len(chosen) >= size:
+                    break
+                self.document(i)
+                if self.keys.get(i) == self.keys[head]:
+                    chosen.append(i)
+        return chosen
+
+    def submit(self, chosen: list[int]) -> Any:
+        self.submitted.update(chosen)
+        documents = [self.document(i) for i in chosen]
+        if len(chosen) == 1:
+            return self.runner.submit(verify, documents[0], self.modes, self.allowed, self.deadline)
+        return self.runner.submit(verify_batch, documents, self.modes, self.allowed, self.deadline)
+
+    def settle(self) -> None:
+        """Take the results in order, up to the first candidate still running (or never sent)."""
+        while self.done < len(self.queue):
+            i = self.done
+            if self.skip(i):
+                self.skipped += 1
+            elif i in self.results:
+                self.take(Tried(self.queue[i], self.costs[i], self.results[i]))
+            else:
+                return
+            self.done += 1
+
+    def finish(self) -> None:
+        """At the deadline or a Cancel: every result there is, in order; the rest not reached."""
+        for i in range(self.done, len(self.queue)):
+            if self.skip(i):
+                self.skipped += 1
+            elif i in self.results:
+                self.take(Tried(self.queue[i], self.costs[i], self.results[i]))
+            else:
+                what = lever_of(self.queue[i])
+                self.untried[what] = self.untried.get(what, 0) + 1
+        self.done = len(self.queue)
+
+    def run(self, cancelled: Callable[[], bool] | None) -> bool:
+        """Verify the stage; False when Cancel ended it (the runs in flight killed)."""
+        pending: dict[Any, list[int]] = {}
+        while True:
+            stop = time.time() >= self.deadline or (cancelled is not None and cancelled())
+            while not stop and len(pending) < self.runner.window:
+                chosen = self.next_task()
+                if not chosen:
+                    break
+                pending[self.submit(chosen)] = chosen
+            if not pending:
+                break
+            if cancelled is not None and cancelled():
+                self.runner.cancel()  # the runs in flight end now, not at the deadline
+                self.finish()
+                return False
+            for future in self.runner.wait_any(set(pending), timeout=0.25):
+                chosen = pending.pop(future)
+                verdicts = future.result()
+                self.results.update(zip(chosen, [verdicts] if len(chosen) == 1 else verdicts, strict=True))
+            self.settle()
+        self.finish()
+        return True
+
+
+__all__ = ["InOrder"]
