@@ -3,7 +3,8 @@
     python bench/studies.py                          # robustness, 40 runs of experiment, default batch
     python bench/studies.py --batch 20 --rounds 2    # a given batch size, each pair timed twice
     python bench/studies.py --runs 10 --workers 1    # a quicker look
-    python bench/studies.py --designer-only          # the designer's Robustness tab alone
+    python bench/studies.py --designer-only          # the designer's tabs alone (Robustness, Find a fix)
+    python bench/studies.py --only repair            # repair of bench/three-way-crossing.json alone
 
 Each figure is one whole ``massgame`` process (start-up included) timed from outside with
 ``time.perf_counter`` (and its CPU time, its workers' included, from ``getrusage``: the fairer figure
@@ -11,9 +12,11 @@ on a loaded machine), the ``--batch 1`` command and the batched one in turn (1, 
 ``--rounds``), so that the ratio is taken in the same sitting; the median of each is printed with the
 ratio of the medians. The batched run's ``runs.csv`` is compared with ``--batch 1``'s apart from the
 columns starting with ``wall`` (the acceptance of issue 25): the ``same runs.csv`` column says yes or
-no. The figures wired so far: ``robustness`` on the command line, and the designer's Robustness tab
-(in this process on a real viser server: from the Run click to the table, one run a simulation
-against the default batch, the rows compared); ``sweep`` and ``repair`` have no ``--batch`` yet.
+no. The figures wired so far: ``robustness`` and ``repair --budget 600`` of a failing three-group crossing
+(``bench/three-way-crossing.json``; both must write a fix, and the two JSON reports are compared apart from
+wall times) on the command line, and the designer's Robustness tab and Repair tab's Find a fix on
+four-swarms-centre (in this process on a real viser server: from the click to the table or the fix list,
+one run a simulation against the default batch, the rows or the candidates and fixes compared).
 """
 
 from __future__ import annotations
@@ -136,6 +139,122 @@ def designer_robustness(runs: int, rounds: int, scratch: Path) -> str:
             f"{'yes' if same else 'NO'} (rows) |")  # fmt: skip
 
 
+REPAIR = ["repair", "bench/three-way-crossing.json", "--budget", "600", "--json"]
+"""The failing three-group crossing repaired: three 2 x 3 swarms crossing the centre at once (10 Hz)."""
+
+
+def without_walls(report: dict) -> dict:
+    """A repair's JSON report without its wall times (``wall_s``, ``elapsed_s``), its batch sizes and the written
+    path: what must be the same for any batch size."""
+    drop = ("wall_s", "elapsed_s", "batch", "largest_batch", "written")
+    if isinstance(report, dict):
+        return {k: without_walls(v) for k, v in report.items() if k not in drop}
+    if isinstance(report, list):
+        return [without_walls(v) for v in report]
+    return report
+
+
+def timed_output(command: list[str]) -> tuple[float, float, str]:
+    """``timed``, with the command's standard output."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode not in (0, 1):
+        raise SystemExit(f"{' '.join(command)} exited {done.returncode}:\n{done.stderr[-2000:]}")
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), done.stdout
+
+
+def repair(batch: str, workers: int | None, rounds: int, scratch: Path) -> str:
+    """One table row: ``repair --budget 600`` of the three-way crossing, ``--batch 1`` against batched (or the
+    default); each must write a fix, and the two reports (the candidates tried, their verdicts, the fixes) must
+    be the same apart from wall times."""
+    import json
+
+    base = [*massgame(), *REPAIR] + ([] if workers is None else ["--workers", str(workers)])
+    one_out, many_out = scratch / "fixed-batch-1.json", scratch / "fixed-batched.json"
+    one_cmd = [*base, "--batch", "1", "--out", str(one_out)]
+    many_cmd = [*base, *([] if batch == "default" else ["--batch", batch]), "--out", str(many_out)]
+    ones, manys, reports = [], [], {}
+    for _ in range(rounds):
+        for path in (one_out, many_out):
+            path.unlink(missing_ok=True)
+        for name, command, times in (("1", one_cmd, ones), ("many", many_cmd, manys)):
+            wall, cpu, out = timed_output(command)
+            times.append((wall, cpu))
+            reports[name] = json.loads(out)
+        print(f"  round: repair --batch 1 {ones[-1][0]:.1f} s wall {ones[-1][1]:.1f} s CPU, batched "
+              f"{manys[-1][0]:.1f} s wall {manys[-1][1]:.1f} s CPU", file=sys.stderr, flush=True)  # fmt: skip
+    written = one_out.exists() and many_out.exists()
+    same = without_walls(reports["1"]) == without_walls(reports["many"]) and written
+    if written:
+        same = same and one_out.read_text() == many_out.read_text()
+    one, many = (statistics.median(w for w, _ in ones), statistics.median(w for w, _ in manys))
+    one_cpu, many_cpu = (statistics.median(c for _, c in ones), statistics.median(c for _, c in manys))
+    sizes = reports["many"].get("batch", [])
+    shown = f"default ({', '.join(map(str, sizes))}; largest {reports['many'].get('largest_batch')})" \
+        if batch == "default" else batch  # fmt: skip
+    fixes = f"{len(reports['1']['fixes'])} / {len(reports['many']['fixes'])} fixes, {reports['1']['tried']} tried"
+    return (f"| repair three-way crossing (bench/three-way-crossing.json), --budget 600; {fixes} | {shown} | "
+            f"{one:.1f} s ({one_cpu:.1f} s CPU) | {many:.1f} s ({many_cpu:.1f} s CPU) | {one / many:.2f}x "
+            f"({one_cpu / many_cpu:.2f}x CPU) | 4x, both write a fix: {'yes' if written else 'NO'} | "
+            f"{'yes' if same else 'NO'} (report, fix) |")  # fmt: skip
+
+
+def designer_repair(rounds: int, scratch: Path) -> str:
+    """One table row: the designer's Find a fix (a real viser server, the server's study pool) on
+    four-swarms-centre, one run a simulation against its default batch, from the click to the fix list."""
+    import contextlib
+    import io
+
+    import viser
+
+    import core
+    from app import storage
+    from app.designer.app import Designer
+    from app.designer.document import Document
+    from app.designer.session import Session
+
+    scenario = core.load_scenario(ROOT / "scenarios" / "four-swarms-centre.json")
+    session = Session(Document.from_scenario(scenario), scratch / "autosave-repair.json")
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    designer = Designer(server, session, storage.ScenarioStore(scratch), live=False)
+    times: dict[str, list[float]] = {"1": [], "default": []}
+    found: dict[str, list] = {}
+    largest = 0
+    try:
+        panel = designer.repair
+        budget = panel.budget.value
+        panel.budget.value = 10.0  # a warm-up: the pool's workers started and their imports made
+        panel.start(None)
+        panel.wait(600)
+        panel.budget.value = budget
+        for mode in ("1", "default") * rounds:
+            panel.search_options = {"batch": 1} if mode == "1" else {}
+            start = time.perf_counter()
+            assert panel.start(None), panel.status.content
+            assert panel.wait(900)
+            times[mode].append(time.perf_counter() - start)
+            report = panel.report
+            found[mode] = [] if report is None else [(t.candidate, t.verdict.status) for t in report.tried]
+            found[mode + " fixes"] = list(panel.choice.options)
+            if mode == "default" and report is not None:
+                largest = report.largest_batch
+            print(f"  round: Find a fix ({mode}) {times[mode][-1]:.1f} s, "
+                  f"{len(report.fixes) if report else 0} fixes", file=sys.stderr, flush=True)  # fmt: skip
+    finally:
+        designer.close()
+        with contextlib.redirect_stdout(io.StringIO()):
+            server.stop()
+    one, many = statistics.median(times["1"]), statistics.median(times["default"])
+    same = found["1"] == found["default"] and found["1 fixes"] == found["default fixes"]
+    return (f"| designer Find a fix, four-swarms-centre, budget 120 s (in process, from the click to the fix "
+            f"list) | default (largest {largest}) | {one:.1f} s | {many:.1f} s | {one / many:.2f}x | under 20 s | "
+            f"{'yes' if same else 'NO'} (candidates, fixes) |")  # fmt: skip
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=40, help="robustness runs (default 40)")
@@ -143,15 +262,25 @@ def main() -> int:
     parser.add_argument("--workers", type=int, help="--workers of both commands (default: theirs, one per core)")
     parser.add_argument("--rounds", type=int, default=1, help="times each command is run, in turn (default 1)")
     parser.add_argument("--designer-runs", type=int, default=10, help="the Robustness tab's runs (default 10)")
-    parser.add_argument("--designer-only", action="store_true", help="only the designer's Robustness tab")
+    parser.add_argument("--designer-only", action="store_true",
+                        help="only the designer's tabs (Robustness, Repair's Find a fix)")
+    parser.add_argument("--only", choices=("robustness", "repair", "designer-robustness", "designer-repair"),
+                        action="append", help="only these rows (repeatable)")
     args = parser.parse_args()
     print(machine_line())
     print("| study | batch | --batch 1 | batched | ratio | target | same runs.csv |")
     print("|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory(prefix="bench-studies-") as tmp:
-        if not args.designer_only:
+        rows = args.only or (["designer-robustness", "designer-repair"] if args.designer_only else
+                             ["robustness", "repair", "designer-robustness", "designer-repair"])  # fmt: skip
+        if "robustness" in rows:
             print(robustness(args.runs, args.batch, args.workers, args.rounds, Path(tmp)), flush=True)
-        print(designer_robustness(args.designer_runs, args.rounds, Path(tmp)), flush=True)
+        if "repair" in rows:
+            print(repair(args.batch, args.workers, args.rounds, Path(tmp)), flush=True)
+        if "designer-robustness" in rows:
+            print(designer_robustness(args.designer_runs, args.rounds, Path(tmp)), flush=True)
+        if "designer-repair" in rows:
+            print(designer_repair(args.rounds, Path(tmp)), flush=True)
     return 0
 
 

@@ -45,6 +45,15 @@ def intro_text() -> str:
             "to try.")  # fmt: skip
 
 
+def batch_line(report: repair.Report) -> str:
+    """How the candidates were verified: up to N a simulation (their ZOH runs stepped as one swarm), or one each."""
+    most = report.largest_batch
+    if most <= 1:
+        return "  \nCandidates verified one run a simulation."
+    return (f"  \nCandidates verified up to {most} a simulation (their ZOH runs stepped as one swarm); the same "
+            "candidates and fixes as one at a time.")
+
+
 NO_FIX = "(find a fix first)"
 """What the fix list shows while no search has found one."""
 
@@ -157,7 +166,7 @@ class RepairPanel(Panel):
             self.find.disabled = False
             self.cancel_button.disabled = True
         self.report = report
-        self.status.content = report_markdown(repair.format_report(report))
+        self.status.content = report_markdown(repair.format_report(report)) + batch_line(report)
         if not report.fixes:  # no stale list from an earlier search
             self.choice.options = (NO_FIX,)
             self.choice.value = NO_FIX

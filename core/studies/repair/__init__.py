@@ -21,13 +21,16 @@ with the same ``simulate`` a user gets, then tries changes with these levers, ch
 - and pairs of them, once the single changes have run, cheaper than the best fix found.
 
 Every candidate is simulated in full (in each mode asked for) in a process pool or on a Dask cluster;
-nothing is proposed that was not simulated. Costs are relative and add up: a stagger or staging hold
+nothing is proposed that was not simulated. Candidates whose programs share a ``core.sim.batch.share_key``
+are verified in batches, their ZOH runs stepped as one swarm (``batch``); the candidates tried and their
+verdicts are the same for every batch size (``batching``). Costs are relative and add up: a stagger or staging hold
 costs (seconds the program gets longer + a quarter of the total delay) / duration, a control period
 Ts_old / Ts_new - 1 (twice the rate costs 1), a parameter |ln(new / old)|.
 
 The package, by job: ``changes`` (the levers' changes and a candidate's cost), ``candidates`` (what the
 failure involves, every candidate on its grid), ``verify`` (a candidate simulated and judged), ``search``
-(``repair``: the candidates verified on a ``core.studies.runner`` runner within the budget), ``report``
+(``repair``: the candidates verified on a ``core.studies.runner`` runner within the budget), ``batching``
+(the rule that takes the results in cost order, and the batches of candidates as runner tasks), ``report``
 (what was found, as text and JSON), ``ranking`` (fixes ranked by their robustness).
 """
 

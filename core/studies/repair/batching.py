@@ -60,6 +60,7 @@ class InOrder:
         self.submitted: set[int] = set()
         self.done = 0  # the candidates before this one are taken or skipped
         self.skipped = 0
+        self.largest = 0  # the most candidates sent in one task
         self.untried: dict[str, int] = {}
         self.first = Integration(**modes[0])
 
@@ -96,6 +97,7 @@ class InOrder:
 
     def submit(self, chosen: list[int]) -> Any:
         self.submitted.update(chosen)
+        self.largest = max(self.largest, len(chosen))
         documents = [self.document(i) for i in chosen]
         if len(chosen) == 1:
             return self.runner.submit(verify, documents[0], self.modes, self.allowed, self.deadline)

@@ -61,7 +61,9 @@ class Report:
         levers: the levers the search used.
         not_applicable: per lever of ``levers`` that gave no candidate for this program, why.
         skipped: candidates not simulated because they cost more than the fixes kept (``keep``).
-        batch: per stage run (the singles, then the pairs), the most candidates verified in one simulation.
+        batch: per stage run (the singles, then the pairs), the most candidates to verify in one simulation.
+        largest_batch: the most candidates that did share one simulation (candidates share one only when their
+            programs share a ``core.sim.batch.share_key``).
     """
 
     original: Verdict
@@ -82,6 +84,7 @@ class Report:
     not_applicable: dict[str, str] = dataclasses.field(default_factory=dict)
     skipped: int = 0
     batch: tuple[int, ...] = ()
+    largest_batch: int = 0
 
     @property
     def needed(self) -> bool:
@@ -122,6 +125,7 @@ class Report:
             "tried": len(self.tried),
             "untried": self.untried,
             "batch": list(self.batch),
+            "largest_batch": self.largest_batch,
             "elapsed_s": round(self.elapsed_s, 3),
             "budget_s": self.budget_s,
             "notes": self.notes,

@@ -97,6 +97,7 @@ def repair(
         generated = [len(singles) + (len(pair_candidates(scenario, singles, math.inf)) if pairs_too else 0)]
         skipped = [0]
         sizes: list[int] = []
+        largest = [0]
 
         def bound() -> float:
             return fixes[keep - 1].cost if len(fixes) >= keep else math.inf
@@ -117,6 +118,7 @@ def repair(
             stage = InOrder(scenario, queue, runner, modes, allowed, deadline, size, bound, take)
             went_on = stage.run(cancelled)
             skipped[0] += stage.skipped
+            largest[0] = max(largest[0], stage.largest)
             for what, count in stage.untried.items():
                 untried[what] = untried.get(what, 0) + count
             return went_on
@@ -136,6 +138,7 @@ def repair(
         report.cancelled = bool(cancelled is not None and cancelled())
         report.not_proposed = not_proposed
         report.batch = tuple(sizes)
+        report.largest_batch = largest[0]
         return report
     finally:
         runner.close()
