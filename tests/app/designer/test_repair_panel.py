@@ -54,3 +54,27 @@ def test_the_tracking_plot_legend_is_in_metres(designer):
     plot = designer.plots._plots["tracking"]
     labels = [s.get("label") for s in plot.series]
     assert "||z - z^d|| (m)" in labels and not any("^2" in (x or "") for x in labels), labels
+
+
+def test_find_a_fix_batched_finds_what_one_run_a_simulation_finds(designer):
+    """Find a fix on the server's study workers, its candidates in batches (the default) and one run a simulation:
+    the same candidates tried, the same verdicts, the same fix list; the status says how they were verified."""
+    session = designer.session
+    session.load_document(_failing_crossing())
+    designer.render_now()
+    panel = designer.repair
+    seen = {}
+    for batch in (1, None):
+        panel.search_options = {"levers": ("stagger", "params"), "stagger_grid": (0.5, 5.0), "keep": 2,
+                                "batch": batch}  # fmt: skip
+        panel.find.value = True
+        assert panel.wait(300)
+        report = panel.report
+        assert report is not None and report.fixes, panel.status.content
+        tried = [(t.candidate, t.verdict.status, t.verdict.modes) for t in report.tried]
+        seen[batch] = (tried, panel.choice.options, report.skipped, report.largest_batch, panel.status.content)
+    (tried_1, fixes_1, skipped_1, largest_1, status_1), (tried_n, fixes_n, skipped_n, largest_n, status_n) = (
+        seen[1], seen[None])  # fmt: skip
+    assert tried_n == tried_1 and fixes_n == fixes_1 and skipped_n == skipped_1
+    assert largest_1 == 1 and "one run a simulation" in status_1
+    assert largest_n > 1 and f"up to {largest_n} a simulation" in status_n, status_n
