@@ -1,12 +1,16 @@
-"""Many runs of one program as one swarm: the controllers of eq. (57) evaluated for a whole batch at once.
+"""Many runs as one swarm: the controllers of eq. (57) evaluated for a whole batch at once.
 
-A batch is K runs of the same program (a robustness study's runs: the same groups, graphs, parameters
-and plan, each with its own placement, noise streams, delay buffers and dropouts). Their robots sit in
-one (K n, 2) array, run after run; every pair search is made within a run only (the run's pairs, in
-the order the run alone would list them, moved by the run's offset), never by moving runs apart in
-space. Every operation is then either elementwise, a row of a block-diagonal product, or a sum onto a
-robot of its own pairs in its own order, so each run's numbers are the same to the last bit as when
-it runs alone (``core.sim.batch`` tests that over the presets).
+A batch is K runs with the same control period and group sizes (``core.sim.batch.share_key``): a
+robustness study's runs (one program, each with its own placement, noise streams, delay buffers and
+dropouts), or a sweep's (each with its own parameters, graphs and plan). Their robots sit in one
+(K n, 2) array, run after run; every pair search is made within a run only (the run's pairs, in the
+order the run alone would list them, moved by the run's offset), never by moving runs apart in space.
+Every operation is then either elementwise, a row of a block-diagonal product, or a sum onto a robot
+of its own pairs in its own order, so each run's numbers are the same to the last bit as when it runs
+alone (``core.sim.batch`` tests that over the presets). Runs whose parameters differ carry them as
+arrays (``RunParams``): one element per robot row or per pair, each the run's own number computed as
+the run alone computes it (R_safe^2 squared in Python, as the alone law does), so that an elementwise
+product gives the bits of the alone product by a number.
 
 The barriers are screened for the whole batch at once; a run that may be at one is judged by the
 alone check on its own slice (``core.control.law.check_formation``, ``check_collisions``), so its
@@ -72,6 +76,62 @@ def block_laplacian(laplacians: list[scipy.sparse.csr_matrix]) -> scipy.sparse.c
     return scipy.sparse.csr_matrix((data, indices, indptr), shape=(n, n))
 
 
+class RunParams:
+    """The alive runs' parameters laid out for the batch's arithmetic.
+
+    When every run has the same ``Params`` (a robustness study), each attribute is that number and
+    ``uniform`` the Params (the law runs as alone). Otherwise each is an array of the runs' own numbers:
+    ``*_row`` (K n,) per robot row (``*_col``: (K n, 1), to scale (K n, 2) arrays), the others (K,) per
+    run, read per pair with ``at``. Every element is computed from its run's Params as the alone run
+    computes the number, so an elementwise operation gives each run the bits it gets alone.
+
+    Args:
+        params: each alive run's parameters, in batch order.
+        n: robots a run.
+    """
+
+    def __init__(self, params: list[Params], n: int) -> None:
+        self.n = n
+        first = params[0] if params else Params()
+        self.uniform: Params | None = first if all(p == first for p in params) else None
+
+        def each(f):
+            if self.uniform is not None:
+                return f(first)
+            return np.array([f(p) for p in params], dtype=np.float64)
+
+        def col(f):
+            x = each(f)
+            return x if self.uniform is not None else np.repeat(x, n)[:, None]
+
+        self.collision_distance = each(lambda p: p.collision_distance)
+        self.safe_radius = each(lambda p: p.safe_radius)
+        self.sense_radius = each(lambda p: p.sense_radius)
+        self.reach = each(lambda p: max(p.safe_radius, p.collision_distance))
+        self.safe_sq = each(lambda p: p.safe_radius**2)
+        self.sense_sq = each(lambda p: p.sense_radius**2)
+        self.two_r_sq = each(lambda p: (2.0 * p.robot_radius) ** 2)
+        self.c2z = each(lambda p: p.c2z)
+        self.c2v = each(lambda p: p.c2v)
+        self.epsilon_col = col(lambda p: p.epsilon)
+        self.epsilon_row = self.epsilon_col if self.uniform is not None else self.epsilon_col[:, 0]
+        self.c1z_col = col(lambda p: p.c1z)
+        self.c1v_col = col(lambda p: p.c1v)
+        self.c3z_col = col(lambda p: p.c3z)
+        self.c3v_col = col(lambda p: p.c3v)
+
+    def at(self, per_run, robots: IndexArray):
+        """A per-run value at the pairs (or robots) given by their batch robot indices (a number as it is)."""
+        return per_run if self.uniform is not None else per_run[robots // self.n]
+
+    def crossing_input(self, s: law.Snapshot) -> tuple[Array, dict[str, Array]]:
+        """Eq. (57) of every run from the true-state snapshot of the batch: ``law.crossing_input`` when the
+        runs share their parameters, else ``law.crossing_input_each`` with each run's own."""
+        if self.uniform is not None:
+            return law.crossing_input(s, self.uniform)
+        return law.crossing_input_each(s, self)
+
+
 @dataclasses.dataclass
 class Evaluation:
     """The batch's controller output at one state.
@@ -89,19 +149,26 @@ class BatchController:
     """The controller of every run of a batch, evaluated for all of them at once.
 
     Args:
-        params: the program's parameters (one for the batch).
-        swarm: one run's robots (every run has the same).
-        members: each run's controller: the exact one (``CrossingController``) or a perceiving one
-            (``PerceivingController``, every run with the same perturbation magnitudes).
+        swarm: one run's robots (every run has the same group sizes; graphs may differ: each member's own).
+        members: each run's controller: the exact one (``CrossingController``, each with its own parameters
+            and limits) or a perceiving one (``PerceivingController``, every run with the same parameters,
+            limits and perturbation magnitudes).
+
+    Raises:
+        ValueError: perceiving runs whose parameters or limits differ.
     """
 
-    def __init__(self, params: Params, swarm: Swarm, members: list[CrossingController | PerceivingController]):
-        self.params = params
+    def __init__(self, swarm: Swarm, members: list[CrossingController | PerceivingController]):
         self.swarm = swarm
         self.members = members
+        self.member_params = [_params_of(c) for c in members]
         self.n = swarm.n_robots
         self.alive = list(range(len(members)))
         self.perceiving = isinstance(members[0], PerceivingController)
+        if self.perceiving and any(p != self.member_params[0] or c.scenario.robot != members[0].scenario.robot
+                                   for p, c in zip(self.member_params, members, strict=True)):  # fmt: skip
+            raise ValueError("the perceiving runs of a batch must share their parameters and robot limits")
+        self.run_params = RunParams(self.member_params, self.n)
         self._laplacians: list[int] = []
         self.laplacian = block_laplacian([])
         self._states: dict[int, tuple[Array, Array]] = {}
@@ -135,6 +202,7 @@ class BatchController:
             return
         self._edge_key = key
         k = len(self.alive)
+        self.run_params = RunParams([self.member_params[m] for m in self.alive], self.n)
         self.laplacian = block_laplacian([self.members[m].laplacian for m in self.alive])
         self.group_of = np.tile(self.swarm.group_of, k)
         if self.perceiving:
@@ -169,18 +237,21 @@ class BatchController:
         sigma_dot = plan.sigma_dot
         both = np.asarray(self.laplacian @ np.hstack([z - plan.sigma, v if sigma_dot is None else v - sigma_dot]))
         mix, mix_rate = both[:, :2], both[:, 2:]
-        p = self.params
+        g = self.run_params
+        each = self.member_params
         if mix.size:
-            over = (np.abs(mix).max(axis=1) >= p.epsilon).reshape(-1, self.n).any(axis=1)
+            over = (np.abs(mix).max(axis=1) >= g.epsilon_row).reshape(-1, self.n).any(axis=1)
             for a in np.flatnonzero(over).tolist():
-                failed[self.alive[a]] = _raised(law.check_formation, mix[a * self.n : (a + 1) * self.n], p.epsilon)
+                m = self.alive[a]
+                failed[m] = _raised(law.check_formation, mix[a * self.n : (a + 1) * self.n], each[m].epsilon)
         found = self._interactions(z, v)
-        hit = found.pairs.dist <= p.collision_distance
+        hit = found.pairs.dist <= g.at(g.collision_distance, found.pairs.i)
         if hit.any():
             for a in np.unique(found.pairs.i[hit] // self.n).tolist():
                 m = self.alive[a]
                 if m not in failed:
-                    failed[m] = _raised(law.check_collisions, _local(found.pairs, a, self.n), p.collision_distance)
+                    failed[m] = _raised(law.check_collisions, _local(found.pairs, a, self.n),
+                                        each[m].collision_distance)  # fmt: skip
         if failed:
             go_on = [m for m in self.alive if m not in failed]
             rows = self._rows(go_on)
@@ -194,12 +265,28 @@ class BatchController:
             u, terms, saturated = self._perceived(k, z, v, plan, mix, mix_rate)
         else:
             snapshot = law.Snapshot(z, v, plan, mix, mix_rate, self.laplacian, found.near, found.sensed, found.cone)
-            u, terms = law.crossing_input(snapshot, p)
-            saturated = np.zeros(len(z), bool)
-            limits = self.members[self.alive[0]]._limits
-            if limits is not None:
-                u, saturated = saturate(u, v, limits, p.control_period)
+            u, terms = self.run_params.crossing_input(snapshot)
+            u, saturated = self._saturated(u, v)
         return Evaluation(self._outputs(u, terms, mix, mix_rate, found, saturated), failed)
+
+    def _saturated(self, u: Array, v: Array) -> tuple[Array, npt.NDArray[np.bool_]]:
+        """Each exact run's input clipped to its own limits (``saturate`` is row by row: the runs with the
+        same limits are clipped at once)."""
+        saturated = np.zeros(len(u), bool)
+        by_limits: dict = {}
+        for a, m in enumerate(self.alive):
+            limits = self.members[m]._limits
+            if limits is not None:
+                by_limits.setdefault(limits, []).append(a)
+        if not by_limits:
+            return u, saturated
+        u = u.copy()
+        for limits, runs in by_limits.items():
+            rows = (np.array(runs, np.int64)[:, None] * self.n + np.arange(self.n)[None, :]).ravel()
+            ts = self.member_params[self.alive[runs[0]]].control_period
+            clipped, changed = saturate(u[rows], v[rows], limits, ts)
+            u[rows], saturated[rows] = clipped, changed
+        return u, saturated
 
     def _outputs(self, u, terms, mix, mix_rate, found: BatchInteractions, saturated) -> dict[int, ControlOutput]:
         n = self.n
@@ -226,11 +313,10 @@ class BatchController:
 
     def _interactions(self, z: Array, v: Array) -> BatchInteractions:
         """N^z and N^v of every run, each within its own robots, in the order the run alone finds them."""
-        p, n, k = self.params, self.n, len(self.alive)
-        reach = max(p.safe_radius, p.collision_distance)
+        g, n, k = self.run_params, self.n, len(self.alive)
         if n > 1 and n <= SMALL_SWARM:
             extent = np.ptp(z.reshape(k, n, 2), axis=1).max(axis=1)
-            every_pair = p.sense_radius >= 0.5 * extent
+            every_pair = g.sense_radius >= 0.5 * extent
         else:
             every_pair = np.zeros(k, bool)
         parts: list[Pairs] = []
@@ -241,9 +327,9 @@ class BatchController:
             ib, jb = tiled(i0, k, n), tiled(j0, k, n)
             d = difference(z, ib, jb)
             every = Pairs(ib, jb, d, np.hypot(d[:, 0], d[:, 1]))
-            parts.append(every.select(every.dist <= reach))
+            parts.append(every.select(every.dist <= g.at(g.reach, every.i)))
             cross = self.group_of[every.i] != self.group_of[every.j]
-            sensed = every.select(cross & (every.dist < p.sense_radius))
+            sensed = every.select(cross & (every.dist < g.at(g.sense_radius, every.i)))
             rel = difference(v, sensed.j, sensed.i)
             sensed_parts.append(sensed.select(np.flatnonzero(sensed.d[:, 0] * rel[:, 0] + sensed.d[:, 1] * rel[:, 1]
                                                              > 0.0)))  # fmt: skip
@@ -254,14 +340,14 @@ class BatchController:
         else:  # some run's robots are spread beyond R_sense: each run as it runs alone, one after another
             for a in range(k):
                 rows = slice(a * n, (a + 1) * n)
-                one = interactions(z[rows], v[rows], self.swarm, p)
+                one = interactions(z[rows], v[rows], self.swarm, self.member_params[self.alive[a]])
                 parts.append(_moved(one.pairs, a * n))
                 sensed_parts.append(_moved(one.sensed, a * n))
                 nearest[a] = one.nearest
         pairs, sensed = _concat(parts), _concat(sensed_parts)
-        near = pairs.select(collision_position.in_range(pairs, safe_radius=p.safe_radius))
+        near = pairs.select(collision_position.in_range(pairs, safe_radius=g.at(g.safe_radius, pairs.i)))
         rel_vel = difference(v, sensed.j, sensed.i)
-        cone = collision_velocity.cone(sensed.d, sensed.dist, rel_vel, safe_radius=p.safe_radius)
+        cone = collision_velocity.cone(sensed.d, sensed.dist, rel_vel, safe_radius=g.at(g.safe_radius, sensed.i))
         return BatchInteractions(pairs, near, sensed, cone, nearest)
 
     # -- perceiving runs ------------------------------------------------------------------------------
@@ -269,7 +355,7 @@ class BatchController:
     def _perceived(self, k: int, z: Array, v: Array, plan: Plan, mix_true: Array, rate_true: Array):
         """Every run's eq. (57) from its robots' perception (``PerceivingController._perceived_input``)."""
         first = self.members[self.alive[0]]
-        pert, p, n = first.perturbation, self.params, self.n
+        pert, p, n = first.perturbation, self.member_params[self.alive[0]], self.n
         z_seen, v_seen = self._states[max(k - pert.delay, 0)]
         runs = len(self.alive)
         oi, oj = ordered_pairs(n)
@@ -389,6 +475,10 @@ class BatchInteractions:
         cone = collision_velocity.Cone(*(np.take(x, kept, axis=0) for x in dataclasses.astuple(self.cone)))
         return BatchInteractions(of(self.pairs)[0], of(self.near)[0], sensed, cone,
                                  [self.nearest[r] for r in runs.tolist()])  # fmt: skip
+
+
+def _params_of(controller: CrossingController | PerceivingController) -> Params:
+    return controller.params if isinstance(controller, CrossingController) else controller.scenario.params
 
 
 def _raised(check, *args) -> BarrierError:

@@ -36,6 +36,7 @@ from core.geometry.neighbors import Pairs
 from core.model.params import Params
 
 if TYPE_CHECKING:
+    from core.control.batch import RunParams
     from core.geometry.desired import DesiredTrajectory
 
 Array = npt.NDArray[np.float64]
@@ -153,6 +154,32 @@ def crossing_input(snapshot: Snapshot, params: Params) -> tuple[Array, dict[str,
         )[:n],
         "tracking": -tracking.grad_z(s.z, plan.z_d, c3z=c3z) - tracking.grad_v(s.v, plan.v_d, c3v=c3v) + plan.u_d,
     }
+    u = terms["formation"] + terms["collision_position"] + terms["collision_velocity"] + terms["tracking"]
+    return u, terms
+
+
+def crossing_input_each(snapshot: Snapshot, each: RunParams) -> tuple[Array, dict[str, Array]]:
+    """Eq. (57) of a batch of runs whose parameters differ, from the batch's true-state snapshot.
+
+    The same terms as ``crossing_input``, summed in the same order, with each run's numbers as arrays
+    (``core.control.batch.RunParams``: per robot row, or per pair from its run): every elementwise
+    operation gives each run the bits of its own ``crossing_input``.
+    """
+    s, g = snapshot, each
+    n, plan = s.z.shape[0], s.plan
+    near_c = collision_position.coefficient_sq(s.near.dist, g.at(g.safe_sq, s.near.i), g.at(g.two_r_sq, s.near.i))
+    mix_term = formation.grad_z_from_mixup(s.laplacian, s.mix, epsilon=g.epsilon_col, c1z=g.c1z_col)
+    sensed_i = s.sensed.i
+    terms = {
+        "formation": -mix_term - g.c1v_col * s.mix_rate,
+        "collision_position": collision_position.force_of(n, s.near, near_c, g.at(g.c2z, s.near.i)),
+        "collision_velocity": collision_velocity.force_of(
+            n, s.sensed, s.cone, sense_sq=g.at(g.sense_sq, sensed_i), two_r_sq=g.at(g.two_r_sq, sensed_i),
+            c2v=g.at(g.c2v, sensed_i),
+        ),  # fmt: skip
+        "tracking": -tracking.grad_z(s.z, plan.z_d, c3z=g.c3z_col) - tracking.grad_v(s.v, plan.v_d, c3v=g.c3v_col)
+        + plan.u_d,
+    }  # fmt: skip
     u = terms["formation"] + terms["collision_position"] + terms["collision_velocity"] + terms["tracking"]
     return u, terms
 

@@ -1,20 +1,24 @@
-"""The stepping loop's batched form: K runs of one program stepped as one swarm, each run as if alone.
+"""The stepping loop's batched form: K runs stepped as one swarm, each run as if alone.
 
-``simulate_batch`` steps the runs of a study (a robustness study's placements and perceptions) in one
-array (``core.control.batch.BatchController``): one evaluation of eq. (57), one zero-order hold, one
-between-samples screen per period for the whole batch. Each run keeps its own recorder and checks
-(``core.sim.recorder.Recorder``), its own stop and its own length: a run that meets a barrier, or
-reaches its duration, leaves the batch and the others go on. A run's numbers are those of
-``core.sim.loop.Loop`` running it alone (ZOH), to the last bit: the batch test compares runs.csv.
+``simulate_batch`` steps the runs of a study (a robustness study's placements and perceptions, a
+sweep's parameter sets) in one array (``core.control.batch.BatchController``): one evaluation of
+eq. (57), one zero-order hold, one between-samples screen per period for the whole batch. Each run
+keeps its own parameters (gains, radii, eps, limits), its own plan (waypoints, storyboard, duration),
+its own graphs, recorder and checks (``core.sim.recorder.Recorder``), its own stop and its own length:
+a run that meets a barrier, or reaches its duration, leaves the batch and the others go on. A run's
+numbers are those of ``core.sim.loop.Loop`` running it alone (ZOH), to the last bit: the batch tests
+compare runs.csv and every recorded state.
 
-What can be batched (``batchable``): the crossing controller under ZOH (from the true state, or
-perceiving), no gain schedule, at most ``SMALL_SWARM`` robots a run; anything else runs alone.
+What can share a batch (``share_key``): the crossing controller under ZOH (from the true state, or
+perceiving), no gain schedule, at most ``SMALL_SWARM`` robots a run, and between runs the same control
+period and the same group sizes (the batch's rows and its zero-order hold); anything else runs alone.
+Perceiving runs must moreover share their parameters and limits (a robustness study's do).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 
 import numpy as np
 import numpy.typing as npt
@@ -44,45 +48,77 @@ class Member:
     perception: PerceivingController | None = None
 
 
-def batchable(scenario: Scenario) -> bool:
-    """Whether runs of ``scenario`` can share a batch: the crossing controller under ZOH, no gain schedule,
-    1..SMALL_SWARM robots."""
-    n = sum(g.size for g in scenario.groups)
-    return (
+def share_key(scenario: Scenario) -> Hashable | None:
+    """What runs must have in common to share a batch, or None when ``scenario`` cannot be batched at all.
+
+    None unless the crossing controller under ZOH, no gain schedule, 1..SMALL_SWARM robots. Otherwise the
+    control period (one zero-order hold for the batch) and the group sizes (the batch's rows: a run's
+    robots and their groups): runs with equal keys may share a batch whatever their parameters, graphs,
+    plans and durations.
+    """
+    sizes = tuple(g.size for g in scenario.groups)
+    if not (
         scenario.controller == "crossing" and scenario.integration.method == "zoh"
-        and scenario.gain_schedule is None and 0 < n <= SMALL_SWARM
-    )  # fmt: skip
+        and scenario.gain_schedule is None and 0 < sum(sizes) <= SMALL_SWARM
+    ):  # fmt: skip
+        return None
+    return (float(scenario.params.control_period), sizes)
+
+
+def batchable(scenario: Scenario) -> bool:
+    """Whether runs of ``scenario`` can be batched at all (``share_key`` is not None)."""
+    return share_key(scenario) is not None
+
+
+def _plan_key(scenario: Scenario) -> tuple:
+    """Runs with equal keys have the same desired trajectory (the same path, storyboard and formation
+    objects; equal copies count as different, which only costs a second evaluation of the plan)."""
+    return tuple((id(g.path), id(g.keys), g.formation.tobytes()) for g in scenario.groups)
 
 
 def simulate_batch(
     members: list[Member], *, record: bool = False, cancelled: Callable[[], bool] | None = None
 ) -> list[Run]:
-    """Step the members (runs of one program, each ``batchable`` and able to start) as one swarm.
+    """Step the members (each ``batchable`` and able to start, all with one ``share_key``) as one swarm.
 
     Args:
-        members: the runs; every one the same program but for its initial positions, every perception
-            with the same magnitudes.
+        members: the runs; each with its own parameters, graphs, plan and duration; perceiving members
+            with the same parameters, limits and perturbation magnitudes.
         record: False (the default): no timeline, the summary and measurements only (a study's runs);
             True: a temporary record each.
         cancelled: asked once a period; True ends every run still going ("cancelled").
 
     Returns:
         Each member's run, in order, as ``core.sim.loop.Loop`` would return it for that member alone.
+
+    Raises:
+        ValueError: members that cannot share a batch (``share_key`` None or different).
     """
     first = members[0].scenario
+    keys = {share_key(m.scenario) for m in members}
+    if None in keys or len(keys) > 1:
+        raise ValueError(f"these runs cannot share a batch (share_key: {sorted(map(str, keys))})")
     swarms = [Swarm.from_scenario(m.scenario) for m in members]
     swarm = swarms[0]
     n = swarm.n_robots
     controllers = [m.perception or CrossingController(m.scenario.params, swarms[i], m.scenario.robot)
                    for i, m in enumerate(members)]  # fmt: skip
-    batch = BatchController(first.params, swarm, controllers)
-    desired = DesiredTrajectory(first, swarm)
-    formation = None if desired.formation.static else desired.formation
+    batch = BatchController(swarm, controllers)
+    plans: dict[tuple, int] = {}
+    desireds: list[DesiredTrajectory] = []
+    plan_of: list[int] = []
+    for i, m in enumerate(members):
+        key = _plan_key(m.scenario)
+        if key not in plans:
+            plans[key] = len(desireds)
+            desireds.append(DesiredTrajectory(m.scenario, swarms[i]))
+        plan_of.append(plans[key])
+    formations = [None if d.formation.static else d.formation for d in desireds]
     ts = first.params.control_period
     recs = [Recorder(m.scenario, swarms[i], None if record else False) for i, m in enumerate(members)]
     steps = [m.scenario.n_steps for m in members]
     runs: list[Run | None] = [None] * len(members)
-    integrator = Zoh(first, controllers[0], desired.formation)
+    integrator = Zoh(first, controllers[0], desireds[0].formation)  # its label and remedy, for the stops
     groups = len(swarm.group_names)
 
     def end(m: int, stop: Stop | None) -> None:
@@ -91,21 +127,35 @@ def simulate_batch(
     def stop_at(m: int, t: float, err: BarrierError) -> None:
         end(m, barrier_stop(swarms[m], integrator, ts, t, err))
 
-    last_plan: dict[tuple[float, int], Plan] = {}
+    last_plan: dict[tuple[float, tuple[int, ...]], Plan] = {}
 
     def plan_at(t: float) -> Plan:
-        """The plan at t tiled over the alive runs (the same for every run), kept for the next call at t."""
-        k = len(batch.alive)
-        if (t, k) in last_plan:
-            return last_plan[t, k]
-        one = Plan.at(desired, t)
+        """The plan at t of the alive runs, each its own (``Plan.at`` once per distinct desired trajectory,
+        tiled when one is shared by all), kept for the next call at t."""
+        alive = tuple(batch.alive)
+        if (t, alive) in last_plan:
+            return last_plan[t, alive]
+        used = sorted({plan_of[m] for m in alive})
+        at = {d: Plan.at(desireds[d], t) for d in used}
+        if len(used) == 1:
+            one, k = at[used[0]], len(alive)
 
-        def tile(x: Array | None) -> Array | None:
-            return None if x is None else np.tile(x, (k, 1))
+            def tile(x: Array | None) -> Array | None:
+                return None if x is None else np.tile(x, (k, 1))
 
+            plan = Plan(t, tile(one.z_d), tile(one.v_d), tile(one.u_d), tile(one.sigma), tile(one.sigma_dot))
+        else:
+
+            def stack(field: str) -> Array:
+                return np.concatenate([getattr(at[plan_of[m]], field) for m in alive])
+
+            moving = any(at[d].sigma_dot is not None for d in used)  # a still one's sigmadot is zero: v - 0 is v
+            rates = [at[plan_of[m]].sigma_dot for m in alive]
+            sigma_dot = np.concatenate([np.zeros((n, 2)) if r is None else r for r in rates]) if moving else None
+            plan = Plan(t, stack("z_d"), stack("v_d"), stack("u_d"), stack("sigma"), sigma_dot)
         last_plan.clear()
-        last_plan[t, k] = Plan(t, tile(one.z_d), tile(one.v_d), tile(one.u_d), tile(one.sigma), tile(one.sigma_dot))
-        return last_plan[t, k]
+        last_plan[t, alive] = plan
+        return plan
 
     def evaluate(k: int, z: Array, v: Array) -> tuple[Array, Array, dict[int, ControlOutput], dict[int, BarrierError]]:
         """The outputs at state k; the failed runs leave the batch (z, v returned for the rest)."""
@@ -160,7 +210,7 @@ def simulate_batch(
             if not batch.alive:
                 break
         u = np.concatenate([outs[m].u for m in batch.alive])
-        over = _screen(batch, z, v, u, outs, formation, t, ts)
+        over = _screen(batch, z, v, u, outs, [formations[plan_of[m]] for m in batch.alive], t, ts)
         if over:
             for m, err in over.items():
                 stop_at(m, t + err.tau if err.tau is not None else (k + 1) * ts, err)
@@ -211,17 +261,21 @@ def _keep(batch: BatchController, z: Array, v: Array, n: int, members: list[int]
     return z[rows], v[rows]
 
 
-def _screen(batch: BatchController, z: Array, v: Array, u: Array, outs: dict[int, ControlOutput], formation,
+def _screen(batch: BatchController, z: Array, v: Array, u: Array, outs: dict[int, ControlOutput], formations: list,
             t: float, ts: float) -> dict[int, BarrierError]:  # fmt: skip
     """The between-samples check of every run (``core.sim.loop.Zoh.advance``): screened for the batch at once,
-    and judged by the alone check (``between_samples.check_period``) for the runs that may meet a barrier."""
-    p, n = batch.params, batch.n
+    and judged by the alone check (``between_samples.check_period``) for the runs that may meet a barrier.
+    ``formations``: each alive run's sigma(t) (None: static)."""
+    n = batch.n
     alive = batch.alive
+    each = [batch.member_params[m] for m in alive]
+    collision_distance = np.array([p.collision_distance for p in each])
+    epsilon = np.array([p.epsilon for p in each])
     k = len(alive)
     maybe = np.zeros(k, bool)
     if n >= 2:
         reach = ts * np.hypot(v[:, 0], v[:, 1]) + 0.5 * ts**2 * np.hypot(u[:, 0], u[:, 1])
-        radius = p.collision_distance + 2.0 * reach.reshape(k, n).max(axis=1)
+        radius = collision_distance + 2.0 * reach.reshape(k, n).max(axis=1)
         closest = np.array([outs[m].nearest[0] for m in alive])
         search = np.flatnonzero(~(radius < closest * (1.0 - 1e-9)))
         if search.size:
@@ -229,28 +283,28 @@ def _screen(batch: BatchController, z: Array, v: Array, u: Array, outs: dict[int
             base = np.repeat(search * n, i0.size)
             ib, jb = np.tile(i0, search.size) + base, np.tile(j0, search.size) + base
             dist, _ = between_samples.closest_approach(z[jb] - z[ib], v[jb] - v[ib], 0.5 * (u[jb] - u[ib]), ts)
-            maybe[search] = dist.reshape(search.size, -1).min(axis=1) <= p.collision_distance
-    if formation is not None and formation.moving_within(t, ts):
-        maybe[:] = True
-    else:
+            maybe[search] = dist.reshape(search.size, -1).min(axis=1) <= collision_distance[search]
+    moving = np.array([f is not None and f.moving_within(t, ts) for f in formations], bool)
+    maybe |= moving  # sigma moves within the period: the alone check follows it
+    if not moving.all():
         mix = np.concatenate([outs[m].mixup for m in alive])
         rate = np.concatenate([outs[m].mixup_rate for m in alive])
         _, values = between_samples.swept_mixup_values(mix, rate, np.asarray(batch.laplacian @ u), ts)
-        maybe |= values.max(axis=0).reshape(k, -1).max(axis=1) >= p.epsilon
+        maybe |= values.max(axis=0).reshape(k, -1).max(axis=1) >= epsilon
     found: dict[int, BarrierError] = {}
     for a in np.flatnonzero(maybe).tolist():
-        m, rows = alive[a], slice(a * n, (a + 1) * n)
+        m, rows, p = alive[a], slice(a * n, (a + 1) * n), each[a]
         out = outs[m]
         try:
             between_samples.check_period(
                 z[rows], v[rows], out.u, ts,
                 collision_distance=p.collision_distance, mix=out.mixup, laplacian=batch.members[m].laplacian,
                 mix_rate=out.mixup_rate, epsilon=p.epsilon, tree=scipy.spatial.cKDTree(z[rows]),
-                closest=out.nearest[0], formation=formation, t=t,
+                closest=out.nearest[0], formation=formations[a], t=t,
             )  # fmt: skip
         except BarrierError as err:
             found[m] = err
     return found
 
 
-__all__ = ["Member", "batchable", "simulate_batch"]
+__all__ = ["Member", "batchable", "share_key", "simulate_batch"]

@@ -21,8 +21,13 @@ def in_range(pairs: Pairs, *, safe_radius: float) -> npt.NDArray[np.bool_]:
 
 def coefficient(dist: Array, *, safe_radius: float, robot_radius: float) -> Array:
     """c^z of eq. (32): (R_safe^2 - L^2) / (L^2 - (2r)^2)^3, (P,). Requires 2r < L."""
+    return coefficient_sq(dist, safe_radius**2, (2.0 * robot_radius) ** 2)
+
+
+def coefficient_sq(dist: Array, safe_sq: float | Array, two_r_sq: float | Array) -> Array:
+    """c^z of eq. (32) from R_safe^2 and (2r)^2: numbers, or (P,) arrays (each pair's run's own, in a batch)."""
     dist_sq = dist * dist
-    return (safe_radius**2 - dist_sq) / (dist_sq - (2.0 * robot_radius) ** 2) ** 3
+    return (safe_sq - dist_sq) / (dist_sq - two_r_sq) ** 3
 
 
 def cost(pairs: Pairs, *, safe_radius: float, robot_radius: float, c2z: float) -> float:
@@ -51,6 +56,11 @@ def force(n: int, pairs: Pairs, *, safe_radius: float, robot_radius: float, c2z:
         pairs: the pairs in N^z (L < R_safe), all with L > 2r.
     """
     c = coefficient(pairs.dist, safe_radius=safe_radius, robot_radius=robot_radius)
+    return force_of(n, pairs, c, c2z)
+
+
+def force_of(n: int, pairs: Pairs, c: Array, c2z: float | Array) -> Array:
+    """Eq. (31) from the pairs' c^z: c2z a number, or (P,) one per pair (a batch's runs' own gains)."""
     # z_i - z_j = -d for the pair (i, j).
     return scatter_pair_force(n, pairs, -(c2z * c)[:, None] * pairs.d)
 

@@ -39,14 +39,14 @@ class Cone:
     rel_vel: Array
 
 
-def cone(d: Array, dist: Array, rel_vel: Array, *, safe_radius: float) -> Cone:
+def cone(d: Array, dist: Array, rel_vel: Array, *, safe_radius: float | Array) -> Cone:
     """Active set and tangent choice of eqs. (35)-(39).
 
     Args:
         d: (P, 2) z_j - z_i, m.
         dist: (P,) ||d||, m.
         rel_vel: (P, 2) v_i - v_j, m/s.
-        safe_radius: R_safe, m.
+        safe_radius: R_safe, m: a number, or (P,) one per pair (a batch's runs' own).
 
     Returns:
         The cone geometry of each pair. Only approaching pairs (d . v > 0) can be active, so the
@@ -63,6 +63,7 @@ def cone(d: Array, dist: Array, rel_vel: Array, *, safe_radius: float) -> Cone:
         else:
             d_a, v_a = np.take(d, approaching, axis=0), np.take(rel_vel, approaching, axis=0)
             dist_a, dot_a = dist[approaching], dot[approaching]
+            safe_radius = _at(safe_radius, approaching)
         outside = dist_a >= safe_radius
         sin_beta = np.where(outside, safe_radius / np.where(outside, dist_a, 1.0), 1.0)
         cos_beta = np.sqrt(np.maximum(0.0, 1.0 - sin_beta * sin_beta))
@@ -95,8 +96,13 @@ def preferred_velocity(geometry: Cone) -> Array:
 
 def coefficient(dist: Array, *, sense_radius: float, robot_radius: float) -> Array:
     """c^v of eq. (52): (R_sense^2 - L^2)^2 / (L^2 - (2r)^2)^2, (P,)."""
+    return coefficient_sq(dist, sense_radius**2, (2.0 * robot_radius) ** 2)
+
+
+def coefficient_sq(dist: Array, sense_sq: float | Array, two_r_sq: float | Array) -> Array:
+    """c^v of eq. (52) from R_sense^2 and (2r)^2: numbers, or (P,) arrays (each pair's run's own, in a batch)."""
     dist_sq = dist * dist
-    return (sense_radius**2 - dist_sq) ** 2 / (dist_sq - (2.0 * robot_radius) ** 2) ** 2
+    return (sense_sq - dist_sq) ** 2 / (dist_sq - two_r_sq) ** 2
 
 
 def cost(pairs: Pairs, geometry: Cone, *, sense_radius: float, robot_radius: float, c2v: float) -> float:
@@ -118,13 +124,25 @@ def force(n: int, pairs: Pairs, geometry: Cone, *, sense_radius: float, robot_ra
         pairs: cross-group pairs with L < R_sense, all with L > 2r.
         geometry: their cone, from ``cone``.
     """
+    return force_of(n, pairs, geometry, sense_sq=sense_radius**2, two_r_sq=(2.0 * robot_radius) ** 2, c2v=c2v)
+
+
+def force_of(
+    n: int, pairs: Pairs, geometry: Cone, *, sense_sq: float | Array, two_r_sq: float | Array, c2v: float | Array
+) -> Array:
+    """Eq. (51) from R_sense^2, (2r)^2 and c2v: numbers, or (P,) arrays one per pair (a batch's runs' own)."""
     active = np.flatnonzero(geometry.active)
     tangent = np.take(geometry.tangent, active, axis=0)
     rel_vel = np.take(geometry.rel_vel, active, axis=0)
     along = tangent[:, 0] * rel_vel[:, 0] + tangent[:, 1] * rel_vel[:, 1]
     residual = rel_vel - along[:, None] * tangent  # v_ij,kl - v^pref on the active pairs alone
-    c = coefficient(pairs.dist[active], sense_radius=sense_radius, robot_radius=robot_radius)
-    return scatter_pair_force(n, pairs.select(active), -(c2v * c)[:, None] * residual)
+    c = coefficient_sq(pairs.dist[active], _at(sense_sq, active), _at(two_r_sq, active))
+    return scatter_pair_force(n, pairs.select(active), -(_at(c2v, active) * c)[:, None] * residual)
+
+
+def _at(value: float | Array, keep: npt.NDArray[np.int64]) -> float | Array:
+    """A number as it is; a per-pair array at the pairs kept."""
+    return value[keep] if isinstance(value, np.ndarray) else value
 
 
 def grad(n: int, pairs: Pairs, geometry: Cone, *, sense_radius: float, robot_radius: float, c2v: float) -> Array:
