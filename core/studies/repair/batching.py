@@ -25,9 +25,10 @@ from typing import Any
 
 from core.files import scenario_file
 from core.model.scenario import Integration, Scenario
+from core.sim.batch import share_key
 from core.studies.repair.changes import Candidate, is_rate, lever_of
 from core.studies.repair.report import Tried
-from core.studies.repair.verify import share_key, verify, verify_batch
+from core.studies.repair.verify import verify, verify_batch
 from core.studies.runner import Runner
 
 

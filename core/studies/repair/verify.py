@@ -4,9 +4,8 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
-from collections.abc import Hashable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -16,6 +15,7 @@ from core.checks.dynamic import FLAG_ORDER
 from core.checks.summary import outcome, summarize
 from core.files import scenario_file
 from core.model.scenario import Integration, Scenario
+from core.sim.batch import Member, share_key, simulate_batch
 from core.sim.stepper import SimulationRefused, check_can_simulate, simulate
 from core.studies.repair.explain import shortfall, what_broke
 
@@ -100,10 +100,9 @@ def verify_batch(
     other modes of those that hold in it run alone: each verdict the one ``verify`` gives that document, apart
     from ``wall_s`` (the batch's time shared evenly, plus the candidate's own runs alone).
 
-    The documents must share one ``share_key`` in the first mode (``core.studies.repair.batching``); those
-    that do not, or cannot start, are verified as ``verify`` would (alone, or refused).
+    The documents must share one ``core.sim.batch.share_key`` in the first mode; else each is verified alone, as
+    ``verify`` does (one that cannot start: refused).
     """
-    from core.sim.batch import Member, simulate_batch
     start = time.perf_counter()
     verdicts: list[Verdict | None] = [None] * len(documents)
     first = Integration(**modes[0])
@@ -212,21 +211,6 @@ def judge(run, label: str, allowed: Sequence[str], where) -> tuple[dict[str, Any
         "shortfall": shortfall(summary, broke),
     }  # fmt: skip
     return result, "fix" if ok else "fails"
-
-
-def share_key(scenario: Scenario) -> Hashable | None:
-    """``core.sim.batch.share_key``: equal keys may share a batch; None: the program runs alone.
-
-    Until ``core.sim.batch`` has it, a stand-in that batches only identical programs (any two candidates of a
-    search differ, so every candidate then runs alone)."""
-    import core.sim.batch as sim_batch
-
-    key = getattr(sim_batch, "share_key", None)
-    if key is not None:
-        return key(scenario)
-    if not sim_batch.batchable(scenario):
-        return None
-    return json.dumps(scenario_file.to_document(scenario), sort_keys=True)
 
 
 class Positions:

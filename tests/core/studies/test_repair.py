@@ -215,9 +215,13 @@ def test_repair_on_a_dask_local_cluster():
     assert report.best is not None and report.best.duration == sc.duration + 5.0
 
 
-def test_cancel_stops_the_search_without_waiting_for_the_runs_in_flight():
+@pytest.mark.parametrize("batch", [1, None])
+def test_cancel_stops_the_search_without_waiting_for_the_runs_in_flight(batch):
+    """One run a simulation and in batches (the default): a batch's results come together, so the cancel,
+    asked at the first result, comes after a whole batch's; the pairs are never reached."""
     sc = scenario_file.scenario_from_data(impossible_document())
     asked: list[float] = []
+    total: list[int] = []
     before = {p.pid for p in multiprocessing.active_children()}
 
     def cancelled() -> bool:
@@ -226,13 +230,15 @@ def test_cancel_stops_the_search_without_waiting_for_the_runs_in_flight():
     def on_result(item, done, queued):
         if not asked:
             asked.append(time.perf_counter())
+            total.append(queued)
 
-    report = repair.repair(sc, budget=120, workers=2, on_result=on_result, cancelled=cancelled)
+    report = repair.repair(sc, budget=120, workers=2, on_result=on_result, cancelled=cancelled, batch=batch)
     stopped = time.perf_counter() - asked[0]
     assert report.cancelled and stopped < 3.0, stopped
     left = [p.pid for p in multiprocessing.active_children() if p.pid not in before]
     assert not left, f"worker processes {left} still run after the cancelled search returned"
-    assert len(report.tried) < 10 and sum(report.untried.values()) > 0
+    most = 10 if batch == 1 else total[0]  # batched: the batches in flight may all have finished by the cancel
+    assert len(report.tried) < most and report.untried.get("combinations"), (len(report.tried), report.untried)
     assert "cancelled after" in repair.format_report(report)
 
 

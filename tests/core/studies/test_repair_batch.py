@@ -7,9 +7,10 @@ import dataclasses
 
 from core.files import scenario_file
 from core.model.scenario import Integration
+from core.sim.batch import share_key
 from core.studies import repair
 from core.studies.repair.changes import Candidate, Change
-from core.studies.repair.verify import share_key, verify, verify_batch
+from core.studies.repair.verify import verify, verify_batch
 from tests.core.studies.test_repair import crossing_document
 
 
@@ -35,7 +36,7 @@ def test_a_batch_gives_each_candidate_the_verdict_it_gets_alone():
     modes = [{"method": "zoh", "substeps": 1}, {"method": "rk4", "substeps": 2}]  # the fix is run in RK4 too
     zoh = Integration(method="zoh", substeps=1)
     keys = {share_key(dataclasses.replace(scenario_file.scenario_from_data(d), integration=zoh)) for d in documents}
-    assert None not in keys
+    assert len(keys) == 1 and None not in keys  # one batch: every candidate's ZOH run stepped together
     allowed: list[str] = []
     batched = verify_batch(documents, modes, allowed, deadline=float("inf"))
     alone = [verify(d, modes, allowed, float("inf")) for d in documents]
