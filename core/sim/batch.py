@@ -42,10 +42,13 @@ Array = npt.NDArray[np.float64]
 
 @dataclasses.dataclass
 class Member:
-    """One run of a batch: its scenario as run (its placement drawn) and its perception (None: exact)."""
+    """One run of a batch: its scenario as run (its placement drawn), its perception (None: exact) and what is
+    called with (t, z) at each state it records, as ``simulate``'s ``on_step`` sees them (repair keeps the
+    positions to say where a run broke)."""
 
     scenario: Scenario
     perception: PerceivingController | None = None
+    on_state: Callable[[float, Array], None] | None = None
 
 
 def share_key(scenario: Scenario) -> Hashable | None:
@@ -198,6 +201,8 @@ def simulate_batch(
             rows = slice(a * n, (a + 1) * n)
             z_d, v_d, u_d = desired_rows[a]
             recs[m].add_state(t, z[rows], v[rows], z_d, v_d, u_d, outs[m], measured[a])
+            if members[m].on_state is not None:
+                members[m].on_state(t, z[rows])
         if cancelled is not None and cancelled():
             for m in batch.alive:
                 end(m, Stop("cancelled", t, "", [], float("nan"), f"cancelled at t = {t:.6g} s"))

@@ -132,13 +132,14 @@ def verify_batch(
         batch.append((i, scenario))
     own: dict[int, float] = {}
     if batch:
+        tracks = [Positions() for _ in batch]
         runs = simulate_batch(
-            [Member(dataclasses.replace(sc, integration=first)) for _, sc in batch], record=True,
-            cancelled=lambda: time.time() >= deadline,
+            [Member(dataclasses.replace(sc, integration=first), on_state=track.keep) for (_, sc), track
+             in zip(batch, tracks, strict=True)], cancelled=lambda: time.time() >= deadline,
         )  # fmt: skip
         shared = (time.perf_counter() - start) / len(batch)
-        for (i, scenario), run in zip(batch, runs, strict=True):
-            result, status = judge(run, label, allowed, recorded_positions(run))
+        for (i, scenario), run, track in zip(batch, runs, tracks, strict=True):
+            result, status = judge(run, label, allowed, track.where(run.swarm))
             run.close()
             results = [result]
             mine = time.perf_counter()
@@ -224,11 +225,15 @@ class Positions:
         """The run's per-step callback: keeps the positions; False (stop) once ``deadline`` has passed."""
 
         def on_step(info) -> bool:
-            self.t.append(float(info.t))
-            self.z.append(np.asarray(info.z, dtype=np.float32))
+            self.keep(info.t, info.z)
             return info.k % STEP_CHECK != 0 or time.time() < deadline
 
         return on_step
+
+    def keep(self, t: float, z) -> None:
+        """State t's positions kept (a batched run's ``core.sim.batch.Member.on_state``)."""
+        self.t.append(float(t))
+        self.z.append(np.asarray(z, dtype=np.float32))
 
     def where(self, swarm):
         """``(t, robot ids) -> [x, y]``: the middle of those robots at the step nearest t, m (None unknown)."""
@@ -242,16 +247,6 @@ class Positions:
             return [round(float(x), 3) for x in self.z[k][mine].astype(np.float64).mean(axis=0)]
 
         return at
-
-
-def recorded_positions(run):
-    """``Positions.where`` of a run from its record (a batched run keeps one: ``simulate_batch(record=True)``):
-    the same float32 positions at the same states, so the same answer."""
-    track = Positions()
-    if run.n_states:
-        track.t = [float(t) for t in run.t]
-        track.z = list(np.asarray(run.z, dtype=np.float32))
-    return track.where(run.swarm)
 
 
 def verification_modes(scenario: Scenario, fine: int | None = None) -> list[dict[str, Any]]:
