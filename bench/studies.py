@@ -4,6 +4,7 @@
     python bench/studies.py --batch 20 --rounds 2    # a given batch size, each pair timed twice
     python bench/studies.py --runs 10 --workers 1    # a quicker look
     python bench/studies.py --designer-only          # the designer's Robustness tab alone
+    python bench/studies.py --sweep-only --rounds 3  # the README's sweep of simulation1 alone
 
 Each figure is one whole ``massgame`` process (start-up included) timed from outside with
 ``time.perf_counter`` (and its CPU time, its workers' included, from ``getrusage``: the fairer figure
@@ -11,9 +12,10 @@ on a loaded machine), the ``--batch 1`` command and the batched one in turn (1, 
 ``--rounds``), so that the ratio is taken in the same sitting; the median of each is printed with the
 ratio of the medians. The batched run's ``runs.csv`` is compared with ``--batch 1``'s apart from the
 columns starting with ``wall`` (the acceptance of issue 25): the ``same runs.csv`` column says yes or
-no. The figures wired so far: ``robustness`` on the command line, and the designer's Robustness tab
-(in this process on a real viser server: from the Run click to the table, one run a simulation
-against the default batch, the rows compared); ``sweep`` and ``repair`` have no ``--batch`` yet.
+no. The figures wired so far: ``robustness`` and the README's ``sweep`` of simulation1 (20 combinations
+of R_safe and R_sense; sweep.csv compared, its rows sorted by the combination) on the command line, and
+the designer's Robustness tab (in this process on a real viser server: from the Run click to the table,
+one run a simulation against the default batch, the rows compared); ``repair`` has no ``--batch`` here.
 """
 
 from __future__ import annotations
@@ -35,6 +37,8 @@ from bench.common import machine_line  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBUSTNESS = ["robustness", "scenarios/experiment.json", "--seed", "11", "--placement", "0.01", "--sense-pos", "0.005"]
+SWEEP = ["sweep", "scenarios/simulation1.json", "--vary", "safe_radius=0.30:0.50:5", "--vary", "sense_radius=1,2,5,10"]
+"""The README's sweep (docs/sweeps.md's worked example)."""
 
 
 def massgame() -> list[str]:
@@ -45,6 +49,25 @@ def massgame() -> list[str]:
 def without_wall(path: Path) -> list[dict[str, str]]:
     with open(path, newline="") as f:
         return [{k: v for k, v in row.items() if not k.startswith("wall")} for row in csv.DictReader(f)]
+
+
+def sorted_rows(path: Path, names: tuple[str, ...]) -> list[dict[str, str]]:
+    """A CSV's rows without the ``wall`` columns, sorted by the named columns (a sweep's rows come as they finish)."""
+    return sorted(without_wall(path), key=lambda r: tuple(float(r[n]) for n in names))
+
+
+def in_turn(one_cmd: list[str], many_cmd: list[str], folders: tuple[Path, Path], rounds: int):
+    """Both commands timed in turn ``rounds`` times: the medians (wall, CPU) of each."""
+    ones, manys = [], []
+    for _ in range(rounds):
+        for folder in folders:
+            shutil.rmtree(folder, ignore_errors=True)
+        ones.append(timed(one_cmd))
+        manys.append(timed(many_cmd))
+        print(f"  round: --batch 1 {ones[-1][0]:.1f} s wall {ones[-1][1]:.1f} s CPU, batched {manys[-1][0]:.1f} s "
+              f"wall {manys[-1][1]:.1f} s CPU", file=sys.stderr, flush=True)  # fmt: skip
+    return ((statistics.median(w for w, _ in ones), statistics.median(c for _, c in ones)),
+            (statistics.median(w for w, _ in manys), statistics.median(c for _, c in manys)))  # fmt: skip
 
 
 def timed(command: list[str]) -> tuple[float, float]:
@@ -65,21 +88,27 @@ def robustness(runs: int, batch: str, workers: int | None, rounds: int, scratch:
     one_out, many_out = scratch / "batch-1", scratch / "batched"
     one_cmd = [*base, "--batch", "1", "--out", str(one_out)]
     many_cmd = [*base, *([] if batch == "default" else ["--batch", batch]), "--out", str(many_out)]
-    ones, manys = [], []
-    for _ in range(rounds):
-        for folder in (one_out, many_out):
-            shutil.rmtree(folder, ignore_errors=True)
-        ones.append(timed(one_cmd))
-        manys.append(timed(many_cmd))
-        print(f"  round: --batch 1 {ones[-1][0]:.1f} s wall {ones[-1][1]:.1f} s CPU, batched {manys[-1][0]:.1f} s "
-              f"wall {manys[-1][1]:.1f} s CPU", file=sys.stderr, flush=True)  # fmt: skip
+    (one, one_cpu), (many, many_cpu) = in_turn(one_cmd, many_cmd, (one_out, many_out), rounds)
     same = without_wall(one_out / "runs.csv") == without_wall(many_out / "runs.csv")
-    one, many = (statistics.median(w for w, _ in ones), statistics.median(w for w, _ in manys))
-    one_cpu, many_cpu = (statistics.median(c for _, c in ones), statistics.median(c for _, c in manys))
     shown = "default (core.studies.work.default_batch)" if batch == "default" else batch
     return (f"| robustness experiment, {runs} runs, placement 1 cm, sensing 5 mm, seed 11 | {shown} | "
             f"{one:.1f} s ({one_cpu:.1f} s CPU) | {many:.1f} s ({many_cpu:.1f} s CPU) | {one / many:.2f}x "
             f"({one_cpu / many_cpu:.2f}x CPU) | 8x | {'yes' if same else 'NO'} |")  # fmt: skip
+
+
+def sweep(batch: str, workers: int | None, rounds: int, scratch: Path) -> str:
+    """One table row: the README's sweep of simulation1, ``--batch 1`` against ``--batch batch`` (or the default)."""
+    base = [*massgame(), *SWEEP] + ([] if workers is None else ["--workers", str(workers)])
+    one_out, many_out = scratch / "sweep-1", scratch / "sweep-batched"
+    one_cmd = [*base, "--batch", "1", "--out", str(one_out)]
+    many_cmd = [*base, *([] if batch == "default" else ["--batch", batch]), "--out", str(many_out)]
+    (one, one_cpu), (many, many_cpu) = in_turn(one_cmd, many_cmd, (one_out, many_out), rounds)
+    names = ("safe_radius", "sense_radius")
+    same = sorted_rows(one_out / "sweep.csv", names) == sorted_rows(many_out / "sweep.csv", names)
+    shown = "default (core.studies.work.default_batch)" if batch == "default" else batch
+    return (f"| sweep simulation1, safe_radius 0.30:0.50:5 x sense_radius 1,2,5,10 (20 runs) | {shown} | "
+            f"{one:.1f} s ({one_cpu:.1f} s CPU) | {many:.1f} s ({many_cpu:.1f} s CPU) | {one / many:.2f}x "
+            f"({one_cpu / many_cpu:.2f}x CPU) | 4x | {'yes' if same else 'NO'} (sweep.csv) |")  # fmt: skip
 
 
 def designer_robustness(runs: int, rounds: int, scratch: Path) -> str:
@@ -144,14 +173,18 @@ def main() -> int:
     parser.add_argument("--rounds", type=int, default=1, help="times each command is run, in turn (default 1)")
     parser.add_argument("--designer-runs", type=int, default=10, help="the Robustness tab's runs (default 10)")
     parser.add_argument("--designer-only", action="store_true", help="only the designer's Robustness tab")
+    parser.add_argument("--sweep-only", action="store_true", help="only the README's sweep of simulation1")
     args = parser.parse_args()
     print(machine_line())
     print("| study | batch | --batch 1 | batched | ratio | target | same runs.csv |")
     print("|---|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory(prefix="bench-studies-") as tmp:
-        if not args.designer_only:
+        if not args.designer_only and not args.sweep_only:
             print(robustness(args.runs, args.batch, args.workers, args.rounds, Path(tmp)), flush=True)
-        print(designer_robustness(args.designer_runs, args.rounds, Path(tmp)), flush=True)
+        if not args.designer_only:
+            print(sweep(args.batch, args.workers, args.rounds, Path(tmp)), flush=True)
+        if not args.sweep_only:
+            print(designer_robustness(args.designer_runs, args.rounds, Path(tmp)), flush=True)
     return 0
 
 

@@ -73,7 +73,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             open_runner(cpu_workers(args.workers), dask=args.dask) as runner,
             tqdm(total=len(todo), unit="run", file=sys.stderr, disable=None) as bar,
         ):
-            for row in runner.results(sweep.run_combination, document, todo):
+            batch = args.batch or work.default_batch(scenario, len(todo), runner.window)
+            chosen = "--batch" if args.batch else "core.studies.work.default_batch"
+            print(f"batch: {batch} run(s) a simulation ({chosen})", file=sys.stderr)
+            for row in runner.results(sweep.TASK, document, todo, batch=batch):
                 results.append(row)
                 finished += 1
                 bar.update(1)
@@ -261,6 +264,10 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                        help="simulate every combination of parameter values; sweep.csv and sweep.png")  # fmt: skip
     p.add_argument("--vary", action="append", required=True, metavar="NAME=START:STOP:COUNT|A,B,C",
                    help="a parameter and its values (repeatable): any of the scenario's params")  # fmt: skip
+    p.add_argument("--batch", type=COUNT, metavar="N",
+                   help="step up to N combinations as one swarm in one simulation (1: one run a simulation; "
+                   "default: from the runs' size, core.studies.work.default_batch); sweep.csv is the same apart "
+                   "from wall_s")  # fmt: skip
     p.add_argument("--out", required=True, type=out_folder,
                    help="output folder (a rerun with the same folder skips what is done)")  # fmt: skip
     p.set_defaults(func=cmd_sweep)

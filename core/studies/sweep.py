@@ -2,7 +2,9 @@
 
 The paper chose R_safe and R_sense "by trial and error"; a sweep answers which radii and gains keep
 the formation (6), avoid collisions (7) and still converge (8) for a given program. Its runs go through
-the study runner (``core.studies.runner``): ``runner.results(run_combination, document, combinations)``.
+the study runner (``core.studies.runner``): ``runner.results(TASK, document, combinations, batch=N)``, with
+``batch`` > 1 the combinations that can share a batch stepped as one swarm (``core.sim.batch``), the
+same rows apart from ``wall_s``.
 """
 
 from __future__ import annotations
@@ -22,7 +24,9 @@ from core.checks.conditions import verdicts
 from core.checks.summary import summarize
 from core.files import scenario_file
 from core.model.params import Params
-from core.sim.stepper import SimulationRefused, simulate
+from core.model.scenario import Scenario
+from core.results.run import Run
+from core.sim.stepper import SimulationRefused, check_can_simulate, simulate
 from core.studies.compare import metrics
 
 PARAMETERS: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Params))
@@ -85,15 +89,36 @@ def key_of(combo: dict[str, float]) -> tuple[tuple[str, str], ...]:
 def run_combination(document: dict[str, Any], combo: dict[str, float]) -> dict[str, Any]:
     """Simulate the scenario document with these parameter values; one result row (picklable in and out)."""
     start = time.perf_counter()
-    doc = {**document, "params": {**document["params"], **combo}}
-    row: dict[str, Any] = dict(combo)
     try:
-        scenario = scenario_file.scenario_from_data(doc)
+        scenario = combination_scenario(document, combo)
         run = simulate(scenario, record=False)  # the summary only: a sweep keeps no timelines
     except (SimulationRefused, ValueError) as err:
-        row.update({c: "" for c in RESULT_COLUMNS})
-        row.update(stop=f"refused: {err}", all_hold=False, wall_s=round(time.perf_counter() - start, 3))
-        return row
+        return refused_row(combo, err, time.perf_counter() - start)
+    return result_row(combo, run, time.perf_counter() - start)
+
+
+def combination_scenario(document: dict[str, Any], combo: dict[str, float]) -> Scenario:
+    """The program with the combination's parameter values.
+
+    Raises:
+        ValueError: a value out of its range; SimulationRefused: the program with it cannot start (A1, A2).
+    """
+    scenario = scenario_file.scenario_from_data({**document, "params": {**document["params"], **combo}})
+    check_can_simulate(scenario)
+    return scenario
+
+
+def refused_row(combo: dict[str, float], err: Exception, wall: float) -> dict[str, Any]:
+    """The row of a combination that could not run."""
+    row: dict[str, Any] = dict(combo)
+    row.update({c: "" for c in RESULT_COLUMNS})
+    row.update(stop=f"refused: {err}", all_hold=False, wall_s=round(wall, 3))
+    return row
+
+
+def result_row(combo: dict[str, float], run: Run, wall: float) -> dict[str, Any]:
+    """The row of a combination's run."""
+    row: dict[str, Any] = dict(combo)
     summary = summarize(run)
     found = metrics(run, summary)
     held = verdicts(summary)
@@ -108,9 +133,49 @@ def run_combination(document: dict[str, Any], combo: dict[str, float]) -> dict[s
         all_hold=held.all_hold,
         stop="" if run.stop is None else run.stop.condition or run.stop.reason,
         flags=" ".join(sorted({f["check"] for f in summary["flags"]})),
-        wall_s=round(time.perf_counter() - start, 3),
+        wall_s=round(wall, 3),
     )
     return row
+
+
+class CombinationTask:
+    """A sweep's study task (``core.studies.runner``): ``task(document, combo)`` is ``run_combination``, and
+    ``task.batch(document, combos)`` the same rows with the combinations that can share a batch
+    (``core.sim.batch.share_key``) stepped as one swarm each, apart from ``wall_s`` (the chunk's wall
+    time shared evenly). The runner sends chunks to ``batch`` when it is asked for ``batch`` > 1."""
+
+    def __call__(self, document: dict[str, Any], combo: dict[str, float]) -> dict[str, Any]:
+        return run_combination(document, combo)
+
+    def batch(self, document: dict[str, Any], combos: list[dict[str, float]]) -> list[dict[str, Any]]:
+        from core.sim.batch import Member, share_key, simulate_batch
+
+        start = time.perf_counter()
+        rows: dict[int, dict[str, Any]] = {}
+        shared: dict[Any, list[tuple[int, Scenario]]] = {}
+        for k, combo in enumerate(combos):
+            try:
+                scenario = combination_scenario(document, combo)
+            except (SimulationRefused, ValueError) as err:
+                rows[k] = refused_row(combo, err, 0.0)
+                continue
+            key = share_key(scenario)
+            if key is None:
+                rows[k] = run_combination(document, combo)
+            else:
+                shared.setdefault(key, []).append((k, scenario))
+        for members in shared.values():
+            runs = simulate_batch([Member(scenario) for _, scenario in members])
+            for (k, _), run in zip(members, runs, strict=True):
+                rows[k] = result_row(combos[k], run, 0.0)
+        wall = round((time.perf_counter() - start) / max(len(combos), 1), 3)
+        for row in rows.values():
+            row["wall_s"] = wall
+        return [rows[k] for k in range(len(combos))]
+
+
+TASK = CombinationTask()
+"""The sweep's task, for ``runner.results(TASK, document, combos, batch=N)``."""
 
 
 def read_done(path: Path, names: list[str]) -> tuple[list[dict[str, str]], set]:

@@ -55,3 +55,29 @@ def test_sweep_on_a_dask_local_cluster(tmp_path):
 def test_bad_vary_on_the_command_line_exits_2(tmp_path, capsys):
     assert main(["sweep", str(crossing_file(tmp_path)), "--vary", "gain=1,2", "--out", str(tmp_path / "x")]) == 2
     assert "unknown parameter 'gain'" in capsys.readouterr().err
+
+
+def test_batched_sweep_writes_the_sweep_csv_of_one_run_a_simulation(tmp_path, capsys):
+    """``--batch 3`` (two worker processes, and a Dask worker) against ``--batch 1``: the same sweep.csv apart
+    from wall_s, and the batch said on stderr."""
+    program = crossing_file(tmp_path)
+
+    def sweep_csv(name: str, *extra: str) -> list[dict[str, str]]:
+        out = tmp_path / name
+        assert main(["sweep", str(program), "--vary", "safe_radius=0.3,0.35,0.4", "--vary", "c3z=0.005,0.02",
+                     "--out", str(out), *extra]) == 0  # fmt: skip
+        rows = sorted(rows_of(out / "sweep.csv"), key=lambda r: (r["safe_radius"], r["c3z"]))
+        return [{k: v for k, v in r.items() if not k.startswith("wall")} for r in rows]
+
+    one = sweep_csv("one", "--batch", "1", "--workers", "1")
+    assert "batch: 1 run(s) a simulation (--batch)" in capsys.readouterr().err
+    assert len({r["max_mixup"] for r in one}) == 6
+    assert sweep_csv("three", "--batch", "3", "--workers", "2") == one
+    assert "batch: 3 run(s) a simulation (--batch)" in capsys.readouterr().err
+    assert sweep_csv("default", "--workers", "1") == one
+    assert "(core.studies.work.default_batch)" in capsys.readouterr().err
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, host="127.0.0.1", dashboard_address=None, protocol="tcp"
+    ) as cluster:
+        assert sweep_csv("dask", "--batch", "3", "--dask", cluster.scheduler_address) == one

@@ -27,6 +27,7 @@ class TunePanel(StudyPanel):
         self.choice = gui.add_dropdown("Combination", ("(run a sweep first)",))
         self.apply = gui.add_button("Apply combination", disabled=True)
         self.rows: list[dict] = []
+        self.batch = 1  # combinations stepped as one swarm in the last sweep (core.studies.work.default_batch)
         self._worker = Worker("massgame-tune")
         self._handle = None  # this panel's study in the server's pool (app.studies), while one runs
         self.run.on_click(lambda ev: self.start(ev.client))
@@ -53,6 +54,7 @@ class TunePanel(StudyPanel):
         if handle is None:
             return False
         self._handle = handle
+        self.batch = work.default_batch(scenario, len(combos), handle.size)
         document = scenario_file.to_document(scenario)
         self.names = [n for n, _ in varies]
         self.rows = []
@@ -68,7 +70,7 @@ class TunePanel(StudyPanel):
             self.status.content = f"running {len(self.rows)} of {len(combos)}..."
 
         try:
-            stopped = run_study(handle, sweep.run_combination, document, combos, each)
+            stopped = run_study(handle, sweep.TASK, document, combos, each, batch=self.batch)
         except Exception as err:  # a broken pool: say so in the panel
             self.status.content = f"the sweep failed: {md_escape(err)}"
             return
@@ -79,8 +81,10 @@ class TunePanel(StudyPanel):
             self.status.content = f"**{md_escape(stopped or 'cancelled')}** before any combination finished."
             return
         self.rows.sort(key=lambda r: tuple(r[n] for n in self.names))
+        batched = f"\n\nUp to {self.batch} combinations stepped as one swarm a simulation (each run's numbers as " \
+            "alone)." if self.batch > 1 else ""  # fmt: skip
         self.status.content = (f"**{md_escape(stopped)}** after {len(self.rows)} of {len(combos)}.\n\n"
-                               if stopped else "") + self.table()  # fmt: skip
+                               if stopped else "") + self.table() + batched  # fmt: skip
         labels = tuple(self.label(r) for r in self.rows)
         self.choice.options = labels
         good = [r for r in self.rows if r["all_hold"] is True]

@@ -90,3 +90,31 @@ def test_robustness_tab_steps_its_runs_in_batches_with_the_rows_of_one_run_a_sim
         return sorted(({k: v for k, v in r.items() if not k.startswith("wall")} for r in rows), key=lambda r: r["run"])
 
     assert without_wall(panel.rows) == without_wall(alone)
+
+
+def test_tune_tab_steps_its_sweep_in_batches_with_the_rows_of_one_run_a_simulation(designer):
+    """A six-combination sweep on the server's two study workers: two batches of three
+    (core.studies.work.default_batch), every row as ``sweep.run_combination`` gives it alone, apart from wall_s;
+    the table the same as one run a simulation gives."""
+    from core.files import scenario_file
+    from core.studies import sweep
+
+    panel = designer.tune
+    panel.vary_a.value = "safe_radius=0.30:0.40:3"
+    panel.vary_b.value = "c3z=0.005,0.02"
+    document = scenario_file.to_document(designer.session.document.scenario)
+    panel.run.value = True  # a click
+    assert panel.wait(120)
+    assert panel.batch == 3 and "Up to 3 combinations stepped as one swarm" in panel.status.content
+    combos = sweep.combinations([("safe_radius", [0.3, 0.35, 0.4]), ("c3z", [0.005, 0.02])])
+    alone = [sweep.run_combination(document, c) for c in combos]
+    assert len({r["max_mixup"] for r in alone}) == 6
+
+    def without_wall(rows):
+        return sorted(({k: v for k, v in r.items() if not k.startswith("wall")} for r in rows),
+                      key=lambda r: (r["safe_radius"], r["c3z"]))  # fmt: skip
+
+    assert without_wall(panel.rows) == without_wall(alone)
+    batched_table = panel.table()
+    panel.rows = sorted(alone, key=lambda r: (r["safe_radius"], r["c3z"]))
+    assert batched_table == panel.table() and batched_table in panel.status.content

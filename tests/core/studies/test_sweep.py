@@ -67,3 +67,27 @@ def test_sweep_png_writes_readable_text_on_dark_cells(tmp_path):
         ys, xs = np.nonzero(cell)
         inside = image[ys.min() : ys.max() + 1, xs.min() : xs.max() + 1]
         assert inside.min(axis=2).max() > 0.9, f"no light text in the cell of {end}"
+
+
+def without_wall(rows: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if not k.startswith("wall")} for r in rows]
+
+
+def test_a_batched_sweep_gives_the_rows_of_one_run_a_simulation(tmp_path):
+    """``TASK.batch``: the combinations stepped as one swarm (each with its own radii, gains and control period:
+    those that share a batch batched, the others alone), a refused one refused; the rows of ``run_combination``
+    to the last digit apart from ``wall_s``."""
+    from core.files import scenario_file
+    from core.studies.runner import InlineRunner
+
+    document = scenario_file.to_document(scenario_file.load_scenario("scenarios/simulation1.json"))
+    document["duration"] = 30.0
+    combos = sweep.combinations([("safe_radius", [0.3, 0.4, 0.5]), ("sense_radius", [1.0, 10.0])])
+    combos += [{"safe_radius": 0.35, "sense_radius": 2.0, "c1z": 0.05}, {"safe_radius": 0.4, "control_period": 0.05},
+               {"safe_radius": 0.4, "control_period": 0.05, "c3v": 0.4}, {"safe_radius": 0.4, "robot_radius": 1.5}]
+    alone = [sweep.run_combination(document, c) for c in combos]
+    assert "refused" in alone[-1]["stop"] and len({r["max_mixup"] for r in alone}) > 5
+    assert without_wall(sweep.TASK.batch(document, combos)) == without_wall(alone)
+    with InlineRunner() as runner:
+        rows = list(runner.results(sweep.TASK, document, combos, batch=4))
+    assert without_wall(rows) == without_wall(alone)
