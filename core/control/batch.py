@@ -29,7 +29,7 @@ import numpy.typing as npt
 import scipy.sparse
 
 from core.control import law
-from core.control.controller import ControlOutput, CrossingController, interactions
+from core.control.controller import ControlOutput, CrossingController, found_pairs
 from core.control.law import Plan
 from core.control.perception import TRUNCATE, PerceivingController, perceived_law
 from core.control.saturation import saturate
@@ -322,9 +322,11 @@ class BatchController:
         parts: list[Pairs] = []
         sensed_parts: list[Pairs] = []
         nearest: list[tuple[float, int, int]] = [(math.inf, -1, -1)] * k
-        if every_pair.all():
+        together = np.flatnonzero(every_pair)  # every pair at once, for these runs together
+        if together.size:
             i0, j0 = unordered_pairs(n)
-            ib, jb = tiled(i0, k, n), tiled(j0, k, n)
+            base = np.repeat(together * n, i0.size)
+            ib, jb = np.tile(i0, together.size) + base, np.tile(j0, together.size) + base
             d = difference(z, ib, jb)
             every = Pairs(ib, jb, d, np.hypot(d[:, 0], d[:, 1]))
             parts.append(every.select(every.dist <= g.at(g.reach, every.i)))
@@ -334,16 +336,17 @@ class BatchController:
             sensed_parts.append(sensed.select(np.flatnonzero(sensed.d[:, 0] * rel[:, 0] + sensed.d[:, 1] * rel[:, 1]
                                                              > 0.0)))  # fmt: skip
             if len(i0):
-                dist = every.dist.reshape(k, -1)
+                dist = every.dist.reshape(together.size, -1)
                 best = np.argmin(dist, axis=1)
-                nearest = [(float(dist[a, b]), int(i0[b]), int(j0[b])) for a, b in enumerate(best.tolist())]
-        else:  # some run's robots are spread beyond R_sense: each run as it runs alone, one after another
-            for a in range(k):
-                rows = slice(a * n, (a + 1) * n)
-                one = interactions(z[rows], v[rows], self.swarm, self.member_params[self.alive[a]])
-                parts.append(_moved(one.pairs, a * n))
-                sensed_parts.append(_moved(one.sensed, a * n))
-                nearest[a] = one.nearest
+                for r, (a, b) in enumerate(zip(together.tolist(), best.tolist(), strict=True)):
+                    nearest[a] = (float(dist[r, b]), int(i0[b]), int(j0[b]))
+        for a in np.flatnonzero(~every_pair).tolist():  # robots spread beyond R_sense: the run's own k-d trees
+            rows = slice(a * n, (a + 1) * n)
+            _, pairs, sensed, nearest[a] = found_pairs(z[rows], v[rows], self.swarm, self.member_params[self.alive[a]])
+            parts.append(_moved(pairs, a * n))
+            sensed_parts.append(_moved(sensed, a * n))
+        if together.size and together.size < k:  # each run's pairs together, in the run's own order
+            parts, sensed_parts = [_by_run(_concat(parts), n)], [_by_run(_concat(sensed_parts), n)]
         pairs, sensed = _concat(parts), _concat(sensed_parts)
         near = pairs.select(collision_position.in_range(pairs, safe_radius=g.at(g.safe_radius, pairs.i)))
         rel_vel = difference(v, sensed.j, sensed.i)
@@ -496,6 +499,12 @@ def _local(pairs: Pairs, a: int, n: int) -> Pairs:
 
 def _moved(pairs: Pairs, offset: int) -> Pairs:
     return Pairs(pairs.i + offset, pairs.j + offset, pairs.d, pairs.dist)
+
+
+def _by_run(pairs: Pairs, n: int) -> Pairs:
+    """The pairs ordered by run, each run's in their order (a stable sort)."""
+    order = np.argsort(pairs.i // n, kind="stable")
+    return Pairs(pairs.i[order], pairs.j[order], np.take(pairs.d, order, axis=0), pairs.dist[order])
 
 
 def _concat(parts: list[Pairs]) -> Pairs:

@@ -279,6 +279,18 @@ class Interactions:
 
 def interactions(z: Array, v: Array, swarm: Swarm, params: Params) -> Interactions:
     """N^z and N^v of every robot for the state (z, v), with no barrier check (baselines use it too)."""
+    tree, pairs, sensed, nearest = found_pairs(z, v, swarm, params)
+    near = pairs.select(collision_position.in_range(pairs, safe_radius=params.safe_radius))
+    rel_vel = difference(v, sensed.j, sensed.i)  # v_i - v_j
+    cone = collision_velocity.cone(sensed.d, sensed.dist, rel_vel, safe_radius=params.safe_radius)
+    return Interactions(tree, pairs, near, sensed, cone, nearest)
+
+
+def found_pairs(
+    z: Array, v: Array, swarm: Swarm, params: Params
+) -> tuple[scipy.spatial.cKDTree, Pairs, Pairs, tuple[float, int, int]]:
+    """The searches of ``interactions``: (tree, every pair within max(R_safe, 2r), the approaching cross-group
+    pairs within R_sense, the closest pair), in its order (a batch makes N^z and the cone for many runs at once)."""
     tree = scipy.spatial.cKDTree(z)
     reach = max(params.safe_radius, params.collision_distance)
     small = swarm.n_robots <= SMALL_SWARM
@@ -299,10 +311,7 @@ def interactions(z: Array, v: Array, swarm: Swarm, params: Params) -> Interactio
         pairs = pairs_within(z, reach, tree)
         nearest = nearest_pair(z, tree, within=pairs, radius=reach)
         sensed = _approaching_cross_pairs(z, v, swarm.group_start, params.sense_radius)
-    near = pairs.select(collision_position.in_range(pairs, safe_radius=params.safe_radius))
-    rel_vel = difference(v, sensed.j, sensed.i)  # v_i - v_j
-    cone = collision_velocity.cone(sensed.d, sensed.dist, rel_vel, safe_radius=params.safe_radius)
-    return Interactions(tree, pairs, near, sensed, cone, nearest)
+    return tree, pairs, sensed, nearest
 
 
 def _approaching(d: Array, rel_vel: Array) -> npt.NDArray[np.int64]:

@@ -71,9 +71,17 @@ def batchable(scenario: Scenario) -> bool:
 
 
 def _plan_key(scenario: Scenario) -> tuple:
-    """Runs with equal keys have the same desired trajectory (the same path, storyboard and formation
-    objects; equal copies count as different, which only costs a second evaluation of the plan)."""
-    return tuple((id(g.path), id(g.keys), g.formation.tobytes()) for g in scenario.groups)
+    """Runs with equal keys have the same desired trajectory (``DesiredTrajectory``: each group's path, its
+    formation and its storyboard's pictures, times and morphs), so the plan is evaluated once for them."""
+
+    def key(k) -> tuple:
+        return (float(k.time), float(k.morph), bool(k.transit), np.asarray(k.offsets, np.float64).tobytes())
+
+    return tuple(
+        (g.path.interpolation, g.path.times.tobytes(), g.path.points.tobytes(), g.formation.tobytes(),
+         tuple(key(k) for k in g.keys))
+        for g in scenario.groups
+    )  # fmt: skip
 
 
 def simulate_batch(

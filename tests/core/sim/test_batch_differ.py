@@ -98,3 +98,16 @@ def test_share_key_says_what_can_share_a_batch():
     assert share_key(rk4) is None and not batchable(rk4)
     with pytest.raises(ValueError, match="cannot share a batch"):
         simulate_batch([Member(sc), Member(other)])
+
+
+def test_perceiving_runs_with_different_parameters_are_refused_with_a_message():
+    from core.control.perception import Perturbation
+    from core.studies import robustness
+
+    sc = preset("experiment", 5.0)
+    perturbation = Perturbation(placement=0.01, sense_position=0.005)
+    one = Member(*robustness.prepared(sc, perturbation, 11, 0))
+    wider = dataclasses.replace(sc, params=dataclasses.replace(sc.params, safe_radius=0.45))
+    other = Member(*robustness.prepared(wider, perturbation, 11, 1))
+    with pytest.raises(ValueError, match="perceiving runs of a batch must share their parameters"):
+        simulate_batch([one, other])
