@@ -46,11 +46,16 @@ class InOrder:
         batch: candidates at most in one task (1: each alone, ``verify``).
         bound: the cost from which a candidate is skipped, from the fixes taken so far.
         take: called with each candidate verified, in order (the search adds it to what was tried).
+        more: the next stage: called after results are taken, until it gives the next stage's candidates
+            (cheapest first) and their batch size, which go after this stage's (None: not known yet; the
+            pairs, once the cheapest fix of the singles is known). So the next stage's runs may start while
+            this stage's last, longest runs go on (a rate candidate alone); they are taken after them.
     """
 
     def __init__(self, scenario: Scenario, queue: list[Candidate], runner: Runner, modes: list[dict[str, Any]],
                  allowed: list[str], deadline: float, batch: int, bound: Callable[[], float],
-                 take: Callable[[Tried], None]) -> None:  # fmt: skip
+                 take: Callable[[Tried], None],
+                 more: Callable[[InOrder], tuple[list[Candidate], int] | None] | None = None) -> None:  # fmt: skip
         self.scenario, self.queue, self.runner = scenario, queue, runner
         self.modes, self.allowed, self.deadline, self.batch = modes, allowed, deadline, max(1, batch)
         self.bound, self.take = bound, take
@@ -64,6 +69,22 @@ class InOrder:
         self.largest = 0  # the most candidates sent in one task
         self.untried: dict[str, int] = {}
         self.first = Integration(**modes[0])
+        self.more = more
+        self.sizes = [self.batch]  # the batch size of each stage
+
+    def grow(self) -> None:
+        """The next stage appended, once ``more`` gives it."""
+        if self.more is None:
+            return
+        stage = self.more(self)
+        if stage is None:
+            return
+        queue, batch = stage
+        self.more = None
+        self.queue = self.queue + list(queue)
+        self.costs += [c.cost(self.scenario) for c in queue]
+        self.batch = max(1, batch)
+        self.sizes.append(self.batch)
 
     def skip(self, i: int) -> bool:
         return self.costs[i] >= self.bound() and not is_rate(self.queue[i])
@@ -133,6 +154,8 @@ class InOrder:
         pending: dict[Any, list[int]] = {}
         while True:
             stop = time.time() >= self.deadline or (cancelled is not None and cancelled())
+            if not stop:
+                self.grow()
             while not stop and len(pending) < self.runner.window:
                 chosen = self.next_task()
                 if not chosen:

@@ -96,8 +96,6 @@ def repair(
         # turn out costlier than a fix found are skipped, and counted as such)
         generated = [len(singles) + (len(pair_candidates(scenario, singles, math.inf)) if pairs_too else 0)]
         skipped = [0]
-        sizes: list[int] = []
-        largest = [0]
 
         def bound() -> float:
             return fixes[keep - 1].cost if len(fixes) >= keep else math.inf
@@ -112,25 +110,27 @@ def repair(
 
         zoh = dataclasses.replace(scenario, integration=Integration(**modes[0]))
 
-        def run_stage(queue: list[Candidate]) -> bool:
-            size = batch if batch is not None else default_batch(zoh, len(queue), runner.window)
-            sizes.append(size)
-            stage = InOrder(scenario, queue, runner, modes, allowed, deadline, size, bound, take)
-            went_on = stage.run(cancelled)
-            skipped[0] += stage.skipped
-            largest[0] = max(largest[0], stage.largest)
-            for what, count in stage.untried.items():
-                untried[what] = untried.get(what, 0) + count
-            return went_on
+        def size_of(queue: list[Candidate]) -> int:
+            return batch if batch is not None else default_batch(zoh, len(queue), runner.window)
 
-        went_on = run_stage(singles)
-        if went_on and time.time() < deadline and pairs_too:
+        def the_pairs(stage: InOrder) -> tuple[list[Candidate], int] | None:
+            """The pairs, cheaper than the cheapest fix of the singles, once it is known: every single not yet
+            taken costs at least as much as a fix taken (singles are in cost order)."""
+            if stage.done < len(singles) and not (fixes and fixes[0].cost <= stage.costs[stage.done]):
+                return None
             below = fixes[0].cost if fixes else math.inf
             pairs = pair_candidates(scenario, singles, below)
             skipped[0] += generated[0] - len(singles) - len(pairs)  # costlier than the cheapest fix
-            run_stage(pairs)
-        elif pairs_too and generated[0] > len(singles):  # the budget ran out (or Cancel) before the pairs
+            return pairs, size_of(pairs)
+
+        stage = InOrder(scenario, singles, runner, modes, allowed, deadline, size_of(singles), bound, take,
+                        more=the_pairs if pairs_too else None)  # fmt: skip
+        stage.run(cancelled)
+        skipped[0] += stage.skipped
+        untried.update(stage.untried)
+        if stage.more is not None and generated[0] > len(singles):  # the budget ran out (or Cancel) before the pairs
             untried["combinations"] = generated[0] - len(singles)
+        sizes, largest = stage.sizes, stage.largest
         best = best_scenario(scenario, fixes)
         elapsed = time.perf_counter() - started
         report = Report(original, fixes, tried, untried, best, elapsed, budget, labels, end_conflicts(scenario),
@@ -138,7 +138,7 @@ def repair(
         report.cancelled = bool(cancelled is not None and cancelled())
         report.not_proposed = not_proposed
         report.batch = tuple(sizes)
-        report.largest_batch = largest[0]
+        report.largest_batch = largest
         return report
     finally:
         runner.close()
