@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import multiprocessing
 
-PRELOAD = ["app.jobs", "app.parsing", "app.studies"]
-"""Modules the forkserver imports once, so that every worker it forks starts with them loaded."""
+PRELOAD = ["app.forkserver_signals", "app.jobs", "app.parsing", "app.studies"]
+"""Modules the forkserver imports once, so that every worker it forks starts with them loaded; the first
+makes every worker start with SIGINT ignored (``app.forkserver_signals``)."""
 
 
 def context():
