@@ -14,6 +14,7 @@ import numpy.typing as npt
 import scipy.spatial
 
 from core.errors import BarrierError
+from core.geometry import sparse_product
 
 Array = npt.NDArray[np.float64]
 
@@ -109,8 +110,8 @@ def _cubic_roots(k3: Array, k2: Array, k1: Array, k0: Array) -> Array:
 
 
 def swept_collision(
-    z: Array, v: Array, accel: Array, period: float, collision_distance: float, tree: scipy.spatial.cKDTree,
-    closest: float = 0.0,
+    z: Array, v: Array, accel: Array, period: float, collision_distance: float,
+    tree: scipy.spatial.cKDTree | None, closest: float = 0.0,
 ) -> tuple[float, int, int, float] | None:  # fmt: skip
     """The closest approach of any pair during z(tau) = z + tau v + tau^2 / 2 accel, tau in [0, period].
 
@@ -122,7 +123,7 @@ def swept_collision(
         z, v, accel: (N, 2) state at the start of the period and the held acceleration.
         period: length of the period, s.
         collision_distance: 2r, m.
-        tree: k-d tree on z.
+        tree: k-d tree on z; None: built here if the search is made (a small swarm's controller builds none).
         closest: the distance of the closest pair at z (m), if known (the controller's): when the
             search radius is below it, no pair can reach 2r and no search is made.
 
@@ -135,6 +136,8 @@ def swept_collision(
     radius = collision_distance + 2.0 * float(reach.max())
     if radius < closest * (1.0 - 1e-9):  # the search would find no pair (margin: the tree's own rounding)
         return None
+    if tree is None:
+        tree = scipy.spatial.cKDTree(z)
     found = tree.query_pairs(radius, output_type="ndarray")
     if not len(found):
         return None
@@ -161,6 +164,13 @@ def swept_mixup(
     Returns:
         (entry, robot, tau) of the largest |entry| if it reaches eps inside the period; else None.
     """
+    # |m + tau m' + tau^2/2 m''| <= |m| + T |m'| + T^2/2 |m''| on [0, T]: when that bound, with a margin far
+    # above the rounding of either side, is below eps everywhere, no candidate can reach eps (the usual
+    # period, in a few array operations instead of the candidates' dozen).
+    if mix.size:
+        bound = np.abs(mix) + period * np.abs(mix_rate) + (0.5 * period * period) * np.abs(mix_accel)
+        if bound.max() * (1.0 + 1e-9) < epsilon:
+            return None
     taus, values = swept_mixup_values(mix, mix_rate, mix_accel, period)
     worst = values.max(axis=0)  # (N, 2)
     flat = int(np.argmax(worst))
@@ -265,7 +275,7 @@ def check_period(
     laplacian,
     mix_rate: Array | None = None,
     epsilon: float,
-    tree: scipy.spatial.cKDTree,
+    tree: scipy.spatial.cKDTree | None,
     formation=None,
     t: float = 0.0,
     closest: float = 0.0,
@@ -294,8 +304,8 @@ def check_period(
         if formation is not None and formation.moving_within(t, period):
             over = swept_mixup_moving(mix, mix_rate, v, accel, period, laplacian, epsilon, formation, t)
         else:
-            rate = mix_rate if mix_rate is not None else np.asarray(laplacian @ v)
-            over = swept_mixup(mix, rate, np.asarray(laplacian @ accel), period, epsilon)
+            rate = mix_rate if mix_rate is not None else sparse_product.matmul(laplacian, v)
+            over = swept_mixup(mix, rate, sparse_product.matmul(laplacian, accel), period, epsilon)
         if over is not None:
             value, robot, tau = over
             err = BarrierError(

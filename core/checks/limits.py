@@ -55,11 +55,11 @@ class LimitTracker:
         for name, (limit, values) in series.items():
             if not values.size:
                 continue
-            i = int(np.argmax(values))
+            i = int(values.argmax())
             if name not in self.worst or values[i] > self.worst[name][0]:
                 self.worst[name] = (float(values[i]), k, i, t)
             if limit is not None:
-                robots = np.flatnonzero(values > limit * (1 + LIMIT_TOLERANCE))
+                robots = (values > limit * (1 + LIMIT_TOLERANCE)).nonzero()[0]
                 if robots.size:
                     self.over[name].add(k, t, robots, float(values.max()))
         saturated = np.asarray(saturated, dtype=np.int64).ravel()

@@ -17,6 +17,7 @@ the controller is distributed; it is evaluated here for all robots at once from 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from typing import Protocol
 
@@ -29,6 +30,7 @@ from core.control import law
 from core.control.law import Plan
 from core.control.saturation import saturate
 from core.control.terms import collision_position, collision_velocity
+from core.geometry import sparse_product
 from core.geometry.neighbors import (
     SMALL_SWARM,
     Pairs,
@@ -56,7 +58,8 @@ class ControlOutput:
         nv_active_pairs: (P2, 2) cross-group pairs with L < R_sense in the active velocity cone.
         terms: (N, 2) contribution of each term to u, keyed ``formation``, ``collision_position``,
             ``collision_velocity``, ``tracking`` (tracking includes u^d).
-        tree: the k-d tree built on z (for metrics on the same state).
+        tree: the k-d tree built on z (for metrics on the same state); None when none was built (a small
+            swarm's pairs are listed directly, a batch's runs): whoever needs one builds it on z.
         nearest: (distance, i, j) of the closest pair of robots (inf, -1, -1 with fewer than two).
         saturated: robots whose input was clipped to the robots' limits (saturation).
     """
@@ -67,7 +70,7 @@ class ControlOutput:
     nz_pairs: npt.NDArray[np.int64]
     nv_active_pairs: npt.NDArray[np.int64]
     terms: dict[str, Array]
-    tree: scipy.spatial.cKDTree
+    tree: scipy.spatial.cKDTree | None
     nearest: tuple[float, int, int]
     saturated: npt.NDArray[np.int64] = dataclasses.field(default_factory=lambda: np.zeros(0, np.int64))
 
@@ -247,7 +250,8 @@ def true_state(
     # L'(z - sigma) and L'(v - sigmadot) in one product: the mix-up and the velocity mismatch of
     # eq. (21), with the storyboard's moving formation (L' 1 = 0: the hat variables of eq. (61)).
     sigma_dot = plan.sigma_dot
-    both = np.asarray(laplacian @ np.hstack([z - plan.sigma, v if sigma_dot is None else v - sigma_dot]))
+    rate = v if sigma_dot is None else v - sigma_dot
+    both = sparse_product.matmul(laplacian, np.concatenate([z - plan.sigma, rate], axis=1))
     mix, mix_rate = both[:, :2], both[:, 2:]
     law.check_formation(mix, params.epsilon)
     found = interactions(z, v, swarm, params)
@@ -260,7 +264,7 @@ class Interactions:
     """The neighbour sets of one state.
 
     Attributes:
-        tree: k-d tree on z.
+        tree: k-d tree on z; None when none was built (a small swarm's pairs are listed directly).
         pairs: every pair within max(R_safe, 2r) (any groups: the barrier check and N^z).
         near: the pairs in N^z (L < R_safe, any groups).
         sensed: the approaching cross-group pairs with L < R_sense ((z_j - z_i) . (v_i - v_j) > 0):
@@ -269,7 +273,7 @@ class Interactions:
         nearest: (distance, i, j) of the closest pair of robots.
     """
 
-    tree: scipy.spatial.cKDTree
+    tree: scipy.spatial.cKDTree | None
     pairs: Pairs
     near: Pairs
     sensed: Pairs
@@ -278,47 +282,76 @@ class Interactions:
 
 
 def interactions(z: Array, v: Array, swarm: Swarm, params: Params) -> Interactions:
-    """N^z and N^v of every robot for the state (z, v), with no barrier check (baselines use it too)."""
-    tree = scipy.spatial.cKDTree(z)
+    """N^z and N^v of every robot for the state (z, v), with no barrier check (baselines use it too).
+
+    A small swarm that senses most of itself has every pair listed at once and no k-d tree built
+    (``Interactions.tree`` is None: whoever needs one builds it on z, the same tree).
+    """
     reach = max(params.safe_radius, params.collision_distance)
-    small = swarm.n_robots <= SMALL_SWARM
-    extent = float(np.ptp(z, axis=0).max()) if small and swarm.n_robots > 1 else 0.0
+    n = swarm.n_robots
+    small = n <= SMALL_SWARM
+    # max - min of each axis, as np.ptp computes it, through the methods (no wrappers).
+    extent = float((z.max(axis=0) - z.min(axis=0)).max()) if small and n > 1 else 0.0
+    tree = None
     if small and params.sense_radius >= 0.5 * extent:
         # A small swarm that senses most of itself: every pair at once, then the two selections.
         every = all_pairs(z)
         pairs = every.select(every.dist <= reach)
-        cross = swarm.group_of[every.i] != swarm.group_of[every.j]
-        sensed = every.select(cross & (every.dist < params.sense_radius))
-        sensed = sensed.select(_approaching(sensed.d, difference(v, sensed.j, sensed.i)))
+        sensed = every.select(_cross_of_all_pairs(swarm.group_of) & (every.dist < params.sense_radius))
+        rel_vel = difference(v, sensed.j, sensed.i)  # v_i - v_j
+        keep = _approaching(sensed.d, rel_vel)
+        sensed, rel_vel = sensed.select(keep), rel_vel.take(keep, axis=0)
         if len(every):
-            k = int(np.argmin(every.dist))
+            k = int(every.dist.argmin())
             nearest = (float(every.dist[k]), int(every.i[k]), int(every.j[k]))
         else:
             nearest = (float("inf"), -1, -1)
     else:
+        tree = scipy.spatial.cKDTree(z)
         pairs = pairs_within(z, reach, tree)
         nearest = nearest_pair(z, tree, within=pairs, radius=reach)
-        sensed = _approaching_cross_pairs(z, v, swarm.group_start, params.sense_radius)
+        sensed, rel_vel = _approaching_cross_pairs(z, v, swarm.group_start, params.sense_radius)
     near = pairs.select(collision_position.in_range(pairs, safe_radius=params.safe_radius))
-    rel_vel = difference(v, sensed.j, sensed.i)  # v_i - v_j
     cone = collision_velocity.cone(sensed.d, sensed.dist, rel_vel, safe_radius=params.safe_radius)
     return Interactions(tree, pairs, near, sensed, cone, nearest)
 
 
+@functools.lru_cache(maxsize=16)
+def _cross_mask(group_of: bytes) -> npt.NDArray[np.bool_]:
+    groups = np.frombuffer(group_of, dtype=np.int64)
+    i, j = np.triu_indices(groups.shape[0], k=1)
+    mask = groups[i] != groups[j]
+    mask.flags.writeable = False
+    return mask
+
+
+def _cross_of_all_pairs(group_of: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
+    """(N (N - 1) / 2,) whether each pair of ``all_pairs`` (in its order) joins robots of different groups.
+
+    The same for every state of a swarm: computed once per swarm (keyed by its ``group_of``), read-only.
+    """
+    return _cross_mask(np.asarray(group_of, dtype=np.int64).tobytes())
+
+
 def _approaching(d: Array, rel_vel: Array) -> npt.NDArray[np.int64]:
     """Indices of the pairs that approach each other: d . v_ij,kl > 0, as ``collision_velocity.cone`` tests it."""
-    return np.flatnonzero(d[:, 0] * rel_vel[:, 0] + d[:, 1] * rel_vel[:, 1] > 0.0)
+    return (d[:, 0] * rel_vel[:, 0] + d[:, 1] * rel_vel[:, 1] > 0.0).nonzero()[0]
 
 
-def _approaching_cross_pairs(z: Array, v: Array, group_start: npt.NDArray[np.int64], radius: float) -> Pairs:
-    """The approaching cross-group pairs with L < radius, in the order of ``cross_group_pairs_within``.
+def _approaching_cross_pairs(
+    z: Array, v: Array, group_start: npt.NDArray[np.int64], radius: float
+) -> tuple[Pairs, Array]:
+    """The approaching cross-group pairs with L < radius, in the order of ``cross_group_pairs_within``,
+    and their (P, 2) relative velocities v_i - v_j.
 
     Only approaching pairs can be in the velocity cone, and in a crossing about half the sensed
     pairs recede: they are dropped before their distance is computed.
     """
     i, j = cross_group_index_pairs(z, group_start, radius)
     d = difference(z, i, j)
-    keep = _approaching(d, difference(v, j, i))
-    i, j, d = i[keep], j[keep], np.take(d, keep, axis=0)
+    rel_vel = difference(v, j, i)  # v_i - v_j
+    keep = _approaching(d, rel_vel)
+    i, j, d, rel_vel = i[keep], j[keep], d.take(keep, axis=0), rel_vel.take(keep, axis=0)
     dist = np.hypot(d[:, 0], d[:, 1])
-    return Pairs(i, j, d, dist).select(dist < radius)
+    inside = (dist < radius).nonzero()[0]
+    return Pairs(i[inside], j[inside], d.take(inside, axis=0), dist[inside]), rel_vel.take(inside, axis=0)

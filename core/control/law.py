@@ -228,7 +228,7 @@ def check_collisions(pairs: Pairs, collision_distance: float) -> None:
         collision_distance: 2r, m.
     """
     hit = pairs.dist <= collision_distance
-    if np.any(hit):
+    if hit.any():
         k = int(np.argmin(np.where(hit, pairs.dist, np.inf)))
         value = float(pairs.dist[k])
         robots = [int(pairs.i[k]), int(pairs.j[k])]

@@ -34,13 +34,17 @@ class Pairs:
 
     def select(self, mask: npt.NDArray[np.bool_] | IndexArray) -> Pairs:
         """The pairs where ``mask`` is true (or at the given indices), in their order."""
-        keep = np.flatnonzero(mask) if mask.dtype == np.bool_ else mask
-        # np.take along an axis is several times faster than boolean indexing of the (P, 2) array.
-        return Pairs(self.i[keep], self.j[keep], np.take(self.d, keep, axis=0), self.dist[keep])
+        keep = mask.nonzero()[0] if mask.dtype == np.bool_ else mask
+        # take along an axis is several times faster than boolean indexing of the (P, 2) array (and the
+        # methods skip numpy's Python wrappers: a microsecond each, a step makes dozens of these calls).
+        return Pairs(self.i[keep], self.j[keep], self.d.take(keep, axis=0), self.dist[keep])
 
     def as_array(self) -> IndexArray:
         """(P, 2) int array of the pairs."""
-        return np.stack([self.i, self.j], axis=1)
+        out = np.empty((self.i.shape[0], 2), np.int64)
+        out[:, 0] = self.i
+        out[:, 1] = self.j
+        return out
 
 
 def pairs_within(z: Array, radius: float, tree: scipy.spatial.cKDTree | None = None) -> Pairs:
@@ -166,19 +170,27 @@ def cross_group_pairs_within(z: Array, group_start: IndexArray, radius: float) -
 
 def cross_group_index_pairs(z: Array, group_start: IndexArray, radius: float) -> tuple[IndexArray, IndexArray]:
     """The robots (i, j) of ``cross_group_pairs_within``, in its order, without their geometry."""
-    spans = [(int(a), int(b)) for a, b in zip(group_start[:-1], group_start[1:], strict=True) if b > a]
+    spans = _spans(np.asarray(group_start, dtype=np.int64).tobytes())
     trees = [scipy.spatial.cKDTree(z[a:b]) for a, b in spans]
     found_i, found_j = [], []
     for ga in range(len(spans)):
         for gb in range(ga + 1, len(spans)):
             hits = trees[ga].sparse_distance_matrix(trees[gb], radius, output_type="ndarray")
-            found_i.append(hits["i"].astype(np.int64) + spans[ga][0])
-            found_j.append(hits["j"].astype(np.int64) + spans[gb][0])
+            # The fields are intp (int64 here); adding the offset casts and copies them in one operation.
+            found_i.append(np.add(hits["i"], spans[ga][0], dtype=np.int64))
+            found_j.append(np.add(hits["j"], spans[gb][0], dtype=np.int64))
     if not found_i:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     if len(found_i) == 1:
         return found_i[0], found_j[0]
     return np.concatenate(found_i), np.concatenate(found_j)
+
+
+@functools.lru_cache(maxsize=64)
+def _spans(group_start: bytes) -> tuple[tuple[int, int], ...]:
+    """(first, end) of each non-empty group, from the bytes of an int64 ``group_start`` (the same every step)."""
+    starts = np.frombuffer(group_start, dtype=np.int64).tolist()
+    return tuple((a, b) for a, b in zip(starts[:-1], starts[1:], strict=True) if b > a)
 
 
 def scatter_pair_force(n: int, pairs: Pairs, force_on_i: Array) -> Array:

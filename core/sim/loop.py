@@ -51,7 +51,7 @@ def non_finite(z: Array | None, v: Array | None, u: Array | None) -> BarrierErro
         z, v: (N, 2) a state, or None; u: (N, 2) an input, or None.
     """
     arrays = [x for x in (z, v, u) if x is not None]
-    if all(np.all(np.isfinite(x)) for x in arrays):
+    if all(np.isfinite(x).all() for x in arrays):  # the methods: no wrappers, twice a step
         return None
     bad = np.flatnonzero(~np.logical_and.reduce([np.isfinite(x).all(axis=1) for x in arrays]))
     detail = "the state holds NaN or infinite values" if u is None else "the input overflowed to a non-finite value"

@@ -52,38 +52,44 @@ def cone(d: Array, dist: Array, rel_vel: Array, *, safe_radius: float) -> Cone:
         The cone geometry of each pair. Only approaching pairs (d . v > 0) can be active, so the
         tangent is computed for them alone and left zero for the others.
     """
-    dot = d[:, 0] * rel_vel[:, 0] + d[:, 1] * rel_vel[:, 1]
-    approaching = np.flatnonzero(dot > 0.0)
-    every = approaching.size == len(dist)  # the controller passes approaching pairs only
-    active = np.zeros(len(dist), dtype=bool)
-    tangent = np.zeros_like(d)
-    if approaching.size:
-        if every:
-            d_a, v_a, dist_a, dot_a = d, rel_vel, dist, dot
-        else:
-            d_a, v_a = np.take(d, approaching, axis=0), np.take(rel_vel, approaching, axis=0)
-            dist_a, dot_a = dist[approaching], dot[approaching]
-        outside = dist_a >= safe_radius
-        sin_beta = np.where(outside, safe_radius / np.where(outside, dist_a, 1.0), 1.0)
-        cos_beta = np.sqrt(np.maximum(0.0, 1.0 - sin_beta * sin_beta))
-        cross = d_a[:, 0] * v_a[:, 1] - d_a[:, 1] * v_a[:, 0]
-        speed = np.hypot(v_a[:, 0], v_a[:, 1])
-        # alpha < beta  <=>  cos(alpha) > cos(beta), both angles in [0, pi]; v = 0 is inactive.
-        inside = (speed > 0.0) & (dot_a > cos_beta * dist_a * speed)
-        unit_x, unit_y = d_a[:, 0] / dist_a, d_a[:, 1] / dist_a
-        # e+- = R(+-beta) d / L; p+- = e+- . v; v+- = p+- e+-; ||v - v+-||^2 = |v|^2 - p+-^2.
-        p_plus = (cos_beta * dot_a + sin_beta * cross) / dist_a
-        p_minus = (cos_beta * dot_a - sin_beta * cross) / dist_a
-        sign = np.where(p_plus * p_plus >= p_minus * p_minus, 1.0, -1.0)
-        tangent_x = cos_beta * unit_x - sign * sin_beta * unit_y
-        tangent_y = sign * sin_beta * unit_x + cos_beta * unit_y
-        if every:
-            active = inside
-            tangent = np.stack([tangent_x, tangent_y], axis=1)
-        else:
-            active[approaching] = inside
-            tangent[approaching, 0] = tangent_x
-            tangent[approaching, 1] = tangent_y
+    if not len(dist):
+        return Cone(active=np.zeros(0, dtype=bool), tangent=np.zeros_like(d), rel_vel=rel_vel)
+    dx, dy, vx, vy = d[:, 0], d[:, 1], rel_vel[:, 0], rel_vel[:, 1]
+    dot = dx * vx + dy * vy
+    positive = dot > 0.0
+    every = bool(positive.all())  # the controller passes approaching pairs only
+    if every:
+        dx_a, dy_a, vx_a, vy_a, dist_a, dot_a = dx, dy, vx, vy, dist, dot
+    else:
+        approaching = positive.nonzero()[0]
+        if not approaching.size:
+            return Cone(active=np.zeros(len(dist), dtype=bool), tangent=np.zeros_like(d), rel_vel=rel_vel)
+        d_a, v_a = d.take(approaching, axis=0), rel_vel.take(approaching, axis=0)
+        dx_a, dy_a, vx_a, vy_a = d_a[:, 0], d_a[:, 1], v_a[:, 0], v_a[:, 1]
+        dist_a, dot_a = dist[approaching], dot[approaching]
+    # R_safe / L outside R_safe, 1 inside (R_safe / R_safe is 1 exactly): sin(beta), beta = pi/2 inside.
+    sin_beta = safe_radius / np.maximum(dist_a, safe_radius)
+    cos_beta = np.sqrt(np.maximum(0.0, 1.0 - sin_beta * sin_beta))
+    cross = dx_a * vy_a - dy_a * vx_a
+    speed = np.hypot(vx_a, vy_a)
+    # alpha < beta  <=>  cos(alpha) > cos(beta), both angles in [0, pi]; v = 0 is inactive.
+    inside = (speed > 0.0) & (dot_a > cos_beta * dist_a * speed)
+    unit_x, unit_y = dx_a / dist_a, dy_a / dist_a
+    # e+- = R(+-beta) d / L; p+- = e+- . v; v+- = p+- e+-; ||v - v+-||^2 = |v|^2 - p+-^2.
+    p_plus = (cos_beta * dot_a + sin_beta * cross) / dist_a
+    p_minus = (cos_beta * dot_a - sin_beta * cross) / dist_a
+    sign = np.where(p_plus * p_plus >= p_minus * p_minus, 1.0, -1.0)
+    if every:
+        active = inside
+        tangent = np.empty_like(d)
+        rows = slice(None)
+    else:
+        active = np.zeros(len(dist), dtype=bool)
+        active[approaching] = inside
+        tangent = np.zeros_like(d)
+        rows = approaching
+    tangent[rows, 0] = cos_beta * unit_x - sign * sin_beta * unit_y
+    tangent[rows, 1] = sign * sin_beta * unit_x + cos_beta * unit_y
     return Cone(active=active, tangent=tangent, rel_vel=rel_vel)
 
 
@@ -118,9 +124,9 @@ def force(n: int, pairs: Pairs, geometry: Cone, *, sense_radius: float, robot_ra
         pairs: cross-group pairs with L < R_sense, all with L > 2r.
         geometry: their cone, from ``cone``.
     """
-    active = np.flatnonzero(geometry.active)
-    tangent = np.take(geometry.tangent, active, axis=0)
-    rel_vel = np.take(geometry.rel_vel, active, axis=0)
+    active = geometry.active.nonzero()[0]
+    tangent = geometry.tangent.take(active, axis=0)
+    rel_vel = geometry.rel_vel.take(active, axis=0)
     along = tangent[:, 0] * rel_vel[:, 0] + tangent[:, 1] * rel_vel[:, 1]
     residual = rel_vel - along[:, None] * tangent  # v_ij,kl - v^pref on the active pairs alone
     c = coefficient(pairs.dist[active], sense_radius=sense_radius, robot_radius=robot_radius)

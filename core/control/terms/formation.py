@@ -10,6 +10,8 @@ import numpy as np
 import numpy.typing as npt
 import scipy.sparse
 
+from core.geometry import sparse_product
+
 Array = npt.NDArray[np.float64]
 
 
@@ -55,7 +57,7 @@ def grad_z_from_mixup(laplacian: scipy.sparse.csr_matrix, mix: Array, *, epsilon
     angle = barrier_angle(mix, epsilon)
     cos = np.cos(angle)
     d_sc = np.sin(angle) / (cos * cos)
-    return c1z * np.asarray(laplacian @ d_sc)
+    return c1z * sparse_product.matmul(laplacian, d_sc)
 
 
 def grad_z(laplacian: scipy.sparse.csr_matrix, z: Array, sigma: Array, *, epsilon: float, c1z: float) -> Array:

@@ -252,3 +252,53 @@ def test_no_pair_search_when_the_closest_pair_is_beyond_the_reach_of_the_period(
     fast = np.array([[4.0, 0.0], [-4.0, 0.0], [0.0, 0.0]])  # radius 2r + 0.8 m: robots 0 and 1 meet
     hit = between_samples.swept_collision(z, fast, still, 0.1, 0.24, tree, closest=1.0)
     assert hit is not None and hit[1:3] == (0, 1) and tree.searches == 2
+
+
+def _every_candidate(mix, rate, accel, period, epsilon):
+    """The largest |m(tau)| over the candidates 0, T and the clipped vertex, every entry evaluated (no bound)."""
+    best = None
+    for robot in range(mix.shape[0]):
+        for axis in range(2):
+            m, r, a = mix[robot, axis], rate[robot, axis], accel[robot, axis]
+            vertex = min(max(-r / a, 0.0), period) if a != 0 else 0.0
+            for tau in (0.0, period, vertex):
+                value = abs(m + tau * r + 0.5 * tau**2 * a)
+                if best is None or value > best[0]:
+                    best = (value, robot, tau)
+    return best if best is not None and best[0] >= epsilon else None
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    n=st.integers(1, 6),
+    seed=st.integers(0, 2**32 - 1),
+    scale=st.sampled_from([(1.0, 0.0, 0.0), (0.5, 1.0, 0.0), (0.5, 0.0, 50.0), (0.9, 0.5, 10.0), (0.99, 0.05, 1.0)]),
+)
+def test_the_swept_mixup_bound_skips_only_periods_that_stay_below_eps(n, seed, scale):
+    # The bound |m| + T |m'| + T^2/2 |m''| lets most periods skip the candidates: the answer must be the
+    # one every candidate gives, whether the mix-up stays below eps, reaches it by its rate or by its
+    # acceleration alone, or ends just below it.
+    rng = np.random.default_rng(seed)
+    epsilon, period = 0.15, 0.1
+    mix = rng.uniform(-1.0, 1.0, (n, 2)) * scale[0] * epsilon
+    rate = rng.uniform(-1.0, 1.0, (n, 2)) * scale[1]
+    accel = rng.uniform(-1.0, 1.0, (n, 2)) * scale[2]
+    got = between_samples.swept_mixup(mix, rate, accel, period, epsilon)
+    want = _every_candidate(mix, rate, accel, period, epsilon)
+    if want is None:
+        assert got is None
+    else:
+        assert got is not None and got[0] == pytest.approx(want[0], rel=1e-12) and got[1] == want[1]
+
+
+@settings(max_examples=200, deadline=None)
+@given(n=st.integers(2, 30), seed=st.integers(0, 2**32 - 1), speed=st.floats(0.1, 5.0))
+def test_swept_collision_without_a_tree_builds_the_same_one(n, seed, speed):
+    # A small swarm's controller builds no k-d tree (every pair is listed directly): the between-samples
+    # check builds the tree on z itself when it has to search, with the same answer to the last bit.
+    rng = np.random.default_rng(seed)
+    z = rng.uniform(0.0, 1.5, (n, 2))
+    v = rng.normal(scale=speed, size=(n, 2))
+    accel = rng.normal(scale=speed, size=(n, 2))
+    with_tree = between_samples.swept_collision(z, v, accel, 0.1, 0.24, scipy.spatial.cKDTree(z))
+    assert between_samples.swept_collision(z, v, accel, 0.1, 0.24, None) == with_tree
