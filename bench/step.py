@@ -3,9 +3,16 @@
     python bench/step.py                 # N = 100, 1,000, 10,000
     python bench/step.py --n 10000       # the headline line
     python bench/step.py --morph         # the storyboard's cost: a step mid-morph against a static one
+    python bench/step.py --n 6 --n 48 --n 100    # small swarms (issue 25 item 3)
+    python bench/step.py --loop          # one loop step with recording and checks, presets of 6-160 robots
 
 Prints a table, then for each N one line
 ``N=<n> R_sense=<r> crossing_ms=<median> orca_ms=<median> ratio=<crossing/orca>``.
+``--loop`` times whole loop steps instead (``core.sim.loop``: the plan, the input, the between-samples
+check, the record written and the checks and limits fed), a preset under its own controller against the
+same preset with the ORCA baseline, in turn; a step is the time between two calls of the per-step
+callback (set-up and the record's finish left out). One line a preset:
+``preset=<name> N=<n> crossing_loop_ms=<median> orca_loop_ms=<median> ratio=<crossing/orca>``.
 The crossing step is the whole of eq. (57) with the neighbour search; ORCA's is setting every
 preferred velocity from Python and one doStep (its k-d tree, ORCA lines, update). The state is
 bench/common.py's crossing_swarms: two 0.5 m grids interpenetrating half-way, approaching each
@@ -134,6 +141,39 @@ def time_morph(n: int, sense_radius: float, rounds: int) -> tuple[float, float, 
     return statistics.median(static) * 1e3, statistics.median(morph) * 1e3, statistics.median(sigma_only) * 1e3
 
 
+LOOP_PRESETS = ("experiment", "simulation1", "letters-pass-through", "mass-game")
+"""Presets of 6, 48, 80 and 160 robots for ``--loop``."""
+
+
+def loop_step_ms(scenario, duration: float) -> list[float]:
+    """The wall time of each loop step (ms) of one run of ``duration`` s, recorded to a temporary folder."""
+    from core.sim.stepper import simulate
+
+    stamps: list[float] = []
+    run = simulate(scenario, duration=duration, on_step=lambda info: stamps.append(time.perf_counter()))
+    run.close()
+    return [(b - a) * 1e3 for a, b in zip(stamps[:-1], stamps[1:], strict=False)]
+
+
+def time_loops(name: str, rounds: int, duration: float) -> tuple[int, float, float]:
+    """Median ms of a loop step of preset ``name`` under its controller and under ORCA, run in turn."""
+    import dataclasses
+
+    from core.files.scenario_file import load_scenario
+
+    root = Path(__file__).resolve().parents[1]
+    scenario = load_scenario(root / "scenarios" / f"{name}.json")
+    orca = dataclasses.replace(scenario, controller="orca")
+    loop_step_ms(scenario, 2.0)  # warm up both
+    loop_step_ms(orca, 2.0)
+    crossing, baseline = [], []
+    for _ in range(rounds):
+        crossing += loop_step_ms(scenario, duration)
+        baseline += loop_step_ms(orca, duration)
+    n = sum(g.size for g in scenario.groups)
+    return n, statistics.median(crossing), statistics.median(baseline)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, action="append", help="robot count (repeatable); default 100, 1000, 10000")
@@ -142,6 +182,9 @@ def main() -> None:
         "--repeats", type=int, default=0, help="timed rounds, each 3 crossing steps and 1 ORCA step (default: by size)"
     )
     parser.add_argument("--morph", action="store_true", help="time a step mid-morph against a static one instead")
+    parser.add_argument("--loop", action="store_true", help="time whole loop steps of presets against ORCA's instead")
+    parser.add_argument("--preset", action="append", help="with --loop: a preset (repeatable); default " +
+                        ", ".join(LOOP_PRESETS))  # fmt: skip
     args = parser.parse_args()
     sizes = args.n or [100, 1000, 10000]
     print(machine_line())
@@ -151,6 +194,16 @@ def main() -> None:
             added = 100.0 * (morph_ms - static_ms) / static_ms
             print(f"N={n} R_sense={args.sense_radius:g} static_step_ms={static_ms:.3f} morph_step_ms={morph_ms:.3f} "
                   f"sigma_ms={sigma_ms:.3f} added_percent={added:.1f}")  # fmt: skip
+        return
+    if args.loop:
+        print(f"{'preset':>22} {'N':>5} {'crossing loop ms':>17} {'orca loop ms':>13} {'ratio':>7}")
+        lines = []
+        for name in args.preset or LOOP_PRESETS:
+            n, crossing_ms, orca_ms = time_loops(name, args.repeats or 3, 10.0)
+            print(f"{name:>22} {n:>5} {crossing_ms:>17.3f} {orca_ms:>13.3f} {crossing_ms / orca_ms:>7.2f}")
+            lines.append(f"preset={name} N={n} crossing_loop_ms={crossing_ms:.3f} orca_loop_ms={orca_ms:.3f} "
+                         f"ratio={crossing_ms / orca_ms:.3f}")  # fmt: skip
+        print("\n".join(lines))
         return
     print(f"{'N':>7} {'pairs':>8} {'crossing ms':>12} {'orca ms':>10} {'ratio':>7}")
     lines = []

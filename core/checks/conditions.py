@@ -213,7 +213,7 @@ class TrackingWatch:
 
     def add(self, t: float, errors: Array) -> None:
         """State at t: errors (N,) ||z_ij - z_ij^d||, m."""
-        j = int(np.argmax(errors)) if errors.size else -1
+        j = int(errors.argmax()) if errors.size else -1
         self._t.append(t)
         self._worst.append(float(errors[j]) if j >= 0 else 0.0)
         self._robot.append(j)

@@ -38,6 +38,12 @@ INTERACTION_SPEED_TOLERANCE = 1e-5
 (the cone's direction is meaningless there and the term is negligible); counts for A3, A6 and the time
 the crossing finished. The controller itself uses the exact active set."""
 
+def _robots_in(pairs: IndexArray, n: int) -> IndexArray:
+    """The robots of some pairs of robot indices in [0, n), sorted, each once: ``np.unique(pairs)`` by a count
+    (no sort; the same array)."""
+    return np.bincount(pairs.ravel(), minlength=n).nonzero()[0]
+
+
 class RunChecker:
     """Accumulates the dynamic checks state by state.
 
@@ -92,7 +98,7 @@ class RunChecker:
         interacting = np.concatenate([nz_pairs.reshape(-1, 2), nv_pairs])
         morphing = not self.formation.static and self.formation.moving(t)
         if len(interacting):
-            members = np.unique(interacting)
+            members = _robots_in(interacting, self.swarm.n_robots)
             self.last_interaction = t
             self._recent.append((t, members))
             path_v = v_d[members]
@@ -103,14 +109,14 @@ class RunChecker:
                 group_of = self.swarm.group_of
                 cross = interacting[group_of[interacting[:, 0]] != group_of[interacting[:, 1]]]
                 if len(cross):
-                    met = np.unique(cross)
+                    met = _robots_in(cross, self.swarm.n_robots)
                     rate = np.hypot(sigma_dot_all[met, 0], sigma_dot_all[met, 1])
                     changing = rate > A3_SPEED_TOLERANCE
-                    if np.any(changing):
+                    if changing.any():
                         self.a3_morph.add(k, t, met[changing], float(rate[changing].max()))
             speed = np.hypot(path_v[:, 0], path_v[:, 1])
             moving = speed > A3_SPEED_TOLERANCE
-            if np.any(moving):
+            if moving.any():
                 self.a3.add(k, t, members[moving], float(speed[moving].max()))
         while self._recent and self._recent[0][0] < t - self.scenario.settle_time:
             self._recent.popleft()
@@ -123,7 +129,7 @@ class RunChecker:
                 self.a5.add(k, t, same, float(np.hypot(gap[:, 0], gap[:, 1]).min()))
 
         per_robot = np.abs(mix).max(axis=1) if mix.size else np.zeros(0)
-        over = np.flatnonzero(per_robot > p.epsilon)
+        over = (per_robot > p.epsilon).nonzero()[0]
         if over.size:
             self.mixup.add(k, t, over, float(per_robot.max()))
         if min_distance < p.collision_distance - COLLISION_TOLERANCE:
