@@ -144,3 +144,29 @@ def test_receding_pairs_dropped_keep_every_active_pair_and_the_force_bit_for_bit
         )
     out = CrossingController(p, swarm)(z, v, z, np.zeros_like(v), np.zeros_like(v))
     assert np.array_equal(out.nv_active_pairs, got)
+
+
+@pytest.mark.parametrize("sizes", [[(3, 3), (2, 4), (5, 1)], [(4, 4, 4), (6, 3, 3)]])
+def test_a_small_swarm_lists_its_pairs_without_a_tree_each_swarm_its_own_groups(sizes):
+    # Swarms of the same size whose robots are grouped differently: each one's sensed pairs join
+    # robots of different groups of its own (what is computed once per swarm must be its own), every
+    # approaching one of them within R_sense, by a plain double loop; no k-d tree was built.
+    rng = np.random.default_rng(len(sizes))
+    for split in sizes:
+        groups = [group(f"g{g}", [[0.7 * k, 0.0] for k in range(m)], start=(0.0, 0.8 * g)) for g, m in enumerate(split)]
+        sc = scenario(groups, params={"sense_radius": 4.0})
+        swarm = Swarm.from_scenario(sc)
+        z = swarm.sigma + np.repeat([(0.0, 0.8 * g) for g in range(len(split))], split, axis=0)
+        v = rng.normal(scale=0.3, size=z.shape)
+        found = interactions(z, v, swarm, sc.params)
+        assert found.tree is None
+        want = [
+            (i, j)
+            for i in range(swarm.n_robots)
+            for j in range(i + 1, swarm.n_robots)
+            if swarm.group_of[i] != swarm.group_of[j]
+            and np.hypot(*(z[j] - z[i])) < sc.params.sense_radius
+            and np.dot(z[j] - z[i], v[i] - v[j]) > 0.0
+        ]
+        assert found.sensed.as_array().tolist() == [list(p) for p in want]
+        np.testing.assert_array_equal(found.cone.rel_vel, v[found.sensed.i] - v[found.sensed.j])
