@@ -30,6 +30,7 @@ from core.geometry.desired import DesiredTrajectory
 from core.geometry.neighbors import SMALL_SWARM
 from core.model.scenario import Scenario, Swarm, initial_state
 from core.results.run import Run, Stop
+from core.sim.batch_recorder import BatchLimits
 from core.sim.loop import Zoh, barrier_stop, non_finite, zoh_step
 from core.sim.recorder import Recorder
 
@@ -80,12 +81,14 @@ def simulate_batch(
     formation = None if desired.formation.static else desired.formation
     ts = first.params.control_period
     recs = [Recorder(m.scenario, swarms[i], None if record else False) for i, m in enumerate(members)]
+    batch_limits = BatchLimits([r.limits for r in recs], n)  # every run's limit tracker, fed at once
     steps = [m.scenario.n_steps for m in members]
     runs: list[Run | None] = [None] * len(members)
     integrator = Zoh(first, controllers[0], desired.formation)
     groups = len(swarm.group_names)
 
     def end(m: int, stop: Stop | None) -> None:
+        batch_limits.settle(m)
         runs[m] = recs[m].finish(members[m].scenario, stop)
 
     def stop_at(m: int, t: float, err: BarrierError) -> None:
@@ -174,9 +177,12 @@ def simulate_batch(
         z_next, v_next, outs_next, failed = evaluate(k + 1, z_next, v_next)
         for m, err in failed.items():
             stop_at(m, t + err.tau if err.tau is not None else (k + 1) * ts, err)
-        for m in before:
-            if m not in failed:
-                recs[m].add_input(outs[m].u)
+        applied = [m for m in before if m not in failed]
+        for m in applied:
+            recs[m].add_input(outs[m].u, limits=False)
+        if applied:
+            rows = _rows(before, applied, n)
+            batch_limits.add_step(k, t, applied, v[rows], u[rows], [recs[m].saturated for m in applied])
         z, v, outs = z_next, v_next, outs_next
         k += 1
     return [r for r in runs if r is not None]

@@ -116,12 +116,20 @@ class Recorder:
             min_distance=float(dist), min_pair=(int(i), int(j)),
         )  # fmt: skip
         self._pending = (t, z, v, z_d, v_d, u_d)
-        self._row = (t, measurement.mixup_robot, float(dist), int(i), int(j), measurement.tracking_error,
-                     *(float(x) for x in per_group))  # fmt: skip  (core.results.record.state_columns)
+        if self.writer is not None:  # the row only goes to the record
+            self._row = (t, measurement.mixup_robot, float(dist), int(i), int(j), measurement.tracking_error,
+                         *(float(x) for x in per_group))  # fmt: skip  (core.results.record.state_columns)
         return measurement
 
-    def add_input(self, u: Array) -> None:
-        """The input applied over the period after the last state added (it completes that state's row)."""
+    @property
+    def saturated(self) -> IndexArray:
+        """The robots whose input at the last state added was clipped (saturation)."""
+        return self._sat
+
+    def add_input(self, u: Array, limits: bool = True) -> None:
+        """The input applied over the period after the last state added (it completes that state's row).
+        ``limits``: False when the limit tracker is fed otherwise (a batch feeds every run's at once,
+        ``core.sim.batch_recorder.BatchLimits``)."""
         assert self._pending is not None, "add_input before add_state"
         t, z, v, z_d, v_d, u_d = self._pending
         k = len(self.t) - 1
@@ -129,7 +137,8 @@ class Recorder:
             if self._sat.size:  # a clipped input counts only if it was applied
                 self.writer.add_events(k, "sat", self._sat)
             self.writer.add_step(t, z, v, u, z_d, v_d, u_d, self._row)
-        self.limits.add_step(k, t, v, u, self._sat)
+        if limits:
+            self.limits.add_step(k, t, v, u, self._sat)
         self._pending = None
 
     def finish(self, scenario: Scenario, stop: Any) -> Any:

@@ -161,3 +161,43 @@ def test_cli_batch_writes_the_same_runs_csv(tmp_path):
             return [{k: v for k, v in r.items() if not k.startswith("wall")} for r in csv.DictReader(f)]
 
     assert run("4") == run("1")
+
+
+@pytest.mark.parametrize("saturate, varied", [(False, False), (True, False), (False, True)])
+def test_every_runs_limits_fed_for_the_whole_batch_equal_alone(saturate, varied):
+    """The limit trackers are fed the whole batch at once (core.sim.batch_recorder.BatchLimits): every run's
+    intervals over each limit, worst commands, clipped intervals and step count are its own alone, runs
+    of different lengths and stops included, and runs flagged against limits of their own (varied)."""
+    from core.model.params import RobotLimits
+    from core.sim.stepper import simulate
+
+    limits = RobotLimits(max_speed=0.06, max_accel=0.02, max_jerk=0.05, saturate=saturate)
+    program = dataclasses.replace(preset("experiment", 40.0), robot=limits)
+    perturbation = Perturbation(placement=0.01, sense_position=0.005)
+    lengths = [40.0, 12.0, 40.0, 27.0]
+    members, alone = [], []
+    for i, length in enumerate(lengths):
+        runs = []
+        for _ in range(2):
+            placed, perception = robustness.prepared(program, perturbation, 11, i)
+            own = RobotLimits(max_speed=0.05 + 0.01 * i, max_jerk=None if i == 1 else 0.05) if varied else limits
+            placed = dataclasses.replace(placed, duration=length, robot=own)
+            perception.scenario = placed
+            runs.append((placed, perception))
+        members.append(Member(*runs[0]))
+        alone.append(simulate(runs[1][0], record=False, perception=runs[1][1]))
+    batched = simulate_batch(members)
+    assert len({len(r.t) for r in alone}) >= 3
+    flagged = clipped = 0
+    for one, other in zip(alone, batched, strict=True):
+        a, b = one.aggregates.limits, other.aggregates.limits
+        assert a.n_steps == b.n_steps and a.n_steps > 0
+        assert a.worst == b.worst and set(a.worst) == {"speed", "accel", "jerk"}
+        for name in ("speed", "accel", "jerk"):
+            assert a.over[name].items == b.over[name].items, name
+            flagged += len(a.over[name].items)
+        assert a.saturated.items == b.saturated.items
+        clipped += len(a.saturated.items)
+        assert summarize(one) == summarize(other)
+    assert flagged > 0  # the limits were crossed, so the intervals were compared
+    assert (clipped > 0) == saturate
