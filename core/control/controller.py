@@ -287,6 +287,26 @@ def interactions(z: Array, v: Array, swarm: Swarm, params: Params) -> Interactio
     A small swarm that senses most of itself has every pair listed at once and no k-d tree built
     (``Interactions.tree`` is None: whoever needs one builds it on z, the same tree).
     """
+    tree, pairs, sensed, rel_vel, nearest = _searches(z, v, swarm, params)
+    near = pairs.select(collision_position.in_range(pairs, safe_radius=params.safe_radius))
+    cone = collision_velocity.cone(sensed.d, sensed.dist, rel_vel, safe_radius=params.safe_radius)
+    return Interactions(tree, pairs, near, sensed, cone, nearest)
+
+
+def found_pairs(
+    z: Array, v: Array, swarm: Swarm, params: Params
+) -> tuple[scipy.spatial.cKDTree | None, Pairs, Pairs, tuple[float, int, int]]:
+    """The searches of ``interactions``: (tree or None, every pair within max(R_safe, 2r), the approaching
+    cross-group pairs within R_sense, the closest pair), in its order (a batch makes N^z and the cone for
+    many runs at once)."""
+    tree, pairs, sensed, _, nearest = _searches(z, v, swarm, params)
+    return tree, pairs, sensed, nearest
+
+
+def _searches(
+    z: Array, v: Array, swarm: Swarm, params: Params
+) -> tuple[scipy.spatial.cKDTree | None, Pairs, Pairs, Array, tuple[float, int, int]]:
+    """``found_pairs`` and the sensed pairs' (P, 2) relative velocities v_i - v_j (computed once)."""
     reach = max(params.safe_radius, params.collision_distance)
     n = swarm.n_robots
     small = n <= SMALL_SWARM
@@ -311,9 +331,7 @@ def interactions(z: Array, v: Array, swarm: Swarm, params: Params) -> Interactio
         pairs = pairs_within(z, reach, tree)
         nearest = nearest_pair(z, tree, within=pairs, radius=reach)
         sensed, rel_vel = _approaching_cross_pairs(z, v, swarm.group_start, params.sense_radius)
-    near = pairs.select(collision_position.in_range(pairs, safe_radius=params.safe_radius))
-    cone = collision_velocity.cone(sensed.d, sensed.dist, rel_vel, safe_radius=params.safe_radius)
-    return Interactions(tree, pairs, near, sensed, cone, nearest)
+    return tree, pairs, sensed, rel_vel, nearest
 
 
 @functools.lru_cache(maxsize=16)
