@@ -167,7 +167,8 @@ def test_cli_batch_writes_the_same_runs_csv(tmp_path):
 def test_every_runs_limits_fed_for_the_whole_batch_equal_alone(saturate, varied):
     """The limit trackers are fed the whole batch at once (core.sim.batch_recorder.BatchLimits): every run's
     intervals over each limit, worst commands, clipped intervals and step count are its own alone, runs
-    of different lengths and stops included, and runs flagged against limits of their own (varied)."""
+    of different lengths and stops included, and runs flagged against limits of their own (varied: runs on the
+    true state, since perceiving runs of a batch share their limits)."""
     from core.model.params import RobotLimits
     from core.sim.stepper import simulate
 
@@ -183,7 +184,8 @@ def test_every_runs_limits_fed_for_the_whole_batch_equal_alone(saturate, varied)
             own = RobotLimits(max_speed=0.05 + 0.01 * i, max_jerk=None if i == 1 else 0.05) if varied else limits
             placed = dataclasses.replace(placed, duration=length, robot=own)
             perception.scenario = placed
-            runs.append((placed, perception))
+            # perceiving runs of a batch share their limits (core.control.batch): limits of their own, exact runs
+            runs.append((placed, None if varied else perception))
         members.append(Member(*runs[0]))
         alone.append(simulate(runs[1][0], record=False, perception=runs[1][1]))
     batched = simulate_batch(members)
