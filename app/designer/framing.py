@@ -95,15 +95,21 @@ def project(points: Array, look_at: Array, distance: float, view: Viewport) -> A
 
 
 def framing(scenario, view: Viewport | None = None) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """A camera (position, look_at) that shows the whole program inside ``view``'s stage.
+    """A camera (position, look_at) that shows the whole program inside ``view``'s stage (``framing_box``)."""
+    return framing_box(*program_box(scenario), view)
+
+
+def framing_box(lo: Array, hi: Array, view: Viewport | None = None, *, min_half: float = 1.0
+                ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:  # fmt: skip
+    """A camera (position, look_at) that shows the ground box (lo, hi) (m) inside ``view``'s stage, as
+    ``framing`` does for the whole program (``min_half``: the least half-width of ground shown, m).
 
     The box's corners (on the ground and at label height) are projected; the distance is scaled until
     the projected box fills FILL of the stage's width or height, and the point looked at is moved so
     the box is centred in the stage (a few rounds: perspective makes each step approximate).
     """
     view = view or Viewport.between_panels(*DEFAULT_VIEWPORT)
-    lo, hi = program_box(scenario)
-    half = np.maximum((hi - lo) / 2, 1.0)  # a lone robot still gets a 2 m square of ground around it
+    half = np.maximum((hi - lo) / 2, min_half)  # a lone robot still gets a 2 m square of ground around it
     centre = (lo + hi) / 2
     corners = np.array(
         [[centre[0] + sx * half[0], centre[1] + sy * half[1], z] for sx in (-1, 1) for sy in (-1, 1)
@@ -125,3 +131,22 @@ def framing(scenario, view: Viewport | None = None) -> tuple[tuple[float, float,
         look_at = look_at - np.array([0.0, 1.0, 0.0]) * shift[1] * distance / (focal * up[1])
     position = look_at - distance * forward
     return (float(position[0]), float(position[1]), float(position[2])), (float(look_at[0]), float(look_at[1]), 0.0)
+
+
+def group_box(snap, frame, person) -> tuple[Array, Array] | None:
+    """(lo, hi) corners of the selected group's robots as they stand in ``frame`` (the person's, or their
+    start when nothing is computed): its picture, for "Frame group". None when no group is selected."""
+    document = snap.document
+    gi = person.index_in(document)
+    if gi is None:
+        return None
+    groups = document.scenario.groups
+    first = sum(g.size for g in groups[:gi])
+    g = groups[gi]
+    if frame is not None and g.size:
+        z = np.asarray(frame.z[first : first + g.size], dtype=float)
+    else:
+        z = g.initial_positions if g.initial_positions is not None else g.start + g.formation
+    if not len(z):
+        return g.start - 1.0, g.start + 1.0
+    return z.min(axis=0), z.max(axis=0)

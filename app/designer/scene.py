@@ -241,14 +241,17 @@ class Stage:
                     nodes[name] = self.scene.add_line_segments(
                         name, segs, colors=color, thickness=2.0, thickness_units="screen"
                     )
-            for w, (t, p) in enumerate(zip(g.path.times, g.path.points, strict=True)):
+            texts = waypoint_labels(g.name, g.path.times, g.path.points)  # one label per place (a hold: "t=0s, 10s")
+            for w, (text, p) in enumerate(zip(texts, g.path.points, strict=True)):
                 markers.append([p[0], p[1], 0.05])
-                name, text, at = f"/paths/{gi}/t{w}", f"{g.name} t={t:g}s", (float(p[0]), float(p[1]), 0.3)
+                name, at = f"/paths/{gi}/t{w}", (float(p[0]), float(p[1]), 0.3)
                 if name in nodes:
-                    nodes[name].text = text
+                    nodes[name].text = text or "-"
                     nodes[name].position = at
+                    nodes[name].visible = bool(text)
                 else:
-                    nodes[name] = self.scene.add_label(name, text, position=at, font_screen_scale=0.7)
+                    nodes[name] = self.scene.add_label(name, text or "-", position=at, font_screen_scale=0.7,
+                                                       visible=bool(text))  # fmt: skip
             name, at = f"/paths/{gi}/start", (float(g.start[0]), float(g.start[1]), 0.025)
             if name in nodes:
                 nodes[name].position = at
@@ -405,6 +408,24 @@ def level_of_detail(n_robots: int) -> str:
     measured here (software WebGL only).
     """
     return "points" if n_robots > POINTS_ABOVE else "meshes"
+
+
+MERGE_LABEL_M = 0.3
+"""m: waypoints of one group closer than this share one time label (a hold's two waypoints would overlap)."""
+
+
+def waypoint_labels(name: str, times, points) -> list[str]:
+    """Each waypoint's time label ("red t=0s"); a waypoint at the place of an earlier one of the group gets ""
+    (no label) and its time joins the earlier one's ("red t=0s, 10s")."""
+    times_at: list[list[float]] = []
+    owner: list[int] = []  # the waypoint whose label each one's time joins
+    for w, p in enumerate(points):
+        j = next((i for i in range(w) if owner[i] == i and np.hypot(*(points[i] - p)) < MERGE_LABEL_M), w)
+        owner.append(j)
+        times_at.append([])
+        times_at[j].append(float(times[w]))
+    return [f"{name} t=" + ", ".join(f"{t:g}s" for t in times_at[w]) if owner[w] == w else ""
+            for w in range(len(owner))]  # fmt: skip
 
 
 def notify(client: viser.ClientHandle | None, title: str, body: str, *, error: bool = False) -> None:

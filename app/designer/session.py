@@ -28,7 +28,8 @@ from core.errors import ScenarioError
 from core.files import scenario_file
 from core.files.atomic import atomic_write_text
 
-CLICK_MODES: tuple[str, ...] = ("add waypoint", "add robot", "select")
+CLICK_MODES: tuple[str, ...] = ("select", "add waypoint", "add robot")
+"""What a click on the ground does; the first is the default: nothing (a casual click adds no waypoint)."""
 HISTORY_LIMIT = 1000
 """Accepted commands kept for undo; older ones can no longer be undone."""
 GROUP_OPS = frozenset({
@@ -60,12 +61,14 @@ class ClientState:
 
     client_id: int | None
     group: int | None = None  # the selected group's stable id
-    waypoint: int = 0
+    waypoint: int = 0  # the selected waypoint of the selected group
+    waypoints: dict[int, int] = dataclasses.field(default_factory=dict)  # each other group's, by id (kept on a switch)
     click_mode: str = CLICK_MODES[0]
     undo: list[int] = dataclasses.field(default_factory=list)  # revisions of their undoable entries
     redo: list[tuple[int, Command]] = dataclasses.field(default_factory=list)  # (undo revision, command)
     robot: int = 0  # the selected robot, within the selected group
     frame_asked: int = 0  # increases when their camera should frame the program
+    frame_group: bool = False  # that framing shows only the selected group's robots (Frame group)
     view_frame: int | None = None  # the frame their time slider shows (None: follow the newest)
     highlight: tuple[str, ...] = ()  # the robots of the flag they clicked, by id
 
@@ -287,13 +290,19 @@ class Session:
             self.load_revision = self.revision
             for state in self.clients.values():
                 state.frame_asked += 1
+                state.frame_group = False
         if kind == "edit":
             self.client(client).undo.append(self.revision)
-        for state in self.clients.values():  # a selection whose group is gone moves to the first
+        for state in self.clients.values():  # a selection whose group is gone follows its name, else the first
             state.view_frame, state.highlight = None, ()  # the run is gone: follow the new one
             if state.group not in after.ids:
-                state.group = after.ids[0] if after.ids else None
-                state.waypoint = 0
+                # a load (an applied fix or pass-through, its undo) gives every group a new id: the group of
+                # the same name is the one the person had selected
+                same = after.id_named(before.group(state.group)["name"]) if state.group in before.ids else None
+                state.group = same if same is not None else after.ids[0] if after.ids else None
+                if same is None:
+                    state.waypoint = 0
+                state.waypoints = {}
             if state.group is not None:
                 state.waypoint = min(state.waypoint, len(after.group(state.group)["path"]["waypoints"]) - 1)
         return result

@@ -19,7 +19,7 @@ import numpy as np
 import viser
 
 from app import viser_compat
-from app.designer.framing import DEFAULT_VIEWPORT, Viewport, framing
+from app.designer.framing import DEFAULT_VIEWPORT, Viewport, framing, framing_box, group_box
 from app.designer.inbox import Inbox
 from app.designer.layer import FrameLayer
 from app.designer.scene import SelectionNodes, notify
@@ -127,9 +127,11 @@ class Person:
     def select(self, group: int | None = None, waypoint: int | None = None, mode: str | None = None,
                robot: int | None = None) -> None:  # fmt: skip
         with self.shared.lock:
-            if group is not None:
+            if group is not None and group != self.state.group:  # each group keeps its selected waypoint
+                if self.state.group is not None:
+                    self.state.waypoints[self.state.group] = self.state.waypoint
                 self.state.group = group
-                self.state.waypoint = 0
+                self.state.waypoint = self._waypoint_of(group, self.state.waypoints.pop(group, 0))
             if waypoint is not None:
                 self.state.waypoint = waypoint
             if mode is not None:
@@ -137,6 +139,12 @@ class Person:
             if robot is not None:
                 self.state.robot = robot
         self.mark("view")
+
+    def _waypoint_of(self, gid: int, w: int) -> int:
+        """Waypoint w of group gid, clamped to the waypoints it has now."""
+        document = self.shared.document
+        count = len(document.group(gid)["path"]["waypoints"]) if gid in document.ids else 1
+        return max(0, min(int(w), count - 1))
 
     def edit(self, op: str, *args: Any, base: int | None = -1, **kwargs: Any) -> Any:
         """One command as this person (base -1: the revision their view shows)."""
@@ -169,9 +177,11 @@ class Person:
     def load_file(self, path: Path) -> None:
         self.shared.load_file(path, client=self.client_id)
 
-    def frame_all(self) -> None:
+    def frame_all(self, group: bool = False) -> None:
+        """Frame the whole program (``group``: only the selected group's robots, as they stand on view)."""
         with self.shared.lock:
             self.state.frame_asked += 1
+            self.state.frame_group = group
         self.mark("view")
 
     def ground_click(self, at: tuple[float, float]) -> str:
@@ -283,7 +293,9 @@ class View:
         self.flags.build_list()
         self.plots = PlotsPanel(surface, person, stage)
         self.panels = [self.flags, self.autosave, self.edits, self.playback, self.groups, self.path, self.storyboard,
-                       self.params, self.files, self.plots, self.passthrough]  # fmt: skip
+                       self.params, self.files, self.plots, self.repair, self.passthrough]  # fmt: skip
+        # a run's frames refresh these (the storyboard for its pictures table, which the run fills in)
+        self.run_panels = [self.playback, self.flags, self.plots, self.storyboard]
 
     def mark(self, kind: str) -> None:
         with self.lock:
@@ -327,7 +339,7 @@ class View:
             self.person.seen = snap.revision
             self.person.shown = snap
             kind = next((k for k in ("scenario", "view", "frame") if k in dirty), None)
-            panels = [] if kind is None else self.panels if kind != "frame" else [self.playback, self.flags, self.plots]
+            panels = [] if kind is None else self.panels if kind != "frame" else self.run_panels
             if panels or "autosave" in dirty:
 
                 def refresh_panels() -> None:
@@ -361,7 +373,7 @@ class View:
         asked = self.person.state.frame_asked
         if self.client is not None and (asked != self.framed or self._reframe):
             self.framed, self._reframe = asked, False
-            self.frame(snap.document.scenario)
+            self.frame(snap.document.scenario, group_box(snap, frame, self.person) if state.frame_group else None)
 
     def between_inputs(self, work, *, send: bool = False) -> None:
         """Run ``work`` (the panels' refresh) on viser's event loop and wait for it, so that it never runs
@@ -383,14 +395,16 @@ class View:
         except (RuntimeError, concurrent.futures.TimeoutError, concurrent.futures.CancelledError):
             pass  # the server is stopping (its loop is gone) or stalled: the next refresh tries again
 
-    def frame(self, scenario) -> None:
-        """Point this person's camera at the whole program, inside the stage their panels leave visible.
+    def frame(self, scenario, box: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """Point this person's camera at the whole program (``box``: at that ground box, m), inside the stage
+        their panels leave visible.
 
         viser's ``camera.position`` setter moves ``look_at`` along with it (it keeps the orientation), so
         the position goes first and ``look_at`` after it: the other order aims past the program."""
         camera = self.client.camera
         size = (camera.image_width or DEFAULT_VIEWPORT[0], camera.image_height or DEFAULT_VIEWPORT[1])
-        position, look_at = framing(scenario, Viewport.between_panels(*size, float(camera.fov)))
+        view = Viewport.between_panels(*size, float(camera.fov))
+        position, look_at = framing(scenario, view) if box is None else framing_box(*box, view)
         with self.client.atomic():
             camera.up_direction = (0.0, 0.0, 1.0)
             camera.position = position

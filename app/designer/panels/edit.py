@@ -1,6 +1,7 @@
 """Undo, redo (buttons, and Ctrl+Z / Ctrl+Shift+Z through viser's command hotkeys), a new empty
-program, and "Frame all" for the camera. Undo and redo are this person's own: each undoes their
-own last command, refused with a message when a later edit by someone else depends on it."""
+program, and "Frame all" / "Frame group" (the selected group's robots, as they stand) for the camera.
+Undo and redo are this person's own: each undoes their own last command, refused with a message when a
+later edit by someone else depends on it."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ class EditPanel(Panel):
     def __init__(self, server, session, stage) -> None:
         super().__init__(server, session, stage)
         gui = server.gui
-        self.buttons = gui.add_button_group("Edit", ("Undo", "Redo", "New program", "Frame all"))
+        self.buttons = gui.add_button_group("Edit", ("Undo", "Redo", "New program", "Frame all", "Frame group"))
         self.on_press(self.buttons, self.press, which=True)
         self.commands = []
         for label, modifier in (("Undo", "cmd/ctrl"), ("Redo", "cmd/ctrl+shift")):
@@ -34,6 +35,9 @@ class EditPanel(Panel):
             elif button == "New program":
                 person.new_program()
                 what = "new empty program (Undo brings the old one back)"
+            elif button == "Frame group":  # the selected group's robots as they stand: its picture, big
+                person.frame_all(group=True)
+                return "framed the group"
             else:
                 person.frame_all()
                 return "framed"

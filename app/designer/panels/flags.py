@@ -37,6 +37,50 @@ EXPLAIN = {
     "text": "a text picture has too few robots to read as letters",
 }
 
+ADVICE = {
+    "A1": "The program breaks (6) or (7) at its start, so the run cannot start: move the robots or the groups apart.",
+    "A2": "A start position or velocity is not a finite number: check the scenario file's numbers.",
+    "A3": "Robots of two groups meet while a path still moves them, outside the paper's proof: hold the paths "
+          "still while the groups meet, or plan a pass-through (Repair tab).",
+    "A4": "Two robots of one group are within R_safe in its formation: widen the spacing or lower R_safe "
+          "(Parameters tab).",
+    "A5": "Two robots of one group came within R_safe during the run: widen the spacing or slow the path.",
+    "A6": "The groups still meet at the end, so the crossing does not finish: give it more time (a longer "
+          "duration, Parameters tab) or end the paths farther apart.",
+    "graph": "A group's communication graph falls apart, or a later picture stretches its edges to over 3 times "
+             "their first length: pick a connected graph (Groups tab: Graph, e.g. mesh) or a picture closer "
+             "to the first shape.",
+    "stiffness": "A group's graph is too stiff for the control period, so a formation barrier stop is "
+                 "predicted: pick a graph with fewer edges per robot (Groups tab: Graph, mesh).",
+    "radii": "The radii are out of order (2r < R_safe < R_sense): set them in that order (Parameters tab).",
+    "(6)": "A group's robots mixed up their formation (mix-up above eps): give the crossing more time, or try "
+           "Find a fix or a pass-through (Repair tab).",
+    "(7)": "Two robots came closer than 2r, a collision: slow the paths where they meet, or try Find a fix "
+           "(Repair tab).",
+    "(8)": "A robot was not at its place (within the tracking tolerance) over the final settle window: give the "
+           "groups more time to arrive (an earlier last waypoint or a longer duration, Parameters tab).",
+    "barrier": "The run stopped at a barrier (two robots at 2r or a mix-up at eps): try Find a fix (Repair tab) "
+               "or slow the crossing.",
+    "morph": "A morph of 0 s makes the formation jump: give the morph some seconds (Storyboard tab: Morph).",
+    "picture": "A storyboard picture was not at its place on time or left it during its hold: give its morph "
+               "more time or reach it later (Storyboard tab).",
+    "crossing": "Two groups' pictures are predicted to meet without lanes: plan a pass-through (Repair tab).",
+    "overlap": "A picture of one group lies over another group's place at the same time: move or retime one of "
+               "them.",
+    "text": "A text picture has too few robots to read as letters: press \"Use N robots\" (Storyboard tab).",
+}
+"""What each flag means in plain words, what broke and what to do (the Flags panel shows it under the list;
+docs/checks.md says the same words)."""
+
+
+def advice(check: str) -> str:
+    """The plain-words line for a flag's check (its short meaning when no line is written for it)."""
+    if check in ADVICE:
+        return ADVICE[check]
+    if check.startswith("limit:"):
+        return "A command went beyond the robots' limits: slow the paths or raise the limits (scenario file)."
+    return EXPLAIN.get(check, "")
+
 
 def flag_label(flag: Flag) -> str:
     when = f"t = {flag.t_start:g} s" if flag.t_start == flag.t_end else f"t = {flag.t_start:g}-{flag.t_end:g} s"
@@ -53,6 +97,7 @@ class FlagsPanel(Panel):
         self._buttons: list[viser.GuiButtonHandle] = []
         self._shown: tuple = ()
         self._announced: set = set()  # checks (and ("refused", message)) already notified
+        self._notices: dict[str, viser.NotificationHandle] = {}  # the latest notification of each message
 
     def build_list(self) -> None:
         """The folder of flag buttons, in the run view beside the stage (above the plots)."""
@@ -91,11 +136,7 @@ class FlagsPanel(Panel):
                 )
         for check in sorted({f.check for f in loud} - self._announced):
             self._announced.add(check)
-            for client in self.server.get_clients().values():
-                client.add_notification(
-                    f"{check}: {EXPLAIN.get(check, '')}", "See the Flags panel; robots involved are ringed in red.",
-                    color="red", auto_close_seconds=8.0,
-                )  # fmt: skip
+            self.notice(f"{check}: {EXPLAIN.get(check, '')}", "See the Flags panel; robots involved are ringed in red.")
         if kind == "scenario" or not flags:
             self._announced &= {f.check for f in loud} | ({("refused", refused)} if refused else set())
         signature = tuple((f.check, f.t_start, f.t_end, f.robots) for f in flags[:MAX_BUTTONS])
@@ -108,9 +149,11 @@ class FlagsPanel(Panel):
         counts = {}
         for f in flags:
             counts[f.check] = counts.get(f.check, 0) + 1
+        lines = [f"- **{md_escape(k)}**: {md_escape(advice(k))}" for k in counts if advice(k)]
         self.summary.content = (
             "No flags." if not flags else "**" + ", ".join(f"{md_escape(k)}: {v}" for k, v in counts.items()) + "**"
-        )
+            + ("\n\n" + "\n".join(lines) if lines else "")
+        )  # what each flag means, in words, where the flags are listed (the buttons' hints give the details)
         with self.folder:
             for f in flags[:MAX_BUTTONS]:
                 button = self.server.gui.add_button(
@@ -118,6 +161,15 @@ class FlagsPanel(Panel):
                 )  # the sentence says what and how much: a newcomer sees it on hovering
                 button.on_click(lambda ev, f=f: self.jump(f))
                 self._buttons.append(button)
+
+    def notice(self, title: str, body: str) -> None:
+        """One red notification per distinct message: the same message again (the checks come back after
+        every edit) replaces the one still on screen instead of stacking under it."""
+        old = self._notices.pop(title, None)
+        if old is not None:
+            old.remove()
+        for client in self.server.get_clients().values():
+            self._notices[title] = client.add_notification(title, body, color="red", auto_close_seconds=8.0)
 
     def jump(self, flag: Flag) -> None:
         """Jump the time slider to the flag's start and ring the robots flagged there (not every robot

@@ -20,6 +20,8 @@ from core.files import scenario_file
 from core.geometry import storyboard
 from core.studies import passthrough
 
+STALE = "*The program changed since this plan: press Plan pass-through to plan again.*"
+"""What the plan's status says once an edit came after it (its report stays below, for reading)."""
 ALL = "all crossings"
 """The pair choice that plans every crossing (sequencing a third group through the same point)."""
 
@@ -57,9 +59,17 @@ class PassThroughPanel(Panel):
                 value = self.pair.value if self.pair.value in pairs else ALL
                 self.pair.options = pairs
                 self.pair.value = value
-        if self.session.revision != self._revision and self.plan is not None:
-            self.preview = None
-            self.apply_button.disabled = True
+        if self.session.showing.revision > self._revision and not self._worker.busy:
+            if self.plan is not None:
+                self.plan = None
+                self.preview = None
+                self.apply_button.disabled = True
+                self.preview_toggle.disabled = True
+            status = self.plan_status.content
+            if status.startswith("applied: "):
+                self.plan_status.content = ""
+            elif status and not status.startswith(STALE):
+                self.plan_status.content = STALE + "  \n" + status
 
     def start(self, client: viser.ClientHandle | None) -> bool:
         """Plan in the background; False (and a notification) when it cannot start."""
@@ -137,7 +147,10 @@ class PassThroughPanel(Panel):
                    error=True)  # fmt: skip
             return False
         self.session.load_document(scenario_file.to_document(plan.scenario))
-        notify(client, "Applied", f"{len(plan.crossings)} pass-through(s), {len(plan.inserted)} key(s) inserted")
+        self._revision = self.session.revision  # the "applied" line holds until the next edit
+        done = f"{len(plan.crossings)} pass-through(s), {len(plan.inserted)} key(s) inserted"
+        notify(client, "Applied", done)
+        self.plan_status.content = f"applied: {done}; Undo takes it back"
         self.plan = None
         self.apply_button.disabled = True
         self.preview_toggle.disabled = True

@@ -15,6 +15,9 @@ from app.designer.panels.base import Panel
 from app.designer.scene import group_color
 
 MAX_POINTS = 1500
+PADDING = (14, 14, 0, 0)
+"""px around each plot's drawing area (top, right, bottom, left): room for the top tick's number (uPlot's
+automatic top padding cut it in half) and for the last x tick's."""
 REFRESH_S = 0.25
 RUN_VIEW_WIDTH = framing.RUN_PANEL_PX
 """px: the left-docked panel that holds the flags and the plots."""
@@ -115,10 +118,12 @@ class PlotsPanel(Panel):
         # on one axis the crossing's curves would lie flat along the bottom, so ORCA gets its own.
         mix_ghost = tuple(uplot.Series(**{**g, "scale": "orca"}) for g in ghost)
         mix_scales = {**x, "m": uplot.Scale(auto=True), **({"orca": uplot.Scale(auto=True)} if orca else {})}
+        # the groups' series are on scale "m": the y axis must be too (uPlot's default one is on "y", which no
+        # series uses, and draws no numbers)
         mix_axes = (
             (uplot.Axis(), uplot.Axis(scale="m", label="proposed, eps (m)"),
              uplot.Axis(scale="orca", side=1, label="ORCA (m)", stroke="#888888", grid={"show": False}))
-            if orca else None
+            if orca else (uplot.Axis(), uplot.Axis(scale="m"))
         )  # fmt: skip
         groups_m = [uplot.Series(**{**g, "scale": "m"}) for g in groups]
         with self.folder:
@@ -127,18 +132,18 @@ class PlotsPanel(Panel):
                 (uplot.Series(label="t (s)"), *groups_m,
                  uplot.Series(label="eps", stroke="red", dash=(6, 4), width=1, scale="m"), *mix_ghost),
                 title="mix-up index (m)" + (": ORCA on the right-hand axis" if orca else ""),
-                scales=mix_scales, axes=mix_axes, aspect=2.2,
+                scales=mix_scales, axes=mix_axes, aspect=2.2, padding=PADDING,
             )  # fmt: skip
             self._plots["distance"] = self.server.gui.add_uplot(
                 (t0, t0, t0, *[t0 for _ in ghost]),
                 (uplot.Series(label="t (s)"), uplot.Series(label="min distance", stroke="#1f77b4", width=2),
                  uplot.Series(label="2r", stroke="red", dash=(6, 4), width=1), *ghost),
-                title="minimum distance (m)", scales=x, aspect=2.2,
+                title="minimum distance (m)", scales=x, aspect=2.2, padding=PADDING,
             )  # fmt: skip
             self._plots["tracking"] = self.server.gui.add_uplot(
                 (t0, t0, *[t0 for _ in ghost]),
                 (uplot.Series(label="t (s)"), uplot.Series(label="||z - z^d|| (m)", stroke="#2ca02c", width=2), *ghost),
-                title="tracking error (m)", scales=x, aspect=2.2,
+                title="tracking error (m)", scales=x, aspect=2.2, padding=PADDING,
             )  # fmt: skip
         self._groups = tuple(names)
         self._orca = orca

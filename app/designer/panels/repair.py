@@ -79,6 +79,28 @@ class RepairPanel(Panel):
         self.preview_toggle.on_update(lambda ev: self.set_preview())
         self.choice.on_update(lambda ev: self.set_preview())
 
+    STALE = ("*The program changed since this search: its fixes were for the program before. Press Find a fix "
+             "to search again.*")
+    """What the status says once an edit came after a search's report (the report stays below it, for reading)."""
+
+    def refresh(self, kind: str) -> None:
+        """After any edit (render thread): an "applied" line goes, and a finished search's report is marked
+        stale, its fixes gone from the list (they were for the program before)."""
+        if kind == "frame" or self._worker.busy or self.session.showing.revision <= self._revision:
+            return
+        status = self.status.content
+        if status.startswith("applied: "):
+            self.status.content = ""
+        elif self.report is not None and not status.startswith(self.STALE):
+            self.status.content = self.STALE + "  \n" + status
+        if self.report is not None:
+            self.report = None
+            self.choice.options = (NO_FIX,)
+            self.choice.value = NO_FIX
+            self.apply.disabled = True
+            self.preview_toggle.disabled = True
+            self.set_preview()
+
     def start(self, client: viser.ClientHandle | None) -> bool:
         """Start the search in the background; False (and a notification) if it cannot."""
         if self._worker.busy:
@@ -237,6 +259,7 @@ class RepairPanel(Panel):
             return False
         fixed = tried.candidate.apply(self.session.document.scenario)
         self.session.load_document(scenario_file.to_document(fixed))
+        self._revision = self.session.revision  # the "applied" line holds until the next edit
         notify(client, "Applied", tried.candidate.describe())
         self.report = None  # its fixes were found for the program before: the list goes with it
         self.choice.options = (NO_FIX,)

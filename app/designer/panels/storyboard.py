@@ -95,6 +95,7 @@ class StoryboardPanel(Panel):
         self.table = gui.add_markdown("")
         self.pictures = gui.add_markdown("")
         self._pictures_shown = ""
+        self._pictures_of: tuple | None = None  # the pictures the table was made from (a run's frames refresh it)
         self.key = gui.add_dropdown("Shape", ("0",), hint="The shape that the fields below edit")
         self.time = gui.add_number("Reached at (s)", 0.0, min=0.0, step=0.5, hint="t_k: the picture is reached then")
         self.morph = gui.add_number("Morph (s)", 0.0, min=0.0, step=0.5,
@@ -305,7 +306,9 @@ class StoryboardPanel(Panel):
     # -- the render thread ---------------------------------------------------------------------
 
     def refresh(self, kind: str) -> None:
-        table = pictures_table(self.session.showing.pictures)
+        pictures = self.session.showing.pictures
+        table = self._pictures_shown if pictures is self._pictures_of else pictures_table(pictures)
+        self._pictures_of = pictures
         if table != self._pictures_shown:  # while the run goes: once a picture stands, is late, or breaks
             self._pictures_shown = table
             self.pictures.content = table

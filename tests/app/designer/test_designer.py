@@ -47,6 +47,7 @@ def test_add_group_from_the_template_panel(designer):
 def test_ground_click_appends_a_waypoint_and_gizmo_edit_moves_it(designer):
     session = designer.session
     before = len(session.document.doc["groups"][0]["path"]["waypoints"])
+    designer.groups.click_mode.value = "add waypoint"  # the person picks it (a click does nothing by default)
     # A ray from above hitting the ground at (1, 2).
     designer.ground_click(None, np.array([1.0, -3.0, 5.0]), np.array([0.0, 5.0, -5.0]) / np.sqrt(50))
     waypoints = session.document.doc["groups"][0]["path"]["waypoints"]

@@ -45,7 +45,8 @@ def test_designer_edit_play_pause_download(tmp_path):
             wait_for(lambda: page.get_by_role("button", name="Play").count() > 0, timeout=60)
             page.wait_for_timeout(2000)
 
-            # A click on the ground appends a waypoint to the selected group's path.
+            # With "add waypoint" picked, a click on the ground appends a waypoint to the selected group's path.
+            choose(page, "Click on ground", "add waypoint")
             page.mouse.click(450, 650)
             after = wait_for(
                 lambda: (s := get_json(f"{api}/designer/state"))["revision"] > before["revision"] and s, timeout=20
