@@ -189,6 +189,7 @@ class Session:
         self.history: list[Entry] = []
         self._cancelled: set[int] = set()  # revisions of undone entries and of the undos that undid them
         self.clients: dict[int | None, ClientState] = {}
+        self._departed: ClientState | None = None  # the last page that closed with something to undo or redo
         self.autosave_path = autosave_path
         self.compare_orca = False
         self._listeners: list[Callable[[str], None]] = []
@@ -225,11 +226,25 @@ class Session:
                 state = self.clients[client_id] = ClientState(client_id)
                 ids = self._document.ids
                 state.group = ids[0] if ids else None
+                if client_id is not LOCAL and self._departed is not None:
+                    self._inherit(state, self._departed)
+                    self._departed = None
             return state
 
     def forget(self, client_id: int | None) -> None:
+        """A page has closed. Its undo and redo pass to the next page that opens: a reload is a new client
+        of viser's, and its first Ctrl+Z should undo what the person did before the reload."""
         with self.lock:
-            self.clients.pop(client_id, None)
+            state = self.clients.pop(client_id, None)
+            if state is not None and client_id is not LOCAL and (state.undo or state.redo):
+                self._departed = state
+
+    def _inherit(self, state: ClientState, departed: ClientState) -> None:
+        """Give ``state`` the undo and redo of a page that closed, its history entries relabelled as theirs
+        (so the checks of undo and redo count them as this person's own, not another designer's)."""
+        state.undo, state.redo = list(departed.undo), list(departed.redo)
+        self.history = [dataclasses.replace(e, client=state.client_id) if e.client == departed.client_id else e
+                        for e in self.history]  # fmt: skip
 
     # -- commands --------------------------------------------------------------------------------
 

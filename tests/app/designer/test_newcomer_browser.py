@@ -180,3 +180,22 @@ def test_frame_group_shows_the_selected_groups_robots_big(tmp_path):
         where = f"blue x {x0:.0f}..{x1:.0f}, y {y0:.0f}..{y1:.0f} px; stage {area}"
         assert area["left"] <= x0 and x1 <= area["right"] and area["top"] <= y0 and y1 <= area["bottom"], where
         assert x1 - x0 >= width / 3 or y1 - y0 >= height / 3, where
+
+
+def test_the_first_ctrl_z_after_a_reload_undoes_the_last_edit(tmp_path):
+    """A reload is a new viser client: its first Ctrl+Z said "nothing of yours to undo" and changed nothing."""
+    need_chromium()
+    with serving(str(newcomer(tmp_path)), data=tmp_path / "data") as (_, url), chromium() as browser:
+        state = api_url(url, "/designer/state")
+        page = open_designer(browser, url)
+        tab(page, "Parameters")
+        type_number(page, "Duration (s)", 20)
+        wait_for(lambda: get_json(state)["scenario"]["duration"] == 20.0, timeout=60)
+        page.reload()
+        page.wait_for_selector("canvas", timeout=90_000)
+        wait_for(lambda: page.get_by_role("button", name="Play").count() > 0, timeout=90)
+        page.wait_for_timeout(2000)
+        before = get_json(state)["revision"]
+        page.keyboard.press("Control+z")
+        wait_for(lambda: get_json(state)["revision"] > before, timeout=30)
+        assert get_json(state)["scenario"]["duration"] == 14.0

@@ -157,3 +157,22 @@ def test_the_mixup_plot_has_y_numbers_and_room_for_the_top_one(designer):
         on = {a.get("scale", "x" if i == 0 else "y") for i, a in enumerate(axes)}
         assert scales <= on, (name, scales, on)  # every series' scale has an axis with its numbers
         assert plot.padding is not None and plot.padding[0] > 0, name
+
+
+def test_a_reloaded_page_undoes_what_the_person_did_before_the_reload(designer):
+    """A reload is a new client of viser's: the page that opens after one closed takes over its undo and redo
+    (its first Ctrl+Z undid nothing: "nothing of yours to undo")."""
+    session = designer.session
+    red = session.document.ids[0]
+    before = copy.deepcopy(session.document.doc)
+    session.edit("rename_group", red, "crimson", client=7)
+    session.edit("set_param", "safe_radius", 0.4, client=7)
+    other = session.client(8)  # another person's page, open all along: nothing of theirs to undo
+    session.forget(7)  # the page closes (a reload)
+    session.client(9)  # and opens again
+    assert session.undo(9) == "set param"
+    assert session.undo(9) == "rename group of red"
+    assert session.document.doc == before
+    session.redo(9)
+    assert session.document.group(red)["name"] == "crimson"
+    assert not other.undo
