@@ -40,34 +40,52 @@ EXPLAIN = {
 ADVICE = {
     "A1": "The program breaks (6) or (7) at its start, so the run cannot start: move the robots or the groups apart.",
     "A2": "A start position or velocity is not a finite number: check the scenario file's numbers.",
-    "A3": "Robots of two groups meet while a path still moves them, outside the paper's proof: hold the paths "
-          "still while the groups meet, or plan a pass-through (Repair tab).",
-    "A4": "Two robots of one group are within R_safe in its formation: widen the spacing or lower R_safe "
-          "(Parameters tab).",
+    "A3": (
+        "Robots of two groups meet while a path still moves them, outside the paper's proof: hold the paths "
+        "still while the groups meet, or plan a pass-through (Repair tab)."
+    ),
+    "A4": (
+        "Two robots of one group are within R_safe in its formation: widen the spacing or lower R_safe "
+        "(Parameters tab)."
+    ),
     "A5": "Two robots of one group came within R_safe during the run: widen the spacing or slow the path.",
-    "A6": "The groups still meet at the end, so the crossing does not finish: give it more time (a longer "
-          "duration, Parameters tab) or end the paths farther apart.",
-    "graph": "A group's communication graph falls apart, or a later picture stretches its edges to over 3 times "
-             "their first length: pick a connected graph (Groups tab: Graph, e.g. mesh) or a picture closer "
-             "to the first shape.",
-    "stiffness": "A group's graph is too stiff for the control period, so a formation barrier stop is "
-                 "predicted: pick a graph with fewer edges per robot (Groups tab: Graph, mesh).",
+    "A6": (
+        "The groups still meet at the end, so the crossing does not finish: give it more time (a longer "
+        "duration, Parameters tab) or end the paths farther apart."
+    ),
+    "graph": (
+        "A group's communication graph falls apart, or a later picture stretches its edges to over 3 times "
+        "their first length: pick a connected graph (Groups tab: Graph, e.g. mesh) or a picture closer to the"
+        " first shape."
+    ),
+    "stiffness": (
+        "A group's graph is too stiff for the control period, so a formation barrier stop is predicted: pick "
+        "a graph with fewer edges per robot (Groups tab: Graph, mesh)."
+    ),
     "radii": "The radii are out of order (2r < R_safe < R_sense): set them in that order (Parameters tab).",
-    "(6)": "A group's robots mixed up their formation (mix-up above eps): give the crossing more time, or try "
-           "Find a fix or a pass-through (Repair tab).",
-    "(7)": "Two robots came closer than 2r, a collision: slow the paths where they meet, or try Find a fix "
-           "(Repair tab).",
-    "(8)": "A robot was not at its place (within the tracking tolerance) over the final settle window: give the "
-           "groups more time to arrive (an earlier last waypoint or a longer duration, Parameters tab).",
-    "barrier": "The run stopped at a barrier (two robots at 2r or a mix-up at eps): try Find a fix (Repair tab) "
-               "or slow the crossing.",
+    "(6)": (
+        "A group's robots mixed up their formation (mix-up above eps): give the crossing more time, or try "
+        "Find a fix or a pass-through (Repair tab)."
+    ),
+    "(7)": (
+        "Two robots came closer than 2r, a collision: slow the paths where they meet, or try Find a fix (Repair tab)."
+    ),
+    "(8)": (
+        "A robot was not at its place (within the tracking tolerance) over the final settle window: give the "
+        "groups more time to arrive (an earlier last waypoint or a longer duration, Parameters tab)."
+    ),
+    "barrier": (
+        "The run stopped at a barrier (two robots at 2r or a mix-up at eps): try Find a fix (Repair tab) or "
+        "slow the crossing."
+    ),
     "morph": "A morph of 0 s makes the formation jump: give the morph some seconds (Storyboard tab: Morph).",
-    "picture": "A storyboard picture was not at its place on time or left it during its hold: give its morph "
-               "more time or reach it later (Storyboard tab).",
+    "picture": (
+        "A storyboard picture was not at its place on time or left it during its hold: give its morph more "
+        "time or reach it later (Storyboard tab)."
+    ),
     "crossing": "Two groups' pictures are predicted to meet without lanes: plan a pass-through (Repair tab).",
-    "overlap": "A picture of one group lies over another group's place at the same time: move or retime one of "
-               "them.",
-    "text": "A text picture has too few robots to read as letters: press \"Use N robots\" (Storyboard tab).",
+    "overlap": "A picture of one group lies over another group's place at the same time: move or retime one of them.",
+    "text": 'A text picture has too few robots to read as letters: press "Use N robots" (Storyboard tab).',
 }
 """What each flag means in plain words, what broke and what to do (the Flags panel shows it under the list;
 docs/checks.md says the same words)."""
@@ -149,11 +167,10 @@ class FlagsPanel(Panel):
         counts = {}
         for f in flags:
             counts[f.check] = counts.get(f.check, 0) + 1
-        lines = [f"- **{md_escape(k)}**: {md_escape(advice(k))}" for k in counts if advice(k)]
-        self.summary.content = (
-            "No flags." if not flags else "**" + ", ".join(f"{md_escape(k)}: {v}" for k, v in counts.items()) + "**"
-            + ("\n\n" + "\n".join(lines) if lines else "")
-        )  # what each flag means, in words, where the flags are listed (the buttons' hints give the details)
+        # what each flag listed means, in words, where the flags are listed (the buttons' hints give the numbers)
+        lines = "".join(f"\n- **{md_escape(k)}**: {md_escape(advice(k))}" for k in counts if advice(k))
+        total = ", ".join(f"{md_escape(k)}: {v}" for k, v in counts.items())
+        self.summary.content = f"**{total}**\n{lines}" if flags else "No flags."
         with self.folder:
             for f in flags[:MAX_BUTTONS]:
                 button = self.server.gui.add_button(

@@ -79,8 +79,10 @@ class RepairPanel(Panel):
         self.preview_toggle.on_update(lambda ev: self.set_preview())
         self.choice.on_update(lambda ev: self.set_preview())
 
-    STALE = ("*The program changed since this search: its fixes were for the program before. Press Find a fix "
-             "to search again.*")
+    STALE = (
+        "*The program changed since this search: its fixes were for the program before. Press Find a fix "
+        "to search again.*"
+    )
     """What the status says once an edit came after a search's report (the report stays below it, for reading)."""
 
     def refresh(self, kind: str) -> None:

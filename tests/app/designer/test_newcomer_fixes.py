@@ -138,8 +138,10 @@ def test_a_holds_two_waypoints_share_one_time_label(designer):
     session = designer.session
     doc = copy.deepcopy(session.document.doc)
     red = doc["groups"][0]
-    red["path"] = {"interpolation": "timed", "waypoints": [
-        {"t": 0.0, "at": red["start"]}, {"t": 10.0, "at": red["start"]}, {"t": 30.0, "at": [0.0, 0.0]}]}  # a hold
+    red["path"] = {
+        "interpolation": "timed",
+        "waypoints": [{"t": 0.0, "at": red["start"]}, {"t": 10.0, "at": red["start"]}, {"t": 30.0, "at": [0.0, 0.0]}],
+    }  # a hold
     session.load_document(doc)
     designer.render_now()
     nodes = designer.stage._path_nodes
