@@ -23,7 +23,10 @@ The actions:
     apply       press "Apply fix"; done when its notification ("Applied") is on the page (then Undo,
                 untimed, brings the searched program back; a fix is applied only to the revision it
                 was found for, so each later try searches again, untimed: --apply-tries bounds the tries).
-    download    press "Download summary.json" after a finished run; done when the file is handed over.
+    download    press "Download summary.json" after a finished run; done when the file is handed over
+                (the page's click on the file's link, stamped in the page). "download (poll)" is when
+                the 25 ms poll saw that click: later by whatever held the page's main thread then
+                (with software WebGL, the read-back of the 3D frame that handed the file over).
 
 Prints one table per tree: action, tries, median and p95 in ms, then the machine. A try that sees
 nothing within 30 s counts as 30 s and is said. Benchmarks print figures; nothing here asserts.
@@ -176,8 +179,9 @@ class Page:
     def value(self, label: str) -> str:
         return self.page.evaluate("(l) => { const i = window.__field(l); return i ? i.value : null; }", label)
 
-    def timed(self, act, predicate: str) -> float:
-        """ms from the first input event of ``act()`` until ``predicate`` (JS, no arguments) holds."""
+    def timed(self, act, predicate: str, stamp: str | None = None) -> float:
+        """ms from the first input event of ``act()`` until ``predicate`` (JS, no arguments) holds (seen
+        by the poll), or until the time ``stamp`` (JS, a performance.now() the page recorded) once it does."""
         self.page.evaluate(
             f"() => {{ window.__lat.t0 = null; window.__lat.t1 = null; window.__lat.pred = {predicate}; }}"
         )
@@ -188,7 +192,9 @@ class Page:
             self.page.evaluate("() => { window.__lat.pred = null; }")
             print("    (a try saw nothing within 30 s)", file=sys.stderr)
             return float(TIMEOUT_MS)
-        lat = self.page.evaluate("() => { const l = window.__lat; l.pred = null; return [l.t0, l.t1]; }")
+        lat = self.page.evaluate(
+            f"() => {{ const l = window.__lat; l.pred = null; return [l.t0, {stamp or 'l.t1'}]; }}"
+        )
         return lat[1] - lat[0]
 
     def choose(self, label: str, option: str, predicate: str) -> float:
@@ -377,7 +383,7 @@ class Apply(Action):
 
 
 class Download(Action):
-    names = ("download",)
+    names = ("download", "download (poll)")
 
     def setup(self) -> None:
         p = self.p
@@ -406,7 +412,8 @@ class Download(Action):
                 lambda: p.button("Download summary.json").click(),
                 "() => window.__lat.download !== null && window.__lat.download.name === 'summary.json'",
             )
-        return {"download": ms}
+        handed = p.page.evaluate("() => window.__lat.download.t - window.__lat.t0")
+        return {"download": handed if ms < TIMEOUT_MS else ms, "download (poll)": ms}
 
 
 KINDS: dict[str, type[Action]] = {
@@ -434,7 +441,8 @@ def measure(trees: list[Path], preset: str, actions: list[str], tries: int, budg
     try k, tree B's try k, ...), so a busy moment of the machine weighs on both alike."""
     from playwright.sync_api import sync_playwright
 
-    times: list[dict[str, list[float]]] = [{a: [] for a in actions} for _ in trees]
+    rows = [n for a in actions for n in KINDS[a].names if n.startswith(a)]  # "download" has its poll's row too
+    times: list[dict[str, list[float]]] = [{n: [] for n in rows} for _ in trees]
     groups = [g["name"] for g in json.loads((trees[0] / "scenarios" / f"{preset}.json").read_text())["groups"]]
     kinds = list(dict.fromkeys(KINDS[a] for a in actions))
     with contextlib.ExitStack() as stack:

@@ -14,6 +14,7 @@ import numpy.typing as npt
 import trimesh
 import viser
 
+from app.designer.floor import draw_floor, light_stage
 from app.designer.framing import framing, program_box
 from core.geometry import storyboard
 from core.geometry.desired import DesiredTrajectory
@@ -136,9 +137,10 @@ class Stage:
         self._path_nodes: dict[str, object] = {}
         self._markers: tuple[int, tuple[tuple[int, int], ...]] = (-1, ())
         self.scene.set_up_direction("+z")
-        # No shadows: viser's default light renders three cascaded shadow maps every 3D frame, which on a
-        # machine without a GPU is a good part of each frame the page waits for after an edit (bench/ui_latency.py).
-        self.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        # No shadows (viser's default light renders three cascaded shadow maps every 3D frame) and no
+        # environment map: on a machine without a GPU these are a good part of each frame the page waits
+        # for after an edit (bench/ui_latency.py; app/designer/floor.py).
+        light_stage(self.scene)
 
     # the parts of ``current``, for the callers that read one
     swarm = property(lambda self: None if self.current is None else self.current.swarm)
@@ -201,10 +203,7 @@ class Stage:
         centre = np.round((lo + hi) / 2)
         self.centre = (float(centre[0]), float(centre[1]))
         if self._ground != (size, self.centre):
-            self.scene.add_grid(
-                "/ground", width=size, height=size, cell_size=1.0, section_size=5.0,
-                position=(centre[0], centre[1], 0.0), plane_color=(245, 245, 245), plane_opacity=1.0,
-            )  # fmt: skip
+            draw_floor(self.scene, size, self.centre)
             self._ground = (size, self.centre)
         camera = framing(scenario)
         if self._camera != camera:
