@@ -14,8 +14,8 @@ import numpy.typing as npt
 import trimesh
 import viser
 
-from app.designer.floor import draw_floor, light_stage
 from app.designer.framing import framing, program_box
+from app.designer.lighting import light_stage
 from core.geometry import storyboard
 from core.geometry.desired import DesiredTrajectory
 from core.model.scenario import Swarm, initial_state
@@ -139,7 +139,7 @@ class Stage:
         self.scene.set_up_direction("+z")
         # No shadows (viser's default light renders three cascaded shadow maps every 3D frame) and no
         # environment map: on a machine without a GPU these are a good part of each frame the page waits
-        # for after an edit (bench/ui_latency.py; app/designer/floor.py).
+        # for after an edit (bench/ui_latency.py; app/designer/lighting.py).
         light_stage(self.scene)
 
     # the parts of ``current``, for the callers that read one
@@ -203,7 +203,10 @@ class Stage:
         centre = np.round((lo + hi) / 2)
         self.centre = (float(centre[0]), float(centre[1]))
         if self._ground != (size, self.centre):
-            draw_floor(self.scene, size, self.centre)
+            self.scene.add_grid(
+                "/ground", width=size, height=size, cell_size=1.0, section_size=5.0,
+                position=(centre[0], centre[1], 0.0), plane_color=(245, 245, 245), plane_opacity=1.0,
+            )  # fmt: skip
             self._ground = (size, self.centre)
         camera = framing(scenario)
         if self._camera != camera:
