@@ -15,6 +15,7 @@ import trimesh
 import viser
 
 from app.designer.framing import framing, program_box
+from app.designer.lighting import light_stage
 from core.geometry import storyboard
 from core.geometry.desired import DesiredTrajectory
 from core.model.scenario import Swarm, initial_state
@@ -136,9 +137,10 @@ class Stage:
         self._path_nodes: dict[str, object] = {}
         self._markers: tuple[int, tuple[tuple[int, int], ...]] = (-1, ())
         self.scene.set_up_direction("+z")
-        # No shadows: viser's default light renders three cascaded shadow maps every 3D frame, which on a
-        # machine without a GPU is a good part of each frame the page waits for after an edit (bench/ui_latency.py).
-        self.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        # No shadows (viser's default light renders three cascaded shadow maps every 3D frame) and no
+        # environment map: on a machine without a GPU these are a good part of each frame the page waits
+        # for after an edit (bench/ui_latency.py; app/designer/lighting.py).
+        light_stage(self.scene)
 
     # the parts of ``current``, for the callers that read one
     swarm = property(lambda self: None if self.current is None else self.current.swarm)
