@@ -15,7 +15,8 @@ from core.checks.dynamic import FLAG_ORDER
 from core.checks.summary import outcome, summarize
 from core.files import scenario_file
 from core.model.scenario import Integration, Scenario
-from core.sim.stepper import SimulationRefused, simulate
+from core.sim.batch import Member, share_key, simulate_batch
+from core.sim.stepper import SimulationRefused, check_can_simulate, simulate
 from core.studies.repair.explain import shortfall, what_broke
 
 REPAIRED_CHECKS: tuple[str, ...] = ("barrier", "A3", "A5", "A6", "(6)", "(7)", "(8)")
@@ -84,13 +85,78 @@ def verify(
         deadline: ``time.time()`` after which a run is cancelled (status ``"timeout"``).
     """
     start = time.perf_counter()
-    results: list[dict[str, Any]] = []
-    status = "fix"
     try:
         scenario = scenario_file.scenario_from_data(document)
     except ValueError as err:
         return Verdict("refused", ({"mode": "-", "outcome": f"refused: {err}"},), 0.0)
+    status, results = run_modes(scenario, modes, allowed, deadline)
+    return Verdict(status, tuple(results), round(time.perf_counter() - start, 3))
 
+
+def verify_batch(
+    documents: Sequence[dict[str, Any]], modes: Sequence[dict[str, Any]], allowed: Sequence[str], deadline: float
+) -> list[Verdict]:
+    """``verify`` of several candidates, their first mode (ZOH) stepped as one batch (``core.sim.batch``), the
+    other modes of those that hold in it run alone: each verdict the one ``verify`` gives that document, apart
+    from ``wall_s`` (the batch's time shared evenly, plus the candidate's own runs alone).
+
+    The documents must share one ``core.sim.batch.share_key`` in the first mode; else each is verified alone, as
+    ``verify`` does (one that cannot start: refused).
+    """
+    start = time.perf_counter()
+    verdicts: list[Verdict | None] = [None] * len(documents)
+    first = Integration(**modes[0])
+    members: list[tuple[int, Scenario]] = []
+    for i, document in enumerate(documents):
+        try:
+            scenario = scenario_file.scenario_from_data(document)
+        except ValueError as err:
+            verdicts[i] = Verdict("refused", ({"mode": "-", "outcome": f"refused: {err}"},), 0.0)
+            continue
+        members.append((i, scenario))
+    keys = {share_key(dataclasses.replace(sc, integration=first)) for _, sc in members}
+    if first.method != "zoh" or None in keys or len(keys) > 1:  # not one batch: each alone, as verify does
+        for i, scenario in members:
+            mine = time.perf_counter()
+            status, results = run_modes(scenario, modes, allowed, deadline)
+            verdicts[i] = Verdict(status, tuple(results), round(time.perf_counter() - mine, 3))
+        return [v for v in verdicts if v is not None]
+    label = mode_label(first, members[0][1].params.control_period) if members else ""
+    batch: list[tuple[int, Scenario]] = []
+    for i, scenario in members:
+        try:
+            check_can_simulate(scenario)
+        except SimulationRefused as err:
+            verdicts[i] = Verdict("refused", ({"mode": label, "outcome": f"refused: {err}"},), 0.0)
+            continue
+        batch.append((i, scenario))
+    own: dict[int, float] = {}
+    if batch:
+        tracks = [Positions() for _ in batch]
+        runs = simulate_batch(
+            [Member(dataclasses.replace(sc, integration=first), on_state=track.keep) for (_, sc), track
+             in zip(batch, tracks, strict=True)], cancelled=lambda: time.time() >= deadline,
+        )  # fmt: skip
+        shared = (time.perf_counter() - start) / len(batch)
+        for (i, scenario), run, track in zip(batch, runs, tracks, strict=True):
+            result, status = judge(run, label, allowed, track.where(run.swarm))
+            run.close()
+            results = [result]
+            mine = time.perf_counter()
+            if status == "fix" and len(modes) > 1:
+                status, rest = run_modes(scenario, modes[1:], allowed, deadline)
+                results += rest
+            own[i] = shared + time.perf_counter() - mine
+            verdicts[i] = Verdict(status, tuple(results), round(own[i], 3))
+    return [v for v in verdicts if v is not None]
+
+
+def run_modes(
+    scenario: Scenario, modes: Sequence[dict[str, Any]], allowed: Sequence[str], deadline: float
+) -> tuple[str, list[dict[str, Any]]]:
+    """The program simulated alone in each mode, in order, until one fails: the status and each mode's result."""
+    results: list[dict[str, Any]] = []
+    status = "fix"
     for mode in modes:
         integration = Integration(**mode)
         label = mode_label(integration, scenario.params.control_period)
@@ -99,43 +165,53 @@ def verify(
             run = simulate(scenario, integration=integration, record=False, on_step=track.step_until(deadline))
         except SimulationRefused as err:
             results.append({"mode": label, "outcome": f"refused: {err}"})
-            status = "refused"
-            break
-        if run.stop is not None and run.stop.reason == "cancelled":
-            results.append({"mode": label, "outcome": f"not finished within the budget (t = {run.stop.t:g} s)"})
-            status = "timeout"
-            break
-        summary = summarize(run)
-        c = summary["conditions"]
-        raised = sorted({f["check"] for f in summary["flags"]})
-        held = verdicts(summary)
-        ok = held.all_hold and not held.stopped and not [x for x in raised if x in REPAIRED_CHECKS or x not in allowed]
-        stop = summary["stop"]
-        broke = [] if ok else what_broke(summary, allowed, REPAIRED_CHECKS, track.where(run.swarm))
-        results.append({
-            "mode": label,
-            "ok": bool(ok),
-            "outcome": ("holds" if ok else "fails") + f" ({outcome(summary)})",
-            "checks": raised,
-            "stop": None if stop is None else stop["message"],
-            "stop_t": None if stop is None else stop["t"],
-            "max_mixup": c["mixup"]["worst"],
-            "epsilon": c["mixup"]["bound"],
-            "min_distance": c["min_distance"]["worst"],
-            "collision_distance": c["min_distance"]["bound"],
-            "converged_t": c["tracking"]["settled_at"],
-            "crossing_finished_t": summary["last_interaction_t"],
-            "flags": [
-                {"check": f["check"], "t_start": f["t_start"], "robots": f["robots"][:50]} for f in summary["flags"]
-            ],
-            "broke": broke,
-            "shortfall": shortfall(summary, broke),
-        })  # fmt: skip
+            return "refused", results
+        result, status = judge(run, label, allowed, track.where(run.swarm))
         run.close()
-        if not ok:
-            status = "fails"
+        results.append(result)
+        if status != "fix":
             break  # a program that fails in one mode is no fix: the other mode need not run
-    return Verdict(status, tuple(results), round(time.perf_counter() - start, 3))
+    return status, results
+
+
+def judge(run, label: str, allowed: Sequence[str], where) -> tuple[dict[str, Any], str]:
+    """One mode's result of a run and the status it gives (``"fix"``, ``"fails"`` or ``"timeout"``).
+
+    Args:
+        run: the run (``core.results.run.Run``).
+        label: the mode's label.
+        allowed: checks the original program raised outside ``REPAIRED_CHECKS``.
+        where: ``(t, robot ids) -> [x, y]``, where those robots were (``Positions.where``).
+    """
+    if run.stop is not None and run.stop.reason == "cancelled":
+        return {"mode": label, "outcome": f"not finished within the budget (t = {run.stop.t:g} s)"}, "timeout"
+    summary = summarize(run)
+    c = summary["conditions"]
+    raised = sorted({f["check"] for f in summary["flags"]})
+    held = verdicts(summary)
+    ok = held.all_hold and not held.stopped and not [x for x in raised if x in REPAIRED_CHECKS or x not in allowed]
+    stop = summary["stop"]
+    broke = [] if ok else what_broke(summary, allowed, REPAIRED_CHECKS, where)
+    result = {
+        "mode": label,
+        "ok": bool(ok),
+        "outcome": ("holds" if ok else "fails") + f" ({outcome(summary)})",
+        "checks": raised,
+        "stop": None if stop is None else stop["message"],
+        "stop_t": None if stop is None else stop["t"],
+        "max_mixup": c["mixup"]["worst"],
+        "epsilon": c["mixup"]["bound"],
+        "min_distance": c["min_distance"]["worst"],
+        "collision_distance": c["min_distance"]["bound"],
+        "converged_t": c["tracking"]["settled_at"],
+        "crossing_finished_t": summary["last_interaction_t"],
+        "flags": [
+            {"check": f["check"], "t_start": f["t_start"], "robots": f["robots"][:50]} for f in summary["flags"]
+        ],
+        "broke": broke,
+        "shortfall": shortfall(summary, broke),
+    }  # fmt: skip
+    return result, "fix" if ok else "fails"
 
 
 class Positions:
@@ -149,11 +225,15 @@ class Positions:
         """The run's per-step callback: keeps the positions; False (stop) once ``deadline`` has passed."""
 
         def on_step(info) -> bool:
-            self.t.append(float(info.t))
-            self.z.append(np.asarray(info.z, dtype=np.float32))
+            self.keep(info.t, info.z)
             return info.k % STEP_CHECK != 0 or time.time() < deadline
 
         return on_step
+
+    def keep(self, t: float, z) -> None:
+        """State t's positions kept (a batched run's ``core.sim.batch.Member.on_state``)."""
+        self.t.append(float(t))
+        self.z.append(np.asarray(z, dtype=np.float32))
 
     def where(self, swarm):
         """``(t, robot ids) -> [x, y]``: the middle of those robots at the step nearest t, m (None unknown)."""
