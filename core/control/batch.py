@@ -32,6 +32,7 @@ from core.control import law
 from core.control.controller import ControlOutput, CrossingController, found_pairs
 from core.control.law import Plan
 from core.control.perception import TRUNCATE, PerceivingController, perceived_law
+from core.control.run_params import RunParams
 from core.control.saturation import saturate
 from core.control.terms import collision_position, collision_velocity
 from core.errors import BarrierError
@@ -76,60 +77,12 @@ def block_laplacian(laplacians: list[scipy.sparse.csr_matrix]) -> scipy.sparse.c
     return scipy.sparse.csr_matrix((data, indices, indptr), shape=(n, n))
 
 
-class RunParams:
-    """The alive runs' parameters laid out for the batch's arithmetic.
-
-    When every run has the same ``Params`` (a robustness study), each attribute is that number and
-    ``uniform`` the Params (the law runs as alone). Otherwise each is an array of the runs' own numbers:
-    ``*_row`` (K n,) per robot row (``*_col``: (K n, 1), to scale (K n, 2) arrays), the others (K,) per
-    run, read per pair with ``at``. Every element is computed from its run's Params as the alone run
-    computes the number, so an elementwise operation gives each run the bits it gets alone.
-
-    Args:
-        params: each alive run's parameters, in batch order.
-        n: robots a run.
-    """
-
-    def __init__(self, params: list[Params], n: int) -> None:
-        self.n = n
-        first = params[0] if params else Params()
-        self.uniform: Params | None = first if all(p == first for p in params) else None
-
-        def each(f):
-            if self.uniform is not None:
-                return f(first)
-            return np.array([f(p) for p in params], dtype=np.float64)
-
-        def col(f):
-            x = each(f)
-            return x if self.uniform is not None else np.repeat(x, n)[:, None]
-
-        self.collision_distance = each(lambda p: p.collision_distance)
-        self.safe_radius = each(lambda p: p.safe_radius)
-        self.sense_radius = each(lambda p: p.sense_radius)
-        self.reach = each(lambda p: max(p.safe_radius, p.collision_distance))
-        self.safe_sq = each(lambda p: p.safe_radius**2)
-        self.sense_sq = each(lambda p: p.sense_radius**2)
-        self.two_r_sq = each(lambda p: (2.0 * p.robot_radius) ** 2)
-        self.c2z = each(lambda p: p.c2z)
-        self.c2v = each(lambda p: p.c2v)
-        self.epsilon_col = col(lambda p: p.epsilon)
-        self.epsilon_row = self.epsilon_col if self.uniform is not None else self.epsilon_col[:, 0]
-        self.c1z_col = col(lambda p: p.c1z)
-        self.c1v_col = col(lambda p: p.c1v)
-        self.c3z_col = col(lambda p: p.c3z)
-        self.c3v_col = col(lambda p: p.c3v)
-
-    def at(self, per_run, robots: IndexArray):
-        """A per-run value at the pairs (or robots) given by their batch robot indices (a number as it is)."""
-        return per_run if self.uniform is not None else per_run[robots // self.n]
-
-    def crossing_input(self, s: law.Snapshot) -> tuple[Array, dict[str, Array]]:
-        """Eq. (57) of every run from the true-state snapshot of the batch: ``law.crossing_input`` when the
-        runs share their parameters, else ``law.crossing_input_each`` with each run's own."""
-        if self.uniform is not None:
-            return law.crossing_input(s, self.uniform)
-        return law.crossing_input_each(s, self)
+def _crossing_input(s: law.Snapshot, each: RunParams) -> tuple[Array, dict[str, Array]]:
+    """Eq. (57) of every run from the true-state snapshot of the batch: ``law.crossing_input`` when the
+    runs share their parameters, else ``law.crossing_input_each`` with each run's own."""
+    if each.uniform is not None:
+        return law.crossing_input(s, each.uniform)
+    return law.crossing_input_each(s, each)
 
 
 @dataclasses.dataclass
@@ -265,7 +218,7 @@ class BatchController:
             u, terms, saturated = self._perceived(k, z, v, plan, mix, mix_rate)
         else:
             snapshot = law.Snapshot(z, v, plan, mix, mix_rate, self.laplacian, found.near, found.sensed, found.cone)
-            u, terms = self.run_params.crossing_input(snapshot)
+            u, terms = _crossing_input(snapshot, self.run_params)
             u, saturated = self._saturated(u, v)
         return Evaluation(self._outputs(u, terms, mix, mix_rate, found, saturated), failed)
 

@@ -36,7 +36,7 @@ from core.geometry.neighbors import Pairs
 from core.model.params import Params
 
 if TYPE_CHECKING:
-    from core.control.batch import RunParams
+    from core.control.run_params import RunParams
     from core.geometry.desired import DesiredTrajectory
 
 Array = npt.NDArray[np.float64]
@@ -162,7 +162,7 @@ def crossing_input_each(snapshot: Snapshot, each: RunParams) -> tuple[Array, dic
     """Eq. (57) of a batch of runs whose parameters differ, from the batch's true-state snapshot.
 
     The same terms as ``crossing_input``, summed in the same order, with each run's numbers as arrays
-    (``core.control.batch.RunParams``: per robot row, or per pair from its run): every elementwise
+    (``core.control.run_params.RunParams``: per robot row, or per pair from its run): every elementwise
     operation gives each run the bits of its own ``crossing_input``.
     """
     s, g = snapshot, each
