@@ -41,10 +41,22 @@ def hex_rgb(color: str | None) -> tuple[int, int, int]:
     return (int(color[1:3], 16), int(color[3:5], 16), int(color[5:7], 16))
 
 
+NAMED_COLORS = dict(zip(("red", "blue", "green", "orange", "purple", "brown", "pink", "cyan", "olive", "grey"),
+                        PALETTE, strict=True)) | {"gray": PALETTE[9]}  # fmt: skip
+"""The palette's shade of each colour a group may be named after."""
+
+
+def default_color(name: str, gi: int) -> str:
+    """The colour of group ``gi`` named ``name`` when its file gives none: the palette's shade of the colour it
+    is named after (a group "green" is green), else the palette's by its place (the colour a new group is given)."""
+    return NAMED_COLORS.get(name.strip().lower(), PALETTE[gi % len(PALETTE)])
+
+
 def group_color(scenario, gi: int) -> str:
-    """Group ``gi``'s colour on the stage and in the plots: its own, else the palette's by its place in the
-    program (the colour a new group is given), so that groups without a ``color`` are told apart."""
-    return scenario.groups[gi].color or PALETTE[gi % len(PALETTE)]
+    """Group ``gi``'s colour on the stage and in the plots: its own, else ``default_color``, so that groups
+    without a ``color`` are told apart."""
+    group = scenario.groups[gi]
+    return group.color or default_color(group.name, gi)
 
 
 def ring_mesh(radius: float, width: float, segments: int = 32) -> tuple[Array, npt.NDArray[np.int32]]:

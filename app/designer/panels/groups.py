@@ -6,7 +6,7 @@ from __future__ import annotations
 import viser
 
 from app.designer.panels.base import Panel
-from app.designer.scene import PALETTE, hex_rgb, notify
+from app.designer.scene import default_color, hex_rgb, notify
 from app.designer.session import CLICK_MODES, EditRefused
 from app.designer.templates import TEMPLATES
 
@@ -148,7 +148,7 @@ class GroupsPanel(Panel):
                 g = groups[gi]
                 self.show(self.group, g["name"])
                 self.show(self.name, g["name"])
-                self.show(self.color, hex_rgb(g.get("color") or PALETTE[gi % len(PALETTE)]))
+                self.show(self.color, hex_rgb(g.get("color") or default_color(g["name"], gi)))
                 self.show(self.start, tuple(g["start"]))
                 self.show(self.graph, g["graph"] if isinstance(g["graph"], str) else "edge list")
                 formation = document.scenario.groups[gi].formation  # either format: its first shape

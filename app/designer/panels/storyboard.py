@@ -156,12 +156,14 @@ class StoryboardPanel(Panel):
 
     def start_with(self, gid: int, count: int) -> dict:
         """The group's start picture (shape 0) for ``count`` robots, as ``set_key_shape`` takes it: its
-        template with that count, else a grid at its closest spacing (the spacing stays: a resampled start
+        template or its text with that count, else a grid at its closest spacing (the spacing stays: a resampled start
         would squeeze the robots)."""
         first = storyboard_of(self.session.document.group(gid))[0]
         if "template" in first:
             spec = {k: v for k, v in first["template"].items() if k not in ("count", "rows")}
             return {"template": {**spec, "count": count}}
+        if "text" in first:  # a text start stays that text, on more robots
+            return {"text": {**{k: v for k, v in first["text"].items() if k != "count"}, "count": count}}
         gi = self.session.document.index_of(gid)
         spacing = shapes.min_spacing(self.session.document.scenario.groups[gi].formation)[0]
         spacing = float(self.spacing.value) if not np.isfinite(spacing) else round(float(spacing), 6)

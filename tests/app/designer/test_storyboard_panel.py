@@ -285,3 +285,21 @@ def test_the_next_pictures_marks_are_drawn_unlike_the_desired_positions(designer
     own = np.asarray(rings.batched_colors, dtype=float)[: len(g)]
     assert (g.mean(axis=1) > own.mean(axis=1) + 40).all()  # paler than the group's own colour
     assert "desired position" in panel.legend.content and "next picture" in panel.legend.content
+
+
+def test_more_robots_for_a_text_start_keep_the_text(designer):
+    """A newcomer's trial: with the start picture a text ('X'), "Use N robots" gave the group N robots but turned
+    its start into a grid; the start stays the text, now on N robots."""
+    session, panel = designer.session, designer.storyboard
+    panel.kind.value = "text"
+    panel.spacing.value = 1.0
+    panel.text.value = "X"
+    panel.selected = 0
+    panel.replace.value = True  # shape 0 becomes the text
+    assert session.document.doc["groups"][0]["shapes"][0]["text"]["text"] == "X"
+    needed = shapes.robots_to_read("X", spacing=1.0)
+    assert session.document.scenario.groups[0].size < needed and panel.use_count.visible
+    panel.use_count.value = True  # a click
+    start = session.document.doc["groups"][0]["shapes"][0]
+    assert start == {**start, "text": {"text": "X", "spacing": 1.0, "count": needed}}
+    assert session.document.scenario.groups[0].size == needed
