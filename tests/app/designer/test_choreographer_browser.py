@@ -59,6 +59,6 @@ def test_refused_upload_and_a_run_that_cannot_start(tmp_path):
             upload.set_input_files(str(tmp_path / "overlap.json"))
             page.get_by_text("overlap.json", exact=False).first.wait_for(timeout=30_000)
             page.get_by_role("button", name="Play").click()
-            page.get_by_text("The run cannot start").wait_for(timeout=30_000)
+            page.get_by_text("The run cannot start", exact=True).wait_for(timeout=30_000)
             wait_for(lambda: "Cannot start: cannot simulate: A1" in page.inner_text("body"), timeout=20)  # the banner
             browser.close()
