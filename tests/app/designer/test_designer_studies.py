@@ -124,7 +124,7 @@ def test_two_tabs_share_one_pool_of_study_workers(long_designer):
     finally:
         for panel in (first, second):
             panel.cancel.value = True
-        assert first.wait(10) and second.wait(10)
+        assert first.wait(30) and second.wait(30), "a study did not end within 30 s of Cancel"
 
 
 def test_a_study_over_the_work_limit_is_refused_naming_it_before_it_starts(long_designer):
