@@ -221,6 +221,18 @@ class TrackingWatch:
         if t >= self._window_start:
             np.maximum(self._window_max, errors, out=self._window_max)
 
+    @property
+    def window_start(self) -> float:
+        """s: states at or after this time are in the final window of a run that reaches its duration."""
+        return self._window_start
+
+    def restore(self, t: list[float], worst: list[float], robot: list[int], window_max: Array, last: Array) -> None:
+        """The watch as ``add`` of each state would have left it (a batch feeds its runs' at once,
+        ``core.checks.batch_checks``): each state's time, farthest distance and robot, each robot's
+        farthest over the window and at the last state."""
+        self._t, self._worst, self._robot = t, worst, robot
+        self._window_max, self._last = window_max, last
+
     def verdict(self, completed: bool) -> TrackingVerdict:
         t = np.array(self._t, dtype=np.float64)
         # The window is the run's last settle_time seconds: for a run that ended at its duration, the one

@@ -44,6 +44,38 @@ def _robots_in(pairs: IndexArray, n: int) -> IndexArray:
     return np.bincount(pairs.ravel(), minlength=n).nonzero()[0]
 
 
+def a3_findings(
+    members: IndexArray, interacting: IndexArray, v_d: Array, formation, t: float, group_of: IndexArray
+) -> tuple[tuple[IndexArray, float] | None, tuple[IndexArray, float] | None]:
+    """A3 at one state of a run: (robots, worst speed) of the interacting robots whose desired path moves, and
+    of those whose formation morphs while they meet another group (None: nothing flagged).
+
+    Args:
+        members: the robots of the interacting pairs, sorted, each once.
+        interacting: (P, 2) the interacting pairs (N^z and the moving part of the active cone).
+        v_d: (N, 2) desired velocities, m/s.
+        formation: the run's sigma(t) (``core.geometry.storyboard.Formation``).
+        t: time, s.
+        group_of: (N,) each robot's group.
+    """
+    path_v = v_d[members]
+    morphed = None
+    if not formation.static and formation.moving(t):  # the path's part of v^d = vbar^d + sigmadot
+        sigma_dot_all = formation(t)[1]
+        path_v = path_v - sigma_dot_all[members]
+        # A morph that meets another group (a pair within one group during a morph is A4's and A5's).
+        cross = interacting[group_of[interacting[:, 0]] != group_of[interacting[:, 1]]]
+        if len(cross):
+            met = _robots_in(cross, len(group_of))
+            rate = np.hypot(sigma_dot_all[met, 0], sigma_dot_all[met, 1])
+            changing = rate > A3_SPEED_TOLERANCE
+            if changing.any():
+                morphed = (met[changing], float(rate[changing].max()))
+    speed = np.hypot(path_v[:, 0], path_v[:, 1])
+    moving = speed > A3_SPEED_TOLERANCE
+    return ((members[moving], float(speed[moving].max())) if moving.any() else None), morphed
+
+
 class RunChecker:
     """Accumulates the dynamic checks state by state.
 
@@ -96,28 +128,15 @@ class RunChecker:
             rel = v[nv_pairs[:, 0]] - v[nv_pairs[:, 1]]
             nv_pairs = nv_pairs[np.hypot(rel[:, 0], rel[:, 1]) > INTERACTION_SPEED_TOLERANCE]
         interacting = np.concatenate([nz_pairs.reshape(-1, 2), nv_pairs])
-        morphing = not self.formation.static and self.formation.moving(t)
         if len(interacting):
             members = _robots_in(interacting, self.swarm.n_robots)
             self.last_interaction = t
             self._recent.append((t, members))
-            path_v = v_d[members]
-            if morphing:  # the path's part of v^d = vbar^d + sigmadot; the morph's is its own A3 below
-                sigma_dot_all = self.formation(t)[1]
-                path_v = path_v - sigma_dot_all[members]
-                # A morph that meets another group (a pair within one group during a morph is A4's and A5's).
-                group_of = self.swarm.group_of
-                cross = interacting[group_of[interacting[:, 0]] != group_of[interacting[:, 1]]]
-                if len(cross):
-                    met = _robots_in(cross, self.swarm.n_robots)
-                    rate = np.hypot(sigma_dot_all[met, 0], sigma_dot_all[met, 1])
-                    changing = rate > A3_SPEED_TOLERANCE
-                    if changing.any():
-                        self.a3_morph.add(k, t, met[changing], float(rate[changing].max()))
-            speed = np.hypot(path_v[:, 0], path_v[:, 1])
-            moving = speed > A3_SPEED_TOLERANCE
-            if moving.any():
-                self.a3.add(k, t, members[moving], float(speed[moving].max()))
+            moved, morphed = a3_findings(members, interacting, v_d, self.formation, t, self.swarm.group_of)
+            if morphed is not None:
+                self.a3_morph.add(k, t, *morphed)
+            if moved is not None:
+                self.a3.add(k, t, *moved)
         while self._recent and self._recent[0][0] < t - self.scenario.settle_time:
             self._recent.popleft()
 
@@ -136,6 +155,13 @@ class RunChecker:
             self.collision.add(k, t, np.array(min_pair), min_distance)
         for picture in self.pictures:
             picture.add(t, z)
+
+    def restore_interactions(self, t: float, last_interaction: float | None,
+                             recent: collections.deque[tuple[float, IndexArray]]) -> None:  # fmt: skip
+        """The time of the last state, of the last interaction, and the interactions of the last ``settle_time``
+        seconds, as ``add_state`` of each state would have left them (a batch feeds its runs' at once,
+        ``core.checks.batch_checks``)."""
+        self.t, self.last_interaction, self._recent = t, last_interaction, recent
 
     def _ids(self, robots: set[int]) -> tuple[str, ...]:
         return tuple(self.swarm.robot_ids(sorted(robots)))

@@ -34,7 +34,7 @@ from core.geometry.desired import DesiredTrajectory
 from core.geometry.neighbors import SMALL_SWARM
 from core.model.scenario import Scenario, Swarm, initial_state
 from core.results.run import Run, Stop
-from core.sim.batch_recorder import BatchLimits
+from core.sim.batch_recorder import BatchRecorder
 from core.sim.loop import Zoh, barrier_stop, non_finite, zoh_step
 from core.sim.recorder import Recorder
 
@@ -128,15 +128,14 @@ def simulate_batch(
     formations = [None if d.formation.static else d.formation for d in desireds]
     ts = first.params.control_period
     recs = [Recorder(m.scenario, swarms[i], None if record else False) for i, m in enumerate(members)]
-    batch_limits = BatchLimits([r.limits for r in recs], n)  # every run's limit tracker, fed at once
     steps = [m.scenario.n_steps for m in members]
+    recorder = BatchRecorder(recs, swarm, max(steps) + 1)  # every run's measurements, checks and limits at once
     runs: list[Run | None] = [None] * len(members)
     integrator = Zoh(first, controllers[0], desireds[0].formation)  # its label and remedy, for the stops
-    groups = len(swarm.group_names)
+    watched = any(m.on_state is not None for m in members)
 
     def end(m: int, stop: Stop | None) -> None:
-        batch_limits.settle(m)
-        runs[m] = recs[m].finish(members[m].scenario, stop)
+        runs[m] = recorder.finish(m, members[m].scenario, stop)
 
     def stop_at(m: int, t: float, err: BarrierError) -> None:
         end(m, barrier_stop(swarms[m], integrator, ts, t, err))
@@ -203,17 +202,15 @@ def simulate_batch(
     while batch.alive:
         t = k * ts
         plan = plan_at(t)
-        desired_rows = []
-        for a, m in enumerate(batch.alive):
-            rows = slice(a * n, (a + 1) * n)
-            desired_rows.append(batch.desired(m, (plan.z_d[rows], plan.v_d[rows], plan.u_d[rows])))
-        measured = _measure(batch, z, [d[0] for d in desired_rows], [outs[m].mixup for m in batch.alive], groups)
-        for a, m in enumerate(batch.alive):
-            rows = slice(a * n, (a + 1) * n)
-            z_d, v_d, u_d = desired_rows[a]
-            recs[m].add_state(t, z[rows], v[rows], z_d, v_d, u_d, outs[m], measured[a])
-            if members[m].on_state is not None:
-                members[m].on_state(t, z[rows])
+        z_d, v_d, u_d = _desired(batch, plan)
+        out = _stacked(outs, batch.alive, n)
+        recorder.add_state(k, t, batch.alive, z=z, v=v, z_d=z_d, v_d=v_d, u_d=u_d, mix=out.mixup,
+                           nz_pairs=out.nz_pairs, nv_pairs=out.nv_active_pairs, nearest=out.nearest,
+                           saturated=out.saturated)  # fmt: skip
+        if watched:
+            for a, m in enumerate(batch.alive):
+                if members[m].on_state is not None:
+                    members[m].on_state(t, z[a * n : (a + 1) * n])
         if cancelled is not None and cancelled():
             for m in batch.alive:
                 end(m, Stop("cancelled", t, "", [], float("nan"), f"cancelled at t = {t:.6g} s"))
@@ -241,31 +238,63 @@ def simulate_batch(
         for m, err in failed.items():
             stop_at(m, t + err.tau if err.tau is not None else (k + 1) * ts, err)
         applied = [m for m in before if m not in failed]
-        for m in applied:
-            recs[m].add_input(outs[m].u, limits=False)
         if applied:
             rows = _rows(before, applied, n)
-            batch_limits.add_step(k, t, applied, v[rows], u[rows], [recs[m].saturated for m in applied])
+            recorder.add_input(k, t, applied, v[rows], u[rows])
         z, v, outs = z_next, v_next, outs_next
         k += 1
     return [r for r in runs if r is not None]
 
 
-def _measure(
-    batch: BatchController, z: Array, z_d: list[Array], mix: list[Array], groups: int
-) -> list[tuple[Array, int, float]]:
-    """Each alive run's (mix-up per group, robot of the largest entry, tracking error) at one state, measured
-    for the whole batch at once; each the value ``core.results.measures`` gives the run alone (maxima,
-    and each run's own sum over its own robots in their order)."""
-    k, n = len(batch.alive), batch.n
-    per_robot = np.abs(np.concatenate(mix)).max(axis=1)
-    per_group = np.zeros(k * groups)
-    np.maximum.at(per_group, batch.swarm.group_of[None, :] + groups * np.arange(k)[:, None], per_robot.reshape(k, n))
-    per_group = per_group.reshape(k, groups)
-    worst = per_robot.reshape(k, n).argmax(axis=1).tolist()
-    err = z - np.concatenate(z_d)
-    tracking = np.sqrt(np.sum((err * err).reshape(k, 2 * n), axis=1)).tolist()
-    return [(per_group[a], worst[a], tracking[a]) for a in range(k)]
+@dataclasses.dataclass(frozen=True)
+class Stacked:
+    """The controller outputs of the alive runs at one state, stacked run after run (batch rows).
+
+    Attributes:
+        mixup: (A n, 2) mix-up entries.
+        nz_pairs: (P, 2) pairs in N^z, in batch rows, run by run.
+        nv_active_pairs: (Q, 2) pairs in the active cone, in batch rows, run by run.
+        nearest: (A, 3) each run's closest pair: distance, i, j (its own robots).
+        saturated: (A n,) the robots whose input was clipped.
+    """
+
+    mixup: Array
+    nz_pairs: npt.NDArray[np.int64]
+    nv_active_pairs: npt.NDArray[np.int64]
+    nearest: Array
+    saturated: npt.NDArray[np.bool_]
+
+
+def _stacked(outs: dict[int, ControlOutput], alive: list[int], n: int) -> Stacked:
+    """The alive runs' outputs stacked in their order (``alive``), each run's pairs moved to its rows."""
+    each = [outs[m] for m in alive]
+    saturated = np.zeros(len(alive) * n, bool)
+    clipped = [o.saturated + a * n for a, o in enumerate(each) if len(o.saturated)]
+    if clipped:
+        saturated[np.concatenate(clipped)] = True
+    return Stacked(
+        mixup=np.concatenate([o.mixup for o in each]),
+        nz_pairs=np.concatenate([o.nz_pairs.reshape(-1, 2) + a * n for a, o in enumerate(each)]),
+        nv_active_pairs=np.concatenate([o.nv_active_pairs.reshape(-1, 2) + a * n for a, o in enumerate(each)]),
+        nearest=np.array([o.nearest for o in each], dtype=np.float64).reshape(-1, 3),
+        saturated=saturated,
+    )
+
+
+def _desired(batch: BatchController, plan: Plan) -> tuple[Array, Array, Array]:
+    """(z_d, v_d, u_d) of the alive runs as recorded, (A n, 2): the plan's, a dropped robot's where it rests
+    (``BatchController.desired``)."""
+    if not batch.perceiving:
+        return plan.z_d, plan.v_d, plan.u_d
+    dropped = np.concatenate([batch.members[m].dropped for m in batch.alive])
+    if not dropped.any():
+        return plan.z_d, plan.v_d, plan.u_d
+    rest = np.concatenate([batch.members[m].rest for m in batch.alive])
+    z_d, v_d, u_d = plan.z_d.copy(), plan.v_d.copy(), plan.u_d.copy()
+    z_d[dropped] = rest[dropped]
+    v_d[dropped] = 0.0
+    u_d[dropped] = 0.0
+    return z_d, v_d, u_d
 
 
 def _rows(before: list[int], after: list[int], n: int) -> npt.NDArray[np.int64]:

@@ -1,14 +1,22 @@
-"""Recording a batch's runs at once: the part of each run's ``core.sim.recorder.Recorder`` that is fed
-the whole batch's arrays each step instead of a Python call per run.
+"""Recording a batch's runs at once: each run's ``core.sim.recorder.Recorder`` fed the whole batch's arrays
+each step instead of a Python call per run.
 
-So far the limit tracker (``core.checks.limits.LimitTracker``): ``BatchLimits.add_step`` takes the
-velocities and inputs of every run still going, (K n, 2), and computes every run's commanded speed,
-acceleration and jerk, their worst so far and the robots over a limit in a few array operations for
-the whole batch; only a run with something over a limit (or a clipped input) costs a Python call.
-``settle`` writes a run's aggregates into its own ``LimitTracker`` before its ``Run`` is made, so each
-run's summary is the one its tracker gives alone, to the bit: the same elementwise arithmetic, the
-same first-largest robot, the same strict "worse than so far" (NaN never replaces a worst). The
-run checks (``core.checks.dynamic.RunChecker``) are still fed run by run.
+``BatchRecorder`` takes every alive run's state (z, v, z_d, v_d, u_d), the batch's controller outputs (the
+mix-up entries, the pairs of N^z and of the active cone, the closest pairs, the clipped robots) and, for
+the period after it, the inputs, all as the batch's stacked arrays, and keeps for every run at once:
+
+- the per-state measurements (``core.results.measures``: the mix-up per group and its robot, the closest
+  pair, the tracking error) in (runs, states) arrays, each run's values those it gets alone (the same
+  maxima, the same sum over its own robots in their order);
+- the run checks (``core.checks.batch_checks.BatchChecks``: A3, A5, A6, (6), (7), (8), the pictures);
+- the limit tracker (``BatchLimits``): every run's commanded speed, acceleration and jerk, their worst
+  so far and the robots over a limit in a few array operations for the whole batch; only a run with
+  something over a limit (or a clipped input) costs a Python call.
+
+``finish`` settles a run's checker and tracker and hands its measurements to its ``Recorder``, so each
+run's ``Run``, summary and flags are the ones it gets alone, to the bit: the same elementwise arithmetic,
+the same first-largest robot, the same strict "worse than so far" (NaN never replaces a worst). A batch
+that writes records (``record=True``, the tests) still writes each run's timeline run by run.
 """
 
 from __future__ import annotations
@@ -16,7 +24,11 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from core.checks.batch_checks import BatchChecks
 from core.checks.limits import LIMIT_TOLERANCE, LimitTracker
+from core.model.scenario import Scenario, Swarm
+from core.results.run import Run, Stop
+from core.sim.recorder import Recorder
 
 Array = npt.NDArray[np.float64]
 IndexArray = npt.NDArray[np.int64]
@@ -57,9 +69,10 @@ class BatchLimits:
         self._u_prev: Array | None = None  # (len(self._prev_runs) n, 2)
         self._prev_runs = np.zeros(0, np.int64)
 
-    def add_step(self, k: int, t: float, runs: list[int], v: Array, u: Array, saturated: list[IndexArray]) -> None:
+    def add_step(self, k: int, t: float, runs: list[int], v: Array, u: Array, saturated: npt.NDArray[np.bool_]
+                 ) -> None:  # fmt: skip
         """Control step k at t of the given runs (ascending): their velocities v and inputs u, (len(runs) n, 2),
-        stacked in that order, and the robots whose input was clipped, one array a run (``LimitTracker.add_step``
+        stacked in that order, and the robots whose input was clipped, (len(runs) n,) (``LimitTracker.add_step``
         for each run, at once)."""
         n, m = self.n, len(runs)
         idx = np.asarray(runs, dtype=np.int64)
@@ -100,10 +113,10 @@ class BatchLimits:
                 over = vals > threshold[:, None]  # False where there is no limit (NaN)
                 for a in over.any(axis=1).nonzero()[0].tolist():
                     self.trackers[runs[a]].over[name].add(k, t, over[a].nonzero()[0], float(vals[a].max()))
-        for a, clipped in enumerate(saturated):
-            clipped = np.asarray(clipped, dtype=np.int64).ravel()
-            if clipped.size:
-                self.trackers[runs[a]].saturated.add(k, t, clipped, 0.0)
+        if saturated.any():
+            clipped = saturated.reshape(m, n)
+            for a in np.flatnonzero(clipped.any(axis=1)).tolist():
+                self.trackers[runs[a]].saturated.add(k, t, np.flatnonzero(clipped[a]), 0.0)
         self.steps[idx] += 1
 
     def settle(self, run: int) -> LimitTracker:
@@ -118,3 +131,112 @@ class BatchLimits:
         if self._u_prev is not None and at < len(self._prev_runs) and self._prev_runs[at] == run:
             tracker._u_prev = self._u_prev[at * self.n : (at + 1) * self.n]
         return tracker
+
+
+class BatchRecorder:
+    """The recorders of a batch's runs (one group layout, robots per run ``swarm.n_robots``), fed at once.
+
+    Args:
+        recorders: each run's own ``Recorder``, in the batch's run order, none fed yet.
+        swarm: one run's robots (its groups: every run of a batch has the same).
+        states: the most states any run records (its control steps + 1).
+    """
+
+    def __init__(self, recorders: list[Recorder], swarm: Swarm, states: int) -> None:
+        self.recorders = recorders
+        self.n = n = swarm.n_robots
+        self.group_of = swarm.group_of
+        self.groups = len(swarm.group_names)
+        self.limits = BatchLimits([r.limits for r in recorders], n)
+        self.checks = BatchChecks([r.checker for r in recorders], swarm.group_of, states)
+        self.writing = recorders[0].writer is not None
+        k = len(recorders)
+        self.mixup_robot = np.zeros((k, states), np.int64)
+        self.min_distance = np.zeros((k, states))
+        self.min_pair = np.zeros((k, states, 2), np.int64)
+        self.tracking_error = np.zeros((k, states))
+        self.mixup_per_group = np.zeros((k, states, self.groups))
+        self.times: list[float] = []
+        self.count = np.zeros(k, np.int64)
+        self._saturated = np.zeros(0, bool)
+        self._runs: list[int] = []
+
+    def add_state(
+        self, k: int, t: float, runs: list[int], *, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array,
+        mix: Array, nz_pairs: IndexArray, nv_pairs: IndexArray, nearest: Array, saturated: npt.NDArray[np.bool_],
+    ) -> None:
+        """State k at t of the alive runs (ascending, each at its state k), their rows stacked run after run:
+        z, v, z_d, v_d, u_d and the mix-up entries mix, (len(runs) n, 2); the pairs of N^z and of the active
+        cone in those rows, (P, 2); each run's closest pair (distance, i, j), (len(runs), 3), i and j its own
+        robots; the robots whose input is clipped, (len(runs) n,) (``Recorder.add_state`` for each run)."""
+        n, a = self.n, len(runs)
+        idx = np.asarray(runs, np.int64)
+        if len(self.times) == k:
+            self.times.append(t)
+        # The measurements (core.results.measures), each run's over its own robots.
+        per_robot = np.abs(mix).max(axis=1).reshape(a, n)
+        per_group = np.zeros(a * self.groups)
+        np.maximum.at(per_group, self.group_of[None, :] + self.groups * np.arange(a)[:, None], per_robot)
+        err = z - z_d
+        pair = nearest[:, 1:].astype(np.int64)
+        self.mixup_per_group[idx, k] = per_group.reshape(a, self.groups)
+        self.mixup_robot[idx, k] = per_robot.argmax(axis=1)
+        self.tracking_error[idx, k] = np.sqrt(np.sum((err * err).reshape(a, 2 * n), axis=1))
+        self.min_distance[idx, k] = nearest[:, 0]
+        self.min_pair[idx, k] = pair
+        self.count[idx] = k + 1
+        self.checks.add_state(k, t, idx, z=z, v=v, z_d=z_d, v_d=v_d, mix=mix, nz_pairs=nz_pairs, nv_pairs=nv_pairs,
+                              min_distance=nearest[:, 0], min_pair=pair)  # fmt: skip
+        self._saturated, self._runs = saturated, list(runs)
+        if self.writing:
+            self._keep(k, t, runs, z, v, z_d, v_d, u_d, nz_pairs, nv_pairs, saturated)
+
+    def _keep(self, k, t, runs, z, v, z_d, v_d, u_d, nz_pairs, nv_pairs, saturated) -> None:
+        """Each run's events and row into its record (``Recorder.keep_state``): run by run, records only."""
+        n = self.n
+        nz_at = np.searchsorted(nz_pairs.reshape(-1, 2)[:, 0] // n, np.arange(len(runs) + 1))
+        nv_at = np.searchsorted(nv_pairs.reshape(-1, 2)[:, 0] // n, np.arange(len(runs) + 1))
+        for a, m in enumerate(runs):
+            rows = slice(a * n, (a + 1) * n)
+            row = (t, int(self.mixup_robot[m, k]), float(self.min_distance[m, k]), int(self.min_pair[m, k, 0]),
+                   int(self.min_pair[m, k, 1]), float(self.tracking_error[m, k]),
+                   *(float(x) for x in self.mixup_per_group[m, k]))  # fmt: skip  (core.results.record.state_columns)
+            self.recorders[m].keep_state(
+                t, z[rows], v[rows], z_d[rows], v_d[rows], u_d[rows],
+                nz_pairs.reshape(-1, 2)[nz_at[a] : nz_at[a + 1]] - a * n,
+                nv_pairs.reshape(-1, 2)[nv_at[a] : nv_at[a + 1]] - a * n, np.flatnonzero(saturated[rows]), row,
+            )  # fmt: skip
+
+    def add_input(self, k: int, t: float, applied: list[int], v: Array, u: Array) -> None:
+        """The inputs applied over the period after state k (at t) by the runs ``applied`` (ascending, among the
+        runs of that state): their velocities and inputs stacked, (len(applied) n, 2)."""
+        if not applied:
+            return
+        n, runs = self.n, self._runs
+        if len(applied) == len(runs):
+            saturated = self._saturated
+        else:
+            where = {m: a for a, m in enumerate(runs)}
+            rows = (np.array([where[m] for m in applied], np.int64)[:, None] * n + np.arange(n)).ravel()
+            saturated = self._saturated[rows]
+        self.limits.add_step(k, t, applied, v, u, saturated)
+        if self.writing:
+            for a, m in enumerate(applied):
+                self.recorders[m].add_input(u[a * n : (a + 1) * n], limits=False)
+
+    def finish(self, run: int, scenario: Scenario, stop: Stop | None) -> Run:
+        """Run ``run``'s ``Run`` (call once, when it has ended): its checker and tracker settled, its measurements."""
+        self.limits.settle(run)
+        self.checks.settle(run)
+        s = int(self.count[run])
+        states = {
+            "t": np.array(self.times[:s], dtype=np.float64),
+            "mixup_robot": self.mixup_robot[run, :s].copy(),
+            "min_distance": self.min_distance[run, :s].copy(),
+            "min_i": self.min_pair[run, :s, 0].copy(),
+            "min_j": self.min_pair[run, :s, 1].copy(),
+            "tracking_error": self.tracking_error[run, :s].copy(),
+        }
+        for g in range(self.groups):
+            states[f"mixup_{g}"] = self.mixup_per_group[run, :s, g].copy()
+        return self.recorders[run].finish(scenario, stop, states)

@@ -121,6 +121,22 @@ class Recorder:
                          *(float(x) for x in per_group))  # fmt: skip  (core.results.record.state_columns)
         return measurement
 
+    def keep_state(
+        self, t: float, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array, nz_pairs: IndexArray,
+        nv_pairs: IndexArray, saturated: IndexArray, row: tuple[float, ...],
+    ) -> None:
+        """The record's part of ``add_state`` for a state measured and checked elsewhere (a batch measures and
+        checks all its runs at once, ``core.sim.batch_recorder.BatchRecorder``): its events, and its row
+        (``core.results.record.state_columns``) for ``add_input`` to complete."""
+        k = len(self.t)
+        self.t.append(t)
+        if self.writer is not None:
+            self.writer.add_events(k, "nz", nz_pairs)
+            self.writer.add_events(k, "nv", nv_pairs)
+        self._sat = np.asarray(saturated, dtype=np.int64).ravel()
+        self._pending = (t, z, v, z_d, v_d, u_d)
+        self._row = row
+
     @property
     def saturated(self) -> IndexArray:
         """The robots whose input at the last state added was clipped (saturation)."""
@@ -141,9 +157,26 @@ class Recorder:
             self.limits.add_step(k, t, v, u, self._sat)
         self._pending = None
 
-    def finish(self, scenario: Scenario, stop: Any) -> Any:
+    def finish(self, scenario: Scenario, stop: Any, states: dict[str, Array] | None = None) -> Any:
+        """The run, its record finished. ``states``: the per-state measurements (``Run.states``) when they were
+        kept elsewhere (a batch's, ``core.sim.batch_recorder.BatchRecorder``), else the ones added here."""
         from core.results.run import Run
 
+        if states is None:
+            states = self.states()
+        last = None
+        if self._pending is not None:
+            _, z, v, z_d, v_d, u_d = self._pending
+            last = {"z": z, "v": v, "z_d": z_d, "v_d": v_d, "u_d": u_d}
+        if self.writer is not None:
+            self.writer.finish(states, last, stop_json(stop))
+        path = self.writer.path if self.writer is not None else None
+        run = Run(scenario, self.swarm, path, states, stop=stop, owner=self.temp)
+        run.aggregates = Aggregates(self.checker, self.limits)
+        return run
+
+    def states(self) -> dict[str, Array]:
+        """The per-state measurements added so far, as ``Run.states``."""
         n_groups = len(self.swarm.group_names)
         states = {
             "t": np.array(self.t, dtype=np.float64),
@@ -156,16 +189,7 @@ class Recorder:
         mix = np.array([m.mixup_per_group for m in self.meas], dtype=np.float64).reshape(-1, n_groups)
         for g in range(n_groups):
             states[f"mixup_{g}"] = np.ascontiguousarray(mix[:, g])
-        last = None
-        if self._pending is not None:
-            _, z, v, z_d, v_d, u_d = self._pending
-            last = {"z": z, "v": v, "z_d": z_d, "v_d": v_d, "u_d": u_d}
-        if self.writer is not None:
-            self.writer.finish(states, last, stop_json(stop))
-        path = self.writer.path if self.writer is not None else None
-        run = Run(scenario, self.swarm, path, states, stop=stop, owner=self.temp)
-        run.aggregates = Aggregates(self.checker, self.limits)
-        return run
+        return states
 
 
 def stop_json(stop: Any) -> str:
