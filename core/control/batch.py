@@ -242,27 +242,18 @@ class BatchController:
         return u, saturated
 
     def _outputs(self, u, terms, mix, mix_rate, found: BatchInteractions, saturated) -> dict[int, ControlOutput]:
+        """Each alive run's output: its rows of the batch's stacked outputs (``BatchOutput``), sliced when read."""
         n = self.n
-        near_run = found.near.i // n
         active = found.sensed.select(found.cone.active)
-        active_run = active.i // n
-        near_at = np.searchsorted(near_run, np.arange(len(self.alive) + 1))
-        active_at = np.searchsorted(active_run, np.arange(len(self.alive) + 1))
-        near_pairs = found.near.as_array()
-        active_pairs = active.as_array()
-        clipped = np.flatnonzero(saturated)
-        clipped_at = np.searchsorted(clipped // n, np.arange(len(self.alive) + 1))
-        outs = {}
-        for a, m in enumerate(self.alive):
-            rows = slice(a * n, (a + 1) * n)
-            outs[m] = ControlOutput(
-                u=u[rows], mixup=mix[rows], mixup_rate=mix_rate[rows],
-                nz_pairs=near_pairs[near_at[a] : near_at[a + 1]] - a * n,
-                nv_active_pairs=active_pairs[active_at[a] : active_at[a + 1]] - a * n,
-                terms=_TermRows(terms, rows), tree=None, nearest=found.nearest[a],
-                saturated=clipped[clipped_at[a] : clipped_at[a + 1]] - a * n,
-            )  # fmt: skip
-        return outs
+        stacked = BatchOutput(
+            runs=tuple(self.alive), n=n, u=u, mixup=mix, mixup_rate=mix_rate, nz_pairs=found.near.as_array(),
+            nv_active_pairs=active.as_array(), nearest=np.array(found.nearest, np.float64).reshape(-1, 3),
+            saturated=np.asarray(saturated, bool), terms=terms,
+            nz_at=np.searchsorted(found.near.i // n, np.arange(len(self.alive) + 1)),
+            nv_at=np.searchsorted(active.i // n, np.arange(len(self.alive) + 1)),
+            nearest_of=found.nearest,
+        )  # fmt: skip
+        return {m: RowOutput(stacked, a) for a, m in enumerate(self.alive)}
 
     def _interactions(self, z: Array, v: Array) -> BatchInteractions:
         """N^z and N^v of every run, each within its own robots, in the order the run alone finds them."""
@@ -385,6 +376,66 @@ class BatchController:
         v_d[c.dropped] = 0.0
         u_d[c.dropped] = 0.0
         return z_d, v_d, u_d
+
+
+@dataclasses.dataclass(frozen=True)
+class BatchOutput:
+    """The controller outputs of a batch's alive runs at one state, stacked run after run (batch rows).
+
+    Attributes:
+        runs: the members, in row order.
+        n: robots per run.
+        u, mixup, mixup_rate: (A n, 2) as ``ControlOutput``'s.
+        nz_pairs: (P, 2) pairs in N^z, in batch rows, run by run (``nz_at``: run a's are [nz_at[a], nz_at[a + 1])).
+        nv_active_pairs: (Q, 2) pairs in the active cone, in batch rows, run by run (``nv_at`` likewise).
+        nearest: (A, 3) each run's closest pair: distance, i, j (its own robots; inf, -1, -1 for none).
+        saturated: (A n,) the robots whose input was clipped.
+        terms: each term of eq. (57), (A n, 2).
+        nearest_of: each run's closest pair as a (distance, i, j) tuple.
+    """
+
+    runs: tuple[int, ...]
+    n: int
+    u: Array
+    mixup: Array
+    mixup_rate: Array
+    nz_pairs: IndexArray
+    nv_active_pairs: IndexArray
+    nearest: Array
+    saturated: npt.NDArray[np.bool_]
+    terms: dict[str, Array]
+    nz_at: IndexArray
+    nv_at: IndexArray
+    nearest_of: list[tuple[float, int, int]]
+
+
+class RowOutput(ControlOutput):
+    """Run a's ``ControlOutput`` as rows of the batch's ``BatchOutput``, each field sliced when read: a batched
+    step reads a few fields of a few runs (the screen, a run at a barrier), and the recorder reads the
+    stacked arrays themselves (``core.sim.batch_recorder``), so no run's output is sliced field by field."""
+
+    def __init__(self, stacked: BatchOutput, a: int) -> None:  # not the dataclass's: every field is a view
+        self.stacked = stacked
+        self.a = a
+
+    def _rows(self, x: Array) -> Array:
+        n = self.stacked.n
+        return x[self.a * n : (self.a + 1) * n]
+
+    def _pairs(self, pairs: IndexArray, at: IndexArray) -> IndexArray:
+        return pairs[at[self.a] : at[self.a + 1]] - self.a * self.stacked.n
+
+    u = property(lambda self: self._rows(self.stacked.u))  # type: ignore[assignment]
+    mixup = property(lambda self: self._rows(self.stacked.mixup))  # type: ignore[assignment]
+    mixup_rate = property(lambda self: self._rows(self.stacked.mixup_rate))  # type: ignore[assignment]
+    nz_pairs = property(lambda self: self._pairs(self.stacked.nz_pairs, self.stacked.nz_at))  # type: ignore[assignment]
+    nv_active_pairs = property(  # type: ignore[assignment]
+        lambda self: self._pairs(self.stacked.nv_active_pairs, self.stacked.nv_at))
+    terms = property(lambda self: _TermRows(self.stacked.terms, slice(self.a * self.stacked.n,  # type: ignore[assignment]
+                                                                      (self.a + 1) * self.stacked.n)))
+    tree = property(lambda self: None)  # type: ignore[assignment]
+    nearest = property(lambda self: self.stacked.nearest_of[self.a])  # type: ignore[assignment]
+    saturated = property(lambda self: np.flatnonzero(self._rows(self.stacked.saturated)))  # type: ignore[assignment]
 
 
 class _TermRows(Mapping):

@@ -25,7 +25,7 @@ import numpy.typing as npt
 import scipy.spatial
 
 from core.checks import between_samples
-from core.control.batch import BatchController, unordered_pairs
+from core.control.batch import BatchController, BatchOutput, RowOutput, unordered_pairs
 from core.control.controller import ControlOutput, CrossingController
 from core.control.law import Plan
 from core.control.perception import PerceivingController
@@ -222,7 +222,7 @@ def simulate_batch(
             z, v = _keep(batch, z, v, n, [m for m in batch.alive if m not in done])
             if not batch.alive:
                 break
-        u = np.concatenate([outs[m].u for m in batch.alive])
+        u = _stacked(outs, batch.alive, n).u
         over = _screen(batch, z, v, u, outs, [formations[plan_of[m]] for m in batch.alive], t, ts)
         if over:
             for m, err in over.items():
@@ -246,39 +246,25 @@ def simulate_batch(
     return [r for r in runs if r is not None]
 
 
-@dataclasses.dataclass(frozen=True)
-class Stacked:
-    """The controller outputs of the alive runs at one state, stacked run after run (batch rows).
-
-    Attributes:
-        mixup: (A n, 2) mix-up entries.
-        nz_pairs: (P, 2) pairs in N^z, in batch rows, run by run.
-        nv_active_pairs: (Q, 2) pairs in the active cone, in batch rows, run by run.
-        nearest: (A, 3) each run's closest pair: distance, i, j (its own robots).
-        saturated: (A n,) the robots whose input was clipped.
-    """
-
-    mixup: Array
-    nz_pairs: npt.NDArray[np.int64]
-    nv_active_pairs: npt.NDArray[np.int64]
-    nearest: Array
-    saturated: npt.NDArray[np.bool_]
-
-
-def _stacked(outs: dict[int, ControlOutput], alive: list[int], n: int) -> Stacked:
-    """The alive runs' outputs stacked in their order (``alive``), each run's pairs moved to its rows."""
+def _stacked(outs: dict[int, ControlOutput], alive: list[int], n: int) -> BatchOutput:
+    """The alive runs' outputs stacked in their order (``alive``): the batch's own when they are its rows
+    (``core.control.batch.RowOutput``, no run left since), else each run's moved to its rows."""
+    first = outs[alive[0]] if alive else None
+    if isinstance(first, RowOutput) and first.stacked.runs == tuple(alive):
+        return first.stacked
     each = [outs[m] for m in alive]
     saturated = np.zeros(len(alive) * n, bool)
     clipped = [o.saturated + a * n for a, o in enumerate(each) if len(o.saturated)]
     if clipped:
         saturated[np.concatenate(clipped)] = True
-    return Stacked(
-        mixup=np.concatenate([o.mixup for o in each]),
+    return BatchOutput(
+        runs=tuple(alive), n=n, u=np.concatenate([o.u for o in each]), mixup=np.concatenate([o.mixup for o in each]),
+        mixup_rate=np.concatenate([o.mixup_rate for o in each]),
         nz_pairs=np.concatenate([o.nz_pairs.reshape(-1, 2) + a * n for a, o in enumerate(each)]),
         nv_active_pairs=np.concatenate([o.nv_active_pairs.reshape(-1, 2) + a * n for a, o in enumerate(each)]),
-        nearest=np.array([o.nearest for o in each], dtype=np.float64).reshape(-1, 3),
-        saturated=saturated,
-    )
+        nearest=np.array([o.nearest for o in each], dtype=np.float64).reshape(-1, 3), saturated=saturated,
+        terms={}, nz_at=np.zeros(0, np.int64), nv_at=np.zeros(0, np.int64), nearest_of=[o.nearest for o in each],
+    )  # fmt: skip
 
 
 def _desired(batch: BatchController, plan: Plan) -> tuple[Array, Array, Array]:
