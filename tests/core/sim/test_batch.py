@@ -203,3 +203,37 @@ def test_every_runs_limits_fed_for_the_whole_batch_equal_alone(saturate, varied)
         assert summarize(one) == summarize(other)
     assert flagged > 0  # the limits were crossed, so the intervals were compared
     assert (clipped > 0) == saturate
+
+
+def test_every_runs_checks_and_measurements_fed_for_the_whole_batch_equal_alone():
+    """The recording of a batch is fed the whole batch at once (core.sim.batch_recorder.BatchRecorder,
+    core.checks.batch_checks): perturbed runs with dropouts, one stopping at a barrier and others cut at
+    different lengths, each get the per-state measurements, the flag intervals (A3, A5, (6), (7)), the
+    interactions of the last settle_time seconds (A6), the verdict of (8) and the flags their own alone gives."""
+    from core.checks.dynamic import dynamic_checks
+    from core.sim.stepper import simulate
+
+    program = preset("fig2-crossing", 40.0)
+    perturbation = Perturbation(sense_position=0.003, dropout=0.1)
+    lengths = [40.0, 40.0, 23.0, 31.0, 40.0]
+    members, alone = [], []
+    for i, length in enumerate(lengths):
+        for into in (members, alone):
+            placed, perception = robustness.prepared(program, perturbation, 11, i)
+            placed = dataclasses.replace(placed, duration=length)
+            perception.scenario = placed
+            into.append((placed, perception))
+    alone = [simulate(sc, record=False, perception=p) for sc, p in alone]
+    batched = simulate_batch([Member(sc, p) for sc, p in members])
+    assert any(r.stop is not None and r.stop.reason == "barrier" for r in alone)
+    assert len({len(r.t) for r in alone}) >= 3
+    for one, other in zip(alone, batched, strict=True):
+        assert_same_run(one, other, RECORDED[:6])
+        a, b = one.aggregates.checker, other.aggregates.checker
+        for name in ("a3", "a3_morph", "a5", "mixup", "collision"):
+            assert getattr(a, name).items == getattr(b, name).items, name
+        assert a.tracking(one.completed) == b.tracking(other.completed)
+        assert a.t == b.t and a.last_interaction == b.last_interaction is not None
+        assert [(t, r.tolist()) for t, r in a._recent] == [(t, r.tolist()) for t, r in b._recent]
+        assert [f.as_dict() for f in dynamic_checks(one)] == [f.as_dict() for f in dynamic_checks(other)]
+        assert summarize(one) == summarize(other)
