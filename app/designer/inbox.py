@@ -20,6 +20,12 @@ keeps 60) must not overwrite the "31" the person is typing, and on a loaded mach
 key presses reach the server more than a second apart. Once the entry is applied and the person has
 moved on (another input, or a pause of TYPING_S), their view is marked so the field shows what the
 document kept (the old value after a refusal, "my" for a name typed "my ").
+
+viser's page sends a typed field's value on every key press (Enter and leaving the field send nothing),
+so typing "85" over 95 brings "8" first, and its refusal is no news to a person who is still typing.
+A refusal of a typed field's value (a number, a text, an x, y) is held (``hold``): it is dropped when
+the next value of that field comes (the person typed on), and said once the person has paused for
+TYPING_S or changed another input, when the field shows the kept value again.
 """
 
 from __future__ import annotations
@@ -55,16 +61,28 @@ class Inbox:
         self._closed = False
         self._typing: tuple[Hashable | None, float] = (None, 0.0)  # the input changed last, and when (monotonic s)
         self._timer: threading.Timer | None = None  # the refresh once the person paused typing
+        self._typed: set[Hashable] = set()  # the inputs typed key by key (their refusals are held)
+        self._applying: Hashable | None = None  # the input whose entry the inbox's thread is applying
+        self._held: tuple[Hashable, Callable[[], None], threading.Timer] | None = None  # a refusal not said yet
         self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
         self._thread.start()
 
-    def put(self, key: Hashable | None, apply: Callable[[], None]) -> None:
+    def put(self, key: Hashable | None, apply: Callable[[], None], *, typed: bool = False) -> None:
         """Queue ``apply`` for input ``key`` (None: a press, never replaced); it replaces the last entry
-        waiting if that is of the same input. Never blocks for longer than a list operation: viser's
-        event loop calls it."""
+        waiting if that is of the same input. ``typed``: the input is typed key by key (a refusal of
+        its value waits for the person's pause, ``hold``). Never blocks for longer than a list
+        operation: viser's event loop calls it."""
+        say = None
         with self._cond:
             if self._closed:
                 return
+            if typed:
+                self._typed.add(key)
+            if self._held is not None:  # the person typed on (dropped) or moved to another input (said now)
+                held_key, held_say, timer = self._held
+                self._held = None
+                timer.cancel()
+                say = held_say if held_key != key else None
             if key is not None and self._queue and self._queue[-1][0] == key:
                 self._queue.pop()
                 self._busy[key] -= 1
@@ -72,6 +90,30 @@ class Inbox:
             self._busy[key] = self._busy.get(key, 0) + 1
             self._typing = (key, time.monotonic())
             self._cond.notify_all()
+        if say is not None:
+            say()
+
+    def hold(self, say: Callable[[], None]) -> bool:
+        """Hold the refusal ``say`` (a notification) of the typed input being applied now: it is said after
+        a pause of TYPING_S, or when another input comes; dropped when the same input brings its next
+        value. False (nothing held: say it now) outside the inbox's thread or for an input not typed."""
+        with self._cond:
+            key = self._applying
+            if threading.current_thread() is not self._thread or key not in self._typed or self._closed:
+                return False
+            if self._held is not None:
+                self._held[2].cancel()
+            timer = threading.Timer(TYPING_S, self._say_held)
+            timer.daemon = True
+            self._held = (key, say, timer)
+            timer.start()
+            return True
+
+    def _say_held(self) -> None:
+        with self._cond:
+            held, self._held = self._held, None
+        if held is not None:
+            held[1]()
 
     def pending(self, key: Hashable) -> bool:
         """Whether input ``key`` has an entry waiting or running (asking records that a refresh waits
@@ -110,9 +152,12 @@ class Inbox:
             self._closed = True
             self._queue.clear()
             timer, self._timer = self._timer, None
+            held, self._held = self._held, None
             self._cond.notify_all()
         if timer is not None:
             timer.cancel()
+        if held is not None:
+            held[2].cancel()
 
     def _loop(self) -> None:
         while True:
@@ -122,6 +167,7 @@ class Inbox:
                     return
                 key, apply = self._queue.popleft()
                 self._running = True
+                self._applying = key
             try:
                 apply()
             except Exception:  # a bug in a handler: said once, with its traceback; the person's next input still runs
@@ -132,6 +178,7 @@ class Inbox:
                     if not self._busy[key]:
                         del self._busy[key]
                     self._running = False
+                    self._applying = None
                     skipped, self._skipped = self._skipped, False
                     self._cond.notify_all()
             if skipped:

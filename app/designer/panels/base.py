@@ -24,6 +24,9 @@ from app.studies import RunTimeLimit, Study, StudyPool, StudyRefused
 from core.model.scenario import Scenario
 from core.studies.runner import StudyCancelled, open_runner
 
+TYPED = (viser.GuiNumberHandle, viser.GuiTextHandle, viser.GuiVector2Handle, viser.GuiVector3Handle)
+"""The inputs a person types key by key (viser's page sends their value on every key press)."""
+
 
 def fresh_preview(panel: Any, snap: Any) -> tuple | None:
     """The preview a panel should draw now (render thread only), its old ghosts removed; None when there
@@ -83,6 +86,7 @@ class Panel:
         the calling thread, as viser runs its callbacks; one set by ``show`` or under ``quiet`` none."""
         key = id(handle)
         self._inputs.append(key)
+        typed = isinstance(handle, TYPED)
 
         def direct(event) -> None:
             if event.client is None and not self.is_quiet:
@@ -92,7 +96,7 @@ class Panel:
             if event.client is None:
                 return
             client, value, shown = event.client, handle.value, self.shown
-            self.queue(key, lambda: apply(client, value, shown))
+            self.queue(key, lambda: apply(client, value, shown), typed=typed)
 
         handle.on_update(direct)
         handle.on_update(arrived)
@@ -113,13 +117,13 @@ class Panel:
         button.on_click(direct)
         button.on_click(arrived)
 
-    def queue(self, key, apply: Callable[[], None]) -> None:
-        """Run ``apply`` in the person's order (at once when they have no inbox)."""
+    def queue(self, key, apply: Callable[[], None], *, typed: bool = False) -> None:
+        """Run ``apply`` in the person's order (at once when they have no inbox; ``typed``: see ``Inbox.put``)."""
         inbox = self.inbox
         if inbox is None:
             apply()
         else:
-            inbox.put(key, apply)
+            inbox.put(key, apply, typed=typed)
 
     def holding(self) -> bool:
         """Whether one of this panel's inputs is still waiting or being applied: then the panel is not
@@ -144,10 +148,20 @@ class Panel:
         try:
             self.session.edit(method, *args, **kwargs)
         except EditRefused as err:
-            notify(client, "Edit refused", str(err), error=True)
+            self.refused(client, str(err))
             self.session.mark("scenario")  # the render thread puts the kept value back
             return False
         return True
+
+    def refused(self, client: viser.ClientHandle | None, message: str) -> None:
+        """Say an edit's refusal, or hold it while the person is still typing the value refused (``Inbox.hold``)."""
+        inbox = self.inbox
+
+        def say() -> None:
+            notify(client, "Edit refused", message, error=True)
+
+        if inbox is None or not inbox.hold(say):
+            say()
 
     def refresh(self, kind: str) -> None:  # pragma: no cover - overridden
         pass

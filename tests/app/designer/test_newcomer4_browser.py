@@ -1,0 +1,84 @@
+"""In headless Chromium (issue 24's newcomer trial, round 4): what still got in a newcomer's way.
+
+- A number field is edited key by key (viser's page sends the field's value on every key press): typing
+  "85" over 95 in "Reached at (s)" sent "8", whose refusal ("the morph ... would start at -2 s") was shown
+  while the person was still typing. A refusal of a value the person is still typing waits for their pause
+  and is dropped when the next key press brings a value that is kept.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from app.designer.document import Document
+from tests.app.browser import api_url, get_json, need_chromium, serving, wait_for
+from tests.app.designer.chromium_page import box, chromium, open_designer, tab
+
+pytestmark = pytest.mark.browser
+
+NOTICES_JS = """() => {
+  window.__notices = [];
+  const seen = new WeakSet();
+  const look = () => document.querySelectorAll('.mantine-Notification-root').forEach((n) => {
+    if (!seen.has(n)) { seen.add(n); window.__notices.push(n.innerText); }
+  });
+  new MutationObserver(look).observe(document.body, {childList: true, subtree: true});
+  look();
+}"""
+"""Record the text of every notification the page shows from now on (in ``window.__notices``)."""
+
+
+def record_notices(page) -> None:
+    page.evaluate(NOTICES_JS)
+
+
+def notices(page) -> list[str]:
+    return page.evaluate("() => window.__notices.slice()")
+
+
+def one_group(tmp_path, **changes) -> str:
+    """One group of four, its second shape (a circle) reached at 95 s after a 10 s morph; 200 s long."""
+    doc = Document.new()
+    doc, gid = doc.edit("add_group", None, "line", count=4, spacing=1.0, start=(0.0, 0.0), name="group1")
+    doc, _ = doc.edit("add_key", gid, {"template": {"kind": "circle", "spacing": 1.0}}, 95.0, 10.0)
+    out = dict(doc.doc)
+    out.update(duration=200.0, **changes)
+    path = tmp_path / "one.json"
+    path.write_text(json.dumps(out))
+    return str(path)
+
+
+def key_time(url: str) -> float:
+    return get_json(api_url(url, "/designer/state"))["scenario"]["groups"][0]["shapes"][1]["time"]
+
+
+def test_typing_a_number_shows_no_refusal_of_the_half_typed_value(tmp_path):
+    need_chromium()
+    with serving(one_group(tmp_path), data=tmp_path / "data") as (_, url), chromium() as browser:
+        page = open_designer(browser, url)
+        tab(page, "Storyboard")
+        page.get_by_text("Storyboard of group1").first.wait_for(timeout=60_000)
+        record_notices(page)
+        entry = box(page, "Reached at (s)")
+        wait_for(lambda: entry.input_value() == "95", timeout=30)
+        entry.click()
+        entry.press("Control+a")
+        entry.press_sequentially("8")  # "8": its morph would start at -2 s, refused
+        page.wait_for_timeout(1200)  # a person's next key press, well within a pause
+        entry.press_sequentially("5")  # "85": kept
+        entry.press("Enter")
+        wait_for(lambda: key_time(url) == 85.0, timeout=60)
+        page.wait_for_timeout(5000)  # longer than the pause after which a refusal is said
+        said = [n for n in notices(page) if "Edit refused" in n]
+        assert not said, said
+        assert entry.input_value() == "85"
+
+        entry.click()  # a value that stays refused is still said, once the person has paused
+        entry.press("Control+a")
+        entry.press_sequentially("8")
+        entry.press("Enter")
+        wait_for(lambda: any("Edit refused" in n and "-2 s" in n for n in notices(page)), timeout=30)
+        wait_for(lambda: entry.input_value() == "85", timeout=30)  # the field shows the kept value again
+        assert key_time(url) == 85.0
