@@ -49,6 +49,8 @@ from core.model.params import Params
 from core.model.scenario import Scenario
 
 DEFAULT_SEGMENT_TIME = 20.0
+START_MATCH_M = 1e-6
+"""m: a waypoint this close to a group's start stands at it (moving the start moves it too)."""
 
 _PLACE_PART = re.compile(r"(\w+)(?:\[(\d+)\])?")
 _PLACE_WORDS = {"waypoints": "waypoint", "shapes": "shape", "formation": "robot", "points": "point"}
@@ -417,7 +419,16 @@ def _delete_robot(d: _Draft, gid, robot: int) -> None:
 
 
 def _set_start(d: _Draft, gid, at) -> None:
-    d.group(gid)["start"] = _xy(at)
+    """The group's start moves, and the path's first waypoints that stand at the old start (its t = 0
+    waypoint, a hold there) move with it: else the group sets off at once for the old place. A first
+    waypoint placed elsewhere stays where the person put it."""
+    g = d.group(gid)
+    old, new = [float(c) for c in g["start"]], _xy(at)
+    for waypoint in g["path"]["waypoints"]:
+        if max(abs(float(a) - b) for a, b in zip(waypoint["at"], old, strict=True)) > START_MATCH_M:
+            break
+        waypoint["at"] = list(new)
+    g["start"] = new
 
 
 def _append_waypoint(d: _Draft, gid, at, t: float | None = None) -> int:
