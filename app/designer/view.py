@@ -294,8 +294,9 @@ class View:
         self.plots = PlotsPanel(surface, person, stage)
         self.panels = [self.flags, self.autosave, self.edits, self.playback, self.groups, self.path, self.storyboard,
                        self.params, self.files, self.plots, self.repair, self.passthrough]  # fmt: skip
-        # a run's frames refresh these (the storyboard for its pictures table, which the run fills in)
-        self.run_panels = [self.playback, self.flags, self.plots, self.storyboard]
+        # a run's frames refresh these (the storyboard for its pictures table, which the run fills in; the
+        # files for the line over the run's downloads, which changes when the run ends)
+        self.run_panels = [self.playback, self.flags, self.plots, self.storyboard, self.files]
 
     def mark(self, kind: str) -> None:
         with self.lock:

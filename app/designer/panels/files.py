@@ -100,6 +100,7 @@ class FilesPanel(Panel):
         self._transfers: dict[int, str] = {}  # client id -> its last upload's transfer id
         self._watch_uploads()
         self.download = gui.add_button("Download scenario", icon=viser.Icon.DOWNLOAD)
+        self.run_files = gui.add_markdown(run_files_line("idle", 0.0))  # what the downloads below need
         self.download_timeline = gui.add_button("Download timeline.csv", icon=viser.Icon.DOWNLOAD)
         self.download_parquet = gui.add_button(
             "Download timeline.parquet", icon=viser.Icon.DOWNLOAD, hint="the run's every robot-step in one Parquet file"
@@ -143,26 +144,26 @@ class FilesPanel(Panel):
         def timeline(client) -> None:
             run = s.player.run
             if run is None:
-                notify(client, "No finished run yet", _not_ready(s), error=True)
+                notify(client, NOT_READY, _not_ready(s, "timeline.csv"), error=True)
                 return
             self.send(client, "timeline.csv", run_writer.timeline_csv(run).encode())
 
         def parquet(client) -> None:
             run = s.player.run
             if run is None:
-                notify(client, "No finished run yet", _not_ready(s), error=True)
+                notify(client, NOT_READY, _not_ready(s, "timeline.parquet"), error=True)
                 return
             self.send(client, "timeline.parquet", b"".join(run_writer.iter_timeline_parquet(run)))
 
         def summary(client) -> None:
             if s.player.summary is None:
-                notify(client, "No finished run yet", _not_ready(s), error=True)
+                notify(client, NOT_READY, _not_ready(s, "summary.json"), error=True)
                 return
             self.send(client, "summary.json", (json.dumps(s.player.summary, indent=2) + "\n").encode())
 
         def exported(name: str, filename: str):
             def apply(client) -> None:
-                content = self.export_current(client, name)
+                content = self.export_current(client, name, filename)
                 if content is not None:
                     self.send(client, filename, content)
 
@@ -204,13 +205,14 @@ class FilesPanel(Panel):
         self.on_press(self.save, save)
         self.on_press(self.open_saved, open_saved)
 
-    def export_current(self, client, name: str) -> bytes | None:
-        """The finished run through an exporter: a file's bytes, or a folder zipped."""
+    def export_current(self, client, name: str, filename: str = "") -> bytes | None:
+        """The finished run through an exporter: a file's bytes, or a folder zipped (``filename``: its
+        name for the notice when there is no finished run)."""
         from core.files.exporters import get_exporter, read_run_folder
 
         run = self.session.player.run
         if run is None:
-            notify(client, "No finished run yet", _not_ready(self.session), error=True)
+            notify(client, NOT_READY, _not_ready(self.session, filename or name), error=True)
             return None
         with tempfile.TemporaryDirectory(prefix="massgame-export-") as tmp:
             folder = Path(tmp) / "run"
@@ -284,6 +286,10 @@ class FilesPanel(Panel):
         return False
 
     def refresh(self, kind: str) -> None:
+        snap = self.session.showing
+        line = run_files_line(snap.status, snap.computed)
+        if self.run_files.content != line:  # with the run's end (a run's frames refresh this panel)
+            self.run_files.content = line
         if kind in ("saved", "scenario"):
             names = tuple(self.store.names()) or ("(none)",)
             with self.quiet():
@@ -295,10 +301,25 @@ def _slug(name: str) -> str:
     return slug[:60] or "scenario"
 
 
-def _not_ready(session) -> str:
+NOT_READY = "Play the program to the end first"
+"""The title of the notice a run's download gives when no run of the program on stage has ended."""
+
+
+def _not_ready(session, filename: str) -> str:
     player = session.player
     computed = player.frames.t_end
     return (
-        f"the run is computed to t = {computed:g} s of {session.document.scenario.duration:g} s; "
-        "play it to the end (speed 'max' is fastest) to download its timeline"
+        f"{filename} is made from a finished run, and the program on stage has none (an edit drops the run): "
+        f"press Play (speed 'max' is fastest); it is computed to t = {computed:g} s of "
+        f"{session.document.scenario.duration:g} s"
+    )
+
+
+def run_files_line(status: str, computed: float) -> str:
+    """The line over the run's downloads: where they come from, or what they need."""
+    if status in ("finished", "stopped"):
+        return f"**The run's files** below: from the run that ended at t = {computed:g} s."
+    return (
+        "**The run's files** below (timeline, summary, ROS 2 bag, report) need a finished run: "
+        "**Play the program to the end first** (speed `max` is fastest)."
     )

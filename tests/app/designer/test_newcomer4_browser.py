@@ -14,7 +14,7 @@ import pytest
 
 from app.designer.document import Document
 from tests.app.browser import api_url, get_json, need_chromium, serving, wait_for
-from tests.app.designer.chromium_page import box, chromium, open_designer, tab
+from tests.app.designer.chromium_page import box, choose, chromium, open_designer, tab, type_number
 
 pytestmark = pytest.mark.browser
 
@@ -44,7 +44,7 @@ def one_group(tmp_path, **changes) -> str:
     doc, gid = doc.edit("add_group", None, "line", count=4, spacing=1.0, start=(0.0, 0.0), name="group1")
     doc, _ = doc.edit("add_key", gid, {"template": {"kind": "circle", "spacing": 1.0}}, 95.0, 10.0)
     out = dict(doc.doc)
-    out.update(duration=200.0, **changes)
+    out.update({"duration": 200.0, **changes})
     path = tmp_path / "one.json"
     path.write_text(json.dumps(out))
     return str(path)
@@ -82,3 +82,38 @@ def test_typing_a_number_shows_no_refusal_of_the_half_typed_value(tmp_path):
         wait_for(lambda: any("Edit refused" in n and "-2 s" in n for n in notices(page)), timeout=30)
         wait_for(lambda: entry.input_value() == "85", timeout=30)  # the field shows the kept value again
         assert key_time(url) == 85.0
+
+
+def test_a_download_with_no_finished_run_says_what_is_needed(tmp_path):
+    """After an edit the run is gone: the run's downloads did nothing a newcomer saw. The Files tab says over
+    them that they need a finished run, each says so when pressed (naming its file), and the line says
+    where they come from once a run has ended."""
+    need_chromium()
+    with serving(one_group(tmp_path, duration=100.0), data=tmp_path / "data") as (_, url), chromium() as browser:
+        state = api_url(url, "/designer/state")
+        page = open_designer(browser, url)
+        tab(page, "Storyboard")
+        entry = box(page, "Reached at (s)")
+        wait_for(lambda: entry.input_value() == "95", timeout=30)
+        before = get_json(state)["revision"]
+        type_number(page, "Reached at (s)", 90)  # an edit: no run of this program has finished
+        wait_for(lambda: get_json(state)["revision"] > before, timeout=60)
+        tab(page, "Files")
+        need = page.get_by_text("Play the program to the end first (speed")
+        need.first.wait_for(timeout=30_000)  # over the downloads, before any is pressed
+        record_notices(page)
+        for label in ("Download summary.json", "Download timeline.csv", "Download report.html"):
+            page.get_by_role("button", name=label).click()
+            filename = label.removeprefix("Download ")
+            try:
+                wait_for(lambda filename=filename: any(
+                    n.startswith("Play the program to the end first") and filename in n for n in notices(page)),
+                    timeout=30)  # fmt: skip
+            except AssertionError:
+                pytest.fail(f"{label} with no finished run: notices {notices(page)}")
+            page.evaluate("() => { window.__notices = []; }")
+        choose(page, "Speed", "max")
+        page.get_by_role("button", name="Play").click()
+        wait_for(lambda: get_json(state)["player"]["status"] == "finished", timeout=180)
+        page.get_by_text("from the run that ended at t = 100 s").first.wait_for(timeout=30_000)
+        assert need.count() == 0
