@@ -78,6 +78,7 @@ class GroupsPanel(Panel):
                 notify(client, "Edit refused", str(err), error=True)
                 return
             s.select(group=gid)
+            s.frame_all()  # it is placed clear of the others, maybe off the view (under the main panel)
 
         self.on_press(self.add_button, add)
         self.on_press(self.apply_button, lambda client: self.shown is not None and group_edit(

@@ -14,7 +14,18 @@ import pytest
 
 from app.designer.document import Document
 from tests.app.browser import api_url, get_json, need_chromium, serving, wait_for
-from tests.app.designer.chromium_page import box, choose, chromium, open_designer, tab, type_number
+from tests.app.designer.chromium_page import (
+    box,
+    choose,
+    chromium,
+    open_designer,
+    program_on_screen,
+    robots_drawn,
+    settled_camera,
+    stage,
+    tab,
+    type_number,
+)
 
 pytestmark = pytest.mark.browser
 
@@ -117,3 +128,26 @@ def test_a_download_with_no_finished_run_says_what_is_needed(tmp_path):
         wait_for(lambda: get_json(state)["player"]["status"] == "finished", timeout=180)
         page.get_by_text("from the run that ended at t = 100 s").first.wait_for(timeout=30_000)
         assert need.count() == 0
+
+
+def test_a_new_group_is_framed_into_the_visible_stage(tmp_path):
+    """Add group placed the new group clear of the others, half under the main panel until Frame all."""
+    need_chromium()
+    with serving("experiment", data=tmp_path / "data") as (_, url), chromium() as browser:
+        state = api_url(url, "/designer/state")
+        page = open_designer(browser, url)
+        before = robots_drawn(page)
+        settled_camera(page)
+        tab(page, "Groups")
+        page.get_by_text("New formation").first.click()  # the folder opens
+        page.get_by_role("button", name="Add group").click()
+        wait_for(lambda: len(get_json(state)["scenario"]["groups"]) == 3, timeout=60)
+        wait_for(lambda: robots_drawn(page) - before == 12, timeout=60)  # the default grid: 3 x 4
+        page.wait_for_timeout(1000)
+        settled_camera(page)
+        area = stage(page)
+        points = program_on_screen(page)["points"][before : before + 12]  # the robots first, the new group last
+        xs, ys = [p[0] for p in points], [p[1] for p in points]
+        where = f"new group x {min(xs):.0f}..{max(xs):.0f}, y {min(ys):.0f}..{max(ys):.0f} px; stage {area}"
+        assert area["left"] <= min(xs) and max(xs) <= area["right"], where
+        assert area["top"] <= min(ys) and max(ys) <= area["bottom"], where
