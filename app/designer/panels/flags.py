@@ -91,8 +91,21 @@ ADVICE = {
 docs/checks.md says the same words)."""
 
 
-def advice(check: str) -> str:
-    """The plain-words line for a flag's check (its short meaning when no line is written for it)."""
+AFTER_STOP = ("A6", "(8)", "picture")
+"""The flags of the program's end (its last moments, its pictures due): a run that stopped early raises them
+at its stop, whatever the program's length."""
+EARLY_STOP = (
+    "The run stopped at t = {t:.1f} s of {duration:g} s (Playback's status says why), before the program's end: this "
+    "flag comes from the stop, not from the program's length. Deal with the stop first."
+)
+"""The line of an AFTER_STOP flag of a run that stopped early (docs/checks.md says the same words)."""
+
+
+def advice(check: str, stopped_at: tuple[float, float] | None = None) -> str:
+    """The plain-words line for a flag's check (its short meaning when no line is written for it);
+    ``stopped_at``: (t, duration) s of a run that stopped early, whose end-of-program flags the stop explains."""
+    if stopped_at is not None and check in AFTER_STOP:
+        return EARLY_STOP.format(t=stopped_at[0], duration=stopped_at[1])
     if check in ADVICE:
         return ADVICE[check]
     if check.startswith("limit:"):
@@ -157,7 +170,7 @@ class FlagsPanel(Panel):
             self.notice(f"{check}: {EXPLAIN.get(check, '')}", "See the Flags panel; robots involved are ringed in red.")
         if kind == "scenario" or not flags:
             self._announced &= {f.check for f in loud} | ({("refused", refused)} if refused else set())
-        signature = tuple((f.check, f.t_start, f.t_end, f.robots) for f in flags[:MAX_BUTTONS])
+        signature = (snap.status, *((f.check, f.t_start, f.t_end, f.robots) for f in flags[:MAX_BUTTONS]))
         if signature == self._shown:
             return
         self._shown = signature
@@ -168,7 +181,9 @@ class FlagsPanel(Panel):
         for f in flags:
             counts[f.check] = counts.get(f.check, 0) + 1
         # what each flag listed means, in words, where the flags are listed (the buttons' hints give the numbers)
-        lines = "".join(f"\n- **{md_escape(k)}**: {md_escape(advice(k))}" for k in counts if advice(k))
+        duration = snap.document.scenario.duration
+        stopped_at = (snap.computed, duration) if snap.status == "stopped" and snap.computed < duration else None
+        lines = "".join(f"\n- **{md_escape(k)}**: {md_escape(advice(k, stopped_at))}" for k in counts if advice(k))
         total = ", ".join(f"{md_escape(k)}: {v}" for k, v in counts.items())
         self.summary.content = f"**{total}**\n{lines}" if flags else "No flags."
         with self.folder:
