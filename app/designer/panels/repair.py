@@ -54,6 +54,23 @@ def batch_line(report: repair.Report) -> str:
             "candidates and fixes as one at a time.")
 
 
+def same_margins_line(report: repair.Report) -> str:
+    """A line for fixes that show the same margins (the same worst mix-up, distance and settle time, as the
+    report prints them): each is its own run's worst, and the same values come from what those fixes share."""
+    shown: dict[tuple, list[int]] = {}
+    for i, t in enumerate(report.fixes, 1):
+        m = t.verdict.margins()
+        if m:
+            shown.setdefault((f"{m['max_mixup']:.4g}", f"{m['min_distance']:.4g}", m["converged_t"]), []).append(i)
+    same = [ids for ids in shown.values() if len(ids) > 1]
+    if not same:
+        return ""
+    named = "; ".join(", ".join(str(i) for i in ids[:-1]) + f" and {ids[-1]}" for ids in same)
+    return (f"  \nFixes {named} show the same margins. Each fix's margins are the worst of its own run; the same "
+            "values come from what those fixes share (the pictures and morphs every fix keeps, within a group), "
+            "not from the crossing they change.")
+
+
 NO_FIX = "(find a fix first)"
 """What the fix list shows while no search has found one."""
 
@@ -190,7 +207,8 @@ class RepairPanel(Panel):
             self.find.disabled = False
             self.cancel_button.disabled = True
         self.report = report
-        self.status.content = report_markdown(repair.format_report(report)) + batch_line(report)
+        self.status.content = (report_markdown(repair.format_report(report)) + same_margins_line(report)
+                               + batch_line(report))  # fmt: skip
         if not report.fixes:  # no stale list from an earlier search
             self.choice.options = (NO_FIX,)
             self.choice.value = NO_FIX

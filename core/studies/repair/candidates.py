@@ -116,7 +116,7 @@ def caught_up(scenario: Scenario, change: Change) -> Change | str:
     until = min(later) if later else scenario.duration
     what = "its next picture is due" if later else "the program ends"
     if at + change.amount >= until:
-        return f"{what} at t = {until:g} s, {until - at:.3g} s later: the wait cannot be caught up before it"
+        return f"{what} at t = {until:g} s, and a wait that long cannot be made up before then"
     out = dataclasses.replace(change, until=float(until))
     new = caught_up_path(group, out)
     ts = scenario.params.control_period
@@ -148,7 +148,8 @@ def refusal_lines(refused: dict[tuple, list[float]]) -> list[str]:
     lines = []
     for (lever, group, at, why), amounts in refused.items():
         values = ", ".join(f"{a:g}" for a in sorted(set(amounts)))
-        lines.append(f"{lever} {group} at t = {at:g} s ({values} s) not proposed: {why} (no lever moves a key)")
+        lines.append(f"{lever} {group}: a wait of {values} s at t = {at:g} s not tried: {why} "
+                     "(a fix never moves a picture's time)")
     return lines
 
 

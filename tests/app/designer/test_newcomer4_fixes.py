@@ -7,9 +7,14 @@ import copy
 import re
 from pathlib import Path
 
+import numpy as np
+
+import core
 from app.designer.document import Document
 from app.designer.panels.flags import EARLY_STOP
+from core.files import scenario_file
 from tests.app.designer.test_designer import _failing_crossing
+from tests.core.studies import crossing_programs as programs
 
 DOCS = Path(__file__).resolve().parents[3] / "docs"
 
@@ -72,3 +77,39 @@ def test_the_flags_of_a_run_that_stopped_early_name_the_stop_as_their_cause(desi
         assert "more time" not in line.group(1) and "longer duration" not in line.group(1), line.group(1)
         assert "stopped" in line.group(1) and "t = 23.9 s" in line.group(1), line.group(1)
     assert words(EARLY_STOP.format(t=23.9, duration=250)) in words((DOCS / "checks.md").read_text())
+
+
+def test_find_a_fix_says_why_fixes_show_the_same_margins_and_what_it_did_not_try(designer):
+    """On the letters crossing, the holds of 10 s and 20 s showed the same margins: each is its own run's
+    worst (checked here from the fixes' own runs: their distances between groups differ), the same because
+    the worst distance is within a group, at a picture every fix keeps. The panel says so, and says in plain
+    words the waits it did not try (it said "... not proposed: its next picture is due at t = 90 s, 90 s later")."""
+    session = designer.session
+    session.load_document(scenario_file.to_document(programs.letters(90.0)))
+    designer.render_now()
+    panel = designer.repair
+    panel.search_options = {"levers": ("stagger",), "keep": 3}
+    panel.find.value = True
+    assert panel.wait(300) and panel.report is not None, panel.status.content
+    fixes = panel.report.fixes
+    assert len(fixes) >= 2, panel.status.content
+    shown = [(round(t.verdict.margins()["min_distance"], 4), round(t.verdict.margins()["max_mixup"], 7)) for t in fixes]
+    same = [i for i, m in enumerate(shown, 1) if shown.count(m) > 1]
+    assert len(same) >= 2, shown  # the newcomer's case: two fixes, one set of margins
+    text = words(panel.status.content).replace("\\", "")
+    assert f"Fixes {', '.join(map(str, same[:-1]))} and {same[-1]} show the same margins" in text, text
+    scenario = session.document.scenario
+    between = []
+    for i in same:  # each fix's own run: the margins shown are its own, and its groups' distances differ
+        run = core.simulate(fixes[i - 1].candidate.apply(scenario))
+        z = np.asarray(run.z)[::5]
+        d = np.linalg.norm(z[:, :, None, :] - z[:, None, :, :], axis=-1)
+        gof = np.repeat(np.arange(len(scenario.groups)), [g.size for g in scenario.groups])
+        n = len(gof)
+        d[:, np.arange(n), np.arange(n)] = np.inf
+        own = float(d.min())
+        assert abs(own - shown[i - 1][0]) < 0.01, (i, own, shown[i - 1])
+        between.append(float(d[:, gof[:, None] != gof[None, :]].min()))
+    assert len({round(b, 2) for b in between}) == len(between), between  # different runs, one shared worst
+    assert "not tried: its next picture is due at t = 90 s, and a wait that long cannot be made up" in text, text
+    assert "s later" not in text and "not proposed" not in text, text
