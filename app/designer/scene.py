@@ -429,8 +429,9 @@ MERGE_LABEL_M = 0.3
 
 
 def waypoint_labels(name: str, times, points) -> list[str]:
-    """Each waypoint's time label ("red t=0s"); a waypoint at the place of an earlier one of the group gets ""
-    (no label) and its time joins the earlier one's ("red t=0s, 10s")."""
+    """Each waypoint's time label ("red t=0s", to 0.1 s as the rest of the page: "t=73.5s"); a waypoint at
+    the place of an earlier one of the group gets "" (no label) and its time joins the earlier one's
+    ("red t=0s, 10s")."""
     times_at: list[list[float]] = []
     owner: list[int] = []  # the waypoint whose label each one's time joins
     for w, p in enumerate(points):
@@ -438,7 +439,7 @@ def waypoint_labels(name: str, times, points) -> list[str]:
         owner.append(j)
         times_at.append([])
         times_at[j].append(float(times[w]))
-    return [f"{name} t=" + ", ".join(f"{t:g}s" for t in times_at[w]) if owner[w] == w else ""
+    return [f"{name} t=" + ", ".join(f"{round(t, 1):g}s" for t in times_at[w]) if owner[w] == w else ""
             for w in range(len(owner))]  # fmt: skip
 
 

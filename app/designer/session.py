@@ -188,6 +188,7 @@ class Session:
         self.load_revision = 0  # the revision of the last load (the cameras frame it)
         self.history: list[Entry] = []
         self._cancelled: set[int] = set()  # revisions of undone entries and of the undos that undid them
+        self._words: dict[int, str] = {}  # revision of an undo or redo -> the words of the edit it undid or redid
         self.clients: dict[int | None, ClientState] = {}
         self._departed: ClientState | None = None  # the last page that closed with something to undo or redo
         self.autosave_path = autosave_path
@@ -350,7 +351,9 @@ class Session:
             self._cancelled |= {entry.revision, self.revision}  # the pair no longer weighs on others
             state.undo.pop()
             state.redo.append((self.revision, entry.after.restore_command(entry.scope)))
-            what = describe(entry.command, entry.before)
+            what = self._words.get(entry.revision) or describe(entry.command, entry.before)  # a redo's: its edit's
+            self._words[self.revision] = what
+            del_old(self._words, self.history)
         self._after_accept()
         return what
 
@@ -368,7 +371,9 @@ class Session:
             self._accept(command, client, "redo")
             state.redo.pop()
             state.undo.append(self.revision)
-            what = describe(command, entry.before)
+            what = self._words.get(undone_at) or describe(command, entry.before)  # the edit undone, not "restore"
+            self._words[self.revision] = what
+            del_old(self._words, self.history)
         self._after_accept()
         return what
 
@@ -510,8 +515,23 @@ def _group_name(document: Document, gid: int | None) -> str | None:
     return document.group(gid)["name"] if gid in document.ids else None
 
 
+def del_old(words: dict[int, str], history: list) -> None:
+    """Forget the words of undos and redos older than the history keeps."""
+    oldest = history[0].revision if history else 0
+    for revision in [r for r in words if r < oldest]:
+        del words[revision]
+
+
 def describe(command: Command, before: Document) -> str:
-    """A few words for a command ("move_waypoint of red"), for undo's messages."""
+    """A few words for a command ("move waypoint of red", "loaded 'simulation1'"), for undo's messages."""
+    if command.op == "load":
+        try:
+            name = json.loads(command.args[0]).get("name")
+        except (ValueError, AttributeError, IndexError):
+            name = None
+        return f"loaded {name!r}" if name else "loaded a program"
+    if command.op == "restore":
+        return "put back the program as it was"
     words = command.op.replace("_", " ")
     name = _group_name(before, command.group)
     return f"{words} of {name}" if name else words

@@ -160,6 +160,11 @@ class GroupsPanel(Panel):
                 off = formation[j]
                 self.show(self.robot_at, (round(g["start"][0] + float(off[0]), 6),
                                           round(g["start"][1] + float(off[1]), 6)))  # fmt: skip
+            if gi is None:  # no group (a new program): empty fields, not the last group's values greyed
+                self.show(self.name, "")
+                self.show(self.start, (0.0, 0.0))
+                self.show(self.robot, 0)
+                self.show(self.robot_at, (0.0, 0.0))
             for handle in (self.name, self.color, self.start, self.graph, self.toggle_edge, self.robot_at,
                            self.delete_robot, self.delete_group):  # fmt: skip
                 if handle.disabled != (gi is None):

@@ -79,18 +79,23 @@ class PathPanel(Panel):
         document = snap.document
         gi = s.index_in(document)
         with self.quiet():
-            if gi is None:
+            for handle in (self.interpolation, self.waypoint, self.time, self.at, self.delete):
+                if handle.disabled != (gi is None):
+                    handle.disabled = gi is None
+            if gi is None:  # no group (a new program): empty fields, not the last group's values greyed
                 self.shown = None
                 self.title.content = "No group: add one in the Groups tab."
                 if self.waypoint.options != ("0",):
                     self.waypoint.options = ("0",)
+                self.show(self.time, 0.0)
+                self.show(self.at, (0.0, 0.0))
                 return
             g = document.doc["groups"][gi]
             path = g["path"]
             w = min(s.selected_waypoint, len(path["waypoints"]) - 1)
             self.shown = (document.ids[gi], w, snap.revision)
             self.title.content = f"Path of **{md_escape(g['name'])}** ({len(path['waypoints'])} waypoints)"
-            labels = tuple(f"{k}: t = {wp['t']:g} s" for k, wp in enumerate(path["waypoints"]))
+            labels = tuple(f"{k}: t = {round(wp['t'], 1):g} s" for k, wp in enumerate(path["waypoints"]))
             if self.waypoint.options != labels:
                 self.waypoint.options = labels
             self.show(self.waypoint, labels[w])

@@ -10,27 +10,51 @@ from app.designer.panels.base import Panel
 from app.designer.player import SPEEDS
 from app.designer.text import md_escape
 
-MAX_LABELLED_MARKS = 8
-"""Above this many key times the slider's marks carry no numbers (they would overlap)."""
+SLIDER_PX = 200.0
+"""px: about the time slider's track in the main panel (its 24 em less the label column)."""
+LABEL_CHAR_PX = 6.5
+"""px: about one character of a mark's label (viser's small slider text)."""
+LABEL_GAP_PX = 6.0
+"""px: the least room between two labels."""
+
+
+def spaced(labels: list[tuple[float, str | None]], duration: float, keep: set[float] = frozenset()) -> list:
+    """The marks with the labels that fit: a label is kept only where it overlaps no label kept before it
+    (the times in ``keep`` first: a late or missed picture's word; then the others in time order), so
+    close key times share one number instead of printing over each other."""
+    span = max(float(duration), 1e-9)
+    kept: list[tuple[float, float]] = []  # (centre px, half width px) of the labels kept
+
+    def fits(t: float, text: str) -> bool:
+        x, half = t / span * SLIDER_PX, len(text) * LABEL_CHAR_PX / 2
+        if all(abs(x - cx) >= half + ch + LABEL_GAP_PX for cx, ch in kept):
+            kept.append((x, half))
+            return True
+        return False
+
+    shown: dict[float, str] = {}
+    for first in (True, False):
+        for t, text in labels:
+            if text is not None and (t in keep) == first and fits(t, text):
+                shown[t] = text
+    return [(t, shown.get(t)) for t, _ in labels]
 
 
 def key_marks(scenario, pictures: tuple[dict, ...] = ()) -> tuple[Any, ...] | None:
     """The time slider's marks: every time a group reaches a storyboard key (None: no storyboard); a
     time whose picture (any group's) stood late or was missed says so (``late +57 s``, ``missed``),
-    labelled even when there are too many marks to number them all."""
+    labelled before the others; a label that would print over another is left out (``spaced``)."""
     times = sorted({float(key.time) for g in scenario.groups for key in g.keys[1:] if key.time <= scenario.duration})
     if not times:
         return None
-    label = len(times) <= MAX_LABELLED_MARKS
     late: dict[float, str] = {}
     for p in pictures:
         if p.get("final") and not p["holds"] and p["worst_m"] is not None:
             word = "missed" if p["stood_at"] is None else f"late +{p['late_s']:g} s" if p["late_s"] else "broke"
             if late.get(float(p["time"])) != "missed":  # of several groups' pictures at one time, the worst
                 late[float(p["time"])] = word
-    return viser_compat.slider_marks(
-        [(t, f"{t:g} s {late[t]}" if t in late else (f"{t:g} s" if label else None)) for t in times]
-    )
+    labels = [(t, f"{t:g} s {late[t]}" if t in late else f"{t:g} s") for t in times]
+    return viser_compat.slider_marks(spaced(labels, scenario.duration, set(late)))
 
 
 class PlaybackPanel(Panel):

@@ -270,13 +270,14 @@ class RepairPanel(Panel):
                 f"/repair-preview/{gi}/start", f"fix: {g.name} waypoints at t = {times} s",
                 position=(g.start[0], g.start[1], 0.6), font_screen_scale=0.7,
             ))  # fmt: skip
-        other = [c.describe() for c in tried.candidate.changes if c.lever in ("rate", "params")]
-        if other:
-            lo = np.min([g.start for g in fixed.groups], axis=0)
-            self.preview_nodes.append(scene.add_label(
-                "/repair-preview/other", "fix: " + "; ".join(other), position=(lo[0], lo[1] - 1.0, 0.6),
-                font_screen_scale=0.8,
-            ))  # fmt: skip
+        # what the fix changes, in words, under the program: a hold or a retimed path draws its ghost line over
+        # the path on stage (the same place), and the control period or a parameter has no place at all
+        drawn = bool(self.preview_nodes)
+        lo = np.min([g.start for g in fixed.groups], axis=0) if fixed.groups else np.zeros(2)
+        what = "preview of the fix: " + tried.candidate.describe() + ("" if drawn else " (no path moves)")
+        self.preview_nodes.append(scene.add_label(
+            "/repair-preview/other", what, position=(lo[0], lo[1] - 1.0, 0.6), font_screen_scale=0.9,
+        ))  # fmt: skip
 
     def apply_choice(self, client: viser.ClientHandle | None) -> bool:
         """Apply the chosen fix to the program it was found for, as one undoable edit."""

@@ -328,6 +328,8 @@ class StoryboardPanel(Panel):
                 self.table.content = ""
                 if self.key.options != ("0",):
                     self.key.options = ("0",)
+                self.show(self.time, 0.0)  # not the last group's values, greyed
+                self.show(self.morph, 0.0)
                 return
             g = snap.document.doc["groups"][gi]
             keys = storyboard_of(g)

@@ -151,3 +151,52 @@ def test_a_new_group_is_framed_into_the_visible_stage(tmp_path):
         where = f"new group x {min(xs):.0f}..{max(xs):.0f}, y {min(ys):.0f}..{max(ys):.0f} px; stage {area}"
         assert area["left"] <= min(xs) and max(xs) <= area["right"], where
         assert area["top"] <= min(ys) and max(ys) <= area["bottom"], where
+
+
+def close_keys(tmp_path) -> str:
+    """One group whose shapes are reached 5 s apart (20, 25, 30, 35 s) and later at 100 s, of a 200 s program."""
+    doc = Document.new()
+    doc, gid = doc.edit("add_group", None, "line", count=4, spacing=1.0, start=(0.0, 0.0), name="group1")
+    for t, kind in ((20.0, "circle"), (25.0, "line"), (30.0, "circle"), (35.0, "line"), (100.0, "circle")):
+        doc, _ = doc.edit("add_key", gid, {"template": {"kind": kind, "spacing": 1.0}}, t, 4.0)
+    out = dict(doc.doc)
+    out["duration"] = 200.0
+    path = tmp_path / "close.json"
+    path.write_text(json.dumps(out))
+    return str(path)
+
+
+LABELS_JS = """() => [...document.querySelectorAll('.mantine-Slider-markLabel')]
+  .filter((e) => e.innerText.trim()).map((e) => { const r = e.getBoundingClientRect();
+    return [e.innerText.trim(), r.left, r.right]; })"""
+
+
+def test_the_time_sliders_labels_do_not_overlap_and_undo_says_what_it_undid_once(tmp_path):
+    """Key times 5 s apart printed their labels over each other; Undo's notices said "undid load" and
+    "redid restore", one stacked under the other."""
+    need_chromium()
+    with serving(close_keys(tmp_path), data=tmp_path / "data") as (_, url), chromium() as browser:
+        state = api_url(url, "/designer/state")
+        page = open_designer(browser, url)
+        wait_for(lambda: len(page.evaluate(LABELS_JS)) >= 2, timeout=60)
+        labels = sorted(page.evaluate(LABELS_JS), key=lambda x: x[1])
+        for (a, _l0, r0), (b, l1, _r1) in zip(labels, labels[1:], strict=False):
+            assert r0 <= l1, f"the slider's labels {a!r} and {b!r} overlap: {labels}"
+        assert any(text.startswith("100") for text, _, _ in labels), labels  # a lone key keeps its number
+
+        tab(page, "Files")
+        choose(page, "Preset", "experiment")
+        before = get_json(state)["revision"]
+        page.get_by_role("button", name="Load preset").click()
+        wait_for(lambda: get_json(state)["revision"] > before, timeout=60)
+        record_notices(page)
+        for button in ("Undo", "Redo", "Undo"):
+            before = get_json(state)["revision"]
+            page.get_by_role("button", name=button, exact=True).click()
+            wait_for(lambda before=before: get_json(state)["revision"] > before, timeout=60)
+        page.wait_for_timeout(1500)
+        said = [n for n in notices(page) if n.startswith(("Undo", "Redo"))]
+        assert "Undid: loaded 'Experiment" in said[0] and "Redid: loaded 'Experiment" in said[1], said
+        assert "Undid: loaded 'Experiment" in said[2], said  # the redone load, not "restore"
+        shown = page.locator(".mantine-Notification-root", has_text="loaded 'Experiment")
+        assert shown.count() == 1, [shown.nth(i).inner_text() for i in range(shown.count())]

@@ -113,3 +113,51 @@ def test_find_a_fix_says_why_fixes_show_the_same_margins_and_what_it_did_not_try
     assert len({round(b, 2) for b in between}) == len(between), between  # different runs, one shared worst
     assert "not tried: its next picture is due at t = 90 s, and a wait that long cannot be made up" in text, text
     assert "s later" not in text and "not proposed" not in text, text
+
+
+def test_waypoint_times_show_to_a_tenth_of_a_second(designer):
+    session = designer.session
+    red = session.document.ids[0]
+    w = session.edit("append_waypoint", red, (3.0, 3.0))
+    session.edit("set_waypoint_time", red, w, 73.5294)
+    designer.groups.group.value = session.document.group(red)["name"]
+    designer.render_now()
+    shown = [n.text for name, n in designer.stage._path_nodes.items() if name.startswith("/paths/0/t") and n.visible]
+    assert any(text.endswith("t=73.5s") for text in shown), shown
+    assert not any("73.52" in text for text in shown), shown
+    assert f"{w}: t = 73.5 s" in designer.path.waypoint.options, designer.path.waypoint.options
+
+
+def test_after_new_program_the_greyed_group_fields_are_empty(designer):
+    session = designer.session
+    red = session.document.ids[0]
+    session.edit("set_start", red, (3.0, 4.0))
+    designer.render_now()
+    assert designer.groups.name.value and designer.groups.start.value == (3.0, 4.0)
+    designer.edits.press(None, "New program")
+    designer.render_now()
+    groups, path = designer.groups, designer.path
+    assert groups.name.disabled and groups.start.disabled
+    assert groups.name.value == "" and groups.start.value == (0.0, 0.0) and groups.robot_at.value == (0.0, 0.0)
+    assert path.time.disabled and path.time.value == 0.0 and path.at.value == (0.0, 0.0)
+    assert designer.storyboard.time.value == 0.0 and designer.storyboard.morph.value == 0.0
+
+
+def test_preview_fix_says_on_the_stage_what_the_fix_changes(designer):
+    """A hold at the start draws its ghost line over the path on stage: "Preview fix" showed nothing visible."""
+    session = designer.session
+    session.load_document(_failing_crossing())
+    designer.render_now()
+    panel = designer.repair
+    panel.search_options = {"levers": ("stagger",), "stagger_grid": (5.0, 20.0), "keep": 2}
+    panel.find.value = True
+    assert panel.wait(150) and panel.report is not None and panel.report.fixes, panel.status.content
+    designer.render_now()
+    panel.preview_toggle.value = True
+    designer.render_now()
+    texts = [getattr(n, "text", "") for n in panel.preview_nodes]
+    chosen = panel.chosen().candidate.describe()
+    assert any(t.startswith("preview of the fix: ") and chosen in t for t in texts), texts
+    panel.preview_toggle.value = False
+    designer.render_now()
+    assert not panel.preview_nodes
