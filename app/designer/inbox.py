@@ -103,17 +103,19 @@ class Inbox:
                 return False
             if self._held is not None:
                 self._held[2].cancel()
-            timer = threading.Timer(TYPING_S, self._say_held)
+            timer = threading.Timer(TYPING_S, lambda: self._say_held(timer))
             timer.daemon = True
             self._held = (key, say, timer)
             timer.start()
             return True
 
-    def _say_held(self) -> None:
+    def _say_held(self, timer: threading.Timer) -> None:
         with self._cond:
-            held, self._held = self._held, None
-        if held is not None:
-            held[1]()
+            held = self._held
+            if held is None or held[2] is not timer:  # dropped or replaced meanwhile: not this timer's to say
+                return
+            self._held = None
+        held[1]()
 
     def pending(self, key: Hashable) -> bool:
         """Whether input ``key`` has an entry waiting or running (asking records that a refresh waits
