@@ -54,6 +54,23 @@ def batch_line(report: repair.Report) -> str:
             "candidates and fixes as one at a time.")
 
 
+def same_margins_line(report: repair.Report) -> str:
+    """A line for fixes that show the same margins (the same worst mix-up, distance and settle time, as the
+    report prints them): each is its own run's worst, and the same values come from what those fixes share."""
+    shown: dict[tuple, list[int]] = {}
+    for i, t in enumerate(report.fixes, 1):
+        m = t.verdict.margins()
+        if m:
+            shown.setdefault((f"{m['max_mixup']:.4g}", f"{m['min_distance']:.4g}", m["converged_t"]), []).append(i)
+    same = [ids for ids in shown.values() if len(ids) > 1]
+    if not same:
+        return ""
+    named = "; ".join(", ".join(str(i) for i in ids[:-1]) + f" and {ids[-1]}" for ids in same)
+    return (f"  \nFixes {named} show the same margins. Each fix's margins are the worst of its own run; the same "
+            "values come from what those fixes share (the pictures and morphs every fix keeps, within a group), "
+            "not from the crossing they change.")
+
+
 NO_FIX = "(find a fix first)"
 """What the fix list shows while no search has found one."""
 
@@ -190,7 +207,8 @@ class RepairPanel(Panel):
             self.find.disabled = False
             self.cancel_button.disabled = True
         self.report = report
-        self.status.content = report_markdown(repair.format_report(report)) + batch_line(report)
+        self.status.content = (report_markdown(repair.format_report(report)) + same_margins_line(report)
+                               + batch_line(report))  # fmt: skip
         if not report.fixes:  # no stale list from an earlier search
             self.choice.options = (NO_FIX,)
             self.choice.value = NO_FIX
@@ -252,13 +270,14 @@ class RepairPanel(Panel):
                 f"/repair-preview/{gi}/start", f"fix: {g.name} waypoints at t = {times} s",
                 position=(g.start[0], g.start[1], 0.6), font_screen_scale=0.7,
             ))  # fmt: skip
-        other = [c.describe() for c in tried.candidate.changes if c.lever in ("rate", "params")]
-        if other:
-            lo = np.min([g.start for g in fixed.groups], axis=0)
-            self.preview_nodes.append(scene.add_label(
-                "/repair-preview/other", "fix: " + "; ".join(other), position=(lo[0], lo[1] - 1.0, 0.6),
-                font_screen_scale=0.8,
-            ))  # fmt: skip
+        # what the fix changes, in words, under the program: a hold or a retimed path draws its ghost line over
+        # the path on stage (the same place), and the control period or a parameter has no place at all
+        drawn = bool(self.preview_nodes)
+        lo = np.min([g.start for g in fixed.groups], axis=0) if fixed.groups else np.zeros(2)
+        what = "preview of the fix: " + tried.candidate.describe() + ("" if drawn else " (no path moves)")
+        self.preview_nodes.append(scene.add_label(
+            "/repair-preview/other", what, position=(lo[0], lo[1] - 1.0, 0.6), font_screen_scale=0.9,
+        ))  # fmt: skip
 
     def apply_choice(self, client: viser.ClientHandle | None) -> bool:
         """Apply the chosen fix to the program it was found for, as one undoable edit."""
