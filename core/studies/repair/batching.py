@@ -10,6 +10,16 @@ dropped (counted as skipped, as if never run). So the candidates tried, their or
 are those of one worker running one candidate at a time, whatever the batch size; only the wall times
 differ. At the budget's deadline or a Cancel, the candidates not verified are counted as not reached.
 
+The order the runs are sent in (the rule does not depend on it): the single rate candidates first, the
+longest (the most control steps) first, since the rule never skips one (each is run, whatever the other
+results, so sending it early wastes nothing) and each is the longest task of its stage, alone at its own
+Ts; then the others in cost order. A task takes the first candidate not yet sent and those after it that
+share its key, at most ``batch`` and at most a ``SHARE`` of those left with that key for each worker
+(``runner.window``), but not fewer than ``FEWEST`` while every worker can have as many (at the very end,
+those left split evenly over the workers): the batches shrink as a stage nears its end, so the workers
+finish together instead of one waiting for the other's large batch, and the first fixes (which the pairs
+wait for) come back sooner.
+
 A batch is one task on the study runner: ``verify.verify_batch`` steps the members' ZOH mode as one
 swarm (``core.sim.batch.simulate_batch``) and runs the other modes (RK4 ``--fine``, the program's own
 RK4) of the members that hold in ZOH alone, in the same task.
@@ -30,6 +40,14 @@ from core.studies.repair.changes import Candidate, is_rate, lever_of
 from core.studies.repair.report import Tried
 from core.studies.repair.verify import verify, verify_batch
 from core.studies.runner import Runner
+from core.studies.work import run_work
+
+SHARE = 0.5
+"""A task takes at most this share of one worker's part of the candidates left with its key (a half: each
+worker gets at least two tasks of a stage, so the one that finishes first takes the next)."""
+FEWEST = 8
+"""The fewest candidates a task takes while there are as many left with its key for every worker (a batch of 8
+saves most of what batching saves: the fixed cost of a controller evaluation, ``core.studies.work.batch_step_work``)."""
 
 
 class InOrder:
@@ -62,6 +80,7 @@ class InOrder:
         self.costs = [c.cost(scenario) for c in queue]
         self.documents: dict[int, dict[str, Any]] = {}
         self.keys: dict[int, Hashable | None] = {}
+        self.works: dict[int, int] = {}
         self.results: dict[int, Any] = {}
         self.submitted: set[int] = set()
         self.done = 0  # the candidates before this one are taken or skipped
@@ -97,25 +116,35 @@ class InOrder:
                 self.keys[i] = share_key(dataclasses.replace(changed, integration=self.first))
         return self.documents[i]
 
+    def work(self, i: int) -> int:
+        """Candidate i's expected work (``core.studies.work.run_work`` of its ZOH run)."""
+        if i not in self.works:
+            changed = self.queue[i].apply(self.scenario)
+            self.works[i] = run_work(dataclasses.replace(changed, integration=self.first))
+        return self.works[i]
+
     def next_task(self) -> list[int]:
-        """The next candidates to verify in one task: the first not yet sent (nor skipped), and after it those
-        that share its key, up to ``batch``; the batch is smaller when few are left, so that every worker gets
-        some (the runner's window)."""
+        """The next candidates to verify in one task (the order above): the longest rate candidate not yet
+        sent, else the first candidate not yet sent (nor skipped); and after it those that share its key, at
+        most ``batch`` and a ``SHARE`` of a worker's part of those left with the key, ``FEWEST`` at least
+        while each worker can have as many."""
         left = [i for i in range(self.done, len(self.queue)) if i not in self.submitted and not self.skip(i)]
         if not left:
             return []
-        head = left[0]
+        rates = [i for i in left if is_rate(self.queue[i])]
+        head = max(rates, key=lambda i: (self.work(i), -i)) if rates else left[0]
         self.document(head)
-        size = min(self.batch, math.ceil(len(left) / max(self.runner.window, 1)))
-        chosen = [head]
-        if size > 1 and self.keys.get(head) is not None:
-            for i in left[1:]:
-                if len(chosen) >= size:
-                    break
+        if self.batch <= 1 or self.keys.get(head) is None:
+            return [head]
+        mates = []
+        for i in left:
+            if i != head:
                 self.document(i)
                 if self.keys.get(i) == self.keys[head]:
-                    chosen.append(i)
-        return chosen
+                    mates.append(i)
+        workers, n = max(self.runner.window, 1), len(mates) + 1
+        size = min(self.batch, max(math.ceil(SHARE * n / workers), min(FEWEST, math.ceil(n / workers))))
+        return [head] + mates[: size - 1]
 
     def submit(self, chosen: list[int]) -> Any:
         self.submitted.update(chosen)

@@ -4,13 +4,17 @@ and ``--batch 1`` and ``--batch N`` try the same candidates, in the same order, 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from core.files import scenario_file
 from core.model.scenario import Integration
 from core.sim.batch import share_key
 from core.studies import repair
+from core.studies.repair.batching import InOrder
+from core.studies.repair.candidates import single_candidates
 from core.studies.repair.changes import Candidate, Change
-from core.studies.repair.verify import verify, verify_batch
+from core.studies.repair.verify import verification_modes, verify, verify_batch
+from core.studies.runner import InlineRunner
 from tests.core.studies.test_repair import crossing_document
 
 
@@ -47,7 +51,13 @@ def test_a_batch_gives_each_candidate_the_verdict_it_gets_alone():
 
 def test_batch_1_and_batched_try_the_same_candidates_and_find_the_same_fixes():
     sc = scenario_file.scenario_from_data(crossing_document())
-    options = {"levers": ("stagger", "params"), "stagger_grid": (0.5, 5.0, 10.0), "keep": 1, "budget": 600}
+    options = {
+        "levers": ("stagger", "params", "rate"),
+        "stagger_grid": (0.5, 5.0, 10.0),
+        "rate_grid": (0.05,),
+        "keep": 1,
+        "budget": 600,
+    }  # the rate candidate (never skipped) is sent first, its result taken in order
 
     def search(**where):
         report = repair.repair(sc, **options, **where)
@@ -57,5 +67,45 @@ def test_batch_1_and_batched_try_the_same_candidates_and_find_the_same_fixes():
     many, tried_many = search(workers=2, batch=6)
     assert many.batch == (6, 6) and one.batch == (1, 1)
     assert tried_many == tried_one
-    assert [t.candidate for t in many.fixes] == [t.candidate for t in one.fixes] and len(one.fixes) == 1
+    assert [t.candidate for t in many.fixes] == [t.candidate for t in one.fixes]
+    assert [t.candidate.levers for t in one.fixes] == [("stagger",), ("rate",)]  # red 0.5 s later; Ts 0.05 s
     assert (many.skipped, many.untried) == (one.skipped, one.untried) and one.skipped > 0  # the bound applied
+
+
+def stage_of(sc, queue, batch: int, window: int = 2) -> InOrder:
+    """A stage of the search over ``queue`` (nothing sent yet), on a runner that keeps ``window`` tasks in flight."""
+    runner = InlineRunner()
+    runner.window = window
+    modes = verification_modes(sc)
+    return InOrder(sc, queue, runner, modes, [], float("inf"), batch, lambda: math.inf, lambda _t: None)
+
+
+def sent(stage: InOrder) -> list[list[int]]:
+    """The tasks ``stage`` would send, in order, each taken as sent (none run)."""
+    tasks = []
+    while chosen := stage.next_task():
+        stage.submitted.update(chosen)
+        tasks.append(chosen)
+    return tasks
+
+
+def test_the_longest_rate_candidate_is_sent_first_then_the_others_in_cost_order():
+    sc = scenario_file.scenario_from_data(crossing_document())
+    singles = single_candidates(sc, ["red", "blue"], 24.0, levers=("stagger", "rate"), stagger_grid=(5.0, 10.0),
+                                rate_grid=(0.05, 0.02))  # fmt: skip
+    rates = [i for i, c in enumerate(singles) if c.levers == ("rate",)]
+    assert [singles[i].changes[0].amount for i in rates] == [0.05, 0.02] and rates[0] > 0  # cost order: 20 Hz first
+    for batch in (1, 6):
+        tasks = sent(stage_of(sc, singles, batch))
+        assert tasks[:2] == [[rates[1]], [rates[0]]]  # Ts 0.02 s (12,500 steps), then 0.05 s, each alone at its Ts
+        rest = [i for task in tasks[2:] for i in task]
+        assert rest == [i for i in range(len(singles)) if i not in rates]  # the others in cost order
+
+
+def test_a_stage_batches_shrink_towards_its_end_so_both_workers_finish_together():
+    sc = scenario_file.scenario_from_data(crossing_document())
+    queue = [Candidate((Change("stagger", float(s), "red", 0.0),)) for s in range(1, 41)]  # 40 sharing one key
+    sizes = [len(task) for task in sent(stage_of(sc, queue, batch=40))]
+    assert sizes == [10, 8, 8, 7, 4, 2, 1]  # a half of a worker's part of those left, 8 at least while each worker
+    # can have 8, then what is left split over the workers: no worker waits for the other's one large batch
+    assert [len(task) for task in sent(stage_of(sc, queue, batch=4))] == [4] * 9 + [2, 1, 1]  # --batch N: N at most
