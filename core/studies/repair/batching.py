@@ -81,9 +81,11 @@ class InOrder:
         self.documents: dict[int, dict[str, Any]] = {}
         self.keys: dict[int, Hashable | None] = {}
         self.works: dict[int, int] = {}
+        self.closing = False  # finishing: no follow-up is added
         self.results: dict[int, Any] = {}
         self.submitted: set[int] = set()
-        self.done = 0  # the candidates before this one are taken or skipped
+        self.order = list(range(len(queue)))  # the candidates (their index in ``queue``) in the order taken
+        self.done = 0  # the candidates before this place of ``order`` are taken or skipped
         self.skipped = 0
         self.largest = 0  # the most candidates sent in one task
         self.untried: dict[str, int] = {}
@@ -100,10 +102,25 @@ class InOrder:
             return
         queue, batch = stage
         self.more = None
+        self.order += range(len(self.queue), len(self.queue) + len(queue))
         self.queue = self.queue + list(queue)
         self.costs += [c.cost(self.scenario) for c in queue]
         self.batch = max(1, batch)
         self.sizes.append(self.batch)
+
+    def follow(self, candidate: Candidate) -> bool:
+        """A follow-up candidate, taken next: called as a result is taken (``take``), it goes right after that
+        result in the order (so at the same place for every batch size); False once the stage is finishing."""
+        if self.closing:
+            return False
+        self.order.insert(self.done + 1, len(self.queue))
+        self.queue = self.queue + [candidate]
+        self.costs.append(candidate.cost(self.scenario))
+        return True
+
+    def next_cost(self, among: int) -> float | None:
+        """The cost of the next candidate to take of the first ``among`` of the queue (None: all taken)."""
+        return next((self.costs[i] for i in self.order[self.done :] if i < among), None)
 
     def skip(self, i: int) -> bool:
         return self.costs[i] >= self.bound() and not is_rate(self.queue[i])
@@ -128,7 +145,7 @@ class InOrder:
         sent, else the first candidate not yet sent (nor skipped); and after it those that share its key, at
         most ``batch`` and a ``SHARE`` of a worker's part of those left with the key, ``FEWEST`` at least
         while each worker can have as many."""
-        left = [i for i in range(self.done, len(self.queue)) if i not in self.submitted and not self.skip(i)]
+        left = [i for i in self.order[self.done :] if i not in self.submitted and not self.skip(i)]
         if not left:
             return []
         rates = [i for i in left if is_rate(self.queue[i])]
@@ -156,8 +173,8 @@ class InOrder:
 
     def settle(self) -> None:
         """Take the results in order, up to the first candidate still running (or never sent)."""
-        while self.done < len(self.queue):
-            i = self.done
+        while self.done < len(self.order):
+            i = self.order[self.done]
             if self.skip(i):
                 self.skipped += 1
             elif i in self.results:
@@ -168,7 +185,8 @@ class InOrder:
 
     def finish(self) -> None:
         """At the deadline or a Cancel: every result there is, in order; the rest not reached."""
-        for i in range(self.done, len(self.queue)):
+        self.closing = True
+        for i in self.order[self.done :]:
             if self.skip(i):
                 self.skipped += 1
             elif i in self.results:
@@ -176,7 +194,7 @@ class InOrder:
             else:
                 what = lever_of(self.queue[i])
                 self.untried[what] = self.untried.get(what, 0) + 1
-        self.done = len(self.queue)
+        self.done = len(self.order)
 
     def run(self, cancelled: Callable[[], bool] | None) -> bool:
         """Verify the stage; False when Cancel ended it (the runs in flight killed)."""

@@ -307,7 +307,8 @@ def single_candidates(
 def pass_through_candidates(scenario: Scenario, why: dict[str, str] | None = None) -> list[Candidate]:
     """The pass-through, when the planner finds crossings whose robots are predicted to meet and plans lanes for
     every one of them (``core.studies.passthrough``); when only the morphs are too short for the default plan,
-    with faster morphs (``passthrough.FASTER_MORPHS``, the first that fits). Else none, and
+    with faster morphs (``passthrough.FASTER_MORPHS``, the first that fits; none is tried when a morph has no time
+    at all, which no speed fits). Else none, and
     ``why["pass-through"]`` says why."""
     from core.studies import passthrough
 
@@ -320,8 +321,9 @@ def pass_through_candidates(scenario: Scenario, why: dict[str, str] | None = Non
         plan = passthrough.plan_faster(scenario, factor)
         if plan.crossings and passthrough.complete(plan):
             return [Candidate((Change("pass-through", float(len(plan.crossings)), fraction=factor),))]
-        if not plan.shortfalls:  # faster morphs help only a morph that is short
-            break
+        if not plan.shortfalls or any(x.available <= 0 for x in plan.shortfalls):
+            break  # faster morphs help only a morph that is short, not one with no time at all (the groups in
+            # contact when it should begin: four-swarms-centre's within R_sense at t = 0; each plan ~3 s there)
     if not (plan.crossings or plan.shortfalls or plan.problems):
         why["pass-through"] = "no two pictures cross with robots predicted to meet"
     else:

@@ -69,10 +69,14 @@ class Change:
 
     @property
     def extension(self) -> float:
-        """Seconds this change adds to the program: a wait that is not caught up (``until`` None)."""
+        """Seconds this change adds to the program: a wait that is not caught up (``until`` None); a settle's."""
+        if self.lever == "settle":
+            return self.amount
         return self.delay if self.until is None else 0.0
 
     def describe(self) -> str:
+        if self.lever == "settle":
+            return f"{self.amount:g} s more at the end for the robots to settle into their places ((8))"
         if self.lever == "pass-through":
             faster = self.fraction if self.fraction > 1.0 else 1.0
             speed = f", morphs {faster:g} x as fast as the default" if faster > 1.0 else ""
@@ -125,17 +129,21 @@ class Candidate:
 
     @property
     def extension(self) -> float:
-        """Seconds the program gets longer."""
-        return max((c.extension for c in self.changes), default=0.0)
+        """Seconds the program gets longer: the longest wait not caught up, then a settle's seconds on top."""
+        waits = max((c.extension for c in self.changes if c.lever != "settle"), default=0.0)
+        return waits + sum(c.amount for c in self.changes if c.lever == "settle")
 
     def cost(self, scenario: Scenario) -> float:
         """The relative cost (module docstring); 0 for no change."""
         total = 0.0
         delays = [c.delay for c in self.changes if c.delay > 0]
         if delays:
-            total += (self.extension + 0.25 * sum(delays)) / scenario.duration
+            waits = max((c.extension for c in self.changes if c.lever != "settle"), default=0.0)
+            total += (waits + 0.25 * sum(delays)) / scenario.duration
         for c in self.changes:
-            if c.lever == "rate":
+            if c.lever == "settle":
+                total += c.amount / scenario.duration
+            elif c.lever == "rate":
                 total += c.before / c.amount - 1.0
             elif c.lever == "params":
                 total += abs(math.log(c.amount / c.before))
@@ -156,6 +164,27 @@ class Candidate:
         return scenario
 
 
+SETTLE_S = 60.0
+"""Seconds a settle follow-up adds at the end of a candidate that failed by (8) alone (``settle_follow_up``)."""
+
+
+def settle_follow_up(candidate: Candidate, verdict: Any) -> Candidate | None:
+    """The candidate with ``SETTLE_S`` s more at the end, when its runs failed only because the robots had not
+    settled into their places by the end ((8) alone: no stop, (6) and (7) held, the crossing finished, no
+    other check), and it has no settle yet; else None. (With a smaller R_safe, (8)'s tolerance shrinks with
+    it: the robots need longer to settle. Measured on four-swarms-centre: red 5 s later and R_safe -15 %
+    fails by (8) alone, 0.063 m from its place at the end against 0.031 m; 50 s more holds.)"""
+    if verdict.status != "fails" or any(c.lever == "settle" for c in candidate.changes):
+        return None
+    modes = [m for m in verdict.modes if not m.get("ok", False)]
+    broke = [b for m in modes for b in m.get("broke", ())]
+    if not modes or any("broke" not in m or m.get("stop") is not None for m in modes):
+        return None
+    if not broke or any(b["check"] != "(8)" for b in broke):
+        return None
+    return Candidate(candidate.changes + (Change("settle", SETTLE_S),))
+
+
 def is_rate(candidate: Candidate) -> bool:
     return len(candidate.changes) == 1 and candidate.changes[0].lever == "rate"
 
@@ -166,6 +195,8 @@ def lever_of(candidate: Candidate) -> str:
 
 def apply_change(scenario: Scenario, change: Change) -> Scenario:
     """One change applied (the duration left as it is: ``Candidate.apply`` extends it)."""
+    if change.lever == "settle":
+        return scenario  # only the program's length: ``Candidate.apply``
     if change.lever == "pass-through":
         return planned(scenario, change.fraction if change.fraction > 1.0 else 1.0)
     if change.lever == "rate":

@@ -17,7 +17,7 @@ from core.geometry.desired import DesiredTrajectory
 from core.model.scenario import Integration, Scenario, Swarm
 from core.studies.repair.batching import InOrder
 from core.studies.repair.candidates import involved_groups, pair_candidates, single_candidates
-from core.studies.repair.changes import LEVERS, Candidate, RepairError
+from core.studies.repair.changes import LEVERS, Candidate, RepairError, settle_follow_up
 from core.studies.repair.report import Report, Tried, best_scenario
 from core.studies.repair.verify import REPAIRED_CHECKS, all_checks, mode_label, verification_modes, verify
 from core.studies.runner import WorkerPool, open_runner
@@ -94,8 +94,10 @@ def repair(
         pairs_too = len(levers) > 1
         # the counter's total is known from the start: every single and every pair (those of the pairs that
         # turn out costlier than a fix found are skipped, and counted as such)
-        generated = [len(singles) + (len(pair_candidates(scenario, singles, math.inf)) if pairs_too else 0)]
+        all_pairs = len(pair_candidates(scenario, singles, math.inf)) if pairs_too else 0
+        generated = [len(singles) + all_pairs]  # and the settle follow-ups, as they are added
         skipped = [0]
+        stages: list[InOrder] = []
 
         def bound() -> float:
             return fixes[keep - 1].cost if len(fixes) >= keep else math.inf
@@ -105,6 +107,11 @@ def repair(
             if item.verdict.fixed:
                 fixes.append(item)
                 fixes.sort(key=lambda t: t.cost)
+            else:  # a candidate that failed by (8) alone is tried again, longer, if that may be the cheapest fix
+                follow = settle_follow_up(item.candidate, item.verdict)
+                cheaper = follow is not None and (not fixes or follow.cost(scenario) < fixes[0].cost)
+                if cheaper and stages[0].follow(follow):
+                    generated[0] += 1
             if on_result is not None:
                 on_result(item, len(tried), generated[0])
 
@@ -116,20 +123,22 @@ def repair(
         def the_pairs(stage: InOrder) -> tuple[list[Candidate], int] | None:
             """The pairs, cheaper than the cheapest fix of the singles, once it is known: every single not yet
             taken costs at least as much as a fix taken (singles are in cost order)."""
-            if stage.done < len(singles) and not (fixes and fixes[0].cost <= stage.costs[stage.done]):
+            left = stage.next_cost(len(singles))
+            if left is not None and not (fixes and fixes[0].cost <= left):
                 return None
             below = fixes[0].cost if fixes else math.inf
             pairs = pair_candidates(scenario, singles, below)
-            skipped[0] += generated[0] - len(singles) - len(pairs)  # costlier than the cheapest fix
+            skipped[0] += all_pairs - len(pairs)  # costlier than the cheapest fix
             return pairs, size_of(pairs)
 
         stage = InOrder(scenario, singles, runner, modes, allowed, deadline, size_of(singles), bound, take,
                         more=the_pairs if pairs_too else None)  # fmt: skip
+        stages.append(stage)
         stage.run(cancelled)
         skipped[0] += stage.skipped
         untried.update(stage.untried)
-        if stage.more is not None and generated[0] > len(singles):  # the budget ran out (or Cancel) before the pairs
-            untried["combinations"] = generated[0] - len(singles)
+        if stage.more is not None and all_pairs:  # the budget ran out (or Cancel) before the pairs
+            untried["combinations"] = untried.get("combinations", 0) + all_pairs
         sizes, largest = stage.sizes, stage.largest
         best = best_scenario(scenario, fixes)
         elapsed = time.perf_counter() - started

@@ -109,3 +109,26 @@ def test_a_stage_batches_shrink_towards_its_end_so_both_workers_finish_together(
     assert sizes == [10, 8, 8, 7, 4, 2, 1]  # a half of a worker's part of those left, 8 at least while each worker
     # can have 8, then what is left split over the workers: no worker waits for the other's one large batch
     assert [len(task) for task in sent(stage_of(sc, queue, batch=4))] == [4] * 9 + [2, 1, 1]  # --batch N: N at most
+
+
+def test_a_candidate_failing_by_8_alone_is_tried_again_longer_next_in_every_batch_size():
+    """The crossing cut to 170 s: red 5 s later gets through, but the robots have not settled into their places
+    ((8)) by the end; the same with 60 s more at the end holds. It is tried right after (a follow-up), in the
+    same place for one candidate at a time and for batches on two workers."""
+    sc = scenario_file.scenario_from_data(crossing_document(duration=170.0))
+    options = {"levers": ("stagger",), "stagger_grid": (5.0,), "keep": 1, "budget": 600}
+    one = repair.repair(sc, **options, workers=0, batch=1)
+    many = repair.repair(sc, **options, workers=2, batch=4)
+    tried = [(t.candidate.describe(), t.verdict.status) for t in one.tried]
+    assert tried[:2] == [
+        ("stagger red: hold at t = 0 s, start its move 5 s later (program 5 s longer)", "fails"),
+        ("stagger red: hold at t = 0 s, start its move 5 s later; 60 s more at the end for the robots to settle "
+         "into their places ((8)) (program 65 s longer)", "fix"),
+    ]  # fmt: skip
+    assert [(t.candidate, without_wall(t.verdict)) for t in many.tried] == [
+        (t.candidate, without_wall(t.verdict)) for t in one.tried
+    ]
+    assert [t.candidate for t in many.fixes] == [t.candidate for t in one.fixes]
+    assert one.best is not None and one.best.duration == 235.0
+    broke = one.tried[0].verdict.modes[0]["broke"]
+    assert [b["check"] for b in broke] == ["(8)"]  # (6), (7) held, no stop: only not settled by the end
