@@ -4,8 +4,8 @@ one as one undoable edit.
 
 The preview draws what the fix changes in the program, not a run: each changed group's desired path
 (its start, then its waypoints, a staging point among them) as a light ghost line with the new
-waypoint times, and the changes that have no place on the stage (control period, parameters) as one
-label. The fix was verified by the search's full runs; the preview is the program those runs ran.
+waypoint times, and the changes that have no place on the stage (control period, parameters, more time
+at the end) as one label. The fix was verified by the search's full runs; the preview is the program those runs ran.
 Only the render thread draws it (``draw_preview``, from ``View.refresh``); the toggle and the choice
 only set ``preview`` and mark the view."""
 
@@ -252,7 +252,7 @@ class RepairPanel(Panel):
                 f"/repair-preview/{gi}/start", f"fix: {g.name} waypoints at t = {times} s",
                 position=(g.start[0], g.start[1], 0.6), font_screen_scale=0.7,
             ))  # fmt: skip
-        other = [c.describe() for c in tried.candidate.changes if c.lever in ("rate", "params")]
+        other = [c.describe() for c in tried.candidate.changes if c.lever in ("rate", "params", "settle")]
         if other:
             lo = np.min([g.start for g in fixed.groups], axis=0)
             self.preview_nodes.append(scene.add_label(
