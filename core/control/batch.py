@@ -29,14 +29,14 @@ import numpy.typing as npt
 import scipy.sparse
 
 from core.control import law
-from core.control.controller import ControlOutput, CrossingController, found_pairs
+from core.control.controller import ControlOutput, CrossingController, cross_of_all_pairs, found_pairs
 from core.control.law import Plan
 from core.control.perception import TRUNCATE, PerceivingController, perceived_law
 from core.control.run_params import RunParams
 from core.control.saturation import saturate
 from core.control.terms import collision_position, collision_velocity
 from core.errors import BarrierError
-from core.geometry.neighbors import SMALL_SWARM, Pairs, difference
+from core.geometry.neighbors import KD_LEAF_SIZE, SMALL_SWARM, Pairs, difference, pairs_within
 from core.model.params import Params
 from core.model.scenario import Swarm
 
@@ -130,6 +130,11 @@ class BatchController:
         self._edge_key: tuple[int, ...] = ()
         # the control steps at which some robot of each member drops out (drop_at: -1 for none)
         self._drop_steps = [set(c.drop_at.tolist()) if self.perceiving else set() for c in members]
+        # every pair of a run (``unordered_pairs``) joining two groups, tiled over the runs; and whether each
+        # group's k-d tree is one leaf (its pairs then come in index order: ``_spread_pairs``)
+        self.cross_template = np.tile(cross_of_all_pairs(swarm.group_of), len(members))
+        self.groups_one_leaf = bool(np.diff(swarm.group_start).max(initial=0) <= KD_LEAF_SIZE)
+        self._template: _PairTemplate | None = None
         self._refresh()
 
     # -- the members still running -----------------------------------------------------------------
@@ -154,6 +159,7 @@ class BatchController:
         if key == self._edge_key:
             return
         self._edge_key = key
+        self._template = None
         k = len(self.alive)
         self.run_params = RunParams([self.member_params[m] for m in self.alive], self.n)
         self.laplacian = block_laplacian([self.members[m].laplacian for m in self.alive])
@@ -202,9 +208,12 @@ class BatchController:
         if hit.any():
             for a in np.unique(found.pairs.i[hit] // self.n).tolist():
                 m = self.alive[a]
-                if m not in failed:
-                    failed[m] = _raised(law.check_collisions, _local(found.pairs, a, self.n),
-                                        each[m].collision_distance)  # fmt: skip
+                if m not in failed:  # a spread run's pairs as its own tree lists them (the closest first on a tie)
+                    p = each[m]
+                    rows = slice(a * self.n, (a + 1) * self.n)
+                    own = pairs_within(z[rows], max(p.safe_radius, p.collision_distance)) if found.spread[a] else \
+                        _local(found.pairs, a, self.n)  # fmt: skip
+                    failed[m] = _raised(law.check_collisions, own, p.collision_distance)
         if failed:
             go_on = [m for m in self.alive if m not in failed]
             rows = self._rows(go_on)
@@ -265,46 +274,142 @@ class BatchController:
         return outs
 
     def _interactions(self, z: Array, v: Array) -> BatchInteractions:
-        """N^z and N^v of every run, each within its own robots, in the order the run alone finds them."""
+        """N^z and N^v of every run, each within its own robots, summed as the run alone sums them.
+
+        Every pair of every run is listed at once (``unordered_pairs`` tiled over the runs), and each run
+        keeps the pairs its own search finds. A run that senses most of itself (R_sense at least half its
+        extent) lists every pair alone too: the order is its own. A spread run searches k-d trees alone
+        (``core.control.controller.found_pairs``); the batch takes the same pairs by the trees' own test,
+        in an order that sums every robot's forces as the trees' order does (``_spread_runs``), or, where
+        that order cannot be had without the trees, the run's own tree lists them.
+        """
         g, n, k = self.run_params, self.n, len(self.alive)
-        if n > 1 and n <= SMALL_SWARM:
-            extent = np.ptp(z.reshape(k, n, 2), axis=1).max(axis=1)
-            every_pair = g.sense_radius >= 0.5 * extent
-        else:
-            every_pair = np.zeros(k, bool)
-        parts: list[Pairs] = []
-        sensed_parts: list[Pairs] = []
+        if not 1 < n <= SMALL_SWARM:
+            return self._with_own_searches(z, v, list(range(k)), [], [], [(math.inf, -1, -1)] * k, np.ones(k, bool))
+        t = self._pair_template()
+        extent = np.ptp(z.reshape(k, n, 2), axis=1).max(axis=1)
+        spread = ~(g.sense_radius >= 0.5 * extent)
+        i0, j0 = unordered_pairs(n)
+        per_run = i0.size
+        d = difference(z, t.i, t.j)
+        dist = np.hypot(d[:, 0], d[:, 1])
+        in_reach = dist <= t.reach
+        in_sense = t.cross & (dist < t.sense)
         nearest: list[tuple[float, int, int]] = [(math.inf, -1, -1)] * k
-        together = np.flatnonzero(every_pair)  # every pair at once, for these runs together
-        if together.size:
+        own: list[int] = []  # the runs that search their own trees
+        tree_listed: list[int] = []  # the runs whose pairs within reach their own tree lists
+        by_run = dist.reshape(k, per_run)
+        for a in np.flatnonzero(~spread).tolist():  # every pair listed alone: the closest is its argmin
+            b = int(by_run[a].argmin())
+            nearest[a] = (float(by_run[a, b]), int(i0[b]), int(j0[b]))
+        if spread.any():
+            if not self.groups_one_leaf:  # a group's tree has several leaves: its order is the traversal's
+                own = np.flatnonzero(spread).tolist()
+            else:
+                own, tree_listed = self._spread_runs(spread, t, d, dist, in_reach, in_sense, nearest)
+        listed = np.ones(k, bool)
+        listed[own] = False
+        sensed_listed = np.repeat(listed, per_run)
+        listed[tree_listed] = False
+        every = Pairs(t.i, t.j, d, dist)
+        pairs = every.select(np.flatnonzero(in_reach & np.repeat(listed, per_run)))
+        at = np.flatnonzero(in_sense & sensed_listed)
+        sensed = every.select(at)
+        rel = difference(v, sensed.j, sensed.i)
+        approaching = np.flatnonzero(sensed.d[:, 0] * rel[:, 0] + sensed.d[:, 1] * rel[:, 1] > 0.0)
+        sensed = sensed.select(approaching)
+        if spread.any() and self.groups_one_leaf and len(sensed):
+            # A spread run's sensed pairs come group pair by group pair (``cross_group_index_pairs``), each
+            # group's tree one leaf: (group of i, group of j, i, j) order, a stable sort of the listed order.
+            at = at[approaching]
+            key = np.where(np.repeat(spread, per_run)[at], t.group_pair_key[at], t.run_key[at])
+            sensed = sensed.select(np.argsort(key, kind="stable"))
+        parts = [pairs]
+        for a in tree_listed:
+            p = self.member_params[self.alive[a]]
+            parts.append(_moved(pairs_within(z[a * n : (a + 1) * n], max(p.safe_radius, p.collision_distance)), a * n))
+        if len(parts) > 1:
+            parts = [_by_run(_concat(parts), n)]
+        return self._with_own_searches(z, v, own, parts, [sensed], nearest, spread)
+
+    def _spread_runs(self, spread, t: _PairTemplate, d, dist, in_reach, in_sense, nearest) -> tuple[list, list]:
+        """The spread runs' pairs by their k-d trees' test (``in_reach``, ``in_sense`` narrowed in place), their
+        closest pairs (into ``nearest``), and (the runs that search their own trees at this state, the runs
+        whose pairs within reach their own tree lists).
+
+        The trees list the pairs with x^2 + y^2 <= r^2 (summed in that order, r^2 as r r): the same test
+        here, then the alone run's own narrowing (L < R_safe, L < R_sense by ``np.hypot``). Each robot's
+        forces are sums over its pairs in their listed order (``scatter_pair_force``: one ``bincount`` for
+        the pairs where it is i, one where it is j), so only the order of each robot's pairs matters. A
+        group of at most ``KD_LEAF_SIZE`` robots is one leaf, whose sensed pairs come (i, j) in index order
+        for each pair of groups: the caller sorts them so. ``pairs_within``'s order over the whole run is
+        the tree's traversal: a run with two pairs or more in N^z at this state has its pairs within reach
+        listed by its own tree (with one pair there is one order). A run with a pair within 1e-9 (relative)
+        of a radius (the trees' bounding boxes may admit it untested) or with its closest distance tied or
+        zero (the trees' search from one robot breaks the tie: ``nearest_pair``) searches its own trees.
+        """
+        n, k = self.n, spread.size
+        per_run = dist.size // k
+        rows = np.flatnonzero(spread)
+        on = np.repeat(spread, per_run)
+        at = np.flatnonzero(on)
+        dx, dy = d[at, 0], d[at, 1]
+        sq = dx * dx + dy * dy
+        reach_sq, sense_sq = _at_pairs(t.reach_sq, at), _at_pairs(t.sense_sq, at)
+        tree_reach = sq <= reach_sq
+        in_reach[at] = tree_reach
+        in_sense[at] &= sq <= sense_sq
+        cross = t.cross[at]
+        close_call = (np.abs(sq - reach_sq) <= 1e-9 * reach_sq) | (cross & (np.abs(sq - sense_sq) <= 1e-9 * sense_sq))
+        near = tree_reach & (dist[at] < _at_pairs(t.safe, at))
+        tree_dist = np.sqrt(sq).reshape(rows.size, per_run)  # nearest_pair's rounding: sqrt(x^2 + y^2)
+        best_at = tree_dist.argmin(axis=1)
+        best = tree_dist[np.arange(rows.size), best_at]
+        tied = (tree_dist == best[:, None]).sum(axis=1) > 1
+        own = close_call.reshape(rows.size, per_run).any(axis=1) | tied | ~(best > 0.0)
+        listed = ~own & (near.reshape(rows.size, per_run).sum(axis=1) >= 2)
+        i0, j0 = unordered_pairs(n)
+        for r, a in enumerate(rows.tolist()):
+            if not own[r]:
+                b = int(best_at[r])
+                nearest[a] = (float(best[r]), int(i0[b]), int(j0[b]))
+        return rows[own].tolist(), rows[listed].tolist()
+
+    def _pair_template(self) -> _PairTemplate:
+        """Every pair of every alive run (``unordered_pairs`` tiled) and each pair's run's numbers, built once
+        for the alive runs."""
+        if self._template is None:
+            g, n, k = self.run_params, self.n, len(self.alive)
             i0, j0 = unordered_pairs(n)
-            base = np.repeat(together * n, i0.size)
-            ib, jb = np.tile(i0, together.size) + base, np.tile(j0, together.size) + base
-            d = difference(z, ib, jb)
-            every = Pairs(ib, jb, d, np.hypot(d[:, 0], d[:, 1]))
-            parts.append(every.select(every.dist <= g.at(g.reach, every.i)))
-            cross = self.group_of[every.i] != self.group_of[every.j]
-            sensed = every.select(cross & (every.dist < g.at(g.sense_radius, every.i)))
-            rel = difference(v, sensed.j, sensed.i)
-            sensed_parts.append(sensed.select(np.flatnonzero(sensed.d[:, 0] * rel[:, 0] + sensed.d[:, 1] * rel[:, 1]
-                                                             > 0.0)))  # fmt: skip
-            if len(i0):
-                dist = every.dist.reshape(together.size, -1)
-                best = np.argmin(dist, axis=1)
-                for r, (a, b) in enumerate(zip(together.tolist(), best.tolist(), strict=True)):
-                    nearest[a] = (float(dist[r, b]), int(i0[b]), int(j0[b]))
-        for a in np.flatnonzero(~every_pair).tolist():  # robots spread beyond R_sense: the run's own k-d trees
+            ib, jb = tiled(i0, k, n), tiled(j0, k, n)
+            groups = len(self.swarm.group_names)
+            run = ib // n
+            reach, sense = g.at(g.reach, ib), g.at(g.sense_radius, ib)
+            self._template = _PairTemplate(
+                i=ib, j=jb, reach=reach, sense=sense, safe=g.at(g.safe_radius, ib),
+                reach_sq=reach * reach, sense_sq=sense * sense, cross=self.cross_template[: ib.size],
+                run_key=run * groups * groups,
+                group_pair_key=run * groups * groups + self.group_of[ib] * groups + self.group_of[jb],
+            )  # fmt: skip
+        return self._template
+
+    def _with_own_searches(self, z: Array, v: Array, own: list[int], parts: list[Pairs], sensed_parts: list[Pairs],
+                           nearest: list[tuple[float, int, int]], spread) -> BatchInteractions:  # fmt: skip
+        """The interactions, with the ``own`` runs' k-d tree searches (``found_pairs``) added to the listed
+        ``parts`` (each run's pairs together, in the run's own order)."""
+        g, n = self.run_params, self.n
+        for a in own:
             rows = slice(a * n, (a + 1) * n)
             _, pairs, sensed, nearest[a] = found_pairs(z[rows], v[rows], self.swarm, self.member_params[self.alive[a]])
             parts.append(_moved(pairs, a * n))
             sensed_parts.append(_moved(sensed, a * n))
-        if together.size and together.size < k:  # each run's pairs together, in the run's own order
+        if len(parts) > 1:
             parts, sensed_parts = [_by_run(_concat(parts), n)], [_by_run(_concat(sensed_parts), n)]
         pairs, sensed = _concat(parts), _concat(sensed_parts)
         near = pairs.select(collision_position.in_range(pairs, safe_radius=g.at(g.safe_radius, pairs.i)))
         rel_vel = difference(v, sensed.j, sensed.i)
         cone = collision_velocity.cone(sensed.d, sensed.dist, rel_vel, safe_radius=g.at(g.safe_radius, sensed.i))
-        return BatchInteractions(pairs, near, sensed, cone, nearest)
+        return BatchInteractions(pairs, near, sensed, cone, nearest, np.asarray(spread, bool))
 
     # -- perceiving runs ------------------------------------------------------------------------------
 
@@ -405,6 +510,28 @@ class _TermRows(Mapping):
 
 
 @dataclasses.dataclass(frozen=True)
+class _PairTemplate:
+    """Every pair (i < j) of every alive run, run after run, and each pair's run's numbers (a number when
+    the runs share their parameters): what a batch's pair search needs that does not change between states."""
+
+    i: IndexArray
+    j: IndexArray
+    reach: Array | float
+    sense: Array | float
+    safe: Array | float
+    reach_sq: Array | float
+    sense_sq: Array | float
+    cross: npt.NDArray[np.bool_]
+    run_key: IndexArray
+    group_pair_key: IndexArray
+
+
+def _at_pairs(value, at: IndexArray):
+    """A per-pair array at the pairs ``at`` (a number as it is)."""
+    return value[at] if isinstance(value, np.ndarray) else value
+
+
+@dataclasses.dataclass(frozen=True)
 class BatchInteractions:
     """The neighbour sets of every run of a batch (batch robot indices; ``nearest`` in each run's own)."""
 
@@ -413,6 +540,8 @@ class BatchInteractions:
     sensed: Pairs
     cone: collision_velocity.Cone
     nearest: list[tuple[float, int, int]]
+    spread: npt.NDArray[np.bool_]
+    """(K,) the runs whose own search is by k-d trees (spread beyond twice R_sense)."""
 
     def keep_rows(self, rows: IndexArray, n: int) -> BatchInteractions:
         """The sets of the runs whose robots are ``rows`` (whole runs, in order), renumbered."""
@@ -430,7 +559,7 @@ class BatchInteractions:
         sensed, kept = of(self.sensed)
         cone = collision_velocity.Cone(*(np.take(x, kept, axis=0) for x in dataclasses.astuple(self.cone)))
         return BatchInteractions(of(self.pairs)[0], of(self.near)[0], sensed, cone,
-                                 [self.nearest[r] for r in runs.tolist()])  # fmt: skip
+                                 [self.nearest[r] for r in runs.tolist()], self.spread[runs])  # fmt: skip
 
 
 def _params_of(controller: CrossingController | PerceivingController) -> Params:

@@ -317,7 +317,7 @@ def _searches(
         # A small swarm that senses most of itself: every pair at once, then the two selections.
         every = all_pairs(z)
         pairs = every.select(every.dist <= reach)
-        sensed = every.select(_cross_of_all_pairs(swarm.group_of) & (every.dist < params.sense_radius))
+        sensed = every.select(cross_of_all_pairs(swarm.group_of) & (every.dist < params.sense_radius))
         rel_vel = difference(v, sensed.j, sensed.i)  # v_i - v_j
         keep = _approaching(sensed.d, rel_vel)
         sensed, rel_vel = sensed.select(keep), rel_vel.take(keep, axis=0)
@@ -343,7 +343,7 @@ def _cross_mask(group_of: bytes) -> npt.NDArray[np.bool_]:
     return mask
 
 
-def _cross_of_all_pairs(group_of: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
+def cross_of_all_pairs(group_of: npt.NDArray[np.int64]) -> npt.NDArray[np.bool_]:
     """(N (N - 1) / 2,) whether each pair of ``all_pairs`` (in its order) joins robots of different groups.
 
     The same for every state of a swarm: computed once per swarm (keyed by its ``group_of``), read-only.

@@ -133,6 +133,11 @@ def close_robots(z: Array, radius: float) -> CloseRobots:
     return CloseRobots(pairs, robots, (float(np.hypot(d[0], d[1])), i, j))
 
 
+KD_LEAF_SIZE = 16
+"""scipy's ``cKDTree`` leaf size (its default): a tree on at most this many points is one leaf, whose
+pair searches list the pairs in index order (i, then j)."""
+
+
 SMALL_SWARM = 128
 """Up to this many robots, pairs are enumerated directly: cheaper than k-d trees at that size."""
 
