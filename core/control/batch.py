@@ -106,13 +106,18 @@ class BatchController:
         members: each run's controller: the exact one (``CrossingController``, each with its own parameters
             and limits) or a perceiving one (``PerceivingController``, every run with the same parameters,
             limits and perturbation magnitudes).
+        keep_pair_order: each output's N^z pairs (``ControlOutput.nz_pairs``) in the order the run alone lists
+            them, as a record keeps them; False: in any order (the inputs are the alone runs' to the last bit
+            either way: ``_spread_runs``), for runs that keep no record.
 
     Raises:
         ValueError: perceiving runs whose parameters or limits differ.
     """
 
-    def __init__(self, swarm: Swarm, members: list[CrossingController | PerceivingController]):
+    def __init__(self, swarm: Swarm, members: list[CrossingController | PerceivingController], *,
+                 keep_pair_order: bool = True):  # fmt: skip
         self.swarm = swarm
+        self.keep_pair_order = keep_pair_order
         self.members = members
         self.member_params = [_params_of(c) for c in members]
         self.n = swarm.n_robots
@@ -130,11 +135,10 @@ class BatchController:
         self._edge_key: tuple[int, ...] = ()
         # the control steps at which some robot of each member drops out (drop_at: -1 for none)
         self._drop_steps = [set(c.drop_at.tolist()) if self.perceiving else set() for c in members]
-        # every pair of a run (``unordered_pairs``) joining two groups, tiled over the runs; and whether each
-        # group's k-d tree is one leaf (its pairs then come in index order: ``_spread_pairs``)
-        self.cross_template = np.tile(cross_of_all_pairs(swarm.group_of), len(members))
+        # whether each group's k-d tree is one leaf (its pairs then come in index order: ``_spread_runs``)
         self.groups_one_leaf = bool(np.diff(swarm.group_start).max(initial=0) <= KD_LEAF_SIZE)
-        self._template: _PairTemplate | None = None
+        self._tiled: tuple[IndexArray, IndexArray] | None = None
+        self._pair_key: IndexArray | None = None
         self._refresh()
 
     # -- the members still running -----------------------------------------------------------------
@@ -159,7 +163,7 @@ class BatchController:
         if key == self._edge_key:
             return
         self._edge_key = key
-        self._template = None
+        self._tiled = None
         k = len(self.alive)
         self.run_params = RunParams([self.member_params[m] for m in self.alive], self.n)
         self.laplacian = block_laplacian([self.members[m].laplacian for m in self.alive])
@@ -276,53 +280,65 @@ class BatchController:
     def _interactions(self, z: Array, v: Array) -> BatchInteractions:
         """N^z and N^v of every run, each within its own robots, summed as the run alone sums them.
 
-        Every pair of every run is listed at once (``unordered_pairs`` tiled over the runs), and each run
-        keeps the pairs its own search finds. A run that senses most of itself (R_sense at least half its
-        extent) lists every pair alone too: the order is its own. A spread run searches k-d trees alone
-        (``core.control.controller.found_pairs``); the batch takes the same pairs by the trees' own test,
-        in an order that sums every robot's forces as the trees' order does (``_spread_runs``), or, where
-        that order cannot be had without the trees, the run's own tree lists them.
+        Every pair of every run is listed at once (``unordered_pairs`` tiled over the runs: (K, P) arrays, a
+        run a row), and each run keeps the pairs its own search finds. A run that senses most of itself
+        (R_sense at least half its extent) lists every pair alone too: the order is its own. A spread run
+        searches k-d trees alone (``core.control.controller.found_pairs``); the batch takes the same pairs
+        by the trees' own test, in an order that sums every robot's forces as the trees' order does
+        (``_spread_runs``), or, where that order cannot be had without the trees, the run's own tree lists
+        them.
         """
         g, n, k = self.run_params, self.n, len(self.alive)
         if not 1 < n <= SMALL_SWARM:
             return self._with_own_searches(z, v, list(range(k)), [], [], [(math.inf, -1, -1)] * k, np.ones(k, bool))
-        t = self._pair_template()
-        extent = np.ptp(z.reshape(k, n, 2), axis=1).max(axis=1)
-        spread = ~(g.sense_radius >= 0.5 * extent)
+        ib, jb = self._tiled_pairs()
         i0, j0 = unordered_pairs(n)
         per_run = i0.size
-        d = difference(z, t.i, t.j)
-        dist = np.hypot(d[:, 0], d[:, 1])
-        in_reach = dist <= t.reach
-        in_sense = t.cross & (dist < t.sense)
+        extent = np.ptp(z.reshape(k, n, 2), axis=1).max(axis=1)
+        spread = ~(g.sense_radius >= 0.5 * extent)
+        zx, zy = z[:, 0].reshape(k, n), z[:, 1].reshape(k, n)
+        dx, dy = zx[:, j0] - zx[:, i0], zy[:, j0] - zy[:, i0]  # z_j - z_i, as ``difference``
+        cross = cross_of_all_pairs(self.swarm.group_of)[None, :]
+        dist = np.empty((k, per_run))
+        in_reach, in_sense = np.empty((k, per_run), bool), np.empty((k, per_run), bool)
         nearest: list[tuple[float, int, int]] = [(math.inf, -1, -1)] * k
+        every_pair = np.flatnonzero(~spread)
+        if every_pair.size:  # every pair listed alone: N^z and N^v by L, the closest its argmin
+            whole = every_pair.size == k
+            at = slice(None) if whole else every_pair
+            d_every = np.hypot(dx, dy) if whole else np.hypot(dx[at], dy[at])
+            dist[at] = d_every
+            in_reach[at] = d_every <= _per_row(g.reach, None if whole else every_pair)
+            in_sense[at] = cross & (d_every < _per_row(g.sense_radius, None if whole else every_pair))
+            best_at = d_every.argmin(axis=1)
+            best = d_every[np.arange(every_pair.size), best_at].tolist()
+            for a, b, x in zip(every_pair.tolist(), best_at.tolist(), best, strict=True):
+                nearest[a] = (x, int(i0[b]), int(j0[b]))
         own: list[int] = []  # the runs that search their own trees
         tree_listed: list[int] = []  # the runs whose pairs within reach their own tree lists
-        by_run = dist.reshape(k, per_run)
-        for a in np.flatnonzero(~spread).tolist():  # every pair listed alone: the closest is its argmin
-            b = int(by_run[a].argmin())
-            nearest[a] = (float(by_run[a, b]), int(i0[b]), int(j0[b]))
         if spread.any():
             if not self.groups_one_leaf:  # a group's tree has several leaves: its order is the traversal's
                 own = np.flatnonzero(spread).tolist()
+                in_reach[own], in_sense[own] = False, False
             else:
-                own, tree_listed = self._spread_runs(spread, t, d, dist, in_reach, in_sense, nearest)
+                own, tree_listed = self._spread_runs(spread, dx, dy, dist, in_reach, in_sense, nearest)
         listed = np.ones(k, bool)
         listed[own] = False
-        sensed_listed = np.repeat(listed, per_run)
+        in_sense &= listed[:, None]
         listed[tree_listed] = False
-        every = Pairs(t.i, t.j, d, dist)
-        pairs = every.select(np.flatnonzero(in_reach & np.repeat(listed, per_run)))
-        at = np.flatnonzero(in_sense & sensed_listed)
-        sensed = every.select(at)
+        in_reach &= listed[:, None]
+        pairs = _listed(ib, jb, dx, dy, dist, np.flatnonzero(in_reach))
+        at = np.flatnonzero(in_sense)
+        sensed = _listed(ib, jb, dx, dy, dist, at)
         rel = difference(v, sensed.j, sensed.i)
         approaching = np.flatnonzero(sensed.d[:, 0] * rel[:, 0] + sensed.d[:, 1] * rel[:, 1] > 0.0)
         sensed = sensed.select(approaching)
         if spread.any() and self.groups_one_leaf and len(sensed):
             # A spread run's sensed pairs come group pair by group pair (``cross_group_index_pairs``), each
             # group's tree one leaf: (group of i, group of j, i, j) order, a stable sort of the listed order.
-            at = at[approaching]
-            key = np.where(np.repeat(spread, per_run)[at], t.group_pair_key[at], t.run_key[at])
+            run, pair = np.divmod(at[approaching], per_run)
+            groups = len(self.swarm.group_names)
+            key = run * (groups * groups) + np.where(spread[run], self._group_pair_key()[pair], 0)
             sensed = sensed.select(np.argsort(key, kind="stable"))
         parts = [pairs]
         for a in tree_listed:
@@ -332,66 +348,77 @@ class BatchController:
             parts = [_by_run(_concat(parts), n)]
         return self._with_own_searches(z, v, own, parts, [sensed], nearest, spread)
 
-    def _spread_runs(self, spread, t: _PairTemplate, d, dist, in_reach, in_sense, nearest) -> tuple[list, list]:
-        """The spread runs' pairs by their k-d trees' test (``in_reach``, ``in_sense`` narrowed in place), their
-        closest pairs (into ``nearest``), and (the runs that search their own trees at this state, the runs
-        whose pairs within reach their own tree lists).
+    def _spread_runs(self, spread, dx, dy, dist, in_reach, in_sense, nearest) -> tuple[list[int], list[int]]:
+        """The spread runs' rows of the (K, P) ``dist``, ``in_reach`` and ``in_sense`` (filled in place) by
+        their k-d trees' test, their closest pairs (into ``nearest``), and (the runs that search their own
+        trees at this state, the runs whose pairs within reach their own tree lists).
 
         The trees list the pairs with x^2 + y^2 <= r^2 (summed in that order, r^2 as r r): the same test
-        here, then the alone run's own narrowing (L < R_safe, L < R_sense by ``np.hypot``). Each robot's
-        forces are sums over its pairs in their listed order (``scatter_pair_force``: one ``bincount`` for
-        the pairs where it is i, one where it is j), so only the order of each robot's pairs matters. A
-        group of at most ``KD_LEAF_SIZE`` robots is one leaf, whose sensed pairs come (i, j) in index order
-        for each pair of groups: the caller sorts them so. ``pairs_within``'s order over the whole run is
-        the tree's traversal: a run with two pairs or more in N^z at this state has its pairs within reach
-        listed by its own tree (with one pair there is one order). A run with a pair within 1e-9 (relative)
-        of a radius (the trees' bounding boxes may admit it untested) or with its closest distance tied or
-        zero (the trees' search from one robot breaks the tie: ``nearest_pair``) searches its own trees.
+        here, then the alone run's own narrowing (L < R_safe, L < R_sense by ``np.hypot``; L is computed
+        for the pairs within one of the radii alone, and left unset beyond). Each robot's forces are sums
+        over its pairs in their listed order (``scatter_pair_force``: one ``bincount`` for the pairs where
+        it is i, one where it is j), so only the order of each robot's pairs matters. A group of at most
+        ``KD_LEAF_SIZE`` robots is one leaf, whose sensed pairs come (i, j) in index order for each pair of
+        groups: the caller sorts them so. ``pairs_within``'s order over the whole run is the tree's
+        traversal: a run's own tree lists its pairs within reach when a robot has three pairs or more in N^z
+        on one side (as i, or as j: its sum in another order may differ in the last bit), or, when the
+        outputs keep the runs' own pair order (``keep_pair_order``: a record lists N^z), when the run has
+        two pairs or more in N^z. A run with a pair within 1e-9 (relative) of a radius (the trees' bounding
+        boxes may admit it untested) or with its closest distance tied or zero (the trees' search from one
+        robot breaks the tie: ``nearest_pair``) searches its own trees.
         """
-        n, k = self.n, spread.size
-        per_run = dist.size // k
+        g, n = self.run_params, self.n
         rows = np.flatnonzero(spread)
-        on = np.repeat(spread, per_run)
-        at = np.flatnonzero(on)
-        dx, dy = d[at, 0], d[at, 1]
-        sq = dx * dx + dy * dy
-        reach_sq, sense_sq = _at_pairs(t.reach_sq, at), _at_pairs(t.sense_sq, at)
+        x, y = dx[rows], dy[rows]
+        sq = x * x + y * y
+        reach, sense = _per_row(g.reach, rows), _per_row(g.sense_radius, rows)
+        reach_sq, sense_sq = reach * reach, sense * sense
         tree_reach = sq <= reach_sq
-        in_reach[at] = tree_reach
-        in_sense[at] &= sq <= sense_sq
-        cross = t.cross[at]
+        tree_sense = sq <= sense_sq
+        candidates = np.flatnonzero(tree_reach | tree_sense)
+        d_rows = np.full(sq.shape, np.inf)
+        d_rows.ravel()[candidates] = np.hypot(x.ravel()[candidates], y.ravel()[candidates])
+        dist[rows] = d_rows
+        in_reach[rows] = tree_reach
+        cross = cross_of_all_pairs(self.swarm.group_of)[None, :]
+        in_sense[rows] = cross & tree_sense & (d_rows < sense)
         close_call = (np.abs(sq - reach_sq) <= 1e-9 * reach_sq) | (cross & (np.abs(sq - sense_sq) <= 1e-9 * sense_sq))
-        near = tree_reach & (dist[at] < _at_pairs(t.safe, at))
-        tree_dist = np.sqrt(sq).reshape(rows.size, per_run)  # nearest_pair's rounding: sqrt(x^2 + y^2)
+        tree_dist = np.sqrt(sq)  # nearest_pair's rounding: sqrt(x^2 + y^2)
         best_at = tree_dist.argmin(axis=1)
         best = tree_dist[np.arange(rows.size), best_at]
         tied = (tree_dist == best[:, None]).sum(axis=1) > 1
-        own = close_call.reshape(rows.size, per_run).any(axis=1) | tied | ~(best > 0.0)
-        listed = ~own & (near.reshape(rows.size, per_run).sum(axis=1) >= 2)
+        own = close_call.any(axis=1) | tied | ~(best > 0.0)
+        near = np.flatnonzero(tree_reach & (d_rows < _per_row(g.safe_radius, rows)))
+        row, pair = np.divmod(near, sq.shape[1])
+        if self.keep_pair_order:
+            several = np.bincount(row, minlength=rows.size) >= 2
+        else:
+            i0, j0 = unordered_pairs(n)
+            on_i = np.bincount(row * n + i0[pair], minlength=rows.size * n).reshape(rows.size, n)
+            on_j = np.bincount(row * n + j0[pair], minlength=rows.size * n).reshape(rows.size, n)
+            several = (on_i.max(axis=1, initial=0) >= 3) | (on_j.max(axis=1, initial=0) >= 3)
+        listed = ~own & several
         i0, j0 = unordered_pairs(n)
-        for r, a in enumerate(rows.tolist()):
-            if not own[r]:
-                b = int(best_at[r])
-                nearest[a] = (float(best[r]), int(i0[b]), int(j0[b]))
+        for a, b, x_best, alone in zip(rows.tolist(), best_at.tolist(), best.tolist(), own.tolist(), strict=True):
+            if not alone:
+                nearest[a] = (x_best, int(i0[b]), int(j0[b]))
         return rows[own].tolist(), rows[listed].tolist()
 
-    def _pair_template(self) -> _PairTemplate:
-        """Every pair of every alive run (``unordered_pairs`` tiled) and each pair's run's numbers, built once
-        for the alive runs."""
-        if self._template is None:
-            g, n, k = self.run_params, self.n, len(self.alive)
-            i0, j0 = unordered_pairs(n)
-            ib, jb = tiled(i0, k, n), tiled(j0, k, n)
-            groups = len(self.swarm.group_names)
-            run = ib // n
-            reach, sense = g.at(g.reach, ib), g.at(g.sense_radius, ib)
-            self._template = _PairTemplate(
-                i=ib, j=jb, reach=reach, sense=sense, safe=g.at(g.safe_radius, ib),
-                reach_sq=reach * reach, sense_sq=sense * sense, cross=self.cross_template[: ib.size],
-                run_key=run * groups * groups,
-                group_pair_key=run * groups * groups + self.group_of[ib] * groups + self.group_of[jb],
-            )  # fmt: skip
-        return self._template
+    def _tiled_pairs(self) -> tuple[IndexArray, IndexArray]:
+        """Every pair of every alive run (``unordered_pairs`` tiled over the runs), built once for them."""
+        if self._tiled is None:
+            i0, j0 = unordered_pairs(self.n)
+            k = len(self.alive)
+            self._tiled = (tiled(i0, k, self.n), tiled(j0, k, self.n))
+        return self._tiled
+
+    def _group_pair_key(self) -> IndexArray:
+        """(P,) group of i times the groups plus group of j, for each pair of ``unordered_pairs``."""
+        if self._pair_key is None:
+            i0, j0 = unordered_pairs(self.n)
+            group_of = self.swarm.group_of
+            self._pair_key = group_of[i0] * len(self.swarm.group_names) + group_of[j0]
+        return self._pair_key
 
     def _with_own_searches(self, z: Array, v: Array, own: list[int], parts: list[Pairs], sensed_parts: list[Pairs],
                            nearest: list[tuple[float, int, int]], spread) -> BatchInteractions:  # fmt: skip
@@ -509,26 +536,20 @@ class _TermRows(Mapping):
         return len(self._terms)
 
 
-@dataclasses.dataclass(frozen=True)
-class _PairTemplate:
-    """Every pair (i < j) of every alive run, run after run, and each pair's run's numbers (a number when
-    the runs share their parameters): what a batch's pair search needs that does not change between states."""
-
-    i: IndexArray
-    j: IndexArray
-    reach: Array | float
-    sense: Array | float
-    safe: Array | float
-    reach_sq: Array | float
-    sense_sq: Array | float
-    cross: npt.NDArray[np.bool_]
-    run_key: IndexArray
-    group_pair_key: IndexArray
+def _listed(ib: IndexArray, jb: IndexArray, dx: Array, dy: Array, dist: Array, at: IndexArray) -> Pairs:
+    """The pairs at the flat indices ``at`` of the batch's (K, P) pair arrays."""
+    d = np.empty((at.size, 2))
+    d[:, 0] = dx.ravel().take(at)
+    d[:, 1] = dy.ravel().take(at)
+    return Pairs(ib.take(at), jb.take(at), d, dist.ravel().take(at))
 
 
-def _at_pairs(value, at: IndexArray):
-    """A per-pair array at the pairs ``at`` (a number as it is)."""
-    return value[at] if isinstance(value, np.ndarray) else value
+def _per_row(value, rows: IndexArray | None = None):
+    """A per-run number as a (K, 1) column (at ``rows``) to broadcast over a (K, P) array of pairs (a number
+    shared by the runs as it is)."""
+    if not isinstance(value, np.ndarray):
+        return value
+    return (value if rows is None else value[rows])[:, None]
 
 
 @dataclasses.dataclass(frozen=True)

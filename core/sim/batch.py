@@ -115,7 +115,7 @@ def simulate_batch(
     n = swarm.n_robots
     controllers = [m.perception or CrossingController(m.scenario.params, swarms[i], m.scenario.robot)
                    for i, m in enumerate(members)]  # fmt: skip
-    batch = BatchController(swarm, controllers)
+    batch = BatchController(swarm, controllers, keep_pair_order=record)  # without a record, any order of N^z
     plans: dict[tuple, int] = {}
     desireds: list[DesiredTrajectory] = []
     plan_of: list[int] = []
@@ -298,11 +298,18 @@ def _screen(batch: BatchController, z: Array, v: Array, u: Array, outs: dict[int
         closest = np.array([outs[m].nearest[0] for m in alive])
         search = np.flatnonzero(~(radius < closest * (1.0 - 1e-9)))
         if search.size:
+            # The alone check follows the pairs within its radius (``between_samples.swept_collision``): those,
+            # and any a hair beyond (the trees' rounding), are followed here; a pair farther apart cannot
+            # come within 2r in the period.
             i0, j0 = unordered_pairs(n)
             base = np.repeat(search * n, i0.size)
             ib, jb = np.tile(i0, search.size) + base, np.tile(j0, search.size) + base
-            dist, _ = between_samples.closest_approach(z[jb] - z[ib], v[jb] - v[ib], 0.5 * (u[jb] - u[ib]), ts)
-            maybe[search] = dist.reshape(search.size, -1).min(axis=1) <= collision_distance[search]
+            gap = z[jb] - z[ib]
+            bound = np.repeat(radius[search], i0.size)
+            near = np.flatnonzero(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1] <= bound * bound * (1.0 + 1e-6))
+            ib, jb = ib[near], jb[near]
+            dist, _ = between_samples.closest_approach(gap[near], v[jb] - v[ib], 0.5 * (u[jb] - u[ib]), ts)
+            maybe[np.unique(ib[dist <= collision_distance[ib // n]] // n)] = True
     moving = np.array([f is not None and f.moving_within(t, ts) for f in formations], bool)
     maybe |= moving  # sigma moves within the period: the alone check follows it
     if not moving.all():
