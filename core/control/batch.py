@@ -371,25 +371,39 @@ class BatchController:
         rows = np.flatnonzero(spread)
         x, y = dx[rows], dy[rows]
         sq = x * x + y * y
+        per_run = sq.shape[1]
         reach, sense = _per_row(g.reach, rows), _per_row(g.sense_radius, rows)
         reach_sq, sense_sq = reach * reach, sense * sense
-        tree_reach = sq <= reach_sq
-        tree_sense = sq <= sense_sq
-        candidates = np.flatnonzero(tree_reach | tree_sense)
+        # Only the pairs within a hair beyond the larger radius can be in a set or a close call.
+        cut = np.flatnonzero(sq <= np.maximum(reach_sq, sense_sq) * (1.0 + 2e-9))
+        row_of, pair_of = np.divmod(cut, per_run)
+        sq_c = sq.ravel()[cut]
+        reach_c, sense_c = _at_rows(reach_sq, row_of), _at_rows(sense_sq, row_of)
+        tree_reach, tree_sense = sq_c <= reach_c, sq_c <= sense_c
+        d_c = np.hypot(x.ravel()[cut], y.ravel()[cut])
         d_rows = np.full(sq.shape, np.inf)
-        d_rows.ravel()[candidates] = np.hypot(x.ravel()[candidates], y.ravel()[candidates])
+        d_rows.ravel()[cut] = d_c
         dist[rows] = d_rows
-        in_reach[rows] = tree_reach
-        cross = cross_of_all_pairs(self.swarm.group_of)[None, :]
-        in_sense[rows] = cross & tree_sense & (d_rows < sense)
-        close_call = (np.abs(sq - reach_sq) <= 1e-9 * reach_sq) | (cross & (np.abs(sq - sense_sq) <= 1e-9 * sense_sq))
-        tree_dist = np.sqrt(sq)  # nearest_pair's rounding: sqrt(x^2 + y^2)
-        best_at = tree_dist.argmin(axis=1)
-        best = tree_dist[np.arange(rows.size), best_at]
-        tied = (tree_dist == best[:, None]).sum(axis=1) > 1
-        own = close_call.any(axis=1) | tied | ~(best > 0.0)
-        near = np.flatnonzero(tree_reach & (d_rows < _per_row(g.safe_radius, rows)))
-        row, pair = np.divmod(near, sq.shape[1])
+        cross = cross_of_all_pairs(self.swarm.group_of)
+        flat = np.zeros(sq.size, bool)
+        flat[cut] = tree_reach
+        in_reach[rows] = flat.reshape(sq.shape)
+        flat[cut] = cross[pair_of] & tree_sense & (d_c < _at_rows(sense, row_of))
+        in_sense[rows] = flat.reshape(sq.shape)
+        close_call = np.zeros(rows.size, bool)
+        close = np.abs(sq_c - reach_c) <= 1e-9 * reach_c
+        close |= cross[pair_of] & (np.abs(sq_c - sense_c) <= 1e-9 * sense_c)
+        close_call[row_of[close]] = True
+        # nearest_pair's distance is sqrt(x^2 + y^2), the least the sqrt of the least x^2 + y^2 (sqrt rounds
+        # monotonically); another pair ties only within a few ulps of it.
+        best_at = sq.argmin(axis=1)
+        best_sq = sq[np.arange(rows.size), best_at]
+        best = np.sqrt(best_sq)
+        tie_row, tie_pair = np.nonzero(sq <= (best_sq * (1.0 + 1e-14))[:, None])
+        tied = np.bincount(tie_row[np.sqrt(sq[tie_row, tie_pair]) == best[tie_row]], minlength=rows.size) > 1
+        own = close_call | tied | ~(best > 0.0)
+        near_c = tree_reach & (d_c < _at_rows(_per_row(g.safe_radius, rows), row_of))
+        row, pair = row_of[near_c], pair_of[near_c]
         if self.keep_pair_order:
             several = np.bincount(row, minlength=rows.size) >= 2
         else:
@@ -542,6 +556,11 @@ def _listed(ib: IndexArray, jb: IndexArray, dx: Array, dy: Array, dist: Array, a
     d[:, 0] = dx.ravel().take(at)
     d[:, 1] = dy.ravel().take(at)
     return Pairs(ib.take(at), jb.take(at), d, dist.ravel().take(at))
+
+
+def _at_rows(value, rows: IndexArray):
+    """A (K, 1) column's values at ``rows`` (a number as it is)."""
+    return value[rows, 0] if isinstance(value, np.ndarray) else value
 
 
 def _per_row(value, rows: IndexArray | None = None):
