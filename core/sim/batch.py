@@ -25,7 +25,8 @@ import numpy.typing as npt
 import scipy.spatial
 
 from core.checks import between_samples
-from core.control.batch import BatchController, unordered_pairs
+from core.control.batch import BatchController
+from core.control.batch_search import unordered_pairs
 from core.control.controller import ControlOutput, CrossingController
 from core.control.law import Plan
 from core.control.perception import PerceivingController
