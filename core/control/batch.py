@@ -29,14 +29,14 @@ import numpy.typing as npt
 import scipy.sparse
 
 from core.control import law
-from core.control.controller import ControlOutput, CrossingController, found_pairs
+from core.control.batch_search import BatchInteractions, BatchSearch, tiled
+from core.control.controller import ControlOutput, CrossingController
 from core.control.law import Plan
 from core.control.perception import TRUNCATE, PerceivingController, perceived_law
 from core.control.run_params import RunParams
 from core.control.saturation import saturate
-from core.control.terms import collision_position, collision_velocity
 from core.errors import BarrierError
-from core.geometry.neighbors import SMALL_SWARM, Pairs, difference
+from core.geometry.neighbors import Pairs, pairs_within
 from core.model.params import Params
 from core.model.scenario import Swarm
 
@@ -45,23 +45,11 @@ IndexArray = npt.NDArray[np.int64]
 
 
 @functools.lru_cache(maxsize=8)
-def unordered_pairs(n: int) -> tuple[IndexArray, IndexArray]:
-    """Every pair i < j of n robots, in ``core.geometry.neighbors.all_pairs`` order."""
-    i, j = np.triu_indices(n, k=1)
-    return i.astype(np.int64), j.astype(np.int64)
-
-
-@functools.lru_cache(maxsize=8)
 def ordered_pairs(n: int) -> tuple[IndexArray, IndexArray]:
     """Every ordered pair (i, j != i) of n robots, sorted by i then j (a perceiving controller's order)."""
     i, j = np.divmod(np.arange(n * n, dtype=np.int64), n)
     keep = i != j
     return i[keep], j[keep]
-
-
-def tiled(index: IndexArray, runs: int, n: int) -> IndexArray:
-    """(runs x P,) a run's robot indices repeated for every run of the batch, moved by each run's offset."""
-    return (index[None, :] + n * np.arange(runs, dtype=np.int64)[:, None]).ravel()
 
 
 def block_laplacian(laplacians: list[scipy.sparse.csr_matrix]) -> scipy.sparse.csr_matrix:
@@ -106,13 +94,18 @@ class BatchController:
         members: each run's controller: the exact one (``CrossingController``, each with its own parameters
             and limits) or a perceiving one (``PerceivingController``, every run with the same parameters,
             limits and perturbation magnitudes).
+        keep_pair_order: each output's N^z pairs (``ControlOutput.nz_pairs``) in the order the run alone lists
+            them, as a record keeps them; False: in any order (the inputs are the alone runs' to the last bit
+            either way: ``core.control.batch_search.BatchSearch``), for runs that keep no record.
 
     Raises:
         ValueError: perceiving runs whose parameters or limits differ.
     """
 
-    def __init__(self, swarm: Swarm, members: list[CrossingController | PerceivingController]):
+    def __init__(self, swarm: Swarm, members: list[CrossingController | PerceivingController], *,
+                 keep_pair_order: bool = True):  # fmt: skip
         self.swarm = swarm
+        self.search = BatchSearch(swarm, keep_pair_order=keep_pair_order)
         self.members = members
         self.member_params = [_params_of(c) for c in members]
         self.n = swarm.n_robots
@@ -197,14 +190,17 @@ class BatchController:
             for a in np.flatnonzero(over).tolist():
                 m = self.alive[a]
                 failed[m] = _raised(law.check_formation, mix[a * self.n : (a + 1) * self.n], each[m].epsilon)
-        found = self._interactions(z, v)
+        found = self.search.interactions(z, v, self.run_params, [self.member_params[m] for m in self.alive])
         hit = found.pairs.dist <= g.at(g.collision_distance, found.pairs.i)
         if hit.any():
             for a in np.unique(found.pairs.i[hit] // self.n).tolist():
                 m = self.alive[a]
-                if m not in failed:
-                    failed[m] = _raised(law.check_collisions, _local(found.pairs, a, self.n),
-                                        each[m].collision_distance)  # fmt: skip
+                if m not in failed:  # a spread run's pairs as its own tree lists them (the closest first on a tie)
+                    p = each[m]
+                    rows = slice(a * self.n, (a + 1) * self.n)
+                    own = pairs_within(z[rows], max(p.safe_radius, p.collision_distance)) if found.spread[a] else \
+                        _local(found.pairs, a, self.n)  # fmt: skip
+                    failed[m] = _raised(law.check_collisions, own, p.collision_distance)
         if failed:
             go_on = [m for m in self.alive if m not in failed]
             rows = self._rows(go_on)
@@ -254,48 +250,6 @@ class BatchController:
             nearest_of=found.nearest,
         )  # fmt: skip
         return {m: RowOutput(stacked, a) for a, m in enumerate(self.alive)}
-
-    def _interactions(self, z: Array, v: Array) -> BatchInteractions:
-        """N^z and N^v of every run, each within its own robots, in the order the run alone finds them."""
-        g, n, k = self.run_params, self.n, len(self.alive)
-        if n > 1 and n <= SMALL_SWARM:
-            extent = np.ptp(z.reshape(k, n, 2), axis=1).max(axis=1)
-            every_pair = g.sense_radius >= 0.5 * extent
-        else:
-            every_pair = np.zeros(k, bool)
-        parts: list[Pairs] = []
-        sensed_parts: list[Pairs] = []
-        nearest: list[tuple[float, int, int]] = [(math.inf, -1, -1)] * k
-        together = np.flatnonzero(every_pair)  # every pair at once, for these runs together
-        if together.size:
-            i0, j0 = unordered_pairs(n)
-            base = np.repeat(together * n, i0.size)
-            ib, jb = np.tile(i0, together.size) + base, np.tile(j0, together.size) + base
-            d = difference(z, ib, jb)
-            every = Pairs(ib, jb, d, np.hypot(d[:, 0], d[:, 1]))
-            parts.append(every.select(every.dist <= g.at(g.reach, every.i)))
-            cross = self.group_of[every.i] != self.group_of[every.j]
-            sensed = every.select(cross & (every.dist < g.at(g.sense_radius, every.i)))
-            rel = difference(v, sensed.j, sensed.i)
-            sensed_parts.append(sensed.select(np.flatnonzero(sensed.d[:, 0] * rel[:, 0] + sensed.d[:, 1] * rel[:, 1]
-                                                             > 0.0)))  # fmt: skip
-            if len(i0):
-                dist = every.dist.reshape(together.size, -1)
-                best = np.argmin(dist, axis=1)
-                for r, (a, b) in enumerate(zip(together.tolist(), best.tolist(), strict=True)):
-                    nearest[a] = (float(dist[r, b]), int(i0[b]), int(j0[b]))
-        for a in np.flatnonzero(~every_pair).tolist():  # robots spread beyond R_sense: the run's own k-d trees
-            rows = slice(a * n, (a + 1) * n)
-            _, pairs, sensed, nearest[a] = found_pairs(z[rows], v[rows], self.swarm, self.member_params[self.alive[a]])
-            parts.append(_moved(pairs, a * n))
-            sensed_parts.append(_moved(sensed, a * n))
-        if together.size and together.size < k:  # each run's pairs together, in the run's own order
-            parts, sensed_parts = [_by_run(_concat(parts), n)], [_by_run(_concat(sensed_parts), n)]
-        pairs, sensed = _concat(parts), _concat(sensed_parts)
-        near = pairs.select(collision_position.in_range(pairs, safe_radius=g.at(g.safe_radius, pairs.i)))
-        rel_vel = difference(v, sensed.j, sensed.i)
-        cone = collision_velocity.cone(sensed.d, sensed.dist, rel_vel, safe_radius=g.at(g.safe_radius, sensed.i))
-        return BatchInteractions(pairs, near, sensed, cone, nearest)
 
     # -- perceiving runs ------------------------------------------------------------------------------
 
@@ -455,35 +409,6 @@ class _TermRows(Mapping):
         return len(self._terms)
 
 
-@dataclasses.dataclass(frozen=True)
-class BatchInteractions:
-    """The neighbour sets of every run of a batch (batch robot indices; ``nearest`` in each run's own)."""
-
-    pairs: Pairs
-    near: Pairs
-    sensed: Pairs
-    cone: collision_velocity.Cone
-    nearest: list[tuple[float, int, int]]
-
-    def keep_rows(self, rows: IndexArray, n: int) -> BatchInteractions:
-        """The sets of the runs whose robots are ``rows`` (whole runs, in order), renumbered."""
-        runs = rows[::n] // n
-        where = np.full(int(runs.max(initial=-1)) + 2, -1, np.int64)
-        where[runs] = np.arange(runs.size)
-
-        def of(pairs: Pairs) -> tuple[Pairs, IndexArray]:
-            run = pairs.i // n
-            keep = np.flatnonzero(np.isin(run, runs))
-            moved = (where[run[keep]] - run[keep]) * n
-            return Pairs(pairs.i[keep] + moved, pairs.j[keep] + moved, np.take(pairs.d, keep, axis=0),
-                         pairs.dist[keep]), keep  # fmt: skip
-
-        sensed, kept = of(self.sensed)
-        cone = collision_velocity.Cone(*(np.take(x, kept, axis=0) for x in dataclasses.astuple(self.cone)))
-        return BatchInteractions(of(self.pairs)[0], of(self.near)[0], sensed, cone,
-                                 [self.nearest[r] for r in runs.tolist()])  # fmt: skip
-
-
 def _params_of(controller: CrossingController | PerceivingController) -> Params:
     return controller.params if isinstance(controller, CrossingController) else controller.scenario.params
 
@@ -499,22 +424,6 @@ def _raised(check, *args) -> BarrierError:
 def _local(pairs: Pairs, a: int, n: int) -> Pairs:
     keep = np.flatnonzero(pairs.i // n == a)
     return Pairs(pairs.i[keep] - a * n, pairs.j[keep] - a * n, np.take(pairs.d, keep, axis=0), pairs.dist[keep])
-
-
-def _moved(pairs: Pairs, offset: int) -> Pairs:
-    return Pairs(pairs.i + offset, pairs.j + offset, pairs.d, pairs.dist)
-
-
-def _by_run(pairs: Pairs, n: int) -> Pairs:
-    """The pairs ordered by run, each run's in their order (a stable sort)."""
-    order = np.argsort(pairs.i // n, kind="stable")
-    return Pairs(pairs.i[order], pairs.j[order], np.take(pairs.d, order, axis=0), pairs.dist[order])
-
-
-def _concat(parts: list[Pairs]) -> Pairs:
-    if len(parts) == 1:
-        return parts[0]
-    return Pairs(*(np.concatenate([getattr(x, f) for x in parts]) for f in ("i", "j", "d", "dist")))
 
 
 def _member_mask(keys: IndexArray, sorted_keys: IndexArray) -> npt.NDArray[np.bool_]:
