@@ -12,13 +12,19 @@ import scipy.spatial
 
 from core.checks import between_samples
 from core.control.batch import BatchController
-from core.control.controller import CrossingController
+from core.control.controller import ControlOutput, CrossingController
 from core.control.law import Plan
 from core.errors import BarrierError
 from core.model.scenario import Swarm
 from core.sim.batch import _screen
 from tests.core.checks.test_between_samples import dipping_pair
 from tests.helpers import group, scenario
+
+
+def held(out: ControlOutput, u: np.ndarray) -> ControlOutput:
+    """A run's output (a view into the batch's, ``RowOutput``) as a plain ``ControlOutput`` with input u."""
+    fields = {f.name: getattr(out, f.name) for f in dataclasses.fields(ControlOutput) if f.init}
+    return ControlOutput(**(fields | {"u": u}))
 
 
 @pytest.mark.parametrize("shift", [0.0, 37.5])
@@ -37,7 +43,7 @@ def test_a_pair_that_dips_below_2r_between_samples_stops_its_run_alone(shift):
     result = batch.control(0, z, v, Plan(0.0, z, zeros, zeros, z.copy()))
     assert not result.failed
     # the input held over the period: the dipping pair's (the screen and the alone check both follow it)
-    outs = {m: dataclasses.replace(out, u=a_dip) for m, out in result.outputs.items()}
+    outs = {m: held(out, a_dip) for m, out in result.outputs.items()}
     found = _screen(batch, z, v, u, outs, [None, None, None], 0.0, 1.0)
     assert sorted(found) == [0, 2]
     with pytest.raises(BarrierError) as alone:
