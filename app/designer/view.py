@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
+import contextlib
 import threading
 import time
 from pathlib import Path
@@ -206,6 +207,12 @@ class Person:
         return f"robot added to {name}"
 
 
+def refresh_kind(dirty: set[str]) -> str | None:
+    """What a refresh brings its panels, of what is stale: "scenario" (an edit), "view" (a selection),
+    "frame" (a run's frame) or None."""
+    return next((k for k in ("scenario", "view", "frame") if k in dirty), None)
+
+
 class Surface:
     """What a panel sees as "the server": one GUI (the person's) and one client to notify."""
 
@@ -338,8 +345,10 @@ class View:
                 dirty.add("scenario")
             self.person.seen = snap.revision
             self.person.shown = snap
-            kind = next((k for k in ("scenario", "view", "frame") if k in dirty), None)
+            kind = refresh_kind(dirty)
             panels = [] if kind is None else self.panels if kind != "frame" else self.run_panels
+            if kind != "frame":  # the plots follow with the scene (refresh_scene): a new plot is slow to build
+                panels = [panel for panel in panels if panel is not self.plots]
             if panels or "autosave" in dirty:
 
                 def refresh_panels() -> None:
@@ -352,6 +361,16 @@ class View:
                 self.between_inputs(refresh_panels, send=kind in ("scenario", "view"))
         return dirty
 
+    def held(self):
+        """A scope whose messages to this person's browser leave together at its end (their connection's
+        ``atomic``; a null scope for the server's own view)."""
+        return self.client.atomic() if self.client is not None else contextlib.nullcontext()
+
+    def flush(self) -> None:
+        """Send what is queued for this person's browser now."""
+        if self.client is not None and not self.gone():
+            self.client.flush()
+
     def refresh_scene(self, snap, stage, dirty: set[str]) -> None:
         """The scene's part of a refresh (after ``refresh_panels`` and the stage's draw): this
         person's selection gizmos, moving layer, previews and camera."""
@@ -363,6 +382,8 @@ class View:
     def _refresh_scene(self, snap, stage, dirty: set[str]) -> None:
         if "scenario" in dirty or "view" in dirty:
             stage.draw_selection(self.scene, self.person, snap, self.selection)
+            if not self.plots.holding():
+                self.between_inputs(lambda: self.plots.refresh(refresh_kind(dirty)))
         state = self.person.state
         frame = snap.frame(state.view_frame)  # this person's frame, read outside the session's lock
         ghost = snap.ghost(frame.k if frame is not None else 0) if snap.compare_orca else None

@@ -112,7 +112,9 @@ class FlagsPanel(Panel):
         self.banner = server.gui.add_html("", visible=False)
         self.folder = None
         self.summary = None
-        self._buttons: list[viser.GuiButtonHandle] = []
+        self._buttons: list[viser.GuiButtonHandle] = []  # the buttons shown, one per flag listed
+        self._pool: list[viser.GuiButtonHandle] = []  # every button made: the shown first, then hidden ones
+        self._listed: list[Flag] = []  # the flag of each shown button
         self._shown: tuple = ()
         self._announced: set = set()  # checks (and ("refused", message)) already notified
         self._notices: dict[str, viser.NotificationHandle] = {}  # the latest notification of each message
@@ -161,9 +163,6 @@ class FlagsPanel(Panel):
         if signature == self._shown:
             return
         self._shown = signature
-        for button in self._buttons:
-            button.remove()
-        self._buttons = []
         counts = {}
         for f in flags:
             counts[f.check] = counts.get(f.check, 0) + 1
@@ -171,13 +170,30 @@ class FlagsPanel(Panel):
         lines = "".join(f"\n- **{md_escape(k)}**: {md_escape(advice(k))}" for k in counts if advice(k))
         total = ", ".join(f"{md_escape(k)}: {v}" for k, v in counts.items())
         self.summary.content = f"**{total}**\n{lines}" if flags else "No flags."
-        with self.folder:
-            for f in flags[:MAX_BUTTONS]:
-                button = self.server.gui.add_button(
-                    flag_label(f), color="red" if f.check in LOUD else None, hint=f.detail[:400]
-                )  # the sentence says what and how much: a newcomer sees it on hovering
-                button.on_click(lambda ev, f=f: self.jump(f))
-                self._buttons.append(button)
+        self._list(flags[:MAX_BUTTONS])
+
+    def _list(self, flags: list[Flag]) -> None:
+        """One button per flag, in order. The buttons are kept and written over: every edit empties the
+        list until its checks come back (most often with the same flags), and a button removed and added
+        again costs the page two renders of the panel where a changed label or a hidden button costs little."""
+        self._listed = list(flags)
+        for i, f in enumerate(flags):
+            label, color, hint = flag_label(f), "red" if f.check in LOUD else None, f.detail[:400]
+            if i == len(self._pool):
+                with self.folder:
+                    button = self.server.gui.add_button(label, color=color, hint=hint)
+                # the sentence says what and how much: a newcomer sees it on hovering
+                button.on_click(lambda ev, i=i: i < len(self._listed) and self.jump(self._listed[i]))
+                self._pool.append(button)
+                continue
+            button = self._pool[i]
+            for prop, value in (("label", label), ("color", color), ("hint", hint), ("visible", True)):
+                if getattr(button, prop) != value:
+                    setattr(button, prop, value)
+        for button in self._pool[len(flags) :]:
+            if button.visible:
+                button.visible = False
+        self._buttons = self._pool[: len(flags)]
 
     def notice(self, title: str, body: str) -> None:
         """One red notification per distinct message: the same message again (the checks come back after

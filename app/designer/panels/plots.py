@@ -104,15 +104,22 @@ class PlotsPanel(Panel):
         self.refresh("scenario")
 
     def _build(self) -> None:
+        """Make the plots again: every one when the ORCA comparison changed (or none is made yet), else only
+        the mix-up plot (one series per group: a group added, removed or renamed), in its place.
+        The page builds a plot anew from nothing, a few tens of ms each on this machine."""
         scenario = self.session.document.scenario
-        for handle in self._plots.values():
-            handle.remove()
+        orca = self.session.compare_orca
+        every = not self._plots or orca != self._orca
+        order = None if every else self._plots["mixup"].order
+        for name, handle in list(self._plots.items()):
+            if every or name == "mixup":
+                handle.remove()
+                del self._plots[name]
         x = {"x": uplot.Scale(time=False, auto=True)}
         t0 = np.zeros(1)
         names = [g.name for g in scenario.groups]
         colors = [group_color(scenario, gi) for gi in range(len(scenario.groups))]
         groups = [uplot.Series(label=n, stroke=c, width=2) for n, c in zip(names, colors, strict=True)]
-        orca = self.session.compare_orca
         ghost = (uplot.Series(label="ORCA", stroke="#888888", dash=(2, 3), width=2),) if orca else ()
         # ORCA's mix-up is several times the proposed controller's (the paper's Fig. 9: about five):
         # on one axis the crossing's curves would lie flat along the bottom, so ORCA gets its own.
@@ -132,8 +139,11 @@ class PlotsPanel(Panel):
                 (uplot.Series(label="t (s)"), *groups_m,
                  uplot.Series(label="eps", stroke="red", dash=(6, 4), width=1, scale="m"), *mix_ghost),
                 title="mix-up index (m)" + (": ORCA on the right-hand axis" if orca else ""),
-                scales=mix_scales, axes=mix_axes, aspect=2.2, padding=PADDING,
+                scales=mix_scales, axes=mix_axes, aspect=2.2, padding=PADDING, order=order,
             )  # fmt: skip
+            if not every:
+                self._groups = tuple(names)
+                return
             self._plots["distance"] = self.server.gui.add_uplot(
                 (t0, t0, t0, *[t0 for _ in ghost]),
                 (uplot.Series(label="t (s)"), uplot.Series(label="min distance", stroke="#1f77b4", width=2),

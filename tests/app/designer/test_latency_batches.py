@@ -9,6 +9,7 @@ picks another group and reads the frames the server sends back.
 
 from __future__ import annotations
 
+import contextlib
 import time
 
 import msgspec
@@ -64,3 +65,115 @@ def test_a_select_shows_the_group_s_fields_in_a_batch_without_scene_nodes(make_d
         scene = [m["type"] for m in got[-1] if not gui_only(m)]
         assert not scene, f"select {k} of {name!r}: the Name field came in one batch with scene messages {scene}"
         time.sleep(0.3)
+
+
+def _mass_game(make_designer, browser):
+    """A live designer on mass-game (160 robots, four groups, flags after its checks) with a page at the
+    protocol level that has its panels, the first draw and the static checks' flags."""
+    import core
+    from tests.app.designer.conftest import PRESETS
+
+    designer = make_designer(core.load_scenario(PRESETS / "mass-game.json"), live=True)
+    page = browser(designer)
+    (view,) = views_of(designer, 1)
+    name_uuid = viser_compat.handle_uuid(view.groups.name)
+    frames(page, lambda m: m.get("uuid") == name_uuid)
+    deadline = time.monotonic() + 30
+    while not view.flags._buttons and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert view.flags._buttons, "mass-game's checks listed no flags"
+    quiet(page)
+    return designer, page, view
+
+
+def quiet(page, for_s: float = 1.0) -> list[list[dict]]:
+    """The server's frames until none came for ``for_s`` s."""
+    got: list[list[dict]] = []
+    while True:
+        try:
+            frame = page.recv(timeout=for_s)
+        except TimeoutError:
+            return got
+        got.append(
+            msgspec.msgpack.decode(zstandard.ZstdDecompressor().decompressobj().decompress(frame[16:]))["messages"]
+        )
+
+
+def test_add_group_s_scene_comes_in_one_batch_per_connection_not_node_by_node(make_designer, browser):
+    """The page applies each batch that touches the scene at its next 3D frame: a stage whose nodes
+    leave as they are made (one batch every few ms) shows an Add group over several frames."""
+    designer, page, view = _mass_game(make_designer, browser)
+    groups = len(designer.session.document.doc["groups"])
+    new_curve = f"/paths/{groups}/curve"
+    seen: set[str] = set()
+
+    def done(m: dict) -> bool:  # the shared stage's new path, and this person's robots
+        if m["type"] == "LineSegmentsMessage" and m.get("name") == new_curve:
+            seen.add("stage")
+        if m["type"] == "BatchedMeshesMessage" and m.get("name") == "/robots":
+            seen.add("robots")
+        return seen == {"stage", "robots"}
+
+    page.click(view.groups.add_button)
+    got = frames(page, done)
+    scene = [frame for frame in got if any(not gui_only(m) for m in frame)]
+    count = sum(1 for frame in scene for m in frame if not gui_only(m))
+    most = 2 + count // 128  # one batch from each buffer (the shared stage's, the person's); viser cuts at 128
+    assert len(scene) <= most, (
+        f"Add group's {count} scene messages came in {len(scene)} batches (at most {most}): "
+        f"{[len(frame) for frame in scene]}"
+    )
+
+
+def test_add_group_builds_only_the_mix_up_plot_again_and_not_in_the_fields_batch(make_designer, browser):
+    """A new plot is slow for the page to build: the fields' batch (applied at once) has none, and of the
+    three plots only the mix-up one (a series per group) is made again."""
+    designer, page, view = _mass_game(make_designer, browser)
+    group_uuid = viser_compat.handle_uuid(view.groups.group)
+    groups = len(designer.session.document.doc["groups"])
+    new_curve = f"/paths/{groups}/curve"
+
+    names = {g["name"] for g in designer.session.document.doc["groups"]}
+
+    def shows_new_group(m: dict) -> bool:  # the Groups tab's "Group" shows the group added
+        value = m["updates"].get("value") if m["type"] == "GuiUpdateMessage" and m["uuid"] == group_uuid else None
+        return isinstance(value, str) and value not in names
+
+    seen: set[str] = set()
+
+    def done(m: dict) -> bool:  # the field and the stage's new path, in whichever order they come
+        seen.update({"field"} if shows_new_group(m) else set())
+        seen.update({"stage"} if m["type"] == "LineSegmentsMessage" and m.get("name") == new_curve else set())
+        return seen == {"field", "stage"}
+
+    page.click(view.groups.add_button)
+    got = frames(page, done)
+    (fields,) = [frame for frame in got if any(shows_new_group(m) for m in frame)]
+    assert not [m for m in fields if m["type"] == "GuiUplotMessage"], "the fields' batch builds plots"
+    got += quiet(page, 1.0)
+    built = [m for frame in got for m in frame if m["type"] == "GuiUplotMessage"]
+    assert len(built) == 1, f"{len(built)} plots built for one new group"
+    assert built[0]["props"]["title"].startswith("mix-up"), built[0]["props"]["title"]
+
+
+def test_a_waypoint_edit_writes_over_the_flag_buttons_instead_of_removing_and_adding_them(make_designer, browser):
+    """Every edit empties the flags until its checks are back, most often with the same flags: the
+    buttons are hidden and written over, not removed and made again (two renders of the panel)."""
+    designer, page, view = _mass_game(make_designer, browser)
+    buttons = {viser_compat.handle_uuid(b) for b in view.flags._buttons}
+    at = view.path.at.value
+    revision = designer.session.snapshot().revision
+    page.send({"type": "GuiUpdateMessage", "uuid": viser_compat.handle_uuid(view.path.at),
+               "updates": {"value": (at[0] + 0.25, at[1])}})  # fmt: skip
+    deadline = time.monotonic() + 30
+    got: list[list[dict]] = []
+    while time.monotonic() < deadline:  # until the edit's checks have listed the flags again
+        with contextlib.suppress(AssertionError):
+            got += frames(page, lambda m: m["type"] in ("GuiUpdateMessage", "GuiButtonMessage"), timeout=1.0)
+        if designer.session.snapshot().revision > revision and view.flags._shown and view.flags._buttons:
+            break
+    got += quiet(page, 1.0)
+    assert designer.session.snapshot().revision > revision, "the edit was not made"
+    removed = [m for frame in got for m in frame if m["type"] == "GuiRemoveMessage" and m["uuid"] in buttons]
+    added = [m for frame in got for m in frame if m["type"] == "GuiButtonMessage"]
+    assert not removed and not added, f"{len(removed)} flag buttons removed, {len(added)} buttons added"
