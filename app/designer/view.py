@@ -30,6 +30,8 @@ LOOP_WAIT_S = 30.0
 """s: the longest a refresh waits for viser's event loop to run the panels' part."""
 SEND_WAIT_S = 0.05
 """s: the longest a refresh waits for its panels' batch to leave before it draws the scene."""
+HOLD_WAIT_S = 0.5
+"""s: the longest the scene's part waits for a person's fields to leave before it holds their messages."""
 REFRAME_AFTER_LAYOUT_S = 5.0
 """s: a canvas resize this soon after a framing frames again, whatever the camera's pose (the page's
 panels settle after the first framing was sent, maybe before the browser applied it)."""
@@ -363,8 +365,12 @@ class View:
 
     def held(self):
         """A scope whose messages to this person's browser leave together at its end (their connection's
-        ``atomic``; a null scope for the server's own view)."""
-        return self.client.atomic() if self.client is not None else contextlib.nullcontext()
+        ``atomic``). Opened only once the panels' batch has left: an ``atomic`` would hold fields still
+        queued (a busy server) back with the scene, for the page's next 3D frame. A null scope for the
+        server's own view, and when the fields have not left within ``HOLD_WAIT_S``."""
+        if self.client is None or not viser_compat.taken(self.client, HOLD_WAIT_S):
+            return contextlib.nullcontext()
+        return self.client.atomic()
 
     def flush(self) -> None:
         """Send what is queued for this person's browser now."""

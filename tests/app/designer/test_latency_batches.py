@@ -177,3 +177,18 @@ def test_a_waypoint_edit_writes_over_the_flag_buttons_instead_of_removing_and_ad
     removed = [m for frame in got for m in frame if m["type"] == "GuiRemoveMessage" and m["uuid"] in buttons]
     added = [m for frame in got for m in frame if m["type"] == "GuiButtonMessage"]
     assert not removed and not added, f"{len(removed)} flag buttons removed, {len(added)} buttons added"
+
+
+def test_the_scene_s_hold_never_traps_fields_that_have_not_left(make_designer, browser):
+    """The scene's part of a refresh holds a person's messages (``atomic``) to send them in one batch;
+    fields of the same refresh still queued then (the connection slow to take them: a busy server) would
+    be held with it, for the page's next 3D frame. So the hold opens only once they have left."""
+    designer = make_designer(live=True)
+    page = browser(designer, drain=True)
+    (view,) = views_of(designer, 1)
+    time.sleep(1.0)
+    assert not isinstance(view.held(), contextlib.nullcontext), "nothing queued: the scene's part is held"
+    with view.client.atomic():  # the connection takes nothing meanwhile
+        view.path.title.content = "a field's new value"
+        assert isinstance(view.held(), contextlib.nullcontext), "a field still queued was held with the scene"
+    page.close()
