@@ -21,8 +21,8 @@ viser names outside this module, and drives each function below against the inst
   ``_marks`` prop (1.1.1 takes marks only at creation).
 - ``dead_writes_allowed``: a client's message buffer (``_websock_connection.get_message_buffer()``,
   ``sanctioned_dead_writes``).
-- ``sent``, ``taken``: the same buffer's ``message_counter``, ``generator_cursors`` (how far the
-  connection's window generator has taken messages), ``flush`` and ``done``.
+- ``sent``: the same buffer's ``message_counter``, ``generator_cursors`` (how far the connection's window
+  generator has taken messages), ``flush`` and ``done``.
 
 Before moving the ``viser`` pin in ``pyproject.toml``: re-check each of the names above in the new
 viser's source, run ``tests/app/test_viser_compat.py`` and the designer tests, then add the version to
@@ -216,22 +216,6 @@ def dead_writes_allowed(client: viser.ClientHandle | None):
     "closed connection" warning (a null scope for no client, i.e. the server's own GUI)."""
     buffer = _message_buffer(client)
     return buffer.sanctioned_dead_writes() if buffer is not None else contextlib.nullcontext()
-
-
-def taken(client: viser.ClientHandle | None, timeout: float) -> bool:
-    """From any thread but viser's loop: wait (at most ``timeout`` s) until every message queued so far to
-    this client has been taken into a window, so that an ``atomic()`` opened next cannot hold them back
-    with what it queues. True when they were (also for no client, or a closed one)."""
-    buffer = _message_buffer(client)
-    if buffer is None:
-        return True
-    last = buffer.message_counter - 1
-    deadline = time.monotonic() + timeout
-    while not buffer.done and buffer.generator_cursors.get(client.client_id, last) < last:
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.002)
-    return True
 
 
 async def sent(client: viser.ClientHandle | None, timeout: float) -> bool:

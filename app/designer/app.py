@@ -8,7 +8,6 @@ two revisions.
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import threading
 import time
@@ -143,22 +142,11 @@ class Designer:
         # Every person's fields first, each in a batch of their own, then the scene: the page shows a
         # field at once, but holds scene nodes for its next 3D frame (View.refresh_panels).
         dirty = [view.refresh_panels(snap, stale) for view in views]
-        scene_views = [(view, seen) for view, seen in zip(views, dirty, strict=True) if seen is not None]
-        # The scene's part in one batch per connection, all let go at once: the page applies a batch that
-        # touches the scene at its next 3D frame, and a frame of software WebGL takes a few hundred ms, so
-        # a stage drawn node by node into several batches (or the shared stage's batch and the person's
-        # own in different frames) showed an edit a frame or two late (docs/performance.md).
-        with contextlib.ExitStack() as together:
-            together.enter_context(self.server.atomic())
-            for view, _ in scene_views:
-                together.enter_context(view.held())
-            if stale & {"scenario", "frame", "view"} or snap.revision != self.stage.revision or self.stage.forced:
-                self.stage.draw(snap)
-            for view, seen in scene_views:
+        if stale & {"scenario", "frame", "view"} or snap.revision != self.stage.revision or self.stage.forced:
+            self.stage.draw(snap)
+        for view, seen in zip(views, dirty, strict=True):
+            if seen is not None:
                 view.refresh_scene(snap, self.stage, seen)
-        self.server.flush()  # at once, not after viser's window of 1/60 s
-        for view, _ in scene_views:
-            view.flush()
 
     def _render_loop(self) -> None:
         while not self._closed.is_set():

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
-import contextlib
 import threading
 import time
 from pathlib import Path
@@ -30,8 +29,6 @@ LOOP_WAIT_S = 30.0
 """s: the longest a refresh waits for viser's event loop to run the panels' part."""
 SEND_WAIT_S = 0.05
 """s: the longest a refresh waits for its panels' batch to leave before it draws the scene."""
-HOLD_WAIT_S = 0.5
-"""s: the longest the scene's part waits for a person's fields to leave before it holds their messages."""
 REFRAME_AFTER_LAYOUT_S = 5.0
 """s: a canvas resize this soon after a framing frames again, whatever the camera's pose (the page's
 panels settle after the first framing was sent, maybe before the browser applied it)."""
@@ -362,20 +359,6 @@ class View:
 
                 self.between_inputs(refresh_panels, send=kind in ("scenario", "view"))
         return dirty
-
-    def held(self):
-        """A scope whose messages to this person's browser leave together at its end (their connection's
-        ``atomic``). Opened only once the panels' batch has left: an ``atomic`` would hold fields still
-        queued (a busy server) back with the scene, for the page's next 3D frame. A null scope for the
-        server's own view, and when the fields have not left within ``HOLD_WAIT_S``."""
-        if self.client is None or not viser_compat.taken(self.client, HOLD_WAIT_S):
-            return contextlib.nullcontext()
-        return self.client.atomic()
-
-    def flush(self) -> None:
-        """Send what is queued for this person's browser now."""
-        if self.client is not None and not self.gone():
-            self.client.flush()
 
     def refresh_scene(self, snap, stage, dirty: set[str]) -> None:
         """The scene's part of a refresh (after ``refresh_panels`` and the stage's draw): this

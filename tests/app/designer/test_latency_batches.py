@@ -99,32 +99,6 @@ def quiet(page, for_s: float = 1.0) -> list[list[dict]]:
         )
 
 
-def test_add_group_s_scene_comes_in_one_batch_per_connection_not_node_by_node(make_designer, browser):
-    """The page applies each batch that touches the scene at its next 3D frame: a stage whose nodes
-    leave as they are made (one batch every few ms) shows an Add group over several frames."""
-    designer, page, view = _mass_game(make_designer, browser)
-    groups = len(designer.session.document.doc["groups"])
-    new_curve = f"/paths/{groups}/curve"
-    seen: set[str] = set()
-
-    def done(m: dict) -> bool:  # the shared stage's new path, and this person's robots
-        if m["type"] == "LineSegmentsMessage" and m.get("name") == new_curve:
-            seen.add("stage")
-        if m["type"] == "BatchedMeshesMessage" and m.get("name") == "/robots":
-            seen.add("robots")
-        return seen == {"stage", "robots"}
-
-    page.click(view.groups.add_button)
-    got = frames(page, done)
-    scene = [frame for frame in got if any(not gui_only(m) for m in frame)]
-    count = sum(1 for frame in scene for m in frame if not gui_only(m))
-    most = 2 + count // 128  # one batch from each buffer (the shared stage's, the person's); viser cuts at 128
-    assert len(scene) <= most, (
-        f"Add group's {count} scene messages came in {len(scene)} batches (at most {most}): "
-        f"{[len(frame) for frame in scene]}"
-    )
-
-
 def test_add_group_builds_only_the_mix_up_plot_again_and_not_in_the_fields_batch(make_designer, browser):
     """A new plot is slow for the page to build: the fields' batch (applied at once) has none, and of the
     three plots only the mix-up one (a series per group) is made again."""
@@ -177,18 +151,3 @@ def test_a_waypoint_edit_writes_over_the_flag_buttons_instead_of_removing_and_ad
     removed = [m for frame in got for m in frame if m["type"] == "GuiRemoveMessage" and m["uuid"] in buttons]
     added = [m for frame in got for m in frame if m["type"] == "GuiButtonMessage"]
     assert not removed and not added, f"{len(removed)} flag buttons removed, {len(added)} buttons added"
-
-
-def test_the_scene_s_hold_never_traps_fields_that_have_not_left(make_designer, browser):
-    """The scene's part of a refresh holds a person's messages (``atomic``) to send them in one batch;
-    fields of the same refresh still queued then (the connection slow to take them: a busy server) would
-    be held with it, for the page's next 3D frame. So the hold opens only once they have left."""
-    designer = make_designer(live=True)
-    page = browser(designer, drain=True)
-    (view,) = views_of(designer, 1)
-    time.sleep(1.0)
-    assert not isinstance(view.held(), contextlib.nullcontext), "nothing queued: the scene's part is held"
-    with view.client.atomic():  # the connection takes nothing meanwhile
-        view.path.title.content = "a field's new value"
-        assert isinstance(view.held(), contextlib.nullcontext), "a field still queued was held with the scene"
-    page.close()
