@@ -169,3 +169,28 @@ def wait_for(predicate, timeout: float = 60.0, interval: float = 0.25):
 def need_chromium() -> None:
     if not Path(CHROMIUM).exists():
         pytest.skip(f"{CHROMIUM} is not installed (apt-get install chromium; .ci/run does)")
+
+
+def frame_messages(frame: bytes) -> list[dict]:
+    """The messages of one frame a viser server sent: zstd, then msgpack, after a 16-byte header."""
+    import msgspec
+    import zstandard
+
+    return msgspec.msgpack.decode(zstandard.ZstdDecompressor().decompressobj().decompress(frame[16:]))["messages"]
+
+
+def protocol_frames(page, until, timeout: float = 20.0) -> list[list[dict]]:
+    """The frames a viser server sent a protocol-level page (each the list of messages of one batch,
+    ``frame_messages``), up to the first that holds a message for which ``until(message)``
+    is true. ``page`` is a websocket with ``recv(timeout=...)``."""
+    got: list[list[dict]] = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            frame = page.recv(timeout=0.2)
+        except TimeoutError:
+            continue
+        got.append(frame_messages(frame))
+        if any(until(m) for m in got[-1]):
+            return got
+    raise AssertionError(f"no such message in {len(got)} frames: {sorted({m['type'] for b in got for m in b})}")

@@ -22,10 +22,10 @@ from pathlib import Path
 import msgspec
 import pytest
 import viser
-import zstandard
 from websockets.sync.client import connect
 
 from app import viser_compat
+from tests.app.browser import frame_messages
 
 ROOT = Path(__file__).resolve().parents[2]
 SCANNED = ("app", "tests", "bench", "dev")
@@ -236,9 +236,7 @@ class Page:
                 frame = self.ws.recv(timeout=0.2)
             except TimeoutError:
                 continue
-            got.append(
-                msgspec.msgpack.decode(zstandard.ZstdDecompressor().decompressobj().decompress(frame[16:]))["messages"]
-            )
+            got.append(frame_messages(frame))
             if any(wanted(m) for m in got[-1]):
                 return got
         raise AssertionError("the server sent no such message")

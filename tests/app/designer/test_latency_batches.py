@@ -12,10 +12,8 @@ from __future__ import annotations
 import contextlib
 import time
 
-import msgspec
-import zstandard
-
 from app import viser_compat
+from tests.app.browser import frame_messages, protocol_frames
 from tests.app.designer.test_concurrency import views_of
 
 GUI_ONLY = {
@@ -30,21 +28,7 @@ def gui_only(message: dict) -> bool:
     return kind in GUI_ONLY or (kind.startswith("Gui") and kind != "Gui3DMessage")
 
 
-def frames(page, until, timeout: float = 20.0) -> list[list[dict]]:
-    """The server's frames (each the list of messages of one batch), up to the first that holds a
-    message for which ``until(message)`` is true."""
-    got: list[list[dict]] = []
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        try:
-            frame = page.recv(timeout=0.2)
-        except TimeoutError:
-            continue
-        body = msgspec.msgpack.decode(zstandard.ZstdDecompressor().decompressobj().decompress(frame[16:]))
-        got.append(body["messages"])
-        if any(until(m) for m in body["messages"]):
-            return got
-    raise AssertionError(f"no such message in {len(got)} frames")
+frames = protocol_frames
 
 
 def test_a_select_shows_the_group_s_fields_in_a_batch_without_scene_nodes(make_designer, browser):
@@ -94,9 +78,7 @@ def quiet(page, for_s: float = 1.0) -> list[list[dict]]:
             frame = page.recv(timeout=for_s)
         except TimeoutError:
             return got
-        got.append(
-            msgspec.msgpack.decode(zstandard.ZstdDecompressor().decompressobj().decompress(frame[16:]))["messages"]
-        )
+        got.append(frame_messages(frame))
 
 
 def test_add_group_builds_only_the_mix_up_plot_again_and_not_in_the_fields_batch(make_designer, browser):

@@ -3,26 +3,12 @@ software WebGL paid (bench/ui_latency.py), but an ambient light and the default 
 
 from __future__ import annotations
 
-import time
-
-import msgspec
-import zstandard
+from tests.app.browser import protocol_frames
 
 
 def _messages(page, wanted, timeout: float = 20.0) -> list[dict]:
     """Every message the server sent ``page`` up to the first batch holding one with ``wanted(message)``."""
-    got: list[dict] = []
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        try:
-            frame = page.recv(timeout=0.2)
-        except TimeoutError:
-            continue
-        batch = msgspec.msgpack.decode(zstandard.ZstdDecompressor().decompressobj().decompress(frame[16:]))
-        got.extend(batch["messages"])
-        if any(wanted(m) for m in batch["messages"]):
-            return got
-    raise AssertionError(f"no such message among {sorted({m['type'] for m in got})}")
+    return [m for batch in protocol_frames(page, wanted, timeout) for m in batch]
 
 
 def test_a_page_gets_no_environment_map_but_an_ambient_light_and_shadowless_default_lights(make_designer, browser):
