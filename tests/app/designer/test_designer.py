@@ -290,6 +290,19 @@ def _failing_crossing() -> dict:
             "groups": [grp("red", [-4.0, 0.0], [4.0, 0.0]), grp("blue", [0.0, -4.0], [0.0, 4.0])]}  # fmt: skip
 
 
+def stagger_fixes_found(designer):
+    """The Repair tab after a stagger-only Find a fix on ``_failing_crossing`` (two fixes kept), drawn: the
+    set-up of the tests of what the tab shows once it has fixes. Returns the panel."""
+    designer.session.load_document(_failing_crossing())
+    designer.render_now()
+    panel = designer.repair
+    panel.search_options = {"levers": ("stagger",), "stagger_grid": (5.0, 20.0), "keep": 2}
+    panel.find.value = True
+    assert panel.wait(150) and panel.report is not None and panel.report.fixes, panel.status.content
+    designer.render_now()
+    return panel
+
+
 def test_repair_panel_finds_a_fix_in_the_background_and_applies_it_as_one_undoable_edit(designer):
     session = designer.session
     session.load_document(_failing_crossing())

@@ -13,7 +13,7 @@ import core
 from app.designer.document import Document
 from app.designer.panels.flags import EARLY_STOP
 from core.files import scenario_file
-from tests.app.designer.test_designer import _failing_crossing
+from tests.app.designer.test_designer import _failing_crossing, stagger_fixes_found
 from tests.core.studies import crossing_programs as programs
 
 DOCS = Path(__file__).resolve().parents[3] / "docs"
@@ -145,14 +145,7 @@ def test_after_new_program_the_greyed_group_fields_are_empty(designer):
 
 def test_preview_fix_says_on_the_stage_what_the_fix_changes(designer):
     """A hold at the start draws its ghost line over the path on stage: "Preview fix" showed nothing visible."""
-    session = designer.session
-    session.load_document(_failing_crossing())
-    designer.render_now()
-    panel = designer.repair
-    panel.search_options = {"levers": ("stagger",), "stagger_grid": (5.0, 20.0), "keep": 2}
-    panel.find.value = True
-    assert panel.wait(150) and panel.report is not None and panel.report.fixes, panel.status.content
-    designer.render_now()
+    panel = stagger_fixes_found(designer)
     panel.preview_toggle.value = True
     designer.render_now()
     texts = [getattr(n, "text", "") for n in panel.preview_nodes]

@@ -13,7 +13,7 @@ from pathlib import Path
 from app.designer.panels import passthrough as passthrough_panel
 from app.designer.panels.flags import ADVICE, advice
 from core.files import scenario_file
-from tests.app.designer.test_designer import _failing_crossing
+from tests.app.designer.test_designer import stagger_fixes_found
 from tests.core.studies import crossing_programs as programs
 
 DOCS = Path(__file__).resolve().parents[3] / "docs"
@@ -109,13 +109,7 @@ def test_a_pass_through_plan_goes_stale_with_the_next_edit(designer):
 
 def test_the_repair_tabs_applied_line_and_old_report_go_with_the_next_edit(designer):
     session = designer.session
-    session.load_document(_failing_crossing())
-    designer.render_now()
-    panel = designer.repair
-    panel.search_options = {"levers": ("stagger",), "stagger_grid": (5.0, 20.0), "keep": 2}
-    panel.find.value = True
-    assert panel.wait(150) and panel.report is not None and panel.report.fixes, panel.status.content
-    designer.render_now()
+    panel = stagger_fixes_found(designer)
     assert "verified fix" in panel.status.content
     session.edit("set_param", "safe_radius", 0.4)  # the fixes were for the program before
     designer.render_now()

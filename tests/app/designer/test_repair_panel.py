@@ -8,7 +8,7 @@ import json
 
 from app.designer.panels.repair import NO_FIX, intro_text
 from core.studies import repair
-from tests.app.designer.test_designer import _failing_crossing
+from tests.app.designer.test_designer import _failing_crossing, stagger_fixes_found
 
 
 def test_the_repair_tab_names_every_lever_the_search_has_and_no_other():
@@ -20,13 +20,7 @@ def test_the_repair_tab_names_every_lever_the_search_has_and_no_other():
 
 def test_an_applied_fix_clears_the_old_fix_list(designer):
     session = designer.session
-    session.load_document(_failing_crossing())
-    designer.render_now()
-    panel = designer.repair
-    panel.search_options = {"levers": ("stagger",), "stagger_grid": (5.0, 20.0), "keep": 2}
-    panel.find.value = True
-    assert panel.wait(150)
-    assert panel.report is not None and len(panel.report.fixes) >= 1, panel.status.content
+    panel = stagger_fixes_found(designer)
     panel.choice.value = panel.choice.options[0]
     panel.apply.value = True
     assert session.document.scenario.duration > 250.0  # applied
