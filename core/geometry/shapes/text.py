@@ -213,6 +213,8 @@ def _exactly(
     if found.max() < count:  # the other phases at the best rung, before giving up
         best = int(np.argmax(found))
         dense = max((sampled(ladder[best], phase) for phase in _phases()), key=len)
+        if len(dense) < count:  # the sampling of a count-less text (every ARC_STEP x spacing, its best phase)
+            dense = max((sampled(ARC_STEP * spacing, phase) for phase in _phases()), key=len)
         if len(dense) < count:
             return None, len(dense)
         return trimmed(dense, count), len(dense)

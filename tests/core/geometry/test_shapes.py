@@ -107,6 +107,17 @@ def test_text_with_a_count_has_exactly_that_many_points(text, count):
     assert height >= 0.98 * shapes.MIN_HEIGHT_SPACINGS * SPACING
 
 
+@pytest.mark.parametrize("text", ["B", "HI", "OK", "X", "massgame"])
+@pytest.mark.parametrize("spacing", [0.5, 0.9, 1.0])
+def test_the_count_a_text_needs_to_read_is_a_count_it_can_be_made_with(text, spacing):
+    """The designer offers "Use N robots" with N = robots_to_read: a text picture of N robots must then be made
+    (a 'B' at 1 m needed 35 and was refused: "room for 34 points")."""
+    needed = shapes.robots_to_read(text, spacing=spacing)
+    points = shapes.text_points(text, spacing=spacing, count=needed)
+    assert points.shape == (needed, 2)
+    assert brute_min(points) > spacing
+
+
 def test_text_with_count_and_height_is_that_tall():
     points = shapes.text_points("E", spacing=SPACING, count=30, height=4.0)  # E: flat top and bottom
     assert points.shape == (30, 2) and brute_min(points) > SPACING
