@@ -63,6 +63,7 @@ class Inbox:
         self._timer: threading.Timer | None = None  # the refresh once the person paused typing
         self._typed: set[Hashable] = set()  # the inputs typed key by key (their refusals are held)
         self._applying: Hashable | None = None  # the input whose entry the inbox's thread is applying
+        self._applied: tuple[Hashable | None, float] = (None, 0.0)  # the input applied last, and when it ended
         self._held: tuple[Hashable, Callable[[], None], threading.Timer] | None = None  # a refusal not said yet
         self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
         self._thread.start()
@@ -108,6 +109,15 @@ class Inbox:
             self._held = (key, say, timer)
             timer.start()
             return True
+
+    def typing_on(self) -> bool:
+        """Whether the entry being applied (on the inbox's thread) goes on typing into the input applied last:
+        a typed input, the same as the entry before it, which ended less than TYPING_S ago (typing "rouge"
+        over "red" applies "r", "ro", ...: one edit to undo, ``Session.submit``'s ``coalesce``)."""
+        with self._cond:
+            key, (last, ended) = self._applying, self._applied
+            return (threading.current_thread() is self._thread and key in self._typed and key == last
+                    and time.monotonic() - ended < TYPING_S)  # fmt: skip
 
     def _say_held(self, timer: threading.Timer) -> None:
         with self._cond:
@@ -181,6 +191,7 @@ class Inbox:
                         del self._busy[key]
                     self._running = False
                     self._applying = None
+                    self._applied = (key, time.monotonic())
                     skipped, self._skipped = self._skipped, False
                     self._cond.notify_all()
             if skipped:

@@ -53,6 +53,7 @@ class Entry:
     kind: str  # "edit", "undo" or "redo"
     before: Document
     after: Document
+    since: int | None = None  # the first revision of the key presses this edit ends (``before`` is from then)
 
 
 @dataclasses.dataclass
@@ -249,7 +250,8 @@ class Session:
 
     # -- commands --------------------------------------------------------------------------------
 
-    def submit(self, command: Command, *, client: int | None = LOCAL, base: int | None = None) -> Any:
+    def submit(self, command: Command, *, client: int | None = LOCAL, base: int | None = None,
+               coalesce: bool = False) -> Any:  # fmt: skip
         """Apply one command as ``client``'s edit.
 
         Args:
@@ -257,6 +259,9 @@ class Session:
             client: who asks (their undo stack gets it).
             base: the revision the asker saw; the command is refused if another person changed its
                 group since then (None: no such check).
+            coalesce: the next key press of a value being typed: when the entry before is this person's
+                edit of the same thing (op, group and all but the value), the two are one edit to undo
+                (its ``before`` the first's); typing "rouge" over "red" is one Undo, not five.
 
         Raises:
             EditRefused: the command is invalid, its group is gone, or it was made against a stale
@@ -268,10 +273,27 @@ class Session:
             result = self._accept(command, client, "edit")
             state = self.client(client)
             state.redo.clear()
+            if coalesce:
+                self._coalesce(state)
         self._after_accept()
         return result
 
-    def edit(self, op: str, *args: Any, client: int | None = LOCAL, base: int | None = None, **kwargs: Any) -> Any:
+    def _coalesce(self, state: ClientState) -> None:
+        """Make the newest entry and this person's entry just before it one edit to undo, when both edit the
+        same thing (same op, group, scope and arguments but the last, the value)."""
+        if len(self.history) < 2 or len(state.undo) < 2:
+            return
+        prev, last = self.history[-2], self.history[-1]
+        if not (prev.revision == last.revision - 1 == state.undo[-2] and state.undo[-1] == last.revision
+                and prev.kind == "edit" and prev.client == last.client and prev.scope == last.scope
+                and prev.command.op == last.command.op and prev.command.group == last.command.group
+                and prev.command.args[:-1] == last.command.args[:-1]):  # fmt: skip
+            return
+        self.history[-1] = dataclasses.replace(last, before=prev.before, since=prev.since or prev.revision)
+        del state.undo[-2]
+
+    def edit(self, op: str, *args: Any, client: int | None = LOCAL, base: int | None = None, coalesce: bool = False,
+             **kwargs: Any) -> Any:  # fmt: skip
         """Shorthand: ``edit("move_waypoint", group_id, w, at)``; ``edit("set_param", name, value)``."""
         if op in GROUP_OPS:
             if not args:
@@ -279,7 +301,7 @@ class Session:
             command = Command.make(op, args[0], *args[1:], **kwargs)
         else:
             command = Command.make(op, None, *args, **kwargs)
-        return self.submit(command, client=client, base=base)
+        return self.submit(command, client=client, base=base, coalesce=coalesce)
 
     def _check_fresh(self, command: Command, client: int | None, base: int) -> None:
         if command.group is None:
@@ -349,6 +371,8 @@ class Session:
             self._no_later_by_others(entry, client, "undo")
             self._accept(entry.before.restore_command(entry.scope), client, "undo")
             self._cancelled |= {entry.revision, self.revision}  # the pair no longer weighs on others
+            if entry.since is not None:  # and the key presses it ended
+                self._cancelled |= set(range(entry.since, entry.revision))
             state.undo.pop()
             state.redo.append((self.revision, entry.after.restore_command(entry.scope)))
             what = self._words.get(entry.revision) or describe(entry.command, entry.before)  # a redo's: its edit's

@@ -145,6 +145,9 @@ class Panel:
         """Apply a session edit; a refusal becomes a notification for the client who asked."""
         if self.is_quiet:
             return False
+        inbox = self.inbox
+        if inbox is not None and inbox.typing_on():  # the next key press of a value typed: one edit to undo
+            kwargs["coalesce"] = True
         try:
             self.session.edit(method, *args, **kwargs)
         except EditRefused as err:

@@ -200,3 +200,34 @@ def test_the_time_sliders_labels_do_not_overlap_and_undo_says_what_it_undid_once
         assert "Undid: loaded 'Experiment" in said[2], said  # the redone load, not "restore"
         shown = page.locator(".mantine-Notification-root", has_text="loaded 'Experiment")
         assert shown.count() == 1, [shown.nth(i).inner_text() for i in range(shown.count())]
+
+
+def group_name(url: str) -> str:
+    return get_json(api_url(url, "/designer/state"))["scenario"]["groups"][0]["name"]
+
+
+def test_a_name_typed_key_by_key_is_one_edit_to_undo(tmp_path):
+    """viser's page sends a text field's value per key press: renaming group1 to "rouge" made five edits
+    ("r", "ro", ...), and taking the rename back took five Undos. The key presses of one value are one edit;
+    after a pause, the next value typed is an edit of its own."""
+    need_chromium()
+    with serving(one_group(tmp_path), data=tmp_path / "data") as (_, url), chromium() as browser:
+        page = open_designer(browser, url)
+        tab(page, "Groups")
+        name = box(page, "Name")
+        wait_for(lambda: name.input_value() == "group1", timeout=60)
+        name.click()
+        name.press("Control+a")
+        name.press_sequentially("rouge", delay=250)  # a person's typing: each key press an edit of its own
+        wait_for(lambda: group_name(url) == "rouge", timeout=60)
+        page.wait_for_timeout(4000)  # a pause: the next value is a new edit
+        name.click()
+        name.press("Control+a")
+        name.press_sequentially("red", delay=250)
+        wait_for(lambda: group_name(url) == "red", timeout=60)
+        page.get_by_role("button", name="Undo", exact=True).first.click()
+        wait_for(lambda: group_name(url) == "rouge", timeout=60)  # the second value, whole
+        page.get_by_role("button", name="Undo", exact=True).first.click()
+        wait_for(lambda: group_name(url) == "group1", timeout=60)  # the first, whole
+        page.get_by_role("button", name="Redo", exact=True).first.click()
+        wait_for(lambda: group_name(url) == "rouge", timeout=60)
