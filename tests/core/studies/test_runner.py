@@ -111,7 +111,17 @@ def test_a_worker_ignores_sigint_and_a_worker_that_dies_is_reported():
         assert runner.submit(divmod, 5, 5).result(timeout=30) == (1, 0)
 
 
-def test_a_ctrl_c_that_reaches_a_worker_still_starting_costs_no_task():
+@pytest.fixture
+def ctrl_c_not_ignored():
+    """SIGINT as a terminal's foreground job has it (Python's KeyboardInterrupt), for the workers this test
+    starts: a background job of a non-interactive shell (a CI script's ``cmd &``) ignores SIGINT, and a worker
+    born ignoring it is not the case tested (it cannot be killed by a Ctrl-C at all)."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
+def test_a_ctrl_c_that_reaches_a_worker_still_starting_costs_no_task(ctrl_c_not_ignored):
     # Right after submit the worker is still starting (spawn: a new interpreter), SIGINT not yet ignored:
     # the signal kills it, and its task goes to the next worker instead of failing (every try, before).
     for _ in range(3):
