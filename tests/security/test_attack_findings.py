@@ -232,7 +232,7 @@ def test_an_upload_declaring_more_than_the_limit_is_not_buffered(server):
         ws.send(msgspec.msgpack.encode(CAMERA))  # as a browser does first: its panels are built then
         button = upload_button_uuid(ws)
         before = server_rss_mb(proc.pid)
-        part, count = b"x" * (2 * 1024 * 1024), 120  # 240 MB sent: buffered, the server would grow by that
+        part, count = b"x" * (2 * 1024 * 1024), 180  # 360 MB sent: buffered, the server would grow by that
         for transfer, declared in ((uuid.uuid4().hex, 10**9), (uuid.uuid4().hex, 1024)):  # too large; parts too large
             start = {"type": "FileTransferStartUpload", "source_component_uuid": button, "transfer_uuid": transfer,
                      "filename": "big.json", "mime_type": "application/json", "part_count": count + 1,
@@ -245,5 +245,6 @@ def test_an_upload_declaring_more_than_the_limit_is_not_buffered(server):
         ws.ping().wait(30)
         time.sleep(2)  # viser has handled every part
         grown = server_rss_mb(proc.pid) - before
-        # transient decoding buffers the allocator keeps can add tens of MB, never the 240 MB sent
-        assert grown < 80, f"the server grew by {grown:.0f} MB while 240 MB of an upload over the limit came in"
+        # transient decoding buffers the allocator keeps can add up to ~120 MB (measured on da75d45 and after,
+        # 84-121 MB in 2 of 12 tries), never the 360 MB sent
+        assert grown < 160, f"the server grew by {grown:.0f} MB while 360 MB of an upload over the limit came in"
