@@ -41,6 +41,7 @@ from app.designer.keys import (  # noqa: F401 (EditRefused, KEY_OPS, SHAPE_KINDS
     file_form,
     working_form,
 )
+from app.designer.labels import in_words as by_label
 from app.designer.scene import PALETTE
 from core.errors import Problem, ScenarioError
 from core.files import scenario_file
@@ -56,9 +57,14 @@ _PLACE_PART = re.compile(r"(\w+)(?:\[(\d+)\])?")
 _PLACE_WORDS = {"waypoints": "waypoint", "shapes": "shape", "formation": "robot", "points": "point"}
 
 
-def in_words(problem: Problem, doc: dict[str, Any]) -> str:
-    """A problem with its place in the designer's words: ``groups[1].path.waypoints[1].t: times must increase``
-    as ``group 'blue', waypoint 1, time: times must increase`` (the numbers as the panels show them)."""
+def in_words(problem: Problem, doc: dict[str, Any], before: dict[str, Any] | None = None) -> str:
+    """A problem with its place in the designer's words: by the label of the field that shows it
+    (``app.designer.labels``: ``params.control_period: Input should be greater than 0`` as ``Ts, control period
+    (s) must be greater than 0``), else ``groups[1].path.waypoints[1].t: times must increase`` as ``group 'blue',
+    waypoint 1, time: times must increase`` (the numbers as the panels show them)."""
+    labelled = by_label(problem.place, problem.message, doc, before)
+    if labelled is not None:
+        return labelled
     words = []
     for part in problem.place.split("."):
         match = _PLACE_PART.fullmatch(part)
@@ -213,7 +219,7 @@ class Document:
         try:
             scenario = scenario_file.scenario_from_data(state.doc)
         except ScenarioError as err:
-            raise EditRefused("; ".join(in_words(p, state.doc) for p in err.problems)) from None
+            raise EditRefused("; ".join(in_words(p, state.doc, self.doc) for p in err.problems)) from None
         return Document(scenario_file.to_document(scenario), scenario, tuple(state.ids), state.next_id), result
 
     def edit(self, op: str, group: int | None = None, *args: Any, **kwargs: Any) -> tuple[Document, Any]:

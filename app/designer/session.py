@@ -21,6 +21,7 @@ from typing import Any
 from app import storage
 from app.designer.document import KEY_OPS, Command, Document, EditRefused, load_command
 from app.designer.history import Frame, FrameHistory
+from app.designer.labels import command_words
 from app.designer.player import Player
 from app.studies import default_pool
 from core.checks.static import Flag
@@ -189,7 +190,9 @@ class Session:
         self.load_revision = 0  # the revision of the last load (the cameras frame it)
         self.history: list[Entry] = []
         self._cancelled: set[int] = set()  # revisions of undone entries and of the undos that undid them
-        self._words: dict[int, str] = {}  # revision of an undo or redo -> the words of the edit it undid or redid
+        self._words: dict[int, str] = {}  # revision -> the words of the edit (given by its caller), or of the edit
+        # an undo or redo at that revision undid or redid
+        self._undone: dict[int, int] = {}  # revision of an undo -> the revision of the edit it undid
         self.clients: dict[int | None, ClientState] = {}
         self._departed: ClientState | None = None  # the last page that closed with something to undo or redo
         self.autosave_path = autosave_path
@@ -251,7 +254,7 @@ class Session:
     # -- commands --------------------------------------------------------------------------------
 
     def submit(self, command: Command, *, client: int | None = LOCAL, base: int | None = None,
-               coalesce: bool = False) -> Any:  # fmt: skip
+               coalesce: bool = False, words: str | None = None) -> Any:  # fmt: skip
         """Apply one command as ``client``'s edit.
 
         Args:
@@ -262,6 +265,8 @@ class Session:
             coalesce: the next key press of a value being typed: when the entry before is this person's
                 edit of the same thing (op, group and all but the value), the two are one edit to undo
                 (its ``before`` the first's); typing "rouge" over "red" is one Undo, not five.
+            words: what the person did, in the designer's words ("New program", "applied fix 2 (...)"),
+                for undo's and redo's notices (None: ``describe`` says it from the command).
 
         Raises:
             EditRefused: the command is invalid, its group is gone, or it was made against a stale
@@ -275,6 +280,8 @@ class Session:
             state.redo.clear()
             if coalesce:
                 self._coalesce(state)
+            if words:
+                self._words[self.revision] = words
         self._after_accept()
         return result
 
@@ -293,7 +300,7 @@ class Session:
         del state.undo[-2]
 
     def edit(self, op: str, *args: Any, client: int | None = LOCAL, base: int | None = None, coalesce: bool = False,
-             **kwargs: Any) -> Any:  # fmt: skip
+             words: str | None = None, **kwargs: Any) -> Any:  # fmt: skip
         """Shorthand: ``edit("move_waypoint", group_id, w, at)``; ``edit("set_param", name, value)``."""
         if op in GROUP_OPS:
             if not args:
@@ -301,7 +308,7 @@ class Session:
             command = Command.make(op, args[0], *args[1:], **kwargs)
         else:
             command = Command.make(op, None, *args, **kwargs)
-        return self.submit(command, client=client, base=base, coalesce=coalesce)
+        return self.submit(command, client=client, base=base, coalesce=coalesce, words=words)
 
     def _check_fresh(self, command: Command, client: int | None, base: int) -> None:
         if command.group is None:
@@ -377,7 +384,9 @@ class Session:
             state.redo.append((self.revision, entry.after.restore_command(entry.scope)))
             what = self._words.get(entry.revision) or describe(entry.command, entry.before)  # a redo's: its edit's
             self._words[self.revision] = what
+            self._undone[self.revision] = self._undone.get(entry.revision, entry.revision)
             del_old(self._words, self.history)
+            del_old(self._undone, self.history)
         self._after_accept()
         return what
 
@@ -400,6 +409,15 @@ class Session:
             del_old(self._words, self.history)
         self._after_accept()
         return what
+
+    def replaced_since(self, revision: int) -> bool:
+        """Whether the program was replaced after ``revision``: a load (New program, an applied fix), the undo
+        or redo of one, or an undo of an edit made at or before ``revision`` (an undo past it)."""
+        with self.lock:
+            return any(
+                e.revision > revision and ("all" in e.scope or self._undone.get(e.revision, revision + 1) <= revision)
+                for e in self.history
+            )
 
     def _undoable(self, state: ClientState) -> Entry | None:
         while state.undo:
@@ -431,25 +449,26 @@ class Session:
 
     # -- loading -------------------------------------------------------------------------------
 
-    def load_document(self, doc: dict[str, Any], *, client: int | None = LOCAL) -> None:
-        """Replace the scenario (a preset, an upload, a saved file); refused if invalid."""
-        self.submit(load_command(doc), client=client)
+    def load_document(self, doc: dict[str, Any], *, client: int | None = LOCAL, words: str | None = None) -> None:
+        """Replace the scenario (a preset, an upload, a saved file); refused if invalid. ``words``: what the
+        person did (undo's notice; default "loaded 'NAME'")."""
+        self.submit(load_command(doc), client=client, words=words)
 
     def new_program(self, *, client: int | None = LOCAL) -> None:
         """An empty stage (undoable like any edit)."""
         from app.designer.document import empty_document
 
-        self.load_document(empty_document(), client=client)
+        self.load_document(empty_document(), client=client, words="New program")
 
     def load_text(self, text: str | bytes, source: str, *, client: int | None = LOCAL) -> None:
         """Load scenario text (an upload); raises ScenarioError with the places, changes nothing."""
         scenario = scenario_file.parse_scenario(text, source)
         self.load_document(scenario_file.to_document(scenario), client=client)
 
-    def load_file(self, path: Path, *, client: int | None = LOCAL) -> None:
+    def load_file(self, path: Path, *, client: int | None = LOCAL, words: str | None = None) -> None:
         """Load a scenario file (a saved one) through the bounded loader; raises ScenarioError or
         OSError, changes nothing then."""
-        self.load_document(scenario_file.to_document(scenario_file.load_scenario(path)), client=client)
+        self.load_document(scenario_file.to_document(scenario_file.load_scenario(path)), client=client, words=words)
 
     # -- the run ---------------------------------------------------------------------------------
 
@@ -547,7 +566,8 @@ def del_old(words: dict[int, str], history: list) -> None:
 
 
 def describe(command: Command, before: Document) -> str:
-    """A few words for a command ("move waypoint of red", "loaded 'simulation1'"), for undo's messages."""
+    """A few words for a command in the designer's words ("moved a waypoint of red", "control period 0.1 ->
+    0.05 s", "loaded 'simulation1'"), for undo's messages."""
     if command.op == "load":
         try:
             name = json.loads(command.args[0]).get("name")
@@ -556,9 +576,7 @@ def describe(command: Command, before: Document) -> str:
         return f"loaded {name!r}" if name else "loaded a program"
     if command.op == "restore":
         return "put back the program as it was"
-    words = command.op.replace("_", " ")
-    name = _group_name(before, command.group)
-    return f"{words} of {name}" if name else words
+    return command_words(command, before, _group_name(before, command.group))
 
 
 __all__ = ["CLICK_MODES", "ClientState", "EditRefused", "Session", "Snapshot"]

@@ -168,14 +168,17 @@ class Person:
     def new_program(self) -> None:
         self.shared.new_program(client=self.client_id)
 
-    def load_document(self, doc: dict) -> None:
-        self.shared.load_document(doc, client=self.client_id)
+    def load_document(self, doc: dict, words: str | None = None) -> None:
+        self.shared.load_document(doc, client=self.client_id, words=words)
+
+    def replaced_since(self, revision: int) -> bool:
+        return self.shared.replaced_since(revision)
 
     def load_text(self, text: str | bytes, source: str) -> None:
         self.shared.load_text(text, source, client=self.client_id)
 
-    def load_file(self, path: Path) -> None:
-        self.shared.load_file(path, client=self.client_id)
+    def load_file(self, path: Path, words: str | None = None) -> None:
+        self.shared.load_file(path, client=self.client_id, words=words)
 
     def frame_all(self, group: bool = False) -> None:
         """Frame the whole program (``group``: only the selected group's robots, as they stand on view)."""

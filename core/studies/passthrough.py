@@ -130,22 +130,54 @@ class Inserted:
 
 @dataclasses.dataclass(frozen=True)
 class Shortfall:
-    """A morph that does not fit between a group's keys: needed and available seconds."""
+    """A morph that does not fit between a group's keys: needed and available seconds.
+
+    Attributes:
+        group: the group's name.
+        what: the morph, in words.
+        needed: s: how long the morph takes.
+        available: s: from ``start`` to ``end`` (negative when ``end`` comes before ``start``).
+        start: s: the earliest the morph can start (the picture it leaves is due then).
+        end: s: the latest it can end.
+        end_why: why it must end by ``end``, in words.
+        start_why: why it cannot start before ``start``, in words.
+        hint: what would make room, in words (the paper's names: the designer adds its fields' labels).
+        sensing: True when ``end`` is set by the pair coming within R_sense (the groups start or meet too close).
+    """
 
     group: str
     what: str
     needed: float
     available: float
+    start: float = math.nan
+    end: float = math.nan
+    end_why: str = ""
+    start_why: str = ""
+    hint: str = ""
+    sensing: bool = False
 
     @property
     def short_by(self) -> float:
         return self.needed - self.available
 
     def sentence(self) -> str:
-        return (
-            f"{self.group}: {self.what} needs {self.needed:.1f} s but has {max(self.available, 0.0):.1f} s: "
-            f"short by {self.short_by:.1f} s"
-        )
+        """Its numbers add up as written: short by = needed - available; with no time at all, the sentence says
+        when the morph could start and by when it must end, and the sum."""
+        if math.isnan(self.start):
+            has = f"has {max(self.available, 0.0):.1f} s"
+        elif self.available > 0.0:
+            has = f"has {self.available:.1f} s (t = {self.start:.1f}-{self.end:.1f} s; {self.end_why})"
+        else:
+            has = (
+                f"has none: it can start at t = {self.start:.1f} s ({self.start_why}) and must end by "
+                f"t = {self.end:.1f} s ({self.end_why})"
+            )
+        short = f"short by {self.short_by:.1f} s"
+        if self.available < 0.0:
+            has += f", {-self.available:.1f} s before it can start"
+            short += f" ({self.needed:.1f} s + {-self.available:.1f} s)"
+        hint = f". To make room: {self.hint}" if self.hint else ""
+        return f"{self.group}: {self.what} needs {self.needed:.1f} s but {has}: {short}{hint}"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -325,9 +357,18 @@ def _plan_meeting(scenario: Scenario, prediction, meeting, opts: Options, *, del
         d_in = _morph_time(pictures[i], blocks[i], opts, scenario)
         available = t_lanes - here.time
         if available < d_in:
+            t_sense = float(prediction.t[k_in])
+            more = d_in - available
             out.shortfalls.append(Shortfall(
-                names[i], f"the morph from its picture {j[i]} (due at t = {here.time:g} s) into lanes before it meets "
-                f"{names[1 - i]} (within R_sense at t = {prediction.t[k_in]:.1f} s)", d_in, available))  # fmt: skip
+                names[i], f"the morph from its picture {j[i]} into lanes", d_in, available, start=here.time,
+                end=t_lanes, sensing=True, start_why=f"its picture {j[i]} is due then",
+                end_why=f"{opts.margin:g} s before {names[0]} and {names[1]} come within R_sense = "
+                f"{p.sense_radius:g} m of each other, at t = {t_sense:.1f} s",
+                hint=f"{names[0]} and {names[1]} sense each other from R_sense = {p.sense_radius:g} m: "
+                + (f"they start closer than that, so start them farther apart than {p.sense_radius:g} m"
+                   if t_sense <= here.time + ts else "make them meet later")
+                + f", or give the crossing {more:.1f} s more before they come that close",
+            ))  # fmt: skip
             continue
         # The lanes are reached as late as the meeting allows: the picture before them stands as long as it can.
         lanes_key = _points_key(blocks[i], t_lanes, d_in, transit=True)
@@ -341,8 +382,12 @@ def _plan_meeting(scenario: Scenario, prediction, meeting, opts: Options, *, del
             morph = min(max(d_back, nxt.morph), room)
             if morph < d_back:
                 out.shortfalls.append(Shortfall(
-                    names[i], f"the morph from the lanes back into its picture {j[i] + 1} (due at t = {nxt.time:g} s) "
-                    f"after it is clear of {names[1 - i]} (at t = {t_back:.1f} s)", d_back, room))  # fmt: skip
+                    names[i], f"the morph from the lanes back into its picture {j[i] + 1}", d_back, room,
+                    start=t_back, end=nxt.time, end_why=f"its picture {j[i] + 1} is due then",
+                    start_why=f"{opts.margin:g} s after it is clear of {names[1 - i]}",
+                    hint=f"it starts {opts.margin:g} s after the pair is clear (t = {t_clear:.1f} s), so "
+                    f"make picture {j[i] + 1} due {d_back - room:.1f} s later",
+                ))  # fmt: skip
                 continue
             if morph != nxt.morph:
                 out.retimed.append((names[i], j[i] + 2, float(nxt.morph), float(morph)))
@@ -353,9 +398,12 @@ def _plan_meeting(scenario: Scenario, prediction, meeting, opts: Options, *, del
             t_return = t_back + d_back
             if t_return > scenario.duration:
                 out.shortfalls.append(Shortfall(
-                    names[i], f"the morph from the lanes back into its picture {j[i]} after it is clear of "
-                    f"{names[1 - i]} (at t = {t_back:.1f} s) before the run ends at t = {scenario.duration:g} s",
-                    d_back, scenario.duration - t_back))  # fmt: skip
+                    names[i], f"the morph from the lanes back into its picture {j[i]}", d_back,
+                    scenario.duration - t_back, start=t_back, end=scenario.duration, end_why="the run ends then",
+                    start_why=f"{opts.margin:g} s after it is clear of {names[1 - i]}",
+                    hint=f"it starts once the pair is clear ({opts.margin:g} s after t = {t_clear:.1f} s): make the "
+                    f"run {d_back - (scenario.duration - t_back):.1f} s longer",
+                ))  # fmt: skip
                 continue
             # A picture again, unless the path's lag keeps the group from standing there at its time.
             k_ret = min(int(round(t_return / ts)), prediction.reference.shape[1] - 1)

@@ -19,7 +19,7 @@ MAX_BUTTONS = 40
 EXPLAIN = {
     "A1": "conditions (6)/(7) fail at t = 0",
     "A2": "initial values not finite or bounded",
-    "A3": "robots interact while their path moves",
+    "A3": "robots inside R_safe (of any group) or in another group's velocity cone while their path moves",
     "A4": "same-group robots within R_safe in the formation (at a shape, or along a morph)",
     "A5": "same-group robots inside R_safe",
     "A6": "the crossing is not finished by the end",
@@ -41,8 +41,8 @@ ADVICE = {
     "A1": "The program breaks (6) or (7) at its start, so the run cannot start: move the robots or the groups apart.",
     "A2": "A start position or velocity is not a finite number: check the scenario file's numbers.",
     "A3": (
-        "Robots of two groups meet while a path still moves them, outside the paper's proof: hold the paths "
-        "still while the groups meet, or plan a pass-through (Repair tab)."
+        "Robots of two groups meet (inside R_safe or the velocity cone) while a path still moves them, outside the "
+        "paper's proof: hold the paths still while the groups meet, or plan a pass-through (Repair tab)."
     ),
     "A4": (
         "Two robots of one group are within R_safe in its formation: widen the spacing or lower R_safe "
@@ -89,6 +89,35 @@ ADVICE = {
 }
 """What each flag means in plain words, what broke and what to do (the Flags panel shows it under the list;
 docs/checks.md says the same words)."""
+
+
+A3_OWN = (
+    "Robots of {groups} are inside R_safe = {safe:g} m of robots of their own group (none inside R_safe or the "
+    "velocity cone of another group's) while their path moves them, outside the paper's proof (A3 counts every "
+    "robot within R_safe): widen the spacing of the picture to over R_safe, or lower R_safe (Parameters tab)."
+)
+"""A3's line when each A3 flag lists robots of one group only: the other groups' robots were never near them
+(a pair of two groups would list a robot of each), the pairs were within the group (docs/checks.md)."""
+
+
+def group_of_robot(robot_id: str) -> str:
+    """'group1' of the robot id 'group1/3'."""
+    return robot_id.rsplit("/", 1)[0]
+
+
+def a3_advice(flags: list[Flag], safe_radius: float) -> str:
+    """A3's line for the A3 flags listed: own-group robots inside R_safe (``A3_OWN``), robots of two groups
+    meeting (``ADVICE["A3"]``), or both lines when the flags are of both kinds."""
+    own = sorted({group_of_robot(f.robots[0]) for f in flags
+                  if f.robots and len({group_of_robot(r) for r in f.robots}) == 1})  # fmt: skip
+    met = [f for f in flags if len({group_of_robot(r) for r in f.robots}) > 1]
+    lines = []
+    if own:
+        names = ", ".join(own[:-1]) + (" and " if len(own) > 1 else "") + own[-1]
+        lines.append(A3_OWN.format(groups=names, safe=safe_radius))
+    if met or not own:
+        lines.append(ADVICE["A3"])
+    return " ".join(lines)
 
 
 AFTER_STOP = ("A6", "(8)", "picture")
@@ -182,7 +211,10 @@ class FlagsPanel(Panel):
         # what each flag listed means, in words, where the flags are listed (the buttons' hints give the numbers)
         duration = snap.document.scenario.duration
         stopped_at = (snap.computed, duration) if snap.status == "stopped" and snap.computed < duration else None
-        lines = "".join(f"\n- **{md_escape(k)}**: {md_escape(advice(k, stopped_at))}" for k in counts if advice(k))
+        safe = snap.document.scenario.params.safe_radius
+        said = {k: a3_advice([f for f in flags if f.check == "A3"], safe) if k == "A3" else advice(k, stopped_at)
+                for k in counts}  # fmt: skip
+        lines = "".join(f"\n- **{md_escape(k)}**: {md_escape(said[k])}" for k in counts if said[k])
         total = ", ".join(f"{md_escape(k)}: {v}" for k, v in counts.items())
         self.summary.content = f"**{total}**\n{lines}" if flags else "No flags."
         self._list(flags[:MAX_BUTTONS])

@@ -3,21 +3,8 @@ integration mode; and view options."""
 
 from __future__ import annotations
 
+from app.designer.labels import PARAMS, SETTINGS
 from app.designer.panels.base import Panel
-
-PARAMS = (
-    ("robot_radius", "r, robot radius (m)", 0.01),
-    ("safe_radius", "R_safe (m)", 0.01),
-    ("sense_radius", "R_sense (m)", 0.1),
-    ("epsilon", "eps, mix-up bound (m)", 0.01),
-    ("c1z", "c1z, formation position", 0.001),
-    ("c1v", "c1v, formation velocity", 0.01),
-    ("c2z", "c2z, collision position", 1e-7),
-    ("c2v", "c2v, collision velocity", 1e-5),
-    ("c3z", "c3z, tracking position", 0.0005),
-    ("c3v", "c3v, tracking velocity", 0.01),
-    ("control_period", "Ts, control period (s)", 0.01),
-)
 
 
 class ParamsPanel(Panel):
@@ -31,11 +18,14 @@ class ParamsPanel(Panel):
             self.on_input(handle, lambda client, value, shown, key=key: self.edit(
                 client, "set_param", key, float(value), base=shown))  # fmt: skip
             self.numbers[key] = handle
-        self.duration = gui.add_number("Duration (s)", doc["duration"], min=0.1, step=1.0)
-        self.settle = gui.add_number("Settle time for A6 (s)", doc["settle_time"], min=0.0, step=1.0)
-        self.method = gui.add_dropdown("Integration", ("zoh", "rk4"), initial_value=doc["integration"]["method"],
+        self.duration = gui.add_number(SETTINGS["duration"], doc["duration"], min=0.1, step=1.0)
+        self.settle = gui.add_number(SETTINGS["settle_time"], doc["settle_time"], min=0.0, step=1.0)
+        self.method = gui.add_dropdown(SETTINGS["integration.method"], ("zoh", "rk4"),
+            initial_value=doc["integration"]["method"],
             hint="zoh: input held over each period (a real 10 Hz robot); rk4: fine mode, sub-steps of Ts")  # fmt: skip
-        self.substeps = gui.add_number("RK4 sub-steps", doc["integration"]["substeps"], min=1, max=1000, step=1)
+        self.substeps = gui.add_number(
+            SETTINGS["integration.substeps"], doc["integration"]["substeps"], min=1, max=1000, step=1
+        )
         for handle, name, convert in ((self.duration, "duration", float), (self.settle, "settle_time", float),
                                       (self.method, "integration.method", str),
                                       (self.substeps, "integration.substeps", int)):  # fmt: skip

@@ -4,7 +4,8 @@ formations previewed as ghosts on this person's stage with their key times, and 
 
 The ghosts are each inserted key's robots at their places zbar^d(t_k) + P_k[j] (the planned program's own
 desired path and shape), with a label "<group> lanes t = 20.6 s". The plan is for the program it was made for:
-after another edit the preview goes and Apply refuses (plan again). Only the render thread draws
+after another edit the preview goes and Apply refuses (plan again); its report stays, marked as for the program
+before, until a load, New program or an undo past the plan clears it. Only the render thread draws
 (``draw_preview``, from ``View.refresh``)."""
 
 from __future__ import annotations
@@ -24,6 +25,26 @@ STALE = "*The program changed since this plan: press Plan pass-through to plan a
 """What the plan's status says once an edit came after it (its report stays below, for reading)."""
 ALL = "all crossings"
 """The pair choice that plans every crossing (sequencing a third group through the same point)."""
+
+
+def advice(plan: passthrough.Plan) -> str:
+    """What to change, by the fields' labels, for the morphs that did not fit ("" when every morph fit)."""
+    lines = []
+    params = plan.scenario.params
+    if any(s.sensing for s in plan.shortfalls):
+        lines.append(
+            f"What to change: groups sense each other from **R_sense (m)** (Parameters tab, now "
+            f"{params.sense_radius:g}), and the morph into lanes must be over before they do: start the groups "
+            f"farther apart than {params.sense_radius:g} m (Groups tab, **Start x, y (m)**), or make them meet "
+            "later (Path tab, a later **Waypoint time (s)**)."
+        )
+    if any(not s.sensing and "back into" in s.what for s in plan.shortfalls):
+        lines.append(
+            "What to change: the morph back out of the lanes starts once the pair is clear: give the next "
+            "picture more time (Storyboard tab, a later **Reached at (s)**), or a longer **Duration (s)** "
+            "(Parameters tab) when there is no next picture."
+        )
+    return "  \n".join(lines)
 
 
 class PassThroughPanel(Panel):
@@ -66,7 +87,8 @@ class PassThroughPanel(Panel):
                 self.apply_button.disabled = True
                 self.preview_toggle.disabled = True
             status = self.plan_status.content
-            if status.startswith("applied: "):
+            if status and (status.startswith("applied: ") or self.session.replaced_since(self._revision)):
+                # a load, New program or an undo past the plan: its groups may be gone, its words say nothing
                 self.plan_status.content = ""
             elif status and not status.startswith(STALE):
                 self.plan_status.content = STALE + "  \n" + status
@@ -104,6 +126,8 @@ class PassThroughPanel(Panel):
             self.plan_button.disabled = False
         self.plan = plan
         self.plan_status.content = report_markdown(plan.report())
+        if hint := advice(plan):
+            self.plan_status.content += "  \n" + hint
         if plan.changed:
             self.apply_button.disabled = False
             self.preview_toggle.disabled = False
@@ -146,9 +170,9 @@ class PassThroughPanel(Panel):
             notify(client, "Not applied", "the program changed since the plan: press Plan pass-through again",
                    error=True)  # fmt: skip
             return False
-        self.session.load_document(scenario_file.to_document(plan.scenario))
-        self._revision = self.session.revision  # the "applied" line holds until the next edit
         done = f"{len(plan.crossings)} pass-through(s), {len(plan.inserted)} key(s) inserted"
+        self.session.load_document(scenario_file.to_document(plan.scenario), words=f"applied the pass-through ({done})")
+        self._revision = self.session.revision  # the "applied" line holds until the next edit
         notify(client, "Applied", done)
         self.plan_status.content = f"applied: {done}; Undo takes it back"
         self.plan = None

@@ -12,14 +12,16 @@ only set ``preview`` and mark the view."""
 from __future__ import annotations
 
 import dataclasses
+import textwrap
 import threading
 from concurrent.futures import CancelledError
 
 import numpy as np
 import viser
 
+from app.designer.framing import program_box
 from app.designer.panels.base import Panel, Worker, begin_study, fresh_preview
-from app.designer.scene import group_color, hex_rgb, notify
+from app.designer.scene import group_color, hex_rgb, notify, waypoint_labels
 from app.designer.text import md_escape
 from core.files import scenario_file
 from core.model.scenario import Integration
@@ -46,12 +48,12 @@ def intro_text() -> str:
 
 
 def batch_line(report: repair.Report) -> str:
-    """How the candidates were verified: up to N a simulation (their ZOH runs stepped as one swarm), or one each."""
+    """How the candidates were verified, in plain words: N at a time in one simulation, or one each."""
     most = report.largest_batch
     if most <= 1:
-        return "  \nCandidates verified one run a simulation."
-    return (f"  \nCandidates verified up to {most} a simulation (their ZOH runs stepped as one swarm); the same "
-            "candidates and fixes as one at a time.")
+        return "  \nEach candidate was checked by a simulation of its own."
+    return (f"  \nCandidates were simulated up to {most} at a time, side by side in one run (each on its own: the "
+            "same candidates and fixes as one at a time).")
 
 
 def same_margins_line(report: repair.Report) -> str:
@@ -72,6 +74,9 @@ def same_margins_line(report: repair.Report) -> str:
 
 
 NO_FIX = "(find a fix first)"
+PREVIEW_LINE = 44
+"""Characters a line of the stage's "preview of the fix: ..." text holds: at 0.9 x 12 px a line is at most about
+300 px wide, inside the 616 px a 1400 px window leaves between the panels (``app.designer.framing``)."""
 """What the fix list shows while no search has found one."""
 
 
@@ -260,23 +265,25 @@ class RepairPanel(Panel):
                 self.preview_nodes.append(scene.add_line_segments(
                     f"/repair-preview/{gi}/path", segs, colors=light, thickness=4.0, thickness_units="screen"
                 ))  # fmt: skip
-            times = ", ".join(f"{t:g}" for t in g.path.times)
-            for w, (t, p) in enumerate(zip(g.path.times, g.path.points, strict=True)):
-                self.preview_nodes.append(scene.add_label(
-                    f"/repair-preview/{gi}/t{w}", f"fix: {g.name} t={t:g}s", position=(p[0], p[1], 0.6),
-                    font_screen_scale=0.7,
-                ))  # fmt: skip
-            self.preview_nodes.append(scene.add_label(
-                f"/repair-preview/{gi}/start", f"fix: {g.name} waypoints at t = {times} s",
-                position=(g.start[0], g.start[1], 0.6), font_screen_scale=0.7,
-            ))  # fmt: skip
+            # one label per place (a hold's times together, as the stage's own "red t=0s, 10s"), anchored above
+            # the point where the stage's own label hangs below it: the two never print over each other
+            texts = waypoint_labels(f"fix: {g.name}", g.path.times, g.path.points)
+            for w, (text, p) in enumerate(zip(texts, g.path.points, strict=True)):
+                if text:
+                    self.preview_nodes.append(scene.add_label(
+                        f"/repair-preview/{gi}/t{w}", text, position=(p[0], p[1], 0.3), font_screen_scale=0.7,
+                        anchor="bottom-left",
+                    ))  # fmt: skip
         # what the fix changes, in words, under the program: a hold or a retimed path draws its ghost line over
-        # the path on stage (the same place), and the control period or a parameter has no place at all
+        # the path on stage (the same place), and the control period or a parameter has no place at all. It hangs
+        # from the middle of the bottom of the program's box, which the framing centres in the visible stage
+        # between the panels, in lines short enough for that stage (PREVIEW_LINE characters).
         drawn = bool(self.preview_nodes)
-        lo = np.min([g.start for g in fixed.groups], axis=0) if fixed.groups else np.zeros(2)
+        lo, hi = program_box(snap.document.scenario)
         what = "preview of the fix: " + tried.candidate.describe() + ("" if drawn else " (no path moves)")
         self.preview_nodes.append(scene.add_label(
-            "/repair-preview/other", what, position=(lo[0], lo[1] - 1.0, 0.6), font_screen_scale=0.9,
+            "/repair-preview/other", "\n".join(textwrap.wrap(what, PREVIEW_LINE)),
+            position=((lo[0] + hi[0]) / 2, lo[1], 0.0), font_screen_scale=0.9, anchor="top-center",
         ))  # fmt: skip
 
     def apply_choice(self, client: viser.ClientHandle | None) -> bool:
@@ -288,7 +295,9 @@ class RepairPanel(Panel):
             notify(client, "Not applied", "the program changed since the search: press Find a fix again", error=True)
             return False
         fixed = tried.candidate.apply(self.session.document.scenario)
-        self.session.load_document(scenario_file.to_document(fixed))
+        number = next(i for i, t in enumerate(self.report.fixes, 1) if t is tried)
+        self.session.load_document(scenario_file.to_document(fixed),
+                                   words=f"applied fix {number} ({tried.candidate.describe()})")  # fmt: skip
         self._revision = self.session.revision  # the "applied" line holds until the next edit
         notify(client, "Applied", tried.candidate.describe())
         self.report = None  # its fixes were found for the program before: the list goes with it

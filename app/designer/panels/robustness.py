@@ -159,7 +159,7 @@ class RobustnessPanel(StudyPanel):
         scenario, perturbation, seed = self._study
         placed, _ = robustness.prepare(scenario, perturbation, seed, self.summary["worst_run"])
         placed = dataclasses.replace(placed, name=f"{scenario.name} (robustness run {self.summary['worst_run']})")
-        self.session.load_document(scenario_file.to_document(placed))
+        self.session.load_document(scenario_file.to_document(placed), words="opened the worst run's placement")
         notify(client, "Opened the worst run", "its placement is on stage" + (
             "; the player runs the exact controller (sensing, delay, actuation, dropout are not replayed)"
             if perturbation.perceives else ""))  # fmt: skip

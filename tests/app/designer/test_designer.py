@@ -236,7 +236,7 @@ def test_undo_redo_buttons_and_new_program(designer):
     session = designer.session
     designer.groups.name.value = "crimson"
     edits = designer.edits
-    assert edits.press(None, "Undo").startswith("Undid: rename group")
+    assert edits.press(None, "Undo").startswith("Undid: renamed red to")
     assert session.document.group_names == ["red", "blue"]
     edits.press(None, "Redo")
     assert session.document.group_names == ["crimson", "blue"]

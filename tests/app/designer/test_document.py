@@ -73,7 +73,7 @@ def test_refused_edits_change_nothing():
     before = copy.deepcopy(doc.doc)
     with pytest.raises(EditRefused, match="duplicate group name"):
         doc.edit("rename_group", g2, "group1")
-    with pytest.raises(EditRefused, match="expected one of|pattern"):
+    with pytest.raises(EditRefused, match="Colour must be a colour like"):
         doc.edit("recolor_group", g1, "red")
     with pytest.raises(EditRefused, match="spacing must be positive"):
         doc.edit("set_template", g1, "grid", spacing=0.0)
@@ -94,7 +94,7 @@ def test_waypoints_append_move_time_delete():
     with pytest.raises(EditRefused, match="times must increase") as refused:
         doc.edit("set_waypoint_time", g, 2, 10.0)
     name = doc.group(g)["name"]  # the place in the designer's words, not the file's groups[0].path.waypoints[2].t
-    assert str(refused.value).startswith(f"group {name!r}, waypoint 2, time: "), refused.value
+    assert str(refused.value).startswith(f"group {name!r}, waypoint 2: Waypoint time (s): "), refused.value
     assert "groups[" not in str(refused.value)
     doc, _ = doc.edit("delete_waypoint", g, 0)
     path = doc.scenario.groups[0].path

@@ -166,8 +166,8 @@ def test_a_reloaded_page_undoes_what_the_person_did_before_the_reload(designer):
     other = session.client(8)  # another person's page, open all along: nothing of theirs to undo
     session.forget(7)  # the page closes (a reload)
     session.client(9)  # and opens again
-    assert session.undo(9) == "set param"
-    assert session.undo(9) == "rename group of red"
+    assert session.undo(9) == "R_safe 0.36 -> 0.4 m"
+    assert session.undo(9) == "renamed red to 'crimson'"
     assert session.document.doc == before
     session.redo(9)
     assert session.document.group(red)["name"] == "crimson"

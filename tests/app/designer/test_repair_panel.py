@@ -70,5 +70,5 @@ def test_find_a_fix_batched_finds_what_one_run_a_simulation_finds(designer):
     (tried_1, fixes_1, skipped_1, largest_1, status_1), (tried_n, fixes_n, skipped_n, largest_n, status_n) = (
         seen[1], seen[None])  # fmt: skip
     assert tried_n == tried_1 and fixes_n == fixes_1 and skipped_n == skipped_1
-    assert largest_1 == 1 and "one run a simulation" in status_1
-    assert largest_n > 1 and f"up to {largest_n} a simulation" in status_n, status_n
+    assert largest_1 == 1 and "Each candidate was checked by a simulation of its own" in status_1
+    assert largest_n > 1 and f"simulated up to {largest_n} at a time, side by side in one run" in status_n, status_n

@@ -49,7 +49,7 @@ def test_undo_is_refused_when_a_later_edit_by_the_other_depends_on_it(tmp_path):
     s.edit("set_start", red, (0.5, 0.5), client=1)
     s.edit("rename_group", red, "crimson", client=2)
     before = s.document
-    with pytest.raises(EditRefused, match=r"another designer's later edit \(rename group of red, revision 2\)"):
+    with pytest.raises(EditRefused, match=r"another designer's later edit \(renamed red to 'crimson', revision 2\)"):
         s.undo(client=1)
     assert s.document is before  # nothing changed
     s.undo(client=2)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -124,6 +125,39 @@ def test_the_planner_says_when_the_groups_meet_before_the_lanes_can_be_reached()
     ins = [s for s in plan.shortfalls if "into lanes" in s.what]
     assert ins and not plan.crossings
     assert all(s.short_by > 0 for s in ins)
+
+
+NUMBER = r"(-?[0-9]+(?:\.[0-9]+)?)"
+
+
+def test_a_shortfalls_numbers_add_up_and_say_what_to_change():
+    """It read "needs 15.9 s but has 0.0 s: short by 16.9 s" (the time it had was -1 s, shown as 0): the
+    numbers a reader sees add up, and groups that start within R_sense of each other are told so."""
+    drawn = programs.letters(90.0, leg=9.0, travel=30.0)
+    robots = [np.asarray(g.path.evaluate(0.0)[0]) + np.asarray(g.formation) for g in drawn.groups]
+    apart = np.linalg.norm(robots[0][:, None, :] - robots[1][None, :, :], axis=-1).min()
+    assert apart < drawn.params.sense_radius  # robots of the two start within R_sense of each other
+    plan = passthrough.plan(drawn)
+    lines = [line for line in plan.report().splitlines() if "into lanes" in line and "needs" in line]
+    assert lines, plan.report()
+    for line in lines:
+        needed, = map(float, re.findall(rf"needs {NUMBER} s", line))
+        short, = map(float, re.findall(rf"short by {NUMBER} s", line))
+        has = re.findall(rf"but has {NUMBER} s", line)
+        if has:
+            assert abs(needed - float(has[0]) - short) < 0.051, line
+        else:
+            assert "has none" in line and "has 0.0 s" not in line, line
+            start, end = map(float, re.findall(rf"t = {NUMBER} s \(", line)[:2])
+            before, = map(float, re.findall(rf"{NUMBER} s before it can start", line))
+            assert abs(start - end - before) < 0.051 and abs(needed + before - short) < 0.051, line
+        assert "R_sense = 10 m" in line and "farther apart than 10 m" in line, line
+    # A morph back that is short: needed - had = short by, and a later picture is what makes room.
+    plan = passthrough.plan(programs.letters(90.0, due=34.0, morph=4.0))
+    for line in (line for line in plan.report().splitlines() if "back into its picture 1" in line):
+        needed, has, short = (float(re.search(rf"{w} {NUMBER} s", line).group(1))
+                              for w in ("needs", "but has", "short by"))  # fmt: skip
+        assert abs(needed - has - short) < 0.051 and f"make picture 1 due {short:.1f} s later" in line, line
 
 
 def test_three_groups_through_one_point_cross_a_pair_at_a_time():
