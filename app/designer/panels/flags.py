@@ -142,8 +142,14 @@ def advice(check: str, stopped_at: tuple[float, float] | None = None) -> str:
     return EXPLAIN.get(check, "")
 
 
+def seconds(t: float) -> str:
+    """A time as the flags and their lines print it: to 0.1 s ("18.1"), as EARLY_STOP and the stop's sentence."""
+    return f"{round(float(t), 1):g}"
+
+
 def flag_label(flag: Flag) -> str:
-    when = f"t = {flag.t_start:g} s" if flag.t_start == flag.t_end else f"t = {flag.t_start:g}-{flag.t_end:g} s"
+    when = (f"t = {seconds(flag.t_start)} s" if flag.t_start == flag.t_end
+            else f"t = {seconds(flag.t_start)}-{seconds(flag.t_end)} s")  # fmt: skip
     robots = ", ".join(flag.robots[:3]) + (f" +{len(flag.robots) - 3}" if len(flag.robots) > 3 else "")
     return f"{flag.check} · {when} · {robots or 'scenario'}"
 
@@ -210,7 +216,11 @@ class FlagsPanel(Panel):
             counts[f.check] = counts.get(f.check, 0) + 1
         # what each flag listed means, in words, where the flags are listed (the buttons' hints give the numbers)
         duration = snap.document.scenario.duration
-        stopped_at = (snap.computed, duration) if snap.status == "stopped" and snap.computed < duration else None
+        run = self.session.player.run
+        stop = run.stop if run is not None and snap.status == "stopped" else None
+        # the stop's own time (a barrier's state, one step after the last kept), as its flag and sentence say it
+        t_stop = stop.t if stop is not None else snap.computed
+        stopped_at = (t_stop, duration) if snap.status == "stopped" and t_stop < duration else None
         safe = snap.document.scenario.params.safe_radius
         said = {k: a3_advice([f for f in flags if f.check == "A3"], safe) if k == "A3" else advice(k, stopped_at)
                 for k in counts}  # fmt: skip

@@ -10,18 +10,19 @@ from app.designer.panels.base import Panel
 from app.designer.player import SPEEDS
 from app.designer.text import md_escape
 
-SLIDER_PX = 200.0
-"""px: about the time slider's track in the main panel (its 24 em less the label column)."""
-LABEL_CHAR_PX = 6.5
-"""px: about one character of a mark's label (viser's small slider text)."""
-LABEL_GAP_PX = 6.0
+SLIDER_PX = 194.0
+"""px: the time slider's track in the main panel (its 24 em less the label column; 194 px measured in Chromium)."""
+LABEL_CHAR_PX = 5.0
+"""px: about one character of a mark's label (viser's small slider text: "170 s" measured 22 px, 4.4 a character)."""
+LABEL_GAP_PX = 4.0
 """px: the least room between two labels."""
 
 
-def spaced(labels: list[tuple[float, str | None]], duration: float, keep: set[float] = frozenset()) -> list:
+def spaced(labels: list[tuple[float, str | None]], duration: float, keep: set[float] = frozenset(),
+           then: set[float] = frozenset()) -> list:  # fmt: skip
     """The marks with the labels that fit: a label is kept only where it overlaps no label kept before it
-    (the times in ``keep`` first: a late or missed picture's word; then the others in time order), so
-    close key times share one number instead of printing over each other."""
+    (the times in ``keep`` first: a late or missed picture's word; then those in ``then``: the slider's ends;
+    then the others in time order), so close key times share one number instead of printing over each other."""
     span = max(float(duration), 1e-9)
     kept: list[tuple[float, float]] = []  # (centre px, half width px) of the labels kept
 
@@ -33,17 +34,17 @@ def spaced(labels: list[tuple[float, str | None]], duration: float, keep: set[fl
         return False
 
     shown: dict[float, str] = {}
-    for first in (True, False):
+    for tier in (0, 1, 2):
         for t, text in labels:
-            if text is not None and (t in keep) == first and fits(t, text):
+            if text is not None and (0 if t in keep else 1 if t in then else 2) == tier and fits(t, text):
                 shown[t] = text
     return [(t, shown.get(t)) for t, _ in labels]
 
 
 def key_marks(scenario, pictures: tuple[dict, ...] = ()) -> tuple[Any, ...] | None:
-    """The time slider's marks: every time a group reaches a storyboard key (None: no storyboard); a
-    time whose picture (any group's) stood late or was missed says so (``late +57 s``, ``missed``),
-    labelled before the others; a label that would print over another is left out (``spaced``)."""
+    """The time slider's marks: its ends (0 and the duration) and every time a group reaches a storyboard key
+    (None: no storyboard); a time whose picture (any group's) stood late or was missed says so (``late +57 s``,
+    ``missed``), labelled first, the ends next; a label that would print over another is left out (``spaced``)."""
     times = sorted({float(key.time) for g in scenario.groups for key in g.keys[1:] if key.time <= scenario.duration})
     if not times:
         return None
@@ -53,8 +54,9 @@ def key_marks(scenario, pictures: tuple[dict, ...] = ()) -> tuple[Any, ...] | No
             word = "missed" if p["stood_at"] is None else f"late +{p['late_s']:g} s" if p["late_s"] else "broke"
             if late.get(float(p["time"])) != "missed":  # of several groups' pictures at one time, the worst
                 late[float(p["time"])] = word
-    labels = [(t, f"{t:g} s {late[t]}" if t in late else f"{t:g} s") for t in times]
-    return viser_compat.slider_marks(spaced(labels, scenario.duration, set(late)))
+    ends = {0.0, float(scenario.duration)}  # the slider's own range, labelled: where it starts and ends
+    labels = [(t, f"{t:g} s {late[t]}" if t in late else f"{t:g} s") for t in sorted(set(times) | ends)]
+    return viser_compat.slider_marks(spaced(labels, scenario.duration, set(late), ends))
 
 
 class PlaybackPanel(Panel):

@@ -177,8 +177,10 @@ class PlotsPanel(Panel):
                 _pad(dist, len(ghost[0])),
                 _pad(track, len(ghost[0])),
             )
-        if not len(t):
-            t, mix, dist, track = np.zeros(1), np.zeros((1, len(self._groups))), np.zeros(1), np.zeros(1)
+        if not len(t):  # nothing computed: the x axis spans the program on stage (New program: its 120 s), not
+            # the last run's (uPlot keeps a range of one sample); no curve is drawn
+            t = np.array([0.0, float(scenario.duration)])
+            mix, dist, track = np.full((2, len(self._groups)), np.nan), np.full(2, np.nan), np.full(2, np.nan)
         run = self.session.player.run
         t, mix, dist, track, inserted = _with_stop(
             t, mix, dist, track, run.stop if run is not None else None, self._groups

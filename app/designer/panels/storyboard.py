@@ -266,6 +266,7 @@ class StoryboardPanel(Panel):
             if offer is not None and shown is not None:
                 if self.edit(client, "set_key_shape", shown[0], 0, self.start_with(shown[0], offer), base=shown[2]):
                     notify(client, "Robots for the text", f"the group starts with {offer} robots now (Undo: back)")
+                    s.frame_all()  # a bigger group, maybe past the view: framed with the program, as Add group does
             self.show_guidance()
 
         def guidance(client, value, shown) -> None:

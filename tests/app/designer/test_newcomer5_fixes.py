@@ -169,3 +169,60 @@ def test_an_a3_flag_of_one_groups_robots_says_they_are_within_r_safe_of_their_ow
     assert "two groups" not in line.group(1), line.group(1)
     assert line.group(1).startswith("Robots of group1 are inside R_safe = 0.36 m of robots of their own group")
     assert words(A3_OWN.format(groups="group1", safe=0.36)) in words((DOCS / "checks.md").read_text())
+
+
+def test_a_barrier_stop_has_one_time_in_its_flag_its_sentence_and_the_lines_it_explains(make_designer):
+    """On four-swarms-centre the barrier said "t = 18.1 s" and the A6 and (8) lines "stopped at t = 18.0 s" for the
+    same stop (the stop's own state, and the last state kept before it)."""
+    import core
+    from tests.app.designer.conftest import PRESETS
+
+    designer = make_designer(core.load_scenario(PRESETS / "four-swarms-centre.json"))
+    session = designer.session
+    session.player.set_speed(float("inf"))
+    session.player.play()
+    assert session.player.wait(300)
+    designer.render_now()
+    stop = session.player.run.stop
+    assert stop is not None and stop.reason == "barrier", stop
+    when = f"t = {stop.t:.1f} s"  # the stop's sentence (Playback's status) says this time
+    assert when in stop.message, stop.message
+    labels = [b.label for b in designer.flags._buttons if b.label.startswith("barrier")]
+    assert labels and f"t = {round(stop.t, 1):g} s" in labels[0], labels
+    said = words(designer.flags.summary.content)
+    for check in ("A6", "(8)"):
+        line = re.search(rf"\*\*{re.escape(check)}\*\*: ([^\n]*?)(?= - \*\*|$)", said)
+        assert line is not None and f"stopped at {when}" in line.group(1), (check, said)
+
+
+def test_use_n_robots_frames_the_program_as_add_group_does(designer):
+    """ "Use 29 robots" made a group that overflowed the stage: the camera frames the program again."""
+    from core.geometry import shapes
+
+    session, panel = designer.session, designer.storyboard
+    person = session.client(None)
+    asked = person.frame_asked
+    panel.kind.value = "text"
+    panel.spacing.value = 1.0
+    panel.text.value = "HI"
+    assert panel.use_count.visible
+    panel.use_count.value = True  # a click
+    assert session.document.scenario.groups[0].size == shapes.robots_to_read("HI", spacing=1.0)
+    assert person.frame_asked == asked + 1
+
+
+def test_after_new_program_the_plots_span_the_new_programs_time_not_the_last_runs(designer):
+    session = designer.session
+    session.player.set_speed(float("inf"))
+    session.player.play()
+    assert session.player.wait(180)
+    designer.render_now()
+    ran = session.document.scenario.duration
+    assert designer.plots._plots["tracking"].data[0][-1] == pytest.approx(ran)
+    designer.edits.press(None, "New program")
+    designer.render_now()
+    empty = session.document.scenario.duration
+    assert empty != ran
+    for name in ("mixup", "distance", "tracking"):
+        t = designer.plots._plots[name].data[0]
+        assert t[0] == 0.0 and t[-1] == empty, (name, t)

@@ -49,7 +49,8 @@ def test_add_a_shape_from_the_panel_then_time_it_and_see_it_on_the_stage(designe
     designer.render_now()
     assert "| 1 | line 0\\.8 m | 25 | 6 |" in panel.table.content  # markdown-escaped
     # The slider is marked at the key's time; the ghosts are the line, at red's desired position then.
-    assert [value for value, _ in viser_compat.marks_of(designer.playback.time)] == [25.0]
+    ends = [0.0, session.document.scenario.duration]  # the slider's ends are marked too
+    assert [value for value, _ in viser_compat.marks_of(designer.playback.time)] == [ends[0], 25.0, ends[1]]
     ghosts = designer.layer._next_shape
     assert ghosts.visible and len(ghosts.batched_positions) == m
     scenario = session.document.scenario
@@ -166,7 +167,8 @@ def test_the_mass_game_preset_in_the_designer(make_designer):
         assert f"Storyboard of **{g.name}**: {len(g.keys)} shapes" in app.storyboard.title.content
         assert len(g.keys) == 4 and g.keys[1].transit  # the lanes, then M A S S and circles
     times = sorted({key.time for g in scenario.groups for key in g.keys[1:]})
-    assert [value for value, _ in viser_compat.marks_of(app.playback.time)] == times
+    ends = {0.0, scenario.duration}
+    assert [value for value, _ in viser_compat.marks_of(app.playback.time)] == sorted(set(times) | ends)
     ghosts = np.asarray(app.layer._next_shape.batched_positions)[:, :2]
     start = 0
     for g, doc in zip(scenario.groups, document.doc["groups"], strict=True):
@@ -232,7 +234,9 @@ def test_the_storyboard_tab_lists_each_picture_and_the_slider_marks_a_late_one(d
     assert found["stood_at"] == stood and found["late_s"] == pytest.approx(stood - 60.0)
     table = designer.storyboard.pictures.content
     assert "| g | 1 | 60 |" in table and f"| {stood:g} |" in table and f"late by {stood - 60.0:g} s" in table
-    assert viser_compat.marks_of(designer.playback.time) == [(60.0, f"60 s late +{stood - 60.0:g} s")]
+    marks = viser_compat.marks_of(designer.playback.time)
+    assert [m for m in marks if m[0] not in (0.0, session.document.scenario.duration)] == [
+        (60.0, f"60 s late +{stood - 60.0:g} s")]  # fmt: skip
     # The stage's ghosts show where the picture should be while it holds (at t = 100 s: on the path's point).
     session.show_frame(1000)
     designer.render_now()
