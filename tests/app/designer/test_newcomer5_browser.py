@@ -106,3 +106,36 @@ def test_the_time_sliders_labels_show_its_ends_on_mass_game_and_never_overlap(tm
         for (a, _l0, r0), (b, l1, _r1) in zip(labels, labels[1:], strict=False):
             assert r0 <= l1, f"the slider's labels {a!r} and {b!r} overlap: {labels}"
         assert len(texts) >= 4, labels  # both ends and two key times (35.7 s, 170 s) fit on the track
+
+
+def test_use_n_robots_frames_the_bigger_group_inside_the_stage(tmp_path):
+    """ "Use 29 robots" (the text picture's offer) made a line of 29 robots that ran off the stage."""
+    from core.geometry import shapes
+    from tests.app.designer.chromium_page import box, choose, framing_problem
+    from tests.core.checks.test_places import hi_ok
+
+    need_chromium()
+    doc = hi_ok(6, 6, 2.0)  # two small groups: the program framed is a few metres wide
+    doc["groups"][0]["shapes"].pop()  # hi: only its start; the person adds HI
+    (tmp_path / "hi-ok.json").write_text(json.dumps(doc))
+    needed = shapes.robots_to_read("HI", spacing=1.0)
+    with serving(str(tmp_path / "hi-ok.json"), data=tmp_path / "data") as (_, url), chromium() as browser:
+        state = api_url(url, "/designer/state")
+        page = open_designer(browser, url)
+        tab(page, "Groups")
+        choose(page, "Group", "hi")
+        tab(page, "Storyboard")
+        page.get_by_text("Storyboard of hi").first.wait_for(timeout=60_000)
+        choose(page, "Made from", "text")
+        entry = box(page, "Text")
+        entry.fill("HI")
+        entry.press("Enter")
+        page.get_by_role("button", name=f"Use {needed} robots").click()
+        wait_for(lambda: get_json(state)["scenario"]["groups"][0]["shapes"][0]["template"]["count"] == needed, 60)
+        wait_for(lambda: len(page.evaluate(
+            "() => window.__viserSceneTree.getState()['/robots'].message.props.batched_positions")) >= 3 * needed,
+            timeout=60)  # fmt: skip
+        page.wait_for_timeout(1500)
+        settled_camera(page)
+        problem = framing_problem(page)
+        assert problem is None, problem
