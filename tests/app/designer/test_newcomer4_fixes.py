@@ -148,7 +148,7 @@ def test_preview_fix_says_on_the_stage_what_the_fix_changes(designer):
     panel = stagger_fixes_found(designer)
     panel.preview_toggle.value = True
     designer.render_now()
-    texts = [getattr(n, "text", "") for n in panel.preview_nodes]
+    texts = [" ".join(getattr(n, "text", "").split()) for n in panel.preview_nodes]  # its lines, as one
     chosen = panel.chosen().candidate.describe()
     assert any(t.startswith("preview of the fix: ") and chosen in t for t in texts), texts
     panel.preview_toggle.value = False
