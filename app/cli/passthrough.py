@@ -49,7 +49,8 @@ def plan_document(plan) -> dict:
         "retimed": [{"group": g, "key": k, "old_morph": old, "new_morph": new} for g, k, old, new in plan.retimed],
         "waits": list(plan.waits),
         "shortfalls": [
-            {"group": s.group, "what": s.what, "needed": s.needed, "available": s.available, "short_by": s.short_by}
+            {"group": s.group, "what": s.what, "needed": s.needed, "available": s.available, "short_by": s.short_by,
+             "sentence": s.sentence()}
             for s in plan.shortfalls
         ],
         "problems": list(plan.problems),
