@@ -32,6 +32,7 @@ from core.control import law
 from core.control.batch_search import BatchInteractions, BatchSearch, tiled
 from core.control.controller import ControlOutput, CrossingController
 from core.control.law import Plan
+from core.control.normal_blocks import NormalBlocks
 from core.control.perception import TRUNCATE, PerceivingController, perceived_law
 from core.control.run_params import RunParams
 from core.control.saturation import saturate
@@ -78,12 +79,17 @@ class Evaluation:
     """The batch's controller output at one state.
 
     Attributes:
-        outputs: the ControlOutput of each run that is not at a barrier (its own robot indices), by member.
+        stacked: the outputs of the runs that are not at a barrier, stacked in their order (None: no run goes on).
         failed: the BarrierError of each run at a barrier at this state, by member.
     """
 
-    outputs: dict[int, ControlOutput]
+    stacked: BatchOutput | None
     failed: dict[int, BarrierError]
+
+    @property
+    def outputs(self) -> dict[int, ControlOutput]:
+        """The ControlOutput of each run that is not at a barrier (its own robot indices), by member."""
+        return {} if self.stacked is None else {m: RowOutput(self.stacked, a) for a, m in enumerate(self.stacked.runs)}
 
 
 class BatchController:
@@ -121,8 +127,19 @@ class BatchController:
         self._broadcast: dict[int, Array] = {}
         self._last_dsc = np.zeros((len(members) * self.n, 2))
         self._edge_key: tuple[int, ...] = ()
-        # the control steps at which some robot of each member drops out (drop_at: -1 for none)
-        self._drop_steps = [set(c.drop_at.tolist()) if self.perceiving else set() for c in members]
+        # the members with a robot dropping out at each control step (drop_at: -1 for none)
+        self._drops_at: dict[int, list[int]] = {}
+        for m, c in enumerate(members if self.perceiving else []):
+            for step in sorted(set(c.drop_at.tolist()) - {-1}):
+                self._drops_at.setdefault(step, []).append(m)
+        # each run's sensing and actuation normals from its own streams, a block of steps at a time
+        self._sensing = self._actuation = None
+        if self.perceiving:
+            pert = members[0].perturbation
+            if pert.sense_position or pert.sense_velocity:
+                self._sensing = NormalBlocks([c.streams.sensing for c in members], 2 * self.n * max(self.n - 1, 1))
+            if pert.actuation:
+                self._actuation = NormalBlocks([c.streams.actuation for c in members], 2 * self.n)
         self._refresh()
 
     # -- the members still running -----------------------------------------------------------------
@@ -141,13 +158,15 @@ class BatchController:
         base = np.array([where[m] for m in self.alive if m in set(members)], np.int64) * self.n
         return (base[:, None] + np.arange(self.n)[None, :]).ravel()
 
-    def _refresh(self) -> None:
-        """The batch's L', group of each robot and (perceiving) graph-edge mask, from the members' own."""
+    def _refresh(self, *, dropped: bool = False) -> None:
+        """The batch's L', group of each robot and (perceiving) graph-edge mask, the dropped robots and where
+        they rest, from the members' own: rebuilt when the batch changes (``dropped``: a robot dropped out)."""
         key = tuple((m, id(self.members[m].laplacian)) for m in self.alive)
-        if key == self._edge_key:
+        if key == self._edge_key and not dropped:
             return
         self._edge_key = key
         k = len(self.alive)
+        self.alive_members = np.array(self.alive, np.int64)
         self.run_params = RunParams([self.member_params[m] for m in self.alive], self.n)
         self.laplacian = block_laplacian([self.members[m].laplacian for m in self.alive])
         self.group_of = np.tile(self.swarm.group_of, k)
@@ -155,9 +174,9 @@ class BatchController:
             oi, oj = ordered_pairs(self.n)
             masks = [_member_mask(oi * self.n + oj, self.members[m]._edge_keys) for m in self.alive]
             self.on_edge_template = np.concatenate(masks) if masks else np.zeros(0, bool)
-
-    def slices(self) -> list[tuple[int, slice]]:
-        return [(m, slice(a * self.n, (a + 1) * self.n)) for a, m in enumerate(self.alive)]
+            self.dropped = np.concatenate([self.members[m].dropped for m in self.alive]) if k else np.zeros(0, bool)
+            self.any_dropped = bool(self.dropped.any())
+            self.rest = np.concatenate([self.members[m].rest for m in self.alive]) if k else np.zeros((0, 2))
 
     # -- one state ------------------------------------------------------------------------------------
 
@@ -172,14 +191,19 @@ class BatchController:
             delay = self.members[self.alive[0]].perturbation.delay
             self._states[k] = (z, v)
             self._states.pop(k - delay - 1, None)
-            for m, rows in self.slices():
-                if k not in self._drop_steps[m]:
-                    continue
-                c = self.members[m]
-                newly = np.flatnonzero((c.drop_at == k) & ~c.dropped)
-                if newly.size:
-                    c._drop(newly, z[rows], v[rows], plan.t)
-            self._refresh()
+            dropping = False
+            if k in self._drops_at:
+                at = {m: a for a, m in enumerate(self.alive)}
+                for m in self._drops_at[k]:
+                    if m not in at:
+                        continue
+                    c, rows = self.members[m], slice(at[m] * self.n, (at[m] + 1) * self.n)
+                    newly = np.flatnonzero((c.drop_at == k) & ~c.dropped)
+                    if newly.size:
+                        c._drop(newly, z[rows], v[rows], plan.t)
+                        dropping = True
+            if dropping:  # a member's graph and dropped robots changed (the batch's members did not)
+                self._refresh(dropped=True)
         sigma_dot = plan.sigma_dot
         both = np.asarray(self.laplacian @ np.hstack([z - plan.sigma, v if sigma_dot is None else v - sigma_dot]))
         mix, mix_rate = both[:, :2], both[:, 2:]
@@ -206,7 +230,7 @@ class BatchController:
             rows = self._rows(go_on)
             self.keep(go_on)  # the failed runs' perception stops before this state's input
             if not go_on:
-                return Evaluation({}, failed)
+                return Evaluation(None, failed)
             z, v, mix, mix_rate = z[rows], v[rows], mix[rows], mix_rate[rows]
             plan = _rows_of_plan(plan, rows)
             found = found.keep_rows(rows, self.n)
@@ -237,11 +261,11 @@ class BatchController:
             u[rows], saturated[rows] = clipped, changed
         return u, saturated
 
-    def _outputs(self, u, terms, mix, mix_rate, found: BatchInteractions, saturated) -> dict[int, ControlOutput]:
-        """Each alive run's output: its rows of the batch's stacked outputs (``BatchOutput``), sliced when read."""
+    def _outputs(self, u, terms, mix, mix_rate, found: BatchInteractions, saturated) -> BatchOutput:
+        """The alive runs' outputs stacked (``BatchOutput``; each run's ``RowOutput`` its rows, sliced when read)."""
         n = self.n
         active = found.sensed.select(found.cone.active)
-        stacked = BatchOutput(
+        return BatchOutput(
             runs=tuple(self.alive), n=n, u=u, mixup=mix, mixup_rate=mix_rate, nz_pairs=found.near.as_array(),
             nv_active_pairs=active.as_array(), nearest=np.array(found.nearest, np.float64).reshape(-1, 3),
             saturated=np.asarray(saturated, bool), terms=terms,
@@ -249,7 +273,6 @@ class BatchController:
             nv_at=np.searchsorted(active.i // n, np.arange(len(self.alive) + 1)),
             nearest_of=found.nearest,
         )  # fmt: skip
-        return {m: RowOutput(stacked, a) for a, m in enumerate(self.alive)}
 
     # -- perceiving runs ------------------------------------------------------------------------------
 
@@ -270,14 +293,13 @@ class BatchController:
         on_edge = self.on_edge_template[keep]
         z_hat = z_seen.take(tgt, axis=0)
         v_hat = v_seen.take(tgt, axis=0)
-        if pert.sense_position or pert.sense_velocity:
-            counts = np.bincount(obs // n, minlength=runs)
-            cuts = np.concatenate([[0], np.cumsum(counts)])
-            if pert.sense_position:  # each run's draws from its own stream, in its own order
-                z_hat = z_hat + self._draws(cuts, pert.sense_position)
+        if self._sensing is not None:  # each run's draws from its own stream, in its own order
+            counts = 2 * np.bincount(obs // n, minlength=runs)
+            if pert.sense_position:
+                z_hat = z_hat + self._noise(self._sensing, counts, pert.sense_position)
             if pert.sense_velocity:
-                v_hat = v_hat + self._draws(cuts, pert.sense_velocity)
-        dropped = np.concatenate([self.members[m].dropped for m in self.alive])
+                v_hat = v_hat + self._noise(self._sensing, counts, pert.sense_velocity)
+        dropped = self.dropped
         received = self._broadcast_ring(k, pert.delay)
         result = perceived_law(z, v, plan, obs, tgt, on_edge, z_hat, v_hat, self.group_of, p, self.laplacian,
                                self._last_dsc, received)  # fmt: skip
@@ -291,26 +313,25 @@ class BatchController:
                 self.members[self.alive[a]].count_brakes(
                     result.brake_formation[rows], result.brake_collision[rows], plan.t
                 )
-        for a, m in enumerate(self.alive):
-            self.members[m].senses_other_group = result.senses_other_group[a * n : (a + 1) * n]
+        # (A n,) what each robot perceived of other groups (``PerceivingController.senses_other_group``, which
+        # only a gain schedule reads: runs with one are not batched), for the batch's rows
+        self.senses_other_group = result.senses_other_group
         limits = first.scenario.robot
         saturated = np.zeros(len(z), bool)
         if limits.saturate and (limits.max_speed is not None or limits.max_accel is not None):
             u, saturated = saturate(u, v, limits, first.ts)
-        if dropped.any():
+        if self.any_dropped:
             u[dropped] = first._brake(v[dropped])
-        if pert.actuation:
-            raw = np.concatenate([self.members[m].streams.actuation.standard_normal((n, 2)) for m in self.alive])
-            shake = pert.actuation * np.clip(raw, -TRUNCATE, TRUNCATE)  # perception.noise, for the batch at once
+        if self._actuation is not None:
+            shake = self._noise(self._actuation, np.full(runs, 2 * n, np.int64), pert.actuation)
             u = u + np.where(dropped[:, None], 0.0, shake)
         return u, result.terms, saturated
 
-    def _draws(self, cuts: IndexArray, scale: float) -> Array:
-        """Each run's sensing noise from its own stream, in its order (``perception.noise``: the normals
-        drawn run by run, clipped and scaled for the batch at once, elementwise)."""
-        counts = np.diff(cuts).tolist()
-        raw = [self.members[m].streams.sensing.standard_normal((counts[a], 2)) for a, m in enumerate(self.alive)]
-        return scale * np.clip(np.concatenate(raw), -TRUNCATE, TRUNCATE)
+    def _noise(self, blocks: NormalBlocks, counts: IndexArray, scale: float) -> Array:
+        """(sum(counts) / 2, 2) each alive run's noise from its own stream, in its order, counts[a] values for
+        run a (``perception.noise``: its normals clipped and scaled, elementwise, for the batch at once)."""
+        raw = blocks.take(self.alive_members, counts).reshape(-1, 2)
+        return scale * np.clip(raw, -TRUNCATE, TRUNCATE)
 
     def _broadcast_ring(self, k: int, delay: int):
         def received(sent: Array) -> Array:
@@ -319,17 +340,6 @@ class BatchController:
             return self._broadcast[max(k - delay, 0)]
 
         return received
-
-    def desired(self, m: int, plan_rows: tuple[Array, Array, Array]) -> tuple[Array, Array, Array]:
-        """(z_d, v_d, u_d) of member m as recorded (a dropped robot's: where it rests)."""
-        c = self.members[m]
-        if not self.perceiving or not c.dropped.any():
-            return plan_rows
-        z_d, v_d, u_d = (x.copy() for x in plan_rows)
-        z_d[c.dropped] = c.rest[c.dropped]
-        v_d[c.dropped] = 0.0
-        u_d[c.dropped] = 0.0
-        return z_d, v_d, u_d
 
 
 @dataclasses.dataclass(frozen=True)

@@ -40,6 +40,9 @@ class RunParams:
             return x if self.uniform is not None else np.repeat(x, n)[:, None]
 
         self.collision_distance = each(lambda p: p.collision_distance)
+        # (K,) per run whether or not the runs share their parameters (the batch's screen, a run at a time)
+        self.collision_distance_run = np.array([p.collision_distance for p in params], dtype=np.float64)
+        self.epsilon_run = np.array([p.epsilon for p in params], dtype=np.float64)
         self.safe_radius = each(lambda p: p.safe_radius)
         self.sense_radius = each(lambda p: p.sense_radius)
         self.reach = each(lambda p: max(p.safe_radius, p.collision_distance))

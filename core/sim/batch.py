@@ -127,6 +127,7 @@ def simulate_batch(
             desireds.append(DesiredTrajectory(m.scenario, swarms[i]))
         plan_of.append(plans[key])
     formations = [None if d.formation.static else d.formation for d in desireds]
+    plan_index = np.array(plan_of, np.int64)
     ts = first.params.control_period
     recs = [Recorder(m.scenario, swarms[i], None if record else False) for i, m in enumerate(members)]
     steps = [m.scenario.n_steps for m in members]
@@ -171,8 +172,9 @@ def simulate_batch(
         last_plan[t, alive] = plan
         return plan
 
-    def evaluate(k: int, z: Array, v: Array) -> tuple[Array, Array, dict[int, ControlOutput], dict[int, BarrierError]]:
-        """The outputs at state k; the failed runs leave the batch (z, v returned for the rest)."""
+    def evaluate(k: int, z: Array, v: Array) -> tuple[Array, Array, BatchOutput | None, dict[int, BarrierError]]:
+        """The outputs at state k, stacked (None: no run goes on); the failed runs leave the batch (z, v
+        returned for the rest)."""
         failed: dict[int, BarrierError] = {}
         finite = (np.isfinite(z).all(axis=1) & np.isfinite(v).all(axis=1)).reshape(-1, n).all(axis=1)
         if not finite.all():
@@ -181,18 +183,17 @@ def simulate_batch(
             z, v = _keep(batch, z, v, n, [m for m in batch.alive if m not in failed])
         before = list(batch.alive)
         result = batch.control(k, z, v, plan_at(k * ts)) if before else None
-        outs = result.outputs if result else {}
+        outs = result.stacked if result else None
         if result is not None and result.failed:
             failed.update(result.failed)
             rows = _rows(before, batch.alive, n)
             z, v = z[rows], v[rows]
-        bad = []
-        if outs and not np.isfinite(np.concatenate([out.u for out in outs.values()])).all():
-            bad = [m for m, out in outs.items() if non_finite(None, None, out.u) is not None]
-        for m in bad:
-            failed[m] = non_finite(None, None, outs.pop(m).u)
-        if bad:
+        if outs is not None and not np.isfinite(outs.u).all():
+            finite_u = np.isfinite(outs.u).all(axis=1).reshape(-1, n).all(axis=1)
+            for a in np.flatnonzero(~finite_u).tolist():
+                failed[outs.runs[a]] = non_finite(None, None, outs.u[a * n : (a + 1) * n])
             z, v = _keep(batch, z, v, n, [m for m in batch.alive if m not in failed])
+            outs = _stacked(outs, batch.alive, n) if batch.alive else None
         return z, v, outs, failed
 
     z, v = (np.concatenate(x) for x in zip(*(initial_state(m.scenario) for m in members), strict=True))
@@ -204,7 +205,7 @@ def simulate_batch(
         t = k * ts
         plan = plan_at(t)
         z_d, v_d, u_d = _desired(batch, plan)
-        out = _stacked(outs, batch.alive, n)
+        out = outs = _stacked(outs, batch.alive, n)
         recorder.add_state(k, t, batch.alive, z=z, v=v, z_d=z_d, v_d=v_d, u_d=u_d, mix=out.mixup,
                            nz_pairs=out.nz_pairs, nv_pairs=out.nv_active_pairs, nearest=out.nearest,
                            saturated=out.saturated)  # fmt: skip
@@ -223,8 +224,9 @@ def simulate_batch(
             z, v = _keep(batch, z, v, n, [m for m in batch.alive if m not in done])
             if not batch.alive:
                 break
-        u = _stacked(outs, batch.alive, n).u
-        over = _screen(batch, z, v, u, outs, [formations[plan_of[m]] for m in batch.alive], t, ts)
+        outs = _stacked(outs, batch.alive, n)
+        u = outs.u
+        over = _screen(batch, z, v, u, outs, formations, plan_index[batch.alive_members], t, ts)
         if over:
             for m, err in over.items():
                 stop_at(m, t + err.tau if err.tau is not None else (k + 1) * ts, err)
@@ -238,8 +240,9 @@ def simulate_batch(
         z_next, v_next, outs_next, failed = evaluate(k + 1, z_next, v_next)
         for m, err in failed.items():
             stop_at(m, t + err.tau if err.tau is not None else (k + 1) * ts, err)
-        applied = [m for m in before if m not in failed]
-        if applied:
+        if not failed:
+            recorder.add_input(k, t, before, v, u)
+        elif applied := [m for m in before if m not in failed]:
             rows = _rows(before, applied, n)
             recorder.add_input(k, t, applied, v[rows], u[rows])
         z, v, outs = z_next, v_next, outs_next
@@ -247,12 +250,14 @@ def simulate_batch(
     return [r for r in runs if r is not None]
 
 
-def _stacked(outs: dict[int, ControlOutput], alive: list[int], n: int) -> BatchOutput:
-    """The alive runs' outputs stacked in their order (``alive``): the batch's own when they are its rows
-    (``core.control.batch.RowOutput``, no run left since), else each run's moved to its rows."""
-    first = outs[alive[0]] if alive else None
-    if isinstance(first, RowOutput) and first.stacked.runs == tuple(alive):
-        return first.stacked
+def _stacked(outs: BatchOutput | dict[int, ControlOutput], alive: list[int], n: int) -> BatchOutput:
+    """The alive runs' outputs stacked in their order (``alive``): the batch's own when they are its rows (no
+    run left since), else each run's (``core.control.batch.RowOutput``, or any ``ControlOutput`` by member)
+    moved to its rows."""
+    if isinstance(outs, BatchOutput):
+        if outs.runs == tuple(alive):
+            return outs
+        outs = {m: RowOutput(outs, a) for a, m in enumerate(outs.runs)}
     each = [outs[m] for m in alive]
     saturated = np.zeros(len(alive) * n, bool)
     clipped = [o.saturated + a * n for a, o in enumerate(each) if len(o.saturated)]
@@ -270,13 +275,10 @@ def _stacked(outs: dict[int, ControlOutput], alive: list[int], n: int) -> BatchO
 
 def _desired(batch: BatchController, plan: Plan) -> tuple[Array, Array, Array]:
     """(z_d, v_d, u_d) of the alive runs as recorded, (A n, 2): the plan's, a dropped robot's where it rests
-    (``BatchController.desired``)."""
-    if not batch.perceiving:
+    (``PerceivingController.desired``)."""
+    if not batch.perceiving or not batch.any_dropped:
         return plan.z_d, plan.v_d, plan.u_d
-    dropped = np.concatenate([batch.members[m].dropped for m in batch.alive])
-    if not dropped.any():
-        return plan.z_d, plan.v_d, plan.u_d
-    rest = np.concatenate([batch.members[m].rest for m in batch.alive])
+    dropped, rest = batch.dropped, batch.rest
     z_d, v_d, u_d = plan.z_d.copy(), plan.v_d.copy(), plan.u_d.copy()
     z_d[dropped] = rest[dropped]
     v_d[dropped] = 0.0
@@ -296,22 +298,23 @@ def _keep(batch: BatchController, z: Array, v: Array, n: int, members: list[int]
     return z[rows], v[rows]
 
 
-def _screen(batch: BatchController, z: Array, v: Array, u: Array, outs: dict[int, ControlOutput], formations: list,
-            t: float, ts: float) -> dict[int, BarrierError]:  # fmt: skip
+def _screen(batch: BatchController, z: Array, v: Array, u: Array, outs: BatchOutput, formations: list,
+            plan_of: npt.NDArray[np.int64], t: float, ts: float) -> dict[int, BarrierError]:  # fmt: skip
     """The between-samples check of every run (``core.sim.loop.Zoh.advance``): screened for the batch at once,
     and judged by the alone check (``between_samples.check_period``) for the runs that may meet a barrier.
-    ``formations``: each alive run's sigma(t) (None: static)."""
+    ``outs``: the alive runs' outputs, stacked in their order; ``formations``: each desired trajectory's
+    sigma(t) (None: static), ``plan_of`` (A,) each alive run's."""
     n = batch.n
     alive = batch.alive
+    assert outs.runs == tuple(alive), (outs.runs, alive)
     each = [batch.member_params[m] for m in alive]
-    collision_distance = np.array([p.collision_distance for p in each])
-    epsilon = np.array([p.epsilon for p in each])
+    collision_distance, epsilon = batch.run_params.collision_distance_run, batch.run_params.epsilon_run
     k = len(alive)
     maybe = np.zeros(k, bool)
     if n >= 2:
         reach = ts * np.hypot(v[:, 0], v[:, 1]) + 0.5 * ts**2 * np.hypot(u[:, 0], u[:, 1])
         radius = collision_distance + 2.0 * reach.reshape(k, n).max(axis=1)
-        closest = np.array([outs[m].nearest[0] for m in alive])
+        closest = outs.nearest[:, 0]
         search = np.flatnonzero(~(radius < closest * (1.0 - 1e-9)))
         if search.size:
             # The alone check follows the pairs within its radius (``between_samples.swept_collision``): those,
@@ -326,23 +329,22 @@ def _screen(batch: BatchController, z: Array, v: Array, u: Array, outs: dict[int
             ib, jb = ib[near], jb[near]
             dist, _ = between_samples.closest_approach(gap[near], v[jb] - v[ib], 0.5 * (u[jb] - u[ib]), ts)
             maybe[np.unique(ib[dist <= collision_distance[ib // n]] // n)] = True
-    moving = np.array([f is not None and f.moving_within(t, ts) for f in formations], bool)
+    moving = np.array([f is not None and f.moving_within(t, ts) for f in formations], bool)[plan_of]
     maybe |= moving  # sigma moves within the period: the alone check follows it
     if not moving.all():
-        mix = np.concatenate([outs[m].mixup for m in alive])
-        rate = np.concatenate([outs[m].mixup_rate for m in alive])
+        mix, rate = outs.mixup, outs.mixup_rate
         _, values = between_samples.swept_mixup_values(mix, rate, np.asarray(batch.laplacian @ u), ts)
         maybe |= values.max(axis=0).reshape(k, -1).max(axis=1) >= epsilon
     found: dict[int, BarrierError] = {}
     for a in np.flatnonzero(maybe).tolist():
         m, rows, p = alive[a], slice(a * n, (a + 1) * n), each[a]
-        out = outs[m]
+        out = RowOutput(outs, a)
         try:
             between_samples.check_period(
                 z[rows], v[rows], out.u, ts,
                 collision_distance=p.collision_distance, mix=out.mixup, laplacian=batch.members[m].laplacian,
                 mix_rate=out.mixup_rate, epsilon=p.epsilon, tree=scipy.spatial.cKDTree(z[rows]),
-                closest=out.nearest[0], formation=formations[a], t=t,
+                closest=out.nearest[0], formation=formations[plan_of[a]], t=t,
             )  # fmt: skip
         except BarrierError as err:
             found[m] = err

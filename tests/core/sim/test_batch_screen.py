@@ -16,7 +16,7 @@ from core.control.controller import ControlOutput, CrossingController
 from core.control.law import Plan
 from core.errors import BarrierError
 from core.model.scenario import Swarm
-from core.sim.batch import _screen
+from core.sim.batch import _screen, _stacked
 from tests.core.checks.test_between_samples import dipping_pair
 from tests.helpers import group, scenario
 
@@ -44,7 +44,7 @@ def test_a_pair_that_dips_below_2r_between_samples_stops_its_run_alone(shift):
     assert not result.failed
     # the input held over the period: the dipping pair's (the screen and the alone check both follow it)
     outs = {m: held(out, a_dip) for m, out in result.outputs.items()}
-    found = _screen(batch, z, v, u, outs, [None, None, None], 0.0, 1.0)
+    found = _screen(batch, z, v, u, _stacked(outs, batch.alive, 2), [None], np.zeros(3, np.int64), 0.0, 1.0)
     assert sorted(found) == [0, 2]
     with pytest.raises(BarrierError) as alone:
         between_samples.check_period(
