@@ -104,7 +104,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from core.studies import robustness
-    from core.studies.runner import RunnerError, cpu_workers, open_runner
+    from core.studies.runner import LocalRunner, RunnerError, cpu_workers, open_runner
 
     scenario = load(args.scenario)
     scenario = with_duration(scenario, args.duration)
@@ -138,6 +138,18 @@ def cmd_robustness(args: argparse.Namespace) -> int:
                 rows.append(row)
                 bar.update(1)
                 bar.set_postfix_str(f"all hold {sum(r['all_hold'] is True for r in rows)}/{len(rows)}")
+            bar.close()
+            summary = robustness.study_summary(scenario, perturbed, args.seed, rows)
+            robustness.write_rows(out / "runs.csv", rows)
+            worst = None  # the worst run simulated again with its record: in a worker while the margins are drawn
+            if summary["worst_run"] is not None and isinstance(runner, LocalRunner):
+                worst = runner.submit(robustness.WorstTask(perturbed.as_dict(), args.seed, str(out / "worst-run")),
+                                      document, summary["worst_run"])  # fmt: skip
+            figures = robustness.plot_margins(summary, rows, out)
+            if worst is not None:
+                worst.result()
+            elif summary["worst_run"] is not None:
+                robustness.write_worst(scenario, perturbed, args.seed, summary["worst_run"], out / "worst-run")
     except KeyboardInterrupt:
         if rows:  # the runs that finished, and their summary (no figures, no worst run: the person is waiting)
             robustness.write_rows(out / "runs.csv", rows)
@@ -150,11 +162,6 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     except (RunnerError, OSError) as err:
         error(str(err))
         return EXIT_INVALID
-    summary = robustness.study_summary(scenario, perturbed, args.seed, rows)
-    robustness.write_rows(out / "runs.csv", rows)
-    figures = robustness.plot_margins(summary, rows, out)
-    if summary["worst_run"] is not None:
-        robustness.write_worst(scenario, perturbed, args.seed, summary["worst_run"], out / "worst-run")
     run_writer.write_json(out / "robustness.json", summary)
     print(robustness.format_study(summary))
     worst = f", worst-run/ (run {summary['worst_run']})" if summary["worst_run"] is not None else ""

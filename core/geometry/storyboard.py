@@ -20,7 +20,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
-import scipy.optimize
 
 from core.model import graphs
 
@@ -65,6 +64,8 @@ def assign(previous: Array, shape: Array, *, where: str = "shape") -> npt.NDArra
         )
     diff = previous[:, None, :] - shape[None, :, :]
     cost = diff[..., 0] ** 2 + diff[..., 1] ** 2
+    import scipy.optimize  # here, not at the top: half a second of every command's start (scipy.linalg with it)
+
     rows, cols = scipy.optimize.linear_sum_assignment(cost)
     slots = np.empty(m, dtype=np.int64)
     slots[rows] = cols

@@ -343,6 +343,20 @@ def write_worst(
     return summary
 
 
+@dataclasses.dataclass(frozen=True)
+class WorstTask:
+    """``write_worst`` as a picklable task for a study runner: ``task(document, index)`` writes run ``index``'s
+    folder (a worker simulates the worst run again while the study's process draws the margins)."""
+
+    perturbation: dict[str, Any]
+    seed: int
+    folder: str
+
+    def __call__(self, document: dict[str, Any], index: int) -> dict[str, Any]:
+        scenario = scenario_file.scenario_from_data(document)
+        return write_worst(scenario, Perturbation(**self.perturbation), self.seed, index, Path(self.folder))
+
+
 def format_study(summary: dict[str, Any]) -> str:
     """The study as a few readable lines for the terminal."""
     lines = [

@@ -134,3 +134,18 @@ def test_robustness_of_a_storyboard_program_runs_and_writes_its_outputs(tmp_path
     worst = read_run_folder(out / "worst-run")
     assert worst is not None
     assert json.loads((out / "worst-run" / "scenario.json").read_text())["format"] == "massgame.scenario/2"
+
+
+def test_the_worst_run_written_by_a_worker_is_waited_for_and_its_error_said(tmp_path, capsys):
+    """The worst run is simulated again in a worker while the margins are drawn: the command waits for it,
+    and a folder it cannot write is a clear error (exit 2), not a traceback, nor a success."""
+    program = _program(tmp_path)
+    out = tmp_path / "study"
+    out.mkdir()
+    (out / "worst-run").write_text("in the way")
+    code = main(["robustness", str(program), "--runs", "3", "--seed", "3", "--placement", "0.01",
+                 "--out", str(out), "--workers", "1"])  # fmt: skip
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "worst-run" in err and "File exists" in err, err
+    assert not (out / "robustness.json").exists()
