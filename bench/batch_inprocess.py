@@ -1,0 +1,50 @@
+"""One batch of a robustness study's runs in this process (no pool, no start-up of a command): its CPU and wall.
+
+    python bench/batch_inprocess.py time 40          # 40 runs of experiment, placement 1 cm, sensing 5 mm
+    python bench/batch_inprocess.py time 5 0         # 5 runs on the true state (the designer's tab's batch)
+    python bench/batch_inprocess.py prof 40          # the same under cProfile: the top functions
+
+For a ratio against another tree, time two whole processes in turn with ``farm-bench --vs`` (each
+tree first on ``PYTHONPATH``), as docs/performance.md does; the figure printed here is the batch alone.
+"""
+
+from __future__ import annotations
+
+import cProfile
+import json
+import pstats
+import sys
+import time
+from pathlib import Path
+
+from core.control.perception import Perturbation
+from core.files import scenario_file
+from core.sim.batch import Member, simulate_batch
+from core.studies.robustness import prepare
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main(argv: list[str]) -> None:
+    mode = argv[0] if argv else "time"
+    runs = int(argv[1]) if len(argv) > 1 else 40
+    sense = float(argv[2]) if len(argv) > 2 else 0.005
+    scenario = scenario_file.scenario_from_data(json.loads((ROOT / "scenarios" / "experiment.json").read_text()))
+    perturbation = Perturbation(placement=0.01, sense_position=sense)
+    members = [Member(*prepare(scenario, perturbation, 11, i)) for i in range(runs)]
+    cpu, wall = time.process_time(), time.perf_counter()
+    if mode == "prof":
+        profile = cProfile.Profile()
+        profile.enable()
+        simulate_batch(members)
+        profile.disable()
+    else:
+        simulate_batch(members)
+    cpu, wall = time.process_time() - cpu, time.perf_counter() - wall
+    print(f"{runs} runs, sensing {sense:g} m: cpu {cpu:.2f} s, wall {wall:.2f} s")
+    if mode == "prof":
+        pstats.Stats(profile).sort_stats("cumtime").print_stats(40)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
