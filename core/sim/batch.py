@@ -263,13 +263,18 @@ def _stacked(outs: BatchOutput | dict[int, ControlOutput], alive: list[int], n: 
     clipped = [o.saturated + a * n for a, o in enumerate(each) if len(o.saturated)]
     if clipped:
         saturated[np.concatenate(clipped)] = True
+    nz = [o.nz_pairs.reshape(-1, 2) + a * n for a, o in enumerate(each)]
+    nv = [o.nv_active_pairs.reshape(-1, 2) + a * n for a, o in enumerate(each)]
+
+    def starts(pairs: list) -> npt.NDArray[np.int64]:  # run a's pairs are [at[a], at[a + 1]): rows of it again
+        return np.concatenate([[0], np.cumsum([len(x) for x in pairs])]).astype(np.int64)
+
     return BatchOutput(
         runs=tuple(alive), n=n, u=np.concatenate([o.u for o in each]), mixup=np.concatenate([o.mixup for o in each]),
-        mixup_rate=np.concatenate([o.mixup_rate for o in each]),
-        nz_pairs=np.concatenate([o.nz_pairs.reshape(-1, 2) + a * n for a, o in enumerate(each)]),
-        nv_active_pairs=np.concatenate([o.nv_active_pairs.reshape(-1, 2) + a * n for a, o in enumerate(each)]),
+        mixup_rate=np.concatenate([o.mixup_rate for o in each]), nz_pairs=np.concatenate(nz),
+        nv_active_pairs=np.concatenate(nv),
         nearest=np.array([o.nearest for o in each], dtype=np.float64).reshape(-1, 3), saturated=saturated,
-        terms={}, nz_at=np.zeros(0, np.int64), nv_at=np.zeros(0, np.int64), nearest_of=[o.nearest for o in each],
+        terms={}, nz_at=starts(nz), nv_at=starts(nv), nearest_of=[o.nearest for o in each],
     )  # fmt: skip
 
 

@@ -11,7 +11,7 @@ import pytest
 import scipy.spatial
 
 from core.checks import between_samples
-from core.control.batch import BatchController
+from core.control.batch import BatchController, RowOutput
 from core.control.controller import ControlOutput, CrossingController
 from core.control.law import Plan
 from core.errors import BarrierError
@@ -56,3 +56,25 @@ def test_a_pair_that_dips_below_2r_between_samples_stops_its_run_alone(shift):
         err = found[m]
         assert (err.condition, err.robots, err.value, err.tau) == (alone.value.condition, alone.value.robots,
                                                                    alone.value.value, alone.value.tau)  # fmt: skip
+
+
+def test_outputs_restacked_twice_keep_each_runs_rows():
+    """Runs leave twice between two evaluations (a non-finite input, then a run's end): the outputs stacked again
+    from stacked-again outputs are still each run's own rows and pairs."""
+    sc = scenario([group("a", [[0.0, 0.0], [0.3, 0.0]], [0.0, 0.0]), group("b", [[1.0, 0.0]], [5.0, 0.0])],
+                  params={"control_period": 0.1})  # fmt: skip
+    swarm = Swarm.from_scenario(sc)
+    rng = np.random.default_rng(5)
+    members = [CrossingController(sc.params, swarm) for _ in range(3)]
+    z = np.concatenate([np.array([[0.0, 0.0], [0.32, 0.0], [0.64, 0.0]]) + rng.uniform(-0.02, 0.02, (3, 2))
+                        for _ in range(3)])  # fmt: skip
+    v = rng.normal(scale=0.1, size=z.shape)
+    zeros = np.zeros_like(z)
+    stacked = BatchController(swarm, members).control(0, z, v, Plan(0.0, z, zeros, zeros, z.copy())).stacked
+    once = _stacked(stacked, [0, 2], 3)
+    twice = _stacked(once, [2], 3)
+    alone = {m: out for m, out in zip(stacked.runs, (RowOutput(stacked, a) for a in range(3)), strict=True)}
+    assert len(alone[2].nz_pairs) and twice.nz_pairs.tobytes() == alone[2].nz_pairs.tobytes()
+    assert twice.nv_active_pairs.tobytes() == alone[2].nv_active_pairs.reshape(-1, 2).tobytes()
+    assert twice.u.tobytes() == alone[2].u.tobytes() and twice.nearest_of == [alone[2].nearest]
+    assert RowOutput(once, 1).nz_pairs.tobytes() == alone[2].nz_pairs.tobytes()
