@@ -35,6 +35,8 @@ MAX_PAIR_SAMPLES = 20_000_000
 """Robot pairs x samples that ``meetings`` measures exactly (the rest is bounded by the groups' circles)."""
 CONTACT_CHUNK = 1_000_000
 """Robot pairs x samples ``contact`` holds in one array (about 8 MB each)."""
+DENSE_SHARE = 0.25
+"""``contact`` tests every pair-sample of a chunk when at least this share of them are within R_sense."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -290,6 +292,7 @@ def contact(
     rows_a: npt.NDArray[np.int64],
     rows_b: npt.NDArray[np.int64],
     stride: int = 1,
+    dense: bool | None = None,
 ) -> Contact:
     """The collision terms' view of two groups, sample by sample.
 
@@ -304,55 +307,95 @@ def contact(
         safe_radius, sense_radius: R_safe and R_sense, m.
         rows_a, rows_b: (m_a,), (m_b,) the robots' global indices.
         stride: recorded in the result.
+        dense: how a chunk's cone test is made, not what it finds: True on every pair-sample of the chunk (its
+            (S, m_a, m_b) arrays, then masked to those within R_sense), False on those within R_sense alone
+            (gathered by index); None: dense when at least DENSE_SHARE of the chunk's pair-samples are within
+            R_sense (a large R_sense, such as four-swarms-centre's 10 m: gathering nearly every element costs
+            more than testing them all). The same elementwise arithmetic, so the same result either way
+            (``tests/core/geometry/test_crossings.py``).
     """
     closest, t_closest, pair = float("inf"), float("nan"), (-1, -1)
     t_sense = t_last_sense = t_inside = t_interact = t_last = float("nan")
-    found: set[tuple[int, int]] = set()
-    entered: set[tuple[int, int]] = set()
-    r2_safe, r2_sense = safe_radius * safe_radius, sense_radius * sense_radius
     m_a, m_b = positions_a.shape[1], positions_b.shape[1]
+    ever_active = np.zeros((m_a, m_b), dtype=bool)  # the pairs that interact at some sample
+    ever_inside = np.zeros((m_a, m_b), dtype=bool)
+    r2_safe, r2_sense = safe_radius * safe_radius, sense_radius * sense_radius
     chunk = max(1, CONTACT_CHUNK // max(1, m_a * m_b))
-    for lo in range(0, len(t), chunk):  # samples a chunk at a time: (S, m_a, m_b) arrays, bounded in size
+    for lo in range(0, len(t), chunk):  # samples a chunk at a time: (m_a, m_b, S) arrays, bounded in size
         hi = min(lo + chunk, len(t))
-        d = positions_b[lo:hi, None, :, :] - positions_a[lo:hi, :, None, :]
-        dist2 = d[..., 0] ** 2 + d[..., 1] ** 2
+        # (m_a, m_b, S): the samples along the last axis, x and y apart (a broadcast over small trailing axes,
+        # (S, m_a, m_b, 2), costs several times as much for the same elementwise arithmetic)
+        pa, pb, va, vb = (np.ascontiguousarray(x[lo:hi].transpose(2, 1, 0))
+                          for x in (positions_a, positions_b, velocities_a, velocities_b))  # fmt: skip
+        dx = pb[0][None, :, :] - pa[0][:, None, :]
+        dy = pb[1][None, :, :] - pa[1][:, None, :]
+        dist2 = dx**2 + dy**2
         near = dist2 < r2_sense
-        sensed = np.flatnonzero(near.any(axis=(1, 2)))
+        sensed = np.flatnonzero(near.any(axis=(0, 1)))
         if not sensed.size:
             continue
         if not np.isfinite(t_sense):
             t_sense = float(t[lo + sensed[0]])
         t_last_sense = float(t[lo + sensed[-1]])
-        flat = int(np.argmin(dist2))
+        flat = int(np.argmin(dist2.transpose(2, 0, 1)))  # the first closest in (sample, i, j) order
         k, rest = divmod(flat, m_a * m_b)
         i, j = divmod(rest, m_b)
-        if dist2[k, i, j] < closest * closest:
-            closest, t_closest = float(np.sqrt(dist2[k, i, j])), float(t[lo + k])
+        if dist2[i, j, k] < closest * closest:
+            closest, t_closest = float(np.sqrt(dist2[i, j, k])), float(t[lo + k])
             pair = (int(rows_a[i]), int(rows_b[j]))
-        # Only the pairs within R_sense can interact: their indices, and the cone test on them alone.
-        kk, ii, jj = np.nonzero(near)
-        dn = d[kk, ii, jj]
-        rel = velocities_a[lo + kk, ii] - velocities_b[lo + kk, jj]
-        speed2 = rel[:, 0] ** 2 + rel[:, 1] ** 2
-        toward = dn[:, 0] * rel[:, 0] + dn[:, 1] * rel[:, 1]
-        across = dn[:, 0] * rel[:, 1] - dn[:, 1] * rel[:, 0]
-        inside = dist2[kk, ii, jj] < r2_safe
-        cone = (toward > 0) & (across * across < r2_safe * speed2) & (speed2 > INTERACTION_SPEED**2)
-        active = inside | cone
-        if inside.any():
-            if not np.isfinite(t_inside):
-                t_inside = float(t[lo + kk[inside].min()])
-            entered.update(zip(rows_a[ii[inside]].tolist(), rows_b[jj[inside]].tolist(), strict=True))
-        if active.any():
+        if dense if dense is not None else near.mean() >= DENSE_SHARE:
+            # Every pair-sample tested, then masked to those within R_sense.
+            rx = va[0][:, None, :] - vb[0][None, :, :]
+            ry = va[1][:, None, :] - vb[1][None, :, :]
+            speed2 = rx**2 + ry**2
+            toward = dx * rx + dy * ry
+            across = dx * ry - dy * rx
+            inside = near & (dist2 < r2_safe)
+            cone = (toward > 0) & (across * across < r2_safe * speed2) & (speed2 > INTERACTION_SPEED**2)
+            active = inside | (near & cone)
+            at_inside = np.flatnonzero(inside.any(axis=(0, 1)))
+            at_active = np.flatnonzero(active.any(axis=(0, 1)))
+            first_inside = int(at_inside[0]) if at_inside.size else None
+            first_active = int(at_active[0]) if at_active.size else None
+            last_active = int(at_active[-1]) if at_active.size else None
+            if at_inside.size:
+                ever_inside |= inside.any(axis=2)
+            if at_active.size:
+                ever_active |= active.any(axis=2)
+        else:
+            # Only the pairs within R_sense can interact: their indices, and the cone test on them alone.
+            ii, jj, kk = np.nonzero(near)
+            dnx, dny = dx[ii, jj, kk], dy[ii, jj, kk]
+            rx = va[0, ii, kk] - vb[0, jj, kk]
+            ry = va[1, ii, kk] - vb[1, jj, kk]
+            speed2 = rx**2 + ry**2
+            toward = dnx * rx + dny * ry
+            across = dnx * ry - dny * rx
+            inside = dist2[ii, jj, kk] < r2_safe
+            cone = (toward > 0) & (across * across < r2_safe * speed2) & (speed2 > INTERACTION_SPEED**2)
+            active = inside | cone
+            first_inside = int(kk[inside].min()) if inside.any() else None
+            first_active = int(kk[active].min()) if active.any() else None
+            last_active = int(kk[active].max()) if first_active is not None else None
+            ever_inside[ii[inside], jj[inside]] = True
+            ever_active[ii[active], jj[active]] = True
+        if first_inside is not None and not np.isfinite(t_inside):
+            t_inside = float(t[lo + first_inside])
+        if first_active is not None:
             if not np.isfinite(t_interact):
-                t_interact = float(t[lo + kk[active].min()])
-            t_last = float(t[lo + kk[active].max()])
-            found.update(zip(rows_a[ii[active]].tolist(), rows_b[jj[active]].tolist(), strict=True))
-    pairs = np.array(sorted(found), dtype=np.int64).reshape(-1, 2)
-    inside_pairs = np.array(sorted(entered), dtype=np.int64).reshape(-1, 2)
+                t_interact = float(t[lo + first_active])
+            t_last = float(t[lo + last_active])
     return Contact(
-        closest, t_closest, pair, t_sense, t_last_sense, t_inside, t_interact, t_last, pairs, inside_pairs, stride
-    )
+        closest, t_closest, pair, t_sense, t_last_sense, t_inside, t_interact, t_last,
+        _pairs(ever_active, rows_a, rows_b), _pairs(ever_inside, rows_a, rows_b), stride,
+    )  # fmt: skip
+
+
+def _pairs(marked: npt.NDArray[np.bool_], rows_a: npt.NDArray[np.int64], rows_b: npt.NDArray[np.int64]) -> Array:
+    """(P, 2) the global indices of the marked (i of a, j of b) pairs, sorted by the first, then the second."""
+    ii, jj = np.nonzero(marked)
+    out = np.stack([np.asarray(rows_a)[ii], np.asarray(rows_b)[jj]], axis=1).astype(np.int64).reshape(-1, 2)
+    return out[np.lexsort((out[:, 1], out[:, 0]))]
 
 
 @dataclasses.dataclass(frozen=True)
