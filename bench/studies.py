@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import argparse
 import csv
+import math
+import os
 import resource
 import shutil
 import statistics
@@ -244,6 +246,7 @@ def designer_repair(rounds: int, scratch: Path) -> str:
     from app import storage
     from app.designer.app import Designer
     from app.designer.document import Document
+    from app.designer.panels.repair import NO_FIX
     from app.designer.session import Session
 
     scenario = core.load_scenario(ROOT / "scenarios" / "four-swarms-centre.json")
@@ -252,6 +255,7 @@ def designer_repair(rounds: int, scratch: Path) -> str:
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     designer = Designer(server, session, storage.ScenarioStore(scratch), live=False)
     times: dict[str, list[float]] = {"1": [], "default": []}
+    first: dict[str, list[float]] = {"1": [], "default": []}  # from the click to the first fix in the list
     found: dict[str, list] = {}
     largest = 0
     try:
@@ -265,23 +269,34 @@ def designer_repair(rounds: int, scratch: Path) -> str:
             panel.search_options = {"batch": 1} if mode == "1" else {}
             start = time.perf_counter()
             assert panel.start(None), panel.status.content
-            assert panel.wait(900)
+            listed = None
+            while not panel.wait(0.02):  # the fix list watched as a person sees it (filled as fixes are verified)
+                if listed is None and panel.choice.options != (NO_FIX,):
+                    listed = time.perf_counter() - start
+                assert time.perf_counter() - start < 900
             times[mode].append(time.perf_counter() - start)
+            if listed is None and panel.choice.options != (NO_FIX,):
+                listed = times[mode][-1]
+            first[mode].append(math.inf if listed is None else listed)
             report = panel.report
             found[mode] = [] if report is None else [(t.candidate, t.verdict.status) for t in report.tried]
             found[mode + " fixes"] = list(panel.choice.options)
             if mode == "default" and report is not None:
                 largest = report.largest_batch
-            print(f"  round: Find a fix ({mode}) {times[mode][-1]:.1f} s, "
-                  f"{len(report.fixes) if report else 0} fixes", file=sys.stderr, flush=True)  # fmt: skip
+            print(f"  round: Find a fix ({mode}) {times[mode][-1]:.1f} s, {len(report.fixes) if report else 0} fixes, "
+                  f"the first listed at {first[mode][-1]:.1f} s; load {os.getloadavg()[0]:.1f}",
+                  file=sys.stderr, flush=True)  # fmt: skip
     finally:
         designer.close()
         with contextlib.redirect_stdout(io.StringIO()):
             server.stop()
     one, many = statistics.median(times["1"]), statistics.median(times["default"])
+    one_first, many_first = statistics.median(first["1"]), statistics.median(first["default"])
     same = found["1"] == found["default"] and found["1 fixes"] == found["default fixes"]
-    return (f"| designer Find a fix, four-swarms-centre, budget 120 s (in process, from the click to the fix "
-            f"list) | default (largest {largest}) | {one:.1f} s | {many:.1f} s | {one / many:.2f}x | under 20 s | "
+    return (f"| designer Find a fix, four-swarms-centre, budget 120 s (in process, from the click: the first fix "
+            f"listed; the search's end) | default (largest {largest}) | {one_first:.1f} s; {one:.1f} s | "
+            f"{many_first:.1f} s; {many:.1f} s | {one_first / many_first:.2f}x; {one / many:.2f}x | under 20 s "
+            f"(first fix: {'met' if max(one_first, many_first) < 20 else 'NOT met'}) | "
             f"{'yes' if same else 'NO'} (candidates, fixes) |")  # fmt: skip
 
 

@@ -71,6 +71,12 @@ def same_margins_line(report: repair.Report) -> str:
             "not from the crossing they change.")
 
 
+SEARCHING_ON = (
+    "  \n*The fixes so far are listed: choose one to preview or apply it now (that stops the search), or let the "
+    "search go on for cheaper ones (Cancel keeps the fixes so far).*"
+)
+"""What the status adds while a search that has found a fix goes on (its fixes listed as they are verified)."""
+
 NO_FIX = "(find a fix first)"
 """What the fix list shows while no search has found one."""
 
@@ -94,6 +100,7 @@ class RepairPanel(Panel):
         self.preview_nodes: list = []  # the handles drawn (render thread only)
         self._drawn: tuple | None = None
         self.report: repair.Report | None = None
+        self.listed: list[repair.Tried] = []  # the fixes of the search in progress, as they are verified
         self.search_options: dict = {}  # more keywords of ``core.studies.repair.repair`` (a test narrows the search)
         self._revision = -1
         self._cancel = threading.Event()
@@ -148,6 +155,9 @@ class RepairPanel(Panel):
         self._revision = self.session.revision
         self._cancel.clear()
         self.report = None
+        self.listed = []
+        self.choice.options = (NO_FIX,)
+        self.choice.value = NO_FIX
         self.apply.disabled = True
         self.preview_toggle.disabled = True
         self.set_preview()
@@ -175,16 +185,20 @@ class RepairPanel(Panel):
 
     def _work(self, scenario, budget: float, handle) -> None:
         fixes: list[repair.Tried] = []
+        revision = self._revision
 
         tried: list[repair.Tried] = []
 
         def progress(item: repair.Tried, done: int, total: int) -> None:
             tried.append(item)
+            if self._revision != revision:  # a fix was applied: the search is stopping, the tab says so already
+                return
             if item.verdict.fixed:
                 fixes.append(item)
+                self.show_fixes(sorted(fixes, key=lambda t: t.cost))  # cheapest first, as the report lists them
             self.status.content = (
                 f"simulated {done} of {total} candidates, {len(fixes)} fix(es) so far; last: "
-                f"{md_escape(item.candidate.describe())} ({item.verdict.status})"
+                f"{md_escape(item.candidate.describe())} ({item.verdict.status})" + (SEARCHING_ON if fixes else "")
             )
 
         try:
@@ -193,6 +207,9 @@ class RepairPanel(Panel):
                 cancelled=self._cancel.is_set, **self.search_options,
             )  # fmt: skip
         except (StudyCancelled, CancelledError):  # killed while it waited for a run (CANCEL_GRACE)
+            if self._revision != revision:  # stopped by an Apply: the tab says so already
+                return
+            self.listed = []
             self.status.content = (f"cancelled after {len(tried)} candidates simulated ({len(fixes)} fixes), its "
                                    "runs stopped; press Find a fix again for fixes to apply")  # fmt: skip
             self.choice.options = (NO_FIX,)
@@ -206,29 +223,39 @@ class RepairPanel(Panel):
             self._handle = None
             self.find.disabled = False
             self.cancel_button.disabled = True
+        if self._revision != revision:  # a fix was applied during the search: it stopped, its list went
+            return
         self.report = report
+        self.listed = []
         self.status.content = (report_markdown(repair.format_report(report)) + same_margins_line(report)
                                + batch_line(report))  # fmt: skip
         if not report.fixes:  # no stale list from an earlier search
             self.choice.options = (NO_FIX,)
             self.choice.value = NO_FIX
         if report.fixes:
-            labels = tuple(self.label(i, t) for i, t in enumerate(report.fixes, 1))
-            self.choice.options = labels
-            self.choice.value = labels[0]
-            self.apply.disabled = False
-            self.preview_toggle.disabled = False
-            self.set_preview()
+            self.show_fixes(report.fixes)
+
+    def show_fixes(self, fixes: list[repair.Tried]) -> None:
+        """List these fixes (cheapest first), Apply and Preview on; the chosen one stays chosen."""
+        was = self.chosen()
+        labels = tuple(self.label(i, t) for i, t in enumerate(fixes, 1))
+        if self.report is None:
+            self.listed = list(fixes)
+        self.choice.options = labels
+        keep = next((lab for lab, t in zip(labels, fixes, strict=True) if t is was), labels[0])
+        self.choice.value = keep
+        self.apply.disabled = False
+        self.preview_toggle.disabled = False
+        self.set_preview()
 
     @staticmethod
     def label(i: int, tried: repair.Tried) -> str:
         return f"{i}. {tried.candidate.describe()}"
 
     def chosen(self) -> repair.Tried | None:
-        report = self.report
-        if report is None:
-            return None
-        return next((t for i, t in enumerate(report.fixes, 1) if self.label(i, t) == self.choice.value), None)
+        """The fix chosen in the list: of the finished search's report, or of those listed so far."""
+        fixes = self.report.fixes if self.report is not None else self.listed
+        return next((t for i, t in enumerate(fixes, 1) if self.label(i, t) == self.choice.value), None)
 
     def set_preview(self) -> None:
         """What the stage should preview (callbacks only: the render thread draws it)."""
@@ -287,17 +314,23 @@ class RepairPanel(Panel):
         if self.session.revision != self._revision:
             notify(client, "Not applied", "the program changed since the search: press Find a fix again", error=True)
             return False
+        searching = self._worker.busy
         fixed = tried.candidate.apply(self.session.document.scenario)
         self.session.load_document(scenario_file.to_document(fixed))
         self._revision = self.session.revision  # the "applied" line holds until the next edit
+        if searching:  # its cheaper fixes, if any, would be for the program before: it stops
+            self.stop()
         notify(client, "Applied", tried.candidate.describe())
         self.report = None  # its fixes were found for the program before: the list goes with it
+        self.listed = []
         self.choice.options = (NO_FIX,)
         self.choice.value = NO_FIX
         self.apply.disabled = True
         self.preview_toggle.value = False
         self.preview_toggle.disabled = True
-        self.status.content = f"applied: {md_escape(tried.candidate.describe())}; press Find a fix to search again"
+        stopped = "the search stopped; " if searching else ""
+        self.status.content = (f"applied: {md_escape(tried.candidate.describe())}; {stopped}"
+                               "press Find a fix to search again")  # fmt: skip
         self.set_preview()  # the program changed: the preview goes
         return True
 

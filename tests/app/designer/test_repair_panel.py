@@ -72,3 +72,53 @@ def test_find_a_fix_batched_finds_what_one_run_a_simulation_finds(designer):
     assert tried_n == tried_1 and fixes_n == fixes_1 and skipped_n == skipped_1
     assert largest_1 == 1 and "one run a simulation" in status_1
     assert largest_n > 1 and f"up to {largest_n} a simulation" in status_n, status_n
+
+
+def _first_listing_while_searching(designer, timeout: float = 150.0):
+    """Start a stagger-and-rate Find a fix on ``_failing_crossing`` and wait for its fix list to fill while the
+    search still runs (its rate candidates, Ts 0.01 s the longest, go on after the stagger fixes are verified).
+    Returns the panel and what the tab showed then, or None for the latter if the list filled only at the end."""
+    import time
+
+    designer.session.load_document(_failing_crossing())
+    designer.render_now()
+    panel = designer.repair
+    panel.search_options = {"levers": ("stagger", "rate"), "stagger_grid": (5.0, 20.0), "keep": 2}
+    panel.find.value = True
+    deadline = time.monotonic() + timeout
+    while panel._worker.busy and time.monotonic() < deadline:
+        options = panel.choice.options
+        if options != (NO_FIX,):
+            return panel, (options, panel.status.content, panel.apply.disabled, panel._worker.busy)
+        time.sleep(0.01)
+    return panel, None
+
+
+def test_the_repair_tab_lists_each_fix_as_it_is_verified_while_the_search_goes_on(designer):
+    """Issue 25: a person sees a fix as soon as the search has verified it, not at the search's end; the list
+    then is the start of the finished search's list (the same fixes, cheapest first)."""
+    panel, seen = _first_listing_while_searching(designer)
+    assert seen is not None, "the fix list filled only when the search ended"
+    options, status, apply_disabled, busy = seen
+    assert busy and not apply_disabled  # listed, and can be applied, while the search runs
+    assert panel.report is None and panel.chosen() is not None
+    assert panel.wait(150) and panel.report is not None
+    final = [panel.label(i, t) for i, t in enumerate(panel.report.fixes, 1)]
+    assert set(o.split(". ", 1)[1] for o in options) <= set(f.split(". ", 1)[1] for f in final)
+    assert "fixes so far are listed" in status or "fix(es) so far" in status
+
+
+def test_applying_a_fix_while_the_search_goes_on_stops_it(designer):
+    import time
+
+    panel, seen = _first_listing_while_searching(designer)
+    assert seen is not None, "the fix list filled only when the search ended"
+    session = designer.session
+    revision = session.revision
+    panel.choice.value = panel.choice.options[0]
+    clicked = time.monotonic()
+    panel.apply.value = True
+    assert session.revision == revision + 1 and session.document.scenario.duration > 250.0  # applied, one edit
+    assert panel.wait(20) and time.monotonic() - clicked < 10.0  # the search stopped, its runs not waited for
+    assert "applied" in panel.status.content and "the search stopped" in panel.status.content
+    assert panel.report is None and panel.choice.options == (NO_FIX,) and panel.apply.disabled
