@@ -1,7 +1,7 @@
 """A timeline of one repair search: every task (which candidates, when sent, when it started and ended in
 which worker, its CPU there), the search's own phases, and when each fix was verified and taken.
 
-    python bench/repair_trace.py four-swarms-centre --budget 120 [--batch 1] [--workers 2]
+    python bench/repair_trace.py four-swarms-centre --budget 120 [--batch 1] [--workers 2] [--rates-first]
 
 Times are seconds from the start of ``repair.repair`` (as the designer's click starts it). It wraps the
 task functions of ``core.studies.repair.batching`` (the same candidates, order and verdicts); it only
@@ -43,7 +43,10 @@ def main() -> int:
     parser.add_argument("--budget", type=float, default=120.0)
     parser.add_argument("--batch", type=int, default=None)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--rates-first", action="store_true", help="send the rate candidates first (as before)")
     args = parser.parse_args()
+    if hasattr(batching, "RATES_AFTER_CHEAPER"):
+        batching.RATES_AFTER_CHEAPER = not args.rates_first
     path = Path(args.scenario)
     path = path if path.exists() else Path(__file__).resolve().parent.parent / "scenarios" / f"{args.scenario}.json"
     scenario = scenario_file.load_scenario(path)

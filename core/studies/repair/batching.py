@@ -10,7 +10,9 @@ dropped (counted as skipped, as if never run). So the candidates tried, their or
 are those of one worker running one candidate at a time, whatever the batch size; only the wall times
 differ. At the budget's deadline or a Cancel, the candidates not verified are counted as not reached.
 
-The order the runs are sent in (the rule does not depend on it): the single rate candidates first, the
+The order the runs are sent in (the rule does not depend on it): the candidates cheaper than every rate
+candidate first, in cost order (``RATES_AFTER_CHEAPER``: the likely fixes, which need no rate result to be
+taken, so the first fix comes back before the longest runs end); then the single rate candidates, the
 longest (the most control steps) first, since the rule never skips one (each is run, whatever the other
 results, so sending it early wastes nothing) and each is the longest task of its stage, alone at its own
 Ts; then the others in cost order. A task takes the first candidate not yet sent and those after it that
@@ -45,6 +47,12 @@ from core.studies.work import run_work
 SHARE = 0.5
 """A task takes at most this share of one worker's part of the candidates left with its key (a half: each
 worker gets at least two tasks of a stage, so the one that finishes first takes the next)."""
+RATES_AFTER_CHEAPER = True
+"""Send the candidates that cost less than the cheapest rate candidate (Ts 0.05 s from 0.1 s: 1) before the rate
+candidates (False: the rate candidates first, as before issue 25's designer target). Those are the cheap fixes a
+person waits for: a fix is taken only once every cheaper candidate is (the rule above), and no rate candidate is
+cheaper, so their results are taken without waiting for the longest runs; the rate candidates then start while the
+pairs are generated and run. It changes when runs are sent, never what is tried or found."""
 FEWEST = 8
 """The fewest candidates a task takes while there are as many left with its key for every worker (a batch of 8
 saves most of what batching saves: the fixed cost of a controller evaluation, ``core.studies.work.batch_step_work``)."""
@@ -149,7 +157,8 @@ class InOrder:
         if not left:
             return []
         rates = [i for i in left if is_rate(self.queue[i])]
-        head = max(rates, key=lambda i: (self.work(i), -i)) if rates else left[0]
+        cheaper = not is_rate(self.queue[left[0]]) and self.costs[left[0]] < self.cheapest_rate()
+        head = max(rates, key=lambda i: (self.work(i), -i)) if rates and not cheaper else left[0]
         self.document(head)
         if self.batch <= 1 or self.keys.get(head) is None:
             return [head]
@@ -162,6 +171,13 @@ class InOrder:
         workers, n = max(self.runner.window, 1), len(mates) + 1
         size = min(self.batch, max(math.ceil(SHARE * n / workers), min(FEWEST, math.ceil(n / workers))))
         return [head] + mates[: size - 1]
+
+    def cheapest_rate(self) -> float:
+        """The cost of the cheapest rate candidate of the stage (inf: none); the candidates cheaper than it
+        are sent before the rate candidates (``RATES_AFTER_CHEAPER``)."""
+        if not RATES_AFTER_CHEAPER:
+            return -math.inf
+        return min((c for c, q in zip(self.costs, self.queue, strict=True) if is_rate(q)), default=math.inf)
 
     def submit(self, chosen: list[int]) -> Any:
         self.submitted.update(chosen)

@@ -10,6 +10,7 @@ from core.files import scenario_file
 from core.model.scenario import Integration
 from core.sim.batch import share_key
 from core.studies import repair
+from core.studies.repair import batching
 from core.studies.repair.batching import InOrder
 from core.studies.repair.candidates import single_candidates
 from core.studies.repair.changes import Candidate, Change
@@ -59,14 +60,31 @@ def test_batch_1_and_batched_try_the_same_candidates_and_find_the_same_fixes():
         "budget": 600,
     }  # the rate candidate (never skipped) is sent first, its result taken in order
 
-    def search(**where):
-        report = repair.repair(sc, **options, **where)
+    listed: dict[str, list] = {}
+
+    def search(name, **where):
+        seen = listed.setdefault(name, [])  # what the designer lists as the search goes (its on_result)
+        report = repair.repair(sc, **options, **where, on_result=lambda t, done, total: seen.append(
+            (t.candidate, t.verdict.fixed, done)))  # fmt: skip
         return report, [(t.candidate, t.cost, without_wall(t.verdict)) for t in report.tried]
 
-    one, tried_one = search(workers=0, batch=1)  # one candidate at a time, in this process: the rule itself
-    many, tried_many = search(workers=2, batch=6)
+    one, tried_one = search("one", workers=0, batch=1)  # one candidate at a time, in this process: the rule itself
+    many, tried_many = search("many", workers=2, batch=6)
     assert many.batch == (6, 6) and one.batch == (1, 1)
     assert tried_many == tried_one
+    # the fixes are reported as they are taken, the same ones at the same step of the search in both modes, the
+    # first before the search ends (the designer lists it then, the search going on for cheaper ones)
+    assert listed["many"] == listed["one"]
+    first_fix = next(done for _c, fixed, done in listed["one"] if fixed)
+    assert first_fix < len(tried_one)
+    # the order the runs are sent in changes when results come, never what is tried: rate candidates first too
+    first = batching.RATES_AFTER_CHEAPER
+    try:
+        batching.RATES_AFTER_CHEAPER = not first
+        again, tried_again = search("again", workers=2, batch=6)
+    finally:
+        batching.RATES_AFTER_CHEAPER = first
+    assert tried_again == tried_one and listed["again"] == listed["one"]
     assert [t.candidate for t in many.fixes] == [t.candidate for t in one.fixes]
     assert [t.candidate.levers for t in one.fixes] == [("stagger",), ("rate",)]  # red 0.5 s later; Ts 0.05 s
     assert (many.skipped, many.untried) == (one.skipped, one.untried) and one.skipped > 0  # the bound applied
@@ -89,17 +107,30 @@ def sent(stage: InOrder) -> list[list[int]]:
     return tasks
 
 
-def test_the_longest_rate_candidate_is_sent_first_then_the_others_in_cost_order():
+def test_the_candidates_cheaper_than_every_rate_go_first_then_the_longest_rate_then_the_rest_in_cost_order():
     sc = scenario_file.scenario_from_data(crossing_document())
-    singles = single_candidates(sc, ["red", "blue"], 24.0, levers=("stagger", "rate"), stagger_grid=(5.0, 10.0),
-                                rate_grid=(0.05, 0.02))  # fmt: skip
+    singles = single_candidates(sc, ["red", "blue"], 24.0, levers=("stagger", "rate", "params"),
+                                stagger_grid=(5.0, 10.0), rate_grid=(0.05, 0.02))  # fmt: skip
     rates = [i for i, c in enumerate(singles) if c.levers == ("rate",)]
     assert [singles[i].changes[0].amount for i in rates] == [0.05, 0.02] and rates[0] > 0  # cost order: 20 Hz first
+    cheap = [i for i in range(rates[0])]  # the staggers and the smaller parameter changes: cost under 1
+    dear = [i for i in range(rates[0] + 1, len(singles)) if i not in rates]  # R_sense to 0.25 and 0.15 of it
+    assert cheap and dear
     for batch in (1, 6):
         tasks = sent(stage_of(sc, singles, batch))
-        assert tasks[:2] == [[rates[1]], [rates[0]]]  # Ts 0.02 s (12,500 steps), then 0.05 s, each alone at its Ts
-        rest = [i for task in tasks[2:] for i in task]
-        assert rest == [i for i in range(len(singles)) if i not in rates]  # the others in cost order
+        order = [i for task in tasks for i in task]
+        k = len(cheap)
+        assert order[:k] == cheap  # in cost order, before any rate candidate
+        assert order[k : k + 2] == [rates[1], rates[0]] and [rates[1]] in tasks and [rates[0]] in tasks  # Ts 0.02
+        # s (12,500 steps), then 0.05 s, each alone at its Ts
+        assert order[k + 2 :] == dear  # the others in cost order
+    first = batching.RATES_AFTER_CHEAPER
+    try:
+        batching.RATES_AFTER_CHEAPER = False  # as before: the rate candidates first
+        tasks = sent(stage_of(sc, singles, 1))
+    finally:
+        batching.RATES_AFTER_CHEAPER = first
+    assert tasks[:2] == [[rates[1]], [rates[0]]]
 
 
 def test_a_stage_batches_shrink_towards_its_end_so_both_workers_finish_together():
