@@ -149,8 +149,9 @@ class InOrder:
         return self.works[i]
 
     def next_task(self) -> list[int]:
-        """The next candidates to verify in one task (the order above): the longest rate candidate not yet
-        sent, else the first candidate not yet sent (nor skipped); and after it those that share its key, at
+        """The next candidates to verify in one task (the order above): the first candidate not yet sent (nor
+        skipped) when it costs less than every rate candidate, else the longest rate candidate not yet sent,
+        else the first candidate not yet sent; and after it those that share its key, at
         most ``batch`` and a ``SHARE`` of a worker's part of those left with the key, ``FEWEST`` at least
         while each worker can have as many."""
         left = [i for i in self.order[self.done :] if i not in self.submitted and not self.skip(i)]

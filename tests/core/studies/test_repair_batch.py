@@ -58,7 +58,7 @@ def test_batch_1_and_batched_try_the_same_candidates_and_find_the_same_fixes():
         "rate_grid": (0.05,),
         "keep": 1,
         "budget": 600,
-    }  # the rate candidate (never skipped) is sent first, its result taken in order
+    }  # the rate candidate (never skipped) is sent after the cheaper staggers, its result taken in order
 
     listed: dict[str, list] = {}
 
