@@ -323,7 +323,8 @@ class RepairPanel(Panel):
             return False
         searching = self._worker.busy
         fixed = tried.candidate.apply(self.session.document.scenario)
-        number = next(i for i, t in enumerate(self.report.fixes, 1) if t is tried)
+        listed = self.report.fixes if self.report is not None else self.listed  # the list the person chose from
+        number = next(i for i, t in enumerate(listed, 1) if t is tried)
         self.session.load_document(scenario_file.to_document(fixed),
                                    words=f"applied fix {number} ({tried.candidate.describe()})")  # fmt: skip
         self._revision = self.session.revision  # the "applied" line holds until the next edit
