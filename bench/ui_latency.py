@@ -19,7 +19,8 @@ The actions:
                 shows the old / new time.
     preview     toggle "Preview fix" on (done when the fix's ghost paths are on the stage) and off
                 (done when they are gone); needs a fix list: a Repair search is run first (untimed),
-                on --repair-preset (mass-game holds: there is nothing to repair).
+                on --repair-program (mass-game holds: there is nothing to repair); by default a
+                two-swarm crossing that a 5 s stagger fixes, whose search ends in about 10 s.
     apply       press "Apply fix"; done when its notification ("Applied") is on the page (then Undo,
                 untimed, brings the searched program back; a fix is applied only to the revision it
                 was found for, so each later try searches again, untimed: --apply-tries bounds the tries).
@@ -54,8 +55,18 @@ sys.path.insert(0, str(ROOT))
 from bench.common import machine_line  # noqa: E402
 
 CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]  # fmt: skip
+_COMMON_ARGS = ["--no-sandbox", "--disable-quic", "--no-first-run", "--disable-background-networking",
+                "--disable-component-update", "--disable-sync"]  # fmt: skip
+BROWSERS: dict[str, list[str]] = {
+    # WebGL and the page's compositing in Chromium's GPU process, on SwiftShader (this machine has no GPU):
+    # the page's main thread hands its frames over and goes on, as in a user's browser with a GPU.
+    "gpu-process": [*_COMMON_ARGS, "--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
+    # --disable-gpu: software compositing; every 3D frame ends with the canvas read back on the page's
+    # main thread (GLES2::ReadPixels, 100-450 ms here), which holds every field and click behind it.
+    "software-compositing": [*_COMMON_ARGS, "--disable-gpu", "--enable-unsafe-swiftshader"],
+}
+"""Chromium's launch arguments per browser set-up (``--browsers``): the first is the default."""
+CHROMIUM_ARGS = BROWSERS["gpu-process"]
 ACTIONS = ("select", "waypoint", "add", "undo", "redo", "preview", "apply", "download")
 TIMEOUT_MS = 30_000
 
@@ -125,13 +136,13 @@ class Output:
 
 
 @contextlib.contextmanager
-def serving(tree: Path, preset: str, data: Path, output: Output):
-    """``python -m app.cli serve`` of ``tree`` (its own code on the path) on a free port; yields the URL.
+def serving(tree: Path, program: Path, data: Path, output: Output):
+    """``python -m app.cli serve PROGRAM`` of ``tree`` (its own code on the path) on a free port; yields the URL.
     Everything it prints goes to ``output``, up to its exit on Ctrl-C (SIGINT)."""
     env = {**{k: v for k, v in os.environ.items() if k != "MASSGAME_TOKEN"}, "PYTHONUNBUFFERED": "1",
            "PYTHONPATH": str(tree)}  # fmt: skip
     proc = subprocess.Popen(
-        [sys.executable, "-m", "app.cli", "serve", str(tree / "scenarios" / f"{preset}.json"), "--port", "0",
+        [sys.executable, "-m", "app.cli", "serve", str(program), "--port", "0",
          "--data", str(data)], cwd=tree, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     try:
@@ -343,7 +354,9 @@ def find_fix(p: Page, budget: float) -> bool:
     return False
 
 
-PREVIEW = "Object.keys(window.__viserSceneTree.getState()).some((k) => k.startsWith('/repair-preview/'))"
+# The fix's words under the program, drawn with every preview (viser's page keeps the parent frames of removed
+# nodes, such as /repair-preview/0, so "any node under /repair-preview/" stays true once a path was previewed).
+PREVIEW = "'/repair-preview/other' in window.__viserSceneTree.getState()"
 
 
 class Preview(Action):
@@ -422,8 +435,8 @@ KINDS: dict[str, type[Action]] = {
 }  # fmt: skip
 
 
-def open_page(pw, url: str) -> Page:
-    browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+def open_page(pw, url: str, browser_setup: str) -> Page:
+    browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=BROWSERS[browser_setup])
     context = browser.new_context(viewport={"width": 1400, "height": 900}, accept_downloads=True)
     context.set_default_timeout(120_000)
     context.add_init_script(PAGE_HOOKS)
@@ -435,23 +448,24 @@ def open_page(pw, url: str) -> Page:
     return Page(raw)
 
 
-def measure(trees: list[Path], preset: str, actions: list[str], tries: int, budget: float,
+def measure(targets: list[tuple[Path, str]], program: Path, actions: list[str], tries: int, budget: float,
             outputs: list[Output], apply_tries: int | None = None) -> list[dict]:  # fmt: skip
-    """Per tree, ms per action: every tree served and open at once, the tries taken in turn (tree A's
-    try k, tree B's try k, ...), so a busy moment of the machine weighs on both alike."""
+    """Per target (a tree and a browser set-up), ms per action: every target served (a server each) and
+    open at once, the tries taken in turn (target A's try k, target B's try k, ...), so a busy moment of
+    the machine weighs on all alike."""
     from playwright.sync_api import sync_playwright
 
     rows = [n for a in actions for n in KINDS[a].names if n.startswith(a)]  # "download" has its poll's row too
-    times: list[dict[str, list[float]]] = [{n: [] for n in rows} for _ in trees]
-    groups = [g["name"] for g in json.loads((trees[0] / "scenarios" / f"{preset}.json").read_text())["groups"]]
+    times: list[dict[str, list[float]]] = [{n: [] for n in rows} for _ in targets]
+    groups = [g["name"] for g in json.loads(program.read_text())["groups"]]
     kinds = list(dict.fromkeys(KINDS[a] for a in actions))
     with contextlib.ExitStack() as stack:
         urls = []
-        for tree, output in zip(trees, outputs, strict=True):
+        for (tree, _), output in zip(targets, outputs, strict=True):
             data = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="massgame-latency-")))
-            urls.append(stack.enter_context(serving(tree, preset, data, output)))
+            urls.append(stack.enter_context(serving(tree, program, data, output)))
         pw = stack.enter_context(sync_playwright())
-        pages = [open_page(pw, url) for url in urls]
+        pages = [open_page(pw, url, setup) for url, (_, setup) in zip(urls, targets, strict=True)]
         for kind in kinds:
             print(f"  {', '.join(kind.names)} ...", file=sys.stderr, flush=True)
             runs = [kind(p, groups, budget) for p in pages]
@@ -465,9 +479,9 @@ def measure(trees: list[Path], preset: str, actions: list[str], tries: int, budg
                                 out[name].append(ms)
             for run in runs:
                 run.teardown()
-            for tree, out in zip(trees, times, strict=True):
+            for (tree, setup), out in zip(targets, times, strict=True):
                 got = {n: f"{statistics.median(out[n]):.0f} ms" for n in kind.names if out.get(n)}
-                print(f"    {tree}: median {got}", file=sys.stderr, flush=True)
+                print(f"    {tree} [{setup}]: median {got}", file=sys.stderr, flush=True)
     return times
 
 
@@ -493,14 +507,51 @@ def commit_of(tree: Path) -> str:
     return (out.stdout.strip()[:60] or str(tree)) + (" + uncommitted changes" if dirty else "")
 
 
+def crossing_program() -> dict:
+    """Two 2 x 2 swarms (0.5 m) crossing at the centre at the same time (``crossing_document`` of
+    tests/core/studies/test_repair.py): at 10 Hz the collision barrier is stepped past at about t = 24 s;
+    a 5 s stagger of either gets them through. Its Find a fix ends in about 10 s (every lever tried)."""
+
+    def group(name: str, start: list[float], goal: list[float]) -> dict:
+        square = [[-0.25, -0.25], [0.25, -0.25], [-0.25, 0.25], [0.25, 0.25]]
+        return {"name": name, "formation": square, "graph": "complete", "start": start,
+                "path": {"interpolation": "step", "waypoints": [{"t": 0.0, "at": goal}]}}  # fmt: skip
+
+    groups = [group("red", [-4.0, 0.0], [4.0, 0.0]), group("blue", [0.0, -4.0], [0.0, 4.0])]
+    return {"format": "massgame.scenario/1", "name": "two-swarm-crossing", "duration": 250.0, "groups": groups}
+
+
+BUILT_IN = {"two-swarm-crossing": crossing_program}
+"""Programs the bench writes itself (the same file for every tree served)."""
+
+
+def program_file(name: str, folder: Path) -> Path:
+    """The program to serve: a file, a built-in program (``BUILT_IN``, written into ``folder``) or a preset
+    of this tree's scenarios/ (the same file for every tree measured)."""
+    if name in BUILT_IN:
+        path = folder / f"{name}.json"
+        path.write_text(json.dumps(BUILT_IN[name]()))
+        return path
+    path = Path(name) if name.endswith(".json") else ROOT / "scenarios" / f"{name}.json"
+    if not path.is_file():
+        raise SystemExit(f"ui_latency: no program {name!r} ({path} does not exist)")
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0], allow_abbrev=False)
-    parser.add_argument("--preset", default="mass-game")
+    parser.add_argument("--preset", default="mass-game", help="the program: a preset name or a .json file")
     parser.add_argument("--tries", type=int, default=20)
     parser.add_argument("--actions", default=",".join(ACTIONS), help=f"comma-separated, of {', '.join(ACTIONS)}")
     parser.add_argument("--base", type=Path, help="another checkout, measured alongside as the baseline")
-    parser.add_argument("--repair-preset", default="morph-breaks-a4",
-                        help="a failing preset for preview and apply (mass-game holds)")  # fmt: skip
+    parser.add_argument("--browsers", default=next(iter(BROWSERS)),
+                        help=f"comma-separated Chromium set-ups, each tree measured in each, of {', '.join(BROWSERS)}"
+                        f" (default: {next(iter(BROWSERS))})")  # fmt: skip
+    parser.add_argument("--software-compositing", action="store_true",
+                        help="short for --browsers software-compositing (Chromium's --disable-gpu)")  # fmt: skip
+    parser.add_argument("--repair-program", default="two-swarm-crossing",
+                        help="a failing program for preview and apply (mass-game holds): built in "
+                        f"({', '.join(BUILT_IN)}), a preset name or a .json file")  # fmt: skip
     parser.add_argument("--repair-budget", type=float, default=120.0, help="s: the Repair search's budget")
     parser.add_argument("--apply-tries", type=int, default=5,
                         help="tries of apply (each may need a new search)")  # fmt: skip
@@ -509,24 +560,33 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [a for a in actions if a not in ACTIONS]
     if unknown:
         parser.error(f"unknown action {unknown[0]!r}: choose from {', '.join(ACTIONS)}")
+    setups = ["software-compositing"] if args.software_compositing else [b for b in args.browsers.split(",") if b]
+    unknown = [b for b in setups if b not in BROWSERS]
+    if unknown or not setups:
+        parser.error(f"unknown browser set-up {(unknown or [''])[0]!r}: choose from {', '.join(BROWSERS)}")
     trees = ([args.base.resolve()] if args.base else []) + [ROOT]
+    targets = [(tree, setup) for setup in setups for tree in trees]
     for tree in trees:
         print(f"serving {tree} ({commit_of(tree)})", file=sys.stderr, flush=True)
     plain = [a for a in actions if a not in ("preview", "apply")]
     fixing = [a for a in actions if a in ("preview", "apply")]
-    outputs = [Output() for _ in trees]
-    results = [{} for _ in trees]
-    if plain:
-        results = measure(trees, args.preset, plain, args.tries, args.repair_budget, outputs)
-    if fixing:
-        more = measure(trees, args.repair_preset, fixing, args.tries, args.repair_budget, outputs, args.apply_tries)
-        for times, extra in zip(results, more, strict=True):
-            times.update({f"{a} ({args.repair_preset})": v for a, v in extra.items()})
-    for tree, times, output in zip(trees, results, outputs, strict=True):
-        print(table(f"{commit_of(tree)} ({args.preset}, Chromium 1400x900)", times), flush=True)
+    outputs = [Output() for _ in targets]
+    results = [{} for _ in targets]
+    with tempfile.TemporaryDirectory(prefix="massgame-latency-programs-") as folder:
+        if plain:
+            program = program_file(args.preset, Path(folder))
+            results = measure(targets, program, plain, args.tries, args.repair_budget, outputs)
+        if fixing:
+            program = program_file(args.repair_program, Path(folder))
+            more = measure(targets, program, fixing, args.tries, args.repair_budget, outputs, args.apply_tries)
+            for times, extra in zip(results, more, strict=True):
+                times.update({f"{a} ({args.repair_program})": v for a, v in extra.items()})
+    for (tree, setup), times, output in zip(targets, results, outputs, strict=True):
+        print(table(f"{commit_of(tree)} ({args.preset}, Chromium 1400x900, {setup})", times), flush=True)
         problems = output.problems()
         print(f"  server output: {len(output.lines)} lines, {len(problems)} traceback or ERROR lines"
               + "".join(f"\n    {line.rstrip()}" for line in problems[:5]), flush=True)  # fmt: skip
+    print("browser set-ups: " + "; ".join(f"{b}: {' '.join(BROWSERS[b])}" for b in setups))
     print(machine_line())
     return 0
 
