@@ -3,9 +3,16 @@
     python bench/ui_latency.py                       # this tree, mass-game, 20 tries per action
     python bench/ui_latency.py --base /path/to/tree  # the same against another checkout first (the baseline)
     python bench/ui_latency.py --tries 5 --actions select,undo
+    python bench/ui_latency.py --browsers gpu-process,software-compositing  # each tree in both set-ups
+    python bench/ui_latency.py --software-compositing                       # the old --disable-gpu launch
 
 A real ``massgame serve`` on the preset (160 robots for mass-game) and a real headless Chromium at
-1400 x 900. Each try is timed inside the page: from the input event (the click on an option or a
+1400 x 900, launched as ``BROWSERS`` says: by default ``gpu-process`` (WebGL and the page's compositing
+in Chromium's GPU process, on SwiftShader since this machine has no GPU: the page's main thread hands a
+frame over and goes on, as in a user's browser with a GPU); ``software-compositing`` is ``--disable-gpu``
+(the tests' launch), where every 3D frame ends with the canvas read back on the page's main thread, which
+holds every field and click behind it. Each tree and set-up gets a server and a browser of its own.
+Each try is timed inside the page: from the input event (the click on an option or a
 button, the typing of a value) until the page shows what the server made of it (the DOM field or
 dropdown that shows the new value, the stage node that moved, the file handed to the browser). The
 clock is the page's own (``performance.now()``), stamped by a capture listener and by a 4 ms poll.
