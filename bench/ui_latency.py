@@ -377,7 +377,7 @@ class Preview(Action):
 
     def one(self, k: int) -> dict[str, float]:
         on = self.p.timed(lambda: self.box.click(), f"() => {PREVIEW}")
-        off = self.p.timed(lambda: self.box.click(), f"() => !{PREVIEW}")
+        off = self.p.timed(lambda: self.box.click(), f"() => !({PREVIEW})")
         return {"preview": (on + off) / 2}
 
 
