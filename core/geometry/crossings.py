@@ -312,7 +312,7 @@ def contact(
             (gathered by index); None: dense when at least DENSE_SHARE of the chunk's pair-samples are within
             R_sense (a large R_sense, such as four-swarms-centre's 10 m: gathering nearly every element costs
             more than testing them all). The same elementwise arithmetic, so the same result either way
-            (``tests/core/geometry/test_crossings.py``).
+            (``tests/core/geometry/test_contact_reference.py``, against the earlier code).
     """
     closest, t_closest, pair = float("inf"), float("nan"), (-1, -1)
     t_sense = t_last_sense = t_inside = t_interact = t_last = float("nan")
