@@ -67,6 +67,18 @@ def tab(page, name: str) -> None:
     page.get_by_role("tab", name=name).click()
 
 
+def type_text_picture(page, group: str, text: str) -> None:
+    """Pick ``group`` in the Groups tab, open its storyboard and type ``text`` as its picture's text (Enter)."""
+    tab(page, "Groups")
+    choose(page, "Group", group)
+    tab(page, "Storyboard")
+    page.get_by_text(f"Storyboard of {group}").first.wait_for(timeout=60_000)
+    choose(page, "Made from", "text")
+    entry = box(page, "Text")
+    entry.fill(text)
+    entry.press("Enter")
+
+
 # -- the stage and the program on it --------------------------------------------------------------
 
 STAGE_JS = """() => {

@@ -111,7 +111,7 @@ def test_the_time_sliders_labels_show_its_ends_on_mass_game_and_never_overlap(tm
 def test_use_n_robots_frames_the_bigger_group_inside_the_stage(tmp_path):
     """ "Use 29 robots" (the text picture's offer) made a line of 29 robots that ran off the stage."""
     from core.geometry import shapes
-    from tests.app.designer.chromium_page import box, choose, framing_problem
+    from tests.app.designer.chromium_page import framing_problem, type_text_picture
     from tests.core.checks.test_places import hi_ok
 
     need_chromium()
@@ -122,14 +122,7 @@ def test_use_n_robots_frames_the_bigger_group_inside_the_stage(tmp_path):
     with serving(str(tmp_path / "hi-ok.json"), data=tmp_path / "data") as (_, url), chromium() as browser:
         state = api_url(url, "/designer/state")
         page = open_designer(browser, url)
-        tab(page, "Groups")
-        choose(page, "Group", "hi")
-        tab(page, "Storyboard")
-        page.get_by_text("Storyboard of hi").first.wait_for(timeout=60_000)
-        choose(page, "Made from", "text")
-        entry = box(page, "Text")
-        entry.fill("HI")
-        entry.press("Enter")
+        type_text_picture(page, "hi", "HI")
         page.get_by_role("button", name=f"Use {needed} robots").click()
         wait_for(lambda: get_json(state)["scenario"]["groups"][0]["shapes"][0]["template"]["count"] == needed, 60)
         wait_for(lambda: len(page.evaluate(

@@ -14,7 +14,7 @@ import pytest
 
 from core.geometry import shapes
 from tests.app.browser import api_url, get_json, need_chromium, serving, wait_for
-from tests.app.designer.chromium_page import box, choose, chromium, open_designer, tab
+from tests.app.designer.chromium_page import box, chromium, open_designer, type_text_picture
 from tests.core.checks.test_places import hi_ok
 
 pytestmark = pytest.mark.browser
@@ -30,14 +30,7 @@ def test_a_text_picture_offers_the_robots_it_needs_and_overlaps_are_warned(tmp_p
     with serving(str(tmp_path / "hi-ok.json"), data=tmp_path / "data") as (_, url), chromium() as browser:
         state = api_url(url, "/designer/state")
         page = open_designer(browser, url)
-        tab(page, "Groups")
-        choose(page, "Group", "hi")
-        tab(page, "Storyboard")
-        page.get_by_text("Storyboard of hi").first.wait_for(timeout=60_000)
-        choose(page, "Made from", "text")
-        entry = box(page, "Text")
-        entry.fill("HI")
-        entry.press("Enter")
+        type_text_picture(page, "hi", "HI")
         page.get_by_text(f"needs about {needed} robots").first.wait_for(timeout=60_000)
         assert "hi has 6" in page.inner_text("body")
         page.get_by_role("button", name=f"Use {needed} robots").click()
