@@ -17,11 +17,12 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 
 import core
-from app.designer.panels.flags import ADVICE
+from app.designer.panels.flags import ADVICE, a3_advice
 from core.geometry import shapes
 from tests.app.browser import api_url, get_json, need_chromium, serving, wait_for
 from tests.app.designer.chromium_page import (
@@ -75,11 +76,17 @@ def test_the_flags_panel_says_what_each_flag_means(tmp_path):
         page.get_by_role("button", name="Play").click()
         wait_for(lambda: get_json(state)["player"]["status"] == "finished", timeout=180)
         page.get_by_role("button", name=re.compile(r"^\(8\) · ")).first.wait_for(timeout=60_000)
-        listed = {f["check"] for f in get_json(state)["player"]["flags"]}
+        shown = get_json(state)
+        flags = shown["player"]["flags"]
+        listed = {f["check"] for f in flags}
         assert {"graph", "(8)"} <= listed, listed
         body = words(page.inner_text("body"))
         for check in listed:  # every flag listed has its line, as docs/checks.md words it
-            assert words(ADVICE[check]) in body, (check, body[:3000])
+            line = ADVICE[check]
+            if check == "A3":  # its words say whose robots met: one group's own, or two groups'
+                line = a3_advice([SimpleNamespace(robots=f["robots"]) for f in flags if f["check"] == "A3"],
+                                 shown["scenario"]["params"]["safe_radius"])  # fmt: skip
+            assert words(line) in body, (check, body[:3000])
 
 
 def test_the_pictures_table_comes_with_the_end_of_the_run(tmp_path):
