@@ -80,10 +80,10 @@ SEARCHING_ON = (
 """What the status adds while a search that has found a fix goes on (its fixes listed as they are verified)."""
 
 NO_FIX = "(find a fix first)"
+"""What the fix list shows while no search has found one."""
 PREVIEW_LINE = 44
 """Characters a line of the stage's "preview of the fix: ..." text holds: at 0.9 x 12 px a line is at most about
 300 px wide, inside the 616 px a 1400 px window leaves between the panels (``app.designer.framing``)."""
-"""What the fix list shows while no search has found one."""
 
 
 class RepairPanel(Panel):
