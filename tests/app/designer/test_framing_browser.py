@@ -55,10 +55,13 @@ def test_the_program_is_framed_between_the_panels(tmp_path):
         framed(page, "a fresh page on simulation1")
 
         page.mouse.move(690, 450)  # over the stage
-        for _ in range(12):  # zoom far in: the program leaves the view
-            page.mouse.wheel(0, -400)
-            page.wait_for_timeout(50)
-        settled_camera(page)
+        for _ in range(4):  # zoom far in until the program leaves the view (a loaded page may take fewer steps)
+            for _ in range(12):
+                page.mouse.wheel(0, -400)
+                page.wait_for_timeout(50)
+            settled_camera(page)
+            if framing_problem(page) is not None:
+                break
         assert framing_problem(page) is not None  # the check sees a camera that does not frame
         page.get_by_role("button", name="Frame all").click()
         framed(page, "Frame all")
