@@ -163,7 +163,7 @@ def test_finished_runs_are_kept_within_a_byte_budget(tmp_path):
 
 
 def big_run():
-    """400 robots x 500 steps: a timeline.csv of about 60 MB, far more than the socket buffers."""
+    """400 robots x 500 steps: a timeline.csv of about 43 MB, far more than the socket buffers."""
     side = 20
     doc = small(50.0)
     group = doc["groups"][0]
@@ -183,7 +183,10 @@ def test_timeline_downloads_stream_and_are_bounded(tmp_path):
         with http.stream("GET", path) as one, http.stream("GET", path) as two:
             assert one.status_code == two.status_code == 200
             assert one.headers.get("transfer-encoding") == "chunked" and "content-length" not in one.headers
-            assert next(one.iter_bytes()).startswith(run_writer.TIMELINE_HEADER.encode())
+            # the chunks' iterator is kept: a dropped one is closed at once, and httpx then closes its connection,
+            # which freed a slot before the third asked (seen twice in full-suite runs)
+            one_chunks = one.iter_bytes()
+            assert next(one_chunks).startswith(run_writer.TIMELINE_HEADER.encode())
             # answered while both downloads are still open: a third that waited for a slot would time out
             third = httpx.get(path, timeout=20)
             assert third.status_code == 429 and third.headers["retry-after"] == "1", third.status_code

@@ -136,7 +136,9 @@ def test_a_new_group_is_framed_into_the_visible_stage(tmp_path):
     with serving("experiment", data=tmp_path / "data") as (_, url), chromium() as browser:
         state = api_url(url, "/designer/state")
         page = open_designer(browser, url)
-        before = robots_drawn(page)
+        # the panels can be built before the robots are drawn: count them once all of the program's are
+        before = sum(len(g["formation"]) for g in get_json(state)["scenario"]["groups"])
+        wait_for(lambda: robots_drawn(page) == before, timeout=60)
         settled_camera(page)
         tab(page, "Groups")
         page.get_by_text("New formation").first.click()  # the folder opens
