@@ -315,4 +315,4 @@ def test_morph_breaks_a4_halfway_and_the_flag_says_when(run_files):
     # The run's A4 flag names that time and that distance.
     (a4,) = [f for f in run["summary"]["flags"] if f["check"] == "A4"]
     assert a4["value"] == pytest.approx(gaps[k], rel=1e-6)
-    assert "at t = 20 s" in a4["detail"] and a4["t_start"] < 20.0 < a4["t_end"]
+    assert "at t = 20.0 s" in a4["detail"] and a4["t_start"] < 20.0 < a4["t_end"]

@@ -31,6 +31,7 @@ from core.checks.static import Flag
 from core.model.scenario import Scenario, Swarm
 from core.results.record import TempRecord
 from core.results.run import Run, Stop
+from core.results.words import at_time
 
 Array = npt.NDArray[np.float64]
 TIME_LIMIT = RUN_TIME_LIMIT  # s of computing per run (Settings.run_time_limit when served)
@@ -413,13 +414,13 @@ class Player:
             self._flags = [Flag(**{**f, "robots": tuple(f["robots"])}) for f in _flag_dicts(summary)]
             if token.timed_out and run.stop is not None and run.stop.reason == "cancelled":
                 t = run.stop.t
-                message = f"stopped after the wall-clock limit of {self.time_limit:g} s, at t = {t:.6g} s"
+                message = f"stopped after the wall-clock limit of {self.time_limit:g} s, at {at_time(t)}"
                 run.stop = Stop("time-limit", t, "", [], math.nan, message + "; the run so far is kept")
                 self.status, self.message = "stopped", message + " (the frames so far are kept)"
             elif run.stop is not None and run.stop.reason == "barrier":
                 self.status, self.message = "stopped", run.stop.message
             else:
-                self.status, self.message = "finished", f"finished at t = {run.t[-1]:g} s"
+                self.status, self.message = "finished", f"finished at {at_time(run.t[-1])}"
         self._on_change()
 
     def _on_step(self, token: RunToken, info: core.StepInfo) -> bool:

@@ -19,6 +19,7 @@ from core.checks.flag import Flag
 from core.model.desired_path import DesiredPath
 from core.model.scenario import Scenario, Swarm
 from core.results.run import Run
+from core.results.words import at_time
 
 if TYPE_CHECKING:
     from core.checks.dynamic import RunChecker
@@ -383,7 +384,7 @@ class PictureWatch:
             return None
         g = scenario.groups[self.group]
         kind = "transit key" if self.transit else "picture"
-        what = f"group {g.name!r} {kind} {self.key} (due at t = {self.due:g} s"
+        what = f"group {g.name!r} {kind} {self.key} (due at {at_time(self.due)}"
         what += f", held to {self.hold_end:g} s)" if np.isfinite(self.hold_end) else ", held to the end of the run)"
         tol = f"{self.tolerance:.4g} m"
         ids = tuple(swarm.robot_ids([r for r in (self.due_robot, self.hold_robot, self.after_robot) if r >= 0]))
@@ -391,27 +392,27 @@ class PictureWatch:
         if self.states == 0:
             if self.due > scenario.duration + 1e-9:
                 return Flag("picture", self.due, self.due, (), f"{what}: due after the end of the run "
-                            f"(t = {scenario.duration:g} s), so it is never shown", severity="warning")  # fmt: skip
-            return Flag("picture", self.due, self.due, (),
-                        f"{what}: the run ended at t = {t_now:g} s, before it was due", severity="warning")  # fmt: skip
+                            f"({at_time(scenario.duration)}), so it is never shown", severity="warning")  # fmt: skip
+            ended = f"{what}: the run ended at {at_time(t_now)}, before it was due"
+            return Flag("picture", self.due, self.due, (), ended, severity="warning")
         at_due = (
-            f"at t = {self.due_t:g} s robot {swarm.robot_id(self.due_robot)} is {self.worst_due:.4g} m from its place"
+            f"at {at_time(self.due_t)} robot {swarm.robot_id(self.due_robot)} is {self.worst_due:.4g} m from its place"
         )
         if self.stood_at is None:
             detail = (f"{what} is missed: at no state of its hold is every robot within {tol} of its place "
-                      f"zbar^d + P_k; {at_due}, and at best (t = {self.best_t:g} s) a robot is {self.best:.4g} m "
+                      f"zbar^d + P_k; {at_due}, and at best ({at_time(self.best_t)}) a robot is {self.best:.4g} m "
                       "from it")  # fmt: skip
         else:
             late = self.late_s or 0.0
             detail = (f"{what} stands late by {late:g} s: every robot is within {tol} of its place only from "
-                      f"t = {self.stood_at:g} s ({at_due})" if late > 0 else
+                      f"{at_time(self.stood_at)} ({at_due})" if late > 0 else
                       f"{what} stands on time")  # fmt: skip
             if self.worst_after > self.tolerance:
                 detail += (f"{',' if late > 0 else ''} but leaves its place during the hold: at "
-                           f"t = {self.after_t:g} s robot {swarm.robot_id(self.after_robot)} is "
+                           f"{at_time(self.after_t)} robot {swarm.robot_id(self.after_robot)} is "
                            f"{self.worst_after:.4g} m from it (tolerance {tol})")  # fmt: skip
         if not self.over(completed):
-            detail += f"; the run stopped at t = {t_now:g} s, during the hold"
+            detail += f"; the run stopped at {at_time(t_now)}, during the hold"
         if self.transit:
             detail += "; a transit key (the group passes through it on its way), so only a warning"
         return Flag("picture", self.due, end, ids, detail, self.worst_hold,

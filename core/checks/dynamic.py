@@ -26,6 +26,7 @@ from core.checks.static import Flag
 from core.control.terms import formation
 from core.model.scenario import Scenario, Swarm
 from core.results.run import Run, Stop
+from core.results.words import at_time, seconds, span
 
 Array = npt.NDArray[np.float64]
 IndexArray = npt.NDArray[np.int64]
@@ -216,7 +217,7 @@ class RunChecker:
                     self.last_interaction,
                     self._ids(set(robots.tolist())),
                     f"robots still interact within the last {settle:g} s of the run "
-                    f"(last at t = {self.last_interaction:.6g} s of {self.t:.6g} s): the crossing is not finished, "
+                    f"(last at {at_time(self.last_interaction)} of {seconds(self.t)}): the crossing is not finished, "
                     f"so convergence (8) is not guaranteed",
                     self.last_interaction,
                     first_robots=self._ids(set(self._recent[0][1].tolist())),
@@ -238,19 +239,19 @@ class RunChecker:
         who = self.swarm.robot_id(tracking.robot) if tracking.robot >= 0 else "no robot"
         if stop is not None:
             detail = (
-                f"the run stopped early (t = {self.t:.6g} s of {self.scenario.duration:g} s), so (8) cannot be shown: "
+                f"the run stopped early ({at_time(self.t)} of {self.scenario.duration:g} s), so (8) cannot be shown: "
                 f"at the last state robot {who} is {tracking.final_m:.4g} m from its desired position"
             )
         else:
             settled = (
-                f"; every robot is within it only from t = {tracking.settled_at:g} s, less than the settle time "
+                f"; every robot is within it only from {at_time(tracking.settled_at)}, less than the settle time "
                 f"of {self.scenario.settle_time:g} s before the end"
                 if tracking.settled_at is not None
                 else "; still beyond it at the end"
             )
             detail = (
-                f"tracking has not settled: over the last {self.scenario.settle_time:g} s (t = {a:g}..{b:g} s) "
-                f"robot {who} is up to {tracking.worst_m:.4g} m from its desired position (at t = {tracking.t:g} s), "
+                f"tracking has not settled: over the last {self.scenario.settle_time:g} s ({span(a, b)}) "
+                f"robot {who} is up to {tracking.worst_m:.4g} m from its desired position (at {at_time(tracking.t)}), "
                 f"over the tolerance of {tracking.tolerance_m:.4g} m{settled}"
             )
         return Flag("(8)", a if stop is None else self.t, self.t, robots, detail, tracking.worst_m)
@@ -292,9 +293,11 @@ def explain_stop(stop: Stop, a3: list[Flag]) -> str:
         return stop.message
     stopped = set(stop.robots)
     cause = next((f for f in before if stopped & set(f.robots)), before[0])
-    shown = ", ".join(cause.ringed[:4]) + (f" and {len(cause.ringed) - 4} more" if len(cause.ringed) > 4 else "")
+    ids = cause.ringed  # the set the flag's own list counts (``Flag.counted``)
+    listed = ", ".join(ids[:4]) + (f" and {len(ids) - 4} more" if len(ids) > 4 else "")
+    shown = f"{cause.counted()} ({listed})" if cause.says_count(4) else f"robots {listed}"
     return (
-        stop.message.split(KEPT)[0] + KEPT + f" Cause: A3 from t = {cause.t_start:g} s: robots {shown} interact "
+        stop.message.split(KEPT)[0] + KEPT + f" Cause: A3 from {at_time(cause.t_start)}: {shown} interact "
         "while their desired path moves (a path that crosses another group while moving), so Theorem 1 no "
         "longer guarantees (6) and (7); hold the path still while the groups meet (step targets or a waypoint "
         "held until the crossing is over) or route it clear of the other group."

@@ -6,6 +6,8 @@ import dataclasses
 
 import numpy as np
 
+from core.results.words import at_time, span
+
 
 @dataclasses.dataclass(frozen=True)
 class Flag:
@@ -42,6 +44,29 @@ class Flag:
     def ringed(self) -> tuple[str, ...]:
         """The robots to ring at the flag's start: ``first_robots``, else ``robots``."""
         return tuple(self.first_robots) or tuple(self.robots)
+
+    def counted(self) -> str:
+        """The robots a flag names, counted and when: "29 robots at t = 0.1 s" (those flagged at its start, the
+        ones the stage rings), or "over t = a..b s" for a flag that gathers no first robots (no time for a
+        flag of one moment: its label says it). The flag's list on
+        the stage and a barrier stop's cause count this same set (``listed``)."""
+        n = len(self.ringed)
+        noun = "robot" if n == 1 else "robots"
+        if self.first_robots:
+            return f"{n} {noun} at {at_time(self.t_start)}"
+        return f"{n} {noun}" if self.t_start == self.t_end else f"{n} {noun} over {span(self.t_start, self.t_end)}"
+
+    def listed(self, shown: int, more: str = " and {} more") -> str:
+        """The first ``shown`` of ``ringed``, the rest counted ("a/0, a/1 and 5 more"), led by ``counted`` where
+        ``says_count`` ("29 robots at t = 0.1 s: a/0, a/1 and 27 more")."""
+        ids = self.ringed
+        listed = ", ".join(ids[:shown]) + (more.format(len(ids) - shown) if len(ids) > shown else "")
+        return f"{self.counted()}: {listed}" if self.says_count(shown) else listed
+
+    def says_count(self, shown: int) -> bool:
+        """Whether the robots named are said with their count and time (``counted``): more than ``shown`` of
+        them, or fewer than the flag gathered over its interval (only those flagged at its start)."""
+        return len(self.ringed) > shown or (bool(self.first_robots) and set(self.first_robots) != set(self.robots))
 
     def as_dict(self) -> dict[str, object]:
         value = None if not np.isfinite(self.value) else float(self.value)

@@ -40,6 +40,7 @@ from core.checks import schedule, static
 from core.checks.static import Flag
 from core.geometry import crossings
 from core.model.scenario import Scenario
+from core.results.words import at_time
 
 WALL = 1.5
 """x R_safe: a shift across the relative velocity larger than this to find a gap makes the other group a wall."""
@@ -189,8 +190,8 @@ def crossing_flags(scenario: Scenario) -> list[Flag]:
                 float(c.t_last_interact),
                 ids,
                 f"{names[0]}'s {picture_name(scenario, a, ka)} meets {names[1]}'s {picture_name(scenario, b, kb)} "
-                f"around t = {c.t_inside:.0f} s without lanes: (6) is expected to break (moving as if alone, "
-                f"{' and '.join(ids)} come {c.closest:.3g} m apart at t = {c.t_closest:.1f} s, inside R_safe = "
+                f"around {at_time(c.t_inside)} without lanes: (6) is expected to break (moving as if alone, "
+                f"{' and '.join(ids)} come {c.closest:.3g} m apart at {at_time(c.t_closest)}, inside R_safe = "
                 f"{p.safe_radius:g} m, and {why}); a pass-through (`massgame pass-through`) puts them "
                 "in lanes",
                 float(c.closest),

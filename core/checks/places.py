@@ -13,6 +13,7 @@ import scipy.spatial
 from core.checks.flag import Flag
 from core.geometry.desired import DesiredTrajectory
 from core.model.scenario import Scenario, Swarm
+from core.results.words import at_time
 
 LEGIBLE_SHARE = 0.8
 """A text picture is warned when its group has fewer robots than this share of ``robots_to_read``: the
@@ -43,7 +44,7 @@ def check_text_counts(scenario: Scenario) -> list[Flag]:
                 key.time,
                 key.time,
                 tuple(f"{g.name}/{j}" for j in range(g.size)),
-                f"group {g.name!r} shows the text {spec['text']!r} at t = {key.time:g} s (shape {k}) with {g.size} "
+                f"group {g.name!r} shows the text {spec['text']!r} at {at_time(key.time)} (shape {k}) with {g.size} "
                 f"robots; it needs about {needed} to read at spacing {float(spec['spacing']):g} m (its strokes' "
                 f"length divided by the spacing): give the group about {needed} robots",
                 float(needed),
@@ -95,7 +96,7 @@ def check_picture_overlaps(scenario: Scenario, swarm: Swarm) -> list[Flag]:
                 t,
                 t,
                 (swarm.robot_id(i), swarm.robot_id(j)),
-                f"the picture of group {mine!r} at t = {t:g} s overlaps the place of group {theirs!r} then: "
+                f"the picture of group {mine!r} at {at_time(t)} overlaps the place of group {theirs!r} then: "
                 f"{swarm.robot_id(i)} and {swarm.robot_id(j)} are to stand {gap:.3g} m apart, not farther than "
                 f"R_safe = {r_safe:g} m, so the collision terms push them off their places (the picture cannot "
                 "stand; closer than 2r it stops at a barrier): move one picture, or give them other times",

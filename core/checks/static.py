@@ -26,6 +26,7 @@ from core.geometry.desired import DesiredTrajectory
 from core.geometry.neighbors import close_robots
 from core.model import graphs
 from core.model.scenario import Scenario, Swarm, initial_state
+from core.results.words import at_time
 
 LISTED_PAIRS = 200_000
 """Pairs within R_safe that A4 and the end-position check list (to name the closest); beyond it they
@@ -100,7 +101,7 @@ def check_jumps(scenario: Scenario) -> list[Flag]:
                 key.time,
                 key.time,
                 tuple(f"{g.name}/{j}" for j in range(g.size)),
-                f"group {g.name!r} jumps to shape {jump.key} at t = {key.time:g} s with no morph: the formation "
+                f"group {g.name!r} jumps to shape {jump.key} at {at_time(key.time)} with no morph: the formation "
                 f"mix-up index jumps by {jump.value:.4g} m, not below eps = {scenario.params.epsilon:g} m "
                 "(condition (6)); give the key a morph duration",
                 jump.value,
@@ -133,7 +134,7 @@ def check_storyboard(scenario: Scenario, swarm: Swarm) -> list[Flag]:
                         g.keys[k].time,
                         _ids(swarm, first + np.unique(pairs)),
                         f"{total} pair(s) of robots of group {g.name!r} are not farther apart than R_safe = "
-                        f"{p.safe_radius:g} m in shape {k} (reached at t = {g.keys[k].time:g} s): "
+                        f"{p.safe_radius:g} m in shape {k} (reached at {at_time(g.keys[k].time)}): "
                         f"{_pair_list(swarm, first + pairs, length, total=total)}",
                         float(length.min()),
                     )
@@ -163,7 +164,7 @@ def check_storyboard(scenario: Scenario, swarm: Swarm) -> list[Flag]:
         order = np.argsort(found.distance, kind="stable")[:5]
         listed = ", ".join(
             f"{swarm.robot_id(first + int(found.pairs[i, 0]))} - {swarm.robot_id(first + int(found.pairs[i, 1]))} "
-            f"({found.distance[i]:.4g} m at t = {found.time[i]:.4g} s)"
+            f"({found.distance[i]:.4g} m at {at_time(found.time[i])})"
             for i in order
         )
         more = f" and {len(found.pairs) - len(order)} more" if len(found.pairs) > len(order) else ""

@@ -32,6 +32,7 @@ from core.checks.flag import Flag
 from core.model import graphs
 from core.model.params import Params
 from core.model.scenario import Group, Scenario
+from core.results.words import at_time
 
 Array = npt.NDArray[np.float64]
 
@@ -196,7 +197,7 @@ def check_stretch(scenario: Scenario) -> list[Flag]:
                     g.keys[k].time,
                     g.keys[k].time,
                     tuple(f"{g.name}/{j}" for j in robots),
-                    f"group {g.name!r}: in shape {k} (t = {g.keys[k].time:g} s) {stretched.size} of its "
+                    f"group {g.name!r}: in shape {k} ({at_time(g.keys[k].time)}) {stretched.size} of its "
                     f"{len(g.edges)} graph edges are more than {STRETCH_FACTOR:g} x as long as in its first shape "
                     f"(the most: {g.name}/{a[e]} - {g.name}/{b[e]}, {first[e]:.3g} m -> {length[e]:.3g} m); the graph "
                     "is fixed for the program, so these robots keep communicating across the picture",

@@ -9,6 +9,7 @@ import numpy as np
 
 from core.checks import conditions, dynamic, limits, static
 from core.results.run import Run
+from core.results.words import at_time, span
 
 SUMMARY_FORMAT = "massgame.summary/1"
 
@@ -61,18 +62,18 @@ def format_summary(summary: dict[str, Any]) -> str:
     lines = [
         f"{summary['scenario']}: {summary['n_robots']} robots, t = 0..{summary['t_end']:g} s "
         f"({summary['n_steps']} steps, {_mode(summary)})",
-        f"  (6) mix-up index   max {mix['worst']:.4g} m at t = {mix['t']:g} s ({mix['robot']}), "
+        f"  (6) mix-up index   max {mix['worst']:.4g} m at {at_time(mix['t'])} ({mix['robot']}), "
         f"eps = {mix['bound']:g}: {mark(mix['holds'])}",
-        f"  (7) min distance   {dist['worst']:.4g} m at t = {dist['t']:g} s ({' - '.join(dist['robots'])}), "
+        f"  (7) min distance   {dist['worst']:.4g} m at {at_time(dist['t'])} ({' - '.join(dist['robots'])}), "
         f"2r = {dist['bound']:g}: {mark(dist['holds'])}",
-        f"  (8) tracking       worst robot {track['worst_m']:.4g} m from its place over t = "
-        f"{track['window'][0]:g}..{track['window'][1]:g} s ({track['robot']}), tolerance {track['tolerance_m']:.4g} m"
-        + (f", within it from t = {track['settled_at']:g} s" if track["settled_at"] is not None else "")
+        f"  (8) tracking       worst robot {track['worst_m']:.4g} m from its place over "
+        f"{span(*track['window'])} ({track['robot']}), tolerance {track['tolerance_m']:.4g} m"
+        + (f", within it from {at_time(track['settled_at'])}" if track["settled_at"] is not None else "")
         + f": {mark(track['holds'])}",
     ]
     lines += picture_lines(summary.get("pictures", []))
     last = summary["last_interaction_t"]
-    lines.append(f"  last interaction at t = {last:g} s" if last is not None else "  no interactions")
+    lines.append(f"  last interaction at {at_time(last)}" if last is not None else "  no interactions")
     if summary["stop"]:
         lines.append(f"  STOPPED: {summary['stop']['message']}")
     flags = summary["flags"]
@@ -80,7 +81,7 @@ def format_summary(summary: dict[str, Any]) -> str:
         lines.append(f"  flags ({len(flags)}):")
         for f in flags[:20]:
             robots = ", ".join(f["robots"][:6]) + (" ..." if len(f["robots"]) > 6 else "")
-            lines.append(f"    {f['check']:<7} t = {f['t_start']:g}..{f['t_end']:g} s  [{robots}]  {f['detail']}")
+            lines.append(f"    {f['check']:<7} {span(f['t_start'], f['t_end'])}  [{robots}]  {f['detail']}")
         if len(flags) > 20:
             lines.append(f"    ... and {len(flags) - 20} more (see summary.json)")
     else:
@@ -111,7 +112,7 @@ def picture_lines(pictures: list[dict[str, Any]]) -> list[str]:
              f"(every robot within {tol:.4g} m)"]  # fmt: skip
     for p in pictures[:SHOWN_PICTURES]:
         at = "" if p["worst_m"] is None else f", farthest robot {p['worst_m']:.3g} m from its place then"
-        lines.append(f"    {p['group']} {p['key']} due at t = {p['time']:g} s: {picture_word(p)}{at}")
+        lines.append(f"    {p['group']} {p['key']} due at {at_time(p['time'])}: {picture_word(p)}{at}")
     if len(pictures) > SHOWN_PICTURES:
         lines.append(f"    ... and {len(pictures) - SHOWN_PICTURES} more (see summary.json)")
     return lines

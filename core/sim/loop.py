@@ -25,6 +25,7 @@ from core.errors import BarrierError
 from core.geometry.desired import DesiredTrajectory
 from core.model.scenario import Scenario, Swarm, initial_state
 from core.results.run import Run, Stop
+from core.results.words import at_time
 from core.sim.recorder import Recorder, StepCallback, StepInfo
 
 Array = npt.NDArray[np.float64]
@@ -263,7 +264,7 @@ def barrier_stop(swarm: Swarm, integrator: Integrator, ts: float, t: float, err:
     shown = ", ".join(ids[:8]) + (f" and {len(ids) - 8} more" if len(ids) > 8 else "")
     hint = integrator.remedy if err.condition in ("collision", "formation") else ""
     message = (
-        f"stopped at t = {t:.6g} s ({integrator.label}, Ts = {ts:g} s): {err.detail}; robots {shown}. "
+        f"stopped at {at_time(t)} ({integrator.label}, Ts = {ts:g} s): {err.detail}; robots {shown}. "
         f"The run up to the last valid state is kept.{hint}"
     )
     return Stop("barrier", float(t), err.condition, ids, err.value, message)

@@ -13,6 +13,7 @@ from app.designer.panels.base import Panel
 from app.designer.text import md_escape
 from core.checks.dynamic import order_flags
 from core.checks.static import Flag
+from core.results.words import span
 
 LOUD = ("A3", "A6", "barrier")
 MAX_BUTTONS = 40
@@ -142,16 +143,11 @@ def advice(check: str, stopped_at: tuple[float, float] | None = None) -> str:
     return EXPLAIN.get(check, "")
 
 
-def seconds(t: float) -> str:
-    """A time as the flags and their lines print it: to 0.1 s ("18.1"), as EARLY_STOP and the stop's sentence."""
-    return f"{round(float(t), 1):g}"
-
-
 def flag_label(flag: Flag) -> str:
-    when = (f"t = {seconds(flag.t_start)} s" if flag.t_start == flag.t_end
-            else f"t = {seconds(flag.t_start)}-{seconds(flag.t_end)} s")  # fmt: skip
-    robots = ", ".join(flag.robots[:3]) + (f" +{len(flag.robots) - 3}" if len(flag.robots) > 3 else "")
-    return f"{flag.check} · {when} · {robots or 'scenario'}"
+    """A flag's button: its check, when (``core.results.words``: "t = 0.1..10.5 s", as every time the designer
+    writes) and its robots, the set the stage rings on a click and a barrier stop's cause counts
+    (``Flag.listed``: "29 robots at t = 0.1 s: group1/4, group1/5, group1/6 +26")."""
+    return f"{flag.check} · {span(flag.t_start, flag.t_end)} · {flag.listed(3, ' +{}') or 'scenario'}"
 
 
 class FlagsPanel(Panel):

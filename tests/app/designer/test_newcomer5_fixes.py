@@ -188,7 +188,7 @@ def test_a_barrier_stop_has_one_time_in_its_flag_its_sentence_and_the_lines_it_e
     when = f"t = {stop.t:.1f} s"  # the stop's sentence (Playback's status) says this time
     assert when in stop.message, stop.message
     labels = [b.label for b in designer.flags._buttons if b.label.startswith("barrier")]
-    assert labels and f"t = {round(stop.t, 1):g} s" in labels[0], labels
+    assert labels and when in labels[0], labels
     said = words(designer.flags.summary.content)
     for check in ("A6", "(8)"):
         line = re.search(rf"\*\*{re.escape(check)}\*\*: ([^\n]*?)(?= - \*\*|$)", said)

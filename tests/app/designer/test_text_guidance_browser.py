@@ -47,5 +47,5 @@ def test_a_text_picture_offers_the_robots_it_needs_and_overlaps_are_warned(tmp_p
         body = page.inner_text("body")
         assert "pale hollow diamond" in body and "next picture" in body  # the legend
         # the letters now overlap the other group's place at 30 s: the Flags panel says so before any run
-        page.get_by_role("button", name="overlap · t = 30 s").first.wait_for(timeout=60_000)
-        assert page.get_by_role("button", name="text · t = 30 s").count() == 0  # HI has its robots now
+        page.get_by_role("button", name="overlap · t = 30.0 s").first.wait_for(timeout=60_000)
+        assert page.get_by_role("button", name="text · t = 30.0 s").count() == 0  # HI has its robots now

@@ -56,18 +56,18 @@ def test_the_hint_names_the_a3_flag_that_shares_a_stopped_robot(condition):
 
 def test_an_a3_at_the_stop_time_counts_as_before_it():
     text = dynamic.explain_stop(stop(t=4.0), [a3(4.0, ["a/0"])])
-    assert "Cause: A3 from t = 4 s: robots a/0 interact" in text
+    assert "Cause: A3 from t = 4.0 s: robots a/0 interact" in text
 
 
 def test_without_a_shared_robot_the_earliest_a3_is_named():
     text = dynamic.explain_stop(stop(robots=("z/9",)), [a3(1.0, ["c/0"]), a3(2.0, ["d/0"])])
-    assert "Cause: A3 from t = 1 s: robots c/0 interact" in text
+    assert "Cause: A3 from t = 1.0 s: robots c/0 interact" in text
 
 
 def test_the_hint_rings_the_robots_flagged_first_and_counts_the_rest():
     many = [f"a/{i}" for i in range(7)]
     text = dynamic.explain_stop(stop(), [a3(1.0, ["a/0", "x/0"], first=many)])
-    assert "robots a/0, a/1, a/2, a/3 and 3 more interact" in text
+    assert "Cause: A3 from t = 1.0 s: 7 robots at t = 1.0 s (a/0, a/1, a/2, a/3 and 3 more) interact" in text
     text = dynamic.explain_stop(stop(), [a3(1.0, many[:4])])
     assert "robots a/0, a/1, a/2, a/3 interact" in text and "more" not in text
 
@@ -184,14 +184,14 @@ def test_finish_reports_a3_a6_7_and_8_with_their_robots_values_and_sentences():
     a6 = flags["A6"]  # the interactions of the last 20 s: t = 30 (a/1, b/1) and 31 (a/2, b/2)
     assert (a6.t_start, a6.t_end, a6.value) == (30.0, 31.0, 31.0)
     assert a6.robots == ("a/1", "a/2", "b/1", "b/2") and a6.first_robots == ("a/1", "b/1")
-    assert "last 20 s" in a6.detail and "t = 31 s of 40 s" in a6.detail
+    assert "last 20 s" in a6.detail and "t = 31.0 s of 40.0 s" in a6.detail
     collision = flags["(7)"]
     assert (collision.t_start, collision.t_end, collision.robots, collision.value) == (10.0, 10.0, ("a/0", "b/0"), 0.1)
     assert "0.1 m apart" in collision.detail and "2r = 0.24 m" in collision.detail
     eight = flags["(8)"]
     assert (eight.t_start, eight.t_end, eight.value) == (20.0, 40.0, 10.0 / 40 * 20)  # a/0: 5 m at t = 20
     assert eight.robots == ("a/0", "a/1", "b/0")  # every robot beyond the tolerance in the window
-    assert "over the last 20 s (t = 20..40 s) robot a/0 is up to 5 m" in eight.detail
+    assert "over the last 20 s (t = 20.0..40.0 s) robot a/0 is up to 5 m" in eight.detail
     assert "over the tolerance of 0.036 m" in eight.detail and "still beyond it at the end" in eight.detail
 
 
@@ -210,7 +210,7 @@ def test_8_of_a_stopped_run_says_the_run_stopped():
     stop = Stop("barrier", 10.0, "collision", ["a/0", "b/0"], float("inf"), MESSAGE)
     flags = {f.check: f for f in checker.finish(stop)}
     assert flags["(8)"].robots == ("a/2",) and flags["(8)"].t_start == 10.0
-    assert flags["(8)"].detail.startswith("the run stopped early (t = 10 s of 10 s), so (8) cannot be shown")
+    assert flags["(8)"].detail.startswith("the run stopped early (t = 10.0 s of 10 s), so (8) cannot be shown")
     assert "robot a/2 is 1 m from its desired position" in flags["(8)"].detail
     assert flags["barrier"].robots == ("a/0", "b/0") and np.isnan(flags["barrier"].value)
     assert flags["barrier"].detail == MESSAGE  # no A3 before it: the stepper's own hint
@@ -239,7 +239,7 @@ def test_the_hint_edges_and_its_advice():
     assert "Cause: A3" in dynamic.explain_stop(stop(t=4.0), [a3(4.0 + 1e-9, ["a/0"])])  # within 1e-9 s
     five = [f"a/{i}" for i in range(5)]
     text = dynamic.explain_stop(stop(), [a3(1.0, five)])
-    assert "robots a/0, a/1, a/2, a/3 and 1 more interact" in text
+    assert "5 robots over t = 1.0..2.0 s (a/0, a/1, a/2, a/3 and 1 more) interact" in text
     assert "no longer guarantees (6) and (7); hold the path still while the groups meet" in text
     assert text.endswith("held until the crossing is over) or route it clear of the other group.")
 
@@ -251,7 +251,7 @@ def test_a_barrier_after_a3_names_it_through_finish():
     stop = Stop("barrier", 10.0, "collision", ["a/0", "b/0"], 0.2, MESSAGE)
     barrier = next(f for f in checker.finish(stop) if f.check == "barrier")
     assert (barrier.t_start, barrier.t_end, barrier.value) == (10.0, 10.0, 0.2)
-    assert "Cause: A3 from t = 2 s: robots a/0 interact" in barrier.detail
+    assert "Cause: A3 from t = 2.0 s: robots a/0 interact" in barrier.detail
 
 
 def test_a_checker_with_no_state_flags_8_at_t_0_when_stopped():

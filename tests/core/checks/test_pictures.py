@@ -130,7 +130,7 @@ def test_a_picture_never_reached_is_missed():
     found = entry(run)
     assert found["holds"] is False and found["stood_at"] is None and found["late_s"] is None
     (flag,) = [f for f in dynamic.dynamic_checks(run) if f.check == "picture"]
-    assert "is missed" in flag.detail and f"at best (t = 100 s) a robot is {far.min():.4g} m" in flag.detail
+    assert "is missed" in flag.detail and f"at best (t = 100.0 s) a robot is {far.min():.4g} m" in flag.detail
 
 
 def test_a_picture_that_leaves_its_place_during_its_hold_does_not_hold():
@@ -143,7 +143,7 @@ def test_a_picture_that_leaves_its_place_during_its_hold_does_not_hold():
     found = entry(run)
     assert found["holds"] is False and found["late_s"] == 0.0 and found["worst_hold_m"] == pytest.approx(far.max())
     (flag,) = [f for f in dynamic.dynamic_checks(run) if f.check == "picture"]
-    assert "stands on time but leaves its place during the hold: at t = 70 s" in flag.detail
+    assert "stands on time but leaves its place during the hold: at t = 70.0 s" in flag.detail
 
 
 def test_the_hold_ends_where_the_next_morph_starts_and_each_key_has_its_entry():

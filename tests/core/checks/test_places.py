@@ -88,7 +88,7 @@ def test_a_picture_over_another_groups_place_is_warned_with_time_groups_and_dist
     assert flag.severity == "warning" and flag.t_start == 30.0
     assert {r.split("/")[0] for r in flag.robots} == {"hi", "ok"}
     assert flag.value == pytest.approx(gap)
-    assert "'hi'" in flag.detail and "'ok'" in flag.detail and "t = 30 s" in flag.detail
+    assert "'hi'" in flag.detail and "'ok'" in flag.detail and "t = 30.0 s" in flag.detail
     far = scenario_file.scenario_from_data(hi_ok(m_hi, m_ok, 40.0))  # the letters 40 m apart
     assert not [f for f in static_checks(far) if f.check == "overlap"]
 

@@ -108,7 +108,7 @@ def test_a_picture_that_stretches_the_graph_is_warned():
     sc = scenario_file.scenario_from_data({"format": "massgame.scenario/2", "name": "s", "duration": 30.0,
                                            "groups": [group]})  # fmt: skip
     (flag,) = [f for f in static.static_checks(sc) if f.check == "graph"]
-    assert flag.severity == "warning" and "in shape 1 (t = 20 s) 7 of its 7 graph edges" in flag.detail
+    assert flag.severity == "warning" and "in shape 1 (t = 20.0 s) 7 of its 7 graph edges" in flag.detail
     assert flag.value == pytest.approx(np.hypot(0.6, 3.0) / 0.6)
 
 

@@ -79,7 +79,7 @@ def test_a_line_turned_by_80_degrees_breaks_a4_halfway_and_the_flag_says_when():
     assert when == pytest.approx(15.0, abs=0.01)
     assert flag.value == pytest.approx(closest, abs=1e-9)
     assert flag.t_start < 15.0 < flag.t_end and 0.5 * (flag.t_start + flag.t_end) == pytest.approx(15.0, abs=1e-6)
-    assert "at t = 15 s" in flag.detail and "a/0 - a/1" in flag.detail and "8 pair(s)" in flag.detail
+    assert "at t = 15.0 s" in flag.detail and "a/0 - a/1" in flag.detail and "8 pair(s)" in flag.detail
     # The interval is where sigma's neighbours are within R_safe, checked at its ends and just outside.
     form = storyboard.Formation(sc, Swarm.from_scenario(sc))
     for t, inside in ((flag.t_start + 1e-3, True), (flag.t_end - 1e-3, True), (flag.t_start - 1e-3, False)):
@@ -104,7 +104,7 @@ def test_shapes_spaced_beyond_sqrt2_r_safe_keep_a4_through_the_morph():
 def test_a4_at_a_later_key_is_flagged_with_its_time():
     sc = two_key(line(6, 0.5), line(6, 0.3))
     (flag,) = [f for f in static.static_checks(sc) if f.check == "A4" and f.t_start == f.t_end]
-    assert flag.t_start == 20.0 and "in shape 1 (reached at t = 20 s)" in flag.detail
+    assert flag.t_start == 20.0 and "in shape 1 (reached at t = 20.0 s)" in flag.detail
     assert flag.value == pytest.approx(0.3)
 
 

@@ -106,7 +106,7 @@ def test_settled_too_late_for_the_settle_window_does_not_hold():
     c = tracking(run)
     assert c["holds"] is False and c["settled_at"] is not None and c["settled_at"] > c["window"][0]
     (flag,) = [f for f in dynamic.dynamic_checks(run) if f.check == "(8)"]
-    assert f"only from t = {c['settled_at']:g} s" in flag.detail
+    assert f"only from t = {c['settled_at']:.1f} s" in flag.detail
 
 
 def test_a_run_that_stopped_early_does_not_hold():
