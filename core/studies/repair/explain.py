@@ -12,6 +12,8 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from core.checks.summary import picture_word
+from core.results.words import at_time, span
+from core.studies.repair.contacts import contacts_advice
 
 SHOWN_BREAKS = 3
 """What broke, per run, at most (the earliest first)."""
@@ -65,11 +67,10 @@ def what_broke(
     if not track["holds"] and stop is None:  # a stopped run cannot hold (8): the stop says why
         add("(8)", track["t"], [track["robot"]],
             f"(8) broke: robots not at their places at the end, the farthest {track['worst_m']:.3g} m from its "
-            f"place (tolerance {track['tolerance_m']:.3g} m) over t = {track['window'][0]:g}.."
-            f"{track['window'][1]:g} s")  # fmt: skip
+            f"place (tolerance {track['tolerance_m']:.3g} m) over {span(*track['window'])}")  # fmt: skip
     for p in summary.get("pictures", ()):
         if not p["holds"] and not p.get("transit") and stop is None:
-            add("picture", float(p["time"]), [], f"picture {p['key']} of {p['group']} due at t = {p['time']:g} s: "
+            add("picture", float(p["time"]), [], f"picture {p['key']} of {p['group']} due at {at_time(p['time'])}: "
                 f"{picture_word(p)}")  # fmt: skip
             break  # the first picture missed stands for the others
     seen: set[str] = set()
@@ -116,7 +117,7 @@ def break_text(b: dict[str, Any]) -> str:
     """One failure as a sentence: what, when, which robots, where."""
     text = b["text"]
     if b["t"] is not None and b["check"] not in ("(8)", "picture"):
-        text += f" at t = {b['t']:g} s"
+        text += f" at {at_time(b['t'])}"
     if b["robots"]:
         text += f" ({', '.join(b['robots'])}"
         text += f" near x = {b['where'][0]:.1f}, y = {b['where'][1]:.1f} m)" if b.get("where") else ")"
@@ -155,17 +156,18 @@ def groups_of(robots: Sequence[str]) -> list[str]:
 
 def advice(report) -> list[str]:
     """What to try next, from what broke in the program and in the closest candidates and from what the
-    search could not reach."""
+    search could not reach; first, groups the program itself puts inside R_safe (or, where the failure
+    follows, closer than R_sense) of each other (``report.contacts``, ``core.studies.repair.contacts``)."""
     modes = [failing_mode(report.original)] + [failing_mode(t.verdict) for t in closest(report.tried)]
     broke = [b for m in modes if m for b in m.get("broke", ())]
     checks = {b["check"] for b in broke}
-    out: list[str] = []
+    out: list[str] = contacts_advice(report.contacts, broke)
     meets = [b for b in broke if b["check"] in ("(7)", "barrier") and len(groups_of(b["robots"])) > 1]
     if meets:
         b = meets[0]
         names = " and ".join(groups_of(b["robots"])[:2])
         at = f" near x = {b['where'][0]:.1f}, y = {b['where'][1]:.1f} m" if b.get("where") else ""
-        out.append(f"{names} meet at t = {b['t']:g} s{at}: give one of them a later time for that move (a "
+        out.append(f"{names} meet at {at_time(b['t'])}{at}: give one of them a later time for that move (a "
                    "later 'Reached at' or waypoint time), or move their pictures or paths apart there")  # fmt: skip
     elif checks & {"(7)", "barrier", "A5"}:
         out.append("robots of one group come too close: spread its formation (a larger spacing) or use fewer robots")

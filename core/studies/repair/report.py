@@ -64,6 +64,7 @@ class Report:
         batch: per stage run (the singles, then the pairs), the most candidates to verify in one simulation.
         largest_batch: the most candidates that did share one simulation (candidates share one only when their
             programs share a ``core.sim.batch.share_key``).
+        contacts: groups the program itself puts inside R_safe / R_sense of each other (said first in "what to try").
     """
 
     original: Verdict
@@ -85,6 +86,9 @@ class Report:
     skipped: int = 0
     batch: tuple[int, ...] = ()
     largest_batch: int = 0
+    contacts: list[dict[str, Any]] = dataclasses.field(default_factory=list)
+    """Pairs of groups the program puts inside R_safe or closer than R_sense of each other at t = 0 or at a
+    picture's time (``core.studies.repair.contacts.contacts``)."""
 
     @property
     def needed(self) -> bool:
@@ -136,6 +140,7 @@ class Report:
             "levers": list(self.levers),
             "not_applicable": self.not_applicable,
             "skipped": self.skipped,
+            "contacts": self.contacts,
             "closest": [{"text": t.candidate.describe(), "cost": t.cost, "broke": verdict_text(t.verdict)}
                         for t in closest(self.tried)] if self.needed and not self.fixes else [],
             "advice": advice(self) if self.needed and not self.fixes and self.original.status == "fails" else [],

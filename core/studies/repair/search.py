@@ -18,6 +18,7 @@ from core.model.scenario import Integration, Scenario, Swarm
 from core.studies.repair.batching import InOrder
 from core.studies.repair.candidates import involved_groups, pair_candidates, single_candidates
 from core.studies.repair.changes import LEVERS, Candidate, RepairError, settle_follow_up
+from core.studies.repair.contacts import contacts
 from core.studies.repair.report import Report, Tried, best_scenario
 from core.studies.repair.verify import REPAIRED_CHECKS, all_checks, mode_label, verification_modes, verify
 from core.studies.runner import WorkerPool, open_runner
@@ -148,6 +149,7 @@ def repair(
         report.not_proposed = not_proposed
         report.batch = tuple(sizes)
         report.largest_batch = largest
+        report.contacts = contacts(scenario)
         return report
     finally:
         runner.close()
