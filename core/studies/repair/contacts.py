@@ -52,36 +52,35 @@ def contacts(scenario: Scenario) -> list[dict[str, Any]]:
         moments += [(float(k.time), (g.name, i)) for i, k in enumerate(g.keys) if i > 0 and k.time > 0]
     moments.sort(key=lambda m: m[0])
     desired = DesiredTrajectory(scenario, swarm)
+    starts = swarm.group_start
     found: dict[tuple[int, int], dict[str, Any]] = {}
     for t, picture in moments:
         z = initial_state(scenario)[0] if t == 0 else desired(t)[0]
-        pairs = scipy.spatial.cKDTree(z).query_pairs(p.sense_radius, output_type="ndarray")
-        if not len(pairs):
-            continue
-        ga, gb = swarm.group_of[pairs[:, 0]], swarm.group_of[pairs[:, 1]]
-        keep = ga != gb
-        pairs, ga, gb = pairs[keep], ga[keep], gb[keep]
-        gaps = np.hypot(*(z[pairs[:, 0]] - z[pairs[:, 1]]).T)
-        for a, b in {(int(min(x, y)), int(max(x, y))) for x, y in zip(ga, gb, strict=True)}:
-            mine = (np.minimum(ga, gb) == a) & (np.maximum(ga, gb) == b)
-            inside = mine & (gaps < p.safe_radius)
-            kind = "safe" if inside.any() else "sense"
-            was = found.get((a, b))
-            if was is not None and (was["kind"] == "safe" or kind == "sense"):
-                continue
-            chosen = inside if kind == "safe" else mine
-            k = int(np.flatnonzero(chosen)[np.argmin(gaps[chosen])])
-            robots = sorted((swarm.robot_id(int(pairs[k, 0])), swarm.robot_id(int(pairs[k, 1]))))
-            found[(a, b)] = {
-                "kind": kind,
-                "groups": [swarm.group_names[a], swarm.group_names[b]],
-                "t": t,
-                "picture": list(picture) if picture is not None else None,
-                "robots": robots,
-                "distance": float(gaps[k]),
-                "pairs": int(chosen.sum()),
-                "bound": float(p.safe_radius if kind == "safe" else p.sense_radius),
-            }
+        # per pair of groups the closest two robots (one nearest-neighbour query a robot) and how many pairs are
+        # within the bound (a tree count): O(G^2 N log N) a moment, never every pair within R_sense
+        trees = [scipy.spatial.cKDTree(z[starts[i] : starts[i + 1]]) for i in range(len(scenario.groups))]
+        for a in range(len(trees)):
+            for b in range(a + 1, len(trees)):
+                if not trees[a].n or not trees[b].n:
+                    continue
+                gap, near = trees[a].query(z[starts[b] : starts[b + 1]], k=1)
+                j = int(np.argmin(gap))
+                kind = "safe" if gap[j] < p.safe_radius else "sense" if gap[j] < p.sense_radius else None
+                was = found.get((a, b))
+                if kind is None or (was is not None and (was["kind"] == "safe" or kind == "sense")):
+                    continue
+                bound = p.safe_radius if kind == "safe" else p.sense_radius
+                robots = sorted((swarm.robot_id(int(starts[a] + near[j])), swarm.robot_id(int(starts[b] + j))))
+                found[(a, b)] = {
+                    "kind": kind,
+                    "groups": [swarm.group_names[a], swarm.group_names[b]],
+                    "t": t,
+                    "picture": list(picture) if picture is not None else None,
+                    "robots": robots,
+                    "distance": float(gap[j]),
+                    "pairs": int(trees[a].count_neighbors(trees[b], np.nextafter(bound, 0.0))),
+                    "bound": float(bound),
+                }
     return sorted(found.values(), key=lambda c: (c["kind"] != "safe", c["t"], c["distance"]))
 
 

@@ -149,7 +149,7 @@ def repair(
         report.not_proposed = not_proposed
         report.batch = tuple(sizes)
         report.largest_batch = largest
-        report.contacts = contacts(scenario)
+        report.contacts = [] if fixes else contacts(scenario)  # said when nothing is found
         return report
     finally:
         runner.close()
