@@ -439,8 +439,13 @@ def waypoint_labels(name: str, times, points) -> list[str]:
         owner.append(j)
         times_at.append([])
         times_at[j].append(float(times[w]))
-    return [f"{name} t=" + ", ".join(f"{round(t, 1):g}s" for t in times_at[w]) if owner[w] == w else ""
+    return [f"{name} t=" + ", ".join(stage_time(t) for t in times_at[w]) if owner[w] == w else ""
             for w in range(len(owner))]  # fmt: skip
+
+
+def stage_time(t: float) -> str:
+    """A time as the stage's labels write it, to 0.1 s like every time of the page: "0s", "73.5s"."""
+    return f"{round(float(t), 1) + 0.0:g}s"
 
 
 def notify(client: viser.ClientHandle | None, title: str, body: str, *, error: bool = False) -> None:

@@ -21,7 +21,7 @@ import viser
 
 from app.designer.framing import program_box
 from app.designer.panels.base import Panel, Worker, begin_study, fresh_preview
-from app.designer.scene import group_color, hex_rgb, notify, waypoint_labels
+from app.designer.scene import MERGE_LABEL_M, group_color, hex_rgb, notify, stage_time
 from app.designer.text import md_escape
 from core.files import scenario_file
 from core.model.scenario import Integration
@@ -292,15 +292,13 @@ class RepairPanel(Panel):
                 self.preview_nodes.append(scene.add_line_segments(
                     f"/repair-preview/{gi}/path", segs, colors=light, thickness=4.0, thickness_units="screen"
                 ))  # fmt: skip
-            # one label per place (a hold's times together, as the stage's own "red t=0s, 10s"), anchored above
-            # the point where the stage's own label hangs below it: the two never print over each other
-            texts = waypoint_labels(f"fix: {g.name}", g.path.times, g.path.points)
-            for w, (text, p) in enumerate(zip(texts, g.path.points, strict=True)):
-                if text:
-                    self.preview_nodes.append(scene.add_label(
-                        f"/repair-preview/{gi}/t{w}", text, position=(p[0], p[1], 0.3), font_screen_scale=0.7,
-                        anchor="bottom-left",
-                    ))  # fmt: skip
+            # one label per place whose times the fix changes, in the stage's own words ("red: t=0s -> waits here
+            # to 5s"), anchored above the point where the stage's own label ("red t=0s") hangs below it
+            for w, (text, p) in enumerate(change_labels(before, g)):
+                self.preview_nodes.append(scene.add_label(
+                    f"/repair-preview/{gi}/t{w}", text, position=(p[0], p[1], 0.3), font_screen_scale=0.7,
+                    anchor="bottom-left",
+                ))  # fmt: skip
         # what the fix changes, in words, under the program: a hold or a retimed path draws its ghost line over
         # the path on stage (the same place), and the control period or a parameter has no place at all. It hangs
         # from the middle of the bottom of the program's box, which the framing centres in the visible stage
@@ -343,6 +341,41 @@ class RepairPanel(Panel):
                                "press Find a fix to search again")  # fmt: skip
         self.set_preview()  # the program changed: the preview goes
         return True
+
+
+def _places(group) -> list[tuple[np.ndarray, list[float]]]:
+    """A group's places on the stage and the times it is due at each (its start at t = 0, then its waypoints;
+    waypoints within ``MERGE_LABEL_M`` of an earlier place join it, as the stage's labels do)."""
+    places: list[tuple[np.ndarray, list[float]]] = [(np.asarray(group.start, dtype=float), [0.0])]
+    for t, p in zip(group.path.times, group.path.points, strict=True):
+        here = next((pl for pl in places if np.hypot(*(pl[0] - p)) < MERGE_LABEL_M), None)
+        if here is None:
+            places.append((np.asarray(p, dtype=float), [float(t)]))
+        elif float(t) not in here[1]:
+            here[1].append(float(t))
+    return places
+
+
+def change_labels(before, after) -> list[tuple[str, np.ndarray]]:
+    """What a fix changes in a group's times, a label per place where they change, in the words of the stage's
+    own labels ("red t=0s"): "red: t=0s -> waits here to 5s" (a hold added where the group was), "red: t=30s ->
+    35s" (a later time), "red: new stop t=12s, 22s" (a staging point). Places whose times stay get none."""
+    old = _places(before) if before is not None else []
+    out = []
+    for p, times in _places(after):
+        was = next((ts for q, ts in old if np.hypot(*(q - p)) < MERGE_LABEL_M), [])
+        new, was = sorted(times), sorted(was)
+        if [round(t, 1) for t in new] == [round(t, 1) for t in was]:
+            continue
+        said = ", ".join(stage_time(t) for t in new)
+        if not was:
+            text = f"{after.name}: new stop t={said}"
+        elif new[: len(was)] == was:
+            text = f"{after.name}: t={', '.join(stage_time(t) for t in was)} -> waits here to {stage_time(new[-1])}"
+        else:
+            text = f"{after.name}: t={', '.join(stage_time(t) for t in was)} -> {said}"
+        out.append((text, p))
+    return out
 
 
 def _same_path(a, b) -> bool:

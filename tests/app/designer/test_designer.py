@@ -373,7 +373,7 @@ def test_repair_panel_previews_the_chosen_fix_as_ghost_paths_until_applied(desig
     expected = np.concatenate([g.start[None], g.path.points])
     np.testing.assert_allclose(drawn[:, 0], expected[:-1], atol=1e-6)
     np.testing.assert_allclose(drawn[:, 1], expected[1:], atol=1e-6)
-    assert f"fix: {g.name} t={change.amount:g}s" in labels, labels
+    assert f"{g.name}: t=0s -> {change.amount:g}s" in labels, labels  # the goal, due at t = 0, due later
     # another choice redraws; the toggle off removes the ghosts
     panel.choice.value = panel.choice.options[-1]
     designer.render_now()
