@@ -239,8 +239,9 @@ class RunChecker:
         who = self.swarm.robot_id(tracking.robot) if tracking.robot >= 0 else "no robot"
         if stop is not None:
             detail = (
-                f"the run stopped early ({at_time(self.t)} of {self.scenario.duration:g} s), so (8) cannot be shown: "
-                f"at the last state robot {who} is {tracking.final_m:.4g} m from its desired position"
+                f"the run stopped early ({at_time(stop.t)} of {self.scenario.duration:g} s), so (8) cannot be shown: "
+                f"at the last state kept ({at_time(self.t)}) robot {who} is {tracking.final_m:.4g} m from its desired "
+                "position"
             )
         else:
             settled = (

@@ -92,8 +92,8 @@ def contact_text(c: dict[str, Any]) -> str:
     close = f"{' and '.join(c['robots'])} are {c['distance']:.2f} m apart at {at}{many}"
     if c["picture"] is None:
         who = f"{a} and {b} start"
-        move = (f"move one group's start away from the other ({FIELDS['start']}, Groups tab; the file's "
-                f"groups' start) or make its picture smaller ({FIELDS['spacing']} when you make it, "
+        move = (f"move one group's start away from the other ({FIELDS['start']}, Groups tab; start in "
+                f"the file) or make its picture smaller ({FIELDS['spacing']} when you make it, "
                 f"{FIELDS['shape_spacing']} for a shape, Storyboard tab)")  # fmt: skip
     else:
         name, key = c["picture"]

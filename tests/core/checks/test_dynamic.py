@@ -207,10 +207,12 @@ def test_8_of_a_stopped_run_says_the_run_stopped():
     errors = np.zeros((11, 6))
     errors[:, 2] = np.linspace(10.0, 1.0, 11)
     _, checker = checker_of(11, errors=errors)
-    stop = Stop("barrier", 10.0, "collision", ["a/0", "b/0"], float("inf"), MESSAGE)
+    stop = Stop("barrier", 10.06, "collision", ["a/0", "b/0"], float("inf"), MESSAGE)
     flags = {f.check: f for f in checker.finish(stop)}
     assert flags["(8)"].robots == ("a/2",) and flags["(8)"].t_start == 10.0
-    assert flags["(8)"].detail.startswith("the run stopped early (t = 10.0 s of 10 s), so (8) cannot be shown")
+    # the stop's own time, as the barrier's flag and sentence say it, then the last state kept
+    assert flags["(8)"].detail.startswith("the run stopped early (t = 10.1 s of 10 s), so (8) cannot be shown: "
+                                          "at the last state kept (t = 10.0 s)")  # fmt: skip
     assert "robot a/2 is 1 m from its desired position" in flags["(8)"].detail
     assert flags["barrier"].robots == ("a/0", "b/0") and np.isnan(flags["barrier"].value)
     assert flags["barrier"].detail == MESSAGE  # no A3 before it: the stepper's own hint
