@@ -48,6 +48,7 @@ from core.files import scenario_file
 from core.model import graphs
 from core.model.params import Params
 from core.model.scenario import Scenario
+from core.results.words import at_time
 
 DEFAULT_SEGMENT_TIME = 20.0
 START_MATCH_M = 1e-6
@@ -474,7 +475,7 @@ def _set_interpolation(d: _Draft, gid, interpolation: str) -> str:
             path["waypoints"] = [{"t": 0.0, "at": list(g["start"])}, {"t": arrive, "at": goal}]
             return (
                 f"the path of {g['name']} now starts at its start position (t = 0) and reaches the waypoint "
-                f"at t = {arrive:g} s; change the times in the Path panel"
+                f"at {at_time(arrive)}; change the times in the Path panel"
             )
     return ""
 

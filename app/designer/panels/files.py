@@ -20,6 +20,7 @@ from app.designer.session import EditRefused
 from app.designer.text import md_escape
 from core.errors import Problem, ScenarioError
 from core.files import run_writer, scenario_file
+from core.results.words import at_time
 
 MAX_UPLOAD_BYTES = scenario_file.MAX_FILE_BYTES
 MAX_LISTED = 25
@@ -310,7 +311,7 @@ def _not_ready(session, filename: str) -> str:
     computed = player.frames.t_end
     return (
         f"{filename} is made from a finished run, and the program on stage has none (an edit drops the run): "
-        f"press Play (speed 'max' is fastest); it is computed to t = {computed:g} s of "
+        f"press Play (speed 'max' is fastest); it is computed to {at_time(computed)} of "
         f"{session.document.scenario.duration:g} s"
     )
 
@@ -318,7 +319,7 @@ def _not_ready(session, filename: str) -> str:
 def run_files_line(status: str, computed: float) -> str:
     """The line over the run's downloads: where they come from, or what they need."""
     if status in ("finished", "stopped"):
-        return f"**The run's files** below: from the run that ended at t = {computed:g} s."
+        return f"**The run's files** below: from the run that ended at {at_time(computed)}."
     return (
         "**The run's files** below (timeline, summary, ROS 2 bag, report) need a finished run: "
         "**Play the program to the end first** (speed `max` is fastest)."

@@ -133,7 +133,7 @@ def test_smooth_one_waypoint_path_becomes_a_timed_move():
     waypoints = doc.group(g)["path"]["waypoints"]
     assert waypoints[0] == {"t": 0.0, "at": [0.0, 0.0]} and waypoints[1]["at"] == [9.0, 12.0]
     assert waypoints[1]["t"] == 100.0  # 15 m at 0.15 m/s
-    assert "t = 100 s" in note
+    assert "t = 100.0 s" in note
     assert doc.edit("set_interpolation", g, "step")[1] == ""
 
 

@@ -126,7 +126,7 @@ def test_a_download_with_no_finished_run_says_what_is_needed(tmp_path):
         choose(page, "Speed", "max")
         page.get_by_role("button", name="Play").click()
         wait_for(lambda: get_json(state)["player"]["status"] == "finished", timeout=180)
-        page.get_by_text("from the run that ended at t = 100 s").first.wait_for(timeout=30_000)
+        page.get_by_text("from the run that ended at t = 100.0 s").first.wait_for(timeout=30_000)
         assert need.count() == 0
 
 
