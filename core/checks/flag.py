@@ -48,8 +48,8 @@ class Flag:
     def counted(self) -> str:
         """The robots a flag names, counted and when: "29 robots at t = 0.1 s" (those flagged at its start, the
         ones the stage rings), or "over t = a..b s" for a flag that gathers no first robots (no time for a
-        flag of one moment: its label says it). The flag's list on
-        the stage and a barrier stop's cause count this same set (``listed``)."""
+        flag of one moment: its label says it). The flag's button and a barrier stop's cause count this same
+        set (``listed``)."""
         n = len(self.ringed)
         noun = "robot" if n == 1 else "robots"
         if self.first_robots:
