@@ -40,6 +40,7 @@ from core.checks import schedule, static
 from core.checks.static import Flag
 from core.geometry import crossings
 from core.model.scenario import Scenario
+from core.results.words import at_time
 
 WALL = 1.5
 """x R_safe: a shift across the relative velocity larger than this to find a gap makes the other group a wall."""
@@ -188,9 +189,10 @@ def crossing_flags(scenario: Scenario) -> list[Flag]:
                 float(c.t_inside),
                 float(c.t_last_interact),
                 ids,
+                # "around": a forecast's estimate, in whole seconds; the moments it measured to 0.1 s (at_time)
                 f"{names[0]}'s {picture_name(scenario, a, ka)} meets {names[1]}'s {picture_name(scenario, b, kb)} "
                 f"around t = {c.t_inside:.0f} s without lanes: (6) is expected to break (moving as if alone, "
-                f"{' and '.join(ids)} come {c.closest:.3g} m apart at t = {c.t_closest:.1f} s, inside R_safe = "
+                f"{' and '.join(ids)} come {c.closest:.3g} m apart at {at_time(c.t_closest)}, inside R_safe = "
                 f"{p.safe_radius:g} m, and {why}); a pass-through (`massgame pass-through`) puts them "
                 "in lanes",
                 float(c.closest),
