@@ -7,7 +7,6 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 import scipy.sparse
-import scipy.sparse.csgraph
 import scipy.spatial
 
 GraphKind = Literal["mesh", "path", "ring", "complete", "delaunay"]
@@ -16,6 +15,11 @@ DEFAULT_GRAPH = "mesh"
 """The graph of a group whose file does not name one."""
 MESH_LONG_EDGE = 1.5
 """``mesh`` keeps a Delaunay edge no longer than this times the nearest-neighbour distance of either end."""
+UNION_FIND_NODES = 1024
+"""``component_labels`` joins the components of graphs of at most this many nodes itself (a Python loop over
+the edges, tens of microseconds for a group); larger graphs go to scipy's ``connected_components``, whose
+package (``scipy.sparse.csgraph``, with ``scipy.sparse.linalg`` and ``scipy.linalg`` under it) is imported
+only then: a command on small programs never pays its import (a quarter of a second)."""
 MESH_MAX_DEGREE = 8
 """``mesh`` gives a robot at most this many neighbours (its largest Laplacian eigenvalue is then at most
 16, under the ZOH stability bound of Table 1's gains at 10 Hz: see ``core.checks.stiffness``)."""
@@ -125,6 +129,8 @@ def mesh_edges(offsets: npt.NDArray[np.float64]) -> npt.NDArray[np.int64]:
     nearest = np.full(m, np.inf)
     np.minimum.at(nearest, edges[:, 0], length)
     np.minimum.at(nearest, edges[:, 1], length)
+    import scipy.sparse.csgraph  # not at the top: see UNION_FIND_NODES
+
     tree = scipy.sparse.csgraph.minimum_spanning_tree(
         scipy.sparse.coo_matrix((length + 1e-300, (edges[:, 0], edges[:, 1])), shape=(m, m))
     ).tocoo()
@@ -184,13 +190,41 @@ def parts_per_group(sizes: list[int], edges_of: list[npt.NDArray[np.int64]]) -> 
 
 
 def component_labels(m: int, edges: npt.NDArray[np.int64]) -> npt.NDArray[np.int32]:
-    """(m,) connected-component label of each node of the graph with m nodes and the given edges."""
+    """(m,) connected-component label of each node of the graph with m nodes and the given edges.
+
+    The labels are scipy's (``scipy.sparse.csgraph.connected_components``, undirected): the components
+    numbered 0, 1, ... in the order of their lowest node, whichever way they are found (up to
+    ``UNION_FIND_NODES`` nodes by a union-find here, beyond by scipy).
+    """
     if m == 0:
         return np.zeros(0, dtype=np.int32)
     edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-    adjacency = scipy.sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(m, m))
-    _, labels = scipy.sparse.csgraph.connected_components(adjacency, directed=False)
-    return labels
+    if m > UNION_FIND_NODES:
+        import scipy.sparse.csgraph  # not at the top: see UNION_FIND_NODES
+
+        adjacency = scipy.sparse.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(m, m))
+        _, labels = scipy.sparse.csgraph.connected_components(adjacency, directed=False)
+        return labels
+    if len(edges) and (edges.min() < 0 or edges.max() >= m):
+        raise ValueError(f"component_labels: an edge names a node outside 0..{m - 1}")
+    parent = list(range(m))
+
+    def root(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]  # path halving
+            x = parent[x]
+        return x
+
+    for a, b in edges.tolist():
+        ra, rb = root(a), root(b)
+        if ra != rb:  # the lower root stays: each root is its component's lowest node
+            if ra < rb:
+                parent[rb] = ra
+            else:
+                parent[ra] = rb
+    roots = np.array([root(x) for x in range(m)], dtype=np.int64)
+    rank = np.cumsum(roots == np.arange(m)) - 1  # the components in the order of their lowest node
+    return rank[roots].astype(np.int32)
 
 
 def laplacian(n_robots: int, edges: npt.NDArray[np.int64]) -> scipy.sparse.csr_matrix:

@@ -272,11 +272,13 @@ def write_rows(path: Path, rows: list[dict[str, Any]]) -> None:
 
 
 def plot_margins(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path) -> list[Path]:
-    """One histogram PNG per margin (``margin-<name>.png``) with its bound as a red line."""
-    import matplotlib
+    """One histogram PNG per margin (``margin-<name>.png``) with its bound as a red line.
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Drawn on matplotlib's Agg canvas without pyplot, with fixed margins (``MARGIN_LAYOUT``) rather than
+    ``tight_layout``, which draws every figure once more to measure its labels (a third of the figures'
+    time; the labels here are short and of known size)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     bounds = summary["bounds"]
     what = {
@@ -289,7 +291,10 @@ def plot_margins(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path)
     written = []
     for key, (label, bound, bound_name, scale) in what.items():
         values = np.array([scale * float(r[key]) for r in started if r[key] not in ("", None)])
-        fig, ax = plt.subplots(figsize=(5.0, 3.2), dpi=110)
+        fig = Figure(figsize=(5.0, 3.2), dpi=110)
+        FigureCanvasAgg(fig)
+        fig.subplots_adjust(**MARGIN_LAYOUT)
+        ax = fig.add_subplot()
         if values.size:
             ax.hist(values, bins=min(30, max(5, values.size // 2)), color="#4c72b0")
         ax.axvline(bound, color="#d62728", linestyle="--", label=f"{bound_name} = {bound:g}")
@@ -299,12 +304,15 @@ def plot_margins(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path)
         ax.set_xlabel(label)
         ax.set_ylabel("runs")
         ax.legend(fontsize=8)
-        fig.tight_layout()
         path = out / f"margin-{key.replace('_', '-')}.png"
         fig.savefig(path)
-        plt.close(fig)
         written.append(path)
     return written
+
+
+MARGIN_LAYOUT = {"left": 0.13, "right": 0.97, "bottom": 0.15, "top": 0.86}
+"""The margin plots' axes within the figure (fractions): room for the tick labels, the axis labels and a
+two-line title of 8 pt."""
 
 
 def perturbation_text(perturbation: dict[str, Any]) -> str:
