@@ -37,6 +37,7 @@ from core.control.perception import TRUNCATE, PerceivingController, perceived_la
 from core.control.run_params import RunParams
 from core.control.saturation import saturate
 from core.errors import BarrierError
+from core.geometry import sparse_product
 from core.geometry.neighbors import Pairs, pairs_within
 from core.model.params import Params
 from core.model.scenario import Swarm
@@ -127,6 +128,7 @@ class BatchController:
         self._broadcast: dict[int, Array] = {}
         self._last_dsc = np.zeros((len(members) * self.n, 2))
         self._edge_key: tuple[int, ...] = ()
+        self._ordered: tuple[int, IndexArray, IndexArray] | None = None  # (runs, observers, targets) of every pair
         # the members with a robot dropping out at each control step (drop_at: -1 for none)
         self._drops_at: dict[int, list[int]] = {}
         for m, c in enumerate(members if self.perceiving else []):
@@ -205,12 +207,15 @@ class BatchController:
             if dropping:  # a member's graph and dropped robots changed (the batch's members did not)
                 self._refresh(dropped=True)
         sigma_dot = plan.sigma_dot
-        both = np.asarray(self.laplacian @ np.hstack([z - plan.sigma, v if sigma_dot is None else v - sigma_dot]))
+        both = sparse_product.matmul(
+            self.laplacian, np.concatenate((z - plan.sigma, v if sigma_dot is None else v - sigma_dot), axis=1)
+        )
         mix, mix_rate = both[:, :2], both[:, 2:]
         g = self.run_params
         each = self.member_params
-        if mix.size:
-            over = (np.abs(mix).max(axis=1) >= g.epsilon_row).reshape(-1, self.n).any(axis=1)
+        over_robot = np.abs(mix).max(axis=1) >= g.epsilon_row if mix.size else None
+        if over_robot is not None and over_robot.any():  # the runs at the barrier only when a robot is
+            over = over_robot.reshape(-1, self.n).any(axis=1)
             for a in np.flatnonzero(over).tolist():
                 m = self.alive[a]
                 failed[m] = _raised(law.check_formation, mix[a * self.n : (a + 1) * self.n], each[m].epsilon)
@@ -282,8 +287,10 @@ class BatchController:
         pert, p, n = first.perturbation, self.member_params[self.alive[0]], self.n
         z_seen, v_seen = self._states[max(k - pert.delay, 0)]
         runs = len(self.alive)
-        oi, oj = ordered_pairs(n)
-        ob, tb = tiled(oi, runs, n), tiled(oj, runs, n)
+        if self._ordered is None or self._ordered[0] != runs:  # built again only when a run leaves
+            oi, oj = ordered_pairs(n)
+            self._ordered = (runs, tiled(oi, runs, n), tiled(oj, runs, n))
+        _, ob, tb = self._ordered
         reach = max(p.sense_radius, p.safe_radius, p.collision_distance)
         reach += TRUNCATE * math.sqrt(2.0) * pert.sense_position
         gap = z.take(ob, axis=0) - z_seen.take(tb, axis=0)

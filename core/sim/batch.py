@@ -31,6 +31,7 @@ from core.control.controller import ControlOutput, CrossingController
 from core.control.law import Plan
 from core.control.perception import PerceivingController
 from core.errors import BarrierError
+from core.geometry import sparse_product
 from core.geometry.desired import DesiredTrajectory
 from core.geometry.neighbors import SMALL_SWARM
 from core.model.scenario import Scenario, Swarm, initial_state
@@ -143,6 +144,7 @@ def simulate_batch(
         end(m, barrier_stop(swarms[m], integrator, ts, t, err))
 
     last_plan: dict[tuple[float, tuple[int, ...]], Plan] = {}
+    sigma_tiled: dict[int, tuple[Array, Array]] = {}  # the last sigma tiled over the alive runs, by its id
 
     def plan_at(t: float) -> Plan:
         """The plan at t of the alive runs, each its own (``Plan.at`` once per distinct desired trajectory,
@@ -156,7 +158,20 @@ def simulate_batch(
             one, k = at[used[0]], len(alive)
 
             def tile(x: Array | None) -> Array | None:
-                return None if x is None else np.tile(x, (k, 1))
+                """x repeated for the k alive runs, (k n, 2); the same array again for the same x (a still
+                formation's sigma is one array at every t: tiled once, the source kept so its id stays its)."""
+                if x is None:
+                    return None
+                kept = sigma_tiled.get(id(x))
+                if kept is not None and kept[0] is x and kept[1].shape[0] == k * x.shape[0]:
+                    return kept[1]
+                out = np.empty((k, *x.shape))
+                out[:] = x
+                out = out.reshape(k * x.shape[0], *x.shape[1:])
+                if x is one.sigma:
+                    sigma_tiled.clear()
+                    sigma_tiled[id(x)] = (x, out)
+                return out
 
             plan = Plan(t, tile(one.z_d), tile(one.v_d), tile(one.u_d), tile(one.sigma), tile(one.sigma_dot))
         else:
@@ -176,8 +191,8 @@ def simulate_batch(
         """The outputs at state k, stacked (None: no run goes on); the failed runs leave the batch (z, v
         returned for the rest)."""
         failed: dict[int, BarrierError] = {}
-        finite = (np.isfinite(z).all(axis=1) & np.isfinite(v).all(axis=1)).reshape(-1, n).all(axis=1)
-        if not finite.all():
+        if not (np.isfinite(z).all() and np.isfinite(v).all()):  # the runs at fault only when some value is not
+            finite = (np.isfinite(z).all(axis=1) & np.isfinite(v).all(axis=1)).reshape(-1, n).all(axis=1)
             for a in np.flatnonzero(~finite).tolist():
                 failed[batch.alive[a]] = non_finite(z[a * n : (a + 1) * n], v[a * n : (a + 1) * n], None)
             z, v = _keep(batch, z, v, n, [m for m in batch.alive if m not in failed])
@@ -337,9 +352,14 @@ def _screen(batch: BatchController, z: Array, v: Array, u: Array, outs: BatchOut
     moving = np.array([f is not None and f.moving_within(t, ts) for f in formations], bool)[plan_of]
     maybe |= moving  # sigma moves within the period: the alone check follows it
     if not moving.all():
-        mix, rate = outs.mixup, outs.mixup_rate
-        _, values = between_samples.swept_mixup_values(mix, rate, np.asarray(batch.laplacian @ u), ts)
-        maybe |= values.max(axis=0).reshape(k, -1).max(axis=1) >= epsilon
+        mix, rate, accel = outs.mixup, outs.mixup_rate, sparse_product.matmul(batch.laplacian, u)
+        # |m + tau m' + tau^2/2 m''| <= |m| + T |m'| + T^2/2 |m''| on [0, T] (``between_samples.swept_mixup``'s
+        # own bound, its margin far above rounding): the candidates are evaluated only when it reaches an eps.
+        bound = np.abs(mix) + ts * np.abs(rate) + (0.5 * ts * ts) * np.abs(accel)
+        reached = bound.max(axis=1).reshape(k, n).max(axis=1) * (1.0 + 1e-9) >= epsilon
+        if reached.any():
+            _, values = between_samples.swept_mixup_values(mix, rate, accel, ts)
+            maybe |= values.max(axis=0).reshape(k, -1).max(axis=1) >= epsilon
     found: dict[int, BarrierError] = {}
     for a in np.flatnonzero(maybe).tolist():
         m, rows, p = alive[a], slice(a * n, (a + 1) * n), each[a]

@@ -59,12 +59,20 @@ class BatchLimits:
             for name in NAMES
         }  # fmt: skip
         k = len(trackers)
-        # Per run and limit: the worst value so far, its step, robot and time (NaN / -1 before any).
-        self.worst = {name: np.full(k, np.nan) for name in NAMES}
-        self.worst_k = {name: np.full(k, -1, np.int64) for name in NAMES}
-        self.worst_i = {name: np.full(k, -1, np.int64) for name in NAMES}
-        self.worst_t = {name: np.full(k, np.nan) for name in NAMES}
-        self.seen = {name: np.zeros(k, bool) for name in NAMES}
+        # Per limit (NAMES' order) and run: the worst value so far, its step, robot and time (NaN / -1 before
+        # any), one (3, K) array each for the three limits at once; ``worst`` and the rest are its rows by name.
+        self._threshold = np.stack([self.threshold[name] for name in NAMES])
+        self._limited = [q for q in range(len(NAMES)) if not np.isnan(self._threshold[q]).all()]
+        self._worst = np.full((len(NAMES), k), np.nan)
+        self._worst_k = np.full((len(NAMES), k), -1, np.int64)
+        self._worst_i = np.full((len(NAMES), k), -1, np.int64)
+        self._worst_t = np.full((len(NAMES), k), np.nan)
+        self._seen = np.zeros((len(NAMES), k), bool)
+        self.worst = dict(zip(NAMES, self._worst, strict=True))
+        self.worst_k = dict(zip(NAMES, self._worst_k, strict=True))
+        self.worst_i = dict(zip(NAMES, self._worst_i, strict=True))
+        self.worst_t = dict(zip(NAMES, self._worst_t, strict=True))
+        self.seen = dict(zip(NAMES, self._seen, strict=True))
         self.steps = np.zeros(k, np.int64)
         self._u_prev: Array | None = None  # (len(self._prev_runs) n, 2)
         self._prev_runs = np.zeros(0, np.int64)
@@ -77,42 +85,40 @@ class BatchLimits:
         n, m = self.n, len(runs)
         idx = np.asarray(runs, dtype=np.int64)
         cmd = v + self.ts * u
-        values = {"speed": np.hypot(cmd[:, 0], cmd[:, 1]).reshape(m, n),
-                  "accel": np.hypot(u[:, 0], u[:, 1]).reshape(m, n)}  # fmt: skip
+        values = np.empty((len(NAMES), m, n))  # speed, accel, jerk of every robot of every run
+        values[0] = np.hypot(cmd[:, 0], cmd[:, 1]).reshape(m, n)
+        values[1] = np.hypot(u[:, 0], u[:, 1]).reshape(m, n)
         if self._u_prev is None:
-            jerk = np.zeros((m, n))
-            fresh = np.ones(m, bool)
+            values[2] = 0.0
         else:
             # Runs only leave a batch, in order: each run's previous input is at its place among the last runs.
             at = np.searchsorted(self._prev_runs, idx)
             fresh = (at >= len(self._prev_runs)) | (self._prev_runs[np.minimum(at, len(self._prev_runs) - 1)] != idx)
-            rows = (np.minimum(at, len(self._prev_runs) - 1)[:, None] * n + np.arange(n)).ravel()
-            du = (u - self._u_prev[rows]) / self.ts
-            jerk = np.hypot(du[:, 0], du[:, 1]).reshape(m, n)
+            if len(self._prev_runs) == m and not fresh.any():  # the same runs as the last step: the same rows
+                du = (u - self._u_prev) / self.ts
+            else:
+                rows = (np.minimum(at, len(self._prev_runs) - 1)[:, None] * n + np.arange(n)).ravel()
+                du = (u - self._u_prev[rows]) / self.ts
+            values[2] = np.hypot(du[:, 0], du[:, 1]).reshape(m, n)
             if fresh.any():  # a run's first step (not reached in a batch: every run starts at step 0)
-                jerk[fresh] = 0.0
-        values["jerk"] = jerk
+                values[2][fresh] = 0.0
         self._u_prev, self._prev_runs = u, idx
-        whole = np.arange(m)
-        for name in NAMES:
-            vals = values[name]
-            if not n:
-                continue
-            i = vals.argmax(axis=1)
-            best = vals[whole, i]
-            worse = ~self.seen[name][idx] | (best > self.worst[name][idx])
+        if n:
+            i = values.argmax(axis=2)  # (3, m): each limit's first largest robot of each run
+            best = values.max(axis=2)  # its value (NaN where the argmax is a NaN, as the value at it)
+            worse = ~self._seen[:, idx] | (best > self._worst[:, idx])
             if worse.any():
-                who = idx[worse]
-                self.worst[name][who] = best[worse]
-                self.worst_k[name][who] = k
-                self.worst_i[name][who] = i[worse]
-                self.worst_t[name][who] = t
-                self.seen[name][who] = True
-            threshold = self.threshold[name][idx]
-            if not np.isnan(threshold).all():
-                over = vals > threshold[:, None]  # False where there is no limit (NaN)
+                q, a = worse.nonzero()
+                who = idx[a]
+                self._worst[q, who] = best[q, a]
+                self._worst_k[q, who] = k
+                self._worst_i[q, who] = i[q, a]
+                self._worst_t[q, who] = t
+                self._seen[q, who] = True
+            for q in self._limited:
+                over = values[q] > self._threshold[q, idx][:, None]  # False where there is no limit (NaN)
                 for a in over.any(axis=1).nonzero()[0].tolist():
-                    self.trackers[runs[a]].over[name].add(k, t, over[a].nonzero()[0], float(vals[a].max()))
+                    self.trackers[runs[a]].over[NAMES[q]].add(k, t, over[a].nonzero()[0], float(values[q, a].max()))
         if saturated.any():
             clipped = saturated.reshape(m, n)
             for a in np.flatnonzero(clipped.any(axis=1)).tolist():
@@ -147,6 +153,11 @@ class BatchRecorder:
         self.n = n = swarm.n_robots
         self.group_of = swarm.group_of
         self.groups = len(swarm.group_names)
+        # Each group's first robot when no group is empty (its robots are a span): the mix-up of a group is then
+        # the maximum over its span (``np.maximum.reduceat``), the same value as ``measures.mixup_per_group``'s
+        # maximum from 0 (every |entry| is >= 0, a NaN stays a NaN).
+        starts = np.asarray(swarm.group_start[:-1], np.int64)
+        self._group_runs = starts if n and bool((np.diff(swarm.group_start) > 0).all()) else None
         self.limits = BatchLimits([r.limits for r in recorders], n)
         self.checks = BatchChecks([r.checker for r in recorders], swarm.group_of, states)
         self.writing = recorders[0].writer is not None
@@ -175,8 +186,11 @@ class BatchRecorder:
             self.times.append(t)
         # The measurements (core.results.measures), each run's over its own robots.
         per_robot = np.abs(mix).max(axis=1).reshape(a, n)
-        per_group = np.zeros(a * self.groups)
-        np.maximum.at(per_group, self.group_of[None, :] + self.groups * np.arange(a)[:, None], per_robot)
+        if self._group_runs is not None:  # every group has robots: each group's maximum of its span at once
+            per_group = np.maximum.reduceat(per_robot, self._group_runs, axis=1)
+        else:
+            per_group = np.zeros(a * self.groups)
+            np.maximum.at(per_group, self.group_of[None, :] + self.groups * np.arange(a)[:, None], per_robot)
         err = z - z_d
         pair = nearest[:, 1:].astype(np.int64)
         self.mixup_per_group[idx, k] = per_group.reshape(a, self.groups)
