@@ -62,33 +62,51 @@ def cost_sentence(scenario: Scenario) -> str:
 BATCH_ROBOTS = 2048
 """The most robots of one batch (``core.sim.batch``): its pair arrays grow as runs x n^2."""
 
-RUN_BOOKKEEPING = 100
-"""Each run's own part of a batched step (its recorder and checks, its noise draws, its stops), in
-robot-evaluations (measured on experiment's 6 robots: ~0.13 ms a run a step in a batch of 40, ~1.5 ms alone)."""
+BATCH_OVERHEAD = 500
+"""The fixed cost of one batched step (``core.sim.batch``: the plan, one evaluation of eq. (57) for the whole
+batch, its pair search, the screen, the recording and checks of every run at once), in robot-evaluations,
+whatever the number of runs (measured on experiment's 6 robots, perceiving: a batch of 2 runs and one of 80
+differ by about 15 us a run a step, and a step of the batch costs about 0.45 ms on top of that)."""
+
+RUN_BOOKKEEPING = 5
+"""Each run's own part of a batched step beyond its robots and edges (its rows in the recorder and checks,
+its noise draws), in robot-evaluations (measured with ``BATCH_OVERHEAD``)."""
 
 
 def batch_step_work(scenario: Scenario, runs: int) -> int:
-    """The work of one step of ``runs`` runs of ``scenario`` stepped as one swarm (``core.sim.batch``): one
-    evaluation's overhead for the whole batch, then each run's robots, edges and bookkeeping. Against
-    ``runs`` x ``step_work`` (each run alone, each paying the overhead), a batch saves
-    (runs - 1) x EVAL_OVERHEAD - runs x RUN_BOOKKEEPING a step: it pays from two runs on."""
+    """The work of one step of ``runs`` runs of ``scenario`` stepped as one swarm (``core.sim.batch``): the
+    batched step's fixed cost once for the whole batch, then each run's robots, edges and bookkeeping.
+    Against ``runs`` x ``step_work`` (each run alone, each paying an evaluation's overhead), a batch pays
+    once its runs' overheads exceed the batched step's."""
     robots = sum(g.size for g in scenario.groups)
     edges = sum(int(g.edges.shape[0]) for g in scenario.groups)
-    return EVAL_OVERHEAD + runs * (robots + edges + RUN_BOOKKEEPING)
+    return BATCH_OVERHEAD + runs * (robots + edges + RUN_BOOKKEEPING)
 
 
 def default_batch(scenario: Scenario, runs: int, workers: int = 1) -> int:
     """How many runs of ``scenario`` to step as one swarm by default: 1 when they cannot share a batch
     (``core.sim.batch.batchable``: ZOH crossing controller, no gain schedule, at most 128 robots) or when a
-    batch of them would not be cheaper than its runs alone (``batch_step_work`` against ``step_work``);
-    else the runs spread evenly over the workers (one batch each), at most ``BATCH_ROBOTS`` robots a batch."""
+    batch of them would not be cheaper than its runs alone (``batch_step_work`` against ``step_work``).
+
+    Else as few batches as can be: every batch pays ``BATCH_OVERHEAD`` a step whatever its runs, so the runs
+    are split over more workers (one batch each, at most ``workers``) only as far as each batch's runs
+    carry at least that fixed cost of their own (``RUN_BOOKKEEPING`` and their robots and edges): a second
+    batch then takes at least as much work off the first as it adds. At most ``BATCH_ROBOTS`` robots a batch.
+    (40 runs of experiment's 6 robots: one batch, 0.5 + 40 x 0.017 ms a step, not two of 0.5 + 20 x 0.017.)
+    """
     from core.sim.batch import batchable
 
-    robots = sum(g.size for g in scenario.groups)
-    per_worker = -(-runs // max(workers, 1))
-    if per_worker < 2 or not batchable(scenario) or batch_step_work(scenario, 2) >= 2 * step_work(scenario):
+    if runs < 2 or not batchable(scenario):
         return 1
-    return max(1, min(per_worker, BATCH_ROBOTS // max(robots, 1)))
+    robots = sum(g.size for g in scenario.groups)
+    edges = sum(int(g.edges.shape[0]) for g in scenario.groups)
+    cap = max(1, BATCH_ROBOTS // max(robots, 1))
+    carried = runs * (robots + edges + RUN_BOOKKEEPING) // BATCH_OVERHEAD  # batches the runs' own work carries
+    batches = max(-(-runs // cap), min(max(workers, 1), carried, runs), 1)
+    size = min(-(-runs // batches), cap)
+    if size < 2 or batch_step_work(scenario, size) >= size * step_work(scenario):
+        return 1
+    return size
 
 
 @dataclasses.dataclass(frozen=True)

@@ -69,8 +69,9 @@ def test_robustness_histograms_have_titles_a_person_reads(designer):
 
 
 def test_robustness_tab_steps_its_runs_in_batches_with_the_rows_of_one_run_a_simulation(designer):
-    """Six noisy runs on the server's two study workers: two batches of three (core.studies.work.default_batch),
-    every row as the command line's ``--batch 1`` gives it, apart from wall_s."""
+    """Six noisy runs on the server's two study workers: one batch of six (core.studies.work.default_batch: six
+    runs of six robots do not carry a second batch's fixed cost), every row as the command line's ``--batch 1``
+    gives it, apart from wall_s."""
     from core.control.perception import Perturbation
     from core.studies import robustness
 
@@ -82,7 +83,7 @@ def test_robustness_tab_steps_its_runs_in_batches_with_the_rows_of_one_run_a_sim
     program = designer.session.document.scenario
     panel.run.value = True
     assert panel.wait(120)
-    assert panel.batch == 3 and "Up to 3 runs stepped as one swarm" in panel.status.content, panel.status.content
+    assert panel.batch == 6 and "Up to 6 runs stepped as one swarm" in panel.status.content, panel.status.content
     _, alone = robustness.run_study(program, Perturbation(placement=0.005, sense_position=0.003), runs=6, seed=5,
                                     batch=1)  # fmt: skip
 
@@ -93,7 +94,7 @@ def test_robustness_tab_steps_its_runs_in_batches_with_the_rows_of_one_run_a_sim
 
 
 def test_tune_tab_steps_its_sweep_in_batches_with_the_rows_of_one_run_a_simulation(designer):
-    """A six-combination sweep on the server's two study workers: two batches of three
+    """A six-combination sweep on the server's two study workers: one batch of six
     (core.studies.work.default_batch), every row as ``sweep.run_combination`` gives it alone, apart from wall_s;
     the table the same as one run a simulation gives."""
     from core.files import scenario_file
@@ -105,7 +106,7 @@ def test_tune_tab_steps_its_sweep_in_batches_with_the_rows_of_one_run_a_simulati
     document = scenario_file.to_document(designer.session.document.scenario)
     panel.run.value = True  # a click
     assert panel.wait(120)
-    assert panel.batch == 3 and "Up to 3 combinations stepped as one swarm" in panel.status.content
+    assert panel.batch == 6 and "Up to 6 combinations stepped as one swarm" in panel.status.content
     combos = sweep.combinations([("safe_radius", [0.3, 0.35, 0.4]), ("c3z", [0.005, 0.02])])
     alone = [sweep.run_combination(document, c) for c in combos]
     assert len({r["max_mixup"] for r in alone}) == 6

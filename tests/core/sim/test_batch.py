@@ -141,8 +141,13 @@ def test_chunks_and_the_runner_hand_back_every_row():
 
 def test_default_batch_follows_the_cost_model():
     experiment = preset("experiment", 220.0)
-    assert work.default_batch(experiment, 40, 2) == 20  # two workers, a batch each
+    # 40 runs of 6 robots do not carry a second batch's fixed cost (40 x 17 < 2 x 500): one batch, not one a worker
+    assert work.default_batch(experiment, 40, 2) == 40
     assert work.default_batch(experiment, 40, 1) == 40
+    assert work.default_batch(experiment, 200, 2) == 100  # 200 x 17 carries two batches: one a worker
+    assert work.default_batch(experiment, 200, 4) == 50
+    assert work.default_batch(preset("simulation1", 10.0), 20, 2) == 10  # 48 robots a run: a batch a worker
+    assert work.default_batch(experiment, 2, 2) == 1  # two runs do not pay a batched step's fixed cost
     assert work.default_batch(experiment, 1, 1) == 1
     rk4 = dataclasses.replace(experiment, integration=dataclasses.replace(experiment.integration, method="rk4"))
     assert work.default_batch(rk4, 40, 1) == 1  # RK4 runs are not batched
