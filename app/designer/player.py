@@ -166,6 +166,12 @@ class Player:
         return self._flags
 
     @property
+    def checking(self) -> bool:
+        """The static checks of the scenario loaded are still being made (its flags are not in yet)."""
+        static = self._static
+        return static is not None and not static.ready
+
+    @property
     def static_flags(self) -> list[Flag]:
         """The static checks' flags of the scenario loaded (waited for)."""
         return [] if self._static is None else self._static.get()

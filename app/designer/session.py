@@ -96,6 +96,7 @@ class Snapshot:
     load_revision: int
     n_robots: int
     pictures: tuple[dict, ...] = ()  # the storyboard's pictures so far (Player.pictures)
+    checking: bool = False  # the static checks of this revision are not in yet (Player.checking)
 
     def frame(self, k: int | None) -> Frame | None:
         """Frame k of the run (None: the newest), or None if nothing is computed for this program."""
@@ -509,7 +510,7 @@ class Session:
             ghosts = self.baseline.frames if self.compare_orca else None
             return Snapshot(
                 self.revision, self._document, frames, ghosts, tuple(player.flags_now), player.status, player.message,
-                frames.t_end, self.compare_orca, self.load_revision, n, player.pictures(),
+                frames.t_end, self.compare_orca, self.load_revision, n, player.pictures(), player.checking,
             )  # fmt: skip
 
     # -- autosave --------------------------------------------------------------------------------

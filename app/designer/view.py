@@ -19,7 +19,7 @@ import numpy as np
 import viser
 
 from app import viser_compat
-from app.designer.framing import DEFAULT_VIEWPORT, Viewport, framing, framing_box, group_box
+from app.designer.framing import DEFAULT_VIEWPORT, Viewport, framing, framing_box, group_box, shows, stage_points
 from app.designer.inbox import Inbox
 from app.designer.layer import FrameLayer
 from app.designer.scene import SelectionNodes, notify
@@ -270,6 +270,7 @@ class View:
         self.framed = 0 if client is None else -1
         self._framed: tuple[tuple[int, int], np.ndarray, float] | None = None  # (canvas size, position, when)
         self._reframe = False
+        self._stage_points: np.ndarray | None = None  # the program's points (framing.stage_points) last drawn
         if client is not None:
             client.camera.on_update(self._camera_moved)
         self._shown_revision = -1
@@ -383,11 +384,27 @@ class View:
         self.layer.draw(snap, frame, ghost, state.highlight)
         self.repair.draw_preview(self.scene, snap)  # the chosen fix's ghost paths, while its preview is on
         self.passthrough.draw_preview(self.scene, snap)  # the planned lanes' ghosts, while their preview is on
+        if snap.revision != self._shown_revision:
+            self._follow_edit(snap.document.scenario)
         self._shown_revision = snap.revision
         asked = self.person.state.frame_asked
         if self.client is not None and (asked != self.framed or self._reframe):
             self.framed, self._reframe = asked, False
             self.frame(snap.document.scenario, group_box(snap, frame, self.person) if state.frame_group else None)
+
+    def _follow_edit(self, scenario) -> None:
+        """After an edit: frame again when the program no longer fits this person's stage but did before it
+        (a group moved far away, a bigger picture): an edit inside the view keeps the camera, and a person
+        who had zoomed in on part of the program is not pulled back out by every edit."""
+        before, self._stage_points = self._stage_points, stage_points(scenario)
+        if self.client is None or self._framed is None or before is None:
+            return
+        camera = self.client.camera
+        size = (camera.image_width or DEFAULT_VIEWPORT[0], camera.image_height or DEFAULT_VIEWPORT[1])
+        view = Viewport.between_panels(*size, float(camera.fov))
+        pose = (camera.position, camera.look_at, camera.up_direction)
+        if not shows(self._stage_points, *pose, view) and shows(before, *pose, view):
+            self._reframe = True
 
     def between_inputs(self, work, *, send: bool = False) -> None:
         """Run ``work`` (the panels' refresh) on viser's event loop and wait for it, so that it never runs

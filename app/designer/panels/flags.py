@@ -120,6 +120,31 @@ def a3_advice(flags: list[Flag], safe_radius: float) -> str:
     return " ".join(lines)
 
 
+GRAPH_STRETCH = (
+    "Later pictures of {groups} stretch graph edges to up to {most:.3g} x their length in the first shape ({where}). "
+    "A warning, not a fault of this run: each group keeps the graph made for its first shape for the whole program, "
+    "and the controller holds the formation over it whatever its edges' lengths; on real robots, two robots an "
+    "edge joins must still reach each other across the picture. Expected where a group morphs between unlike "
+    "pictures (letters into circles, as the presets mass-game and three-through-one-point do); to be rid of it, "
+    "make the later pictures closer to the first shape."
+)
+"""The graph line when every graph flag listed is a stretch warning (docs/checks.md says the same words)."""
+
+
+def graph_advice(flags: list[Flag]) -> str:
+    """The graph line for the graph flags listed: the stretch warnings' own (``GRAPH_STRETCH``, with this
+    program's groups and its longest stretch), ``ADVICE["graph"]`` for a disconnected graph, or both."""
+    stretched = [f for f in flags if f.severity == "warning"]
+    lines = [] if len(stretched) == len(flags) else [ADVICE["graph"]]
+    if stretched:
+        own = list(dict.fromkeys(group_of_robot(f.robots[0]) for f in stretched if f.robots))
+        names = ", ".join(own[:-1]) + (" and " if len(own) > 1 else "") + (own[-1] if own else "a group")
+        worst = max(stretched, key=lambda f: f.value)
+        where = f"{group_of_robot(worst.robots[0]) if worst.robots else 'a group'} at t = {seconds(worst.t_start)} s"
+        lines.append(GRAPH_STRETCH.format(groups=names, most=worst.value, where=where))
+    return " ".join(lines)
+
+
 AFTER_STOP = ("A6", "(8)", "picture")
 """The flags of the program's end (its last moments, its pictures due): a run that stopped early raises them
 at its stop, whatever the program's length."""
@@ -184,14 +209,16 @@ class FlagsPanel(Panel):
         loud = [f for f in flags if f.check in LOUD]
         refused = snap.message if snap.status == "refused" else ""
         if refused or loud:
-            items = (f"<div><b>Cannot start</b>: {html.escape(refused)}</div>" if refused else "") + "".join(
-                f"<div><b>{html.escape(f.check)}</b>: {html.escape(EXPLAIN.get(f.check, ''))} "
-                f"({html.escape(flag_label(f).split(' · ', 1)[1])})</div>"
-                for f in loud[:4]
-            )
+            # one line, so that it does not push Playback down: the whole of each message is in its
+            # notification, the Flags panel's list and the line's hover text
+            said = [("Cannot start", refused, "")] if refused else []
+            said += [(f.check, flag_label(f).split(" · ", 1)[1], EXPLAIN.get(f.check, "")) for f in loud[:4]]
+            line = " · ".join(f"<b>{html.escape(what)}</b> {html.escape(detail)}" for what, detail, _ in said)
+            whole = "; ".join(f"{what}: {explain + ' ' if explain else ''}{detail}" for what, detail, explain in said)
             self.banner.content = (
-                '<div style="background:#c62828;color:white;padding:8px;border-radius:6px;font-size:14px">'
-                f"&#9888; {items}</div>"
+                f'<div title="{html.escape(whole)}" style="background:#c62828;color:white;padding:4px 8px;'
+                'border-radius:6px;font-size:13px;white-space:nowrap;overflow:hidden;text-overflow:ellipsis">'
+                f"&#9888; {line}</div>"
             )
             self.banner.visible = True
         else:
@@ -205,9 +232,13 @@ class FlagsPanel(Panel):
         for check in sorted({f.check for f in loud} - self._announced):
             self._announced.add(check)
             self.notice(f"{check}: {EXPLAIN.get(check, '')}", "See the Flags panel; robots involved are ringed in red.")
+        if not snap.checking:  # a notice stays only while its flag is listed (not while the checks come back)
+            for check in {c for c in LOUD if f"{c}: {EXPLAIN.get(c, '')}" in self._notices} - {f.check for f in loud}:
+                self._notices.pop(f"{check}: {EXPLAIN.get(check, '')}").remove()
         if kind == "scenario" or not flags:
             self._announced &= {f.check for f in loud} | ({("refused", refused)} if refused else set())
-        signature = (snap.status, *((f.check, f.t_start, f.t_end, f.robots) for f in flags[:MAX_BUTTONS]))
+        listed = ((f.check, f.t_start, f.t_end, f.robots) for f in flags[:MAX_BUTTONS])
+        signature = (snap.status, snap.checking, refused, *listed)
         if signature == self._shown:
             return
         self._shown = signature
@@ -224,9 +255,13 @@ class FlagsPanel(Panel):
         safe = snap.document.scenario.params.safe_radius
         said = {k: a3_advice([f for f in flags if f.check == "A3"], safe) if k == "A3" else advice(k, stopped_at)
                 for k in counts}  # fmt: skip
+        if "graph" in said:  # a stretch warning says what it means for this program
+            said["graph"] = graph_advice([f for f in flags if f.check == "graph"])
         lines = "".join(f"\n- **{md_escape(k)}**: {md_escape(said[k])}" for k in counts if said[k])
         total = ", ".join(f"{md_escape(k)}: {v}" for k, v in counts.items())
-        self.summary.content = f"**{total}**\n{lines}" if flags else "No flags."
+        cannot = f"**The run cannot start**: {md_escape(refused)}\n\n" if refused else ""
+        idle = "Checking the program..." if snap.checking else "No flags."
+        self.summary.content = cannot + (f"**{total}**\n{lines}" if flags else idle if not refused else "")
         self._list(flags[:MAX_BUTTONS])
 
     def _list(self, flags: list[Flag]) -> None:

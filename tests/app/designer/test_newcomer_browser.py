@@ -22,7 +22,7 @@ from types import SimpleNamespace
 import pytest
 
 import core
-from app.designer.panels.flags import ADVICE, a3_advice
+from app.designer.panels.flags import ADVICE, a3_advice, graph_advice
 from core.geometry import shapes
 from tests.app.browser import api_url, get_json, need_chromium, serving, wait_for
 from tests.app.designer.chromium_page import (
@@ -71,7 +71,8 @@ def test_the_flags_panel_says_what_each_flag_means(tmp_path):
         page = open_designer(browser, url)
         page.get_by_role("button", name=re.compile(r"^graph · ")).first.wait_for(timeout=60_000)  # a static warning
         body = words(page.inner_text("body"))
-        assert words(ADVICE["graph"]) in body, body[:2000]
+        graph = [SimpleNamespace(**f) for f in get_json(state)["player"]["flags"] if f["check"] == "graph"]
+        assert words(graph_advice(graph)) in body, body[:2000]  # a stretch warning: what it means for red
         choose(page, "Speed", "max")
         page.get_by_role("button", name="Play").click()
         wait_for(lambda: get_json(state)["player"]["status"] == "finished", timeout=180)
@@ -86,6 +87,8 @@ def test_the_flags_panel_says_what_each_flag_means(tmp_path):
             if check == "A3":  # its words say whose robots met: one group's own, or two groups'
                 line = a3_advice([SimpleNamespace(robots=f["robots"]) for f in flags if f["check"] == "A3"],
                                  shown["scenario"]["params"]["safe_radius"])  # fmt: skip
+            if check == "graph":  # a stretch warning's words name the program's groups and its longest stretch
+                line = graph_advice([SimpleNamespace(**f) for f in flags if f["check"] == "graph"])
             assert words(line) in body, (check, body[:3000])
 
 
