@@ -213,7 +213,7 @@ class FlagsPanel(Panel):
             # notification, the Flags panel's list and the line's hover text
             said = [("Cannot start", refused, "")] if refused else []
             said += [(f.check, flag_label(f).split(" · ", 1)[1], EXPLAIN.get(f.check, "")) for f in loud[:4]]
-            line = " · ".join(f"<b>{html.escape(what)}</b> {html.escape(detail)}" for what, detail, _ in said)
+            line = " · ".join(f"<b>{html.escape(what)}</b>: {html.escape(detail)}" for what, detail, _ in said)
             whole = "; ".join(f"{what}: {explain + ' ' if explain else ''}{detail}" for what, detail, explain in said)
             self.banner.content = (
                 f'<div title="{html.escape(whole)}" style="background:#c62828;color:white;padding:4px 8px;'
@@ -259,7 +259,7 @@ class FlagsPanel(Panel):
             said["graph"] = graph_advice([f for f in flags if f.check == "graph"])
         lines = "".join(f"\n- **{md_escape(k)}**: {md_escape(said[k])}" for k in counts if said[k])
         total = ", ".join(f"{md_escape(k)}: {v}" for k, v in counts.items())
-        cannot = f"**The run cannot start**: {md_escape(refused)}\n\n" if refused else ""
+        cannot = f"**Not started**: {md_escape(refused)}\n\n" if refused else ""
         idle = "Checking the program..." if snap.checking else "No flags."
         self.summary.content = cannot + (f"**{total}**\n{lines}" if flags else idle if not refused else "")
         self._list(flags[:MAX_BUTTONS])
