@@ -13,7 +13,7 @@ from app.designer.panels.base import Panel
 from app.designer.text import md_escape
 from core.checks.dynamic import order_flags
 from core.checks.static import Flag
-from core.results.words import span
+from core.results.words import at_time, span
 
 LOUD = ("A3", "A6", "barrier")
 MAX_BUTTONS = 40
@@ -141,7 +141,7 @@ def graph_advice(flags: list[Flag]) -> str:
         own = list(dict.fromkeys(group_of_robot(f.robots[0]) for f in stretched if f.robots))
         names = ", ".join(own[:-1]) + (" and " if len(own) > 1 else "") + (own[-1] if own else "a group")
         worst = max(stretched, key=lambda f: f.value)
-        where = f"{group_of_robot(worst.robots[0]) if worst.robots else 'a group'} at t = {seconds(worst.t_start)} s"
+        where = f"{group_of_robot(worst.robots[0]) if worst.robots else 'a group'} at {at_time(worst.t_start)}"
         lines.append(GRAPH_STRETCH.format(groups=names, most=worst.value, where=where))
     return " ".join(lines)
 
