@@ -2,6 +2,7 @@
 which worker, its CPU there), the search's own phases, and when each fix was verified and taken.
 
     python bench/repair_trace.py four-swarms-centre --budget 120 [--batch 1] [--workers 2] [--rates-first]
+        [--runs-in-full]
 
 Times are seconds from the start of ``repair.repair`` (as the designer's click starts it). It wraps the
 task functions of ``core.studies.repair.batching`` (the same candidates, order and verdicts); it only
@@ -44,9 +45,13 @@ def main() -> int:
     parser.add_argument("--batch", type=int, default=None)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--rates-first", action="store_true", help="send the rate candidates first (as before)")
+    parser.add_argument("--runs-in-full", action="store_true",
+                        help="run every candidate to its end or barrier (ENDS_EARLY off, as before)")
     args = parser.parse_args()
     if hasattr(batching, "RATES_AFTER_CHEAPER"):
         batching.RATES_AFTER_CHEAPER = not args.rates_first
+    if hasattr(batching, "ENDS_EARLY"):
+        batching.ENDS_EARLY = not args.runs_in_full
     path = Path(args.scenario)
     path = path if path.exists() else Path(__file__).resolve().parent.parent / "scenarios" / f"{args.scenario}.json"
     scenario = scenario_file.load_scenario(path)
@@ -78,6 +83,10 @@ def main() -> int:
     repair_search = sys.modules["core.studies.repair.search"]
     repair_search.single_candidates = single
     fixes_seen: list[tuple[float, str]] = []
+    planner = getattr(repair_search, "pass_through_task", None)  # the pass-through's plan, a task of its own
+    if planner is not None:
+        tasks.append({"sent": None, "what": ["pass-through plan"], "n": 1})
+        repair_search.pass_through_task = functools.partial(traced, log, len(tasks) - 1, planner)
 
     def on_result(item, done, total):
         if item.verdict.fixed:
@@ -90,6 +99,8 @@ def main() -> int:
         for line in open(log):
             r = json.loads(line)
             tasks[r["tag"]].update(r)
+            if tasks[r["tag"]]["sent"] is None:
+                tasks[r["tag"]]["sent"] = r["start"]
         os.remove(log)
     for name, at in phases:
         print(f"{at - t0[0]:7.2f}  {name}")

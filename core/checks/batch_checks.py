@@ -164,6 +164,11 @@ class BatchChecks:
                 robots[0, found[0]] = True
                 intervals.add(k, t, one, robots, np.array([found[1]]))
 
+    def raised(self, run: int) -> bool:
+        """``RunChecker.raised`` of run ``run`` so far (its last interval kept here, or one written out)."""
+        return any(b.has_last[run] or b.intervals[run].items
+                   for b in (self.a3, self.a3_morph, self.a5, self.mixup, self.collision))  # fmt: skip
+
     def settle(self, run: int) -> RunChecker:
         """Run ``run``'s checker as ``RunChecker.add_state`` alone would have left it (call once, when it ends)."""
         c = self.checkers[run]

@@ -163,6 +163,11 @@ class RunChecker:
         ``core.checks.batch_checks``)."""
         self.t, self.last_interaction, self._recent = t, last_interaction, recent
 
+    def raised(self) -> bool:
+        """Whether A3, A5, (6) or (7) has been raised at a state so far: final once raised (a run that raised one
+        cannot hold whatever follows; ``core.studies.repair`` ends such a run there)."""
+        return any(x.items for x in (self.a3, self.a3_morph, self.a5, self.mixup, self.collision))
+
     def _ids(self, robots: set[int]) -> tuple[str, ...]:
         return tuple(self.swarm.robot_ids(sorted(robots)))
 

@@ -51,6 +51,9 @@ class Member:
     scenario: Scenario
     perception: PerceivingController | None = None
     on_state: Callable[[float, Array], None] | None = None
+    end_once_raised: bool = False
+    """End the run at the first state at which it raises A3, A5, (6) or (7) (``RunChecker.raised``), as a cancel
+    there (repair's verifying runs: such a run cannot hold); ``simulate``'s ``on_step`` does it alone."""
 
 
 def share_key(scenario: Scenario) -> Hashable | None:
@@ -135,6 +138,7 @@ def simulate_batch(
     runs: list[Run | None] = [None] * len(members)
     integrator = Zoh(first, controllers[0], desireds[0].formation)  # its label and remedy, for the stops
     watched = any(m.on_state is not None for m in members)
+    ends = any(m.end_once_raised for m in members)
 
     def end(m: int, stop: Stop | None) -> None:
         runs[m] = recorder.finish(m, members[m].scenario, stop)
@@ -213,6 +217,13 @@ def simulate_batch(
             for a, m in enumerate(batch.alive):
                 if members[m].on_state is not None:
                     members[m].on_state(t, z[a * n : (a + 1) * n])
+        ending = [m for m in batch.alive if members[m].end_once_raised and recorder.checks.raised(m)] if ends else []
+        if ending:
+            for m in ending:
+                end(m, Stop("cancelled", t, "", [], float("nan"), f"cancelled at t = {t:.6g} s"))
+            z, v = _keep(batch, z, v, n, [m for m in batch.alive if m not in ending])
+            if not batch.alive:
+                break
         if cancelled is not None and cancelled():
             for m in batch.alive:
                 end(m, Stop("cancelled", t, "", [], float("nan"), f"cancelled at t = {t:.6g} s"))

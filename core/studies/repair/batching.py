@@ -53,6 +53,10 @@ candidates (False: the rate candidates first, as before issue 25's designer targ
 person waits for: a fix is taken only once every cheaper candidate is (the rule above), and no rate candidate is
 cheaper, so their results are taken without waiting for the longest runs; the rate candidates then start while the
 pairs are generated and run. It changes when runs are sent, never what is tried or found."""
+ENDS_EARLY = True
+"""A candidate's runs end at the first state that raises A3, A5, (6) or (7) (``verify.ENDING_CHECKS``: final once
+raised, and a fix raises none), in both modes alike (False: every run to its end or its barrier, as before issue
+25's search end). On four-swarms-centre Ts 0.01 s raises A5 at t = 30.2 s of 200: 3,000 of its 20,000 steps."""
 FEWEST = 8
 """The fewest candidates a task takes while there are as many left with its key for every worker (a batch of 8
 saves most of what batching saves: the fixed cost of a controller evaluation, ``core.studies.work.batch_step_work``)."""
@@ -82,7 +86,7 @@ class InOrder:
                  allowed: list[str], deadline: float, batch: int, bound: Callable[[], float],
                  take: Callable[[Tried], None],
                  more: Callable[[InOrder], tuple[list[Candidate], int] | None] | None = None) -> None:  # fmt: skip
-        self.scenario, self.queue, self.runner = scenario, queue, runner
+        self.scenario, self.queue, self.runner = scenario, list(queue), runner
         self.modes, self.allowed, self.deadline, self.batch = modes, allowed, deadline, max(1, batch)
         self.bound, self.take = bound, take
         self.costs = [c.cost(scenario) for c in queue]
@@ -100,6 +104,9 @@ class InOrder:
         self.first = Integration(**modes[0])
         self.more = more
         self.sizes = [self.batch]  # the batch size of each stage
+        self.singles = set(self.order)  # the first stage's candidates (and their follow-ups) before the pairs
+        self.waiting: dict[Any, Callable[[Any], list[Candidate]]] = {}  # candidates still being made (``wait_for``)
+        self.unmade = 0  # those never made (a Cancel before they came)
 
     def grow(self) -> None:
         """The next stage appended, once ``more`` gives it."""
@@ -116,19 +123,41 @@ class InOrder:
         self.batch = max(1, batch)
         self.sizes.append(self.batch)
 
+    def wait_for(self, future: Any, made: Callable[[Any], list[Candidate]]) -> None:
+        """Candidates of this stage still being made on the runner (the pass-through's plan): ``made(result)``
+        gives them, cheapest first, when ``future`` is done. Until then nothing is taken (any may be the first in
+        cost order), while the others' runs are sent; then each goes in its place in cost order (before the
+        first candidate that costs as much or more: where ``single_candidates`` sorts it)."""
+        self.waiting[future] = made
+
+    def insert(self, made: list[Candidate]) -> None:
+        """Candidates made late, each in its place in cost order among the stage's (nothing taken yet)."""
+        assert self.done == 0, "late candidates come before any is taken"
+        for candidate in made:
+            cost = candidate.cost(self.scenario)
+            at = next((p for p, i in enumerate(self.order) if i in self.singles and self.costs[i] >= cost),
+                      len(self.order))  # fmt: skip
+            self.order.insert(at, len(self.queue))
+            self.singles.add(len(self.queue))
+            self.queue = self.queue + [candidate]
+            self.costs.append(cost)
+
     def follow(self, candidate: Candidate) -> bool:
         """A follow-up candidate, taken next: called as a result is taken (``take``), it goes right after that
         result in the order (so at the same place for every batch size); False once the stage is finishing."""
         if self.closing:
             return False
         self.order.insert(self.done + 1, len(self.queue))
+        if self.more is not None:  # before the pairs: one of the first stage (``next_cost``)
+            self.singles.add(len(self.queue))
         self.queue = self.queue + [candidate]
         self.costs.append(candidate.cost(self.scenario))
         return True
 
-    def next_cost(self, among: int) -> float | None:
-        """The cost of the next candidate to take of the first ``among`` of the queue (None: all taken)."""
-        return next((self.costs[i] for i in self.order[self.done :] if i < among), None)
+    def next_cost(self) -> float | None:
+        """The cost of the next candidate of the first stage to take (a single, or a single's settle follow-up;
+        None: all taken): the pairs wait for a follow-up, which may be a cheaper fix than those taken."""
+        return next((self.costs[i] for i in self.order[self.done :] if i in self.singles), None)
 
     def skip(self, i: int) -> bool:
         return self.costs[i] >= self.bound() and not is_rate(self.queue[i])
@@ -185,12 +214,13 @@ class InOrder:
         self.largest = max(self.largest, len(chosen))
         documents = [self.document(i) for i in chosen]
         if len(chosen) == 1:
-            return self.runner.submit(verify, documents[0], self.modes, self.allowed, self.deadline)
-        return self.runner.submit(verify_batch, documents, self.modes, self.allowed, self.deadline)
+            return self.runner.submit(verify, documents[0], self.modes, self.allowed, self.deadline, ENDS_EARLY)
+        return self.runner.submit(verify_batch, documents, self.modes, self.allowed, self.deadline, ENDS_EARLY)
 
     def settle(self) -> None:
-        """Take the results in order, up to the first candidate still running (or never sent)."""
-        while self.done < len(self.order):
+        """Take the results in order, up to the first candidate still running (or never sent); nothing while
+        candidates are still being made (``wait_for``)."""
+        while self.done < len(self.order) and not self.waiting:
             i = self.order[self.done]
             if self.skip(i):
                 self.skipped += 1
@@ -203,6 +233,8 @@ class InOrder:
     def finish(self) -> None:
         """At the deadline or a Cancel: every result there is, in order; the rest not reached."""
         self.closing = True
+        self.unmade += len(self.waiting)
+        self.waiting.clear()
         for i in self.order[self.done :]:
             if self.skip(i):
                 self.skipped += 1
@@ -225,13 +257,16 @@ class InOrder:
                 if not chosen:
                     break
                 pending[self.submit(chosen)] = chosen
-            if not pending:
+            if not pending and not self.waiting:
                 break
             if cancelled is not None and cancelled():
                 self.runner.cancel()  # the runs in flight end now, not at the deadline
                 self.finish()
                 return False
-            for future in self.runner.wait_any(set(pending), timeout=0.25):
+            for future in self.runner.wait_any(set(pending) | set(self.waiting), timeout=0.25):
+                if future in self.waiting:
+                    self.insert(self.waiting.pop(future)(future.result()))
+                    continue
                 chosen = pending.pop(future)
                 verdicts = future.result()
                 self.results.update(zip(chosen, [verdicts] if len(chosen) == 1 else verdicts, strict=True))

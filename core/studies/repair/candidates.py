@@ -333,6 +333,24 @@ def pass_through_candidates(scenario: Scenario, why: dict[str, str] | None = Non
     return []
 
 
+def pass_through_task(document: dict) -> tuple[list[tuple[float, float]], dict[str, str]]:
+    """``pass_through_candidates`` of a scenario document, as a task on the study runner (picklable in and out): the
+    search sends it with the other candidates' first runs instead of planning before any run (four-swarms-centre:
+    about 2 s of a plan that finds none). Each candidate as its change's (amount, fraction), made again by
+    ``pass_through_made`` where the search runs (an unpickled change holds another NaN, unequal to the default's)."""
+    from core.files import scenario_file
+
+    why: dict[str, str] = {}
+    made = pass_through_candidates(scenario_file.scenario_from_data(document), why)
+    return [(c.changes[0].amount, c.changes[0].fraction) for c in made], why
+
+
+def pass_through_made(result: tuple[list[tuple[float, float]], dict[str, str]]) -> tuple[list[Candidate], dict]:
+    """``pass_through_task``'s result as the candidates ``pass_through_candidates`` gives, and the reasons."""
+    specs, why = result
+    return [Candidate((Change("pass-through", float(a), fraction=float(f)),)) for a, f in specs], dict(why)
+
+
 def pair_candidates(scenario: Scenario, singles: Sequence[Candidate], below: float) -> list[Candidate]:
     """Pairs of single changes of different levers (and of different groups), cheaper than ``below``,
     cheapest first."""

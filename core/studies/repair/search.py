@@ -16,7 +16,13 @@ from core.files import scenario_file
 from core.geometry.desired import DesiredTrajectory
 from core.model.scenario import Integration, Scenario, Swarm
 from core.studies.repair.batching import InOrder
-from core.studies.repair.candidates import involved_groups, pair_candidates, single_candidates
+from core.studies.repair.candidates import (
+    involved_groups,
+    pair_candidates,
+    pass_through_made,
+    pass_through_task,
+    single_candidates,
+)
 from core.studies.repair.changes import LEVERS, Candidate, RepairError, settle_follow_up
 from core.studies.repair.report import Report, Tried, best_scenario
 from core.studies.repair.verify import REPAIRED_CHECKS, all_checks, mode_label, verification_modes, verify
@@ -85,17 +91,21 @@ def repair(
         groups, t_fail = involved_groups(scenario, original)
         not_proposed: list[str] = []
         why: dict[str, str] = {}
+        # the pass-through's plan (seconds on a dense crossing) is a task on the runner, sent before the other
+        # candidates' runs, not a wait before any: its candidate takes its place in cost order when it comes
+        planning = runner.submit(pass_through_task, base_document) if "pass-through" in levers else None
         singles = single_candidates(
-            scenario, groups, t_fail, levers=levers, param_grid=param_grid, refused=not_proposed, why=why, **grids
-        )
+            scenario, groups, t_fail, levers=[x for x in levers if x != "pass-through"], param_grid=param_grid,
+            refused=not_proposed, why=why, **grids,
+        )  # fmt: skip
         tried: list[Tried] = []
         fixes: list[Tried] = []
         untried: dict[str, int] = {}
         pairs_too = len(levers) > 1
         # the counter's total is known from the start: every single and every pair (those of the pairs that
         # turn out costlier than a fix found are skipped, and counted as such)
-        all_pairs = len(pair_candidates(scenario, singles, math.inf)) if pairs_too else 0
-        generated = [len(singles) + all_pairs]  # and the settle follow-ups, as they are added
+        all_pairs = [len(pair_candidates(scenario, singles, math.inf)) if pairs_too else 0]
+        generated = [len(singles) + all_pairs[0]]  # and the settle follow-ups, as they are added
         skipped = [0]
         stages: list[InOrder] = []
 
@@ -123,22 +133,43 @@ def repair(
         def the_pairs(stage: InOrder) -> tuple[list[Candidate], int] | None:
             """The pairs, cheaper than the cheapest fix of the singles, once it is known: every single not yet
             taken costs at least as much as a fix taken (singles are in cost order)."""
-            left = stage.next_cost(len(singles))
+            left = stage.next_cost()
             if left is not None and not (fixes and fixes[0].cost <= left):
                 return None
             below = fixes[0].cost if fixes else math.inf
             pairs = pair_candidates(scenario, singles, below)
-            skipped[0] += all_pairs - len(pairs)  # costlier than the cheapest fix
+            skipped[0] += all_pairs[0] - len(pairs)  # costlier than the cheapest fix
             return pairs, size_of(pairs)
 
         stage = InOrder(scenario, singles, runner, modes, allowed, deadline, size_of(singles), bound, take,
                         more=the_pairs if pairs_too else None)  # fmt: skip
         stages.append(stage)
+
+        def planned(result: Any) -> list[Candidate]:
+            """The pass-through's candidate, when its plan comes (before any result is taken): among the singles
+            where ``single_candidates`` sorts it (before the first that costs as much or more), and the counter's
+            total with its pairs."""
+            made, reasons = pass_through_made(result)
+            why.update(reasons)
+            for c in made:
+                at = next((p for p, x in enumerate(singles) if x.cost(scenario) >= c.cost(scenario)), len(singles))
+                singles.insert(at, c)
+            before = all_pairs[0]
+            if made and pairs_too:
+                all_pairs[0] = len(pair_candidates(scenario, singles, math.inf))
+            generated[0] += len(made) + all_pairs[0] - before
+            return made
+
+        if planning is not None:
+            stage.wait_for(planning, planned)
         stage.run(cancelled)
         skipped[0] += stage.skipped
         untried.update(stage.untried)
-        if stage.more is not None and all_pairs:  # the budget ran out (or Cancel) before the pairs
-            untried["combinations"] = untried.get("combinations", 0) + all_pairs
+        if stage.unmade:  # a Cancel before the pass-through's plan came
+            untried["pass-through"] = untried.get("pass-through", 0) + stage.unmade
+        if stage.more is not None and all_pairs[0]:  # the budget ran out (or Cancel) before the pairs
+            untried["combinations"] = untried.get("combinations", 0) + all_pairs[0]
+        why = {k: why[k] for k in (*LEVERS, *why) if k in why}  # in the levers' order, as single_candidates gives
         sizes, largest = stage.sizes, stage.largest
         best = best_scenario(scenario, fixes)
         elapsed = time.perf_counter() - started

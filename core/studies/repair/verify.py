@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from core.checks.conditions import verdicts
-from core.checks.dynamic import FLAG_ORDER
+from core.checks.dynamic import FLAG_ORDER, check_run
 from core.checks.summary import outcome, summarize
 from core.files import scenario_file
 from core.model.scenario import Integration, Scenario
@@ -23,6 +23,10 @@ REPAIRED_CHECKS: tuple[str, ...] = ("barrier", "A3", "A5", "A6", "(6)", "(7)", "
 """A fix raises none of these checks, and no check the original program did not raise."""
 STEP_CHECK = 20
 """A verifying run looks at the clock every this many control steps (the budget's deadline)."""
+ENDING_CHECKS: tuple[str, ...] = ("A3", "A5", "(6)", "(7)")
+"""A candidate's run ends at the first state that raises one of these (``RunChecker.raised``): they are final once
+raised and a fix raises none, so the rest of the run cannot change its verdict (``fails``), nor make it a settle
+follow-up's ((8) alone). The program as it is runs in full (its checks are what a fix may keep)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,7 +78,8 @@ def mode_label(integration: Integration, ts: float) -> str:
 
 
 def verify(
-    document: dict[str, Any], modes: Sequence[dict[str, Any]], allowed: Sequence[str], deadline: float
+    document: dict[str, Any], modes: Sequence[dict[str, Any]], allowed: Sequence[str], deadline: float,
+    end: bool = False,
 ) -> Verdict:
     """Simulate a scenario document in full in each mode and judge it (picklable in and out).
 
@@ -83,18 +88,21 @@ def verify(
         modes: integrations to run, each ``{"method": ..., "substeps": ...}``.
         allowed: checks the original program raised outside ``REPAIRED_CHECKS`` (a fix may keep them).
         deadline: ``time.time()`` after which a run is cancelled (status ``"timeout"``).
+        end: end each run at the first state that raises one of ``ENDING_CHECKS`` (a candidate's; status
+            ``"fails"``, its result saying where it ended).
     """
     start = time.perf_counter()
     try:
         scenario = scenario_file.scenario_from_data(document)
     except ValueError as err:
         return Verdict("refused", ({"mode": "-", "outcome": f"refused: {err}"},), 0.0)
-    status, results = run_modes(scenario, modes, allowed, deadline)
+    status, results = run_modes(scenario, modes, allowed, deadline, end)
     return Verdict(status, tuple(results), round(time.perf_counter() - start, 3))
 
 
 def verify_batch(
-    documents: Sequence[dict[str, Any]], modes: Sequence[dict[str, Any]], allowed: Sequence[str], deadline: float
+    documents: Sequence[dict[str, Any]], modes: Sequence[dict[str, Any]], allowed: Sequence[str], deadline: float,
+    end: bool = False,
 ) -> list[Verdict]:
     """``verify`` of several candidates, their first mode (ZOH) stepped as one batch (``core.sim.batch``), the
     other modes of those that hold in it run alone: each verdict the one ``verify`` gives that document, apart
@@ -118,7 +126,7 @@ def verify_batch(
     if first.method != "zoh" or None in keys or len(keys) > 1:  # not one batch: each alone, as verify does
         for i, scenario in members:
             mine = time.perf_counter()
-            status, results = run_modes(scenario, modes, allowed, deadline)
+            status, results = run_modes(scenario, modes, allowed, deadline, end)
             verdicts[i] = Verdict(status, tuple(results), round(time.perf_counter() - mine, 3))
         return [v for v in verdicts if v is not None]
     label = mode_label(first, members[0][1].params.control_period) if members else ""
@@ -134,17 +142,17 @@ def verify_batch(
     if batch:
         tracks = [Positions() for _ in batch]
         runs = simulate_batch(
-            [Member(dataclasses.replace(sc, integration=first), on_state=track.keep) for (_, sc), track
-             in zip(batch, tracks, strict=True)], cancelled=lambda: time.time() >= deadline,
+            [Member(dataclasses.replace(sc, integration=first), on_state=track.keep, end_once_raised=end)
+             for (_, sc), track in zip(batch, tracks, strict=True)], cancelled=lambda: time.time() >= deadline,
         )  # fmt: skip
         shared = (time.perf_counter() - start) / len(batch)
         for (i, scenario), run, track in zip(batch, runs, tracks, strict=True):
-            result, status = judge(run, label, allowed, track.where(run.swarm))
+            result, status = judge(run, label, allowed, track.where(run.swarm), end)
             run.close()
             results = [result]
             mine = time.perf_counter()
             if status == "fix" and len(modes) > 1:
-                status, rest = run_modes(scenario, modes[1:], allowed, deadline)
+                status, rest = run_modes(scenario, modes[1:], allowed, deadline, end)
                 results += rest
             own[i] = shared + time.perf_counter() - mine
             verdicts[i] = Verdict(status, tuple(results), round(own[i], 3))
@@ -152,9 +160,10 @@ def verify_batch(
 
 
 def run_modes(
-    scenario: Scenario, modes: Sequence[dict[str, Any]], allowed: Sequence[str], deadline: float
+    scenario: Scenario, modes: Sequence[dict[str, Any]], allowed: Sequence[str], deadline: float, end: bool = False
 ) -> tuple[str, list[dict[str, Any]]]:
-    """The program simulated alone in each mode, in order, until one fails: the status and each mode's result."""
+    """The program simulated alone in each mode, in order, until one fails: the status and each mode's result
+    (``end``: each run ends at the first state that raises one of ``ENDING_CHECKS``)."""
     results: list[dict[str, Any]] = []
     status = "fix"
     for mode in modes:
@@ -162,11 +171,11 @@ def run_modes(
         label = mode_label(integration, scenario.params.control_period)
         track = Positions()
         try:
-            run = simulate(scenario, integration=integration, record=False, on_step=track.step_until(deadline))
+            run = simulate(scenario, integration=integration, record=False, on_step=track.step_until(deadline, end))
         except SimulationRefused as err:
             results.append({"mode": label, "outcome": f"refused: {err}"})
             return "refused", results
-        result, status = judge(run, label, allowed, track.where(run.swarm))
+        result, status = judge(run, label, allowed, track.where(run.swarm), end)
         run.close()
         results.append(result)
         if status != "fix":
@@ -174,7 +183,7 @@ def run_modes(
     return status, results
 
 
-def judge(run, label: str, allowed: Sequence[str], where) -> tuple[dict[str, Any], str]:
+def judge(run, label: str, allowed: Sequence[str], where, end: bool = False) -> tuple[dict[str, Any], str]:
     """One mode's result of a run and the status it gives (``"fix"``, ``"fails"`` or ``"timeout"``).
 
     Args:
@@ -182,10 +191,18 @@ def judge(run, label: str, allowed: Sequence[str], where) -> tuple[dict[str, Any
         label: the mode's label.
         allowed: checks the original program raised outside ``REPAIRED_CHECKS``.
         where: ``(t, robot ids) -> [x, y]``, where those robots were (``Positions.where``).
+        end: the run was asked to end once it raised one of ``ENDING_CHECKS``: a cancelled run that raised one
+            ended there (``"fails"``), else the deadline cancelled it.
     """
-    if run.stop is not None and run.stop.reason == "cancelled":
+    cancelled = run.stop is not None and run.stop.reason == "cancelled"
+    summary = summarize(run) if not cancelled or end else None
+    ended = None
+    if cancelled and summary is not None and check_run(run).raised():  # it ended there, not at the deadline
+        ended = min((f for f in summary["flags"] if f["check"] in ENDING_CHECKS), key=lambda f: f["t_start"])
+    if cancelled and ended is None:
         return {"mode": label, "outcome": f"not finished within the budget (t = {run.stop.t:g} s)"}, "timeout"
-    summary = summarize(run)
+    if ended is not None:
+        return ended_result(summary, label, allowed, where, ended), "fails"
     c = summary["conditions"]
     raised = sorted({f["check"] for f in summary["flags"]})
     held = verdicts(summary)
@@ -214,6 +231,42 @@ def judge(run, label: str, allowed: Sequence[str], where) -> tuple[dict[str, Any
     return result, "fix" if ok else "fails"
 
 
+def ended_result(summary: dict[str, Any], label: str, allowed: Sequence[str], where, ended: dict[str, Any]
+                 ) -> dict[str, Any]:  # fmt: skip
+    """The result of a run that ended once it raised ``ended`` (a flag of ``ENDING_CHECKS``): what broke up to
+    there and its margins so far; no stop, and none of ``AT_THE_END`` (the run was not let reach its end)."""
+    t = float(summary["stop"]["t"])
+    whole = {**summary, "stop": None}
+    broke = [b for b in what_broke(whole, allowed, REPAIRED_CHECKS, where) if b["check"] not in AT_THE_END]
+    c = summary["conditions"]
+    raised = sorted({f["check"] for f in summary["flags"]} - set(AT_THE_END))
+    return {
+        "mode": label,
+        "ok": False,
+        "outcome": f"fails ({ended['check']} raised at t = {ended['t_start']:g} s: the run ended there, at "
+                   f"t = {t:g} s of {summary['duration']:g}, since it cannot hold; flags: {', '.join(raised)})",
+        "checks": raised,
+        "stop": None,
+        "stop_t": None,
+        "ended_t": t,
+        "max_mixup": c["mixup"]["worst"],
+        "epsilon": c["mixup"]["bound"],
+        "min_distance": c["min_distance"]["worst"],
+        "collision_distance": c["min_distance"]["bound"],
+        "converged_t": None,
+        "crossing_finished_t": summary["last_interaction_t"],
+        "flags": [{"check": f["check"], "t_start": f["t_start"], "robots": f["robots"][:50]} for f in summary["flags"]
+                  if f["check"] not in AT_THE_END],
+        "broke": broke,
+        "shortfall": shortfall(whole, broke),
+    }  # fmt: skip
+
+
+AT_THE_END: tuple[str, ...] = ("(8)", "A6", "picture")
+"""Checks only a run's end can show (tracking settled over the last settle_time, interactions then, a picture's
+hold): a run that ended early says nothing of them."""
+
+
 class Positions:
     """The robots' positions at every control step of a verifying run (float32), to say where a failure was."""
 
@@ -221,11 +274,14 @@ class Positions:
         self.t: list[float] = []
         self.z: list[np.ndarray] = []
 
-    def step_until(self, deadline: float):
-        """The run's per-step callback: keeps the positions; False (stop) once ``deadline`` has passed."""
+    def step_until(self, deadline: float, end: bool = False):
+        """The run's per-step callback: keeps the positions; False (stop) once ``deadline`` has passed, or with
+        ``end`` at the first state that raises one of ``ENDING_CHECKS``."""
 
         def on_step(info) -> bool:
             self.keep(info.t, info.z)
+            if end and info.checker.raised():
+                return False
             return info.k % STEP_CHECK != 0 or time.time() < deadline
 
         return on_step

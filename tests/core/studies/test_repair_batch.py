@@ -5,18 +5,22 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
+import core
 from core.files import scenario_file
 from core.model.scenario import Integration
 from core.sim.batch import share_key
 from core.studies import repair
 from core.studies.repair import batching
 from core.studies.repair.batching import InOrder
-from core.studies.repair.candidates import single_candidates
-from core.studies.repair.changes import Candidate, Change
+from core.studies.repair.candidates import pass_through_made, pass_through_task, single_candidates
+from core.studies.repair.changes import Candidate, Change, settle_follow_up
 from core.studies.repair.verify import verification_modes, verify, verify_batch
 from core.studies.runner import InlineRunner
 from tests.core.studies.test_repair import crossing_document
+
+SCENARIOS = Path(__file__).resolve().parents[3] / "scenarios"
 
 
 def without_wall(verdict) -> tuple:
@@ -163,3 +167,67 @@ def test_a_candidate_failing_by_8_alone_is_tried_again_longer_next_in_every_batc
     assert one.best is not None and one.best.duration == 235.0
     broke = one.tried[0].verdict.modes[0]["broke"]
     assert [b["check"] for b in broke] == ["(8)"]  # (6), (7) held, no stop: only not settled by the end
+
+
+def test_a_candidates_run_ends_once_it_raises_a_check_no_fix_raises_in_a_batch_as_alone():
+    """four-swarms-centre: the four swarms one after another, 45 s apart, raise A5 at t = 137 s (a barrier would
+    stop them at 140 s); Ts 0.01 s raises A5 at t = 30.2 s of 200 (its 20,000 steps are the search's longest run).
+    Asked to (a candidate's runs), each ends there, failing, with the same verdict in a batch as alone; a run that
+    raises nothing of the kind (R_sense 10 -> 5 m: (8) alone, which a settle follow-up needs) runs to its end."""
+    sc = core.load_scenario(SCENARIOS / "four-swarms-centre.json")
+    modes = verification_modes(sc)
+    singles = single_candidates(sc, ["red", "blue", "green", "orange"], 18.0, levers=("stagger", "params"))
+    chain = next(c for c in singles if len(c.changes) == 3 and c.changes[0].amount == 45.0
+                 and c.changes[0].group == "green")  # fmt: skip
+    sense = next(c for c in singles if c.levers == ("params",) and c.changes[0].amount == 5.0)
+    documents = [scenario_file.to_document(c.apply(sc)) for c in (chain, sense)]
+    batched = verify_batch(documents, modes, [], float("inf"), True)
+    alone = [verify(d, modes, [], float("inf"), True) for d in documents]
+    assert [without_wall(v) for v in batched] == [without_wall(v) for v in alone]
+    ended, through = alone[0].modes[0], alone[1].modes[0]
+    assert alone[0].status == "fails" and 136.0 < ended["ended_t"] < 138.0 and ended["stop"] is None
+    assert [b["check"] for b in ended["broke"]] == ["A5"] and "A6" not in ended["checks"]  # A6: only the end shows
+    assert "ended_t" not in through and [b["check"] for b in through["broke"]] == ["(8)"]
+    assert settle_follow_up(sense, alone[1]) is not None and settle_follow_up(chain, alone[0]) is None
+    full = verify(documents[0], modes, [], float("inf"))  # not asked (the program as it is): to its barrier
+    assert full.status == "fails" and full.modes[0]["stop_t"] > 139.0
+    rate = Candidate((Change("rate", 0.01, before=0.1),))
+    fast = verify(scenario_file.to_document(rate.apply(sc)), modes, [], float("inf"), True)
+    assert fast.status == "fails" and 30.0 < fast.modes[0]["ended_t"] < 30.5
+
+
+def test_the_pass_through_plan_runs_as_a_task_while_the_other_candidates_are_sent_and_takes_its_place_first():
+    """The pass-through's plan is a task on the runner (``candidates.pass_through_task``), not a wait before any run:
+    the stage sends the other candidates meanwhile but takes none until the plan's candidate is in its place in
+    cost order; the search tries the candidates in the order of ``single_candidates`` in both modes."""
+    from concurrent.futures import Future
+
+    from tests.core.studies.test_repair_passthrough import letters
+
+    drawn = letters(60.0)
+    groups = ["red", "green"]
+    everything = single_candidates(drawn, groups, 20.0, levers=("pass-through", "stagger"), stagger_grid=(5.0, 10.0))
+    assert everything[0].levers == ("pass-through",)
+    rest = everything[1:]
+    stage = stage_of(drawn, list(rest), batch=1)
+    plan: Future = Future()
+    stage.wait_for(plan, lambda result: result[0])
+    first = stage.next_task()
+    assert first == [0]  # the others' runs go while the plan is made
+    stage.submitted.update(first)
+    stage.results[0] = verify(scenario_file.to_document(rest[0].apply(drawn)), verification_modes(drawn), [],
+                              float("inf"))  # fmt: skip
+    stage.settle()
+    assert stage.done == 0  # nothing taken while a candidate may still come before it
+    made = pass_through_made(pass_through_task(scenario_file.to_document(drawn)))
+    assert [c.levers for c in made[0]] == [("pass-through",)]
+    plan.set_result(made)
+    stage.insert(stage.waiting.pop(plan)(plan.result()))
+    assert [stage.queue[i] for i in stage.order] == everything
+    options = {"levers": ("pass-through", "stagger"), "stagger_grid": (5.0,), "keep": 1, "budget": 600}
+    one = repair.repair(drawn, **options, workers=0, batch=1)
+    many = repair.repair(drawn, **options, workers=2, batch=4)
+    assert one.tried[0].candidate.levers == ("pass-through",) and one.fixes
+    assert [(t.candidate, without_wall(t.verdict)) for t in many.tried] == [
+        (t.candidate, without_wall(t.verdict)) for t in one.tried
+    ]
