@@ -47,16 +47,22 @@ def test_find_a_fix_on_letters_that_start_overlapping_says_so_first_by_the_field
     assert "(Start x, y (m), Groups tab" in tips.split(" - ")[0], tips
 
 
-def test_the_barrier_stops_cause_and_the_a3_flag_count_the_same_robots_and_say_which(designer):
-    """The status line said "group1/4 ... and 25 more" (29: the robots flagged at A3's start) and the A3 flag
-    "group1/4, group1/5, group1/6 +30" (33: every robot of its interval). Both count the robots flagged at its
-    start, the ones the stage rings when the flag is clicked, and say so."""
+def played_letters(designer):
+    """The designer's session after the overlapping letters (``letters``) were played to their stop, drawn."""
     session = designer.session
     session.load_document(letters())
     session.player.set_speed(float("inf"))
     session.player.play()
     assert session.player.wait(120)
     designer.render_now()
+    return session
+
+
+def test_the_barrier_stops_cause_and_the_a3_flag_count_the_same_robots_and_say_which(designer):
+    """The status line said "group1/4 ... and 25 more" (29: the robots flagged at A3's start) and the A3 flag
+    "group1/4, group1/5, group1/6 +30" (33: every robot of its interval). Both count the robots flagged at its
+    start, the ones the stage rings when the flag is clicked, and say so."""
+    session = played_letters(designer)
     flags = session.player.flags
     barrier = next(f for f in flags if f.check == "barrier")
     cause = re.search(r"Cause: A3 from (t = [\d.]+ s): (\d+) robots? at (t = [\d.]+ s) \(([^)]*)\)", barrier.detail)
@@ -76,12 +82,7 @@ def test_the_barrier_stops_cause_and_the_a3_flag_count_the_same_robots_and_say_w
 def test_a_stop_time_is_written_one_way_in_the_flags_the_status_and_the_lines(designer):
     """ "t = 7 s" (the barrier's sentence), "t = 6.9 s" (the (8) flag), "t = 7.0 s" (the A6 and (8) lines): one
     helper writes every time, to 0.1 s, with its tenth."""
-    session = designer.session
-    session.load_document(letters())
-    session.player.set_speed(float("inf"))
-    session.player.play()
-    assert session.player.wait(120)
-    designer.render_now()
+    session = played_letters(designer)
     stop = session.player.run.stop
     assert stop is not None and stop.reason == "barrier", stop
     when = f"t = {stop.t:.1f} s"
