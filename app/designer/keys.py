@@ -10,13 +10,22 @@ from __future__ import annotations
 
 import copy
 import json
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 from core.files import scenario_file
 from core.model.scenario import Scenario
 
-if TYPE_CHECKING:  # (a draft is the document's; it calls these: no import at run time)
-    from app.designer.document import _Draft
+
+class Draft(Protocol):
+    """What the storyboard's edits need of the document's draft (``app.designer.document._Draft``, which calls
+    them): a group's dict, its storyboard, one key of it."""
+
+    def group(self, gid: int | None) -> dict[str, Any]: ...
+
+    def keys(self, gid: int | None) -> list[dict[str, Any]]: ...
+
+    def key(self, gid: int | None, k: int, *, first: bool = False) -> tuple[dict[str, Any], list[dict[str, Any]]]: ...
+
 
 DEFAULT_KEY_GAP = 20.0
 """s: time given to a new key after the group's last one."""
@@ -141,7 +150,7 @@ def _timing_problem(name: str, shapes: list[dict[str, Any]], k: int, t: float, m
     return None
 
 
-def _add_key(d: _Draft, gid, shape, time: float | None = None, morph: float | None = None) -> int:
+def _add_key(d: Draft, gid, shape, time: float | None = None, morph: float | None = None) -> int:
     """A new key (at the end by default, DEFAULT_KEY_GAP after the last, morph DEFAULT_MORPH); with
     ``time`` given, it goes where that time falls. Returns its index."""
     spec = shape_spec(shape)
@@ -164,7 +173,7 @@ def _add_key(d: _Draft, gid, shape, time: float | None = None, morph: float | No
     return k
 
 
-def _set_key_time(d: _Draft, gid, k: int, t: float) -> None:
+def _set_key_time(d: Draft, gid, k: int, t: float) -> None:
     key, shapes = d.key(gid, k)
     rest = shapes[:k] + shapes[k + 1 :]
     problem = _timing_problem(d.group(gid)["name"], rest, k, float(t), key["morph"])
@@ -173,7 +182,7 @@ def _set_key_time(d: _Draft, gid, k: int, t: float) -> None:
     key["time"] = float(t)
 
 
-def _set_key_morph(d: _Draft, gid, k: int, morph: float) -> None:
+def _set_key_morph(d: Draft, gid, k: int, morph: float) -> None:
     key, shapes = d.key(gid, k)
     rest = shapes[:k] + shapes[k + 1 :]
     problem = _timing_problem(d.group(gid)["name"], rest, k, key["time"], float(morph))
@@ -182,7 +191,7 @@ def _set_key_morph(d: _Draft, gid, k: int, morph: float) -> None:
     key["morph"] = float(morph)
 
 
-def _set_key_shape(d: _Draft, gid, k: int, shape) -> None:
+def _set_key_shape(d: Draft, gid, k: int, shape) -> None:
     key, shapes = d.key(gid, k, first=True)
     spec = shape_spec(shape)
     if k == 0:
@@ -193,7 +202,7 @@ def _set_key_shape(d: _Draft, gid, k: int, shape) -> None:
     key.update(spec)
 
 
-def _move_key(d: _Draft, gid, k: int, to: int) -> None:
+def _move_key(d: Draft, gid, k: int, to: int) -> None:
     """Move shape k to place ``to``: the shapes between shift by one, the times and morph durations stay
     with their places (so times stay in order and morphs cannot overlap)."""
     _, shapes = d.key(gid, k, first=True)
@@ -212,6 +221,6 @@ def _move_key(d: _Draft, gid, k: int, to: int) -> None:
         g.pop("formation")  # the first key is the formation now
 
 
-def _delete_key(d: _Draft, gid, k: int) -> None:
+def _delete_key(d: Draft, gid, k: int) -> None:
     _, shapes = d.key(gid, k)
     shapes.pop(k)

@@ -10,7 +10,7 @@ recombines the entries itself.
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -20,9 +20,6 @@ from core.model.desired_path import DesiredPath
 from core.model.scenario import Scenario, Swarm
 from core.results.run import Run
 from core.results.words import at_time
-
-if TYPE_CHECKING:
-    from core.checks.dynamic import RunChecker
 
 Array = npt.NDArray[np.float64]
 IndexArray = npt.NDArray[np.int64]
@@ -446,25 +443,6 @@ def shape_error(z: Array, offsets: Array) -> float:
     here = z - z.mean(axis=0)
     there = offsets - offsets.mean(axis=0)
     return float(np.hypot(here[:, 0] - there[:, 0], here[:, 1] - there[:, 1]).max(initial=0.0))
-
-
-def conditions(run: Run, checker: RunChecker) -> dict[str, dict[str, Any]]:
-    """The summary's ``conditions``: (6) ``mixup``, (7) ``min_distance``, (8) ``tracking``.
-
-    Args:
-        run: the run (finished or stopped).
-        checker: the run's checker, fed every state (``core.checks.dynamic.check_run``).
-    """
-    return {
-        "mixup": mixup_condition(run),
-        "min_distance": distance_condition(run),
-        "tracking": {"condition": "(8)", **checker.tracking(completed=run.completed).as_dict(run.swarm)},
-    }
-
-
-def pictures(run: Run, checker: RunChecker) -> list[dict[str, Any]]:
-    """The summary's ``pictures``: one entry per storyboard key after the first, in group order."""
-    return [w.as_dict(run.scenario, run.completed) for w in checker.pictures]
 
 
 @dataclasses.dataclass(frozen=True)

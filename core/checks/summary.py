@@ -18,6 +18,21 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
 
 
+def _conditions(run: Run, checker: dynamic.RunChecker) -> dict[str, dict[str, Any]]:
+    """The summary's ``conditions``: (6) ``mixup``, (7) ``min_distance``, (8) ``tracking``, of a run (finished or
+    stopped) and its checker, fed every state (``core.checks.dynamic.check_run``)."""
+    return {
+        "mixup": conditions.mixup_condition(run),
+        "min_distance": conditions.distance_condition(run),
+        "tracking": {"condition": "(8)", **checker.tracking(completed=run.completed).as_dict(run.swarm)},
+    }
+
+
+def _pictures(run: Run, checker: dynamic.RunChecker) -> list[dict[str, Any]]:
+    """The summary's ``pictures``: one entry per storyboard key after the first, in group order."""
+    return [w.as_dict(run.scenario, run.completed) for w in checker.pictures]
+
+
 def summarize(run: Run) -> dict[str, Any]:
     """The JSON-ready summary of a run (``summary.json``)."""
     checker = dynamic.check_run(run)
@@ -43,8 +58,8 @@ def summarize(run: Run) -> dict[str, Any]:
         "stop": None
         if run.stop is None
         else {**dataclasses.asdict(run.stop), "value": _finite_or_none(run.stop.value)},
-        "conditions": conditions.conditions(run, checker),
-        "pictures": conditions.pictures(run, checker),
+        "conditions": _conditions(run, checker),
+        "pictures": _pictures(run, checker),
         "last_interaction_t": last,
         "limits": limits.limits_summary(run),
         "flags": [f.as_dict() for f in flags],
