@@ -6,6 +6,10 @@ from core.geometry import shapes
 
 TEMPLATES: tuple[str, ...] = shapes.TEMPLATES
 
+MAX_ROBOTS = 10_000
+"""Robots of one formation made from a template in the designer at most: the stage draws every robot, and a
+browser on a GPU plays about 10,000 (docs/designer.md, Size). A larger group is written in a file."""
+
 
 def formation(
     template: str, *, count: int = 6, rows: int = 2, cols: int = 3, spacing: float = 1.0, heading: float = 0.0
@@ -21,11 +25,24 @@ def formation(
 
     Returns:
         (m, 2) offsets as lists, centred on (0, 0).
+
+    Raises:
+        ValueError: a grid under 1 x 1, or more than ``MAX_ROBOTS`` robots (in the words of the fields).
     """
     if template == "grid":
         if rows < 1 or cols < 1:
             raise ValueError(f"a grid needs at least 1 x 1 robots, got {rows} x {cols}")
+        if rows * cols > MAX_ROBOTS:
+            raise ValueError(
+                f"Rows x Columns = {rows:,} x {cols:,} = {rows * cols:,} robots, over the {MAX_ROBOTS:,} a formation"
+                " made here may have (the stage draws every robot): fewer Rows or Columns (New formation)"
+            )
         offsets = shapes.template("grid", rows * cols, spacing, rows=rows, cols=cols, heading=heading)
     else:
+        if count > MAX_ROBOTS:
+            raise ValueError(
+                f"Robots (line, circle, wedge) = {count:,}, over the {MAX_ROBOTS:,} a formation made here may have"
+                " (the stage draws every robot): fewer Robots (New formation)"
+            )
         offsets = shapes.template(template, count, spacing, heading=heading)
     return [[round(float(x), 6), round(float(y), 6)] for x, y in offsets]

@@ -21,9 +21,10 @@ class GroupsPanel(Panel):
         self.click_mode = gui.add_dropdown("Click on ground", CLICK_MODES, initial_value=session.click_mode)
         with gui.add_folder("New formation", expand_by_default=False):
             self.template = gui.add_dropdown("Template", TEMPLATES, initial_value="grid")
-            self.rows = gui.add_number("Rows", 3, min=1, max=200, step=1)
-            self.cols = gui.add_number("Columns", 4, min=1, max=200, step=1)
-            self.count = gui.add_number("Robots (line, circle, wedge)", 6, min=1, max=5000, step=1)
+            # (no max: the page would clamp a larger number without a word; templates.formation refuses it)
+            self.rows = gui.add_number("Rows", 3, min=1, step=1)
+            self.cols = gui.add_number("Columns", 4, min=1, step=1)
+            self.count = gui.add_number("Robots (line, circle, wedge)", 6, min=1, step=1)
             self.spacing = gui.add_number("Spacing (m)", 1.0, min=0.05, max=100.0, step=0.05)
             self.heading = gui.add_number("Heading (deg)", 0.0, min=-360.0, max=360.0, step=5.0)
             self.add_button = gui.add_button("Add group", icon=viser.Icon.PLUS,

@@ -51,3 +51,24 @@ def test_a_bad_template_is_refused_with_its_reason():
         templates.formation("star")
     with pytest.raises(ValueError, match="a grid needs at least 1 x 1 robots, got 0 x 3"):
         templates.formation("grid", rows=0, cols=3)
+
+
+def test_a_formation_over_the_designers_robot_limit_is_refused_in_the_fields_words():
+    with pytest.raises(ValueError, match=r"Rows x Columns = 1,000 x 1,000 = 1,000,000 robots, over the 10,000"):
+        templates.formation("grid", rows=1000, cols=1000)
+    with pytest.raises(ValueError, match=r"Robots \(line, circle, wedge\) = 100,000, over the 10,000"):
+        templates.formation("line", count=100_000)
+    assert len(templates.formation("grid", rows=100, cols=100)) == templates.MAX_ROBOTS  # the limit itself is kept
+
+
+def test_add_group_over_the_limit_changes_nothing(designer):
+    """A newcomer typed Rows 1000 x Columns 1000: the page clamped both to 200 without a word and made a
+    40,000-robot group (under the file's 50,000). The fields have no maximum now (the Chromium test), and a
+    formation over the designer's limit is refused."""
+    panel, before = designer.groups, designer.session.document
+    panel.template.value, panel.rows.value, panel.cols.value = "grid", 150, 200
+    panel.add_button.value = True  # a click
+    assert designer.session.document is before  # nothing added, nothing to undo
+    panel.template.value, panel.count.value = "line", 20_000
+    panel.add_button.value = True
+    assert designer.session.document is before
