@@ -6,6 +6,7 @@ and A6 also raise a red banner and a notification, so they cannot be missed."""
 from __future__ import annotations
 
 import html
+import time
 
 import viser
 
@@ -156,6 +157,18 @@ EARLY_STOP = (
 """The line of an AFTER_STOP flag of a run that stopped early (docs/checks.md says the same words)."""
 
 
+def explain(check: str, stopped: bool = False) -> str:
+    """A check's short meaning (``EXPLAIN``), as a notification names it; of a run that stopped early, an
+    end-of-program check (``AFTER_STOP``) says it comes from the stop."""
+    if stopped and check in AFTER_STOP:
+        return f"{EXPLAIN.get(check, check)} (raised by the stop: the run ended early, not at the program's end)"
+    return EXPLAIN.get(check, "")
+
+
+NOTICE_SECONDS = 8.0
+"""How long the flags' notification stays on a page (a flag listed stays in the Flags panel)."""
+
+
 def advice(check: str, stopped_at: tuple[float, float] | None = None) -> str:
     """The plain-words line for a flag's check (its short meaning when no line is written for it);
     ``stopped_at``: (t, duration) s of a run that stopped early, whose end-of-program flags the stop explains."""
@@ -186,7 +199,9 @@ class FlagsPanel(Panel):
         self._listed: list[Flag] = []  # the flag of each shown button
         self._shown: tuple = ()
         self._announced: set = set()  # checks (and ("refused", message)) already notified
-        self._notices: dict[str, viser.NotificationHandle] = {}  # the latest notification of each message
+        self._notice: list[viser.NotificationHandle] = []  # the flags' one notification, on each page
+        self._noticed: tuple[str, ...] = ()  # the checks it names
+        self._noticed_at = 0.0  # time.monotonic() when it was put up
 
     def build_list(self) -> None:
         """The folder of flag buttons, in the run view beside the stage (above the plots)."""
@@ -208,7 +223,8 @@ class FlagsPanel(Panel):
             # one line, so that it does not push Playback down: the whole of each message is in its
             # notification, the Flags panel's list and the line's hover text
             said = [("Cannot start", refused, "")] if refused else []
-            said += [(f.check, flag_label(f).split(" · ", 1)[1], EXPLAIN.get(f.check, "")) for f in loud[:4]]
+            said += [(f.check, flag_label(f).split(" · ", 1)[1], explain(f.check, snap.status == "stopped"))
+                     for f in loud[:4]]  # fmt: skip
             line = " · ".join(f"<b>{html.escape(what)}</b>: {html.escape(detail)}" for what, detail, _ in said)
             whole = "; ".join(f"{what}: {explain + ' ' if explain else ''}{detail}" for what, detail, explain in said)
             self.banner.content = (
@@ -225,12 +241,15 @@ class FlagsPanel(Panel):
                 client.add_notification(
                     "The run cannot start", refused, color="red", auto_close_seconds=None, with_close_button=True
                 )
-        for check in sorted({f.check for f in loud} - self._announced):
-            self._announced.add(check)
-            self.notice(f"{check}: {EXPLAIN.get(check, '')}", "See the Flags panel; robots involved are ringed in red.")
-        if not snap.checking:  # a notice stays only while its flag is listed (not while the checks come back)
-            for check in {c for c in LOUD if f"{c}: {EXPLAIN.get(c, '')}" in self._notices} - {f.check for f in loud}:
-                self._notices.pop(f"{check}: {EXPLAIN.get(check, '')}").remove()
+        checks = tuple(c for c in LOUD if any(f.check == c for f in loud))
+        stopped = snap.status == "stopped"
+        if set(checks) - self._announced:
+            self._announced |= set(checks)
+            self.notice(checks, stopped)
+        elif not snap.checking and checks != self._noticed:
+            # a notice names only flags listed (not while the checks come back): fewer, or gone
+            on_screen = time.monotonic() - self._noticed_at < NOTICE_SECONDS
+            self.notice(checks, stopped) if checks and on_screen else self.withdraw()
         if kind == "scenario" or not flags:
             self._announced &= {f.check for f in loud} | ({("refused", refused)} if refused else set())
         listed = ((f.check, f.t_start, f.t_end, f.robots) for f in flags[:MAX_BUTTONS])
@@ -283,14 +302,26 @@ class FlagsPanel(Panel):
                 button.visible = False
         self._buttons = self._pool[: len(flags)]
 
-    def notice(self, title: str, body: str) -> None:
-        """One red notification per distinct message: the same message again (the checks come back after
-        every edit) replaces the one still on screen instead of stacking under it."""
-        old = self._notices.pop(title, None)
-        if old is not None:
-            old.remove()
+    def notice(self, checks: tuple[str, ...], stopped: bool) -> None:
+        """The flags' one red notification on every page, naming every loud check listed (A3, A6 and a
+        barrier stop in one: three at once covered the stage), in place of the one on screen: the same
+        checks again (they come back after every edit) replace it instead of stacking under it."""
+        self.withdraw()
+        lines = [f"{check}: {explain(check, stopped)}" for check in checks]
+        title = lines[0] if len(lines) == 1 else f"{len(lines)} flags: {', '.join(checks)}"
+        body = "".join(f"{line}. " for line in lines) if len(lines) > 1 else ""
+        body += "See the Flags panel; robots involved are ringed in red."
         for client in self.server.get_clients().values():
-            self._notices[title] = client.add_notification(title, body, color="red", auto_close_seconds=8.0)
+            self._notice.append(
+                client.add_notification(title, body, color="red", auto_close_seconds=NOTICE_SECONDS)
+            )
+        self._noticed, self._noticed_at = checks, time.monotonic()
+
+    def withdraw(self) -> None:
+        """Take the flags' notification off every page."""
+        for handle in self._notice:
+            handle.remove()
+        self._notice, self._noticed = [], ()
 
     def jump(self, flag: Flag) -> None:
         """Jump the time slider to the flag's start and ring the robots flagged there (not every robot

@@ -3,9 +3,15 @@
 The newcomer typed Rows 1000 and Columns 1000 and pressed Add group: the page clamped both fields to their
 maximum (200) without a word, and a 40,000-robot group was made; the stage later went white. The fields
 have no maximum now, so the page sends what was typed, and the designer refuses it in the fields' words.
+
+Their crossing then stopped at a barrier with A3 and A6 listed: three red notifications stacked over the robots.
+A run's loud flags (A3, A6, a barrier stop) now raise one notification that names them all.
 """
 
 from __future__ import annotations
+
+import json
+import re
 
 import pytest
 
@@ -35,3 +41,36 @@ def test_rows_and_columns_over_the_limit_are_refused_not_clamped(tmp_path):
         after = get_json(state)
         assert len(after["scenario"]["groups"]) == len(before["scenario"]["groups"])
         assert after["revision"] == before["revision"]
+
+
+MOST_AT_ONCE_JS = """() => {
+  window.__most = 0;
+  const count = () => [...document.querySelectorAll('.mantine-Notification-root')]
+    .filter((n) => n.innerText.includes('ringed in red')).length;
+  new MutationObserver(() => { window.__most = Math.max(window.__most, count()); })
+    .observe(document.body, {childList: true, subtree: true, characterData: true});
+}"""
+"""Keep in ``window.__most`` the most flag notifications ("... ringed in red") on the page at once."""
+
+
+def test_a_stop_with_several_loud_flags_raises_one_notification_naming_them_all(tmp_path):
+    """The newcomer's crossing stopped at a barrier with A3 and A6: three red notifications stacked over the
+    robots. The flags' notification is one, naming each loud check listed."""
+    from tests.core.studies.test_repair_contacts import letters
+
+    need_chromium()
+    (tmp_path / "hi-ok.json").write_text(json.dumps(letters()))
+    with serving(str(tmp_path / "hi-ok.json"), data=tmp_path / "data") as (_, url), chromium() as browser:
+        page = open_designer(browser, url)
+        page.evaluate(MOST_AT_ONCE_JS)
+        page.get_by_role("button", name="Play").click()
+        page.get_by_role("button", name=re.compile(r"^barrier · ")).first.wait_for(timeout=120_000)
+        notice = page.locator(".mantine-Notification-root", has_text="ringed in red")
+        wait_for(lambda: notice.count() == 1 and "barrier" in notice.first.inner_text(), timeout=60)
+        page.wait_for_timeout(1500)  # the checks' last word
+        listed = {c for c in ("A3", "A6", "barrier")
+                  if page.get_by_role("button", name=re.compile(rf"^{c} · ")).count()}  # fmt: skip
+        assert len(listed) >= 2, listed  # the case: several loud flags at once
+        text = notice.first.inner_text()
+        assert all(f"{c}:" in text for c in listed), (listed, text)
+        assert page.evaluate("() => window.__most") == 1
