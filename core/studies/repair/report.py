@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from core.model.scenario import Scenario
+from core.results.words import at_time
 from core.studies.repair.changes import LEVERS, Candidate, is_rate, lever_of
 from core.studies.repair.explain import advice, closest, verdict_text
 from core.studies.repair.verify import Verdict
@@ -162,6 +163,12 @@ def _amounts(lever: str, tried: list[Tried]) -> str:
     return ""
 
 
+def metres(x: float) -> str:
+    """A margin in metres to 4 digits; a rounding error's size (under a nanometre: 3.4e-14 m of a mix-up
+    that never happened) as 0."""
+    return "0" if abs(x) < 1e-9 else f"{x:.4g}"
+
+
 def rate_line(report: Report) -> str | None:
     """What the control-rate lever found: every Ts on the grid tried, and the largest that holds."""
     rates = sorted(
@@ -217,16 +224,17 @@ def format_report(report: Report) -> str:
             order = (("most robust first, then cheapest" if report.rank == "robustness" else "cheapest first")
                      + f"; the first {r['studied']} each in {r['runs']} perturbed run(s), "
                      f"{perturbation_text(r['perturbation'])}, seed {r['seed']}")  # fmt: skip
-        skipped = f", {report.skipped} costlier than those skipped" if report.skipped else ""
+        skipped = f"; {report.skipped} more not simulated, costlier than these" if report.skipped else ""
         lines.append(f"{len(report.fixes)} verified fix(es), {order} ({len(report.tried)} candidates simulated "
                      f"in {report.elapsed_s:.1f} s{skipped}):")  # fmt: skip
         for i, t in enumerate(report.fixes, 1):
             m = t.verdict.margins()
-            converged = "-" if m["converged_t"] is None else f"{m['converged_t']:g} s"
+            settled = m["converged_t"]
+            held = "not within it at the end" if settled is None else f"within it from {at_time(settled)}"
             lines.append(f"  {i}. [cost {t.cost:.3g}] {t.candidate.describe()}")
             lines.append(
-                f"     max mix-up {m['max_mixup']:.4g} m (eps {m['epsilon']:g}), "
-                f"min distance {m['min_distance']:.4g} m (2r {m['collision_distance']:g}), converged (8) at {converged}"
+                f"     max mix-up {metres(m['max_mixup'])} m (eps {m['epsilon']:g}), min distance "
+                f"{metres(m['min_distance'])} m (2r {m['collision_distance']:g}), (8) tolerance: {held}"
             )
             if t.robustness is not None:
                 lines.append("     " + robustness_line(t.robustness))
