@@ -68,6 +68,11 @@ def test_repair_finds_a_stagger_and_the_fixed_file_holds_from_disk(tmp_path):
     assert change.group in ("red", "blue") and change.amount > 0 and change.at == 0.0
     m = best.verdict.margins()
     assert m["max_mixup"] <= m["epsilon"] and m["min_distance"] >= m["collision_distance"]
+    # the fix's line in words: its (8) tolerance from when, in the one time format, margins to 4 digits
+    line = repair.format_report(report).splitlines()
+    said = line[line.index(next(x for x in line if x.startswith("  1. "))) + 1]
+    assert f"(8) tolerance: within it from t = {m['converged_t']:.1f} s" in said, said
+    assert f"min distance {m['min_distance']:.4g} m" in said, said
     assert m["converged_t"] is not None
 
     out = tmp_path / "fixed.json"

@@ -99,3 +99,10 @@ def test_the_counter_total_never_goes_down_when_the_budget_runs_out():
     assert all(b >= a for a, b in zip(totals, totals[1:], strict=False)), totals
     assert all(t >= d for d, t in seen)
     assert totals[-1] >= len(report.tried) + sum(report.untried.values())
+
+
+def test_a_margin_of_a_rounding_errors_size_is_said_as_zero():
+    from core.studies.repair.report import metres
+
+    assert metres(3.4e-14) == "0" and metres(-1e-12) == "0"  # a mix-up that never happened
+    assert metres(0.07482) == "0.07482" and metres(1.2e-6) == "1.2e-06"  # a micrometre is still said
