@@ -52,7 +52,7 @@ class Flag:
         set (``listed``)."""
         n = len(self.ringed)
         noun = "robot" if n == 1 else "robots"
-        if self.first_robots:
+        if self.first_robots and self.t_start != self.t_end:
             return f"{n} {noun} at {at_time(self.t_start)}"
         return f"{n} {noun}" if self.t_start == self.t_end else f"{n} {noun} over {span(self.t_start, self.t_end)}"
 
@@ -65,8 +65,10 @@ class Flag:
 
     def says_count(self, shown: int) -> bool:
         """Whether the robots named are said with their count and time (``counted``): more than ``shown`` of
-        them, or fewer than the flag gathered over its interval (only those flagged at its start)."""
-        return len(self.ringed) > shown or (bool(self.first_robots) and set(self.first_robots) != set(self.robots))
+        them, or fewer than the flag gathered over its interval (only those flagged at its start; a flag of one
+        moment has no other: its robots are named as the flags of other groups at that moment are)."""
+        fewer = bool(self.first_robots) and set(self.first_robots) != set(self.robots) and self.t_start != self.t_end
+        return len(self.ringed) > shown or fewer
 
     def as_dict(self) -> dict[str, object]:
         value = None if not np.isfinite(self.value) else float(self.value)
