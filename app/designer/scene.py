@@ -327,7 +327,8 @@ class Stage:
             if "/selection/curve" in drawn.nodes:
                 curve = drawn.nodes["/selection/curve"]
                 curve.points = segs
-                curve.colors = np.broadcast_to(np.array(rgb, dtype=np.uint8), segs.shape).copy()
+                # one colour (3,), as the curve was made with: per-vertex colours draw it near white on the page
+                curve.colors = np.array(rgb, dtype=np.uint8)
             else:
                 drawn.nodes["/selection/curve"] = scene.add_line_segments(
                     "/selection/curve", segs, colors=rgb, thickness=5.0, thickness_units="screen"
