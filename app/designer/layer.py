@@ -19,6 +19,7 @@ import numpy.typing as npt
 import trimesh
 import viser
 
+from app.designer import placing
 from app.designer import scene as stage_module
 from app.designer.scene import (
     ALERT,
@@ -27,6 +28,7 @@ from app.designer.scene import (
     NEXT_SHAPE_OPACITY,
     VELOCITY_HORIZON,
     NextShapes,
+    drawn_radius,
     ground_point,
     group_color,
     hex_rgb,
@@ -39,8 +41,22 @@ Array = npt.NDArray[np.float64]
 
 NEXT_SHAPE_SIDES = 4
 """The next picture's marks are hollow polygons of this many sides (diamonds), the desired positions round rings."""
+NAME_SCALE = 1.0
+"""The group names' font scale (viser's ``font_screen_scale``)."""
+NAME_Z = 0.05
+"""m: the group names' height (near the ground, so that they stand where ``placing`` put them on screen)."""
+OUTLINE_DARK = 0.45
+"""How far the desired positions' rings are mixed from the group's colour towards black."""
+EDGE_GREY = (195, 195, 195)
+"""The graph edges' colour: light, so that a picture's robots, not the lines between them, give it its colour."""
 NEXT_SHAPE_PALE = 0.6
 """How far the next picture's marks are mixed from the group's colour towards white."""
+
+
+def outline(colors: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
+    """Group colours OUTLINE_DARK of the way to black: the desired positions' rings, which rim each robot
+    standing at its place (a letter's dots read against the white ground)."""
+    return np.round(np.asarray(colors, dtype=np.float64) * (1.0 - OUTLINE_DARK)).astype(np.uint8)
 
 
 def pale(colors: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
@@ -88,10 +104,10 @@ class FrameLayer:
         swarm = current.swarm
         self._geometry = current.geometry
         self._drawn_key = ()
-        r = scenario.params.robot_radius
+        r = drawn_radius(scenario.params)  # the robots as drawn (R_safe / 2): a letter of them reads when framed
         n = swarm.n_robots
         sphere = trimesh.creation.icosphere(subdivisions=1, radius=r)
-        ring_v, ring_f = ring_mesh(r * 1.15, r * 0.35)
+        ring_v, ring_f = ring_mesh(r * 1.3, r * 0.45)
         safe_v, safe_f = ring_mesh(scenario.params.safe_radius, 0.01, 48)
         halo_v, halo_f = ring_mesh(r * 2.0, r * 0.5)
         identity = np.tile([1.0, 0.0, 0.0, 0.0], (max(n, 1), 1))
@@ -134,9 +150,12 @@ class FrameLayer:
         self._velocity_colors = np.full((n, 2, 3), 20, dtype=np.uint8)
         s.remove_by_name("/names")
         self._labels = [
-            s.add_label(f"/names/{gi}", g.name, position=(*g.start, 0.6), anchor="bottom-center")
+            s.add_label(f"/names/{gi}", g.name, position=(*g.start, NAME_Z), anchor="bottom-center")
             for gi, g in enumerate(scenario.groups)
         ]
+        m_per_px = placing.metres_per_px(scenario)
+        self._name_sizes = [placing.label_size(g.name, NAME_SCALE, m_per_px) for g in scenario.groups]
+        self._name_gap = placing.GAP_PX * m_per_px
         self._trail = []
         for name in list(self._segments):
             self._remove_lines(name)
@@ -222,7 +241,7 @@ class FrameLayer:
         scenario = snap.document.scenario
         z, v, z_d, t = self.positions(frame, current)
         n = self._n
-        r = scenario.params.robot_radius
+        r = drawn_radius(scenario.params)
         index = current.index
         pos = np.concatenate([z, np.full((n, 1), r)], axis=1)
         colors = self._colors.copy()
@@ -230,7 +249,7 @@ class FrameLayer:
         marked = np.array(sorted(index[r] for r in ringed if r in index), dtype=np.int64)
         if highlight:
             colors[[index[r] for r in highlight if r in index]] = HIGHLIGHT
-        if self._draw_points(pos, colors, marked, r):  # a big program: robots as points
+        if self._draw_points(pos, colors, marked, scenario.params.robot_radius):  # a big program: robots as points
             if self._next_shape is not None and self._next_shape.visible:
                 self._next_shape.visible = False
             self._remove_lines("/assignment")
@@ -241,7 +260,7 @@ class FrameLayer:
             self._robots.batched_positions = pos
             self._robots.batched_colors = colors
             self._rings.batched_positions = np.concatenate([z_d, np.full((n, 1), 0.01)], axis=1)
-            self._rings.batched_colors = colors
+            self._rings.batched_colors = outline(colors)
             if stage.show_safe_circles:
                 self._safe.batched_positions = np.concatenate([z, np.full((n, 1), 0.015)], axis=1)
             if marked.size:
@@ -253,12 +272,12 @@ class FrameLayer:
             self._lines("/velocity", velocity, self._velocity_colors, 2.0)
             if len(edges):
                 segs = np.stack([pos[edges[:, 0]], pos[edges[:, 1]]], axis=1)
-                edge_colors = np.tile(np.array([[150, 150, 150]], dtype=np.uint8), (len(edges), 2, 1))
+                edge_colors = np.tile(np.array([EDGE_GREY], dtype=np.uint8), (len(edges), 2, 1))
                 a, b = edges[:, 0], edges[:, 1]
                 short = np.linalg.norm(swarm.sigma[a] - swarm.sigma[b], axis=1) <= scenario.params.safe_radius
                 if short.any():
                     edge_colors[short] = ALERT
-                self._lines("/graph", segs, edge_colors, 1.5)
+                self._lines("/graph", segs, edge_colors, 1.0)
             else:
                 self._remove_lines("/graph")
             self._draw_trails(pos)
@@ -269,11 +288,20 @@ class FrameLayer:
                 self._ghosts.batched_positions = np.concatenate([ghost.z, np.full((n, 1), r)], axis=1)
                 self._ghosts.batched_colors = colors
                 self._ghosts.visible = True
-            for gi, label in enumerate(self._labels):  # names follow their group
-                members = swarm.group_start[gi], swarm.group_start[gi + 1]
-                if members[1] > members[0]:
-                    centre = z[members[0] : members[1]].mean(axis=0)
-                    label.position = (float(centre[0]), float(centre[1]), 0.6)
+            self._draw_names(swarm, z, r)
+
+    def _draw_names(self, swarm, z: Array, r: float) -> None:
+        """Each group's name beside its robots where they stand now (above them, else below, right, left: the
+        first side where it covers no robot of any group), not on them."""
+        for gi, label in enumerate(self._labels):
+            members = swarm.group_start[gi], swarm.group_start[gi + 1]
+            if members[1] <= members[0]:
+                continue
+            spot = placing.place(self._name_sizes[gi], z[members[0] : members[1]], z, gap=self._name_gap, margin=r,
+                                 order=("above", "below", "right", "left"), z=NAME_Z)  # fmt: skip
+            label.position = spot.position
+            if label.anchor != spot.anchor:
+                label.anchor = spot.anchor
 
     def _draw_next_shapes(self, scenario, z: Array, t: float, colors: npt.NDArray[np.uint8]) -> None:
         """Ghosts of each group's next picture, and (a toggle) a line from each robot to its place there."""

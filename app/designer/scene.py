@@ -14,6 +14,7 @@ import numpy.typing as npt
 import trimesh
 import viser
 
+from app.designer import placing
 from app.designer.framing import framing, program_box
 from app.designer.lighting import light_stage
 from core.geometry import storyboard
@@ -194,7 +195,7 @@ class Stage:
         z0, v0 = initial_state(scenario)
         initial = (z0, v0, DesiredTrajectory(scenario, swarm)(0.0)[0])
         self._draw_ground(scenario)
-        self._draw_paths(document, snap.revision)
+        self._draw_paths(document, snap.revision, swarm)
         p = scenario.params
         geometry = (swarm.n_robots, p.robot_radius, p.safe_radius, self.show_safe_circles,
                     tuple((g.name, g.color, g.size) for g in scenario.groups))  # fmt: skip
@@ -232,8 +233,9 @@ class Stage:
         """What decides which path nodes exist: each group's waypoint count and colour."""
         return tuple((len(g.path.times), g.color) for g in scenario.groups)
 
-    def _draw_paths(self, document, revision: int) -> None:
+    def _draw_paths(self, document, revision: int, swarm: Swarm) -> None:
         scenario = document.scenario
+        places = WaypointPlaces(scenario, swarm)
         owners = tuple((document.ids[gi], w) for gi, g in enumerate(scenario.groups) for w in range(len(g.path.times)))
         structure = self._path_structure(scenario)
         if structure != self._paths:
@@ -258,14 +260,22 @@ class Stage:
             texts = waypoint_labels(g.name, g.path.times, g.path.points)  # one label per place (a hold: "t=0s, 10s")
             for w, (text, p) in enumerate(zip(texts, g.path.points, strict=True)):
                 markers.append([p[0], p[1], 0.05])
-                name, at = f"/paths/{gi}/t{w}", (float(p[0]), float(p[1]), 0.3)
+                # beside the group's robots as they stand there, not on them (a letter held at its start)
+                spot = places.label(gi, w, text) if text else None
+                name = f"/paths/{gi}/t{w}"
+                at = spot.position if spot is not None else (float(p[0]), float(p[1]), 0.05)
+                anchor = spot.anchor if spot is not None else "top-center"
                 if name in nodes:
                     nodes[name].text = text or "-"
                     nodes[name].position = at
+                    if nodes[name].anchor != anchor:
+                        nodes[name].anchor = anchor
                     nodes[name].visible = bool(text)
                 else:
-                    nodes[name] = self.scene.add_label(name, text or "-", position=at, font_screen_scale=0.7,
-                                                       visible=bool(text))  # fmt: skip
+                    nodes[name] = self.scene.add_label(
+                        name, text or "-", position=at, anchor=anchor, font_screen_scale=WAYPOINT_LABEL_SCALE,
+                        visible=bool(text),
+                    )  # fmt: skip
             name, at = f"/paths/{gi}/start", (float(g.start[0]), float(g.start[1]), 0.025)
             if name in nodes:
                 nodes[name].position = at
@@ -441,6 +451,62 @@ def waypoint_labels(name: str, times, points) -> list[str]:
         times_at[j].append(float(times[w]))
     return [f"{name} t=" + ", ".join(stage_time(t) for t in times_at[w]) if owner[w] == w else ""
             for w in range(len(owner))]  # fmt: skip
+
+
+WAYPOINT_LABEL_SCALE = 0.7
+"""The waypoints' time labels' font scale (viser's ``font_screen_scale``)."""
+
+
+def drawn_radius(params) -> float:
+    """m: the radius the stage draws robots at: R_safe / 2 (two robots' balls touch when they come within
+    R_safe of each other, A3), or the robot's own radius when that is larger. To scale (0.12 m) a robot of a
+    40-robot letter framed 40 px wide was 2 px across, and the letter did not read."""
+    return max(float(params.robot_radius), float(params.safe_radius) / 2)
+
+
+class WaypointPlaces:
+    """Where each waypoint's time label goes: beside the box of its group's desired places at the label's
+    times (every time the label names; the picture the group holds there), clear of every group's desired
+    places at those times (``placing.place``), as seen in the framing a page starts with."""
+
+    def __init__(self, scenario, swarm: Swarm) -> None:
+        self.scenario = scenario
+        self.swarm = swarm
+        self.m_per_px = placing.metres_per_px(scenario)
+        self.margin = drawn_radius(scenario.params)
+        self._desired = DesiredTrajectory(scenario, swarm) if swarm.n_robots else None
+        self._at: dict[float, Array] = {}
+
+    def desired(self, t: float) -> Array:
+        if t not in self._at:
+            self._at[t] = np.asarray(self._desired(t)[0], dtype=np.float64)
+        return self._at[t]
+
+    def times(self, gi: int, w: int) -> list[float]:
+        """The times label ``w`` of group ``gi`` names: its waypoint's and those of the later ones there."""
+        g = self.scenario.groups[gi]
+        p = g.path.points[w]
+        return [float(t) for t, q in zip(g.path.times[w:], g.path.points[w:], strict=True)
+                if np.hypot(*(q - p)) < MERGE_LABEL_M]  # fmt: skip
+
+    def label(self, gi: int, w: int, text: str) -> placing.Placed:
+        """Where waypoint ``w``'s label of group ``gi`` (``text``) goes."""
+        return self.at_place(gi, self.scenario.groups[gi].path.points[w], self.times(gi, w), text)
+
+    def at_place(self, gi: int, p, times: list[float], text: str,
+                 scale: float = WAYPOINT_LABEL_SCALE) -> placing.Placed:  # fmt: skip
+        """Where a label of ``text`` naming group ``gi``'s place ``p`` (m) at ``times`` (s) goes."""
+        g = self.scenario.groups[gi]
+        size = placing.label_size(text, scale, self.m_per_px)
+        gap = placing.GAP_PX * self.m_per_px
+        p = np.asarray(p, dtype=np.float64).reshape(1, 2)
+        if self._desired is None or g.size == 0 or not times:
+            return placing.place(size, p, np.zeros((0, 2)), gap=gap, margin=self.margin)
+        rows = slice(int(self.swarm.group_start[gi]), int(self.swarm.group_start[gi + 1]))
+        times = [t for t in times if t <= self.scenario.duration] or times[:1]
+        everyone = np.concatenate([self.desired(t) for t in times])
+        named = np.concatenate([self.desired(t)[rows] for t in times] + [p])
+        return placing.place(size, named, everyone, gap=gap, margin=self.margin)
 
 
 def stage_time(t: float) -> str:

@@ -19,12 +19,21 @@ from concurrent.futures import CancelledError
 import numpy as np
 import viser
 
+from app.designer import placing
 from app.designer.framing import program_box
 from app.designer.panels.base import Panel, Worker, begin_study, fresh_preview
-from app.designer.scene import MERGE_LABEL_M, group_color, hex_rgb, notify, stage_time
+from app.designer.scene import (
+    MERGE_LABEL_M,
+    WAYPOINT_LABEL_SCALE,
+    WaypointPlaces,
+    group_color,
+    hex_rgb,
+    notify,
+    stage_time,
+)
 from app.designer.text import md_escape
 from core.files import scenario_file
-from core.model.scenario import Integration
+from core.model.scenario import Integration, Swarm
 from core.studies import repair
 from core.studies.runner import StudyCancelled
 
@@ -279,6 +288,7 @@ class RepairPanel(Panel):
             return
         _revision, tried, fixed = shown
         original = {g.name: g for g in snap.document.scenario.groups}
+        places = WaypointPlaces(fixed, Swarm.from_scenario(fixed))
         z = 0.08  # above the stage's own paths (0.02) and waypoints
         for gi, g in enumerate(fixed.groups):
             before = original.get(g.name)
@@ -293,11 +303,14 @@ class RepairPanel(Panel):
                     f"/repair-preview/{gi}/path", segs, colors=light, thickness=4.0, thickness_units="screen"
                 ))  # fmt: skip
             # one label per place whose times the fix changes, in the stage's own words ("red: t=0s -> waits here
-            # to 5s"), anchored above the point where the stage's own label ("red t=0s") hangs below it
-            for w, (text, p) in enumerate(change_labels(before, g)):
+            # to 5s"), just outside the stage's own label there ("red t=0s"), beside the group's robots, not on them
+            for w, (text, p, times) in enumerate(change_labels(before, g)):
+                stage_label = f"{g.name} t=" + ", ".join(stage_time(t) for t in times)
+                spot = places.at_place(gi, p, times, stage_label)
+                spot = spot.further(placing.label_size(text, WAYPOINT_LABEL_SCALE, places.m_per_px), places.margin)
                 self.preview_nodes.append(scene.add_label(
-                    f"/repair-preview/{gi}/t{w}", text, position=(p[0], p[1], 0.3), font_screen_scale=0.7,
-                    anchor="bottom-left",
+                    f"/repair-preview/{gi}/t{w}", text, position=spot.position, font_screen_scale=WAYPOINT_LABEL_SCALE,
+                    anchor=spot.anchor,
                 ))  # fmt: skip
         # what the fix changes, in words, under the program: a hold or a retimed path draws its ghost line over
         # the path on stage (the same place), and the control period or a parameter has no place at all. It hangs
@@ -356,10 +369,11 @@ def _places(group) -> list[tuple[np.ndarray, list[float]]]:
     return places
 
 
-def change_labels(before, after) -> list[tuple[str, np.ndarray]]:
+def change_labels(before, after) -> list[tuple[str, np.ndarray, list[float]]]:
     """What a fix changes in a group's times, a label per place where they change, in the words of the stage's
     own labels ("red t=0s"): "red: t=0s -> waits here to 5s" (a hold added where the group was), "red: t=30s ->
-    35s" (a later time), "red: new stop t=12s, 22s" (a staging point). Places whose times stay get none."""
+    35s" (a later time), "red: new stop t=12s, 22s" (a staging point). Places whose times stay get none. Each
+    comes as (text, place, the times the group is due there after the fix)."""
     old = _places(before) if before is not None else []
     out = []
     for p, times in _places(after):
@@ -374,7 +388,7 @@ def change_labels(before, after) -> list[tuple[str, np.ndarray]]:
             text = f"{after.name}: t={', '.join(stage_time(t) for t in was)} -> waits here to {stage_time(new[-1])}"
         else:
             text = f"{after.name}: t={', '.join(stage_time(t) for t in was)} -> {said}"
-        out.append((text, p))
+        out.append((text, p, new))
     return out
 
 

@@ -165,3 +165,70 @@ def framing_problem(page) -> str | None:
     if width < (area["right"] - area["left"]) / 3 and height < (area["bottom"] - area["top"]) / 3:
         return "too small (under a third of the stage both ways): " + where
     return None
+
+
+LABELS_JS = """() => {
+  const mutable = window.__viserMutable, tree = window.__viserSceneTree.getState();
+  const camera = mutable.camera;
+  const V3 = camera.position.constructor;
+  camera.updateMatrixWorld();
+  const canvas = document.querySelector('canvas').getBoundingClientRect();
+  const ctx = document.createElement('canvas').getContext('2d');
+  // viser's label font (client/src/label/GlyphAtlas.ts) at its screen size: 12 px x font_screen_scale
+  const stack = '-apple-system, BlinkMacSystemFont, "Segoe UI", "Roboto", "Helvetica Neue", Arial, sans-serif';
+  const out = [];
+  for (const [name, node] of Object.entries(tree)) {
+    const message = node && node.message;
+    if (!message || message.type !== 'LabelMessage' || !node.effectiveVisibility) continue;
+    const props = message.props;
+    if (props.font_size_mode !== 'screen') continue;
+    const parentName = name.split('/').slice(0, -1).join('/') || '';
+    const parent = mutable.nodeRefFromName[parentName] || mutable.nodeRefFromName[''];
+    const pose = mutable.nodePoseData[name];
+    const p = new V3(...((pose && pose.position) || [0, 0, 0]));
+    if (parent) { parent.updateMatrixWorld(true); p.applyMatrix4(parent.matrixWorld); }
+    const s = p.clone().project(camera);
+    if (s.z > 1) continue;  // behind the camera
+    const x = canvas.left + (s.x + 1) / 2 * canvas.width, y = canvas.top + (1 - s.y) / 2 * canvas.height;
+    const px = 12 * props.font_screen_scale;
+    ctx.font = `${px}px ${stack}`;
+    const probe = ctx.measureText('M');
+    const line = (probe.fontBoundingBoxAscent || 0.8 * px) + (probe.fontBoundingBoxDescent || 0.2 * px);
+    const lines = props.text.split('\\n');
+    const width = Math.max(...lines.map((l) => ctx.measureText(l).width)) + 0.2 * line;
+    const height = line * lines.length + 0.2 * line;
+    const [vertical, horizontal] = props.anchor.split('-');
+    const left = horizontal === 'left' ? x : horizontal === 'right' ? x - width : x - width / 2;
+    const top = vertical === 'top' ? y : vertical === 'bottom' ? y - height : y - height / 2;
+    out.push({name, text: props.text, left, top, right: left + width, bottom: top + height});
+  }
+  return out;
+}"""
+
+ROBOTS_JS = """() => {
+  const mutable = window.__viserMutable, tree = window.__viserSceneTree.getState();
+  const camera = mutable.camera, node = tree['/robots'], obj = mutable.nodeRefFromName['/robots'];
+  if (!node || !obj) return [];
+  const V3 = camera.position.constructor;
+  camera.updateMatrixWorld();
+  obj.updateMatrixWorld(true);
+  const canvas = document.querySelector('canvas').getBoundingClientRect();
+  const a = node.message.props.batched_positions, out = [];
+  for (let i = 0; i < a.length / 3; i++) {
+    const p = new V3(a[3 * i], a[3 * i + 1], a[3 * i + 2]).applyMatrix4(obj.matrixWorld).project(camera);
+    out.push([canvas.left + (p.x + 1) / 2 * canvas.width, canvas.top + (1 - p.y) / 2 * canvas.height]);
+  }
+  return out;
+}"""
+
+
+def labels_on_screen(page) -> list[dict]:
+    """Every visible stage label's screen box (page px: left, top, right, bottom; its name and text), as
+    viser lays it out: anchored at its projected position, 12 px x its scale in viser's font stack, measured by
+    the page's own text engine, with viser's background padding (0.2 of a line)."""
+    return page.evaluate(LABELS_JS)
+
+
+def robots_on_screen(page) -> list[list[float]]:
+    """Every robot's centre as drawn at the frame shown, projected by the page's camera to page px."""
+    return page.evaluate(ROBOTS_JS)
