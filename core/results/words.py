@@ -23,3 +23,9 @@ def span(a: float, b: float) -> str:
     """ "t = 7.0..9.5 s", or "t = 7.0 s" when the two are the same to 0.1 s."""
     first, last = seconds(a)[:-2], seconds(b)[:-2]
     return f"t = {first} s" if first == last else f"t = {first}..{last} s"
+
+
+def times(ts) -> str:
+    """ "t = 35.7, 36.1, 170.0 s": several moments to 0.1 s, in one unit (empty for none)."""
+    said = [seconds(t)[:-2] for t in ts]
+    return "t = " + ", ".join(said) + " s" if said else ""

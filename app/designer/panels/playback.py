@@ -9,6 +9,7 @@ from app import viser_compat
 from app.designer.panels.base import Panel
 from app.designer.player import SPEEDS
 from app.designer.text import md_escape
+from core.results import words
 
 SLIDER_PX = 194.0
 """px: the time slider's track in the main panel (its 24 em less the label column; 194 px measured in Chromium)."""
@@ -41,19 +42,39 @@ def spaced(labels: list[tuple[float, str | None]], duration: float, keep: set[fl
     return [(t, shown.get(t)) for t, _ in labels]
 
 
-def key_marks(scenario, pictures: tuple[dict, ...] = ()) -> tuple[Any, ...] | None:
-    """The time slider's marks: its ends (0 and the duration) and every time a group reaches a storyboard key
-    (None: no storyboard); a time whose picture (any group's) stood late or was missed says so (``late +57 s``,
-    ``missed``), labelled first, the ends next; a label that would print over another is left out (``spaced``)."""
+def key_times(scenario, pictures: tuple[dict, ...] = ()) -> tuple[list[float], dict[float, str]]:
+    """(every time a group reaches a storyboard key within the duration, sorted; the word of each time whose
+    picture, any group's, stood late or was missed: ``late +57 s``, ``missed``)."""
     times = sorted({float(key.time) for g in scenario.groups for key in g.keys[1:] if key.time <= scenario.duration})
-    if not times:
-        return None
     late: dict[float, str] = {}
     for p in pictures:
         if p.get("final") and not p["holds"] and p["worst_m"] is not None:
             word = "missed" if p["stood_at"] is None else f"late +{p['late_s']:g} s" if p["late_s"] else "broke"
             if late.get(float(p["time"])) != "missed":  # of several groups' pictures at one time, the worst
                 late[float(p["time"])] = word
+    return times, late
+
+
+def pictures_line(scenario, pictures: tuple[dict, ...] = ()) -> str:
+    """Every key time in words under the slider, where a mark's label may have no room (mass-game's 220 s, too
+    close to the end's 240 s): "Pictures at t = 35.7, 36.1, 170.0, 220.0 s" (a late or missed one says so:
+    "220.0 s late +57 s"); empty without a storyboard."""
+    times, late = key_times(scenario, pictures)
+    if not times:
+        return ""
+    if not late:
+        return "Pictures at " + words.times(times)
+    return "Pictures at t = " + ", ".join(words.seconds(t) + (f" {late[t]}" if t in late else "") for t in times)
+
+
+def key_marks(scenario, pictures: tuple[dict, ...] = ()) -> tuple[Any, ...] | None:
+    """The time slider's marks: its ends (0 and the duration) and every time a group reaches a storyboard key
+    (None: no storyboard); a time whose picture (any group's) stood late or was missed says so (``late +57 s``,
+    ``missed``), labelled first, the ends next; a label that would print over another is left out (``spaced``:
+    ``pictures_line`` lists them all in words)."""
+    times, late = key_times(scenario, pictures)
+    if not times:
+        return None
     ends = {0.0, float(scenario.duration)}  # the slider's own range, labelled: where it starts and ends
     labels = [(t, f"{t:g} s {late[t]}" if t in late else f"{t:g} s") for t in sorted(set(times) | ends)]
     return viser_compat.slider_marks(spaced(labels, scenario.duration, set(late), ends))
@@ -68,6 +89,8 @@ class PlaybackPanel(Panel):
         self.speed = gui.add_dropdown("Speed", tuple(SPEEDS), initial_value="x1")
         self.time = gui.add_slider("Time (s)", 0.0, 1.0, 0.1, 0.0, hint="Scrub back through what has been computed")
         self._shown_marks: tuple[Any, ...] | None = ()
+        self.pictures = gui.add_markdown("", visible=False)  # every key time in words (not every mark has a label)
+        self._shown_pictures = ""
         self.compare = gui.add_checkbox(
             "Compare with ORCA",
             False,
@@ -109,6 +132,11 @@ class PlaybackPanel(Panel):
             if marks != self._shown_marks:  # the program's key times, then a picture's verdict as it comes
                 self._shown_marks = marks
                 viser_compat.set_slider_marks(self.time, marks)  # viser 1.1.1: a private prop
+            line = pictures_line(scenario, snap.pictures)
+            if line != self._shown_pictures:
+                self._shown_pictures = line
+                self.pictures.content = md_escape(line)
+                self.pictures.visible = bool(line)
             frame = snap.frames.at(s.view_frame)
             t = frame.t if frame is not None else 0.0
             if abs(self.time.value - t) > 1e-9:

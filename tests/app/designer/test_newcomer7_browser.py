@@ -3,6 +3,7 @@ covered by the stage's labels, and every key time of the storyboard can be found
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -57,3 +58,54 @@ def test_the_stage_labels_do_not_cover_mass_games_starting_letters(tmp_path):
             dx = max(min(xs) - name["right"], name["left"] - max(xs), 0.0)
             dy = max(min(ys) - name["bottom"], name["top"] - max(ys), 0.0)
             assert max(dx, dy) <= height, f"{g.name}'s name stands {max(dx, dy):.0f} px from its letter"
+
+
+def close_pictures(tmp_path: Path) -> Path:
+    """A program of one group "t" whose storyboard reaches three pictures within 2 % of its 100 s: at 50, 51
+    and 52 s (a line of 6 robots, spaced 1, 1.2, 1.4 and 1 m)."""
+    doc = json.loads((PRESETS / "experiment.json").read_text())
+    doc["format"], doc["name"], doc["duration"] = "massgame.scenario/2", "close", 100.0
+    line = lambda spacing: {"kind": "line", "spacing": spacing, "count": 6}  # noqa: E731
+    doc["groups"] = [{
+        "name": "t", "color": "#d62728", "graph": "delaunay", "start": [0.0, 0.0],
+        "shapes": [{"time": 0.0, "morph": 0.0, "template": line(1.0)},
+                   {"time": 50.0, "morph": 0.5, "template": line(1.2)},
+                   {"time": 51.0, "morph": 0.5, "template": line(1.4)},
+                   {"time": 52.0, "morph": 0.5, "template": line(1.0)}],
+        "path": {"interpolation": "step", "waypoints": [{"t": 0.0, "at": [0.0, 0.0]}]},
+    }]  # fmt: skip
+    path = tmp_path / "close.json"
+    path.write_text(json.dumps(doc))
+    return path
+
+
+PLAYBACK_JS = """() => {
+  let e = document.querySelector('.mantine-Slider-root');
+  while (e && !e.innerText.includes('Compare with ORCA')) e = e.parentElement;
+  return e ? e.innerText : '';
+}"""
+
+
+def findable(text: str, t: float) -> bool:
+    """Whether key time ``t`` is written in the Playback folder's text: to 0.1 s, or as a mark's label."""
+    return f"{t:.1f}" in text or f"{t:g} s" in text
+
+
+@pytest.mark.parametrize("program", ["mass-game", "close"])
+def test_every_key_time_can_be_found_under_the_time_slider(tmp_path, program):
+    """mass-game's slider was labelled 0, 35.7, 170, 240 s: its 220 s picture (too close to 240 s) and 36.1 s
+    (too close to 35.7 s) had a mark without a number. Every key time is now written in the Playback folder,
+    on mass-game and on three pictures within 2 % of the duration."""
+    need_chromium()
+    path = PRESETS / "mass-game.json" if program == "mass-game" else close_pictures(tmp_path)
+    scenario = core.load_scenario(path)
+    keys = sorted({float(k.time) for g in scenario.groups for k in g.keys[1:]})
+    assert len(keys) >= 3
+    with serving(str(path), data=tmp_path / "data") as (_, url), chromium() as browser:
+        page = open_designer(browser, url)
+        wait_for(lambda: page.locator(".mantine-Slider-markLabel").count() >= 2, timeout=60)
+        page.wait_for_timeout(1000)
+        text = page.evaluate(PLAYBACK_JS)
+        assert "Play" in text and "Time (s)" in text, text
+        lost = [t for t in keys if not findable(text, t)]
+        assert not lost, f"key times written nowhere under the slider: {lost}; the folder says: {text!r}"
