@@ -32,6 +32,7 @@ from app import workers as app_workers
 from app.runs import RunStore
 from core.model.scenario import Scenario
 from core.results.run import Stop
+from core.results.words import at_time
 from core.studies import lifeline
 
 STOP_GRACE = 3.0
@@ -57,7 +58,7 @@ def _init_worker(cancel, progress, owner: int) -> None:
 
 
 def time_limit_message(limit: float, t: float) -> str:
-    return f"stopped after the wall-clock limit of {limit:g} s, at t = {t:.6g} s; the run so far is kept"
+    return f"stopped after the wall-clock limit of {limit:g} s, at {at_time(t)}; the run so far is kept"
 
 
 def execute(scenario: Scenario, slot: int, time_limit: float | None, shared=None) -> Outcome:
@@ -275,7 +276,7 @@ class Jobs:
         kept = self.runs.add(run, outcome.summary, run_id=job.id)
         note = "" if kept else "; " + self.runs.too_large(run)
         if run.stop is None:
-            job.status, job.message = "finished", f"finished at t = {run.t[-1]:g} s{note}"
+            job.status, job.message = "finished", f"finished at {at_time(run.t[-1])}{note}"
         elif run.stop.reason == "cancelled":
             job.status, job.message = "cancelled", run.stop.message + note
         elif run.stop.reason == "time-limit":

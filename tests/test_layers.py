@@ -43,7 +43,7 @@ APP_LAYERS = (
 DESIGNER_LAYERS = (
     ("app.designer.text", "app.designer.templates", "app.designer.scene", "app.designer.history",
      "app.designer.framing", "app.designer.lighting", "app.designer.inbox", "app.designer.keys",
-     "app.designer.labels"),
+     "app.designer.labels", "app.designer.placing"),
     ("app.designer.document", "app.designer.player", "app.designer.layer"),
     ("app.designer.session",),
     ("app.designer.panels",),

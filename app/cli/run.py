@@ -28,6 +28,7 @@ from core.checks.summary import format_summary
 from core.files import run_writer, scenario_file
 from core.files.atomic import atomic_write_text
 from core.model.scenario import Integration
+from core.results.words import at_time
 from core.sim import stepper
 
 
@@ -104,7 +105,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             bar.close()
     if stop.requested:
         print(format_summary(summary))
-        error(f"stopped by {stop.name} at t = {run.t[-1]:g} s: the run so far is written to {out}")
+        error(f"stopped by {stop.name} at {at_time(run.t[-1])}: the run so far is written to {out}")
         return stop.exit_code
     print(format_summary(summary))
     csv_note = "" if args.no_csv else f"{out / 'timeline.csv'}, "

@@ -20,6 +20,7 @@ from app.designer.lighting import light_stage
 from core.geometry import storyboard
 from core.geometry.desired import DesiredTrajectory
 from core.model.scenario import Swarm, initial_state
+from core.results import words
 
 Array = npt.NDArray[np.float64]
 ALERT = (255, 0, 0)
@@ -257,7 +258,7 @@ class Stage:
                     nodes[name] = self.scene.add_line_segments(
                         name, segs, colors=color, thickness=2.0, thickness_units="screen"
                     )
-            texts = waypoint_labels(g.name, g.path.times, g.path.points)  # one label per place (a hold: "t=0s, 10s")
+            texts = waypoint_labels(g.name, g.path.times, g.path.points)  # a label a place (a hold: "t = 0.0, 10.0 s")
             for w, (text, p) in enumerate(zip(texts, g.path.points, strict=True)):
                 markers.append([p[0], p[1], 0.05])
                 # beside the group's robots as they stand there, not on them (a letter held at its start)
@@ -439,9 +440,9 @@ MERGE_LABEL_M = 0.3
 
 
 def waypoint_labels(name: str, times, points) -> list[str]:
-    """Each waypoint's time label ("red t=0s", to 0.1 s as the rest of the page: "t=73.5s"); a waypoint at
-    the place of an earlier one of the group gets "" (no label) and its time joins the earlier one's
-    ("red t=0s, 10s")."""
+    """Each waypoint's time label ("red t = 0.0 s", to 0.1 s as every time of the page, ``core.results.words``);
+    a waypoint at the place of an earlier one of the group gets "" (no label) and its time joins the earlier
+    one's ("red t = 0.0, 10.0 s")."""
     times_at: list[list[float]] = []
     owner: list[int] = []  # the waypoint whose label each one's time joins
     for w, p in enumerate(points):
@@ -449,8 +450,7 @@ def waypoint_labels(name: str, times, points) -> list[str]:
         owner.append(j)
         times_at.append([])
         times_at[j].append(float(times[w]))
-    return [f"{name} t=" + ", ".join(stage_time(t) for t in times_at[w]) if owner[w] == w else ""
-            for w in range(len(owner))]  # fmt: skip
+    return [f"{name} {words.times(times_at[w])}" if owner[w] == w else "" for w in range(len(owner))]
 
 
 WAYPOINT_LABEL_SCALE = 0.7
@@ -507,11 +507,6 @@ class WaypointPlaces:
         everyone = np.concatenate([self.desired(t) for t in times])
         named = np.concatenate([self.desired(t)[rows] for t in times] + [p])
         return placing.place(size, named, everyone, gap=gap, margin=self.margin)
-
-
-def stage_time(t: float) -> str:
-    """A time as the stage's labels write it, to 0.1 s like every time of the page: "0s", "73.5s"."""
-    return f"{round(float(t), 1) + 0.0:g}s"
 
 
 def notify(client: viser.ClientHandle | None, title: str, body: str, *, error: bool = False) -> None:

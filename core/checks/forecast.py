@@ -191,7 +191,7 @@ def crossing_flags(scenario: Scenario) -> list[Flag]:
                 ids,
                 # "around": a forecast's estimate, in whole seconds; the moments it measured to 0.1 s (at_time)
                 f"{names[0]}'s {picture_name(scenario, a, ka)} meets {names[1]}'s {picture_name(scenario, b, kb)} "
-                f"around t = {c.t_inside:.0f} s without lanes: (6) is expected to break (moving as if alone, "
+                f"around {at_time(c.t_inside)} without lanes: (6) is expected to break (moving as if alone, "
                 f"{' and '.join(ids)} come {c.closest:.3g} m apart at {at_time(c.t_closest)}, inside R_safe = "
                 f"{p.safe_radius:g} m, and {why}); a pass-through (`massgame pass-through`) puts them "
                 "in lanes",

@@ -10,6 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from core.model.scenario import Scenario, Swarm
+from core.results.words import at_time
 
 Array = npt.NDArray[np.float64]
 IndexArray = npt.NDArray[np.int64]
@@ -52,7 +53,7 @@ def recorded_stop(record: Any) -> Stop | None:
         return None
     t = float(states["t"][-1])
     return Stop("cut short", t, "", [], float("nan"),
-                f"the run was cut short at t = {t:.6g} s: its process ended before the run did (killed?); "
+                f"the run was cut short at {at_time(t)}: its process ended before the run did (killed?); "
                 "what is here was rebuilt from the whole blocks of its record")  # fmt: skip
 
 

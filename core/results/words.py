@@ -25,7 +25,13 @@ def span(a: float, b: float) -> str:
     return f"t = {first} s" if first == last else f"t = {first}..{last} s"
 
 
-def times(ts) -> str:
-    """ "t = 35.7, 36.1, 170.0 s": several moments to 0.1 s, in one unit (empty for none)."""
+def seconds_list(ts) -> str:
+    """ "35.7, 36.1, 170.0 s": several times to 0.1 s, in one unit (empty for none)."""
     said = [seconds(t)[:-2] for t in ts]
-    return "t = " + ", ".join(said) + " s" if said else ""
+    return ", ".join(said) + " s" if said else ""
+
+
+def times(ts) -> str:
+    """ "t = 35.7, 36.1, 170.0 s": several moments of a run, as ``at_time`` writes one (empty for none)."""
+    said = seconds_list(ts)
+    return "t = " + said if said else ""

@@ -36,6 +36,7 @@ from core.geometry.desired import DesiredTrajectory
 from core.geometry.neighbors import SMALL_SWARM
 from core.model.scenario import Scenario, Swarm, initial_state
 from core.results.run import Run, Stop
+from core.results.words import at_time
 from core.sim.batch_recorder import BatchRecorder
 from core.sim.loop import Zoh, barrier_stop, non_finite, zoh_step
 from core.sim.recorder import Recorder
@@ -235,13 +236,13 @@ def simulate_batch(
         ending = [m for m in batch.alive if members[m].end_once_raised and recorder.checks.raised(m)] if ends else []
         if ending:
             for m in ending:
-                end(m, Stop("cancelled", t, "", [], float("nan"), f"cancelled at t = {t:.6g} s"))
+                end(m, Stop("cancelled", t, "", [], float("nan"), f"cancelled at {at_time(t)}"))
             z, v = _keep(batch, z, v, n, [m for m in batch.alive if m not in ending])
             if not batch.alive:
                 break
         if cancelled is not None and cancelled():
             for m in batch.alive:
-                end(m, Stop("cancelled", t, "", [], float("nan"), f"cancelled at t = {t:.6g} s"))
+                end(m, Stop("cancelled", t, "", [], float("nan"), f"cancelled at {at_time(t)}"))
             break
         done = [m for m in batch.alive if steps[m] == k]
         for m in done:

@@ -236,7 +236,7 @@ class Loop:
             if on_step is not None:
                 info = StepInfo(k, n_steps, t, z, v, told.z_d, told.v_d, out, measurement, self.rec.checker)
                 if on_step(info) is False:
-                    stop = Stop("cancelled", t, "", [], float("nan"), f"cancelled at t = {t:.6g} s")
+                    stop = Stop("cancelled", t, "", [], float("nan"), f"cancelled at {at_time(t)}")
                     break
             if k == n_steps:
                 break

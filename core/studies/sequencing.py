@@ -24,6 +24,7 @@ import numpy.typing as npt
 from core.geometry import crossings
 from core.model.desired_path import DesiredPath
 from core.model.scenario import Scenario
+from core.results.words import at_time
 
 Array = npt.NDArray[np.float64]
 
@@ -61,12 +62,12 @@ class Wait:
 
     def sentence(self) -> str:
         back = (
-            f"then its target steps on (a step path: its waypoints before t = {self.catch_up:g} s come "
+            f"then its target steps on (a step path: its waypoints before {at_time(self.catch_up)} come "
             "later, the robots follow at their tracking gains)"
             if self.step
-            else f"then travels faster to be back on its path by t = {self.catch_up:g} s"
+            else f"then travels faster to be back on its path by {at_time(self.catch_up)}"
         )
-        return f"{self.group} waits {self.delay:g} s from t = {self.start:g} s ({self.reason}), {back}"
+        return f"{self.group} waits {self.delay:g} s from {at_time(self.start)} ({self.reason}), {back}"
 
 
 def protected(scenario: Scenario, g: int) -> list[tuple[float, float]]:
@@ -93,7 +94,7 @@ def delayed_path(path: DesiredPath, start: float, delay: float, until: float, ho
         hold: (2,) where the target stays meanwhile, m.
     """
     if not start + delay < until:
-        raise ValueError(f"a wait of {delay:g} s from t = {start:g} s does not fit before t = {until:g} s")
+        raise ValueError(f"a wait of {delay:g} s from {at_time(start)} does not fit before {at_time(until)}")
     squeeze = (until - start - delay) / (until - start)
     hold = np.asarray(hold, dtype=np.float64)
     new_t: list[float] = []
@@ -170,7 +171,7 @@ def _wait_for(scenario, prediction, g: int, until_free: float, first: crossings.
     until = min(later) if later else scenario.duration
     if until - start - need <= 0:
         return (
-            f"{group.name} cannot wait {need:g} s for the others from t = {start:g} s: its next picture is due "
+            f"{group.name} cannot wait {need:g} s for the others from {at_time(start)}: its next picture is due "
             f"{until - start:.1f} s later"
         )
     if path.interpolation == "step":

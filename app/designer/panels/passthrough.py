@@ -19,6 +19,7 @@ from app.designer.scene import group_color, hex_rgb, notify
 from app.designer.text import md_escape
 from core.files import scenario_file
 from core.geometry import storyboard
+from core.results.words import at_time
 from core.studies import passthrough
 
 STALE = "*The program changed since this plan: press Plan pass-through to plan again.*"
@@ -157,7 +158,7 @@ class PassThroughPanel(Panel):
             what = "lanes" if ins.kind == "lanes" else "back"
             top = places[np.argmax(places[:, 1])]
             self.preview_nodes.append(scene.add_label(
-                f"/passthrough-preview/{gi}/{n}-label", f"{g.name} {what} t = {ins.time:g} s",
+                f"/passthrough-preview/{gi}/{n}-label", f"{g.name} {what} {at_time(ins.time)}",
                 position=(top[0], top[1] + 0.5, 0.6), font_screen_scale=0.7,
             ))  # fmt: skip
 

@@ -15,6 +15,7 @@ from app.designer.panels.base import Panel
 from app.designer.scene import notify
 from app.designer.session import EditRefused
 from app.designer.text import md_escape
+from core.results.words import at_time
 
 INTERPOLATIONS = ("timed", "smooth", "step")
 WAYPOINT_TIME = {
@@ -142,7 +143,7 @@ class PathPanel(Panel):
             w = min(s.selected_waypoint, len(path["waypoints"]) - 1)
             self.shown = (document.ids[gi], w, snap.revision)
             self.title.content = f"Path of **{md_escape(g['name'])}** ({len(path['waypoints'])} waypoints)"
-            labels = tuple(f"{k}: t = {round(wp['t'], 1):g} s" for k, wp in enumerate(path["waypoints"]))
+            labels = tuple(f"{k}: {at_time(wp['t'])}" for k, wp in enumerate(path["waypoints"]))
             if self.waypoint.options != labels:
                 self.waypoint.options = labels
             self.show(self.waypoint, labels[w])

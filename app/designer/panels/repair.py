@@ -29,11 +29,11 @@ from app.designer.scene import (
     group_color,
     hex_rgb,
     notify,
-    stage_time,
 )
 from app.designer.text import md_escape
 from core.files import scenario_file
 from core.model.scenario import Integration, Swarm
+from core.results import words
 from core.studies import repair
 from core.studies.runner import StudyCancelled
 
@@ -302,10 +302,10 @@ class RepairPanel(Panel):
                 self.preview_nodes.append(scene.add_line_segments(
                     f"/repair-preview/{gi}/path", segs, colors=light, thickness=4.0, thickness_units="screen"
                 ))  # fmt: skip
-            # one label per place whose times the fix changes, in the stage's own words ("red: t=0s -> waits here
-            # to 5s"), just outside the stage's own label there ("red t=0s"), beside the group's robots, not on them
+            # one label per place whose times the fix changes, in the stage's own words ("red: t = 0.0 s -> waits
+            # here to 5.0 s"), just outside the stage's own label there ("red t = 0.0 s"), beside the group's robots
             for w, (text, p, times) in enumerate(change_labels(before, g)):
-                stage_label = f"{g.name} t=" + ", ".join(stage_time(t) for t in times)
+                stage_label = f"{g.name} {words.times(times)}"
                 spot = places.at_place(gi, p, times, stage_label)
                 spot = spot.further(placing.label_size(text, WAYPOINT_LABEL_SCALE, places.m_per_px), places.margin)
                 self.preview_nodes.append(scene.add_label(
@@ -371,9 +371,9 @@ def _places(group) -> list[tuple[np.ndarray, list[float]]]:
 
 def change_labels(before, after) -> list[tuple[str, np.ndarray, list[float]]]:
     """What a fix changes in a group's times, a label per place where they change, in the words of the stage's
-    own labels ("red t=0s"): "red: t=0s -> waits here to 5s" (a hold added where the group was), "red: t=30s ->
-    35s" (a later time), "red: new stop t=12s, 22s" (a staging point). Places whose times stay get none. Each
-    comes as (text, place, the times the group is due there after the fix)."""
+    own labels ("red t = 0.0 s"): "red: t = 0.0 s -> waits here to 5.0 s" (a hold added where the group was),
+    "red: t = 30.0 s -> 35.0 s" (a later time), "red: new stop t = 12.0, 22.0 s" (a staging point). Places whose
+    times stay get none. Each comes as (text, place, the times the group is due there after the fix)."""
     old = _places(before) if before is not None else []
     out = []
     for p, times in _places(after):
@@ -381,13 +381,12 @@ def change_labels(before, after) -> list[tuple[str, np.ndarray, list[float]]]:
         new, was = sorted(times), sorted(was)
         if [round(t, 1) for t in new] == [round(t, 1) for t in was]:
             continue
-        said = ", ".join(stage_time(t) for t in new)
         if not was:
-            text = f"{after.name}: new stop t={said}"
+            text = f"{after.name}: new stop {words.times(new)}"
         elif new[: len(was)] == was:
-            text = f"{after.name}: t={', '.join(stage_time(t) for t in was)} -> waits here to {stage_time(new[-1])}"
+            text = f"{after.name}: {words.times(was)} -> waits here to {words.seconds(new[-1])}"
         else:
-            text = f"{after.name}: t={', '.join(stage_time(t) for t in was)} -> {said}"
+            text = f"{after.name}: {words.times(was)} -> {words.seconds_list(new)}"
         out.append((text, p, new))
     return out
 

@@ -13,6 +13,7 @@ import numpy as np
 from core.geometry.desired import DesiredTrajectory
 from core.model.params import Params
 from core.model.scenario import Group, Scenario, Swarm, initial_state
+from core.results.words import at_time
 from core.studies import sequencing
 from core.studies.repair.changes import (
     LEVERS,
@@ -110,13 +111,13 @@ def caught_up(scenario: Scenario, change: Change) -> Change | str:
     group = scenario.groups[g]
     path, at = group.path, float(change.at)  # type: ignore[arg-type]
     if path.interpolation != "step" and float(np.hypot(*path.evaluate(at)[1])) > 1e-9:
-        return f"its path is moving at t = {at:g} s, so it cannot hold there"
+        return f"its path is moving at {at_time(at)}, so it cannot hold there"
     spans = sequencing.protected(scenario, g)
     later = [lo for lo, _hi in spans if lo > at]
     until = min(later) if later else scenario.duration
     what = "its next picture is due" if later else "the program ends"
     if at + change.amount >= until:
-        return f"{what} at t = {until:g} s, and a wait that long cannot be made up before then"
+        return f"{what} at {at_time(until)}, and a wait that long cannot be made up before then"
     out = dataclasses.replace(change, until=float(until))
     new = caught_up_path(group, out)
     ts = scenario.params.control_period
@@ -124,7 +125,7 @@ def caught_up(scenario: Scenario, change: Change) -> Change | str:
         return "the wait would move the path at a picture's time or through its hold"
     limit = scenario.robot.max_speed
     if limit is not None and path.interpolation != "step" and sequencing.peak_speed(new, at, until, ts) > limit:
-        return f"catching up before t = {until:g} s needs more than the robots' max_speed of {limit:g} m/s"
+        return f"catching up before {at_time(until)} needs more than the robots' max_speed of {limit:g} m/s"
     return out
 
 
@@ -148,7 +149,7 @@ def refusal_lines(refused: dict[tuple, list[float]]) -> list[str]:
     lines = []
     for (lever, group, at, why), amounts in refused.items():
         values = ", ".join(f"{a:g}" for a in sorted(set(amounts)))
-        lines.append(f"{lever} {group}: a wait of {values} s at t = {at:g} s not tried: {why} "
+        lines.append(f"{lever} {group}: a wait of {values} s at {at_time(at)} not tried: {why} "
                      "(a fix never moves a picture's time)")
     return lines
 
@@ -251,7 +252,7 @@ def single_candidates(
             why["stagger"] = (
                 "no delay can be caught up before the group's next picture (no lever moves a key)"
                 if chain
-                else f"no group has a move in progress at the failure (t = {t_fail:g} s) to delay"
+                else f"no group has a move in progress at the failure ({at_time(t_fail)}) to delay"
             )
     if "staged" in levers:
         reasons = []
@@ -265,7 +266,7 @@ def single_candidates(
                                "waypoints)")  # fmt: skip
                 continue
             if at not in moves(g.path, g.start):
-                reasons.append(f"{name}'s move at t = {at:g} s is a morph of its storyboard, not a step waypoint")
+                reasons.append(f"{name}'s move at {at_time(at)} is a morph of its storyboard, not a step waypoint")
                 continue
             source, target = move_ends(g.path, g.start, at)
             before = len(out)
@@ -278,10 +279,10 @@ def single_candidates(
                         if made is not None:
                             out.append(made)
             if len(out) == before:
-                reasons.append(f"no staging point on {name}'s move at t = {at:g} s keeps 2 R_safe from the others"
+                reasons.append(f"no staging point on {name}'s move at {at_time(at)} keeps 2 R_safe from the others"
                                " and is caught up before its next picture")  # fmt: skip
         if not any(c.levers == ("staged",) for c in out):
-            why["staged"] = "; ".join(reasons) or f"no group has a move in progress at the failure (t = {t_fail:g} s)"
+            why["staged"] = "; ".join(reasons) or f"no group has a move in progress at the failure ({at_time(t_fail)})"
     ts = scenario.params.control_period
     if "rate" in levers:
         shorter = [Candidate((Change("rate", float(x), before=ts),)) for x in rate_grid if x < ts - 1e-12]

@@ -13,6 +13,7 @@ import numpy.typing as npt
 
 from core.model.desired_path import DesiredPath
 from core.model.scenario import Group, Scenario
+from core.results.words import at_time
 from core.studies.sequencing import delayed_path
 
 Array = npt.NDArray[np.float64]
@@ -81,19 +82,19 @@ class Change:
             faster = self.fraction if self.fraction > 1.0 else 1.0
             speed = f", morphs {faster:g} x as fast as the default" if faster > 1.0 else ""
             return f"pass-through: {self.amount:g} crossing(s) in interleaved lanes{speed} (every original key kept)"
-        back = f", then faster to be back on its path by t = {self.until:g} s (every key kept)" if self.until else ""
+        back = f", then faster to be back on its path by {at_time(self.until)} (every key kept)" if self.until else ""
         if self.lever == "stagger" and self.until is not None:
-            return f"stagger {self.group}: hold at t = {self.at:g} s for {self.amount:g} s" + back
+            return f"stagger {self.group}: hold at {at_time(self.at)} for {self.amount:g} s" + back
         if self.lever == "stagger":
-            return f"stagger {self.group}: hold at t = {self.at:g} s, start its move {self.amount:g} s later"
+            return f"stagger {self.group}: hold at {at_time(self.at)}, start its move {self.amount:g} s later"
         if self.lever == "staged" and self.until is not None:
             return (
-                f"staged approach {self.group}: at t = {self.at:g} s go {100 * self.fraction:g} % of the way, "
+                f"staged approach {self.group}: at {at_time(self.at)} go {100 * self.fraction:g} % of the way, "
                 f"hold {self.amount:g} s" + back
             )
         if self.lever == "staged":
             return (
-                f"staged approach {self.group}: at t = {self.at:g} s go {100 * self.fraction:g} % of the way, "
+                f"staged approach {self.group}: at {at_time(self.at)} go {100 * self.fraction:g} % of the way, "
                 f"hold, go on {self.amount:g} s later"
             )
         if self.lever == "rate":

@@ -15,6 +15,7 @@ from core.checks.dynamic import FLAG_ORDER, check_run
 from core.checks.summary import outcome, summarize
 from core.files import scenario_file
 from core.model.scenario import Integration, Scenario
+from core.results.words import at_time
 from core.sim.batch import Member, share_key, simulate_batch
 from core.sim.stepper import SimulationRefused, check_can_simulate, simulate
 from core.studies.repair.explain import shortfall, what_broke
@@ -200,7 +201,7 @@ def judge(run, label: str, allowed: Sequence[str], where, end: bool = False) -> 
     if cancelled and summary is not None and check_run(run).raised():  # it ended there, not at the deadline
         ended = min((f for f in summary["flags"] if f["check"] in ENDING_CHECKS), key=lambda f: f["t_start"])
     if cancelled and ended is None:
-        return {"mode": label, "outcome": f"not finished within the budget (t = {run.stop.t:g} s)"}, "timeout"
+        return {"mode": label, "outcome": f"not finished within the budget ({at_time(run.stop.t)})"}, "timeout"
     if ended is not None:
         return ended_result(summary, label, allowed, where, ended), "fails"
     c = summary["conditions"]
@@ -243,8 +244,8 @@ def ended_result(summary: dict[str, Any], label: str, allowed: Sequence[str], wh
     return {
         "mode": label,
         "ok": False,
-        "outcome": f"fails ({ended['check']} raised at t = {ended['t_start']:g} s: the run ended there, at "
-                   f"t = {t:g} s of {summary['duration']:g}, since it cannot hold; flags: {', '.join(raised)})",
+        "outcome": f"fails ({ended['check']} raised at {at_time(ended['t_start'])}: the run ended there, at "
+                   f"{at_time(t)} of {summary['duration']:g} s, since it cannot hold; flags: {', '.join(raised)})",
         "checks": raised,
         "stop": None,
         "stop_t": None,

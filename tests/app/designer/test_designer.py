@@ -17,6 +17,7 @@ import viser
 import core
 from app.designer.document import Document
 from app.designer.session import Session
+from core.results import words
 
 PRESETS = Path(__file__).resolve().parents[3] / "scenarios"
 
@@ -373,7 +374,7 @@ def test_repair_panel_previews_the_chosen_fix_as_ghost_paths_until_applied(desig
     expected = np.concatenate([g.start[None], g.path.points])
     np.testing.assert_allclose(drawn[:, 0], expected[:-1], atol=1e-6)
     np.testing.assert_allclose(drawn[:, 1], expected[1:], atol=1e-6)
-    assert f"{g.name}: t=0s -> {change.amount:g}s" in labels, labels  # the goal, due at t = 0, due later
+    assert f"{g.name}: t = 0.0 s -> {words.seconds(change.amount)}" in labels, labels  # the goal, due later
     # another choice redraws; the toggle off removes the ghosts
     panel.choice.value = panel.choice.options[-1]
     designer.render_now()

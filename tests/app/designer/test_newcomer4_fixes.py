@@ -111,7 +111,7 @@ def test_find_a_fix_says_why_fixes_show_the_same_margins_and_what_it_did_not_try
         assert abs(own - shown[i - 1][0]) < 0.01, (i, own, shown[i - 1])
         between.append(float(d[:, gof[:, None] != gof[None, :]].min()))
     assert len({round(b, 2) for b in between}) == len(between), between  # different runs, one shared worst
-    assert "not tried: its next picture is due at t = 90 s, and a wait that long cannot be made up" in text, text
+    assert "not tried: its next picture is due at t = 90.0 s, and a wait that long cannot be made up" in text, text
     assert "s later" not in text and "not proposed" not in text, text
 
 
@@ -123,7 +123,7 @@ def test_waypoint_times_show_to_a_tenth_of_a_second(designer):
     designer.groups.group.value = session.document.group(red)["name"]
     designer.render_now()
     shown = [n.text for name, n in designer.stage._path_nodes.items() if name.startswith("/paths/0/t") and n.visible]
-    assert any(text.endswith("t=73.5s") for text in shown), shown
+    assert any(text.endswith("t = 73.5 s") for text in shown), shown
     assert not any("73.52" in text for text in shown), shown
     assert f"{w}: t = 73.5 s" in designer.path.waypoint.options, designer.path.waypoint.options
 

@@ -167,7 +167,7 @@ def test_the_banner_is_one_line_and_a_flags_notice_goes_when_its_flag_does(tmp_p
         tab(page, "Groups")
         choose(page, "Group", "blue")
         tab(page, "Path")
-        choose(page, "Waypoint", "2: t = 8 s")
+        choose(page, "Waypoint", "2: t = 8.0 s")
         x = field(page, "Waypoint x, y (m)").locator("input:not([type=hidden])").first
 
         def end_at(value: float) -> None:

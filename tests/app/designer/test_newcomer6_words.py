@@ -12,7 +12,7 @@ import viser
 from app.designer import labels
 from app.designer.panels.flags import flag_label
 from core.checks.static import Flag
-from core.results.words import at_time
+from core.results.words import at_time, seconds
 from core.studies.repair.contacts import FIELDS
 from tests.app.designer.test_designer import stagger_fixes_found
 from tests.core.studies.test_repair_contacts import letters
@@ -105,12 +105,11 @@ def test_a_preview_label_says_what_the_fix_changes_in_the_stages_own_words(desig
     change = tried.candidate.changes[0]
     said = [h for h in panel.preview_nodes if isinstance(h, viser.LabelHandle) and "preview of the fix" not in h.text]
     assert said and not any(h.text.startswith("fix:") for h in said), [h.text for h in said]
-    stage = {tuple(round(float(c), 3) for c in h.position[:2]): h.text
-             for name, h in designer.stage._path_nodes.items()
-             if re.fullmatch(r"/paths/\d+/t\d+", name) and h.visible}  # fmt: skip
+    stage = [h.text for name, h in designer.stage._path_nodes.items()
+             if re.fullmatch(r"/paths/\d+/t\d+", name) and h.visible and h.text.startswith(change.group + " ")]
+    own = {text.split(" ", 1)[1] for text in stage}  # the stage's "t = 0.0 s" of the group's places
     for h in said:
-        assert h.text.startswith(f"{change.group}: t="), h.text
-        own = stage.get(tuple(round(float(c), 3) for c in h.position[:2]))
-        if own is not None and own.startswith(change.group + " "):  # the stage's "red t=0s" here
-            assert h.text.startswith(f"{change.group}: {own.split(' ', 1)[1]} -> "), (h.text, own)
-    assert any(f"{change.amount:g}s" in h.text for h in said), [h.text for h in said]
+        assert h.text.startswith(f"{change.group}: t = "), h.text
+        if " -> " in h.text:  # a place the stage labels: its own time first
+            assert h.text.split(": ", 1)[1].split(" -> ", 1)[0] in own, (h.text, stage)
+    assert any(seconds(change.amount) in h.text for h in said), [h.text for h in said]

@@ -141,7 +141,7 @@ def test_a_holds_two_waypoints_share_one_time_label(designer):
     nodes = designer.stage._path_nodes
     shown = [(n.text, tuple(round(float(c), 3) for c in n.position)) for name, n in nodes.items()
              if name.startswith("/paths/0/t") and n.visible]  # fmt: skip
-    assert [text for text, _ in shown] == ["red t=0s, 10s", "red t=30s"], shown
+    assert [text for text, _ in shown] == ["red t = 0.0, 10.0 s", "red t = 30.0 s"], shown
     assert len({at for _, at in shown}) == len(shown)  # no two labels at one place
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 from core.checks import forecast
 from core.sim.stepper import simulate
 from core.studies import passthrough
@@ -19,6 +21,14 @@ def test_letters_that_meet_are_warned_and_the_run_breaks():
     run = simulate(sc, record=False)
     assert run.stop is not None and run.stop.condition == "formation"
     assert abs(flag.t_start - run.stop.t) < 5.0  # "around t": where the pictures meet
+
+
+def test_the_forecast_writes_its_estimate_as_every_time_is_written():
+    """ "around t = 28 s" was the one time of the page without its tenth: the estimate is "around t = 28.0 s"
+    (the moment the pictures come within R_safe, to 0.1 s), as flags and the command line write a time."""
+    (flag,) = forecast.crossing_flags(programs.letters(120.0))
+    said = re.search(r"around (t = \S+ s) without lanes", flag.detail)
+    assert said and re.fullmatch(r"t = \d+\.\d s", said.group(1)), flag.detail
 
 
 def test_a_planned_pass_through_is_not_warned():

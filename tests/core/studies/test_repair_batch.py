@@ -156,8 +156,8 @@ def test_a_candidate_failing_by_8_alone_is_tried_again_longer_next_in_every_batc
     many = repair.repair(sc, **options, workers=2, batch=4)
     tried = [(t.candidate.describe(), t.verdict.status) for t in one.tried]
     assert tried[:2] == [
-        ("stagger red: hold at t = 0 s, start its move 5 s later (program 5 s longer)", "fails"),
-        ("stagger red: hold at t = 0 s, start its move 5 s later; 60 s more at the end for the robots to settle "
+        ("stagger red: hold at t = 0.0 s, start its move 5 s later (program 5 s longer)", "fails"),
+        ("stagger red: hold at t = 0.0 s, start its move 5 s later; 60 s more at the end for the robots to settle "
          "into their places ((8)) (program 65 s longer)", "fix"),
     ]  # fmt: skip
     assert [(t.candidate, without_wall(t.verdict)) for t in many.tried] == [
