@@ -150,6 +150,8 @@ class Stage:
         self._paths: tuple | None = None  # the structure of the paths drawn (see _path_structure)
         self._path_nodes: dict[str, object] = {}
         self._markers: tuple[int, tuple[tuple[int, int], ...]] = (-1, ())
+        self.spots: tuple[tuple[str, Array, placing.Placed], ...] = ()
+        # (group name, place, where its time label stands) of every time label drawn: Preview fix's go next to them
         self.scene.set_up_direction("+z")
         # No shadows (viser's default light renders three cascaded shadow maps every 3D frame) and no
         # environment map: on a machine without a GPU these are a good part of each frame the page waits
@@ -245,6 +247,7 @@ class Stage:
             self._paths = None
         nodes = self._path_nodes
         markers = []
+        spots = []
         for gi, g in enumerate(scenario.groups):
             color = hex_rgb(group_color(scenario, gi))
             pts = np.concatenate([g.start[None], g.path.points])
@@ -263,6 +266,8 @@ class Stage:
                 markers.append([p[0], p[1], 0.05])
                 # beside the group's robots as they stand there, not on them (a letter held at its start)
                 spot = places.label(gi, w, text) if text else None
+                if spot is not None:
+                    spots.append((g.name, np.asarray(p, dtype=np.float64), spot))
                 name = f"/paths/{gi}/t{w}"
                 at = spot.position if spot is not None else (float(p[0]), float(p[1]), 0.05)
                 anchor = spot.anchor if spot is not None else "top-center"
@@ -283,6 +288,7 @@ class Stage:
             else:
                 nodes[name] = self.scene.add_box(name, color=color, dimensions=(0.25, 0.25, 0.05), position=at)
         self._markers = (revision, owners)
+        self.spots = tuple(spots)
         if markers and "/paths/waypoints" in nodes:
             nodes["/paths/waypoints"].batched_positions = np.array(markers, dtype=np.float32)
         elif markers:
@@ -488,6 +494,11 @@ class WaypointPlaces:
         p = g.path.points[w]
         return [float(t) for t, q in zip(g.path.times[w:], g.path.points[w:], strict=True)
                 if np.hypot(*(q - p)) < MERGE_LABEL_M]  # fmt: skip
+
+    def spot_of(self, stage: Stage, name: str, p) -> placing.Placed | None:
+        """Where the stage's own time label of group ``name``'s place ``p`` stands, if it has one there."""
+        p = np.asarray(p, dtype=np.float64)
+        return next((spot for n, q, spot in stage.spots if n == name and np.hypot(*(q - p)) < MERGE_LABEL_M), None)
 
     def label(self, gi: int, w: int, text: str) -> placing.Placed:
         """Where waypoint ``w``'s label of group ``gi`` (``text``) goes."""

@@ -305,8 +305,9 @@ class RepairPanel(Panel):
             # one label per place whose times the fix changes, in the stage's own words ("red: t = 0.0 s -> waits
             # here to 5.0 s"), just outside the stage's own label there ("red t = 0.0 s"), beside the group's robots
             for w, (text, p, times) in enumerate(change_labels(before, g)):
-                stage_label = f"{g.name} {words.times(times)}"
-                spot = places.at_place(gi, p, times, stage_label)
+                spot = places.spot_of(self.stage, g.name, p)  # the stage's own label there (None: a new stop)
+                if spot is None:
+                    spot = places.at_place(gi, p, times, f"{g.name} {words.times(times)}")
                 spot = spot.further(placing.label_size(text, WAYPOINT_LABEL_SCALE, places.m_per_px), places.margin)
                 self.preview_nodes.append(scene.add_label(
                     f"/repair-preview/{gi}/t{w}", text, position=spot.position, font_screen_scale=WAYPOINT_LABEL_SCALE,
@@ -321,7 +322,7 @@ class RepairPanel(Panel):
         what = "preview of the fix: " + tried.candidate.describe() + ("" if drawn else " (no path moves)")
         self.preview_nodes.append(scene.add_label(
             "/repair-preview/other", "\n".join(textwrap.wrap(what, PREVIEW_LINE)),
-            position=((lo[0] + hi[0]) / 2, lo[1], 0.0), font_screen_scale=0.9, anchor="top-center",
+            position=((lo[0] + hi[0]) / 2, lo[1] - 2 * places.margin, 0.0), font_screen_scale=0.9, anchor="top-center",
         ))  # fmt: skip
 
     def apply_choice(self, client: viser.ClientHandle | None) -> bool:

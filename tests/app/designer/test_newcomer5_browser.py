@@ -2,8 +2,9 @@
 
 - Preview fix: the fix's labels printed over each other at the start waypoint (a label per waypoint there and
   one more for the start), and the "preview of the fix: ..." line ran under the main panel. Each label's box on
-  the screen is measured here from the page itself: its place projected by the page's camera, its text measured
-  by the page's canvas in the labels' font (12 px x its scale), its anchor.
+  the screen is measured here from the page itself (``chromium_page.labels_on_screen``: its place through its
+  parent's world matrix, viser's +z-up turn included, projected by the page's camera; its text measured by the
+  page's canvas in the labels' font, 12 px x its scale; its anchor).
 """
 
 from __future__ import annotations
@@ -13,47 +14,18 @@ import json
 import pytest
 
 from tests.app.browser import api_url, get_json, need_chromium, serving, wait_for
-from tests.app.designer.chromium_page import chromium, field, open_designer, settled_camera, stage, tab
+from tests.app.designer.chromium_page import (
+    chromium,
+    field,
+    labels_on_screen,
+    open_designer,
+    settled_camera,
+    stage,
+    tab,
+)
 from tests.app.designer.test_designer import _failing_crossing
 
 pytestmark = pytest.mark.browser
-
-LABEL_BOXES_JS = """() => {
-  const mutable = window.__viserMutable, tree = window.__viserSceneTree.getState();
-  const camera = mutable.camera;
-  const V3 = camera.position.constructor;
-  camera.updateMatrixWorld();
-  const canvas = document.querySelector('canvas').getBoundingClientRect();
-  const ctx = document.createElement('canvas').getContext('2d');
-  const stack = '-apple-system, BlinkMacSystemFont, "Segoe UI", "Roboto", "Helvetica Neue", Arial, sans-serif';
-  const out = [];
-  for (const [name, node] of Object.entries(tree)) {
-    if (!node || !node.message || node.message.type !== 'LabelMessage') continue;
-    if (!node.effectiveVisibility) continue;
-    // the place as the server set it, plus its parents' (the label renderer draws there; labels have no ref)
-    const at = [0, 0, 0];
-    const parts = name.split('/');
-    for (let i = 2; i <= parts.length; i++) {
-      const pose = mutable.nodePoseData[parts.slice(0, i).join('/')];
-      if (pose && pose.position) for (let j = 0; j < 3; j++) at[j] += pose.position[j];
-    }
-    const props = node.message.props;
-    const p = new V3(at[0], at[1], at[2]).project(camera);
-    const x = canvas.left + (p.x + 1) / 2 * canvas.width, y = canvas.top + (1 - p.y) / 2 * canvas.height;
-    const em = 12 * props.font_screen_scale;
-    ctx.font = `${em}px ${stack}`;
-    const lines = props.text.split('\\n');
-    const w = Math.max(...lines.map((l) => ctx.measureText(l).width)), h = 1.2 * em * lines.length;
-    const [v, hz] = props.anchor.split('-');
-    const left = hz === 'left' ? x : hz === 'right' ? x - w : x - w / 2;
-    const top = v === 'top' ? y : v === 'bottom' ? y - h : y - h / 2;
-    out.push({name, text: props.text, left, right: left + w, top, bottom: top + h});
-  }
-  return out;
-}"""
-"""Every visible label's box on the page, px (labels have no three.js object of their own: their place is the
-pose the server set, ``nodePoseData``, summed with their parents')."""
-
 
 def overlap(a: dict, b: dict) -> bool:
     return a["left"] < b["right"] and b["left"] < a["right"] and a["top"] < b["bottom"] and b["top"] < a["bottom"]
@@ -69,10 +41,10 @@ def test_preview_fix_labels_do_not_print_over_each_other_and_stay_inside_the_sta
         page.get_by_text("verified fix").first.wait_for(timeout=400_000)
         field(page, "Preview fix").locator("input").first.check()
         wait_for(lambda: any(b["text"].startswith("preview of the fix")
-                             for b in page.evaluate(LABEL_BOXES_JS)), timeout=60)  # fmt: skip
+                             for b in labels_on_screen(page)), timeout=60)  # fmt: skip
         page.wait_for_timeout(1000)
         settled_camera(page)
-        boxes = page.evaluate(LABEL_BOXES_JS)
+        boxes = labels_on_screen(page)
         preview = [b for b in boxes if b["name"].startswith("/repair-preview")]
         stage_labels = [b for b in boxes if b["name"].startswith("/paths/")]
         assert len(preview) >= 2, boxes  # the line and at least one time label

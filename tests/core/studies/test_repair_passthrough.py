@@ -94,7 +94,7 @@ def test_no_lever_moves_an_original_key_on_a_storyboard(interpolation):
                     err_msg=f"{candidate.describe()}: {old['name']} at t = {t:g} s",
                 )  # fmt: skip
     # A wait as long as the time to the next picture cannot be caught up: not proposed, and the report says why.
-    assert any("a wait of 90 s at t = 0 s not tried: its next picture is due at t = 90 s" in line
+    assert any("a wait of 90 s at t = 0.0 s not tried: its next picture is due at t = 90.0 s" in line
                for line in refused), refused
 
 
