@@ -20,6 +20,7 @@ import pytest
 import core
 from core.files.exporters import read_run_folder
 from core.results import record
+from core.results.words import at_time
 from tests.timeline_reader import read_timeline
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -86,7 +87,7 @@ def test_every_export_of_the_killed_folder_is_written_and_says_it_was_cut_short(
         assert (tmp_path / name).exists(), fmt
     done = massgame("report", str(out), "--out", str(tmp_path / "report.html"))
     assert done.returncode == 0, done.stderr
-    assert f"cut short at t = {t_last:.6g} s" in (tmp_path / "report.html").read_text()
+    assert f"cut short at {at_time(t_last)}" in (tmp_path / "report.html").read_text()
     assert not (out / "summary.json").exists()  # reading a folder writes nothing into it
 
     # What is there: every step on disk, the same float64s as an uninterrupted run of those steps.
