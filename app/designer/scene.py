@@ -14,11 +14,13 @@ import numpy.typing as npt
 import trimesh
 import viser
 
+from app.designer import placing
 from app.designer.framing import framing, program_box
 from app.designer.lighting import light_stage
 from core.geometry import storyboard
 from core.geometry.desired import DesiredTrajectory
 from core.model.scenario import Swarm, initial_state
+from core.results import words
 
 Array = npt.NDArray[np.float64]
 ALERT = (255, 0, 0)
@@ -148,6 +150,8 @@ class Stage:
         self._paths: tuple | None = None  # the structure of the paths drawn (see _path_structure)
         self._path_nodes: dict[str, object] = {}
         self._markers: tuple[int, tuple[tuple[int, int], ...]] = (-1, ())
+        self.spots: tuple[tuple[str, Array, placing.Placed], ...] = ()
+        # (group name, place, where its time label stands) of every time label drawn: Preview fix's go next to them
         self.scene.set_up_direction("+z")
         # No shadows (viser's default light renders three cascaded shadow maps every 3D frame) and no
         # environment map: on a machine without a GPU these are a good part of each frame the page waits
@@ -194,7 +198,7 @@ class Stage:
         z0, v0 = initial_state(scenario)
         initial = (z0, v0, DesiredTrajectory(scenario, swarm)(0.0)[0])
         self._draw_ground(scenario)
-        self._draw_paths(document, snap.revision)
+        self._draw_paths(document, snap.revision, swarm)
         p = scenario.params
         geometry = (swarm.n_robots, p.robot_radius, p.safe_radius, self.show_safe_circles,
                     tuple((g.name, g.color, g.size) for g in scenario.groups))  # fmt: skip
@@ -232,8 +236,9 @@ class Stage:
         """What decides which path nodes exist: each group's waypoint count and colour."""
         return tuple((len(g.path.times), g.color) for g in scenario.groups)
 
-    def _draw_paths(self, document, revision: int) -> None:
+    def _draw_paths(self, document, revision: int, swarm: Swarm) -> None:
         scenario = document.scenario
+        places = WaypointPlaces(scenario, swarm)
         owners = tuple((document.ids[gi], w) for gi, g in enumerate(scenario.groups) for w in range(len(g.path.times)))
         structure = self._path_structure(scenario)
         if structure != self._paths:
@@ -242,6 +247,7 @@ class Stage:
             self._paths = None
         nodes = self._path_nodes
         markers = []
+        spots = []
         for gi, g in enumerate(scenario.groups):
             color = hex_rgb(group_color(scenario, gi))
             pts = np.concatenate([g.start[None], g.path.points])
@@ -255,23 +261,34 @@ class Stage:
                     nodes[name] = self.scene.add_line_segments(
                         name, segs, colors=color, thickness=2.0, thickness_units="screen"
                     )
-            texts = waypoint_labels(g.name, g.path.times, g.path.points)  # one label per place (a hold: "t=0s, 10s")
+            texts = waypoint_labels(g.name, g.path.times, g.path.points)  # a label a place (a hold: "t = 0.0, 10.0 s")
             for w, (text, p) in enumerate(zip(texts, g.path.points, strict=True)):
                 markers.append([p[0], p[1], 0.05])
-                name, at = f"/paths/{gi}/t{w}", (float(p[0]), float(p[1]), 0.3)
+                # beside the group's robots as they stand there, not on them (a letter held at its start)
+                spot = places.label(gi, w, text) if text else None
+                if spot is not None:
+                    spots.append((g.name, np.asarray(p, dtype=np.float64), spot))
+                name = f"/paths/{gi}/t{w}"
+                at = spot.position if spot is not None else (float(p[0]), float(p[1]), 0.05)
+                anchor = spot.anchor if spot is not None else "top-center"
                 if name in nodes:
                     nodes[name].text = text or "-"
                     nodes[name].position = at
+                    if nodes[name].anchor != anchor:
+                        nodes[name].anchor = anchor
                     nodes[name].visible = bool(text)
                 else:
-                    nodes[name] = self.scene.add_label(name, text or "-", position=at, font_screen_scale=0.7,
-                                                       visible=bool(text))  # fmt: skip
+                    nodes[name] = self.scene.add_label(
+                        name, text or "-", position=at, anchor=anchor, font_screen_scale=WAYPOINT_LABEL_SCALE,
+                        visible=bool(text),
+                    )  # fmt: skip
             name, at = f"/paths/{gi}/start", (float(g.start[0]), float(g.start[1]), 0.025)
             if name in nodes:
                 nodes[name].position = at
             else:
                 nodes[name] = self.scene.add_box(name, color=color, dimensions=(0.25, 0.25, 0.05), position=at)
         self._markers = (revision, owners)
+        self.spots = tuple(spots)
         if markers and "/paths/waypoints" in nodes:
             nodes["/paths/waypoints"].batched_positions = np.array(markers, dtype=np.float32)
         elif markers:
@@ -430,9 +447,9 @@ MERGE_LABEL_M = 0.3
 
 
 def waypoint_labels(name: str, times, points) -> list[str]:
-    """Each waypoint's time label ("red t=0s", to 0.1 s as the rest of the page: "t=73.5s"); a waypoint at
-    the place of an earlier one of the group gets "" (no label) and its time joins the earlier one's
-    ("red t=0s, 10s")."""
+    """Each waypoint's time label ("red t = 0.0 s", to 0.1 s as every time of the page, ``core.results.words``);
+    a waypoint at the place of an earlier one of the group gets "" (no label) and its time joins the earlier
+    one's ("red t = 0.0, 10.0 s")."""
     times_at: list[list[float]] = []
     owner: list[int] = []  # the waypoint whose label each one's time joins
     for w, p in enumerate(points):
@@ -440,13 +457,68 @@ def waypoint_labels(name: str, times, points) -> list[str]:
         owner.append(j)
         times_at.append([])
         times_at[j].append(float(times[w]))
-    return [f"{name} t=" + ", ".join(stage_time(t) for t in times_at[w]) if owner[w] == w else ""
-            for w in range(len(owner))]  # fmt: skip
+    return [f"{name} {words.times(times_at[w])}" if owner[w] == w else "" for w in range(len(owner))]
 
 
-def stage_time(t: float) -> str:
-    """A time as the stage's labels write it, to 0.1 s like every time of the page: "0s", "73.5s"."""
-    return f"{round(float(t), 1) + 0.0:g}s"
+WAYPOINT_LABEL_SCALE = 0.7
+"""The waypoints' time labels' font scale (viser's ``font_screen_scale``)."""
+
+
+def drawn_radius(params) -> float:
+    """m: the radius the stage draws robots at: R_safe / 2 (two robots' balls touch when they come within
+    R_safe of each other, A3), or the robot's own radius when that is larger. To scale (0.12 m) a robot of a
+    40-robot letter framed 40 px wide was 2 px across, and the letter did not read."""
+    return max(float(params.robot_radius), float(params.safe_radius) / 2)
+
+
+class WaypointPlaces:
+    """Where each waypoint's time label goes: beside the box of its group's desired places at the label's
+    times (every time the label names; the picture the group holds there), clear of every group's desired
+    places at those times (``placing.place``), as seen in the framing a page starts with."""
+
+    def __init__(self, scenario, swarm: Swarm) -> None:
+        self.scenario = scenario
+        self.swarm = swarm
+        self.m_per_px = placing.metres_per_px(scenario)
+        self.margin = drawn_radius(scenario.params)
+        self._desired = DesiredTrajectory(scenario, swarm) if swarm.n_robots else None
+        self._at: dict[float, Array] = {}
+
+    def desired(self, t: float) -> Array:
+        if t not in self._at:
+            self._at[t] = np.asarray(self._desired(t)[0], dtype=np.float64)
+        return self._at[t]
+
+    def times(self, gi: int, w: int) -> list[float]:
+        """The times label ``w`` of group ``gi`` names: its waypoint's and those of the later ones there."""
+        g = self.scenario.groups[gi]
+        p = g.path.points[w]
+        return [float(t) for t, q in zip(g.path.times[w:], g.path.points[w:], strict=True)
+                if np.hypot(*(q - p)) < MERGE_LABEL_M]  # fmt: skip
+
+    def spot_of(self, stage: Stage, name: str, p) -> placing.Placed | None:
+        """Where the stage's own time label of group ``name``'s place ``p`` stands, if it has one there."""
+        p = np.asarray(p, dtype=np.float64)
+        return next((spot for n, q, spot in stage.spots if n == name and np.hypot(*(q - p)) < MERGE_LABEL_M), None)
+
+    def label(self, gi: int, w: int, text: str) -> placing.Placed:
+        """Where waypoint ``w``'s label of group ``gi`` (``text``) goes."""
+        return self.at_place(gi, self.scenario.groups[gi].path.points[w], self.times(gi, w), text)
+
+    def at_place(self, gi: int, p, times: list[float], text: str,
+                 scale: float = WAYPOINT_LABEL_SCALE) -> placing.Placed:  # fmt: skip
+        """Where a label of ``text`` naming group ``gi``'s place ``p`` (m) at ``times`` (s) goes."""
+        g = self.scenario.groups[gi]
+        size = placing.label_size(text, scale, self.m_per_px)
+        gap = placing.GAP_PX * self.m_per_px
+        p = np.asarray(p, dtype=np.float64).reshape(1, 2)
+        if self._desired is None or g.size == 0 or not times:
+            return placing.place(size, p, np.zeros((0, 2)), gap=gap, margin=self.margin)
+        rows = slice(int(self.swarm.group_start[gi]), int(self.swarm.group_start[gi + 1]))
+        times = [t for t in times if t <= self.scenario.duration] or times[:1]
+        everyone = np.concatenate([self.desired(t) for t in times])
+        named = np.concatenate([self.desired(t)[rows] for t in times] + [p])
+        return placing.place(size, named, everyone, gap=gap, margin=self.margin)
 
 
 def notify(client: viser.ClientHandle | None, title: str, body: str, *, error: bool = False) -> None:

@@ -23,3 +23,15 @@ def span(a: float, b: float) -> str:
     """ "t = 7.0..9.5 s", or "t = 7.0 s" when the two are the same to 0.1 s."""
     first, last = seconds(a)[:-2], seconds(b)[:-2]
     return f"t = {first} s" if first == last else f"t = {first}..{last} s"
+
+
+def seconds_list(ts) -> str:
+    """ "35.7, 36.1, 170.0 s": several times to 0.1 s, in one unit (empty for none)."""
+    said = [seconds(t)[:-2] for t in ts]
+    return ", ".join(said) + " s" if said else ""
+
+
+def times(ts) -> str:
+    """ "t = 35.7, 36.1, 170.0 s": several moments of a run, as ``at_time`` writes one (empty for none)."""
+    said = seconds_list(ts)
+    return "t = " + said if said else ""

@@ -19,12 +19,21 @@ from concurrent.futures import CancelledError
 import numpy as np
 import viser
 
+from app.designer import placing
 from app.designer.framing import program_box
 from app.designer.panels.base import Panel, Worker, begin_study, fresh_preview
-from app.designer.scene import MERGE_LABEL_M, group_color, hex_rgb, notify, stage_time
+from app.designer.scene import (
+    MERGE_LABEL_M,
+    WAYPOINT_LABEL_SCALE,
+    WaypointPlaces,
+    group_color,
+    hex_rgb,
+    notify,
+)
 from app.designer.text import md_escape
 from core.files import scenario_file
-from core.model.scenario import Integration
+from core.model.scenario import Integration, Swarm
+from core.results import words
 from core.studies import repair
 from core.studies.runner import StudyCancelled
 
@@ -279,6 +288,7 @@ class RepairPanel(Panel):
             return
         _revision, tried, fixed = shown
         original = {g.name: g for g in snap.document.scenario.groups}
+        places = WaypointPlaces(fixed, Swarm.from_scenario(fixed))
         z = 0.08  # above the stage's own paths (0.02) and waypoints
         for gi, g in enumerate(fixed.groups):
             before = original.get(g.name)
@@ -292,12 +302,16 @@ class RepairPanel(Panel):
                 self.preview_nodes.append(scene.add_line_segments(
                     f"/repair-preview/{gi}/path", segs, colors=light, thickness=4.0, thickness_units="screen"
                 ))  # fmt: skip
-            # one label per place whose times the fix changes, in the stage's own words ("red: t=0s -> waits here
-            # to 5s"), anchored above the point where the stage's own label ("red t=0s") hangs below it
-            for w, (text, p) in enumerate(change_labels(before, g)):
+            # one label per place whose times the fix changes, in the stage's own words ("red: t = 0.0 s -> waits
+            # here to 5.0 s"), just outside the stage's own label there ("red t = 0.0 s"), beside the group's robots
+            for w, (text, p, times) in enumerate(change_labels(before, g)):
+                spot = places.spot_of(self.stage, g.name, p)  # the stage's own label there (None: a new stop)
+                if spot is None:
+                    spot = places.at_place(gi, p, times, f"{g.name} {words.times(times)}")
+                spot = spot.further(placing.label_size(text, WAYPOINT_LABEL_SCALE, places.m_per_px), places.margin)
                 self.preview_nodes.append(scene.add_label(
-                    f"/repair-preview/{gi}/t{w}", text, position=(p[0], p[1], 0.3), font_screen_scale=0.7,
-                    anchor="bottom-left",
+                    f"/repair-preview/{gi}/t{w}", text, position=spot.position, font_screen_scale=WAYPOINT_LABEL_SCALE,
+                    anchor=spot.anchor,
                 ))  # fmt: skip
         # what the fix changes, in words, under the program: a hold or a retimed path draws its ghost line over
         # the path on stage (the same place), and the control period or a parameter has no place at all. It hangs
@@ -308,7 +322,7 @@ class RepairPanel(Panel):
         what = "preview of the fix: " + tried.candidate.describe() + ("" if drawn else " (no path moves)")
         self.preview_nodes.append(scene.add_label(
             "/repair-preview/other", "\n".join(textwrap.wrap(what, PREVIEW_LINE)),
-            position=((lo[0] + hi[0]) / 2, lo[1], 0.0), font_screen_scale=0.9, anchor="top-center",
+            position=((lo[0] + hi[0]) / 2, lo[1] - 2 * places.margin, 0.0), font_screen_scale=0.9, anchor="top-center",
         ))  # fmt: skip
 
     def apply_choice(self, client: viser.ClientHandle | None) -> bool:
@@ -356,10 +370,11 @@ def _places(group) -> list[tuple[np.ndarray, list[float]]]:
     return places
 
 
-def change_labels(before, after) -> list[tuple[str, np.ndarray]]:
+def change_labels(before, after) -> list[tuple[str, np.ndarray, list[float]]]:
     """What a fix changes in a group's times, a label per place where they change, in the words of the stage's
-    own labels ("red t=0s"): "red: t=0s -> waits here to 5s" (a hold added where the group was), "red: t=30s ->
-    35s" (a later time), "red: new stop t=12s, 22s" (a staging point). Places whose times stay get none."""
+    own labels ("red t = 0.0 s"): "red: t = 0.0 s -> waits here to 5.0 s" (a hold added where the group was),
+    "red: t = 30.0 s -> 35.0 s" (a later time), "red: new stop t = 12.0, 22.0 s" (a staging point). Places whose
+    times stay get none. Each comes as (text, place, the times the group is due there after the fix)."""
     old = _places(before) if before is not None else []
     out = []
     for p, times in _places(after):
@@ -367,14 +382,13 @@ def change_labels(before, after) -> list[tuple[str, np.ndarray]]:
         new, was = sorted(times), sorted(was)
         if [round(t, 1) for t in new] == [round(t, 1) for t in was]:
             continue
-        said = ", ".join(stage_time(t) for t in new)
         if not was:
-            text = f"{after.name}: new stop t={said}"
+            text = f"{after.name}: new stop {words.times(new)}"
         elif new[: len(was)] == was:
-            text = f"{after.name}: t={', '.join(stage_time(t) for t in was)} -> waits here to {stage_time(new[-1])}"
+            text = f"{after.name}: {words.times(was)} -> waits here to {words.seconds(new[-1])}"
         else:
-            text = f"{after.name}: t={', '.join(stage_time(t) for t in was)} -> {said}"
-        out.append((text, p))
+            text = f"{after.name}: {words.times(was)} -> {words.seconds_list(new)}"
+        out.append((text, p, new))
     return out
 
 
