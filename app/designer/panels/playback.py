@@ -145,7 +145,9 @@ class PlaybackPanel(Panel):
         message = snap.message
         if snap.status == "stopped":  # the barrier flag's sentence names the cause (A3) where there is one
             message = next((f.detail for f in snap.flags if f.check == "barrier"), message)
-        status = snap.status + (f": {message}" if message and snap.status != "finished" else "")
+        status = snap.status
+        if message and snap.status != "finished":  # "stopped at t = 21.7 s ...", not "stopped: stopped at ..."
+            status = message if message.startswith(f"{snap.status} ") else f"{status}: {message}"
         self.status.content = (
             f"**t = {t:.1f} s** of {scenario.duration:g} s · computed to {computed:.1f} s · {md_escape(status)}"
         )
