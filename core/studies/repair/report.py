@@ -238,6 +238,8 @@ def format_report(report: Report) -> str:
             )
             if t.robustness is not None:
                 lines.append("     " + robustness_line(t.robustness))
+        lines.append("Tried, lever by lever:")  # every lever the search names, as when nothing is found
+        lines.append(report.summary_of_tried())
         if report.cancelled:  # the fixes above were verified before the search was stopped
             lines.append(f"cancelled after {len(report.tried)} candidates simulated; cheaper fixes may be untried")
     elif report.cancelled:

@@ -73,6 +73,9 @@ def test_repair_finds_a_stagger_and_the_fixed_file_holds_from_disk(tmp_path):
     said = line[line.index(next(x for x in line if x.startswith("  1. "))) + 1]
     assert f"(8) tolerance: within it from t = {m['converged_t']:.1f} s" in said, said
     assert f"min distance {m['min_distance']:.4g} m" in said, said
+    # and, under the fixes, what was tried lever by lever (a newcomer missed the pass-through tried first)
+    tried = line[line.index("Tried, lever by lever:") + 1 :]
+    assert any(x.startswith("  stagger: ") and "simulated" in x for x in tried), line
     assert m["converged_t"] is not None
 
     out = tmp_path / "fixed.json"
