@@ -225,10 +225,23 @@ async def sent(client: viser.ClientHandle | None, timeout: float) -> bool:
     buffer = _message_buffer(client)
     if buffer is None:
         return True
+    return await _taken(buffer, (client.client_id,), timeout)
+
+
+async def broadcast_sent(server: viser.ViserServer, timeout: float) -> bool:
+    """On viser's event loop: as ``sent``, for what the server queued for every client (``server.scene``,
+    ``server.gui``): flushed at once (viser's window for it otherwise waits up to 1/60 s after a message,
+    and as long as its event loop is busy), and waited for until every connected page's window has taken
+    it. True when they all had within ``timeout`` s."""
+    buffer = server._websock_server.get_message_buffer()
+    return await _taken(buffer, tuple(server.get_clients()), timeout)
+
+
+async def _taken(buffer: Any, client_ids: tuple[int, ...], timeout: float) -> bool:
     last = buffer.message_counter - 1
     buffer.flush()
     deadline = time.monotonic() + timeout
-    while not buffer.done and buffer.generator_cursors.get(client.client_id, last) < last:
+    while not buffer.done and any(buffer.generator_cursors.get(c, last) < last for c in client_ids):
         if time.monotonic() > deadline:
             return False
         await asyncio.sleep(0.001)

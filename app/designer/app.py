@@ -56,6 +56,7 @@ class Designer:
         self.views: dict[int | None, View] = {}
         self.stage = Stage(server, self.person)
         session.on_change(self._mark)
+        session.player.checks_after_draw = live  # an edit's static checks start once it is drawn (_render)
         self.local: View | None = None
         if not live:
             self.local = View(self, None, server.gui, server.scene)
@@ -147,6 +148,7 @@ class Designer:
         for view, seen in zip(views, dirty, strict=True):
             if seen is not None:
                 view.refresh_scene(snap, self.stage, seen)
+        self.session.player.drawn(snap.revision)  # its static checks may have the CPU now
 
     def _render_loop(self) -> None:
         while not self._closed.is_set():

@@ -36,6 +36,8 @@ from core.results.words import at_time
 Array = npt.NDArray[np.float64]
 TIME_LIMIT = RUN_TIME_LIMIT  # s of computing per run (Settings.run_time_limit when served)
 SPEEDS: dict[str, float] = {"x1": 1.0, "x2": 2.0, "x5": 5.0, "x10": 10.0, "x50": 50.0, "max": math.inf}
+CHECKS_AFTER_DRAW_S = 0.3
+"""s: the longest the static checks of a load wait for its draw (``Player.drawn``), with ``checks_after_draw``."""
 
 
 class RunToken:
@@ -79,8 +81,9 @@ class StaticChecks:
     ``Player.flags``) makes them in its own thread if the checking thread has not yet: nobody waits
     for another thread here, so holding the player's lock while asking cannot stall the checker."""
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, revision: int | None = None) -> None:
         self.scenario = scenario
+        self.revision = revision  # the designer's revision loaded (None: not said)
         self.flags: list[Flag] | None = None
         self.failure: BaseException | None = None
         self._lock = threading.Lock()  # held while checking: one maker, the other caller waits for it
@@ -151,6 +154,13 @@ class Player:
         self._pace_wall = 0.0
         self._pace_sim = 0.0
         self.time_limit: float | None = TIME_LIMIT
+        # With checks_after_draw (the live designer), the checking thread leaves the CPU to the draw of the
+        # revision just loaded until it is drawn (``drawn``) or CHECKS_AFTER_DRAW_S have passed: on mass-game
+        # the checks are 130 to 400 ms of Python, and made at once they slowed the edit's draw (the GIL, two
+        # cores) and delayed its waypoint markers by 15 to 45 ms (bench/waypoint_trace.py --hold-background).
+        self.checks_after_draw = False
+        self._drawn = -1
+        self._drawn_cond = threading.Condition()
 
     @property
     def flags(self) -> list[Flag]:
@@ -188,6 +198,7 @@ class Player:
         """Make the static checks of the newest load; the older ones waiting are stale (a burst of edits)."""
         while True:
             self._check_wake.wait(5.0)
+            self._wait_drawn()
             with self._check_lock:
                 self._check_wake.clear()
                 queue, self._check_queue = self._check_queue, []
@@ -201,6 +212,22 @@ class Player:
             for static in queue:
                 static.make(wanted=static is current)
             self._checked(current)
+
+    def drawn(self, revision: int) -> None:
+        """The designer has drawn this revision (its panels, stage and persons' nodes are sent): its static
+        checks may take the CPU now (``checks_after_draw``)."""
+        with self._drawn_cond:
+            if revision > self._drawn:
+                self._drawn = revision
+                self._drawn_cond.notify_all()
+
+    def _wait_drawn(self) -> None:
+        """With ``checks_after_draw``: wait (at most CHECKS_AFTER_DRAW_S) until the newest load is drawn."""
+        static = self._static
+        if not self.checks_after_draw or static is None or static.revision is None or static.ready:
+            return
+        with self._drawn_cond:
+            self._drawn_cond.wait_for(lambda: self._drawn >= static.revision, CHECKS_AFTER_DRAW_S)
 
     def _checked(self, static: StaticChecks | None) -> None:
         """The static checks are made: their flags go first in the flags, unless another load came."""
@@ -235,7 +262,7 @@ class Player:
             self._drop_run()
             self.scenario, self.swarm = scenario, swarm
             self._flags = []
-            self._static = StaticChecks(scenario)
+            self._static = StaticChecks(scenario, revision)
             with self._check_lock:
                 self._check_queue.append(self._static)
                 if self._checker is None or not self._checker.is_alive():

@@ -7,6 +7,8 @@ state, the instance-to-robot mapping, the view options).
 
 from __future__ import annotations
 
+import asyncio
+import concurrent.futures
 import dataclasses
 
 import numpy as np
@@ -14,6 +16,7 @@ import numpy.typing as npt
 import trimesh
 import viser
 
+from app import viser_compat
 from app.designer.framing import framing, program_box
 from app.designer.lighting import light_stage
 from core.geometry import storyboard
@@ -29,6 +32,8 @@ ALERT_CHECKS = ("A1", "A2", "A3", "A4", "barrier", "morph", "picture")
 """The flags whose robots the stage rings (the storyboard's among them: a jump, a picture not reached)."""
 NEXT_SHAPE_OPACITY = 0.3
 """How strongly the ghosts of each group's next picture are drawn."""
+PATHS_SEND_WAIT_S = 0.05
+"""s: the longest the stage's draw waits for its paths' batch to leave before it draws the rest."""
 
 
 PALETTE = ("#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f")
@@ -190,11 +195,14 @@ class Stage:
     def _rebuild(self, snap) -> None:
         document = snap.document
         scenario = document.scenario
+        # The paths (curves, time labels, waypoint markers: what an edit of a waypoint shows) first, and sent
+        # on their own before the rest of the stage and each person's nodes are computed (``_send_paths``).
+        self._draw_paths(document, snap.revision)
+        self._send_paths()
         swarm = Swarm.from_scenario(scenario)
         z0, v0 = initial_state(scenario)
         initial = (z0, v0, DesiredTrajectory(scenario, swarm)(0.0)[0])
         self._draw_ground(scenario)
-        self._draw_paths(document, snap.revision)
         p = scenario.params
         geometry = (swarm.n_robots, p.robot_radius, p.safe_radius, self.show_safe_circles,
                     tuple((g.name, g.color, g.size) for g in scenario.groups))  # fmt: skip
@@ -206,6 +214,21 @@ class Stage:
         # Only now: a draw that failed half-way (a node of a browser that left) is tried again next frame.
         self._force = False
         self._revision = snap.revision
+
+    def _send_paths(self) -> None:
+        """Flush what the paths' draw queued for every page and wait (at most PATHS_SEND_WAIT_S) until it has
+        left. viser's window for the shared scene waits up to 1/60 s after a message and for as long as its
+        event loop is busy (a person's panels refresh there): the markers' move left 30 to 50 ms after it was
+        queued, behind the person's own selection nodes, and the page then drew a frame without it
+        (``bench/waypoint_trace.py``). A page applies a scene batch at its next 3D frame: sent first, the
+        markers are in the first frame after the edit."""
+        if not self.server.get_clients():
+            return
+        wait = viser_compat.broadcast_sent(self.server, PATHS_SEND_WAIT_S)
+        try:
+            asyncio.run_coroutine_threadsafe(wait, self.server.get_event_loop()).result(1.0)
+        except (RuntimeError, concurrent.futures.TimeoutError, concurrent.futures.CancelledError):
+            pass  # the server is stopping (its loop is gone) or stalled: the rest is drawn all the same
 
     def _draw_ground(self, scenario) -> None:
         lo, hi = program_box(scenario)
