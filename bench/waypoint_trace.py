@@ -37,7 +37,7 @@ def main() -> None:
     parser.add_argument("--preset", default="mass-game")
     parser.add_argument("--tries", type=int, default=20)
     parser.add_argument("--hold-background", type=float, default=0.0, metavar="S",
-                        help="a probe: the static checks and the autosave writes start S s late (their CPU out of the way)")
+                        help="a probe: the static checks and autosave writes start S s late (their CPU out of the way)")
     parser.add_argument("--panels", action="store_true", help="stamp each panel's refresh too")
     args = parser.parse_args()
     sys.path.insert(0, str(args.tree))
@@ -165,8 +165,9 @@ def main() -> None:
                 messages = frame_messages(frame)
                 now = (time.perf_counter() - clock["t0"]) * 1e3
                 batches += 1
-                clock["log"].append((now, f"client: batch {batches}: " + ", ".join(sorted({_kind(m) for m in messages}))[:300]))
-                hit = [m for m in messages if m.get("name") == "/paths/waypoints" and m["type"] == "SceneNodeUpdateMessage"]
+                kinds = ", ".join(sorted({_kind(m) for m in messages}))[:300]
+                clock["log"].append((now, f"client: batch {batches}: {kinds}"))
+                hit = [m for m in messages if m.get("name") == "/paths/waypoints" and _kind(m) != m["type"]]
                 if hit:  # the one move of the markers an edit makes (its positions are in the frame's binary part)
                     clock["log"].append((now, "client: the marker's batch received"))
                     stamps["client: batches up to the marker's"].append(batches)
