@@ -133,3 +133,71 @@ def test_a_waypoint_edit_writes_over_the_flag_buttons_instead_of_removing_and_ad
     removed = [m for frame in got for m in frame if m["type"] == "GuiRemoveMessage" and m["uuid"] in buttons]
     added = [m for frame in got for m in frame if m["type"] == "GuiButtonMessage"]
     assert not removed and not added, f"{len(removed)} flag buttons removed, {len(added)} buttons added"
+
+
+def _move_waypoint(page, view, dx: float = 0.25) -> float:
+    """Send the Path tab's "Waypoint x, y (m)" with x moved by dx, as a page does; returns the new x."""
+    at = view.path.at.value
+    page.send({"type": "GuiUpdateMessage", "uuid": viser_compat.handle_uuid(view.path.at),
+               "updates": {"value": (at[0] + dx, at[1])}})  # fmt: skip
+    return at[0] + dx
+
+
+def _scene_names(frame: list[dict]) -> set[str]:
+    return {str(m.get("name")) for m in frame if not gui_only(m)}
+
+
+def test_a_waypoint_edit_sends_the_stage_s_markers_before_the_person_s_own_scene_nodes(
+    make_designer, browser, monkeypatch
+):
+    """A page applies a scene batch at its next 3D frame, in the order the batches came: the waypoint
+    markers (the shared stage) must not come after the person's selection nodes, or the page draws a frame
+    without them and the marker waits for the next one. viser's window for the shared scene waited up to
+    1/60 s and for its busy event loop, so the markers left after the selection's batch (issue 24 item 3)."""
+    from app.designer import scene
+
+    monkeypatch.setattr(scene, "PATHS_SEND_WAIT_S", 5.0)  # the order, not how long a loaded machine takes
+    designer, page, view = _mass_game(make_designer, browser)
+    for k in range(5):
+        _move_waypoint(page, view, 0.25 if k % 2 == 0 else -0.25)
+        got = frames(page, lambda m: m.get("name") == "/paths/waypoints" and m["type"] == "SceneNodeUpdateMessage")
+        before = [names for names in map(_scene_names, got[:-1]) if names]
+        assert not before, f"edit {k}: scene batches before the markers' batch: {before}"
+        quiet(page, 1.0)
+
+
+def test_a_waypoint_edit_s_static_checks_start_once_its_stage_is_drawn(make_designer, browser, monkeypatch):
+    """The static checks (130 to 400 ms of Python on mass-game) took the CPU from the edit's draw when they
+    started with the edit: the live designer's checking thread waits until the render has drawn the
+    revision (``Player.drawn``), and the flags still come (issue 24 item 3)."""
+    from app.designer import player, scene
+
+    monkeypatch.setattr(player, "CHECKS_AFTER_DRAW_S", 30.0)  # the order, not how long a loaded machine takes
+    events: list[tuple[str, int]] = []
+    make, draw = player.StaticChecks.make, scene.Stage.draw
+
+    def made(self, wanted=True):
+        events.append(("checks", self.revision))
+        return make(self, wanted)
+
+    def drawn(self, snap):
+        draw(self, snap)
+        events.append(("stage drawn", snap.revision))
+
+    monkeypatch.setattr(player.StaticChecks, "make", made)
+    monkeypatch.setattr(scene.Stage, "draw", drawn)
+    designer, page, view = _mass_game(make_designer, browser)
+    for k in range(3):
+        revision = designer.session.snapshot().revision
+        events.clear()
+        _move_waypoint(page, view, 0.25 if k % 2 == 0 else -0.25)
+        deadline = time.monotonic() + 30
+        while ("checks", revision + 1) not in events and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert ("checks", revision + 1) in events, f"edit {k}: its checks were not made: {events}"
+        first = events.index(("checks", revision + 1))
+        assert ("stage drawn", revision + 1) in events[:first], f"edit {k}: checked before it was drawn: {events}"
+        while (not view.flags._shown or designer.session.snapshot().checking) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not designer.session.snapshot().checking, f"edit {k}: its flags never came"
+        quiet(page, 1.0)
