@@ -228,6 +228,14 @@ async def sent(client: viser.ClientHandle | None, timeout: float) -> bool:
     return await _taken(buffer, (client.client_id,), timeout)
 
 
+def message_buffer_type() -> type:
+    """viser's message buffer (one per page, one for what goes to every page): for a probe's stamps of what is
+    queued and when a window of it is taken (``bench/waypoint_trace.py``)."""
+    from viser.infra._async_message_buffer import AsyncMessageBuffer
+
+    return AsyncMessageBuffer
+
+
 async def broadcast_sent(server: viser.ViserServer, timeout: float) -> bool:
     """On viser's event loop: as ``sent``, for what the server queued for every client (``server.scene``,
     ``server.gui``): flushed at once (viser's window for it otherwise waits up to 1/60 s after a message,

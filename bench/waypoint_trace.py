@@ -95,17 +95,16 @@ def main() -> None:
                 if isinstance(cls, type) and cls.__module__ == module.__name__ and "refresh" in vars(cls):
                     timed(cls, "refresh", f"{cls.__name__}.refresh")
 
-    from viser.infra import _async_message_buffer as amb
-
-    push = amb.AsyncMessageBuffer.push
+    buffer_type = own_compat().message_buffer_type()
+    push = buffer_type.push
 
     def pushed(self, message):
         if getattr(message, "name", None) == "/paths/waypoints":
             stamp("server: the markers' update queued")
         return push(self, message)
 
-    amb.AsyncMessageBuffer.push = pushed
-    windows = amb.AsyncMessageBuffer.window_generator
+    buffer_type.push = pushed
+    windows = buffer_type.window_generator
 
     def window_generator(self, client_id, *a, **k):
         inner = windows(self, client_id, *a, **k)
@@ -119,7 +118,7 @@ def main() -> None:
 
         return outer()
 
-    amb.AsyncMessageBuffer.window_generator = window_generator
+    buffer_type.window_generator = window_generator
 
     if args.hold_background:
         make, write = player.StaticChecks.make, session.AutosaveWriter._write
@@ -199,6 +198,16 @@ def main() -> None:
         designer.close()
         with contextlib.redirect_stdout(io.StringIO()):
             server.stop()
+
+
+def own_compat():
+    """This checkout's ``app.viser_compat`` (the tree measured may predate its probe hooks)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("massgame_probe_compat", ROOT / "app" / "viser_compat.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 CAMERA = {
