@@ -131,6 +131,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             open_runner(cpu_workers(args.workers), dask=args.dask) as runner,
             tqdm(total=len(todo), unit="run", file=sys.stderr, disable=None) as bar,
         ):
+            runner.start()  # the workers forked first: the figures' imports then go in a thread while they run
+            preload = robustness.PlotPreload()
             batch = args.batch or work.default_batch(scenario, len(todo), runner.window)
             chosen = "--batch" if args.batch else "core.studies.work.default_batch"
             print(f"batch: {batch} run(s) a simulation ({chosen})", file=sys.stderr)
@@ -145,6 +147,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             if summary["worst_run"] is not None and isinstance(runner, LocalRunner):
                 worst = runner.submit(robustness.WorstTask(perturbed.as_dict(), args.seed, str(out / "worst-run")),
                                       document, summary["worst_run"])  # fmt: skip
+            preload.wait()
             figures = robustness.plot_margins(summary, rows, out)
             if worst is not None:
                 worst.result()

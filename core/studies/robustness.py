@@ -310,6 +310,46 @@ def plot_margins(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path)
     return written
 
 
+def preload_plots() -> None:
+    """Import what ``plot_margins`` draws with (matplotlib's figure and Agg canvas, PIL's PNG writer) and draw
+    one small figure to a PNG in memory, so that the fonts and the renderer are loaded: ``plot_margins`` is
+    then only the drawing (the figures are the same bytes with or without it)."""
+    import io
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(1.0, 1.0), dpi=20)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    ax.set_title("runs", fontsize=8)
+    ax.set_xlabel("m")
+    fig.savefig(io.BytesIO(), format="png")
+
+
+class PlotPreload:
+    """``preload_plots`` in a thread of its own, started while a study's runs go (the command waits for them,
+    idle): ``wait`` before drawing. Start it after the study's worker processes (``Runner.start``): no fork
+    while it may hold an import's lock. A preload that fails says nothing here: ``plot_margins`` then imports
+    (and fails) where it would have."""
+
+    def __init__(self) -> None:
+        import threading
+
+        self._thread = threading.Thread(target=self._run, name="massgame-plot-preload", daemon=True)
+        self._thread.start()
+
+    @staticmethod
+    def _run() -> None:
+        try:
+            preload_plots()
+        except Exception:  # noqa: BLE001 (plot_margins meets it again, in the command's own thread)
+            pass
+
+    def wait(self) -> None:
+        self._thread.join()
+
+
 MARGIN_LAYOUT = {"left": 0.13, "right": 0.97, "bottom": 0.15, "top": 0.86}
 """The margin plots' axes within the figure (fractions): room for the tick labels, the axis labels and a
 two-line title of 8 pt."""

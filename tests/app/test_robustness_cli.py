@@ -149,3 +149,46 @@ def test_the_worst_run_written_by_a_worker_is_waited_for_and_its_error_said(tmp_
     err = capsys.readouterr().err
     assert "worst-run" in err and "File exists" in err, err
     assert not (out / "robustness.json").exists()
+
+
+PLOTS_STARTED = """
+import json, sys
+from app.cli import main
+from core.studies import robustness
+imported = []
+drawn = robustness.plot_margins
+def plot_margins(*args):
+    imported.append("matplotlib.figure" in sys.modules and "PIL.PngImagePlugin" in sys.modules)
+    return drawn(*args)
+robustness.plot_margins = plot_margins
+code = main(sys.argv[1:])
+print(json.dumps({"code": code, "imported_before_drawing": imported}))
+"""
+
+
+def test_the_figures_library_is_loaded_while_the_runs_go_and_the_figures_are_the_same(tmp_path):
+    """The command imports matplotlib (and loads its fonts and PNG writer) in a thread while its workers run
+    (``robustness.PlotPreload``), so the figures are only drawn after the last run: the same PNG bytes as
+    figures drawn from the same rows in a process that never preloaded."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    program, out = _program(tmp_path), tmp_path / "study"
+    args = ["robustness", str(program), "--runs", "3", "--seed", "2", "--placement", "0.004", "--out", str(out),
+            "--workers", "2"]  # fmt: skip
+    done = subprocess.run([sys.executable, "-c", PLOTS_STARTED, *args], cwd=root, capture_output=True, text=True,
+                          timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == {"code": 0, "imported_before_drawing": [True]}
+    again = tmp_path / "again"
+    again.mkdir()
+    draw = ("import csv, json, sys; from pathlib import Path; from core.studies import robustness as r; "
+            "out = Path(sys.argv[1]); rows = list(csv.DictReader(open(out / 'runs.csv'))); "
+            "r.plot_margins(json.loads((out / 'robustness.json').read_text()), rows, Path(sys.argv[2]))")  # fmt: skip
+    redrawn = subprocess.run([sys.executable, "-c", draw, str(out), str(again)], cwd=root, capture_output=True,
+                             text=True, timeout=300)  # fmt: skip
+    assert redrawn.returncode == 0, redrawn.stderr
+    for name in ("margin-max-mixup.png", "margin-min-distance.png", "margin-tracking-worst-m.png"):
+        assert (out / name).read_bytes() == (again / name).read_bytes(), name
