@@ -135,7 +135,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             preload = robustness.PlotPreload()
             batch = args.batch or work.default_batch(scenario, len(todo), runner.window)
             chosen = "--batch" if args.batch else "core.studies.work.default_batch"
-            print(f"batch: {batch} run(s) a simulation ({chosen})", file=sys.stderr)
+            print(f"batch: {batch} run(s) a simulation ({chosen}){robustness.batches_text(len(todo), batch, runner)}",
+                  file=sys.stderr)  # fmt: skip
             for row in runner.results(task, document, todo, batch=batch):
                 rows.append(row)
                 bar.update(1)

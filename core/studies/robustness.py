@@ -25,7 +25,7 @@ from core.files import scenario_file
 from core.model.scenario import Scenario
 from core.results.run import Run
 from core.sim.stepper import SimulationRefused, check_can_simulate, simulate
-from core.studies.runner import WorkerPool, open_runner
+from core.studies.runner import Runner, WorkerPool, make_chunks, open_runner
 
 STUDY_FORMAT = "massgame.robustness/1"
 WILSON_Z = 1.959963984540054
@@ -435,6 +435,17 @@ def format_study(summary: dict[str, Any]) -> str:
                  f"{summary['runs_with_brakes']} runs; dropouts in {summary['runs_with_dropout']} runs, "
                  f"graph split in {summary['runs_with_graph_split']}")  # fmt: skip
     return "\n".join(lines)
+
+
+def batches_text(runs: int, batch: int, runner: Runner) -> str:
+    """How ``runs`` runs go with ``batch`` a simulation on ``runner``, as the command says it: the batches its
+    ``results`` makes (``core.studies.runner.make_chunks``: at least one a worker, so that every core steps
+    one), e.g. "; 2 batches of 20 on 2 workers"; "" for one run a simulation."""
+    if batch <= 1 or runs < 2:
+        return ""
+    sizes = [len(c) for c in make_chunks(list(range(runs)), batch, runner.window)]
+    shown = f"{sizes[0]}" if len(set(sizes)) == 1 else f"{max(sizes)} or fewer"
+    return f"; {len(sizes)} batch{'es' if len(sizes) > 1 else ''} of {shown} on {runner.window} worker(s)"
 
 
 def run_study(

@@ -92,7 +92,13 @@ def default_batch(scenario: Scenario, runs: int, workers: int = 1) -> int:
     are split over more workers (one batch each, at most ``workers``) only as far as each batch's runs
     carry at least that fixed cost of their own (``RUN_BOOKKEEPING`` and their robots and edges): a second
     batch then takes at least as much work off the first as it adds. At most ``BATCH_ROBOTS`` robots a batch.
-    (40 runs of experiment's 6 robots: one batch, 0.5 + 40 x 0.017 ms a step, not two of 0.5 + 20 x 0.017.)
+
+    This is the most runs a batch, counted in CPU. The runner then weighs wall time: it splits a study's runs
+    into at least one batch a worker when there are as many runs (``core.studies.runner.make_chunks``), so
+    that no core idles while one steps them all. 40 runs of experiment's 6 robots on 2 workers: a batch of
+    at most 40 here, stepped as 2 batches of 20 side by side (in process, one batch of 20 about 1.25 s and
+    one of 40 about 1.67 s at load 2: 0.4 s less wall for about 0.8 s more CPU, the second batch's fixed
+    cost a step; under load, where the cores are not free, the split costs that CPU and gains less).
     """
     from core.sim.batch import batchable
 

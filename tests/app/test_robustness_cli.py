@@ -192,3 +192,14 @@ def test_the_figures_library_is_loaded_while_the_runs_go_and_the_figures_are_the
     assert redrawn.returncode == 0, redrawn.stderr
     for name in ("margin-max-mixup.png", "margin-min-distance.png", "margin-tracking-worst-m.png"):
         assert (out / name).read_bytes() == (again / name).read_bytes(), name
+
+
+def test_the_command_says_how_its_runs_are_batched_on_its_workers(tmp_path, capsys):
+    """The default batch is the most runs a simulation (core.studies.work.default_batch); the runner gives every
+    worker one (core.studies.runner.make_chunks): the command says the batches that run, not only the cap."""
+    program = _program(tmp_path)
+    args = ["robustness", str(program), "--runs", "5", "--seed", "1", "--placement", "0.004", "--duration", "2"]
+    assert main([*args, "--out", str(tmp_path / "a"), "--workers", "2", "--batch", "8"]) == 0
+    assert "batch: 8 run(s) a simulation (--batch); 2 batches of 3 or fewer on 2 worker(s)" in capsys.readouterr().err
+    assert main([*args, "--out", str(tmp_path / "b"), "--workers", "1", "--batch", "1"]) == 0
+    assert "batch: 1 run(s) a simulation (--batch)\n" in capsys.readouterr().err
