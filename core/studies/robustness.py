@@ -311,20 +311,13 @@ def plot_margins(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path)
 
 
 def preload_plots() -> None:
-    """Import what ``plot_margins`` draws with (matplotlib's figure and Agg canvas, PIL's PNG writer) and draw
-    one small figure to a PNG in memory, so that the fonts and the renderer are loaded: ``plot_margins`` is
-    then only the drawing (the figures are the same bytes with or without it)."""
-    import io
-
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(1.0, 1.0), dpi=20)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    ax.set_title("runs", fontsize=8)
-    ax.set_xlabel("m")
-    fig.savefig(io.BytesIO(), format="png")
+    """Import what ``plot_margins`` draws with: matplotlib's figure, its Agg canvas and font manager (which
+    reads its font list at import), PIL's PNG writer. Nothing is drawn: ``plot_margins`` after it does no
+    work it would not have done, only less of it (the figures are the same bytes with or without it)."""
+    import PIL.PngImagePlugin  # noqa: F401 (what FigureCanvasAgg.print_png writes with)
+    from matplotlib import font_manager  # noqa: F401
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: F401
+    from matplotlib.figure import Figure  # noqa: F401
 
 
 class PlotPreload:

@@ -167,7 +167,7 @@ print(json.dumps({"code": code, "imported_before_drawing": imported}))
 
 
 def test_the_figures_library_is_loaded_while_the_runs_go_and_the_figures_are_the_same(tmp_path):
-    """The command imports matplotlib (and loads its fonts and PNG writer) in a thread while its workers run
+    """The command imports matplotlib (its font list and PNG writer with it) in a thread while its workers run
     (``robustness.PlotPreload``), so the figures are only drawn after the last run: the same PNG bytes as
     figures drawn from the same rows in a process that never preloaded."""
     import subprocess
