@@ -131,12 +131,14 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             open_runner(cpu_workers(args.workers), dask=args.dask) as runner,
             tqdm(total=len(todo), unit="run", file=sys.stderr, disable=None) as bar,
         ):
-            runner.start()  # the workers forked first: the figures' imports then go in a thread while they run
-            preload = robustness.PlotPreload()
-            batch = args.batch or work.default_batch(scenario, len(todo), runner.window)
+            batch = args.batch or work.default_batch(scenario, len(todo), runner.window)  # (imports the batch's code)
             chosen = "--batch" if args.batch else "core.studies.work.default_batch"
             print(f"batch: {batch} run(s) a simulation ({chosen}){robustness.batches_text(len(todo), batch, runner)}",
                   file=sys.stderr)  # fmt: skip
+            # The workers forked now, after every import they need (a module imported after the fork is imported
+            # by each worker again): the figures' imports then go in a thread while they run.
+            runner.start()
+            preload = robustness.PlotPreload()
             for row in runner.results(task, document, todo, batch=batch):
                 rows.append(row)
                 bar.update(1)

@@ -161,15 +161,23 @@ def plot_margins(*args):
     imported.append("matplotlib.figure" in sys.modules and "PIL.PngImagePlugin" in sys.modules)
     return drawn(*args)
 robustness.plot_margins = plot_margins
+from core.studies.pool import WorkerPool
+forked_with = []
+fork = WorkerPool._start_worker
+def start_worker(self):
+    forked_with.append("core.sim.batch" in sys.modules)
+    return fork(self)
+WorkerPool._start_worker = start_worker
 code = main(sys.argv[1:])
-print(json.dumps({"code": code, "imported_before_drawing": imported}))
+print(json.dumps({"code": code, "imported_before_drawing": imported, "forked_with_batch_code": forked_with}))
 """
 
 
 def test_the_figures_library_is_loaded_while_the_runs_go_and_the_figures_are_the_same(tmp_path):
     """The command imports matplotlib (its font list and PNG writer with it) in a thread while its workers run
     (``robustness.PlotPreload``), so the figures are only drawn after the last run: the same PNG bytes as
-    figures drawn from the same rows in a process that never preloaded."""
+    figures drawn from the same rows in a process that never preloaded. The workers are forked after the
+    batch's code is imported (``core.sim.batch``, by ``default_batch``): forked before, each imported it again."""
     import subprocess
     import sys
     from pathlib import Path
@@ -181,7 +189,8 @@ def test_the_figures_library_is_loaded_while_the_runs_go_and_the_figures_are_the
     done = subprocess.run([sys.executable, "-c", PLOTS_STARTED, *args], cwd=root, capture_output=True, text=True,
                           timeout=300)  # fmt: skip
     assert done.returncode == 0, done.stderr
-    assert json.loads(done.stdout.strip().splitlines()[-1]) == {"code": 0, "imported_before_drawing": [True]}
+    printed = json.loads(done.stdout.strip().splitlines()[-1])
+    assert printed == {"code": 0, "imported_before_drawing": [True], "forked_with_batch_code": [True, True]}
     again = tmp_path / "again"
     again.mkdir()
     draw = ("import csv, json, sys; from pathlib import Path; from core.studies import robustness as r; "
