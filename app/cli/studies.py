@@ -131,14 +131,10 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             open_runner(cpu_workers(args.workers), dask=args.dask) as runner,
             tqdm(total=len(todo), unit="run", file=sys.stderr, disable=None) as bar,
         ):
-            batch = args.batch or work.default_batch(scenario, len(todo), runner.window)  # (imports the batch's code)
+            batch = args.batch or work.default_batch(scenario, len(todo), runner.window)
             chosen = "--batch" if args.batch else "core.studies.work.default_batch"
             print(f"batch: {batch} run(s) a simulation ({chosen}){robustness.batches_text(len(todo), batch, runner)}",
                   file=sys.stderr)  # fmt: skip
-            # The workers forked now, after every import they need (a module imported after the fork is imported
-            # by each worker again): the figures' imports then go in a thread while they run.
-            runner.start()
-            preload = robustness.PlotPreload()
             for row in runner.results(task, document, todo, batch=batch):
                 rows.append(row)
                 bar.update(1)
@@ -150,7 +146,6 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             if summary["worst_run"] is not None and isinstance(runner, LocalRunner):
                 worst = runner.submit(robustness.WorstTask(perturbed.as_dict(), args.seed, str(out / "worst-run")),
                                       document, summary["worst_run"])  # fmt: skip
-            preload.wait()
             figures = robustness.plot_margins(summary, rows, out)
             if worst is not None:
                 worst.result()

@@ -224,32 +224,6 @@ class WorkerPool:
         self._wake_r.close()
         self._wake_w.close()
 
-    def start(self, count: int | None = None) -> int:
-        """Start worker processes now, before any task is queued, up to ``count`` alive (default: ``size``);
-        how many are alive after.
-
-        A study that starts a thread of its own while its tasks run (the robustness command's figures,
-        imported while the runs go) starts its workers first, so that no process is forked while that thread
-        may hold a lock (an import's): the pool then forks only to replace a worker that died. A worker that
-        cannot be started now is tried again when a task is submitted (and reported then).
-        """
-        with self._lock:
-            wanted = 0 if self._closed else min(count if count is not None else self.size, self.size)
-            wanted = max(wanted - len(self._workers) - self._starting, 0)
-            self._starting += wanted
-        for k in range(wanted):
-            try:
-                worker = self._start_worker()
-            except Exception:  # a limit of the system: submit tries again and says so
-                with self._lock:
-                    self._starting -= wanted - k
-                break
-            with self._lock:
-                self._starting -= 1
-                self._workers.append(worker)
-        with self._lock:
-            return len(self._workers)
-
     @property
     def pids(self) -> list[int]:
         """The process ids of the workers alive now."""

@@ -310,39 +310,6 @@ def plot_margins(summary: dict[str, Any], rows: list[dict[str, Any]], out: Path)
     return written
 
 
-def preload_plots() -> None:
-    """Import what ``plot_margins`` draws with: matplotlib's figure, its Agg canvas and font manager (which
-    reads its font list at import), PIL's PNG writer. Nothing is drawn: ``plot_margins`` after it does no
-    work it would not have done, only less of it (the figures are the same bytes with or without it)."""
-    import PIL.PngImagePlugin  # noqa: F401 (what FigureCanvasAgg.print_png writes with)
-    from matplotlib import font_manager  # noqa: F401
-    from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: F401
-    from matplotlib.figure import Figure  # noqa: F401
-
-
-class PlotPreload:
-    """``preload_plots`` in a thread of its own, started while a study's runs go (the command waits for them,
-    idle): ``wait`` before drawing. Start it after the study's worker processes (``Runner.start``): no fork
-    while it may hold an import's lock. A preload that fails says nothing here: ``plot_margins`` then imports
-    (and fails) where it would have."""
-
-    def __init__(self) -> None:
-        import threading
-
-        self._thread = threading.Thread(target=self._run, name="massgame-plot-preload", daemon=True)
-        self._thread.start()
-
-    @staticmethod
-    def _run() -> None:
-        try:
-            preload_plots()
-        except Exception:  # noqa: BLE001 (plot_margins meets it again, in the command's own thread)
-            pass
-
-    def wait(self) -> None:
-        self._thread.join()
-
-
 MARGIN_LAYOUT = {"left": 0.13, "right": 0.97, "bottom": 0.15, "top": 0.86}
 """The margin plots' axes within the figure (fractions): room for the tick labels, the axis labels and a
 two-line title of 8 pt."""

@@ -39,9 +39,6 @@ class Runner:
         done, _ = wait(futures, timeout=timeout, return_when=FIRST_COMPLETED)
         return set(done)
 
-    def start(self) -> None:
-        """Start where the tasks run now (a local pool's worker processes), before the first is submitted."""
-
     def cancel(self) -> None:
         """End this study's tasks now: the queued ones never start, the running ones are stopped."""
 
@@ -137,9 +134,6 @@ class LocalRunner(Runner):
 
     def submit(self, fn: Task, *args: Any) -> Future:
         return self._pool.submit(fn, *args, owner=self)
-
-    def start(self) -> None:
-        self._pool.start(self.window)
 
     def cancel(self) -> None:
         self._pool.cancel(self)

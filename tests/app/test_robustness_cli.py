@@ -151,58 +151,6 @@ def test_the_worst_run_written_by_a_worker_is_waited_for_and_its_error_said(tmp_
     assert not (out / "robustness.json").exists()
 
 
-PLOTS_STARTED = """
-import json, sys
-from app.cli import main
-from core.studies import robustness
-imported = []
-drawn = robustness.plot_margins
-def plot_margins(*args):
-    imported.append("matplotlib.figure" in sys.modules and "PIL.PngImagePlugin" in sys.modules)
-    return drawn(*args)
-robustness.plot_margins = plot_margins
-from core.studies.pool import WorkerPool
-forked_with = []
-fork = WorkerPool._start_worker
-def start_worker(self):
-    forked_with.append("core.sim.batch" in sys.modules)
-    return fork(self)
-WorkerPool._start_worker = start_worker
-code = main(sys.argv[1:])
-print(json.dumps({"code": code, "imported_before_drawing": imported, "forked_with_batch_code": forked_with}))
-"""
-
-
-def test_the_figures_library_is_loaded_while_the_runs_go_and_the_figures_are_the_same(tmp_path):
-    """The command imports matplotlib (its font list and PNG writer with it) in a thread while its workers run
-    (``robustness.PlotPreload``), so the figures are only drawn after the last run: the same PNG bytes as
-    figures drawn from the same rows in a process that never preloaded. The workers are forked after the
-    batch's code is imported (``core.sim.batch``, by ``default_batch``): forked before, each imported it again."""
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parents[2]
-    program, out = _program(tmp_path), tmp_path / "study"
-    args = ["robustness", str(program), "--runs", "3", "--seed", "2", "--placement", "0.004", "--out", str(out),
-            "--workers", "2"]  # fmt: skip
-    done = subprocess.run([sys.executable, "-c", PLOTS_STARTED, *args], cwd=root, capture_output=True, text=True,
-                          timeout=300)  # fmt: skip
-    assert done.returncode == 0, done.stderr
-    printed = json.loads(done.stdout.strip().splitlines()[-1])
-    assert printed == {"code": 0, "imported_before_drawing": [True], "forked_with_batch_code": [True, True]}
-    again = tmp_path / "again"
-    again.mkdir()
-    draw = ("import csv, json, sys; from pathlib import Path; from core.studies import robustness as r; "
-            "out = Path(sys.argv[1]); rows = list(csv.DictReader(open(out / 'runs.csv'))); "
-            "r.plot_margins(json.loads((out / 'robustness.json').read_text()), rows, Path(sys.argv[2]))")  # fmt: skip
-    redrawn = subprocess.run([sys.executable, "-c", draw, str(out), str(again)], cwd=root, capture_output=True,
-                             text=True, timeout=300)  # fmt: skip
-    assert redrawn.returncode == 0, redrawn.stderr
-    for name in ("margin-max-mixup.png", "margin-min-distance.png", "margin-tracking-worst-m.png"):
-        assert (out / name).read_bytes() == (again / name).read_bytes(), name
-
-
 def test_the_command_says_how_its_runs_are_batched_on_its_workers(tmp_path, capsys):
     """The default batch is the most runs a simulation (core.studies.work.default_batch); the runner gives every
     worker one (core.studies.runner.make_chunks): the command says the batches that run, not only the cap."""

@@ -214,18 +214,3 @@ def test_waiting_counts_the_tasks_no_worker_has_yet():
         assert pool.waiting == 2
         pool.cancel(owner)
         assert pool.waiting == 0 and all(f.done() for f in futures)
-
-
-def test_a_started_pool_has_its_workers_before_any_task_and_forks_no_more_for_them():
-    """``Runner.start`` forks the study's workers now (the robustness command then imports its figures' library
-    in a thread while the runs go: no fork may happen while that thread holds an import's lock)."""
-    with WorkerPool(2) as pool:
-        runner = LocalRunner(2, pool=pool)
-        assert pool.pids == []
-        runner.start()
-        started = sorted(pool.pids)
-        assert len(started) == 2 and pool.start() == 2  # a second start starts nothing
-        assert sorted(runner.results(pow, 3, range(5))) == [3**k for k in range(5)]
-        ran_in = {runner.submit(os.getpid).result(timeout=30) for _ in range(4)}
-        assert ran_in <= set(started) and sorted(pool.pids) == started
-    InlineRunner().start()  # nothing to start in this process
