@@ -50,7 +50,6 @@ def wrap(owner, name, label):
 wrap(sb, "simulate_batch", "batch")
 wrap(rb, "plot_margins", "plots")
 wrap(rb.WorstTask, "__call__", "worst")
-wrap(rb, "preload_plots", "preload")
 code = app.cli.main(sys.argv[1:])
 stamp("end")
 sys.exit(code)
@@ -60,10 +59,8 @@ PHASES = (
     ("imports done", "imports", min),
     ("first batch starts", "batch start", min),
     ("batch starts", "batch start", max),
-    ("preload starts", "preload start", min),
     ("first batch ends", "batch end", min),
     ("last batch ends", "batch end", max),
-    ("preload ends", "preload end", max),
     ("plots start", "plots start", min),
     ("plots end", "plots end", max),
     ("worst run starts", "worst start", min),
@@ -97,16 +94,15 @@ def main() -> None:
         for k in range(args.rounds):
             for name, tree in trees:
                 runs[name].append(timeline(tree, Path(scratch) / f"{name.replace(' ', '-')}-{k}"))
-    print("| command | load | imports done | batches start | batches end | preload (thread) | plots | worst run "
+    print("| command | load | imports done | batches start | batches end | plots | worst run "
           "(worker) | last batch end to command end | command ends |")
-    print("|---" * 10 + "|")
+    print("|---" * 9 + "|")
     for k in range(args.rounds):
         for name, _ in trees:
             r = runs[name][k]
             cells = [f"{name}, round {k + 1}", f"{r['load']:.1f}", f"{r['imports done']:.2f}",
                      span(r, "first batch starts", "batch starts"),
                      f"{r['first batch ends']:.2f}-{r['last batch ends']:.2f}",
-                     span(r, "preload starts", "preload ends"),
                      span(r, "plots start", "plots end"), span(r, "worst run starts", "worst run ends"),
                      f"{r['command ends'] - r['last batch ends']:.2f}", f"{r['command ends']:.2f}"]  # fmt: skip
             print("| " + " | ".join(cells) + " |")
