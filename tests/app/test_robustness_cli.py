@@ -149,3 +149,14 @@ def test_the_worst_run_written_by_a_worker_is_waited_for_and_its_error_said(tmp_
     err = capsys.readouterr().err
     assert "worst-run" in err and "File exists" in err, err
     assert not (out / "robustness.json").exists()
+
+
+def test_the_command_says_how_its_runs_are_batched_on_its_workers(tmp_path, capsys):
+    """The default batch is the most runs a simulation (core.studies.work.default_batch); the runner gives every
+    worker one (core.studies.runner.make_chunks): the command says the batches that run, not only the cap."""
+    program = _program(tmp_path)
+    args = ["robustness", str(program), "--runs", "5", "--seed", "1", "--placement", "0.004", "--duration", "2"]
+    assert main([*args, "--out", str(tmp_path / "a"), "--workers", "2", "--batch", "8"]) == 0
+    assert "batch: 8 run(s) a simulation (--batch); 2 batches of 3 or fewer on 2 worker(s)" in capsys.readouterr().err
+    assert main([*args, "--out", str(tmp_path / "b"), "--workers", "1", "--batch", "1"]) == 0
+    assert "batch: 1 run(s) a simulation (--batch)\n" in capsys.readouterr().err
