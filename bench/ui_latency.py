@@ -317,7 +317,9 @@ class AddGroup(Action):
 
 
 def _waypoint_label_has(t: float) -> str:
-    return f"() => (window.__field('Waypoint').value || '').includes('t = {t:g} s')"
+    """The Path tab's "Waypoint" shows time ``t``: "2: t = 8.0 s" (or "2: t = 8 s", the format before 1a0fac4)."""
+    number = re.escape(f"{t:g}")
+    return f"() => /t = {number}(\\.0)? s/.test(window.__field('Waypoint').value || '')"
 
 
 class UndoRedo(Action):
