@@ -17,14 +17,19 @@ ALONG_JS = """(f) => {
   const mutable = window.__viserMutable, tree = window.__viserSceneTree.getState();
   const node = tree['/selection/curve'], obj = mutable.nodeRefFromName['/selection/curve'];
   if (!node || !obj) return null;
-  const a = node.message.props.points, camera = mutable.camera, V3 = camera.position.constructor;
+  const all = node.message.props.points, camera = mutable.camera, V3 = camera.position.constructor;
+  let a = all.slice(0, 6);  // the longest segment (a hold's segment has no length, and a gizmo stands at its ends)
+  for (let i = 0; i + 6 <= all.length; i += 6) {
+    const s = all.slice(i, i + 6);
+    if (Math.hypot(s[3] - s[0], s[4] - s[1]) > Math.hypot(a[3] - a[0], a[4] - a[1])) a = s;
+  }
   camera.updateMatrixWorld(); obj.updateMatrixWorld(true);
   const p = new V3(a[0] + f * (a[3] - a[0]), a[1] + f * (a[4] - a[1]), a[2] + f * (a[5] - a[2]))
     .applyMatrix4(obj.matrixWorld).project(camera);
   const c = document.querySelector('canvas').getBoundingClientRect();
   return [c.left + (p.x + 1) / 2 * c.width, c.top + (1 - p.y) / 2 * c.height];
 }"""
-"""The page px of the point a fraction ``f`` along the selected path's first segment."""
+"""The page px of the point a fraction ``f`` along the selected path's longest segment."""
 
 
 def drawn_colour(page, at: tuple[float, float]) -> tuple[int, int, int]:
@@ -51,5 +56,5 @@ def test_the_selected_groups_path_is_drawn_in_its_colour_after_another_group_is_
         page.get_by_role("button", name="Pause").click()
         settled_camera(page)
         page.wait_for_timeout(500)
-        r, g, b = drawn_colour(page, page.evaluate(ALONG_JS, 0.25))
+        r, g, b = drawn_colour(page, page.evaluate(ALONG_JS, 0.3))  # clear of the gizmos and of orange's path
         assert b - r > 80 and b - g > 60, f"the selected path is drawn ({r}, {g}, {b}), not blue (67, 99, 216)"
