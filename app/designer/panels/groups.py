@@ -25,8 +25,8 @@ class GroupsPanel(Panel):
             self.rows = gui.add_number("Rows", 3, min=1, step=1)
             self.cols = gui.add_number("Columns", 4, min=1, step=1)
             self.count = gui.add_number("Robots (line, circle, wedge)", 6, min=1, step=1)
-            self.spacing = gui.add_number("Spacing (m)", 1.0, min=0.05, max=100.0, step=0.05)
-            self.heading = gui.add_number("Heading (deg)", 0.0, min=-360.0, max=360.0, step=5.0)
+            self.spacing = gui.add_number("Spacing (m)", 1.0, min=0.05, step=0.05)  # no max: the page clamps unsaid
+            self.heading = gui.add_number("Heading (deg)", 0.0, step=5.0)
             self.add_button = gui.add_button("Add group", icon=viser.Icon.PLUS,
                                              hint="Placed clear of the other groups and their paths")  # fmt: skip
             self.apply_button = gui.add_button("Apply to selected group")

@@ -24,8 +24,8 @@ class ParamsPanel(Panel):
             initial_value=doc["integration"]["method"],
             hint="zoh: input held over each period (a real 10 Hz robot); rk4: fine mode, sub-steps of Ts")  # fmt: skip
         self.substeps = gui.add_number(
-            SETTINGS["integration.substeps"], doc["integration"]["substeps"], min=1, max=1000, step=1
-        )
+            SETTINGS["integration.substeps"], doc["integration"]["substeps"], min=1, step=1
+        )  # no max: the page would clamp to it unsaid; the program's rule (at most 1000) refuses in words
         for handle, name, convert in ((self.duration, "duration", float), (self.settle, "settle_time", float),
                                       (self.method, "integration.method", str),
                                       (self.substeps, "integration.substeps", int)):  # fmt: skip

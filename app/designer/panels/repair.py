@@ -41,6 +41,9 @@ CANCEL_GRACE = 1.0
 """Seconds Cancel leaves the search to end itself with the fixes so far (it looks every 0.25 s) before
 its workers are killed (a search that waits for the first run of the program does not look)."""
 
+MAX_BUDGET = 3600.0
+"""The longest search the Repair tab starts, s (the command line's ``--budget`` has no bound)."""
+
 
 def report_markdown(text: str) -> str:
     """The search's report as markdown, one line of the report a line (md_escape turns line breaks
@@ -100,7 +103,7 @@ class RepairPanel(Panel):
         super().__init__(server, session, stage)
         gui = server.gui
         gui.add_markdown(intro_text())
-        self.budget = gui.add_number("Budget (s)", 120.0, min=5.0, max=3600.0, step=5.0)
+        self.budget = gui.add_number("Budget (s)", 120.0, min=5.0, step=5.0)  # no max: the page clamps unsaid
         self.find = gui.add_button("Find a fix", icon=viser.Icon.TOOL)
         self.cancel_button = gui.add_button("Cancel", disabled=True)
         self.status = gui.add_markdown("")
@@ -158,6 +161,10 @@ class RepairPanel(Panel):
         scenario = self.session.document.scenario
         if not any(g.size for g in scenario.groups):
             notify(client, "Nothing to repair", "the stage has no robots", error=True)
+            return False
+        if float(self.budget.value) > MAX_BUDGET:
+            notify(client, "Cannot search", f"Budget (s) = {float(self.budget.value):,g}: at most {MAX_BUDGET:,g} s "
+                   "(an hour) here; `massgame repair --budget` takes more", error=True)  # fmt: skip
             return False
         fine = self.search_options.get("fine")
         modes = [dataclasses.replace(scenario, integration=Integration(**m))

@@ -44,8 +44,9 @@ class RobustnessPanel(StudyPanel):
             )  # fmt: skip
             for name, label, initial, step in MAGNITUDES
         }
-        self.delay = gui.add_number("Delay (periods)", 0, min=0, max=50, step=1)
-        self.runs = gui.add_number("Runs", 10, min=1, max=MAX_RUNS, step=1)
+        # No max on a field: viser's page clamps a larger value to it without a word; start() refuses in words.
+        self.delay = gui.add_number("Delay (periods)", 0, min=0, step=1)
+        self.runs = gui.add_number("Runs", 10, min=1, step=1)
         self.seed = gui.add_number("Seed", 0, min=0, step=1)
         self.run = gui.add_button("Run robustness", icon=viser.Icon.PLAYER_PLAY)
         self.cancel = gui.add_button("Cancel", icon=viser.Icon.PLAYER_STOP, disabled=True)
@@ -86,7 +87,8 @@ class RobustnessPanel(StudyPanel):
             return False
         runs = int(self.runs.value) if perturbation.is_random else 1
         if not 1 <= runs <= MAX_RUNS:
-            notify(client, "Cannot run", f"{runs} runs; 1 to {MAX_RUNS} here", error=True)
+            notify(client, "Cannot run", f"Runs = {runs:,}: 1 to {MAX_RUNS} here (the command line has no bound)",
+                   error=True)  # fmt: skip
             return False
         seed = int(self.seed.value)
         handle = begin_study(self.session.studies, client, [scenario] * runs, "this robustness study",

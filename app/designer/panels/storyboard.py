@@ -104,9 +104,9 @@ class StoryboardPanel(Panel):
         self.delete = gui.add_button("Delete shape", icon=viser.Icon.TRASH)
         with gui.add_folder("New shape"):
             self.kind = gui.add_dropdown("Made from", KINDS, initial_value="circle")
-            self.spacing = gui.add_number("Shape spacing (m)", 1.0, min=0.05, max=100.0, step=0.05)
-            self.heading = gui.add_number("Shape heading (deg)", 0.0, min=-360.0, max=360.0, step=5.0)
-            self.cols = gui.add_number("Grid columns", 3, min=1, max=200, step=1)
+            self.spacing = gui.add_number("Shape spacing (m)", 1.0, min=0.05, step=0.05)
+            self.heading = gui.add_number("Shape heading (deg)", 0.0, step=5.0)
+            self.cols = gui.add_number("Grid columns", 3, min=1, step=1)  # no max: viser's page clamps to it unsaid
             self.text = gui.add_text("Text", "A")
             self.guide = gui.add_markdown("")
             self.use_count = gui.add_button("Use robots", visible=False,
