@@ -249,7 +249,10 @@ class FlagsPanel(Panel):
         elif not snap.checking and checks != self._noticed:
             # a notice names only flags listed (not while the checks come back): fewer, or gone
             on_screen = time.monotonic() - self._noticed_at < NOTICE_SECONDS
-            self.notice(checks, stopped) if checks and on_screen else self.withdraw()
+            if checks and on_screen:
+                self.notice(checks, stopped)
+            else:
+                self.withdraw()
         if kind == "scenario" or not flags:
             self._announced &= {f.check for f in loud} | ({("refused", refused)} if refused else set())
         listed = ((f.check, f.t_start, f.t_end, f.robots) for f in flags[:MAX_BUTTONS])
