@@ -2,12 +2,15 @@
 once, each run within its own robots, its forces summed as the run alone sums them.
 
 Every pair of every run is listed at once (``unordered_pairs`` tiled over the runs: (K, P) arrays, a run a
-row) and each run keeps the pairs its own search finds. A run that senses most of itself lists every pair
-alone too (``core.geometry.neighbors.all_pairs``): its order is the batch's. A spread run searches k-d
-trees alone (``core.control.controller.found_pairs``): the batch takes the same pairs by the trees' own
-test, in an order that sums every robot's forces as the trees' order does, or, where that order cannot be
-had without the trees, the run's own tree lists them (``BatchSearch._spread_runs`` says when). docs/sweeps.md
-("How a batch finds a spread run's pairs") tells the argument; ``tests/core/control/test_batch.py`` checks it.
+row), its x^2 + y^2 computed, and only the candidates go further (``Candidates``: the pairs within a hair
+beyond one of the run's radii, their L computed only where a set may need it); each run keeps the pairs its
+own search finds. A run that senses most of itself lists every pair alone too
+(``core.geometry.neighbors.all_pairs``): its order is the batch's, its closest pair the first of the least L
+(``Closest``). A spread run searches k-d trees alone (``core.control.controller.found_pairs``): the batch
+takes the same pairs by the trees' own test, in an order that sums every robot's forces as the trees' order
+does, or, where that order cannot be had without the trees, the run's own tree lists them
+(``BatchSearch._spread_runs`` says when). docs/sweeps.md ("How a batch finds a spread run's pairs") tells the
+argument; ``tests/core/control/test_batch.py`` and ``test_batch_search.py`` check it.
 """
 
 from __future__ import annotations
@@ -64,64 +67,52 @@ class BatchSearch:
     def interactions(self, z: Array, v: Array, g: RunParams, params: list[Params]) -> BatchInteractions:
         """N^z and N^v of every run, each within its own robots, summed as the run alone sums them.
 
-        Every pair of every run is listed at once (``unordered_pairs`` tiled over the runs: (K, P) arrays, a
-        run a row), and each run keeps the pairs its own search finds. A run that senses most of itself
-        (R_sense at least half its extent) lists every pair alone too: the order is its own. A spread run
-        searches k-d trees alone (``core.control.controller.found_pairs``); the batch takes the same pairs
-        by the trees' own test, in an order that sums every robot's forces as the trees' order does
-        (``_spread_runs``), or, where that order cannot be had without the trees, the run's own tree lists
-        them.
+        Every pair of every run is listed at once (``unordered_pairs`` tiled over the runs: a run's P pairs
+        after the previous run's) and its x^2 + y^2 computed; only the pairs that may be in one of the run's
+        sets are carried further (``Candidates``): their L (``np.hypot``, as the run alone computes it) and
+        the tests of each set. A run that senses most of itself (R_sense at least half its extent) lists
+        every pair alone too (``core.geometry.neighbors.all_pairs``): N^z and N^v by L, in its own order,
+        its closest pair the first of the least L (``_closest``). A spread run searches k-d trees alone
+        (``core.control.controller.found_pairs``); the batch takes the same pairs by the trees' own test,
+        in an order that sums every robot's forces as the trees' order does (``_spread_runs``), or, where
+        that order cannot be had without the trees, the run's own tree lists them.
         """
         n, k = self.n, len(params)
         if not 1 < n <= SMALL_SWARM:
             return self._with_own_searches(z, v, g, params, list(range(k)), [], [], [(math.inf, -1, -1)] * k,
                                            np.ones(k, bool))  # fmt: skip
         ib, jb = self._tiled_pairs(k)
-        i0, j0 = unordered_pairs(n)
-        per_run = i0.size
-        extent = np.ptp(z.reshape(k, n, 2), axis=1).max(axis=1)
+        per_run = unordered_pairs(n)[0].size
+        zx, zy = z[:, 0], z[:, 1]
+        x_of, y_of = zx.reshape(k, n), zy.reshape(k, n)
+        # max - min of each axis, the larger of the two (np.ptp's numbers: max and min are exact)
+        extent = np.maximum(x_of.max(axis=1) - x_of.min(axis=1), y_of.max(axis=1) - y_of.min(axis=1))
         spread = ~(g.sense_radius >= 0.5 * extent)
-        zx, zy = z[:, 0].reshape(k, n), z[:, 1].reshape(k, n)
-        dx, dy = zx[:, j0] - zx[:, i0], zy[:, j0] - zy[:, i0]  # z_j - z_i, as ``difference``
-        cross = cross_of_all_pairs(self.swarm.group_of)[None, :]
-        dist = np.empty((k, per_run))
-        in_reach, in_sense = np.empty((k, per_run), bool), np.empty((k, per_run), bool)
-        nearest: list[tuple[float, int, int]] = [(math.inf, -1, -1)] * k
-        every_pair = np.flatnonzero(~spread)
-        if every_pair.size:  # every pair listed alone: N^z and N^v by L, the closest its argmin
-            whole = every_pair.size == k
-            at = slice(None) if whole else every_pair
-            d_every = np.hypot(dx, dy) if whole else np.hypot(dx[at], dy[at])
-            dist[at] = d_every
-            in_reach[at] = d_every <= _per_row(g.reach, None if whole else every_pair)
-            in_sense[at] = cross & (d_every < _per_row(g.sense_radius, None if whole else every_pair))
-            best_at = d_every.argmin(axis=1)
-            best = d_every[np.arange(every_pair.size), best_at].tolist()
-            for a, b, x in zip(every_pair.tolist(), best_at.tolist(), best, strict=True):
-                nearest[a] = (x, int(i0[b]), int(j0[b]))
-        own: list[int] = []  # the runs that search their own trees
-        tree_listed: list[int] = []  # the runs whose pairs within reach their own tree lists
+        dx = zx.take(jb)
+        dx -= zx.take(ib)  # z_j - z_i, as ``difference``
+        dy = zy.take(jb)
+        dy -= zy.take(ib)
+        sq = dx * dx
+        sq += dy * dy  # x^2 + y^2, as the trees test it
+        found = Candidates.of(dx, dy, sq, v, ib, jb, _per_run(g.reach, k), _per_run(g.sense_radius, k), spread,
+                              cross_of_all_pairs(self.swarm.group_of))  # fmt: skip
+        closest = Closest.of(dx, dy, sq.reshape(k, per_run), spread, n)
+        nearest = closest.nearest
+        own_mask = np.zeros(k, bool)  # the runs that search their own trees
+        listed_mask = np.zeros(k, bool)  # the runs whose pairs within reach their own tree lists
         if spread.any():
             if not self.groups_one_leaf:  # a group's tree has several leaves: its order is the traversal's
-                own = np.flatnonzero(spread).tolist()
-                in_reach[own], in_sense[own] = False, False
+                own_mask = spread.copy()
             else:
-                own, tree_listed = self._spread_runs(g, spread, dx, dy, dist, in_reach, in_sense, nearest)
-        listed = np.ones(k, bool)
-        listed[own] = False
-        in_sense &= listed[:, None]
-        listed[tree_listed] = False
-        in_reach &= listed[:, None]
-        pairs = _listed(ib, jb, dx, dy, dist, np.flatnonzero(in_reach))
-        at = np.flatnonzero(in_sense)
-        sensed = _listed(ib, jb, dx, dy, dist, at)
-        rel = difference(v, sensed.j, sensed.i)
-        approaching = np.flatnonzero(sensed.d[:, 0] * rel[:, 0] + sensed.d[:, 1] * rel[:, 1] > 0.0)
-        sensed = sensed.select(approaching)
+                own_mask, listed_mask = self._spread_runs(g, spread, found, closest)
+        own, tree_listed = np.flatnonzero(own_mask).tolist(), np.flatnonzero(listed_mask).tolist()
+        pairs = found.listed(ib, jb, found.in_reach & ~(own_mask | listed_mask)[found.row])
+        kept = np.flatnonzero(found.in_sense & ~own_mask[found.row])
+        sensed = found.listed(ib, jb, kept)
         if spread.any() and self.groups_one_leaf and len(sensed):
             # A spread run's sensed pairs come group pair by group pair (``cross_group_index_pairs``), each
             # group's tree one leaf: (group of i, group of j, i, j) order, a stable sort of the listed order.
-            run, pair = np.divmod(at[approaching], per_run)
+            run, pair = found.row[kept], found.pair[kept]
             groups = len(self.swarm.group_names)
             key = run * (groups * groups) + np.where(spread[run], self._group_pair_key()[pair], 0)
             sensed = sensed.select(np.argsort(key, kind="stable"))
@@ -133,75 +124,43 @@ class BatchSearch:
             parts = [_by_run(_concat(parts), n)]
         return self._with_own_searches(z, v, g, params, own, parts, [sensed], nearest, spread)
 
-    def _spread_runs(self, g: RunParams, spread, dx, dy, dist, in_reach, in_sense, nearest) -> tuple[list, list]:
-        """The spread runs' rows of the (K, P) ``dist``, ``in_reach`` and ``in_sense`` (filled in place) by
-        their k-d trees' test, their closest pairs (into ``nearest``), and (the runs that search their own
-        trees at this state, the runs whose pairs within reach their own tree lists).
+    def _spread_runs(self, g: RunParams, spread, found: Candidates, closest: Closest) -> tuple:
+        """((K,) the runs that search their own trees at this state, (K,) the spread runs whose pairs within
+        reach their own tree lists).
 
-        The trees list the pairs with x^2 + y^2 <= r^2 (summed in that order, r^2 as r r): the same test
-        here, then the alone run's own narrowing (L < R_safe, L < R_sense by ``np.hypot``; L is computed
-        for the pairs within one of the radii alone, and left unset beyond). Each robot's forces are sums
-        over its pairs in their listed order (``scatter_pair_force``: one ``bincount`` for the pairs where
-        it is i, one where it is j), so only the order of each robot's pairs matters. A group of at most
-        ``KD_LEAF_SIZE`` robots is one leaf, whose sensed pairs come (i, j) in index order for each pair of
-        groups: the caller sorts them so. ``pairs_within``'s order over the whole run is the tree's
-        traversal: a run's own tree lists its pairs within reach when a robot has three pairs or more in N^z
-        on one side (as i, or as j: its sum in another order may differ in the last bit), or, when the
-        outputs keep the runs' own pair order (``keep_pair_order``: a record lists N^z), when the run has
-        two pairs or more in N^z. A run with a pair within 1e-9 (relative) of a radius (the trees' bounding
-        boxes may admit it untested) or with its closest distance tied or zero (the trees' search from one
-        robot breaks the tie: ``nearest_pair``) searches its own trees.
+        The trees list the pairs with x^2 + y^2 <= r^2 (summed in that order, r^2 as r r): ``Candidates``
+        tests a spread run's pairs so, then narrows them as the run alone does (L < R_safe, L < R_sense by
+        ``np.hypot``). Each robot's forces are sums over its pairs in their listed order
+        (``scatter_pair_force``: one ``bincount`` for the pairs where it is i, one where it is j), so only the
+        order of each robot's pairs matters. A group of at most ``KD_LEAF_SIZE`` robots is one leaf, whose
+        sensed pairs come (i, j) in index order for each pair of groups: the caller sorts them so.
+        ``pairs_within``'s order over the whole run is the tree's traversal: a run's own tree lists its pairs
+        within reach when a robot has three pairs or more in N^z on one side (as i, or as j: its sum in
+        another order may differ in the last bit), or, when the outputs keep the runs' own pair order
+        (``keep_pair_order``: a record lists N^z), when the run has two pairs or more in N^z. A run with a
+        pair within 1e-9 (relative) of a radius (the trees' bounding boxes may admit it untested) or with
+        its closest distance tied or zero (the trees' search from one robot breaks the tie:
+        ``nearest_pair``; ``Closest``) searches its own trees.
         """
-        n = self.n
-        rows = np.flatnonzero(spread)
-        x, y = dx[rows], dy[rows]
-        sq = x * x + y * y
-        per_run = sq.shape[1]
-        reach, sense = _per_row(g.reach, rows), _per_row(g.sense_radius, rows)
-        reach_sq, sense_sq = reach * reach, sense * sense
-        # Only the pairs within a hair beyond the larger radius can be in a set or a close call.
-        cut = np.flatnonzero(sq <= np.maximum(reach_sq, sense_sq) * (1.0 + 2e-9))
-        row_of, pair_of = np.divmod(cut, per_run)
-        sq_c = sq.ravel()[cut]
-        reach_c, sense_c = _at_rows(reach_sq, row_of), _at_rows(sense_sq, row_of)
-        tree_reach, tree_sense = sq_c <= reach_c, sq_c <= sense_c
-        d_c = np.hypot(x.ravel()[cut], y.ravel()[cut])
-        d_rows = np.full(sq.shape, np.inf)
-        d_rows.ravel()[cut] = d_c
-        dist[rows] = d_rows
-        cross = cross_of_all_pairs(self.swarm.group_of)
-        flat = np.zeros(sq.size, bool)
-        flat[cut] = tree_reach
-        in_reach[rows] = flat.reshape(sq.shape)
-        flat[cut] = cross[pair_of] & tree_sense & (d_c < _at_rows(sense, row_of))
-        in_sense[rows] = flat.reshape(sq.shape)
-        close_call = np.zeros(rows.size, bool)
-        close = np.abs(sq_c - reach_c) <= 1e-9 * reach_c
-        close |= cross[pair_of] & (np.abs(sq_c - sense_c) <= 1e-9 * sense_c)
-        close_call[row_of[close]] = True
-        # nearest_pair's distance is sqrt(x^2 + y^2), the least the sqrt of the least x^2 + y^2 (sqrt rounds
-        # monotonically); another pair ties only within a few ulps of it.
-        best_at = sq.argmin(axis=1)
-        best_sq = sq[np.arange(rows.size), best_at]
-        best = np.sqrt(best_sq)
-        tie_row, tie_pair = np.nonzero(sq <= (best_sq * (1.0 + 1e-14))[:, None])
-        tied = np.bincount(tie_row[np.sqrt(sq[tie_row, tie_pair]) == best[tie_row]], minlength=rows.size) > 1
-        own = close_call | tied | ~(best > 0.0)
-        near_c = tree_reach & (d_c < _at_rows(_per_row(g.safe_radius, rows), row_of))
-        row, pair = row_of[near_c], pair_of[near_c]
+        n, k = self.n, spread.size
+        on = np.flatnonzero(spread[found.row])  # the candidates of spread runs
+        row, sq, reach_sq, sense_sq = found.row[on], found.sq[on], found.reach_sq[on], found.sense_sq[on]
+        close = np.abs(sq - reach_sq) <= 1e-9 * reach_sq
+        close |= found.cross[on] & (np.abs(sq - sense_sq) <= 1e-9 * sense_sq)
+        own = np.zeros(k, bool)
+        own[row[close]] = True
+        own |= spread & closest.undecided
+        near = on[found.tree_reach[on]]
+        near = near[found.dist[near] < _per_run(g.safe_radius, k)[found.row[near]]]
+        row, pair = found.row[near], found.pair[near]
         if self.keep_pair_order:
-            several = np.bincount(row, minlength=rows.size) >= 2
+            several = np.bincount(row, minlength=k) >= 2
         else:
             i0, j0 = unordered_pairs(n)
-            on_i = np.bincount(row * n + i0[pair], minlength=rows.size * n).reshape(rows.size, n)
-            on_j = np.bincount(row * n + j0[pair], minlength=rows.size * n).reshape(rows.size, n)
+            on_i = np.bincount(row * n + i0[pair], minlength=k * n).reshape(k, n)
+            on_j = np.bincount(row * n + j0[pair], minlength=k * n).reshape(k, n)
             several = (on_i.max(axis=1, initial=0) >= 3) | (on_j.max(axis=1, initial=0) >= 3)
-        listed = ~own & several
-        i0, j0 = unordered_pairs(n)
-        for a, b, x_best, alone in zip(rows.tolist(), best_at.tolist(), best.tolist(), own.tolist(), strict=True):
-            if not alone:
-                nearest[a] = (x_best, int(i0[b]), int(j0[b]))
-        return rows[own].tolist(), rows[listed].tolist()
+        return own, spread & ~own & several
 
     def _tiled_pairs(self, k: int) -> tuple[IndexArray, IndexArray]:
         """Every pair of k runs (``unordered_pairs`` tiled over the runs), built once for k."""
@@ -268,25 +227,162 @@ class BatchInteractions:
                                  [self.nearest[r] for r in runs.tolist()], self.spread[runs])  # fmt: skip
 
 
-def _listed(ib: IndexArray, jb: IndexArray, dx: Array, dy: Array, dist: Array, at: IndexArray) -> Pairs:
-    """The pairs at the flat indices ``at`` of the batch's (K, P) pair arrays."""
-    d = np.empty((at.size, 2))
-    d[:, 0] = dx.ravel().take(at)
-    d[:, 1] = dy.ravel().take(at)
-    return Pairs(ib.take(at), jb.take(at), d, dist.ravel().take(at))
+@dataclasses.dataclass(frozen=True)
+class Candidates:
+    """The pairs of a batch's runs that may be in one of a run's sets, with L computed for those that may be
+    in N^z or N^v. Every array is (C,), the candidates in the order of the batch's pairs (run by run, each
+    run's in ``unordered_pairs`` order).
+
+    A candidate has x^2 + y^2 within a hair (2e-9, relative) beyond the square of max(R_safe, 2r), or is a
+    cross-group pair within as much beyond R_sense^2: every pair of a set, or within 1e-9 of a radius (a
+    spread run's close call), is one (L = ``np.hypot`` is within an ulp of the pair's distance, x^2 + y^2
+    within a few ulps of its square). L is computed for the candidates within reach's hair and for the
+    approaching ones ((z_j - z_i) . (v_i - v_j) > 0, as the run alone tests its sensed pairs, before their
+    L: a receding pair is never in N^v); inf for the others, which are in no set.
+
+    Attributes:
+        at: each candidate's index in the batch's (K P,) pair arrays (run a times P plus its pair).
+        row, pair: its run, and its pair in ``unordered_pairs``.
+        x, y: z_j - z_i, m.
+        sq: x^2 + y^2 (the k-d trees' test), m^2.
+        dist: L = np.hypot(x, y) (m), as ``all_pairs`` computes it; inf where not needed.
+        cross: whether it joins robots of different groups.
+        reach_sq, sense_sq: its run's max(R_safe, 2r)^2 and R_sense^2, each r r.
+        tree_reach: x^2 + y^2 <= max(R_safe, 2r)^2, the trees' test.
+        in_reach: within max(R_safe, 2r) as its run alone lists it: L <= max(R_safe, 2r) (a run that lists
+            every pair), the trees' test (a spread run).
+        in_sense: approaching, cross-group, L < R_sense (and, in a spread run, x^2 + y^2 <= R_sense^2: the
+            trees' test): the run's sensed pairs.
+    """
+
+    at: IndexArray
+    row: IndexArray
+    pair: IndexArray
+    x: Array
+    y: Array
+    sq: Array
+    dist: Array
+    cross: npt.NDArray[np.bool_]
+    reach_sq: Array
+    sense_sq: Array
+    tree_reach: npt.NDArray[np.bool_]
+    in_reach: npt.NDArray[np.bool_]
+    in_sense: npt.NDArray[np.bool_]
+
+    @classmethod
+    def of(cls, dx: Array, dy: Array, sq: Array, v: Array, ib: IndexArray, jb: IndexArray, reach: Array,
+           sense: Array, spread, cross) -> Candidates:  # fmt: skip
+        """The candidates among the (K P,) pairs' x, y and x^2 + y^2 (``ib``, ``jb``: their batch robots, v the
+        batch's velocities), for the runs' (K,) radii max(R_safe, 2r) and R_sense and (K,) ``spread``."""
+        k = reach.size
+        per_run = sq.size // k
+        reach_sq, sense_sq = reach * reach, sense * sense
+        sq_of = sq.reshape(k, per_run)
+        within_reach = (reach_sq * (1.0 + 2e-9))[:, None]
+        band = sq_of <= (sense_sq * (1.0 + 2e-9))[:, None]
+        band &= cross[None, :]
+        band |= sq_of <= within_reach
+        at = band.ravel().nonzero()[0]
+        row = at // per_run
+        pair = at - row * per_run
+        x, y, sq_c = dx.take(at), dy.take(at), sq.take(at)
+        i, j = ib.take(at), jb.take(at)
+        vx, vy = v[:, 0], v[:, 1]
+        dot = x * (vx.take(i) - vx.take(j))
+        dot += y * (vy.take(i) - vy.take(j))  # d . (v_i - v_j), as the run alone tests its sensed pairs
+        approaching = dot > 0.0
+        r_sq = reach_sq.take(row)
+        need = np.flatnonzero(approaching | (sq_c <= within_reach[:, 0].take(row)))
+        dist = np.full(at.size, np.inf)
+        dist[need] = np.hypot(x.take(need), y.take(need))
+        cross_c = cross.take(pair)
+        s_sq = sense_sq.take(row)
+        tree_reach = sq_c <= r_sq
+        in_sense = approaching & cross_c & (dist < sense.take(row))
+        if spread.any():
+            on = spread.take(row)
+            in_reach = np.where(on, tree_reach, dist <= reach.take(row))
+            in_sense &= ~on | (sq_c <= s_sq)
+        else:
+            in_reach = dist <= reach.take(row)
+        return cls(at, row, pair, x, y, sq_c, dist, cross_c, r_sq, s_sq, tree_reach, in_reach, in_sense)
+
+    def listed(self, ib: IndexArray, jb: IndexArray, keep: npt.NDArray[np.bool_] | IndexArray) -> Pairs:
+        """The candidates where ``keep`` (a mask, or their indices) as batch pairs (``ib``, ``jb``: the batch's
+        robots of its (K P,) pairs)."""
+        if keep.dtype == np.bool_:
+            keep = np.flatnonzero(keep)
+        at = self.at.take(keep)
+        d = np.empty((keep.size, 2))
+        d[:, 0] = self.x.take(keep)
+        d[:, 1] = self.y.take(keep)
+        return Pairs(ib.take(at), jb.take(at), d, self.dist.take(keep))
 
 
-def _at_rows(value, rows: IndexArray):
-    """A (K, 1) column's values at ``rows`` (a number as it is)."""
-    return value[rows, 0] if isinstance(value, np.ndarray) else value
+TINY_SQ = 1e-200
+"""Below this least x^2 + y^2 of a run (m^2), its squares may have underflowed: the closest pair of a run
+that lists every pair is then found from every pair's L (``Closest``)."""
 
 
-def _per_row(value, rows: IndexArray | None = None):
-    """A per-run number as a (K, 1) column (at ``rows``) to broadcast over a (K, P) array of pairs (a number
-    shared by the runs as it is)."""
-    if not isinstance(value, np.ndarray):
-        return value
-    return (value if rows is None else value[rows])[:, None]
+@dataclasses.dataclass(frozen=True)
+class Closest:
+    """Each run's closest pair as its own search finds it.
+
+    Attributes:
+        nearest: (distance, i, j) of each run: a run that lists every pair, the first pair of the least
+            L = np.hypot(x, y) (``argmin``); a spread run, sqrt of the least x^2 + y^2 and its pair, as
+            ``nearest_pair`` finds it from the trees (``_closest_of``: sqrt rounds monotonically) when that
+            distance is neither tied nor zero.
+        undecided: (K,) the spread runs whose closest distance is tied or zero: the trees' search from one
+            robot breaks the tie, so they search their own trees.
+    """
+
+    nearest: list[tuple[float, int, int]]
+    undecided: npt.NDArray[np.bool_]
+
+    @classmethod
+    def of(cls, dx: Array, dy: Array, sq: Array, spread, n: int) -> Closest:
+        """From the (K P,) ``dx``, ``dy`` and the (K, P) ``sq`` of runs of n robots (``spread`` (K,)).
+
+        Only the pairs within 1e-12 (relative) of a run's least x^2 + y^2 can have its least L or tie its
+        closest distance: L is within an ulp of the distance and x^2 + y^2 within a few ulps of its square,
+        so a pair whose L is at most another's has x^2 + y^2 within about 1e-15 of it. A run with only one
+        such pair has it as its closest, untied; the others have theirs compared. A run that lists every
+        pair and whose least x^2 + y^2 is below ``TINY_SQ`` (underflow) has every pair's L computed.
+        """
+        k, per_run = sq.shape
+        i0, j0 = unordered_pairs(n)
+        best_at = sq.argmin(axis=1)
+        first = np.arange(k) * per_run + best_at
+        best_sq = sq.ravel().take(first)
+        within = sq <= (best_sq * (1.0 + 1e-12))[:, None]
+        # each run has its least at least: more in all only when a run has several
+        several = np.flatnonzero(np.count_nonzero(within, axis=1) > 1) if np.count_nonzero(within) > k else []
+        best = np.where(spread, np.sqrt(best_sq), np.hypot(dx.take(first), dy.take(first)))
+        undecided = spread & ~(best > 0.0)
+        nearest = list(zip(best.tolist(), i0[best_at].tolist(), j0[best_at].tolist(), strict=True))
+        if len(several):
+            tie_row, tie_pair = np.nonzero(within[several])
+            run = several[tie_row]
+            at = run * per_run + tie_pair
+            for a, r in enumerate(several.tolist()):
+                mine = tie_row == a
+                if spread[r]:  # tied when another pair's sqrt(x^2 + y^2) is the least too
+                    undecided[r] |= np.count_nonzero(np.sqrt(sq.ravel().take(at[mine])) == best[r]) > 1
+                else:  # the first of the least L
+                    dist = np.hypot(dx.take(at[mine]), dy.take(at[mine]))
+                    b = int(tie_pair[mine][int(dist.argmin())])
+                    nearest[r] = (float(dist.min()), int(i0[b]), int(j0[b]))
+        for r in np.flatnonzero(~spread & (best_sq < TINY_SQ)).tolist():
+            every = np.hypot(dx[r * per_run : (r + 1) * per_run], dy[r * per_run : (r + 1) * per_run])
+            b = int(every.argmin())
+            nearest[r] = (float(every[b]), int(i0[b]), int(j0[b]))
+        return cls(nearest, undecided)
+
+
+def _per_run(value, k: int) -> Array:
+    """A per-run number as a (K,) array (a number shared by the runs repeated)."""
+    return value if isinstance(value, np.ndarray) else np.full(k, value, dtype=np.float64)
 
 
 def _moved(pairs: Pairs, offset: int) -> Pairs:
