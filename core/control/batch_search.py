@@ -106,9 +106,9 @@ class BatchSearch:
             else:
                 own_mask, listed_mask = self._spread_runs(g, spread, found, closest)
         own, tree_listed = np.flatnonzero(own_mask).tolist(), np.flatnonzero(listed_mask).tolist()
-        pairs = found.listed(ib, jb, found.in_reach & ~(own_mask | listed_mask)[found.row])
+        pairs = found.listed(found.in_reach & ~(own_mask | listed_mask)[found.row])
         kept = np.flatnonzero(found.in_sense & ~own_mask[found.row])
-        sensed = found.listed(ib, jb, kept)
+        sensed = found.listed(kept)
         if spread.any() and self.groups_one_leaf and len(sensed):
             # A spread run's sensed pairs come group pair by group pair (``cross_group_index_pairs``), each
             # group's tree one leaf: (group of i, group of j, i, j) order, a stable sort of the listed order.
@@ -157,9 +157,9 @@ class BatchSearch:
             several = np.bincount(row, minlength=k) >= 2
         else:
             i0, j0 = unordered_pairs(n)
-            on_i = np.bincount(row * n + i0[pair], minlength=k * n).reshape(k, n)
-            on_j = np.bincount(row * n + j0[pair], minlength=k * n).reshape(k, n)
-            several = (on_i.max(axis=1, initial=0) >= 3) | (on_j.max(axis=1, initial=0) >= 3)
+            several = np.zeros(k, bool)
+            for side in (i0, j0):  # a robot of the run with three pairs or more as i, or as j
+                several[np.flatnonzero(np.bincount(row * n + side[pair], minlength=k * n) >= 3) // n] = True
         return own, spread & ~own & several
 
     def _tiled_pairs(self, k: int) -> tuple[IndexArray, IndexArray]:
@@ -229,24 +229,24 @@ class BatchInteractions:
 
 @dataclasses.dataclass(frozen=True)
 class Candidates:
-    """The pairs of a batch's runs that may be in one of a run's sets, with L computed for those that may be
-    in N^z or N^v. Every array is (C,), the candidates in the order of the batch's pairs (run by run, each
-    run's in ``unordered_pairs`` order).
+    """The pairs of a batch's runs that may be in one of a run's sets, with their L. Every array is (C,), the
+    candidates in the order of the batch's pairs (run by run, each run's in ``unordered_pairs`` order).
 
-    A candidate has x^2 + y^2 within a hair (2e-9, relative) beyond the square of max(R_safe, 2r), or is a
-    cross-group pair within as much beyond R_sense^2: every pair of a set, or within 1e-9 of a radius (a
-    spread run's close call), is one (L = ``np.hypot`` is within an ulp of the pair's distance, x^2 + y^2
-    within a few ulps of its square). L is computed for the candidates within reach's hair and for the
-    approaching ones ((z_j - z_i) . (v_i - v_j) > 0, as the run alone tests its sensed pairs, before their
-    L: a receding pair is never in N^v); inf for the others, which are in no set.
+    A candidate has x^2 + y^2 within a hair (2e-9, relative) beyond the square of max(R_safe, 2r), or is an
+    approaching cross-group pair ((z_j - z_i) . (v_i - v_j) > 0, as the run alone tests its sensed pairs
+    before their L: a receding pair is never in N^v) within as much beyond R_sense^2. Every pair of a set,
+    or within 1e-9 of a radius (a spread run's close call), is one: L = ``np.hypot`` is within an ulp of the
+    pair's distance and x^2 + y^2 within a few ulps of its square. The approach is tested only for the
+    pairs within the hairs (the first cut), L computed only for the candidates.
 
     Attributes:
         at: each candidate's index in the batch's (K P,) pair arrays (run a times P plus its pair).
         row, pair: its run, and its pair in ``unordered_pairs``.
+        i, j: its robots in the batch (i < j).
         x, y: z_j - z_i, m.
         sq: x^2 + y^2 (the k-d trees' test), m^2.
-        dist: L = np.hypot(x, y) (m), as ``all_pairs`` computes it; inf where not needed.
-        cross: whether it joins robots of different groups.
+        dist: L = np.hypot(x, y), m, as ``all_pairs`` computes it.
+        cross: whether it joins robots of different groups and approaches (a receding pair is never sensed).
         reach_sq, sense_sq: its run's max(R_safe, 2r)^2 and R_sense^2, each r r.
         tree_reach: x^2 + y^2 <= max(R_safe, 2r)^2, the trees' test.
         in_reach: within max(R_safe, 2r) as its run alone lists it: L <= max(R_safe, 2r) (a run that lists
@@ -258,6 +258,8 @@ class Candidates:
     at: IndexArray
     row: IndexArray
     pair: IndexArray
+    i: IndexArray
+    j: IndexArray
     x: Array
     y: Array
     sq: Array
@@ -278,45 +280,42 @@ class Candidates:
         per_run = sq.size // k
         reach_sq, sense_sq = reach * reach, sense * sense
         sq_of = sq.reshape(k, per_run)
-        within_reach = (reach_sq * (1.0 + 2e-9))[:, None]
+        reach_hair = reach_sq * (1.0 + 2e-9)
         band = sq_of <= (sense_sq * (1.0 + 2e-9))[:, None]
         band &= cross[None, :]
-        band |= sq_of <= within_reach
+        band |= sq_of <= reach_hair[:, None]
         at = band.ravel().nonzero()[0]
         row = at // per_run
-        pair = at - row * per_run
-        x, y, sq_c = dx.take(at), dy.take(at), sq.take(at)
-        i, j = ib.take(at), jb.take(at)
+        i, j, sq_c = ib.take(at), jb.take(at), sq.take(at)
+        x, y = dx.take(at), dy.take(at)
         vx, vy = v[:, 0], v[:, 1]
         dot = x * (vx.take(i) - vx.take(j))
         dot += y * (vy.take(i) - vy.take(j))  # d . (v_i - v_j), as the run alone tests its sensed pairs
         approaching = dot > 0.0
-        r_sq = reach_sq.take(row)
-        need = np.flatnonzero(approaching | (sq_c <= within_reach[:, 0].take(row)))
-        dist = np.full(at.size, np.inf)
-        dist[need] = np.hypot(x.take(need), y.take(need))
-        cross_c = cross.take(pair)
-        s_sq = sense_sq.take(row)
+        keep = np.flatnonzero(approaching | (sq_c <= reach_hair.take(row)))
+        at, row, i, j, x, y, sq_c = (a.take(keep) for a in (at, row, i, j, x, y, sq_c))
+        pair = at - row * per_run
+        dist = np.hypot(x, y)
+        cross_c = cross.take(pair) & approaching.take(keep)
+        r_sq, s_sq = reach_sq.take(row), sense_sq.take(row)
         tree_reach = sq_c <= r_sq
-        in_sense = approaching & cross_c & (dist < sense.take(row))
+        in_sense = cross_c & (dist < sense.take(row))
         if spread.any():
             on = spread.take(row)
             in_reach = np.where(on, tree_reach, dist <= reach.take(row))
             in_sense &= ~on | (sq_c <= s_sq)
         else:
             in_reach = dist <= reach.take(row)
-        return cls(at, row, pair, x, y, sq_c, dist, cross_c, r_sq, s_sq, tree_reach, in_reach, in_sense)
+        return cls(at, row, pair, i, j, x, y, sq_c, dist, cross_c, r_sq, s_sq, tree_reach, in_reach, in_sense)
 
-    def listed(self, ib: IndexArray, jb: IndexArray, keep: npt.NDArray[np.bool_] | IndexArray) -> Pairs:
-        """The candidates where ``keep`` (a mask, or their indices) as batch pairs (``ib``, ``jb``: the batch's
-        robots of its (K P,) pairs)."""
+    def listed(self, keep: npt.NDArray[np.bool_] | IndexArray) -> Pairs:
+        """The candidates where ``keep`` (a mask, or their indices) as batch pairs."""
         if keep.dtype == np.bool_:
             keep = np.flatnonzero(keep)
-        at = self.at.take(keep)
         d = np.empty((keep.size, 2))
         d[:, 0] = self.x.take(keep)
         d[:, 1] = self.y.take(keep)
-        return Pairs(ib.take(at), jb.take(at), d, self.dist.take(keep))
+        return Pairs(self.i.take(keep), self.j.take(keep), d, self.dist.take(keep))
 
 
 TINY_SQ = 1e-200
