@@ -276,8 +276,7 @@ class Candidates:
            sense: Array, spread, cross) -> Candidates:  # fmt: skip
         """The candidates among the (K P,) pairs' x, y and x^2 + y^2 (``ib``, ``jb``: their batch robots, v the
         batch's velocities), for the runs' (K,) radii max(R_safe, 2r) and R_sense and (K,) ``spread``."""
-        k = reach.size
-        per_run = sq.size // k
+        k, per_run = reach.size, cross.size
         reach_sq, sense_sq = reach * reach, sense * sense
         sq_of = sq.reshape(k, per_run)
         reach_hair = reach_sq * (1.0 + 2e-9)
