@@ -355,11 +355,12 @@ class Closest:
         best_sq = sq.ravel().take(first)
         within = sq <= (best_sq * (1.0 + 1e-12))[:, None]
         # each run has its least at least: more in all only when a run has several
-        several = np.flatnonzero(np.count_nonzero(within, axis=1) > 1) if np.count_nonzero(within) > k else []
+        several = np.flatnonzero(np.count_nonzero(within, axis=1) > 1) if np.count_nonzero(within) > k else \
+            np.zeros(0, np.int64)  # fmt: skip
         best = np.where(spread, np.sqrt(best_sq), np.hypot(dx.take(first), dy.take(first)))
         undecided = spread & ~(best > 0.0)
         nearest = list(zip(best.tolist(), i0[best_at].tolist(), j0[best_at].tolist(), strict=True))
-        if len(several):
+        if several.size:
             tie_row, tie_pair = np.nonzero(within[several])
             run = several[tie_row]
             at = run * per_run + tie_pair
