@@ -72,7 +72,7 @@ class BatchSearch:
         sets are carried further (``Candidates``): their L (``np.hypot``, as the run alone computes it) and
         the tests of each set. A run that senses most of itself (R_sense at least half its extent) lists
         every pair alone too (``core.geometry.neighbors.all_pairs``): N^z and N^v by L, in its own order,
-        its closest pair the first of the least L (``_closest``). A spread run searches k-d trees alone
+        its closest pair the first of the least L (``Closest``). A spread run searches k-d trees alone
         (``core.control.controller.found_pairs``); the batch takes the same pairs by the trees' own test,
         in an order that sums every robot's forces as the trees' order does (``_spread_runs``), or, where
         that order cannot be had without the trees, the run's own tree lists them.
@@ -138,9 +138,10 @@ class BatchSearch:
         within reach when a robot has three pairs or more in N^z on one side (as i, or as j: its sum in
         another order may differ in the last bit), or, when the outputs keep the runs' own pair order
         (``keep_pair_order``: a record lists N^z), when the run has two pairs or more in N^z. A run with a
-        pair within 1e-9 (relative) of a radius (the trees' bounding boxes may admit it untested) or with
-        its closest distance tied or zero (the trees' search from one robot breaks the tie:
-        ``nearest_pair``; ``Closest``) searches its own trees.
+        pair within 1e-9 (relative) of max(R_safe, 2r), or an approaching cross-group pair within 1e-9 of
+        R_sense (the trees' bounding boxes may admit it untested; a receding pair they admit the run's own
+        approach test drops), or with its closest distance tied or zero (the trees' search from one robot
+        breaks the tie: ``nearest_pair``; ``Closest``) searches its own trees.
         """
         n, k = self.n, spread.size
         on = np.flatnonzero(spread[found.row])  # the candidates of spread runs
