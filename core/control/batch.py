@@ -30,6 +30,7 @@ import scipy.sparse
 
 from core.control import law
 from core.control.batch_search import BatchInteractions, BatchSearch, tiled
+from core.control.batch_truth import Truth, TruthSearch
 from core.control.controller import ControlOutput, CrossingController
 from core.control.law import Plan
 from core.control.normal_blocks import NormalBlocks
@@ -113,6 +114,7 @@ class BatchController:
                  keep_pair_order: bool = True):  # fmt: skip
         self.swarm = swarm
         self.search = BatchSearch(swarm, keep_pair_order=keep_pair_order)
+        self.truth = TruthSearch(swarm.group_of)
         self.members = members
         self.member_params = [_params_of(c) for c in members]
         self.n = swarm.n_robots
@@ -219,17 +221,28 @@ class BatchController:
             for a in np.flatnonzero(over).tolist():
                 m = self.alive[a]
                 failed[m] = _raised(law.check_formation, mix[a * self.n : (a + 1) * self.n], each[m].epsilon)
-        found = self.search.interactions(z, v, self.run_params, [self.member_params[m] for m in self.alive])
-        hit = found.pairs.dist <= g.at(g.collision_distance, found.pairs.i)
-        if hit.any():
-            for a in np.unique(found.pairs.i[hit] // self.n).tolist():
+        # A perceiving batch reads of the true state only its sets (``batch_truth``: None when a run is spread)
+        truth = self.truth.find(z, v, each[self.alive[0]]) if self.perceiving and self.alive else None
+        found = None
+        if truth is not None:  # a run is at the barrier only when its closest pair is
+            p = each[self.alive[0]]
+            for a in np.flatnonzero(truth.nearest[:, 0] <= p.collision_distance).tolist():
                 m = self.alive[a]
-                if m not in failed:  # a spread run's pairs as its own tree lists them (the closest first on a tie)
-                    p = each[m]
-                    rows = slice(a * self.n, (a + 1) * self.n)
-                    own = pairs_within(z[rows], max(p.safe_radius, p.collision_distance)) if found.spread[a] else \
-                        _local(found.pairs, a, self.n)  # fmt: skip
+                if m not in failed:
+                    own = truth.pairs_of(a, max(p.safe_radius, p.collision_distance))
                     failed[m] = _raised(law.check_collisions, own, p.collision_distance)
+        else:
+            found = self.search.interactions(z, v, self.run_params, [self.member_params[m] for m in self.alive])
+            hit = found.pairs.dist <= g.at(g.collision_distance, found.pairs.i)
+            if hit.any():
+                for a in np.unique(found.pairs.i[hit] // self.n).tolist():
+                    m = self.alive[a]
+                    if m not in failed:  # a spread run's pairs as its own tree lists them (the closest first on a tie)
+                        p = each[m]
+                        rows = slice(a * self.n, (a + 1) * self.n)
+                        own = pairs_within(z[rows], max(p.safe_radius, p.collision_distance)) if found.spread[a] \
+                            else _local(found.pairs, a, self.n)  # fmt: skip
+                        failed[m] = _raised(law.check_collisions, own, p.collision_distance)
         if failed:
             go_on = [m for m in self.alive if m not in failed]
             rows = self._rows(go_on)
@@ -238,9 +251,16 @@ class BatchController:
                 return Evaluation(None, failed)
             z, v, mix, mix_rate = z[rows], v[rows], mix[rows], mix_rate[rows]
             plan = _rows_of_plan(plan, rows)
-            found = found.keep_rows(rows, self.n)
+            if found is not None:
+                found = found.keep_rows(rows, self.n)
+            else:  # the same sets of the runs that go on (each run's numbers its own)
+                truth = self.truth.find(z, v, each[self.alive[0]])
+                if truth is None:
+                    found = self.search.interactions(z, v, self.run_params, [self.member_params[m] for m in self.alive])
         if self.perceiving:
             u, terms, saturated = self._perceived(k, z, v, plan, mix, mix_rate)
+            if truth is not None:
+                return Evaluation(self._truth_outputs(u, terms, mix, mix_rate, truth, saturated), failed)
         else:
             snapshot = law.Snapshot(z, v, plan, mix, mix_rate, self.laplacian, found.near, found.sensed, found.cone)
             u, terms = _crossing_input(snapshot, self.run_params)
@@ -265,6 +285,14 @@ class BatchController:
             clipped, changed = saturate(u[rows], v[rows], limits, ts)
             u[rows], saturated[rows] = clipped, changed
         return u, saturated
+
+    def _truth_outputs(self, u, terms, mix, mix_rate, truth: Truth, saturated) -> BatchOutput:
+        """The alive perceiving runs' outputs stacked, their true state's sets from ``batch_truth``."""
+        return BatchOutput(
+            runs=tuple(self.alive), n=self.n, u=u, mixup=mix, mixup_rate=mix_rate, nz_pairs=truth.nz_pairs,
+            nv_active_pairs=truth.nv_pairs, nearest=truth.nearest, saturated=np.asarray(saturated, bool), terms=terms,
+            nz_at=truth.nz_at, nv_at=truth.nv_at, nearest_of=None,
+        )  # fmt: skip
 
     def _outputs(self, u, terms, mix, mix_rate, found: BatchInteractions, saturated) -> BatchOutput:
         """The alive runs' outputs stacked (``BatchOutput``; each run's ``RowOutput`` its rows, sliced when read)."""
@@ -362,7 +390,7 @@ class BatchOutput:
         nearest: (A, 3) each run's closest pair: distance, i, j (its own robots; inf, -1, -1 for none).
         saturated: (A n,) the robots whose input was clipped.
         terms: each term of eq. (57), (A n, 2).
-        nearest_of: each run's closest pair as a (distance, i, j) tuple.
+        nearest_of: each run's closest pair as a (distance, i, j) tuple (None: read from ``nearest``).
     """
 
     runs: tuple[int, ...]
@@ -377,7 +405,7 @@ class BatchOutput:
     terms: dict[str, Array]
     nz_at: IndexArray
     nv_at: IndexArray
-    nearest_of: list[tuple[float, int, int]]
+    nearest_of: list[tuple[float, int, int]] | None
 
 
 class RowOutput(ControlOutput):
@@ -405,7 +433,7 @@ class RowOutput(ControlOutput):
     terms = property(lambda self: _TermRows(self.stacked.terms, slice(self.a * self.stacked.n,  # type: ignore[assignment]
                                                                       (self.a + 1) * self.stacked.n)))
     tree = property(lambda self: None)  # type: ignore[assignment]
-    nearest = property(lambda self: self.stacked.nearest_of[self.a])  # type: ignore[assignment]
+    nearest = property(lambda self: _nearest(self.stacked, self.a))  # type: ignore[assignment]
     saturated = property(lambda self: np.flatnonzero(self._rows(self.stacked.saturated)))  # type: ignore[assignment]
 
 
@@ -424,6 +452,14 @@ class _TermRows(Mapping):
 
     def __len__(self) -> int:
         return len(self._terms)
+
+
+def _nearest(stacked: BatchOutput, a: int) -> tuple[float, int, int]:
+    """Run a's closest pair (distance, i, j), as the run alone gives it."""
+    if stacked.nearest_of is not None:
+        return stacked.nearest_of[a]
+    x, i, j = stacked.nearest[a].tolist()
+    return (x, int(i), int(j))
 
 
 def _params_of(controller: CrossingController | PerceivingController) -> Params:

@@ -68,13 +68,9 @@ def cone(d: Array, dist: Array, rel_vel: Array, *, safe_radius: float | Array) -
         dx_a, dy_a, vx_a, vy_a = d_a[:, 0], d_a[:, 1], v_a[:, 0], v_a[:, 1]
         dist_a, dot_a = dist[approaching], dot[approaching]
         safe_radius = _at(safe_radius, approaching)
-    # R_safe / L outside R_safe, 1 inside (R_safe / R_safe is 1 exactly): sin(beta), beta = pi/2 inside.
-    sin_beta = safe_radius / np.maximum(dist_a, safe_radius)
-    cos_beta = np.sqrt(np.maximum(0.0, 1.0 - sin_beta * sin_beta))
+    sin_beta, cos_beta = beta(dist_a, safe_radius)
     cross = dx_a * vy_a - dy_a * vx_a
-    speed = np.hypot(vx_a, vy_a)
-    # alpha < beta  <=>  cos(alpha) > cos(beta), both angles in [0, pi]; v = 0 is inactive.
-    inside = (speed > 0.0) & (dot_a > cos_beta * dist_a * speed)
+    inside = in_cone(dot_a, dist_a, cos_beta, vx_a, vy_a)
     unit_x, unit_y = dx_a / dist_a, dy_a / dist_a
     # e+- = R(+-beta) d / L; p+- = e+- . v; v+- = p+- e+-; ||v - v+-||^2 = |v|^2 - p+-^2.
     p_plus = (cos_beta * dot_a + sin_beta * cross) / dist_a
@@ -92,6 +88,25 @@ def cone(d: Array, dist: Array, rel_vel: Array, *, safe_radius: float | Array) -
     tangent[rows, 0] = cos_beta * unit_x - sign * sin_beta * unit_y
     tangent[rows, 1] = sign * sin_beta * unit_x + cos_beta * unit_y
     return Cone(active=active, tangent=tangent, rel_vel=rel_vel)
+
+
+def beta(dist: Array, safe_radius: float | Array) -> tuple[Array, Array]:
+    """(sin(beta), cos(beta)) of each pair, beta = arcsin(R_safe / L) outside R_safe, pi/2 inside (eq. 36)."""
+    # R_safe / L outside R_safe, 1 inside (R_safe / R_safe is 1 exactly).
+    sin_beta = safe_radius / np.maximum(dist, safe_radius)
+    return sin_beta, np.sqrt(np.maximum(0.0, 1.0 - sin_beta * sin_beta))
+
+
+def in_cone(dot: Array, dist: Array, cos_beta: Array, vx: Array, vy: Array) -> npt.NDArray[np.bool_]:
+    """(P,) alpha < beta and v_ij,kl != 0: the active test of ``cone`` from d . v, L, cos(beta) and v_ij,kl."""
+    speed = np.hypot(vx, vy)
+    # alpha < beta  <=>  cos(alpha) > cos(beta), both angles in [0, pi]; v = 0 is inactive.
+    return (speed > 0.0) & (dot > cos_beta * dist * speed)
+
+
+def inside(dist: Array, dot: Array, vx: Array, vy: Array, safe_radius: float | Array) -> npt.NDArray[np.bool_]:
+    """(P,) ``cone``'s active test alone (no tangents), for pairs with d . v = ``dot``: the same numbers."""
+    return in_cone(dot, dist, beta(dist, safe_radius)[1], vx, vy)
 
 
 def preferred_velocity(geometry: Cone) -> Array:
