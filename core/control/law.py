@@ -141,17 +141,26 @@ def crossing_input(snapshot: Snapshot, params: Params) -> tuple[Array, dict[str,
     plan = s.plan
     c3z = p.c3z if plan.c3z is None else plan.c3z
     c3v = p.c3v if plan.c3v is None else plan.c3v
-    # Unordered pairs land on both robots; an observer's pairs on the observer alone (the partner
-    # replaced by a dummy robot N whose row is dropped): the term modules serve both unchanged.
-    m, near, sensed = (n + 1, _alone(s.near, n), _alone(s.sensed, n)) if s.observed else (n, s.near, s.sensed)
+    # Unordered pairs land on both robots (+ on i, - on j); an observer's pairs on the observer alone:
+    # each pair's force summed onto its observer, in the pairs' order (what a dummy partner N whose row
+    # is dropped gives: its sum less 0).
+    if s.observed:
+        near_f = collision_position.pair_force(s.near, collision_position.coefficient(
+            s.near.dist, safe_radius=p.safe_radius, robot_radius=p.robot_radius), p.c2z)  # fmt: skip
+        active, sensed_f = collision_velocity.pair_force(
+            s.sensed, s.cone, sense_sq=p.sense_radius**2, two_r_sq=(2.0 * p.robot_radius) ** 2, c2v=p.c2v
+        )
+        position = sum_onto(s.near.i, near_f, n)
+        velocity = sum_onto(s.sensed.i.take(active), sensed_f, n)
+    else:
+        position = collision_position.force(n, s.near, safe_radius=p.safe_radius, robot_radius=p.robot_radius,
+                                            c2z=p.c2z)  # fmt: skip
+        velocity = collision_velocity.force(n, s.sensed, s.cone, sense_radius=p.sense_radius,
+                                            robot_radius=p.robot_radius, c2v=p.c2v)  # fmt: skip
     terms = {
         "formation": _formation(s, p, n),
-        "collision_position": collision_position.force(
-            m, near, safe_radius=p.safe_radius, robot_radius=p.robot_radius, c2z=p.c2z
-        )[:n],
-        "collision_velocity": collision_velocity.force(
-            m, sensed, s.cone, sense_radius=p.sense_radius, robot_radius=p.robot_radius, c2v=p.c2v
-        )[:n],
+        "collision_position": position,
+        "collision_velocity": velocity,
         "tracking": -tracking.grad_z(s.z, plan.z_d, c3z=c3z) - tracking.grad_v(s.v, plan.v_d, c3v=c3v) + plan.u_d,
     }
     u = terms["formation"] + terms["collision_position"] + terms["collision_velocity"] + terms["tracking"]
@@ -193,11 +202,6 @@ def _formation(s: Snapshot, p: Params, n: int) -> Array:
     return -p.c1z * spread - p.c1v * s.mix_rate
 
 
-def _alone(pairs: Pairs, n: int) -> Pairs:
-    """The pairs (observer, seen) with every partner replaced by the dummy robot N."""
-    return Pairs(pairs.i, np.full(len(pairs), n, np.int64), pairs.d, pairs.dist)
-
-
 def d_sc(mix: Array, epsilon: float, blocked: npt.NDArray[np.bool_] | None = None) -> Array:
     """D^sc = sin(D) / cos(D)^2 of eq. (22), with D = (pi / (2 eps)) mix (eq. 17), (N, 2).
 
@@ -214,11 +218,14 @@ def d_sc(mix: Array, epsilon: float, blocked: npt.NDArray[np.bool_] | None = Non
 
 
 def sum_onto(index: IndexArray, values: Array, n: int) -> Array:
-    """(N, 2): row i is the sum of the values of the entries whose index is i."""
-    out = np.empty((n, 2))
-    out[:, 0] = np.bincount(index, weights=values[:, 0], minlength=n)
-    out[:, 1] = np.bincount(index, weights=values[:, 1], minlength=n)
-    return out
+    """(N, C): row i is the sum of the values (P, C) of the entries whose index is i.
+
+    One ``bincount`` over the entries' columns flattened (entry e's column c in bin index[e] C + c): each
+    bin sums its entries in their order from 0, as a ``bincount`` of one column at a time does.
+    """
+    columns = values.shape[1]
+    bins = (index[:, None] * columns + np.arange(columns)).ravel()
+    return np.bincount(bins, weights=values.ravel(), minlength=n * columns).reshape(n, columns)
 
 
 # -- the barriers, shared by every snapshot ---------------------------------------------------------

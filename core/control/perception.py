@@ -439,7 +439,7 @@ class Perceived:
 def perceived_law(
     z: Array, v: Array, plan: Plan, obs: IndexArray, tgt: IndexArray, on_edge: npt.NDArray[np.bool_],
     z_hat: Array, v_hat: Array, group_of: IndexArray, p: Params, laplacian, last_dsc: Array,
-    received: Callable[[Array], Array],
+    received: Callable[[Array], Array], cross: npt.NDArray[np.bool_] | None = None,
 ) -> Perceived:  # fmt: skip
     """Eq. (57) of every robot from its perception of the others: the ordered pairs (obs, tgt) sorted by
     observer, and what each observer perceives of each target (z_hat, v_hat: (P, 2)).
@@ -459,42 +459,58 @@ def perceived_law(
         laplacian: (N, N) L' of the robots still in their graphs.
         last_dsc: (N, 2) the D^sc each robot broadcast last.
         received: from the D^sc broadcast now, the D^sc heard (``delay`` periods old).
+        cross: (P,) whether the pair's robots are of different groups, if known (else from ``group_of``).
     """
     n = z.shape[0]
     sigma, sigma_dot = plan.sigma, plan.sigma_dot
     d = z_hat - z.take(obs, axis=0)  # z_j - z_i as i sees it
-    dist = np.hypot(d[:, 0], d[:, 1])
+    dx, dy = d[:, 0], d[:, 1]
+    dist = np.hypot(dx, dy)
     rel_vel = v.take(obs, axis=0) - v_hat  # v_i - v_j as i sees it
 
     # Formation: i's own mix-up from its view of its neighbours against sigma(t) (the choreography
-    # now, whatever the delay); D^sc received k periods old.
-    e_obs, e_tgt = obs[on_edge], tgt[on_edge]
+    # now, whatever the delay); D^sc received k periods old. The mix-up and its rate summed at once
+    # (``law.sum_onto``: each entry's sum in the pairs' order, as one column at a time).
+    edge = np.flatnonzero(on_edge)
+    e_obs, e_tgt = obs.take(edge), tgt.take(edge)
     own = z - sigma
-    mix = law.sum_onto(e_obs, own.take(e_obs, axis=0) - (z_hat[on_edge] - sigma.take(e_tgt, axis=0)), n)
+    seen = np.empty((edge.size, 4))
+    seen[:, :2] = own.take(e_obs, axis=0) - (z_hat.take(edge, axis=0) - sigma.take(e_tgt, axis=0))
     if sigma_dot is None:
-        mix_rate = law.sum_onto(e_obs, v.take(e_obs, axis=0) - v_hat[on_edge], n)
+        seen[:, 2:] = v.take(e_obs, axis=0) - v_hat.take(edge, axis=0)
     else:  # L(v - sigmadot), as i sees it
         own_v = v - sigma_dot
-        mix_rate = law.sum_onto(e_obs, own_v.take(e_obs, axis=0) - (v_hat[on_edge] - sigma_dot.take(e_tgt, axis=0)), n)
+        seen[:, 2:] = own_v.take(e_obs, axis=0) - (v_hat.take(edge, axis=0) - sigma_dot.take(e_tgt, axis=0))
+    both = law.sum_onto(e_obs, seen, n)
+    mix, mix_rate = both[:, :2], both[:, 2:]
     brake_formation = law.over_eps(mix, p.epsilon)
-    d_sc = law.d_sc(mix, p.epsilon, blocked=brake_formation)
-    sent = np.where(brake_formation[:, None], last_dsc, d_sc)
+    if brake_formation.any():
+        d_sc = law.d_sc(mix, p.epsilon, blocked=brake_formation)
+        sent = np.where(brake_formation[:, None], last_dsc, d_sc)
+    else:  # nothing blocked: the same D^sc, and the same sent
+        d_sc = sent = law.d_sc(mix, p.epsilon)
     heard = law.Heard(e_obs, e_tgt, d_sc, received(sent))
 
     # Collisions, from i's view of every robot (any group for N^z, other groups for N^v).
     touching = dist <= p.collision_distance
-    brake_collision = np.bincount(obs[touching], minlength=n) > 0
-    clear = ~touching
-    near = np.flatnonzero(clear & (dist < p.safe_radius))
-    cross = group_of.take(obs) != group_of.take(tgt)
-    approaching = d[:, 0] * rel_vel[:, 0] + d[:, 1] * rel_vel[:, 1] > 0.0
-    sensed = np.flatnonzero(clear & cross & approaching & (dist < p.sense_radius))
-    senses_other_group = np.bincount(obs[cross & (dist < p.sense_radius)], minlength=n) > 0
-    s_d, s_dist, s_rel = np.take(d, sensed, axis=0), dist[sensed], np.take(rel_vel, sensed, axis=0)
+    if touching.any():
+        brake_collision = np.bincount(obs[touching], minlength=n) > 0
+        clear = ~touching
+        within_safe = clear & (dist < p.safe_radius)
+    else:  # every pair clear
+        brake_collision = np.zeros(n, bool)
+        clear, within_safe = True, dist < p.safe_radius
+    near = np.flatnonzero(within_safe)
+    cross = group_of.take(obs) != group_of.take(tgt) if cross is None else cross
+    approaching = dx * rel_vel[:, 0] + dy * rel_vel[:, 1] > 0.0
+    sensing = cross & (dist < p.sense_radius)
+    sensed = np.flatnonzero(sensing & approaching & clear)
+    senses_other_group = np.bincount(obs[sensing], minlength=n) > 0
+    s_d, s_dist, s_rel = np.take(d, sensed, axis=0), dist.take(sensed), np.take(rel_vel, sensed, axis=0)
     snapshot = law.Snapshot(
         z, v, plan, mix, mix_rate, laplacian,
-        near=Pairs(obs[near], tgt[near], np.take(d, near, axis=0), dist[near]),
-        sensed=Pairs(obs[sensed], tgt[sensed], s_d, s_dist),
+        near=Pairs(obs.take(near), tgt.take(near), np.take(d, near, axis=0), dist.take(near)),
+        sensed=Pairs(obs.take(sensed), tgt.take(sensed), s_d, s_dist),
         cone=collision_velocity.cone(s_d, s_dist, s_rel, safe_radius=p.safe_radius),
         heard=heard, observed=True,
     )  # fmt: skip

@@ -61,8 +61,13 @@ def force(n: int, pairs: Pairs, *, safe_radius: float, robot_radius: float, c2z:
 
 def force_of(n: int, pairs: Pairs, c: Array, c2z: float | Array) -> Array:
     """Eq. (31) from the pairs' c^z: c2z a number, or (P,) one per pair (a batch's runs' own gains)."""
+    return scatter_pair_force(n, pairs, pair_force(pairs, c, c2z))
+
+
+def pair_force(pairs: Pairs, c: Array, c2z: float | Array) -> Array:
+    """(P, 2) the force of eq. (31) each pair exerts on its robot i, from its c^z."""
     # z_i - z_j = -d for the pair (i, j).
-    return scatter_pair_force(n, pairs, -(c2z * c)[:, None] * pairs.d)
+    return -(c2z * c)[:, None] * pairs.d
 
 
 def grad(n: int, pairs: Pairs, *, safe_radius: float, robot_radius: float, c2z: float) -> Array:

@@ -152,13 +152,21 @@ def force_of(
     n: int, pairs: Pairs, geometry: Cone, *, sense_sq: float | Array, two_r_sq: float | Array, c2v: float | Array
 ) -> Array:
     """Eq. (51) from R_sense^2, (2r)^2 and c2v: numbers, or (P,) arrays one per pair (a batch's runs' own)."""
+    active, force_on_i = pair_force(pairs, geometry, sense_sq=sense_sq, two_r_sq=two_r_sq, c2v=c2v)
+    return scatter_pair_force(n, pairs.select(active), force_on_i)
+
+
+def pair_force(
+    pairs: Pairs, geometry: Cone, *, sense_sq: float | Array, two_r_sq: float | Array, c2v: float | Array
+) -> tuple[npt.NDArray[np.int64], Array]:
+    """(the active pairs' indices, (A, 2) the force of eq. (51) each exerts on its robot i)."""
     active = geometry.active.nonzero()[0]
     tangent = geometry.tangent.take(active, axis=0)
     rel_vel = geometry.rel_vel.take(active, axis=0)
     along = tangent[:, 0] * rel_vel[:, 0] + tangent[:, 1] * rel_vel[:, 1]
     residual = rel_vel - along[:, None] * tangent  # v_ij,kl - v^pref on the active pairs alone
     c = coefficient_sq(pairs.dist[active], _at(sense_sq, active), _at(two_r_sq, active))
-    return scatter_pair_force(n, pairs.select(active), -(_at(c2v, active) * c)[:, None] * residual)
+    return active, -(_at(c2v, active) * c)[:, None] * residual
 
 
 def _at(value: float | Array, keep: npt.NDArray[np.int64]) -> float | Array:
