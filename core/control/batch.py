@@ -130,7 +130,8 @@ class BatchController:
         self._broadcast: dict[int, Array] = {}
         self._last_dsc = np.zeros((len(members) * self.n, 2))
         self._edge_key: tuple[int, ...] = ()
-        self._ordered: tuple[int, IndexArray, IndexArray] | None = None  # (runs, observers, targets) of every pair
+        # (runs, observers, targets, of different groups) of every ordered pair of the alive runs
+        self._ordered: tuple[int, IndexArray, IndexArray, npt.NDArray[np.bool_]] | None = None
         # the members with a robot dropping out at each control step (drop_at: -1 for none)
         self._drops_at: dict[int, list[int]] = {}
         for m, c in enumerate(members if self.perceiving else []):
@@ -317,19 +318,24 @@ class BatchController:
         runs = len(self.alive)
         if self._ordered is None or self._ordered[0] != runs:  # built again only when a run leaves
             oi, oj = ordered_pairs(n)
-            self._ordered = (runs, tiled(oi, runs, n), tiled(oj, runs, n))
-        _, ob, tb = self._ordered
+            ob, tb = tiled(oi, runs, n), tiled(oj, runs, n)
+            self._ordered = (runs, ob, tb, self.group_of.take(ob) != self.group_of.take(tb))
+        _, ob, tb, cross = self._ordered
         reach = max(p.sense_radius, p.safe_radius, p.collision_distance)
         reach += TRUNCATE * math.sqrt(2.0) * pert.sense_position
         gap = z.take(ob, axis=0) - z_seen.take(tb, axis=0)
         within = gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1] <= reach * reach
-        keep = np.flatnonzero(within | self.on_edge_template)
-        obs, tgt = ob[keep], tb[keep]
-        on_edge = self.on_edge_template[keep]
+        every = bool(within.all())  # every robot sees every other within reach: every ordered pair kept
+        if every:
+            obs, tgt, on_edge = ob, tb, self.on_edge_template
+        else:
+            keep = np.flatnonzero(within | self.on_edge_template)
+            obs, tgt = ob.take(keep), tb.take(keep)
+            on_edge, cross = self.on_edge_template.take(keep), cross.take(keep)
         z_hat = z_seen.take(tgt, axis=0)
         v_hat = v_seen.take(tgt, axis=0)
         if self._sensing is not None:  # each run's draws from its own stream, in its own order
-            counts = 2 * np.bincount(obs // n, minlength=runs)
+            counts = None if every else 2 * np.bincount(obs // n, minlength=runs)  # None: 2 n (n - 1) each
             if pert.sense_position:
                 z_hat = z_hat + self._noise(self._sensing, counts, pert.sense_position)
             if pert.sense_velocity:
@@ -337,7 +343,7 @@ class BatchController:
         dropped = self.dropped
         received = self._broadcast_ring(k, pert.delay)
         result = perceived_law(z, v, plan, obs, tgt, on_edge, z_hat, v_hat, self.group_of, p, self.laplacian,
-                               self._last_dsc, received)  # fmt: skip
+                               self._last_dsc, received, cross=cross)  # fmt: skip
         self._last_dsc = result.sent
         u = result.u
         braking = (result.brake_formation | result.brake_collision) & ~dropped
@@ -362,10 +368,14 @@ class BatchController:
             u = u + np.where(dropped[:, None], 0.0, shake)
         return u, result.terms, saturated
 
-    def _noise(self, blocks: NormalBlocks, counts: IndexArray, scale: float) -> Array:
+    def _noise(self, blocks: NormalBlocks, counts: IndexArray | None, scale: float) -> Array:
         """(sum(counts) / 2, 2) each alive run's noise from its own stream, in its order, counts[a] values for
-        run a (``perception.noise``: its normals clipped and scaled, elementwise, for the batch at once)."""
-        raw = blocks.take(self.alive_members, counts).reshape(-1, 2)
+        run a (None: 2 n (n - 1) each, a value a coordinate of every ordered pair) (``perception.noise``: its
+        normals clipped and scaled, elementwise, for the batch at once)."""
+        if counts is None:
+            raw = blocks.take_each(self.alive_members, 2 * self.n * (self.n - 1)).reshape(-1, 2)
+        else:
+            raw = blocks.take(self.alive_members, counts).reshape(-1, 2)
         return scale * np.clip(raw, -TRUNCATE, TRUNCATE)
 
     def _broadcast_ring(self, k: int, delay: int):

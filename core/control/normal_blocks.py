@@ -67,6 +67,17 @@ class NormalBlocks:
         self._next[members] += counts
         return self._values.ravel().take(at)
 
+    def take_each(self, members: IndexArray, count: int) -> Array:
+        """``take`` with every member taking ``count`` values: the same values, a row slice each while the
+        members' rows are in step (every member at the same next value, none short: the members have taken
+        equal counts since their rows were filled together)."""
+        at = self._next[members]
+        first = int(at[0]) if at.size else 0
+        if at.size and first + count <= int(self._end[members].min()) and bool((at == first).all()):
+            self._next[members] = first + count
+            return self._values[members, first : first + count].ravel()
+        return self.take(members, np.full(len(members), count, np.int64))
+
     def _refill(self, m: int, count: int) -> None:
         """Member m's row: what is left of it first, then its stream's next values (at least ``count`` in all)."""
         left = self._values[m, self._next[m] : self._end[m]].copy()

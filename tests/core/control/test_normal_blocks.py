@@ -41,3 +41,26 @@ def test_a_run_served_by_two_takes_a_step_gets_them_in_order():
         for _ in ("position", "velocity"):
             expected = np.concatenate([alone[r].standard_normal((c // 2, 2)).ravel() for r, c in enumerate(counts)])
             assert blocks.take(np.arange(3), counts).tobytes() == expected.tobytes()
+
+
+def test_equal_takes_served_by_row_slices_are_each_runs_own_draws():
+    """``take_each`` (every run the same count, the rows in step: a row slice each) gives the values ``take``
+    gives: while the rows are in step, across a block's end (every row refilled at once), after unequal
+    takes put the rows out of step (``take`` then serves), and when runs leave."""
+    runs = 4
+    alone = streams(runs)
+    blocks = NormalBlocks(streams(runs), 6, 5)  # blocks of 30 values: a take of 6 reaches a block's end
+    sliced = 0
+    for k in range(40):
+        alive = np.array([r for r in range(runs) if not (r == 2 and k >= 25)])
+        if k in (12, 13):  # unequal: the rows go out of step (and back in only by refilling)
+            counts = np.arange(1, len(alive) + 1)
+            got = blocks.take(alive, counts)
+        else:
+            counts = np.full(len(alive), 6)
+            at = blocks._next[alive].copy()
+            got = blocks.take_each(alive, 6)
+            sliced += bool((at == at[0]).all() and at[0] + 6 <= blocks._end[alive].min())
+        expected = np.concatenate([alone[r].standard_normal(int(c)) for r, c in zip(alive, counts, strict=True)])
+        assert got.tobytes() == expected.tobytes(), k
+    assert 5 < sliced < 38  # both ways served (once out of step, the rows stay so: each is refilled alone)
