@@ -67,16 +67,18 @@ class BatchChecks:
     def add_state(
         self, k: int, t: float, runs: IndexArray, *, z: Array, v: Array, z_d: Array, v_d: Array, mix: Array,
         nz_pairs: IndexArray, nv_pairs: IndexArray, min_distance: Array, min_pair: IndexArray,
+        mix_max: Array | None = None, gap: Array | None = None,
     ) -> None:
         """State k (time t) of the alive runs ``runs`` (ascending; each at its state k): their rows stacked
         run after run, (len(runs) n, 2), the pairs (P, 2) in those rows, each run's closest pair's distance
-        (len(runs),) and robots (len(runs), 2) in its own indices (``RunChecker.add_state`` for each run)."""
+        (len(runs),) and robots (len(runs), 2) in its own indices (``RunChecker.add_state`` for each run);
+        if known, each robot's largest |entry| of mix (``np.abs(mix).max(axis=1)``, any shape) and z - z_d."""
         n, a = self.n, len(runs)
         whole = np.arange(a)
         if len(self.times) == k:
             self.times.append(t)
         # (8): the distances of every robot from its desired position.
-        gap = z - z_d
+        gap = z - z_d if gap is None else gap
         errors = np.hypot(gap[:, 0], gap[:, 1]).reshape(a, n)
         j = errors.argmax(axis=1)
         self.worst[runs, k] = errors[whole, j]
@@ -103,7 +105,7 @@ class BatchChecks:
             self.interacting[runs[met], k] = mask[met]
             self.last_interaction[runs[met]] = t
             morphing = np.zeros(a, bool)
-            for r in np.flatnonzero(met & ~self.static[runs]).tolist():
+            for r in (met & ~self.static[runs]).nonzero()[0].tolist():
                 morphing[r] = self.checkers[runs[r]].formation.moving(t)
             speed = np.hypot(v_d[:, 0], v_d[:, 1]).reshape(a, n)
             moving = mask & (speed > A3_SPEED_TOLERANCE) & ~morphing[:, None]
@@ -129,7 +131,7 @@ class BatchChecks:
                 self.a5.add(k, t, runs[hit], robots[hit], closest[hit])
 
         # (6): mix-up entries over eps.
-        per_robot = np.abs(mix).max(axis=1).reshape(a, n)
+        per_robot = (np.abs(mix).max(axis=1) if mix_max is None else mix_max).reshape(a, n)
         over = per_robot > self.epsilon[runs][:, None]
         flagged = over.any(axis=1)
         if flagged.any():

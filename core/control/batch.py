@@ -216,7 +216,8 @@ class BatchController:
         mix, mix_rate = both[:, :2], both[:, 2:]
         g = self.run_params
         each = self.member_params
-        over_robot = np.abs(mix).max(axis=1) >= g.epsilon_row if mix.size else None
+        mix_max = np.abs(mix).max(axis=1) if mix.size else np.zeros(0)  # each robot's largest |entry|
+        over_robot = mix_max >= g.epsilon_row if mix.size else None
         if over_robot is not None and over_robot.any():  # the runs at the barrier only when a robot is
             over = over_robot.reshape(-1, self.n).any(axis=1)
             for a in np.flatnonzero(over).tolist():
@@ -227,7 +228,7 @@ class BatchController:
         found = None
         if truth is not None:  # a run is at the barrier only when its closest pair is
             p = each[self.alive[0]]
-            for a in np.flatnonzero(truth.nearest[:, 0] <= p.collision_distance).tolist():
+            for a in (truth.nearest[:, 0] <= p.collision_distance).nonzero()[0].tolist():
                 m = self.alive[a]
                 if m not in failed:
                     own = truth.pairs_of(a, max(p.safe_radius, p.collision_distance))
@@ -250,7 +251,7 @@ class BatchController:
             self.keep(go_on)  # the failed runs' perception stops before this state's input
             if not go_on:
                 return Evaluation(None, failed)
-            z, v, mix, mix_rate = z[rows], v[rows], mix[rows], mix_rate[rows]
+            z, v, mix, mix_rate, mix_max = z[rows], v[rows], mix[rows], mix_rate[rows], mix_max[rows]
             plan = _rows_of_plan(plan, rows)
             if found is not None:
                 found = found.keep_rows(rows, self.n)
@@ -261,7 +262,7 @@ class BatchController:
         if self.perceiving:
             u, terms, saturated = self._perceived(k, z, v, plan, mix, mix_rate)
             if truth is not None:
-                return Evaluation(self._truth_outputs(u, terms, mix, mix_rate, truth, saturated), failed)
+                return Evaluation(self._truth_outputs(u, terms, mix, mix_rate, mix_max, truth, saturated), failed)
         else:
             snapshot = law.Snapshot(z, v, plan, mix, mix_rate, self.laplacian, found.near, found.sensed, found.cone)
             u, terms = _crossing_input(snapshot, self.run_params)
@@ -287,12 +288,12 @@ class BatchController:
             u[rows], saturated[rows] = clipped, changed
         return u, saturated
 
-    def _truth_outputs(self, u, terms, mix, mix_rate, truth: Truth, saturated) -> BatchOutput:
+    def _truth_outputs(self, u, terms, mix, mix_rate, mix_max, truth: Truth, saturated) -> BatchOutput:
         """The alive perceiving runs' outputs stacked, their true state's sets from ``batch_truth``."""
         return BatchOutput(
             runs=tuple(self.alive), n=self.n, u=u, mixup=mix, mixup_rate=mix_rate, nz_pairs=truth.nz_pairs,
             nv_active_pairs=truth.nv_pairs, nearest=truth.nearest, saturated=np.asarray(saturated, bool), terms=terms,
-            nz_at=truth.nz_at, nv_at=truth.nv_at, nearest_of=None,
+            nz_at=truth.nz_at, nv_at=truth.nv_at, nearest_of=None, mix_max=mix_max,
         )  # fmt: skip
 
     def _outputs(self, u, terms, mix, mix_rate, found: BatchInteractions, saturated) -> BatchOutput:
@@ -401,6 +402,7 @@ class BatchOutput:
         saturated: (A n,) the robots whose input was clipped.
         terms: each term of eq. (57), (A n, 2).
         nearest_of: each run's closest pair as a (distance, i, j) tuple (None: read from ``nearest``).
+        mix_max: (A n,) each robot's largest |mix-up entry| (None: not computed), as ``np.abs(mixup).max(axis=1)``.
     """
 
     runs: tuple[int, ...]
@@ -416,6 +418,7 @@ class BatchOutput:
     nz_at: IndexArray
     nv_at: IndexArray
     nearest_of: list[tuple[float, int, int]] | None
+    mix_max: Array | None = None
 
 
 class RowOutput(ControlOutput):

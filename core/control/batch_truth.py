@@ -100,7 +100,7 @@ class TruthSearch:
         nearest[:, 1] = i0[best_at]
         nearest[:, 2] = j0[best_at]
         near = dist < p.safe_radius  # N^z: within max(R_safe, 2r) and L < R_safe
-        sensed = np.flatnonzero(self.cross & (dist < p.sense_radius))
+        sensed = (self.cross & (dist < p.sense_radius)).ravel().nonzero()[0]
         si, sj = ib[sensed], jb[sensed]
         sdx, sdy, sdist = dx.ravel()[sensed], dy.ravel()[sensed], dist.ravel()[sensed]
         rel = v.take(si, axis=0) - v.take(sj, axis=0)  # v_i - v_j
@@ -108,7 +108,7 @@ class TruthSearch:
         dot = sdx * rx + sdy * ry
         # approaching ((z_j - z_i) . (v_i - v_j) > 0) and inside the cone, as ``collision_velocity.cone``
         active = sensed[(dot > 0.0) & collision_velocity.inside(sdist, dot, rx, ry, p.safe_radius)]
-        nz = np.flatnonzero(near)
+        nz = near.ravel().nonzero()[0]
         return Truth(n, nearest, _stacked(ib, jb, nz), _stacked(ib, jb, active), _starts(nz, k, i0.size),
                      _starts(active, k, i0.size), dx, dy, dist)  # fmt: skip
 

@@ -471,7 +471,7 @@ def perceived_law(
     # Formation: i's own mix-up from its view of its neighbours against sigma(t) (the choreography
     # now, whatever the delay); D^sc received k periods old. The mix-up and its rate summed at once
     # (``law.sum_onto``: each entry's sum in the pairs' order, as one column at a time).
-    edge = np.flatnonzero(on_edge)
+    edge = on_edge.nonzero()[0]
     e_obs, e_tgt = obs.take(edge), tgt.take(edge)
     own = z - sigma
     seen = np.empty((edge.size, 4))
@@ -500,16 +500,16 @@ def perceived_law(
     else:  # every pair clear
         brake_collision = np.zeros(n, bool)
         clear, within_safe = True, dist < p.safe_radius
-    near = np.flatnonzero(within_safe)
+    near = within_safe.nonzero()[0]
     cross = group_of.take(obs) != group_of.take(tgt) if cross is None else cross
     approaching = dx * rel_vel[:, 0] + dy * rel_vel[:, 1] > 0.0
     sensing = cross & (dist < p.sense_radius)
-    sensed = np.flatnonzero(sensing & approaching & clear)
+    sensed = (sensing & approaching & clear).nonzero()[0]
     senses_other_group = np.bincount(obs[sensing], minlength=n) > 0
-    s_d, s_dist, s_rel = np.take(d, sensed, axis=0), dist.take(sensed), np.take(rel_vel, sensed, axis=0)
+    s_d, s_dist, s_rel = d.take(sensed, axis=0), dist.take(sensed), rel_vel.take(sensed, axis=0)
     snapshot = law.Snapshot(
         z, v, plan, mix, mix_rate, laplacian,
-        near=Pairs(obs.take(near), tgt.take(near), np.take(d, near, axis=0), dist.take(near)),
+        near=Pairs(obs.take(near), tgt.take(near), d.take(near, axis=0), dist.take(near)),
         sensed=Pairs(obs.take(sensed), tgt.take(sensed), s_d, s_dist),
         cone=collision_velocity.cone(s_d, s_dist, s_rel, safe_radius=p.safe_radius),
         heard=heard, observed=True,

@@ -228,7 +228,7 @@ def simulate_batch(
         out = outs = _stacked(outs, batch.alive, n)
         recorder.add_state(k, t, batch.alive, z=z, v=v, z_d=z_d, v_d=v_d, u_d=u_d, mix=out.mixup,
                            nz_pairs=out.nz_pairs, nv_pairs=out.nv_active_pairs, nearest=out.nearest,
-                           saturated=out.saturated)  # fmt: skip
+                           saturated=out.saturated, mix_max=out.mix_max)  # fmt: skip
         if watched:
             for a, m in enumerate(batch.alive):
                 if members[m].on_state is not None:
@@ -347,7 +347,7 @@ def _screen(batch: BatchController, z: Array, v: Array, u: Array, outs: BatchOut
         reach = ts * np.hypot(v[:, 0], v[:, 1]) + 0.5 * ts**2 * np.hypot(u[:, 0], u[:, 1])
         radius = collision_distance + 2.0 * reach.reshape(k, n).max(axis=1)
         closest = outs.nearest[:, 0]
-        search = np.flatnonzero(~(radius < closest * (1.0 - 1e-9)))
+        search = (~(radius < closest * (1.0 - 1e-9))).nonzero()[0]
         if search.size:
             # The alone check follows the pairs within its radius (``between_samples.swept_collision``): those,
             # and any a hair beyond (the trees' rounding), are followed here; a pair farther apart cannot
@@ -373,7 +373,7 @@ def _screen(batch: BatchController, z: Array, v: Array, u: Array, outs: BatchOut
             _, values = between_samples.swept_mixup_values(mix, rate, accel, ts)
             maybe |= values.max(axis=0).reshape(k, -1).max(axis=1) >= epsilon
     found: dict[int, BarrierError] = {}
-    for a in np.flatnonzero(maybe).tolist():
+    for a in maybe.nonzero()[0].tolist():
         m, rows, p = alive[a], slice(a * n, (a + 1) * n), each[a]
         out = RowOutput(outs, a)
         try:

@@ -76,6 +76,7 @@ class BatchLimits:
         self.steps = np.zeros(k, np.int64)
         self._u_prev: Array | None = None  # (len(self._prev_runs) n, 2)
         self._prev_runs = np.zeros(0, np.int64)
+        self._prev_list: list[int] | None = None  # the runs of the last step, as given
 
     def add_step(self, k: int, t: float, runs: list[int], v: Array, u: Array, saturated: npt.NDArray[np.bool_]
                  ) -> None:  # fmt: skip
@@ -83,13 +84,17 @@ class BatchLimits:
         stacked in that order, and the robots whose input was clipped, (len(runs) n,) (``LimitTracker.add_step``
         for each run, at once)."""
         n, m = self.n, len(runs)
-        idx = np.asarray(runs, dtype=np.int64)
+        same = runs == self._prev_list  # the runs of the last step (runs only leave, in order)
+        idx = self._prev_runs if same else np.asarray(runs, dtype=np.int64)
         cmd = v + self.ts * u
         values = np.empty((len(NAMES), m, n))  # speed, accel, jerk of every robot of every run
         values[0] = np.hypot(cmd[:, 0], cmd[:, 1]).reshape(m, n)
         values[1] = np.hypot(u[:, 0], u[:, 1]).reshape(m, n)
         if self._u_prev is None:
             values[2] = 0.0
+        elif same:  # the same rows
+            du = (u - self._u_prev) / self.ts
+            values[2] = np.hypot(du[:, 0], du[:, 1]).reshape(m, n)
         else:
             # Runs only leave a batch, in order: each run's previous input is at its place among the last runs.
             at = np.searchsorted(self._prev_runs, idx)
@@ -102,7 +107,7 @@ class BatchLimits:
             values[2] = np.hypot(du[:, 0], du[:, 1]).reshape(m, n)
             if fresh.any():  # a run's first step (not reached in a batch: every run starts at step 0)
                 values[2][fresh] = 0.0
-        self._u_prev, self._prev_runs = u, idx
+        self._u_prev, self._prev_runs, self._prev_list = u, idx, list(runs)
         if n:
             i = values.argmax(axis=2)  # (3, m): each limit's first largest robot of each run
             best = values.max(axis=2)  # its value (NaN where the argmax is a NaN, as the value at it)
@@ -175,17 +180,19 @@ class BatchRecorder:
     def add_state(
         self, k: int, t: float, runs: list[int], *, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array,
         mix: Array, nz_pairs: IndexArray, nv_pairs: IndexArray, nearest: Array, saturated: npt.NDArray[np.bool_],
+        mix_max: Array | None = None,
     ) -> None:
         """State k at t of the alive runs (ascending, each at its state k), their rows stacked run after run:
         z, v, z_d, v_d, u_d and the mix-up entries mix, (len(runs) n, 2); the pairs of N^z and of the active
         cone in those rows, (P, 2); each run's closest pair (distance, i, j), (len(runs), 3), i and j its own
-        robots; the robots whose input is clipped, (len(runs) n,) (``Recorder.add_state`` for each run)."""
+        robots; the robots whose input is clipped, (len(runs) n,) (``Recorder.add_state`` for each run);
+        ``mix_max``: each robot's largest |entry| of mix, if known (``np.abs(mix).max(axis=1)``)."""
         n, a = self.n, len(runs)
         idx = np.asarray(runs, np.int64)
         if len(self.times) == k:
             self.times.append(t)
         # The measurements (core.results.measures), each run's over its own robots.
-        per_robot = np.abs(mix).max(axis=1).reshape(a, n)
+        per_robot = (np.abs(mix).max(axis=1) if mix_max is None else mix_max).reshape(a, n)
         if self._group_runs is not None:  # every group has robots: each group's maximum of its span at once
             per_group = np.maximum.reduceat(per_robot, self._group_runs, axis=1)
         else:
@@ -200,7 +207,7 @@ class BatchRecorder:
         self.min_pair[idx, k] = pair
         self.count[idx] = k + 1
         self.checks.add_state(k, t, idx, z=z, v=v, z_d=z_d, v_d=v_d, mix=mix, nz_pairs=nz_pairs, nv_pairs=nv_pairs,
-                              min_distance=nearest[:, 0], min_pair=pair)  # fmt: skip
+                              min_distance=nearest[:, 0], min_pair=pair, mix_max=per_robot, gap=err)  # fmt: skip
         self._saturated, self._runs = saturated, list(runs)
         if self.writing:
             self._keep(k, t, runs, z, v, z_d, v_d, u_d, nz_pairs, nv_pairs, saturated)
