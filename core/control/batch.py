@@ -142,9 +142,10 @@ class BatchController:
         if self.perceiving:
             pert = members[0].perturbation
             if pert.sense_position or pert.sense_velocity:
-                self._sensing = NormalBlocks([c.streams.sensing for c in members], 2 * self.n * max(self.n - 1, 1))
+                self._sensing = NormalBlocks([c.streams.sensing for c in members], 2 * self.n * max(self.n - 1, 1),
+                                             clip=TRUNCATE)  # fmt: skip
             if pert.actuation:
-                self._actuation = NormalBlocks([c.streams.actuation for c in members], 2 * self.n)
+                self._actuation = NormalBlocks([c.streams.actuation for c in members], 2 * self.n, clip=TRUNCATE)
         self._refresh()
 
     # -- the members still running -----------------------------------------------------------------
@@ -372,12 +373,12 @@ class BatchController:
     def _noise(self, blocks: NormalBlocks, counts: IndexArray | None, scale: float) -> Array:
         """(sum(counts) / 2, 2) each alive run's noise from its own stream, in its order, counts[a] values for
         run a (None: 2 n (n - 1) each, a value a coordinate of every ordered pair) (``perception.noise``: its
-        normals clipped and scaled, elementwise, for the batch at once)."""
+        normals clipped, by the blocks as they are drawn, and scaled, elementwise, for the batch at once)."""
         if counts is None:
             raw = blocks.take_each(self.alive_members, 2 * self.n * (self.n - 1)).reshape(-1, 2)
         else:
             raw = blocks.take(self.alive_members, counts).reshape(-1, 2)
-        return scale * np.clip(raw, -TRUNCATE, TRUNCATE)
+        return scale * raw
 
     def _broadcast_ring(self, k: int, delay: int):
         def received(sent: Array) -> Array:

@@ -35,10 +35,14 @@ class NormalBlocks:
         per_step: the most values a run may take at one step (sizes the blocks; a larger request is
             still served, the block grown for it).
         steps: how many steps' worth a block holds at most (fewer when ``BLOCK_BYTES`` would be passed).
+        clip: serve each value clipped to [-clip, clip] (``np.clip``, elementwise: the values the caller's clip
+            of each served value gives), None: as drawn.
     """
 
-    def __init__(self, rngs: list[np.random.Generator], per_step: int, steps: int = 128) -> None:
+    def __init__(self, rngs: list[np.random.Generator], per_step: int, steps: int = 128,
+                 clip: float | None = None) -> None:  # fmt: skip
         self.rngs = rngs
+        self.clip = clip
         runs = max(len(rngs), 1)
         fit = BLOCK_BYTES // (8 * runs * max(per_step, 1))
         self.size = max(per_step, 1) * max(1, min(steps, fit))
@@ -86,7 +90,8 @@ class NormalBlocks:
             grown[:, : self.size] = self._values
             self._values, self.size = grown, count
         self._values[m, : left.size] = left
-        self._values[m, left.size :] = self.rngs[m].standard_normal(self.size - left.size)
+        drawn = self.rngs[m].standard_normal(self.size - left.size)
+        self._values[m, left.size :] = drawn if self.clip is None else np.clip(drawn, -self.clip, self.clip)
         self._next[m], self._end[m] = 0, self.size
 
 

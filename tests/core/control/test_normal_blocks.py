@@ -64,3 +64,13 @@ def test_equal_takes_served_by_row_slices_are_each_runs_own_draws():
         expected = np.concatenate([alone[r].standard_normal(int(c)) for r, c in zip(alive, counts, strict=True)])
         assert got.tobytes() == expected.tobytes(), k
     assert 5 < sliced < 38  # both ways served (once out of step, the rows stay so: each is refilled alone)
+
+
+def test_clipped_blocks_serve_each_value_as_its_own_clip():
+    """``clip``: every value served is ``np.clip`` of the value drawn (what the alone run's noise clips)."""
+    plain, clipped = NormalBlocks(streams(3), 8, 4), NormalBlocks(streams(3), 8, 4, clip=1.0)
+    for k in range(20):
+        counts = np.array([8, k % 5, 3])
+        drawn = plain.take(np.arange(3), counts)
+        assert clipped.take(np.arange(3), counts).tobytes() == np.clip(drawn, -1.0, 1.0).tobytes()
+        assert (np.abs(drawn) > 1.0).any() or k
