@@ -15,6 +15,7 @@ maximum and minimum the same reduction (exact), every first index the same argma
 from __future__ import annotations
 
 import collections
+import dataclasses
 
 import numpy as np
 import numpy.typing as npt
@@ -25,6 +26,19 @@ from core.checks.intervals import BatchIntervals
 
 Array = npt.NDArray[np.float64]
 IndexArray = npt.NDArray[np.int64]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Runs:
+    """The values of the alive runs, in their order: each one's final window's start (and the first of them),
+    eps (as a column), 2r less the tolerance, static formation, and whether any has pictures."""
+
+    window_start: Array
+    window_from: float
+    epsilon: Array
+    too_close: Array
+    static: npt.NDArray[np.bool_]
+    pictured: bool
 
 
 class BatchChecks:
@@ -63,6 +77,7 @@ class BatchChecks:
         # A6: each state's interacting robots (a mask), and the last time any interacted.
         self.interacting = np.zeros((k, states, n), bool)
         self.last_interaction = np.full(k, np.nan)
+        self._runs: tuple[IndexArray, _Runs] | None = None
 
     def add_state(
         self, k: int, t: float, runs: IndexArray, *, z: Array, v: Array, z_d: Array, v_d: Array, mix: Array,
@@ -74,19 +89,19 @@ class BatchChecks:
         (len(runs),) and robots (len(runs), 2) in its own indices (``RunChecker.add_state`` for each run);
         if known, each robot's largest |entry| of mix (``np.abs(mix).max(axis=1)``, any shape) and z - z_d."""
         n, a = self.n, len(runs)
-        whole = np.arange(a)
         if len(self.times) == k:
             self.times.append(t)
+        of = self._of(runs)
         # (8): the distances of every robot from its desired position.
         gap = z - z_d if gap is None else gap
         errors = np.hypot(gap[:, 0], gap[:, 1]).reshape(a, n)
         j = errors.argmax(axis=1)
-        self.worst[runs, k] = errors[whole, j]
+        self.worst[runs, k] = errors[np.arange(a), j]
         self.worst_robot[runs, k] = j
         self.count[runs] = k + 1
         self.last[runs] = errors
-        window = t >= self.window_start[runs]
-        if window.any():
+        if t >= of.window_from:  # some run's final window has begun
+            window = t >= of.window_start
             w = runs[window]
             self.window_max[w] = np.maximum(self.window_max[w], errors[window])
 
@@ -105,7 +120,7 @@ class BatchChecks:
             self.interacting[runs[met], k] = mask[met]
             self.last_interaction[runs[met]] = t
             morphing = np.zeros(a, bool)
-            for r in (met & ~self.static[runs]).nonzero()[0].tolist():
+            for r in (met & ~of.static).nonzero()[0].tolist():
                 morphing[r] = self.checkers[runs[r]].formation.moving(t)
             speed = np.hypot(v_d[:, 0], v_d[:, 1]).reshape(a, n)
             moving = mask & (speed > A3_SPEED_TOLERANCE) & ~morphing[:, None]
@@ -132,13 +147,13 @@ class BatchChecks:
 
         # (6): mix-up entries over eps.
         per_robot = (np.abs(mix).max(axis=1) if mix_max is None else mix_max).reshape(a, n)
-        over = per_robot > self.epsilon[runs][:, None]
+        over = per_robot > of.epsilon
         flagged = over.any(axis=1)
         if flagged.any():
             self.mixup.add(k, t, runs[flagged], over[flagged], per_robot[flagged].max(axis=1))
 
         # (7): the closest pair below 2r.
-        close = min_distance < self.too_close[runs]
+        close = min_distance < of.too_close
         if close.any():
             robots = np.zeros((int(close.sum()), n), bool)
             pair = min_pair[close]
@@ -147,10 +162,19 @@ class BatchChecks:
             robots[rows, pair[:, 1]] = True
             self.collision.add(k, t, runs[close], robots, min_distance[close])
 
-        if self.pictured[runs].any():
+        if of.pictured:
             for r in np.flatnonzero(self.pictured[runs]).tolist():
                 for picture in self.checkers[runs[r]].pictures:
                     picture.add(t, z[r * n : (r + 1) * n])
+
+    def _of(self, runs: IndexArray) -> _Runs:
+        """The alive runs' own values (``_Runs``), kept while the same runs array is given."""
+        if self._runs is None or self._runs[0] is not runs:
+            start = self.window_start[runs]
+            first = float(np.fmin.reduce(start, initial=np.inf))  # the earliest (a NaN start is never reached)
+            self._runs = (runs, _Runs(start, first, self.epsilon[runs][:, None], self.too_close[runs],
+                                      self.static[runs], bool(self.pictured[runs].any())))  # fmt: skip
+        return self._runs[1]
 
     def _morphing(self, k: int, t: float, r: int, run: int, interacting: IndexArray, v_d: Array) -> None:
         """A3 of alive run r (run ``run``) at a state where its formation morphs: ``a3_findings`` on its own rows."""

@@ -176,6 +176,7 @@ class BatchRecorder:
         self.count = np.zeros(k, np.int64)
         self._saturated = np.zeros(0, bool)
         self._runs: list[int] = []
+        self._idx = np.zeros(0, np.int64)
 
     def add_state(
         self, k: int, t: float, runs: list[int], *, z: Array, v: Array, z_d: Array, v_d: Array, u_d: Array,
@@ -188,7 +189,9 @@ class BatchRecorder:
         robots; the robots whose input is clipped, (len(runs) n,) (``Recorder.add_state`` for each run);
         ``mix_max``: each robot's largest |entry| of mix, if known (``np.abs(mix).max(axis=1)``)."""
         n, a = self.n, len(runs)
-        idx = np.asarray(runs, np.int64)
+        if runs != self._runs:  # the runs' array kept while they are the same (the checks keep what they read of it)
+            self._idx = np.asarray(runs, np.int64)
+        idx = self._idx
         if len(self.times) == k:
             self.times.append(t)
         # The measurements (core.results.measures), each run's over its own robots.
