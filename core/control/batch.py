@@ -294,7 +294,7 @@ class BatchController:
         return BatchOutput(
             runs=tuple(self.alive), n=self.n, u=u, mixup=mix, mixup_rate=mix_rate, nz_pairs=truth.nz_pairs,
             nv_active_pairs=truth.nv_pairs, nearest=truth.nearest, saturated=np.asarray(saturated, bool), terms=terms,
-            nz_at=truth.nz_at, nv_at=truth.nv_at, nearest_of=None, mix_max=mix_max,
+            nz_at=None, nv_at=None, nearest_of=None, mix_max=mix_max,
         )  # fmt: skip
 
     def _outputs(self, u, terms, mix, mix_rate, found: BatchInteractions, saturated) -> BatchOutput:
@@ -397,7 +397,8 @@ class BatchOutput:
         runs: the members, in row order.
         n: robots per run.
         u, mixup, mixup_rate: (A n, 2) as ``ControlOutput``'s.
-        nz_pairs: (P, 2) pairs in N^z, in batch rows, run by run (``nz_at``: run a's are [nz_at[a], nz_at[a + 1])).
+        nz_pairs: (P, 2) pairs in N^z, in batch rows, run by run (``nz_at``: run a's are [nz_at[a], nz_at[a + 1]);
+            None: found from the pairs when read).
         nv_active_pairs: (Q, 2) pairs in the active cone, in batch rows, run by run (``nv_at`` likewise).
         nearest: (A, 3) each run's closest pair: distance, i, j (its own robots; inf, -1, -1 for none).
         saturated: (A n,) the robots whose input was clipped.
@@ -416,8 +417,8 @@ class BatchOutput:
     nearest: Array
     saturated: npt.NDArray[np.bool_]
     terms: dict[str, Array]
-    nz_at: IndexArray
-    nv_at: IndexArray
+    nz_at: IndexArray | None
+    nv_at: IndexArray | None
     nearest_of: list[tuple[float, int, int]] | None
     mix_max: Array | None = None
 
@@ -435,8 +436,11 @@ class RowOutput(ControlOutput):
         n = self.stacked.n
         return x[self.a * n : (self.a + 1) * n]
 
-    def _pairs(self, pairs: IndexArray, at: IndexArray) -> IndexArray:
-        return pairs[at[self.a] : at[self.a + 1]] - self.a * self.stacked.n
+    def _pairs(self, pairs: IndexArray, at: IndexArray | None) -> IndexArray:
+        n = self.stacked.n
+        if at is None:  # run by run: each run's pairs from the first of its own
+            at = np.searchsorted(pairs.reshape(-1, 2)[:, 0] // n, np.arange(len(self.stacked.runs) + 1))
+        return pairs[at[self.a] : at[self.a + 1]] - self.a * n
 
     u = property(lambda self: self._rows(self.stacked.u))  # type: ignore[assignment]
     mixup = property(lambda self: self._rows(self.stacked.mixup))  # type: ignore[assignment]

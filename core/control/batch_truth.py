@@ -38,8 +38,8 @@ class Truth:
     Attributes:
         n: robots a run.
         nearest: (A, 3) each run's closest pair: distance, i, j (its own robots).
-        nz_pairs: (P, 2) the pairs in N^z (L < R_safe), run by run (run a's are [nz_at[a], nz_at[a + 1])).
-        nv_pairs: (Q, 2) the active pairs of N^v, run by run (``nv_at`` likewise).
+        nz_pairs: (P, 2) the pairs in N^z (L < R_safe), run by run.
+        nv_pairs: (Q, 2) the active pairs of N^v, run by run.
         dx, dy, dist: (A, n (n - 1) / 2) z_j - z_i and its length of every pair i < j of every run.
     """
 
@@ -47,8 +47,6 @@ class Truth:
     nearest: Array
     nz_pairs: IndexArray
     nv_pairs: IndexArray
-    nz_at: IndexArray
-    nv_at: IndexArray
     dx: Array
     dy: Array
     dist: Array
@@ -82,8 +80,11 @@ class TruthSearch:
             return None
         k = z.shape[0] // n
         i0, j0 = unordered_pairs(n)
-        zx, zy = z[:, 0].reshape(k, n), z[:, 1].reshape(k, n)
-        dx, dy = zx[:, j0] - zx[:, i0], zy[:, j0] - zy[:, i0]  # z_j - z_i, as ``difference``
+        if self._tiled is None or self._tiled[0] != k:
+            self._tiled = (k, tiled(i0, k, n), tiled(j0, k, n))
+        _, ib, jb = self._tiled
+        d = z.take(jb, axis=0) - z.take(ib, axis=0)  # z_j - z_i, as ``difference``
+        dx, dy = d[:, 0].reshape(k, -1), d[:, 1].reshape(k, -1)
         dist = np.hypot(dx, dy)
         # extent <= the largest distance of a pair (a pair spans each axis's range at least): when every pair is
         # within 2 R_sense no run is spread; else each run's extent as the run alone computes it.
@@ -91,12 +92,9 @@ class TruthSearch:
             zr = z.reshape(k, n, 2)
             if not (p.sense_radius >= 0.5 * (zr.max(axis=1) - zr.min(axis=1)).max(axis=1)).all():
                 return None
-        if self._tiled is None or self._tiled[0] != k:
-            self._tiled = (k, tiled(i0, k, n), tiled(j0, k, n))
-        _, ib, jb = self._tiled
         best_at = dist.argmin(axis=1)
         nearest = np.empty((k, 3))
-        nearest[:, 0] = dist[np.arange(k), best_at]
+        nearest[:, 0] = dist.min(axis=1)  # the value at the first least (a distance is never -0 or NaN here)
         nearest[:, 1] = i0[best_at]
         nearest[:, 2] = j0[best_at]
         near = dist < p.safe_radius  # N^z: within max(R_safe, 2r) and L < R_safe
@@ -109,8 +107,7 @@ class TruthSearch:
         # approaching ((z_j - z_i) . (v_i - v_j) > 0) and inside the cone, as ``collision_velocity.cone``
         active = sensed[(dot > 0.0) & collision_velocity.inside(sdist, dot, rx, ry, p.safe_radius)]
         nz = near.ravel().nonzero()[0]
-        return Truth(n, nearest, _stacked(ib, jb, nz), _stacked(ib, jb, active), _starts(nz, k, i0.size),
-                     _starts(active, k, i0.size), dx, dy, dist)  # fmt: skip
+        return Truth(n, nearest, _stacked(ib, jb, nz), _stacked(ib, jb, active), dx, dy, dist)
 
 
 def _stacked(ib: IndexArray, jb: IndexArray, at: IndexArray) -> IndexArray:
@@ -118,11 +115,6 @@ def _stacked(ib: IndexArray, jb: IndexArray, at: IndexArray) -> IndexArray:
     out[:, 0] = ib.take(at)
     out[:, 1] = jb.take(at)
     return out
-
-
-def _starts(at: IndexArray, k: int, per_run: int) -> IndexArray:
-    """(k + 1,) where each run's pairs start among the flat indices ``at`` (sorted), then their count."""
-    return np.searchsorted(at, np.arange(k + 1, dtype=np.int64) * per_run)
 
 
 __all__ = ["Truth", "TruthSearch"]

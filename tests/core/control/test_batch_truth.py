@@ -50,8 +50,9 @@ def test_every_runs_sets_equal_the_run_alone(seed):
         rows = slice(a * n, (a + 1) * n)
         found, near, active = alone_sets(z[rows], v[rows], swarm, sc.params)
         assert tuple(truth.nearest[a].tolist()) == found.nearest, a
-        np.testing.assert_array_equal(truth.nz_pairs[truth.nz_at[a] : truth.nz_at[a + 1]] - a * n, near)
-        np.testing.assert_array_equal(truth.nv_pairs[truth.nv_at[a] : truth.nv_at[a + 1]] - a * n, active)
+        for pairs, alone in ((truth.nz_pairs, near), (truth.nv_pairs, active)):  # run by run, each in its order
+            np.testing.assert_array_equal(pairs[pairs[:, 0] // n == a] - a * n, alone.reshape(-1, 2))
+        assert (np.diff(truth.nz_pairs[:, 0] // n) >= 0).all() and (np.diff(truth.nv_pairs[:, 0] // n) >= 0).all()
         own = truth.pairs_of(a, reach)
         for name in ("i", "j", "d", "dist"):
             np.testing.assert_array_equal(getattr(own, name), getattr(found.pairs, name), err_msg=name)
