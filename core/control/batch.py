@@ -30,6 +30,7 @@ import scipy.sparse
 
 from core.control import law
 from core.control.batch_search import BatchInteractions, BatchSearch, tiled
+from core.control.batch_truth import Truth, TruthSearch
 from core.control.controller import ControlOutput, CrossingController
 from core.control.law import Plan
 from core.control.normal_blocks import NormalBlocks
@@ -113,6 +114,7 @@ class BatchController:
                  keep_pair_order: bool = True):  # fmt: skip
         self.swarm = swarm
         self.search = BatchSearch(swarm, keep_pair_order=keep_pair_order)
+        self.truth = TruthSearch(swarm.group_of)
         self.members = members
         self.member_params = [_params_of(c) for c in members]
         self.n = swarm.n_robots
@@ -128,7 +130,8 @@ class BatchController:
         self._broadcast: dict[int, Array] = {}
         self._last_dsc = np.zeros((len(members) * self.n, 2))
         self._edge_key: tuple[int, ...] = ()
-        self._ordered: tuple[int, IndexArray, IndexArray] | None = None  # (runs, observers, targets) of every pair
+        # (runs, observers, targets, of different groups) of every ordered pair of the alive runs
+        self._ordered: tuple[int, IndexArray, IndexArray, npt.NDArray[np.bool_]] | None = None
         # the members with a robot dropping out at each control step (drop_at: -1 for none)
         self._drops_at: dict[int, list[int]] = {}
         for m, c in enumerate(members if self.perceiving else []):
@@ -139,9 +142,10 @@ class BatchController:
         if self.perceiving:
             pert = members[0].perturbation
             if pert.sense_position or pert.sense_velocity:
-                self._sensing = NormalBlocks([c.streams.sensing for c in members], 2 * self.n * max(self.n - 1, 1))
+                self._sensing = NormalBlocks([c.streams.sensing for c in members], 2 * self.n * max(self.n - 1, 1),
+                                             clip=TRUNCATE)  # fmt: skip
             if pert.actuation:
-                self._actuation = NormalBlocks([c.streams.actuation for c in members], 2 * self.n)
+                self._actuation = NormalBlocks([c.streams.actuation for c in members], 2 * self.n, clip=TRUNCATE)
         self._refresh()
 
     # -- the members still running -----------------------------------------------------------------
@@ -213,34 +217,53 @@ class BatchController:
         mix, mix_rate = both[:, :2], both[:, 2:]
         g = self.run_params
         each = self.member_params
-        over_robot = np.abs(mix).max(axis=1) >= g.epsilon_row if mix.size else None
+        mix_max = np.abs(mix).max(axis=1) if mix.size else np.zeros(0)  # each robot's largest |entry|
+        over_robot = mix_max >= g.epsilon_row if mix.size else None
         if over_robot is not None and over_robot.any():  # the runs at the barrier only when a robot is
             over = over_robot.reshape(-1, self.n).any(axis=1)
             for a in np.flatnonzero(over).tolist():
                 m = self.alive[a]
                 failed[m] = _raised(law.check_formation, mix[a * self.n : (a + 1) * self.n], each[m].epsilon)
-        found = self.search.interactions(z, v, self.run_params, [self.member_params[m] for m in self.alive])
-        hit = found.pairs.dist <= g.at(g.collision_distance, found.pairs.i)
-        if hit.any():
-            for a in np.unique(found.pairs.i[hit] // self.n).tolist():
+        # A perceiving batch reads of the true state only its sets (``batch_truth``: None when a run is spread)
+        truth = self.truth.find(z, v, each[self.alive[0]]) if self.perceiving and self.alive else None
+        found = None
+        if truth is not None:  # a run is at the barrier only when its closest pair is
+            p = each[self.alive[0]]
+            for a in (truth.nearest[:, 0] <= p.collision_distance).nonzero()[0].tolist():
                 m = self.alive[a]
-                if m not in failed:  # a spread run's pairs as its own tree lists them (the closest first on a tie)
-                    p = each[m]
-                    rows = slice(a * self.n, (a + 1) * self.n)
-                    own = pairs_within(z[rows], max(p.safe_radius, p.collision_distance)) if found.spread[a] else \
-                        _local(found.pairs, a, self.n)  # fmt: skip
+                if m not in failed:
+                    own = truth.pairs_of(a, max(p.safe_radius, p.collision_distance))
                     failed[m] = _raised(law.check_collisions, own, p.collision_distance)
+        else:
+            found = self.search.interactions(z, v, self.run_params, [self.member_params[m] for m in self.alive])
+            hit = found.pairs.dist <= g.at(g.collision_distance, found.pairs.i)
+            if hit.any():
+                for a in np.unique(found.pairs.i[hit] // self.n).tolist():
+                    m = self.alive[a]
+                    if m not in failed:  # a spread run's pairs as its own tree lists them (the closest first on a tie)
+                        p = each[m]
+                        rows = slice(a * self.n, (a + 1) * self.n)
+                        own = pairs_within(z[rows], max(p.safe_radius, p.collision_distance)) if found.spread[a] \
+                            else _local(found.pairs, a, self.n)  # fmt: skip
+                        failed[m] = _raised(law.check_collisions, own, p.collision_distance)
         if failed:
             go_on = [m for m in self.alive if m not in failed]
             rows = self._rows(go_on)
             self.keep(go_on)  # the failed runs' perception stops before this state's input
             if not go_on:
                 return Evaluation(None, failed)
-            z, v, mix, mix_rate = z[rows], v[rows], mix[rows], mix_rate[rows]
+            z, v, mix, mix_rate, mix_max = z[rows], v[rows], mix[rows], mix_rate[rows], mix_max[rows]
             plan = _rows_of_plan(plan, rows)
-            found = found.keep_rows(rows, self.n)
+            if found is not None:
+                found = found.keep_rows(rows, self.n)
+            else:  # the same sets of the runs that go on (each run's numbers its own)
+                truth = self.truth.find(z, v, each[self.alive[0]])
+                if truth is None:
+                    found = self.search.interactions(z, v, self.run_params, [self.member_params[m] for m in self.alive])
         if self.perceiving:
             u, terms, saturated = self._perceived(k, z, v, plan, mix, mix_rate)
+            if truth is not None:
+                return Evaluation(self._truth_outputs(u, terms, mix, mix_rate, mix_max, truth, saturated), failed)
         else:
             snapshot = law.Snapshot(z, v, plan, mix, mix_rate, self.laplacian, found.near, found.sensed, found.cone)
             u, terms = _crossing_input(snapshot, self.run_params)
@@ -266,6 +289,14 @@ class BatchController:
             u[rows], saturated[rows] = clipped, changed
         return u, saturated
 
+    def _truth_outputs(self, u, terms, mix, mix_rate, mix_max, truth: Truth, saturated) -> BatchOutput:
+        """The alive perceiving runs' outputs stacked, their true state's sets from ``batch_truth``."""
+        return BatchOutput(
+            runs=tuple(self.alive), n=self.n, u=u, mixup=mix, mixup_rate=mix_rate, nz_pairs=truth.nz_pairs,
+            nv_active_pairs=truth.nv_pairs, nearest=truth.nearest, saturated=np.asarray(saturated, bool), terms=terms,
+            nz_at=None, nv_at=None, nearest_of=None, mix_max=mix_max,
+        )  # fmt: skip
+
     def _outputs(self, u, terms, mix, mix_rate, found: BatchInteractions, saturated) -> BatchOutput:
         """The alive runs' outputs stacked (``BatchOutput``; each run's ``RowOutput`` its rows, sliced when read)."""
         n = self.n
@@ -289,19 +320,24 @@ class BatchController:
         runs = len(self.alive)
         if self._ordered is None or self._ordered[0] != runs:  # built again only when a run leaves
             oi, oj = ordered_pairs(n)
-            self._ordered = (runs, tiled(oi, runs, n), tiled(oj, runs, n))
-        _, ob, tb = self._ordered
+            ob, tb = tiled(oi, runs, n), tiled(oj, runs, n)
+            self._ordered = (runs, ob, tb, self.group_of.take(ob) != self.group_of.take(tb))
+        _, ob, tb, cross = self._ordered
         reach = max(p.sense_radius, p.safe_radius, p.collision_distance)
         reach += TRUNCATE * math.sqrt(2.0) * pert.sense_position
         gap = z.take(ob, axis=0) - z_seen.take(tb, axis=0)
         within = gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1] <= reach * reach
-        keep = np.flatnonzero(within | self.on_edge_template)
-        obs, tgt = ob[keep], tb[keep]
-        on_edge = self.on_edge_template[keep]
+        every = bool(within.all())  # every robot sees every other within reach: every ordered pair kept
+        if every:
+            obs, tgt, on_edge = ob, tb, self.on_edge_template
+        else:
+            keep = np.flatnonzero(within | self.on_edge_template)
+            obs, tgt = ob.take(keep), tb.take(keep)
+            on_edge, cross = self.on_edge_template.take(keep), cross.take(keep)
         z_hat = z_seen.take(tgt, axis=0)
         v_hat = v_seen.take(tgt, axis=0)
         if self._sensing is not None:  # each run's draws from its own stream, in its own order
-            counts = 2 * np.bincount(obs // n, minlength=runs)
+            counts = None if every else 2 * np.bincount(obs // n, minlength=runs)  # None: 2 n (n - 1) each
             if pert.sense_position:
                 z_hat = z_hat + self._noise(self._sensing, counts, pert.sense_position)
             if pert.sense_velocity:
@@ -309,7 +345,7 @@ class BatchController:
         dropped = self.dropped
         received = self._broadcast_ring(k, pert.delay)
         result = perceived_law(z, v, plan, obs, tgt, on_edge, z_hat, v_hat, self.group_of, p, self.laplacian,
-                               self._last_dsc, received)  # fmt: skip
+                               self._last_dsc, received, cross=cross)  # fmt: skip
         self._last_dsc = result.sent
         u = result.u
         braking = (result.brake_formation | result.brake_collision) & ~dropped
@@ -334,11 +370,15 @@ class BatchController:
             u = u + np.where(dropped[:, None], 0.0, shake)
         return u, result.terms, saturated
 
-    def _noise(self, blocks: NormalBlocks, counts: IndexArray, scale: float) -> Array:
+    def _noise(self, blocks: NormalBlocks, counts: IndexArray | None, scale: float) -> Array:
         """(sum(counts) / 2, 2) each alive run's noise from its own stream, in its order, counts[a] values for
-        run a (``perception.noise``: its normals clipped and scaled, elementwise, for the batch at once)."""
-        raw = blocks.take(self.alive_members, counts).reshape(-1, 2)
-        return scale * np.clip(raw, -TRUNCATE, TRUNCATE)
+        run a (None: 2 n (n - 1) each, a value a coordinate of every ordered pair) (``perception.noise``: its
+        normals clipped, by the blocks as they are drawn, and scaled, elementwise, for the batch at once)."""
+        if counts is None:
+            raw = blocks.take_each(self.alive_members, 2 * self.n * (self.n - 1)).reshape(-1, 2)
+        else:
+            raw = blocks.take(self.alive_members, counts).reshape(-1, 2)
+        return scale * raw
 
     def _broadcast_ring(self, k: int, delay: int):
         def received(sent: Array) -> Array:
@@ -357,12 +397,14 @@ class BatchOutput:
         runs: the members, in row order.
         n: robots per run.
         u, mixup, mixup_rate: (A n, 2) as ``ControlOutput``'s.
-        nz_pairs: (P, 2) pairs in N^z, in batch rows, run by run (``nz_at``: run a's are [nz_at[a], nz_at[a + 1])).
+        nz_pairs: (P, 2) pairs in N^z, in batch rows, run by run (``nz_at``: run a's are [nz_at[a], nz_at[a + 1]);
+            None: found from the pairs when read).
         nv_active_pairs: (Q, 2) pairs in the active cone, in batch rows, run by run (``nv_at`` likewise).
         nearest: (A, 3) each run's closest pair: distance, i, j (its own robots; inf, -1, -1 for none).
         saturated: (A n,) the robots whose input was clipped.
         terms: each term of eq. (57), (A n, 2).
-        nearest_of: each run's closest pair as a (distance, i, j) tuple.
+        nearest_of: each run's closest pair as a (distance, i, j) tuple (None: read from ``nearest``).
+        mix_max: (A n,) each robot's largest |mix-up entry| (None: not computed), as ``np.abs(mixup).max(axis=1)``.
     """
 
     runs: tuple[int, ...]
@@ -375,9 +417,10 @@ class BatchOutput:
     nearest: Array
     saturated: npt.NDArray[np.bool_]
     terms: dict[str, Array]
-    nz_at: IndexArray
-    nv_at: IndexArray
-    nearest_of: list[tuple[float, int, int]]
+    nz_at: IndexArray | None
+    nv_at: IndexArray | None
+    nearest_of: list[tuple[float, int, int]] | None
+    mix_max: Array | None = None
 
 
 class RowOutput(ControlOutput):
@@ -393,8 +436,11 @@ class RowOutput(ControlOutput):
         n = self.stacked.n
         return x[self.a * n : (self.a + 1) * n]
 
-    def _pairs(self, pairs: IndexArray, at: IndexArray) -> IndexArray:
-        return pairs[at[self.a] : at[self.a + 1]] - self.a * self.stacked.n
+    def _pairs(self, pairs: IndexArray, at: IndexArray | None) -> IndexArray:
+        n = self.stacked.n
+        if at is None:  # run by run: each run's pairs from the first of its own
+            at = np.searchsorted(pairs.reshape(-1, 2)[:, 0] // n, np.arange(len(self.stacked.runs) + 1))
+        return pairs[at[self.a] : at[self.a + 1]] - self.a * n
 
     u = property(lambda self: self._rows(self.stacked.u))  # type: ignore[assignment]
     mixup = property(lambda self: self._rows(self.stacked.mixup))  # type: ignore[assignment]
@@ -405,7 +451,7 @@ class RowOutput(ControlOutput):
     terms = property(lambda self: _TermRows(self.stacked.terms, slice(self.a * self.stacked.n,  # type: ignore[assignment]
                                                                       (self.a + 1) * self.stacked.n)))
     tree = property(lambda self: None)  # type: ignore[assignment]
-    nearest = property(lambda self: self.stacked.nearest_of[self.a])  # type: ignore[assignment]
+    nearest = property(lambda self: _nearest(self.stacked, self.a))  # type: ignore[assignment]
     saturated = property(lambda self: np.flatnonzero(self._rows(self.stacked.saturated)))  # type: ignore[assignment]
 
 
@@ -424,6 +470,14 @@ class _TermRows(Mapping):
 
     def __len__(self) -> int:
         return len(self._terms)
+
+
+def _nearest(stacked: BatchOutput, a: int) -> tuple[float, int, int]:
+    """Run a's closest pair (distance, i, j), as the run alone gives it."""
+    if stacked.nearest_of is not None:
+        return stacked.nearest_of[a]
+    x, i, j = stacked.nearest[a].tolist()
+    return (x, int(i), int(j))
 
 
 def _params_of(controller: CrossingController | PerceivingController) -> Params:
