@@ -41,7 +41,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from core.studies import sweep
-    from core.studies.runner import RunnerError, cpu_workers, open_runner
+    from core.studies.figure_imports import FigureImports
+    from core.studies.runner import LocalRunner, RunnerError, cpu_workers, open_runner
 
     scenario = load(args.scenario)
     try:
@@ -76,10 +77,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             batch = args.batch or work.default_batch(scenario, len(todo), runner.window)
             chosen = "--batch" if args.batch else "core.studies.work.default_batch"
             print(f"batch: {batch} run(s) a simulation ({chosen})", file=sys.stderr)
+            early = FigureImports([sweep.key_of(c) for c in todo], batch, runner.window,
+                                  at_once=not isinstance(runner, LocalRunner))  # fmt: skip
             for row in runner.results(sweep.TASK, document, todo, batch=batch):
                 results.append(row)
                 finished += 1
                 bar.update(1)
+                early.finished(sweep.key_of({n: row[n] for n in names}))
     except KeyboardInterrupt:
         print(f"\nstopped by {stop.name}: {finished} of {len(todo)} finished and kept in {csv_path}; rerun to go on",
               file=sys.stderr)  # fmt: skip
@@ -90,6 +94,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     finally:
         results.close()
     rows, _ = sweep.read_done(csv_path, names)
+    early.wait()
     figure = sweep.plot(rows, names, out / "sweep.png")
     good = [r for r in rows if r["all_hold"] == "True"]
     print(f"{len(good)} of {len(rows)} combinations keep (6), (7) and (8); wrote {csv_path} and {figure}")
@@ -104,6 +109,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from core.studies import robustness
+    from core.studies.figure_imports import FigureImports
     from core.studies.runner import LocalRunner, RunnerError, cpu_workers, open_runner
 
     scenario = load(args.scenario)
@@ -135,10 +141,12 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             chosen = "--batch" if args.batch else "core.studies.work.default_batch"
             print(f"batch: {batch} run(s) a simulation ({chosen}){robustness.batches_text(len(todo), batch, runner)}",
                   file=sys.stderr)  # fmt: skip
+            early = FigureImports(todo, batch, runner.window, at_once=not isinstance(runner, LocalRunner))
             for row in runner.results(task, document, todo, batch=batch):
                 rows.append(row)
                 bar.update(1)
                 bar.set_postfix_str(f"all hold {sum(r['all_hold'] is True for r in rows)}/{len(rows)}")
+                early.finished(row["run"])
             bar.close()
             summary = robustness.study_summary(scenario, perturbed, args.seed, rows)
             robustness.write_rows(out / "runs.csv", rows)
@@ -146,6 +154,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             if summary["worst_run"] is not None and isinstance(runner, LocalRunner):
                 worst = runner.submit(robustness.WorstTask(perturbed.as_dict(), args.seed, str(out / "worst-run")),
                                       document, summary["worst_run"])  # fmt: skip
+            early.wait()
             figures = robustness.plot_margins(summary, rows, out)
             if worst is not None:
                 worst.result()

@@ -242,11 +242,13 @@ HEAT_MAP = "RdYlGn"
 
 def plot(rows: list[dict[str, Any]], names: list[str], out: Path) -> Path:
     """Which combinations satisfy all three conditions: a heat map over the first two varied
-    parameters, one panel per value of the others (small multiples)."""
-    import matplotlib
+    parameters, one panel per value of the others (small multiples).
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    Drawn on matplotlib's Agg canvas without pyplot (its import, a fifth of a second with the 3D toolkit it
+    registers, and its global figure manager are not needed for one PNG): the same PNG as ``plt.subplots``."""
+    import matplotlib  # here, not at the top: only a sweep's end draws (a quarter of a second of import)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     def value(row, name):
         return float(row[name])
@@ -255,7 +257,9 @@ def plot(rows: list[dict[str, Any]], names: list[str], out: Path) -> Path:
     ys = sorted({value(r, names[1]) for r in rows}) if len(names) > 1 else [None]
     rest = names[2:]
     panels = sorted({tuple(value(r, n) for n in rest) for r in rows}) or [()]
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False, dpi=110)
+    fig = Figure(figsize=(4.2 * len(panels), 3.6), dpi=110)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(panels), squeeze=False)
     for ax, panel in zip(axes[0], panels, strict=True):
         grid = np.full((len(ys), len(xs)), np.nan)
         labels = [["" for _ in xs] for _ in ys]
@@ -282,5 +286,4 @@ def plot(rows: list[dict[str, Any]], names: list[str], out: Path) -> Path:
         ax.set_title(("green: (6), (7), (8) hold; text: max mix-up" + (f"\n{title}" if title else "")), fontsize=8)
     fig.tight_layout()
     fig.savefig(out)
-    plt.close(fig)
     return out
