@@ -7,6 +7,12 @@ declared once (``options``: parent parsers and argument types).
 - ``serve``: ``serve``;
 - ``passthrough``: ``pass-through``.
 
+The parser imports nothing of ``core`` (nor numpy, scipy, pydantic): each command imports what it needs
+inside its function, when it runs, so that ``massgame --help`` and a bad argument are answered in a tenth of a
+second rather than after the simulation's second of imports (``tests/app/test_cli_imports.py``). The few
+constants the parser shows (export formats, RK4 sub-steps, the delay's bound, the server's address) are
+copies, each kept equal to its ``core`` or ``app.settings`` original by that test.
+
 Exit codes: 0 success; 1 an assumption or condition is violated (``check``) or the scenario cannot
 be simulated from its initial state (``simulate``); 2 the input is invalid (a bad argument: argparse's
 one-line message after the usage); 3 the run stopped at a barrier (its outputs up to the stop are

@@ -8,10 +8,10 @@ import dataclasses
 import difflib
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from core.errors import ScenarioError
-from core.files import scenario_file
-from core.model.scenario import Scenario
+if TYPE_CHECKING:
+    from core.model.scenario import Scenario
 
 EXIT_OK, EXIT_VIOLATION, EXIT_INVALID, EXIT_BARRIER = 0, 1, 2, 3
 EXIT_STRICT = 4
@@ -71,6 +71,9 @@ def not_found(arg: str) -> str:
 def load(arg: str) -> Scenario:
     """Load a scenario (a file or a preset's name) or exit 2 with the problems listed (no traceback); a name
     that is neither is answered with the close presets and files (``did you mean simulation1?``)."""
+    from core.errors import ScenarioError  # the commands' imports, where they run: see app.cli
+    from core.files import scenario_file
+
     path = scenario_path(arg)
     try:
         return scenario_file.load_scenario(path)
@@ -114,6 +117,8 @@ def strict_parent(when: str = "a condition (6), (7), (8) fails or a violation is
 def with_duration(scenario: Scenario, duration: float | None) -> Scenario:
     """The scenario with ``--duration`` (if given), or exit 2 when it asks for more control steps than a
     scenario file may (``core.files.scenario_file.MAX_STEPS``): refused before anything runs or is written."""
+    from core.files import scenario_file  # see app.cli
+
     if duration is None:
         return scenario
     steps = duration / scenario.params.control_period

@@ -10,13 +10,13 @@ from pathlib import Path
 
 from app.cli.common import EXIT_INVALID, EXIT_OK, error, load
 from app.cli.options import out_file, scenario_parent
-from core.errors import ScenarioError
-from core.files import scenario_file
-from core.files.atomic import atomic_write_text
-from core.files.exporters import EXPORT_FORMATS
+
+EXPORT_FORMATS = ("rosbag", "show", "robot-csv", "csv")
+"""``core.files.exporters.EXPORT_FORMATS`` (a test keeps them equal): the exporters are imported by ``export`` only."""
 
 
 def _export(run_dir: str, name: str, out: str | None, **options) -> int:
+    from core.errors import ScenarioError  # the commands' imports, where they run: see app.cli
     from core.files.exporters import default_output, get_exporter, read_run_folder
     from core.files.run_folder import RunFolderError
 
@@ -43,11 +43,16 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_schema(args: argparse.Namespace) -> int:
+    from core.files import scenario_file  # see app.cli
+
     print(json.dumps(scenario_file.json_schema(args.version), indent=2))
     return EXIT_OK
 
 
 def cmd_migrate(args: argparse.Namespace) -> int:
+    from core.files import scenario_file  # see app.cli
+    from core.files.atomic import atomic_write_text
+
     scenario = load(args.scenario)
     try:
         atomic_write_text(args.out, scenario_file.dumps(scenario_file.migrate(scenario), version=2))

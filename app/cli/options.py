@@ -4,7 +4,6 @@ checked once, by its type) and the parent parsers of the options several command
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import difflib
 import math
 import stat
@@ -182,17 +181,17 @@ def out_file(text: str) -> Path:
     raise argparse.ArgumentTypeError(f"{text} is {what}, not a file")
 
 
-def _substeps_rule():
-    from core.model.scenario import Integration
-
-    return next(f for f in dataclasses.fields(Integration) if f.name == "substeps").metadata["rule"]
-
+SUBSTEPS_RANGE = (1, 1000)
+"""The RK4 sub-steps a scenario file allows, ``Integration.substeps``' rule (``core.model.scenario``; a test keeps
+them equal): the command line's parser imports nothing of ``core`` (``app.cli``)."""
+MAX_DELAY = 1000
+"""``core.control.perception.MAX_DELAY`` (a test keeps them equal), for the same reason."""
 
 SECONDS = number(above=0, unit="s")
 """A duration, s: finite and positive."""
 COUNT = whole(minimum=1)
 """A count of at least 1 (runs, workers, fixes to keep)."""
-SUBSTEPS = whole(minimum=int(_substeps_rule().ge), maximum=int(_substeps_rule().le))
+SUBSTEPS = whole(minimum=SUBSTEPS_RANGE[0], maximum=SUBSTEPS_RANGE[1])
 """RK4 sub-steps per control period, within the range a scenario file allows (``Integration.substeps``)."""
 
 
@@ -225,8 +224,6 @@ def workers_parent() -> argparse.ArgumentParser:
 
 def perturbation_parent() -> argparse.ArgumentParser:
     """The perturbations of a robustness study (``core.control.perception.Perturbation``) and its seed."""
-    from core.control.perception import MAX_DELAY
-
     p = Parser(add_help=False)
     g = p.add_argument_group("perturbations (core.control.perception)")
     g.add_argument("--seed", type=int, default=0, help="seed of the perturbed runs (default 0): the same seed gives "

@@ -6,6 +6,7 @@ import argparse
 import dataclasses
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from app.cli.common import (
     EXIT_BARRIER,
@@ -23,13 +24,9 @@ from app.cli.common import (
 )  # fmt: skip
 from app.cli.options import SUBSTEPS, duration_parent, number, out_folder, scenario_parent
 from app.stopping import stop_requests
-from core.checks import forecast, static
-from core.checks.summary import format_summary
-from core.files import run_writer, scenario_file
-from core.files.atomic import atomic_write_text
-from core.model.scenario import Integration
-from core.results.words import at_time
-from core.sim import stepper
+
+if TYPE_CHECKING:
+    from core.checks import static
 
 
 def format_flags(flags: list[static.Flag]) -> str:
@@ -42,6 +39,8 @@ def format_flags(flags: list[static.Flag]) -> str:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
+    from core.checks import forecast  # the commands' imports, where they run: see app.cli
+
     scenario = load(args.scenario)
     flags = forecast.checks_before_run(scenario)
     n = sum(g.size for g in scenario.groups)
@@ -57,6 +56,13 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from core.checks.summary import format_summary  # see app.cli
+    from core.files import run_writer, scenario_file
+    from core.files.atomic import atomic_write_text
+    from core.model.scenario import Integration
+    from core.results.words import at_time
+    from core.sim import stepper
+
     scenario = load(args.scenario)
     if args.settle_time is not None:
         scenario = dataclasses.replace(scenario, settle_time=args.settle_time)
@@ -117,6 +123,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    from core.files import run_writer  # see app.cli
+    from core.files.atomic import atomic_write_text
+    from core.sim import stepper
     from core.studies import compare
 
     scenario = load(args.scenario)

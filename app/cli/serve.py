@@ -5,9 +5,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from app import settings
 from app.cli.common import EXIT_INVALID, EXIT_OK, error, load, scenario_path
 from app.cli.options import SCENARIO_HELP, regular_file, whole
+
+HOST, PORT = "127.0.0.1", 8080
+"""``app.settings.HOST`` and ``PORT`` (a test keeps them equal): the settings (and the scenario file's limits
+they import) are imported by ``serve`` only."""
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -37,10 +40,10 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "scenario", nargs="?", help=SCENARIO_HELP + " to open (default: the unsaved work, else an empty stage)"
     )
-    p.add_argument("--host", default=settings.HOST,
-                   help=f"address to listen on (default {settings.HOST}: this machine only)")  # fmt: skip
-    p.add_argument("--port", type=whole(minimum=0, maximum=65535), default=settings.PORT,
-                   help=f"port (default {settings.PORT}; 0 picks a free one)")  # fmt: skip
+    p.add_argument("--host", default=HOST,
+                   help=f"address to listen on (default {HOST}: this machine only)")  # fmt: skip
+    p.add_argument("--port", type=whole(minimum=0, maximum=65535), default=PORT,
+                   help=f"port (default {PORT}; 0 picks a free one)")  # fmt: skip
     p.add_argument("--data", help="data folder for saved scenarios and autosave (default ~/.local/share/massgame)")
     access = p.add_mutually_exclusive_group()
     access.add_argument("--token", help="the access token (default: $MASSGAME_TOKEN, else a random one per start)")

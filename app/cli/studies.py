@@ -32,15 +32,13 @@ from app.cli.options import (
     workers_parent,
 )  # fmt: skip
 from app.stopping import stop_requests
-from core.files import run_writer, scenario_file
-from core.sim import stepper
-from core.studies import work
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+    from tqdm import tqdm  # the commands' imports, where they run: see app.cli
 
-    from core.studies import sweep
+    from core.files import scenario_file
+    from core.studies import sweep, work
     from core.studies.figure_imports import FigureImports
     from core.studies.runner import LocalRunner, RunnerError, cpu_workers, open_runner
 
@@ -106,9 +104,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_robustness(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
+    from tqdm import tqdm  # see app.cli
 
-    from core.studies import robustness
+    from core.files import run_writer, scenario_file
+    from core.studies import robustness, work
     from core.studies.figure_imports import FigureImports
     from core.studies.runner import LocalRunner, RunnerError, cpu_workers, open_runner
 
@@ -185,6 +184,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
 
 
 def cmd_repair(args: argparse.Namespace) -> int:
+    from core.files import scenario_file  # see app.cli
+    from core.sim import stepper
     from core.studies import repair
     from core.studies.runner import RunnerError, cpu_workers
 
