@@ -89,6 +89,10 @@ def _first_listing_while_searching(designer, timeout: float = 150.0):
     while panel._worker.busy and time.monotonic() < deadline:
         options = panel.choice.options
         if options != (NO_FIX,):
+            # show_fixes sets the list, then enables Apply: the tab as a person sees it is after both
+            settled = time.monotonic() + 1.0
+            while panel.apply.disabled and time.monotonic() < settled:
+                time.sleep(0.005)
             return panel, (options, panel.status.content, panel.apply.disabled, panel._worker.busy)
         time.sleep(0.01)
     return panel, None
